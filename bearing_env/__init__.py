@@ -1,0 +1,36 @@
+"""bearing_env: bearing-only leader–follower formation tracking as a PettingZoo ParallelEnv.
+
+>>> import bearing_env
+>>> env = bearing_env.parallel_env()            # the paper's Case 1 at 100 Hz
+>>> obs, info = env.reset(seed=0)
+
+``bearing_env.env()`` is the AEC form, ``bearing_env.raw_env()`` the unwrapped env,
+``bearing_env.VectorBearingEnv`` the batched arrays-in/arrays-out form every consumer builds on.
+"""
+from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, TanhSine
+from .core.models import FollowerModel
+from .core.sensing import Observation, ObservationLayout
+from .env import BearingFormationEnv, env, parallel_env, raw_env
+from .scenarios import Scenario, list_scenarios, make_scenario, random_formation, register_scenario
+from .vector import REASONS, RewardConfig, VectorBearingEnv
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "LeaderMotion",
+    "Observation", "ObservationLayout", "REASONS", "RewardConfig", "Scenario", "TanhSine",
+    "VectorBearingEnv", "env", "list_scenarios", "make_scenario", "parallel_env", "random_formation",
+    "raw_env", "register_scenario",
+]
+
+
+def _register_with_pettingzoo() -> None:
+    try:
+        from pettingzoo import register
+    except ImportError:  # PettingZoo versions without a registry
+        return
+    register("parallel", "bearing_formation-v0", "bearing_env.env:parallel_env")
+    register("aec", "bearing_formation-v0", "bearing_env.env:env")
+
+
+_register_with_pettingzoo()

@@ -1,0 +1,129 @@
+"""Leader motions: every leader moves with the common velocity v_r(t) (eq:dym, leaders).
+
+A motion gives v_r(t), v̇_r(t) vectorised over a time array, and the bound δ_a ≥ sup ‖v̇_r‖
+(Assumption 2) used by the gain conditions eq:xi_condition.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class LeaderMotion:
+    """Base class: subclasses define ``d``, ``velocity(t)``, ``acceleration(t)``, ``delta_a``."""
+
+    d: int
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:  # (T,) -> (T, d)
+        raise NotImplementedError
+
+    def acceleration(self, t: np.ndarray) -> np.ndarray:  # (T,) -> (T, d)
+        raise NotImplementedError
+
+    @property
+    def delta_a(self) -> float:
+        raise NotImplementedError
+
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        """∫_0^t v_r on the sorted grid t (t[0] = 0), by the trapezoid rule: (T, d)."""
+        v = self.velocity(t)
+        steps = 0.5 * (v[1:] + v[:-1]) * np.diff(t)[:, None]
+        return np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(steps, axis=0)])
+
+
+def _sup_norm(f: Callable[[np.ndarray], np.ndarray], t_end: float) -> float:
+    """sup ‖f(t)‖ over a dense grid of [0, t_end]."""
+    t = np.linspace(0.0, t_end, 200_001)
+    return float(np.linalg.norm(f(t), axis=1).max())
+
+
+@dataclass(frozen=True)
+class TanhSine(LeaderMotion):
+    """The paper's Case 1: v_r = [v0 tanh(t/τ), v0 κ tanh(t/τ) sin(ωt)] (zero in further axes)."""
+
+    v0: float = 0.212
+    kappa: float = 0.75
+    omega: float = 2 * np.pi / 100
+    tau: float = 25.0
+    d: int = 2
+
+    def velocity(self, t):
+        t = np.asarray(t, float)
+        th = np.tanh(t / self.tau)
+        out = np.zeros((t.size, self.d))
+        out[:, 0] = self.v0 * th
+        out[:, 1] = self.v0 * self.kappa * th * np.sin(self.omega * t)
+        return out
+
+    def acceleration(self, t):
+        t = np.asarray(t, float)
+        th = np.tanh(t / self.tau)
+        sech2 = 1.0 - th**2
+        out = np.zeros((t.size, self.d))
+        out[:, 0] = self.v0 * sech2 / self.tau
+        out[:, 1] = self.v0 * self.kappa * (
+            sech2 / self.tau * np.sin(self.omega * t) + th * self.omega * np.cos(self.omega * t))
+        return out
+
+    @property
+    def delta_a(self):
+        # transients die out by ~20τ; after that the profile is periodic with period 2π/ω
+        return _sup_norm(self.acceleration, 20 * self.tau + 2 * 2 * np.pi / self.omega)
+
+
+@dataclass(frozen=True)
+class ConstantVelocity(LeaderMotion):
+    """v_r = constant (the paper's Case 2), δ_a = 0."""
+
+    v: tuple[float, ...] = (0.3, 0.08)
+
+    @property
+    def d(self):
+        return len(self.v)
+
+    def velocity(self, t):
+        return np.broadcast_to(np.asarray(self.v, float), (np.size(t), self.d)).copy()
+
+    def acceleration(self, t):
+        return np.zeros((np.size(t), self.d))
+
+    @property
+    def delta_a(self):
+        return 0.0
+
+
+@dataclass(frozen=True)
+class CallableMotion(LeaderMotion):
+    """A user-supplied v_r(t): ``velocity_fn`` maps a time array (T,) to (T, d).
+
+    ``acceleration_fn`` defaults to a central finite difference; ``bound`` (δ_a) defaults to the
+    sup of ‖v̇_r‖ over [0, ``horizon``].
+    """
+
+    velocity_fn: Callable[[np.ndarray], np.ndarray]
+    d: int
+    acceleration_fn: Callable[[np.ndarray], np.ndarray] | None = None
+    bound: float | None = None
+    horizon: float = 100.0
+
+    def velocity(self, t):
+        t = np.asarray(t, float)
+        v = np.asarray(self.velocity_fn(t), float).reshape(t.size, -1)
+        if v.shape[1] != self.d:
+            raise ValueError(f"leader velocity_fn returned {v.shape[1]} components, expected d={self.d}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError("leader velocity_fn returned non-finite values")
+        return v
+
+    def acceleration(self, t):
+        t = np.asarray(t, float)
+        if self.acceleration_fn is not None:
+            return np.asarray(self.acceleration_fn(t), float).reshape(t.size, self.d)
+        h = 1e-5
+        return (self.velocity(t + h) - self.velocity(t - h)) / (2 * h)
+
+    @property
+    def delta_a(self):
+        return float(self.bound) if self.bound is not None else _sup_norm(self.acceleration, self.horizon)

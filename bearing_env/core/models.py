@@ -1,0 +1,185 @@
+"""Follower models M(p) p̈ + C(p, ṗ) ṗ + G = u (eq:dym) with a regressor Y Θ = M ẋ + C x + G
+(Property 2).
+
+Each model is written once, as compiled kernels dispatched on an integer ``kind``; the simulator
+calls them in its loop, and :class:`FollowerModel` exposes the same kernels to Python.
+
+- ``two_link`` (d = 2), the paper's model (Section IV, from Zhang–Deng–Hong 2017),
+  Θ = [ϑ1, ϑ2, ϑ3] = [1.301, 0.056, 0.296], G = 0.
+- ``double_integrator`` (any d): M = m I, C = 0, G = 0, Θ = [m].
+- ``point_mass_gravity`` (d = 3): M = m I, C = 0, G = (0, 0, m g0), Θ = [m, m g0].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
+_KINDS = {"two_link": TWO_LINK, "double_integrator": DOUBLE_INTEGRATOR, "point_mass_gravity": POINT_MASS_GRAVITY}
+_N_PARAMS = {TWO_LINK: 3, DOUBLE_INTEGRATOR: 1, POINT_MASS_GRAVITY: 2}
+_DIMS = {TWO_LINK: (2,), DOUBLE_INTEGRATOR: (1, 2, 3), POINT_MASS_GRAVITY: (3,)}
+PAPER_THETA = (1.301, 0.056, 0.296)
+
+
+@njit(cache=True)
+def mass_matrix(kind, theta, p, M):
+    """M(p) into M (d, d)."""
+    d = p.shape[0]
+    M[:] = 0.0
+    if kind == TWO_LINK:
+        c = np.cos(p[1])
+        M[0, 0] = theta[0] + 2.0 * theta[1] * c
+        M[0, 1] = theta[2] + theta[1] * c
+        M[1, 0] = M[0, 1]
+        M[1, 1] = theta[2]
+    else:
+        for a in range(d):
+            M[a, a] = theta[0]
+
+
+@njit(cache=True)
+def coriolis(kind, theta, p, v, C):
+    """C(p, ṗ) into C (d, d)."""
+    C[:] = 0.0
+    if kind == TWO_LINK:
+        s = np.sin(p[1])
+        C[0, 0] = -theta[1] * s * v[1]
+        C[0, 1] = -theta[1] * s * (v[0] + v[1])
+        C[1, 0] = theta[1] * s * v[0]
+
+
+@njit(cache=True)
+def gravity(kind, theta, p, G):
+    """G(p) into G (d,)."""
+    G[:] = 0.0
+    if kind == POINT_MASS_GRAVITY:
+        G[2] = theta[1]
+
+
+@njit(cache=True)
+def regressor(kind, p, v, x, x_dot, Y):
+    """Y(p, ṗ, x, ẋ) into Y (d, n_params) with Y Θ = M ẋ + C x + G (eq:linear_para)."""
+    Y[:] = 0.0
+    if kind == TWO_LINK:
+        c, s = np.cos(p[1]), np.sin(p[1])
+        Y[0, 0] = x_dot[0]
+        Y[0, 1] = 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1]
+        Y[0, 2] = x_dot[1]
+        Y[1, 1] = c * x_dot[0] + s * v[0] * x[0]
+        Y[1, 2] = x_dot[0] + x_dot[1]
+    else:
+        for a in range(p.shape[0]):
+            Y[a, 0] = x_dot[a]
+        if kind == POINT_MASS_GRAVITY:
+            Y[2, 1] = 1.0
+
+
+@njit(cache=True)
+def solve_small(A, b, out):
+    """out = A⁻¹ b by Gaussian elimination with partial pivoting (A, b are overwritten)."""
+    d = b.shape[0]
+    for col in range(d):
+        piv = col
+        for r in range(col + 1, d):
+            if abs(A[r, col]) > abs(A[piv, col]):
+                piv = r
+        if piv != col:
+            for c in range(d):
+                A[col, c], A[piv, c] = A[piv, c], A[col, c]
+            b[col], b[piv] = b[piv], b[col]
+        for r in range(col + 1, d):
+            f = A[r, col] / A[col, col]
+            for c in range(col, d):
+                A[r, c] -= f * A[col, c]
+            b[r] -= f * b[col]
+    for r in range(d - 1, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, d):
+            acc -= A[r, c] * out[c]
+        out[r] = acc / A[r, r]
+
+
+@njit(cache=True)
+def acceleration(kind, theta, payload, friction, p, v, u, out, M, C, rhs):
+    """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) (eq:dym, plus unmodelled terms)."""
+    d = p.shape[0]
+    mass_matrix(kind, theta, p, M)
+    coriolis(kind, theta, p, v, C)
+    gravity(kind, theta, p, rhs)
+    for a in range(d):
+        M[a, a] += payload
+        acc = u[a] - rhs[a] - friction * v[a]
+        for c in range(d):
+            acc -= C[a, c] * v[c]
+        rhs[a] = acc
+    solve_small(M, rhs, out)
+
+
+@njit(cache=True)
+def regressor_batch(kind, n_params, p, v, x, x_dot):
+    """Y for rows of p, v, x, ẋ (N, d) → (N, d, n_params)."""
+    N, d = p.shape
+    Y = np.empty((N, d, n_params))
+    for r in range(N):
+        regressor(kind, p[r], v[r], x[r], x_dot[r], Y[r])
+    return Y
+
+
+@dataclass(frozen=True)
+class FollowerModel:
+    """An Euler–Lagrange follower model: a named structure plus its true parameters Θ."""
+
+    name: str = "two_link"
+    theta: tuple[float, ...] = PAPER_THETA
+
+    def __post_init__(self):
+        if self.name not in _KINDS:
+            raise ValueError(f"unknown follower model {self.name!r}; known: {sorted(_KINDS)}")
+        theta = tuple(float(x) for x in self.theta)
+        object.__setattr__(self, "theta", theta)
+        if len(theta) != self.n_params:
+            raise ValueError(f"model {self.name!r} takes {self.n_params} parameters, got {len(theta)}")
+        if not np.all(np.isfinite(theta)):
+            raise ValueError(f"model {self.name!r}: parameters must be finite, got {theta}")
+        if self.name == "two_link":
+            t1, t2, t3 = theta
+            if not (t3 > 0 and t1 * t3 - t3**2 - t2**2 > 0):
+                raise ValueError(f"two_link parameters {theta} do not give a positive definite M")
+        elif theta[0] <= 0:
+            raise ValueError(f"model {self.name!r}: mass must be positive, got {theta[0]}")
+
+    @property
+    def kind(self) -> int:
+        return _KINDS[self.name]
+
+    @property
+    def n_params(self) -> int:
+        return _N_PARAMS[self.kind]
+
+    def supports(self, d: int) -> bool:
+        return d in _DIMS[self.kind]
+
+    def _theta(self) -> np.ndarray:
+        return np.asarray(self.theta, dtype=np.float64)
+
+    def M(self, p: np.ndarray) -> np.ndarray:
+        out = np.empty((len(p), len(p)))
+        mass_matrix(self.kind, self._theta(), np.asarray(p, float), out)
+        return out
+
+    def C(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        out = np.empty((len(p), len(p)))
+        coriolis(self.kind, self._theta(), np.asarray(p, float), np.asarray(v, float), out)
+        return out
+
+    def G(self, p: np.ndarray) -> np.ndarray:
+        out = np.empty(len(p))
+        gravity(self.kind, self._theta(), np.asarray(p, float), out)
+        return out
+
+    def Y(self, p, v, x, x_dot) -> np.ndarray:
+        """Regressor for one follower (d, n_params); Θ is not needed."""
+        args = [np.atleast_2d(np.asarray(a, float)) for a in (p, v, x, x_dot)]
+        return regressor_batch(self.kind, self.n_params, *args)[0]

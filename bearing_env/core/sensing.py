@@ -1,0 +1,103 @@
+"""Sensing: what follower i measures (feature F2): per neighbour slot [mask, g_ij, ġ_ij, g*_ij],
+padded to the largest degree, then its own p_i, v_i. No distances, no neighbour states.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+
+class Observation(NamedTuple):
+    """Named views of a batch of observations (leading dims ``...``)."""
+
+    mask: np.ndarray    # (..., D)        1 for a real neighbour slot, 0 for padding
+    g: np.ndarray       # (..., D, d)     g_ij = (p_j - p_i)/‖p_j - p_i‖
+    g_dot: np.ndarray   # (..., D, d)     ġ_ij = P_g_ij (v_j - v_i)/‖p_j - p_i‖
+    g_star: np.ndarray  # (..., D, d)     desired bearing g*_ij
+    p: np.ndarray       # (..., d)        own position
+    v: np.ndarray       # (..., d)        own velocity
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Flat layout of one follower's observation: D slots of 1 + 3d entries, then p, v."""
+
+    max_degree: int
+    d: int
+
+    @property
+    def slot_size(self) -> int:
+        return 1 + 3 * self.d
+
+    @property
+    def size(self) -> int:
+        return self.max_degree * self.slot_size + 2 * self.d
+
+    @property
+    def p(self) -> slice:
+        start = self.max_degree * self.slot_size
+        return slice(start, start + self.d)
+
+    @property
+    def v(self) -> slice:
+        start = self.max_degree * self.slot_size + self.d
+        return slice(start, start + self.d)
+
+    def slot(self, k: int) -> slice:
+        """Entries of neighbour slot k: [mask, g (d), ġ (d), g* (d)]."""
+        return slice(k * self.slot_size, (k + 1) * self.slot_size)
+
+    def unpack(self, obs: np.ndarray) -> Observation:
+        """Split observations (..., size) into named views."""
+        obs = np.asarray(obs)
+        if obs.shape[-1] != self.size:
+            raise ValueError(f"observation has last dimension {obs.shape[-1]}, layout expects {self.size}")
+        d, D = self.d, self.max_degree
+        slots = obs[..., : D * self.slot_size].reshape(*obs.shape[:-1], D, self.slot_size)
+        return Observation(slots[..., 0], slots[..., 1:1 + d], slots[..., 1 + d:1 + 2 * d],
+                           slots[..., 1 + 2 * d:], obs[..., self.p], obs[..., self.v])
+
+    def names(self) -> list[str]:
+        """A name per entry, e.g. ``slot0.g[1]``, ``p[0]``."""
+        out = []
+        for k in range(self.max_degree):
+            out.append(f"slot{k}.mask")
+            out += [f"slot{k}.{q}[{a}]" for q in ("g", "g_dot", "g_star") for a in range(self.d)]
+        return out + [f"{q}[{a}]" for q in ("p", "v") for a in range(self.d)]
+
+
+@njit(cache=True)
+def observe(p, v, followers, neighbours, degree, g_star, out):
+    """Fill out (B, n_f, size) with every follower's measurements (eq:e_ij_g_ij and its rate)."""
+    B, n_f, size = out.shape
+    d = p.shape[2]
+    D = neighbours.shape[1]
+    slot = 1 + 3 * d
+    for b in range(B):
+        for f in range(n_f):
+            i = followers[f]
+            o = out[b, f]
+            o[:] = 0.0
+            for s in range(degree[f]):
+                j = neighbours[f, s]
+                base = s * slot
+                dist2 = 0.0
+                for a in range(d):
+                    dist2 += (p[b, j, a] - p[b, i, a]) ** 2
+                dist = max(np.sqrt(dist2), 1e-12)
+                gv = 0.0
+                for a in range(d):
+                    ga = (p[b, j, a] - p[b, i, a]) / dist
+                    o[base + 1 + a] = ga
+                    gv += ga * (v[b, j, a] - v[b, i, a])
+                o[base] = 1.0
+                for a in range(d):
+                    ga = o[base + 1 + a]
+                    o[base + 1 + d + a] = ((v[b, j, a] - v[b, i, a]) - ga * gv) / dist
+                    o[base + 1 + 2 * d + a] = g_star[f, s, a]
+            for a in range(d):
+                o[D * slot + a] = p[b, i, a]
+                o[D * slot + d + a] = v[b, i, a]

@@ -1,0 +1,157 @@
+"""PettingZoo ParallelEnv of bearing-only leader–follower formation tracking.
+
+One agent per follower, named ``follower_{i}`` with ``i`` the agent's index in the scenario
+(leaders are 0..n_l-1 and are not agents: they move with v_r(t) on their own).
+
+Observation: a flat float32 ``Box`` identical for every follower, per neighbour slot
+``[mask, g_ij, ġ_ij, g*_ij]`` padded to the largest degree, then own ``p_i, v_i``; named slices in
+``env.layout`` (``env.layout.unpack(obs)``). No distances, no neighbour states, no leader velocity.
+Action: force ``u_i ∈ R^d``, ``Box(-u_max, u_max)``; larger values are clipped and counted in
+``info[agent]["clipped"]``.
+
+Reward, termination (``collision``, ``diverged``) and truncation (``horizon``, after
+``max_cycles`` steps) are those of :mod:`bearing_env.vector`; the reason is in
+``info[agent]["reason"]``. ``info[agent]["privileged"]`` holds diagnostics a policy must not use
+(true position/velocity error, bearing error, minimum distance, time). ``state()`` is the full
+state (all positions, then all velocities) for centralised critics.
+
+Arguments: ``scenario`` (a registered name or a Scenario), ``render_mode`` (``"rgb_array"`` or
+``"human"``), ``reward`` (``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``, and any
+Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, options)`` takes
+``options={"follower_positions": (n_f, d), "follower_velocities": (n_f, d)}``.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec
+
+from .vector import VectorBearingEnv, check_array
+
+
+class BearingFormationEnv(ParallelEnv):
+    """See the module docstring."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "name": "bearing_formation_v0",
+                "is_parallelizable": True, "render_fps": 20}
+
+    def __init__(self, scenario="paper_case1", render_mode: str | None = None, **kwargs):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; use one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.vec = VectorBearingEnv(scenario, num_envs=1, **kwargs)
+        self.scenario = s = self.vec.scenario
+        self.layout = self.vec.layout
+        self.possible_agents = [f"follower_{i}" for i in range(s.n_l, s.n)]
+        self._index = {a: f for f, a in enumerate(self.possible_agents)}
+        self.agents: list[str] = []
+        self.state_space = self.vec.state_space
+        self._renderer = None
+
+    @property
+    def max_cycles(self) -> int:
+        return self.vec.max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        self.vec.set_max_cycles(value)
+
+    @functools.lru_cache(maxsize=None)
+    def observation_space(self, agent):
+        self._check_agent(agent)
+        return self.vec.observation_space
+
+    @functools.lru_cache(maxsize=None)
+    def action_space(self, agent):
+        self._check_agent(agent)
+        return self.vec.action_space
+
+    def _check_agent(self, agent):
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
+
+    def reset(self, seed=None, options=None):
+        options = dict(options or {})
+        options.pop("options", None)  # pettingzoo's api test passes a dummy key
+        obs, info = self.vec.reset(seed=seed, options=options)
+        self.agents = list(self.possible_agents)
+        if self._renderer is not None:
+            self._renderer.clear()
+        return self._per_agent(obs[0]), self._per_agent_info(info)
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("the episode has ended; call reset() before step()")
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict keyed by agent name, got {type(actions).__name__}")
+        missing = set(self.agents) - set(actions)
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(f"unknown agent(s) {sorted(unknown)} in actions; agents are {self.agents}")
+        if missing:
+            raise ValueError(f"no action for agent(s) {sorted(missing)}")
+        u = np.stack([check_array(actions[a], (self.scenario.d,), f"action of {a}") for a in self.agents])
+        obs, rew, term, trunc, info = self.vec.step(u[None])
+        agents = self.agents
+        if term[0] or trunc[0]:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return (self._per_agent(obs[0], agents), self._per_agent(rew[0].astype(float), agents),
+                {a: bool(term[0]) for a in agents}, {a: bool(trunc[0]) for a in agents},
+                self._per_agent_info(info, agents))
+
+    def _per_agent(self, rows, agents=None):
+        return {a: rows[self._index[a]] for a in (agents or self.agents)}
+
+    def _per_agent_info(self, info, agents=None):
+        priv = info["privileged"]
+        out = {}
+        for a in agents or self.agents:
+            f = self._index[a]
+            out[a] = {"reason": str(info["reason"][0]), "clipped": int(info["clipped"][0, f]),
+                      "privileged": {"position_error": float(priv["position_error"][0, f]),
+                                     "velocity_error": float(priv["velocity_error"][0, f]),
+                                     "bearing_error": float(priv["bearing_error"][0, f]),
+                                     "min_distance": float(priv["min_distance"][0]),
+                                     "time": float(priv["time"][0])}}
+        return out
+
+    def state(self) -> np.ndarray:
+        return self.vec.state()[0]
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from .render import Renderer  # matplotlib only when rendering
+            self._renderer = Renderer(self.scenario, self.render_mode)
+        sim = self.vec.sim
+        return self._renderer.draw(sim.p[0], sim.target()[0], float(sim.time[0]))
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def raw_env(scenario="paper_case1", **kwargs) -> BearingFormationEnv:
+    """The ParallelEnv without wrappers."""
+    return BearingFormationEnv(scenario, **kwargs)
+
+
+def parallel_env(scenario="paper_case1", **kwargs) -> BearingFormationEnv:
+    """The ParallelEnv (see the module docstring for arguments)."""
+    return raw_env(scenario, **kwargs)
+
+
+def env(scenario="paper_case1", **kwargs):
+    """The AEC form, via ``parallel_to_aec`` (which adds PettingZoo's order-enforcing wrapper)."""
+    return parallel_to_aec(raw_env(scenario, **kwargs))

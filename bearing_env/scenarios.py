@@ -1,0 +1,250 @@
+"""Scenarios: a frozen description of one formation-tracking world, and a registry.
+
+A :class:`Scenario` fixes the target formation at t = 0 (``p_star``; the first ``n_l`` rows are
+leaders), the sensing graph, the follower model, the leader motion, the timing, the limits and the
+initial conditions. It validates itself at construction: the formation must be unique
+(B*_ff ≻ 0, Lemma 1), the graph connected, targets distinct and every number finite.
+
+Registered: ``paper_case1`` and ``paper_case2`` (Section IV, SPEC §5), ``random_2d`` and
+``random_3d`` (generated bearing-rigid formations). ``make_scenario(name, **overrides)`` builds one;
+:func:`random_formation` generates more.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .core import geometry
+from .core.leaders import ConstantVelocity, LeaderMotion, TanhSine
+from .core.models import FollowerModel
+from .core.simulator import INTEGRATORS
+
+
+def _as_rows(x, name: str) -> tuple[tuple[float, ...], ...]:
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 2:
+        raise ValueError(f"{name} must be a 2-D array (rows of coordinates), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return tuple(tuple(float(c) for c in row) for row in a)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One world. Times in seconds, forces in the model's units. See the module docstring."""
+
+    name: str
+    p_star: tuple[tuple[float, ...], ...]          # (n, d) target formation at t = 0
+    n_l: int                                       # leaders are agents 0..n_l-1
+    edges: tuple[tuple[int, int], ...]             # undirected sensing graph
+    model: FollowerModel = field(default_factory=FollowerModel)
+    leader_motion: LeaderMotion = field(default_factory=TanhSine)
+    control_dt: float = 0.01                       # control period (zero-order hold)
+    substeps: int = 10                             # physics steps per control period
+    integrator: str = "semi_implicit_euler"        # or "rk4"
+    horizon: float = 100.0                         # episode length (s)
+    u_max: float = 100.0                           # action bound per component
+    collision_distance: float = 0.05               # episode ends if two agents come closer
+    divergence_distance: float = 50.0              # episode ends if ‖p_i - p*_i‖ exceeds this
+    p_f0: tuple[tuple[float, ...], ...] | None = None  # fixed follower starts (n_f, d), or
+    init_radius: float = 0.0                       # random starts in balls around the targets
+    v_f0: tuple[tuple[float, ...], ...] | None = None  # follower start velocities (default 0)
+    payload: float = 0.0                           # unmodelled mass added to M (stress tests)
+    friction: float = 0.0                          # unmodelled viscous friction (stress tests)
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("p_star", _as_rows(self.p_star, "p_star"))
+        n, d = self.n, self.d
+        set_("n_l", int(self.n_l))
+        edges = tuple((int(i), int(j)) for i, j in self.edges)
+        set_("edges", edges)
+        for key in ("p_f0", "v_f0"):
+            val = getattr(self, key)
+            if val is not None:
+                rows = _as_rows(val, key)
+                if len(rows) != self.n_f or len(rows[0]) != d:
+                    raise ValueError(f"{key} must have shape ({self.n_f}, {d}), got "
+                                     f"({len(rows)}, {len(rows[0])})")
+                set_(key, rows)
+        for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance",
+                    "init_radius", "payload", "friction"):
+            val = float(getattr(self, key))
+            if not np.isfinite(val):
+                raise ValueError(f"{key} must be finite, got {val}")
+            set_(key, val)
+        for key in ("control_dt", "horizon", "u_max", "divergence_distance"):
+            if getattr(self, key) <= 0:
+                raise ValueError(f"{key} must be positive, got {getattr(self, key)}")
+        for key in ("collision_distance", "init_radius", "payload", "friction"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"{key} must be non-negative, got {getattr(self, key)}")
+        set_("substeps", int(self.substeps))
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {self.integrator!r}; known: {sorted(INTEGRATORS)}")
+        if d < 1:
+            raise ValueError("p_star must have at least one column")
+        if not (1 <= self.n_l < n):
+            raise ValueError(f"need 1 <= n_l < n, got n_l={self.n_l}, n={n}")
+        if d >= 2 and self.n_l < 2:
+            raise ValueError(f"a formation in d={d} needs at least 2 leaders to fix scale, got n_l={self.n_l}")
+        for i, j in edges:
+            if not (0 <= i < n and 0 <= j < n) or i == j:
+                raise ValueError(f"edge ({i}, {j}) is not a pair of distinct agents in 0..{n - 1}")
+        if len({frozenset(e) for e in edges}) != len(edges):
+            raise ValueError("edges contain duplicates")
+        if not geometry.is_connected(edges, n):
+            raise ValueError("the sensing graph is disconnected")
+        if not self.model.supports(d):
+            raise ValueError(f"follower model {self.model.name!r} does not support d={d}")
+        if self.leader_motion.d != d:
+            raise ValueError(f"leader motion has d={self.leader_motion.d}, formation has d={d}")
+        p = self.p_star_array
+        sep = geometry.min_pairwise_distance(p)
+        if sep <= self.collision_distance:
+            raise ValueError(f"target positions coincide or are closer than collision_distance "
+                             f"({sep:.3g} <= {self.collision_distance})")
+        lam = geometry.lambda_min_Bff(p, edges, self.n_l)
+        if lam <= 1e-9:
+            raise ValueError(f"the formation is not bearing-rigid with these leaders: "
+                             f"lambda_min(B*_ff) = {lam:.3g} <= 0 (Lemma 1)")
+        if self.p_f0 is not None:
+            start = np.vstack([p[: self.n_l], np.asarray(self.p_f0)])
+            if geometry.min_pairwise_distance(start) <= self.collision_distance:
+                raise ValueError("p_f0 puts two agents closer than collision_distance")
+
+    @property
+    def n(self) -> int:
+        return len(self.p_star)
+
+    @property
+    def d(self) -> int:
+        return len(self.p_star[0])
+
+    @property
+    def n_f(self) -> int:
+        return self.n - self.n_l
+
+    @property
+    def max_cycles(self) -> int:
+        return int(round(self.horizon / self.control_dt))
+
+    @cached_property
+    def p_star_array(self) -> np.ndarray:
+        return np.asarray(self.p_star, dtype=np.float64)
+
+    @cached_property
+    def neighbours(self) -> list[list[int]]:
+        """N_i for every agent, in edge order."""
+        out: list[list[int]] = [[] for _ in range(self.n)]
+        for i, j in self.edges:
+            out[i].append(j)
+            out[j].append(i)
+        return out
+
+    @property
+    def max_degree(self) -> int:
+        return max(len(self.neighbours[i]) for i in range(self.n_l, self.n))
+
+    def replace(self, **overrides) -> "Scenario":
+        """A copy with fields replaced; unknown names raise ValueError."""
+        valid = {f.name for f in dataclasses.fields(self)}
+        unknown = set(overrides) - valid
+        if unknown:
+            raise ValueError(f"unknown scenario field(s) {sorted(unknown)}; valid: {sorted(valid)}")
+        return dataclasses.replace(self, **overrides)
+
+
+# ----------------------------------------------------------------------------- registry
+
+_REGISTRY: dict[str, Callable[[], Scenario]] = {}
+
+
+def register_scenario(name: str, factory: Callable[[], Scenario]) -> None:
+    """Register a scenario factory under ``name``."""
+    _REGISTRY[name] = factory
+
+
+def list_scenarios() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def make_scenario(scenario: str | Scenario = "paper_case1", **overrides) -> Scenario:
+    """A registered scenario by name (or a Scenario as is), with field overrides."""
+    if isinstance(scenario, Scenario):
+        base = scenario
+    elif scenario in _REGISTRY:
+        base = _REGISTRY[scenario]()
+    else:
+        raise ValueError(f"unknown scenario {scenario!r}; registered: {list_scenarios()}")
+    return base.replace(**overrides) if overrides else base
+
+
+# ----------------------------------------------------------------------------- the paper
+
+PAPER_TARGET = ((0.0, 3.0), (-2.6, -1.5), (2.6, -1.5), (-3.83, 1.32), (0.77, -3.98), (3.06, 2.66))
+PAPER_EDGES = ((0, 3), (1, 4), (2, 5), (1, 3), (2, 4), (0, 5), (3, 4), (4, 5), (3, 5))
+
+
+def paper_case1() -> Scenario:
+    """Section IV, Case 1: tanh–sine leader velocity, fixed follower starts."""
+    return Scenario(name="paper_case1", p_star=PAPER_TARGET, n_l=3, edges=PAPER_EDGES,
+                    leader_motion=TanhSine(),
+                    p_f0=((-3.85, 1.5), (0.94, -3.97), (3.41, 2.89)))
+
+
+def paper_case2() -> Scenario:
+    """Section IV, Case 2: constant leader velocity, followers uniform in discs of radius 4."""
+    return Scenario(name="paper_case2", p_star=PAPER_TARGET, n_l=3, edges=PAPER_EDGES,
+                    leader_motion=ConstantVelocity((0.3, 0.08)), init_radius=4.0)
+
+
+# ----------------------------------------------------------------------------- generator
+
+def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
+                     spread: float = 4.0, min_separation: float = 1.0, degree: int = 3,
+                     name: str | None = None, **fields) -> Scenario:
+    """A random bearing-rigid formation: targets in a box, well separated; each follower sees
+    its ``degree`` nearest agents, then shortest edges are added until B*_ff ≻ 0."""
+    if n_l < 2 or n_f < 1 or d not in (2, 3):
+        raise ValueError(f"random_formation needs n_l >= 2, n_f >= 1, d in (2, 3); "
+                         f"got n_l={n_l}, n_f={n_f}, d={d}")
+    rng = np.random.default_rng(seed)
+    n = n_l + n_f
+    half = spread * max(1.0, (n / 6) ** (1 / d))
+    p = np.empty((0, d))
+    while len(p) < n:
+        cand = rng.uniform(-half, half, size=d)
+        if len(p) == 0 or np.min(np.linalg.norm(p - cand, axis=1)) >= min_separation:
+            p = np.vstack([p, cand])
+    dist = np.linalg.norm(p[:, None] - p[None], axis=-1)
+    edges: set[tuple[int, int]] = set()
+    for i in range(n_l, n):
+        for j in np.argsort(dist[i])[1: degree + 1]:
+            edges.add((min(i, int(j)), max(i, int(j))))
+    candidates = sorted(((dist[i, j], i, j) for i in range(n) for j in range(i + 1, n)
+                         if j >= n_l), key=lambda x: x[0])
+    def ok(es):
+        es = tuple(sorted(es))
+        return geometry.is_connected(es, n) and geometry.lambda_min_Bff(p, es, n_l) > 1e-3
+    for _, i, j in candidates:
+        if ok(edges):
+            break
+        edges.add((i, j))
+    model = FollowerModel("point_mass_gravity", (1.0, 9.81)) if d == 3 else FollowerModel()
+    defaults = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
+    defaults.update(fields)
+    return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l,
+                    edges=tuple(sorted(edges)), **defaults)
+
+
+register_scenario("paper_case1", paper_case1)
+register_scenario("paper_case2", paper_case2)
+register_scenario("random_2d", lambda: random_formation(3, 5, 2, seed=0, name="random_2d"))
+register_scenario("random_3d", lambda: random_formation(3, 5, 3, seed=0, name="random_3d"))

@@ -1,0 +1,284 @@
+"""The batched environment: B worlds of one scenario, arrays in and out.
+
+This is the one place where physics, sensing, reward and termination meet; the PettingZoo
+ParallelEnv (B = 1), the SB3 adapter and the benchmark runner only reshape what it returns.
+
+Observation of follower i (``obs[b, f]``, float32, ``layout`` gives named slices): for each of
+``max_degree`` neighbour slots ``[mask, g_ij (d), ġ_ij (d), g*_ij (d)]`` (zeros in unused slots),
+then its own ``p_i (d)``, ``v_i (d)``. Action: force ``u_i ∈ R^d``, clipped to ``±u_max``.
+
+Reward (per follower, per control step), :class:`RewardConfig`:
+``tracking`` (default) ``-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖ + w_effort ‖u_i‖²)``;
+``bearing`` ``-(w_position Σ_j ‖g_ij - g*_ij‖ + w_effort ‖u_i‖²)``; both minus ``failure_penalty``
+on a step that ends in collision or divergence.
+
+Termination: ``collision`` (two agents closer than ``collision_distance``) or ``diverged`` (a
+non-finite state, or a follower farther than ``divergence_distance`` from its target; the state
+is then kept at its last finite value). Truncation: ``horizon`` after ``max_cycles`` steps.
+
+``info["privileged"]`` holds what a policy must never see: true position and velocity errors,
+bearing errors, minimum inter-agent distance and time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+from numba import njit
+
+from .core.sensing import ObservationLayout, observe
+from .core.simulator import Simulator
+from .scenarios import Scenario, make_scenario
+
+REASONS = ("running", "collision", "diverged", "horizon")
+RUNNING, COLLISION, DIVERGED, HORIZON = range(4)
+_OPTION_KEYS = {"follower_positions", "follower_velocities"}
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Per-step reward weights; ``kind`` is ``"tracking"`` or ``"bearing"``."""
+
+    kind: str = "tracking"
+    w_position: float = 1.0
+    w_velocity: float = 0.1
+    w_effort: float = 1e-4
+    failure_penalty: float = 100.0
+
+    def __post_init__(self):
+        if self.kind not in ("tracking", "bearing"):
+            raise ValueError(f"unknown reward kind {self.kind!r}; use 'tracking' or 'bearing'")
+
+
+@njit(cache=True)
+def min_distance(p):
+    """Smallest inter-agent distance in each world of p (B, n, d) → (B,)."""
+    B, n, d = p.shape
+    out = np.empty(B)
+    for b in range(B):
+        best = np.inf
+        for i in range(n):
+            for j in range(i + 1, n):
+                s = 0.0
+                for a in range(d):
+                    s += (p[b, i, a] - p[b, j, a]) ** 2
+                best = min(best, s)
+        out[b] = np.sqrt(best)
+    return out
+
+
+def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """x as float64 of the given shape, or ValueError naming ``what`` and the problem."""
+    a = np.asarray(x)
+    if a.dtype == object or not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+        raise ValueError(f"{what}: expected a real numeric array, got dtype {a.dtype}")
+    if a.shape != shape:
+        raise ValueError(f"{what}: expected shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what}: contains NaN or inf")
+    return a.astype(np.float64)
+
+
+class VectorBearingEnv:
+    """B worlds of one scenario; see the module docstring for spaces, reward and termination."""
+
+    def __init__(self, scenario: str | Scenario = "paper_case1", num_envs: int = 1, *,
+                 reward: RewardConfig | str = "tracking", max_cycles: int | None = None, **overrides):
+        self.scenario = s = make_scenario(scenario, **overrides)
+        self.reward_config = RewardConfig(reward) if isinstance(reward, str) else reward
+        self.sim = Simulator(s, num_envs, max_cycles)
+        self.num_envs, self.n_f, self.d = self.sim.num_envs, s.n_f, s.d
+        self.layout = ObservationLayout(s.max_degree, s.d)
+        D = s.max_degree
+        self._followers = np.arange(s.n_l, s.n, dtype=np.int64)
+        self._neighbours = np.zeros((s.n_f, D), dtype=np.int64)
+        self._degree = np.zeros(s.n_f, dtype=np.int64)
+        self._g_star = np.zeros((s.n_f, D, s.d))
+        p = s.p_star_array
+        for f, i in enumerate(self._followers):
+            nb = s.neighbours[i]
+            self._degree[f] = len(nb)
+            self._neighbours[f, : len(nb)] = nb
+            e = p[nb] - p[i]
+            self._g_star[f, : len(nb)] = e / np.linalg.norm(e, axis=1, keepdims=True)
+        self.observation_space = self._observation_space()
+        self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
+        self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
+        self._obs = np.zeros((self.num_envs, s.n_f, self.layout.size), np.float32)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self.done = np.ones(self.num_envs, dtype=bool)
+
+    @property
+    def max_cycles(self) -> int:
+        return self.sim.max_cycles
+
+    def set_max_cycles(self, max_cycles: int) -> None:
+        if int(max_cycles) < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        self.sim.set_horizon(max_cycles)
+
+    def _observation_space(self) -> spaces.Box:
+        L, d = self.layout, self.d
+        low = np.full(L.size, -np.inf, np.float32)
+        high = np.full(L.size, np.inf, np.float32)
+        for k in range(L.max_degree):
+            sl = L.slot(k)
+            lo, hi = low[sl], high[sl]
+            lo[0], hi[0] = 0.0, 1.0                       # mask
+            lo[1:1 + d], hi[1:1 + d] = -1.0, 1.0          # g
+            lo[1 + 2 * d:], hi[1 + 2 * d:] = -1.0, 1.0    # g*
+        return spaces.Box(low, high, dtype=np.float32)
+
+    # ------------------------------------------------------------------ reset
+
+    def reset(self, seed: int | list[int] | None = None, options: dict | None = None):
+        """Reset every world; an int seed gives world b the seed ``seed + b``."""
+        return self.reset_worlds(np.arange(self.num_envs), seed, options)
+
+    def reset_worlds(self, worlds, seed=None, options: dict | None = None):
+        """Reset the given worlds (indices or a boolean mask); returns (obs, info) for all worlds."""
+        worlds = np.asarray(worlds)
+        worlds = np.flatnonzero(worlds) if worlds.dtype == bool else worlds.astype(np.int64).ravel()
+        if np.any((worlds < 0) | (worlds >= self.num_envs)):
+            raise ValueError(f"world indices must be in 0..{self.num_envs - 1}, got {worlds}")
+        seeds = self._seeds(seed, len(worlds))
+        for w, sd in zip(worlds, seeds):
+            if sd is not None or self._rngs[w] is None:
+                self._rngs[w] = np.random.default_rng(sd)
+        p_f, v_f = self._initial_followers(worlds, options or {})
+        self.sim.reset(worlds, p_f, v_f)
+        self.done[worlds] = False
+        return self.observe(), self._info(np.zeros((self.num_envs, self.n_f)), RUNNING)
+
+    def _seeds(self, seed, count: int) -> list:
+        if seed is None:
+            return [None] * count
+        if np.ndim(seed) == 0:
+            return [int(seed) + k for k in range(count)]
+        seeds = [int(x) for x in seed]
+        if len(seeds) != count:
+            raise ValueError(f"got {len(seeds)} seeds for {count} worlds")
+        return seeds
+
+    def _initial_followers(self, worlds: np.ndarray, options: dict):
+        s, w = self.scenario, len(worlds)
+        unknown = set(options) - _OPTION_KEYS
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: {sorted(_OPTION_KEYS)}")
+        shape = (w, self.n_f, self.d)
+        p_f = self._option(options, "follower_positions", shape)
+        v_f = self._option(options, "follower_velocities", shape)
+        if v_f is None:
+            v_f = np.zeros(shape) if s.v_f0 is None else np.broadcast_to(np.asarray(s.v_f0), shape).copy()
+        if p_f is None:
+            p_f = np.empty(shape)
+            for k, world in enumerate(worlds):
+                p_f[k] = self._draw_start(self._rngs[world])
+        leaders = s.p_star_array[: s.n_l]
+        for k in range(w):
+            if min_distance(np.vstack([leaders, p_f[k]])[None])[0] <= s.collision_distance:
+                raise ValueError("follower_positions: two agents coincide or are closer than "
+                                 f"collision_distance={s.collision_distance}")
+        return p_f, v_f
+
+    def _option(self, options, key, shape):
+        if key not in options:
+            return None
+        a = np.asarray(options[key])
+        if a.shape == shape[1:]:
+            a = np.broadcast_to(a, shape)
+        return check_array(a, shape, f"reset option {key!r}")
+
+    def _draw_start(self, rng: np.random.Generator) -> np.ndarray:
+        """Fixed starts, or uniform in balls of radius init_radius around the targets."""
+        s = self.scenario
+        targets = s.p_star_array[s.n_l:]
+        if s.p_f0 is not None:
+            return np.asarray(s.p_f0, dtype=np.float64)
+        if s.init_radius == 0:
+            return targets.copy()
+        leaders = s.p_star_array[: s.n_l]
+        for _ in range(1000):
+            direction = rng.standard_normal((self.n_f, self.d))
+            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+            radius = s.init_radius * rng.uniform(size=(self.n_f, 1)) ** (1.0 / self.d)
+            p = targets + radius * direction
+            if min_distance(np.vstack([leaders, p])[None])[0] > 2 * s.collision_distance:
+                return p
+        raise RuntimeError("could not draw non-colliding follower starts in 1000 attempts")
+
+    # ------------------------------------------------------------------ step
+
+    def step(self, actions):
+        """Advance every world one control period. actions: (B, n_f, d)."""
+        u = check_array(actions, (self.num_envs, self.n_f, self.d), "actions")
+        if np.any(self.done):
+            raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
+                               "never reset); call reset() or reset_worlds() first")
+        s, sim = self.scenario, self.sim
+        clipped = np.abs(u) > s.u_max
+        u = np.clip(u, -s.u_max, s.u_max)
+        p_prev, v_prev = sim.p.copy(), sim.v.copy()
+        sim.step(u)
+        finite = np.isfinite(sim.p).all(axis=(1, 2)) & np.isfinite(sim.v).all(axis=(1, 2))
+        sim.p[~finite], sim.v[~finite] = p_prev[~finite], v_prev[~finite]
+        obs = self.observe()
+        pos_err, vel_err = self._errors()
+        reason = np.full(self.num_envs, RUNNING)
+        reason[sim.step_count >= sim.max_cycles] = HORIZON
+        reason[min_distance(sim.p) < s.collision_distance] = COLLISION
+        reason[~finite | (pos_err.max(axis=1) > s.divergence_distance)] = DIVERGED
+        terminated = (reason == COLLISION) | (reason == DIVERGED)
+        truncated = reason == HORIZON
+        rewards = self._reward(u, pos_err, vel_err, obs) - self.reward_config.failure_penalty * terminated[:, None]
+        self.done = terminated | truncated
+        info = self._info(clipped.any(axis=2).astype(np.int64), reason, pos_err, vel_err)
+        return obs, rewards, terminated, truncated, info
+
+    def observe(self) -> np.ndarray:
+        """Current observations (B, n_f, size), float32, always finite."""
+        observe(self.sim.p, self.sim.v, self._followers, self._neighbours, self._degree,
+                self._g_star, self._obs)
+        if not np.isfinite(self._obs).all():
+            np.nan_to_num(self._obs, copy=False)
+        return self._obs.copy()
+
+    def _errors(self):
+        sim, n_l = self.sim, self.scenario.n_l
+        pos = np.linalg.norm(sim.p[:, n_l:] - sim.target()[:, n_l:], axis=-1)
+        vel = np.linalg.norm(sim.v[:, n_l:] - sim.leader_velocity()[:, None], axis=-1)
+        return pos, vel
+
+    def bearing_error(self, obs: np.ndarray) -> np.ndarray:
+        """Σ_j ‖g_ij - g*_ij‖ per follower (B, n_f) (the paper's Fig. 1(d))."""
+        o = self.layout.unpack(obs)
+        return np.sum(o.mask * np.linalg.norm(o.g - o.g_star, axis=-1), axis=-1)
+
+    def _reward(self, u, pos_err, vel_err, obs):
+        c = self.reward_config
+        effort = c.w_effort * np.sum(u**2, axis=-1)
+        if c.kind == "bearing":
+            return -(c.w_position * self.bearing_error(obs) + effort)
+        return -(c.w_position * pos_err + c.w_velocity * vel_err + effort)
+
+    def _info(self, clipped, reason, pos_err=None, vel_err=None):
+        if pos_err is None:
+            pos_err, vel_err = self._errors()
+        reason = np.broadcast_to(reason, (self.num_envs,))
+        return {
+            "clipped": clipped,
+            "reason": np.asarray(REASONS, dtype=object)[reason],
+            "privileged": {
+                "position_error": pos_err,
+                "velocity_error": vel_err,
+                "bearing_error": self.bearing_error(self._obs),
+                "min_distance": min_distance(self.sim.p),
+                "time": self.sim.time.astype(np.float64),
+            },
+        }
+
+    def state(self) -> np.ndarray:
+        """Full privileged state (B, 2 n d): all positions, then all velocities."""
+        B = self.num_envs
+        return np.concatenate([self.sim.p.reshape(B, -1), self.sim.v.reshape(B, -1)], axis=1)
