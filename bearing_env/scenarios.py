@@ -63,14 +63,6 @@ class Scenario:
         set_("n_l", int(self.n_l))
         edges = tuple((int(i), int(j)) for i, j in self.edges)
         set_("edges", edges)
-        for key in ("p_f0", "v_f0"):
-            val = getattr(self, key)
-            if val is not None:
-                rows = _as_rows(val, key)
-                if len(rows) != self.n_f or len(rows[0]) != d:
-                    raise ValueError(f"{key} must have shape ({self.n_f}, {d}), got "
-                                     f"({len(rows)}, {len(rows[0])})")
-                set_(key, rows)
         for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance",
                     "init_radius", "payload", "friction"):
             val = float(getattr(self, key))
@@ -83,6 +75,8 @@ class Scenario:
         for key in ("collision_distance", "init_radius", "payload", "friction"):
             if getattr(self, key) < 0:
                 raise ValueError(f"{key} must be non-negative, got {getattr(self, key)}")
+        if self.u_max > float(np.finfo(np.float32).max):
+            raise ValueError(f"u_max must fit a float32 action space, got {self.u_max}")
         set_("substeps", int(self.substeps))
         if self.substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
@@ -94,6 +88,14 @@ class Scenario:
             raise ValueError(f"need 1 <= n_l < n, got n_l={self.n_l}, n={n}")
         if d >= 2 and self.n_l < 2:
             raise ValueError(f"a formation in d={d} needs at least 2 leaders to fix scale, got n_l={self.n_l}")
+        for key in ("p_f0", "v_f0"):
+            val = getattr(self, key)
+            if val is not None:
+                rows = _as_rows(val, key)
+                if len(rows) != self.n_f or len(rows[0]) != d:
+                    raise ValueError(f"{key} must have shape ({self.n_f}, {d}), got "
+                                     f"({len(rows)}, {len(rows[0])})")
+                set_(key, rows)
         for i, j in edges:
             if not (0 <= i < n and 0 <= j < n) or i == j:
                 raise ValueError(f"edge ({i}, {j}) is not a pair of distinct agents in 0..{n - 1}")
@@ -216,6 +218,22 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
         raise ValueError(f"random_formation needs n_l >= 2, n_f >= 1, d in (2, 3); "
                          f"got n_l={n_l}, n_f={n_f}, d={d}")
     rng = np.random.default_rng(seed)
+    for _ in range(100):
+        p, edges = _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree)
+        if edges is not None:
+            break
+    else:
+        raise RuntimeError("could not draw a bearing-rigid formation in 100 attempts")
+    model = FollowerModel("point_mass_gravity", (1.0, 9.81)) if d == 3 else FollowerModel()
+    defaults = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
+    defaults.update(fields)
+    return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l,
+                    edges=edges, **defaults)
+
+
+def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree):
+    """Targets in a box, each follower linked to its nearest agents, then the shortest remaining
+    edges until λ_min(B*_ff) > 1e-3; returns (p, None) if even the complete graph is not enough."""
     n = n_l + n_f
     half = spread * max(1.0, (n / 6) ** (1 / d))
     p = np.empty((0, d))
@@ -228,20 +246,17 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
     for i in range(n_l, n):
         for j in np.argsort(dist[i])[1: degree + 1]:
             edges.add((min(i, int(j)), max(i, int(j))))
-    candidates = sorted(((dist[i, j], i, j) for i in range(n) for j in range(i + 1, n)
-                         if j >= n_l), key=lambda x: x[0])
-    def ok(es):
+    candidates = sorted((dist[i, j], i, j) for i in range(n) for j in range(max(i + 1, n_l), n))
+
+    def rigid(es):
         es = tuple(sorted(es))
         return geometry.is_connected(es, n) and geometry.lambda_min_Bff(p, es, n_l) > 1e-3
+
     for _, i, j in candidates:
-        if ok(edges):
-            break
+        if rigid(edges):
+            return p, tuple(sorted(edges))
         edges.add((i, j))
-    model = FollowerModel("point_mass_gravity", (1.0, 9.81)) if d == 3 else FollowerModel()
-    defaults = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
-    defaults.update(fields)
-    return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l,
-                    edges=tuple(sorted(edges)), **defaults)
+    return (p, tuple(sorted(edges))) if rigid(edges) else (p, None)
 
 
 register_scenario("paper_case1", paper_case1)

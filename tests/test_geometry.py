@@ -1,0 +1,82 @@
+"""Property tests for the bearing geometry of Section II-B."""
+import numpy as np
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from bearing_env.core import geometry
+from bearing_env.scenarios import PAPER_EDGES, PAPER_TARGET, random_formation
+
+configs = st.sampled_from([2, 3]).flatmap(
+    lambda d: arrays(np.float64, (6, d), elements=st.floats(-5, 5)))
+
+
+@given(e=arrays(np.float64, (3,), elements=st.floats(-5, 5)),
+       e_dot=arrays(np.float64, (3,), elements=st.floats(-5, 5)))
+def test_bearing_rate_is_derivative_of_bearing(e, e_dot):
+    """ġ = P_g ė/‖e‖ equals d/dt (e/‖e‖) by central differences."""
+    assume(np.linalg.norm(e) > 0.5)
+    h = 1e-6
+    fd = (geometry.bearing(e + h * e_dot) - geometry.bearing(e - h * e_dot)) / (2 * h)
+    np.testing.assert_allclose(geometry.bearing_rate(e, e_dot), fd, atol=1e-6)
+
+
+@given(g=arrays(np.float64, (3,), elements=st.floats(-5, 5)))
+def test_projection_is_orthogonal_projector(g):
+    assume(np.linalg.norm(g) > 1e-3)
+    P = geometry.projection(geometry.bearing(g))
+    np.testing.assert_allclose(P @ P, P, atol=1e-12)
+    np.testing.assert_allclose(P, P.T)
+    np.testing.assert_allclose(P @ geometry.bearing(g), 0, atol=1e-12)
+
+
+@given(p=configs)
+def test_bff_equals_rbar_diag_p_rbar(p):
+    """B_ff = R̄ᵀ diag(P_g_k) R̄ with R the follower columns of the incidence matrix."""
+    edges = PAPER_EDGES
+    assume(min(np.linalg.norm(p[j] - p[i]) for i, j in edges) > 1e-2)
+    n, d, n_l = 6, p.shape[1], 3
+    R_bar = np.kron(geometry.incidence_matrix(edges, n)[:, n_l:], np.eye(d))
+    blocks = [geometry.projection(geometry.bearing(p[j] - p[i])) for i, j in edges]
+    D = np.zeros((len(edges) * d, len(edges) * d))
+    for k, P in enumerate(blocks):
+        D[k * d:(k + 1) * d, k * d:(k + 1) * d] = P
+    B_ff, _ = geometry.follower_blocks(geometry.bearing_laplacian(p, edges), n_l, d)
+    np.testing.assert_allclose(B_ff, R_bar.T @ D @ R_bar, atol=1e-12)
+
+
+@given(p=configs, shift=arrays(np.float64, (3,), elements=st.floats(-5, 5)), scale=st.floats(0.2, 5))
+def test_laplacian_null_space_contains_translation_and_scaling(p, shift, scale):
+    """B p = 0 and B (1 ⊗ x) = 0; B is invariant to translating and scaling the configuration."""
+    edges = PAPER_EDGES
+    assume(min(np.linalg.norm(p[j] - p[i]) for i, j in edges) > 1e-2)
+    B = geometry.bearing_laplacian(p, edges)
+    d = p.shape[1]
+    np.testing.assert_allclose(B @ p.ravel(), 0, atol=1e-9)
+    np.testing.assert_allclose(B @ np.tile(shift[:d], 6), 0, atol=1e-9)
+    np.testing.assert_allclose(geometry.bearing_laplacian(scale * p + shift[:d], edges), B, atol=1e-9)
+
+
+def test_incidence_orientation():
+    H = geometry.incidence_matrix(((0, 2), (1, 2)), 3)
+    np.testing.assert_array_equal(H, [[-1, 0, 1], [0, -1, 1]])
+
+
+def test_paper_formation_is_unique():
+    """SPEC §4: λ_min(B*_ff) = 0.99950 for the paper's target formation."""
+    lam = geometry.lambda_min_Bff(np.asarray(PAPER_TARGET), PAPER_EDGES, 3)
+    assert abs(lam - 0.99950) < 5e-5
+
+
+def test_target_solves_bearing_constraints():
+    """p*_f is the unique solution of B*_ff p_f = -B*_fl p_l (Lemma 1)."""
+    p = np.asarray(PAPER_TARGET)
+    B_ff, B_fl = geometry.follower_blocks(geometry.bearing_laplacian(p, PAPER_EDGES), 3, 2)
+    np.testing.assert_allclose(np.linalg.solve(B_ff, -B_fl @ p[:3].ravel()), p[3:].ravel(), atol=1e-10)
+
+
+@given(seed=st.integers(0, 10_000), d=st.sampled_from([2, 3]), n_f=st.integers(1, 20))
+def test_generator_gives_unique_formations(seed, d, n_f):
+    s = random_formation(n_l=2 + seed % 2, n_f=n_f, d=d, seed=seed)
+    assert geometry.lambda_min_Bff(s.p_star_array, s.edges, s.n_l) > 1e-3
+    assert geometry.is_connected(s.edges, s.n)

@@ -1,0 +1,89 @@
+"""Property tests for the follower models (Properties 1–2) and the integrators."""
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from bearing_env import FollowerModel, Scenario
+from bearing_env.core.simulator import Simulator
+from bearing_env.scenarios import PAPER_EDGES, PAPER_TARGET
+
+MODELS = [(FollowerModel(), 2), (FollowerModel("double_integrator", (2.5,)), 2),
+          (FollowerModel("double_integrator", (0.7,)), 3),
+          (FollowerModel("point_mass_gravity", (1.3, 1.3 * 9.81)), 3)]
+vec = lambda d: arrays(np.float64, d, elements=st.floats(-5, 5))  # noqa: E731
+
+
+@pytest.mark.parametrize("model,d", MODELS, ids=lambda x: getattr(x, "name", str(x)))
+@given(data=st.data())
+def test_regressor_reproduces_dynamics(model, d, data):
+    """Y(p, v, x, ẋ) Θ = M ẋ + C x + G (eq:linear_para)."""
+    p, v, x, xd = (data.draw(vec(d)) for _ in range(4))
+    lhs = model.Y(p, v, x, xd) @ np.asarray(model.theta)
+    rhs = model.M(p) @ xd + model.C(p, v) @ x + model.G(p)
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("model,d", MODELS, ids=lambda x: getattr(x, "name", str(x)))
+@given(data=st.data())
+def test_mdot_minus_2c_is_skew(model, d, data):
+    """Property 1: xᵀ(Ṁ - 2C)x = 0, with Ṁ = (∂M/∂p) ṗ by central differences."""
+    p, v, x = (data.draw(vec(d)) for _ in range(3))
+    h = 1e-6
+    M_dot = (model.M(p + h * v) - model.M(p - h * v)) / (2 * h)
+    S = M_dot - 2 * model.C(p, v)
+    np.testing.assert_allclose(S + S.T, 0, atol=1e-6)
+    assert abs(x @ S @ x) < 1e-6 * (1 + x @ x)
+
+
+@given(q2=st.floats(-10, 10))
+def test_paper_inertia_positive_definite(q2):
+    M = FollowerModel().M(np.array([0.3, q2]))
+    t1, t2, t3 = FollowerModel().theta
+    np.testing.assert_allclose(np.linalg.det(M), t1 * t3 - t3**2 - t2**2 * np.cos(q2) ** 2, rtol=1e-12)
+    assert np.all(np.linalg.eigvalsh(M) > 0)
+
+
+def test_model_rejects_bad_parameters():
+    with pytest.raises(ValueError, match="positive definite"):
+        FollowerModel("two_link", (0.1, 1.0, 0.3))
+    with pytest.raises(ValueError, match="takes 3 parameters"):
+        FollowerModel("two_link", (1.0,))
+    with pytest.raises(ValueError, match="unknown follower model"):
+        FollowerModel("quadrotor", (1.0,))
+    with pytest.raises(ValueError, match="finite"):
+        FollowerModel("double_integrator", (np.nan,))
+
+
+def _free_flight(integrator: str, substeps: int, model=FollowerModel(), steps=200):
+    """Followers with u = 0 from random velocities; returns kinetic energy per step (B, T, n_f)."""
+    s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model, integrator=integrator,
+                 substeps=substeps, control_dt=0.01)
+    sim = Simulator(s, num_envs=4)
+    rng = np.random.default_rng(0)
+    sim.reset(np.arange(4), s.p_star_array[3:] + rng.normal(size=(4, 3, 2)), rng.normal(size=(4, 3, 2)))
+    u = np.zeros((4, 3, 2))
+    energy = []
+    for _ in range(steps):
+        sim.step(u)
+        ke = [[0.5 * sim.v[b, i] @ model.M(sim.p[b, i]) @ sim.v[b, i] for i in range(3, 6)] for b in range(4)]
+        energy.append(ke)
+    return np.asarray(energy).transpose(1, 0, 2)
+
+
+@pytest.mark.parametrize("integrator,substeps,tol", [("rk4", 10, 1e-8), ("semi_implicit_euler", 10, 2e-2),
+                                                     ("semi_implicit_euler", 100, 2e-3)])
+def test_kinetic_energy_conserved_without_input(integrator, substeps, tol):
+    """With u = 0 and G = 0, ½ vᵀ M v is constant (Property 1), up to the integrator's error."""
+    ke = _free_flight(integrator, substeps)
+    rel = np.abs(ke - ke[:, :1]) / ke[:, :1]
+    assert rel.max() < tol
+    assert rel.max() > 0 or integrator == "rk4"
+
+
+def test_energy_drift_shrinks_with_step():
+    """Semi-implicit Euler is first order: 10x smaller steps give a clearly smaller energy error."""
+    coarse = np.abs(np.diff(_free_flight("semi_implicit_euler", 2)[..., [0, -1], :], axis=1)).max()
+    fine = np.abs(np.diff(_free_flight("semi_implicit_euler", 20)[..., [0, -1], :], axis=1)).max()
+    assert fine < coarse / 3

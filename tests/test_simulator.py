@@ -1,0 +1,72 @@
+"""Simulator settings: paper-faithful and 100 Hz timing, integrators, exact leader motion."""
+import numpy as np
+import pytest
+
+import bearing_env
+from bearing_env.core.leaders import CallableMotion, TanhSine
+from helpers import bearing_pd
+
+
+def run(env, seconds):
+    obs, _ = env.reset(seed=0)
+    for _ in range(int(round(seconds / env.scenario.control_dt))):
+        obs, _, term, trunc, info = env.step(bearing_pd(env.layout, obs))
+        assert not np.any(term | trunc)
+    return info
+
+
+@pytest.mark.parametrize("control_dt,substeps,integrator", [
+    (1e-4, 1, "semi_implicit_euler"), (0.01, 10, "semi_implicit_euler"), (0.01, 2, "rk4")])
+def test_timing_settings_agree(control_dt, substeps, integrator):
+    """The paper-faithful 1e-4 s control, the 100 Hz default and RK4 all give the same physics
+    (to discretisation error) over the first second of bearing PD on Case 1."""
+    env = bearing_env.VectorBearingEnv("paper_case1", control_dt=control_dt, substeps=substeps,
+                                       integrator=integrator)
+    info = run(env, 1.0)
+    ref = run(bearing_env.VectorBearingEnv("paper_case1", control_dt=0.001, substeps=10, integrator="rk4"), 1.0)
+    np.testing.assert_allclose(info["privileged"]["time"], 1.0)
+    err = np.abs(info["privileged"]["position_error"] - ref["privileged"]["position_error"]).max()
+    assert err < (2e-3 if control_dt == 0.01 else 2e-4)
+
+
+def test_leaders_follow_the_integral_of_v_r():
+    motion = TanhSine()
+    env = bearing_env.VectorBearingEnv("paper_case1")
+    env.reset(seed=0)
+    for _ in range(1500):
+        env.step(np.zeros((1, 3, 2)))
+    # x displacement in closed form: ∫ v0 tanh(t/τ) = v0 τ log cosh(t/τ)
+    t = 15.0
+    dx = motion.v0 * motion.tau * np.log(np.cosh(t / motion.tau))
+    np.testing.assert_allclose(env.sim.p[0, :3, 0] - env.scenario.p_star_array[:3, 0], dx, rtol=1e-8)
+    np.testing.assert_allclose(env.sim.v[0, :3], np.repeat(motion.velocity([t]), 3, axis=0), atol=1e-12)
+    np.testing.assert_allclose(env.sim.target()[0] - env.scenario.p_star_array,
+                               np.broadcast_to(env.sim.p[0, 0] - env.scenario.p_star_array[0], (6, 2)))
+
+
+def test_tanh_sine_acceleration_and_bound():
+    m = TanhSine()
+    t = np.linspace(0, 200, 2001)
+    h = 1e-5
+    np.testing.assert_allclose(m.acceleration(t), (m.velocity(t + h) - m.velocity(t - h)) / (2 * h), atol=1e-8)
+    assert m.delta_a >= np.linalg.norm(m.acceleration(t), axis=1).max() - 1e-12
+    assert m.delta_a == pytest.approx(m.v0 * m.kappa * m.omega, rel=0.3)
+
+
+def test_callable_leader_motion_is_used():
+    motion = CallableMotion(lambda t: np.stack([0.5 * np.ones_like(t), np.zeros_like(t)], axis=1), d=2)
+    env = bearing_env.VectorBearingEnv("paper_case1", leader_motion=motion)
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(np.zeros((1, 3, 2)))
+    np.testing.assert_allclose(env.sim.p[0, :3] - env.scenario.p_star_array[:3], [[0.5, 0]] * 3, atol=1e-12)
+    assert motion.delta_a == pytest.approx(0.0, abs=1e-6)
+
+
+def test_gravity_model_falls_without_input():
+    """point_mass_gravity: with u = 0 the follower accelerates at -g0 along z."""
+    env = bearing_env.VectorBearingEnv("random_3d", integrator="rk4")
+    env.reset(seed=0)
+    z0 = env.sim.p[0, 3:, 2].copy()
+    env.step(np.zeros((1, env.n_f, 3)))
+    np.testing.assert_allclose(env.sim.p[0, 3:, 2] - z0, -0.5 * 9.81 * 0.01**2, rtol=1e-9)
