@@ -33,6 +33,7 @@ from .scenarios import Scenario, make_scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")
 RUNNING, COLLISION, DIVERGED, HORIZON = range(4)
+OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities"}
 
 
@@ -105,7 +106,7 @@ class VectorBearingEnv:
         self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
-        self._obs = np.zeros((self.num_envs, s.n_f, self.layout.size), np.float32)
+        self._obs = np.zeros((self.num_envs, s.n_f, self.layout.size), OBS_DTYPE)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self.done = np.ones(self.num_envs, dtype=bool)
 
@@ -149,7 +150,7 @@ class VectorBearingEnv:
         p_f, v_f = self._initial_followers(worlds, options or {})
         self.sim.reset(worlds, p_f, v_f)
         self.done[worlds] = False
-        return self.observe(), self._info(np.zeros((self.num_envs, self.n_f)), RUNNING)
+        return self.observe(), self._info(np.zeros((self.num_envs, self.n_f), np.int64), RUNNING)
 
     def _seeds(self, seed, count: int) -> list:
         if seed is None:
@@ -262,21 +263,18 @@ class VectorBearingEnv:
             return -(c.w_position * self.bearing_error(obs) + effort)
         return -(c.w_position * pos_err + c.w_velocity * vel_err + effort)
 
-    def _info(self, clipped, reason, pos_err=None, vel_err=None):
+    def diagnostics(self, pos_err=None, vel_err=None) -> dict:
+        """What a policy must never see: true errors, bearing errors, min distance, time."""
         if pos_err is None:
             pos_err, vel_err = self._errors()
-        reason = np.broadcast_to(reason, (self.num_envs,))
-        return {
-            "clipped": clipped,
-            "reason": np.asarray(REASONS, dtype=object)[reason],
-            "privileged": {
-                "position_error": pos_err,
-                "velocity_error": vel_err,
+        return {"position_error": pos_err, "velocity_error": vel_err,
                 "bearing_error": self.bearing_error(self._obs),
-                "min_distance": min_distance(self.sim.p),
-                "time": self.sim.time.astype(np.float64),
-            },
-        }
+                "min_distance": min_distance(self.sim.p), "time": self.sim.time.astype(np.float64)}
+
+    def _info(self, clipped, reason, pos_err=None, vel_err=None):
+        reason = np.broadcast_to(reason, (self.num_envs,))
+        return {"clipped": clipped, "reason": np.asarray(REASONS, dtype=object)[reason],
+                "privileged": self.diagnostics(pos_err, vel_err)}
 
     def state(self) -> np.ndarray:
         """Full privileged state (B, 2 n d): all positions, then all velocities."""

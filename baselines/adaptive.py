@@ -1,0 +1,138 @@
+"""The adaptive bearing-only formation tracking law (eq:local_control_law), in sampled time.
+
+Follower i, from its observation only:
+    η̇_i     = k_p Σ_j (g_ij - g*_ij) + k_v Σ_j ġ_ij + γ Σ_j P_g_ij sgn(ġ_ij)      (eq:local_controller_eta)
+    u_i      = η̇_i + Y_i(p_i, v_i, η_i, η̇_i) Θ̂_i - β sgn(v_i - η_i)               (eq:local_controller_u)
+    dΘ̂_i/dt = -Λ_i Y_iᵀ(p_i, v_i, η_i, η̇_i) (v_i - η_i)                          (eq:local_controller_theta)
+The control is held over the control period; η and Θ̂ advance by explicit Euler at that period.
+
+Variants (SPEC §6): ``paper`` (exact sgn), ``smooth`` (tanh(x/ε) boundary layer), ``projection``
+(Θ̂ kept in a box), ``smooth+projection``, and ``sigma`` / ``smooth+sigma`` (σ-modification,
+dΘ̂/dt = -Λ(Yᵀ(v - η) + σ Θ̂)).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from bearing_env.core.models import regressor
+from bearing_env.policy import PolicySpec
+
+VARIANTS = {
+    "paper": dict(smooth=False, projection=False, sigma=False),
+    "smooth": dict(smooth=True, projection=False, sigma=False),
+    "projection": dict(smooth=False, projection=True, sigma=False),
+    "smooth+projection": dict(smooth=True, projection=True, sigma=False),
+    "sigma": dict(smooth=False, projection=False, sigma=True),
+    "smooth+sigma": dict(smooth=True, projection=False, sigma=True),
+}
+# prior knowledge of the parameter ranges per model structure (for projection)
+THETA_BOUNDS = {"two_link": ((0.0, 5.0), (0.0, 1.0), (0.0, 2.0)),
+                "double_integrator": ((0.0, 10.0),),
+                "point_mass_gravity": ((0.0, 10.0), (0.0, 100.0))}
+
+
+@njit(cache=True)
+def _sgn(x, eps):
+    """sgn(x), or the boundary layer tanh(x/ε) when ε > 0."""
+    return np.sign(x) if eps == 0.0 else np.tanh(x / eps)
+
+
+@njit(cache=True)
+def adaptive_law(obs, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, eps, project, lo, hi,
+                 sigma, dt, u):
+    """One control step for every follower of every world: writes u, advances η and Θ̂ in place."""
+    B, n_f, _ = obs.shape
+    d = eta.shape[2]
+    n_params = theta_hat.shape[2]
+    slot = 1 + 3 * d
+    eta_dot = np.empty(d)
+    sg = np.empty(d)
+    s = np.empty(d)
+    Y = np.empty((d, n_params))
+    for b in range(B):
+        for f in range(n_f):
+            o = obs[b, f]
+            eta_dot[:] = 0.0
+            for k in range(D):
+                base = k * slot
+                if o[base] == 0.0:
+                    continue
+                g = o[base + 1: base + 1 + d]
+                g_dot = o[base + 1 + d: base + 1 + 2 * d]
+                g_star = o[base + 1 + 2 * d: base + 1 + 3 * d]
+                gs = 0.0
+                for a in range(d):
+                    sg[a] = _sgn(g_dot[a], eps)
+                    gs += g[a] * sg[a]
+                for a in range(d):  # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
+                    eta_dot[a] += k_p * (g[a] - g_star[a]) + k_v * g_dot[a] + gamma * (sg[a] - g[a] * gs)
+            p = o[D * slot: D * slot + d].astype(np.float64)
+            v = o[D * slot + d: D * slot + 2 * d].astype(np.float64)
+            regressor(kind, p, v, eta[b, f], eta_dot, Y)
+            for a in range(d):
+                s[a] = v[a] - eta[b, f, a]
+                acc = eta_dot[a] - beta * _sgn(s[a], eps)
+                for c in range(n_params):
+                    acc += Y[a, c] * theta_hat[b, f, c]
+                u[b, f, a] = acc
+            for c in range(n_params):  # dΘ̂ = -Λ (Yᵀ (v - η) + σ Θ̂)
+                ys = 0.0
+                for a in range(d):
+                    ys += Y[a, c] * s[a]
+                th = theta_hat[b, f, c] - dt * lam[c] * (ys + sigma * theta_hat[b, f, c])
+                if project:
+                    th = min(max(th, lo[c]), hi[c])
+                theta_hat[b, f, c] = th
+            for a in range(d):
+                eta[b, f, a] += dt * eta_dot[a]
+
+
+class AdaptiveBearingLaw:
+    """The paper's law as a Policy; gains default to the paper's (k_p 40, k_v 30, β 0.1, Λ 45 I;
+    γ = 1 when the leaders accelerate (δ_a > 0), else 0)."""
+
+    def __init__(self, variant: str = "smooth+projection", *, k_p: float = 40.0, k_v: float = 30.0,
+                 beta: float = 0.1, gamma: float | None = None, adaptation_gain: float = 45.0,
+                 epsilon: float = 0.05, sigma: float = 0.01, theta_bounds=None):
+        if variant not in VARIANTS:
+            raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
+        for name, val in dict(k_p=k_p, k_v=k_v, beta=beta, adaptation_gain=adaptation_gain,
+                              epsilon=epsilon, sigma=sigma).items():
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {val}")
+        self.variant, self.flags = variant, VARIANTS[variant]
+        self.name = f"adaptive[{variant}]"
+        self.k_p, self.k_v, self.beta, self.gamma = k_p, k_v, beta, gamma
+        self.adaptation_gain, self.epsilon, self.sigma = adaptation_gain, epsilon, sigma
+        self.theta_bounds = theta_bounds
+        self.spec: PolicySpec | None = None
+
+    def reset(self, spec: PolicySpec, num_envs: int, seed: int | None = None) -> None:
+        self.spec = spec
+        self.eta = np.zeros((num_envs, spec.n_f, spec.d))
+        self.theta_hat = np.zeros((num_envs, spec.n_f, spec.n_params))
+        self._u = np.zeros((num_envs, spec.n_f, spec.d))
+        self._gamma = float(self.gamma if self.gamma is not None else (1.0 if spec.delta_a > 0 else 0.0))
+        bounds = np.asarray(self.theta_bounds or THETA_BOUNDS[spec.model_name], dtype=np.float64)
+        if bounds.shape != (spec.n_params, 2):
+            raise ValueError(f"theta_bounds must have shape ({spec.n_params}, 2), got {bounds.shape}")
+        self._lo, self._hi = np.ascontiguousarray(bounds[:, 0]), np.ascontiguousarray(bounds[:, 1])
+        self._lam = np.full(spec.n_params, float(self.adaptation_gain))
+
+    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+        if self.spec is None:
+            raise RuntimeError("call reset(spec, num_envs) before act()")
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.shape != (self.eta.shape[0], self.spec.n_f, self.spec.layout.size):
+            raise ValueError(f"obs: expected shape {(self.eta.shape[0], self.spec.n_f, self.spec.layout.size)}, "
+                             f"got {obs.shape}")
+        start = np.asarray(episode_start, dtype=bool)
+        self.eta[start] = 0.0
+        self.theta_hat[start] = 0.0
+        f = self.flags
+        adaptive_law(obs, self.eta, self.theta_hat, self.spec.layout.max_degree, self.spec.model_kind,
+                     self.k_p, self.k_v, self._gamma, self.beta, self._lam,
+                     self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
+                     self.sigma if f["sigma"] else 0.0, self.spec.control_dt, self._u)
+        return self._u.copy()

@@ -1,0 +1,183 @@
+"""Stability certificates of Lemma 2 and Theorem 1 for a scenario, its initial state and gains.
+
+For edge k (tail i → head j) with r_kᵀ the k-th row of R (follower columns of H):
+    N_k = (r_kᵀ ⊗ I_d)(B*_ff)^{-1/2},  α_k = ‖g*_kᵀ N_k‖,  β_k = ‖P_g*_k N_k‖
+    ε_k(μ) = μ β_k / (‖e*_k‖ - μ α_k)                                   (eq:def_epsilon)
+    L_ε(μ) = Σ_k ε_k(μ) r_k r_kᵀ                                         (eq:def_matrix_L)
+    λ̲(μ) = λ_min(B*_ff) - λ_max(L_ε(μ))                                  (eq:Bff_inequality)
+    V̄(μ) = k_p μ² / (2 max_k(‖e*_k‖ + μ ‖N_k‖))                          (eq:initial-condition)
+    V = k_p eᵀ(g - g*) + ½(v_f - η_f)ᵀM_f(v_f - η_f) + ½‖η_f - v̄_r‖² + ½Θ̃ᵀΛ⁻¹Θ̃   (eq:lyapunov)
+    γ > √n_f δ_a / √λ̲(μ),  β > √n_f δ_a                                  (eq:xi_condition)
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.linalg import sqrtm
+from scipy.optimize import brentq
+
+from .core import geometry
+from .scenarios import Scenario, make_scenario
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Design gains entering the certificate (the paper's by default; γ None → 1 if δ_a > 0 else 0)."""
+
+    k_p: float = 40.0
+    adaptation_gain: float = 45.0   # Λ_i = adaptation_gain · I
+    beta: float = 0.1
+    gamma: float | None = None
+
+
+@dataclass(frozen=True)
+class Certificate:
+    mu: float
+    lambda_min_Bff: float
+    alpha: tuple[float, ...]
+    beta_k: tuple[float, ...]
+    epsilon: tuple[float, ...]
+    lambda_lower: float          # λ̲(μ)
+    mu_bar: float                # largest μ with λ̲(μ) > 0
+    V_bar: float
+    V0: float
+    V0_bearing: float
+    V0_velocity: float
+    V0_eta: float
+    V0_parameter: float
+    s0: float                    # p̃_fᵀ B*_ff p̃_f at t = 0
+    mu_alpha_ratio: float        # max_k μ α_k / ‖e*_k‖ (< 1 required by Lemma 2)
+    delta_a: float
+    gamma: float
+    beta: float
+    gamma_required: float
+    beta_required: float
+    conditions: dict             # name -> bool
+
+    @property
+    def holds(self) -> bool:
+        return all(self.conditions.values())
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["holds"] = self.holds
+        return out
+
+    def table(self) -> str:
+        """Markdown table of Theorem 1's conditions."""
+        rows = [
+            ("B*_ff ≻ 0 (Assumption 1)", f"λ_min(B*_ff) = {self.lambda_min_Bff:.5f}", "B_ff_positive"),
+            ("μ‖g*_kᵀN_k‖ < ‖e*_k‖ (Lemma 2)", f"max μα_k/‖e*_k‖ = {self.mu_alpha_ratio:.3f}", "lemma2_domain"),
+            ("λ̲(μ) > 0, i.e. μ < μ̄ (Lemma 2)", f"λ̲({self.mu:g}) = {self.lambda_lower:.5f}, μ̄ = {self.mu_bar:.4f}",
+             "lambda_lower_positive"),
+            ("s(0) = p̃ᵀB*_ff p̃ < μ² (Ω_c)", f"{self.s0:.4f} < {self.mu ** 2:.4f}", "initial_in_Omega"),
+            ("V(0) < V̄(μ) (eq:initial-condition)", f"{self.V0:.5f} < {self.V_bar:.5f}", "V0_below_Vbar"),
+            ("γ > √n_f δ_a/√λ̲ (eq:xi_condition)", f"{self.gamma:g} > {self.gamma_required:.4f}", "gamma"),
+            ("β > √n_f δ_a (eq:xi_condition)", f"{self.beta:g} > {self.beta_required:.4f}", "beta"),
+        ]
+        lines = ["| condition | value | holds |", "|---|---|---|"]
+        lines += [f"| {c} | {v} | {'yes' if self.conditions[k] else 'NO'} |" for c, v, k in rows]
+        return "\n".join(lines)
+
+
+class _Geometry:
+    """μ-independent quantities of Lemma 2 for a target formation."""
+
+    def __init__(self, s: Scenario):
+        p, d, n_l = s.p_star_array, s.d, s.n_l
+        self.R = geometry.incidence_matrix(s.edges, s.n)[:, n_l:]
+        B_ff, _ = geometry.follower_blocks(geometry.bearing_laplacian(p, s.edges), n_l, d)
+        self.B_ff = B_ff
+        self.lam_min = float(np.linalg.eigvalsh(B_ff)[0])
+        inv_sqrt = np.real(sqrtm(np.linalg.inv(B_ff)))
+        e = np.array([p[j] - p[i] for i, j in s.edges])
+        self.e_norm = np.linalg.norm(e, axis=1)
+        g = e / self.e_norm[:, None]
+        self.alpha, self.beta, self.N_norm = [], [], []
+        for k in range(len(s.edges)):
+            N = np.kron(self.R[k][None, :], np.eye(d)) @ inv_sqrt
+            self.alpha.append(float(np.linalg.norm(g[k] @ N)))
+            self.beta.append(float(np.linalg.norm(geometry.projection(g[k]) @ N, 2)))
+            self.N_norm.append(float(np.linalg.norm(N, 2)))
+        self.alpha, self.beta, self.N_norm = map(np.asarray, (self.alpha, self.beta, self.N_norm))
+        self.mu_max = float(np.min(self.e_norm / np.maximum(self.alpha, 1e-300)))
+
+    def epsilon(self, mu: float) -> np.ndarray:
+        return mu * self.beta / (self.e_norm - mu * self.alpha)
+
+    def lambda_lower(self, mu: float) -> float:
+        if mu >= self.mu_max:
+            return -np.inf
+        L = (self.R.T * self.epsilon(mu)) @ self.R
+        return self.lam_min - float(np.linalg.eigvalsh(L)[-1])
+
+    def mu_bar(self) -> float:
+        hi = self.mu_max * (1 - 1e-12)
+        if self.lambda_lower(hi) > 0:
+            return hi
+        return float(brentq(self.lambda_lower, 1e-12, hi, xtol=1e-12))
+
+
+def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains: Gains = Gains(),
+            seed: int = 0, p_f: np.ndarray | None = None, v_f: np.ndarray | None = None) -> Certificate:
+    """Evaluate Lemma 2 and Theorem 1 at μ for the scenario's initial state (drawn with ``seed``
+    where random, or given as p_f, v_f) with η(0) = 0, Θ̂(0) = 0."""
+    from .vector import VectorBearingEnv  # the env's own initial-state logic
+
+    s = make_scenario(scenario)
+    if not (np.isfinite(mu) and mu > 0):
+        raise ValueError(f"mu must be a positive finite number, got {mu}")
+    geo = _Geometry(s)
+    env = VectorBearingEnv(s, num_envs=1, max_cycles=1)
+    options = {k: v for k, v in (("follower_positions", p_f), ("follower_velocities", v_f)) if v is not None}
+    env.reset(seed=seed, options=options or None)
+    p, v = env.sim.p[0], env.sim.v[0]
+    n_l, n_f, d = s.n_l, s.n_f, s.d
+    v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
+    # V(0) with η = 0, Θ̂ = 0 (eq:lyapunov)
+    e = np.array([p[j] - p[i] for i, j in s.edges])
+    g_star = np.array([s.p_star_array[j] - s.p_star_array[i] for i, j in s.edges])
+    g_star /= np.linalg.norm(g_star, axis=1, keepdims=True)
+    V_bear = gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1)))
+    V_vel = 0.5 * sum(float(v[i] @ s.model.M(p[i]) @ v[i]) for i in range(n_l, s.n))
+    V_eta = 0.5 * n_f * float(v_r0 @ v_r0)
+    theta = np.asarray(s.model.theta)
+    V_par = 0.5 * n_f * float(theta @ theta) / gains.adaptation_gain
+    p_tilde = (p[n_l:] - s.p_star_array[n_l:]).ravel()
+    s0 = float(p_tilde @ geo.B_ff @ p_tilde)
+    lam_lower = geo.lambda_lower(mu)
+    delta_a = float(s.leader_motion.delta_a)
+    gamma = float(gains.gamma if gains.gamma is not None else (1.0 if delta_a > 0 else 0.0))
+    gamma_req = np.sqrt(n_f) * delta_a / np.sqrt(lam_lower) if lam_lower > 0 else np.inf
+    beta_req = np.sqrt(n_f) * delta_a
+    V_bar = gains.k_p * mu**2 / (2 * float(np.max(geo.e_norm + mu * geo.N_norm)))
+    V0 = V_bear + V_vel + V_eta + V_par
+    ratio = float(np.max(mu * geo.alpha / geo.e_norm))
+    conditions = {
+        "B_ff_positive": geo.lam_min > 0,
+        "lemma2_domain": ratio < 1,
+        "lambda_lower_positive": lam_lower > 0,
+        "initial_in_Omega": s0 < mu**2,
+        "V0_below_Vbar": V0 < V_bar,
+        "gamma": gamma > gamma_req if delta_a > 0 else gamma >= 0,
+        "beta": gains.beta > beta_req if delta_a > 0 else gains.beta >= 0,
+    }
+    return Certificate(mu=float(mu), lambda_min_Bff=geo.lam_min, alpha=tuple(geo.alpha), beta_k=tuple(geo.beta),
+                       epsilon=tuple(geo.epsilon(mu)) if ratio < 1 else (), lambda_lower=lam_lower,
+                       mu_bar=geo.mu_bar(), V_bar=V_bar, V0=V0, V0_bearing=V_bear, V0_velocity=V_vel,
+                       V0_eta=V_eta, V0_parameter=V_par, s0=s0, mu_alpha_ratio=ratio, delta_a=delta_a, gamma=gamma,
+                       beta=gains.beta, gamma_required=float(gamma_req), beta_required=float(beta_req),
+                       conditions=conditions)
+
+
+def lambda_min_Bff_along(s: Scenario, p: np.ndarray) -> np.ndarray:
+    """λ_min(B_ff(t)) for configurations p (T, n, d) with the scenario's graph."""
+    return np.array([geometry.lambda_min_Bff(q, s.edges, s.n_l) for q in p])
+
+
+def s_along(s: Scenario, p: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """s(t) = p̃_fᵀ B*_ff p̃_f for configurations and targets (T, n, d)."""
+    B_ff = _Geometry(s).B_ff
+    pt = (p[:, s.n_l:] - target[:, s.n_l:]).reshape(len(p), -1)
+    return np.einsum("ti,ij,tj->t", pt, B_ff, pt)
