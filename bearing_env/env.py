@@ -3,7 +3,7 @@
 One agent per follower, named ``follower_{i}`` with ``i`` the agent's index in the scenario
 (leaders are 0..n_l-1 and are not agents: they move with v_r(t) on their own).
 
-Observation: a flat float32 ``Box`` identical for every follower, per neighbour slot
+Observation: a flat float64 ``Box`` identical for every follower, per neighbour slot
 ``[mask, g_ij, ġ_ij, g*_ij]`` padded to the largest degree, then own ``p_i, v_i``; named slices in
 ``env.layout`` (``env.layout.unpack(obs)``). No distances, no neighbour states, no leader velocity.
 Action: force ``u_i ∈ R^d``, ``Box(-u_max, u_max)``; larger values are clipped and counted in

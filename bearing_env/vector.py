@@ -3,7 +3,7 @@
 This is the one place where physics, sensing, reward and termination meet; the PettingZoo
 ParallelEnv (B = 1), the SB3 adapter and the benchmark runner only reshape what it returns.
 
-Observation of follower i (``obs[b, f]``, float32, ``layout`` gives named slices): for each of
+Observation of follower i (``obs[b, f]``, float64, ``layout`` gives named slices): for each of
 ``max_degree`` neighbour slots ``[mask, g_ij (d), ġ_ij (d), g*_ij (d)]`` (zeros in unused slots),
 then its own ``p_i (d)``, ``v_i (d)``. Action: force ``u_i ∈ R^d``, clipped to ``±u_max``.
 
@@ -121,15 +121,15 @@ class VectorBearingEnv:
 
     def _observation_space(self) -> spaces.Box:
         L, d = self.layout, self.d
-        low = np.full(L.size, -np.inf, np.float32)
-        high = np.full(L.size, np.inf, np.float32)
+        low = np.full(L.size, -np.inf, OBS_DTYPE)
+        high = np.full(L.size, np.inf, OBS_DTYPE)
         for k in range(L.max_degree):
             sl = L.slot(k)
             lo, hi = low[sl], high[sl]
             lo[0], hi[0] = 0.0, 1.0                       # mask
             lo[1:1 + d], hi[1:1 + d] = -1.0, 1.0          # g
             lo[1 + 2 * d:], hi[1 + 2 * d:] = -1.0, 1.0    # g*
-        return spaces.Box(low, high, dtype=np.float32)
+        return spaces.Box(low, high, dtype=OBS_DTYPE)
 
     # ------------------------------------------------------------------ reset
 
@@ -238,7 +238,7 @@ class VectorBearingEnv:
         return obs, rewards, terminated, truncated, info
 
     def observe(self) -> np.ndarray:
-        """Current observations (B, n_f, size), float32, always finite."""
+        """Current observations (B, n_f, size), float64, always finite."""
         observe(self.sim.p, self.sim.v, self._followers, self._neighbours, self._degree,
                 self._g_star, self._obs)
         if not np.isfinite(self._obs).all():

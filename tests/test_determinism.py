@@ -12,7 +12,7 @@ def rollout(scenario, seed, num_envs=3, **kw):
     noise = np.random.default_rng(seed)
     traj, rewards, steps = [env.state()], [], 0
     while True:
-        u = bearing_pd(env.layout, obs) + noise.normal(scale=0.5, size=(num_envs, env.n_f, env.d))
+        u = bearing_pd(env, obs) + noise.normal(scale=0.5, size=(num_envs, env.n_f, env.d))
         obs, r, term, trunc, info = env.step(u)
         traj.append(env.state())
         rewards.append(r)
@@ -51,8 +51,8 @@ def test_worlds_are_independent():
     one = bearing_env.VectorBearingEnv("paper_case2", num_envs=1, init_radius=1.0)
     obs1, _ = one.reset(seed=2)
     for _ in range(50):
-        obs = big.step(bearing_pd(big.layout, obs))[0]
-        obs1 = one.step(bearing_pd(one.layout, obs1))[0]
+        obs = big.step(bearing_pd(big, obs))[0]
+        obs1 = one.step(bearing_pd(one, obs1))[0]
     np.testing.assert_array_equal(obs[2], obs1[0])
 
 

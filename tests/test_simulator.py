@@ -10,7 +10,7 @@ from helpers import bearing_pd
 def run(env, seconds):
     obs, _ = env.reset(seed=0)
     for _ in range(int(round(seconds / env.scenario.control_dt))):
-        obs, _, term, trunc, info = env.step(bearing_pd(env.layout, obs))
+        obs, _, term, trunc, info = env.step(bearing_pd(env, obs))
         assert not np.any(term | trunc)
     return info
 

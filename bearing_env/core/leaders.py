@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -67,7 +68,7 @@ class TanhSine(LeaderMotion):
             sech2 / self.tau * np.sin(self.omega * t) + th * self.omega * np.cos(self.omega * t))
         return out
 
-    @property
+    @cached_property
     def delta_a(self):
         # transients die out by ~20τ; after that the profile is periodic with period 2π/ω
         return _sup_norm(self.acceleration, 20 * self.tau + 2 * 2 * np.pi / self.omega)
@@ -124,6 +125,6 @@ class CallableMotion(LeaderMotion):
         h = 1e-5
         return (self.velocity(t + h) - self.velocity(t - h)) / (2 * h)
 
-    @property
+    @cached_property
     def delta_a(self):
         return float(self.bound) if self.bound is not None else _sup_norm(self.acceleration, self.horizon)

@@ -1,0 +1,127 @@
+"""The paper's law and the ablations, pinned with margins against SPEC §6."""
+import pickle
+
+import numpy as np
+import pytest
+
+import bearing_env
+from baselines import VARIANTS, AdaptiveBearingLaw, BearingPD, ZeroPolicy, make_baseline
+from bearing_env.core.sensing import ObservationLayout
+from bearing_env.policy import Policy, PolicySpec, rollout, spec_of
+
+FAITHFUL = dict(control_dt=1e-4, substeps=1)
+
+
+def at(r, t):
+    return np.searchsorted(r.t, t - 1e-9)
+
+
+def test_case2_paper_law_at_1e4():
+    """Case 2, exact sgn at 1e-4 s, seeds 0..9 (random starts up to 4 m off target). The law is
+    local: one draw collides in the first second; the rest track. SPEC §6 saw < 1e-3 by 6–9 s;
+    some seeds show bounded bumps from Θ̂ drift, so position is checked with a margin."""
+    env = bearing_env.VectorBearingEnv("paper_case2", num_envs=10, horizon=15.0, **FAITHFUL)
+    r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=500)
+    ok = r.reason == "horizon"
+    assert ok.sum() >= 9 and not np.any(r.reason == "diverged")
+    pos, vel = r.position_error[-1][ok].max(axis=1), r.velocity_error[-1][ok].max(axis=1)
+    assert np.all(vel < 1e-3)
+    assert np.sum(pos < 1e-3) >= 5 and np.all(pos < 1e-2)
+    assert np.all(r.position_error[0][ok].max(axis=1) > 1.0)  # they really started far off
+
+
+def test_case1_smooth_projection_at_100hz():
+    env = bearing_env.VectorBearingEnv("paper_case1")
+    r = rollout(AdaptiveBearingLaw("smooth+projection"), env, seed=0)
+    assert r.reason.tolist() == ["horizon"] and r.t[-1] == pytest.approx(100.0)
+    assert r.velocity_error[at(r, 10.0):].max() < 0.01
+    assert r.position_error[-1].max() < 0.01
+
+
+def test_case1_paper_law_at_1e4_over_10s():
+    env = bearing_env.VectorBearingEnv("paper_case1", horizon=10.0, **FAITHFUL)
+    r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100)
+    assert r.reason.tolist() == ["horizon"]
+    assert r.velocity_error[at(r, 5.0):].max() < 0.01
+    # SPEC §6: the sign term stalls the position error at 0.08–0.22 (0.0849, 0.1018, 0.2042 at 10 s)
+    np.testing.assert_allclose(r.position_error[-1, 0], [0.0849, 0.1018, 0.2042], atol=5e-3)
+
+
+def test_pd_on_case1(record_property):
+    env = bearing_env.VectorBearingEnv("paper_case1")
+    r = rollout(BearingPD(), env, seed=0)
+    assert np.all(np.isfinite(r.position_error)) and r.reason.tolist() == ["horizon"]
+    record_property("pd_case1_final_position_error", float(r.position_error[-1].max()))
+
+
+def test_zero_policy_loses_the_formation():
+    env = bearing_env.VectorBearingEnv("paper_case1", horizon=30.0)
+    r = rollout(ZeroPolicy(), env, seed=0)
+    assert r.position_error[-1].max() > 1.0
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_every_variant_runs_on_every_scenario_family(variant):
+    for name in ("paper_case1", "random_3d"):
+        env = bearing_env.VectorBearingEnv(name, num_envs=2, horizon=2.0)
+        r = rollout(AdaptiveBearingLaw(variant), env, seed=1)
+        assert np.all(np.isfinite(r.u))
+
+
+def test_policy_sees_only_observations():
+    """Built from a hand-made spec (no scenario, no Θ) and fed copies of observation arrays, the
+    law produces exactly what it produces inside the env; its state holds nothing of the world."""
+    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2)
+    spec = PolicySpec(layout=ObservationLayout(env.layout.max_degree, 2), d=2, n_f=3, control_dt=0.01,
+                      u_max=100.0, delta_a=0.01, model_name="two_link")
+    a, b = AdaptiveBearingLaw("smooth"), AdaptiveBearingLaw("smooth")
+    a.reset(spec, 2)
+    b.reset(spec_of(env), 2)
+    assert isinstance(a, Policy)
+    obs, _ = env.reset(seed=0)
+    start = np.ones(2, bool)
+    for _ in range(200):
+        ua, ub = a.act(obs.copy(), start), b.act(obs, start)
+        np.testing.assert_array_equal(ua, ub)
+        obs = env.step(ub)[0]
+        start[:] = False
+    blob = pickle.dumps(a)
+    for forbidden in (b"Scenario", b"Simulator", b"VectorBearingEnv", b"FollowerModel", b"LeaderMotion"):
+        assert forbidden not in blob
+    assert not any("theta" == f for f in PolicySpec.__dataclass_fields__)
+
+
+def test_episode_start_clears_memory():
+    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2)
+    used, fresh = AdaptiveBearingLaw("paper"), AdaptiveBearingLaw("paper")
+    used.reset(spec_of(env), 2)
+    fresh.reset(spec_of(env), 2)
+    obs, _ = env.reset(seed=0)
+    for _ in range(50):
+        obs = env.step(used.act(obs, np.zeros(2, bool)))[0]
+    start = np.array([True, False])
+    u_used, u_fresh = used.act(obs, start), fresh.act(obs, np.ones(2, bool))
+    np.testing.assert_array_equal(u_used[0], u_fresh[0])
+    assert not np.array_equal(u_used[1], u_fresh[1])
+
+
+def test_same_loop_for_parallel_and_vector_env():
+    par = rollout(AdaptiveBearingLaw("smooth"), bearing_env.parallel_env("paper_case2", horizon=3.0), seed=4)
+    vec = rollout(AdaptiveBearingLaw("smooth"), bearing_env.VectorBearingEnv("paper_case2", horizon=3.0), seed=4)
+    np.testing.assert_array_equal(par.p, vec.p)
+    np.testing.assert_array_equal(par.effort, vec.effort)
+
+
+def test_bad_baseline_arguments():
+    with pytest.raises(ValueError, match="unknown variant"):
+        AdaptiveBearingLaw("fast")
+    with pytest.raises(ValueError, match="k_p must be finite"):
+        AdaptiveBearingLaw(k_p=np.nan)
+    with pytest.raises(ValueError, match="unknown baseline"):
+        make_baseline("lqr")
+    law = AdaptiveBearingLaw()
+    with pytest.raises(RuntimeError, match="reset"):
+        law.act(np.zeros((1, 3, 32)), np.ones(1, bool))
+    law.reset(spec_of(bearing_env.VectorBearingEnv()), 1)
+    with pytest.raises(ValueError, match="obs: expected shape"):
+        law.act(np.zeros((1, 3, 31)), np.ones(1, bool))
