@@ -168,7 +168,7 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
                        mu_bar=geo.mu_bar(), V_bar=V_bar, V0=V0, V0_bearing=V_bear, V0_velocity=V_vel,
                        V0_eta=V_eta, V0_parameter=V_par, s0=s0, mu_alpha_ratio=ratio, delta_a=delta_a, gamma=gamma,
                        beta=gains.beta, gamma_required=float(gamma_req), beta_required=float(beta_req),
-                       conditions=conditions)
+                       conditions={k: bool(v) for k, v in conditions.items()})
 
 
 def lambda_min_Bff_along(s: Scenario, p: np.ndarray) -> np.ndarray:

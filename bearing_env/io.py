@@ -28,8 +28,15 @@ def write_text(path, text: str) -> None:
         tmp.write_text(text)
 
 
+def _builtin(o):
+    """JSON fallback for numpy scalars and arrays."""
+    if hasattr(o, "tolist"):
+        return o.tolist()
+    raise TypeError(f"Object of type {type(o).__name__} is not JSON serializable")
+
+
 def write_json(path, obj) -> None:
-    write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    write_text(path, json.dumps(obj, indent=2, default=_builtin) + "\n")
 
 
 def save_figure(fig, path, **kwargs) -> None:

@@ -1,0 +1,106 @@
+"""The ``bearing`` command line: certify, reproduce, rollout."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _certify(args) -> int:
+    from bearing_env.certify import Gains, certify
+
+    c = certify(args.scenario, args.mu, seed=args.seed,
+                gains=Gains(k_p=args.k_p, adaptation_gain=args.adaptation_gain, beta=args.beta, gamma=args.gamma))
+    print(f"Certificate for {args.scenario} at mu = {args.mu} (seed {args.seed})\n")
+    print(c.table())
+    print(f"\nV(0) = {c.V0:.5f}  (bearing {c.V0_bearing:.5f}, velocity {c.V0_velocity:.5f}, "
+          f"eta {c.V0_eta:.5f}, parameter {c.V0_parameter:.5f});  delta_a = {c.delta_a:.5f}")
+    print(f"Theorem 1 {'holds' if c.holds else 'does NOT hold'} for this initial state and these gains.")
+    if args.json:
+        from bearing_env.io import write_json
+
+        write_json(args.json, c.as_dict())
+    return 0
+
+
+def _reproduce(args) -> int:
+    from .reproduce import run
+
+    summary = run(Path(args.out), seed=args.seed, quick=args.quick)
+    print((Path(args.out) / "summary.md").read_text())
+    return 0 if summary else 1
+
+
+def _rollout(args) -> int:
+    import numpy as np
+
+    from baselines import make_baseline
+    from bearing_env import VectorBearingEnv
+    from bearing_env.io import write_json
+    from bearing_env.policy import rollout
+
+    from .plots import formation_figure_panels
+
+    env = VectorBearingEnv(args.scenario, horizon=args.horizon) if args.horizon else VectorBearingEnv(args.scenario)
+    s = env.scenario
+    print(f"{s.name}: n = {s.n} (leaders {s.n_l}, followers {s.n_f}), d = {s.d}, model {s.model.name}, "
+          f"leaders {type(s.leader_motion).__name__}, control period {s.control_dt} s x {s.substeps} substeps, "
+          f"horizon {s.horizon} s\nobservation {env.observation_space.shape} per follower, action "
+          f"{env.action_space.shape} in [-{s.u_max:g}, {s.u_max:g}]")
+    r = rollout(make_baseline(args.policy), env, seed=args.seed, progress=True)
+    out = Path(args.out)
+    files = formation_figure_panels(r, s, out, f"{s.name}_{args.policy}_", f"{s.name}, {args.policy}")
+    result = {"scenario": s.name, "policy": args.policy, "seed": args.seed, "ended": str(r.reason[0]),
+              "final_position_error": r.position_error[-1, 0].tolist(),
+              "final_velocity_error": r.velocity_error[-1, 0].tolist(),
+              "control_effort": r.effort[0].tolist(), "figures": files}
+    write_json(out / f"{s.name}_{args.policy}.json", result)
+    print(json.dumps({k: result[k] for k in ("ended", "final_position_error", "final_velocity_error")}, indent=1))
+    print(f"wrote {len(files)} figures and a JSON summary to {out}/")
+    return 0 if np.all(np.isfinite(r.position_error)) else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="bearing", description="Bearing-only formation control benchmark.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("certify", help="Lemma 2 / Theorem 1 certificate of a scenario's initial state")
+    c.add_argument("--scenario", default="paper_case1", help="registered scenario name (default paper_case1)")
+    c.add_argument("--mu", type=float, default=0.93, help="the level mu of the sublevel set Omega_c (default 0.93)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the initial state where it is random")
+    c.add_argument("--k-p", type=float, default=40.0, help="bearing gain k_p (default 40)")
+    c.add_argument("--adaptation-gain", type=float, default=45.0, help="Lambda = this times I (default 45)")
+    c.add_argument("--beta", type=float, default=0.1, help="beta (default 0.1)")
+    c.add_argument("--gamma", type=float, default=None, help="gamma (default 1 if leaders accelerate, else 0)")
+    c.add_argument("--json", help="also write the certificate as JSON to this file")
+    c.set_defaults(func=_certify)
+
+    r = sub.add_parser("reproduce", help="the paper's Section IV: Fig. 1 and 2 panels and a summary")
+    r.add_argument("--out", required=True, help="output folder for PNGs, summary.json, summary.md")
+    r.add_argument("--seed", type=int, default=0, help="seed for Case 2's random starts (default 0)")
+    r.add_argument("--quick", action="store_true", help="10 s horizons instead of 100 s / 30 s")
+    r.set_defaults(func=_reproduce)
+
+    o = sub.add_parser("rollout", help="roll out one episode of a baseline and plot it")
+    o.add_argument("--scenario", default="paper_case1")
+    o.add_argument("--policy", default="smooth+projection",
+                   help="paper, smooth, projection, smooth+projection, sigma, smooth+sigma, pd or zero")
+    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--horizon", type=float, default=None, help="episode length in seconds")
+    o.add_argument("--out", required=True, help="output folder")
+    o.set_defaults(func=_rollout)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as e:  # bad input: one clear line, no traceback
+        print(f"bearing {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

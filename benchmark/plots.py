@@ -1,0 +1,79 @@
+"""Figures people would rather look at than read: formation trajectories and error curves."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from bearing_env.io import save_figure  # noqa: E402
+
+
+def _follower_labels(scenario):
+    # the paper numbers agents from 1: follower index i is paper agent i + 1
+    return [f"agent {i + 1}" for i in range(scenario.n_l, scenario.n)]
+
+
+def trajectories(ax, scenario, p, target, world=0, snapshots=5):
+    """Paths of all agents with formation snapshots (edges drawn) at evenly spaced samples."""
+    P, n_l = p[:, world], scenario.n_l
+    for i in range(scenario.n):
+        ax.plot(P[:, i, 0], P[:, i, 1], color="tab:red" if i < n_l else "tab:blue", lw=1, alpha=0.8)
+    for n, k in enumerate(np.linspace(0, len(P) - 1, snapshots).astype(int)):
+        shade = str(0.85 - 0.5 * n / max(snapshots - 1, 1))  # later snapshots darker
+        for i, j in scenario.edges:
+            ax.plot(*P[k, [i, j], :2].T, color=shade, lw=0.8)
+        ax.scatter(P[k, :n_l, 0], P[k, :n_l, 1], marker="^", color="tab:red", s=30, zorder=3)
+        ax.scatter(P[k, n_l:, 0], P[k, n_l:, 1], color="tab:blue", s=20, zorder=3)
+    ax.scatter(target[-1, world, :, 0], target[-1, world, :, 1], s=70, facecolors="none", edgecolors="k",
+               zorder=2, label="final target")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best", fontsize=8)
+
+
+def error_curves(ax, scenario, t, err, ylabel, world=0, inset_tail=0.2):
+    """Per-follower error curves, with an inset of the last ``inset_tail`` fraction of the run."""
+    labels = _follower_labels(scenario)
+    for f in range(err.shape[2]):
+        ax.plot(t, err[:, world, f], lw=1, label=labels[f])
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="upper right", fontsize=8)
+    if inset_tail:
+        k = int(len(t) * (1 - inset_tail))
+        ins = ax.inset_axes([0.45, 0.35, 0.5, 0.35])
+        for f in range(err.shape[2]):
+            ins.plot(t[k:], err[k:, world, f], lw=0.8)
+        ins.tick_params(labelsize=7)
+        ins.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+        ins.yaxis.get_offset_text().set_fontsize(7)
+
+
+def formation_figure_panels(rollout, scenario, out_dir: Path, prefix: str, title: str) -> list[str]:
+    """The four panels of the paper's Fig. 1/2 as separate PNGs; returns the file names."""
+    out_dir = Path(out_dir)
+    panels = [
+        ("a_trajectories", lambda ax: trajectories(ax, scenario, rollout.p, rollout.target)),
+        ("b_position_error", lambda ax: error_curves(ax, scenario, rollout.t, rollout.position_error,
+                                                     r"$\|p_i - p_i^*\|$")),
+        ("c_velocity_error", lambda ax: error_curves(ax, scenario, rollout.t, rollout.velocity_error,
+                                                     r"$\|v_i - v_r\|$")),
+        ("d_bearing_error", lambda ax: error_curves(ax, scenario, rollout.t, rollout.bearing_error,
+                                                    r"$\sum_j \|g_{ij} - g_{ij}^*\|$")),
+    ]
+    names = []
+    for suffix, draw in panels:
+        fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
+        draw(ax)
+        ax.set_title(f"{title} ({suffix[0]})", fontsize=10)
+        fig.tight_layout()
+        name = f"{prefix}{suffix}.png"
+        save_figure(fig, out_dir / name)
+        plt.close(fig)
+        names.append(name)
+    return names
