@@ -10,8 +10,9 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
 
+# torch is pinned (==2.13.0, the CPU wheel on these machines) in pyproject's rl extra
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -e '.[dev]'
+	$(BIN)/pip install -e '.[dev,rl]'
 	touch $@
 
 test: $(VENV)/.dev

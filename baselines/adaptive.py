@@ -39,8 +39,8 @@ def _sgn(x, eps):
 
 
 @njit(cache=True)
-def adaptive_law(obs, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, eps, project, lo, hi,
-                 sigma, dt, u):
+def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, eps, project, lo, hi,
+                 sigma, dt):
     """One control step for every follower of every world: writes u, advances η and Θ̂ in place."""
     B, n_f, _ = obs.shape
     d = eta.shape[2]
@@ -127,12 +127,18 @@ class AdaptiveBearingLaw:
         if obs.shape != (self.eta.shape[0], self.spec.n_f, self.spec.layout.size):
             raise ValueError(f"obs: expected shape {(self.eta.shape[0], self.spec.n_f, self.spec.layout.size)}, "
                              f"got {obs.shape}")
+        fn, args = self.compiled(episode_start)
+        fn(obs, self._u, *args)
+        return self._u.copy()
+
+    def compiled(self, episode_start: np.ndarray):
+        """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; clears
+        η and Θ̂ of the worlds where ``episode_start`` is true."""
         start = np.asarray(episode_start, dtype=bool)
         self.eta[start] = 0.0
         self.theta_hat[start] = 0.0
         f = self.flags
-        adaptive_law(obs, self.eta, self.theta_hat, self.spec.layout.max_degree, self.spec.model_kind,
-                     self.k_p, self.k_v, self._gamma, self.beta, self._lam,
-                     self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
-                     self.sigma if f["sigma"] else 0.0, self.spec.control_dt, self._u)
-        return self._u.copy()
+        return adaptive_law, (self.eta, self.theta_hat, self.spec.layout.max_degree, self.spec.model_kind,
+                              float(self.k_p), float(self.k_v), self._gamma, float(self.beta), self._lam,
+                              float(self.epsilon) if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
+                              float(self.sigma) if f["sigma"] else 0.0, float(self.spec.control_dt))

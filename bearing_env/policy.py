@@ -15,6 +15,8 @@ import numpy as np
 
 from .core.models import _KINDS, _N_PARAMS, regressor_batch
 from .core.sensing import ObservationLayout
+from .core.step import fused_rollout
+from .vector import REASONS
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,10 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
             progress: bool = False) -> Rollout:
     """Run ``policy`` for one episode in every world of ``env`` (a VectorBearingEnv or a
     ParallelEnv) through the same loop; worlds that end early are masked (their later data is
-    the frozen last value)."""
+    the frozen last value). A policy with a ``compiled(episode_start)`` kernel on a
+    VectorBearingEnv runs in the fused compiled loop instead, with identical results."""
+    if hasattr(policy, "compiled") and not hasattr(env, "possible_agents"):
+        return _fused(policy, env, seed, options, record_every, max_steps, progress)
     view = _ArrayView(env) if hasattr(env, "possible_agents") else env
     vec = view.vec if isinstance(view, _ArrayView) else view
     B, s = view.num_envs, vec.scenario
@@ -174,3 +179,45 @@ def _record(series, vec, priv, u, frozen=None):
                 v[frozen] = series[k][-1][frozen]
     for k, v in sample.items():
         series[k].append(v)
+
+
+def _fused(policy, vec, seed, options, record_every, max_steps, progress) -> Rollout:
+    """rollout() for compiled policies: law and env step alternate inside compiled code."""
+    B, s = vec.num_envs, vec.scenario
+    policy.reset(spec_of(vec), B, seed)
+    vec.reset(seed=seed, options=options)
+    horizon = vec.max_cycles if max_steps is None else min(max_steps, vec.max_cycles)
+    n_max = horizon // record_every + B + 2
+    n, d, n_f = s.n, s.d, s.n_f
+    rec = (np.zeros(n_max), np.zeros((n_max, B, n, d)), np.zeros((n_max, B, n, d)), np.zeros((n_max, B, n_f)),
+           np.zeros((n_max, B, n_f)), np.zeros((n_max, B, n_f)), np.zeros((n_max, B, n_f, d)), np.zeros((n_max, B)))
+    priv, sim, buf = vec.diagnostics(), vec.sim, vec._buffers
+    rec[0][0], rec[1][0], rec[2][0] = priv["time"].max(), sim.p, sim.target()
+    rec[3][0], rec[4][0], rec[5][0], rec[7][0] = (priv["position_error"], priv["velocity_error"],
+                                                  priv["bearing_error"], priv["min_distance"])
+    active = np.ones(B, dtype=bool)
+    u, u_last = np.zeros((B, n_f, d)), np.zeros((B, n_f, d))
+    effort, chatter, steps = np.zeros((B, n_f)), np.zeros((B, n_f)), np.zeros(B, np.int64)
+    fn, args = policy.compiled(np.ones(B, dtype=bool))
+    chunk = record_every * max(1, 20_000 // record_every)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=horizon, desc=f"{s.name}", unit="step", mininterval=0.5)
+    done, n_rec = 0, 1
+    while done < horizon and active.any():
+        k, n_rec = fused_rollout(min(chunk, horizon - done), record_every, fn, args, active, sim.p, sim.v, u,
+                                 sim.step_count, *vec.kernel_args(), vec._obs, buf["rew"], buf["pos_err"],
+                                 buf["vel_err"], buf["bear_err"], buf["min_dist"], buf["clipped"], buf["reason"],
+                                 s.control_dt, u_last, done > 0, effort, chatter, steps, rec, n_rec)
+        done += k
+        if bar is not None:
+            bar.update(k)
+    if bar is not None:
+        bar.close()
+    vec.done[:] = True  # the episode is over for every world; reset before stepping again
+    ended = ~active | (steps >= vec.max_cycles)
+    reason = np.where(ended, np.asarray(REASONS, dtype=object)[buf["reason"]], "running")
+    t, p, target, pos, vel, bear, uu, md = (r[:n_rec] for r in rec)
+    return Rollout(t=t, p=p, target=target, position_error=pos, velocity_error=vel, bearing_error=bear, u=uu,
+                   min_distance=md, effort=effort, chattering=chatter, steps=steps, reason=reason)

@@ -8,9 +8,10 @@ Observation of follower i (``obs[b, f]``, float64, ``layout`` gives named slices
 then its own ``p_i (d)``, ``v_i (d)``. Action: force ``u_i ∈ R^d``, clipped to ``±u_max``.
 
 Reward (per follower, per control step), :class:`RewardConfig`:
-``tracking`` (default) ``-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖ + w_effort ‖u_i‖²)``;
-``bearing`` ``-(w_position Σ_j ‖g_ij - g*_ij‖ + w_effort ‖u_i‖²)``; both minus ``failure_penalty``
-on a step that ends in collision or divergence.
+``tracking`` (default) ``exp(-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖)) - w_effort ‖u_i‖²``;
+``bearing`` ``exp(-w_position Σ_j ‖g_ij - g*_ij‖) - w_effort ‖u_i‖²``; both minus ``failure_penalty``
+on a step that ends in collision or divergence. The tracking term lies in (0, 1], so ending an
+episode early never pays.
 
 Termination: ``collision`` (two agents closer than ``collision_distance``) or ``diverged`` (a
 non-finite state, or a follower farther than ``divergence_distance`` from its target; the state
@@ -25,13 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
-from numba import njit
 
+from .core.geometry import min_pairwise_distance
 from .core.sensing import ObservationLayout, observe
-from .core.simulator import Simulator
+from .core.simulator import INTEGRATORS, Simulator
+from .core.step import BEARING, TRACKING, diagnose, env_step
 from .scenarios import Scenario, make_scenario
 
-REASONS = ("running", "collision", "diverged", "horizon")
+REASONS = ("running", "collision", "diverged", "horizon")  # codes of core.step
 RUNNING, COLLISION, DIVERGED, HORIZON = range(4)
 OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities"}
@@ -45,28 +47,11 @@ class RewardConfig:
     w_position: float = 1.0
     w_velocity: float = 0.1
     w_effort: float = 1e-4
-    failure_penalty: float = 100.0
+    failure_penalty: float = 10.0
 
     def __post_init__(self):
         if self.kind not in ("tracking", "bearing"):
             raise ValueError(f"unknown reward kind {self.kind!r}; use 'tracking' or 'bearing'")
-
-
-@njit(cache=True)
-def min_distance(p):
-    """Smallest inter-agent distance in each world of p (B, n, d) → (B,)."""
-    B, n, d = p.shape
-    out = np.empty(B)
-    for b in range(B):
-        best = np.inf
-        for i in range(n):
-            for j in range(i + 1, n):
-                s = 0.0
-                for a in range(d):
-                    s += (p[b, i, a] - p[b, j, a]) ** 2
-                best = min(best, s)
-        out[b] = np.sqrt(best)
-    return out
 
 
 def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -85,13 +70,14 @@ class VectorBearingEnv:
     """B worlds of one scenario; see the module docstring for spaces, reward and termination."""
 
     def __init__(self, scenario: str | Scenario = "paper_case1", num_envs: int = 1, *,
-                 reward: RewardConfig | str = "tracking", max_cycles: int | None = None, **overrides):
+                 reward: RewardConfig | str = "tracking", max_cycles: int | None = None,
+                 obs_max_degree: int = 0, **overrides):
         self.scenario = s = make_scenario(scenario, **overrides)
         self.reward_config = RewardConfig(reward) if isinstance(reward, str) else reward
         self.sim = Simulator(s, num_envs, max_cycles)
         self.num_envs, self.n_f, self.d = self.sim.num_envs, s.n_f, s.d
-        self.layout = ObservationLayout(s.max_degree, s.d)
-        D = s.max_degree
+        D = max(s.max_degree, int(obs_max_degree))  # pad further to share a layout across scenarios
+        self.layout = ObservationLayout(D, s.d)
         self._followers = np.arange(s.n_l, s.n, dtype=np.int64)
         self._neighbours = np.zeros((s.n_f, D), dtype=np.int64)
         self._degree = np.zeros(s.n_f, dtype=np.int64)
@@ -106,7 +92,12 @@ class VectorBearingEnv:
         self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
-        self._obs = np.zeros((self.num_envs, s.n_f, self.layout.size), OBS_DTYPE)
+        B = self.num_envs
+        self._obs = np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE)
+        self._buffers = dict(rew=np.zeros((B, s.n_f)), pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
+                             bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
+                             clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
+        self._sens = (self._followers, self._neighbours, self._degree, self._g_star)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self.done = np.ones(self.num_envs, dtype=bool)
 
@@ -118,6 +109,16 @@ class VectorBearingEnv:
         if int(max_cycles) < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         self.sim.set_horizon(max_cycles)
+
+    def kernel_args(self):
+        """(phys, sens, task) tuples for the compiled step (core.step)."""
+        s, sim, c = self.scenario, self.sim, self.reward_config
+        phys = (s.n_l, s.model.kind, sim._theta, s.payload, s.friction, sim._disp, sim._vel, s.substeps,
+                s.control_dt / s.substeps, INTEGRATORS[s.integrator])
+        task = (sim._p_star, s.u_max, sim.max_cycles, s.collision_distance, s.divergence_distance,
+                BEARING if c.kind == "bearing" else TRACKING, c.w_position, c.w_velocity, c.w_effort,
+                c.failure_penalty)
+        return phys, self._sens, task
 
     def _observation_space(self) -> spaces.Box:
         L, d = self.layout, self.d
@@ -134,7 +135,8 @@ class VectorBearingEnv:
     # ------------------------------------------------------------------ reset
 
     def reset(self, seed: int | list[int] | None = None, options: dict | None = None):
-        """Reset every world; an int seed gives world b the seed ``seed + b``."""
+        """Reset every world; an int seed gives world b the seed ``seed + b``; a list gives one seed
+        per world (None continues that world's random stream)."""
         return self.reset_worlds(np.arange(self.num_envs), seed, options)
 
     def reset_worlds(self, worlds, seed=None, options: dict | None = None):
@@ -150,14 +152,20 @@ class VectorBearingEnv:
         p_f, v_f = self._initial_followers(worlds, options or {})
         self.sim.reset(worlds, p_f, v_f)
         self.done[worlds] = False
-        return self.observe(), self._info(np.zeros((self.num_envs, self.n_f), np.int64), RUNNING)
+        obs = self.observe()
+        buf = self._buffers
+        diagnose(self.sim.p, self.sim.v, self._obs, self.sim.step_count, *self.kernel_args(), buf["pos_err"],
+                 buf["vel_err"], buf["bear_err"], buf["min_dist"])
+        buf["reason"][worlds] = RUNNING
+        buf["clipped"][worlds] = 0
+        return obs, self._info(buf["clipped"].copy(), buf["reason"].copy())
 
     def _seeds(self, seed, count: int) -> list:
         if seed is None:
             return [None] * count
         if np.ndim(seed) == 0:
             return [int(seed) + k for k in range(count)]
-        seeds = [int(x) for x in seed]
+        seeds = [None if x is None else int(x) for x in seed]
         if len(seeds) != count:
             raise ValueError(f"got {len(seeds)} seeds for {count} worlds")
         return seeds
@@ -178,7 +186,7 @@ class VectorBearingEnv:
                 p_f[k] = self._draw_start(self._rngs[world])
         leaders = s.p_star_array[: s.n_l]
         for k in range(w):
-            if min_distance(np.vstack([leaders, p_f[k]])[None])[0] <= s.collision_distance:
+            if min_pairwise_distance(np.vstack([leaders, p_f[k]])) <= s.collision_distance:
                 raise ValueError("follower_positions: two agents coincide or are closer than "
                                  f"collision_distance={s.collision_distance}")
         return p_f, v_f
@@ -205,7 +213,7 @@ class VectorBearingEnv:
             direction /= np.linalg.norm(direction, axis=1, keepdims=True)
             radius = s.init_radius * rng.uniform(size=(self.n_f, 1)) ** (1.0 / self.d)
             p = targets + radius * direction
-            if min_distance(np.vstack([leaders, p])[None])[0] > 2 * s.collision_distance:
+            if min_pairwise_distance(np.vstack([leaders, p])) > 2 * s.collision_distance:
                 return p
         raise RuntimeError("could not draw non-colliding follower starts in 1000 attempts")
 
@@ -217,64 +225,33 @@ class VectorBearingEnv:
         if np.any(self.done):
             raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
                                "never reset); call reset() or reset_worlds() first")
-        s, sim = self.scenario, self.sim
-        clipped = np.abs(u) > s.u_max
-        u = np.clip(u, -s.u_max, s.u_max)
-        p_prev, v_prev = sim.p.copy(), sim.v.copy()
-        sim.step(u)
-        finite = np.isfinite(sim.p).all(axis=(1, 2)) & np.isfinite(sim.v).all(axis=(1, 2))
-        sim.p[~finite], sim.v[~finite] = p_prev[~finite], v_prev[~finite]
-        obs = self.observe()
-        pos_err, vel_err = self._errors()
-        reason = np.full(self.num_envs, RUNNING)
-        reason[sim.step_count >= sim.max_cycles] = HORIZON
-        reason[min_distance(sim.p) < s.collision_distance] = COLLISION
-        reason[~finite | (pos_err.max(axis=1) > s.divergence_distance)] = DIVERGED
+        sim, buf = self.sim, self._buffers
+        env_step(~self.done, sim.p, sim.v, u, sim.step_count, *self.kernel_args(), self._obs, buf["rew"],
+                 buf["pos_err"], buf["vel_err"], buf["bear_err"], buf["min_dist"], buf["clipped"], buf["reason"])
+        reason = buf["reason"].copy()
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
-        rewards = self._reward(u, pos_err, vel_err, obs) - self.reward_config.failure_penalty * terminated[:, None]
         self.done = terminated | truncated
-        info = self._info(clipped.any(axis=2).astype(np.int64), reason, pos_err, vel_err)
-        return obs, rewards, terminated, truncated, info
+        return self.observe(compute=False), buf["rew"].copy(), terminated, truncated, self._info(buf["clipped"].copy(), reason)
 
-    def observe(self) -> np.ndarray:
+    def observe(self, compute: bool = True) -> np.ndarray:
         """Current observations (B, n_f, size), float64, always finite."""
-        observe(self.sim.p, self.sim.v, self._followers, self._neighbours, self._degree,
-                self._g_star, self._obs)
+        if compute:
+            observe(self.sim.p, self.sim.v, *self._sens, self._obs)
         if not np.isfinite(self._obs).all():
             np.nan_to_num(self._obs, copy=False)
         return self._obs.copy()
 
-    def _errors(self):
-        sim, n_l = self.sim, self.scenario.n_l
-        pos = np.linalg.norm(sim.p[:, n_l:] - sim.target()[:, n_l:], axis=-1)
-        vel = np.linalg.norm(sim.v[:, n_l:] - sim.leader_velocity()[:, None], axis=-1)
-        return pos, vel
+    def diagnostics(self) -> dict:
+        """What a policy must never see: true errors, bearing errors, min distance, time (copies)."""
+        buf = self._buffers
+        return {"position_error": buf["pos_err"].copy(), "velocity_error": buf["vel_err"].copy(),
+                "bearing_error": buf["bear_err"].copy(), "min_distance": buf["min_dist"].copy(),
+                "time": self.sim.time.astype(np.float64)}
 
-    def bearing_error(self, obs: np.ndarray) -> np.ndarray:
-        """Σ_j ‖g_ij - g*_ij‖ per follower (B, n_f) (the paper's Fig. 1(d))."""
-        o = self.layout.unpack(obs)
-        return np.sum(o.mask * np.linalg.norm(o.g - o.g_star, axis=-1), axis=-1)
-
-    def _reward(self, u, pos_err, vel_err, obs):
-        c = self.reward_config
-        effort = c.w_effort * np.sum(u**2, axis=-1)
-        if c.kind == "bearing":
-            return -(c.w_position * self.bearing_error(obs) + effort)
-        return -(c.w_position * pos_err + c.w_velocity * vel_err + effort)
-
-    def diagnostics(self, pos_err=None, vel_err=None) -> dict:
-        """What a policy must never see: true errors, bearing errors, min distance, time."""
-        if pos_err is None:
-            pos_err, vel_err = self._errors()
-        return {"position_error": pos_err, "velocity_error": vel_err,
-                "bearing_error": self.bearing_error(self._obs),
-                "min_distance": min_distance(self.sim.p), "time": self.sim.time.astype(np.float64)}
-
-    def _info(self, clipped, reason, pos_err=None, vel_err=None):
-        reason = np.broadcast_to(reason, (self.num_envs,))
+    def _info(self, clipped, reason):
         return {"clipped": clipped, "reason": np.asarray(REASONS, dtype=object)[reason],
-                "privileged": self.diagnostics(pos_err, vel_err)}
+                "privileged": self.diagnostics()}
 
     def state(self) -> np.ndarray:
         """Full privileged state (B, 2 n d): all positions, then all velocities."""

@@ -61,6 +61,22 @@ def _rollout(args) -> int:
     return 0 if np.all(np.isfinite(r.position_error)) else 1
 
 
+def _train(args) -> int:
+    try:
+        from agents.train import train
+    except ImportError as e:
+        print(f"bearing train needs the rl extra (pip install -e '.[rl]'): {e}", file=sys.stderr)
+        return 2
+    res = train(args.algo, args.scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
+                eval_every=args.eval_every, num_worlds=args.num_worlds, horizon=args.horizon,
+                frame_stack=args.frame_stack, normalize=not args.no_normalize, action_scale=args.action_scale,
+                reward=args.reward, name=args.name)
+    f = res["final"]
+    print(f"trained {args.algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; held-out final position "
+          f"error {f['final_position_error']:.4f}, success {f['success_rate']:.2f}; wrote {args.out}/model.zip")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bearing", description="Bearing-only formation control benchmark.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -81,6 +97,22 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="seed for Case 2's random starts (default 0)")
     r.add_argument("--quick", action="store_true", help="10 s horizons instead of 100 s / 30 s")
     r.set_defaults(func=_reproduce)
+
+    t = sub.add_parser("train", help="train an RL policy (PPO, SAC, RecurrentPPO) under the same observation")
+    t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"])
+    t.add_argument("--scenario", default="paper_case2", help="training scenario (default paper_case2)")
+    t.add_argument("--timesteps", type=int, default=200_000, help="environment steps, counted per follower row")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
+    t.add_argument("--num-worlds", type=int, default=8, help="batched worlds (rows = worlds x followers)")
+    t.add_argument("--horizon", type=float, default=20.0, help="training episode length in seconds")
+    t.add_argument("--frame-stack", type=int, default=1, help="stack this many observations (memory)")
+    t.add_argument("--no-normalize", action="store_true", help="disable VecNormalize")
+    t.add_argument("--action-scale", type=float, default=20.0, help="force per unit of policy action")
+    t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"])
+    t.add_argument("--eval-every", type=int, default=50_000, help="evaluate on held-out seeds this often")
+    t.add_argument("--name", default=None, help="entry name on the leaderboard")
+    t.set_defaults(func=_train)
 
     o = sub.add_parser("rollout", help="roll out one episode of a baseline and plot it")
     o.add_argument("--scenario", default="paper_case1")

@@ -70,34 +70,40 @@ class ObservationLayout:
 
 
 @njit(cache=True)
-def observe(p, v, followers, neighbours, degree, g_star, out):
-    """Fill out (B, n_f, size) with every follower's measurements (eq:e_ij_g_ij and its rate)."""
-    B, n_f, size = out.shape
-    d = p.shape[2]
+def observe_world(p, v, followers, neighbours, degree, g_star, out):
+    """Fill out (n_f, size) with one world's measurements (eq:e_ij_g_ij and its rate)."""
+    n_f = out.shape[0]
+    d = p.shape[1]
     D = neighbours.shape[1]
     slot = 1 + 3 * d
-    for b in range(B):
-        for f in range(n_f):
-            i = followers[f]
-            o = out[b, f]
-            o[:] = 0.0
-            for s in range(degree[f]):
-                j = neighbours[f, s]
-                base = s * slot
-                dist2 = 0.0
-                for a in range(d):
-                    dist2 += (p[b, j, a] - p[b, i, a]) ** 2
-                dist = max(np.sqrt(dist2), 1e-12)
-                gv = 0.0
-                for a in range(d):
-                    ga = (p[b, j, a] - p[b, i, a]) / dist
-                    o[base + 1 + a] = ga
-                    gv += ga * (v[b, j, a] - v[b, i, a])
-                o[base] = 1.0
-                for a in range(d):
-                    ga = o[base + 1 + a]
-                    o[base + 1 + d + a] = ((v[b, j, a] - v[b, i, a]) - ga * gv) / dist
-                    o[base + 1 + 2 * d + a] = g_star[f, s, a]
+    for f in range(n_f):
+        i = followers[f]
+        o = out[f]
+        o[:] = 0.0
+        for s in range(degree[f]):
+            j = neighbours[f, s]
+            base = s * slot
+            dist2 = 0.0
             for a in range(d):
-                o[D * slot + a] = p[b, i, a]
-                o[D * slot + d + a] = v[b, i, a]
+                dist2 += (p[j, a] - p[i, a]) ** 2
+            dist = max(np.sqrt(dist2), 1e-12)
+            gv = 0.0
+            for a in range(d):
+                ga = (p[j, a] - p[i, a]) / dist
+                o[base + 1 + a] = ga
+                gv += ga * (v[j, a] - v[i, a])
+            o[base] = 1.0
+            for a in range(d):
+                ga = o[base + 1 + a]
+                o[base + 1 + d + a] = ((v[j, a] - v[i, a]) - ga * gv) / dist
+                o[base + 1 + 2 * d + a] = g_star[f, s, a]
+        for a in range(d):
+            o[D * slot + a] = p[i, a]
+            o[D * slot + d + a] = v[i, a]
+
+
+@njit(cache=True)
+def observe(p, v, followers, neighbours, degree, g_star, out):
+    """observe_world for every world: out (B, n_f, size)."""
+    for b in range(p.shape[0]):
+        observe_world(p[b], v[b], followers, neighbours, degree, g_star, out[b])

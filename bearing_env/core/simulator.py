@@ -41,31 +41,36 @@ def _rk4_step(kind, theta, payload, friction, p, v, u, h, M, C, rhs, k):
 
 
 @njit(cache=True)
+def advance_world(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp, vel, substeps, h,
+                  integrator, M, C, rhs, acc, k):
+    """Advance one world (p, v: (n, d)) from control step ``step`` by one period under held u (eq:dym)."""
+    n, d = p.shape
+    for f in range(n - n_l):
+        i = n_l + f
+        for _ in range(substeps):
+            if integrator == SEMI_IMPLICIT_EULER:
+                acceleration(kind, theta, payload, friction, p[i], v[i], u[f], acc, M, C, rhs)
+                for a in range(d):
+                    v[i, a] += h * acc[a]
+                    p[i, a] += h * v[i, a]
+            else:
+                _rk4_step(kind, theta, payload, friction, p[i], v[i], u[f], h, M, C, rhs, k)
+    for i in range(n_l):
+        for a in range(d):
+            p[i, a] = p_l0[i, a] + disp[step + 1, a]
+            v[i, a] = vel[step + 1, a]
+
+
+@njit(cache=True)
 def advance(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp, vel,
             substeps, h, integrator):
-    """Advance every world one control period under held u (B, n_f, d) (eq:dym)."""
-    B, n, d = p.shape
-    M = np.empty((d, d))
-    C = np.empty((d, d))
-    rhs = np.empty(d)
-    acc = np.empty(d)
-    k = np.empty((8, d))
-    for b in range(B):
-        for f in range(n - n_l):
-            i = n_l + f
-            for _ in range(substeps):
-                if integrator == SEMI_IMPLICIT_EULER:
-                    acceleration(kind, theta, payload, friction, p[b, i], v[b, i], u[b, f], acc, M, C, rhs)
-                    for a in range(d):
-                        v[b, i, a] += h * acc[a]
-                        p[b, i, a] += h * v[b, i, a]
-                else:
-                    _rk4_step(kind, theta, payload, friction, p[b, i], v[b, i], u[b, f], h, M, C, rhs, k)
+    """Advance every world one control period under held u (B, n_f, d)."""
+    d = p.shape[2]
+    M, C, rhs, acc, k = np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty(d), np.empty((8, d))
+    for b in range(p.shape[0]):
+        advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_l0, disp, vel,
+                      substeps, h, integrator, M, C, rhs, acc, k)
         step[b] += 1
-        for i in range(n_l):
-            for a in range(d):
-                p[b, i, a] = p_l0[i, a] + disp[step[b], a]
-                v[b, i, a] = vel[step[b], a]
 
 
 class Simulator:

@@ -1,0 +1,181 @@
+"""The compiled environment step (physics, sensing, errors, termination, reward) and a fused
+rollout driver that calls a compiled policy kernel in the same loop.
+
+``env_step`` is the only implementation of a step: ``VectorBearingEnv.step`` calls it once per
+control period; ``fused_rollout`` calls it ``n_steps`` times without returning to Python.
+Parameters travel as tuples: ``phys`` (plant and leaders), ``sens`` (graph), ``task`` (limits and
+reward).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .sensing import observe_world
+from .simulator import advance_world
+
+RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
+TRACKING, BEARING = 0, 1
+
+
+@njit(cache=True)
+def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err, bear_err):
+    """True position/velocity errors, bearing errors Σ_j‖g_ij - g*_ij‖ of one world; returns the
+    smallest inter-agent distance."""
+    n, d = p.shape
+    slot = 1 + 3 * d
+    for f in range(n - n_l):
+        i = n_l + f
+        e_p = 0.0
+        e_v = 0.0
+        for a in range(d):
+            e_p += (p[i, a] - p_star[i, a] - disp[step, a]) ** 2
+            e_v += (v[i, a] - vel[step, a]) ** 2
+        pos_err[f] = np.sqrt(e_p)
+        vel_err[f] = np.sqrt(e_v)
+        acc = 0.0
+        for k in range(D):
+            base = k * slot
+            if obs[f, base] != 0.0:
+                s = 0.0
+                for a in range(d):
+                    s += (obs[f, base + 1 + a] - obs[f, base + 1 + 2 * d + a]) ** 2
+                acc += np.sqrt(s)
+        bear_err[f] = acc
+    best = np.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            s = 0.0
+            for a in range(d):
+                s += (p[i, a] - p[j, a]) ** 2
+            best = min(best, s)
+    return np.sqrt(best)
+
+
+@njit(cache=True)
+def env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+             clipped, reason):
+    """One control period for every active world: clip u, integrate, sense, diagnose, reward."""
+    n_l, kind, theta, payload, friction, disp, vel, substeps, h, integrator = phys
+    followers, neighbours, degree, g_star = sens
+    (p_star, u_max, max_cycles, collision_distance, divergence_distance, reward_kind,
+     w_position, w_velocity, w_effort, failure_penalty) = task
+    B, n, d = p.shape
+    n_f = n - n_l
+    D = neighbours.shape[1]
+    M, C, rhs, acc, k4 = np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty(d), np.empty((8, d))
+    p_prev, v_prev = np.empty((n, d)), np.empty((n, d))
+    for b in range(B):
+        if not active[b]:
+            continue
+        for f in range(n_f):
+            clipped[b, f] = 0
+            for a in range(d):
+                if abs(u[b, f, a]) > u_max:
+                    clipped[b, f] = 1
+                    u[b, f, a] = u_max if u[b, f, a] > 0 else -u_max
+        p_prev[:] = p[b]
+        v_prev[:] = v[b]
+        advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_star[:n_l], disp, vel,
+                      substeps, h, integrator, M, C, rhs, acc, k4)
+        step[b] += 1
+        finite = np.all(np.isfinite(p[b])) and np.all(np.isfinite(v[b]))
+        if not finite:  # keep the last finite state
+            p[b] = p_prev
+            v[b] = v_prev
+        observe_world(p[b], v[b], followers, neighbours, degree, g_star, obs[b])
+        min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
+                                     pos_err[b], vel_err[b], bear_err[b])
+        r = RUNNING
+        if step[b] >= max_cycles:
+            r = HORIZON
+        if min_dist[b] < collision_distance:
+            r = COLLISION
+        if not finite or np.max(pos_err[b]) > divergence_distance:
+            r = DIVERGED
+        reason[b] = r
+        for f in range(n_f):
+            effort = 0.0
+            for a in range(d):
+                effort += u[b, f, a] ** 2
+            if reward_kind == BEARING:
+                rew[b, f] = np.exp(-w_position * bear_err[b, f]) - w_effort * effort
+            else:
+                rew[b, f] = np.exp(-(w_position * pos_err[b, f] + w_velocity * vel_err[b, f])) - w_effort * effort
+            if r == COLLISION or r == DIVERGED:
+                rew[b, f] -= failure_penalty
+
+
+@njit(cache=True)
+def diagnose(p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_err, min_dist):
+    """Diagnostics of the current state of every world (after a reset)."""
+    n_l, disp, vel = phys[0], phys[5], phys[6]
+    p_star = task[0]
+    D = sens[1].shape[1]
+    for b in range(p.shape[0]):
+        min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
+                                     pos_err[b], vel_err[b], bear_err[b])
+
+
+@njit
+def fused_rollout(n_steps, record_every, law, law_args, active, p, v, u, step, phys, sens, task, obs, rew,
+                  pos_err, vel_err, bear_err, min_dist, clipped, reason, dt, u_last, has_last, effort, chatter,
+                  steps_done, rec, n_rec):
+    """Up to n_steps of law → env_step for every active world, without leaving compiled code.
+
+    Worlds that end stop (inactive) with their data frozen. ``rec`` = (t, p, target, pos_err,
+    vel_err, bear_err, u, min_dist) record arrays filled from index ``n_rec``; a sample is taken every
+    ``record_every`` steps and whenever a world ends. Returns (steps run, records written)."""
+    rec_t, rec_p, rec_target, rec_pos, rec_vel, rec_bear, rec_u, rec_md = rec
+    n_l, disp = phys[0], phys[5]
+    p_star = task[0]
+    B, n, d = p.shape
+    n_f = n - n_l
+    k = 0
+    while k < n_steps:
+        law(obs, u, *law_args)
+        env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+                 clipped, reason)
+        any_ended = False
+        n_active = 0
+        for b in range(B):
+            if not active[b]:
+                continue
+            for f in range(n_f):
+                e = 0.0
+                c = 0.0
+                for a in range(d):
+                    e += u[b, f, a] ** 2
+                    c += (u[b, f, a] - u_last[b, f, a]) ** 2
+                    u_last[b, f, a] = u[b, f, a]
+                effort[b, f] += e * dt
+                if has_last:
+                    chatter[b, f] += np.sqrt(c)
+            steps_done[b] += 1
+            if reason[b] != RUNNING:
+                any_ended = True
+        has_last = True
+        k += 1
+        if k % record_every == 0 or any_ended:
+            t_max = 0.0
+            for b in range(B):
+                t_max = max(t_max, step[b] * dt)
+                rec_p[n_rec, b] = p[b]
+                for i in range(n):
+                    for a in range(d):
+                        rec_target[n_rec, b, i, a] = p_star[i, a] + disp[step[b], a]
+                rec_pos[n_rec, b] = pos_err[b]
+                rec_vel[n_rec, b] = vel_err[b]
+                rec_bear[n_rec, b] = bear_err[b]
+                rec_u[n_rec, b] = u_last[b]
+                rec_md[n_rec, b] = min_dist[b]
+            rec_t[n_rec] = t_max
+            n_rec += 1
+        for b in range(B):
+            if active[b] and reason[b] != RUNNING:
+                active[b] = False
+            if active[b]:
+                n_active += 1
+        if n_active == 0:
+            break
+    return k, n_rec

@@ -1,0 +1,174 @@
+"""The SB3 adapter, training end to end, checkpoints as Policies."""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize  # noqa: E402
+
+import bearing_env  # noqa: E402
+from agents.policy import RLPolicy  # noqa: E402
+from agents.train import Trainer  # noqa: E402
+from agents.vec_env import BearingVecEnv  # noqa: E402
+from bearing_env.policy import rollout, spec_of  # noqa: E402
+
+
+def test_rows_are_worlds_times_followers_stepped_in_one_batch():
+    venv = BearingVecEnv("paper_case2", num_worlds=4, action_scale=10.0)
+    ref = bearing_env.VectorBearingEnv("paper_case2", num_envs=4)
+    venv.seed(3)
+    obs = venv.reset()
+    ref_obs, _ = ref.reset(seed=[3, 6, 9, 12])  # world w takes the seed of row w * n_f
+    assert venv.num_envs == 12 and obs.shape == (12, ref.layout.size) and obs.dtype == np.float32
+    np.testing.assert_allclose(obs, ref_obs.reshape(12, -1).astype(np.float32))
+    a = np.random.default_rng(0).uniform(-1, 1, (12, 2)).astype(np.float32)
+    obs, rew, dones, infos = venv.step(a)
+    ref_obs, ref_rew, *_ = ref.step(a.reshape(4, 3, 2) * 10.0)
+    np.testing.assert_allclose(obs, ref_obs.reshape(12, -1).astype(np.float32))
+    np.testing.assert_allclose(rew, ref_rew.reshape(-1).astype(np.float32))
+    assert rew.shape == (12,) and dones.shape == (12,) and len(infos) == 12
+
+
+def test_truncation_sets_timelimit_and_terminal_observation():
+    venv = BearingVecEnv("paper_case1", num_worlds=2, max_cycles=3)
+    venv.reset()
+    for _ in range(2):
+        _, _, dones, infos = venv.step(np.zeros((6, 2), np.float32))
+        assert not dones.any()
+    obs, _, dones, infos = venv.step(np.zeros((6, 2), np.float32))
+    assert dones.all()
+    for r, info in enumerate(infos):
+        assert info["TimeLimit.truncated"] is True and info["reason"] == "horizon"
+        assert info["terminal_observation"].shape == (venv.observation_space.shape[0],)
+        assert not np.array_equal(info["terminal_observation"], obs[r])  # obs is already the reset one
+    assert venv.vec.sim.step_count.tolist() == [0, 0]
+
+
+def test_termination_is_not_truncation():
+    venv = BearingVecEnv("paper_case1", num_worlds=2, action_scale=1e4, u_max=1e4, divergence_distance=1.0)
+    venv.reset()
+    push = np.tile([1.0, -1.0], (6, 1)).astype(np.float32)
+    push[3:] = 0.0  # world 1 holds still
+    for _ in range(200):
+        _, _, dones, infos = venv.step(push)
+        if dones.any():
+            break
+    assert dones[:3].all() and not dones[3:].any()
+    assert infos[0]["TimeLimit.truncated"] is False and infos[0]["reason"] == "diverged"
+    assert "terminal_observation" not in infos[3]
+
+
+def test_works_under_monitor_normalize_and_framestack():
+    venv = VecNormalize(VecFrameStack(VecMonitor(BearingVecEnv("paper_case1", num_worlds=2, max_cycles=5)), 3))
+    obs = venv.reset()
+    assert obs.shape == (6, 3 * venv.venv.venv.venv.vec.layout.size)
+    for _ in range(5):
+        obs, rew, dones, infos = venv.step(np.zeros((6, 2), np.float32))
+    assert dones.all() and "episode" in infos[0] and infos[0]["episode"]["l"] == 5
+    assert infos[0]["terminal_observation"].shape == obs[0].shape
+    assert venv.get_attr("num_worlds") == [2] * 6
+    assert venv.env_method("observe")[0].shape == (2, 3, 32)
+    assert venv.env_is_wrapped(VecMonitor) == [False] * 6
+
+
+def test_seed_makes_resets_reproducible():
+    a, b = BearingVecEnv("paper_case2", num_worlds=3), BearingVecEnv("paper_case2", num_worlds=3)
+    a.seed(11)
+    b.seed(11)
+    np.testing.assert_array_equal(a.reset(), b.reset())
+    b.seed(12)
+    assert not np.array_equal(a.reset(), b.reset())
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="action_scale"):
+        BearingVecEnv(action_scale=0.0)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        Trainer("dqn")
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ppo")
+    res = Trainer("ppo", "paper_case1", seed=0, out=out, num_worlds=2, horizon=1.0, frame_stack=2).learn(
+        3000, eval_every=2000, progress=False)
+    return out, res
+
+
+def test_tiny_training_run_writes_everything(trained):
+    out, res = trained
+    for name in ("model.zip", "model.json", "best.zip", "best.json", "learning_curve.csv", "learning_curve.png"):
+        assert (out / name).exists(), name
+    cfg = json.loads((out / "model.json").read_text())
+    assert cfg["layout"] == {"max_degree": 4, "d": 2, "size": 32} and cfg["frame_stack"] == 2
+    assert cfg["overrides"]["horizon"] == 1.0 and "torch" in cfg["versions"] and cfg["obs_rms"]
+    assert np.isfinite(res["final"]["final_position_error"])
+    assert len((out / "learning_curve.csv").read_text().splitlines()) >= 3
+
+
+def test_save_load_gives_identical_actions_and_is_a_policy(trained):
+    out, _ = trained
+    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2, horizon=0.5)
+    a = rollout(RLPolicy.load(out / "model.zip"), env, seed=5)
+    b = rollout(RLPolicy.load(out / "model.zip"), env, seed=5)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert np.abs(a.u).max() > 0
+
+
+def test_policy_matches_the_training_pipeline(trained):
+    """RLPolicy's own stacking + normalisation reproduce VecFrameStack + VecNormalize exactly."""
+    out, _ = trained
+    policy = RLPolicy.load(out / "model.zip")
+    cfg = policy.config
+    venv = VecFrameStack(BearingVecEnv("paper_case1", num_worlds=2, horizon=1.0), 2)
+    env = venv.venv.vec
+    policy.reset(spec_of(env), 2)
+    obs = venv.reset()
+    raw = env.observe()
+    start = np.ones(2, bool)
+    rms = cfg["obs_rms"]
+    for _ in range(20):
+        u = policy.act(raw, start)
+        x = np.clip((obs - np.array(rms["mean"])) / np.sqrt(np.array(rms["var"]) + rms["epsilon"]), -10, 10)
+        want, _ = policy.model.predict(x.astype(np.float32), deterministic=True)
+        np.testing.assert_allclose(u.reshape(6, 2), np.clip(want, -1, 1) * cfg["action_scale"], rtol=1e-5, atol=1e-5)
+        obs, *_ = venv.step(u.reshape(6, 2) / cfg["action_scale"])
+        raw = env.observe()
+        start[:] = False
+
+
+def test_mismatched_layout_is_refused(trained):
+    out, _ = trained
+    policy = RLPolicy.load(out / "model.zip")
+    env3 = bearing_env.VectorBearingEnv("random_3d")
+    with pytest.raises(ValueError, match="trained on observation layout"):
+        policy.reset(spec_of(env3), 1)
+    with pytest.raises(ValueError, match="no checkpoint"):
+        RLPolicy.load(out / "missing.zip")
+
+
+def test_policy_receives_only_the_observation_array(trained):
+    out, _ = trained
+    policy = RLPolicy.load(out / "model.zip")
+    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=1)
+    policy.reset(spec_of(env), 1)
+    obs, _ = env.reset(seed=0)
+    u1 = policy.act(obs.copy(), np.ones(1, bool))
+    other = RLPolicy.load(out / "model.zip")
+    other.reset(spec_of(env), 1)
+    u2 = other.act(np.array(obs.tolist()), np.ones(1, bool))  # a plain array rebuilt from numbers
+    np.testing.assert_array_equal(u1, u2)
+
+
+@pytest.mark.parametrize("algo", ["recurrent_ppo", "sac"])
+def test_other_algorithms_train_and_load(tmp_path, algo):
+    pytest.importorskip("sb3_contrib")
+    Trainer(algo, "paper_case2", seed=1, out=tmp_path, num_worlds=2, horizon=0.5).learn(
+        600 if algo == "recurrent_ppo" else 300, eval_every=10_000, progress=False)
+    policy = RLPolicy.load(tmp_path / "model.zip")
+    env = bearing_env.VectorBearingEnv("paper_case2", num_envs=2, horizon=0.3)
+    a, b = rollout(policy, env, seed=2), rollout(RLPolicy.load(tmp_path / "model.zip"), env, seed=2)
+    np.testing.assert_array_equal(a.u, b.u)
