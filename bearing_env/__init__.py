@@ -7,7 +7,7 @@
 ``bearing_env.env()`` is the AEC form, ``bearing_env.raw_env()`` the unwrapped env,
 ``bearing_env.VectorBearingEnv`` the batched arrays-in/arrays-out form every consumer builds on.
 """
-from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, TanhSine
+from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel
 from .core.sensing import Observation, ObservationLayout
 from .env import BearingFormationEnv, env, parallel_env, raw_env
@@ -18,6 +18,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "LeaderMotion",
+    "PiecewiseAcceleration",
     "Observation", "ObservationLayout", "REASONS", "RewardConfig", "Scenario", "TanhSine",
     "VectorBearingEnv", "env", "list_scenarios", "make_scenario", "parallel_env", "random_formation",
     "raw_env", "register_scenario",

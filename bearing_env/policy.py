@@ -49,8 +49,9 @@ def spec_of(env) -> PolicySpec:
     """The PolicySpec of a VectorBearingEnv or a ParallelEnv of this package."""
     vec = getattr(env, "vec", env)
     s = vec.scenario
+    delta_a = s.design_delta_a if s.design_delta_a is not None else s.leader_motion.delta_a
     return PolicySpec(layout=vec.layout, d=s.d, n_f=s.n_f, control_dt=s.control_dt, u_max=s.u_max,
-                      delta_a=float(s.leader_motion.delta_a), model_name=s.model.name)
+                      delta_a=float(delta_a), model_name=s.model.name)
 
 
 @runtime_checkable

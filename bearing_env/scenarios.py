@@ -55,6 +55,9 @@ class Scenario:
     v_f0: tuple[tuple[float, ...], ...] | None = None  # follower start velocities (default 0)
     payload: float = 0.0                           # unmodelled mass added to M (stress tests)
     friction: float = 0.0                          # unmodelled viscous friction (stress tests)
+    bearing_noise: float = 0.0                     # std of the line-of-sight angle error (rad)
+    rate_noise: float = 0.0                        # std of the bearing-rate error (1/s)
+    design_delta_a: float | None = None            # δ_a the controller is told (default: the true one)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -64,7 +67,7 @@ class Scenario:
         edges = tuple((int(i), int(j)) for i, j in self.edges)
         set_("edges", edges)
         for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance",
-                    "init_radius", "payload", "friction"):
+                    "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
             val = float(getattr(self, key))
             if not np.isfinite(val):
                 raise ValueError(f"{key} must be finite, got {val}")
@@ -72,9 +75,11 @@ class Scenario:
         for key in ("control_dt", "horizon", "u_max", "divergence_distance"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"{key} must be positive, got {getattr(self, key)}")
-        for key in ("collision_distance", "init_radius", "payload", "friction"):
+        for key in ("collision_distance", "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
             if getattr(self, key) < 0:
                 raise ValueError(f"{key} must be non-negative, got {getattr(self, key)}")
+        if self.design_delta_a is not None and not (np.isfinite(self.design_delta_a) and self.design_delta_a >= 0):
+            raise ValueError(f"design_delta_a must be finite and >= 0, got {self.design_delta_a}")
         if self.u_max > float(np.finfo(np.float32).max):
             raise ValueError(f"u_max must fit a float32 action space, got {self.u_max}")
         set_("substeps", int(self.substeps))

@@ -30,7 +30,7 @@ from gymnasium import spaces
 from .core.geometry import min_pairwise_distance
 from .core.sensing import ObservationLayout, observe
 from .core.simulator import INTEGRATORS, Simulator
-from .core.step import BEARING, TRACKING, diagnose, env_step
+from .core.step import BEARING, PARALLEL_MIN_WORLDS, TRACKING, diagnose, env_step, env_step_parallel
 from .scenarios import Scenario, make_scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")  # codes of core.step
@@ -97,7 +97,9 @@ class VectorBearingEnv:
         self._buffers = dict(rew=np.zeros((B, s.n_f)), pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
                              bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
                              clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
-        self._sens = (self._followers, self._neighbours, self._degree, self._g_star)
+        self._noise_keys = np.zeros(B, np.uint64)
+        self._sens = (self._followers, self._neighbours, self._degree, self._g_star, s.bearing_noise,
+                      s.rate_noise, self._noise_keys)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self.done = np.ones(self.num_envs, dtype=bool)
 
@@ -150,12 +152,12 @@ class VectorBearingEnv:
             if sd is not None or self._rngs[w] is None:
                 self._rngs[w] = np.random.default_rng(sd)
         p_f, v_f = self._initial_followers(worlds, options or {})
+        for w in worlds:  # after the starts, so noise-free scenarios draw the same starts
+            self._noise_keys[w] = self._rngs[w].integers(2**63, dtype=np.uint64)
         self.sim.reset(worlds, p_f, v_f)
         self.done[worlds] = False
         obs = self.observe()
         buf = self._buffers
-        diagnose(self.sim.p, self.sim.v, self._obs, self.sim.step_count, *self.kernel_args(), buf["pos_err"],
-                 buf["vel_err"], buf["bear_err"], buf["min_dist"])
         buf["reason"][worlds] = RUNNING
         buf["clipped"][worlds] = 0
         return obs, self._info(buf["clipped"].copy(), buf["reason"].copy())
@@ -226,7 +228,8 @@ class VectorBearingEnv:
             raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
                                "never reset); call reset() or reset_worlds() first")
         sim, buf = self.sim, self._buffers
-        env_step(~self.done, sim.p, sim.v, u, sim.step_count, *self.kernel_args(), self._obs, buf["rew"],
+        kernel = env_step_parallel if self.num_envs >= PARALLEL_MIN_WORLDS else env_step
+        kernel(~self.done, sim.p, sim.v, u, sim.step_count, *self.kernel_args(), self._obs, buf["rew"],
                  buf["pos_err"], buf["vel_err"], buf["bear_err"], buf["min_dist"], buf["clipped"], buf["reason"])
         reason = buf["reason"].copy()
         terminated = (reason == COLLISION) | (reason == DIVERGED)
@@ -235,9 +238,14 @@ class VectorBearingEnv:
         return self.observe(compute=False), buf["rew"].copy(), terminated, truncated, self._info(buf["clipped"].copy(), reason)
 
     def observe(self, compute: bool = True) -> np.ndarray:
-        """Current observations (B, n_f, size), float64, always finite."""
+        """Current observations (B, n_f, size), float64, always finite. With ``compute`` they
+        and the diagnostics are recomputed from the state (sensor noise is a function of each
+        world's seed and time, so recomputing never changes it)."""
         if compute:
-            observe(self.sim.p, self.sim.v, *self._sens, self._obs)
+            buf = self._buffers
+            observe(self.sim.p, self.sim.v, *self._sens[:4], self._obs)
+            diagnose(np.arange(self.num_envs), self.sim.p, self.sim.v, self._obs, self.sim.step_count,
+                     *self.kernel_args(), buf["pos_err"], buf["vel_err"], buf["bear_err"], buf["min_dist"])
         if not np.isfinite(self._obs).all():
             np.nan_to_num(self._obs, copy=False)
         return self._obs.copy()

@@ -29,6 +29,7 @@ class StepByStep:
     (lambda: AdaptiveBearingLaw("smooth+sigma"), "random_3d", dict(horizon=3.0, integrator="rk4"), 7),
     (lambda: BearingPD(), "paper_case2", dict(horizon=5.0), 3),
     (lambda: ZeroPolicy(), "random_2d", dict(horizon=2.0), 10),
+    (lambda: AdaptiveBearingLaw("smooth"), "paper_case1", dict(horizon=3.0, bearing_noise=0.05, rate_noise=0.05), 4),
 ])
 def test_fused_equals_step_by_step(make, scenario, kw, record_every):
     env = bearing_env.VectorBearingEnv(scenario, num_envs=5, **kw)

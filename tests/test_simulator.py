@@ -70,3 +70,18 @@ def test_gravity_model_falls_without_input():
     z0 = env.sim.p[0, 3:, 2].copy()
     env.step(np.zeros((1, env.n_f, 3)))
     np.testing.assert_allclose(env.sim.p[0, 3:, 2] - z0, -0.5 * 9.81 * 0.01**2, rtol=1e-9)
+
+
+def test_piecewise_acceleration_profile():
+    from bearing_env import PiecewiseAcceleration
+
+    m = PiecewiseAcceleration()
+    t = np.linspace(0, 45, 4501)
+    h = 1e-6
+    inner = np.all(np.abs(t[:, None] - np.asarray(m.times)[None]) > 1e-3, axis=1)
+    fd = (m.velocity(t + h) - m.velocity(t - h)) / (2 * h)
+    np.testing.assert_allclose(fd[inner], m.acceleration(t)[inner], atol=1e-6)
+    np.testing.assert_allclose(m.velocity([0.0])[0], m.v0)
+    assert m.delta_a == pytest.approx(0.02)
+    with pytest.raises(ValueError, match="times must start at 0"):
+        PiecewiseAcceleration(times=(1.0, 2.0), accelerations=((0, 0), (0, 0)))

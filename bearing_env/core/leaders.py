@@ -128,3 +128,41 @@ class CallableMotion(LeaderMotion):
     @cached_property
     def delta_a(self):
         return float(self.bound) if self.bound is not None else _sup_norm(self.acceleration, self.horizon)
+
+
+@dataclass(frozen=True)
+class PiecewiseAcceleration(LeaderMotion):
+    """v̇_r = accelerations[k] on [times[k], times[k+1]) (the last one holds on), from v_r(0) = v0;
+    δ_a = max_k ‖accelerations[k]‖."""
+
+    times: tuple[float, ...] = (0.0, 10.0, 20.0, 30.0)
+    accelerations: tuple[tuple[float, ...], ...] = ((0.02, 0.0), (0.0, 0.02), (-0.02, 0.0), (0.0, -0.02))
+    v0: tuple[float, ...] = (0.1, 0.0)
+
+    def __post_init__(self):
+        t = np.asarray(self.times, float)
+        a = np.asarray(self.accelerations, float)
+        if t.ndim != 1 or t[0] != 0 or np.any(np.diff(t) <= 0):
+            raise ValueError(f"times must start at 0 and increase, got {self.times}")
+        if a.shape != (len(t), len(self.v0)) or not np.all(np.isfinite(a)):
+            raise ValueError(f"accelerations must be finite with shape ({len(t)}, {len(self.v0)}), got {a.shape}")
+
+    @property
+    def d(self):
+        return len(self.v0)
+
+    def acceleration(self, t):
+        k = np.searchsorted(np.asarray(self.times), np.asarray(t, float), side="right") - 1
+        return np.asarray(self.accelerations, float)[np.clip(k, 0, None)]
+
+    def velocity(self, t):
+        t = np.asarray(t, float).ravel()
+        times, acc = np.asarray(self.times), np.asarray(self.accelerations, float)
+        v_at = np.asarray(self.v0, float) + np.concatenate([np.zeros((1, self.d)),
+                                                            np.cumsum(acc[:-1] * np.diff(times)[:, None], axis=0)])
+        k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, None)
+        return v_at[k] + acc[k] * (t - times[k])[:, None]
+
+    @cached_property
+    def delta_a(self):
+        return float(np.linalg.norm(np.asarray(self.accelerations, float), axis=1).max())

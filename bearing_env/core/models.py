@@ -78,8 +78,14 @@ def regressor(kind, p, v, x, x_dot, Y):
 
 @njit(cache=True)
 def solve_small(A, b, out):
-    """out = A⁻¹ b by Gaussian elimination with partial pivoting (A, b are overwritten)."""
+    """out = A⁻¹ b: Cramer's rule for d = 2, else Gaussian elimination with partial pivoting
+    (A, b are overwritten)."""
     d = b.shape[0]
+    if d == 2:
+        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+        out[0] = (A[1, 1] * b[0] - A[0, 1] * b[1]) / det
+        out[1] = (A[0, 0] * b[1] - A[1, 0] * b[0]) / det
+        return
     for col in range(d):
         piv = col
         for r in range(col + 1, d):

@@ -107,3 +107,61 @@ def observe(p, v, followers, neighbours, degree, g_star, out):
     """observe_world for every world: out (B, n_f, size)."""
     for b in range(p.shape[0]):
         observe_world(p[b], v[b], followers, neighbours, degree, g_star, out[b])
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+@njit(cache=True)
+def _uniform(key, step, index):
+    """A uniform in (0, 1] from (world key, step, index) by SplitMix64: noise that depends on the
+    world's seed and the time only, never on batch size or evaluation path."""
+    z = key + np.uint64(step) * _GOLDEN + np.uint64(index) * _MIX2
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    z = z ^ (z >> np.uint64(31))
+    return (float(z >> np.uint64(11)) + 1.0) * 2.0**-53
+
+
+@njit(cache=True)
+def _normal(key, step, index):
+    """A standard normal by Box–Muller from two uniforms."""
+    u1 = _uniform(key, step, 2 * index)
+    u2 = _uniform(key, step, 2 * index + 1)
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+@njit(cache=True)
+def add_noise_world(obs, degree, d, key, step, bearing_noise, rate_noise):
+    """Perturb one world's measurements (n_f, size) in place: g ← normalise(g + σ_g P_g ξ) (an
+    angle error of about σ_g rad), ġ ← ġ + σ_ġ P_g ξ'; masks, g*, p and v stay exact."""
+    slot = 1 + 3 * d
+    xi = np.empty(d)
+    for f in range(obs.shape[0]):
+        for s in range(degree[f]):
+            base = s * slot
+            g = obs[f, base + 1: base + 1 + d]
+            g_dot = obs[f, base + 1 + d: base + 1 + 2 * d]
+            for which in range(2):
+                sigma = bearing_noise if which == 0 else rate_noise
+                if sigma == 0.0:
+                    continue
+                gx = 0.0
+                for a in range(d):
+                    xi[a] = _normal(key, step, ((f * 64 + s) * 2 + which) * 8 + a)
+                    gx += g[a] * xi[a]
+                for a in range(d):
+                    xi[a] = sigma * (xi[a] - gx * g[a])  # P_g ξ
+                if which == 1:
+                    for a in range(d):
+                        g_dot[a] += xi[a]
+                else:
+                    norm = 0.0
+                    for a in range(d):
+                        g[a] += xi[a]
+                        norm += g[a] ** 2
+                    norm = np.sqrt(norm)
+                    for a in range(d):
+                        g[a] /= norm

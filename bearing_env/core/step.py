@@ -9,9 +9,9 @@ reward).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .sensing import observe_world
+from .sensing import add_noise_world, observe_world
 from .simulator import advance_world
 
 RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
@@ -52,30 +52,27 @@ def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err,
     return np.sqrt(best)
 
 
-@njit(cache=True)
-def env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-             clipped, reason):
+def _env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+              clipped, reason):
     """One control period for every active world: clip u, integrate, sense, diagnose, reward."""
     n_l, kind, theta, payload, friction, disp, vel, substeps, h, integrator = phys
-    followers, neighbours, degree, g_star = sens
+    followers, neighbours, degree, g_star, bearing_noise, rate_noise, noise_keys = sens
     (p_star, u_max, max_cycles, collision_distance, divergence_distance, reward_kind,
      w_position, w_velocity, w_effort, failure_penalty) = task
     B, n, d = p.shape
     n_f = n - n_l
     D = neighbours.shape[1]
-    M, C, rhs, acc, k4 = np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty(d), np.empty((8, d))
-    p_prev, v_prev = np.empty((n, d)), np.empty((n, d))
-    for b in range(B):
+    for b in prange(B):
         if not active[b]:
             continue
+        M, C, rhs, acc, k4 = np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty(d), np.empty((8, d))
+        p_prev, v_prev = p[b].copy(), v[b].copy()
         for f in range(n_f):
             clipped[b, f] = 0
             for a in range(d):
                 if abs(u[b, f, a]) > u_max:
                     clipped[b, f] = 1
                     u[b, f, a] = u_max if u[b, f, a] > 0 else -u_max
-        p_prev[:] = p[b]
-        v_prev[:] = v[b]
         advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_star[:n_l], disp, vel,
                       substeps, h, integrator, M, C, rhs, acc, k4)
         step[b] += 1
@@ -86,6 +83,8 @@ def env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err
         observe_world(p[b], v[b], followers, neighbours, degree, g_star, obs[b])
         min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
                                      pos_err[b], vel_err[b], bear_err[b])
+        if bearing_noise > 0.0 or rate_noise > 0.0:  # after the diagnostics, which use true bearings
+            add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
         r = RUNNING
         if step[b] >= max_cycles:
             r = HORIZON
@@ -106,15 +105,25 @@ def env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err
                 rew[b, f] -= failure_penalty
 
 
+env_step = njit(cache=True)(_env_step)
+# the same step with worlds spread over cores, for large batches
+env_step_parallel = njit(cache=True, parallel=True)(_env_step)
+PARALLEL_MIN_WORLDS = 64
+
+
 @njit(cache=True)
-def diagnose(p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_err, min_dist):
-    """Diagnostics of the current state of every world (after a reset)."""
+def diagnose(worlds, p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_err, min_dist):
+    """Diagnostics of the given worlds' current state (after a reset), then their sensor noise."""
     n_l, disp, vel = phys[0], phys[5], phys[6]
+    degree, bearing_noise, rate_noise, noise_keys = sens[2], sens[4], sens[5], sens[6]
     p_star = task[0]
     D = sens[1].shape[1]
-    for b in range(p.shape[0]):
+    d = p.shape[2]
+    for b in worlds:
         min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
                                      pos_err[b], vel_err[b], bear_err[b])
+        if bearing_noise > 0.0 or rate_noise > 0.0:
+            add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
 
 
 @njit
