@@ -4,7 +4,9 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test leaderboard bench clean
+.PHONY: test leaderboard leaderboard-docs train bench clean
+CKPT   := agents/checkpoints
+TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --horizon 10 --seed 0 --eval-every 250000
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,7 +21,19 @@ test: $(VENV)/.dev
 	$(BIN)/python -m pytest -n 2 -q
 
 leaderboard: $(VENV)/.dev
-	$(BIN)/bearing rollout --scenario paper_case1 --out $(OUT)
+	$(BIN)/bearing leaderboard --suite default --out $(OUT)/leaderboard
+
+# refresh the committed copy of the default leaderboard
+leaderboard-docs: $(VENV)/.dev
+	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
+
+# reproduce the shipped RL checkpoints from seed (about 10 min each on 2 cores)
+train: $(VENV)/.dev
+	$(BIN)/bearing train --algo ppo --name ppo-mlp $(TRAIN) --out $(OUT)/train/ppo-mlp
+	$(BIN)/bearing train --algo ppo --name ppo-stack4 --frame-stack 4 $(TRAIN) --out $(OUT)/train/ppo-stack4
+	for m in ppo-mlp ppo-stack4; do cp $(OUT)/train/$$m/model.zip $(CKPT)/$$m.zip; \
+	  cp $(OUT)/train/$$m/model.json $(CKPT)/$$m.json; cp $(OUT)/train/$$m/learning_curve.png docs/learning_curve_$$m.png; \
+	  cp $(OUT)/train/$$m/learning_curve.csv docs/learning_curve_$$m.csv; done
 
 bench: $(VENV)/.dev
 	$(BIN)/python benchmarks/bench_env.py --out docs/performance.md

@@ -90,7 +90,7 @@ class _EvalCallback(BaseCallback):
 class Trainer:
     """Holds one training run; see the module docstring."""
 
-    def __init__(self, algo: str = "ppo", scenario: str = "paper_case1", *, seed: int = 0, out="results/train",
+    def __init__(self, algo: str = "ppo", scenario="paper_case1", *, seed: int = 0, out="results/train",
                  num_worlds: int = 8, horizon: float = 20.0, frame_stack: int = 1, normalize: bool = True,
                  action_scale: float = 20.0, reward: str = "tracking", obs_max_degree: int = 0,
                  name: str | None = None, **overrides):
@@ -111,7 +111,8 @@ class Trainer:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=HYPERPARAMETERS[algo].get("gamma", 0.99))
         self.venv = venv
         self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
-                       "algo": algo, "scenario": scenario, "overrides": self.overrides, "reward": reward,
+                       "algo": algo, "scenario": scenario if isinstance(scenario, str) else scenario.name,
+                       "overrides": self.overrides, "reward": reward,
                        "action_scale": action_scale, "frame_stack": frame_stack, "normalize": normalize,
                        "num_worlds": num_worlds, "seed": seed, "obs_max_degree": obs_max_degree,
                        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},

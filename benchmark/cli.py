@@ -67,13 +67,32 @@ def _train(args) -> int:
     except ImportError as e:
         print(f"bearing train needs the rl extra (pip install -e '.[rl]'): {e}", file=sys.stderr)
         return 2
-    res = train(args.algo, args.scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
+    from .suite import ENTRIES
+
+    train_split = {e.name: e for e in ENTRIES if e.split == "train"}
+    if args.scenario in {e.name for e in ENTRIES if e.split == "test"}:
+        print(f"bearing train: error: {args.scenario!r} is a test scenario; train on the train split: "
+              f"{sorted(train_split)}", file=sys.stderr)
+        return 2
+    scenario = train_split[args.scenario].scenario() if args.scenario in train_split else args.scenario
+    res = train(args.algo, scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
                 eval_every=args.eval_every, num_worlds=args.num_worlds, horizon=args.horizon,
                 frame_stack=args.frame_stack, normalize=not args.no_normalize, action_scale=args.action_scale,
-                reward=args.reward, name=args.name)
+                reward=args.reward, name=args.name, obs_max_degree=args.obs_max_degree)
     f = res["final"]
     print(f"trained {args.algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; held-out final position "
           f"error {f['final_position_error']:.4f}, success {f['success_rate']:.2f}; wrote {args.out}/model.zip")
+    return 0
+
+
+def _leaderboard(args) -> int:
+    from .leaderboard import leaderboard
+
+    cmd = "bearing leaderboard " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "bearing leaderboard"
+    res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
+                      command=cmd)
+    print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
+          f"in {res['meta']['wall_time_s']:.0f} s")
     return 0
 
 
@@ -100,7 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train", help="train an RL policy (PPO, SAC, RecurrentPPO) under the same observation")
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"])
-    t.add_argument("--scenario", default="paper_case2", help="training scenario (default paper_case2)")
+    t.add_argument("--scenario", default="case1_random_start",
+                   help="a train-split suite scenario or a registered scenario (default case1_random_start)")
     t.add_argument("--timesteps", type=int, default=200_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
@@ -112,7 +132,17 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"])
     t.add_argument("--eval-every", type=int, default=50_000, help="evaluate on held-out seeds this often")
     t.add_argument("--name", default=None, help="entry name on the leaderboard")
+    t.add_argument("--obs-max-degree", type=int, default=7,
+                   help="pad the observation to this many neighbour slots (to act on larger formations)")
     t.set_defaults(func=_train)
+
+    lb = sub.add_parser("leaderboard", help="evaluate every entry on a suite and rank them with CIs")
+    lb.add_argument("--suite", default="default", help="suite name (default, quick)")
+    lb.add_argument("--out", required=True, help="output folder")
+    lb.add_argument("--policy", action="append", default=[], help="extra RL checkpoint (.zip with its .json)")
+    lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
+    lb.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    lb.set_defaults(func=_leaderboard)
 
     o = sub.add_parser("rollout", help="roll out one episode of a baseline and plot it")
     o.add_argument("--scenario", default="paper_case1")

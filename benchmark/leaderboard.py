@@ -1,0 +1,204 @@
+"""`bearing leaderboard`: run every entry on a suite, rank per track with confidence intervals,
+write leaderboard.md / .json, episodes.csv / .json and plots, print the table."""
+from __future__ import annotations
+
+import csv
+import io
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bearing_env.io import save_figure, write_json, write_text
+
+from . import runner, stats
+from .metrics import METRICS
+from .suite import TRACKS
+
+PRIMARY = "rms_position_error"
+
+
+def aggregate(results: list[dict]) -> dict:
+    """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates."""
+    rows = [r for res in results for r in res["rows"]]
+    entries = list(dict.fromkeys(res["entry"] for res in results))
+    scenarios = list(dict.fromkeys(res["scenario"] for res in results))
+    track_of = {res["scenario"]: res["track"] for res in results}
+    applicable = {(res["entry"], res["scenario"]): res["applicable"] for res in results}
+    by = {}
+    for r in rows:
+        by.setdefault((r["entry"], r["scenario"]), []).append(r)
+
+    def mean_err(e, s):
+        return float(np.mean([r[PRIMARY] for r in by[(e, s)]]))
+
+    refs = {}
+    for s in scenarios:
+        analytic = [e for e in entries if e in runner.ANALYTIC and e != "zero" and (e, s) in by]
+        zero = mean_err("zero", s) if ("zero", s) in by else max(mean_err(e, s) for e in entries if (e, s) in by)
+        best = min(mean_err(e, s) for e in analytic) if analytic else zero
+        refs[s] = {"zero": zero, "best_analytic": best}
+    for (e, s), rs in by.items():
+        err = np.array([r[PRIMARY] for r in rs])
+        failed = np.array([r["collided"] or r["diverged"] for r in rs])
+        for r, sc in zip(rs, stats.normalised_score(err, refs[s]["zero"], refs[s]["best_analytic"], failed)):
+            r["score"] = float(sc)
+    per_scenario, per_track = {}, {}
+    for e in entries:
+        for s in scenarios:
+            if not applicable.get((e, s), False):
+                continue
+            rs = by[(e, s)]
+            per_scenario[f"{e}|{s}"] = _summary(rs) | {"entry": e, "scenario": s, "track": track_of[s]}
+        for t in TRACKS:
+            ss = [s for s in scenarios if track_of[s] == t]
+            if not ss:
+                continue
+            complete = all(applicable.get((e, s), False) for s in ss)
+            rs = [r for s in ss for r in by.get((e, s), [])]
+            per_track[f"{e}|{t}"] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
+                                     | (_summary(rs) if rs else {}))
+    return {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
+            "episodes": rows}
+
+
+def _summary(rs: list[dict]) -> dict:
+    score = np.array([r["score"] for r in rs])
+    err = np.array([r[PRIMARY] for r in rs])
+    succ = sum(r["success"] for r in rs)
+    fail = sum(r["collided"] or r["diverged"] for r in rs)
+    return {"episodes": len(rs), "score_iqm": stats.bootstrap_ci(score, stats.iqm),
+            "score_mean": stats.bootstrap_ci(score), "rms_position_error_iqm": stats.bootstrap_ci(err, stats.iqm),
+            "rms_position_error_mean": stats.bootstrap_ci(err),
+            "final_position_error_median": float(np.median([r["final_position_error"] for r in rs])),
+            "success_rate": stats.success_ci(succ, len(rs)), "failure_rate": fail / len(rs),
+            "control_effort_median": float(np.median([r["control_effort"] for r in rs]))}
+
+
+def _ci(x, fmt="{:.3f}"):
+    est, lo, hi = x
+    return f"{fmt.format(est)} [{fmt.format(lo)}, {fmt.format(hi)}]"
+
+
+def ranked(agg: dict, track: str) -> list[dict]:
+    rows = [v for v in agg["per_track"].values() if v["track"] == track and v.get("episodes")]
+    return sorted(rows, key=lambda v: (not v["complete"], -v["score_iqm"][0]))
+
+
+def markdown(agg: dict, meta: dict) -> str:
+    out = [f"# Leaderboard: suite `{meta['suite']}`", "",
+           f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
+           f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
+           "Score: per episode (log e_zero − log e) / (log e_zero − log e_best) on the RMS position error, with "
+           "e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero policy, "
+           "1 = best analytic; collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
+           "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", ""]
+    for t in TRACKS:
+        rows = ranked(agg, t)
+        if not rows:
+            continue
+        out += [f"## {t}", "", "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
+                "| median final pos. err (m) | success [95 % CI] | failures | median effort |",
+                "|---:|---|---|---|---|---|---|---|---|"]
+        for k, v in enumerate(rows, 1):
+            name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
+            out.append(f"| {k} | {name} | {_ci(v['score_iqm'], '{:.2f}')} | {_ci(v['score_mean'], '{:.2f}')} | "
+                       f"{v['rms_position_error_iqm'][0]:.3g} | {v['final_position_error_median']:.2g} | "
+                       f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
+                       f"{v['control_effort_median']:.3g} |")
+        out.append("")
+    out += ["## Per scenario (RMS position error IQM, m; × = not applicable)", ""]
+    scen = list(dict.fromkeys(v["scenario"] for v in agg["per_scenario"].values()))
+    out += ["| entry | " + " | ".join(scen) + " |", "|---|" + "---|" * len(scen)]
+    for e in agg["entries"]:
+        cells = []
+        for s in scen:
+            v = agg["per_scenario"].get(f"{e}|{s}")
+            cells.append("×" if v is None else f"{v['rms_position_error_iqm'][0]:.2g}"
+                         + (f" ({v['failure_rate']:.0%} fail)" if v["failure_rate"] else ""))
+        out.append(f"| {e} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    tracks = [t for t in TRACKS if ranked(agg, t)]
+    fig, axes = plt.subplots(1, len(tracks), figsize=(5.5 * len(tracks), 4.5), dpi=110, squeeze=False)
+    for ax, t in zip(axes[0], tracks):
+        rows = ranked(agg, t)[::-1]
+        est = np.array([r["score_iqm"][0] for r in rows])
+        err = np.array([[r["score_iqm"][0] - r["score_iqm"][1], r["score_iqm"][2] - r["score_iqm"][0]] for r in rows]).T
+        colors = ["tab:orange" if r["entry"].startswith("rl:") else "tab:blue" for r in rows]
+        ax.barh([r["entry"] + ("*" if not r["complete"] else "") for r in rows], est, xerr=np.nan_to_num(err),
+                color=colors, capsize=3)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.axvline(1, color="k", lw=0.8, ls=":")
+        ax.set_title(f"{t}: normalised score (IQM, 95 % CI)", fontsize=10)
+        ax.tick_params(labelsize=8)
+    fig.tight_layout()
+    save_figure(fig, out / "leaderboard.png")
+    plt.close(fig)
+    files.append("leaderboard.png")
+    curves = {(r["entry"], r["scenario"]): r["curve"] for r in results if r["curve"]}
+    for t in tracks:
+        scen = next(r["scenario"] for r in results if r["track"] == t)
+        top = [r["entry"] for r in ranked(agg, t)[:4]]
+        fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=110)
+        for e in top:
+            c = curves.get((e, scen))
+            if c:
+                ax.semilogy(c["t"], np.maximum(c["position_error"], 1e-6), label=e)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("worst-follower position error, mean over seeds (m)")
+        ax.set_title(f"{t}: top entries on {scen}", fontsize=10)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        save_figure(fig, out / f"curves_{t}.png")
+        plt.close(fig)
+        files.append(f"curves_{t}.png")
+    return files
+
+
+def episodes_csv(rows: list[dict]) -> str:
+    keys = ["entry", "kind", "track", "scenario", "seed", *METRICS, "score", "steps", "reason"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
+    w.writeheader()
+    for r in sorted(rows, key=lambda r: (r["entry"], r["scenario"], r["seed"])):
+        w.writerow(r)
+    return buf.getvalue()
+
+
+def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
+                workers: int | None = None, progress: bool = True, command: str = "") -> dict:
+    out = Path(out)
+    t0 = time.perf_counter()
+    entries = runner.analytic_entries()
+    try:
+        entries += runner.rl_entries(policies)
+    except ImportError as e:  # the rl extra is not installed
+        if policies:
+            raise
+        print(f"(RL checkpoints skipped: {e})")
+    seeds = 5 if quick else None
+    results = runner.run(entries, "quick" if quick else suite, workers=workers, seeds_per_scenario=seeds,
+                         progress=progress)
+    agg = aggregate(results)
+    meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
+            "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",
+            "command": command or f"bearing leaderboard --suite {suite} --out {out}"}
+    md = markdown(agg, meta)
+    files = plots(agg, results, out)
+    write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
+    write_json(out / "episodes.json", agg["episodes"])
+    write_json(out / "leaderboard.json", {"meta": meta, "references": agg["references"],
+                                          "per_track": agg["per_track"], "per_scenario": agg["per_scenario"]})
+    write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
+    print(md)
+    return {"meta": meta, "aggregate": agg, "files": files}

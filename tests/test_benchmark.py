@@ -1,0 +1,99 @@
+"""Metrics with known answers, statistics that cover, a deterministic runner, a whole run."""
+import json
+
+import numpy as np
+import pytest
+
+from bearing_env.policy import Rollout
+from benchmark import metrics, runner, stats
+from benchmark.leaderboard import leaderboard
+from benchmark.suite import ENTRIES, SUITES, suite
+
+
+def test_settling_time_rms_and_chattering_on_known_signals():
+    t = np.arange(11) * 0.1
+    err = np.array([1.0, 0.5, 0.2, 0.04, 0.06, 0.03, 0.02, 0.01, 0.0, 0.0, 0.0])[:, None]
+    assert metrics.settling_time(t, err, 0.05)[0] == pytest.approx(0.5)   # stays below from t = 0.5
+    assert metrics.settling_time(t, np.ones((11, 1)), 0.05)[0] == np.inf   # never settles
+    assert metrics.settling_time(t, np.zeros((11, 1)), 0.05)[0] == 0.0     # settled from the start
+    assert metrics.rms(np.array([3.0, 4.0, 0.0, 0.0]))[()] == pytest.approx(2.5)
+    u = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 4.0], [0.0, 0.0]])
+    assert metrics.chattering(u)[()] == pytest.approx(10.0)
+
+
+def test_episode_metrics_on_a_hand_made_rollout():
+    T, B, n_f = 5, 2, 2
+    t = np.arange(T) * 1.0
+    pos = np.zeros((T, B, n_f))
+    pos[:, 0, 0] = [1.0, 0.5, 0.01, 0.01, 0.01]
+    pos[:, 1, 1] = [2.0, 2.0, 2.0, 2.0, 2.0]
+    r = Rollout(t=t, p=np.zeros((T, B, 3, 2)), target=np.zeros((T, B, 3, 2)), position_error=pos,
+                velocity_error=np.zeros((T, B, n_f)), bearing_error=np.zeros((T, B, n_f)),
+                u=np.zeros((T, B, n_f, 2)), min_distance=np.ones((T, B)), effort=np.array([[1.0, 3.0], [0, 0]]),
+                chattering=np.zeros((B, n_f)), steps=np.array([4, 4]), reason=np.array(["horizon", "collision"]))
+    m0, m1 = metrics.episode_metrics(r)
+    assert m0["rms_position_error"] == pytest.approx(np.sqrt(np.mean(np.square(pos[:, 0, 0]))))
+    assert m0["settling_time"] == 2.0 and m0["success"] and m0["control_effort"] == 2.0
+    assert m1["settling_time"] == np.inf and m1["collided"] and not m1["success"]
+
+
+def test_bootstrap_ci_covers_the_true_mean_at_about_the_nominal_rate():
+    rng = np.random.default_rng(0)
+    hits = 0
+    trials = 200
+    for k in range(trials):
+        x = rng.lognormal(0.0, 0.5, size=40)
+        _, lo, hi = stats.bootstrap_ci(x, seed=k)
+        hits += lo <= np.exp(0.125) <= hi  # the lognormal's mean
+    assert 0.88 <= hits / trials <= 0.99
+
+
+def test_iqm_success_interval_and_score():
+    assert stats.iqm(np.array([0, 1, 2, 3, 4, 5, 6, 100.0])) == pytest.approx(3.5)
+    rate, lo, hi = stats.success_ci(7, 10)
+    assert rate == 0.7 and lo < 0.7 < hi and 0.3 < lo and hi < 0.95
+    s = stats.normalised_score(np.array([1.0, 0.01, 0.1, 0.01]), 1.0, 0.01, np.array([0, 0, 0, 1], bool))
+    np.testing.assert_allclose(s, [0.0, 1.0, 0.5, 0.0])
+
+
+def test_suite_splits_and_seeds():
+    tracks = {e.track for e in suite("default")}
+    assert tracks == {"nominal", "generalisation", "stress"}
+    assert all(len(e.seeds) >= 10 for e in suite("default"))
+    train_seeds = {s for e in ENTRIES if e.split == "train" for s in e.seeds}
+    test_seeds = {s for e in ENTRIES if e.split == "test" for s in e.seeds}
+    assert not train_seeds & test_seeds
+    assert not {e.name for e in suite("default", "train")} & {e.name for e in suite("default")}
+    for e in ENTRIES:  # every scenario builds and validates
+        assert e.scenario().name == e.name
+    with pytest.raises(ValueError, match="unknown suite"):
+        suite("huge")
+
+
+def test_runner_is_deterministic():
+    item = SUITES["smoke"][1]
+    a = runner.run_job(runner.Entry("smooth", "analytic", "smooth"), item)
+    b = runner.run_job(runner.Entry("smooth", "analytic", "smooth"), item)
+    assert a["rows"] == b["rows"] and a["curve"] == b["curve"]
+
+
+def test_parallel_run_equals_serial_run():
+    entries = [runner.Entry("pd", "analytic", "pd"), runner.Entry("zero", "analytic", "zero")]
+    serial = runner.run(entries, "smoke", workers=1, progress=False)
+    parallel = runner.run(entries, "smoke", workers=2, progress=False)
+    assert [r["rows"] for r in serial] == [r["rows"] for r in parallel]
+
+
+def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "ANALYTIC", ("smooth+projection", "pd", "zero"))
+    res = leaderboard("smoke", tmp_path, workers=1, progress=False)
+    for name in ("leaderboard.md", "leaderboard.json", "episodes.csv", "episodes.json", "leaderboard.png",
+                 "curves_nominal.png", "curves_stress.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    data = json.loads((tmp_path / "leaderboard.json").read_text())
+    assert set(data["per_track"]) >= {"zero|nominal", "pd|stress"}
+    rows = json.loads((tmp_path / "episodes.json").read_text())
+    assert len(rows) == (3 + len(runner.rl_entries())) * 2 * 3
+    assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
+    assert not list(tmp_path.glob(".*"))  # no temporary files left behind
+    assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
