@@ -36,6 +36,7 @@ train: $(VENV)/.dev
 	  cp $(OUT)/train/$$m/learning_curve.csv docs/learning_curve_$$m.csv; done
 
 bench: $(VENV)/.dev
+	$(BIN)/pip install -e '.[dev,rl,bench]'
 	$(BIN)/python benchmarks/bench_env.py --out docs/performance.md
 
 clean:

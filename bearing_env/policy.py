@@ -63,6 +63,20 @@ class Policy(Protocol):
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray: ...
 
 
+class Uncompiled:
+    """A policy without its compiled kernel: makes ``rollout`` take the step-by-step Python loop
+    (the reference the fused loop is checked against)."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def reset(self, spec: PolicySpec, num_envs: int, seed: int | None = None) -> None:
+        self.policy.reset(spec, num_envs, seed)
+
+    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+        return self.policy.act(obs, episode_start)
+
+
 class _ArrayView:
     """A ParallelEnv seen as a batched env of one world (the dict form reshaped, nothing else)."""
 

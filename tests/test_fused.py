@@ -4,23 +4,10 @@ import pytest
 
 import bearing_env
 from baselines import AdaptiveBearingLaw, BearingPD, ZeroPolicy
-from bearing_env.policy import rollout
+from bearing_env.policy import Uncompiled, rollout
 
 FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance",
           "effort", "chattering", "steps"]
-
-
-class StepByStep:
-    """The same policy without its compiled kernel: forces rollout's Python loop."""
-
-    def __init__(self, policy):
-        self.policy = policy
-
-    def reset(self, *args, **kwargs):
-        self.policy.reset(*args, **kwargs)
-
-    def act(self, obs, episode_start):
-        return self.policy.act(obs, episode_start)
 
 
 @pytest.mark.parametrize("make,scenario,kw,record_every", [
@@ -33,7 +20,7 @@ class StepByStep:
 ])
 def test_fused_equals_step_by_step(make, scenario, kw, record_every):
     env = bearing_env.VectorBearingEnv(scenario, num_envs=5, **kw)
-    slow = rollout(StepByStep(make()), env, seed=0, record_every=record_every)
+    slow = rollout(Uncompiled(make()), env, seed=0, record_every=record_every)
     fast = rollout(make(), env, seed=0, record_every=record_every)
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(fast, f), getattr(slow, f), err_msg=f)
