@@ -16,6 +16,8 @@ from stable_baselines3.common.vec_env.stacked_observations import StackedObserva
 
 from bearing_env.policy import PolicySpec
 
+from .vec_env import feature_indices
+
 ALGOS = ("ppo", "sac", "recurrent_ppo")
 
 
@@ -64,11 +66,12 @@ class RLPolicy:
             raise ValueError(f"checkpoint {self.name!r} was trained on observation layout {want}, the env has "
                              f"{have}; build the env with obs_max_degree={want['max_degree']} and d={want['d']}")
         self.spec, self.num_envs = spec, num_envs
+        self._keep = feature_indices(spec.layout, self.config.get("features", "all"))
         rows = num_envs * spec.n_f
         k = int(self.config.get("frame_stack", 1))
         self._stack = None
         if k > 1:
-            box = spaces.Box(-np.inf, np.inf, (spec.layout.size,), np.float32)
+            box = spaces.Box(-np.inf, np.inf, (len(self._keep),), np.float32)
             self._stack = StackedObservations(rows, k, box)
         self._state = None
         self._fresh = True
@@ -77,7 +80,7 @@ class RLPolicy:
         if self.spec is None:
             raise RuntimeError("call reset(spec, num_envs) before act()")
         n_f, d = self.spec.n_f, self.spec.d
-        x = np.asarray(obs, dtype=np.float32).reshape(self.num_envs * n_f, -1)
+        x = np.asarray(obs, dtype=np.float32).reshape(self.num_envs * n_f, -1)[:, self._keep]
         starts = np.repeat(np.asarray(episode_start, bool), n_f)
         if self._stack is not None:
             if self._fresh:

@@ -12,13 +12,14 @@ from __future__ import annotations
 import importlib.util
 import platform
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
-from bearing_env import VectorBearingEnv
+from bearing_env import RewardConfig, VectorBearingEnv
 from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.policy import rollout
 
@@ -92,7 +93,8 @@ class Trainer:
 
     def __init__(self, algo: str = "ppo", scenario="paper_case1", *, seed: int = 0, out="results/train",
                  num_worlds: int = 8, horizon: float = 20.0, frame_stack: int = 1, normalize: bool = True,
-                 action_scale: float = 20.0, reward: str = "tracking", obs_max_degree: int = 0,
+                 action_scale: float = 20.0, reward: str = "tracking", reward_scale: float = 1.0,
+                 obs_max_degree: int = 0, features: str = "all",
                  name: str | None = None, **overrides):
         if algo not in ALGOS:
             raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
@@ -100,7 +102,8 @@ class Trainer:
             raise ValueError(f"frame_stack must be >= 1, got {frame_stack}")
         self.algo, self.scenario, self.seed, self.out = algo, scenario, seed, Path(out)
         self.overrides = dict(overrides, horizon=horizon)
-        env = BearingVecEnv(scenario, num_worlds, action_scale=action_scale, reward=reward,
+        reward_config = RewardConfig(reward, w_position=reward_scale, w_velocity=0.1 * reward_scale)
+        env = BearingVecEnv(scenario, num_worlds, action_scale=action_scale, reward=reward_config, features=features,
                             obs_max_degree=obs_max_degree, **self.overrides)
         env.seed(seed)
         layout = env.vec.layout
@@ -108,13 +111,14 @@ class Trainer:
         if frame_stack > 1:
             venv = VecFrameStack(venv, frame_stack)
         if normalize:
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=HYPERPARAMETERS[algo].get("gamma", 0.99))
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
+                                gamma=HYPERPARAMETERS[algo].get("gamma", 0.99))
         self.venv = venv
         self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
                        "algo": algo, "scenario": scenario if isinstance(scenario, str) else scenario.name,
-                       "overrides": self.overrides, "reward": reward,
-                       "action_scale": action_scale, "frame_stack": frame_stack, "normalize": normalize,
-                       "num_worlds": num_worlds, "seed": seed, "obs_max_degree": obs_max_degree,
+                       "overrides": self.overrides, "reward": asdict(reward_config),
+                       "action_scale": action_scale, "features": features, "frame_stack": frame_stack,
+                       "normalize": normalize, "num_worlds": num_worlds, "seed": seed, "obs_max_degree": obs_max_degree,
                        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
                        "observation_names": layout.names(), "hyperparameters": HYPERPARAMETERS[algo],
                        "versions": versions()}

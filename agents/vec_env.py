@@ -7,7 +7,8 @@ and ``TimeLimit.truncated`` (True for a horizon end, False for collision/diverge
 so bootstrapping treats truncation correctly.
 
 Actions are in [-1, 1]^d and scaled to forces by ``action_scale`` (physical bound ``u_max`` still
-applies). Observations are float32 copies of the env's (the layout is the env's).
+applies). Observations are float32 copies of the env's; ``features="no_position"`` lets the agent
+drop its own absolute position (non-stationary while the formation travels), never adding anything.
 """
 from __future__ import annotations
 
@@ -20,20 +21,35 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from bearing_env import VectorBearingEnv
 
 
+FEATURES = ("all", "no_position")
+
+
+def feature_indices(layout, features: str = "all") -> np.ndarray:
+    """Indices of the observation entries a policy uses: all, or all but its own position p_i."""
+    if features not in FEATURES:
+        raise ValueError(f"unknown features {features!r}; use one of {FEATURES}")
+    keep = np.arange(layout.size)
+    if features == "no_position":
+        keep = np.delete(keep, np.arange(layout.size)[layout.p])
+    return keep
+
+
 class BearingVecEnv(VecEnv):
     """``num_worlds`` worlds of ``scenario``; see the module docstring."""
 
     def __init__(self, scenario="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
-                 reward="tracking", **overrides):
+                 reward="tracking", features: str = "all", **overrides):
         self.render_mode = None
         self.vec = VectorBearingEnv(scenario, num_envs=num_worlds, reward=reward, **overrides)
         if not (np.isfinite(action_scale) and action_scale > 0):
             raise ValueError(f"action_scale must be positive and finite, got {action_scale}")
         self.action_scale = float(action_scale)
         self.n_f, self.d, self.num_worlds = self.vec.n_f, self.vec.d, num_worlds
+        self.features = features
+        self._keep = feature_indices(self.vec.layout, features)
         obs_space = self.vec.observation_space
-        observation_space = spaces.Box(obs_space.low.astype(np.float32), obs_space.high.astype(np.float32),
-                                       dtype=np.float32)
+        observation_space = spaces.Box(obs_space.low[self._keep].astype(np.float32),
+                                       obs_space.high[self._keep].astype(np.float32), dtype=np.float32)
         action_space = spaces.Box(-1.0, 1.0, (self.d,), np.float32)
         super().__init__(num_worlds * self.n_f, observation_space, action_space)
         self._actions: np.ndarray | None = None
@@ -72,7 +88,7 @@ class BearingVecEnv(VecEnv):
         return flat_obs, rew.reshape(-1).astype(np.float32), dones, infos
 
     def _flat(self, obs: np.ndarray) -> np.ndarray:
-        return obs.reshape(self.num_envs, -1).astype(np.float32)
+        return obs.reshape(self.num_envs, -1)[:, self._keep].astype(np.float32)
 
     def close(self) -> None:
         pass

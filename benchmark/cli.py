@@ -78,7 +78,8 @@ def _train(args) -> int:
     res = train(args.algo, scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
                 eval_every=args.eval_every, num_worlds=args.num_worlds, horizon=args.horizon,
                 frame_stack=args.frame_stack, normalize=not args.no_normalize, action_scale=args.action_scale,
-                reward=args.reward, name=args.name, obs_max_degree=args.obs_max_degree)
+                reward=args.reward, reward_scale=args.reward_scale, name=args.name,
+                obs_max_degree=args.obs_max_degree, features=args.features)
     f = res["final"]
     print(f"trained {args.algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; held-out final position "
           f"error {f['final_position_error']:.4f}, success {f['success_rate']:.2f}; wrote {args.out}/model.zip")
@@ -130,8 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-normalize", action="store_true", help="disable VecNormalize")
     t.add_argument("--action-scale", type=float, default=20.0, help="force per unit of policy action")
     t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"])
+    t.add_argument("--reward-scale", type=float, default=1.0,
+                   help="w_position of the reward exp(-w (err + 0.1 verr)); larger asks for more precision")
     t.add_argument("--eval-every", type=int, default=50_000, help="evaluate on held-out seeds this often")
     t.add_argument("--name", default=None, help="entry name on the leaderboard")
+    t.add_argument("--features", default="all", choices=["all", "no_position"],
+                   help="no_position: the policy ignores its own absolute position")
     t.add_argument("--obs-max-degree", type=int, default=7,
                    help="pad the observation to this many neighbour slots (to act on larger formations)")
     t.set_defaults(func=_train)

@@ -172,3 +172,19 @@ def test_other_algorithms_train_and_load(tmp_path, algo):
     env = bearing_env.VectorBearingEnv("paper_case2", num_envs=2, horizon=0.3)
     a, b = rollout(policy, env, seed=2), rollout(RLPolicy.load(tmp_path / "model.zip"), env, seed=2)
     np.testing.assert_array_equal(a.u, b.u)
+
+
+def test_no_position_features_drop_only_the_own_position(tmp_path):
+    venv = BearingVecEnv("paper_case1", num_worlds=1, features="no_position")
+    full = BearingVecEnv("paper_case1", num_worlds=1)
+    layout = full.vec.layout
+    assert venv.observation_space.shape[0] == layout.size - layout.d
+    np.testing.assert_array_equal(venv.reset(), np.delete(full.reset(), np.arange(layout.size)[layout.p], axis=1))
+    Trainer("ppo", "paper_case1", seed=0, out=tmp_path, num_worlds=1, horizon=0.3, features="no_position").learn(
+        300, eval_every=10_000, progress=False)
+    policy = RLPolicy.load(tmp_path / "model.zip")
+    env = bearing_env.VectorBearingEnv("paper_case1", horizon=0.2)
+    a, b = rollout(policy, env, seed=0), rollout(RLPolicy.load(tmp_path / "model.zip"), env, seed=0)
+    np.testing.assert_array_equal(a.u, b.u)
+    with pytest.raises(ValueError, match="unknown features"):
+        BearingVecEnv(features="distances")

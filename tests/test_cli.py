@@ -1,0 +1,48 @@
+"""The bearing command line: help, outputs, clear errors."""
+import json
+
+import pytest
+
+from benchmark.cli import build_parser, main
+
+
+def test_help_lists_every_command(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    for cmd in ("certify", "reproduce", "train", "leaderboard", "rollout"):
+        assert cmd in out
+    for cmd in ("certify", "reproduce", "train", "leaderboard", "rollout"):
+        assert build_parser().parse_args([cmd, "--out", "x"] if cmd != "certify" else [cmd]).command == cmd
+
+
+def test_certify_prints_the_paper_numbers(capsys, tmp_path):
+    assert main(["certify", "--scenario", "paper_case1", "--mu", "0.93", "--json", str(tmp_path / "c.json")]) == 0
+    out = capsys.readouterr().out
+    assert "0.06548" in out and "2.12926" in out and "1.30871" in out and "Theorem 1 holds" in out
+    assert json.loads((tmp_path / "c.json").read_text())["holds"] is True
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["certify", "--scenario", "nope"], "unknown scenario"),
+    (["certify", "--mu", "-1"], "mu must be"),
+    (["leaderboard", "--suite", "huge", "--out", "x"], "unknown suite"),
+    (["rollout", "--policy", "lqr", "--out", "x"], "unknown baseline"),
+    (["train", "--scenario", "case1", "--out", "x"], "test scenario"),
+])
+def test_bad_input_is_one_clear_line(capsys, argv, match):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+
+
+def test_reproduce_quick_writes_every_panel(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 0
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 16 and "fig1_paper_0.0001s_a_trajectories.png" in pngs
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["certificates"]["paper_case1"]["holds"]
+    run = summary["runs"][0]
+    assert run["variant"] == "paper" and abs(run["position_error_at_10s"] - 0.2042) < 5e-3
+    assert "| fig1 | paper_case1 | paper |" in (tmp_path / "summary.md").read_text()
