@@ -6,7 +6,7 @@ OUT    ?= results
 
 .PHONY: test leaderboard leaderboard-docs train bench clean
 CKPT   := agents/checkpoints
-TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --horizon 10 --seed 0 --eval-every 250000
+TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,11 +27,13 @@ leaderboard: $(VENV)/.dev
 leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
 
-# reproduce the shipped RL checkpoints from seed (about 10 min each on 2 cores)
+# reproduce the shipped RL checkpoints from seed (4-6 min each on 2 cores; see docs/rl.md)
 train: $(VENV)/.dev
-	$(BIN)/bearing train --algo ppo --name ppo-mlp $(TRAIN) --out $(OUT)/train/ppo-mlp
-	$(BIN)/bearing train --algo ppo --name ppo-stack4 --frame-stack 4 $(TRAIN) --out $(OUT)/train/ppo-stack4
-	for m in ppo-mlp ppo-stack4; do cp $(OUT)/train/$$m/model.zip $(CKPT)/$$m.zip; \
+	$(BIN)/bearing train --algo ppo --name ppo-mlp --horizon 10 $(TRAIN) --out $(OUT)/train/ppo-mlp
+	$(BIN)/bearing train --algo ppo --name ppo-stack4 --frame-stack 4 --horizon 10 $(TRAIN) --out $(OUT)/train/ppo-stack4
+	$(BIN)/bearing train --algo ppo --name ppo-mlp-nopos --features no_position --reward-scale 5 --horizon 30 \
+	  $(TRAIN) --eval-every 500000 --out $(OUT)/train/ppo-mlp-nopos
+	for m in ppo-mlp ppo-stack4 ppo-mlp-nopos; do cp $(OUT)/train/$$m/model.zip $(CKPT)/$$m.zip; \
 	  cp $(OUT)/train/$$m/model.json $(CKPT)/$$m.json; cp $(OUT)/train/$$m/learning_curve.png docs/learning_curve_$$m.png; \
 	  cp $(OUT)/train/$$m/learning_curve.csv docs/learning_curve_$$m.csv; done
 

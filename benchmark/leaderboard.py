@@ -89,9 +89,10 @@ def markdown(agg: dict, meta: dict) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "",
            f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
            f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
-           "Score: per episode (log e_zero − log e) / (log e_zero − log e_best) on the RMS position error, with "
-           "e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero policy, "
-           "1 = best analytic; collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
+           "Score: per episode (log e_zero − log e) / max(log e_zero − log e_best, 1) on the RMS position error, "
+           "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
+           "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
+           "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
            "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", ""]
     for t in TRACKS:
         rows = ranked(agg, t)

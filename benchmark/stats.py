@@ -36,9 +36,13 @@ def success_ci(successes: int, n: int) -> tuple[float, float, float]:
     return successes / n, float(ci.low), float(ci.high)
 
 
+MIN_SPAN_DECADES = 1.0  # where the best analytic entry barely beats zero, normalise by one decade
+
+
 def normalised_score(err: np.ndarray, zero_ref: float, best_ref: float, failed: np.ndarray) -> np.ndarray:
-    """(log e_zero - log e) / (log e_zero - log e_best) per episode; failures score at most 0."""
+    """(log e_zero - log e) / max(log e_zero - log e_best, 1) per episode (decades of error removed,
+    relative to the best analytic entry); failures score at most 0."""
     lo, hi = np.log10(max(zero_ref, 1e-12)), np.log10(max(best_ref, 1e-12))
-    span = lo - hi if lo - hi > 1e-9 else 1.0
+    span = max(lo - hi, MIN_SPAN_DECADES)
     score = (lo - np.log10(np.maximum(err, 1e-12))) / span
     return np.where(failed, np.minimum(score, 0.0), score)

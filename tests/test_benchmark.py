@@ -54,6 +54,8 @@ def test_iqm_success_interval_and_score():
     assert rate == 0.7 and lo < 0.7 < hi and 0.3 < lo and hi < 0.95
     s = stats.normalised_score(np.array([1.0, 0.01, 0.1, 0.01]), 1.0, 0.01, np.array([0, 0, 0, 1], bool))
     np.testing.assert_allclose(s, [0.0, 1.0, 0.5, 0.0])
+    # a best entry that barely beats zero does not blow the scale up: one decade is the unit
+    np.testing.assert_allclose(stats.normalised_score(np.array([0.1]), 1.0, 0.9, np.array([False])), [1.0])
 
 
 def test_suite_splits_and_seeds():
