@@ -19,6 +19,16 @@ TRACKING, BEARING = 0, 1
 
 
 @njit(cache=True)
+def _all_finite(x):
+    """np.isfinite(x).all() for a 2-D array, without a temporary."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            if not np.isfinite(x[i, j]):
+                return False
+    return True
+
+
+@njit(cache=True)
 def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err, bear_err):
     """True position/velocity errors, bearing errors Σ_j‖g_ij - g*_ij‖ of one world; returns the
     smallest inter-agent distance."""
@@ -62,11 +72,16 @@ def _env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_er
     B, n, d = p.shape
     n_f = n - n_l
     D = neighbours.shape[1]
+    # per-world scratch, allocated once per call (no allocation inside the parallel loop)
+    M_, C_, k4_ = np.empty((B, d, d)), np.empty((B, d, d)), np.empty((B, 8, d))
+    rhs_, acc_ = np.empty((B, d)), np.empty((B, d))
+    p_prev_, v_prev_ = np.empty((B, n, d)), np.empty((B, n, d))
     for b in prange(B):
         if not active[b]:
             continue
-        M, C, rhs, acc, k4 = np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty(d), np.empty((8, d))
-        p_prev, v_prev = p[b].copy(), v[b].copy()
+        M, C, rhs, acc, k4, p_prev, v_prev = M_[b], C_[b], rhs_[b], acc_[b], k4_[b], p_prev_[b], v_prev_[b]
+        p_prev[:] = p[b]
+        v_prev[:] = v[b]
         for f in range(n_f):
             clipped[b, f] = 0
             for a in range(d):
@@ -76,7 +91,7 @@ def _env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_er
         advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_star[:n_l], disp, vel,
                       substeps, h, integrator, M, C, rhs, acc, k4)
         step[b] += 1
-        finite = np.all(np.isfinite(p[b])) and np.all(np.isfinite(v[b]))
+        finite = _all_finite(p[b]) and _all_finite(v[b])
         if not finite:  # keep the last finite state
             p[b] = p_prev
             v[b] = v_prev
