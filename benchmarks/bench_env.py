@@ -201,6 +201,18 @@ Profiled with cProfile (`python -m cProfile -s tottime`) on the faithful Case 1 
 - The leader trajectory is tabulated once per horizon (exact integral of v_r), so leaders cost a copy.
 - Remaining cost per world-step at 100 Hz is the 10 physics substeps × n_f two-link accelerations
   (a 2×2 solve, a sine and a cosine each); that scales linearly in n_f, as the table shows.
+
+## Known limits (measured here)
+
+- Batched throughput stays near 1.2·10^5 world-steps/s from B = 64 up: the step compiled with
+  `parallel=True` is parallelised by numba (its parfor diagnostics list the world loop) but shows no
+  speed-up over the serial kernel on this 2-core machine, with either the OpenMP or the workqueue
+  threading layer, while a pure arithmetic loop does scale 2× here. Not yet explained; the 2·10^5
+  target at B = 1024 is not met.
+- The native VecEnv is 7× (24 rows) to 12× (192 rows) SuperSuit's adapter, short of 20×: SuperSuit
+  wraps our own ParallelEnv, whose step already runs the compiled kernel, so the gap is Python
+  overhead only and shrinks relative to physics as rows grow. PPO training is 1.6–2.9× faster,
+  because PPO's own update dominates.
 """
 
 
