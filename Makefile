@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test leaderboard leaderboard-docs train bench clean
+.PHONY: test leaderboard leaderboard-docs reproduce train bench clean
 CKPT   := agents/checkpoints
 TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
 
@@ -26,6 +26,10 @@ leaderboard: $(VENV)/.dev
 # refresh the committed copy of the default leaderboard
 leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
+
+# the paper's Section IV: figures and summary (committed copy in docs/reproduce/)
+reproduce: $(VENV)/.dev
+	$(BIN)/bearing reproduce --out docs/reproduce
 
 # reproduce the shipped RL checkpoints from seed (4-6 min each on 2 cores; see docs/rl.md)
 train: $(VENV)/.dev
