@@ -32,13 +32,13 @@ THETA_BOUNDS = {"two_link": ((0.0, 5.0), (0.0, 1.0), (0.0, 2.0)),
                 "point_mass_gravity": ((0.0, 10.0), (0.0, 100.0))}
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sgn(x, eps):
     """sgn(x), or the boundary layer tanh(x/ε) when ε > 0."""
     return np.sign(x) if eps == 0.0 else np.tanh(x / eps)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, eps, project, lo, hi,
                  sigma, dt):
     """One control step for every follower of every world: writes u, advances η and Θ̂ in place."""

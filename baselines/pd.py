@@ -7,7 +7,7 @@ from numba import njit
 from bearing_env.policy import PolicySpec
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pd_law(obs, u, D, k_p, k_v):
     """u = k_p Σ_j (g_ij - g*_ij) + k_v Σ_j ġ_ij over the real neighbour slots."""
     B, n_f, _ = obs.shape
@@ -25,7 +25,7 @@ def pd_law(obs, u, D, k_p, k_v):
                 u[b, f, a] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def zero_law(obs, u):
     u[:] = 0.0
 

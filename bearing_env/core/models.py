@@ -23,7 +23,7 @@ _DIMS = {TWO_LINK: (2,), DOUBLE_INTEGRATOR: (1, 2, 3), POINT_MASS_GRAVITY: (3,)}
 PAPER_THETA = (1.301, 0.056, 0.296)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mass_matrix(kind, theta, p, M):
     """M(p) into M (d, d)."""
     d = p.shape[0]
@@ -39,7 +39,7 @@ def mass_matrix(kind, theta, p, M):
             M[a, a] = theta[0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coriolis(kind, theta, p, v, C):
     """C(p, ṗ) into C (d, d)."""
     C[:] = 0.0
@@ -50,7 +50,7 @@ def coriolis(kind, theta, p, v, C):
         C[1, 0] = theta[1] * s * v[0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gravity(kind, theta, p, G):
     """G(p) into G (d,)."""
     G[:] = 0.0
@@ -58,7 +58,7 @@ def gravity(kind, theta, p, G):
         G[2] = theta[1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def regressor(kind, p, v, x, x_dot, Y):
     """Y(p, ṗ, x, ẋ) into Y (d, n_params) with Y Θ = M ẋ + C x + G (eq:linear_para)."""
     Y[:] = 0.0
@@ -76,7 +76,7 @@ def regressor(kind, p, v, x, x_dot, Y):
             Y[2, 1] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_small(A, b, out):
     """out = A⁻¹ b: Cramer's rule for d = 2, else Gaussian elimination with partial pivoting
     (A, b are overwritten)."""
@@ -107,7 +107,7 @@ def solve_small(A, b, out):
         out[r] = acc / A[r, r]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def acceleration(kind, theta, payload, friction, p, v, u, out, M, C, rhs):
     """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) (eq:dym, plus unmodelled terms)."""
     d = p.shape[0]
@@ -123,7 +123,7 @@ def acceleration(kind, theta, payload, friction, p, v, u, out, M, C, rhs):
     solve_small(M, rhs, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def regressor_batch(kind, n_params, p, v, x, x_dot):
     """Y for rows of p, v, x, ẋ (N, d) → (N, d, n_params)."""
     N, d = p.shape

@@ -69,7 +69,7 @@ class ObservationLayout:
         return out + [f"{q}[{a}]" for q in ("p", "v") for a in range(self.d)]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe_world(p, v, followers, neighbours, degree, g_star, out):
     """Fill out (n_f, size) with one world's measurements (eq:e_ij_g_ij and its rate)."""
     n_f = out.shape[0]
@@ -102,7 +102,7 @@ def observe_world(p, v, followers, neighbours, degree, g_star, out):
             o[D * slot + d + a] = v[i, a]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe(p, v, followers, neighbours, degree, g_star, out):
     """observe_world for every world: out (B, n_f, size)."""
     for b in range(p.shape[0]):
@@ -114,7 +114,7 @@ _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _uniform(key, step, index):
     """A uniform in (0, 1] from (world key, step, index) by SplitMix64: noise that depends on the
     world's seed and the time only, never on batch size or evaluation path."""
@@ -125,7 +125,7 @@ def _uniform(key, step, index):
     return (float(z >> np.uint64(11)) + 1.0) * 2.0**-53
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _normal(key, step, index):
     """A standard normal by Box–Muller from two uniforms."""
     u1 = _uniform(key, step, 2 * index)
@@ -133,7 +133,7 @@ def _normal(key, step, index):
     return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def add_noise_world(obs, degree, d, key, step, bearing_noise, rate_noise):
     """Perturb one world's measurements (n_f, size) in place: g ← normalise(g + σ_g P_g ξ) (an
     angle error of about σ_g rad), ġ ← ġ + σ_ġ P_g ξ'; masks, g*, p and v stay exact."""

@@ -15,7 +15,7 @@ SEMI_IMPLICIT_EULER, RK4 = 0, 1
 INTEGRATORS = {"semi_implicit_euler": SEMI_IMPLICIT_EULER, "rk4": RK4}
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4_step(kind, theta, payload, friction, p, v, u, h, M, C, rhs, k):
     """One RK4 step of (ṗ, v̇) = (v, p̈(p, v, u)) in place; k is scratch (8, d)."""
     d = p.shape[0]
@@ -40,7 +40,7 @@ def _rk4_step(kind, theta, payload, friction, p, v, u, h, M, C, rhs, k):
         v[a] += h / 6.0 * (kv1[a] + 2.0 * kv2[a] + 2.0 * kv3[a] + kv4[a])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_world(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp, vel, substeps, h,
                   integrator, M, C, rhs, acc, k):
     """Advance one world (p, v: (n, d)) from control step ``step`` by one period under held u (eq:dym)."""
@@ -61,7 +61,7 @@ def advance_world(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp
             v[i, a] = vel[step + 1, a]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp, vel,
             substeps, h, integrator):
     """Advance every world one control period under held u (B, n_f, d)."""

@@ -18,7 +18,7 @@ RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
 TRACKING, BEARING = 0, 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _all_finite(x):
     """np.isfinite(x).all() for a 2-D array, without a temporary."""
     for i in range(x.shape[0]):
@@ -28,7 +28,7 @@ def _all_finite(x):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err, bear_err):
     """True position/velocity errors, bearing errors Σ_j‖g_ij - g*_ij‖ of one world; returns the
     smallest inter-agent distance."""
@@ -120,13 +120,13 @@ def _env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_er
                 rew[b, f] -= failure_penalty
 
 
-env_step = njit(cache=True)(_env_step)
+env_step = njit(cache=True, error_model="numpy")(_env_step)
 # the same step with worlds spread over cores, for large batches
-env_step_parallel = njit(cache=True, parallel=True)(_env_step)
+env_step_parallel = njit(cache=True, parallel=True, error_model="numpy")(_env_step)
 PARALLEL_MIN_WORLDS = 64
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def diagnose(worlds, p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_err, min_dist):
     """Diagnostics of the given worlds' current state (after a reset), then their sensor noise."""
     n_l, disp, vel = phys[0], phys[5], phys[6]
@@ -141,7 +141,7 @@ def diagnose(worlds, p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_e
             add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
 
 
-@njit
+@njit(error_model="numpy")
 def fused_rollout(n_steps, record_every, law, law_args, active, p, v, u, step, phys, sens, task, obs, rew,
                   pos_err, vel_err, bear_err, min_dist, clipped, reason, dt, u_last, has_last, effort, chatter,
                   steps_done, rec, n_rec):
