@@ -7,6 +7,10 @@
 ``bearing_env.env()`` is the AEC form, ``bearing_env.raw_env()`` the unwrapped env,
 ``bearing_env.VectorBearingEnv`` the batched arrays-in/arrays-out form every consumer builds on.
 """
+from ._numba_cache import configure_numba_cache
+
+configure_numba_cache()  # before any kernel is compiled
+
 from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel
 from .core.sensing import Observation, ObservationLayout
