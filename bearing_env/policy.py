@@ -15,7 +15,7 @@ import numpy as np
 
 from .core.models import _KINDS, _N_PARAMS, regressor_batch
 from .core.sensing import ObservationLayout
-from .core.step import fused_rollout
+from .core.step import PARALLEL_MIN_WORLDS_FUSED, fused_rollout, step_kernel
 from .vector import REASONS
 
 
@@ -221,7 +221,9 @@ def _fused(policy, vec, seed, options, record_every, max_steps, progress) -> Rol
         bar = tqdm(total=horizon, desc=f"{s.name}", unit="step", mininterval=0.5)
     done, n_rec = 0, 1
     while done < horizon and active.any():
-        k, n_rec = fused_rollout(min(chunk, horizon - done), record_every, fn, args, active, sim.p, sim.v, u,
+        k, n_rec = fused_rollout(min(chunk, horizon - done), record_every, fn, args,
+                                 step_kernel(B, PARALLEL_MIN_WORLDS_FUSED), active,
+                                 sim.p, sim.v, u,
                                  sim.step_count, *vec.kernel_args(), vec._obs, buf["rew"], buf["pos_err"],
                                  buf["vel_err"], buf["bear_err"], buf["min_dist"], buf["clipped"], buf["reason"],
                                  s.control_dt, u_last, done > 0, effort, chatter, steps, rec, n_rec)

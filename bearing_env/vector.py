@@ -30,7 +30,7 @@ from gymnasium import spaces
 from .core.geometry import min_pairwise_distance
 from .core.sensing import ObservationLayout, observe
 from .core.simulator import INTEGRATORS, Simulator
-from .core.step import BEARING, PARALLEL_MIN_WORLDS, TRACKING, diagnose, env_step, env_step_parallel
+from .core.step import BEARING, TRACKING, diagnose, step_kernel
 from .scenarios import Scenario, make_scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")  # codes of core.step
@@ -228,8 +228,7 @@ class VectorBearingEnv:
             raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
                                "never reset); call reset() or reset_worlds() first")
         sim, buf = self.sim, self._buffers
-        kernel = env_step_parallel if self.num_envs >= PARALLEL_MIN_WORLDS else env_step
-        kernel(~self.done, sim.p, sim.v, u, sim.step_count, *self.kernel_args(), self._obs, buf["rew"],
+        step_kernel(self.num_envs)(~self.done, sim.p, sim.v, u, sim.step_count, *self.kernel_args(), self._obs, buf["rew"],
                  buf["pos_err"], buf["vel_err"], buf["bear_err"], buf["min_dist"], buf["clipped"], buf["reason"])
         reason = buf["reason"].copy()
         terminated = (reason == COLLISION) | (reason == DIVERGED)

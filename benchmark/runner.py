@@ -3,6 +3,7 @@ processes, per-episode metrics (SPEC §7) and mean error curves. Deterministic: 
 only on the entry, the scenario and its seeds."""
 from __future__ import annotations
 
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -119,7 +120,8 @@ def run(entries: list[Entry], suite: str = "default", split: str = "test", worke
             if bar is not None:
                 bar.update(1)
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             for res in pool.map(_job, jobs):
                 results.append(res)
                 if bar is not None:

@@ -62,68 +62,98 @@ def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err,
     return np.sqrt(best)
 
 
-def _env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-              clipped, reason):
-    """One control period for every active world: clip u, integrate, sense, diagnose, reward."""
+@njit(cache=True, error_model="numpy")
+def step_world(b, active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+               clipped, reason, M, C, rhs, acc, k4, p_prev, v_prev):
+    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch passed in)."""
+    if not active[b]:
+        return
     n_l, kind, theta, payload, friction, disp, vel, substeps, h, integrator = phys
     followers, neighbours, degree, g_star, bearing_noise, rate_noise, noise_keys = sens
     (p_star, u_max, max_cycles, collision_distance, divergence_distance, reward_kind,
      w_position, w_velocity, w_effort, failure_penalty) = task
-    B, n, d = p.shape
+    n, d = p.shape[1], p.shape[2]
     n_f = n - n_l
     D = neighbours.shape[1]
-    # per-world scratch, allocated once per call (no allocation inside the parallel loop)
-    M_, C_, k4_ = np.empty((B, d, d)), np.empty((B, d, d)), np.empty((B, 8, d))
-    rhs_, acc_ = np.empty((B, d)), np.empty((B, d))
-    p_prev_, v_prev_ = np.empty((B, n, d)), np.empty((B, n, d))
-    for b in prange(B):
-        if not active[b]:
-            continue
-        M, C, rhs, acc, k4, p_prev, v_prev = M_[b], C_[b], rhs_[b], acc_[b], k4_[b], p_prev_[b], v_prev_[b]
-        p_prev[:] = p[b]
-        v_prev[:] = v[b]
-        for f in range(n_f):
-            clipped[b, f] = 0
-            for a in range(d):
-                if abs(u[b, f, a]) > u_max:
-                    clipped[b, f] = 1
-                    u[b, f, a] = u_max if u[b, f, a] > 0 else -u_max
-        advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_star[:n_l], disp, vel,
-                      substeps, h, integrator, M, C, rhs, acc, k4)
-        step[b] += 1
-        finite = _all_finite(p[b]) and _all_finite(v[b])
-        if not finite:  # keep the last finite state
-            p[b] = p_prev
-            v[b] = v_prev
-        observe_world(p[b], v[b], followers, neighbours, degree, g_star, obs[b])
-        min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
-                                     pos_err[b], vel_err[b], bear_err[b])
-        if bearing_noise > 0.0 or rate_noise > 0.0:  # after the diagnostics, which use true bearings
-            add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
-        r = RUNNING
-        if step[b] >= max_cycles:
-            r = HORIZON
-        if min_dist[b] < collision_distance:
-            r = COLLISION
-        if not finite or np.max(pos_err[b]) > divergence_distance:
-            r = DIVERGED
-        reason[b] = r
-        for f in range(n_f):
-            effort = 0.0
-            for a in range(d):
-                effort += u[b, f, a] ** 2
-            if reward_kind == BEARING:
-                rew[b, f] = np.exp(-w_position * bear_err[b, f]) - w_effort * effort
-            else:
-                rew[b, f] = np.exp(-(w_position * pos_err[b, f] + w_velocity * vel_err[b, f])) - w_effort * effort
-            if r == COLLISION or r == DIVERGED:
-                rew[b, f] -= failure_penalty
+    p_prev[:] = p[b]
+    v_prev[:] = v[b]
+    for f in range(n_f):
+        clipped[b, f] = 0
+        for a in range(d):
+            if abs(u[b, f, a]) > u_max:
+                clipped[b, f] = 1
+                u[b, f, a] = u_max if u[b, f, a] > 0 else -u_max
+    advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_star[:n_l], disp, vel,
+                  substeps, h, integrator, M, C, rhs, acc, k4)
+    step[b] += 1
+    finite = _all_finite(p[b]) and _all_finite(v[b])
+    if not finite:  # keep the last finite state
+        p[b] = p_prev
+        v[b] = v_prev
+    observe_world(p[b], v[b], followers, neighbours, degree, g_star, obs[b])
+    min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
+                                 pos_err[b], vel_err[b], bear_err[b])
+    if bearing_noise > 0.0 or rate_noise > 0.0:  # after the diagnostics, which use true bearings
+        add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
+    r = RUNNING
+    if step[b] >= max_cycles:
+        r = HORIZON
+    if min_dist[b] < collision_distance:
+        r = COLLISION
+    if not finite or np.max(pos_err[b]) > divergence_distance:
+        r = DIVERGED
+    reason[b] = r
+    for f in range(n_f):
+        effort = 0.0
+        for a in range(d):
+            effort += u[b, f, a] ** 2
+        if reward_kind == BEARING:
+            rew[b, f] = np.exp(-w_position * bear_err[b, f]) - w_effort * effort
+        else:
+            rew[b, f] = np.exp(-(w_position * pos_err[b, f] + w_velocity * vel_err[b, f])) - w_effort * effort
+        if r == COLLISION or r == DIVERGED:
+            rew[b, f] -= failure_penalty
 
 
-env_step = njit(cache=True, error_model="numpy")(_env_step)
-# the same step with worlds spread over cores, for large batches
-env_step_parallel = njit(cache=True, parallel=True, error_model="numpy")(_env_step)
-PARALLEL_MIN_WORLDS = 64
+@njit(cache=True, error_model="numpy")
+def _scratch(B, n, d):
+    """Per-world scratch (M, C, rhs, acc, RK4 stages, previous p and v), allocated once per call."""
+    return (np.empty((B, d, d)), np.empty((B, d, d)), np.empty((B, d)), np.empty((B, d)), np.empty((B, 8, d)),
+            np.empty((B, n, d)), np.empty((B, n, d)))
+
+
+@njit(cache=True, error_model="numpy")
+def env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+             clipped, reason):
+    """One control period for every active world (step_world over the batch)."""
+    M, C, rhs, acc, k4, pp, vp = _scratch(p.shape[0], p.shape[1], p.shape[2])
+    for b in range(p.shape[0]):
+        step_world(b, active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+                   clipped, reason, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
+
+
+# The same loop over cores, for large batches. A function of its own: numba's cache would
+# otherwise serve one compiled variant for both (same source function).
+@njit(cache=True, parallel=True, error_model="numpy")
+def env_step_parallel(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err,
+                      min_dist, clipped, reason):
+    """env_step with worlds spread over threads."""
+    M, C, rhs, acc, k4, pp, vp = _scratch(p.shape[0], p.shape[1], p.shape[2])
+    for b in prange(p.shape[0]):
+        step_world(b, active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+                   clipped, reason, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
+
+
+# Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
+# B = 64 on an idle 2-core machine, but one thread launch per step is slow when the cores are busy,
+# so the fused rollout (many steps in a row, often small B) switches later.
+PARALLEL_MIN_WORLDS = 8
+PARALLEL_MIN_WORLDS_FUSED = 64
+
+
+def step_kernel(num_envs: int, min_worlds: int = PARALLEL_MIN_WORLDS):
+    """env_step_parallel for batches of at least ``min_worlds``, else the serial env_step."""
+    return env_step_parallel if num_envs >= min_worlds else env_step
 
 
 @njit(cache=True, error_model="numpy")
@@ -142,10 +172,11 @@ def diagnose(worlds, p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_e
 
 
 @njit(error_model="numpy")
-def fused_rollout(n_steps, record_every, law, law_args, active, p, v, u, step, phys, sens, task, obs, rew,
+def fused_rollout(n_steps, record_every, law, law_args, kernel, active, p, v, u, step, phys, sens, task, obs, rew,
                   pos_err, vel_err, bear_err, min_dist, clipped, reason, dt, u_last, has_last, effort, chatter,
                   steps_done, rec, n_rec):
-    """Up to n_steps of law → env_step for every active world, without leaving compiled code.
+    """Up to n_steps of law → kernel (env_step or env_step_parallel) for every active world, without
+    leaving compiled code.
 
     Worlds that end stop (inactive) with their data frozen. ``rec`` = (t, p, target, pos_err,
     vel_err, bear_err, u, min_dist) record arrays filled from index ``n_rec``; a sample is taken every
@@ -158,8 +189,8 @@ def fused_rollout(n_steps, record_every, law, law_args, active, p, v, u, step, p
     k = 0
     while k < n_steps:
         law(obs, u, *law_args)
-        env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-                 clipped, reason)
+        kernel(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
+               clipped, reason)
         any_ended = False
         n_active = 0
         for b in range(B):
