@@ -94,6 +94,13 @@ def run_job(entry: Entry, item: SuiteEntry, seeds=None) -> dict:
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
+def _init_worker():
+    """One thread per worker process: the pool already spreads jobs over the cores."""
+    import numba
+
+    numba.set_num_threads(1)
+
+
 def _job(args):
     entry, suite_name, item_name, seeds = args  # names travel to worker processes, not builders
     item = next(it for it in SUITES[suite_name] if it.name == item_name)
@@ -121,7 +128,8 @@ def run(entries: list[Entry], suite: str = "default", split: str = "test", worke
                 bar.update(1)
     else:
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_init_worker) as pool:
             for res in pool.map(_job, jobs):
                 results.append(res)
                 if bar is not None:

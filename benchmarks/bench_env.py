@@ -202,17 +202,19 @@ Profiled with cProfile (`python -m cProfile -s tottime`) on the faithful Case 1 
 - Remaining cost per world-step at 100 Hz is the 10 physics substeps × n_f two-link accelerations
   (a 2×2 solve, a sine and a cosine each); that scales linearly in n_f, as the table shows.
 
-## Known limits (measured here)
+## Known limits and findings (measured here)
 
-- Batched throughput stays near 1.2·10^5 world-steps/s from B = 64 up: the step compiled with
-  `parallel=True` is parallelised by numba (its parfor diagnostics list the world loop) but shows no
-  speed-up over the serial kernel on this 2-core machine, with either the OpenMP or the workqueue
-  threading layer, while a pure arithmetic loop does scale 2× here. Not yet explained; the 2·10^5
-  target at B = 1024 is not met.
-- The native VecEnv is 7× (24 rows) to 12× (192 rows) SuperSuit's adapter, short of 20×: SuperSuit
-  wraps our own ParallelEnv, whose step already runs the compiled kernel, so the gap is Python
-  overhead only and shrinks relative to physics as rows grow. PPO training is 1.6–2.9× faster,
-  because PPO's own update dominates.
+- Until this change the "parallel" step and the serial step were compiled from one Python function
+  (`njit(...)(f)` twice); numba's on-disk cache keys on the function, so both dispatchers loaded the
+  same (serial) build and `parallel=True` showed no speed-up. Two functions of their own fixed it:
+  from B = 8 the parallel build is used, 3–5× the old throughput at B = 1024.
+- A kernel's cache is invalidated only by edits to its own file, not to the kernels it calls; the
+  package therefore caches under a folder named by a hash of all kernel sources
+  (`bearing_env/_numba_cache.py`).
+- One thread launch per control step is slow when the cores are busy (seen under pytest-xdist), so
+  the fused rollout keeps the serial step below 64 worlds.
+- The native VecEnv's lead over SuperSuit is bounded by physics: SuperSuit wraps our own
+  ParallelEnv, whose step already runs the compiled kernel, so the gap is Python overhead only.
 """
 
 
