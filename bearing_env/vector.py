@@ -57,7 +57,7 @@ class RewardConfig:
 def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
     """x as float64 of the given shape, or ValueError naming ``what`` and the problem."""
     a = np.asarray(x)
-    if a.dtype == object or not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+    if a.dtype.kind not in "fiu":  # float, signed or unsigned int; not bool, complex, str, object
         raise ValueError(f"{what}: expected a real numeric array, got dtype {a.dtype}")
     if a.shape != shape:
         raise ValueError(f"{what}: expected shape {shape}, got {a.shape}")
@@ -102,6 +102,7 @@ class VectorBearingEnv:
                       s.rate_noise, self._noise_keys)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self.done = np.ones(self.num_envs, dtype=bool)
+        self._kargs = None
 
     @property
     def max_cycles(self) -> int:
@@ -111,9 +112,15 @@ class VectorBearingEnv:
         if int(max_cycles) < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         self.sim.set_horizon(max_cycles)
+        self._kargs = None  # the leader tables changed
 
     def kernel_args(self):
-        """(phys, sens, task) tuples for the compiled step (core.step)."""
+        """(phys, sens, task) tuples for the compiled step (core.step), built once per horizon."""
+        if self._kargs is None:
+            self._kargs = self._build_kernel_args()
+        return self._kargs
+
+    def _build_kernel_args(self):
         s, sim, c = self.scenario, self.sim, self.reward_config
         phys = (s.n_l, s.model.kind, sim._theta, s.payload, s.friction, sim._disp, sim._vel, s.substeps,
                 s.control_dt / s.substeps, INTEGRATORS[s.integrator])
