@@ -30,14 +30,13 @@ from gymnasium import spaces
 from .core.geometry import min_pairwise_distance
 from .core.sensing import ObservationLayout, observe
 from .core.simulator import INTEGRATORS, Simulator
-from .core.step import BEARING, TRACKING, diagnose, step_kernel
+from .core.step import BEARING, COLLISION, DIVERGED, HORIZON, RUNNING, TRACKING, diagnose, step_kernel
 from .scenarios import Scenario, make_scenario
 
-REASONS = ("running", "collision", "diverged", "horizon")  # codes of core.step
-RUNNING, COLLISION, DIVERGED, HORIZON = range(4)
+REASONS = ("running", "collision", "diverged", "horizon")  # indexed by the codes of core.step
+
 OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities"}
-
 
 @dataclass(frozen=True)
 class RewardConfig:
@@ -53,7 +52,6 @@ class RewardConfig:
         if self.kind not in ("tracking", "bearing"):
             raise ValueError(f"unknown reward kind {self.kind!r}; use 'tracking' or 'bearing'")
 
-
 def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
     """x as float64 of the given shape, or ValueError naming ``what`` and the problem."""
     a = np.asarray(x)
@@ -64,7 +62,6 @@ def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{what}: contains NaN or inf")
     return a.astype(np.float64)
-
 
 class VectorBearingEnv:
     """B worlds of one scenario; see the module docstring for spaces, reward and termination."""
