@@ -21,13 +21,12 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNorma
 
 from bearing_env import RewardConfig, VectorBearingEnv
 from bearing_env.io import atomic_path, write_json, write_text
-from bearing_env.policy import rollout
+from bearing_env.policy import SUCCESS_THRESHOLD, rollout
 
 from .policy import ALGOS, RLPolicy, algo_class, config_path
 from .vec_env import BearingVecEnv
 
 EVAL_SEEDS = tuple(range(10_000, 10_008))  # held out: training worlds are seeded below 10_000
-SUCCESS_THRESHOLD = 0.05  # final position error (m) for an evaluation episode to count as success
 
 HYPERPARAMETERS = {
     "ppo": dict(n_steps=256, batch_size=1024, n_epochs=10, learning_rate=3e-4, gamma=0.995, gae_lambda=0.95,

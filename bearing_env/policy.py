@@ -105,6 +105,9 @@ class _ArrayView:
         return self.reset(seed, options)
 
 
+SUCCESS_THRESHOLD = 0.05  # m: final position error of a successful episode (no collision, no divergence)
+
+
 @dataclass
 class Rollout:
     """One episode per world; per-step series are sampled every ``record_every`` steps."""

@@ -89,7 +89,7 @@ def _train(args) -> int:
 def _leaderboard(args) -> int:
     from .leaderboard import leaderboard
 
-    cmd = "bearing leaderboard " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "bearing leaderboard"
+    cmd = "bearing " + " ".join(args.argv)
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
                       command=cmd)
     print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
@@ -161,7 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     try:
         return args.func(args)
     except ValueError as e:  # bad input: one clear line, no traceback

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from bearing_env.policy import SUCCESS_THRESHOLD
+
 SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
-SUCCESS_THRESHOLD = 0.05    # m: final position error of a successful episode
 
 METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
            "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
