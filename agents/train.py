@@ -21,10 +21,10 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNorma
 
 from bearing_env import RewardConfig, VectorBearingEnv
 from bearing_env.io import atomic_path, write_json, write_text
-from bearing_env.policy import SUCCESS_THRESHOLD, rollout
+from bearing_env.rollout import SUCCESS_THRESHOLD, rollout
 
-from .policy import ALGOS, RLPolicy, algo_class, config_path
-from .vec_env import BearingVecEnv
+from .checkpoint import ALGOS, RLPolicy, algo_class, config_path
+from .vec_env import FollowerVecEnv
 
 EVAL_SEEDS = tuple(range(10_000, 10_008))  # held out: training worlds are seeded below 10_000
 
@@ -65,7 +65,7 @@ def _obs_rms(venv) -> dict | None:
 
 def evaluate(policy, scenario: str, overrides: dict, seeds=EVAL_SEEDS, obs_max_degree: int = 0) -> dict:
     """Mean final position error (max over followers), success rate and failures on ``seeds``."""
-    env = VectorBearingEnv(scenario, num_envs=len(seeds), obs_max_degree=obs_max_degree, **overrides)
+    env = VectorBearingEnv(scenario, num_worlds=len(seeds), obs_max_degree=obs_max_degree, **overrides)
     r = rollout(policy, env, seed=list(seeds))
     final = r.position_error[-1].max(axis=1)
     failed = np.isin(r.reason, ["collision", "diverged"])
@@ -102,7 +102,7 @@ class Trainer:
         self.algo, self.scenario, self.seed, self.out = algo, scenario, seed, Path(out)
         self.overrides = dict(overrides, horizon=horizon)
         reward_config = RewardConfig(reward, w_position=reward_scale, w_velocity=0.1 * reward_scale)
-        env = BearingVecEnv(scenario, num_worlds, action_scale=action_scale, reward=reward_config, features=features,
+        env = FollowerVecEnv(scenario, num_worlds, action_scale=action_scale, reward=reward_config, features=features,
                             obs_max_degree=obs_max_degree, **self.overrides)
         env.seed(seed)
         layout = env.vec.layout

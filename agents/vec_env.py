@@ -34,13 +34,13 @@ def feature_indices(layout, features: str = "all") -> np.ndarray:
     return keep
 
 
-class BearingVecEnv(VecEnv):
+class FollowerVecEnv(VecEnv):
     """``num_worlds`` worlds of ``scenario``; see the module docstring."""
 
     def __init__(self, scenario="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
                  reward="tracking", features: str = "all", **overrides):
         self.render_mode = None
-        self.vec = VectorBearingEnv(scenario, num_envs=num_worlds, reward=reward, **overrides)
+        self.vec = VectorBearingEnv(scenario, num_worlds=num_worlds, reward=reward, **overrides)
         if not (np.isfinite(action_scale) and action_scale > 0):
             raise ValueError(f"action_scale must be positive and finite, got {action_scale}")
         self.action_scale = float(action_scale)

@@ -16,7 +16,9 @@ import numpy as np
 from numba import njit
 
 from bearing_env.core.models import regressor
-from bearing_env.policy import PolicySpec
+from bearing_env.core.sensing import own_offsets, slot_offsets
+from bearing_env.paper import PAPER_GAINS, Gains
+from bearing_env.policy import PolicySpec, check_observation
 
 VARIANTS = {
     "paper": dict(smooth=False, projection=False, sigma=False),
@@ -26,10 +28,6 @@ VARIANTS = {
     "sigma": dict(smooth=False, projection=False, sigma=True),
     "smooth+sigma": dict(smooth=True, projection=False, sigma=True),
 }
-# prior knowledge of the parameter ranges per model structure (for projection)
-THETA_BOUNDS = {"two_link": ((0.0, 5.0), (0.0, 1.0), (0.0, 2.0)),
-                "double_integrator": ((0.0, 10.0),),
-                "point_mass_gravity": ((0.0, 10.0), (0.0, 100.0))}
 
 
 @njit(cache=True, error_model="numpy")
@@ -45,7 +43,7 @@ def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, ep
     B, n_f, _ = obs.shape
     d = eta.shape[2]
     n_params = theta_hat.shape[2]
-    slot = 1 + 3 * d
+    p_at, v_at = own_offsets(D, d)
     eta_dot = np.empty(d)
     sg = np.empty(d)
     s = np.empty(d)
@@ -55,20 +53,20 @@ def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, ep
             o = obs[b, f]
             eta_dot[:] = 0.0
             for k in range(D):
-                base = k * slot
-                if o[base] == 0.0:
+                m, g_at, g_dot_at, g_star_at = slot_offsets(k, d)
+                if o[m] == 0.0:
                     continue
-                g = o[base + 1: base + 1 + d]
-                g_dot = o[base + 1 + d: base + 1 + 2 * d]
-                g_star = o[base + 1 + 2 * d: base + 1 + 3 * d]
+                g = o[g_at: g_at + d]
+                g_dot = o[g_dot_at: g_dot_at + d]
+                g_star = o[g_star_at: g_star_at + d]
                 gs = 0.0
                 for a in range(d):
                     sg[a] = _sgn(g_dot[a], eps)
                     gs += g[a] * sg[a]
                 for a in range(d):  # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
                     eta_dot[a] += k_p * (g[a] - g_star[a]) + k_v * g_dot[a] + gamma * (sg[a] - g[a] * gs)
-            p = o[D * slot: D * slot + d].astype(np.float64)
-            v = o[D * slot + d: D * slot + 2 * d].astype(np.float64)
+            p = o[p_at: p_at + d]
+            v = o[v_at: v_at + d]
             regressor(kind, p, v, eta[b, f], eta_dot, Y)
             for a in range(d):
                 s[a] = v[a] - eta[b, f, a]
@@ -89,44 +87,42 @@ def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, ep
 
 
 class AdaptiveBearingLaw:
-    """The paper's law as a Policy; gains default to the paper's (k_p 40, k_v 30, β 0.1, Λ 45 I;
-    γ = 1 when the leaders accelerate (δ_a > 0), else 0)."""
+    """The paper's law as a Policy. ``gains`` default to the paper's (:data:`bearing_env.PAPER_GAINS`:
+    k_p 40, k_v 30, β 0.1, Λ 45 I, γ = 1 when the leaders accelerate, else 0); keyword arguments
+    change single gains (``AdaptiveBearingLaw("smooth", k_v=10)``). ``epsilon`` is the boundary
+    layer of the smooth variants, ``sigma`` the σ-modification, ``theta_bounds`` the projection box
+    (default: the model's prior box, ``bearing_env.MODELS``)."""
 
-    def __init__(self, variant: str = "smooth+projection", *, k_p: float = 40.0, k_v: float = 30.0,
-                 beta: float = 0.1, gamma: float | None = None, adaptation_gain: float = 45.0,
-                 epsilon: float = 0.05, sigma: float = 0.01, theta_bounds=None):
+    def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
+                 sigma: float = 0.01, theta_bounds=None, **gain_changes):
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
-        for name, val in dict(k_p=k_p, k_v=k_v, beta=beta, adaptation_gain=adaptation_gain,
-                              epsilon=epsilon, sigma=sigma).items():
+        for name, val in dict(epsilon=epsilon, sigma=sigma).items():
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {val}")
         self.variant, self.flags = variant, VARIANTS[variant]
         self.name = f"adaptive[{variant}]"
-        self.k_p, self.k_v, self.beta, self.gamma = k_p, k_v, beta, gamma
-        self.adaptation_gain, self.epsilon, self.sigma = adaptation_gain, epsilon, sigma
+        self.gains = gains.replace(**gain_changes) if gain_changes else gains
+        self.epsilon, self.sigma = float(epsilon), float(sigma)
         self.theta_bounds = theta_bounds
         self.spec: PolicySpec | None = None
 
-    def reset(self, spec: PolicySpec, num_envs: int, seed: int | None = None) -> None:
+    def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         self.spec = spec
-        self.eta = np.zeros((num_envs, spec.n_f, spec.d))
-        self.theta_hat = np.zeros((num_envs, spec.n_f, spec.n_params))
-        self._u = np.zeros((num_envs, spec.n_f, spec.d))
-        self._gamma = float(self.gamma if self.gamma is not None else (1.0 if spec.delta_a > 0 else 0.0))
-        bounds = np.asarray(self.theta_bounds or THETA_BOUNDS[spec.model_name], dtype=np.float64)
+        self.eta = np.zeros((num_worlds, spec.n_f, spec.d))
+        self.theta_hat = np.zeros((num_worlds, spec.n_f, spec.n_params))
+        self._u = np.zeros((num_worlds, spec.n_f, spec.d))
+        self._gamma = self.gains.gamma_for(spec.delta_a)
+        bounds = np.asarray(self.theta_bounds or spec.theta_bounds, dtype=np.float64)
         if bounds.shape != (spec.n_params, 2):
             raise ValueError(f"theta_bounds must have shape ({spec.n_params}, 2), got {bounds.shape}")
         self._lo, self._hi = np.ascontiguousarray(bounds[:, 0]), np.ascontiguousarray(bounds[:, 1])
-        self._lam = np.full(spec.n_params, float(self.adaptation_gain))
+        self._lam = np.full(spec.n_params, self.gains.adaptation_gain)
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
-            raise RuntimeError("call reset(spec, num_envs) before act()")
-        obs = np.asarray(obs, dtype=np.float64)
-        if obs.shape != (self.eta.shape[0], self.spec.n_f, self.spec.layout.size):
-            raise ValueError(f"obs: expected shape {(self.eta.shape[0], self.spec.n_f, self.spec.layout.size)}, "
-                             f"got {obs.shape}")
+            raise RuntimeError("call reset(spec, num_worlds) before act()")
+        obs = check_observation(obs, self.spec, self.eta.shape[0])
         fn, args = self.compiled(episode_start)
         fn(obs, self._u, *args)
         return self._u.copy()
@@ -137,8 +133,8 @@ class AdaptiveBearingLaw:
         start = np.asarray(episode_start, dtype=bool)
         self.eta[start] = 0.0
         self.theta_hat[start] = 0.0
-        f = self.flags
+        f, g = self.flags, self.gains
         return adaptive_law, (self.eta, self.theta_hat, self.spec.layout.max_degree, self.spec.model_kind,
-                              float(self.k_p), float(self.k_v), self._gamma, float(self.beta), self._lam,
-                              float(self.epsilon) if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
-                              float(self.sigma) if f["sigma"] else 0.0, float(self.spec.control_dt))
+                              g.k_p, g.k_v, self._gamma, g.beta, self._lam,
+                              self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
+                              self.sigma if f["sigma"] else 0.0, float(self.spec.control_dt))

@@ -4,7 +4,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bearing_env.policy import PolicySpec
+from bearing_env.core.sensing import slot_offsets
+from bearing_env.paper import PAPER_GAINS, Gains
+from bearing_env.policy import PolicySpec, check_observation
 
 
 @njit(cache=True, error_model="numpy")
@@ -12,16 +14,15 @@ def pd_law(obs, u, D, k_p, k_v):
     """u = k_p Σ_j (g_ij - g*_ij) + k_v Σ_j ġ_ij over the real neighbour slots."""
     B, n_f, _ = obs.shape
     d = u.shape[2]
-    slot = 1 + 3 * d
     for b in range(B):
         for f in range(n_f):
             o = obs[b, f]
             for a in range(d):
                 acc = 0.0
                 for k in range(D):
-                    base = k * slot
-                    if o[base] != 0.0:
-                        acc += k_p * (o[base + 1 + a] - o[base + 1 + 2 * d + a]) + k_v * o[base + 1 + d + a]
+                    m, g, g_dot, g_star = slot_offsets(k, d)
+                    if o[m] != 0.0:
+                        acc += k_p * (o[g + a] - o[g_star + a]) + k_v * o[g_dot + a]
                 u[b, f, a] = acc
 
 
@@ -35,28 +36,30 @@ class _Memoryless:
 
     spec: PolicySpec | None = None
 
-    def reset(self, spec: PolicySpec, num_envs: int, seed: int | None = None) -> None:
+    def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         self.spec = spec
-        self._u = np.zeros((num_envs, spec.n_f, spec.d))
+        self._u = np.zeros((num_worlds, spec.n_f, spec.d))
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
-            raise RuntimeError("call reset(spec, num_envs) before act()")
+            raise RuntimeError("call reset(spec, num_worlds) before act()")
+        obs = check_observation(obs, self.spec, self._u.shape[0])
         fn, args = self.compiled(episode_start)
-        fn(np.ascontiguousarray(obs, dtype=np.float64), self._u, *args)
+        fn(obs, self._u, *args)
         return self._u.copy()
 
 
 class BearingPD(_Memoryless):
-    """The bearing-only PD law without η, Θ̂ or sign terms: an ablation of what adaptation buys."""
+    """The bearing-only PD law without η, Θ̂ or sign terms: an ablation of what adaptation buys.
+    k_p and k_v default to the paper's (``gains``); keywords change them (``BearingPD(k_v=10)``)."""
 
     name = "pd"
 
-    def __init__(self, k_p: float = 40.0, k_v: float = 30.0):
-        self.k_p, self.k_v = float(k_p), float(k_v)
+    def __init__(self, gains: Gains = PAPER_GAINS, **gain_changes):
+        self.gains = gains.replace(**gain_changes) if gain_changes else gains
 
     def compiled(self, episode_start):
-        return pd_law, (self.spec.layout.max_degree, self.k_p, self.k_v)
+        return pd_law, (self.spec.layout.max_degree, self.gains.k_p, self.gains.k_v)
 
 
 class ZeroPolicy(_Memoryless):

@@ -5,27 +5,32 @@
 >>> obs, info = env.reset(seed=0)
 
 ``bearing_env.env()`` is the AEC form, ``bearing_env.raw_env()`` the unwrapped env,
-``bearing_env.VectorBearingEnv`` the batched arrays-in/arrays-out form every consumer builds on.
+``bearing_env.VectorBearingEnv`` the batched arrays-in/arrays-out form every consumer builds on,
+``bearing_env.rollout`` runs a policy. Every registered scenario name works everywhere:
+``bearing_env.list_scenarios()`` (or ``list_scenarios("3d", "test")``), ``bearing scenarios``.
 """
 from ._numba_cache import configure_numba_cache
 
 configure_numba_cache()  # before any kernel is compiled
 
 from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
-from .core.models import FollowerModel
+from .core.models import MODELS, FollowerModel
 from .core.sensing import Observation, ObservationLayout
 from .env import BearingFormationEnv, env, parallel_env, raw_env
-from .scenarios import Scenario, list_scenarios, make_scenario, random_formation, register_scenario
+from .paper import PAPER_GAINS, Gains
+from .registry import SCENARIOS, list_scenarios, make_scenario, register_scenario
+from .rollout import Rollout, rollout
+from .scenarios import Scenario, random_formation
 from .vector import REASONS, RewardConfig, VectorBearingEnv
+from . import suite as _suite  # noqa: E402,F401  (registers the named scenarios)
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "LeaderMotion",
-    "PiecewiseAcceleration",
-    "Observation", "ObservationLayout", "REASONS", "RewardConfig", "Scenario", "TanhSine",
-    "VectorBearingEnv", "env", "list_scenarios", "make_scenario", "parallel_env", "random_formation",
-    "raw_env", "register_scenario",
+    "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "Gains", "LeaderMotion",
+    "MODELS", "PAPER_GAINS", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS", "RewardConfig",
+    "Rollout", "SCENARIOS", "Scenario", "TanhSine", "VectorBearingEnv", "env", "list_scenarios", "make_scenario",
+    "parallel_env", "random_formation", "raw_env", "register_scenario", "rollout",
 ]
 
 

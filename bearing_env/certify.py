@@ -18,17 +18,10 @@ from scipy.linalg import sqrtm
 from scipy.optimize import brentq
 
 from .core import geometry
-from .scenarios import Scenario, make_scenario
-
-
-@dataclass(frozen=True)
-class Gains:
-    """Design gains entering the certificate (the paper's by default; γ None → 1 if δ_a > 0 else 0)."""
-
-    k_p: float = 40.0
-    adaptation_gain: float = 45.0   # Λ_i = adaptation_gain · I
-    beta: float = 0.1
-    gamma: float | None = None
+from .paper import PAPER_GAINS, Gains
+from .registry import make_scenario
+from .scenarios import Scenario
+from .vector import check_array
 
 
 @dataclass(frozen=True)
@@ -119,22 +112,23 @@ class _Geometry:
         return float(brentq(self.lambda_lower, 1e-12, hi, xtol=1e-12))
 
 
-def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains: Gains = Gains(),
+def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains: Gains = PAPER_GAINS,
             seed: int = 0, p_f: np.ndarray | None = None, v_f: np.ndarray | None = None) -> Certificate:
-    """Evaluate Lemma 2 and Theorem 1 at μ for the scenario's initial state (drawn with ``seed``
-    where random, or given as p_f, v_f) with η(0) = 0, Θ̂(0) = 0."""
-    from .vector import VectorBearingEnv  # the env's own initial-state logic
-
+    """Evaluate Lemma 2 and Theorem 1 at μ for the scenario's initial state (drawn by the scenario
+    with ``seed``, as the env's reset draws it, or given as p_f, v_f) with η(0) = 0, Θ̂(0) = 0."""
     s = make_scenario(scenario)
     if not (np.isfinite(mu) and mu > 0):
         raise ValueError(f"mu must be a positive finite number, got {mu}")
     geo = _Geometry(s)
-    env = VectorBearingEnv(s, num_envs=1, max_cycles=1)
-    options = {k: v for k, v in (("follower_positions", p_f), ("follower_velocities", v_f)) if v is not None}
-    env.reset(seed=seed, options=options or None)
-    p, v = env.sim.p[0], env.sim.v[0]
+    p_draw, v_draw = s.draw_start(np.random.default_rng(seed))
+    p_follow = p_draw if p_f is None else check_array(p_f, p_draw.shape, "p_f")
+    if p_f is not None:
+        s.check_start(p_follow)
+    v_follow = v_draw if v_f is None else check_array(v_f, v_draw.shape, "v_f")
     n_l, n_f, d = s.n_l, s.n_f, s.d
     v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
+    p = np.vstack([s.p_star_array[:n_l], p_follow])
+    v = np.vstack([np.tile(v_r0, (n_l, 1)), v_follow])
     # V(0) with η = 0, Θ̂ = 0 (eq:lyapunov)
     e = np.array([p[j] - p[i] for i, j in s.edges])
     g_star = np.array([s.p_star_array[j] - s.p_star_array[i] for i, j in s.edges])
@@ -148,7 +142,7 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
     s0 = float(p_tilde @ geo.B_ff @ p_tilde)
     lam_lower = geo.lambda_lower(mu)
     delta_a = float(s.leader_motion.delta_a)
-    gamma = float(gains.gamma if gains.gamma is not None else (1.0 if delta_a > 0 else 0.0))
+    gamma = gains.gamma_for(delta_a)
     gamma_req = np.sqrt(n_f) * delta_a / np.sqrt(lam_lower) if lam_lower > 0 else np.inf
     beta_req = np.sqrt(n_f) * delta_a
     V_bar = gains.k_p * mu**2 / (2 * float(np.max(geo.e_norm + mu * geo.N_norm)))

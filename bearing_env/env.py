@@ -41,7 +41,7 @@ class BearingFormationEnv(ParallelEnv):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.vec = VectorBearingEnv(scenario, num_envs=1, **kwargs)
+        self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
         self.scenario = s = self.vec.scenario
         self.layout = self.vec.layout
         self.possible_agents = [f"follower_{i}" for i in range(s.n_l, s.n)]
@@ -128,8 +128,7 @@ class BearingFormationEnv(ParallelEnv):
         if self._renderer is None:
             from .render import Renderer  # matplotlib only when rendering
             self._renderer = Renderer(self.scenario, self.render_mode)
-        sim = self.vec.sim
-        return self._renderer.draw(sim.p[0], sim.target()[0], float(sim.time[0]))
+        return self._renderer.draw(self.vec.positions()[0], self.vec.targets()[0], float(self.vec.sim.time[0]))
 
     def close(self):
         if self._renderer is not None:

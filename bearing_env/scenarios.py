@@ -1,18 +1,15 @@
-"""Scenarios: a frozen description of one formation-tracking world, and a registry.
+"""Scenarios: a frozen description of one formation-tracking world, and a generator.
 
 A :class:`Scenario` fixes the target formation at t = 0 (``p_star``; the first ``n_l`` rows are
 leaders), the sensing graph, the follower model, the leader motion, the timing, the limits and the
-initial conditions. It validates itself at construction: the formation must be unique
-(B*_ff ≻ 0, Lemma 1), the graph connected, targets distinct and every number finite.
-
-Registered: ``paper_case1`` and ``paper_case2`` (Section IV, SPEC §5), ``random_2d`` and
-``random_3d`` (generated bearing-rigid formations). ``make_scenario(name, **overrides)`` builds one;
-:func:`random_formation` generates more.
+initial conditions, including how starts are drawn (:meth:`Scenario.draw_start`). It validates
+itself at construction: the formation must be unique (B*_ff ≻ 0, Lemma 1), the graph connected,
+targets distinct and every number finite. :func:`random_formation` generates bearing-rigid
+formations. Named scenarios live in :mod:`bearing_env.registry`.
 """
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -126,6 +123,10 @@ class Scenario:
             if geometry.min_pairwise_distance(start) <= self.collision_distance:
                 raise ValueError("p_f0 puts two agents closer than collision_distance")
 
+    def __repr__(self) -> str:
+        return (f"Scenario({self.name!r}: n_l={self.n_l}, n_f={self.n_f}, d={self.d}, {self.model.name}, "
+                f"{type(self.leader_motion).__name__}, {1 / self.control_dt:g} Hz, {self.horizon:g} s)")
+
     @property
     def n(self) -> int:
         return len(self.p_star)
@@ -140,7 +141,18 @@ class Scenario:
 
     @property
     def max_cycles(self) -> int:
+        """Control steps in an episode (PettingZoo's name), horizon / control_dt."""
         return int(round(self.horizon / self.control_dt))
+
+    @property
+    def physics_dt(self) -> float:
+        """The physics step h = control_dt / substeps."""
+        return self.control_dt / self.substeps
+
+    @property
+    def delta_a(self) -> float:
+        """δ_a the controller is told (Assumption 2): design_delta_a, else the true bound."""
+        return float(self.leader_motion.delta_a if self.design_delta_a is None else self.design_delta_a)
 
     @cached_property
     def p_star_array(self) -> np.ndarray:
@@ -159,6 +171,37 @@ class Scenario:
     def max_degree(self) -> int:
         return max(len(self.neighbours[i]) for i in range(self.n_l, self.n))
 
+    def draw_start(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Follower start (p_f, v_f), each (n_f, d): ``p_f0`` if fixed, the targets if
+        ``init_radius`` is 0, else uniform in balls of that radius around the targets, redrawn
+        until no two agents are within 2 collision_distance; ``v_f0`` or zero."""
+        targets = self.p_star_array[self.n_l:]
+        v_f = self.start_velocity()
+        if self.p_f0 is not None:
+            return np.asarray(self.p_f0, dtype=np.float64), v_f
+        if self.init_radius == 0:
+            return targets.copy(), v_f
+        leaders = self.p_star_array[: self.n_l]
+        for _ in range(1000):
+            direction = rng.standard_normal((self.n_f, self.d))
+            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+            radius = self.init_radius * rng.uniform(size=(self.n_f, 1)) ** (1.0 / self.d)
+            p = targets + radius * direction
+            if geometry.min_pairwise_distance(np.vstack([leaders, p])) > 2 * self.collision_distance:
+                return p, v_f
+        raise RuntimeError(f"{self.name}: could not draw non-colliding follower starts in 1000 attempts")
+
+    def start_velocity(self) -> np.ndarray:
+        """Follower start velocities (n_f, d): ``v_f0`` or zero."""
+        return np.zeros((self.n_f, self.d)) if self.v_f0 is None else np.asarray(self.v_f0, dtype=np.float64)
+
+    def check_start(self, p_f: np.ndarray) -> None:
+        """ValueError if follower positions p_f (n_f, d) put two agents within collision_distance."""
+        start = np.vstack([self.p_star_array[: self.n_l], p_f])
+        if geometry.min_pairwise_distance(start) <= self.collision_distance:
+            raise ValueError("follower_positions: two agents coincide or are closer than "
+                             f"collision_distance={self.collision_distance}")
+
     def replace(self, **overrides) -> "Scenario":
         """A copy with fields replaced; unknown names raise ValueError."""
         valid = {f.name for f in dataclasses.fields(self)}
@@ -166,50 +209,6 @@ class Scenario:
         if unknown:
             raise ValueError(f"unknown scenario field(s) {sorted(unknown)}; valid: {sorted(valid)}")
         return dataclasses.replace(self, **overrides)
-
-
-# ----------------------------------------------------------------------------- registry
-
-_REGISTRY: dict[str, Callable[[], Scenario]] = {}
-
-
-def register_scenario(name: str, factory: Callable[[], Scenario]) -> None:
-    """Register a scenario factory under ``name``."""
-    _REGISTRY[name] = factory
-
-
-def list_scenarios() -> list[str]:
-    return sorted(_REGISTRY)
-
-
-def make_scenario(scenario: str | Scenario = "paper_case1", **overrides) -> Scenario:
-    """A registered scenario by name (or a Scenario as is), with field overrides."""
-    if isinstance(scenario, Scenario):
-        base = scenario
-    elif scenario in _REGISTRY:
-        base = _REGISTRY[scenario]()
-    else:
-        raise ValueError(f"unknown scenario {scenario!r}; registered: {list_scenarios()}")
-    return base.replace(**overrides) if overrides else base
-
-
-# ----------------------------------------------------------------------------- the paper
-
-PAPER_TARGET = ((0.0, 3.0), (-2.6, -1.5), (2.6, -1.5), (-3.83, 1.32), (0.77, -3.98), (3.06, 2.66))
-PAPER_EDGES = ((0, 3), (1, 4), (2, 5), (1, 3), (2, 4), (0, 5), (3, 4), (4, 5), (3, 5))
-
-
-def paper_case1() -> Scenario:
-    """Section IV, Case 1: tanh–sine leader velocity, fixed follower starts."""
-    return Scenario(name="paper_case1", p_star=PAPER_TARGET, n_l=3, edges=PAPER_EDGES,
-                    leader_motion=TanhSine(),
-                    p_f0=((-3.85, 1.5), (0.94, -3.97), (3.41, 2.89)))
-
-
-def paper_case2() -> Scenario:
-    """Section IV, Case 2: constant leader velocity, followers uniform in discs of radius 4."""
-    return Scenario(name="paper_case2", p_star=PAPER_TARGET, n_l=3, edges=PAPER_EDGES,
-                    leader_motion=ConstantVelocity((0.3, 0.08)), init_radius=4.0)
 
 
 # ----------------------------------------------------------------------------- generator
@@ -229,7 +228,7 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
             break
     else:
         raise RuntimeError("could not draw a bearing-rigid formation in 100 attempts")
-    model = FollowerModel("point_mass_gravity", (1.0, 9.81)) if d == 3 else FollowerModel()
+    model = FollowerModel("point_mass_gravity") if d == 3 else FollowerModel()
     defaults = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
     defaults.update(fields)
     return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l,
@@ -262,9 +261,3 @@ def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree):
             return p, tuple(sorted(edges))
         edges.add((i, j))
     return (p, tuple(sorted(edges))) if rigid(edges) else (p, None)
-
-
-register_scenario("paper_case1", paper_case1)
-register_scenario("paper_case2", paper_case2)
-register_scenario("random_2d", lambda: random_formation(3, 5, 2, seed=0, name="random_2d"))
-register_scenario("random_3d", lambda: random_formation(3, 5, 3, seed=0, name="random_3d"))

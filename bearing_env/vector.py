@@ -1,5 +1,9 @@
 """The batched environment: B worlds of one scenario, arrays in and out.
 
+Words used throughout: a *world* is one copy of the scenario (``num_worlds`` of them, batched); a
+*step* is one control period; ``max_cycles`` is the number of steps in an episode (PettingZoo's
+name); the *horizon* is the episode length in seconds (``Scenario.horizon``).
+
 This is the one place where physics, sensing, reward and termination meet; the PettingZoo
 ParallelEnv (B = 1), the SB3 adapter and the benchmark runner only reshape what it returns.
 
@@ -27,16 +31,19 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from .core.geometry import min_pairwise_distance
 from .core.sensing import ObservationLayout, observe
-from .core.simulator import INTEGRATORS, Simulator
-from .core.step import BEARING, COLLISION, DIVERGED, HORIZON, RUNNING, TRACKING, diagnose, step_kernel
-from .scenarios import Scenario, make_scenario
+from .core.simulator import Simulator
+from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
+                        diagnose, fused_rollout, step_kernel)
+from .core.types import Outputs, Sensing, Task, Trace
+from .registry import make_scenario
+from .scenarios import Scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")  # indexed by the codes of core.step
 
 OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities"}
+
 
 @dataclass(frozen=True)
 class RewardConfig:
@@ -52,6 +59,7 @@ class RewardConfig:
         if self.kind not in ("tracking", "bearing"):
             raise ValueError(f"unknown reward kind {self.kind!r}; use 'tracking' or 'bearing'")
 
+
 def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
     """x as float64 of the given shape, or ValueError naming ``what`` and the problem."""
     a = np.asarray(x)
@@ -64,42 +72,45 @@ def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
     return a.astype(np.float64)
 
 class VectorBearingEnv:
-    """B worlds of one scenario; see the module docstring for spaces, reward and termination."""
+    """``num_worlds`` worlds of one scenario; see the module docstring for spaces, reward and
+    termination."""
 
-    def __init__(self, scenario: str | Scenario = "paper_case1", num_envs: int = 1, *,
+    def __init__(self, scenario: str | Scenario = "paper_case1", num_worlds: int = 1, *,
                  reward: RewardConfig | str = "tracking", max_cycles: int | None = None,
                  obs_max_degree: int = 0, **overrides):
         self.scenario = s = make_scenario(scenario, **overrides)
         self.reward_config = RewardConfig(reward) if isinstance(reward, str) else reward
-        self.sim = Simulator(s, num_envs, max_cycles)
-        self.num_envs, self.n_f, self.d = self.sim.num_envs, s.n_f, s.d
+        self.sim = Simulator(s, num_worlds, max_cycles)
+        self.num_worlds, self.n_f, self.d = self.sim.num_worlds, s.n_f, s.d
         D = max(s.max_degree, int(obs_max_degree))  # pad further to share a layout across scenarios
         self.layout = ObservationLayout(D, s.d)
-        self._followers = np.arange(s.n_l, s.n, dtype=np.int64)
-        self._neighbours = np.zeros((s.n_f, D), dtype=np.int64)
-        self._degree = np.zeros(s.n_f, dtype=np.int64)
-        self._g_star = np.zeros((s.n_f, D, s.d))
-        p = s.p_star_array
-        for f, i in enumerate(self._followers):
-            nb = s.neighbours[i]
-            self._degree[f] = len(nb)
-            self._neighbours[f, : len(nb)] = nb
-            e = p[nb] - p[i]
-            self._g_star[f, : len(nb)] = e / np.linalg.norm(e, axis=1, keepdims=True)
+        B = self.num_worlds
+        self._sens = self._sensing(s, D, B)
         self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
-        B = self.num_envs
-        self._obs = np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE)
-        self._buffers = dict(rew=np.zeros((B, s.n_f)), pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
-                             bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
-                             clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
-        self._noise_keys = np.zeros(B, np.uint64)
-        self._sens = (self._followers, self._neighbours, self._degree, self._g_star, s.bearing_noise,
-                      s.rate_noise, self._noise_keys)
-        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
-        self.done = np.ones(self.num_envs, dtype=bool)
-        self._kargs = None
+        self._out = Outputs(obs=np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE), rew=np.zeros((B, s.n_f)),
+                            pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
+                            bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
+                            clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
+        self._rngs: list[np.random.Generator | None] = [None] * B
+        self.done = np.ones(B, dtype=bool)
+        self._build_kernel_args()
+
+    @staticmethod
+    def _sensing(s: Scenario, D: int, B: int) -> Sensing:
+        neighbours = np.zeros((s.n_f, D), dtype=np.int64)
+        degree = np.zeros(s.n_f, dtype=np.int64)
+        g_star = np.zeros((s.n_f, D, s.d))
+        p = s.p_star_array
+        for f, i in enumerate(range(s.n_l, s.n)):
+            nb = s.neighbours[i]
+            degree[f] = len(nb)
+            neighbours[f, : len(nb)] = nb
+            e = p[nb] - p[i]
+            g_star[f, : len(nb)] = e / np.linalg.norm(e, axis=1, keepdims=True)
+        return Sensing(np.arange(s.n_l, s.n, dtype=np.int64), neighbours, degree, g_star, s.bearing_noise,
+                       s.rate_noise, np.zeros(B, np.uint64))
 
     @property
     def max_cycles(self) -> int:
@@ -108,23 +119,16 @@ class VectorBearingEnv:
     def set_max_cycles(self, max_cycles: int) -> None:
         if int(max_cycles) < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
-        self.sim.set_horizon(max_cycles)
-        self._kargs = None  # the leader tables changed
+        self.sim.set_max_cycles(max_cycles)
+        self._build_kernel_args()  # the leader tables changed
 
-    def kernel_args(self):
-        """(phys, sens, task) tuples for the compiled step (core.step), built once per horizon."""
-        if self._kargs is None:
-            self._kargs = self._build_kernel_args()
-        return self._kargs
-
-    def _build_kernel_args(self):
-        s, sim, c = self.scenario, self.sim, self.reward_config
-        phys = (s.n_l, s.model.kind, sim._theta, s.payload, s.friction, sim._disp, sim._vel, s.substeps,
-                s.control_dt / s.substeps, INTEGRATORS[s.integrator])
-        task = (sim._p_star, s.u_max, sim.max_cycles, s.collision_distance, s.divergence_distance,
-                BEARING if c.kind == "bearing" else TRACKING, c.w_position, c.w_velocity, c.w_effort,
-                c.failure_penalty)
-        return phys, self._sens, task
+    def _build_kernel_args(self) -> None:
+        """The kernel's Physics and Task (core.types), built once per horizon."""
+        s, c = self.scenario, self.reward_config
+        self._phys = self.sim.physics()
+        self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
+                          s.divergence_distance, BEARING if c.kind == "bearing" else TRACKING, c.w_position,
+                          c.w_velocity, c.w_effort, c.failure_penalty)
 
     def _observation_space(self) -> spaces.Box:
         L, d = self.layout, self.d
@@ -143,28 +147,27 @@ class VectorBearingEnv:
     def reset(self, seed: int | list[int] | None = None, options: dict | None = None):
         """Reset every world; an int seed gives world b the seed ``seed + b``; a list gives one seed
         per world (None continues that world's random stream)."""
-        return self.reset_worlds(np.arange(self.num_envs), seed, options)
+        return self.reset_worlds(np.arange(self.num_worlds), seed, options)
 
     def reset_worlds(self, worlds, seed=None, options: dict | None = None):
         """Reset the given worlds (indices or a boolean mask); returns (obs, info) for all worlds."""
         worlds = np.asarray(worlds)
         worlds = np.flatnonzero(worlds) if worlds.dtype == bool else worlds.astype(np.int64).ravel()
-        if np.any((worlds < 0) | (worlds >= self.num_envs)):
-            raise ValueError(f"world indices must be in 0..{self.num_envs - 1}, got {worlds}")
+        if np.any((worlds < 0) | (worlds >= self.num_worlds)):
+            raise ValueError(f"world indices must be in 0..{self.num_worlds - 1}, got {worlds}")
         seeds = self._seeds(seed, len(worlds))
         for w, sd in zip(worlds, seeds):
             if sd is not None or self._rngs[w] is None:
                 self._rngs[w] = np.random.default_rng(sd)
         p_f, v_f = self._initial_followers(worlds, options or {})
         for w in worlds:  # after the starts, so noise-free scenarios draw the same starts
-            self._noise_keys[w] = self._rngs[w].integers(2**63, dtype=np.uint64)
+            self._sens.noise_keys[w] = self._rngs[w].integers(2**63, dtype=np.uint64)
         self.sim.reset(worlds, p_f, v_f)
         self.done[worlds] = False
         obs = self.observe()
-        buf = self._buffers
-        buf["reason"][worlds] = RUNNING
-        buf["clipped"][worlds] = 0
-        return obs, self._info(buf["clipped"].copy(), buf["reason"].copy())
+        self._out.reason[worlds] = RUNNING
+        self._out.clipped[worlds] = 0
+        return obs, self._info(self._out.clipped.copy(), self._out.reason.copy())
 
     def _seeds(self, seed, count: int) -> list:
         if seed is None:
@@ -177,25 +180,22 @@ class VectorBearingEnv:
         return seeds
 
     def _initial_followers(self, worlds: np.ndarray, options: dict):
+        """Starts from the reset options where given, else drawn by the scenario (Scenario.draw_start)."""
         s, w = self.scenario, len(worlds)
         unknown = set(options) - _OPTION_KEYS
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: {sorted(_OPTION_KEYS)}")
         shape = (w, self.n_f, self.d)
-        p_f = self._option(options, "follower_positions", shape)
-        v_f = self._option(options, "follower_velocities", shape)
-        if v_f is None:
-            v_f = np.zeros(shape) if s.v_f0 is None else np.broadcast_to(np.asarray(s.v_f0), shape).copy()
-        if p_f is None:
-            p_f = np.empty(shape)
-            for k, world in enumerate(worlds):
-                p_f[k] = self._draw_start(self._rngs[world])
-        leaders = s.p_star_array[: s.n_l]
-        for k in range(w):
-            if min_pairwise_distance(np.vstack([leaders, p_f[k]])) <= s.collision_distance:
-                raise ValueError("follower_positions: two agents coincide or are closer than "
-                                 f"collision_distance={s.collision_distance}")
-        return p_f, v_f
+        p_opt = self._option(options, "follower_positions", shape)
+        v_opt = self._option(options, "follower_velocities", shape)
+        p_f, v_f = np.empty(shape), np.empty(shape)
+        for k, world in enumerate(worlds):
+            if p_opt is None:
+                p_f[k], v_f[k] = s.draw_start(self._rngs[world])
+            else:
+                s.check_start(p_opt[k])
+                p_f[k], v_f[k] = p_opt[k], s.start_velocity()
+        return p_f, (v_f if v_opt is None else v_opt)
 
     def _option(self, options, key, shape):
         if key not in options:
@@ -205,66 +205,96 @@ class VectorBearingEnv:
             a = np.broadcast_to(a, shape)
         return check_array(a, shape, f"reset option {key!r}")
 
-    def _draw_start(self, rng: np.random.Generator) -> np.ndarray:
-        """Fixed starts, or uniform in balls of radius init_radius around the targets."""
-        s = self.scenario
-        targets = s.p_star_array[s.n_l:]
-        if s.p_f0 is not None:
-            return np.asarray(s.p_f0, dtype=np.float64)
-        if s.init_radius == 0:
-            return targets.copy()
-        leaders = s.p_star_array[: s.n_l]
-        for _ in range(1000):
-            direction = rng.standard_normal((self.n_f, self.d))
-            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-            radius = s.init_radius * rng.uniform(size=(self.n_f, 1)) ** (1.0 / self.d)
-            p = targets + radius * direction
-            if min_pairwise_distance(np.vstack([leaders, p])) > 2 * s.collision_distance:
-                return p
-        raise RuntimeError("could not draw non-colliding follower starts in 1000 attempts")
-
     # ------------------------------------------------------------------ step
 
     def step(self, actions):
         """Advance every world one control period. actions: (B, n_f, d)."""
-        u = check_array(actions, (self.num_envs, self.n_f, self.d), "actions")
-        if np.any(self.done):
-            raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
-                               "never reset); call reset() or reset_worlds() first")
-        sim, buf = self.sim, self._buffers
-        step_kernel(self.num_envs)(~self.done, sim.p, sim.v, u, sim.step_count, *self.kernel_args(), self._obs, buf["rew"],
-                 buf["pos_err"], buf["vel_err"], buf["bear_err"], buf["min_dist"], buf["clipped"], buf["reason"])
-        reason = buf["reason"].copy()
+        u = check_array(actions, (self.num_worlds, self.n_f, self.d), "actions")
+        self._check_running()
+        step_kernel(self.num_worlds)(~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out)
+        reason = self._out.reason.copy()
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
         self.done = terminated | truncated
-        return self.observe(compute=False), buf["rew"].copy(), terminated, truncated, self._info(buf["clipped"].copy(), reason)
+        return (self.observe(compute=False), self._out.rew.copy(), terminated, truncated,
+                self._info(self._out.clipped.copy(), reason))
+
+    def _check_running(self) -> None:
+        if np.any(self.done):
+            raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
+                               "never reset); call reset() or reset_worlds() first")
+
+    def run_compiled(self, law, law_args: tuple, n_steps: int, record_every: int = 1,
+                     progress: str | None = None) -> tuple[Trace, np.ndarray]:
+        """Run a compiled policy kernel ``law(obs, u, *law_args)`` and the step alternately in
+        compiled code for up to ``n_steps`` steps from the current state (call ``reset`` first).
+        Returns the trace (samples every ``record_every`` steps and whenever a world ends, plus
+        effort, chattering and steps per world) and the reason each world stopped; afterwards every
+        world counts as ended (reset before stepping again). ``progress``: a tqdm label, or None."""
+        self._check_running()
+        B, s = self.num_worlds, self.scenario
+        n, d, n_f = s.n, s.d, s.n_f
+        n_max = n_steps // record_every + B + 2
+        trace = Trace(t=np.zeros(n_max), p=np.zeros((n_max, B, n, d)), target=np.zeros((n_max, B, n, d)),
+                      pos_err=np.zeros((n_max, B, n_f)), vel_err=np.zeros((n_max, B, n_f)),
+                      bear_err=np.zeros((n_max, B, n_f)), u=np.zeros((n_max, B, n_f, d)),
+                      min_dist=np.zeros((n_max, B)), effort=np.zeros((B, n_f)), chattering=np.zeros((B, n_f)),
+                      steps=np.zeros(B, np.int64), u_last=np.zeros((B, n_f, d)))
+        active = np.ones(B, dtype=bool)
+        u = np.zeros((B, n_f, d))
+        kernel = step_kernel(B, PARALLEL_MIN_WORLDS_FUSED)
+        chunk = record_every * max(1, 20_000 // record_every)  # back in Python this often, for the bar
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+            bar = tqdm(total=n_steps, desc=progress, unit="step", mininterval=0.5)
+        done, n_rec = 0, 0
+        while done < n_steps and active.any():
+            k, n_rec = fused_rollout(min(chunk, n_steps - done), record_every, law, law_args, kernel, active, u,
+                                     self.sim.state(), self._phys, self._sens, self._task, self._out,
+                                     s.control_dt, trace, n_rec, done > 0)
+            done += k
+            if bar is not None:
+                bar.update(k)
+        if bar is not None:
+            bar.close()
+        self.done[:] = True
+        ended = ~active | (trace.steps >= self.max_cycles)
+        reason = np.where(ended, np.asarray(REASONS, dtype=object)[self._out.reason], "running")
+        return trace._replace(**{f: getattr(trace, f)[:n_rec] for f in
+                                 ("t", "p", "target", "pos_err", "vel_err", "bear_err", "u", "min_dist")}), reason
 
     def observe(self, compute: bool = True) -> np.ndarray:
         """Current observations (B, n_f, size), float64, always finite. With ``compute`` they
         and the diagnostics are recomputed from the state (sensor noise is a function of each
         world's seed and time, so recomputing never changes it)."""
         if compute:
-            buf = self._buffers
-            observe(self.sim.p, self.sim.v, *self._sens[:4], self._obs)
-            diagnose(np.arange(self.num_envs), self.sim.p, self.sim.v, self._obs, self.sim.step_count,
-                     *self.kernel_args(), buf["pos_err"], buf["vel_err"], buf["bear_err"], buf["min_dist"])
-        if not np.isfinite(self._obs).all():
-            np.nan_to_num(self._obs, copy=False)
-        return self._obs.copy()
+            observe(self.sim.p, self.sim.v, self._sens, self._out.obs)
+            diagnose(np.arange(self.num_worlds), self.sim.state(), self._phys, self._sens, self._task, self._out)
+        if not np.isfinite(self._out.obs).all():
+            np.nan_to_num(self._out.obs, copy=False)
+        return self._out.obs.copy()
 
     def diagnostics(self) -> dict:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies)."""
-        buf = self._buffers
-        return {"position_error": buf["pos_err"].copy(), "velocity_error": buf["vel_err"].copy(),
-                "bearing_error": buf["bear_err"].copy(), "min_distance": buf["min_dist"].copy(),
+        out = self._out
+        return {"position_error": out.pos_err.copy(), "velocity_error": out.vel_err.copy(),
+                "bearing_error": out.bear_err.copy(), "min_distance": out.min_dist.copy(),
                 "time": self.sim.time.astype(np.float64)}
 
     def _info(self, clipped, reason):
         return {"clipped": clipped, "reason": np.asarray(REASONS, dtype=object)[reason],
                 "privileged": self.diagnostics()}
 
+    def positions(self) -> np.ndarray:
+        """All agents' positions (B, n, d) (privileged; a copy)."""
+        return self.sim.p.copy()
+
+    def targets(self) -> np.ndarray:
+        """The target formation p*(t) of every world (B, n, d) (privileged)."""
+        return self.sim.target()
+
     def state(self) -> np.ndarray:
         """Full privileged state (B, 2 n d): all positions, then all velocities."""
-        B = self.num_envs
+        B = self.num_worlds
         return np.concatenate([self.sim.p.reshape(B, -1), self.sim.v.reshape(B, -1)], axis=1)

@@ -1,14 +1,44 @@
-"""The ``bearing`` command line: certify, reproduce, rollout."""
+"""The ``bearing`` command line: scenarios, certify, reproduce, rollout, train, leaderboard.
+
+Every command that takes ``--scenario`` accepts every registered scenario (``bearing scenarios``
+lists them); ``--import MODULE`` (any command, repeatable) imports your module first so the
+scenarios and baselines it registers are known. ``--policy`` takes a registered baseline, a
+``module:factory`` or an RL checkpoint.
+"""
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
 
+from bearing_env.paper import PAPER_GAINS
+
+
+def _scenarios(args) -> int:
+    from bearing_env.core.geometry import lambda_min_Bff
+    from bearing_env.registry import SCENARIOS, make_scenario
+
+    tags = args.tags.split("+") if args.tags else ()
+    rows = [("name", "tags", "n_f", "d", "model", "control", "λ_min(B*_ff)", "seeds")]
+    for r in SCENARIOS.query(*tags):
+        s = make_scenario(r.name)
+        rows.append((r.name, ",".join(sorted(r.tags)), str(s.n_f), str(s.d), s.model.name,
+                     f"{1 / s.control_dt:g} Hz", f"{lambda_min_Bff(s.p_star_array, s.edges, s.n_l):.4f}",
+                     str(len(r.seeds))))
+    widths = [max(len(row[k]) for row in rows) for k in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
+    from baselines import BASELINES
+
+    print("\nbaselines: " + ", ".join(r.name for r in BASELINES))
+    return 0
+
 
 def _certify(args) -> int:
-    from bearing_env.certify import Gains, certify
+    from bearing_env.certify import certify
+    from bearing_env.paper import Gains
 
     c = certify(args.scenario, args.mu, seed=args.seed,
                 gains=Gains(k_p=args.k_p, adaptation_gain=args.adaptation_gain, beta=args.beta, gamma=args.gamma))
@@ -35,27 +65,37 @@ def _reproduce(args) -> int:
 def _rollout(args) -> int:
     import numpy as np
 
-    from baselines import make_baseline
     from bearing_env import VectorBearingEnv
     from bearing_env.io import write_json
-    from bearing_env.policy import rollout
+    from bearing_env.rollout import rollout
 
     from .plots import formation_figure_panels
+    from .runner import entries_from
 
     env = VectorBearingEnv(args.scenario, horizon=args.horizon) if args.horizon else VectorBearingEnv(args.scenario)
+    entry = entries_from([args.policy])[0]
     s = env.scenario
     print(f"{s.name}: n = {s.n} (leaders {s.n_l}, followers {s.n_f}), d = {s.d}, model {s.model.name}, "
           f"leaders {type(s.leader_motion).__name__}, control period {s.control_dt} s x {s.substeps} substeps, "
           f"horizon {s.horizon} s\nobservation {env.observation_space.shape} per follower, action "
           f"{env.action_space.shape} in [-{s.u_max:g}, {s.u_max:g}]")
-    r = rollout(make_baseline(args.policy), env, seed=args.seed, progress=True)
+    policy = entry.load()
+    if entry.kind == "rl":
+        from .runner import _env_kwargs
+
+        kwargs = _env_kwargs(policy, s)
+        if kwargs is None:
+            raise ValueError(f"checkpoint {args.policy} cannot act on {s.name} (layout {policy.config['layout']})")
+        env = VectorBearingEnv(s, **kwargs)
+    r = rollout(policy, env, seed=args.seed, progress=True)
     out = Path(args.out)
-    files = formation_figure_panels(r, s, out, f"{s.name}_{args.policy}_", f"{s.name}, {args.policy}")
-    result = {"scenario": s.name, "policy": args.policy, "seed": args.seed, "ended": str(r.reason[0]),
+    tag = entry.name.replace(":", "-").replace("/", "-")
+    files = formation_figure_panels(r, s, out, f"{s.name}_{tag}_", f"{s.name}, {entry.name}")
+    result = {"scenario": s.name, "policy": entry.name, "seed": args.seed, "ended": str(r.reason[0]),
               "final_position_error": r.position_error[-1, 0].tolist(),
               "final_velocity_error": r.velocity_error[-1, 0].tolist(),
               "control_effort": r.effort[0].tolist(), "figures": files}
-    write_json(out / f"{s.name}_{args.policy}.json", result)
+    write_json(out / f"{s.name}_{tag}.json", result)
     print(json.dumps({k: result[k] for k in ("ended", "final_position_error", "final_velocity_error")}, indent=1))
     print(f"wrote {len(files)} figures and a JSON summary to {out}/")
     return 0 if np.all(np.isfinite(r.position_error)) else 1
@@ -67,15 +107,12 @@ def _train(args) -> int:
     except ImportError as e:
         print(f"bearing train needs the rl extra (pip install -e '.[rl]'): {e}", file=sys.stderr)
         return 2
-    from .suite import ENTRIES
+    from bearing_env.registry import SCENARIOS, list_scenarios
 
-    train_split = {e.name: e for e in ENTRIES if e.split == "train"}
-    if args.scenario in {e.name for e in ENTRIES if e.split == "test"}:
-        print(f"bearing train: error: {args.scenario!r} is a test scenario; train on the train split: "
-              f"{sorted(train_split)}", file=sys.stderr)
-        return 2
-    scenario = train_split[args.scenario].scenario() if args.scenario in train_split else args.scenario
-    res = train(args.algo, scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
+    if SCENARIOS.get(args.scenario).split == "test":
+        raise ValueError(f"{args.scenario!r} is a test scenario; train on the train split: "
+                         f"{', '.join(list_scenarios('train'))}")
+    res = train(args.algo, args.scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
                 eval_every=args.eval_every, num_worlds=args.num_worlds, horizon=args.horizon,
                 frame_stack=args.frame_stack, normalize=not args.no_normalize, action_scale=args.action_scale,
                 reward=args.reward, reward_scale=args.reward_scale, name=args.name,
@@ -91,7 +128,7 @@ def _leaderboard(args) -> int:
 
     cmd = "bearing " + " ".join(args.argv)
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
-                      command=cmd)
+                      command=cmd, imports=args.imports)
     print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
           f"in {res['meta']['wall_time_s']:.0f} s")
     return 0
@@ -99,16 +136,23 @@ def _leaderboard(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bearing", description="Bearing-only formation control benchmark.")
+    ap.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                    help="import MODULE first (it may register scenarios and baselines); repeatable")
     sub = ap.add_subparsers(dest="command", required=True)
+
+    sc = sub.add_parser("scenarios", help="list the registered scenarios (name, tags, size, rate) and baselines")
+    sc.add_argument("--tags", default="", help="only scenarios with these tags, joined by + (e.g. test+3d)")
+    sc.set_defaults(func=_scenarios)
 
     c = sub.add_parser("certify", help="Lemma 2 / Theorem 1 certificate of a scenario's initial state")
     c.add_argument("--scenario", default="paper_case1", help="registered scenario name (default paper_case1)")
     c.add_argument("--mu", type=float, default=0.93, help="the level mu of the sublevel set Omega_c (default 0.93)")
     c.add_argument("--seed", type=int, default=0, help="seed of the initial state where it is random")
-    c.add_argument("--k-p", type=float, default=40.0, help="bearing gain k_p (default 40)")
-    c.add_argument("--adaptation-gain", type=float, default=45.0, help="Lambda = this times I (default 45)")
-    c.add_argument("--beta", type=float, default=0.1, help="beta (default 0.1)")
-    c.add_argument("--gamma", type=float, default=None, help="gamma (default 1 if leaders accelerate, else 0)")
+    c.add_argument("--k-p", type=float, default=PAPER_GAINS.k_p, help="bearing gain k_p (default: the paper's, %(default)s)")
+    c.add_argument("--adaptation-gain", type=float, default=PAPER_GAINS.adaptation_gain,
+                   help="Lambda = this times I (default: the paper's, %(default)s)")
+    c.add_argument("--beta", type=float, default=PAPER_GAINS.beta, help="beta (default: the paper's, %(default)s)")
+    c.add_argument("--gamma", type=float, default=None, help="gamma (default 1 if leaders accelerate, else 0, as the paper)")
     c.add_argument("--json", help="also write the certificate as JSON to this file")
     c.set_defaults(func=_certify)
 
@@ -121,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train an RL policy (PPO, SAC, RecurrentPPO) under the same observation")
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"])
     t.add_argument("--scenario", default="case1_random_start",
-                   help="a train-split suite scenario or a registered scenario (default case1_random_start)")
+                   help="a registered scenario that is not in a test split (default case1_random_start)")
     t.add_argument("--timesteps", type=int, default=200_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
@@ -142,9 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=_train)
 
     lb = sub.add_parser("leaderboard", help="evaluate every entry on a suite and rank them with CIs")
-    lb.add_argument("--suite", default="default", help="suite name (default, quick)")
+    lb.add_argument("--suite", default="default",
+                    help="a suite: a tag or tags joined by + (default, quick, smoke, 3d+default, ...)")
     lb.add_argument("--out", required=True, help="output folder")
-    lb.add_argument("--policy", action="append", default=[], help="extra RL checkpoint (.zip with its .json)")
+    lb.add_argument("--policy", action="append", default=[],
+                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller")
     lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
     lb.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     lb.set_defaults(func=_leaderboard)
@@ -152,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     o = sub.add_parser("rollout", help="roll out one episode of a baseline and plot it")
     o.add_argument("--scenario", default="paper_case1")
     o.add_argument("--policy", default="smooth+projection",
-                   help="paper, smooth, projection, smooth+projection, sigma, smooth+sigma, pd or zero")
+                   help="a registered baseline (bearing scenarios lists them), module:factory or a checkpoint .zip")
     o.add_argument("--seed", type=int, default=0)
     o.add_argument("--horizon", type=float, default=None, help="episode length in seconds")
     o.add_argument("--out", required=True, help="output folder")
@@ -165,6 +211,11 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = argv
     try:
+        for m in args.imports:
+            try:
+                importlib.import_module(m)
+            except ImportError as e:
+                raise ValueError(f"--import {m}: {e}") from e
         return args.func(args)
     except ValueError as e:  # bad input: one clear line, no traceback
         print(f"bearing {args.command}: error: {e}", file=sys.stderr)

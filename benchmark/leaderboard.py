@@ -10,18 +10,20 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import save_figure, write_json, write_text
+from bearing_env.registry import TRACKS
 
 from . import runner, stats
 from .metrics import METRICS
-from .suite import TRACKS
 
 PRIMARY = "rms_position_error"
+KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
 
 
 def aggregate(results: list[dict]) -> dict:
     """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates."""
     rows = [r for res in results for r in res["rows"]]
     entries = list(dict.fromkeys(res["entry"] for res in results))
+    kind = {res["entry"]: res["kind"] for res in results}
     scenarios = list(dict.fromkeys(res["scenario"] for res in results))
     track_of = {res["scenario"]: res["track"] for res in results}
     applicable = {(res["entry"], res["scenario"]): res["applicable"] for res in results}
@@ -34,7 +36,7 @@ def aggregate(results: list[dict]) -> dict:
 
     refs = {}
     for s in scenarios:
-        analytic = [e for e in entries if e in runner.ANALYTIC and e != "zero" and (e, s) in by]
+        analytic = [e for e in entries if kind[e] == "analytic" and e != "zero" and (e, s) in by]
         zero = mean_err("zero", s) if ("zero", s) in by else max(mean_err(e, s) for e in entries if (e, s) in by)
         best = min(mean_err(e, s) for e in analytic) if analytic else zero
         refs[s] = {"zero": zero, "best_analytic": best}
@@ -128,13 +130,14 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     import matplotlib.pyplot as plt
 
     files = []
+    kind_of = {res["entry"]: res["kind"] for res in results}
     tracks = [t for t in TRACKS if ranked(agg, t)]
     fig, axes = plt.subplots(1, len(tracks), figsize=(5.5 * len(tracks), 4.5), dpi=110, squeeze=False)
     for ax, t in zip(axes[0], tracks):
         rows = ranked(agg, t)[::-1]
         est = np.array([r["score_iqm"][0] for r in rows])
         err = np.array([[r["score_iqm"][0] - r["score_iqm"][1], r["score_iqm"][2] - r["score_iqm"][0]] for r in rows]).T
-        colors = ["tab:orange" if r["entry"].startswith("rl:") else "tab:blue" for r in rows]
+        colors = [KIND_COLORS[kind_of[r["entry"]]] for r in rows]
         ax.barh([r["entry"] + ("*" if not r["complete"] else "") for r in rows], est, xerr=np.nan_to_num(err),
                 color=colors, capsize=3)
         ax.axvline(0, color="k", lw=0.8)
@@ -177,19 +180,20 @@ def episodes_csv(rows: list[dict]) -> str:
 
 
 def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
-                workers: int | None = None, progress: bool = True, command: str = "") -> dict:
+                workers: int | None = None, progress: bool = True, command: str = "", imports=()) -> dict:
+    """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
+    or checkpoint paths) on the suite query's test split; see the module docstring."""
     out = Path(out)
     t0 = time.perf_counter()
     entries = runner.analytic_entries()
     try:
-        entries += runner.rl_entries(policies)
+        entries += runner.rl_entries()
     except ImportError as e:  # the rl extra is not installed
-        if policies:
-            raise
         print(f"(RL checkpoints skipped: {e})")
+    entries += [e for e in runner.entries_from(policies) if e not in entries]
     seeds = 5 if quick else None
     results = runner.run(entries, "quick" if quick else suite, workers=workers, seeds_per_scenario=seeds,
-                         progress=progress)
+                         progress=progress, imports=imports)
     agg = aggregate(results)
     meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
             "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bearing_env.policy import SUCCESS_THRESHOLD
+from bearing_env.rollout import SUCCESS_THRESHOLD
 
 SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
 
@@ -24,11 +24,6 @@ def settling_time(t: np.ndarray, err: np.ndarray, threshold: float = SETTLING_TH
     settled = last_above < len(t) - 1
     out[settled] = t[last_above[settled] + 1]
     return out
-
-
-def chattering(u: np.ndarray) -> np.ndarray:
-    """Total variation Σ_t ‖u(t+Δ) - u(t)‖ of u (T, ..., d) over its samples."""
-    return np.sum(np.linalg.norm(np.diff(u, axis=0), axis=-1), axis=0)
 
 
 def episode_metrics(r) -> list[dict]:

@@ -13,7 +13,7 @@ from baselines import AdaptiveBearingLaw
 from bearing_env import VectorBearingEnv
 from bearing_env.certify import certify
 from bearing_env.io import write_json, write_text
-from bearing_env.policy import rollout
+from bearing_env.rollout import rollout
 
 from .plots import formation_figure_panels
 

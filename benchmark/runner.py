@@ -11,41 +11,69 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines import VARIANTS, make_baseline
+from baselines import BASELINES, make_baseline
 from bearing_env import VectorBearingEnv
-from bearing_env.policy import rollout
+from bearing_env.registry import make_scenario
+from bearing_env.registry import suite as suite_items
+from bearing_env.rollout import rollout
+from bearing_env.scenarios import Scenario
 
 from .metrics import episode_metrics
-from .suite import SUITES, SuiteEntry
 
-ANALYTIC = tuple(VARIANTS) + ("pd", "zero")
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
 CURVE_POINTS = 300
+KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, SB3 checkpoint
 
 
 @dataclass(frozen=True)
 class Entry:
-    """A leaderboard entry: an analytic baseline by name, or an RL checkpoint by path."""
+    """A leaderboard entry: a registered baseline, a ``module:factory`` controller, or an RL
+    checkpoint (by path)."""
 
     name: str
-    kind: str            # "analytic" or "rl"
-    source: str          # baseline name or checkpoint path
+    kind: str            # one of KINDS
+    source: str          # baseline name, module:factory, or checkpoint path
 
     def load(self):
-        if self.kind == "analytic":
-            return make_baseline(self.source)
-        from agents.policy import RLPolicy
+        if self.kind == "rl":
+            from agents.checkpoint import RLPolicy
 
-        return RLPolicy.load(self.source)
+            return RLPolicy.load(self.source)
+        return make_baseline(self.source)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One entry on one scenario (built in the parent, so any registered scenario travels)."""
+
+    entry: Entry
+    scenario: Scenario
+    track: str
+    seeds: tuple[int, ...]
 
 
 def analytic_entries() -> list[Entry]:
-    return [Entry(n, "analytic", n) for n in ANALYTIC]
+    """Every registered baseline (baselines.BASELINES)."""
+    return [Entry(r.name, "analytic", r.name) for r in BASELINES]
 
 
-def rl_entries(paths=()) -> list[Entry]:
+def entries_from(policies=()) -> list[Entry]:
+    """Entries for ``--policy`` values: registered names, ``module:factory`` or checkpoint paths."""
+    out = []
+    for p in policies:
+        if ":" in p and not Path(p).exists():
+            make_baseline(p)  # fails now, with a clear message, rather than in a worker
+            out.append(Entry(p, "external", p))
+        elif p in BASELINES:
+            out.append(Entry(p, "analytic", p))
+        else:
+            out += rl_entries([p], shipped=False)
+    return out
+
+
+def rl_entries(paths=(), shipped: bool = True) -> list[Entry]:
     """Shipped checkpoints (agents/checkpoints/*.zip) plus user paths; empty without the rl extra."""
-    found = sorted(CHECKPOINT_DIR.glob("*.zip")) + [Path(p) for p in paths]
+    found = (sorted(CHECKPOINT_DIR.glob("*.zip")) if shipped else []) + [Path(p) for p in paths]
     if not found:
         return []
     import json
@@ -53,7 +81,8 @@ def rl_entries(paths=()) -> list[Entry]:
     out = []
     for p in found:
         if not p.exists():
-            raise ValueError(f"--policy {p}: no such checkpoint")
+            raise ValueError(f"--policy {p}: unknown baseline and no such checkpoint (a registered baseline, "
+                             "module:factory or a checkpoint .zip)")
         cfg = p.with_suffix(".json")
         if not cfg.exists():
             raise ValueError(f"--policy {p}: missing config {cfg.name} beside it")
@@ -73,20 +102,19 @@ def _env_kwargs(policy, scenario):
     return {"obs_max_degree": layout["max_degree"]}
 
 
-def run_job(entry: Entry, item: SuiteEntry, seeds=None) -> dict:
-    """Evaluate one entry on one suite scenario; rows of per-episode metrics and a mean curve."""
+def run_job(job: Job) -> dict:
+    """Evaluate one entry on one scenario; rows of per-episode metrics and a mean curve."""
+    entry, scenario, seeds = job.entry, job.scenario, list(job.seeds)
     if entry.kind == "rl":
         import torch
 
         torch.set_num_threads(1)
-    scenario = item.scenario()
-    seeds = list(seeds or item.seeds)
     policy = entry.load()
     kwargs = _env_kwargs(policy, scenario)
-    base = {"entry": entry.name, "kind": entry.kind, "scenario": item.name, "track": item.track}
+    base = {"entry": entry.name, "kind": entry.kind, "scenario": scenario.name, "track": job.track}
     if kwargs is None:
         return {**base, "applicable": False, "rows": [], "curve": None}
-    env = VectorBearingEnv(scenario, num_envs=len(seeds), **kwargs)
+    env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
     r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
     rows = [{**base, "seed": s, **m} for s, m in zip(seeds, episode_metrics(r))]
     idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))
@@ -94,27 +122,30 @@ def run_job(entry: Entry, item: SuiteEntry, seeds=None) -> dict:
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
-def _init_worker():
-    """One thread per worker process: the pool already spreads jobs over the cores."""
+def _init_worker(modules=()):
+    """One thread per worker process (the pool already spreads jobs over the cores); import the
+    user's plugin modules so their baselines resolve by name."""
+    import importlib
+
     import numba
 
     numba.set_num_threads(1)
+    for m in modules:
+        importlib.import_module(m)
 
 
-def _job(args):
-    entry, suite_name, item_name, seeds = args  # names travel to worker processes, not builders
-    item = next(it for it in SUITES[suite_name] if it.name == item_name)
-    return run_job(entry, item, seeds)
+def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
+             seeds_per_scenario: int | None = None) -> list[Job]:
+    items = suite_items(suite, split)
+    built = [make_scenario(it.name) for it in items]
+    return [Job(e, s, it.track or "other", it.seeds[:seeds_per_scenario] if seeds_per_scenario else it.seeds)
+            for e in entries for it, s in zip(items, built)]
 
 
 def run(entries: list[Entry], suite: str = "default", split: str = "test", workers: int | None = None,
-        seeds_per_scenario: int | None = None, progress: bool = True) -> list[dict]:
+        seeds_per_scenario: int | None = None, progress: bool = True, imports=()) -> list[dict]:
     """Every entry on every scenario of the suite's split, over ``workers`` processes."""
-    from .suite import suite as get_suite
-
-    items = get_suite(suite, split)
-    jobs = [(e, suite, it.name, it.seeds[:seeds_per_scenario] if seeds_per_scenario else None)
-            for e in entries for it in items]
+    jobs = jobs_for(entries, suite, split, seeds_per_scenario)
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     bar = None
     if progress:
@@ -123,14 +154,14 @@ def run(entries: list[Entry], suite: str = "default", split: str = "test", worke
     results = []
     if workers <= 1:
         for j in jobs:
-            results.append(_job(j))
+            results.append(run_job(j))
             if bar is not None:
                 bar.update(1)
     else:
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_init_worker) as pool:
-            for res in pool.map(_job, jobs):
+                                 initializer=_init_worker, initargs=(tuple(imports),)) as pool:
+            for res in pool.map(run_job, jobs):
                 results.append(res)
                 if bar is not None:
                     bar.update(1)
@@ -139,4 +170,5 @@ def run(entries: list[Entry], suite: str = "default", split: str = "test", worke
     return results
 
 
-__all__ = ["ANALYTIC", "Entry", "SUITES", "analytic_entries", "rl_entries", "run", "run_job"]
+__all__ = ["Entry", "Job", "KINDS", "analytic_entries", "entries_from", "jobs_for", "rl_entries", "run",
+           "run_job"]

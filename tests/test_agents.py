@@ -10,15 +10,16 @@ from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize  # noqa: E402
 
 import bearing_env  # noqa: E402
-from agents.policy import RLPolicy  # noqa: E402
+from agents.checkpoint import RLPolicy  # noqa: E402
 from agents.train import Trainer  # noqa: E402
-from agents.vec_env import BearingVecEnv  # noqa: E402
-from bearing_env.policy import rollout, spec_of  # noqa: E402
+from agents.vec_env import FollowerVecEnv  # noqa: E402
+from bearing_env.policy import spec_of  # noqa: E402
+from bearing_env.rollout import rollout  # noqa: E402
 
 
 def test_rows_are_worlds_times_followers_stepped_in_one_batch():
-    venv = BearingVecEnv("paper_case2", num_worlds=4, action_scale=10.0)
-    ref = bearing_env.VectorBearingEnv("paper_case2", num_envs=4)
+    venv = FollowerVecEnv("paper_case2", num_worlds=4, action_scale=10.0)
+    ref = bearing_env.VectorBearingEnv("paper_case2", num_worlds=4)
     venv.seed(3)
     obs = venv.reset()
     ref_obs, _ = ref.reset(seed=[3, 6, 9, 12])  # world w takes the seed of row w * n_f
@@ -33,7 +34,7 @@ def test_rows_are_worlds_times_followers_stepped_in_one_batch():
 
 
 def test_truncation_sets_timelimit_and_terminal_observation():
-    venv = BearingVecEnv("paper_case1", num_worlds=2, max_cycles=3)
+    venv = FollowerVecEnv("paper_case1", num_worlds=2, max_cycles=3)
     venv.reset()
     for _ in range(2):
         _, _, dones, infos = venv.step(np.zeros((6, 2), np.float32))
@@ -48,7 +49,7 @@ def test_truncation_sets_timelimit_and_terminal_observation():
 
 
 def test_termination_is_not_truncation():
-    venv = BearingVecEnv("paper_case1", num_worlds=2, action_scale=1e4, u_max=1e4, divergence_distance=1.0)
+    venv = FollowerVecEnv("paper_case1", num_worlds=2, action_scale=1e4, u_max=1e4, divergence_distance=1.0)
     venv.reset()
     push = np.tile([1.0, -1.0], (6, 1)).astype(np.float32)
     push[3:] = 0.0  # world 1 holds still
@@ -62,7 +63,7 @@ def test_termination_is_not_truncation():
 
 
 def test_works_under_monitor_normalize_and_framestack():
-    venv = VecNormalize(VecFrameStack(VecMonitor(BearingVecEnv("paper_case1", num_worlds=2, max_cycles=5)), 3))
+    venv = VecNormalize(VecFrameStack(VecMonitor(FollowerVecEnv("paper_case1", num_worlds=2, max_cycles=5)), 3))
     obs = venv.reset()
     assert obs.shape == (6, 3 * venv.venv.venv.venv.vec.layout.size)
     for _ in range(5):
@@ -75,7 +76,7 @@ def test_works_under_monitor_normalize_and_framestack():
 
 
 def test_seed_makes_resets_reproducible():
-    a, b = BearingVecEnv("paper_case2", num_worlds=3), BearingVecEnv("paper_case2", num_worlds=3)
+    a, b = FollowerVecEnv("paper_case2", num_worlds=3), FollowerVecEnv("paper_case2", num_worlds=3)
     a.seed(11)
     b.seed(11)
     np.testing.assert_array_equal(a.reset(), b.reset())
@@ -85,7 +86,7 @@ def test_seed_makes_resets_reproducible():
 
 def test_bad_arguments():
     with pytest.raises(ValueError, match="action_scale"):
-        BearingVecEnv(action_scale=0.0)
+        FollowerVecEnv(action_scale=0.0)
     with pytest.raises(ValueError, match="unknown algorithm"):
         Trainer("dqn")
 
@@ -111,7 +112,7 @@ def test_tiny_training_run_writes_everything(trained):
 
 def test_save_load_gives_identical_actions_and_is_a_policy(trained):
     out, _ = trained
-    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2, horizon=0.5)
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2, horizon=0.5)
     a = rollout(RLPolicy.load(out / "model.zip"), env, seed=5)
     b = rollout(RLPolicy.load(out / "model.zip"), env, seed=5)
     np.testing.assert_array_equal(a.u, b.u)
@@ -123,7 +124,7 @@ def test_policy_matches_the_training_pipeline(trained):
     out, _ = trained
     policy = RLPolicy.load(out / "model.zip")
     cfg = policy.config
-    venv = VecFrameStack(BearingVecEnv("paper_case1", num_worlds=2, horizon=1.0), 2)
+    venv = VecFrameStack(FollowerVecEnv("paper_case1", num_worlds=2, horizon=1.0), 2)
     env = venv.venv.vec
     policy.reset(spec_of(env), 2)
     obs = venv.reset()
@@ -153,7 +154,7 @@ def test_mismatched_layout_is_refused(trained):
 def test_policy_receives_only_the_observation_array(trained):
     out, _ = trained
     policy = RLPolicy.load(out / "model.zip")
-    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=1)
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=1)
     policy.reset(spec_of(env), 1)
     obs, _ = env.reset(seed=0)
     u1 = policy.act(obs.copy(), np.ones(1, bool))
@@ -169,14 +170,14 @@ def test_other_algorithms_train_and_load(tmp_path, algo):
     Trainer(algo, "paper_case2", seed=1, out=tmp_path, num_worlds=2, horizon=0.5).learn(
         600 if algo == "recurrent_ppo" else 300, eval_every=10_000, progress=False)
     policy = RLPolicy.load(tmp_path / "model.zip")
-    env = bearing_env.VectorBearingEnv("paper_case2", num_envs=2, horizon=0.3)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.3)
     a, b = rollout(policy, env, seed=2), rollout(RLPolicy.load(tmp_path / "model.zip"), env, seed=2)
     np.testing.assert_array_equal(a.u, b.u)
 
 
 def test_no_position_features_drop_only_the_own_position(tmp_path):
-    venv = BearingVecEnv("paper_case1", num_worlds=1, features="no_position")
-    full = BearingVecEnv("paper_case1", num_worlds=1)
+    venv = FollowerVecEnv("paper_case1", num_worlds=1, features="no_position")
+    full = FollowerVecEnv("paper_case1", num_worlds=1)
     layout = full.vec.layout
     assert venv.observation_space.shape[0] == layout.size - layout.d
     np.testing.assert_array_equal(venv.reset(), np.delete(full.reset(), np.arange(layout.size)[layout.p], axis=1))
@@ -187,4 +188,4 @@ def test_no_position_features_drop_only_the_own_position(tmp_path):
     a, b = rollout(policy, env, seed=0), rollout(RLPolicy.load(tmp_path / "model.zip"), env, seed=0)
     np.testing.assert_array_equal(a.u, b.u)
     with pytest.raises(ValueError, match="unknown features"):
-        BearingVecEnv(features="distances")
+        FollowerVecEnv(features="distances")

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import bearing_env
-from bearing_env.scenarios import PAPER_EDGES, PAPER_TARGET
+from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 
 @pytest.fixture
@@ -58,7 +58,7 @@ def test_step_after_end_is_an_error():
 
 
 def test_vector_step_before_reset_is_an_error():
-    env = bearing_env.VectorBearingEnv(num_envs=2)
+    env = bearing_env.VectorBearingEnv(num_worlds=2)
     with pytest.raises(RuntimeError, match="never reset"):
         env.step(np.zeros((2, 3, 2)))
 

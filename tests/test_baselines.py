@@ -7,7 +7,8 @@ import pytest
 import bearing_env
 from baselines import VARIANTS, AdaptiveBearingLaw, BearingPD, ZeroPolicy, make_baseline
 from bearing_env.core.sensing import ObservationLayout
-from bearing_env.policy import Policy, PolicySpec, rollout, spec_of
+from bearing_env.policy import Policy, PolicySpec, spec_of
+from bearing_env.rollout import rollout
 
 FAITHFUL = dict(control_dt=1e-4, substeps=1)
 
@@ -20,7 +21,7 @@ def test_case2_paper_law_at_1e4():
     """Case 2, exact sgn at 1e-4 s, seeds 0..9 (random starts up to 4 m off target). The law is
     local: one draw collides in the first second; the rest track. SPEC §6 saw < 1e-3 by 6–9 s;
     some seeds show bounded bumps from Θ̂ drift, so position is checked with a margin."""
-    env = bearing_env.VectorBearingEnv("paper_case2", num_envs=10, horizon=15.0, **FAITHFUL)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=10, horizon=15.0, **FAITHFUL)
     r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=500)
     ok = r.reason == "horizon"
     assert ok.sum() >= 9 and not np.any(r.reason == "diverged")
@@ -63,7 +64,7 @@ def test_zero_policy_loses_the_formation():
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_every_variant_runs_on_every_scenario_family(variant):
     for name in ("paper_case1", "random_3d"):
-        env = bearing_env.VectorBearingEnv(name, num_envs=2, horizon=2.0)
+        env = bearing_env.VectorBearingEnv(name, num_worlds=2, horizon=2.0)
         r = rollout(AdaptiveBearingLaw(variant), env, seed=1)
         assert np.all(np.isfinite(r.u))
 
@@ -71,7 +72,7 @@ def test_every_variant_runs_on_every_scenario_family(variant):
 def test_policy_sees_only_observations():
     """Built from a hand-made spec (no scenario, no Θ) and fed copies of observation arrays, the
     law produces exactly what it produces inside the env; its state holds nothing of the world."""
-    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2)
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2)
     spec = PolicySpec(layout=ObservationLayout(env.layout.max_degree, 2), d=2, n_f=3, control_dt=0.01,
                       u_max=100.0, delta_a=0.01, model_name="two_link")
     a, b = AdaptiveBearingLaw("smooth"), AdaptiveBearingLaw("smooth")
@@ -92,7 +93,7 @@ def test_policy_sees_only_observations():
 
 
 def test_episode_start_clears_memory():
-    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2)
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2)
     used, fresh = AdaptiveBearingLaw("paper"), AdaptiveBearingLaw("paper")
     used.reset(spec_of(env), 2)
     fresh.reset(spec_of(env), 2)

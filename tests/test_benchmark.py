@@ -4,21 +4,19 @@ import json
 import numpy as np
 import pytest
 
-from bearing_env.policy import Rollout
+from bearing_env.rollout import Rollout
 from benchmark import metrics, runner, stats
 from benchmark.leaderboard import leaderboard
-from benchmark.suite import ENTRIES, SUITES, suite
+from bearing_env.registry import SCENARIOS, TRACKS, make_scenario, suite
 
 
-def test_settling_time_rms_and_chattering_on_known_signals():
+def test_settling_time_and_rms_on_known_signals():
     t = np.arange(11) * 0.1
     err = np.array([1.0, 0.5, 0.2, 0.04, 0.06, 0.03, 0.02, 0.01, 0.0, 0.0, 0.0])[:, None]
     assert metrics.settling_time(t, err, 0.05)[0] == pytest.approx(0.5)   # stays below from t = 0.5
     assert metrics.settling_time(t, np.ones((11, 1)), 0.05)[0] == np.inf   # never settles
     assert metrics.settling_time(t, np.zeros((11, 1)), 0.05)[0] == 0.0     # settled from the start
     assert metrics.rms(np.array([3.0, 4.0, 0.0, 0.0]))[()] == pytest.approx(2.5)
-    u = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 4.0], [0.0, 0.0]])
-    assert metrics.chattering(u)[()] == pytest.approx(10.0)
 
 
 def test_episode_metrics_on_a_hand_made_rollout():
@@ -62,20 +60,48 @@ def test_suite_splits_and_seeds():
     tracks = {e.track for e in suite("default")}
     assert tracks == {"nominal", "generalisation", "stress"}
     assert all(len(e.seeds) >= 10 for e in suite("default"))
-    train_seeds = {s for e in ENTRIES if e.split == "train" for s in e.seeds}
-    test_seeds = {s for e in ENTRIES if e.split == "test" for s in e.seeds}
+    benchmark = [e for e in SCENARIOS if e.track]
+    train_seeds = {s for e in benchmark if e.split == "train" for s in e.seeds}
+    test_seeds = {s for e in benchmark if e.split == "test" for s in e.seeds}
     assert not train_seeds & test_seeds
     assert not {e.name for e in suite("default", "train")} & {e.name for e in suite("default")}
-    for e in ENTRIES:  # every scenario builds and validates
-        assert e.scenario().name == e.name
+    assert {e.name for e in suite("quick")} < {e.name for e in suite("default")}
     with pytest.raises(ValueError, match="unknown suite"):
         suite("huge")
 
 
+def test_every_registered_scenario_builds_with_tags_that_agree():
+    """dm_control's suite test: every entry builds, validates, and its dimension/rate tags are true."""
+    for e in SCENARIOS:
+        s = make_scenario(e.name)
+        assert s.name == e.name
+        assert f"{s.d}d" in e.tags, e.name
+        assert ("faithful" if s.control_dt <= 1e-3 else "sampled") in e.tags, e.name
+        assert e.track is None or e.track in TRACKS
+
+
+def test_a_scenario_registered_from_outside_reaches_the_suite():
+    from bearing_env import random_formation, register_scenario
+
+    register_scenario("outside_test_formation", lambda: random_formation(3, 3, 2, seed=5, horizon=1.0),
+                      tags=("smoke", "nominal", "test", "2d", "sampled"), seeds=(7, 8))
+    try:
+        assert "outside_test_formation" in [e.name for e in suite("smoke")]
+        jobs = runner.jobs_for([runner.Entry("pd", "analytic", "pd")], "smoke")
+        job = next(j for j in jobs if j.scenario.name == "outside_test_formation")
+        res = runner.run_job(job)
+        assert [r["seed"] for r in res["rows"]] == [7, 8] and res["track"] == "nominal"
+        with pytest.raises(ValueError, match="already registered"):
+            register_scenario("outside_test_formation", lambda: None)
+    finally:
+        SCENARIOS._items.pop("outside_test_formation")
+
+
 def test_runner_is_deterministic():
-    item = SUITES["smoke"][1]
-    a = runner.run_job(runner.Entry("smooth", "analytic", "smooth"), item)
-    b = runner.run_job(runner.Entry("smooth", "analytic", "smooth"), item)
+    job = next(j for j in runner.jobs_for([runner.Entry("smooth", "analytic", "smooth")], "smoke")
+               if j.scenario.name == "smoke_noise")
+    a = runner.run_job(job)
+    b = runner.run_job(job)
     assert a["rows"] == b["rows"] and a["curve"] == b["curve"]
 
 
@@ -87,7 +113,8 @@ def test_parallel_run_equals_serial_run():
 
 
 def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
-    monkeypatch.setattr(runner, "ANALYTIC", ("smooth+projection", "pd", "zero"))
+    keep = ("smooth+projection", "pd", "zero")
+    monkeypatch.setattr(runner, "analytic_entries", lambda: [runner.Entry(n, "analytic", n) for n in keep])
     res = leaderboard("smoke", tmp_path, workers=1, progress=False)
     for name in ("leaderboard.md", "leaderboard.json", "episodes.csv", "episodes.json", "leaderboard.png",
                  "curves_nominal.png", "curves_stress.png"):

@@ -5,7 +5,7 @@ import pytest
 import bearing_env
 from baselines import AdaptiveBearingLaw
 from bearing_env.certify import certify, lambda_min_Bff_along, s_along
-from bearing_env.policy import rollout
+from bearing_env.rollout import rollout
 
 
 def test_reproduces_the_paper_case1():

@@ -6,13 +6,13 @@ import bearing_env
 from helpers import bearing_pd
 
 
-def rollout(scenario, seed, num_envs=3, **kw):
-    env = bearing_env.VectorBearingEnv(scenario, num_envs=num_envs, **kw)
+def rollout(scenario, seed, num_worlds=3, **kw):
+    env = bearing_env.VectorBearingEnv(scenario, num_worlds=num_worlds, **kw)
     obs, _ = env.reset(seed=seed)
     noise = np.random.default_rng(seed)
     traj, rewards, steps = [env.state()], [], 0
     while True:
-        u = bearing_pd(env, obs) + noise.normal(scale=0.5, size=(num_envs, env.n_f, env.d))
+        u = bearing_pd(env, obs) + noise.normal(scale=0.5, size=(num_worlds, env.n_f, env.d))
         obs, r, term, trunc, info = env.step(u)
         traj.append(env.state())
         rewards.append(r)
@@ -36,7 +36,7 @@ def test_full_episode_is_deterministic(scenario):
 
 def test_world_seed_matches_single_env():
     """World b of a batch reset with seed s is the ParallelEnv reset with seed s + b."""
-    vec = bearing_env.VectorBearingEnv("paper_case2", num_envs=4)
+    vec = bearing_env.VectorBearingEnv("paper_case2", num_worlds=4)
     vec.reset(seed=100)
     for b in range(4):
         par = bearing_env.parallel_env("paper_case2")
@@ -46,9 +46,9 @@ def test_world_seed_matches_single_env():
 
 def test_worlds_are_independent():
     """Stepping a world inside a batch gives the same result as stepping it alone."""
-    big = bearing_env.VectorBearingEnv("paper_case2", num_envs=5, init_radius=1.0)
+    big = bearing_env.VectorBearingEnv("paper_case2", num_worlds=5, init_radius=1.0)
     obs, _ = big.reset(seed=0)
-    one = bearing_env.VectorBearingEnv("paper_case2", num_envs=1, init_radius=1.0)
+    one = bearing_env.VectorBearingEnv("paper_case2", num_worlds=1, init_radius=1.0)
     obs1, _ = one.reset(seed=2)
     for _ in range(50):
         obs = big.step(bearing_pd(big, obs))[0]

@@ -4,7 +4,7 @@ import pytest
 
 import bearing_env
 from baselines import AdaptiveBearingLaw, BearingPD, ZeroPolicy
-from bearing_env.policy import Uncompiled, rollout
+from bearing_env.rollout import Uncompiled, rollout
 
 FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance",
           "effort", "chattering", "steps"]
@@ -19,7 +19,7 @@ FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error
     (lambda: AdaptiveBearingLaw("smooth"), "paper_case1", dict(horizon=3.0, bearing_noise=0.05, rate_noise=0.05), 4),
 ])
 def test_fused_equals_step_by_step(make, scenario, kw, record_every):
-    env = bearing_env.VectorBearingEnv(scenario, num_envs=5, **kw)
+    env = bearing_env.VectorBearingEnv(scenario, num_worlds=5, **kw)
     slow = rollout(Uncompiled(make()), env, seed=0, record_every=record_every)
     fast = rollout(make(), env, seed=0, record_every=record_every)
     for f in FIELDS:
@@ -29,7 +29,7 @@ def test_fused_equals_step_by_step(make, scenario, kw, record_every):
 
 def test_fused_handles_worlds_that_end_early():
     """Case 2 seed 4 collides early (see test_baselines); the other worlds go on, data frozen."""
-    env = bearing_env.VectorBearingEnv("paper_case2", num_envs=5, control_dt=1e-4, substeps=1, horizon=0.5)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=5, control_dt=1e-4, substeps=1, horizon=0.5)
     r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100)
     assert r.reason.tolist() == ["horizon"] * 4 + ["collision"]
     assert r.steps[4] < r.steps[0] == 5000

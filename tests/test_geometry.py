@@ -5,7 +5,10 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from bearing_env.core import geometry
-from bearing_env.scenarios import PAPER_EDGES, PAPER_TARGET, random_formation
+from bearing_env.core.sensing import ObservationLayout, observe_world
+from bearing_env.core.types import Sensing
+from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
+from bearing_env.scenarios import random_formation
 
 configs = st.sampled_from([2, 3]).flatmap(
     lambda d: arrays(np.float64, (6, d), elements=st.floats(-5, 5)))
@@ -13,12 +16,19 @@ configs = st.sampled_from([2, 3]).flatmap(
 
 @given(e=arrays(np.float64, (3,), elements=st.floats(-5, 5)),
        e_dot=arrays(np.float64, (3,), elements=st.floats(-5, 5)))
-def test_bearing_rate_is_derivative_of_bearing(e, e_dot):
-    """ġ = P_g ė/‖e‖ equals d/dt (e/‖e‖) by central differences."""
+def test_sensed_bearing_rate_is_derivative_of_bearing(e, e_dot):
+    """The sensor's ġ = P_g ė/‖e‖ (observe_world) equals d/dt (e/‖e‖) by central differences."""
     assume(np.linalg.norm(e) > 0.5)
+    sens = Sensing(followers=np.array([1]), neighbours=np.array([[0]]), degree=np.array([1]),
+                   g_star=np.zeros((1, 1, 3)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64))
+    p, v = np.stack([e, np.zeros(3)]), np.stack([e_dot, np.zeros(3)])  # neighbour 0 at e from follower 1
+    out = np.zeros((1, ObservationLayout(1, 3).size))
+    observe_world(p, v, sens, out)
+    obs = ObservationLayout(1, 3).unpack(out)
     h = 1e-6
     fd = (geometry.bearing(e + h * e_dot) - geometry.bearing(e - h * e_dot)) / (2 * h)
-    np.testing.assert_allclose(geometry.bearing_rate(e, e_dot), fd, atol=1e-6)
+    np.testing.assert_allclose(obs.g[0, 0], geometry.bearing(e), atol=1e-12)
+    np.testing.assert_allclose(obs.g_dot[0, 0], fd, atol=1e-6)
 
 
 @given(g=arrays(np.float64, (3,), elements=st.floats(-5, 5)))

@@ -7,7 +7,7 @@ from bearing_env.core.leaders import CallableMotion, ConstantVelocity
 
 
 def env_at(p, v, scenario="paper_case1", **kw):
-    env = bearing_env.VectorBearingEnv(scenario, num_envs=1, **kw)
+    env = bearing_env.VectorBearingEnv(scenario, num_worlds=1, **kw)
     env.reset(seed=0)
     env.sim.p[0], env.sim.v[0] = p, v
     return env

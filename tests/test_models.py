@@ -5,9 +5,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from bearing_env import FollowerModel, Scenario
-from bearing_env.core.simulator import Simulator
-from bearing_env.scenarios import PAPER_EDGES, PAPER_TARGET
+from bearing_env import FollowerModel, Scenario, VectorBearingEnv
+from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 MODELS = [(FollowerModel(), 2), (FollowerModel("double_integrator", (2.5,)), 2),
           (FollowerModel("double_integrator", (0.7,)), 3),
@@ -59,14 +58,16 @@ def test_model_rejects_bad_parameters():
 def _free_flight(integrator: str, substeps: int, model=FollowerModel(), steps=200):
     """Followers with u = 0 from random velocities; returns kinetic energy per step (B, T, n_f)."""
     s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model, integrator=integrator,
-                 substeps=substeps, control_dt=0.01)
-    sim = Simulator(s, num_envs=4)
+                 substeps=substeps, control_dt=0.01, collision_distance=0.0, divergence_distance=1e6)
+    env = VectorBearingEnv(s, num_worlds=4)
+    sim = env.sim
     rng = np.random.default_rng(0)
-    sim.reset(np.arange(4), s.p_star_array[3:] + rng.normal(size=(4, 3, 2)), rng.normal(size=(4, 3, 2)))
+    env.reset(options={"follower_positions": s.p_star_array[3:] + rng.normal(size=(4, 3, 2)),
+                       "follower_velocities": rng.normal(size=(4, 3, 2))})
     u = np.zeros((4, 3, 2))
     energy = []
     for _ in range(steps):
-        sim.step(u)
+        env.step(u)
         ke = [[0.5 * sim.v[b, i] @ model.M(sim.p[b, i]) @ sim.v[b, i] for i in range(3, 6)] for b in range(4)]
         energy.append(ke)
     return np.asarray(energy).transpose(1, 0, 2)

@@ -11,8 +11,8 @@ def angles(obs, env):
 
 def test_bearing_noise_has_the_documented_size():
     sigma = np.deg2rad(3.0)
-    clean = bearing_env.VectorBearingEnv("paper_case1", num_envs=200)
-    noisy = bearing_env.VectorBearingEnv("paper_case1", num_envs=200, bearing_noise=sigma, rate_noise=0.02)
+    clean = bearing_env.VectorBearingEnv("paper_case1", num_worlds=200)
+    noisy = bearing_env.VectorBearingEnv("paper_case1", num_worlds=200, bearing_noise=sigma, rate_noise=0.02)
     m, a0 = angles(clean.reset(seed=0)[0], clean)
     obs, _ = noisy.reset(seed=0)
     _, a1 = angles(obs, noisy)
@@ -27,8 +27,8 @@ def test_bearing_noise_has_the_documented_size():
 
 
 def test_noise_depends_on_world_seed_and_time_only():
-    a = bearing_env.VectorBearingEnv("paper_case2", num_envs=4, bearing_noise=0.02)
-    b = bearing_env.VectorBearingEnv("paper_case2", num_envs=1, bearing_noise=0.02)
+    a = bearing_env.VectorBearingEnv("paper_case2", num_worlds=4, bearing_noise=0.02)
+    b = bearing_env.VectorBearingEnv("paper_case2", num_worlds=1, bearing_noise=0.02)
     oa, _ = a.reset(seed=10)
     ob, _ = b.reset(seed=12)
     np.testing.assert_array_equal(oa[2], ob[0])

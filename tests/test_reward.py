@@ -8,7 +8,7 @@ import bearing_env
 @pytest.mark.parametrize("kind", ["tracking", "bearing"])
 def test_reward_formula(kind):
     cfg = bearing_env.RewardConfig(kind, w_position=0.7, w_velocity=0.2, w_effort=1e-3)
-    env = bearing_env.VectorBearingEnv("paper_case2", num_envs=3, reward=cfg)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, reward=cfg)
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-5, 5, (3, 3, 2))
     _, rew, _, _, info = env.step(u)
@@ -21,13 +21,13 @@ def test_reward_formula(kind):
 
 
 def test_closer_is_better_and_failure_is_penalised():
-    env = bearing_env.VectorBearingEnv("paper_case1", num_envs=2, collision_distance=0.5)
-    near = np.asarray(bearing_env.scenarios.PAPER_TARGET)[3:] + 0.01
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2, collision_distance=0.5)
+    near = np.asarray(bearing_env.paper.PAPER_TARGET)[3:] + 0.01
     env.reset(seed=0, options={"follower_positions": np.stack([near, near + 0.5])})
     _, rew, *_ = env.step(np.zeros((2, 3, 2)))
     assert np.all(rew[0] > rew[1]) and np.all(rew[0] <= 1)
     crash = near.copy()
-    crash[0] = np.asarray(bearing_env.scenarios.PAPER_TARGET[0]) + [0.51, 0.0]
+    crash[0] = np.asarray(bearing_env.paper.PAPER_TARGET[0]) + [0.51, 0.0]
     env.reset(seed=0, options={"follower_positions": np.stack([crash, near]),
                                "follower_velocities": np.stack([[[-5.0, 0], [0, 0], [0, 0]], np.zeros((3, 2))])})
     _, rew, term, *_ = env.step(np.zeros((2, 3, 2)))

@@ -1,6 +1,7 @@
 """Bearing geometry (Section II-B): bearings, projections, rates, incidence and bearing Laplacian.
 
-All functions broadcast over leading dimensions; vectors live on the last axis.
+All functions broadcast over leading dimensions; vectors live on the last axis. The sensed
+bearings and rates of a running world are computed by the compiled sensor (core.sensing).
 """
 from __future__ import annotations
 
@@ -18,13 +19,6 @@ def projection(g: np.ndarray) -> np.ndarray:
     """P_g = I - g gᵀ, the projection onto the orthogonal complement of g."""
     d = g.shape[-1]
     return np.eye(d) - g[..., :, None] * g[..., None, :]
-
-
-def bearing_rate(e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
-    """ġ = P_g ė / ‖e‖, the time derivative of g = e/‖e‖."""
-    dist = np.linalg.norm(e, axis=-1, keepdims=True)
-    g = e / dist
-    return (e_dot - g * np.sum(g * e_dot, axis=-1, keepdims=True)) / dist
 
 
 def incidence_matrix(edges: Edges, n: int) -> np.ndarray:

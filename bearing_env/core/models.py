@@ -8,6 +8,10 @@ calls them in its loop, and :class:`FollowerModel` exposes the same kernels to P
   Θ = [ϑ1, ϑ2, ϑ3] = [1.301, 0.056, 0.296], G = 0.
 - ``double_integrator`` (any d): M = m I, C = 0, G = 0, Θ = [m].
 - ``point_mass_gravity`` (d = 3): M = m I, C = 0, G = (0, 0, m g0), Θ = [m, m g0].
+
+Everything else about a model (its parameter count, dimensions, default Θ, the prior box used by
+parameter projection) is one row of :data:`MODELS`; a new model is a row there plus its branches
+in the four kernels below.
 """
 from __future__ import annotations
 
@@ -17,10 +21,38 @@ import numpy as np
 from numba import njit
 
 TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
-_KINDS = {"two_link": TWO_LINK, "double_integrator": DOUBLE_INTEGRATOR, "point_mass_gravity": POINT_MASS_GRAVITY}
-_N_PARAMS = {TWO_LINK: 3, DOUBLE_INTEGRATOR: 1, POINT_MASS_GRAVITY: 2}
-_DIMS = {TWO_LINK: (2,), DOUBLE_INTEGRATOR: (1, 2, 3), POINT_MASS_GRAVITY: (3,)}
 PAPER_THETA = (1.301, 0.056, 0.296)
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """What the code needs to know about a model structure (never the true Θ of a scenario)."""
+
+    kind: int                                    # dispatch code of the kernels
+    params: tuple[str, ...]                      # names of the entries of Θ
+    dims: tuple[int, ...]                        # dimensions d it is defined for
+    theta: tuple[float, ...]                     # default true parameters
+    theta_bounds: tuple[tuple[float, float], ...]  # prior box [lo, hi] per parameter (projection)
+
+    @property
+    def n_params(self) -> int:
+        return len(self.params)
+
+
+MODELS: dict[str, ModelInfo] = {
+    "two_link": ModelInfo(TWO_LINK, ("theta1", "theta2", "theta3"), (2,), PAPER_THETA,
+                          ((0.0, 5.0), (0.0, 1.0), (0.0, 2.0))),
+    "double_integrator": ModelInfo(DOUBLE_INTEGRATOR, ("m",), (1, 2, 3), (1.0,), ((0.0, 10.0),)),
+    "point_mass_gravity": ModelInfo(POINT_MASS_GRAVITY, ("m", "m_g0"), (3,), (1.0, 9.81),
+                                    ((0.0, 10.0), (0.0, 100.0))),
+}
+
+
+def model_info(name: str) -> ModelInfo:
+    """The MODELS row of ``name``, or ValueError listing the known models."""
+    if name not in MODELS:
+        raise ValueError(f"unknown follower model {name!r}; known: {sorted(MODELS)}")
+    return MODELS[name]
 
 
 @njit(cache=True, error_model="numpy")
@@ -135,15 +167,15 @@ def regressor_batch(kind, n_params, p, v, x, x_dot):
 
 @dataclass(frozen=True)
 class FollowerModel:
-    """An Euler–Lagrange follower model: a named structure plus its true parameters Θ."""
+    """An Euler–Lagrange follower model: a named structure plus its true parameters Θ
+    (default: the MODELS row's)."""
 
     name: str = "two_link"
-    theta: tuple[float, ...] = PAPER_THETA
+    theta: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        if self.name not in _KINDS:
-            raise ValueError(f"unknown follower model {self.name!r}; known: {sorted(_KINDS)}")
-        theta = tuple(float(x) for x in self.theta)
+        info = model_info(self.name)
+        theta = tuple(float(x) for x in (info.theta if self.theta is None else self.theta))
         object.__setattr__(self, "theta", theta)
         if len(theta) != self.n_params:
             raise ValueError(f"model {self.name!r} takes {self.n_params} parameters, got {len(theta)}")
@@ -157,15 +189,19 @@ class FollowerModel:
             raise ValueError(f"model {self.name!r}: mass must be positive, got {theta[0]}")
 
     @property
+    def info(self) -> ModelInfo:
+        return MODELS[self.name]
+
+    @property
     def kind(self) -> int:
-        return _KINDS[self.name]
+        return self.info.kind
 
     @property
     def n_params(self) -> int:
-        return _N_PARAMS[self.kind]
+        return self.info.n_params
 
     def supports(self, d: int) -> bool:
-        return d in _DIMS[self.kind]
+        return d in self.info.dims
 
     def _theta(self) -> np.ndarray:
         return np.asarray(self.theta, dtype=np.float64)

@@ -1,5 +1,8 @@
 """Sensing: what follower i measures (feature F2): per neighbour slot [mask, g_ij, ġ_ij, g*_ij],
 padded to the largest degree, then its own p_i, v_i. No distances, no neighbour states.
+
+The layout is defined once, by :func:`slot_offsets` and :func:`own_offsets`; the compiled kernels,
+the compiled baselines and :class:`ObservationLayout` all read offsets from them.
 """
 from __future__ import annotations
 
@@ -8,6 +11,20 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+
+@njit(cache=True)
+def slot_offsets(k, d):
+    """Offsets of neighbour slot k's entries ``mask, g (d), ġ (d), g* (d)`` in one observation."""
+    base = k * (1 + 3 * d)
+    return base, base + 1, base + 1 + d, base + 1 + 2 * d
+
+
+@njit(cache=True)
+def own_offsets(D, d):
+    """Offsets of the follower's own ``p (d), v (d)`` after its D neighbour slots."""
+    base = D * (1 + 3 * d)
+    return base, base + d
 
 
 class Observation(NamedTuple):
@@ -30,7 +47,7 @@ class ObservationLayout:
 
     @property
     def slot_size(self) -> int:
-        return 1 + 3 * self.d
+        return slot_offsets.py_func(1, self.d)[0]
 
     @property
     def size(self) -> int:
@@ -38,12 +55,12 @@ class ObservationLayout:
 
     @property
     def p(self) -> slice:
-        start = self.max_degree * self.slot_size
+        start = own_offsets.py_func(self.max_degree, self.d)[0]
         return slice(start, start + self.d)
 
     @property
     def v(self) -> slice:
-        start = self.max_degree * self.slot_size + self.d
+        start = own_offsets.py_func(self.max_degree, self.d)[1]
         return slice(start, start + self.d)
 
     def slot(self, k: int) -> slice:
@@ -56,9 +73,10 @@ class ObservationLayout:
         if obs.shape[-1] != self.size:
             raise ValueError(f"observation has last dimension {obs.shape[-1]}, layout expects {self.size}")
         d, D = self.d, self.max_degree
+        _, g, g_dot, g_star = slot_offsets.py_func(0, d)
         slots = obs[..., : D * self.slot_size].reshape(*obs.shape[:-1], D, self.slot_size)
-        return Observation(slots[..., 0], slots[..., 1:1 + d], slots[..., 1 + d:1 + 2 * d],
-                           slots[..., 1 + 2 * d:], obs[..., self.p], obs[..., self.v])
+        return Observation(slots[..., 0], slots[..., g:g + d], slots[..., g_dot:g_dot + d],
+                           slots[..., g_star:g_star + d], obs[..., self.p], obs[..., self.v])
 
     def names(self) -> list[str]:
         """A name per entry, e.g. ``slot0.g[1]``, ``p[0]``."""
@@ -70,19 +88,17 @@ class ObservationLayout:
 
 
 @njit(cache=True, error_model="numpy")
-def observe_world(p, v, followers, neighbours, degree, g_star, out):
-    """Fill out (n_f, size) with one world's measurements (eq:e_ij_g_ij and its rate)."""
-    n_f = out.shape[0]
+def observe_world(p, v, sens, out):
+    """Fill out (n_f, size) with one world's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate)."""
     d = p.shape[1]
-    D = neighbours.shape[1]
-    slot = 1 + 3 * d
-    for f in range(n_f):
-        i = followers[f]
+    D = sens.neighbours.shape[1]
+    for f in range(out.shape[0]):
+        i = sens.followers[f]
         o = out[f]
         o[:] = 0.0
-        for s in range(degree[f]):
-            j = neighbours[f, s]
-            base = s * slot
+        for s in range(sens.degree[f]):
+            j = sens.neighbours[f, s]
+            m, g, g_dot, g_star = slot_offsets(s, d)
             dist2 = 0.0
             for a in range(d):
                 dist2 += (p[j, a] - p[i, a]) ** 2
@@ -90,23 +106,23 @@ def observe_world(p, v, followers, neighbours, degree, g_star, out):
             gv = 0.0
             for a in range(d):
                 ga = (p[j, a] - p[i, a]) / dist
-                o[base + 1 + a] = ga
+                o[g + a] = ga
                 gv += ga * (v[j, a] - v[i, a])
-            o[base] = 1.0
+            o[m] = 1.0
             for a in range(d):
-                ga = o[base + 1 + a]
-                o[base + 1 + d + a] = ((v[j, a] - v[i, a]) - ga * gv) / dist
-                o[base + 1 + 2 * d + a] = g_star[f, s, a]
+                o[g_dot + a] = ((v[j, a] - v[i, a]) - o[g + a] * gv) / dist
+                o[g_star + a] = sens.g_star[f, s, a]
+        p_at, v_at = own_offsets(D, d)
         for a in range(d):
-            o[D * slot + a] = p[i, a]
-            o[D * slot + d + a] = v[i, a]
+            o[p_at + a] = p[i, a]
+            o[v_at + a] = v[i, a]
 
 
 @njit(cache=True, error_model="numpy")
-def observe(p, v, followers, neighbours, degree, g_star, out):
+def observe(p, v, sens, out):
     """observe_world for every world: out (B, n_f, size)."""
     for b in range(p.shape[0]):
-        observe_world(p[b], v[b], followers, neighbours, degree, g_star, out[b])
+        observe_world(p[b], v[b], sens, out[b])
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -134,18 +150,19 @@ def _normal(key, step, index):
 
 
 @njit(cache=True, error_model="numpy")
-def add_noise_world(obs, degree, d, key, step, bearing_noise, rate_noise):
-    """Perturb one world's measurements (n_f, size) in place: g ← normalise(g + σ_g P_g ξ) (an
+def add_noise_world(obs, sens, b, step):
+    """Perturb world b's measurements (n_f, size) in place: g ← normalise(g + σ_g P_g ξ) (an
     angle error of about σ_g rad), ġ ← ġ + σ_ġ P_g ξ'; masks, g*, p and v stay exact."""
-    slot = 1 + 3 * d
+    d = sens.g_star.shape[2]
+    key = sens.noise_keys[b]
     xi = np.empty(d)
     for f in range(obs.shape[0]):
-        for s in range(degree[f]):
-            base = s * slot
-            g = obs[f, base + 1: base + 1 + d]
-            g_dot = obs[f, base + 1 + d: base + 1 + 2 * d]
+        for s in range(sens.degree[f]):
+            _, g_at, g_dot_at, _ = slot_offsets(s, d)
+            g = obs[f, g_at: g_at + d]
+            g_dot = obs[f, g_dot_at: g_dot_at + d]
             for which in range(2):
-                sigma = bearing_noise if which == 0 else rate_noise
+                sigma = sens.bearing_noise if which == 0 else sens.rate_noise
                 if sigma == 0.0:
                     continue
                 gx = 0.0

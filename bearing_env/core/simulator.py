@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit
 
 from .models import acceleration
+from .types import Physics, State
 
 SEMI_IMPLICIT_EULER, RK4 = 0, 1
 INTEGRATORS = {"semi_implicit_euler": SEMI_IMPLICIT_EULER, "rk4": RK4}
@@ -41,81 +42,69 @@ def _rk4_step(kind, theta, payload, friction, p, v, u, h, M, C, rhs, k):
 
 
 @njit(cache=True, error_model="numpy")
-def advance_world(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp, vel, substeps, h,
-                  integrator, M, C, rhs, acc, k):
+def advance_world(p, v, u, step, phys, M, C, rhs, acc, k):
     """Advance one world (p, v: (n, d)) from control step ``step`` by one period under held u (eq:dym)."""
     n, d = p.shape
-    for f in range(n - n_l):
-        i = n_l + f
-        for _ in range(substeps):
-            if integrator == SEMI_IMPLICIT_EULER:
-                acceleration(kind, theta, payload, friction, p[i], v[i], u[f], acc, M, C, rhs)
+    h = phys.h
+    for f in range(n - phys.n_l):
+        i = phys.n_l + f
+        for _ in range(phys.substeps):
+            if phys.integrator == SEMI_IMPLICIT_EULER:
+                acceleration(phys.kind, phys.theta, phys.payload, phys.friction, p[i], v[i], u[f], acc, M, C, rhs)
                 for a in range(d):
                     v[i, a] += h * acc[a]
                     p[i, a] += h * v[i, a]
             else:
-                _rk4_step(kind, theta, payload, friction, p[i], v[i], u[f], h, M, C, rhs, k)
-    for i in range(n_l):
+                _rk4_step(phys.kind, phys.theta, phys.payload, phys.friction, p[i], v[i], u[f], h, M, C, rhs, k)
+    for i in range(phys.n_l):
         for a in range(d):
-            p[i, a] = p_l0[i, a] + disp[step + 1, a]
-            v[i, a] = vel[step + 1, a]
-
-
-@njit(cache=True, error_model="numpy")
-def advance(p, v, u, step, n_l, kind, theta, payload, friction, p_l0, disp, vel,
-            substeps, h, integrator):
-    """Advance every world one control period under held u (B, n_f, d)."""
-    d = p.shape[2]
-    M, C, rhs, acc, k = np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty(d), np.empty((8, d))
-    for b in range(p.shape[0]):
-        advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_l0, disp, vel,
-                      substeps, h, integrator, M, C, rhs, acc, k)
-        step[b] += 1
+            p[i, a] = phys.p_l0[i, a] + phys.leader_disp[step + 1, a]
+            v[i, a] = phys.leader_vel[step + 1, a]
 
 
 class Simulator:
-    """The physics of one scenario for B worlds; no sensing, no reward, no gymnasium types."""
+    """The physics state of one scenario for B worlds and the leaders' tables; no sensing, no
+    reward, no gymnasium types. The step itself is :func:`bearing_env.core.step.env_step`."""
 
-    def __init__(self, scenario, num_envs: int = 1, max_cycles: int | None = None):
-        if int(num_envs) < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-        self.scenario = scenario
-        self.num_envs = int(num_envs)
-        s = scenario
+    def __init__(self, scenario, num_worlds: int = 1, max_cycles: int | None = None):
+        if int(num_worlds) < 1:
+            raise ValueError(f"num_worlds must be >= 1, got {num_worlds}")
+        self.scenario = s = scenario
+        self.num_worlds = int(num_worlds)
         self.n, self.d, self.n_l = s.n, s.d, s.n_l
-        self._theta = np.asarray(s.model.theta, dtype=np.float64)
-        self._p_star = s.p_star_array
-        self.p = np.zeros((self.num_envs, self.n, self.d))
+        self.theta = np.asarray(s.model.theta, dtype=np.float64)
+        self.p_star = s.p_star_array
+        self.p = np.zeros((self.num_worlds, self.n, self.d))
         self.v = np.zeros_like(self.p)
-        self.step_count = np.zeros(self.num_envs, dtype=np.int64)
-        self.set_horizon(max_cycles if max_cycles is not None else s.max_cycles)
+        self.step_count = np.zeros(self.num_worlds, dtype=np.int64)
+        self.set_max_cycles(max_cycles if max_cycles is not None else s.max_cycles)
 
-    def set_horizon(self, max_cycles: int) -> None:
+    def set_max_cycles(self, max_cycles: int) -> None:
         """Tabulate the leaders' displacement and velocity at every control instant up to max_cycles."""
         s = self.scenario
         self.max_cycles = int(max_cycles)
-        n_fine = self.max_cycles * s.substeps
-        t_fine = np.arange(n_fine + 1) * (s.control_dt / s.substeps)
-        self._disp = np.ascontiguousarray(s.leader_motion.displacement(t_fine)[:: s.substeps])
-        self._vel = np.ascontiguousarray(s.leader_motion.velocity(t_fine[:: s.substeps]))
+        t_fine = np.arange(self.max_cycles * s.substeps + 1) * s.physics_dt
+        self.leader_disp = np.ascontiguousarray(s.leader_motion.displacement(t_fine)[:: s.substeps])
+        self.leader_vel = np.ascontiguousarray(s.leader_motion.velocity(t_fine[:: s.substeps]))
+
+    def physics(self) -> Physics:
+        """The kernel's view of the plant and the leader tables (core.types.Physics)."""
+        s = self.scenario
+        return Physics(s.n_l, s.model.kind, self.theta, s.payload, s.friction,
+                       np.ascontiguousarray(self.p_star[: s.n_l]), self.leader_disp, self.leader_vel, s.substeps,
+                       s.physics_dt, INTEGRATORS[s.integrator])
+
+    def state(self) -> State:
+        return State(self.p, self.v, self.step_count)
 
     def reset(self, worlds: np.ndarray, p_f: np.ndarray, v_f: np.ndarray) -> None:
         """Start the given worlds at t = 0: leaders on target, followers at p_f, v_f (w, n_f, d)."""
         n_l = self.n_l
         self.step_count[worlds] = 0
-        self.p[worlds, :n_l] = self._p_star[:n_l] + self._disp[0]
-        self.v[worlds, :n_l] = self._vel[0]
+        self.p[worlds, :n_l] = self.p_star[:n_l] + self.leader_disp[0]
+        self.v[worlds, :n_l] = self.leader_vel[0]
         self.p[worlds, n_l:] = p_f
         self.v[worlds, n_l:] = v_f
-
-    def step(self, u: np.ndarray) -> None:
-        """Advance all worlds by one control period under u (B, n_f, d), float64."""
-        if np.any(self.step_count >= self.max_cycles):
-            raise RuntimeError("a world is at its horizon; reset it before stepping")
-        s = self.scenario
-        advance(self.p, self.v, u, self.step_count, self.n_l, s.model.kind, self._theta,
-                s.payload, s.friction, self._p_star[: self.n_l], self._disp, self._vel,
-                s.substeps, s.control_dt / s.substeps, INTEGRATORS[s.integrator])
 
     @property
     def time(self) -> np.ndarray:
@@ -123,8 +112,4 @@ class Simulator:
 
     def target(self) -> np.ndarray:
         """p*(t) (B, n, d): the t = 0 target shifted by the leaders' displacement."""
-        return self._p_star[None] + self._disp[self.step_count][:, None, :]
-
-    def leader_velocity(self) -> np.ndarray:
-        """v_r(t) (B, d)."""
-        return self._vel[self.step_count]
+        return self.p_star[None] + self.leader_disp[self.step_count][:, None, :]

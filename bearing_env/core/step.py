@@ -3,15 +3,14 @@ rollout driver that calls a compiled policy kernel in the same loop.
 
 ``env_step`` is the only implementation of a step: ``VectorBearingEnv.step`` calls it once per
 control period; ``fused_rollout`` calls it ``n_steps`` times without returning to Python.
-Parameters travel as tuples: ``phys`` (plant and leaders), ``sens`` (graph), ``task`` (limits and
-reward).
+Arguments are the named structures of :mod:`bearing_env.core.types`.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from .sensing import add_noise_world, observe_world
+from .sensing import add_noise_world, observe_world, slot_offsets
 from .simulator import advance_world
 
 RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
@@ -29,29 +28,31 @@ def _all_finite(x):
 
 
 @njit(cache=True, error_model="numpy")
-def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err, bear_err):
-    """True position/velocity errors, bearing errors Σ_j‖g_ij - g*_ij‖ of one world; returns the
-    smallest inter-agent distance."""
+def diagnose_world(b, state, phys, sens, task, out):
+    """True position/velocity errors and bearing errors Σ_j‖g_ij - g*_ij‖ of world b (from its
+    noise-free observation), and its smallest inter-agent distance."""
+    p, v, step = state.p[b], state.v[b], state.step[b]
+    obs = out.obs[b]
     n, d = p.shape
-    slot = 1 + 3 * d
-    for f in range(n - n_l):
-        i = n_l + f
+    D = sens.neighbours.shape[1]
+    for f in range(n - phys.n_l):
+        i = phys.n_l + f
         e_p = 0.0
         e_v = 0.0
         for a in range(d):
-            e_p += (p[i, a] - p_star[i, a] - disp[step, a]) ** 2
-            e_v += (v[i, a] - vel[step, a]) ** 2
-        pos_err[f] = np.sqrt(e_p)
-        vel_err[f] = np.sqrt(e_v)
+            e_p += (p[i, a] - task.p_star[i, a] - phys.leader_disp[step, a]) ** 2
+            e_v += (v[i, a] - phys.leader_vel[step, a]) ** 2
+        out.pos_err[b, f] = np.sqrt(e_p)
+        out.vel_err[b, f] = np.sqrt(e_v)
         acc = 0.0
         for k in range(D):
-            base = k * slot
-            if obs[f, base] != 0.0:
+            m, g, _, g_star = slot_offsets(k, d)
+            if obs[f, m] != 0.0:
                 s = 0.0
                 for a in range(d):
-                    s += (obs[f, base + 1 + a] - obs[f, base + 1 + 2 * d + a]) ** 2
+                    s += (obs[f, g + a] - obs[f, g_star + a]) ** 2
                 acc += np.sqrt(s)
-        bear_err[f] = acc
+        out.bear_err[b, f] = acc
     best = np.inf
     for i in range(n):
         for j in range(i + 1, n):
@@ -59,60 +60,55 @@ def diagnose_world(p, v, obs, step, n_l, p_star, disp, vel, D, pos_err, vel_err,
             for a in range(d):
                 s += (p[i, a] - p[j, a]) ** 2
             best = min(best, s)
-    return np.sqrt(best)
+    out.min_dist[b] = np.sqrt(best)
 
 
 @njit(cache=True, error_model="numpy")
-def step_world(b, active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-               clipped, reason, M, C, rhs, acc, k4, p_prev, v_prev):
+def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p_prev, v_prev):
     """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch passed in)."""
     if not active[b]:
         return
-    n_l, kind, theta, payload, friction, disp, vel, substeps, h, integrator = phys
-    followers, neighbours, degree, g_star, bearing_noise, rate_noise, noise_keys = sens
-    (p_star, u_max, max_cycles, collision_distance, divergence_distance, reward_kind,
-     w_position, w_velocity, w_effort, failure_penalty) = task
-    n, d = p.shape[1], p.shape[2]
-    n_f = n - n_l
-    D = neighbours.shape[1]
-    p_prev[:] = p[b]
-    v_prev[:] = v[b]
+    p, v = state.p[b], state.v[b]
+    n, d = p.shape
+    n_f = n - phys.n_l
+    p_prev[:] = p
+    v_prev[:] = v
     for f in range(n_f):
-        clipped[b, f] = 0
+        out.clipped[b, f] = 0
         for a in range(d):
-            if abs(u[b, f, a]) > u_max:
-                clipped[b, f] = 1
-                u[b, f, a] = u_max if u[b, f, a] > 0 else -u_max
-    advance_world(p[b], v[b], u[b], step[b], n_l, kind, theta, payload, friction, p_star[:n_l], disp, vel,
-                  substeps, h, integrator, M, C, rhs, acc, k4)
-    step[b] += 1
-    finite = _all_finite(p[b]) and _all_finite(v[b])
+            if abs(u[b, f, a]) > task.u_max:
+                out.clipped[b, f] = 1
+                u[b, f, a] = task.u_max if u[b, f, a] > 0 else -task.u_max
+    advance_world(p, v, u[b], state.step[b], phys, M, C, rhs, acc, k4)
+    state.step[b] += 1
+    finite = _all_finite(p) and _all_finite(v)
     if not finite:  # keep the last finite state
-        p[b] = p_prev
-        v[b] = v_prev
-    observe_world(p[b], v[b], followers, neighbours, degree, g_star, obs[b])
-    min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
-                                 pos_err[b], vel_err[b], bear_err[b])
-    if bearing_noise > 0.0 or rate_noise > 0.0:  # after the diagnostics, which use true bearings
-        add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
+        p[:] = p_prev
+        v[:] = v_prev
+    observe_world(p, v, sens, out.obs[b])
+    diagnose_world(b, state, phys, sens, task, out)
+    if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:  # after the diagnostics, which use true bearings
+        add_noise_world(out.obs[b], sens, b, state.step[b])
     r = RUNNING
-    if step[b] >= max_cycles:
+    if state.step[b] >= task.max_cycles:
         r = HORIZON
-    if min_dist[b] < collision_distance:
+    if out.min_dist[b] < task.collision_distance:
         r = COLLISION
-    if not finite or np.max(pos_err[b]) > divergence_distance:
+    if not finite or np.max(out.pos_err[b]) > task.divergence_distance:
         r = DIVERGED
-    reason[b] = r
+    out.reason[b] = r
     for f in range(n_f):
         effort = 0.0
         for a in range(d):
             effort += u[b, f, a] ** 2
-        if reward_kind == BEARING:
-            rew[b, f] = np.exp(-w_position * bear_err[b, f]) - w_effort * effort
+        if task.reward_kind == BEARING:
+            rew = np.exp(-task.w_position * out.bear_err[b, f])
         else:
-            rew[b, f] = np.exp(-(w_position * pos_err[b, f] + w_velocity * vel_err[b, f])) - w_effort * effort
+            rew = np.exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
+        rew -= task.w_effort * effort
         if r == COLLISION or r == DIVERGED:
-            rew[b, f] -= failure_penalty
+            rew -= task.failure_penalty
+        out.rew[b, f] = rew
 
 
 @njit(cache=True, error_model="numpy")
@@ -123,25 +119,23 @@ def _scratch(B, n, d):
 
 
 @njit(cache=True, error_model="numpy")
-def env_step(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-             clipped, reason):
+def env_step(active, u, state, phys, sens, task, out):
     """One control period for every active world (step_world over the batch)."""
-    M, C, rhs, acc, k4, pp, vp = _scratch(p.shape[0], p.shape[1], p.shape[2])
-    for b in range(p.shape[0]):
-        step_world(b, active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-                   clipped, reason, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
+    B, n, d = state.p.shape
+    M, C, rhs, acc, k4, pp, vp = _scratch(B, n, d)
+    for b in range(B):
+        step_world(b, active, u, state, phys, sens, task, out, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
 
 
 # The same loop over cores, for large batches. A function of its own: numba's cache would
 # otherwise serve one compiled variant for both (same source function).
 @njit(cache=True, parallel=True, error_model="numpy")
-def env_step_parallel(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err,
-                      min_dist, clipped, reason):
+def env_step_parallel(active, u, state, phys, sens, task, out):
     """env_step with worlds spread over threads."""
-    M, C, rhs, acc, k4, pp, vp = _scratch(p.shape[0], p.shape[1], p.shape[2])
-    for b in prange(p.shape[0]):
-        step_world(b, active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-                   clipped, reason, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
+    B, n, d = state.p.shape
+    M, C, rhs, acc, k4, pp, vp = _scratch(B, n, d)
+    for b in prange(B):
+        step_world(b, active, u, state, phys, sens, task, out, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
 
 
 # Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
@@ -151,48 +145,58 @@ PARALLEL_MIN_WORLDS = 8
 PARALLEL_MIN_WORLDS_FUSED = 64
 
 
-def step_kernel(num_envs: int, min_worlds: int = PARALLEL_MIN_WORLDS):
+def step_kernel(num_worlds: int, min_worlds: int = PARALLEL_MIN_WORLDS):
     """env_step_parallel for batches of at least ``min_worlds``, else the serial env_step."""
-    return env_step_parallel if num_envs >= min_worlds else env_step
+    return env_step_parallel if num_worlds >= min_worlds else env_step
 
 
 @njit(cache=True, error_model="numpy")
-def diagnose(worlds, p, v, obs, step, phys, sens, task, pos_err, vel_err, bear_err, min_dist):
+def diagnose(worlds, state, phys, sens, task, out):
     """Diagnostics of the given worlds' current state (after a reset), then their sensor noise."""
-    n_l, disp, vel = phys[0], phys[5], phys[6]
-    degree, bearing_noise, rate_noise, noise_keys = sens[2], sens[4], sens[5], sens[6]
-    p_star = task[0]
-    D = sens[1].shape[1]
-    d = p.shape[2]
     for b in worlds:
-        min_dist[b] = diagnose_world(p[b], v[b], obs[b], step[b], n_l, p_star, disp, vel, D,
-                                     pos_err[b], vel_err[b], bear_err[b])
-        if bearing_noise > 0.0 or rate_noise > 0.0:
-            add_noise_world(obs[b], degree, d, noise_keys[b], step[b], bearing_noise, rate_noise)
+        diagnose_world(b, state, phys, sens, task, out)
+        if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:
+            add_noise_world(out.obs[b], sens, b, state.step[b])
+
+
+@njit(cache=True, error_model="numpy")
+def _record(trace, n_rec, state, phys, task, out, dt):
+    """Write sample n_rec of every world into the trace."""
+    B, n, d = state.p.shape
+    t_max = 0.0
+    for b in range(B):
+        t_max = max(t_max, state.step[b] * dt)
+        trace.p[n_rec, b] = state.p[b]
+        for i in range(n):
+            for a in range(d):
+                trace.target[n_rec, b, i, a] = task.p_star[i, a] + phys.leader_disp[state.step[b], a]
+        trace.pos_err[n_rec, b] = out.pos_err[b]
+        trace.vel_err[n_rec, b] = out.vel_err[b]
+        trace.bear_err[n_rec, b] = out.bear_err[b]
+        trace.u[n_rec, b] = trace.u_last[b]
+        trace.min_dist[n_rec, b] = out.min_dist[b]
+    trace.t[n_rec] = t_max
 
 
 @njit(error_model="numpy")
-def fused_rollout(n_steps, record_every, law, law_args, kernel, active, p, v, u, step, phys, sens, task, obs, rew,
-                  pos_err, vel_err, bear_err, min_dist, clipped, reason, dt, u_last, has_last, effort, chatter,
-                  steps_done, rec, n_rec):
+def fused_rollout(n_steps, record_every, law, law_args, kernel, active, u, state, phys, sens, task, out, dt,
+                  trace, n_rec, has_last):
     """Up to n_steps of law → kernel (env_step or env_step_parallel) for every active world, without
     leaving compiled code.
 
-    Worlds that end stop (inactive) with their data frozen. ``rec`` = (t, p, target, pos_err,
-    vel_err, bear_err, u, min_dist) record arrays filled from index ``n_rec``; a sample is taken every
-    ``record_every`` steps and whenever a world ends. Returns (steps run, records written)."""
-    rec_t, rec_p, rec_target, rec_pos, rec_vel, rec_bear, rec_u, rec_md = rec
-    n_l, disp = phys[0], phys[5]
-    p_star = task[0]
-    B, n, d = p.shape
-    n_f = n - n_l
+    Worlds that end stop (inactive) with their data frozen. Samples go into ``trace`` from index
+    ``n_rec`` (n_rec = 0 records the current state first), every ``record_every`` steps and
+    whenever a world ends. Returns (steps run, samples written so far)."""
+    B, n, d = state.p.shape
+    n_f = n - phys.n_l
+    if n_rec == 0:
+        _record(trace, 0, state, phys, task, out, dt)
+        n_rec = 1
     k = 0
     while k < n_steps:
-        law(obs, u, *law_args)
-        kernel(active, p, v, u, step, phys, sens, task, obs, rew, pos_err, vel_err, bear_err, min_dist,
-               clipped, reason)
+        law(out.obs, u, *law_args)
+        kernel(active, u, state, phys, sens, task, out)
         any_ended = False
-        n_active = 0
         for b in range(B):
             if not active[b]:
                 continue
@@ -201,33 +205,22 @@ def fused_rollout(n_steps, record_every, law, law_args, kernel, active, p, v, u,
                 c = 0.0
                 for a in range(d):
                     e += u[b, f, a] ** 2
-                    c += (u[b, f, a] - u_last[b, f, a]) ** 2
-                    u_last[b, f, a] = u[b, f, a]
-                effort[b, f] += e * dt
+                    c += (u[b, f, a] - trace.u_last[b, f, a]) ** 2
+                    trace.u_last[b, f, a] = u[b, f, a]
+                trace.effort[b, f] += e * dt
                 if has_last:
-                    chatter[b, f] += np.sqrt(c)
-            steps_done[b] += 1
-            if reason[b] != RUNNING:
+                    trace.chattering[b, f] += np.sqrt(c)
+            trace.steps[b] += 1
+            if out.reason[b] != RUNNING:
                 any_ended = True
         has_last = True
         k += 1
         if k % record_every == 0 or any_ended:
-            t_max = 0.0
-            for b in range(B):
-                t_max = max(t_max, step[b] * dt)
-                rec_p[n_rec, b] = p[b]
-                for i in range(n):
-                    for a in range(d):
-                        rec_target[n_rec, b, i, a] = p_star[i, a] + disp[step[b], a]
-                rec_pos[n_rec, b] = pos_err[b]
-                rec_vel[n_rec, b] = vel_err[b]
-                rec_bear[n_rec, b] = bear_err[b]
-                rec_u[n_rec, b] = u_last[b]
-                rec_md[n_rec, b] = min_dist[b]
-            rec_t[n_rec] = t_max
+            _record(trace, n_rec, state, phys, task, out, dt)
             n_rec += 1
+        n_active = 0
         for b in range(B):
-            if active[b] and reason[b] != RUNNING:
+            if active[b] and out.reason[b] != RUNNING:
                 active[b] = False
             if active[b]:
                 n_active += 1

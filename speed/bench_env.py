@@ -5,7 +5,7 @@ API, batched throughput over B and n_f, the ParallelEnv against PettingZoo MPE2'
 the native SB3 VecEnv against SuperSuit's adapter (env steps and PPO training), and the first-call
 compile time. Each number is the median of --repeats timed runs after a warm-up.
 
-    python benchmarks/bench_env.py --out docs/performance.md      (or: make bench)
+    python speed/bench_env.py --out docs/performance.md      (or: make bench)
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ import numpy as np
 import bearing_env
 from baselines import AdaptiveBearingLaw
 from bearing_env.io import write_text
-from bearing_env.policy import Uncompiled, rollout
+from bearing_env.rollout import Uncompiled, rollout
 
 
 def median_time(fn, repeats: int) -> float:
@@ -46,7 +46,7 @@ def faithful(repeats):
 
 
 def vector_rate(scenario, B, repeats, steps=None):
-    env = bearing_env.VectorBearingEnv(scenario, num_envs=B)
+    env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-1, 1, (B, env.n_f, env.d))
     steps = steps or max(20, 20_000 // B)
@@ -82,9 +82,9 @@ def sb3_rates(worlds, repeats, train_steps):
     import supersuit as ss
     from stable_baselines3 import PPO
 
-    from agents.vec_env import BearingVecEnv
+    from agents.vec_env import FollowerVecEnv
 
-    native = BearingVecEnv("paper_case1", num_worlds=worlds)
+    native = FollowerVecEnv("paper_case1", num_worlds=worlds)
     par = ss.pettingzoo_env_to_vec_env_v1(bearing_env.parallel_env("paper_case1"))
     supersuit = ss.concat_vec_envs_v1(par, worlds, num_cpus=0, base_class="stable_baselines3")
     rows = native.num_envs
@@ -157,7 +157,7 @@ def main(argv=None):
             f"ratio ours/MPE2 = {ours / mpe:.2f}")
         for worlds in (8, 64):
             rows, r = sb3_rates(worlds, R, 20_000)
-            row("native SB3 VecEnv (BearingVecEnv), env steps", f"{rows} rows", f"{r['native']:,.0f} row-steps/s",
+            row("native SB3 VecEnv (FollowerVecEnv), env steps", f"{rows} rows", f"{r['native']:,.0f} row-steps/s",
                 f"ratio native/SuperSuit = {r['native'] / r['supersuit']:.1f} (≥ 20)")
             row("SuperSuit pettingzoo_env_to_vec_env_v1 + concat_vec_envs_v1", f"{rows} rows",
                 f"{r['supersuit']:,.0f} row-steps/s", "")
@@ -173,7 +173,7 @@ def main(argv=None):
 
         head = (f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
                 f"numpy {np.__version__}, numba {numba.__version__}; median of {R} timed runs after a warm-up.\n"
-                f"Command: `python benchmarks/bench_env.py --out docs/performance.md` (`make bench`).\n")
+                f"Command: `python speed/bench_env.py --out docs/performance.md` (`make bench`).\n")
         write_text(args.out, DOC.format(head=head, table="\n".join(lines)))
 
 

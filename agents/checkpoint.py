@@ -59,15 +59,15 @@ class RLPolicy:
         model = algo_class(config["algo"]).load(path, device="cpu")
         return cls(model, config)
 
-    def reset(self, spec: PolicySpec, num_envs: int, seed: int | None = None) -> None:
+    def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         want = self.config["layout"]
         have = {"max_degree": spec.layout.max_degree, "d": spec.layout.d, "size": spec.layout.size}
         if have != want:
             raise ValueError(f"checkpoint {self.name!r} was trained on observation layout {want}, the env has "
                              f"{have}; build the env with obs_max_degree={want['max_degree']} and d={want['d']}")
-        self.spec, self.num_envs = spec, num_envs
+        self.spec, self.num_worlds = spec, num_worlds
         self._keep = feature_indices(spec.layout, self.config.get("features", "all"))
-        rows = num_envs * spec.n_f
+        rows = num_worlds * spec.n_f
         k = int(self.config.get("frame_stack", 1))
         self._stack = None
         if k > 1:
@@ -78,9 +78,9 @@ class RLPolicy:
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
-            raise RuntimeError("call reset(spec, num_envs) before act()")
+            raise RuntimeError("call reset(spec, num_worlds) before act()")
         n_f, d = self.spec.n_f, self.spec.d
-        x = np.asarray(obs, dtype=np.float32).reshape(self.num_envs * n_f, -1)[:, self._keep]
+        x = np.asarray(obs, dtype=np.float32).reshape(self.num_worlds * n_f, -1)[:, self._keep]
         starts = np.repeat(np.asarray(episode_start, bool), n_f)
         if self._stack is not None:
             if self._fresh:
@@ -94,5 +94,5 @@ class RLPolicy:
             x = np.clip((x - np.asarray(r["mean"])) / np.sqrt(np.asarray(r["var"]) + r["epsilon"]),
                         -r["clip"], r["clip"]).astype(np.float32)
         actions, self._state = self.model.predict(x, state=self._state, episode_start=starts, deterministic=True)
-        u = np.clip(actions, -1.0, 1.0).reshape(self.num_envs, n_f, d) * self.config["action_scale"]
+        u = np.clip(actions, -1.0, 1.0).reshape(self.num_worlds, n_f, d) * self.config["action_scale"]
         return u.astype(np.float64)

@@ -1,0 +1,164 @@
+"""Registries with tags (dm_control's ``@SUITE.add('benchmarking')`` style), and the scenario one.
+
+One :class:`Registry` holds named factories with tags; a suite is a query over tags. Scenario
+tags follow conventions every command understands:
+
+- track: ``nominal``, ``generalisation``, ``adaptation``, ``stress`` (leaderboard tracks);
+- split: ``train`` (tuning and RL) or ``test`` (ranking only);
+- dimension: ``2d`` or ``3d``; rate: ``faithful`` (control period ≤ 1 ms, where the paper's
+  continuous-time law is sound) or ``sampled`` (100 Hz and slower: sampled-time stress);
+- suites: ``default``, ``quick``, ``smoke`` (membership of a named suite).
+
+``bearing_env.register_scenario(name, factory, tags=(...))`` adds a scenario from anywhere; with a
+suite tag and a split tag it reaches ``bearing leaderboard`` (``--import your_module``).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+TRACKS = ("nominal", "generalisation", "adaptation", "stress")
+SPLITS = ("train", "test")
+RATES = ("faithful", "sampled")
+FAITHFUL_MAX_DT = 1e-3   # s: the control period at or below which a scenario is "faithful"
+
+TEST_SEEDS = tuple(range(1_000_000, 1_000_010))
+TRAIN_SEEDS = tuple(range(10))
+
+
+@dataclass(frozen=True)
+class Registered:
+    """A named factory with tags and, for scenarios, evaluation seeds."""
+
+    name: str
+    factory: Callable[..., Any]
+    tags: frozenset[str]
+    seeds: tuple[int, ...] = ()
+    doc: str = ""
+
+    def has(self, *tags: str) -> bool:
+        return set(tags) <= self.tags
+
+    def _one_of(self, options: tuple[str, ...]) -> str | None:
+        found = [t for t in options if t in self.tags]
+        return found[0] if found else None
+
+    @property
+    def track(self) -> str | None:
+        return self._one_of(TRACKS)
+
+    @property
+    def split(self) -> str | None:
+        return self._one_of(SPLITS)
+
+
+class Registry:
+    """Named factories with tags. ``kind`` names what it holds, for error messages."""
+
+    def __init__(self, kind: str):
+        self.kind = kind
+        self._items: dict[str, Registered] = {}
+
+    def register(self, name: str, factory: Callable[..., Any], *, tags: Iterable[str] = (),
+                 seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False) -> Registered:
+        """Add ``factory`` under ``name``; a name already taken raises unless ``replace``."""
+        if not isinstance(name, str) or not name or any(c.isspace() for c in name):
+            raise ValueError(f"{self.kind} name must be a non-empty string without spaces, got {name!r}")
+        if not callable(factory):
+            raise ValueError(f"{self.kind} {name!r}: factory must be callable, got {type(factory).__name__}")
+        if name in self._items and not replace:
+            raise ValueError(f"{self.kind} {name!r} is already registered (pass replace=True to redefine it)")
+        tags = frozenset(tags)
+        for group in (TRACKS, SPLITS, RATES):
+            if len(tags & set(group)) > 1:
+                raise ValueError(f"{self.kind} {name!r}: at most one of {group} in tags, got {sorted(tags)}")
+        if seeds is None:
+            seeds = TRAIN_SEEDS if "train" in tags else TEST_SEEDS
+        seeds = tuple(seeds)
+        if not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+            raise ValueError(f"{self.kind} {name!r}: seeds must be non-negative integers, got {seeds}")
+        item = Registered(name, factory, tags, seeds, doc if doc is not None else (factory.__doc__ or "").strip())
+        self._items[name] = item
+        return item
+
+    def add(self, *tags: str, name: str | None = None, seeds: Iterable[int] | None = None):
+        """Decorator form of :meth:`register`: ``@SCENARIOS.add("nominal", "test")``."""
+        def deco(factory):
+            self.register(name or factory.__name__, factory, tags=tags, seeds=seeds)
+            return factory
+        return deco
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._items
+
+    def __iter__(self):
+        return iter(self._items.values())
+
+    def get(self, name: str) -> Registered:
+        if name not in self._items:
+            raise ValueError(f"unknown {self.kind} {name!r}; registered: {', '.join(sorted(self._items))}")
+        return self._items[name]
+
+    def names(self, *tags: str) -> list[str]:
+        return [r.name for r in self.query(*tags)]
+
+    def query(self, *tags: str, exclude: Iterable[str] = ()) -> list[Registered]:
+        """Entries carrying every tag in ``tags`` and none in ``exclude``, in registration order."""
+        exclude = set(exclude)
+        return [r for r in self._items.values() if r.has(*tags) and not (r.tags & exclude)]
+
+    def all_tags(self) -> set[str]:
+        return set().union(*(r.tags for r in self._items.values())) if self._items else set()
+
+
+SCENARIOS = Registry("scenario")
+
+
+def register_scenario(name: str, factory: Callable[[], Any], *, tags: Iterable[str] = (),
+                      seeds: Iterable[int] | None = None, replace: bool = False) -> Registered:
+    """Register a scenario factory (no arguments, returns a Scenario) under ``name`` with tags."""
+    return SCENARIOS.register(name, factory, tags=tags, seeds=seeds, replace=replace)
+
+
+def list_scenarios(*tags: str) -> list[str]:
+    """Names of the registered scenarios carrying every given tag (all of them without tags)."""
+    return SCENARIOS.names(*tags)
+
+
+def make_scenario(scenario="paper_case1", **overrides):
+    """A registered scenario by name (or a Scenario as is), with field overrides."""
+    from .scenarios import Scenario
+
+    if isinstance(scenario, Scenario):
+        base = scenario
+    elif isinstance(scenario, str):
+        base = SCENARIOS.get(scenario).factory()
+        if base.name != scenario:
+            base = base.replace(name=scenario)
+    else:
+        raise ValueError(f"scenario must be a registered name or a Scenario, got {type(scenario).__name__}")
+    return base.replace(**overrides) if overrides else base
+
+
+def parse_query(text: str) -> tuple[str, ...]:
+    """A suite query: a tag, or tags joined by ``+`` (all must hold), e.g. ``default``, ``3d+test``."""
+    tags = tuple(t for t in text.split("+") if t)
+    if not tags:
+        raise ValueError(f"empty suite query {text!r}")
+    return tags
+
+
+def suite(query: str = "default", split: str = "test") -> list[Registered]:
+    """Scenarios of a suite query and split; a query that matches nothing raises ValueError."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    tags = parse_query(query)
+    unknown = set(tags) - SCENARIOS.all_tags()
+    if unknown:
+        raise ValueError(f"unknown suite {query!r}: no scenario has tag(s) {sorted(unknown)}; "
+                         f"tags in use: {', '.join(sorted(SCENARIOS.all_tags()))}")
+    items = SCENARIOS.query(*tags, split)
+    if not items:
+        raise ValueError(f"suite {query!r} has no {split} scenarios")
+    return items
