@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test leaderboard leaderboard-docs reproduce train bench clean
+.PHONY: test test-fast leaderboard leaderboard-docs reproduce train bench clean
 CKPT   := agents/checkpoints
 TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
 
@@ -17,8 +17,13 @@ $(VENV)/.dev: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -e '.[dev,rl]'
 	touch $@
 
+# everything, slow tests included (CI runs this)
 test: $(VENV)/.dev
 	$(BIN)/python -m pytest -n 2 -q
+
+# the edit loop: skips tests marked slow (long episodes, worker pools, training)
+test-fast: $(VENV)/.dev
+	$(BIN)/python -m pytest -n 2 -q -m "not slow"
 
 leaderboard: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out $(OUT)/leaderboard
@@ -43,7 +48,7 @@ train: $(VENV)/.dev
 
 bench: $(VENV)/.dev
 	$(BIN)/pip install -e '.[dev,rl,bench]'
-	$(BIN)/python benchmarks/bench_env.py --out docs/performance.md
+	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -164,6 +164,7 @@ def test_policy_receives_only_the_observation_array(trained):
     np.testing.assert_array_equal(u1, u2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["recurrent_ppo", "sac"])
 def test_other_algorithms_train_and_load(tmp_path, algo):
     pytest.importorskip("sb3_contrib")

@@ -17,6 +17,7 @@ def at(r, t):
     return np.searchsorted(r.t, t - 1e-9)
 
 
+@pytest.mark.slow
 def test_case2_paper_law_at_1e4():
     """Case 2, exact sgn at 1e-4 s, seeds 0..9 (random starts up to 4 m off target). The law is
     local: one draw collides in the first second; the rest track. SPEC §6 saw < 1e-3 by 6–9 s;
@@ -31,6 +32,7 @@ def test_case2_paper_law_at_1e4():
     assert np.all(r.position_error[0][ok].max(axis=1) > 1.0)  # they really started far off
 
 
+@pytest.mark.slow
 def test_case1_smooth_projection_at_100hz():
     env = bearing_env.VectorBearingEnv("paper_case1")
     r = rollout(AdaptiveBearingLaw("smooth+projection"), env, seed=0)
@@ -48,6 +50,7 @@ def test_case1_paper_law_at_1e4_over_10s():
     np.testing.assert_allclose(r.position_error[-1, 0], [0.0849, 0.1018, 0.2042], atol=5e-3)
 
 
+@pytest.mark.slow
 def test_pd_on_case1(record_property):
     env = bearing_env.VectorBearingEnv("paper_case1")
     r = rollout(BearingPD(), env, seed=0)
@@ -55,6 +58,7 @@ def test_pd_on_case1(record_property):
     record_property("pd_case1_final_position_error", float(r.position_error[-1].max()))
 
 
+@pytest.mark.slow
 def test_zero_policy_loses_the_formation():
     env = bearing_env.VectorBearingEnv("paper_case1", horizon=30.0)
     r = rollout(ZeroPolicy(), env, seed=0)

@@ -105,6 +105,7 @@ def test_runner_is_deterministic():
     assert a["rows"] == b["rows"] and a["curve"] == b["curve"]
 
 
+@pytest.mark.slow
 def test_parallel_run_equals_serial_run():
     entries = [runner.Entry("pd", "analytic", "pd"), runner.Entry("zero", "analytic", "zero")]
     serial = runner.run(entries, "smoke", workers=1, progress=False)
@@ -112,6 +113,7 @@ def test_parallel_run_equals_serial_run():
     assert [r["rows"] for r in serial] == [r["rows"] for r in parallel]
 
 
+@pytest.mark.slow
 def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     keep = ("smooth+projection", "pd", "zero")
     monkeypatch.setattr(runner, "analytic_entries", lambda: [runner.Entry(n, "analytic", n) for n in keep])

@@ -37,6 +37,7 @@ def test_bad_input_is_one_clear_line(capsys, argv, match):
     assert match in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_reproduce_quick_writes_every_panel(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 0
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))

@@ -27,6 +27,7 @@ def test_fused_equals_step_by_step(make, scenario, kw, record_every):
     assert fast.reason.tolist() == slow.reason.tolist()
 
 
+@pytest.mark.slow
 def test_fused_handles_worlds_that_end_early():
     """Case 2 seed 4 collides early (see test_baselines); the other worlds go on, data frozen."""
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=5, control_dt=1e-4, substeps=1, horizon=0.5)

@@ -1,0 +1,99 @@
+"""dm_control's suite test: every registered baseline acts on every kind of scenario; registries,
+plugins and the CLI listing."""
+import numpy as np
+import pytest
+
+import bearing_env
+from baselines import BASELINES, load_factory, make_baseline, register_baseline
+from bearing_env.policy import spec_of
+from bearing_env.registry import SCENARIOS, Registry, suite
+from bearing_env.rollout import rollout
+from benchmark.cli import main
+
+
+@pytest.mark.parametrize("name", BASELINES.names())
+@pytest.mark.parametrize("scenario", ["paper_case2", "random_3d"])
+def test_every_baseline_runs_an_episode_from_observations_alone(name, scenario):
+    env = bearing_env.VectorBearingEnv(scenario, num_worlds=3, horizon=0.5)
+    r = rollout(make_baseline(name), env, seed=0)
+    assert np.all(np.isfinite(r.u)) and np.all(np.isfinite(r.position_error))
+    assert r.u.shape[1:] == (3, env.n_f, env.d)
+    # world 0's actions depend on world 0's observations only
+    policy = make_baseline(name)
+    policy.reset(spec_of(env), 3)
+    obs, _ = env.reset(seed=1)
+    other = obs.copy()
+    other[1:] += np.random.default_rng(0).normal(size=other[1:].shape)
+    start = np.ones(3, bool)
+    a = policy.act(obs, start)
+    policy.reset(spec_of(env), 3)
+    b = policy.act(other, start)
+    np.testing.assert_array_equal(a[0], b[0])
+    with pytest.raises(ValueError, match="expected shape"):
+        policy.act(obs[:, :, :-1], start)
+
+
+def test_registry_refuses_bad_registrations():
+    reg = Registry("thing")
+    reg.register("a", dict, tags=("train", "2d"))
+    with pytest.raises(ValueError, match="already registered"):
+        reg.register("a", dict)
+    with pytest.raises(ValueError, match="at most one of"):
+        reg.register("b", dict, tags=("train", "test"))
+    with pytest.raises(ValueError, match="callable"):
+        reg.register("c", 3)
+    with pytest.raises(ValueError, match="unknown thing 'zz'"):
+        reg.get("zz")
+    assert reg.names("2d") == ["a"] and reg.get("a").split == "train"
+
+
+def test_every_name_works_everywhere():
+    """A suite scenario is a name like any other: env factories, certify, make_scenario."""
+    from bearing_env.certify import certify
+
+    for name in ("case1_heavy", "rand3d_f4", "paper_case2"):
+        env = bearing_env.parallel_env(name)
+        assert env.scenario.name == name
+        assert certify(name).lambda_min_Bff > 0
+    assert [e.name for e in suite("quick+3d")] == ["rand3d_f4"]
+
+
+def test_external_controller_by_module_factory(tmp_path, monkeypatch):
+    (tmp_path / "my_controllers.py").write_text(
+        "from baselines import BearingPD\n"
+        "def stiff(**kw):\n    return BearingPD(k_p=60.0, k_v=20.0)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    policy = make_baseline("my_controllers:stiff")
+    assert policy.gains.k_p == 60.0
+    with pytest.raises(ValueError, match="has no attribute"):
+        load_factory("my_controllers:missing")
+    with pytest.raises(ValueError, match="expected module:factory"):
+        load_factory("my_controllers")
+    register_baseline("stiff_pd_test", load_factory("my_controllers:stiff"))
+    try:
+        assert make_baseline("stiff_pd_test").gains.k_v == 20.0
+    finally:
+        BASELINES._items.pop("stiff_pd_test")
+
+
+@pytest.mark.slow
+def test_plugin_module_reaches_the_leaderboard_through_the_cli(tmp_path, monkeypatch, capsys):
+    """One module registering a scenario and a baseline; --import makes both known to every command."""
+    (tmp_path / "my_plugin.py").write_text(
+        "import bearing_env, baselines\n"
+        "bearing_env.register_scenario('plugin_triangle', lambda: bearing_env.random_formation("
+        "3, 2, 2, seed=3, horizon=0.5), tags=('plugin', 'nominal', 'test', '2d', 'sampled'), seeds=(1, 2))\n"
+        "baselines.register_baseline('plugin_pd', lambda: baselines.BearingPD(k_v=12.0))\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        assert main(["--import", "my_plugin", "scenarios", "--tags", "plugin"]) == 0
+        listing = capsys.readouterr().out
+        assert "plugin_triangle" in listing and "plugin_pd" in listing
+        out = tmp_path / "lb"
+        assert main(["--import", "my_plugin", "leaderboard", "--suite", "plugin", "--out", str(out),
+                     "--workers", "1"]) == 0
+        assert "plugin_pd" in (out / "leaderboard.md").read_text()
+    finally:
+        SCENARIOS._items.pop("plugin_triangle", None)
+        BASELINES._items.pop("plugin_pd", None)
+    assert main(["--import", "no_such_module_here", "scenarios"]) == 2
