@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from .core.sensing import ObservationLayout, observe
+from .core.sensing import ObservationLayout, observe, slot_offsets
 from .core.simulator import Simulator
 from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
-                        diagnose, fused_rollout, step_kernel)
+                        diagnose, fused_rollout, resolve, step_kernel)
 from .core.types import Outputs, Sensing, Task, Trace
 from .registry import make_scenario
 from .scenarios import Scenario
@@ -69,7 +69,7 @@ def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
         raise ValueError(f"{what}: expected shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{what}: contains NaN or inf")
-    return a.astype(np.float64)
+    return np.array(a, dtype=np.float64, order="C")  # a C-contiguous copy: kernels clip it in place
 
 class VectorBearingEnv:
     """``num_worlds`` worlds of one scenario; see the module docstring for spaces, reward and
@@ -126,6 +126,7 @@ class VectorBearingEnv:
         """The kernel's Physics and Task (core.types), built once per horizon."""
         s, c = self.scenario, self.reward_config
         self._phys = self.sim.physics()
+        self._step_fn = None  # resolved at the first step (core.step.resolve)
         self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
                           s.divergence_distance, BEARING if c.kind == "bearing" else TRACKING, c.w_position,
                           c.w_velocity, c.w_effort, c.failure_penalty)
@@ -135,11 +136,10 @@ class VectorBearingEnv:
         low = np.full(L.size, -np.inf, OBS_DTYPE)
         high = np.full(L.size, np.inf, OBS_DTYPE)
         for k in range(L.max_degree):
-            sl = L.slot(k)
-            lo, hi = low[sl], high[sl]
-            lo[0], hi[0] = 0.0, 1.0                       # mask
-            lo[1:1 + d], hi[1:1 + d] = -1.0, 1.0          # g
-            lo[1 + 2 * d:], hi[1 + 2 * d:] = -1.0, 1.0    # g*
+            m, g, _, g_star = slot_offsets(k, d)
+            low[m], high[m] = 0.0, 1.0                            # mask
+            low[g:g + d], high[g:g + d] = -1.0, 1.0               # g
+            low[g_star:g_star + d], high[g_star:g_star + d] = -1.0, 1.0  # g*
         return spaces.Box(low, high, dtype=OBS_DTYPE)
 
     # ------------------------------------------------------------------ reset
@@ -211,7 +211,10 @@ class VectorBearingEnv:
         """Advance every world one control period. actions: (B, n_f, d)."""
         u = check_array(actions, (self.num_worlds, self.n_f, self.d), "actions")
         self._check_running()
-        step_kernel(self.num_worlds)(~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out)
+        args = (~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out)
+        if self._step_fn is None:
+            self._step_fn = resolve(step_kernel(self.num_worlds), *args)
+        self._step_fn(*args)
         reason = self._out.reason.copy()
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
@@ -285,6 +288,11 @@ class VectorBearingEnv:
     def _info(self, clipped, reason):
         return {"clipped": clipped, "reason": np.asarray(REASONS, dtype=object)[reason],
                 "privileged": self.diagnostics()}
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_step_fn"] = None  # a compiled entry point; resolved again at the next step
+        return state
 
     def positions(self) -> np.ndarray:
         """All agents' positions (B, n, d) (privileged; a copy)."""

@@ -150,6 +150,15 @@ def step_kernel(num_worlds: int, min_worlds: int = PARALLEL_MIN_WORLDS):
     return env_step_parallel if num_worlds >= min_worlds else env_step
 
 
+def resolve(dispatcher, *args):
+    """The compiled overload of ``dispatcher`` for the types of ``args`` (compiled or loaded from
+    the cache now), callable without numba's per-call type dispatch, which costs ~8 µs for the
+    NamedTuples of the kernel contract. Later calls must pass arguments of exactly these types
+    (same dtypes, dimensions and C layout): the owner's buffers, fixed at construction."""
+    sig = tuple(dispatcher.typeof_pyval(a) for a in args)
+    return dispatcher.overloads[sig].entry_point if sig in dispatcher.overloads else dispatcher.compile(sig)
+
+
 @njit(cache=True, error_model="numpy")
 def diagnose(worlds, state, phys, sens, task, out):
     """Diagnostics of the given worlds' current state (after a reset), then their sensor noise."""
