@@ -21,6 +21,9 @@ from .core.models import FollowerModel
 from .core.simulator import INTEGRATORS
 
 
+NO_SATURATION = float(np.finfo(np.float32).max)  # u_max that never clips a finite force (the paper's setting)
+
+
 def _as_rows(x, name: str) -> tuple[tuple[float, ...], ...]:
     a = np.asarray(x, dtype=float)
     if a.ndim != 2:
@@ -44,7 +47,7 @@ class Scenario:
     substeps: int = 10                             # physics steps per control period
     integrator: str = "semi_implicit_euler"        # or "rk4"
     horizon: float = 100.0                         # episode length (s)
-    u_max: float = 100.0                           # action bound per component
+    u_max: float = 100.0                           # action bound per component (NO_SATURATION: none)
     collision_distance: float = 0.05               # episode ends if two agents come closer
     divergence_distance: float = 50.0              # episode ends if ‖p_i - p*_i‖ exceeds this
     p_f0: tuple[tuple[float, ...], ...] | None = None  # fixed follower starts (n_f, d), or
@@ -77,8 +80,9 @@ class Scenario:
                 raise ValueError(f"{key} must be non-negative, got {getattr(self, key)}")
         if self.design_delta_a is not None and not (np.isfinite(self.design_delta_a) and self.design_delta_a >= 0):
             raise ValueError(f"design_delta_a must be finite and >= 0, got {self.design_delta_a}")
-        if self.u_max > float(np.finfo(np.float32).max):
-            raise ValueError(f"u_max must fit a float32 action space, got {self.u_max}")
+        if self.u_max > NO_SATURATION:
+            raise ValueError(f"u_max must fit a float32 action space (at most NO_SATURATION = {NO_SATURATION:.3g}), "
+                             f"got {self.u_max}")
         set_("substeps", int(self.substeps))
         if self.substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")

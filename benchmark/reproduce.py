@@ -2,6 +2,8 @@
 
 Each case is run with the ``paper`` variant at a 1e-4 s control period (1 physics substep) and
 with ``smooth+projection`` at 100 Hz (10 substeps of 1 ms); Case 1 for 100 s, Case 2 for 30 s.
+As in the paper, the input is not saturated (``u_max = NO_SATURATION``): a clip would hide the
+sampled-time divergence of the sgn law.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from bearing_env import VectorBearingEnv
 from bearing_env.certify import certify
 from bearing_env.io import write_json, write_text
 from bearing_env.rollout import rollout
+from bearing_env.scenarios import NO_SATURATION
 
 from .plots import formation_figure_panels
 
@@ -36,7 +39,7 @@ def run(out: Path, seed: int = 0, quick: bool = False, progress: bool = True) ->
         summary["certificates"][name] = certify(name, 0.93, seed=seed).as_dict()
     for fig, scenario, horizon, variant, timing in RUNS:
         horizon = min(horizon, 10.0) if quick else horizon
-        env = VectorBearingEnv(scenario, horizon=horizon, **timing)
+        env = VectorBearingEnv(scenario, horizon=horizon, u_max=NO_SATURATION, **timing)
         law = AdaptiveBearingLaw(variant)
         record_every = max(1, int(round(0.01 / timing["control_dt"])))
         r = rollout(law, env, seed=seed, record_every=record_every, progress=progress)
@@ -71,7 +74,7 @@ def summary_markdown(summary: dict) -> str:
                      f"{c['V_bar']:.5f} | {c['V0']:.5f} | {c['s0']:.4f} | {'yes' if c['holds'] else 'no'} |")
     lines += ["", f"Paper (Case 1): λ̲(0.93) = 0.065, V̄ = 2.13, V(0) = 1.31; here {c1['lambda_lower']:.3f}, "
               f"{c1['V_bar']:.2f}, {c1['V0']:.2f}.", "",
-              "## Runs (max over followers)", "",
+              "## Runs (max over followers; no input saturation, as in the paper)", "",
               "| fig | scenario | variant | control period (s) | ended | at (s) | pos. err @10 s | final pos. err | "
               "max pos. err, last half | max vel. err after 5 s | effort ∫‖u‖² |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -50,6 +50,19 @@ def test_case1_paper_law_at_1e4_over_10s():
     np.testing.assert_allclose(r.position_error[-1, 0], [0.0849, 0.1018, 0.2042], atol=5e-3)
 
 
+def test_paper_law_at_5e4_diverges_unclipped_before_10s():
+    """SPEC §6: the sgn law at >= 5e-4 s diverges within 10 s; a 100 N clip hides it (reaches 12 s)."""
+    from bearing_env.scenarios import NO_SATURATION
+
+    kw = dict(control_dt=5e-4, substeps=1, horizon=12.0)
+    free = rollout(AdaptiveBearingLaw("paper"), bearing_env.VectorBearingEnv("paper_case1", u_max=NO_SATURATION, **kw),
+                   seed=0, record_every=20)
+    assert free.reason.tolist() == ["diverged"] and free.steps[0] * 5e-4 < 10.0
+    clipped = rollout(AdaptiveBearingLaw("paper"), bearing_env.VectorBearingEnv("paper_case1", **kw), seed=0,
+                      record_every=20)
+    assert clipped.reason.tolist() == ["horizon"]
+
+
 @pytest.mark.slow
 def test_pd_on_case1(record_property):
     env = bearing_env.VectorBearingEnv("paper_case1")
