@@ -105,6 +105,10 @@ class _Geometry:
         L = (self.R.T * self.epsilon(mu)) @ self.R
         return self.lam_min - float(np.linalg.eigvalsh(L)[-1])
 
+    def V_bar(self, mu: float, k_p: float) -> float:
+        """V̄(μ) = k_p μ² / (2 max_k(‖e*_k‖ + μ ‖N_k‖)) (eq:initial-condition)."""
+        return k_p * mu**2 / (2 * float(np.max(self.e_norm + mu * self.N_norm)))
+
     def mu_bar(self) -> float:
         hi = self.mu_max * (1 - 1e-12)
         if self.lambda_lower(hi) > 0:
@@ -112,10 +116,39 @@ class _Geometry:
         return float(brentq(self.lambda_lower, 1e-12, hi, xtol=1e-12))
 
 
+def _theta_hat0(s: Scenario, theta_hat0) -> np.ndarray:
+    """Θ̂_i(0) for every follower (n_f, n_params): zero (the paper's), or a prior broadcast."""
+    if theta_hat0 is None:
+        return np.zeros((s.n_f, s.model.n_params))
+    return check_array(np.broadcast_to(np.asarray(theta_hat0, dtype=float), (s.n_f, s.model.n_params)),
+                       (s.n_f, s.model.n_params), "theta_hat0")
+
+
+def initial_lyapunov(s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, theta_hat0=None) -> dict:
+    """The terms of V(0) (eq:lyapunov) with η(0) = 0 for all agents' p, v (n, d), and s(0)."""
+    n_l, n_f = s.n_l, s.n_f
+    v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
+    e = np.array([p[j] - p[i] for i, j in s.edges])
+    g_star = np.array([s.p_star_array[j] - s.p_star_array[i] for i, j in s.edges])
+    g_star /= np.linalg.norm(g_star, axis=1, keepdims=True)
+    theta_tilde = s.follower_theta - _theta_hat0(s, theta_hat0)
+    if gains.adaptation_gain > 0:
+        V_par = 0.5 * float(np.sum(theta_tilde ** 2)) / gains.adaptation_gain
+    else:  # Λ = 0: no adaptation, Θ̂ stays at its start
+        V_par = 0.0 if not np.any(theta_tilde) else np.inf
+    p_tilde = (p[n_l:] - s.p_star_array[n_l:]).ravel()
+    return {"bearing": gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1))),
+            "velocity": 0.5 * sum(float(v[i] @ s.model.M(p[i], theta=s.follower_theta[i - n_l]) @ v[i])
+                                  for i in range(n_l, s.n)),
+            "eta": 0.5 * n_f * float(v_r0 @ v_r0), "parameter": V_par, "p_tilde": p_tilde}
+
+
 def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains: Gains = PAPER_GAINS,
-            seed: int = 0, p_f: np.ndarray | None = None, v_f: np.ndarray | None = None) -> Certificate:
+            seed: int = 0, p_f: np.ndarray | None = None, v_f: np.ndarray | None = None,
+            theta_hat0=None) -> Certificate:
     """Evaluate Lemma 2 and Theorem 1 at μ for the scenario's initial state (drawn by the scenario
-    with ``seed``, as the env's reset draws it, or given as p_f, v_f) with η(0) = 0, Θ̂(0) = 0."""
+    with ``seed``, as the env's reset draws it, or given as p_f, v_f) with η(0) = 0 and Θ̂(0) =
+    ``theta_hat0`` (default 0, the paper's; a prior (n_params,) or (n_f, n_params) shrinks V(0))."""
     s = make_scenario(scenario)
     if not (np.isfinite(mu) and mu > 0):
         raise ValueError(f"mu must be a positive finite number, got {mu}")
@@ -125,28 +158,24 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
     if p_f is not None:
         s.check_start(p_follow)
     v_follow = v_draw if v_f is None else check_array(v_f, v_draw.shape, "v_f")
-    n_l, n_f, d = s.n_l, s.n_f, s.d
+    return _certificate(s, geo, mu, gains, p_follow, v_follow, theta_hat0)
+
+
+def _certificate(s, geo, mu, gains, p_follow, v_follow, theta_hat0) -> Certificate:
+    n_l, n_f = s.n_l, s.n_f
     v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
     p = np.vstack([s.p_star_array[:n_l], p_follow])
     v = np.vstack([np.tile(v_r0, (n_l, 1)), v_follow])
-    # V(0) with η = 0, Θ̂ = 0 (eq:lyapunov)
-    e = np.array([p[j] - p[i] for i, j in s.edges])
-    g_star = np.array([s.p_star_array[j] - s.p_star_array[i] for i, j in s.edges])
-    g_star /= np.linalg.norm(g_star, axis=1, keepdims=True)
-    V_bear = gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1)))
-    V_vel = 0.5 * sum(float(v[i] @ s.model.M(p[i]) @ v[i]) for i in range(n_l, s.n))
-    V_eta = 0.5 * n_f * float(v_r0 @ v_r0)
-    theta = np.asarray(s.model.theta)
-    V_par = 0.5 * n_f * float(theta @ theta) / gains.adaptation_gain
-    p_tilde = (p[n_l:] - s.p_star_array[n_l:]).ravel()
+    V = initial_lyapunov(s, p, v, gains, theta_hat0)
+    p_tilde = V["p_tilde"]
     s0 = float(p_tilde @ geo.B_ff @ p_tilde)
     lam_lower = geo.lambda_lower(mu)
     delta_a = float(s.leader_motion.delta_a)
     gamma = gains.gamma_for(delta_a)
     gamma_req = np.sqrt(n_f) * delta_a / np.sqrt(lam_lower) if lam_lower > 0 else np.inf
     beta_req = np.sqrt(n_f) * delta_a
-    V_bar = gains.k_p * mu**2 / (2 * float(np.max(geo.e_norm + mu * geo.N_norm)))
-    V0 = V_bear + V_vel + V_eta + V_par
+    V_bar = geo.V_bar(mu, gains.k_p)
+    V0 = V["bearing"] + V["velocity"] + V["eta"] + V["parameter"]
     ratio = float(np.max(mu * geo.alpha / geo.e_norm))
     conditions = {
         "B_ff_positive": geo.lam_min > 0,
@@ -159,10 +188,53 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
     }
     return Certificate(mu=float(mu), lambda_min_Bff=geo.lam_min, alpha=tuple(geo.alpha), beta_k=tuple(geo.beta),
                        epsilon=tuple(geo.epsilon(mu)) if ratio < 1 else (), lambda_lower=lam_lower,
-                       mu_bar=geo.mu_bar(), V_bar=V_bar, V0=V0, V0_bearing=V_bear, V0_velocity=V_vel,
-                       V0_eta=V_eta, V0_parameter=V_par, s0=s0, mu_alpha_ratio=ratio, delta_a=delta_a, gamma=gamma,
-                       beta=gains.beta, gamma_required=float(gamma_req), beta_required=float(beta_req),
+                       mu_bar=geo.mu_bar(), V_bar=V_bar, V0=V0, V0_bearing=V["bearing"], V0_velocity=V["velocity"],
+                       V0_eta=V["eta"], V0_parameter=V["parameter"], s0=s0, mu_alpha_ratio=ratio, delta_a=delta_a,
+                       gamma=gamma, beta=gains.beta, gamma_required=float(gamma_req), beta_required=float(beta_req),
                        conditions={k: bool(v) for k, v in conditions.items()})
+
+
+@dataclass(frozen=True)
+class StartCertificate:
+    """How much of a scenario's start distribution Theorem 1 certifies (for some μ < μ̄)."""
+
+    fraction: float        # certified share of the drawn starts
+    starts: int            # starts drawn
+    distinct: bool         # False: every draw is the same start (fixed p_f0 or init_radius 0)
+    lambda_min_Bff: float
+    mu_bar: float
+
+
+def certified_fraction(scenario: str | Scenario, *, gains: Gains = PAPER_GAINS, theta_hat0=None,
+                       starts: int = 200, seed: int = 0, mu_grid: int = 400) -> StartCertificate:
+    """Share of the scenario's start distribution (``starts`` draws; one if starts are fixed) for
+    which some μ in (0, μ̄) on a grid satisfies every condition of Theorem 1: V(0) < V̄(μ),
+    s(0) < μ², λ̲(μ) > 0, μα_k < ‖e*_k‖ and the gain conditions eq:xi_condition."""
+    s = make_scenario(scenario)
+    geo = _Geometry(s)
+    mu_bar = geo.mu_bar()
+    mus = mu_bar * np.linspace(1e-3, 1 - 1e-6, mu_grid)
+    lam = np.array([geo.lambda_lower(mu) for mu in mus])
+    V_bar = np.array([geo.V_bar(mu, gains.k_p) for mu in mus])
+    delta_a = float(s.leader_motion.delta_a)
+    mu_ok = (lam > 0) & (mus * np.max(geo.alpha / geo.e_norm) < 1)
+    if delta_a > 0:
+        mu_ok &= gains.gamma_for(delta_a) > np.sqrt(s.n_f) * delta_a / np.sqrt(np.maximum(lam, 1e-300))
+        mu_ok &= gains.beta > np.sqrt(s.n_f) * delta_a
+    distinct = s.p_f0 is None and s.init_radius > 0
+    rng = np.random.default_rng(seed)
+    n = starts if distinct else 1
+    v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
+    ok = 0
+    for _ in range(n):
+        p_f, v_f = s.draw_start(rng)
+        p = np.vstack([s.p_star_array[: s.n_l], p_f])
+        v = np.vstack([np.tile(v_r0, (s.n_l, 1)), v_f])
+        V = initial_lyapunov(s, p, v, gains, theta_hat0)
+        V0 = V["bearing"] + V["velocity"] + V["eta"] + V["parameter"]
+        s0 = float(V["p_tilde"] @ geo.B_ff @ V["p_tilde"])
+        ok += bool(np.any(mu_ok & (s0 < mus**2) & (V0 < V_bar)))
+    return StartCertificate(ok / n, n, distinct, geo.lam_min, mu_bar)
 
 
 def lambda_min_Bff_along(s: Scenario, p: np.ndarray) -> np.ndarray:

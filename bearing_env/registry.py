@@ -3,7 +3,8 @@
 One :class:`Registry` holds named factories with tags; a suite is a query over tags. Scenario
 tags follow conventions every command understands:
 
-- track: ``nominal``, ``generalisation``, ``adaptation``, ``stress`` (leaderboard tracks);
+- track: ``faithful``, ``nominal``, ``generalisation``, ``adaptation``, ``stress`` (leaderboard
+  tracks; ``faithful`` is also a rate);
 - split: ``train`` (tuning and RL) or ``test`` (ranking only);
 - dimension: ``2d`` or ``3d``; rate: ``faithful`` (control period ≤ 1 ms, where the paper's
   continuous-time law is sound) or ``sampled`` (100 Hz and slower: sampled-time stress);
@@ -18,7 +19,14 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-TRACKS = ("nominal", "generalisation", "adaptation", "stress")
+TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "stress")
+TRACK_NOTES = {
+    "faithful": "1 kHz control: the paper's continuous-time laws where their discretisation is sound",
+    "nominal": "the paper's cases at 100 Hz (sampled time)",
+    "generalisation": "other formations, leader motions and parameters, 100 Hz (sampled time)",
+    "adaptation": "unknown parameters decide the outcome, 100 Hz (sampled time)",
+    "stress": "noise, 20 Hz control, saturation, fast leaders, unmodelled dynamics (sampled-time stress)",
+}
 SPLITS = ("train", "test")
 RATES = ("faithful", "sampled")
 FAITHFUL_MAX_DT = 1e-3   # s: the control period at or below which a scenario is "faithful"
@@ -46,7 +54,8 @@ class Registered:
 
     @property
     def track(self) -> str | None:
-        return self._one_of(TRACKS)
+        """The leaderboard track: a named track, else ``faithful`` for a faithful-rate scenario."""
+        return self._one_of(tuple(t for t in TRACKS if t not in RATES)) or self._one_of(TRACKS)
 
     @property
     def split(self) -> str | None:
@@ -70,7 +79,7 @@ class Registry:
         if name in self._items and not replace:
             raise ValueError(f"{self.kind} {name!r} is already registered (pass replace=True to redefine it)")
         tags = frozenset(tags)
-        for group in (TRACKS, SPLITS, RATES):
+        for group in (tuple(t for t in TRACKS if t not in RATES), SPLITS, RATES):
             if len(tags & set(group)) > 1:
                 raise ValueError(f"{self.kind} {name!r}: at most one of {group} in tags, got {sorted(tags)}")
         if seeds is None:

@@ -53,6 +53,7 @@ class Scenario:
     p_f0: tuple[tuple[float, ...], ...] | None = None  # fixed follower starts (n_f, d), or
     init_radius: float = 0.0                       # random starts in balls around the targets
     v_f0: tuple[tuple[float, ...], ...] | None = None  # follower start velocities (default 0)
+    theta_scale: tuple[float, ...] | None = None   # per-follower factor on Θ (followers that differ)
     payload: float = 0.0                           # unmodelled mass added to M (stress tests)
     friction: float = 0.0                          # unmodelled viscous friction (stress tests)
     bearing_noise: float = 0.0                     # std of the line-of-sight angle error (rad)
@@ -94,6 +95,12 @@ class Scenario:
             raise ValueError(f"need 1 <= n_l < n, got n_l={self.n_l}, n={n}")
         if d >= 2 and self.n_l < 2:
             raise ValueError(f"a formation in d={d} needs at least 2 leaders to fix scale, got n_l={self.n_l}")
+        if self.theta_scale is not None:
+            scale = tuple(float(x) for x in np.asarray(self.theta_scale, dtype=float).ravel())
+            if len(scale) != self.n_f or not all(np.isfinite(x) and x > 0 for x in scale):
+                raise ValueError(f"theta_scale must be {self.n_f} positive finite factors (one per follower), "
+                                 f"got {self.theta_scale}")
+            set_("theta_scale", scale)
         for key in ("p_f0", "v_f0"):
             val = getattr(self, key)
             if val is not None:
@@ -174,6 +181,12 @@ class Scenario:
     @property
     def max_degree(self) -> int:
         return max(len(self.neighbours[i]) for i in range(self.n_l, self.n))
+
+    @property
+    def follower_theta(self) -> np.ndarray:
+        """The true Θ of every follower (n_f, n_params): the model's, times theta_scale."""
+        theta = np.tile(np.asarray(self.model.theta, dtype=np.float64), (self.n_f, 1))
+        return theta if self.theta_scale is None else theta * np.asarray(self.theta_scale)[:, None]
 
     def draw_start(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Follower start (p_f, v_f), each (n_f, d): ``p_f0`` if fixed, the targets if

@@ -3,13 +3,17 @@
 - The paper's two cases (``paper_case1``, ``paper_case2``) and two generated formations
   (``random_2d``, ``random_3d``), untagged by suite.
 - The ``default`` suite, per track:
-  ``nominal``: the paper's Case 1 and Case 2 at 100 Hz;
+  ``faithful``: the paper's cases at 1 kHz, where the continuous-time laws' discretisation is sound
+  (SPEC §6: the boundary-layer variants are stable there; the exact sgn law needs 1e-4 s, see
+  ``bearing reproduce``);
+  ``nominal``: the paper's Case 1 and Case 2 at 100 Hz (sampled time);
   ``generalisation``: random bearing-rigid formations (2-D two-link followers, 3-D point masses
   with gravity, n_f from 3 to 10), other leader motions and other model parameters;
   ``stress``: bearing noise, 20 Hz control, saturation, leaders accelerating beyond the designed
   δ_a, unmodelled payload and friction.
   Each track has ``train`` scenarios (tuning and RL) and ``test`` scenarios (ranking only), with
-  disjoint seeds. Horizons are 30 s (Case 1: 60 s) to keep the suite within minutes.
+  disjoint seeds. Every scenario but the paper's own ``case1`` draws its starts per seed.
+  Horizons are 30 s (Case 1: 60 s) to keep the suite within minutes.
 - ``quick`` (a subset of ``default``) and ``smoke`` (1 s episodes, for tests).
 """
 from __future__ import annotations
@@ -27,6 +31,15 @@ def _paper(case, **fields):
     return lambda: case().replace(**fields)
 
 
+def _case1_variant(**fields):
+    """Case 1's formation and gains with starts drawn per seed (uniform within 0.5 m of the
+    targets, the size of Case 1's own offsets, 0.17–0.42 m), so seeds are distinct episodes."""
+    return _paper(paper_case1, p_f0=None, init_radius=0.5, horizon=30.0, **fields)
+
+
+FAITHFUL = dict(control_dt=1e-3, substeps=1)  # the plant's step is 1 ms in every scenario
+
+
 def _random(n_f: int, d: int, seed: int, **fields):
     return lambda: random_formation(n_l=3, n_f=n_f, d=d, seed=seed, horizon=30.0, **fields)
 
@@ -38,7 +51,7 @@ _FAST = PiecewiseAcceleration(times=(0.0, 5.0, 10.0, 15.0, 20.0),
                               accelerations=((0.2, 0.0), (0.0, 0.2), (-0.2, 0.0), (0.0, -0.2), (0.1, 0.1)),
                               v0=(0.0, 0.0))
 _HEAVY = FollowerModel("two_link", (1.8, 0.09, 0.4))
-_QUICK = {"case1", "case2", "rand2d_f3", "rand3d_f4", "noise_1deg", "saturation"}
+_QUICK = {"case2_1khz", "case1", "case2", "rand2d_f3", "rand3d_f4", "noise_1deg", "saturation"}
 
 register_scenario("paper_case1", paper_case1, tags=("2d", "sampled"))
 register_scenario("paper_case2", paper_case2, tags=("2d", "sampled"))
@@ -46,6 +59,10 @@ register_scenario("random_2d", lambda: random_formation(3, 5, 2, seed=0, name="r
 register_scenario("random_3d", lambda: random_formation(3, 5, 3, seed=0, name="random_3d"), tags=("3d", "sampled"))
 
 DEFAULT = [  # (name, track, split, dimension, factory)
+    ("case1_1khz", "faithful", "test", "2d", _case1_variant(**FAITHFUL)),
+    ("case2_1khz", "faithful", "test", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
+    ("rand2d_f3_1khz", "faithful", "test", "2d", _random(3, 2, 11, **FAITHFUL)),
+    ("case2_1khz_train", "faithful", "train", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
     ("case1", "nominal", "test", "2d", _paper(paper_case1, horizon=60.0)),
     ("case2", "nominal", "test", "2d", _paper(paper_case2, horizon=30.0)),
     ("case1_random_start", "nominal", "train", "2d", _paper(paper_case1, p_f0=None, init_radius=1.0, horizon=30.0)),
@@ -56,27 +73,23 @@ DEFAULT = [  # (name, track, split, dimension, factory)
     ("rand3d_f4", "generalisation", "test", "3d", _random(4, 3, 14)),
     ("rand3d_f8", "generalisation", "test", "3d", _random(8, 3, 15)),
     ("case1_slow_wide", "generalisation", "test", "2d",
-     _paper(paper_case1, horizon=30.0, leader_motion=TanhSine(v0=0.15, kappa=1.2, omega=2 * np.pi / 40, tau=10.0))),
-    ("case1_zigzag", "generalisation", "test", "2d", _paper(paper_case1, horizon=30.0, leader_motion=_ZIGZAG)),
-    ("case1_heavy", "generalisation", "test", "2d", _paper(paper_case1, horizon=30.0, model=_HEAVY)),
+     _case1_variant(leader_motion=TanhSine(v0=0.15, kappa=1.2, omega=2 * np.pi / 40, tau=10.0))),
+    ("case1_zigzag", "generalisation", "test", "2d", _case1_variant(leader_motion=_ZIGZAG)),
+    ("case1_heavy", "generalisation", "test", "2d", _case1_variant(model=_HEAVY)),
     ("rand2d_f5_train", "generalisation", "train", "2d", _random(5, 2, 101)),
     ("case1_tanh_train", "generalisation", "train", "2d",
-     _paper(paper_case1, horizon=30.0, leader_motion=TanhSine(v0=0.25, kappa=0.5, omega=2 * np.pi / 60, tau=15.0))),
-    ("noise_1deg", "stress", "test", "2d",
-     _paper(paper_case1, horizon=30.0, bearing_noise=np.deg2rad(1.0), rate_noise=0.01)),
-    ("noise_3deg", "stress", "test", "2d",
-     _paper(paper_case1, horizon=30.0, bearing_noise=np.deg2rad(3.0), rate_noise=0.03)),
-    ("control_20hz", "stress", "test", "2d", _paper(paper_case1, horizon=30.0, control_dt=0.05, substeps=50)),
+     _case1_variant(leader_motion=TanhSine(v0=0.25, kappa=0.5, omega=2 * np.pi / 60, tau=15.0))),
+    ("noise_1deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(1.0), rate_noise=0.01)),
+    ("noise_3deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(3.0), rate_noise=0.03)),
+    ("control_20hz", "stress", "test", "2d", _case1_variant(control_dt=0.05, substeps=50)),
     ("saturation", "stress", "test", "2d", _paper(paper_case2, horizon=30.0, u_max=5.0)),
-    ("fast_leaders", "stress", "test", "2d",
-     _paper(paper_case1, horizon=30.0, leader_motion=_FAST, design_delta_a=0.0105)),
-    ("payload_friction", "stress", "test", "2d", _paper(paper_case1, horizon=30.0, payload=0.5, friction=0.3)),
-    ("noise_2deg_train", "stress", "train", "2d",
-     _paper(paper_case1, horizon=30.0, bearing_noise=np.deg2rad(2.0), rate_noise=0.02)),
+    ("fast_leaders", "stress", "test", "2d", _case1_variant(leader_motion=_FAST, design_delta_a=0.0105)),
+    ("payload_friction", "stress", "test", "2d", _case1_variant(payload=0.5, friction=0.3)),
+    ("noise_2deg_train", "stress", "train", "2d", _case1_variant(bearing_noise=np.deg2rad(2.0), rate_noise=0.02)),
 ]
 for name, track, split, dim, factory in DEFAULT:
-    register_scenario(name, factory, tags=("default", track, split, dim, "sampled")
-                      + (("quick",) if name in _QUICK else ()))
+    rate = "faithful" if track == "faithful" else "sampled"
+    register_scenario(name, factory, tags=("default", track, split, dim, rate) + (("quick",) if name in _QUICK else ()))
 
 register_scenario("smoke_case1", _paper(paper_case1, horizon=1.0), seeds=TEST_SEEDS[:3],
                   tags=("smoke", "nominal", "test", "2d", "sampled"))

@@ -36,21 +36,36 @@ def _scenarios(args) -> int:
     return 0
 
 
-def _certify(args) -> int:
-    from bearing_env.certify import certify
-    from bearing_env.paper import Gains
+def _scenario_arg(name: str):
+    """A registered name, or a .json / .toml scenario file (with its gains table, if any)."""
+    if name.endswith((".json", ".toml")):
+        from bearing_env.scenario_file import load_scenario_file
 
-    c = certify(args.scenario, args.mu, seed=args.seed,
-                gains=Gains(k_p=args.k_p, adaptation_gain=args.adaptation_gain, beta=args.beta, gamma=args.gamma))
-    print(f"Certificate for {args.scenario} at mu = {args.mu} (seed {args.seed})\n")
+        return load_scenario_file(name)
+    from bearing_env.registry import make_scenario
+
+    return make_scenario(name), None
+
+
+def _certify(args) -> int:
+    from bearing_env.certify import certified_fraction, certify
+
+    scenario, file_gains = _scenario_arg(args.scenario)
+    given = {k: getattr(args, k) for k in ("k_p", "adaptation_gain", "beta", "gamma") if getattr(args, k) is not None}
+    gains = (file_gains or PAPER_GAINS).replace(**given)
+    c = certify(scenario, args.mu, seed=args.seed, gains=gains)
+    frac = certified_fraction(scenario, gains=gains)
+    print(f"Certificate for {scenario.name} at mu = {args.mu} (seed {args.seed}); gains {gains}\n")
     print(c.table())
     print(f"\nV(0) = {c.V0:.5f}  (bearing {c.V0_bearing:.5f}, velocity {c.V0_velocity:.5f}, "
           f"eta {c.V0_eta:.5f}, parameter {c.V0_parameter:.5f});  delta_a = {c.delta_a:.5f}")
     print(f"Theorem 1 {'holds' if c.holds else 'does NOT hold'} for this initial state and these gains.")
+    print(f"Certified share of the start distribution (some mu < mu_bar, {frac.starts} draws"
+          f"{'' if frac.distinct else '; starts are fixed'}): {frac.fraction:.1%}")
     if args.json:
         from bearing_env.io import write_json
 
-        write_json(args.json, c.as_dict())
+        write_json(args.json, c.as_dict() | {"certified_fraction": frac.fraction, "certified_starts": frac.starts})
     return 0
 
 
@@ -145,13 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=_scenarios)
 
     c = sub.add_parser("certify", help="Lemma 2 / Theorem 1 certificate of a scenario's initial state")
-    c.add_argument("--scenario", default="paper_case1", help="registered scenario name (default paper_case1)")
+    c.add_argument("--scenario", default="paper_case1",
+                   help="a registered scenario or a .json/.toml scenario file (default %(default)s)")
     c.add_argument("--mu", type=float, default=0.93, help="the level mu of the sublevel set Omega_c (default 0.93)")
     c.add_argument("--seed", type=int, default=0, help="seed of the initial state where it is random")
-    c.add_argument("--k-p", type=float, default=PAPER_GAINS.k_p, help="bearing gain k_p (default: the paper's, %(default)s)")
-    c.add_argument("--adaptation-gain", type=float, default=PAPER_GAINS.adaptation_gain,
-                   help="Lambda = this times I (default: the paper's, %(default)s)")
-    c.add_argument("--beta", type=float, default=PAPER_GAINS.beta, help="beta (default: the paper's, %(default)s)")
+    c.add_argument("--k-p", type=float, default=None, help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
+    c.add_argument("--adaptation-gain", type=float, default=None,
+                   help=f"Lambda = this times I (default: the file's, else the paper's {PAPER_GAINS.adaptation_gain:g})")
+    c.add_argument("--beta", type=float, default=None, help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
     c.add_argument("--gamma", type=float, default=None, help="gamma (default 1 if leaders accelerate, else 0, as the paper)")
     c.add_argument("--json", help="also write the certificate as JSON to this file")
     c.set_defaults(func=_certify)

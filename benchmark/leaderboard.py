@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import save_figure, write_json, write_text
-from bearing_env.registry import TRACKS
+from bearing_env.registry import TRACK_NOTES, TRACKS
 
 from . import runner, stats
 from .metrics import METRICS
@@ -87,7 +87,41 @@ def ranked(agg: dict, track: str) -> list[dict]:
     return sorted(rows, key=lambda v: (not v["complete"], -v["score_iqm"][0]))
 
 
-def markdown(agg: dict, meta: dict) -> str:
+def scenario_cards(suite: str) -> dict[str, dict]:
+    """Per test scenario: size, rate, conditioning, the certificate (paper gains, Θ̂(0) = 0) and
+    whether its seeds are distinct episodes."""
+    from bearing_env.certify import certified_fraction
+    from bearing_env.registry import make_scenario, suite as suite_items
+
+    cards = {}
+    for item in suite_items(suite, "test"):
+        s = make_scenario(item.name)
+        cert = certified_fraction(s)
+        noisy = s.bearing_noise > 0 or s.rate_noise > 0
+        cards[item.name] = {"track": item.track, "n_f": s.n_f, "d": s.d, "model": s.model.name,
+                            "control_hz": 1 / s.control_dt, "rate": "faithful" if "faithful" in item.tags else "sampled",
+                            "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
+                            "certified_fraction": cert.fraction, "certified_starts": cert.starts,
+                            "distinct_episodes": cert.distinct or noisy,
+                            "seeds": len(item.seeds)}
+    return cards
+
+
+def _scenario_table(cards: dict) -> list[str]:
+    out = ["## Scenarios", "",
+           "Certified: share of the scenario's start distribution for which Theorem 1 holds for some μ < μ̄ "
+           "(paper gains, Θ̂(0) = 0; `bearing certify`). Distinct: whether the seeds are distinct episodes (random "
+           "starts or noise); where they are not, every CI on that scenario is over one episode repeated.", "",
+           "| scenario | track | n_f | d | control | λ_min(B*_ff) | μ̄ | certified | distinct episodes |",
+           "|---|---|---:|---:|---|---:|---:|---:|---|"]
+    for name, c in cards.items():
+        out.append(f"| {name} | {c['track']} | {c['n_f']} | {c['d']} | {c['control_hz']:g} Hz ({c['rate']}) | "
+                   f"{c['lambda_min_Bff']:.3g} | {c['mu_bar']:.3g} | {c['certified_fraction']:.0%} "
+                   f"(of {c['certified_starts']}) | {'yes' if c['distinct_episodes'] else 'NO: one fixed episode'} |")
+    return out + [""]
+
+
+def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "",
            f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
            f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
@@ -96,11 +130,12 @@ def markdown(agg: dict, meta: dict) -> str:
            "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
            "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
            "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", ""]
+    out += _scenario_table(cards) if cards else []
     for t in TRACKS:
         rows = ranked(agg, t)
         if not rows:
             continue
-        out += [f"## {t}", "", "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
+        out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "", "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
                 "| median final pos. err (m) | success [95 % CI] | failures | median effort |",
                 "|---:|---|---|---|---|---|---|---|---|"]
         for k, v in enumerate(rows, 1):
@@ -198,11 +233,12 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
             "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",
             "command": command or f"bearing leaderboard --suite {suite} --out {out}"}
-    md = markdown(agg, meta)
+    cards = scenario_cards(meta["suite"])
+    md = markdown(agg, meta, cards)
     files = plots(agg, results, out)
     write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
     write_json(out / "episodes.json", agg["episodes"])
-    write_json(out / "leaderboard.json", {"meta": meta, "references": agg["references"],
+    write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
                                           "per_track": agg["per_track"], "per_scenario": agg["per_scenario"]})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
     print(md)

@@ -206,9 +206,11 @@ class FollowerModel:
     def _theta(self) -> np.ndarray:
         return np.asarray(self.theta, dtype=np.float64)
 
-    def M(self, p: np.ndarray) -> np.ndarray:
+    def M(self, p: np.ndarray, theta=None) -> np.ndarray:
+        """M(p) with this model's Θ, or with ``theta`` (e.g. one follower's scaled Θ)."""
         out = np.empty((len(p), len(p)))
-        mass_matrix(self.kind, self._theta(), np.asarray(p, float), out)
+        th = self._theta() if theta is None else np.asarray(theta, dtype=np.float64)
+        mass_matrix(self.kind, th, np.asarray(p, float), out)
         return out
 
     def C(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:

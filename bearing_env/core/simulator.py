@@ -50,12 +50,12 @@ def advance_world(p, v, u, step, phys, M, C, rhs, acc, k):
         i = phys.n_l + f
         for _ in range(phys.substeps):
             if phys.integrator == SEMI_IMPLICIT_EULER:
-                acceleration(phys.kind, phys.theta, phys.payload, phys.friction, p[i], v[i], u[f], acc, M, C, rhs)
+                acceleration(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], acc, M, C, rhs)
                 for a in range(d):
                     v[i, a] += h * acc[a]
                     p[i, a] += h * v[i, a]
             else:
-                _rk4_step(phys.kind, phys.theta, phys.payload, phys.friction, p[i], v[i], u[f], h, M, C, rhs, k)
+                _rk4_step(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], h, M, C, rhs, k)
     for i in range(phys.n_l):
         for a in range(d):
             p[i, a] = phys.p_l0[i, a] + phys.leader_disp[step + 1, a]
@@ -72,7 +72,7 @@ class Simulator:
         self.scenario = s = scenario
         self.num_worlds = int(num_worlds)
         self.n, self.d, self.n_l = s.n, s.d, s.n_l
-        self.theta = np.asarray(s.model.theta, dtype=np.float64)
+        self.theta = np.ascontiguousarray(s.follower_theta)  # (n_f, n_params)
         self.p_star = s.p_star_array
         self.p = np.zeros((self.num_worlds, self.n, self.d))
         self.v = np.zeros_like(self.p)

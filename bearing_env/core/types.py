@@ -17,7 +17,7 @@ class Physics(NamedTuple):
 
     n_l: int                 # leaders are agents 0..n_l-1
     kind: int                # follower model (core.models.MODELS[...].kind)
-    theta: np.ndarray        # (n_params,) true Θ
+    theta: np.ndarray        # (n_f, n_params) true Θ of every follower
     payload: float           # unmodelled mass added to M
     friction: float          # unmodelled viscous friction
     p_l0: np.ndarray         # (n_l, d) leader positions at t = 0
