@@ -10,21 +10,42 @@ from __future__ import annotations
 
 import functools
 import importlib
+import json
+from pathlib import Path
 
 from bearing_env.registry import Registry
 
 from .adaptive import VARIANTS, AdaptiveBearingLaw
 from .pd import BearingPD, ZeroPolicy
+from .pid import BearingPID
 
-__all__ = ["BASELINES", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "ZeroPolicy", "load_factory",
+__all__ = ["BASELINES", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingPID", "ZeroPolicy", "load_factory",
            "make_baseline", "register_baseline"]
 
 BASELINES = Registry("baseline")
 for _variant in VARIANTS:
     BASELINES.register(_variant, functools.partial(AdaptiveBearingLaw, _variant), tags=("adaptive",),
                        doc=f"the adaptive law, variant {_variant} (paper gains)")
+BASELINES.register("smooth+projection+prior", functools.partial(AdaptiveBearingLaw, "smooth+projection",
+                                                                theta_hat0="nominal"), tags=("adaptive",),
+                   doc="the adaptive law, smooth+projection, started at the nominal parameters")
 BASELINES.register("pd", BearingPD, tags=("pd",), doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ (paper gains)")
+BASELINES.register("pid", BearingPID, tags=("pid",), doc="bearing PID with a clamped integral (anti-windup)")
 BASELINES.register("zero", ZeroPolicy, tags=("reference",), doc="u = 0, the floor every entry must beat")
+
+
+TUNED_DIR = Path(__file__).resolve().parent / "tuned"
+
+
+def _register_tuned() -> None:
+    """``NAME-tuned`` for every gains file ``bearing tune`` wrote into baselines/tuned/."""
+    for f in sorted(TUNED_DIR.glob("*.json")):
+        data = json.loads(f.read_text())
+        base = BASELINES.get(data["entry"])
+        BASELINES.register(f"{data['entry']}-tuned", functools.partial(base.factory, **data["gains"]),
+                           tags=base.tags | {"tuned"}, replace=True,
+                           doc=f"{data['entry']} with gains tuned on the {data['suite']} train split "
+                               f"({data['budget']} trials): {data['gains']}")
 
 
 def register_baseline(name: str, factory, *, tags=(), replace: bool = False):
@@ -58,3 +79,6 @@ def make_baseline(name: str, **kwargs):
         raise ValueError(f"policy {name!r}: the factory returned {type(policy).__name__}, which lacks "
                          "reset(spec, num_worlds, seed) and act(obs, episode_start)")
     return policy
+
+
+_register_tuned()

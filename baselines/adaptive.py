@@ -91,10 +91,13 @@ class AdaptiveBearingLaw:
     k_p 40, k_v 30, β 0.1, Λ 45 I, γ = 1 when the leaders accelerate, else 0); keyword arguments
     change single gains (``AdaptiveBearingLaw("smooth", k_v=10)``). ``epsilon`` is the boundary
     layer of the smooth variants, ``sigma`` the σ-modification, ``theta_bounds`` the projection box
-    (default: the model's prior box, ``bearing_env.MODELS``)."""
+    (default: the model's prior box, ``bearing_env.MODELS``). ``theta_hat0`` is Θ̂_i(0): None
+    (zero, the paper's), ``"nominal"`` (the model structure's catalogue Θ, ``PolicySpec.theta_nominal``;
+    a scenario's true Θ may differ from it) or a vector; it enters Theorem 1 through the parameter
+    term ½Θ̃ᵀΛ⁻¹Θ̃ of V(0) (``bearing_env.certify.certify(..., theta_hat0=...)``)."""
 
     def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
-                 sigma: float = 0.01, theta_bounds=None, **gain_changes):
+                 sigma: float = 0.01, theta_bounds=None, theta_hat0=None, **gain_changes):
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
         for name, val in dict(epsilon=epsilon, sigma=sigma).items():
@@ -105,6 +108,14 @@ class AdaptiveBearingLaw:
         self.gains = gains.replace(**gain_changes) if gain_changes else gains
         self.epsilon, self.sigma = float(epsilon), float(sigma)
         self.theta_bounds = theta_bounds
+        if isinstance(theta_hat0, str):
+            if theta_hat0 != "nominal":
+                raise ValueError(f"theta_hat0 must be None, 'nominal' or a finite vector, got {theta_hat0!r}")
+        elif theta_hat0 is not None:
+            theta_hat0 = np.asarray(theta_hat0, dtype=np.float64)
+            if theta_hat0.ndim != 1 or not np.all(np.isfinite(theta_hat0)):
+                raise ValueError(f"theta_hat0 must be None, 'nominal' or a finite vector, got {theta_hat0}")
+        self.theta_hat0 = theta_hat0
         self.spec: PolicySpec | None = None
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
@@ -118,6 +129,14 @@ class AdaptiveBearingLaw:
             raise ValueError(f"theta_bounds must have shape ({spec.n_params}, 2), got {bounds.shape}")
         self._lo, self._hi = np.ascontiguousarray(bounds[:, 0]), np.ascontiguousarray(bounds[:, 1])
         self._lam = np.full(spec.n_params, self.gains.adaptation_gain)
+        if self.theta_hat0 is None:
+            self._theta0 = np.zeros(spec.n_params)
+        else:
+            self._theta0 = np.asarray(spec.theta_nominal if isinstance(self.theta_hat0, str) else self.theta_hat0,
+                                      dtype=np.float64)
+            if self._theta0.shape != (spec.n_params,):
+                raise ValueError(f"theta_hat0 must have {spec.n_params} entries for {spec.model_name}, "
+                                 f"got {self._theta0.shape}")
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
@@ -128,11 +147,11 @@ class AdaptiveBearingLaw:
         return self._u.copy()
 
     def compiled(self, episode_start: np.ndarray):
-        """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; clears
-        η and Θ̂ of the worlds where ``episode_start`` is true."""
+        """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; restarts
+        η (at 0) and Θ̂ (at Θ̂(0)) of the worlds where ``episode_start`` is true."""
         start = np.asarray(episode_start, dtype=bool)
         self.eta[start] = 0.0
-        self.theta_hat[start] = 0.0
+        self.theta_hat[start] = self._theta0
         f, g = self.flags, self.gains
         return adaptive_law, (self.eta, self.theta_hat, self.spec.layout.max_degree, self.spec.model_kind,
                               g.k_p, g.k_v, self._gamma, g.beta, self._lam,

@@ -43,6 +43,12 @@ class PolicySpec:
         """The prior box of Θ for this model structure (parameter projection); not the true Θ."""
         return MODELS[self.model_name].theta_bounds
 
+    @property
+    def theta_nominal(self) -> tuple[float, ...]:
+        """The catalogue's nominal Θ of this model structure (a prior a designer would have); a
+        scenario's true Θ may differ (heavier links, per-follower factors), and is never given."""
+        return MODELS[self.model_name].nominal
+
     def regressor(self, p, v, x, x_dot) -> np.ndarray:
         """Y(p, ṗ, x, ẋ) for rows (N, d) → (N, d, n_params) (eq:linear_para), without Θ."""
         args = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1, self.d) for a in (p, v, x, x_dot)]

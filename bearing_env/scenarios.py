@@ -230,21 +230,67 @@ class Scenario:
 
 # ----------------------------------------------------------------------------- generator
 
+@dataclass(frozen=True)
+class WellPosed:
+    """What a generated formation must meet beyond rigidity, so that a bearing-only law can hold
+    it: floors on λ_min(B*_ff) and on every follower's λ_min(Σ_j P_g*ij), and in 3-D a ceiling on
+    the gravity compliance (geometry.conditioning). Thresholds from the study in
+    docs/conditioning.md (``python -m benchmark.conditioning``)."""
+
+    min_lambda: float = 0.05
+    min_local: float = 0.1
+    max_gravity_compliance: float = 3.0
+
+    def violations(self, c: dict, d: int) -> list[str]:
+        out = []
+        if c["lambda_min"] < self.min_lambda:
+            out.append(f"lambda_min(B*_ff) >= {self.min_lambda}")
+        if c["local"] < self.min_local:
+            out.append(f"every follower's lambda_min(sum_j P_g*ij) >= {self.min_local}")
+        if d == 3 and c["gravity_compliance"] > self.max_gravity_compliance:
+            out.append(f"gravity compliance <= {self.max_gravity_compliance}")
+        return out
+
+
+WELL_POSED = WellPosed()
+RIGID_FLOOR = 1e-3  # λ_min(B*_ff) every generated formation exceeds, well-posed or not
+SPARSE_TRIES = 5    # valid draws tried for a sparse graph before taking the sparsest
+
+
 def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
                      spread: float = 4.0, min_separation: float = 1.0, degree: int = 3,
+                     well_posed: WellPosed | None = WELL_POSED, attempts: int = 100,
                      name: str | None = None, **fields) -> Scenario:
-    """A random bearing-rigid formation: targets in a box, well separated; each follower sees
-    its ``degree`` nearest agents, then shortest edges are added until B*_ff ≻ 0."""
+    """A random formation: targets in a box, well separated; each follower sees its ``degree``
+    nearest agents, then the shortest further edges are added until B*_ff ≻ 0 and the formation
+    is ``well_posed`` (pass None for rigidity only). Draws are repeated until one needs at most
+    (degree + 1) · n_f edges; after SPARSE_TRIES valid draws (or ``attempts`` draws in all) the
+    sparsest valid one is taken (large formations are dense)."""
     if n_l < 2 or n_f < 1 or d not in (2, 3):
         raise ValueError(f"random_formation needs n_l >= 2, n_f >= 1, d in (2, 3); "
                          f"got n_l={n_l}, n_f={n_f}, d={d}")
+    if not (np.isfinite(spread) and spread > 0 and np.isfinite(min_separation) and min_separation > 0):
+        raise ValueError(f"spread and min_separation must be positive and finite, got {spread}, {min_separation}")
     rng = np.random.default_rng(seed)
-    for _ in range(100):
-        p, edges = _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree)
-        if edges is not None:
+    failures: dict[str, int] = {}
+    best = None  # the sparsest valid draw, if none is sparse enough
+    for attempt in range(attempts):
+        if best is not None and attempt >= SPARSE_TRIES:
             break
-    else:
-        raise RuntimeError("could not draw a bearing-rigid formation in 100 attempts")
+        p, edges, bad = _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree, well_posed)
+        if edges is None:
+            for b in bad:
+                failures[b] = failures.get(b, 0) + 1
+            continue
+        if best is None or len(edges) < len(best[1]):
+            best = (p, edges)
+        if len(edges) <= (degree + 1) * n_f:  # about one edge per follower beyond its nearest: take it
+            break
+    if best is None:
+        worst = max(failures, key=failures.get)
+        raise RuntimeError(f"could not draw a formation with n_l={n_l}, n_f={n_f}, d={d} in {attempts} attempts, "
+                           f"even with every edge: most often failed {worst} ({failures[worst]} draws)")
+    p, edges = best
     model = FollowerModel("point_mass_gravity") if d == 3 else FollowerModel()
     defaults = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
     defaults.update(fields)
@@ -252,29 +298,44 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
                     edges=edges, **defaults)
 
 
-def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree):
-    """Targets in a box, each follower linked to its nearest agents, then the shortest remaining
-    edges until λ_min(B*_ff) > 1e-3; returns (p, None) if even the complete graph is not enough."""
+def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree, well_posed):
+    """Targets in a box, each follower linked to its nearest agents, then the shortest k further
+    edges with k the smallest (bisection; rigidity and the floors only grow with edges) that make
+    the formation rigid and well-posed. Returns (p, edges, []) or (p, None, violations)."""
     n = n_l + n_f
     half = spread * max(1.0, (n / 6) ** (1 / d))
     p = np.empty((0, d))
+    tries = 0
     while len(p) < n:
+        tries += 1
+        if tries > 1000 * n:
+            raise ValueError(f"cannot place {n} targets at least min_separation={min_separation} apart in a box of "
+                             f"half-width {half:.3g} (spread={spread}); lower min_separation or raise spread")
         cand = rng.uniform(-half, half, size=d)
         if len(p) == 0 or np.min(np.linalg.norm(p - cand, axis=1)) >= min_separation:
             p = np.vstack([p, cand])
     dist = np.linalg.norm(p[:, None] - p[None], axis=-1)
-    edges: set[tuple[int, int]] = set()
+    base: set[tuple[int, int]] = set()
     for i in range(n_l, n):
         for j in np.argsort(dist[i])[1: degree + 1]:
-            edges.add((min(i, int(j)), max(i, int(j))))
-    candidates = sorted((dist[i, j], i, j) for i in range(n) for j in range(max(i + 1, n_l), n))
+            base.add((min(i, int(j)), max(i, int(j))))
+    extra = [(i, j) for _, i, j in sorted((dist[i, j], i, j) for i in range(n) for j in range(max(i + 1, n_l), n))
+             if (i, j) not in base]
 
-    def rigid(es):
-        es = tuple(sorted(es))
-        return geometry.is_connected(es, n) and geometry.lambda_min_Bff(p, es, n_l) > 1e-3
+    def violations(k: int) -> tuple[tuple[int, int], ...] | list[str]:
+        es = tuple(sorted(base | set(extra[:k])))
+        if not geometry.is_connected(es, n) or geometry.lambda_min_Bff(p, es, n_l) <= RIGID_FLOOR:
+            return ["bearing rigidity"]
+        return [] if well_posed is None else well_posed.violations(geometry.conditioning(p, es, n_l), d)
 
-    for _, i, j in candidates:
-        if rigid(edges):
-            return p, tuple(sorted(edges))
-        edges.add((i, j))
-    return (p, tuple(sorted(edges))) if rigid(edges) else (p, None)
+    bad = violations(len(extra))
+    if bad:
+        return p, None, bad
+    lo, hi = -1, len(extra)  # violations(lo) non-empty (or lo = -1), violations(hi) empty
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if violations(mid):
+            lo = mid
+        else:
+            hi = mid
+    return p, tuple(sorted(base | set(extra[:hi]))), []

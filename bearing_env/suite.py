@@ -9,6 +9,9 @@
   ``nominal``: the paper's Case 1 and Case 2 at 100 Hz (sampled time);
   ``generalisation``: random bearing-rigid formations (2-D two-link followers, 3-D point masses
   with gravity, n_f from 3 to 10), other leader motions and other model parameters;
+  ``adaptation``: followers whose parameters differ from the nominal model and from each other
+  (two-link arms up to 3× heavier, 3-D point masses under gravity), where unknown parameters
+  decide the outcome;
   ``stress``: bearing noise, 20 Hz control, saturation, leaders accelerating beyond the designed
   δ_a, unmodelled payload and friction.
   Each track has ``train`` scenarios (tuning and RL) and ``test`` scenarios (ranking only), with
@@ -51,6 +54,9 @@ _FAST = PiecewiseAcceleration(times=(0.0, 5.0, 10.0, 15.0, 20.0),
                               accelerations=((0.2, 0.0), (0.0, 0.2), (-0.2, 0.0), (0.0, -0.2), (0.1, 0.1)),
                               v0=(0.0, 0.0))
 _HEAVY = FollowerModel("two_link", (1.8, 0.09, 0.4))
+_BRISK = PiecewiseAcceleration(times=(0.0, 5.0, 10.0, 15.0, 20.0, 25.0),
+                               accelerations=((0.12, 0.0), (0.0, 0.12), (-0.12, 0.0), (0.0, -0.12), (0.08, 0.08),
+                                              (-0.08, 0.0)), v0=(0.0, 0.0))
 _QUICK = {"case2_1khz", "case1", "case2", "rand2d_f3", "rand3d_f4", "noise_1deg", "saturation"}
 
 register_scenario("paper_case1", paper_case1, tags=("2d", "sampled"))
@@ -79,6 +85,15 @@ DEFAULT = [  # (name, track, split, dimension, factory)
     ("rand2d_f5_train", "generalisation", "train", "2d", _random(5, 2, 101)),
     ("case1_tanh_train", "generalisation", "train", "2d",
      _case1_variant(leader_motion=TanhSine(v0=0.25, kappa=0.5, omega=2 * np.pi / 60, tau=15.0))),
+    # adaptation: the followers' parameters differ from the nominal model and from each other
+    ("unequal_arms", "adaptation", "test", "2d", _case1_variant(theta_scale=(1.8, 0.6, 2.5))),
+    ("unequal_arms_brisk", "adaptation", "test", "2d", _case1_variant(theta_scale=(2.0, 1.0, 3.0), leader_motion=_BRISK)),
+    ("gravity3d_f4", "adaptation", "test", "3d", _random(4, 3, 21, theta_scale=(0.6, 1.0, 1.5, 2.0), init_radius=0.5)),
+    ("gravity3d_f6", "adaptation", "test", "3d",
+     _random(6, 3, 22, theta_scale=(1.8, 0.7, 1.2, 2.2, 0.9, 1.5), init_radius=0.5)),
+    ("unequal_arms_train", "adaptation", "train", "2d", _case1_variant(theta_scale=(1.4, 2.2, 0.8))),
+    ("gravity3d_f5_train", "adaptation", "train", "3d",
+     _random(5, 3, 121, theta_scale=(1.3, 0.8, 2.0, 1.1, 1.6), init_radius=0.5)),
     ("noise_1deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(1.0), rate_noise=0.01)),
     ("noise_3deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(3.0), rate_noise=0.03)),
     ("control_20hz", "stress", "test", "2d", _case1_variant(control_dt=0.05, substeps=50)),

@@ -138,6 +138,21 @@ def _train(args) -> int:
     return 0
 
 
+def _tune(args) -> int:
+    from bearing_env.io import write_json
+
+    from .tune import tune
+
+    res = tune(args.entry, args.suite, trials=args.trials, seed=args.seed, seeds_per_scenario=args.seeds,
+               workers=args.workers)
+    out = Path(args.out) if args.out else Path(__file__).resolve().parent.parent / "baselines" / "tuned" / f"{args.entry}.json"
+    write_json(out, res | {"command": "bearing " + " ".join(args.argv)})
+    print(f"{args.entry}: objective {res['default_objective']:.3f} with its default gains -> {res['best_objective']:.3f} "
+          f"with {res['gains']} ({args.trials} trials on {len(res['scenarios'])} train scenarios, "
+          f"{res['wall_time_s']:.0f} s); wrote {out}")
+    return 0
+
+
 def _leaderboard(args) -> int:
     from .leaderboard import leaderboard
 
@@ -200,6 +215,17 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--obs-max-degree", type=int, default=7,
                    help="pad the observation to this many neighbour slots (to act on larger formations)")
     t.set_defaults(func=_train)
+
+    tu = sub.add_parser("tune", help="choose an entry's gains on a suite's train split (optuna TPE, fixed budget)",
+                        description="Example: bearing tune --entry pd --suite default --trials 40")
+    tu.add_argument("--entry", required=True, help="a registered baseline with a tuning space (pd, pid, smooth+projection, ...)")
+    tu.add_argument("--suite", default="default", help="suite whose train split is searched (default %(default)s)")
+    tu.add_argument("--trials", type=int, default=40, help="budget: trials (default %(default)s)")
+    tu.add_argument("--seeds", type=int, default=5, help="train seeds per scenario in each trial (default %(default)s)")
+    tu.add_argument("--seed", type=int, default=0, help="sampler seed (default %(default)s)")
+    tu.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    tu.add_argument("--out", default=None, help="gains file to write (default baselines/tuned/ENTRY.json)")
+    tu.set_defaults(func=_tune)
 
     lb = sub.add_parser("leaderboard", help="evaluate every entry on a suite and rank them with CIs")
     lb.add_argument("--suite", default="default",

@@ -1,5 +1,6 @@
 """Property tests for the bearing geometry of Section II-B."""
 import numpy as np
+import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -90,3 +91,36 @@ def test_generator_gives_unique_formations(seed, d, n_f):
     s = random_formation(n_l=2 + seed % 2, n_f=n_f, d=d, seed=seed)
     assert geometry.lambda_min_Bff(s.p_star_array, s.edges, s.n_l) > 1e-3
     assert geometry.is_connected(s.edges, s.n)
+
+
+@given(n_f=st.integers(1, 8), d=st.sampled_from([2, 3]), seed=st.integers(0, 10_000))
+def test_generated_formations_are_well_posed(n_f, d, seed):
+    """The generator's guarantees: rigid, and every WellPosed floor met (docs/conditioning.md)."""
+    from bearing_env.scenarios import WELL_POSED
+
+    s = random_formation(3, n_f, d, seed=seed)
+    c = geometry.conditioning(s.p_star_array, s.edges, s.n_l)
+    assert c["lambda_min"] >= WELL_POSED.min_lambda and c["local"] >= WELL_POSED.min_local
+    assert d == 2 or c["gravity_compliance"] <= WELL_POSED.max_gravity_compliance
+    assert geometry.min_pairwise_distance(s.p_star_array) >= 1.0
+
+
+def test_gravity_compliance_predicts_the_pd_sag():
+    """Bearing PD with gain k_p settles m g d̄ · compliance / k_p below a target under gravity."""
+    import bearing_env
+    from baselines import BearingPD
+
+    s = random_formation(3, 4, 3, seed=2, init_radius=0.0, horizon=40.0, leader_motion=bearing_env.ConstantVelocity((0, 0, 0)))
+    c = geometry.conditioning(s.p_star_array, s.edges, s.n_l)
+    mean_edge = np.mean([np.linalg.norm(s.p_star_array[j] - s.p_star_array[i]) for i, j in s.edges])
+    predicted = 9.81 * mean_edge * c["gravity_compliance"] / 400.0
+    env = bearing_env.VectorBearingEnv(s)
+    r = bearing_env.rollout(BearingPD(k_p=400.0, k_v=60.0), env, seed=0, record_every=100)
+    assert r.position_error[-1, 0].max() == pytest.approx(predicted, rel=0.15)
+
+
+def test_impossible_generator_constraints_fail_fast():
+    with pytest.raises(ValueError, match="min_separation"):
+        random_formation(3, 3, 2, min_separation=1e9)
+    with pytest.raises(ValueError, match="spread"):
+        random_formation(3, 3, 2, spread=0)

@@ -29,18 +29,25 @@ def incidence_matrix(edges: Edges, n: int) -> np.ndarray:
     return H
 
 
+def _laplacian(p: np.ndarray, edges: Edges, weights: np.ndarray | None = None) -> np.ndarray:
+    """Σ_k w_k (r_k r_kᵀ ⊗ P_g_k) over the edges (vectorised; repeated edges add up)."""
+    n, d = p.shape
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    i, j = e[:, 0], e[:, 1]
+    P = projection(bearing(p[j] - p[i]))
+    if weights is not None:
+        P = P * weights[:, None, None]
+    B4 = np.zeros((n, n, d, d))
+    np.add.at(B4, (i, i), P)
+    np.add.at(B4, (j, j), P)
+    np.add.at(B4, (i, j), -P)
+    np.add.at(B4, (j, i), -P)
+    return B4.transpose(0, 2, 1, 3).reshape(n * d, n * d)
+
+
 def bearing_laplacian(p: np.ndarray, edges: Edges) -> np.ndarray:
     """Bearing Laplacian B ∈ R^{dn×dn} of configuration p (n, d) (Section II-B)."""
-    n, d = p.shape
-    B = np.zeros((n * d, n * d))
-    for i, j in edges:
-        P = projection(bearing(p[j] - p[i]))
-        si, sj = slice(i * d, (i + 1) * d), slice(j * d, (j + 1) * d)
-        B[si, si] += P
-        B[sj, sj] += P
-        B[si, sj] -= P
-        B[sj, si] -= P
-    return B
+    return _laplacian(p, edges)
 
 
 def follower_blocks(B: np.ndarray, n_l: int, d: int) -> tuple[np.ndarray, np.ndarray]:
@@ -76,3 +83,34 @@ def min_pairwise_distance(p: np.ndarray) -> float:
     dist = np.linalg.norm(diff, axis=-1)
     dist[np.diag_indices(len(p))] = np.inf
     return float(dist.min())
+
+
+def weighted_bearing_laplacian(p: np.ndarray, edges: Edges) -> np.ndarray:
+    """Σ_k w_k (r_k r_kᵀ ⊗ P_g*k) with w_k = d̄/‖e_k‖ (d̄ the mean edge length): the Jacobian of
+    -Σ_j (g_ij - g*_ij) in the follower displacements, times d̄ (so scale-free). A bearing PD law
+    u = k_p Σ (g - g*) has the stiffness (k_p/d̄) times this matrix around the target."""
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    lengths = np.linalg.norm(p[e[:, 1]] - p[e[:, 0]], axis=1)
+    return _laplacian(p, edges, lengths.mean() / lengths)
+
+
+def conditioning(p: np.ndarray, edges: Edges, n_l: int) -> dict:
+    """How well a bearing-only law can hold formation p (see docs/conditioning.md):
+    ``lambda_min`` λ_min(B_ff) (Lemma 1); ``stiffness`` λ_min of the scale-free weighted B_ff;
+    ``local`` the smallest λ_min(Σ_j P_g*ij) over followers (a follower whose neighbours are
+    nearly collinear with it is weak across that line); and in 3-D ``gravity_compliance``
+    max_i ‖[(B^w_ff)⁻¹ z]_i‖ with z the unit vertical for every follower: bearing PD with gain
+    k_p sags by m g d̄ · gravity_compliance / k_p under a weight m g."""
+    n, d = p.shape
+    B = bearing_laplacian(p, edges)
+    B_ff, _ = follower_blocks(B, n_l, d)
+    W_ff, _ = follower_blocks(weighted_bearing_laplacian(p, edges), n_l, d)
+    blocks = np.stack([B[i * d:(i + 1) * d, i * d:(i + 1) * d] for i in range(n_l, n)])  # Σ_j P_g*ij
+    local = float(np.linalg.eigvalsh(blocks)[:, 0].min())
+    out = {"lambda_min": float(np.linalg.eigvalsh(B_ff)[0]), "stiffness": float(np.linalg.eigvalsh(W_ff)[0]),
+           "local": local, "gravity_compliance": 0.0}
+    if d == 3 and out["stiffness"] > 0:
+        z = np.tile([0.0, 0.0, 1.0], n - n_l)
+        sag = np.linalg.solve(W_ff, z).reshape(n - n_l, d)
+        out["gravity_compliance"] = float(np.linalg.norm(sag, axis=1).max())
+    return out

@@ -31,7 +31,7 @@ class ModelInfo:
     kind: int                                    # dispatch code of the kernels
     params: tuple[str, ...]                      # names of the entries of Θ
     dims: tuple[int, ...]                        # dimensions d it is defined for
-    theta: tuple[float, ...]                     # default true parameters
+    nominal: tuple[float, ...]                   # nominal Θ: a scenario's default, a controller's prior
     theta_bounds: tuple[tuple[float, float], ...]  # prior box [lo, hi] per parameter (projection)
 
     @property
@@ -175,7 +175,7 @@ class FollowerModel:
 
     def __post_init__(self):
         info = model_info(self.name)
-        theta = tuple(float(x) for x in (info.theta if self.theta is None else self.theta))
+        theta = tuple(float(x) for x in (info.nominal if self.theta is None else self.theta))
         object.__setattr__(self, "theta", theta)
         if len(theta) != self.n_params:
             raise ValueError(f"model {self.name!r} takes {self.n_params} parameters, got {len(theta)}")

@@ -1,0 +1,96 @@
+"""Benchmark validity: certificates with known answers, distinct episodes, the tuner's fairness,
+the parameter prior and integral action."""
+import numpy as np
+import pytest
+
+import bearing_env
+from baselines import AdaptiveBearingLaw, BearingPD, BearingPID
+from bearing_env.certify import certified_fraction, certify
+from bearing_env.registry import SCENARIOS, make_scenario, register_scenario, suite
+
+
+def test_certified_fraction_known_answers():
+    """Case 1's fixed start is certified (the paper's own check); Case 2's 4 m starts never are."""
+    c1 = certified_fraction("paper_case1")
+    assert c1.fraction == 1.0 and c1.starts == 1 and not c1.distinct
+    c2 = certified_fraction("paper_case2", starts=100)
+    assert c2.fraction == 0.0 and c2.starts == 100 and c2.distinct
+    near = certified_fraction(make_scenario("paper_case1", p_f0=None, init_radius=0.05), starts=50)
+    assert near.fraction == 1.0  # tiny starts around the target are inside Ω_c
+
+
+def test_prior_enters_the_parameter_term_of_V0():
+    s = make_scenario("paper_case1")
+    assert certify(s).V0_parameter == pytest.approx(0.05945, abs=1e-5)
+    assert certify(s, theta_hat0=s.model.theta).V0_parameter == 0.0
+    g = make_scenario("random_3d")
+    zero, prior = certify(g, 0.1, theta_hat0=None), certify(g, 0.1, theta_hat0=g.model.theta)
+    assert zero.V0_parameter > 1.0 > prior.V0_parameter == 0.0  # gravity from Θ̂ = 0 alone breaks V(0) < V̄
+
+
+def test_every_default_scenario_but_case1_has_distinct_episodes():
+    from benchmark.leaderboard import scenario_cards
+
+    cards = scenario_cards("default")
+    assert [n for n, c in cards.items() if not c["distinct_episodes"]] == ["case1"]
+    assert {c["track"] for c in cards.values()} >= {"faithful", "adaptation"}
+    assert all(c["rate"] == "faithful" for c in cards.values() if c["track"] == "faithful")
+
+
+def test_adaptive_law_starts_at_its_prior():
+    env = bearing_env.VectorBearingEnv("random_3d", num_worlds=2)
+    law = AdaptiveBearingLaw("smooth+projection", theta_hat0="nominal", adaptation_gain=0.0)
+    r = bearing_env.rollout(law, env, seed=0, max_steps=5)
+    np.testing.assert_array_equal(law.theta_hat, np.broadcast_to([1.0, 9.81], law.theta_hat.shape))
+    assert r.steps.tolist() == [5, 5]
+    with pytest.raises(ValueError, match="theta_hat0"):
+        AdaptiveBearingLaw(theta_hat0="truth")
+
+
+def test_integral_action_removes_the_gravity_sag_pd_keeps():
+    s = make_scenario("random_3d", init_radius=0.0, horizon=40.0)
+    pd = bearing_env.rollout(BearingPD(), bearing_env.VectorBearingEnv(s), seed=0, record_every=100)
+    pid = bearing_env.rollout(BearingPID(), bearing_env.VectorBearingEnv(s), seed=0, record_every=100)
+    assert pd.position_error[-1, 0].max() > 1.0 > 0.05 > pid.position_error[-1, 0].max()
+
+
+def test_pid_integral_is_clamped():
+    env = bearing_env.VectorBearingEnv("random_3d", num_worlds=1)
+    pid = BearingPID(k_i=50.0, windup=0.1)
+    pid.reset(bearing_env.policy.spec_of(env), 1)
+    obs, _ = env.reset(seed=0)
+    obs[..., 1:3] += 0.5  # a large, constant bearing error on the first slot
+    for _ in range(2000):
+        pid.act(obs, np.zeros(1, bool))
+    assert np.all(np.abs(50.0 * pid.xi) <= 0.1 * env.scenario.u_max + 1e-9)
+
+
+@pytest.fixture
+def tiny_train_suite():
+    names = []
+    for k, case in enumerate(("paper_case1", "paper_case2")):
+        name = f"tunetest_{k}"
+        register_scenario(name, lambda case=case: make_scenario(case, horizon=1.0, p_f0=None, init_radius=0.3),
+                          tags=("tunetest", "nominal", "train", "2d", "sampled"))
+        names.append(name)
+    register_scenario("tunetest_heldout", lambda: make_scenario("paper_case1", horizon=1.0),
+                      tags=("tunetest", "nominal", "test", "2d", "sampled"))
+    yield names
+    for n in names + ["tunetest_heldout"]:
+        SCENARIOS._items.pop(n)
+
+
+def test_tuner_is_reproducible_and_reads_only_the_train_split(tiny_train_suite, monkeypatch):
+    from benchmark import tune as tune_module
+
+    built = []
+    real = tune_module.make_scenario
+    monkeypatch.setattr(tune_module, "make_scenario", lambda name, **kw: built.append(name) or real(name, **kw))
+    a = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)
+    b = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)
+    assert a["gains"] == b["gains"] and a["best_objective"] == b["best_objective"]
+    assert set(built) == set(tiny_train_suite)  # the test scenario was never built
+    assert a["trials"][0]["gains"] == {"k_p": 40.0, "k_v": 30.0}  # trial 0: the paper's gains
+    assert a["best_objective"] <= a["default_objective"]
+    assert {n for n in a["scenarios"]} == set(tiny_train_suite)
+    assert [e.name for e in suite("tunetest", "test")] == ["tunetest_heldout"]
