@@ -4,7 +4,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-fast leaderboard leaderboard-docs reproduce train bench clean
+.PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning bench clean
+TUNED  := pd pid smooth+projection smooth+projection+prior sampled sampled+prior
 CKPT   := agents/checkpoints
 TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
 
@@ -45,6 +46,15 @@ train: $(VENV)/.dev
 	for m in ppo-mlp ppo-stack4 ppo-mlp-nopos; do cp $(OUT)/train/$$m/model.zip $(CKPT)/$$m.zip; \
 	  cp $(OUT)/train/$$m/model.json $(CKPT)/$$m.json; cp $(OUT)/train/$$m/learning_curve.png docs/learning_curve_$$m.png; \
 	  cp $(OUT)/train/$$m/learning_curve.csv docs/learning_curve_$$m.csv; done
+
+# one procedure, one budget for every analytic entry: gains chosen on the default suite's train split
+# (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as NAME-tuned (about 1 min each)
+tune: $(VENV)/.dev
+	for e in $(TUNED); do $(BIN)/bearing tune --entry $$e --suite default --trials 40 || exit 1; done
+
+# the study behind the generator's WellPosed thresholds -> docs/conditioning/ (about 4 min)
+conditioning: $(VENV)/.dev
+	$(BIN)/python -m benchmark.conditioning --out docs/conditioning
 
 bench: $(VENV)/.dev
 	$(BIN)/pip install -e '.[dev,rl,bench]'

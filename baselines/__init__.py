@@ -24,11 +24,14 @@ __all__ = ["BASELINES", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingP
 
 BASELINES = Registry("baseline")
 for _variant in VARIANTS:
-    BASELINES.register(_variant, functools.partial(AdaptiveBearingLaw, _variant), tags=("adaptive",),
+    BASELINES.register(_variant, functools.partial(AdaptiveBearingLaw, _variant),
+                       tags=("adaptive",) + (("sampled",) if _variant == "sampled" else ()),
                        doc=f"the adaptive law, variant {_variant} (paper gains)")
 BASELINES.register("smooth+projection+prior", functools.partial(AdaptiveBearingLaw, "smooth+projection",
                                                                 theta_hat0="nominal"), tags=("adaptive",),
                    doc="the adaptive law, smooth+projection, started at the nominal parameters")
+BASELINES.register("sampled+prior", functools.partial(AdaptiveBearingLaw, "sampled", theta_hat0="nominal"),
+                   tags=("adaptive", "sampled"), doc="the sampled-time adaptive law, started at the nominal parameters")
 BASELINES.register("pd", BearingPD, tags=("pd",), doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ (paper gains)")
 BASELINES.register("pid", BearingPID, tags=("pid",), doc="bearing PID with a clamped integral (anti-windup)")
 BASELINES.register("zero", ZeroPolicy, tags=("reference",), doc="u = 0, the floor every entry must beat")

@@ -8,9 +8,15 @@ The control is held over the control period; η and Θ̂ advance by explicit Eul
 
 Variants (SPEC §6): ``paper`` (exact sgn), ``smooth`` (tanh(x/ε) boundary layer), ``projection``
 (Θ̂ kept in a box), ``smooth+projection``, and ``sigma`` / ``smooth+sigma`` (σ-modification,
-dΘ̂/dt = -Λ(Yᵀ(v - η) + σ Θ̂)).
+dΘ̂/dt = -Λ(Yᵀ(v - η) + σ Θ̂)). ``sampled`` is designed for 100 Hz (see :data:`SAMPLED`): the
+boundary layer and projection, plus a normalised gradient step
+Θ̂ ← Θ̂ - dt Λ Yᵀ s / (1 + dt ‖Y‖²_Λ) (bounded per step whatever the size of Y), a saturated
+reference acceleration ‖η̇‖ ≤ η̇_max, and velocity-error feedback -k_s (v_i - η_i), the standard
+term of Slotine–Li designs (it adds -k_s‖s‖² to V̇ in continuous time, so Theorem 1's argument stands).
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -20,14 +26,38 @@ from bearing_env.core.sensing import own_offsets, slot_offsets
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec, check_observation
 
+_OFF = dict(smooth=False, projection=False, sigma=False, sampled=False)
 VARIANTS = {
-    "paper": dict(smooth=False, projection=False, sigma=False),
-    "smooth": dict(smooth=True, projection=False, sigma=False),
-    "projection": dict(smooth=False, projection=True, sigma=False),
-    "smooth+projection": dict(smooth=True, projection=True, sigma=False),
-    "sigma": dict(smooth=False, projection=False, sigma=True),
-    "smooth+sigma": dict(smooth=True, projection=False, sigma=True),
+    "paper": _OFF,
+    "smooth": _OFF | dict(smooth=True),
+    "projection": _OFF | dict(projection=True),
+    "smooth+projection": _OFF | dict(smooth=True, projection=True),
+    "sigma": _OFF | dict(sigma=True),
+    "smooth+sigma": _OFF | dict(smooth=True, sigma=True),
+    "sampled": _OFF | dict(smooth=True, projection=True, sampled=True),
 }
+SAMPLED = dict(k_s=10.0, eta_dot_max=10.0)  # defaults of the sampled variant's extra terms (N per m/s, m/s²)
+
+
+class LawParams(NamedTuple):
+    """Everything adaptive_law needs besides the observation and its memory."""
+
+    D: int                  # neighbour slots
+    kind: int               # model structure (regressor)
+    k_p: float
+    k_v: float
+    gamma: float
+    beta: float
+    lam: np.ndarray         # (n_params,) diagonal of Λ
+    eps: float              # boundary layer (0: exact sgn)
+    project: bool
+    lo: np.ndarray          # (n_params,) projection box
+    hi: np.ndarray
+    sigma: float            # σ-modification (0: off)
+    k_s: float              # velocity-error gain (0: off, the paper's)
+    eta_dot_max: float      # bound on ‖η̇‖ (0: off)
+    normalise: bool         # normalised gradient step
+    dt: float               # control period
 
 
 @njit(cache=True, error_model="numpy")
@@ -37,13 +67,12 @@ def _sgn(x, eps):
 
 
 @njit(cache=True, error_model="numpy")
-def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, eps, project, lo, hi,
-                 sigma, dt):
+def adaptive_law(obs, u, eta, theta_hat, prm):
     """One control step for every follower of every world: writes u, advances η and Θ̂ in place."""
     B, n_f, _ = obs.shape
     d = eta.shape[2]
     n_params = theta_hat.shape[2]
-    p_at, v_at = own_offsets(D, d)
+    p_at, v_at = own_offsets(prm.D, d)
     eta_dot = np.empty(d)
     sg = np.empty(d)
     s = np.empty(d)
@@ -52,7 +81,7 @@ def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, ep
         for f in range(n_f):
             o = obs[b, f]
             eta_dot[:] = 0.0
-            for k in range(D):
+            for k in range(prm.D):
                 m, g_at, g_dot_at, g_star_at = slot_offsets(k, d)
                 if o[m] == 0.0:
                     continue
@@ -61,29 +90,40 @@ def adaptive_law(obs, u, eta, theta_hat, D, kind, k_p, k_v, gamma, beta, lam, ep
                 g_star = o[g_star_at: g_star_at + d]
                 gs = 0.0
                 for a in range(d):
-                    sg[a] = _sgn(g_dot[a], eps)
+                    sg[a] = _sgn(g_dot[a], prm.eps)
                     gs += g[a] * sg[a]
                 for a in range(d):  # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
-                    eta_dot[a] += k_p * (g[a] - g_star[a]) + k_v * g_dot[a] + gamma * (sg[a] - g[a] * gs)
+                    eta_dot[a] += prm.k_p * (g[a] - g_star[a]) + prm.k_v * g_dot[a] + prm.gamma * (sg[a] - g[a] * gs)
+            if prm.eta_dot_max > 0.0:  # saturated reference acceleration (sampled variant)
+                norm = np.sqrt(np.sum(eta_dot ** 2))
+                if norm > prm.eta_dot_max:
+                    eta_dot *= prm.eta_dot_max / norm
             p = o[p_at: p_at + d]
             v = o[v_at: v_at + d]
-            regressor(kind, p, v, eta[b, f], eta_dot, Y)
+            regressor(prm.kind, p, v, eta[b, f], eta_dot, Y)
             for a in range(d):
                 s[a] = v[a] - eta[b, f, a]
-                acc = eta_dot[a] - beta * _sgn(s[a], eps)
+                acc = eta_dot[a] - prm.beta * _sgn(s[a], prm.eps) - prm.k_s * s[a]
                 for c in range(n_params):
                     acc += Y[a, c] * theta_hat[b, f, c]
                 u[b, f, a] = acc
+            step = prm.dt
+            if prm.normalise:  # Θ̂ step bounded whatever ‖Y‖: dt / (1 + dt ‖Y‖²_Λ)
+                yy = 0.0
+                for c in range(n_params):
+                    for a in range(d):
+                        yy += prm.lam[c] * Y[a, c] ** 2
+                step = prm.dt / (1.0 + prm.dt * yy)
             for c in range(n_params):  # dΘ̂ = -Λ (Yᵀ (v - η) + σ Θ̂)
                 ys = 0.0
                 for a in range(d):
                     ys += Y[a, c] * s[a]
-                th = theta_hat[b, f, c] - dt * lam[c] * (ys + sigma * theta_hat[b, f, c])
-                if project:
-                    th = min(max(th, lo[c]), hi[c])
+                th = theta_hat[b, f, c] - step * prm.lam[c] * (ys + prm.sigma * theta_hat[b, f, c])
+                if prm.project:
+                    th = min(max(th, prm.lo[c]), prm.hi[c])
                 theta_hat[b, f, c] = th
             for a in range(d):
-                eta[b, f, a] += dt * eta_dot[a]
+                eta[b, f, a] += prm.dt * eta_dot[a]
 
 
 class AdaptiveBearingLaw:
@@ -97,13 +137,18 @@ class AdaptiveBearingLaw:
     term ½Θ̃ᵀΛ⁻¹Θ̃ of V(0) (``bearing_env.certify.certify(..., theta_hat0=...)``)."""
 
     def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
-                 sigma: float = 0.01, theta_bounds=None, theta_hat0=None, **gain_changes):
+                 sigma: float = 0.01, theta_bounds=None, theta_hat0=None, k_s: float | None = None,
+                 eta_dot_max: float | None = None, **gain_changes):
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
-        for name, val in dict(epsilon=epsilon, sigma=sigma).items():
-            if not (np.isfinite(val) and val >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {val}")
         self.variant, self.flags = variant, VARIANTS[variant]
+        sampled = self.flags["sampled"]
+        k_s = (SAMPLED["k_s"] if sampled else 0.0) if k_s is None else k_s
+        eta_dot_max = (SAMPLED["eta_dot_max"] if sampled else 0.0) if eta_dot_max is None else eta_dot_max
+        for name, val in dict(epsilon=epsilon, sigma=sigma, k_s=k_s, eta_dot_max=eta_dot_max).items():
+            if isinstance(val, bool) or not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {val}")
+        self.k_s, self.eta_dot_max = float(k_s), float(eta_dot_max)
         self.name = f"adaptive[{variant}]"
         self.gains = gains.replace(**gain_changes) if gain_changes else gains
         self.epsilon, self.sigma = float(epsilon), float(sigma)
@@ -153,7 +198,8 @@ class AdaptiveBearingLaw:
         self.eta[start] = 0.0
         self.theta_hat[start] = self._theta0
         f, g = self.flags, self.gains
-        return adaptive_law, (self.eta, self.theta_hat, self.spec.layout.max_degree, self.spec.model_kind,
-                              g.k_p, g.k_v, self._gamma, g.beta, self._lam,
-                              self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
-                              self.sigma if f["sigma"] else 0.0, float(self.spec.control_dt))
+        prm = LawParams(self.spec.layout.max_degree, self.spec.model_kind, g.k_p, g.k_v, self._gamma, g.beta,
+                        self._lam, self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
+                        self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"],
+                        float(self.spec.control_dt))
+        return adaptive_law, (self.eta, self.theta_hat, prm)

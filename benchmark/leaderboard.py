@@ -121,6 +121,35 @@ def _scenario_table(cards: dict) -> list[str]:
     return out + [""]
 
 
+def tuning_summary() -> list[dict]:
+    """What ``bearing tune`` recorded for each shipped NAME-tuned entry."""
+    import json
+
+    from baselines import TUNED_DIR
+
+    out = []
+    for f in sorted(TUNED_DIR.glob("*.json")):
+        d = json.loads(f.read_text())
+        out.append({k: d[k] for k in ("entry", "suite", "budget", "seeds_per_scenario", "sampler", "objective",
+                                      "gains", "default_objective", "best_objective", "scenarios")})
+    return out
+
+
+def _tuning_text(tuned: list[dict]) -> list[str]:
+    if not tuned:
+        return []
+    t0 = tuned[0]
+    out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
+           f"`{t0['suite']}` suite's **train** split only ({len(t0['scenarios'])} scenarios × {t0['seeds_per_scenario']} "
+           f"train seeds), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios "
+           "and seeds are never seen. RL entries train on the same train split.", "",
+           "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
+    for t in tuned:
+        gains = ", ".join(f"{k} {v:.3g}" for k, v in t["gains"].items())
+        out.append(f"| {t['entry']}-tuned | {gains} | {t['default_objective']:.3f} → {t['best_objective']:.3f} |")
+    return out + [""]
+
+
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "",
            f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
@@ -130,6 +159,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
            "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
            "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", ""]
+    out += _tuning_text(meta.get("tuning", []))
     out += _scenario_table(cards) if cards else []
     for t in TRACKS:
         rows = ranked(agg, t)
@@ -232,7 +262,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     agg = aggregate(results)
     meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
             "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",
-            "command": command or f"bearing leaderboard --suite {suite} --out {out}"}
+            "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
     cards = scenario_cards(meta["suite"])
     md = markdown(agg, meta, cards)
     files = plots(agg, results, out)

@@ -26,7 +26,8 @@ from bearing_env.registry import make_scenario, suite as suite_items
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
 
-SPACES = {  # by registry tag: gain -> (low, high), log-uniform
+SPACES = {  # by registry tag (first match): gain -> (low, high), log-uniform
+    "sampled": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0), "k_s": (0.5, 50.0)},
     "pd": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0)},
     "pid": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "k_i": (0.1, 100.0)},
     "adaptive": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0)},
