@@ -24,7 +24,9 @@ from numba import njit
 from bearing_env.core.models import regressor
 from bearing_env.core.sensing import own_offsets, slot_offsets
 from bearing_env.paper import PAPER_GAINS, Gains
-from bearing_env.policy import PolicySpec, check_observation
+from bearing_env.policy import PolicySpec
+
+from .base import CompiledPolicy
 
 _OFF = dict(smooth=False, projection=False, sigma=False, sampled=False)
 VARIANTS = {
@@ -126,7 +128,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                 eta[b, f, a] += prm.dt * eta_dot[a]
 
 
-class AdaptiveBearingLaw:
+class AdaptiveBearingLaw(CompiledPolicy):
     """The paper's law as a Policy. ``gains`` default to the paper's (:data:`bearing_env.PAPER_GAINS`:
     k_p 40, k_v 30, β 0.1, Λ 45 I, γ = 1 when the leaders accelerate, else 0); keyword arguments
     change single gains (``AdaptiveBearingLaw("smooth", k_v=10)``). ``epsilon`` is the boundary
@@ -161,13 +163,10 @@ class AdaptiveBearingLaw:
             if theta_hat0.ndim != 1 or not np.all(np.isfinite(theta_hat0)):
                 raise ValueError(f"theta_hat0 must be None, 'nominal' or a finite vector, got {theta_hat0}")
         self.theta_hat0 = theta_hat0
-        self.spec: PolicySpec | None = None
 
-    def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
-        self.spec = spec
+    def reset_memory(self, spec: PolicySpec, num_worlds: int) -> None:
         self.eta = np.zeros((num_worlds, spec.n_f, spec.d))
         self.theta_hat = np.zeros((num_worlds, spec.n_f, spec.n_params))
-        self._u = np.zeros((num_worlds, spec.n_f, spec.d))
         self._gamma = self.gains.gamma_for(spec.delta_a)
         bounds = np.asarray(self.theta_bounds or spec.theta_bounds, dtype=np.float64)
         if bounds.shape != (spec.n_params, 2):
@@ -182,14 +181,6 @@ class AdaptiveBearingLaw:
             if self._theta0.shape != (spec.n_params,):
                 raise ValueError(f"theta_hat0 must have {spec.n_params} entries for {spec.model_name}, "
                                  f"got {self._theta0.shape}")
-
-    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
-        if self.spec is None:
-            raise RuntimeError("call reset(spec, num_worlds) before act()")
-        obs = check_observation(obs, self.spec, self.eta.shape[0])
-        fn, args = self.compiled(episode_start)
-        fn(obs, self._u, *args)
-        return self._u.copy()
 
     def compiled(self, episode_start: np.ndarray):
         """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; restarts

@@ -12,9 +12,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bearing_env.core.sensing import slot_offsets
+from bearing_env.core.sensing import bearing_sums
 from bearing_env.paper import PAPER_GAINS, Gains
-from bearing_env.policy import PolicySpec, check_observation
+from bearing_env.policy import PolicySpec
+
+from .base import CompiledPolicy
 
 
 @njit(cache=True, error_model="numpy")
@@ -26,21 +28,14 @@ def pid_law(obs, u, xi, D, k_p, k_v, k_i, i_max, dt):
         for f in range(n_f):
             o = obs[b, f]
             for a in range(d):
-                e = 0.0
-                rate = 0.0
-                for k in range(D):
-                    m, g, g_dot, g_star = slot_offsets(k, d)
-                    if o[m] != 0.0:
-                        e += o[g + a] - o[g_star + a]
-                        rate += o[g_dot + a]
-                integral = k_i * xi[b, f, a]
-                u[b, f, a] = k_p * e + k_v * rate + integral
+                e, rate = bearing_sums(o, D, d, a)
+                u[b, f, a] = k_p * e + k_v * rate + k_i * xi[b, f, a]
                 if k_i > 0.0:  # clamped integration (anti-windup)
                     nxt = xi[b, f, a] + dt * e
                     xi[b, f, a] = min(max(nxt, -i_max / k_i), i_max / k_i)
 
 
-class BearingPID:
+class BearingPID(CompiledPolicy):
     """Bearing PD plus a clamped integral of the bearing error; k_p and k_v default to the paper's
     gains, ``k_i`` to 10 (``bearing tune`` chooses all three on the train split)."""
 
@@ -52,20 +47,9 @@ class BearingPID:
                 raise ValueError(f"{key} must be finite and >= 0, got {val}")
         self.gains = gains.replace(**gain_changes) if gain_changes else gains
         self.k_i, self.windup = float(k_i), float(windup)
-        self.spec: PolicySpec | None = None
 
-    def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
-        self.spec = spec
+    def reset_memory(self, spec: PolicySpec, num_worlds: int) -> None:
         self.xi = np.zeros((num_worlds, spec.n_f, spec.d))
-        self._u = np.zeros((num_worlds, spec.n_f, spec.d))
-
-    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
-        if self.spec is None:
-            raise RuntimeError("call reset(spec, num_worlds) before act()")
-        obs = check_observation(obs, self.spec, self.xi.shape[0])
-        fn, args = self.compiled(episode_start)
-        fn(obs, self._u, *args)
-        return self._u.copy()
 
     def compiled(self, episode_start: np.ndarray):
         """(kernel, args) for the compiled loop; clears ξ where ``episode_start`` is true."""

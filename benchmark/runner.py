@@ -145,12 +145,18 @@ def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
 def run(entries: list[Entry], suite: str = "default", split: str = "test", workers: int | None = None,
         seeds_per_scenario: int | None = None, progress: bool = True, imports=()) -> list[dict]:
     """Every entry on every scenario of the suite's split, over ``workers`` processes."""
-    jobs = jobs_for(entries, suite, split, seeds_per_scenario)
+    return run_jobs(jobs_for(entries, suite, split, seeds_per_scenario), workers, progress, imports,
+                    desc=f"{suite} suite")
+
+
+def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True, imports=(),
+             desc: str = "jobs") -> list[dict]:
+    """run_job for every job, in order, over ``workers`` spawned processes (1: in this one)."""
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=len(jobs), desc=f"{suite} suite", unit="job")
+        bar = tqdm(total=len(jobs), desc=desc, unit="job")
     results = []
     if workers <= 1:
         for j in jobs:
@@ -171,4 +177,4 @@ def run(entries: list[Entry], suite: str = "default", split: str = "test", worke
 
 
 __all__ = ["Entry", "Job", "KINDS", "analytic_entries", "entries_from", "jobs_for", "rl_entries", "run",
-           "run_job"]
+           "run_job", "run_jobs"]

@@ -27,6 +27,19 @@ def own_offsets(D, d):
     return base, base + d
 
 
+@njit(cache=True)
+def bearing_sums(o, D, d, a):
+    """Component a of Σ_j (g_ij - g*_ij) and of Σ_j ġ_ij over the real slots of one observation."""
+    e = 0.0
+    rate = 0.0
+    for k in range(D):
+        m, g, g_dot, g_star = slot_offsets(k, d)
+        if o[m] != 0.0:
+            e += o[g + a] - o[g_star + a]
+            rate += o[g_dot + a]
+    return e, rate
+
+
 class Observation(NamedTuple):
     """Named views of a batch of observations (leading dims ``...``)."""
 
