@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning bench clean
+.PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning heldout bench clean
 TUNED  := pd pid smooth+projection smooth+projection+prior sampled sampled+prior
 CKPT   := agents/checkpoints
 TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
@@ -55,6 +55,10 @@ tune: $(VENV)/.dev
 # the study behind the generator's WellPosed thresholds -> docs/conditioning/ (about 4 min)
 conditioning: $(VENV)/.dev
 	$(BIN)/python -m benchmark.conditioning --out docs/conditioning
+
+# tuned entries on fresh formations from seeds no command uses -> docs/heldout/ (about 2 min)
+heldout: $(VENV)/.dev
+	$(BIN)/python -m benchmark.heldout --out docs/heldout
 
 bench: $(VENV)/.dev
 	$(BIN)/pip install -e '.[dev,rl,bench]'
