@@ -24,6 +24,13 @@ from .core.simulator import INTEGRATORS
 NO_SATURATION = float(np.finfo(np.float32).max)  # u_max that never clips a finite force (the paper's setting)
 
 
+def _integer(x, name: str) -> int:
+    """x as an int, or ValueError if it is a bool, a non-integral float or not a number."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float, np.floating)) or x != int(x):
+        raise ValueError(f"{name} must be an integer, got {x!r}")
+    return int(x)
+
+
 def _as_rows(x, name: str) -> tuple[tuple[float, ...], ...]:
     a = np.asarray(x, dtype=float)
     if a.ndim != 2:
@@ -64,7 +71,7 @@ class Scenario:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("p_star", _as_rows(self.p_star, "p_star"))
         n, d = self.n, self.d
-        set_("n_l", int(self.n_l))
+        set_("n_l", _integer(self.n_l, "n_l"))
         edges = tuple((int(i), int(j)) for i, j in self.edges)
         set_("edges", edges)
         for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance",
@@ -76,6 +83,8 @@ class Scenario:
         for key in ("control_dt", "horizon", "u_max", "divergence_distance"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"{key} must be positive, got {getattr(self, key)}")
+        if self.max_cycles < 1:
+            raise ValueError(f"horizon ({self.horizon} s) must cover at least one control period ({self.control_dt} s)")
         for key in ("collision_distance", "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
             if getattr(self, key) < 0:
                 raise ValueError(f"{key} must be non-negative, got {getattr(self, key)}")
@@ -84,7 +93,7 @@ class Scenario:
         if self.u_max > NO_SATURATION:
             raise ValueError(f"u_max must fit a float32 action space (at most NO_SATURATION = {NO_SATURATION:.3g}), "
                              f"got {self.u_max}")
-        set_("substeps", int(self.substeps))
+        set_("substeps", _integer(self.substeps, "substeps"))
         if self.substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
         if self.integrator not in INTEGRATORS:

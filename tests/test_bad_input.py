@@ -160,3 +160,16 @@ def test_clipped_actions_are_counted():
     act["follower_3"] = np.array([5.0, 0.0])
     _, _, _, _, info = env.step(act)
     assert info["follower_3"]["clipped"] == 1 and info["follower_4"]["clipped"] == 0
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(horizon=0.001), "at least one control period"),
+    (dict(substeps=2.5), "substeps must be an integer"),
+    (dict(substeps=True), "substeps must be an integer"),
+    (dict(num_worlds=2.9), "num_worlds must be an integer"),
+    (dict(max_cycles=0), "max_cycles must be an integer"),
+    (dict(max_cycles=-3), "max_cycles must be an integer"),
+])
+def test_no_silent_coercion_and_no_empty_leader_table(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        bearing_env.VectorBearingEnv("paper_case1", **kwargs)

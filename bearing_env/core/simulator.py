@@ -67,8 +67,11 @@ class Simulator:
     reward, no gymnasium types. The step itself is :func:`bearing_env.core.step.env_step`."""
 
     def __init__(self, scenario, num_worlds: int = 1, max_cycles: int | None = None):
-        if int(num_worlds) < 1:
-            raise ValueError(f"num_worlds must be >= 1, got {num_worlds}")
+        if isinstance(num_worlds, bool) or not isinstance(num_worlds, (int, np.integer)) or num_worlds < 1:
+            raise ValueError(f"num_worlds must be an integer >= 1, got {num_worlds!r}")
+        if max_cycles is not None and (isinstance(max_cycles, bool) or not isinstance(max_cycles, (int, np.integer))
+                                       or max_cycles < 1):
+            raise ValueError(f"max_cycles must be an integer >= 1, got {max_cycles!r}")
         self.scenario = s = scenario
         self.num_worlds = int(num_worlds)
         self.n, self.d, self.n_l = s.n, s.d, s.n_l
