@@ -84,6 +84,7 @@ DEFAULT = [  # (name, track, split, dimension, factory)
     ("case1_heavy", "generalisation", "test", "2d", _case1_variant(model=_HEAVY)),
     ("rand2d_f5_train", "generalisation", "train", "2d", _random(5, 2, 101)),
     ("rand2d_f8_train", "generalisation", "train", "2d", _random(8, 2, 102)),
+    ("rand2d_f10_train", "generalisation", "train", "2d", _random(10, 2, 104)),
     ("rand3d_f6_train", "generalisation", "train", "3d", _random(6, 3, 103)),
     ("case1_tanh_train", "generalisation", "train", "2d",
      _case1_variant(leader_motion=TanhSine(v0=0.25, kappa=0.5, omega=2 * np.pi / 60, tau=15.0))),
