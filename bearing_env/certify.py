@@ -124,8 +124,10 @@ def _theta_hat0(s: Scenario, theta_hat0) -> np.ndarray:
                        (s.n_f, s.model.n_params), "theta_hat0")
 
 
-def initial_lyapunov(s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, theta_hat0=None) -> dict:
-    """The terms of V(0) (eq:lyapunov) with η(0) = 0 for all agents' p, v (n, d), and s(0)."""
+def initial_lyapunov(s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, B_ff: np.ndarray,
+                     theta_hat0=None) -> dict:
+    """The terms of V(0) (eq:lyapunov) with η(0) = 0 for all agents' p, v (n, d), their sum V0, and
+    s(0) = p̃_fᵀ B*_ff p̃_f."""
     n_l, n_f = s.n_l, s.n_f
     v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
     e = np.array([p[j] - p[i] for i, j in s.edges])
@@ -137,10 +139,11 @@ def initial_lyapunov(s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, th
     else:  # Λ = 0: no adaptation, Θ̂ stays at its start
         V_par = 0.0 if not np.any(theta_tilde) else np.inf
     p_tilde = (p[n_l:] - s.p_star_array[n_l:]).ravel()
-    return {"bearing": gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1))),
-            "velocity": 0.5 * sum(float(v[i] @ s.model.M(p[i], theta=s.follower_theta[i - n_l]) @ v[i])
-                                  for i in range(n_l, s.n)),
-            "eta": 0.5 * n_f * float(v_r0 @ v_r0), "parameter": V_par, "p_tilde": p_tilde}
+    V = {"bearing": gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1))),
+         "velocity": 0.5 * sum(float(v[i] @ s.model.M(p[i], theta=s.follower_theta[i - n_l]) @ v[i])
+                               for i in range(n_l, s.n)),
+         "eta": 0.5 * n_f * float(v_r0 @ v_r0), "parameter": V_par}
+    return V | {"V0": sum(V.values()), "s0": float(p_tilde @ B_ff @ p_tilde)}
 
 
 def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains: Gains = PAPER_GAINS,
@@ -166,16 +169,15 @@ def _certificate(s, geo, mu, gains, p_follow, v_follow, theta_hat0) -> Certifica
     v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
     p = np.vstack([s.p_star_array[:n_l], p_follow])
     v = np.vstack([np.tile(v_r0, (n_l, 1)), v_follow])
-    V = initial_lyapunov(s, p, v, gains, theta_hat0)
-    p_tilde = V["p_tilde"]
-    s0 = float(p_tilde @ geo.B_ff @ p_tilde)
+    V = initial_lyapunov(s, p, v, gains, geo.B_ff, theta_hat0)
+    s0 = V["s0"]
     lam_lower = geo.lambda_lower(mu)
     delta_a = float(s.leader_motion.delta_a)
     gamma = gains.gamma_for(delta_a)
     gamma_req = np.sqrt(n_f) * delta_a / np.sqrt(lam_lower) if lam_lower > 0 else np.inf
     beta_req = np.sqrt(n_f) * delta_a
     V_bar = geo.V_bar(mu, gains.k_p)
-    V0 = V["bearing"] + V["velocity"] + V["eta"] + V["parameter"]
+    V0 = V["V0"]
     ratio = float(np.max(mu * geo.alpha / geo.e_norm))
     conditions = {
         "B_ff_positive": geo.lam_min > 0,
@@ -230,10 +232,8 @@ def certified_fraction(scenario: str | Scenario, *, gains: Gains = PAPER_GAINS, 
         p_f, v_f = s.draw_start(rng)
         p = np.vstack([s.p_star_array[: s.n_l], p_f])
         v = np.vstack([np.tile(v_r0, (s.n_l, 1)), v_f])
-        V = initial_lyapunov(s, p, v, gains, theta_hat0)
-        V0 = V["bearing"] + V["velocity"] + V["eta"] + V["parameter"]
-        s0 = float(V["p_tilde"] @ geo.B_ff @ V["p_tilde"])
-        ok += bool(np.any(mu_ok & (s0 < mus**2) & (V0 < V_bar)))
+        V = initial_lyapunov(s, p, v, gains, geo.B_ff, theta_hat0)
+        ok += bool(np.any(mu_ok & (V["s0"] < mus**2) & (V["V0"] < V_bar)))
     return StartCertificate(ok / n, n, distinct, geo.lam_min, mu_bar)
 
 
