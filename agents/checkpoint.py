@@ -4,16 +4,28 @@
 the model deterministically on observations only, handling frame stacking, observation
 normalisation and recurrent state through ``episode_start``. A checkpoint trained on another
 observation layout is refused.
+
+Checkpoints are data, not code. An SB3 zip stores some entries (policy class, spaces, schedules,
+buffers) with cloudpickle, and unpickling runs whatever the file says. ``load`` never unpickles:
+every serialized entry is rebuilt from the JSON config (``rebuilt_entries``) and handed to SB3 as
+``custom_objects``; the network weights are read by SB3 with ``torch.load(weights_only=True)``.
+A zip with a serialized entry not in that list, or whose pickled entries (read statically with
+``pickletools``, never executed) name a module outside ``SAFE_MODULES``, is refused unless the
+caller passes ``trust=True`` (``--trust-checkpoint`` on the CLI), which uses SB3's own loader.
 """
 from __future__ import annotations
 
+import base64
 import json
+import pickletools
+import zipfile
 from pathlib import Path
 
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
+from bearing_env.core.sensing import ObservationLayout
 from bearing_env.policy import PolicySpec
 
 from .vec_env import feature_indices
@@ -38,6 +50,76 @@ def config_path(path) -> Path:
     return Path(path).with_suffix(".json")
 
 
+SAFE_MODULES = ("stable_baselines3.", "sb3_contrib.", "gymnasium.spaces.", "numpy", "collections", "agents.")
+
+
+def policy_name(algo: str) -> str:
+    return "MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy"
+
+
+def rebuilt_entries(config: dict) -> dict:
+    """What an SB3 zip pickles, rebuilt from the config: the inference path needs only the policy
+    class and the two spaces; schedules, buffers and the last rollout are training state."""
+    from stable_baselines3.common.utils import ConstantSchedule
+
+    algo = config["algo"]
+    layout = ObservationLayout(int(config["layout"]["max_degree"]), int(config["layout"]["d"]))
+    n_in = len(feature_indices(layout, config.get("features", "all"))) * int(config.get("frame_stack", 1))
+    hyper = config.get("hyperparameters", {})
+    return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
+            "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
+            "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
+            "lr_schedule": ConstantSchedule(0.0), "clip_range": float(hyper.get("clip_range", 0.2)),
+            "train_freq": 1, "rollout_buffer_class": None, "replay_buffer_class": None,
+            "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
+            "_last_lstm_states": None, "ep_info_buffer": None, "ep_success_buffer": None}
+
+
+def pickled_globals(payload: bytes) -> set[str]:
+    """Modules and names a pickle would import, read from its opcodes without running it.
+    A global whose name cannot be resolved statically is reported as '?'."""
+    found, strings, memo = set(), [], {}
+    for op, arg, _ in pickletools.genops(payload):
+        if op.name == "GLOBAL":
+            found.add(arg.replace(" ", "."))
+        elif op.name == "STACK_GLOBAL":
+            found.add(".".join(strings[-2:]) if len(strings) >= 2 and None not in strings[-2:] else "?")
+        elif "UNICODE" in op.name or op.name in ("STRING", "BINSTRING", "SHORT_BINSTRING"):
+            strings.append(arg)
+        elif op.name == "MEMOIZE":
+            memo[len(memo)] = strings[-1] if strings else None
+        elif op.name in ("BINGET", "LONG_BINGET", "GET"):
+            strings.append(memo.get(arg))
+        elif op.name in ("BINPUT", "LONG_BINPUT", "PUT"):
+            memo[arg] = strings[-1] if strings else None
+    return found
+
+
+def untrusted_content(path: Path, known) -> list[str]:
+    """Why the zip at ``path`` cannot be loaded without unpickling (empty when it can)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError) as e:
+        return [f"not an SB3 checkpoint ({e})"]
+    problems = []
+    for key, item in data.items():
+        if not (isinstance(item, dict) and ":serialized:" in item):
+            continue
+        if key not in known:
+            problems.append(f"entry {key!r} is pickled code or data this loader cannot rebuild")
+            continue
+        try:
+            names = pickled_globals(base64.b64decode(item[":serialized:"]))
+        except Exception as e:  # noqa: BLE001 - a payload pickletools cannot parse is untrusted
+            problems.append(f"entry {key!r} is not a readable pickle ({e})")
+            continue
+        bad = sorted(n for n in names if not n.startswith(SAFE_MODULES))
+        if bad:
+            problems.append(f"entry {key!r} would import {', '.join(bad)}")
+    return problems
+
+
 class RLPolicy:
     """An SB3 model plus the config it was trained with (layout, scaling, stacking, normalisation)."""
 
@@ -48,16 +130,31 @@ class RLPolicy:
         self.spec: PolicySpec | None = None
 
     @classmethod
-    def load(cls, path) -> "RLPolicy":
+    def load(cls, path, trust: bool = False) -> "RLPolicy":
+        """Load without unpickling (see the module docstring); ``trust=True`` allows SB3's own loader."""
         path = Path(path)
         cfg_file = config_path(path)
-        if not path.exists():
+        if not path.is_file():
             raise ValueError(f"no checkpoint at {path}")
-        if not cfg_file.exists():
+        if not cfg_file.is_file():
             raise ValueError(f"checkpoint {path} has no config {cfg_file.name} beside it")
-        config = json.loads(cfg_file.read_text())
-        model = algo_class(config["algo"]).load(path, device="cpu")
-        return cls(model, config)
+        try:
+            config = json.loads(cfg_file.read_text())
+        except ValueError as e:
+            raise ValueError(f"checkpoint config {cfg_file} is not valid JSON: {e}") from None
+        missing = [k for k in ("algo", "layout", "action_scale") if k not in config]
+        if missing:
+            raise ValueError(f"checkpoint config {cfg_file} lacks {missing}")
+        algo = algo_class(config["algo"])
+        if trust:
+            return cls(algo.load(path, device="cpu"), config)
+        custom = rebuilt_entries(config)
+        problems = untrusted_content(path, custom)
+        if problems:
+            raise ValueError(f"refusing checkpoint {path}: " + "; ".join(problems)
+                             + ". Loading it would run code from the file; pass trust=True "
+                             "(--trust-checkpoint) only for a file whose origin you trust.")
+        return cls(algo.load(path, device="cpu", custom_objects=custom), config)
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         want = self.config["layout"]

@@ -19,11 +19,11 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
-from bearing_env import RewardConfig, VectorBearingEnv
+from bearing_env import RewardConfig, VectorBearingEnv, checks
 from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.rollout import SUCCESS_THRESHOLD, rollout
 
-from .checkpoint import ALGOS, RLPolicy, algo_class, config_path
+from .checkpoint import ALGOS, RLPolicy, algo_class, config_path, policy_name
 from .vec_env import FollowerVecEnv
 
 EVAL_SEEDS = tuple(range(10_000, 10_008))  # held out: training worlds are seeded below 10_000
@@ -121,9 +121,8 @@ class Trainer:
                        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
                        "observation_names": layout.names(), "hyperparameters": HYPERPARAMETERS[algo],
                        "versions": versions()}
-        policy_name = "MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy"
         tb = str(self.out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
-        self.model = algo_class(algo)(policy_name, venv, seed=seed, device="cpu", verbose=0,
+        self.model = algo_class(algo)(policy_name(algo), venv, seed=seed, device="cpu", verbose=0,
                                       tensorboard_log=tb, **HYPERPARAMETERS[algo])
         self.curve: list[dict] = []
         self.best = np.inf
@@ -149,6 +148,8 @@ class Trainer:
         write_json(config_path(path), config)
 
     def learn(self, timesteps: int, eval_every: int = 50_000, progress: bool = True) -> dict:
+        timesteps = checks.integer(timesteps, "timesteps", minimum=1)
+        eval_every = checks.integer(eval_every, "eval_every", minimum=1)
         self.evaluate_now(0)
         self.model.learn(timesteps, callback=_EvalCallback(self, eval_every), progress_bar=progress)
         final = self.evaluate_now(self.model.num_timesteps)

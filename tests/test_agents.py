@@ -1,4 +1,5 @@
 """The SB3 adapter, training end to end, checkpoints as Policies."""
+import contextlib
 import json
 
 import numpy as np
@@ -190,3 +191,61 @@ def test_no_position_features_drop_only_the_own_position(tmp_path):
     np.testing.assert_array_equal(a.u, b.u)
     with pytest.raises(ValueError, match="unknown features"):
         FollowerVecEnv(features="distances")
+
+
+class _Payload:
+    """Pickles to 'call os.system(cmd)': what a hostile checkpoint would carry."""
+
+    def __init__(self, cmd):
+        self.cmd = cmd
+
+    def __reduce__(self):
+        import os
+        return os.system, (self.cmd,)
+
+
+def _hostile_copy(src, dst, key, marker):
+    import base64
+    import pickle
+    import shutil
+    import zipfile
+
+    with zipfile.ZipFile(src) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(files["data"])
+    data[key] = {":type:": "<class 'object'>",
+                 ":serialized:": base64.b64encode(pickle.dumps(_Payload(f"touch {marker}"))).decode()}
+    files["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(dst, "w") as z:
+        for n, b in files.items():
+            z.writestr(n, b)
+    shutil.copy(src.with_suffix(".json"), dst.with_suffix(".json"))
+
+
+@pytest.mark.parametrize("key", ["policy_class", "lr_schedule", "an_entry_sb3_does_not_have"])
+def test_a_hostile_checkpoint_is_refused_without_running_its_code(trained, tmp_path, key):
+    out, _ = trained
+    marker = tmp_path / "pwned"
+    evil = tmp_path / "evil.zip"
+    _hostile_copy(out / "model.zip", evil, key, marker)
+    with pytest.raises(ValueError, match=f"refusing checkpoint .*{key}.*trust"):
+        RLPolicy.load(evil)
+    assert not marker.exists()
+    # the payload is live: SB3's own loader, which --trust-checkpoint selects, runs it (then may fail)
+    with contextlib.suppress(Exception):
+        RLPolicy.load(evil, trust=True)
+    assert marker.exists()
+
+
+def test_safe_loading_acts_exactly_like_sb3s_own_loader(trained, tmp_path):
+    out, _ = trained
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2, horizon=0.3)
+    a = rollout(RLPolicy.load(out / "model.zip"), env, seed=[0, 1])
+    b = rollout(RLPolicy.load(out / "model.zip", trust=True), env, seed=[0, 1])
+    np.testing.assert_array_equal(a.u, b.u)
+    with pytest.raises(ValueError, match="lacks"):
+        cfg = json.loads((out / "model.json").read_text())
+        del cfg["algo"]
+        (tmp_path / "model.json").write_text(json.dumps(cfg))
+        (tmp_path / "model.zip").write_bytes((out / "model.zip").read_bytes())
+        RLPolicy.load(tmp_path / "model.zip")
