@@ -4,11 +4,17 @@ numba's ``cache=True`` invalidates a cached kernel only when *its own* file chan
 calls kernels from other files (env_step -> acceleration, the adaptive law -> regressor) keeps the
 old machine code of its callees. We therefore cache under a folder named by a hash of every source
 file that defines kernels, so any edit recompiles everything once. A user's NUMBA_CACHE_DIR wins.
+
+The folder is the first writable one of ``$XDG_CACHE_HOME`` (if absolute, as the XDG spec asks),
+``~/.cache`` and the system temporary folder; a read-only home or install therefore still imports
+(with one warning naming where the cache went).
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
+import warnings
 from pathlib import Path
 
 _PACKAGES = ("bearing_env", "baselines")
@@ -24,10 +30,44 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
+def cache_candidates() -> list[Path]:
+    """Where the cache may go, in order of preference."""
+    out = []
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    if os.path.isabs(xdg):
+        out.append(Path(xdg))
+    try:
+        out.append(Path.home() / ".cache")
+    except RuntimeError:  # no home directory
+        pass
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    out.append(Path(tempfile.gettempdir()) / f"bearing-formation-{uid}")
+    return out
+
+
 def configure_numba_cache() -> None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     import numba
 
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "bearing-formation" / "numba"
-    numba.config.CACHE_DIR = str(base / _source_hash())
+    sub = Path("bearing-formation") / "numba" / _source_hash()
+    candidates = cache_candidates()
+    for k, base in enumerate(candidates):
+        folder = base / sub if k < len(candidates) - 1 else base / "numba" / sub.name
+        if _writable(folder):
+            if k > 0:
+                warnings.warn(f"bearing_env: {candidates[0]} is not writable; numba's cache is in {folder}",
+                              RuntimeWarning, stacklevel=3)
+            numba.config.CACHE_DIR = str(folder)
+            return
+    raise RuntimeError("bearing_env: no writable folder for numba's cache (tried "
+                       + ", ".join(str(c) for c in candidates) + "); set NUMBA_CACHE_DIR to one")
