@@ -17,6 +17,7 @@ import numpy as np
 from scipy.linalg import sqrtm
 from scipy.optimize import brentq
 
+from . import checks
 from .core import geometry
 from .paper import PAPER_GAINS, Gains
 from .registry import make_scenario
@@ -153,8 +154,9 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
     with ``seed``, as the env's reset draws it, or given as p_f, v_f) with η(0) = 0 and Θ̂(0) =
     ``theta_hat0`` (default 0, the paper's; a prior (n_params,) or (n_f, n_params) shrinks V(0))."""
     s = make_scenario(scenario)
-    if not (np.isfinite(mu) and mu > 0):
-        raise ValueError(f"mu must be a positive finite number, got {mu}")
+    if not (np.isfinite(mu) and 0 < mu <= 2):
+        raise ValueError(f"mu (a level of the bearing error, which is at most 2) must be in (0, 2], got {mu}")
+    seed = checks.seed(seed)
     geo = _Geometry(s)
     p_draw, v_draw = s.draw_start(np.random.default_rng(seed))
     p_follow = p_draw if p_f is None else check_array(p_f, p_draw.shape, "p_f")

@@ -40,6 +40,8 @@ class Gains:
         """γ in force: the given one, else the paper's choice (Case 1: γ = 1 with δ_a > 0; Case 2: 0)."""
         if self.gamma is not None:
             return self.gamma
+        if not np.isfinite(delta_a):
+            raise ValueError(f"the leader acceleration bound delta_a must be finite, got {delta_a!r}")
         return 1.0 if delta_a > 0 else 0.0
 
     def replace(self, **changes) -> "Gains":

@@ -81,4 +81,7 @@ def check_observation(obs, spec: PolicySpec, num_worlds: int) -> np.ndarray:
         raise ValueError(f"obs: expected shape {want} (worlds, followers, layout size), got {a.shape}")
     if a.dtype.kind not in "fiu":
         raise ValueError(f"obs: expected a real numeric array, got dtype {a.dtype}")
-    return np.ascontiguousarray(a, dtype=np.float64)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if not np.isfinite(a).all():
+        raise ValueError("obs: contains NaN or inf (the env never emits them)")
+    return a

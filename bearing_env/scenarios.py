@@ -15,6 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .checks import integer
 from .core import geometry
 from .core.leaders import ConstantVelocity, LeaderMotion, TanhSine
 from .core.models import FollowerModel
@@ -22,13 +23,6 @@ from .core.simulator import INTEGRATORS
 
 
 NO_SATURATION = float(np.finfo(np.float32).max)  # u_max that never clips a finite force (the paper's setting)
-
-
-def _integer(x, name: str) -> int:
-    """x as an int, or ValueError if it is a bool, a non-integral float or not a number."""
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float, np.floating)) or x != int(x):
-        raise ValueError(f"{name} must be an integer, got {x!r}")
-    return int(x)
 
 
 def _as_rows(x, name: str) -> tuple[tuple[float, ...], ...]:
@@ -71,8 +65,8 @@ class Scenario:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("p_star", _as_rows(self.p_star, "p_star"))
         n, d = self.n, self.d
-        set_("n_l", _integer(self.n_l, "n_l"))
-        edges = tuple((int(i), int(j)) for i, j in self.edges)
+        set_("n_l", integer(self.n_l, "n_l"))
+        edges = tuple((integer(i, "edge index"), integer(j, "edge index")) for i, j in self.edges)
         set_("edges", edges)
         for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance",
                     "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
@@ -86,14 +80,16 @@ class Scenario:
         if self.max_cycles < 1:
             raise ValueError(f"horizon ({self.horizon} s) must cover at least one control period ({self.control_dt} s)")
         for key in ("collision_distance", "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
-            if getattr(self, key) < 0:
-                raise ValueError(f"{key} must be non-negative, got {getattr(self, key)}")
+            if not (np.isfinite(getattr(self, key)) and getattr(self, key) >= 0):
+                raise ValueError(f"{key} must be finite and non-negative, got {getattr(self, key)}")
         if self.design_delta_a is not None and not (np.isfinite(self.design_delta_a) and self.design_delta_a >= 0):
             raise ValueError(f"design_delta_a must be finite and >= 0, got {self.design_delta_a}")
+        if not np.isfinite(self.delta_a):  # a user leader motion is asked now, not at the first control step
+            raise ValueError(f"the leader acceleration bound delta_a is {self.delta_a}; it must be finite")
         if self.u_max > NO_SATURATION:
             raise ValueError(f"u_max must fit a float32 action space (at most NO_SATURATION = {NO_SATURATION:.3g}), "
                              f"got {self.u_max}")
-        set_("substeps", _integer(self.substeps, "substeps"))
+        set_("substeps", integer(self.substeps, "substeps"))
         if self.substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
         if self.integrator not in INTEGRATORS:
@@ -275,6 +271,9 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
     is ``well_posed`` (pass None for rigidity only). Draws are repeated until one needs at most
     (degree + 1) · n_f edges; after SPARSE_TRIES valid draws (or ``attempts`` draws in all) the
     sparsest valid one is taken (large formations are dense)."""
+    n_l, n_f, d = integer(n_l, "n_l"), integer(n_f, "n_f"), integer(d, "d")
+    degree, attempts = integer(degree, "degree", minimum=1), integer(attempts, "attempts", minimum=1)
+    seed = integer(seed, "seed", minimum=0)
     if n_l < 2 or n_f < 1 or d not in (2, 3):
         raise ValueError(f"random_formation needs n_l >= 2, n_f >= 1, d in (2, 3); "
                          f"got n_l={n_l}, n_f={n_f}, d={d}")

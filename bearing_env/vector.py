@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
+from . import checks
 from .core.sensing import ObservationLayout, observe, slot_offsets
 from .core.simulator import Simulator
 from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
@@ -58,6 +59,8 @@ class RewardConfig:
     def __post_init__(self):
         if self.kind not in ("tracking", "bearing"):
             raise ValueError(f"unknown reward kind {self.kind!r}; use 'tracking' or 'bearing'")
+        for f in ("w_position", "w_velocity", "w_effort", "failure_penalty"):
+            checks.real(getattr(self, f), f"RewardConfig.{f}", nonnegative=True)
 
 
 def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -80,6 +83,9 @@ class VectorBearingEnv:
                  obs_max_degree: int = 0, **overrides):
         self.scenario = s = make_scenario(scenario, **overrides)
         self.reward_config = RewardConfig(reward) if isinstance(reward, str) else reward
+        if not isinstance(self.reward_config, RewardConfig):
+            raise ValueError(f"reward must be a RewardConfig or a kind name, got {reward!r}")
+        obs_max_degree = checks.integer(obs_max_degree, "obs_max_degree", minimum=0)
         self.sim = Simulator(s, num_worlds, max_cycles)
         self.num_worlds, self.n_f, self.d = self.sim.num_worlds, s.n_f, s.d
         D = max(s.max_degree, int(obs_max_degree))  # pad further to share a layout across scenarios
@@ -151,10 +157,7 @@ class VectorBearingEnv:
 
     def reset_worlds(self, worlds, seed=None, options: dict | None = None):
         """Reset the given worlds (indices or a boolean mask); returns (obs, info) for all worlds."""
-        worlds = np.asarray(worlds)
-        worlds = np.flatnonzero(worlds) if worlds.dtype == bool else worlds.astype(np.int64).ravel()
-        if np.any((worlds < 0) | (worlds >= self.num_worlds)):
-            raise ValueError(f"world indices must be in 0..{self.num_worlds - 1}, got {worlds}")
+        worlds = checks.indices(worlds, "reset_worlds: worlds", self.num_worlds)
         seeds = self._seeds(seed, len(worlds))
         for w, sd in zip(worlds, seeds):
             if sd is not None or self._rngs[w] is None:
@@ -173,8 +176,8 @@ class VectorBearingEnv:
         if seed is None:
             return [None] * count
         if np.ndim(seed) == 0:
-            return [int(seed) + k for k in range(count)]
-        seeds = [None if x is None else int(x) for x in seed]
+            return [checks.seed(seed) + k for k in range(count)]
+        seeds = [checks.seed(x, "seed[k]") for x in seed]
         if len(seeds) != count:
             raise ValueError(f"got {len(seeds)} seeds for {count} worlds")
         return seeds

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -70,8 +71,11 @@ def _certify(args) -> int:
 
 
 def _reproduce(args) -> int:
+    from bearing_env.io import ensure_writable
+
     from .reproduce import run
 
+    ensure_writable(args.out)
     summary = run(Path(args.out), seed=args.seed, quick=args.quick)
     print((Path(args.out) / "summary.md").read_text())
     return 0 if summary else 1
@@ -81,14 +85,15 @@ def _rollout(args) -> int:
     import numpy as np
 
     from bearing_env import VectorBearingEnv
-    from bearing_env.io import write_json
+    from bearing_env.io import ensure_writable, write_json
     from bearing_env.rollout import rollout
 
     from .plots import formation_figure_panels
     from .runner import entries_from
 
-    env = VectorBearingEnv(args.scenario, horizon=args.horizon) if args.horizon else VectorBearingEnv(args.scenario)
-    entry = entries_from([args.policy])[0]
+    out = ensure_writable(args.out)  # an unwritable --out fails now, not after the episode
+    env = VectorBearingEnv(args.scenario, **({} if args.horizon is None else {"horizon": args.horizon}))
+    entry = entries_from([args.policy], trust=args.trust_checkpoint)[0]
     s = env.scenario
     print(f"{s.name}: n = {s.n} (leaders {s.n_l}, followers {s.n_f}), d = {s.d}, model {s.model.name}, "
           f"leaders {type(s.leader_motion).__name__}, control period {s.control_dt} s x {s.substeps} substeps, "
@@ -103,7 +108,6 @@ def _rollout(args) -> int:
             raise ValueError(f"checkpoint {args.policy} cannot act on {s.name} (layout {policy.config['layout']})")
         env = VectorBearingEnv(s, **kwargs)
     r = rollout(policy, env, seed=args.seed, progress=True)
-    out = Path(args.out)
     tag = entry.name.replace(":", "-").replace("/", "-")
     files = formation_figure_panels(r, s, out, f"{s.name}_{tag}_", f"{s.name}, {entry.name}")
     result = {"scenario": s.name, "policy": entry.name, "seed": args.seed, "ended": str(r.reason[0]),
@@ -124,6 +128,9 @@ def _train(args) -> int:
         return 2
     from bearing_env.registry import SCENARIOS, list_scenarios
 
+    from bearing_env.io import ensure_writable
+
+    ensure_writable(args.out)
     if SCENARIOS.get(args.scenario).split == "test":
         raise ValueError(f"{args.scenario!r} is a test scenario; train on the train split: "
                          f"{', '.join(list_scenarios('train'))}")
@@ -158,10 +165,52 @@ def _leaderboard(args) -> int:
 
     cmd = "bearing " + " ".join(args.argv)
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
-                      command=cmd, imports=args.imports)
+                      command=cmd, imports=args.imports, trust=args.trust_checkpoint)
     print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
           f"in {res['meta']['wall_time_s']:.0f} s")
     return 0
+
+
+def _count(minimum: int):
+    """argparse type: an integer >= minimum (named in the error)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def _number(positive: bool = False, nonnegative: bool = False):
+    """argparse type: a finite float (optionally > 0 or >= 0)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+        if positive and value <= 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        if nonnegative and value < 0:
+            raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+        return value
+    parse.__name__ = "positive number" if positive else "non-negative number" if nonnegative else "finite number"
+    return parse
+
+
+SEED, COUNT, WORKERS = _count(0), _count(1), _count(1)
+POSITIVE, NONNEGATIVE = _number(positive=True), _number(nonnegative=True)
+
+
+def _trust_arg(p) -> None:
+    p.add_argument("--trust-checkpoint", action="store_true",
+                   help="allow unpickling the --policy checkpoint (runs code from the file; off by default: "
+                        "checkpoints are loaded as data and one that needs unpickling is refused)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -177,19 +226,19 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("certify", help="Lemma 2 / Theorem 1 certificate of a scenario's initial state")
     c.add_argument("--scenario", default="paper_case1",
                    help="a registered scenario or a .json/.toml scenario file (default %(default)s)")
-    c.add_argument("--mu", type=float, default=0.93, help="the level mu of the sublevel set Omega_c (default 0.93)")
-    c.add_argument("--seed", type=int, default=0, help="seed of the initial state where it is random")
-    c.add_argument("--k-p", type=float, default=None, help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
-    c.add_argument("--adaptation-gain", type=float, default=None,
+    c.add_argument("--mu", type=POSITIVE, default=0.93, help="the level mu of the sublevel set Omega_c (default 0.93)")
+    c.add_argument("--seed", type=SEED, default=0, help="seed of the initial state where it is random")
+    c.add_argument("--k-p", type=NONNEGATIVE, default=None, help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
+    c.add_argument("--adaptation-gain", type=NONNEGATIVE, default=None,
                    help=f"Lambda = this times I (default: the file's, else the paper's {PAPER_GAINS.adaptation_gain:g})")
-    c.add_argument("--beta", type=float, default=None, help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
-    c.add_argument("--gamma", type=float, default=None, help="gamma (default 1 if leaders accelerate, else 0, as the paper)")
+    c.add_argument("--beta", type=NONNEGATIVE, default=None, help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
+    c.add_argument("--gamma", type=NONNEGATIVE, default=None, help="gamma (default 1 if leaders accelerate, else 0, as the paper)")
     c.add_argument("--json", help="also write the certificate as JSON to this file")
     c.set_defaults(func=_certify)
 
     r = sub.add_parser("reproduce", help="the paper's Section IV: Fig. 1 and 2 panels and a summary")
     r.add_argument("--out", required=True, help="output folder for PNGs, summary.json, summary.md")
-    r.add_argument("--seed", type=int, default=0, help="seed for Case 2's random starts (default 0)")
+    r.add_argument("--seed", type=SEED, default=0, help="seed for Case 2's random starts (default 0)")
     r.add_argument("--quick", action="store_true", help="10 s horizons instead of 100 s / 30 s")
     r.set_defaults(func=_reproduce)
 
@@ -197,22 +246,22 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"])
     t.add_argument("--scenario", default="case1_random_start",
                    help="a registered scenario that is not in a test split (default case1_random_start)")
-    t.add_argument("--timesteps", type=int, default=200_000, help="environment steps, counted per follower row")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--timesteps", type=COUNT, default=200_000, help="environment steps, counted per follower row")
+    t.add_argument("--seed", type=SEED, default=0)
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
-    t.add_argument("--num-worlds", type=int, default=8, help="batched worlds (rows = worlds x followers)")
-    t.add_argument("--horizon", type=float, default=20.0, help="training episode length in seconds")
-    t.add_argument("--frame-stack", type=int, default=1, help="stack this many observations (memory)")
+    t.add_argument("--num-worlds", type=COUNT, default=8, help="batched worlds (rows = worlds x followers)")
+    t.add_argument("--horizon", type=POSITIVE, default=20.0, help="training episode length in seconds")
+    t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
     t.add_argument("--no-normalize", action="store_true", help="disable VecNormalize")
-    t.add_argument("--action-scale", type=float, default=20.0, help="force per unit of policy action")
+    t.add_argument("--action-scale", type=POSITIVE, default=20.0, help="force per unit of policy action")
     t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"])
-    t.add_argument("--reward-scale", type=float, default=1.0,
+    t.add_argument("--reward-scale", type=NONNEGATIVE, default=1.0,
                    help="w_position of the reward exp(-w (err + 0.1 verr)); larger asks for more precision")
-    t.add_argument("--eval-every", type=int, default=50_000, help="evaluate on held-out seeds this often")
+    t.add_argument("--eval-every", type=COUNT, default=50_000, help="evaluate on held-out seeds this often")
     t.add_argument("--name", default=None, help="entry name on the leaderboard")
     t.add_argument("--features", default="all", choices=["all", "no_position"],
                    help="no_position: the policy ignores its own absolute position")
-    t.add_argument("--obs-max-degree", type=int, default=7,
+    t.add_argument("--obs-max-degree", type=SEED, default=7,
                    help="pad the observation to this many neighbour slots (to act on larger formations)")
     t.set_defaults(func=_train)
 
@@ -220,10 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Example: bearing tune --entry pd --suite default --trials 40")
     tu.add_argument("--entry", required=True, help="a registered baseline with a tuning space (pd, pid, smooth+projection, ...)")
     tu.add_argument("--suite", default="default", help="suite whose train split is searched (default %(default)s)")
-    tu.add_argument("--trials", type=int, default=40, help="budget: trials (default %(default)s)")
-    tu.add_argument("--seeds", type=int, default=5, help="train seeds per scenario in each trial (default %(default)s)")
-    tu.add_argument("--seed", type=int, default=0, help="sampler seed (default %(default)s)")
-    tu.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    tu.add_argument("--trials", type=COUNT, default=40, help="budget: trials (default %(default)s)")
+    tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per scenario in each trial (default %(default)s)")
+    tu.add_argument("--seed", type=SEED, default=0, help="sampler seed (default %(default)s)")
+    tu.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
     tu.add_argument("--out", default=None, help="gains file to write (default baselines/tuned/ENTRY.json)")
     tu.set_defaults(func=_tune)
 
@@ -234,16 +283,18 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--policy", action="append", default=[],
                     help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller")
     lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
-    lb.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    lb.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
+    _trust_arg(lb)
     lb.set_defaults(func=_leaderboard)
 
     o = sub.add_parser("rollout", help="roll out one episode of a baseline and plot it")
     o.add_argument("--scenario", default="paper_case1")
     o.add_argument("--policy", default="smooth+projection",
                    help="a registered baseline (bearing scenarios lists them), module:factory or a checkpoint .zip")
-    o.add_argument("--seed", type=int, default=0)
-    o.add_argument("--horizon", type=float, default=None, help="episode length in seconds")
+    o.add_argument("--seed", type=SEED, default=0)
+    o.add_argument("--horizon", type=POSITIVE, default=None, help="episode length in seconds")
     o.add_argument("--out", required=True, help="output folder")
+    _trust_arg(o)
     o.set_defaults(func=_rollout)
     return ap
 
@@ -261,6 +312,9 @@ def main(argv=None) -> int:
         return args.func(args)
     except ValueError as e:  # bad input: one clear line, no traceback
         print(f"bearing {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # an unwritable or missing path
+        print(f"bearing {args.command}: error: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
 
 

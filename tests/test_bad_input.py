@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import bearing_env
+from benchmark import badinput
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 
@@ -61,29 +62,6 @@ def test_vector_step_before_reset_is_an_error():
     env = bearing_env.VectorBearingEnv(num_worlds=2)
     with pytest.raises(RuntimeError, match="never reset"):
         env.step(np.zeros((2, 3, 2)))
-
-
-@pytest.mark.parametrize("override,match", [
-    (dict(edges=((0, 3), (1, 4), (2, 5), (3, 4), (4, 5))), "not bearing-rigid"),
-    (dict(edges=PAPER_EDGES[:3] + ((3, 4),)), "not bearing-rigid|disconnected"),
-    (dict(edges=((0, 1), (1, 2), (3, 4), (4, 5), (3, 5))), "disconnected"),
-    (dict(n_l=1), "at least 2 leaders"),
-    (dict(p_star=PAPER_TARGET[:5] + (PAPER_TARGET[4],)), "coincide"),
-    (dict(p_star=PAPER_TARGET[:5] + ((np.nan, 0.0),)), "NaN or inf"),
-    (dict(control_dt=float("inf")), "control_dt must be finite"),
-    (dict(control_dt=-0.1), "control_dt must be positive"),
-    (dict(substeps=0), "substeps"),
-    (dict(integrator="leapfrog"), "unknown integrator"),
-    (dict(edges=((0, 0),) + PAPER_EDGES), "distinct agents"),
-    (dict(edges=PAPER_EDGES + ((3, 0),)), "duplicates"),
-    (dict(p_f0=((0.0, 0.0),)), "p_f0 must have shape"),
-    (dict(p_f0=((0.0, 3.0), (1.0, 1.0), (2.0, 2.0))), "closer than collision_distance"),
-    (dict(gains=1), "unknown scenario field"),
-    (dict(u_max=1e300), "u_max must fit a float32"),
-])
-def test_bad_scenarios(override, match):
-    with pytest.raises(ValueError, match=match):
-        bearing_env.parallel_env(**override)
 
 
 def test_unknown_scenario_and_options():
@@ -162,14 +140,28 @@ def test_clipped_actions_are_counted():
     assert info["follower_3"]["clipped"] == 1 and info["follower_4"]["clipped"] == 0
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    (dict(horizon=0.001), "at least one control period"),
-    (dict(substeps=2.5), "substeps must be an integer"),
-    (dict(substeps=True), "substeps must be an integer"),
-    (dict(num_worlds=2.9), "num_worlds must be an integer"),
-    (dict(max_cycles=0), "max_cycles must be an integer"),
-    (dict(max_cycles=-3), "max_cycles must be an integer"),
-])
-def test_no_silent_coercion_and_no_empty_leader_table(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        bearing_env.VectorBearingEnv("paper_case1", **kwargs)
+# ---------------------------------------------------------------- the bad-input table (benchmark/badinput.py)
+
+def _case_id(c):
+    return f"{c.entry}:{c.code[:60]}"
+
+
+@pytest.mark.parametrize("case", badinput.CASES, ids=_case_id)
+def test_every_bad_input_is_refused_with_a_named_error(case, tmp_path):
+    if case.needs:
+        pytest.importorskip(case.needs)
+    with pytest.raises((ValueError, RuntimeError), match=case.match):
+        badinput.run_case(case, tmp_path)
+    assert not (tmp_path / "pwned").exists()
+
+
+@pytest.mark.parametrize("argv,match", badinput.CLI_CASES, ids=lambda x: " ".join(x) if isinstance(x, list) else "")
+def test_every_bad_cli_input_is_one_clear_error(argv, match, tmp_path, capsys):
+    from benchmark.cli import main
+
+    try:
+        rc = main([a.format(tmp=tmp_path) for a in argv])
+    except SystemExit as e:  # argparse's own refusal
+        rc = e.code
+    err = capsys.readouterr().err
+    assert rc == 2 and match in err and "Traceback" not in err, err

@@ -43,9 +43,10 @@ def test_works_for_generated_scenarios(name):
     assert c.conditions["initial_in_Omega"]
 
 
-def test_bad_mu():
-    with pytest.raises(ValueError, match="mu must be"):
-        certify("paper_case1", -1.0)
+@pytest.mark.parametrize("mu", [-1.0, 0.0, 2.5, 1e308, float("nan")])
+def test_bad_mu(mu):
+    with pytest.raises(ValueError, match=r"mu .* must be in \(0, 2\]"):
+        certify("paper_case1", mu)
 
 
 def test_certificate_holds_along_case1():

@@ -24,19 +24,6 @@ def test_certify_prints_the_paper_numbers(capsys, tmp_path):
     assert json.loads((tmp_path / "c.json").read_text())["holds"] is True
 
 
-@pytest.mark.parametrize("argv,match", [
-    (["certify", "--scenario", "nope"], "unknown scenario"),
-    (["certify", "--mu", "-1"], "mu must be"),
-    (["leaderboard", "--suite", "huge", "--out", "x"], "unknown suite"),
-    (["rollout", "--policy", "lqr", "--out", "x"], "unknown baseline"),
-    (["train", "--scenario", "case1", "--out", "x"], "test scenario"),
-])
-def test_bad_input_is_one_clear_line(capsys, argv, match):
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert match in err and "Traceback" not in err
-
-
 @pytest.mark.slow
 def test_reproduce_quick_writes_every_panel(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 0

@@ -121,13 +121,22 @@ class CallableMotion(LeaderMotion):
     def acceleration(self, t):
         t = np.asarray(t, float)
         if self.acceleration_fn is not None:
-            return np.asarray(self.acceleration_fn(t), float).reshape(t.size, self.d)
+            a = np.asarray(self.acceleration_fn(t), float)
+            if a.size != t.size * self.d:
+                raise ValueError(f"leader acceleration_fn returned {a.shape}, expected ({t.size}, {self.d})")
+            if not np.all(np.isfinite(a)):
+                raise ValueError("leader acceleration_fn returned non-finite values")
+            return a.reshape(t.size, self.d)
         h = 1e-5
         return (self.velocity(t + h) - self.velocity(t - h)) / (2 * h)
 
     @cached_property
     def delta_a(self):
-        return float(self.bound) if self.bound is not None else _sup_norm(self.acceleration, self.horizon)
+        if self.bound is not None:
+            if not (np.isfinite(self.bound) and self.bound >= 0):
+                raise ValueError(f"leader acceleration bound must be finite and >= 0, got {self.bound!r}")
+            return float(self.bound)
+        return _sup_norm(self.acceleration, self.horizon)
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..checks import fits_in_memory
 from .models import acceleration
 from .types import Physics, State
 
@@ -85,6 +86,9 @@ class Simulator:
     def set_max_cycles(self, max_cycles: int) -> None:
         """Tabulate the leaders' displacement and velocity at every control instant up to max_cycles."""
         s = self.scenario
+        fine = int(max_cycles) * s.substeps + 1  # a time grid plus ~4 (T, d) arrays while tabulating
+        fits_in_memory(8.0 * fine * (1 + 4 * s.d), f"the leader table of {max_cycles} control steps x {s.substeps} "
+                       f"substeps (horizon {max_cycles * s.control_dt:g} s at {s.control_dt:g} s)")
         self.max_cycles = int(max_cycles)
         t_fine = np.arange(self.max_cycles * s.substeps + 1) * s.physics_dt
         self.leader_disp = np.ascontiguousarray(s.leader_motion.displacement(t_fine)[:: s.substeps])

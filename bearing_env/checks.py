@@ -1,0 +1,79 @@
+"""Validation shared by every entry point: a bad value gets a ValueError naming it, never a silent
+coercion (``int(2.9) == 2``, ``bool`` as an int, NaN weights)."""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+
+def integer(x, name: str, minimum: int | None = None) -> int:
+    """x as an int, or ValueError if it is a bool, a non-integral float, not a number, or below
+    ``minimum``."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float, np.floating)) or not math.isfinite(x) \
+            or x != int(x):
+        raise ValueError(f"{name} must be an integer, got {x!r}")
+    if minimum is not None and x < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {x!r}")
+    return int(x)
+
+
+def real(x, name: str, positive: bool = False, nonnegative: bool = False) -> float:
+    """x as a finite float (optionally > 0 or >= 0), or ValueError naming ``name``."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float, np.floating)) or not math.isfinite(x):
+        raise ValueError(f"{name} must be a finite number, got {x!r}")
+    if positive and x <= 0:
+        raise ValueError(f"{name} must be positive, got {x!r}")
+    if nonnegative and x < 0:
+        raise ValueError(f"{name} must be >= 0, got {x!r}")
+    return float(x)
+
+
+def seed(x, name: str = "seed") -> int | None:
+    """A reset seed: None or a non-negative integer (not a float, not a bool)."""
+    return None if x is None else integer(x, name, minimum=0)
+
+
+def indices(x, name: str, size: int) -> np.ndarray:
+    """Integer indices in 0..size-1 or a boolean mask of length ``size``, as int64 indices."""
+    a = np.asarray(x)
+    if a.dtype == bool:
+        if a.shape != (size,):
+            raise ValueError(f"{name}: a boolean mask must have shape ({size},), got {a.shape}")
+        return np.flatnonzero(a)
+    a = a.ravel()
+    if a.size and (a.dtype.kind not in "iu"):
+        if a.dtype.kind != "f" or not np.all(np.isfinite(a)) or np.any(a != np.round(a)):
+            raise ValueError(f"{name} must be integer indices or a boolean mask, got {x!r}")
+    a = a.astype(np.int64)
+    if np.any((a < 0) | (a >= size)):
+        raise ValueError(f"{name} must be in 0..{size - 1}, got {a.tolist()}")
+    return a
+
+
+def available_memory() -> int:
+    """Bytes of memory available now (Linux: MemAvailable; elsewhere the physical total)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62
+
+
+def fits_in_memory(nbytes: float, what: str, share: float = 0.5) -> None:
+    """ValueError, before allocating, when ``what`` needs more than ``share`` of the free memory."""
+    free = available_memory()
+    if nbytes > share * free:
+        raise ValueError(f"{what} would need {nbytes / 2**30:.2f} GiB; {free / 2**30:.2f} GiB is available. "
+                         "Use a shorter horizon, a longer control period, fewer substeps or worlds, or a larger "
+                         "record_every.")
+
+
+__all__ = ["available_memory", "fits_in_memory", "indices", "integer", "real", "seed"]

@@ -1,0 +1,315 @@
+"""The bad-input suite: hostile and mistaken inputs through every public entry point, one line each.
+
+``CASES`` (Python API) and ``CLI_CASES`` (the ``bearing`` command) say what must be refused and with
+which message; ``tests/test_bad_input.py`` runs every line, and a new entry point gets its cases by
+adding lines here. ``python -m benchmark.badinput`` is the census: it runs every case in its own
+process (so a hang or a crash is seen as one, not taken for a refusal) and counts
+
+    refused   a ValueError / RuntimeError (CLI: exit 2 and an ``error:`` line) naming the problem
+    silent    accepted without a word
+    traceback refused, but with another exception type or an unhelpful message
+    hang      still running after ``--timeout`` seconds
+    crash     killed by a signal (a segfault)
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+PRELUDE = '''
+import numpy as np
+import bearing_env
+from bearing_env import RewardConfig, VectorBearingEnv, parallel_env
+from bearing_env.certify import certify
+from bearing_env.core.leaders import CallableMotion
+from bearing_env.paper import PAPER_EDGES, PAPER_TARGET, Gains
+from bearing_env.policy import spec_of
+from bearing_env.registry import make_scenario
+from bearing_env.rollout import rollout
+from bearing_env.scenarios import random_formation
+from baselines import make_baseline
+
+NAN, INF = float("nan"), float("inf")
+SHIPPED = "agents/checkpoints/ppo-mlp.zip"
+
+
+def reset(**kw):
+    env = VectorBearingEnv(**kw)
+    env.reset(seed=0)
+    return env
+
+
+def act(name, obs, **kw):
+    env = VectorBearingEnv(**kw)
+    policy = make_baseline(name)
+    policy.reset(spec_of(env), 1)
+    return policy.act(np.asarray(obs, dtype=float), np.ones(1, bool))
+
+
+def nan_leader():
+    return CallableMotion(lambda t: np.zeros((t.size, 2)), 2, acceleration_fn=lambda t: np.full((t.size, 2), NAN))
+
+
+def checkpoint_copy(tmp, config_change=None, zip_bytes=None, hostile_key=None):
+    """A copy of a shipped checkpoint in ``tmp``: its config edited, its zip replaced or made hostile."""
+    import base64, json, os, pickle, shutil, zipfile
+    from pathlib import Path
+    tmp = Path(tmp)
+    tmp.mkdir(parents=True, exist_ok=True)
+    src, dst = Path(SHIPPED), tmp / "model.zip"
+    cfg = json.loads(src.with_suffix(".json").read_text())
+    if config_change:
+        cfg = config_change(cfg)
+    dst.with_suffix(".json").write_text(json.dumps(cfg))
+    if zip_bytes is not None:
+        dst.write_bytes(zip_bytes)
+    elif hostile_key is not None:
+        class Payload:
+            def __reduce__(self):
+                return os.system, (f"touch {tmp / 'pwned'}",)
+        with zipfile.ZipFile(src) as z:
+            files = {n: z.read(n) for n in z.namelist()}
+        data = json.loads(files["data"])
+        data[hostile_key] = {":serialized:": base64.b64encode(pickle.dumps(Payload())).decode()}
+        files["data"] = json.dumps(data).encode()
+        with zipfile.ZipFile(dst, "w") as z:
+            for n, b in files.items():
+                z.writestr(n, b)
+    else:
+        shutil.copy(src, dst)
+    return dst
+
+
+def load_checkpoint(path):
+    from agents.checkpoint import RLPolicy
+    policy = RLPolicy.load(path)
+    assert not (path.parent / "pwned").exists(), "the checkpoint ran code"
+    return policy
+'''
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: ``code`` (run after PRELUDE, with ``TMP`` a fresh folder) must raise
+    ValueError or RuntimeError whose message matches ``match``."""
+
+    entry: str
+    code: str
+    match: str
+    needs: str = ""      # an optional module the case needs (skipped without it)
+
+
+C = Case
+CASES: list[Case] = [
+    # VectorBearingEnv / parallel_env construction
+    C("VectorBearingEnv", "VectorBearingEnv(num_worlds=2.9)", "num_worlds must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(num_worlds=0)", "num_worlds must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(num_worlds=True)", "num_worlds must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(obs_max_degree=-1)", "obs_max_degree must be an integer >= 0"),
+    C("VectorBearingEnv", "VectorBearingEnv(obs_max_degree=7.5)", "obs_max_degree must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(max_cycles=-3)", "max_cycles must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(max_cycles=0)", "max_cycles must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(max_cycles=2.5)", "max_cycles must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(substeps=2.5)", "substeps must be an integer"),
+    C("VectorBearingEnv", "VectorBearingEnv(substeps=0)", "substeps"),
+    C("VectorBearingEnv", "VectorBearingEnv(horizon=0.001)", "at least one control period"),
+    C("VectorBearingEnv", "VectorBearingEnv(horizon=0.0)", "horizon must be positive"),
+    C("VectorBearingEnv", "VectorBearingEnv(horizon=1e7)", "would need .* GiB"),
+    C("VectorBearingEnv", "VectorBearingEnv(control_dt=1e-9)", "would need .* GiB"),
+    C("VectorBearingEnv", "VectorBearingEnv(control_dt=-0.1)", "control_dt must be positive"),
+    C("VectorBearingEnv", "VectorBearingEnv(control_dt=INF)", "control_dt must be finite"),
+    C("VectorBearingEnv", "VectorBearingEnv(reward='distance')", "unknown reward kind"),
+    C("VectorBearingEnv", "VectorBearingEnv(reward=3)", "reward must be a RewardConfig"),
+    C("VectorBearingEnv", "VectorBearingEnv('nope')", "unknown scenario 'nope'"),
+    C("VectorBearingEnv", "VectorBearingEnv(colour='red')", "colour"),
+    C("VectorBearingEnv", "VectorBearingEnv(leader_motion=nan_leader())", "acceleration_fn returned non-finite"),
+    C("VectorBearingEnv", "VectorBearingEnv(u_max=NAN)", "u_max"),
+    C("parallel_env", "parallel_env(render_mode='ascii')", "render_mode"),
+    C("parallel_env", "parallel_env().reset(seed=1.5)", "seed must be an integer"),
+    # reset / step
+    C("VectorBearingEnv.reset", "VectorBearingEnv().reset(seed=1.5)", "seed must be an integer"),
+    C("VectorBearingEnv.reset", "VectorBearingEnv().reset(seed=True)", "seed must be an integer"),
+    C("VectorBearingEnv.reset", "VectorBearingEnv().reset(seed=-1)", "seed must be an integer >= 0"),
+    C("VectorBearingEnv.reset", "VectorBearingEnv(num_worlds=2).reset(seed=[1, 2.5])", r"seed\[k\] must be an integer"),
+    C("VectorBearingEnv.reset", "VectorBearingEnv(num_worlds=2).reset(seed=[1, 2, 3])", "got 3 seeds for 2 worlds"),
+    C("VectorBearingEnv.reset", "VectorBearingEnv().reset(options={'leader_positions': 0})", "unknown reset option"),
+    C("VectorBearingEnv.reset", "VectorBearingEnv().reset(options={'follower_positions': np.zeros((3, 2))})",
+      "coincide"),
+    C("VectorBearingEnv.reset_worlds", "reset(num_worlds=2).reset_worlds([0.9])", "integer indices or a boolean mask"),
+    C("VectorBearingEnv.reset_worlds", "reset(num_worlds=2).reset_worlds([2])", r"must be in 0\.\.1"),
+    C("VectorBearingEnv.reset_worlds", "reset(num_worlds=2).reset_worlds([True])", "boolean mask must have shape"),
+    C("VectorBearingEnv.step", "VectorBearingEnv().step(np.zeros((1, 3, 2)))", "never reset"),
+    C("VectorBearingEnv.step", "reset().step(np.full((1, 3, 2), NAN))", "NaN or inf"),
+    C("VectorBearingEnv.step", "reset().step(np.zeros((1, 3, 3)))", "expected shape"),
+    C("VectorBearingEnv.step", "reset().step(np.zeros((1, 3, 2), complex))", "dtype"),
+    # scenarios and the generator
+    C("Scenario", "make_scenario('paper_case1', edges=((0, 3.5),) + PAPER_EDGES[1:])", "edge index must be an integer"),
+    C("Scenario", "make_scenario('paper_case1', edges=((0, 0),) + PAPER_EDGES)", "distinct agents"),
+    C("Scenario", "make_scenario('paper_case1', edges=PAPER_EDGES + ((3, 0),))", "duplicates"),
+    C("Scenario", "make_scenario('paper_case1', edges=((0, 3), (1, 4), (2, 5), (3, 4), (4, 5)))", "not bearing-rigid"),
+    C("Scenario", "make_scenario('paper_case1', p_star=PAPER_TARGET[:5] + (PAPER_TARGET[4],))", "coincide"),
+    C("Scenario", "make_scenario('paper_case1', p_star=PAPER_TARGET[:5] + ((NAN, 0.0),))", "NaN or inf"),
+    C("Scenario", "make_scenario('paper_case1', n_l=1)", "at least 2 leaders"),
+    C("Scenario", "make_scenario('paper_case1', integrator='leapfrog')", "unknown integrator"),
+    C("Scenario", "make_scenario('paper_case1', edges=PAPER_EDGES[:3] + ((3, 4),))", "not bearing-rigid|disconnected"),
+    C("Scenario", "make_scenario('paper_case1', edges=((0, 1), (1, 2), (3, 4), (4, 5), (3, 5)))", "disconnected"),
+    C("Scenario", "make_scenario('paper_case1', p_f0=((0.0, 0.0),))", "p_f0 must have shape"),
+    C("Scenario", "make_scenario('paper_case1', p_f0=((0.0, 3.0), (1.0, 1.0), (2.0, 2.0)))",
+      "closer than collision_distance"),
+    C("Scenario", "make_scenario('paper_case1', gains=1)", "unknown scenario field"),
+    C("Scenario", "make_scenario('paper_case1', u_max=1e300)", "u_max must fit a float32"),
+    C("Scenario", "make_scenario('paper_case1', payload=NAN)", "payload must be finite"),
+    C("random_formation", "random_formation(3, 3, spread=0)", "spread"),
+    C("random_formation", "random_formation(3, 3, min_separation=1e9)", "min_separation"),
+    C("random_formation", "random_formation(3, 0)", "n_f"),
+    C("random_formation", "random_formation(3, 3, d=4)", r"d in \(2, 3\)"),
+    C("random_formation", "random_formation(3, 3, seed=1.5)", "seed"),
+    C("CallableMotion", "make_scenario('paper_case1', leader_motion=CallableMotion(lambda t: np.zeros((t.size, 2)), 2, "
+      "bound=NAN)).delta_a", "bound must be finite"),
+    # reward, rollout, policies
+    C("RewardConfig", "RewardConfig(w_position=NAN)", "w_position must be a finite number"),
+    C("RewardConfig", "RewardConfig(w_effort=INF)", "w_effort must be a finite number"),
+    C("RewardConfig", "RewardConfig(failure_penalty=-1.0)", "failure_penalty must be >= 0"),
+    C("rollout", "rollout(make_baseline('pd'), VectorBearingEnv(), max_steps=-1)", "max_steps must be an integer >= 1"),
+    C("rollout", "rollout(make_baseline('pd'), VectorBearingEnv(), max_steps=2.5)", "max_steps must be an integer"),
+    C("rollout", "rollout(make_baseline('pd'), VectorBearingEnv(), record_every=0)", "record_every must be"),
+    C("rollout", "rollout(make_baseline('pd'), VectorBearingEnv(num_worlds=20000, horizon=1000))", "would need .* GiB"),
+    C("Policy.act", "act('pd', np.zeros((4, 3, 32)))", "shape"),
+    C("Policy.act", "act('pd', np.zeros((1, 3, 3)))", "shape"),
+    C("Policy.act", "act('smooth+projection', np.zeros((1, 3, 3)))", "shape"),
+    C("Policy.act", "act('sampled', np.zeros((1, 2, 32)))", "shape"),
+    C("Policy.act", "act('pid', np.full((1, 3, 32), NAN))", "NaN or inf"),
+    C("make_baseline", "make_baseline('lqr')", "unknown baseline 'lqr'"),
+    C("make_baseline", "make_baseline('os:nope')", "os:nope"),
+    C("Gains", "Gains(k_p=-5.0)", "k_p must be finite and >= 0"),
+    C("Gains", "Gains(gamma=NAN)", "gamma must be finite"),
+    C("certify", "certify('paper_case1', 1e308)", r"must be in \(0, 2\]"),
+    C("certify", "certify('paper_case1', -1.0)", r"must be in \(0, 2\]"),
+    C("certify", "certify('paper_case1', 0.9, seed=1.5)", "seed must be an integer"),
+    # checkpoints are data, not code
+    C("RLPolicy.load", "load_checkpoint(TMP / 'missing.zip')", "no checkpoint at", "stable_baselines3"),
+    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: {k: v for k, v in c.items() "
+      "if k != 'algo'}))", "lacks", "stable_baselines3"),
+    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, zip_bytes=b'not a zip'))", "not an SB3 checkpoint",
+      "stable_baselines3"),
+    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='policy_class'))", "refusing checkpoint",
+      "stable_baselines3"),
+    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='extra'))", "refusing checkpoint",
+      "stable_baselines3"),
+    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(num_worlds=2.9)",
+      "num_worlds must be an integer", "stable_baselines3"),
+    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(action_scale=NAN)", "action_scale",
+      "stable_baselines3"),
+    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(features='distances')",
+      "unknown features", "stable_baselines3"),
+]
+
+CLI_CASES: list[tuple[list[str], str]] = [
+    (["rollout", "--horizon", "0", "--out", "{tmp}"], "--horizon: must be > 0"),
+    (["rollout", "--horizon", "nan", "--out", "{tmp}"], "--horizon: must be finite"),
+    (["rollout", "--scenario", "nope", "--out", "{tmp}"], "unknown scenario"),
+    (["rollout", "--policy", "lqr", "--out", "{tmp}"], "unknown baseline"),
+    (["rollout", "--seed", "-1", "--out", "{tmp}"], "--seed: must be >= 0"),
+    (["rollout", "--out", "/proc/forbidden"], "error: "),
+    (["certify", "--k-p", "-5"], "--k-p: must be >= 0"),
+    (["certify", "--k-p", "inf"], "--k-p: must be finite"),
+    (["certify", "--gamma", "nan"], "--gamma: must be finite"),
+    (["certify", "--mu", "1e308"], r"must be in (0, 2]"),
+    (["certify", "--mu", "-1"], "--mu: must be > 0"),
+    (["certify", "--scenario", "nope"], "unknown scenario"),
+    (["certify", "--scenario", "{tmp}/missing.json"], "does not exist"),
+    (["train", "--timesteps", "-1", "--out", "{tmp}"], "--timesteps: must be >= 1"),
+    (["train", "--timesteps", "2.5", "--out", "{tmp}"], "--timesteps: expected an integer"),
+    (["train", "--eval-every", "0", "--out", "{tmp}"], "--eval-every: must be >= 1"),
+    (["train", "--scenario", "case1", "--out", "{tmp}"], "test scenario"),
+    (["train", "--num-worlds", "0", "--out", "{tmp}"], "--num-worlds: must be >= 1"),
+    (["leaderboard", "--workers", "-1", "--out", "{tmp}"], "--workers: must be >= 1"),
+    (["leaderboard", "--suite", "huge", "--out", "{tmp}"], "unknown suite"),
+    (["leaderboard", "--out", "/proc/forbidden/x"], "error: "),
+    (["leaderboard", "--policy", "{tmp}/none.zip", "--out", "{tmp}/lb"], "no such checkpoint"),
+    (["tune", "--entry", "nope"], "unknown baseline"),
+    (["tune", "--entry", "pd", "--trials", "0"], "--trials: must be >= 1"),
+    (["reproduce", "--seed", "-3", "--out", "{tmp}"], "--seed: must be >= 0"),
+]
+
+
+def run_case(case: Case, tmp) -> None:
+    """Run one case in this process (the tests use this)."""
+    exec(compile(PRELUDE + f"\nTMP = __import__('pathlib').Path({str(tmp)!r})\n" + case.code, case.entry, "exec"),
+         {"__name__": "__bad_input__"})
+
+
+_CHILD = '''
+import re, sys
+sys.path.insert(0, {root!r})
+from benchmark.badinput import CASES, run_case
+case = CASES[{index}]
+try:
+    run_case(case, {tmp!r})
+except (ValueError, RuntimeError) as e:
+    sys.exit(0 if re.search(case.match, str(e)) else 3)
+except Exception:
+    sys.exit(4)
+sys.exit(5)
+'''
+_VERDICT = {0: "refused", 3: "traceback", 4: "traceback", 5: "silent"}
+
+
+def _census_one(kind: str, index: int, timeout: float, root: Path, tmp: Path) -> str:
+    tmp.mkdir(parents=True, exist_ok=True)
+    if kind == "api":
+        cmd = [sys.executable, "-c", _CHILD.format(root=str(root), index=index, tmp=str(tmp))]
+    else:
+        argv, _ = CLI_CASES[index]
+        cmd = [sys.executable, "-m", "benchmark.cli", *[a.format(tmp=tmp) for a in argv]]
+    try:
+        p = subprocess.run(cmd, cwd=root, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return "hang"
+    if p.returncode < 0:
+        return "crash"
+    if kind == "api":
+        return _VERDICT.get(p.returncode, "traceback")
+    match = CLI_CASES[index][1]
+    if p.returncode == 0:
+        return "silent"
+    clean = p.returncode == 2 and "Traceback" not in p.stderr and match in p.stderr
+    return "refused" if clean else "traceback"
+
+
+def census(timeout: float = 120.0, jobs: int = 2) -> list[tuple[str, str, str]]:
+    """(entry point, case, verdict) for every case, each in its own process."""
+    import importlib.util
+    import tempfile
+
+    root = Path(__file__).resolve().parent.parent
+    todo = [("api", k, c.entry, c.code) for k, c in enumerate(CASES)
+            if not c.needs or importlib.util.find_spec(c.needs)]
+    todo += [("cli", k, f"bearing {argv[0]}", " ".join(argv)) for k, (argv, _) in enumerate(CLI_CASES)]
+    with tempfile.TemporaryDirectory() as base, ThreadPoolExecutor(jobs) as pool:
+        verdicts = list(pool.map(lambda t: _census_one(t[0], t[1], timeout, root, Path(base) / f"{t[0]}{t[1]}"),
+                                 todo))
+    return [(entry, code, v) for (_, _, entry, code), v in zip(todo, verdicts)]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmark.badinput", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds before a case counts as a hang (default %(default)s)")
+    ap.add_argument("--jobs", type=int, default=2, help="cases run at once (default %(default)s)")
+    args = ap.parse_args(argv)
+    rows = census(args.timeout, args.jobs)
+    kinds = ("refused", "silent", "traceback", "hang", "crash")
+    counts = {k: sum(v == k for *_, v in rows) for k in kinds}
+    for entry, code, v in rows:
+        if v != "refused":
+            print(f"{v:9s}  {entry}: {code}")
+    print(f"bad inputs tried {len(rows)}: " + ", ".join(f"{k} {n}" for k, n in counts.items()))
+    return 0 if counts["refused"] == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
