@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bearing_env.io import save_figure, write_json, write_text
+from bearing_env.io import MANIFEST, save_figure, staged_dir, write_json, write_manifest, write_text
 from bearing_env.registry import TRACK_NOTES, TRACKS
 
 from . import runner, stats
@@ -21,6 +21,8 @@ KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orang
 
 def aggregate(results: list[dict]) -> dict:
     """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates."""
+    centralised = centralised_entries(results)
+    results = [res for res in results if res["entry"] not in centralised]
     rows = [r for res in results for r in res["rows"]]
     entries = list(dict.fromkeys(res["entry"] for res in results))
     kind = {res["entry"]: res["kind"] for res in results}
@@ -61,7 +63,18 @@ def aggregate(results: list[dict]) -> dict:
             per_track[f"{e}|{t}"] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
                                      | (_summary(rs) if rs else {}))
     return {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
-            "episodes": rows}
+            "episodes": rows, "centralised": centralised}
+
+
+def centralised_entries(results: list[dict]) -> dict[str, dict]:
+    """Entries that failed the decentralisation audit (bearing_env.audit) on some scenario: not
+    ranked, listed with the first violation."""
+    out = {}
+    for res in results:
+        a = res.get("audit")
+        if a is not None and not a["decentralised"] and res["entry"] not in out:
+            out[res["entry"]] = {"scenario": res["scenario"], **a}
+    return out
 
 
 def _summary(rs: list[dict]) -> dict:
@@ -175,6 +188,17 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
                        f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
                        f"{v['control_effort_median']:.3g} |")
         out.append("")
+    out += ["## Decentralisation audit", "",
+            "Before each job the entry is audited on that scenario (`bearing_env.audit`): follower j's "
+            "observations are perturbed from the first step and every other follower's actions must stay "
+            "bit-identical. An entry that fails is not ranked.", ""]
+    if agg["centralised"]:
+        out += ["| entry | scenario | first violation (step, world, follower) | largest Δu |", "|---|---|---|---:|"]
+        out += [f"| {e} | {a['scenario']} | {tuple(a['first_violation'])} | {a['worst']:.3g} |"
+                for e, a in agg["centralised"].items()]
+    else:
+        out.append(f"Every entry passed on every scenario ({len(agg['entries'])} entries).")
+    out.append("")
     out += ["## Per scenario (RMS position error IQM, m; × = not applicable)", ""]
     scen = list(dict.fromkeys(v["scenario"] for v in agg["per_scenario"].values()))
     out += ["| entry | " + " | ".join(scen) + " |", "|---|" + "---|" * len(scen)]
@@ -245,31 +269,31 @@ def episodes_csv(rows: list[dict]) -> str:
 
 
 def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
-                workers: int | None = None, progress: bool = True, command: str = "", imports=()) -> dict:
+                workers: int | None = None, progress: bool = True, command: str = "", imports=(),
+                trust: bool = False) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split; see the module docstring."""
     out = Path(out)
     t0 = time.perf_counter()
-    entries = runner.analytic_entries()
-    try:
-        entries += runner.rl_entries()
-    except ImportError as e:  # the rl extra is not installed
-        print(f"(RL checkpoints skipped: {e})")
-    entries += [e for e in runner.entries_from(policies) if e not in entries]
+    entries = runner.analytic_entries() + runner.rl_entries()
+    entries += [e for e in runner.entries_from(policies, trust=trust) if e not in entries]
     seeds = 5 if quick else None
-    results = runner.run(entries, "quick" if quick else suite, workers=workers, seeds_per_scenario=seeds,
-                         progress=progress, imports=imports)
-    agg = aggregate(results)
-    meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
-            "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",
-            "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
-    cards = scenario_cards(meta["suite"])
-    md = markdown(agg, meta, cards)
-    files = plots(agg, results, out)
-    write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
-    write_json(out / "episodes.json", agg["episodes"])
-    write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
-                                          "per_track": agg["per_track"], "per_scenario": agg["per_scenario"]})
-    write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
+    with staged_dir(out, owned=(MANIFEST, "leaderboard.json")) as tmp:
+        results = runner.run(entries, "quick" if quick else suite, workers=workers, seeds_per_scenario=seeds,
+                             progress=progress, imports=imports)
+        agg = aggregate(results)
+        meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
+                "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",
+                "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
+        cards = scenario_cards(meta["suite"])
+        md = markdown(agg, meta, cards)
+        files = plots(agg, results, tmp)
+        write_text(tmp / "episodes.csv", episodes_csv(agg["episodes"]))
+        write_json(tmp / "episodes.json", agg["episodes"])
+        write_json(tmp / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
+                                              "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
+                                              "centralised": agg["centralised"]})
+        write_text(tmp / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
+        write_manifest(tmp, command=meta["command"], suite=meta["suite"])
     print(md)
     return {"meta": meta, "aggregate": agg, "files": files}

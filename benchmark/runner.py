@@ -13,6 +13,7 @@ import numpy as np
 
 from baselines import BASELINES, make_baseline
 from bearing_env import VectorBearingEnv
+from bearing_env.audit import audit_decentralisation
 from bearing_env.registry import make_scenario
 from bearing_env.registry import suite as suite_items
 from bearing_env.rollout import rollout
@@ -33,12 +34,13 @@ class Entry:
     name: str
     kind: str            # one of KINDS
     source: str          # baseline name, module:factory, or checkpoint path
+    trust: bool = False  # an RL checkpoint that may be unpickled (--trust-checkpoint)
 
     def load(self):
         if self.kind == "rl":
             from agents.checkpoint import RLPolicy
 
-            return RLPolicy.load(self.source)
+            return RLPolicy.load(self.source, trust=self.trust)
         return make_baseline(self.source)
 
 
@@ -57,8 +59,9 @@ def analytic_entries() -> list[Entry]:
     return [Entry(r.name, "analytic", r.name) for r in BASELINES]
 
 
-def entries_from(policies=()) -> list[Entry]:
-    """Entries for ``--policy`` values: registered names, ``module:factory`` or checkpoint paths."""
+def entries_from(policies=(), trust: bool = False) -> list[Entry]:
+    """Entries for ``--policy`` values: registered names, ``module:factory`` or checkpoint paths
+    (``trust``: user checkpoints may be unpickled)."""
     out = []
     for p in policies:
         if ":" in p and not Path(p).exists():
@@ -67,13 +70,17 @@ def entries_from(policies=()) -> list[Entry]:
         elif p in BASELINES:
             out.append(Entry(p, "analytic", p))
         else:
-            out += rl_entries([p], shipped=False)
+            out += rl_entries([p], shipped=False, trust=trust)
     return out
 
 
-def rl_entries(paths=(), shipped: bool = True) -> list[Entry]:
-    """Shipped checkpoints (agents/checkpoints/*.zip) plus user paths; empty without the rl extra."""
-    found = (sorted(CHECKPOINT_DIR.glob("*.zip")) if shipped else []) + [Path(p) for p in paths]
+def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entry]:
+    """Shipped checkpoints (agents/checkpoints/*.zip, skipped without the rl extra) plus user paths."""
+    import importlib.util
+
+    user = [Path(p) for p in paths]
+    shipped = shipped and importlib.util.find_spec("stable_baselines3") is not None
+    found = (sorted(CHECKPOINT_DIR.glob("*.zip")) if shipped else []) + user
     if not found:
         return []
     import json
@@ -87,8 +94,18 @@ def rl_entries(paths=(), shipped: bool = True) -> list[Entry]:
         if not cfg.exists():
             raise ValueError(f"--policy {p}: missing config {cfg.name} beside it")
         name = json.loads(cfg.read_text()).get("name", p.stem)
-        out.append(Entry(f"rl:{name}", "rl", str(p)))
+        out.append(Entry(f"rl:{name}", "rl", str(p), trust=trust and p in user))
     return out
+
+
+def validate(entries: list[Entry]) -> None:
+    """Load every entry once, before any job runs: a corrupt checkpoint or a broken factory is
+    reported now, naming the entry, not after the other jobs."""
+    for e in entries:
+        try:
+            e.load()
+        except (ValueError, ImportError, OSError, KeyError, TypeError) as err:
+            raise ValueError(f"entry {e.name} ({e.source}): {err}") from None
 
 
 def _env_kwargs(policy, scenario):
@@ -114,6 +131,9 @@ def run_job(job: Job) -> dict:
     base = {"entry": entry.name, "kind": entry.kind, "scenario": scenario.name, "track": job.track}
     if kwargs is None:
         return {**base, "applicable": False, "rows": [], "curve": None}
+    # checked, not trusted: follower i's actions must not move when follower j's observations do
+    audit = audit_decentralisation(entry.load, scenario, env_kwargs=kwargs).as_dict()
+    base["audit"] = audit
     env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
     r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
     rows = [{**base, "seed": s, **m} for s, m in zip(seeds, episode_metrics(r))]
@@ -122,13 +142,29 @@ def run_job(job: Job) -> dict:
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
-def _init_worker(modules=()):
-    """One thread per worker process (the pool already spreads jobs over the cores); import the
-    user's plugin modules so their baselines resolve by name."""
+def _exit_with_parent(parent: int, every: float = 1.0) -> None:
+    """A daemon thread that ends this worker when the process that spawned it is gone (a SIGKILLed
+    leaderboard would otherwise leave its pool, and so the resource tracker, running)."""
+    import threading
+    import time
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
+def _init_worker(modules=(), parent: int | None = None):
+    """One thread per worker process (the pool already spreads jobs over the cores); exit with the
+    parent; import the user's plugin modules so their baselines resolve by name."""
     import importlib
 
     import numba
 
+    if parent is not None:
+        _exit_with_parent(parent)
     numba.set_num_threads(1)
     for m in modules:
         importlib.import_module(m)
@@ -144,7 +180,9 @@ def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
 
 def run(entries: list[Entry], suite: str = "default", split: str = "test", workers: int | None = None,
         seeds_per_scenario: int | None = None, progress: bool = True, imports=()) -> list[dict]:
-    """Every entry on every scenario of the suite's split, over ``workers`` processes."""
+    """Every entry on every scenario of the suite's split, over ``workers`` processes (every entry
+    is loaded once first: see :func:`validate`)."""
+    validate(entries)
     return run_jobs(jobs_for(entries, suite, split, seeds_per_scenario), workers, progress, imports,
                     desc=f"{suite} suite")
 
@@ -166,7 +204,7 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
     else:
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_init_worker, initargs=(tuple(imports),)) as pool:
+                                 initializer=_init_worker, initargs=(tuple(imports), os.getpid())) as pool:
             for res in pool.map(run_job, jobs):
                 results.append(res)
                 if bar is not None:
@@ -177,4 +215,4 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
 
 
 __all__ = ["Entry", "Job", "KINDS", "analytic_entries", "entries_from", "jobs_for", "rl_entries", "run",
-           "run_job", "run_jobs"]
+           "run_job", "run_jobs", "validate"]

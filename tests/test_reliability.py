@@ -1,0 +1,211 @@
+"""Reliability: enforced decentralisation, runs that end cleanly, consistent artefacts, a read-only
+install, NaN-freedom under hostile actions, the wheel's contents."""
+import json
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bearing_env
+from baselines import make_baseline
+from bearing_env.audit import audit_decentralisation
+from bearing_env.io import MANIFEST, staged_dir, write_manifest, write_text
+from bearing_env.registry import make_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class Coordinating:
+    """Follower i's action leans on the mean of every follower's observation: centralised."""
+
+    def __init__(self, weight=1e-9, across_worlds=False):
+        self.weight, self.across = weight, across_worlds
+
+    def reset(self, spec, num_worlds, seed=None):
+        self.p = spec.layout.p
+
+    def act(self, obs, episode_start):
+        u = -obs[..., self.p]
+        axis = (0, 1) if self.across else 1
+        return u + self.weight * obs.mean(axis=axis, keepdims=True)[..., self.p]
+
+
+class RowWise(Coordinating):
+    def act(self, obs, episode_start):
+        return -obs[..., self.p]
+
+
+@pytest.mark.parametrize("name", ["pd", "pid", "smooth+projection", "sampled+prior"])
+def test_shipped_laws_pass_the_audit(name):
+    a = audit_decentralisation(lambda: make_baseline(name), make_scenario("rand2d_f6"), steps=10)
+    assert a.decentralised and a.worst == 0.0 and a.first_violation is None
+
+
+@pytest.mark.parametrize("policy,ok", [(lambda: Coordinating(1e-9), False), (lambda: Coordinating(1e-12, True), False),
+                                       (RowWise, True)])
+def test_the_audit_catches_one_bit_of_coordination(policy, ok):
+    a = audit_decentralisation(policy, make_scenario("paper_case2"), steps=5)
+    assert a.decentralised is ok
+    if not ok:
+        assert a.first_violation[0] == 0 and a.worst > 0
+
+
+def test_a_centralised_entry_is_not_ranked(tmp_path):
+    from benchmark import leaderboard, runner
+
+    mod = tmp_path / "central_plugin.py"
+    import inspect
+
+    mod.write_text("import numpy as np\n" + inspect.getsource(Coordinating)
+                   + "\ndef make():\n    return Coordinating(1e-6)\n")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        entries = [runner.Entry("zero", "analytic", "zero"), runner.Entry("pd", "analytic", "pd"),
+                   runner.Entry("central", "external", "central_plugin:make")]
+        jobs = runner.jobs_for(entries, "smoke", seeds_per_scenario=2)
+        results = runner.run_jobs(jobs, workers=1, progress=False)
+    finally:
+        sys.path.remove(str(tmp_path))
+    agg = leaderboard.aggregate(results)
+    assert set(agg["centralised"]) == {"central"} and "central" not in agg["entries"]
+    assert all(v["entry"] != "central" for v in agg["per_track"].values())
+    md = leaderboard.markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": 2, "wall_time_s": 0, "workers": 1,
+                                    "command": "test"})
+    assert "| central |" in md and "Decentralisation audit" in md
+
+
+def test_staged_dir_swaps_a_whole_run_in_and_keeps_the_old_one_on_failure(tmp_path):
+    out = tmp_path / "lb"
+    with staged_dir(out) as d:
+        write_text(d / "a.txt", "one")
+        write_manifest(d, run=1)
+    assert json.loads((out / MANIFEST).read_text())["files"].keys() == {"a.txt"}
+    with pytest.raises(KeyboardInterrupt), staged_dir(out) as d:
+        write_text(d / "b.txt", "two")
+        raise KeyboardInterrupt  # an interrupted second run
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", MANIFEST]
+    assert [p.name for p in tmp_path.iterdir()] == ["lb"]  # no staging folder left behind
+    with staged_dir(out) as d:
+        write_text(d / "c.txt", "three")
+    assert sorted(p.name for p in out.iterdir()) == ["c.txt"]
+    user = tmp_path / "mine"
+    user.mkdir()
+    (user / "notes.txt").write_text("keep me")
+    with pytest.raises(ValueError, match="did not write"), staged_dir(user):
+        pass
+    assert (user / "notes.txt").read_text() == "keep me"
+
+
+def test_artefacts_get_the_users_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        with staged_dir(tmp_path / "run") as d:
+            write_text(d / "x.md", "x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "run" / "x.md").stat().st_mode) == 0o640
+    assert stat.S_IMODE((tmp_path / "run").stat().st_mode) == 0o750
+
+
+def test_leaderboard_validates_entries_before_any_job(tmp_path):
+    from benchmark.cli import main
+
+    bad = tmp_path / "broken.zip"
+    bad.write_bytes(b"not a zip")
+    bad.with_suffix(".json").write_text(json.dumps({"algo": "ppo", "layout": {"max_degree": 4, "d": 2, "size": 32},
+                                                    "action_scale": 1.0}))
+    pytest.importorskip("stable_baselines3")
+    t0 = time.perf_counter()
+    assert main(["leaderboard", "--suite", "smoke", "--policy", str(bad), "--out", str(tmp_path / "lb")]) == 2
+    assert time.perf_counter() - t0 < 60 and not (tmp_path / "lb").exists()
+
+
+_POOL = """
+import sys, time
+sys.path.insert(0, {root!r})
+from benchmark.runner import _init_worker
+from concurrent.futures import ProcessPoolExecutor
+import multiprocessing, os
+if __name__ == "__main__":
+    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
+                               initargs=((), os.getpid()))
+    pids = [f.result() for f in [pool.submit(os.getpid) for _ in range(4)]]
+    print(" ".join(map(str, set(pids))), flush=True)
+    time.sleep(600)
+"""
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:  # a zombie waiting for its reaper counts as gone
+        return f.read().split()[2] != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc").exists(), reason="uses /proc")
+def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
+    script = tmp_path / "pool.py"
+    script.write_text(_POOL.format(root=str(ROOT)))
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    workers = [int(x) for x in parent.stdout.readline().split()]
+    assert workers and all(_alive(w) for w in workers)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.2)
+    assert not any(_alive(w) for w in workers)
+
+
+def test_a_read_only_home_still_imports_with_one_warning(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(HOME="/proc/no-such-home", XDG_CACHE_HOME="", TMPDIR=str(tmp_path))
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    code = "import bearing_env, numba; print(numba.config.CACHE_DIR)"
+    p = subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().startswith(str(tmp_path)) and p.stderr.count("not writable") == 1
+    assert list(cwd.iterdir()) == []  # an empty XDG_CACHE_HOME does not put the cache in the working directory
+
+
+@pytest.mark.slow
+def test_hostile_actions_never_emit_nan():
+    """Actions up to 1e6, denormals, signed zeros and sign flips every step, on a 2-D two-link, a
+    payload and a 3-D gravity scenario: every observation and reward stays finite."""
+    rng = np.random.default_rng(0)
+    steps = 0
+    for name in ("paper_case1", "payload_friction", "gravity3d_f4"):
+        env = bearing_env.VectorBearingEnv(name, num_worlds=256, u_max=1e6, max_cycles=800)
+        obs, _ = env.reset(seed=0)
+        shape = (env.num_worlds, env.n_f, env.d)
+        for k in range(800):
+            scale = rng.choice([0.0, 5e-324, 1e-310, 1.0, 1e3, 1e6], size=shape)
+            u = scale * rng.choice([-1.0, 1.0], size=shape)
+            obs, rew, term, trunc, info = env.step(u)
+            assert np.isfinite(obs).all() and np.isfinite(rew).all()
+            steps += env.num_worlds
+            if (term | trunc).any():
+                obs, _ = env.reset_worlds(term | trunc)
+    assert steps >= 6e5
+
+
+@pytest.mark.slow
+def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_path):
+    import zipfile
+
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+                    "-w", str(tmp_path)], check=True, timeout=300)
+    names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
+    assert "agents/checkpoints/ppo-mlp.zip" in names and "agents/checkpoints/ppo-mlp.json" in names
+    assert any(n.startswith("baselines/tuned/") and n.endswith(".json") for n in names)
+    top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
+    assert top == {"bearing_env", "baselines", "agents", "benchmark"}, top
