@@ -150,6 +150,13 @@ def _alive(pid):
         return f.read().split()[2] != "Z"
 
 
+def _parent_of(proc: Path) -> int | None:
+    try:
+        return int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 @pytest.mark.skipif(not Path("/proc").exists(), reason="uses /proc")
 def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
     script = tmp_path / "pool.py"
@@ -157,6 +164,9 @@ def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
     parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
     workers = [int(x) for x in parent.stdout.readline().split()]
     assert workers and all(_alive(w) for w in workers)
+    children = [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit() and _parent_of(p) == parent.pid]
+    workers = sorted(set(workers) | set(children))  # the pool and multiprocessing's resource tracker
+    assert len(workers) >= 3
     parent.send_signal(signal.SIGKILL)
     parent.wait()
     deadline = time.time() + 20
@@ -209,3 +219,34 @@ def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_pa
     assert any(n.startswith("baselines/tuned/") and n.endswith(".json") for n in names)
     top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert top == {"bearing_env", "baselines", "agents", "benchmark"}, top
+
+
+_BOUNDSCHECK = """
+import numpy as np
+import bearing_env
+from bearing_env import VectorBearingEnv
+from bearing_env.rollout import rollout
+from baselines import make_baseline
+for scen in ("paper_case1", "gravity3d_f4"):
+    for name in ("pd", "pid", "smooth+projection", "sampled+prior"):
+        r = rollout(make_baseline(name), VectorBearingEnv(scen, num_worlds=3, max_cycles=20), seed=0)
+        assert np.isfinite(r.position_error).all()
+    env = VectorBearingEnv(scen, num_worlds=2, max_cycles=20, obs_max_degree=9)
+    env.reset(seed=1)
+    for k in range(20):
+        env.step(np.ones((2, env.n_f, env.d)))
+    pz = bearing_env.parallel_env(scen, max_cycles=5)
+    pz.reset(seed=0)
+    for k in range(5):
+        pz.step({a: np.zeros(env.d) for a in pz.agents})
+print("ok")
+"""
+
+
+@pytest.mark.slow
+def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path):
+    """The public paths (env step, fused rollouts of each law family, ParallelEnv, padded layouts)
+    compiled with bounds checks: an out-of-bounds index raises IndexError instead of reading memory."""
+    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path))
+    p = subprocess.run([sys.executable, "-c", _BOUNDSCHECK], env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-3000:]
