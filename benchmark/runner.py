@@ -93,7 +93,10 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
         cfg = p.with_suffix(".json")
         if not cfg.exists():
             raise ValueError(f"--policy {p}: missing config {cfg.name} beside it")
-        name = json.loads(cfg.read_text()).get("name", p.stem)
+        try:
+            name = json.loads(cfg.read_text()).get("name", p.stem)
+        except (ValueError, AttributeError) as e:
+            raise ValueError(f"--policy {p}: config {cfg.name} is not a JSON object ({e})") from None
         out.append(Entry(f"rl:{name}", "rl", str(p), trust=trust and p in user))
     return out
 
