@@ -100,6 +100,7 @@ class Trainer:
         if frame_stack < 1:
             raise ValueError(f"frame_stack must be >= 1, got {frame_stack}")
         self.algo, self.scenario, self.seed, self.out = algo, scenario, seed, Path(out)
+        self.scenario_name = scenario if isinstance(scenario, str) else scenario.name
         self.overrides = dict(overrides, horizon=horizon)
         reward_config = RewardConfig(reward, w_position=reward_scale, w_velocity=0.1 * reward_scale)
         env = FollowerVecEnv(scenario, num_worlds, action_scale=action_scale, reward=reward_config, features=features,
@@ -114,7 +115,7 @@ class Trainer:
                                 gamma=HYPERPARAMETERS[algo].get("gamma", 0.99))
         self.venv = venv
         self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
-                       "algo": algo, "scenario": scenario if isinstance(scenario, str) else scenario.name,
+                       "algo": algo, "scenario": self.scenario_name,
                        "overrides": self.overrides, "reward": asdict(reward_config),
                        "action_scale": action_scale, "features": features, "frame_stack": frame_stack,
                        "normalize": normalize, "num_worlds": num_worlds, "seed": seed, "obs_max_degree": obs_max_degree,
@@ -175,7 +176,7 @@ class Trainer:
         ax.semilogy(steps, [r["final_position_error"] for r in self.curve], marker="o")
         ax.set_xlabel("environment steps (rows)")
         ax.set_ylabel("mean final position error (m), held-out seeds")
-        ax.set_title(f"{self.config['name']} on {self.scenario}")
+        ax.set_title(f"{self.config['name']} on {self.scenario_name}")
         ax.grid(alpha=0.3)
         fig.tight_layout()
         save_figure(fig, self.out / "learning_curve.png")

@@ -134,8 +134,11 @@ def _train(args) -> int:
     if SCENARIOS.get(args.scenario).split == "test":
         raise ValueError(f"{args.scenario!r} is a test scenario; train on the train split: "
                          f"{', '.join(list_scenarios('train'))}")
+    print(f"training {args.algo} on {args.scenario} for {args.timesteps} steps (seed {args.seed}); building the env, "
+          "compiling its kernels (about a minute on a cold cache) and evaluating the untrained policy first ...",
+          flush=True)
     res = train(args.algo, args.scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
-                eval_every=args.eval_every, num_worlds=args.num_worlds, horizon=args.horizon,
+                eval_every=args.eval_every, progress=args.progress, num_worlds=args.num_worlds, horizon=args.horizon,
                 frame_stack=args.frame_stack, normalize=not args.no_normalize, action_scale=args.action_scale,
                 reward=args.reward, reward_scale=args.reward_scale, name=args.name,
                 obs_max_degree=args.obs_max_degree, features=args.features)
@@ -151,7 +154,7 @@ def _tune(args) -> int:
     from .tune import tune
 
     res = tune(args.entry, args.suite, trials=args.trials, seed=args.seed, seeds_per_scenario=args.seeds,
-               workers=args.workers)
+               workers=args.workers, progress=args.progress)
     out = Path(args.out) if args.out else Path(__file__).resolve().parent.parent / "baselines" / "tuned" / f"{args.entry}.json"
     write_json(out, res | {"command": "bearing " + " ".join(args.argv)})
     print(f"{args.entry}: objective {res['default_objective']:.3f} with its default gains -> {res['best_objective']:.3f} "
@@ -165,7 +168,7 @@ def _leaderboard(args) -> int:
 
     cmd = "bearing " + " ".join(args.argv)
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
-                      command=cmd, imports=args.imports, trust=args.trust_checkpoint)
+                      command=cmd, imports=args.imports, trust=args.trust_checkpoint, progress=args.progress)
     print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
           f"in {res['meta']['wall_time_s']:.0f} s")
     return 0
@@ -213,89 +216,123 @@ def _trust_arg(p) -> None:
                         "checkpoints are loaded as data and one that needs unpickling is refused)")
 
 
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """Descriptions keep their line breaks; every option with a value shows its default."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        quiet = action.default is None or action.default is False or action.default == [] \
+            or action.default is argparse.SUPPRESS or isinstance(action, argparse._StoreFalseAction)
+        if "%(default)" in text or quiet or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def _command(sub, name: str, summary: str, example: str, func):
+    p = sub.add_parser(name, help=summary, description=f"{summary[0].upper()}{summary[1:]}.\n\nExample:\n  {example}",
+                       formatter_class=_Help)
+    p.set_defaults(func=func)
+    return p
+
+
+def _progress_arg(p) -> None:
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="no progress bars (for logs); the one-line status messages stay")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="bearing", description="Bearing-only formation control benchmark.")
+    from bearing_env import __version__
+
+    ap = argparse.ArgumentParser(prog="bearing", formatter_class=_Help,
+                                 description="Bearing-only formation control benchmark: scenarios, the paper's "
+                                             "certificate, baselines, RL training, tuning and the leaderboard.\n\n"
+                                             "Example:\n  bearing leaderboard --suite default --out results/leaderboard")
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     ap.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                     help="import MODULE first (it may register scenarios and baselines); repeatable")
-    sub = ap.add_subparsers(dest="command", required=True)
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    sc = sub.add_parser("scenarios", help="list the registered scenarios (name, tags, size, rate) and baselines")
+    sc = _command(sub, "scenarios", "list the registered scenarios (name, tags, size, rate) and baselines",
+                  "bearing scenarios --tags test+3d", _scenarios)
     sc.add_argument("--tags", default="", help="only scenarios with these tags, joined by + (e.g. test+3d)")
-    sc.set_defaults(func=_scenarios)
 
-    c = sub.add_parser("certify", help="Lemma 2 / Theorem 1 certificate of a scenario's initial state")
-    c.add_argument("--scenario", default="paper_case1",
-                   help="a registered scenario or a .json/.toml scenario file (default %(default)s)")
-    c.add_argument("--mu", type=POSITIVE, default=0.93, help="the level mu of the sublevel set Omega_c (default 0.93)")
+    c = _command(sub, "certify", "Lemma 2 / Theorem 1 certificate of a scenario's initial state",
+                 "bearing certify --scenario paper_case1 --mu 0.93", _certify)
+    c.add_argument("--scenario", default="paper_case1", help="a registered scenario or a .json/.toml scenario file")
+    c.add_argument("--mu", type=POSITIVE, default=0.93, help="the level mu of the sublevel set Omega_c, in (0, 2]")
     c.add_argument("--seed", type=SEED, default=0, help="seed of the initial state where it is random")
-    c.add_argument("--k-p", type=NONNEGATIVE, default=None, help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
+    c.add_argument("--k-p", type=NONNEGATIVE, default=None,
+                   help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
     c.add_argument("--adaptation-gain", type=NONNEGATIVE, default=None,
                    help=f"Lambda = this times I (default: the file's, else the paper's {PAPER_GAINS.adaptation_gain:g})")
-    c.add_argument("--beta", type=NONNEGATIVE, default=None, help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
-    c.add_argument("--gamma", type=NONNEGATIVE, default=None, help="gamma (default 1 if leaders accelerate, else 0, as the paper)")
+    c.add_argument("--beta", type=NONNEGATIVE, default=None,
+                   help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
+    c.add_argument("--gamma", type=NONNEGATIVE, default=None,
+                   help="gamma (default: 1 if the leaders accelerate, else 0, as the paper)")
     c.add_argument("--json", help="also write the certificate as JSON to this file")
-    c.set_defaults(func=_certify)
 
-    r = sub.add_parser("reproduce", help="the paper's Section IV: Fig. 1 and 2 panels and a summary")
+    r = _command(sub, "reproduce", "the paper's Section IV: Fig. 1 and 2 panels and a summary (unclipped input)",
+                 "bearing reproduce --out results/reproduce --quick", _reproduce)
     r.add_argument("--out", required=True, help="output folder for PNGs, summary.json, summary.md")
-    r.add_argument("--seed", type=SEED, default=0, help="seed for Case 2's random starts (default 0)")
+    r.add_argument("--seed", type=SEED, default=0, help="seed for Case 2's random starts")
     r.add_argument("--quick", action="store_true", help="10 s horizons instead of 100 s / 30 s")
-    r.set_defaults(func=_reproduce)
 
-    t = sub.add_parser("train", help="train an RL policy (PPO, SAC, RecurrentPPO) under the same observation")
-    t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"])
-    t.add_argument("--scenario", default="case1_random_start",
-                   help="a registered scenario that is not in a test split (default case1_random_start)")
+    t = _command(sub, "train", "train an RL policy (PPO, SAC, RecurrentPPO) under the same observation",
+                 "bearing train --algo ppo --scenario case1_random_start --timesteps 200000 --out results/train/ppo",
+                 _train)
+    t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"], help="SB3 algorithm")
+    t.add_argument("--scenario", default="case1_random_start", help="a registered scenario that is not in a test split")
     t.add_argument("--timesteps", type=COUNT, default=200_000, help="environment steps, counted per follower row")
-    t.add_argument("--seed", type=SEED, default=0)
+    t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
     t.add_argument("--num-worlds", type=COUNT, default=8, help="batched worlds (rows = worlds x followers)")
     t.add_argument("--horizon", type=POSITIVE, default=20.0, help="training episode length in seconds")
     t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
     t.add_argument("--no-normalize", action="store_true", help="disable VecNormalize")
-    t.add_argument("--action-scale", type=POSITIVE, default=20.0, help="force per unit of policy action")
-    t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"])
+    t.add_argument("--action-scale", type=POSITIVE, default=10.0,
+                   help="force (N) per unit of policy action (the shipped recipe's value)")
+    t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"], help="reward kind")
     t.add_argument("--reward-scale", type=NONNEGATIVE, default=1.0,
                    help="w_position of the reward exp(-w (err + 0.1 verr)); larger asks for more precision")
     t.add_argument("--eval-every", type=COUNT, default=50_000, help="evaluate on held-out seeds this often")
-    t.add_argument("--name", default=None, help="entry name on the leaderboard")
+    t.add_argument("--name", default=None, help="entry name on the leaderboard (default: from the algorithm)")
     t.add_argument("--features", default="all", choices=["all", "no_position"],
                    help="no_position: the policy ignores its own absolute position")
     t.add_argument("--obs-max-degree", type=SEED, default=7,
                    help="pad the observation to this many neighbour slots (to act on larger formations)")
-    t.set_defaults(func=_train)
+    _progress_arg(t)
 
-    tu = sub.add_parser("tune", help="choose an entry's gains on a suite's train split (optuna TPE, fixed budget)",
-                        description="Example: bearing tune --entry pd --suite default --trials 40")
+    tu = _command(sub, "tune", "choose an entry's gains on a suite's train split (optuna TPE, fixed budget)",
+                  "bearing tune --entry pd --suite default --trials 40", _tune)
     tu.add_argument("--entry", required=True, help="a registered baseline with a tuning space (pd, pid, smooth+projection, ...)")
-    tu.add_argument("--suite", default="default", help="suite whose train split is searched (default %(default)s)")
-    tu.add_argument("--trials", type=COUNT, default=40, help="budget: trials (default %(default)s)")
-    tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per scenario in each trial (default %(default)s)")
-    tu.add_argument("--seed", type=SEED, default=0, help="sampler seed (default %(default)s)")
+    tu.add_argument("--suite", default="default", help="suite whose train split is searched")
+    tu.add_argument("--trials", type=COUNT, default=40, help="budget: trials")
+    tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per scenario in each trial")
+    tu.add_argument("--seed", type=SEED, default=0, help="sampler seed")
     tu.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
-    tu.add_argument("--out", default=None, help="gains file to write (default baselines/tuned/ENTRY.json)")
-    tu.set_defaults(func=_tune)
+    tu.add_argument("--out", default=None, help="gains file to write (default: baselines/tuned/ENTRY.json)")
+    _progress_arg(tu)
 
-    lb = sub.add_parser("leaderboard", help="evaluate every entry on a suite and rank them with CIs")
-    lb.add_argument("--suite", default="default",
-                    help="a suite: a tag or tags joined by + (default, quick, smoke, 3d+default, ...)")
-    lb.add_argument("--out", required=True, help="output folder")
+    lb = _command(sub, "leaderboard", "evaluate every entry on a suite and rank them with CIs",
+                  "bearing leaderboard --suite default --out results/leaderboard --policy my_model.zip", _leaderboard)
+    lb.add_argument("--suite", default="default", help="a suite: a tag or tags joined by + (default, quick, smoke, 3d+default, ...)")
+    lb.add_argument("--out", required=True, help="output folder (replaced whole when the run completes)")
     lb.add_argument("--policy", action="append", default=[],
-                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller")
+                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; repeatable")
     lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
     lb.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
     _trust_arg(lb)
-    lb.set_defaults(func=_leaderboard)
+    _progress_arg(lb)
 
-    o = sub.add_parser("rollout", help="roll out one episode of a baseline and plot it")
-    o.add_argument("--scenario", default="paper_case1")
+    o = _command(sub, "rollout", "roll out one episode of a baseline, controller or checkpoint and plot it",
+                 "bearing rollout --scenario paper_case2 --policy paper --out results/rollout", _rollout)
+    o.add_argument("--scenario", default="paper_case1", help="a registered scenario")
     o.add_argument("--policy", default="smooth+projection",
                    help="a registered baseline (bearing scenarios lists them), module:factory or a checkpoint .zip")
-    o.add_argument("--seed", type=SEED, default=0)
-    o.add_argument("--horizon", type=POSITIVE, default=None, help="episode length in seconds")
+    o.add_argument("--seed", type=SEED, default=0, help="seed of the start (and noise)")
+    o.add_argument("--horizon", type=POSITIVE, default=None, help="episode length in seconds (default: the scenario's)")
     o.add_argument("--out", required=True, help="output folder")
     _trust_arg(o)
-    o.set_defaults(func=_rollout)
     return ap
 
 

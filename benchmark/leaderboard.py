@@ -232,8 +232,17 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
         ax.axvline(0, color="k", lw=0.8)
         ax.axvline(1, color="k", lw=0.8, ls=":")
         ax.set_title(f"{t}: normalised score (IQM, 95 % CI)", fontsize=10)
+        ax.set_xlabel("score: 0 = zero policy, 1 = best analytic entry (log RMS position error)", fontsize=8)
         ax.tick_params(labelsize=8)
-    fig.tight_layout()
+    from matplotlib.patches import Patch
+
+    shown = sorted(set(kind_of.values()), key=list(KIND_COLORS).index)
+    handles = [Patch(color=KIND_COLORS[k], label={"analytic": "analytic law", "external": "external controller",
+                                                 "rl": "RL policy"}[k]) for k in shown]
+    if any(not r["complete"] for t in tracks for r in ranked(agg, t)):
+        handles.append(Patch(color="none", label="* partial: not every scenario of the track applies"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     save_figure(fig, out / "leaderboard.png")
     plt.close(fig)
     files.append("leaderboard.png")
