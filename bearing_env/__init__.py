@@ -16,7 +16,7 @@ configure_numba_cache()  # before any kernel is compiled
 from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
 from .core.models import MODELS, FollowerModel
 from .core.sensing import Observation, ObservationLayout
-from .env import BearingFormationEnv, env, parallel_env, raw_env
+from .env import PRIVILEGED, BearingFormationEnv, env, parallel_env, raw_env
 from .paper import PAPER_GAINS, Gains
 from .registry import SCENARIOS, list_scenarios, make_scenario, register_scenario
 from .rollout import Rollout, rollout
@@ -28,7 +28,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "Gains", "LeaderMotion",
-    "MODELS", "PAPER_GAINS", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS", "RewardConfig",
+    "MODELS", "PAPER_GAINS", "PRIVILEGED", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS", "RewardConfig",
     "Rollout", "SCENARIOS", "Scenario", "TanhSine", "VectorBearingEnv", "env", "list_scenarios", "make_scenario",
     "parallel_env", "random_formation", "raw_env", "register_scenario", "rollout",
 ]

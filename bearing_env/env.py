@@ -10,10 +10,16 @@ Action: force ``u_i ∈ R^d``, ``Box(-u_max, u_max)``; larger values are clipped
 ``info[agent]["clipped"]``.
 
 Reward, termination (``collision``, ``diverged``) and truncation (``horizon``, after
-``max_cycles`` steps) are those of :mod:`bearing_env.vector`; the reason is in
-``info[agent]["reason"]``. ``info[agent]["privileged"]`` holds diagnostics a policy must not use
-(true position/velocity error, bearing error, minimum distance, time). ``state()`` is the full
-state (all positions, then all velocities) for centralised critics.
+``max_cycles`` steps) are those of :mod:`bearing_env.vector`. ``info[agent]`` is flat and numeric
+so every adapter (TorchRL, BenchMARL, RLlib, SuperSuit) takes it as is: ``reason`` an integer code
+(``bearing_env.REASONS[code]`` names it: running, collision, diverged, horizon), ``clipped`` the
+number of clipped action components, and the diagnostics a policy must not use as floats under
+``PRIVILEGED`` keys (``privileged_position_error``, ``privileged_velocity_error``,
+``privileged_bearing_error``, ``privileged_min_distance``, ``privileged_time``). ``state()`` is
+the full state (all positions, then all velocities) for centralised critics.
+
+Every agent has its own space objects (seeding one agent's action space leaves the others
+alone) and the env has ``np_random`` (seeded by ``reset(seed)``) for wrappers that draw from it.
 
 Arguments: ``scenario`` (a registered name or a Scenario), ``render_mode`` (``"rgb_array"`` or
 ``"human"``), ``reward`` (``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``, and any
@@ -22,13 +28,15 @@ Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, o
 """
 from __future__ import annotations
 
-import functools
-
 import numpy as np
+from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
 from .vector import VectorBearingEnv, check_array
+
+PRIVILEGED = ("privileged_position_error", "privileged_velocity_error", "privileged_bearing_error",
+              "privileged_min_distance", "privileged_time")
 
 
 class BearingFormationEnv(ParallelEnv):
@@ -48,6 +56,9 @@ class BearingFormationEnv(ParallelEnv):
         self._index = {a: f for f, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self.state_space = self.vec.state_space
+        box = self.vec.observation_space, self.vec.action_space
+        self._spaces = {a: tuple(spaces.Box(b.low, b.high, b.shape, b.dtype) for b in box) for a in self.possible_agents}
+        self.np_random = np.random.default_rng()
         self._renderer = None
 
     @property
@@ -58,15 +69,13 @@ class BearingFormationEnv(ParallelEnv):
     def max_cycles(self, value: int) -> None:
         self.vec.set_max_cycles(value)
 
-    @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
         self._check_agent(agent)
-        return self.vec.observation_space
+        return self._spaces[agent][0]
 
-    @functools.lru_cache(maxsize=None)
     def action_space(self, agent):
         self._check_agent(agent)
-        return self.vec.action_space
+        return self._spaces[agent][1]
 
     def _check_agent(self, agent):
         if agent not in self._index:
@@ -76,6 +85,8 @@ class BearingFormationEnv(ParallelEnv):
         options = dict(options or {})
         options.pop("options", None)  # pettingzoo's api test passes a dummy key
         obs, info = self.vec.reset(seed=seed, options=options)
+        if seed is not None:
+            self.np_random = np.random.default_rng(seed)
         self.agents = list(self.possible_agents)
         if self._renderer is not None:
             self._renderer.clear()
@@ -111,12 +122,12 @@ class BearingFormationEnv(ParallelEnv):
         out = {}
         for a in agents or self.agents:
             f = self._index[a]
-            out[a] = {"reason": str(info["reason"][0]), "clipped": int(info["clipped"][0, f]),
-                      "privileged": {"position_error": float(priv["position_error"][0, f]),
-                                     "velocity_error": float(priv["velocity_error"][0, f]),
-                                     "bearing_error": float(priv["bearing_error"][0, f]),
-                                     "min_distance": float(priv["min_distance"][0]),
-                                     "time": float(priv["time"][0])}}
+            out[a] = {"reason": int(info["reason_code"][0]), "clipped": int(info["clipped"][0, f]),
+                      "privileged_position_error": float(priv["position_error"][0, f]),
+                      "privileged_velocity_error": float(priv["velocity_error"][0, f]),
+                      "privileged_bearing_error": float(priv["bearing_error"][0, f]),
+                      "privileged_min_distance": float(priv["min_distance"][0]),
+                      "privileged_time": float(priv["time"][0])}
         return out
 
     def state(self) -> np.ndarray:

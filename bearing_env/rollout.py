@@ -13,6 +13,7 @@ import numpy as np
 
 from .checks import fits_in_memory
 from .policy import PolicySpec, spec_of
+from .vector import REASONS
 
 SUCCESS_THRESHOLD = 0.05  # m: final position error of a successful episode (no collision, no divergence)
 
@@ -65,11 +66,11 @@ class _ArrayView:
         agents = list(self.par.agents)
         obs, rew, term, trunc, info = self.par.step({a: u[0, f] for f, a in enumerate(agents)})
         a0 = agents[0]
-        priv = {k: np.array([[info[a]["privileged"][k] for a in agents]]) for k in
+        priv = {k: np.array([[info[a][f"privileged_{k}"] for a in agents]]) for k in
                 ("position_error", "velocity_error", "bearing_error")}
-        priv["min_distance"] = np.array([info[a0]["privileged"]["min_distance"]])
-        priv["time"] = np.array([info[a0]["privileged"]["time"]])
-        info_arr = {"privileged": priv, "reason": np.array([info[a0]["reason"]], dtype=object),
+        priv["min_distance"] = np.array([info[a0]["privileged_min_distance"]])
+        priv["time"] = np.array([info[a0]["privileged_time"]])
+        info_arr = {"privileged": priv, "reason": np.array([REASONS[info[a0]["reason"]]], dtype=object),
                     "clipped": np.array([[info[a]["clipped"] for a in agents]])}
         return (np.stack([obs[a] for a in agents])[None], np.array([[rew[a] for a in agents]]),
                 np.array([term[a0]]), np.array([trunc[a0]]), info_arr)

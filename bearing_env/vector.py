@@ -290,7 +290,7 @@ class VectorBearingEnv:
 
     def _info(self, clipped, reason):
         return {"clipped": clipped, "reason": np.asarray(REASONS, dtype=object)[reason],
-                "privileged": self.diagnostics()}
+                "reason_code": np.asarray(reason, dtype=np.int64).copy(), "privileged": self.diagnostics()}
 
     def __getstate__(self):
         state = self.__dict__.copy()

@@ -53,7 +53,7 @@ def test_step_after_end_is_an_error():
     env.reset(seed=0)
     env.step(zeros(env))
     _, _, _, trunc, info = env.step(zeros(env))
-    assert all(trunc.values()) and info["follower_3"]["reason"] == "horizon"
+    assert all(trunc.values()) and bearing_env.REASONS[info["follower_3"]["reason"]] == "horizon"
     with pytest.raises(RuntimeError, match="episode has ended"):
         env.step({})
 
@@ -103,7 +103,7 @@ def test_divergence_ends_with_reason_and_finite_output():
         if not env.agents:
             break
     assert all(term.values())
-    assert info["follower_3"]["reason"] == "diverged"
+    assert bearing_env.REASONS[info["follower_3"]["reason"]] == "diverged"
 
 
 def test_non_finite_state_is_caught(monkeypatch):
@@ -113,7 +113,7 @@ def test_non_finite_state_is_caught(monkeypatch):
                                    u_max=1e30, divergence_distance=1e300)
     env.reset(seed=0)
     obs, rew, term, _, info = env.step({a: np.array([1e30, 1e30]) for a in env.agents})
-    assert all(term.values()) and info["follower_3"]["reason"] == "diverged"
+    assert all(term.values()) and bearing_env.REASONS[info["follower_3"]["reason"]] == "diverged"
     assert np.all(np.isfinite(env.state()))
     assert all(np.all(np.isfinite(o)) for o in obs.values())
 
@@ -127,8 +127,8 @@ def test_collision_ends_with_reason():
         _, _, term, _, info = env.step(zeros(env))
         if not env.agents:
             break
-    assert all(term.values()) and info["follower_3"]["reason"] == "collision"
-    assert info["follower_3"]["privileged"]["min_distance"] < 0.5
+    assert all(term.values()) and bearing_env.REASONS[info["follower_3"]["reason"]] == "collision"
+    assert info["follower_3"]["privileged_min_distance"] < 0.5
 
 
 def test_clipped_actions_are_counted():

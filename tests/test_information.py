@@ -84,3 +84,37 @@ def test_observation_entries_are_bearings_rates_and_own_state(state):
             np.testing.assert_allclose(o.g[f, k], g, atol=1e-6)
             np.testing.assert_allclose(o.g_dot[f, k], g_dot, atol=1e-5)
     assert env.layout.names()[:2] == ["slot0.mask", "slot0.g[0]"]
+
+
+def test_every_adapter_observation_is_the_sensing_function_of_the_state():
+    """The PettingZoo env and the SB3 VecEnv hand policies exactly observe(p, v) (core.sensing),
+    which takes no diagnostics: privileged values (info) cannot reach a policy's input."""
+    import bearing_env
+    from bearing_env.core.sensing import observe
+
+    def sensed(vec):
+        out = np.zeros_like(vec._out.obs)
+        observe(vec.sim.p, vec.sim.v, vec._sens, out)
+        return out
+
+    par = bearing_env.parallel_env("rand2d_f6", max_cycles=30)
+    obs, info = par.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        ref = sensed(par.vec)[0]
+        for f, a in enumerate(par.possible_agents):
+            np.testing.assert_array_equal(obs[a], ref[f])
+            assert set(info[a]) == {"reason", "clipped", *bearing_env.PRIVILEGED}
+            assert all(isinstance(v, (int, float)) for v in info[a].values())
+        obs, _, term, trunc, info = par.step({a: rng.normal(size=2) for a in par.agents})
+        if not par.agents:
+            break
+    pytest.importorskip("stable_baselines3")
+    from agents.vec_env import FollowerVecEnv
+
+    venv = FollowerVecEnv("rand2d_f6", num_worlds=2)
+    venv.seed(1)
+    rows = venv.reset()
+    for _ in range(10):
+        np.testing.assert_array_equal(rows, sensed(venv.vec).reshape(len(rows), -1).astype(np.float32))
+        rows, *_ = venv.step(rng.uniform(-1, 1, (len(rows), 2)).astype(np.float32))
