@@ -133,7 +133,11 @@ class BearingFormationEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         return self.vec.state()[0]
 
-    def render(self):
+    def render(self, mode: str | None = None):
+        """A frame in ``render_mode`` (``mode``, as RLlib passes it, must match it if given)."""
+        if mode is not None and mode != self.render_mode:
+            raise ValueError(f"render(mode={mode!r}) but the env was made with render_mode={self.render_mode!r}; "
+                             "pass render_mode to parallel_env()")
         if self.render_mode is None:
             return None
         if self._renderer is None:

@@ -1,66 +1,200 @@
-"""Matplotlib rendering of a formation (imported lazily by the env).
+"""Matplotlib rendering of a formation (imported lazily by the envs), and video export.
 
-Leaders are red triangles, followers blue discs with trails, targets hollow circles and sensing
-edges grey lines. 3-D formations are drawn in their x–y projection.
+Leaders are red triangles, followers blue discs with trails and their env names, targets hollow
+circles, sensing edges grey lines; 3-D formations get a 3-D axes. The artists are built once and
+updated in place; a 2-D frame restores a cached background and redraws only the moving artists
+(blitting), re-framing the view (a full redraw) only when the formation leaves it. ``rgb_array``
+returns an (H, W, 3) uint8 image; ``human`` shows a window, and says once if the backend cannot.
+
+``save_video(frames, path, fps)`` writes .mp4 (imageio with its ffmpeg wheel) or .gif;
+``record(env_or_policy...)`` is in :func:`rollout_video`.
 """
 from __future__ import annotations
+
+import warnings
+from pathlib import Path
 
 import numpy as np
 
 
 class Renderer:
-    """Draws one world; ``rgb_array`` returns an (H, W, 3) uint8 image, ``human`` shows a window."""
+    """Draws one world of a scenario; see the module docstring."""
 
-    def __init__(self, scenario, mode: str, trail: int = 200, size_px: int = 480):
+    def __init__(self, scenario, mode: str = "rgb_array", trail: int = 200, size_px: int = 480):
         import matplotlib
         from matplotlib.figure import Figure
 
-        self.scenario, self.mode, self.trail = scenario, mode, trail
+        self.scenario, self.mode, self.trail = scenario, mode, int(trail)
+        self.d3 = scenario.d == 3
+        inches = size_px / 80
         if mode == "human":
             import matplotlib.pyplot as plt
 
             self._plt = plt
-            self.fig = plt.figure(figsize=(size_px / 80, size_px / 80), dpi=80)
-            if not matplotlib.get_backend().lower().endswith("agg"):
+            self.fig = plt.figure(figsize=(inches, inches), dpi=80)
+            if matplotlib.get_backend().lower().endswith("agg"):
+                warnings.warn(f"render_mode='human' needs an interactive matplotlib backend; the current one "
+                              f"({matplotlib.get_backend()}) shows nothing. Use render_mode='rgb_array' and "
+                              "bearing_env.render.save_video, or set MPLBACKEND.", RuntimeWarning, stacklevel=4)
+            else:
                 plt.ion()
         else:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-            self.fig = Figure(figsize=(size_px / 80, size_px / 80), dpi=80)
+            self.fig = Figure(figsize=(inches, inches), dpi=80)
             FigureCanvasAgg(self.fig)
-        self.ax = self.fig.add_subplot(1, 1, 1)
-        self.history: list[np.ndarray] = []
+        self.ax = self.fig.add_subplot(1, 1, 1, projection="3d" if self.d3 else None)
+        self._build()
+        self.clear()
+
+    def _build(self) -> None:
+        s, ax = self.scenario, self.ax
+        dims = 3 if self.d3 else 2
+        empty = [[] for _ in range(dims)]
+        if self.d3:
+            from mpl_toolkits.mplot3d.art3d import Line3DCollection as Lines
+        else:
+            from matplotlib.collections import LineCollection as Lines
+        self._edges = Lines([], colors="0.75", linewidths=1, zorder=1)
+        self._trails = Lines([], colors="tab:blue", linewidths=0.8, alpha=0.5)
+        for c in (self._edges, self._trails):
+            ax.add_collection(c)
+        self._target = ax.plot(*empty, "o", ms=10, mfc="none", mec="k", zorder=2, label="target")[0]
+        self._leaders = ax.plot(*empty, "^", ms=9, color="tab:red", zorder=3, label="leader")[0]
+        self._followers = ax.plot(*empty, "o", ms=7, color="tab:blue", zorder=3, label="follower")[0]
+        # agent ids as mathtext markers (paths cached once; a Text artist costs ~4 ms a frame)
+        self._labels = [ax.plot(*empty, ls="none", marker=f"${i}$", ms=7 + 3 * (i > 9), color="k", zorder=4,
+                                label="i: follower_i" if i == s.n_l else None)[0] for i in range(s.n_l, s.n)]
+        if self.d3:
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            ax.set_zlabel("z (m)")
+        else:
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            ax.set_aspect("equal")
+        self._title = ax.set_title(s.name)
+        ax.legend(loc="upper right", fontsize=7)
+        if self.d3:  # the panes and grid are most of a 3-D frame's cost
+            ax.grid(False)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+                axis.pane.set_visible(False)
+        self._moving = [self._edges, self._trails, self._target, self._leaders, self._followers,
+                        *self._labels, self._title]
+        for a in self._moving:
+            a.set_animated(True)
+        self._view = None           # (centre, half) of the current 2-D frame
+        self._background = None
 
     def clear(self) -> None:
-        self.history.clear()
+        self._history = np.zeros((self.trail, self.scenario.n, self.scenario.d))
+        self._count = 0
+        self._view = None
 
-    def draw(self, p: np.ndarray, target: np.ndarray, t: float):
-        s, ax = self.scenario, self.ax
-        self.history = (self.history + [p[:, :2].copy()])[-self.trail:]
-        ax.clear()
-        for i, j in s.edges:
-            ax.plot(*np.stack([p[i, :2], p[j, :2]]).T, color="0.75", lw=1, zorder=1)
-        trail = np.stack(self.history)
-        for i in range(s.n_l, s.n):
-            ax.plot(trail[:, i, 0], trail[:, i, 1], color="tab:blue", lw=0.8, alpha=0.5)
-        ax.scatter(target[:, 0], target[:, 1], s=90, facecolors="none", edgecolors="k", zorder=2,
-                   label="target")
-        ax.scatter(p[: s.n_l, 0], p[: s.n_l, 1], marker="^", s=80, color="tab:red", zorder=3, label="leader")
-        ax.scatter(p[s.n_l:, 0], p[s.n_l:, 1], s=50, color="tab:blue", zorder=3, label="follower")
-        centre = target[:, :2].mean(axis=0)
-        half = 1.2 * max(np.abs(target[:, :2] - centre).max(), np.abs(p[:, :2] - centre).max(), 1.0)
+    def _frame(self, p, target) -> bool:
+        """Choose a view that holds the formation; True when it changed (a full redraw)."""
+        pts = np.concatenate([p, target])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if self._view is not None:
+            centre, half = self._view
+            if np.all(lo >= centre - half) and np.all(hi <= centre + half):
+                return False
+        centre = (lo + hi) / 2
+        half = 0.75 * max(float((hi - lo).max()), 2.0)  # margin so the view moves rarely
+        self._view = (centre, half)
+        ax = self.ax
         ax.set_xlim(centre[0] - half, centre[0] + half)
         ax.set_ylim(centre[1] - half, centre[1] + half)
-        ax.set_aspect("equal")
-        ax.set_title(f"{s.name}   t = {t:.2f} s")
-        ax.legend(loc="upper right", fontsize=7)
+        if self.d3:
+            ax.set_zlim(centre[2] - half, centre[2] + half)
+        return True
+
+    def draw(self, p: np.ndarray, target: np.ndarray, t: float):
+        """Update the artists to positions ``p`` (n, d) and targets (n, d) at time ``t``."""
+        s = self.scenario
+        self._history = np.roll(self._history, -1, axis=0)
+        self._history[-1] = p
+        self._count = min(self._count + 1, self.trail)
+        trail = self._history[-self._count:]
+        cols = (lambda a: (a[..., 0], a[..., 1], a[..., 2])) if self.d3 else (lambda a: (a[..., 0], a[..., 1]))
+        self._edges.set_segments(p[np.asarray(s.edges)])                 # (edges, 2, d)
+        self._trails.set_segments(list(np.swapaxes(trail[:, s.n_l:], 0, 1)))  # one polyline per follower
+        self._set(self._target, cols(target))
+        self._set(self._leaders, cols(p[: s.n_l]))
+        self._set(self._followers, cols(p[s.n_l:]))
+        self._title.set_text(f"{s.name}   t = {t:.2f} s")
+        reframed = self._frame(p, target)
+        shift = np.zeros(s.d)
+        shift[:2] = 0.06 * self._view[1]  # ids up and right of their disc
+        for f, label in enumerate(self._labels):
+            self._set(label, cols((p[s.n_l + f] + shift)[None]))
+        canvas = self.fig.canvas
+        if reframed or self._background is None:
+            canvas.draw()  # axes, ticks and legend without the animated artists (3-D: fixes the projection)
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        canvas.restore_region(self._background)
+        for a in self._moving:
+            if self.d3 and hasattr(a, "do_3d_projection"):
+                a.do_3d_projection()
+            self.fig.draw_artist(a)
+        canvas.blit(self.fig.bbox)
         if self.mode == "human":
-            self.fig.canvas.draw_idle()
+            canvas.flush_events()
             self._plt.pause(1e-3)
             return None
-        self.fig.canvas.draw()
-        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    def _set(self, line, xyz) -> None:
+        if self.d3:
+            line.set_data_3d(*xyz)
+        else:
+            line.set_data(*xyz)
 
     def close(self) -> None:
         if self.mode == "human":
             self._plt.close(self.fig)
+
+
+def save_video(frames, path, fps: int = 20) -> Path:
+    """Write RGB frames (a list or an (T, H, W, 3) array) to ``path`` (.mp4 through imageio's ffmpeg
+    wheel, or .gif), atomically."""
+    try:
+        import imageio.v3 as iio
+    except ImportError as e:
+        raise ImportError("video export needs the video extra: pip install 'bearing-formation[video]'") from e
+    from .io import atomic_path
+
+    path = Path(path)
+    if path.suffix.lower() not in (".mp4", ".gif"):
+        raise ValueError(f"video path must end in .mp4 or .gif, got {path.name!r}")
+    frames = np.asarray(frames)
+    if frames.ndim != 4 or frames.shape[-1] != 3 or len(frames) == 0:
+        raise ValueError(f"frames must have shape (T, H, W, 3) with T >= 1, got {frames.shape}")
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".gif":
+            iio.imwrite(tmp, frames, extension=".gif", duration=1000.0 / fps, loop=0)
+        else:
+            iio.imwrite(tmp, frames, extension=".mp4", fps=fps, codec="libx264", macro_block_size=16)
+    return path
+
+
+def rollout_video(policy, env, path, seed=0, fps: int = 20, world: int = 0, max_frames: int = 2000) -> Path:
+    """Run ``policy`` for one episode of a VectorBearingEnv and write world ``world`` as a video,
+    one frame per 1/fps s of simulated time (at most ``max_frames``)."""
+    from .policy import spec_of
+
+    s = env.scenario
+    every = max(1, int(round(1.0 / (fps * s.control_dt))))
+    every = max(every, int(np.ceil(env.max_cycles / max_frames)))
+    policy.reset(spec_of(env), env.num_worlds, seed)
+    obs, _ = env.reset(seed=seed)
+    start = np.ones(env.num_worlds, bool)
+    frames = [env.render(world)]
+    for k in range(env.max_cycles):
+        obs, _, term, trunc, _ = env.step(np.clip(policy.act(obs, start), -s.u_max, s.u_max))
+        start[:] = False
+        if (k + 1) % every == 0 or term[world] or trunc[world]:
+            frames.append(env.render(world))
+        if term[world] or trunc[world]:
+            break
+    return save_video(frames, path, fps=max(1, int(round(1.0 / (every * s.control_dt)))))

@@ -101,6 +101,7 @@ class VectorBearingEnv:
                             clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
         self._rngs: list[np.random.Generator | None] = [None] * B
         self.done = np.ones(B, dtype=bool)
+        self._renderer, self._render_world = None, 0
         self._build_kernel_args()
 
     @staticmethod
@@ -167,6 +168,8 @@ class VectorBearingEnv:
             self._sens.noise_keys[w] = self._rngs[w].integers(2**63, dtype=np.uint64)
         self.sim.reset(worlds, p_f, v_f)
         self.done[worlds] = False
+        if self._renderer is not None and self._render_world in worlds:
+            self._renderer.clear()
         obs = self.observe()
         self._out.reason[worlds] = RUNNING
         self._out.clipped[worlds] = 0
@@ -295,7 +298,22 @@ class VectorBearingEnv:
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_step_fn"] = None  # a compiled entry point; resolved again at the next step
+        state["_renderer"] = None
         return state
+
+    def render(self, world: int = 0) -> np.ndarray:
+        """An RGB frame (480, 480, 3) uint8 of world ``world`` (bearing_env.render); 3-D scenarios in 3-D."""
+        world = checks.integer(world, "world", minimum=0)
+        if world >= self.num_worlds:
+            raise ValueError(f"world must be in 0..{self.num_worlds - 1}, got {world}")
+        if self._renderer is None:
+            from .render import Renderer  # matplotlib only when rendering
+
+            self._renderer = Renderer(self.scenario, "rgb_array")
+        if world != self._render_world:
+            self._renderer.clear()
+            self._render_world = world
+        return self._renderer.draw(self.positions()[world], self.targets()[world], float(self.sim.time[world]))
 
     def positions(self) -> np.ndarray:
         """All agents' positions (B, n, d) (privileged; a copy)."""

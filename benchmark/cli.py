@@ -89,9 +89,11 @@ def _rollout(args) -> int:
     from bearing_env.rollout import rollout
 
     from .plots import formation_figure_panels
-    from .runner import entries_from
+    from .runner import _env_kwargs, entries_from
 
     out = ensure_writable(args.out)  # an unwritable --out fails now, not after the episode
+    if args.video and not args.video.lower().endswith((".mp4", ".gif")):
+        raise ValueError(f"--video {args.video}: the file must end in .mp4 or .gif")
     env = VectorBearingEnv(args.scenario, **({} if args.horizon is None else {"horizon": args.horizon}))
     entry = entries_from([args.policy], trust=args.trust_checkpoint)[0]
     s = env.scenario
@@ -101,8 +103,6 @@ def _rollout(args) -> int:
           f"{env.action_space.shape} in [-{s.u_max:g}, {s.u_max:g}]")
     policy = entry.load()
     if entry.kind == "rl":
-        from .runner import _env_kwargs
-
         kwargs = _env_kwargs(policy, s)
         if kwargs is None:
             raise ValueError(f"checkpoint {args.policy} cannot act on {s.name} (layout {policy.config['layout']})")
@@ -114,6 +114,12 @@ def _rollout(args) -> int:
               "final_position_error": r.position_error[-1, 0].tolist(),
               "final_velocity_error": r.velocity_error[-1, 0].tolist(),
               "control_effort": r.effort[0].tolist(), "figures": files}
+    if args.video:
+        from bearing_env.render import rollout_video
+
+        print(f"rendering {args.video} ...", flush=True)
+        video_env = VectorBearingEnv(s, **(_env_kwargs(policy, s) if entry.kind == "rl" else {}))
+        result["video"] = str(rollout_video(entry.load(), video_env, args.video, seed=args.seed))
     write_json(out / f"{s.name}_{tag}.json", result)
     print(json.dumps({k: result[k] for k in ("ended", "final_position_error", "final_velocity_error")}, indent=1))
     print(f"wrote {len(files)} figures and a JSON summary to {out}/")
@@ -332,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--seed", type=SEED, default=0, help="seed of the start (and noise)")
     o.add_argument("--horizon", type=POSITIVE, default=None, help="episode length in seconds (default: the scenario's)")
     o.add_argument("--out", required=True, help="output folder")
+    o.add_argument("--video", default=None, metavar="FILE",
+                   help="also write the episode as a video: FILE.mp4 or FILE.gif (needs the video extra)")
     _trust_arg(o)
     return ap
 
