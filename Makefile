@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning heldout bench clean
+.PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning heldout design bench clean
 TUNED  := pd pid smooth+projection smooth+projection+prior sampled sampled+prior
 CKPT   := agents/checkpoints
 TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
@@ -59,6 +59,10 @@ conditioning: $(VENV)/.dev
 # tuned entries on fresh formations from seeds no command uses -> docs/heldout/ (about 2 min)
 heldout: $(VENV)/.dev
 	$(BIN)/python -m benchmark.heldout --out docs/heldout
+
+# the sampled law's dead zone, chosen on validation formations -> docs/design/ (about 2 min)
+design: $(VENV)/.dev
+	$(BIN)/python -m benchmark.design --out docs/design
 
 bench: $(VENV)/.dev
 	$(BIN)/pip install -e '.[dev,rl,bench]'

@@ -11,7 +11,11 @@ Variants (SPEC §6): ``paper`` (exact sgn), ``smooth`` (tanh(x/ε) boundary laye
 dΘ̂/dt = -Λ(Yᵀ(v - η) + σ Θ̂)). ``sampled`` is designed for 100 Hz (see :data:`SAMPLED`): the
 boundary layer and projection, plus a normalised gradient step
 Θ̂ ← Θ̂ - dt Λ Yᵀ s / (1 + dt ‖Y‖²_Λ) (bounded per step whatever the size of Y), a saturated
-reference acceleration ‖η̇‖ ≤ η̇_max, and velocity-error feedback -k_s (v_i - η_i), the standard
+reference acceleration ‖η̇_i‖ ≤ η̇_max |N_i| (η̇_i is a sum over the |N_i| neighbours, so the bound
+is per neighbour: a fixed bound saturated followers of high degree all the time and the adaptation
+then learnt from the distorted η̇), a smooth dead zone on the adaptation (the step is scaled by
+max(0, 1 - δ/‖s‖): sampling leaves a floor in s = v - η, and integrating Yᵀs on it made Θ̂ wander),
+and velocity-error feedback -k_s (v_i - η_i), the standard
 term of Slotine–Li designs (it adds -k_s‖s‖² to V̇ in continuous time, so Theorem 1's argument stands).
 """
 from __future__ import annotations
@@ -38,7 +42,9 @@ VARIANTS = {
     "smooth+sigma": _OFF | dict(smooth=True, sigma=True),
     "sampled": _OFF | dict(smooth=True, projection=True, sampled=True),
 }
-SAMPLED = dict(k_s=10.0, eta_dot_max=10.0)  # defaults of the sampled variant's extra terms (N per m/s, m/s²)
+# defaults of the sampled variant's extra terms: k_s (N per m/s), η̇_max (m/s² per neighbour), the
+# adaptation dead zone (m/s; chosen on validation formations, docs/design/dead_zone.md)
+SAMPLED = dict(k_s=10.0, eta_dot_max=10.0, dead_zone=0.05)
 
 
 class LawParams(NamedTuple):
@@ -57,8 +63,9 @@ class LawParams(NamedTuple):
     hi: np.ndarray
     sigma: float            # σ-modification (0: off)
     k_s: float              # velocity-error gain (0: off, the paper's)
-    eta_dot_max: float      # bound on ‖η̇‖ (0: off)
+    eta_dot_max: float      # bound on ‖η̇_i‖ per neighbour (0: off)
     normalise: bool         # normalised gradient step
+    dead_zone: float        # no adaptation while ‖v - η‖ < this (0: off)
     dt: float               # control period
 
 
@@ -83,10 +90,12 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
         for f in range(n_f):
             o = obs[b, f]
             eta_dot[:] = 0.0
+            degree = 0
             for k in range(prm.D):
                 m, g_at, g_dot_at, g_star_at = slot_offsets(k, d)
                 if o[m] == 0.0:
                     continue
+                degree += 1
                 g = o[g_at: g_at + d]
                 g_dot = o[g_dot_at: g_dot_at + d]
                 g_star = o[g_star_at: g_star_at + d]
@@ -96,10 +105,11 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                     gs += g[a] * sg[a]
                 for a in range(d):  # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
                     eta_dot[a] += prm.k_p * (g[a] - g_star[a]) + prm.k_v * g_dot[a] + prm.gamma * (sg[a] - g[a] * gs)
-            if prm.eta_dot_max > 0.0:  # saturated reference acceleration (sampled variant)
+            if prm.eta_dot_max > 0.0:  # saturated reference acceleration, per neighbour (sampled variant)
                 norm = np.sqrt(np.sum(eta_dot ** 2))
-                if norm > prm.eta_dot_max:
-                    eta_dot *= prm.eta_dot_max / norm
+                bound = prm.eta_dot_max * degree
+                if norm > bound:
+                    eta_dot *= bound / norm
             p = o[p_at: p_at + d]
             v = o[v_at: v_at + d]
             regressor(prm.kind, p, v, eta[b, f], eta_dot, Y)
@@ -110,12 +120,15 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                     acc += Y[a, c] * theta_hat[b, f, c]
                 u[b, f, a] = acc
             step = prm.dt
+            if prm.dead_zone > 0.0:  # smooth dead zone: the step fades to 0 as ‖s‖ falls to the floor
+                ns = np.sqrt(np.sum(s ** 2))
+                step *= max(0.0, 1.0 - prm.dead_zone / ns) if ns > 0.0 else 0.0
             if prm.normalise:  # Θ̂ step bounded whatever ‖Y‖: dt / (1 + dt ‖Y‖²_Λ)
                 yy = 0.0
                 for c in range(n_params):
                     for a in range(d):
                         yy += prm.lam[c] * Y[a, c] ** 2
-                step = prm.dt / (1.0 + prm.dt * yy)
+                step = step / (1.0 + prm.dt * yy)
             for c in range(n_params):  # dΘ̂ = -Λ (Yᵀ (v - η) + σ Θ̂)
                 ys = 0.0
                 for a in range(d):
@@ -140,17 +153,19 @@ class AdaptiveBearingLaw(CompiledPolicy):
 
     def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
                  sigma: float = 0.01, theta_bounds=None, theta_hat0=None, k_s: float | None = None,
-                 eta_dot_max: float | None = None, **gain_changes):
+                 eta_dot_max: float | None = None, dead_zone: float | None = None, **gain_changes):
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
         self.variant, self.flags = variant, VARIANTS[variant]
         sampled = self.flags["sampled"]
         k_s = (SAMPLED["k_s"] if sampled else 0.0) if k_s is None else k_s
         eta_dot_max = (SAMPLED["eta_dot_max"] if sampled else 0.0) if eta_dot_max is None else eta_dot_max
-        for name, val in dict(epsilon=epsilon, sigma=sigma, k_s=k_s, eta_dot_max=eta_dot_max).items():
+        dead_zone = (SAMPLED["dead_zone"] if sampled else 0.0) if dead_zone is None else dead_zone
+        for name, val in dict(epsilon=epsilon, sigma=sigma, k_s=k_s, eta_dot_max=eta_dot_max,
+                              dead_zone=dead_zone).items():
             if isinstance(val, bool) or not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {val}")
-        self.k_s, self.eta_dot_max = float(k_s), float(eta_dot_max)
+        self.k_s, self.eta_dot_max, self.dead_zone = float(k_s), float(eta_dot_max), float(dead_zone)
         self.name = f"adaptive[{variant}]"
         self.gains = gains.replace(**gain_changes) if gain_changes else gains
         self.epsilon, self.sigma = float(epsilon), float(sigma)
@@ -191,6 +206,6 @@ class AdaptiveBearingLaw(CompiledPolicy):
         f, g = self.flags, self.gains
         prm = LawParams(self.spec.layout.max_degree, self.spec.model_kind, g.k_p, g.k_v, self._gamma, g.beta,
                         self._lam, self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
-                        self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"],
+                        self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"], self.dead_zone,
                         float(self.spec.control_dt))
         return adaptive_law, (self.eta, self.theta_hat, prm)

@@ -24,13 +24,14 @@ ENTRIES = ("pd-tuned", "pid-tuned", "smooth+projection-tuned", "sampled-tuned", 
 BASE_SEED = 7_000_000
 
 
-def fresh_scenarios(count: int) -> list:
+def fresh_scenarios(count: int, base_seed: int = BASE_SEED, dims=(2, 3), n_f_range=(3, 9)) -> list:
+    """``count`` well-posed formations from seeds base_seed + k, alternating over ``dims``."""
     out = []
     for k in range(count):
-        rng = np.random.default_rng(BASE_SEED + k)
-        d = 2 if k % 2 == 0 else 3
-        n_f = int(rng.integers(3, 9))
-        out.append(random_formation(3, n_f, d, seed=BASE_SEED + k, horizon=30.0, init_radius=0.5,
+        rng = np.random.default_rng(base_seed + k)
+        d = dims[k % len(dims)]
+        n_f = int(rng.integers(*n_f_range))
+        out.append(random_formation(3, n_f, d, seed=base_seed + k, horizon=30.0, init_radius=0.5,
                                     theta_scale=tuple(rng.uniform(0.5, 2.5, n_f)), name=f"fresh_{d}d_{k}"))
     return out
 

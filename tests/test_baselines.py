@@ -143,3 +143,33 @@ def test_bad_baseline_arguments():
     law.reset(spec_of(bearing_env.VectorBearingEnv()), 1)
     with pytest.raises(ValueError, match="obs: expected shape"):
         law.act(np.zeros((1, 3, 31)), np.ones(1, bool))
+
+
+def _one_step(law, scenario="rand2d_f10", seed=0):
+    env = bearing_env.VectorBearingEnv(scenario)
+    obs, _ = env.reset(seed=seed)
+    law.reset(spec_of(env), 1)
+    theta0 = law.theta_hat.copy()
+    law.act(obs, np.ones(1, bool))
+    return env, obs, theta0
+
+
+def test_sampled_eta_dot_bound_is_per_neighbour():
+    """‖η̇_i‖ ≤ η̇_max |N_i|, reached by every follower when the bound is tiny: η(dt) = dt η̇."""
+    law = AdaptiveBearingLaw("sampled", eta_dot_max=1e-3, k_p=100.0)
+    env, obs, _ = _one_step(law)
+    degree = env.layout.unpack(obs).mask[0].sum(axis=-1)
+    speed = np.linalg.norm(law.eta[0], axis=-1) / env.scenario.control_dt
+    assert len(set(degree.tolist())) > 1  # followers of different degree
+    np.testing.assert_allclose(speed, 1e-3 * degree, rtol=1e-9)
+
+
+def test_sampled_dead_zone_stops_adaptation_only_below_the_floor():
+    """With a dead zone above every ‖v - η‖ Θ̂ stays at Θ̂(0); without one it moves."""
+    for dead_zone, moves in ((1e9, False), (0.0, True)):
+        law = AdaptiveBearingLaw("sampled", theta_hat0="nominal", dead_zone=dead_zone)
+        env, obs, _ = _one_step(law)
+        for _ in range(3):
+            obs, *_ = env.step(law.act(obs, np.zeros(1, bool)))
+        nominal = np.asarray(spec_of(env).theta_nominal)
+        assert bool(np.abs(law.theta_hat - nominal).max() > 0) is moves
