@@ -15,7 +15,7 @@ $(BIN)/python:
 
 # torch is pinned (==2.13.0, the CPU wheel on these machines) in pyproject's rl extra
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -e '.[dev,rl]'
+	$(BIN)/pip install -e '.[dev,rl,torchrl]'
 	touch $@
 
 # everything, slow tests included (CI runs this)
@@ -65,7 +65,7 @@ design: $(VENV)/.dev
 	$(BIN)/python -m benchmark.design --out docs/design
 
 bench: $(VENV)/.dev
-	$(BIN)/pip install -e '.[dev,rl,bench]'
+	$(BIN)/pip install -e '.[dev,rl,torchrl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
 clean:
