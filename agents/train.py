@@ -151,6 +151,10 @@ class Trainer:
     def learn(self, timesteps: int, eval_every: int = 50_000, progress: bool = True) -> dict:
         timesteps = checks.integer(timesteps, "timesteps", minimum=1)
         eval_every = checks.integer(eval_every, "eval_every", minimum=1)
+        # SB3 steps in whole chunks (a rollout of n_steps x rows, or one step of every row): asking for
+        # a multiple makes the progress bar end at its total instead of overshooting it
+        chunk = self.model.n_envs * getattr(self.model, "n_steps", 1)
+        timesteps = -(-timesteps // chunk) * chunk
         self.evaluate_now(0)
         self.model.learn(timesteps, callback=_EvalCallback(self, eval_every), progress_bar=progress)
         final = self.evaluate_now(self.model.num_timesteps)
