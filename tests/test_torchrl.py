@@ -53,3 +53,15 @@ def test_pettingzoo_wrapper_takes_the_env_as_is_and_privileged_values_stay_out_o
     assert {k[-1] for k in info} == {"reason", "clipped", *bearing_env.PRIVILEGED}
     batched = BearingTorchEnv("paper_case1", num_worlds=1)
     assert not any("privileged" in "/".join(map(str, k)) for k in batched.observation_spec.keys(True, True))
+
+
+def test_the_mappo_example_trains_through_torchrls_collector_and_loss():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "torchrl_mappo.py"
+    spec = importlib.util.spec_from_file_location("torchrl_mappo", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    history = example.train("paper_case2", iterations=2, num_worlds=4, steps_per_batch=16, epochs=1)
+    assert len(history) == 2 and all(np.isfinite(history))
