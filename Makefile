@@ -15,7 +15,7 @@ $(BIN)/python:
 
 # torch is pinned (==2.13.0, the CPU wheel on these machines) in pyproject's rl extra
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -e '.[dev,rl,torchrl]'
+	$(BIN)/pip install -e '.[dev,rl,torchrl,ray]'
 	touch $@
 
 # everything, slow tests included (CI runs this)
@@ -65,7 +65,7 @@ design: $(VENV)/.dev
 	$(BIN)/python -m benchmark.design --out docs/design
 
 bench: $(VENV)/.dev
-	$(BIN)/pip install -e '.[dev,rl,torchrl,bench]'
+	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
 clean:

@@ -174,7 +174,8 @@ def _leaderboard(args) -> int:
 
     cmd = "bearing " + " ".join(args.argv)
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
-                      command=cmd, imports=args.imports, trust=args.trust_checkpoint, progress=args.progress)
+                      command=cmd, imports=args.imports, trust=args.trust_checkpoint, progress=args.progress,
+                      executor=args.executor, address=args.address)
     print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
           f"in {res['meta']['wall_time_s']:.0f} s")
     return 0
@@ -326,7 +327,13 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--policy", action="append", default=[],
                     help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; repeatable")
     lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
-    lb.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
+    lb.add_argument("--workers", type=WORKERS, default=None,
+                    help="worker processes, or Ray CPUs for a local Ray (default: one per core)")
+    lb.add_argument("--executor", default="local", choices=["local", "ray"],
+                    help="run the jobs in a local process pool or as Ray tasks (needs the ray extra)")
+    lb.add_argument("--address", default=None,
+                    help="with --executor ray: the cluster to join (ray.init's address, e.g. auto or ray://host:10001; "
+                         "default: start a local Ray)")
     _trust_arg(lb)
     _progress_arg(lb)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import shutil
 import time
 from pathlib import Path
 
@@ -279,7 +280,7 @@ def episodes_csv(rows: list[dict]) -> str:
 
 def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
                 workers: int | None = None, progress: bool = True, command: str = "", imports=(),
-                trust: bool = False) -> dict:
+                trust: bool = False, executor: str = "local", address: str | None = None) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split; see the module docstring."""
     out = Path(out)
@@ -287,12 +288,14 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     entries = runner.analytic_entries() + runner.rl_entries()
     entries += [e for e in runner.entries_from(policies, trust=trust) if e not in entries]
     seeds = 5 if quick else None
+    shards = out.parent / f".{out.name}.shards"  # one file per finished job: an interrupted run resumes
     with staged_dir(out, owned=(MANIFEST, "leaderboard.json")) as tmp:
         results = runner.run(entries, "quick" if quick else suite, workers=workers, seeds_per_scenario=seeds,
-                             progress=progress, imports=imports)
+                             progress=progress, imports=imports, executor=executor, address=address,
+                             shards=shards)
         agg = aggregate(results)
         meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
-                "wall_time_s": time.perf_counter() - t0, "workers": workers or "all",
+                "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
         cards = scenario_cards(meta["suite"])
         md = markdown(agg, meta, cards)
@@ -304,5 +307,6 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                                               "centralised": agg["centralised"]})
         write_text(tmp / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
         write_manifest(tmp, command=meta["command"], suite=meta["suite"])
+    shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     return {"meta": meta, "aggregate": agg, "files": files}

@@ -3,6 +3,10 @@ processes, per-episode metrics (SPEC §7) and mean error curves. Deterministic: 
 only on the entry, the scenario and its seeds."""
 from __future__ import annotations
 
+import dataclasses
+import functools
+import hashlib
+import json
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -14,6 +18,7 @@ import numpy as np
 from baselines import BASELINES, make_baseline
 from bearing_env import VectorBearingEnv
 from bearing_env.audit import audit_decentralisation
+from bearing_env.io import write_json
 from bearing_env.registry import make_scenario
 from bearing_env.registry import suite as suite_items
 from bearing_env.rollout import rollout
@@ -83,7 +88,6 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
     found = (sorted(CHECKPOINT_DIR.glob("*.zip")) if shipped else []) + user
     if not found:
         return []
-    import json
 
     out = []
     for p in found:
@@ -182,40 +186,119 @@ def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
 
 
 def run(entries: list[Entry], suite: str = "default", split: str = "test", workers: int | None = None,
-        seeds_per_scenario: int | None = None, progress: bool = True, imports=()) -> list[dict]:
-    """Every entry on every scenario of the suite's split, over ``workers`` processes (every entry
-    is loaded once first: see :func:`validate`)."""
+        seeds_per_scenario: int | None = None, progress: bool = True, imports=(), executor: str = "local",
+        address: str | None = None, shards=None) -> list[dict]:
+    """Every entry on every scenario of the suite's split (every entry is loaded once first: see
+    :func:`validate`); see :func:`run_jobs` for ``executor``, ``address`` and ``shards``."""
     validate(entries)
     return run_jobs(jobs_for(entries, suite, split, seeds_per_scenario), workers, progress, imports,
-                    desc=f"{suite} suite")
+                    desc=f"{suite} suite", executor=executor, address=address, shards=shards)
+
+
+EXECUTORS = ("local", "ray")
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Hash of the package sources and the shipped tuned gains: a shard from other code never matches."""
+    from bearing_env._numba_cache import _source_hash
+
+    from baselines import TUNED_DIR
+
+    h = hashlib.sha256(_source_hash().encode())
+    for f in sorted(TUNED_DIR.glob("*.json")):
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def job_key(job: Job) -> str:
+    """The shard name of a job: the entry, every field of the scenario, the track, the seeds, the
+    code version and, for a checkpoint, the checkpoint's bytes (a value whose repr is not stable,
+    such as a user's leader-velocity function, only ever makes a shard miss, never match wrongly)."""
+    fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
+    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds))).encode())
+    h.update(code_version().encode())
+    if job.entry.kind == "rl":
+        h.update(Path(job.entry.source).read_bytes())
+    return h.hexdigest()[:24]
+
+
+def _ray_job(job: Job, imports=()) -> dict:
+    """run_job inside a Ray worker (one numba thread, the user's plugin modules imported)."""
+    _init_worker(imports)
+    return run_job(job)
 
 
 def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True, imports=(),
-             desc: str = "jobs") -> list[dict]:
-    """run_job for every job, in order, over ``workers`` spawned processes (1: in this one)."""
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
+             desc: str = "jobs", executor: str = "local", address: str | None = None, shards=None) -> list[dict]:
+    """run_job for every job, results in job order.
+
+    ``executor="local"``: ``workers`` spawned processes (1: in this one). ``executor="ray"``: Ray
+    tasks, on a local Ray with ``workers`` CPUs or on the cluster at ``address`` (``ray.init``'s).
+    With ``shards`` (a folder), each finished job is written there as one JSON file named by
+    :func:`job_key`, and jobs whose shard exists are not run again: an interrupted sweep resumes
+    where it stopped, on either executor, with the same numbers."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}; use one of {EXECUTORS}")
+    results: list[dict | None] = [None] * len(jobs)
+    keys = [job_key(j) for j in jobs] if shards is not None else None
+    if shards is not None:
+        shards = Path(shards)
+        shards.mkdir(parents=True, exist_ok=True)
+        for i, k in enumerate(keys):
+            f = shards / f"{k}.json"
+            if f.exists():
+                results[i] = json.loads(f.read_text())
+    todo = [(i, j) for i, j in enumerate(jobs) if results[i] is None]
+    workers = workers or min(max(len(todo), 1), os.cpu_count() or 1)
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=len(jobs), desc=desc, unit="job")
-    results = []
-    if workers <= 1:
-        for j in jobs:
-            results.append(run_job(j))
-            if bar is not None:
-                bar.update(1)
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit="job")
+
+    def finished(i: int, res: dict) -> None:
+        results[i] = res
+        if shards is not None:
+            write_json(shards / f"{keys[i]}.json", res)
+        if bar is not None:
+            bar.update(1)
+
+    if executor == "ray":
+        _run_on_ray(todo, workers, address, imports, finished)
+    elif workers <= 1:
+        for i, j in todo:
+            finished(i, run_job(j))
     else:
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                  initializer=_init_worker, initargs=(tuple(imports), os.getpid())) as pool:
-            for res in pool.map(run_job, jobs):
-                results.append(res)
-                if bar is not None:
-                    bar.update(1)
+            for (i, _), res in zip(todo, pool.map(run_job, [j for _, j in todo])):
+                finished(i, res)
     if bar is not None:
         bar.close()
     return results
 
 
-__all__ = ["Entry", "Job", "KINDS", "analytic_entries", "entries_from", "jobs_for", "rl_entries", "run",
+def _run_on_ray(todo, workers: int, address: str | None, imports, finished) -> None:
+    try:
+        import ray
+    except ImportError as e:
+        raise ValueError("--executor ray needs the ray extra: pip install -e '.[ray]'") from e
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False,
+                 log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1)(_ray_job)
+        pending = {task.remote(j, tuple(imports)): i for i, j in todo}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                finished(pending.pop(ref), ray.get(ref))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+__all__ = ["EXECUTORS", "Entry", "Job", "KINDS", "code_version", "job_key", "analytic_entries", "entries_from", "jobs_for", "rl_entries", "run",
            "run_job", "run_jobs", "validate"]
