@@ -232,6 +232,8 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["train", "--eval-every", "0", "--out", "{tmp}"], "--eval-every: must be >= 1"),
     (["train", "--scenario", "case1", "--out", "{tmp}"], "test scenario"),
     (["train", "--num-worlds", "0", "--out", "{tmp}"], "--num-worlds: must be >= 1"),
+    (["train", "--seeds", "2-x", "--out", "{tmp}"], "--seeds must look like"),
+    (["train", "--seeds", "3,3", "--out", "{tmp}"], "distinct non-negative"),
     (["leaderboard", "--workers", "-1", "--out", "{tmp}"], "--workers: must be >= 1"),
     (["leaderboard", "--suite", "huge", "--out", "{tmp}"], "unknown suite"),
     (["leaderboard", "--out", "/proc/forbidden/x"], "error: "),

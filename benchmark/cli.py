@@ -140,14 +140,26 @@ def _train(args) -> int:
     if SCENARIOS.get(args.scenario).split == "test":
         raise ValueError(f"{args.scenario!r} is a test scenario; train on the train split: "
                          f"{', '.join(list_scenarios('train'))}")
+    options = dict(timesteps=args.timesteps, eval_every=args.eval_every, num_worlds=args.num_worlds,
+                   horizon=args.horizon, frame_stack=args.frame_stack, normalize=not args.no_normalize,
+                   action_scale=args.action_scale, reward=args.reward, reward_scale=args.reward_scale, name=args.name,
+                   obs_max_degree=args.obs_max_degree, features=args.features)
+    if args.seeds:
+        from agents.sweep import parse_seeds, train_seeds
+
+        seeds = parse_seeds(args.seeds)
+        print(f"training {args.algo} on {args.scenario}, seeds {seeds}, {args.timesteps} steps each, "
+              f"executor {args.executor} ...", flush=True)
+        summary = train_seeds(seeds, args.out, executor=args.executor, address=args.address, algo=args.algo,
+                              scenario=args.scenario, progress=args.progress, **options)
+        e = summary["final_position_error"]
+        print(f"held-out final position error over {len(seeds)} seeds: mean {e['mean']:.4f}, std {e['std']:.4f}, "
+              f"range [{e['min']:.4f}, {e['max']:.4f}]; wrote {args.out}/seed_*/ and {args.out}/seeds.json")
+        return 0
     print(f"training {args.algo} on {args.scenario} for {args.timesteps} steps (seed {args.seed}); building the env, "
           "compiling its kernels (about a minute on a cold cache) and evaluating the untrained policy first ...",
           flush=True)
-    res = train(args.algo, args.scenario, timesteps=args.timesteps, seed=args.seed, out=args.out,
-                eval_every=args.eval_every, progress=args.progress, num_worlds=args.num_worlds, horizon=args.horizon,
-                frame_stack=args.frame_stack, normalize=not args.no_normalize, action_scale=args.action_scale,
-                reward=args.reward, reward_scale=args.reward_scale, name=args.name,
-                obs_max_degree=args.obs_max_degree, features=args.features)
+    res = train(args.algo, args.scenario, seed=args.seed, out=args.out, progress=args.progress, **options)
     f = res["final"]
     print(f"trained {args.algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; held-out final position "
           f"error {f['final_position_error']:.4f}, success {f['success_rate']:.2f}; wrote {args.out}/model.zip")
@@ -291,6 +303,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--scenario", default="case1_random_start", help="a registered scenario that is not in a test split")
     t.add_argument("--timesteps", type=COUNT, default=200_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
+    t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
+                   help="train one policy per seed into OUT/seed_<k>/ and summarise them in OUT/seeds.json")
+    t.add_argument("--executor", default="local", choices=["local", "ray"],
+                   help="with --seeds: one after another, or as Ray Tune trials (needs the ray extra)")
+    t.add_argument("--address", default=None, help="with --executor ray: the Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
     t.add_argument("--num-worlds", type=COUNT, default=8, help="batched worlds (rows = worlds x followers)")
     t.add_argument("--horizon", type=POSITIVE, default=20.0, help="training episode length in seconds")

@@ -50,3 +50,32 @@ def test_ray_executor_gives_the_local_numbers(tmp_path):
 def test_unknown_executor_is_refused():
     with pytest.raises(ValueError, match="unknown executor"):
         runner.run_jobs([], executor="dask")
+
+
+@pytest.mark.slow
+def test_training_seeds_as_ray_tune_trials_give_the_local_checkpoints(tmp_path):
+    ray = pytest.importorskip("ray")
+    pytest.importorskip("ray.tune")
+    import numpy as np
+
+    import bearing_env
+    from agents.checkpoint import RLPolicy
+    from agents.sweep import parse_seeds, train_seeds
+    from bearing_env.rollout import rollout
+
+    assert parse_seeds("0-2") == [0, 1, 2] and parse_seeds("3,7") == [3, 7]
+    with pytest.raises(ValueError, match="--seeds"):
+        parse_seeds("2-x")
+    kw = dict(algo="ppo", scenario="paper_case2", timesteps=300, num_worlds=1, horizon=0.5, eval_every=10**6)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        swept = train_seeds([0, 1], tmp_path / "ray", executor="ray", **kw)
+    finally:
+        ray.shutdown()
+    local = train_seeds([0], tmp_path / "local", progress=False, **kw)
+    assert [r["seed"] for r in swept["seeds"]] == [0, 1]
+    assert swept["seeds"][0]["final_position_error"] == local["seeds"][0]["final_position_error"]
+    env = bearing_env.VectorBearingEnv("paper_case2", horizon=0.3)
+    a = rollout(RLPolicy.load(tmp_path / "ray" / "seed_0" / "model.zip"), env, seed=0)
+    b = rollout(RLPolicy.load(tmp_path / "local" / "seed_0" / "model.zip"), env, seed=0)
+    np.testing.assert_array_equal(a.u, b.u)
