@@ -60,15 +60,11 @@ def train_seeds(seeds, out, executor: str = "local", address: str | None = None,
     if executor == "local":
         rows = [_one(s, str(out), kwargs) for s in seeds]
     else:
-        try:
-            import ray
+        from bearing_env.integrations.ray import ray_session
+
+        with ray_session(address):
             from ray import tune
-        except ImportError as e:
-            raise ValueError("--executor ray needs the ray extra: pip install -e '.[ray]'") from e
-        started = not ray.is_initialized()
-        if started:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        try:
+
             tuner = tune.Tuner(tune.with_resources(_trial, {"cpu": 1}),
                                param_space={"seed": tune.grid_search(list(seeds)), "out": str(out.resolve()),
                                             "kwargs": kwargs},
@@ -79,9 +75,6 @@ def train_seeds(seeds, out, executor: str = "local", address: str | None = None,
             failed = [r.error for r in grid if r.error is not None]
             if failed:
                 raise RuntimeError(f"{len(failed)} training trial(s) failed: {failed[0]}")
-        finally:
-            if started:
-                ray.shutdown()
     keys = ("seed", "final_position_error", "final_velocity_error", "success_rate", "failure_rate", "wall_time_s")
     rows = [{k: r[k] for k in keys} for r in rows]
     err = np.array([r["final_position_error"] for r in rows])

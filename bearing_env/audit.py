@@ -36,11 +36,13 @@ class Audit:
 def audit_decentralisation(make_policy, scenario, steps: int = 20, seed: int = 0, scale: float = 0.05,
                            env_kwargs=None) -> Audit:
     """Audit the policy ``make_policy()`` builds on ``scenario`` (see the module docstring).
-    ``make_policy`` is called twice: the two copies must not share state."""
+    ``make_policy`` is called twice: the two copies must not share state. ``env_kwargs`` are
+    VectorBearingEnv's own options (obs_max_degree, reward, max_cycles)."""
+    from .registry import make_scenario
     from .vector import VectorBearingEnv
 
-    probe = VectorBearingEnv(scenario, num_worlds=1, **(env_kwargs or {}))
-    n_f = probe.n_f
+    scenario = make_scenario(scenario)
+    n_f = scenario.n_f
     env = VectorBearingEnv(scenario, num_worlds=n_f, **(env_kwargs or {}))
     steps = int(min(steps, env.max_cycles))
     truth, perturbed = make_policy(), make_policy()
@@ -53,13 +55,13 @@ def audit_decentralisation(make_policy, scenario, steps: int = 20, seed: int = 0
     rng = np.random.default_rng(seed)
     mask = np.zeros(env.layout.size, dtype=bool)
     mask[[env.layout.slot(k).start for k in range(env.layout.max_degree)]] = True
+    w = np.arange(n_f)
     keep = np.ones((n_f, n_f), dtype=bool)
-    keep[np.arange(n_f), np.arange(n_f)] = False          # rows allowed to change: (w, follower w)
+    keep[w, w] = False                                     # rows allowed to change: (w, follower w)
     start = np.ones(n_f, dtype=bool)
     worst, first = 0.0, None
     for k in range(steps):
         noisy = obs.copy()
-        w = np.arange(n_f)
         noisy[w, w] += np.where(mask, 0.0, scale * rng.standard_normal((n_f, env.layout.size)))
         u = np.asarray(truth.act(obs, start), dtype=np.float64)
         u_noisy = np.asarray(perturbed.act(noisy, start), dtype=np.float64)

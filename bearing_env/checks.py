@@ -8,11 +8,11 @@ import os
 import numpy as np
 
 
-def integer(x, name: str, minimum: int | None = None) -> int:
-    """x as an int, or ValueError if it is a bool, a non-integral float, not a number, or below
-    ``minimum``."""
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float, np.floating)) or not math.isfinite(x) \
-            or x != int(x):
+def integer(x, name: str, minimum: int | None = None, floats: bool = True) -> int:
+    """x as an int, or ValueError if it is a bool, a non-integral float (any float unless
+    ``floats``), not a number, or below ``minimum``."""
+    kinds = (int, np.integer, float, np.floating) if floats else (int, np.integer)
+    if isinstance(x, bool) or not isinstance(x, kinds) or not math.isfinite(x) or x != int(x):
         raise ValueError(f"{name} must be an integer, got {x!r}")
     if minimum is not None and x < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {x!r}")

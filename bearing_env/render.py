@@ -7,7 +7,7 @@ updated in place; a 2-D frame restores a cached background and redraws only the 
 returns an (H, W, 3) uint8 image; ``human`` shows a window, and says once if the backend cannot.
 
 ``save_video(frames, path, fps)`` writes .mp4 (imageio with its ffmpeg wheel) or .gif;
-``record(env_or_policy...)`` is in :func:`rollout_video`.
+``rollout_video(policy, env, path)`` runs an episode and writes it.
 """
 from __future__ import annotations
 
@@ -55,6 +55,7 @@ class Renderer:
             from mpl_toolkits.mplot3d.art3d import Line3DCollection as Lines
         else:
             from matplotlib.collections import LineCollection as Lines
+        self._edge_index = np.asarray(s.edges)
         self._edges = Lines([], colors="0.75", linewidths=1, zorder=1)
         self._trails = Lines([], colors="tab:blue", linewidths=0.8, alpha=0.5)
         for c in (self._edges, self._trails):
@@ -116,18 +117,17 @@ class Renderer:
         self._history[-1] = p
         self._count = min(self._count + 1, self.trail)
         trail = self._history[-self._count:]
-        cols = (lambda a: (a[..., 0], a[..., 1], a[..., 2])) if self.d3 else (lambda a: (a[..., 0], a[..., 1]))
-        self._edges.set_segments(p[np.asarray(s.edges)])                 # (edges, 2, d)
+        self._edges.set_segments(p[self._edge_index])                     # (edges, 2, d)
         self._trails.set_segments(list(np.swapaxes(trail[:, s.n_l:], 0, 1)))  # one polyline per follower
-        self._set(self._target, cols(target))
-        self._set(self._leaders, cols(p[: s.n_l]))
-        self._set(self._followers, cols(p[s.n_l:]))
+        self._set(self._target, target)
+        self._set(self._leaders, p[: s.n_l])
+        self._set(self._followers, p[s.n_l:])
         self._title.set_text(f"{s.name}   t = {t:.2f} s")
         reframed = self._frame(p, target)
         shift = np.zeros(s.d)
         shift[:2] = 0.06 * self._view[1]  # ids up and right of their disc
         for f, label in enumerate(self._labels):
-            self._set(label, cols((p[s.n_l + f] + shift)[None]))
+            self._set(label, (p[s.n_l + f] + shift)[None])
         canvas = self.fig.canvas
         if reframed or self._background is None:
             canvas.draw()  # axes, ticks and legend without the animated artists (3-D: fixes the projection)
@@ -144,11 +144,12 @@ class Renderer:
             return None
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
-    def _set(self, line, xyz) -> None:
+    def _set(self, line, points) -> None:
+        """Move a Line2D / Line3D to ``points`` (k, d)."""
         if self.d3:
-            line.set_data_3d(*xyz)
+            line.set_data_3d(*points.T)
         else:
-            line.set_data(*xyz)
+            line.set_data(*points.T)
 
     def close(self) -> None:
         if self.mode == "human":

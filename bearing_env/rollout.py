@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .checks import fits_in_memory
+from .checks import fits_in_memory, integer
 from .policy import PolicySpec, spec_of
 from .vector import REASONS
 
@@ -81,12 +81,9 @@ class _ArrayView:
 
 def _check_steps(record_every, max_steps, vec) -> int:
     """The number of control steps to run; refuses bad counts and records that would not fit."""
-    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
-        raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
-    if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
-                                  or max_steps < 1):
-        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-    n_steps = vec.max_cycles if max_steps is None else min(int(max_steps), vec.max_cycles)
+    record_every = integer(record_every, "record_every", minimum=1, floats=False)
+    n_steps = vec.max_cycles if max_steps is None else \
+        min(integer(max_steps, "max_steps", minimum=1, floats=False), vec.max_cycles)
     s = vec.scenario
     per_record = vec.num_worlds * (2 * s.n * s.d + s.n_f * (3 + s.d) + 1)  # p, target, errors, u, min distance
     fits_in_memory(8.0 * (n_steps // record_every + 2) * per_record,

@@ -88,7 +88,7 @@ class VectorBearingEnv:
         obs_max_degree = checks.integer(obs_max_degree, "obs_max_degree", minimum=0)
         self.sim = Simulator(s, num_worlds, max_cycles)
         self.num_worlds, self.n_f, self.d = self.sim.num_worlds, s.n_f, s.d
-        D = max(s.max_degree, int(obs_max_degree))  # pad further to share a layout across scenarios
+        D = max(s.max_degree, obs_max_degree)  # pad further to share a layout across scenarios
         self.layout = ObservationLayout(D, s.d)
         B = self.num_worlds
         self._sens = self._sensing(s, D, B)
@@ -124,9 +124,7 @@ class VectorBearingEnv:
         return self.sim.max_cycles
 
     def set_max_cycles(self, max_cycles: int) -> None:
-        if int(max_cycles) < 1:
-            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
-        self.sim.set_max_cycles(max_cycles)
+        self.sim.set_max_cycles(max_cycles)  # validates it
         self._build_kernel_args()  # the leader tables changed
 
     def _build_kernel_args(self) -> None:

@@ -118,8 +118,7 @@ def _rollout(args) -> int:
         from bearing_env.render import rollout_video
 
         print(f"rendering {args.video} ...", flush=True)
-        video_env = VectorBearingEnv(s, **(_env_kwargs(policy, s) if entry.kind == "rl" else {}))
-        result["video"] = str(rollout_video(entry.load(), video_env, args.video, seed=args.seed))
+        result["video"] = str(rollout_video(entry.load(), env, args.video, seed=args.seed))  # resets env
     write_json(out / f"{s.name}_{tag}.json", result)
     print(json.dumps({k: result[k] for k in ("ended", "final_position_error", "final_velocity_error")}, indent=1))
     print(f"wrote {len(files)} figures and a JSON summary to {out}/")

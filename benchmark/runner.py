@@ -280,25 +280,16 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
 
 
 def _run_on_ray(todo, workers: int, address: str | None, imports, finished) -> None:
-    try:
-        import ray
-    except ImportError as e:
-        raise ValueError("--executor ray needs the ray extra: pip install -e '.[ray]'") from e
-    started = not ray.is_initialized()
-    if started:
-        ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False,
-                 log_to_driver=False)
-    try:
+    from bearing_env.integrations.ray import ray_session
+
+    with ray_session(address, workers) as ray:
         task = ray.remote(num_cpus=1)(_ray_job)
         pending = {task.remote(j, tuple(imports)): i for i, j in todo}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
                 finished(pending.pop(ref), ray.get(ref))
-    finally:
-        if started:
-            ray.shutdown()
 
 
-__all__ = ["EXECUTORS", "Entry", "Job", "KINDS", "code_version", "job_key", "analytic_entries", "entries_from", "jobs_for", "rl_entries", "run",
-           "run_job", "run_jobs", "validate"]
+__all__ = ["EXECUTORS", "Entry", "Job", "KINDS", "analytic_entries", "code_version", "entries_from", "job_key",
+           "jobs_for", "rl_entries", "run", "run_job", "run_jobs", "validate"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..checks import fits_in_memory
+from ..checks import fits_in_memory, integer
 from .models import acceleration
 from .types import Physics, State
 
@@ -68,13 +68,8 @@ class Simulator:
     reward, no gymnasium types. The step itself is :func:`bearing_env.core.step.env_step`."""
 
     def __init__(self, scenario, num_worlds: int = 1, max_cycles: int | None = None):
-        if isinstance(num_worlds, bool) or not isinstance(num_worlds, (int, np.integer)) or num_worlds < 1:
-            raise ValueError(f"num_worlds must be an integer >= 1, got {num_worlds!r}")
-        if max_cycles is not None and (isinstance(max_cycles, bool) or not isinstance(max_cycles, (int, np.integer))
-                                       or max_cycles < 1):
-            raise ValueError(f"max_cycles must be an integer >= 1, got {max_cycles!r}")
         self.scenario = s = scenario
-        self.num_worlds = int(num_worlds)
+        self.num_worlds = integer(num_worlds, "num_worlds", minimum=1, floats=False)
         self.n, self.d, self.n_l = s.n, s.d, s.n_l
         self.theta = np.ascontiguousarray(s.follower_theta)  # (n_f, n_params)
         self.p_star = s.p_star_array
@@ -86,10 +81,11 @@ class Simulator:
     def set_max_cycles(self, max_cycles: int) -> None:
         """Tabulate the leaders' displacement and velocity at every control instant up to max_cycles."""
         s = self.scenario
-        fine = int(max_cycles) * s.substeps + 1  # a time grid plus ~4 (T, d) arrays while tabulating
+        max_cycles = integer(max_cycles, "max_cycles", minimum=1, floats=False)
+        fine = max_cycles * s.substeps + 1  # a time grid plus ~4 (T, d) arrays while tabulating
         fits_in_memory(8.0 * fine * (1 + 4 * s.d), f"the leader table of {max_cycles} control steps x {s.substeps} "
                        f"substeps (horizon {max_cycles * s.control_dt:g} s at {s.control_dt:g} s)")
-        self.max_cycles = int(max_cycles)
+        self.max_cycles = max_cycles
         t_fine = np.arange(self.max_cycles * s.substeps + 1) * s.physics_dt
         self.leader_disp = np.ascontiguousarray(s.leader_motion.displacement(t_fine)[:: s.substeps])
         self.leader_vel = np.ascontiguousarray(s.leader_motion.velocity(t_fine[:: s.substeps]))
