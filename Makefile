@@ -7,7 +7,6 @@ OUT    ?= results
 .PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning heldout design bench clean
 TUNED  := pd pid smooth+projection smooth+projection+prior sampled sampled+prior
 CKPT   := agents/checkpoints
-TRAIN  := --scenario case1_random_start --timesteps 3000000 --action-scale 10 --seed 0 --eval-every 250000
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -37,15 +36,29 @@ leaderboard-docs: $(VENV)/.dev
 reproduce: $(VENV)/.dev
 	$(BIN)/bearing reproduce --out docs/reproduce
 
-# reproduce the shipped RL checkpoints from seed (4-6 min each on 2 cores; see docs/rl.md)
+# the shipped RL entries, each trained with 3 seeds on the default suite's train split (2-D: the 8 sampled-time
+# scenarios at once; 3-D: the 2 of them), checkpoints selected on validation seeds by the leaderboard's metric;
+# two runs at a time (one core each): about 45 min on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
+RL     := --policy deepsets --features no_position --no-normalize --reward log --action-scale 20 \
+          --decision-period 0.05 --gamma-horizon 2 --n-steps 128 --n-epochs 5 --no-progress
+RL2D   := --suite default+2d+sampled --num-worlds 2
+RL3D   := --suite default+3d --num-worlds 4
+SEEDS  := 0-2
+RUNS   := ppo-deepsets-d2 ppo-deepsets-d3 residual-pd-d2 residual-pd-d3 residual-sampled-d2 residual-sampled-d3
+RL_ARGS_ppo-deepsets-d2      := $(RL2D) --timesteps 1500000
+RL_ARGS_ppo-deepsets-d3      := $(RL3D) --timesteps 2000000
+RL_ARGS_residual-pd-d2       := $(RL2D) --timesteps 1000000 --base pd-tuned
+RL_ARGS_residual-pd-d3       := $(RL3D) --timesteps 1000000 --base pd-tuned
+RL_ARGS_residual-sampled-d2  := $(RL2D) --timesteps 1000000 --base sampled-tuned
+RL_ARGS_residual-sampled-d3  := $(RL3D) --timesteps 1000000 --base sampled-tuned
+
 train: $(VENV)/.dev
-	$(BIN)/bearing train --algo ppo --name ppo-mlp --horizon 10 $(TRAIN) --out $(OUT)/train/ppo-mlp
-	$(BIN)/bearing train --algo ppo --name ppo-stack4 --frame-stack 4 --horizon 10 $(TRAIN) --out $(OUT)/train/ppo-stack4
-	$(BIN)/bearing train --algo ppo --name ppo-mlp-nopos --features no_position --reward-scale 5 --horizon 30 \
-	  $(TRAIN) --eval-every 500000 --out $(OUT)/train/ppo-mlp-nopos
-	for m in ppo-mlp ppo-stack4 ppo-mlp-nopos; do cp $(OUT)/train/$$m/model.zip $(CKPT)/$$m.zip; \
-	  cp $(OUT)/train/$$m/model.json $(CKPT)/$$m.json; cp $(OUT)/train/$$m/learning_curve.png docs/learning_curve_$$m.png; \
-	  cp $(OUT)/train/$$m/learning_curve.csv docs/learning_curve_$$m.csv; done
+	$(MAKE) -j2 $(addprefix $(OUT)/train/,$(addsuffix /seeds.json,$(RUNS)))
+	$(BIN)/python -m agents.ship $(OUT)/train $(RUNS)
+
+$(OUT)/train/%/seeds.json: | $(VENV)/.dev
+	$(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
+	  --eval-every 200000 --out $(OUT)/train/$*
 
 # one procedure, one budget for every analytic entry: gains chosen on the default suite's train split
 # (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as NAME-tuned (about 1 min each)

@@ -28,7 +28,8 @@ from stable_baselines3.common.vec_env.stacked_observations import StackedObserva
 from bearing_env.core.sensing import ObservationLayout
 from bearing_env.policy import PolicySpec
 
-from .vec_env import feature_indices
+from .features import GATE_EPS, ActionMap
+from .vec_env import feature_indices, repeats
 
 ALGOS = ("ppo", "sac", "recurrent_ppo")
 
@@ -57,6 +58,18 @@ def policy_name(algo: str) -> str:
     return "MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy"
 
 
+def policy_kwargs(config: dict) -> dict:
+    """The policy's keyword arguments, from a checkpoint config: the JSON ones plus, for a
+    ``deepsets`` policy, its features extractor (a class, which SB3 would otherwise pickle)."""
+    pk = dict(config.get("hyperparameters", {}).get("policy_kwargs", {}))
+    if config.get("policy", "mlp") == "deepsets":
+        from .features import BearingSetExtractor
+
+        pk.update(features_extractor_class=BearingSetExtractor,
+                  features_extractor_kwargs=dict(d=int(config["layout"]["d"])))
+    return pk
+
+
 def rebuilt_entries(config: dict) -> dict:
     """What an SB3 zip pickles, rebuilt from the config: the inference path needs only the policy
     class and the two spaces; schedules, buffers and the last rollout are training state."""
@@ -69,7 +82,7 @@ def rebuilt_entries(config: dict) -> dict:
     return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
             "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
             "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
-            "lr_schedule": ConstantSchedule(0.0), "clip_range": float(hyper.get("clip_range", 0.2)),
+            "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": policy_kwargs(config), "clip_range": float(hyper.get("clip_range", 0.2)),
             "train_freq": 1, "rollout_buffer_class": None, "replay_buffer_class": None,
             "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
             "_last_lstm_states": None, "ep_info_buffer": None, "ep_success_buffer": None}
@@ -156,12 +169,32 @@ class RLPolicy:
                              "(--trust-checkpoint) only for a file whose origin you trust.")
         return cls(algo.load(path, device="cpu", custom_objects=custom), config)
 
+    @property
+    def is_set_policy(self) -> bool:
+        """A deep-sets policy acts on any number of neighbour slots (see agents.features)."""
+        return self.config.get("policy", "mlp") == "deepsets"
+
+    def obs_max_degree(self, scenario) -> int:
+        """The observation padding this policy needs on ``scenario`` (ValueError if it cannot act there)."""
+        want = self.config["layout"]
+        if want["d"] != scenario.d:
+            raise ValueError(f"checkpoint {self.name!r} acts in {want['d']}-D; scenario {scenario.name!r} is "
+                             f"{scenario.d}-D")
+        if self.is_set_policy:
+            return 0
+        if want["max_degree"] < scenario.max_degree:
+            raise ValueError(f"checkpoint {self.name!r} reads {want['max_degree']} neighbour slots; scenario "
+                             f"{scenario.name!r} has followers with {scenario.max_degree} neighbours")
+        return int(want["max_degree"])
+
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         want = self.config["layout"]
         have = {"max_degree": spec.layout.max_degree, "d": spec.layout.d, "size": spec.layout.size}
-        if have != want:
+        if have["d"] != want["d"] or (have != want and not self.is_set_policy):
             raise ValueError(f"checkpoint {self.name!r} was trained on observation layout {want}, the env has "
-                             f"{have}; build the env with obs_max_degree={want['max_degree']} and d={want['d']}")
+                             f"{have}; build the env with obs_max_degree={want['max_degree']} and d={want['d']}"
+                             + (" (a deepsets policy takes any obs_max_degree, not another d)"
+                                if self.is_set_policy else ""))
         self.spec, self.num_worlds = spec, num_worlds
         self._keep = feature_indices(spec.layout, self.config.get("features", "all"))
         rows = num_worlds * spec.n_f
@@ -172,24 +205,50 @@ class RLPolicy:
             self._stack = StackedObservations(rows, k, box)
         self._state = None
         self._fresh = True
+        self._repeat = repeats(self.config.get("decision_period"), spec.control_dt)
+        self._count = np.zeros(num_worlds, np.int64)
+        self._held = np.zeros((num_worlds, spec.n_f, spec.d))
+        base = self.config.get("base")
+        if base is not None:
+            from baselines import make_baseline
+
+            base = make_baseline(base)
+        self._map = ActionMap(float(self.config["action_scale"]), base,
+                              float(self.config.get("gate_eps", GATE_EPS)))
+        self._map.reset(spec, num_worlds)
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
+        starts = np.asarray(episode_start, bool)
+        self._count[starts] = 0
+        due = self._count % self._repeat == 0  # a new decision every decision_period; held in between
+        if due.any():
+            self._held[due] = self._network(obs, starts)[due]
+        self._count += 1
+        return self._map.forces(obs, self._held, starts)
+
+    def _network(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """The deterministic network action a ∈ [-1, 1]^d per follower, (B, n_f, d)."""
         n_f, d = self.spec.n_f, self.spec.d
         x = np.asarray(obs, dtype=np.float32).reshape(self.num_worlds * n_f, -1)[:, self._keep]
-        starts = np.repeat(np.asarray(episode_start, bool), n_f)
+        rows = np.repeat(starts, n_f)
+        if self.is_set_policy:  # straight to torch: the set encoder takes any number of slots
+            import torch
+
+            with torch.no_grad():
+                a = self.model.policy.get_distribution(torch.as_tensor(x)).get_actions(deterministic=True)
+            return np.clip(a.numpy(), -1.0, 1.0).reshape(self.num_worlds, n_f, d)
         if self._stack is not None:
             if self._fresh:
                 x = self._stack.reset(x)
             else:
-                x, _ = self._stack.update(x, starts, [{} for _ in range(len(x))])
+                x, _ = self._stack.update(x, rows, [{} for _ in range(len(x))])
         self._fresh = False
         if self.obs_rms is not None:
             r = self.obs_rms
             # as VecNormalize: float32 observations, float64 statistics
             x = np.clip((x - np.asarray(r["mean"])) / np.sqrt(np.asarray(r["var"]) + r["epsilon"]),
                         -r["clip"], r["clip"]).astype(np.float32)
-        actions, self._state = self.model.predict(x, state=self._state, episode_start=starts, deterministic=True)
-        u = np.clip(actions, -1.0, 1.0).reshape(self.num_worlds, n_f, d) * self.config["action_scale"]
-        return u.astype(np.float64)
+        actions, self._state = self.model.predict(x, state=self._state, episode_start=rows, deterministic=True)
+        return np.clip(actions, -1.0, 1.0).reshape(self.num_worlds, n_f, d)

@@ -2,7 +2,7 @@
 
 ``train_seeds(seeds, out, executor="ray", **train_kwargs)`` trains one policy per seed into
 ``out/seed_<k>/`` (the files of :func:`agents.train.train`) and writes ``out/seeds.json`` with each
-seed's held-out numbers and their spread. With ``executor="ray"`` every seed is a Ray Tune trial
+seed's validation numbers of its selected checkpoint (``best.zip``) and their spread. With ``executor="ray"`` every seed is a Ray Tune trial
 of one CPU (``tune.grid_search`` over the seeds, on a local Ray or the cluster at ``address``);
 each trial runs the same ``train`` call on one torch thread (a local sweep too), so a seed gives
 the same checkpoint on either executor.
@@ -42,7 +42,8 @@ def _one(seed: int, out: str, kwargs: dict) -> dict:
 
     torch.set_num_threads(1)  # as in a one-CPU Ray trial: the same float order, so the same checkpoint
     res = train(seed=seed, out=str(Path(out) / f"seed_{seed}"), **kwargs)
-    return {"seed": seed, "wall_time_s": res["wall_time_s"], **res["final"]}
+    # the selected checkpoint's (best.zip) validation numbers, and where it was taken
+    return {**res["best"], "seed": seed, "wall_time_s": res["wall_time_s"]}
 
 
 def _trial(config: dict) -> None:
@@ -75,12 +76,17 @@ def train_seeds(seeds, out, executor: str = "local", address: str | None = None,
             failed = [r.error for r in grid if r.error is not None]
             if failed:
                 raise RuntimeError(f"{len(failed)} training trial(s) failed: {failed[0]}")
-    keys = ("seed", "final_position_error", "final_velocity_error", "success_rate", "failure_rate", "wall_time_s")
+    keys = ("seed", "objective", "final_position_error", "final_velocity_error", "success_rate", "failure_rate",
+            "timesteps", "wall_time_s")
     rows = [{k: r[k] for k in keys} for r in rows]
-    err = np.array([r["final_position_error"] for r in rows])
-    summary = {"executor": executor, "seeds": rows,
-               "final_position_error": {"mean": float(err.mean()), "std": float(err.std(ddof=1)) if len(err) > 1 else 0.0,
-                                        "min": float(err.min()), "max": float(err.max())}}
+
+    def spread(key):
+        x = np.array([r[key] for r in rows])
+        return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+                "min": float(x.min()), "max": float(x.max())}
+
+    summary = {"executor": executor, "seeds": rows, "objective": spread("objective"),
+               "final_position_error": spread("final_position_error"), "success_rate": spread("success_rate")}
     write_json(out / "seeds.json", summary)
     return summary
 

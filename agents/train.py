@@ -10,33 +10,74 @@ and TensorBoard logs when tensorboard is installed.
 from __future__ import annotations
 
 import importlib.util
+import json
 import platform
 import time
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
 from bearing_env import RewardConfig, VectorBearingEnv, checks
 from bearing_env.io import atomic_path, write_json, write_text
-from bearing_env.rollout import SUCCESS_THRESHOLD, rollout
+from bearing_env.registry import make_scenario
+from bearing_env.rollout import SUCCESS_THRESHOLD, log_rms_error, rollout
 
-from .checkpoint import ALGOS, RLPolicy, algo_class, config_path, policy_name
+from bearing_env.scenarios import Scenario
+
+from .features import GATE_EPS
+from .checkpoint import ALGOS, RLPolicy, algo_class, config_path, policy_kwargs, policy_name
 from .vec_env import FollowerVecEnv
 
-EVAL_SEEDS = tuple(range(10_000, 10_008))  # held out: training worlds are seeded below 10_000
+VALIDATION_SEEDS = tuple(range(10_000, 10_005))  # per train scenario: never a training world (seeded below
+# 10_000), never a tuning seed (registry.TRAIN_SEEDS, 0-9), never a test seed (1_000_000 and up)
 
+PPO = dict(n_steps=256, batch_size=1024, n_epochs=10, learning_rate=3e-4, gamma=0.995, gae_lambda=0.95,
+           clip_range=0.2, policy_kwargs=dict(net_arch=[128, 128], log_std_init=-1.0))
 HYPERPARAMETERS = {
-    "ppo": dict(n_steps=256, batch_size=1024, n_epochs=10, learning_rate=3e-4, gamma=0.995, gae_lambda=0.95,
-                clip_range=0.2, policy_kwargs=dict(net_arch=[128, 128], log_std_init=-1.0)),
-    "recurrent_ppo": dict(n_steps=256, batch_size=1024, n_epochs=10, learning_rate=3e-4, gamma=0.995,
-                          gae_lambda=0.95, policy_kwargs=dict(net_arch=[128], lstm_hidden_size=64,
-                                                              log_std_init=-1.0)),
+    "ppo": PPO,
+    "recurrent_ppo": dict(PPO, policy_kwargs=dict(net_arch=[128], lstm_hidden_size=64, log_std_init=-1.0)),
     "sac": dict(buffer_size=200_000, learning_starts=5_000, batch_size=256, gamma=0.995, train_freq=1,
                 gradient_steps=4, policy_kwargs=dict(net_arch=[128, 128])),
 }
+POLICIES = ("mlp", "deepsets")
+MINIBATCHES = 4  # PPO: a rollout of n_steps x rows is cut into this many minibatches (batch size scales with rows)
+
+
+def hyperparameters(algo: str, policy: str, rows: int, decision_dt: float, *, gamma_horizon: float | None = None,
+                    use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
+                    n_epochs: int | None = None, learning_rate: float | None = None) -> dict:
+    """SB3 keyword arguments: the algorithm's defaults (HYPERPARAMETERS) with the run's options.
+    ``gamma_horizon`` (s) sets γ per second: γ = exp(-decision_dt / gamma_horizon) per decision."""
+    h = {k: (dict(v) if isinstance(v, dict) else v) for k, v in HYPERPARAMETERS[algo].items()}
+    pk = h["policy_kwargs"]
+    if policy == "deepsets":
+        if algo != "ppo":
+            raise ValueError("policy 'deepsets' is implemented for ppo (an actor-critic with a shared extractor)")
+        pk.update(net_arch=dict(pi=[], vf=[64, 64]))  # linear action layer on the set features: PD is exact
+    if gamma_horizon is not None:
+        h["gamma"] = float(np.exp(-decision_dt / checks.real(gamma_horizon, "gamma_horizon", positive=True)))
+    if log_std_init is not None:
+        pk["log_std_init"] = checks.real(log_std_init, "log_std_init")
+    if use_sde:
+        if algo == "recurrent_ppo":
+            raise ValueError("use_sde is not offered for recurrent_ppo here")
+        h["use_sde"] = True
+    for key, value in (("n_steps", n_steps), ("n_epochs", n_epochs)):
+        if value is not None:
+            h[key] = checks.integer(value, key, minimum=1)
+    if learning_rate is not None:
+        h["learning_rate"] = checks.real(learning_rate, "learning_rate", positive=True)
+    if "n_steps" in h:
+        h["batch_size"] = max(1, rows * h["n_steps"] // MINIBATCHES)
+    return h
+
+
+def _jsonable(h: dict) -> dict:
+    return json.loads(json.dumps(h, default=str))
 
 
 def versions() -> dict:
@@ -57,30 +98,46 @@ def versions() -> dict:
 
 def _obs_rms(venv) -> dict | None:
     norm = venv if isinstance(venv, VecNormalize) else None
-    if norm is None:
+    if norm is None or not norm.norm_obs:
         return None
     return {"mean": norm.obs_rms.mean.tolist(), "var": norm.obs_rms.var.tolist(), "epsilon": norm.epsilon,
             "clip": norm.clip_obs}
 
 
-def evaluate(policy, scenario: str, overrides: dict, seeds=EVAL_SEEDS, obs_max_degree: int = 0) -> dict:
-    """Mean final position error (max over followers), success rate and failures on ``seeds``."""
-    env = VectorBearingEnv(scenario, num_worlds=len(seeds), obs_max_degree=obs_max_degree, **overrides)
-    r = rollout(policy, env, seed=list(seeds))
-    final = r.position_error[-1].max(axis=1)
-    failed = np.isin(r.reason, ["collision", "diverged"])
-    return {"final_position_error": float(final.mean()),
-            "final_velocity_error": float(r.velocity_error[-1].max(axis=1).mean()),
-            "success_rate": float(np.mean((final < SUCCESS_THRESHOLD) & ~failed)),
-            "failure_rate": float(failed.mean())}
+def evaluate(policy, scenarios, overrides: dict, seeds=VALIDATION_SEEDS) -> dict:
+    """The selection metric on held-out seeds of the training scenarios: ``objective`` is the mean
+    over episodes of log10 RMS position error with failures at FAILED_RMS (what `bearing tune`
+    minimises, the leaderboard's primary metric); also the final position error (mean of the worst
+    follower's), success and failure rates."""
+    logs, final, vfinal, ok, failed = [], [], [], [], []
+    for s in scenarios:
+        env = VectorBearingEnv(s, num_worlds=len(seeds), obs_max_degree=policy.obs_max_degree(s), **overrides)
+        r = rollout(policy, env, seed=list(seeds), record_every=max(1, env.max_cycles // 1000))
+        f = r.position_error[-1].max(axis=1)
+        fail = np.isin(r.reason, ["collision", "diverged"])
+        logs.append(log_rms_error(r))
+        final.append(f)
+        vfinal.append(r.velocity_error[-1].max(axis=1))
+        ok.append((f < SUCCESS_THRESHOLD) & ~fail)
+        failed.append(fail)
+    cat = np.concatenate
+    return {"objective": float(cat(logs).mean()), "final_position_error": float(cat(final).mean()),
+            "final_velocity_error": float(cat(vfinal).mean()), "success_rate": float(cat(ok).mean()),
+            "failure_rate": float(cat(failed).mean())}
 
 
 class _EvalCallback(BaseCallback):
-    def __init__(self, trainer, every: int):
+    """Evaluates every ``every`` steps; with a curriculum, grows the start scale linearly from the
+    trainer's ``curriculum`` to 1 over the first half of ``total`` steps."""
+
+    def __init__(self, trainer, every: int, total: int):
         super().__init__()
-        self.trainer, self.every, self.next_at = trainer, every, every
+        self.trainer, self.every, self.next_at, self.total = trainer, every, every, total
 
     def _on_step(self) -> bool:
+        c = self.trainer.curriculum
+        if c is not None:
+            self.trainer.env.start_scale = min(1.0, c + (1.0 - c) * self.num_timesteps / (0.5 * self.total))
         if self.num_timesteps >= self.next_at:
             self.next_at += self.every
             self.trainer.evaluate_now(self.num_timesteps)
@@ -90,41 +147,74 @@ class _EvalCallback(BaseCallback):
 class Trainer:
     """Holds one training run; see the module docstring."""
 
-    def __init__(self, algo: str = "ppo", scenario="paper_case1", *, seed: int = 0, out="results/train",
-                 num_worlds: int = 8, horizon: float = 20.0, frame_stack: int = 1, normalize: bool = True,
+    def __init__(self, algo: str = "ppo", scenarios="paper_case1", *, seed: int = 0, out="results/train",
+                 num_worlds: int = 8, horizon: float | None = 20.0, frame_stack: int = 1, normalize: bool = True,
                  action_scale: float = 20.0, reward: str = "tracking", reward_scale: float = 1.0,
-                 obs_max_degree: int = 0, features: str = "all",
-                 name: str | None = None, **overrides):
+                 obs_max_degree: int = 0, features: str = "all", name: str | None = None, policy: str = "mlp",
+                 base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,
+                 use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
+                 n_epochs: int | None = None, learning_rate: float | None = None, curriculum: float | None = None,
+                 **overrides):
         if algo not in ALGOS:
             raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
-        if frame_stack < 1:
-            raise ValueError(f"frame_stack must be >= 1, got {frame_stack}")
-        self.algo, self.scenario, self.seed, self.out = algo, scenario, seed, Path(out)
-        self.scenario_name = scenario if isinstance(scenario, str) else scenario.name
-        self.overrides = dict(overrides, horizon=horizon)
+        if policy not in POLICIES:
+            raise ValueError(f"unknown policy {policy!r}; known: {list(POLICIES)}")
+        frame_stack = checks.integer(frame_stack, "frame_stack", minimum=1)
+        if policy == "deepsets":
+            if frame_stack > 1 or normalize or features != "no_position":
+                raise ValueError("policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "
+                                 "normalize=False, features='no_position'")
+        if decision_period is not None and (frame_stack > 1 or algo == "recurrent_ppo"):
+            raise ValueError("a decision_period (action repeat) needs a memoryless policy (frame_stack 1, not recurrent)")
+        listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
+        self.algo, self.seed, self.out = algo, checks.integer(seed, "seed", minimum=0), Path(out)
+        self.overrides = dict(overrides) if horizon is None else dict(overrides, horizon=horizon)
+        self.scenarios = [make_scenario(sc, **self.overrides) for sc in listed]
+        self.scenario_name = ", ".join(sc.name for sc in self.scenarios)
         reward_config = RewardConfig(reward, w_position=reward_scale, w_velocity=0.1 * reward_scale)
-        env = FollowerVecEnv(scenario, num_worlds, action_scale=action_scale, reward=reward_config, features=features,
-                            obs_max_degree=obs_max_degree, **self.overrides)
-        env.seed(seed)
-        layout = env.vec.layout
+        env = FollowerVecEnv(self.scenarios, num_worlds, action_scale=action_scale, reward=reward_config,
+                             features=features, obs_max_degree=obs_max_degree, decision_period=decision_period,
+                             base=base)
+        if self.seed + env.num_envs > VALIDATION_SEEDS[0]:
+            raise ValueError(f"seed {seed} + {env.num_envs} rows would reach the validation seeds "
+                             f"({VALIDATION_SEEDS[0]} and up); use a smaller seed")
+        env.seed(self.seed)
+        self.env, layout = env, env.layout
+        if curriculum is not None:
+            curriculum = checks.real(curriculum, "curriculum", positive=True)
+            if curriculum > 1:
+                raise ValueError(f"curriculum is the first start scale, in (0, 1]; got {curriculum}")
+            env.start_scale = curriculum
+        self.curriculum = curriculum
+        decision_dt = decision_period or self.scenarios[0].control_dt
+        hyper = hyperparameters(algo, policy, env.num_envs, decision_dt, gamma_horizon=gamma_horizon,
+                                use_sde=use_sde, log_std_init=log_std_init, n_steps=n_steps, n_epochs=n_epochs,
+                                learning_rate=learning_rate)
         venv = VecMonitor(env)
         if frame_stack > 1:
             venv = VecFrameStack(venv, frame_stack)
-        if normalize:
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
-                                gamma=HYPERPARAMETERS[algo].get("gamma", 0.99))
+        if normalize or policy == "deepsets":  # deepsets: rewards only (observations have fixed scales)
+            venv = VecNormalize(venv, norm_obs=normalize, norm_reward=True, clip_obs=10.0, gamma=hyper["gamma"])
         self.venv = venv
         self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
-                       "algo": algo, "scenario": self.scenario_name,
-                       "overrides": self.overrides, "reward": asdict(reward_config),
-                       "action_scale": action_scale, "features": features, "frame_stack": frame_stack,
-                       "normalize": normalize, "num_worlds": num_worlds, "seed": seed, "obs_max_degree": obs_max_degree,
+                       "algo": algo, "policy": policy, "scenario": self.scenario_name,
+                       "scenarios": [sc.name for sc in self.scenarios], "overrides": self.overrides,
+                       "reward": asdict(reward_config), "action_scale": action_scale, "base": base, "gate_eps": GATE_EPS,
+                       "decision_period": decision_period, "curriculum": curriculum, "features": features, "frame_stack": frame_stack,
+                       "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,
+                       "obs_max_degree": obs_max_degree,
                        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
-                       "observation_names": layout.names(), "hyperparameters": HYPERPARAMETERS[algo],
+                       "observation_names": layout.names(), "hyperparameters": _jsonable(hyper),
                        "versions": versions()}
         tb = str(self.out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
-        self.model = algo_class(algo)(policy_name(algo), venv, seed=seed, device="cpu", verbose=0,
-                                      tensorboard_log=tb, **HYPERPARAMETERS[algo])
+        kwargs = dict(hyper)
+        kwargs["policy_kwargs"] = policy_kwargs(self.config)
+        self.model = algo_class(algo)(policy_name(algo), venv, seed=self.seed, device="cpu", verbose=0,
+                                      tensorboard_log=tb, **kwargs)
+        if base is not None:  # a residual starts as its base: zero mean correction
+            net = self.model.policy.action_net
+            torch.nn.init.zeros_(net.weight)
+            torch.nn.init.zeros_(net.bias)
         self.curve: list[dict] = []
         self.best = np.inf
         self.t0 = time.perf_counter()
@@ -133,12 +223,12 @@ class Trainer:
         return RLPolicy(self.model, self.config, obs_rms=_obs_rms(self.venv))
 
     def evaluate_now(self, timesteps: int) -> dict:
-        res = evaluate(self.policy(), self.scenario, self.overrides, obs_max_degree=self.config["obs_max_degree"])
+        res = evaluate(self.policy(), self.scenarios, {})
         res.update(timesteps=int(timesteps), wall_time_s=round(time.perf_counter() - self.t0, 1))
         self.curve.append(res)
-        if res["final_position_error"] < self.best:
-            self.best = res["final_position_error"]
-            self.save(self.out / "best.zip", extra={"evaluation": res})
+        if res["objective"] < self.best:
+            self.best = res["objective"]
+            self.save(self.out / "best.zip", extra={"evaluation": res, "timesteps": int(timesteps)})
         return res
 
     def save(self, path: Path, extra: dict | None = None) -> None:
@@ -156,13 +246,18 @@ class Trainer:
         chunk = self.model.n_envs * getattr(self.model, "n_steps", 1)
         timesteps = -(-timesteps // chunk) * chunk
         self.evaluate_now(0)
-        self.model.learn(timesteps, callback=_EvalCallback(self, eval_every), progress_bar=progress)
-        final = self.evaluate_now(self.model.num_timesteps)
+        self.model.learn(timesteps, callback=_EvalCallback(self, eval_every, timesteps), progress_bar=progress)
+        last = self.curve[-1]
+        final = last if last["timesteps"] > self.model.num_timesteps - chunk else self.evaluate_now(
+            self.model.num_timesteps)  # the callback's evaluation in the last rollout is the final one
         wall = time.perf_counter() - self.t0
         self.save(self.out / "model.zip", extra={"evaluation": final, "timesteps": int(self.model.num_timesteps),
                                                  "wall_time_s": round(wall, 1)})
+        best = json.loads(config_path(self.out / "best.zip").read_text())
+        best["wall_time_s"] = round(wall, 1)  # the run's, for the record; the weights are the selected ones
+        write_json(config_path(self.out / "best.zip"), best)
         self._write_curve()
-        return {"final": final, "best_final_position_error": self.best, "wall_time_s": wall}
+        return {"final": final, "best": best["evaluation"], "best_objective": self.best, "wall_time_s": wall}
 
     def _write_curve(self) -> None:
         keys = list(self.curve[0])
@@ -177,9 +272,9 @@ class Trainer:
 
         fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
         steps = [r["timesteps"] for r in self.curve]
-        ax.semilogy(steps, [r["final_position_error"] for r in self.curve], marker="o")
+        ax.plot(steps, [r["objective"] for r in self.curve], marker="o")
         ax.set_xlabel("environment steps (rows)")
-        ax.set_ylabel("mean final position error (m), held-out seeds")
+        ax.set_ylabel("mean log10 RMS position error (m), validation seeds")
         ax.set_title(f"{self.config['name']} on {self.scenario_name}")
         ax.grid(alpha=0.3)
         fig.tight_layout()
@@ -187,8 +282,8 @@ class Trainer:
         plt.close(fig)
 
 
-def train(algo="ppo", scenario="paper_case1", timesteps=100_000, seed=0, out="results/train",
+def train(algo="ppo", scenarios="paper_case1", timesteps=100_000, seed=0, out="results/train",
           eval_every=50_000, progress=True, **kwargs) -> dict:
     """Train one policy; returns the final and best evaluations (see the module docstring)."""
-    trainer = Trainer(algo, scenario, seed=seed, out=out, **kwargs)
+    trainer = Trainer(algo, scenarios, seed=seed, out=out, **kwargs)
     return trainer.learn(timesteps, eval_every=eval_every, progress=progress)

@@ -1,14 +1,21 @@
 """A native stable-baselines3 VecEnv over the batched env, with parameter sharing.
 
-Rows are (world, follower) pairs: row r is follower ``r % n_f`` of world ``r // n_f``, so
-``num_envs = B · n_f`` and one policy acts for every follower. All worlds step in one batched
-call. A world that ends is reset at once (SB3's autoreset): its rows get ``terminal_observation``
-and ``TimeLimit.truncated`` (True for a horizon end, False for collision/divergence) in ``info``,
-so bootstrapping treats truncation correctly.
+Rows are (world, follower) pairs of one or several scenarios ("parts", each a
+:class:`VectorBearingEnv` of ``num_worlds`` worlds, all padded to one observation layout): part k's
+rows follow part k-1's, and within a part row r is follower ``r % n_f`` of world ``r // n_f``. One
+policy acts for every follower of every scenario, so a VecEnv over a whole train split trains on
+the distribution the test split draws from. All worlds of a part step in one batched call. A world
+that ends is reset at once (SB3's autoreset): its rows get ``terminal_observation`` and
+``TimeLimit.truncated`` (True for a horizon end, False for collision/divergence) in ``info``, so
+bootstrapping treats truncation correctly.
 
-Actions are in [-1, 1]^d and scaled to forces by ``action_scale`` (physical bound ``u_max`` still
-applies). Observations are float32 copies of the env's; ``features="no_position"`` lets the agent
-drop its own absolute position (non-stationary while the formation travels), never adding anything.
+Actions are in [-1, 1]^d and become forces through :class:`agents.features.ActionMap` (a scale, or
+a gated residual on a registered baseline); the physical bound ``u_max`` still applies. With a
+``decision_period`` (seconds, a multiple of every part's control period) an action is held for
+that long (action repeat); the base of a residual still acts every control period; the reward is
+the mean over the held steps. Observations are float32 copies of the env's; ``features=
+"no_position"`` drops the agent's own absolute position (non-stationary while the formation
+travels), never adding anything.
 """
 from __future__ import annotations
 
@@ -18,8 +25,12 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from bearing_env import VectorBearingEnv
+from bearing_env import VectorBearingEnv, checks
+from bearing_env.policy import spec_of
+from bearing_env.registry import make_scenario
+from bearing_env.scenarios import Scenario
 
+from .features import GATE_EPS, ActionMap
 
 FEATURES = ("all", "no_position")
 
@@ -34,34 +45,76 @@ def feature_indices(layout, features: str = "all") -> np.ndarray:
     return keep
 
 
-class FollowerVecEnv(VecEnv):
-    """``num_worlds`` worlds of ``scenario``; see the module docstring."""
+def repeats(decision_period: float | None, control_dt: float) -> int:
+    """Control periods per decision: 1 without a decision period, else decision_period / control_dt."""
+    if decision_period is None:
+        return 1
+    decision_period = checks.real(decision_period, "decision_period", positive=True)
+    k = round(decision_period / control_dt)
+    if k < 1 or abs(k * control_dt - decision_period) > 1e-9 * decision_period:
+        raise ValueError(f"decision_period {decision_period} s is not a multiple of the control period "
+                         f"{control_dt} s")
+    return k
 
-    def __init__(self, scenario="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
-                 reward="tracking", features: str = "all", **overrides):
+
+class FollowerVecEnv(VecEnv):
+    """``num_worlds`` worlds of each of ``scenarios`` (a name, a Scenario or a list of them); see the
+    module docstring. ``base``: a registered baseline name, for a residual policy."""
+
+    def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
+                 reward="tracking", features: str = "all", obs_max_degree: int = 0,
+                 decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
+                 max_cycles: int | None = None, **overrides):
         self.render_mode = None
-        self.vec = VectorBearingEnv(scenario, num_worlds=num_worlds, reward=reward, **overrides)
-        if not (np.isfinite(action_scale) and action_scale > 0):
-            raise ValueError(f"action_scale must be positive and finite, got {action_scale}")
-        self.action_scale = float(action_scale)
-        self.n_f, self.d, self.num_worlds = self.vec.n_f, self.vec.d, num_worlds
+        listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
+        if not listed:
+            raise ValueError("scenarios: give at least one scenario")
+        built = [make_scenario(s, **overrides) for s in listed]
+        dims = sorted({s.d for s in built})
+        if len(dims) > 1:
+            raise ValueError(f"scenarios mix dimensions {dims} ({[s.name for s in built]}); one policy acts in one d")
+        D = max([checks.integer(obs_max_degree, "obs_max_degree", minimum=0)] + [s.max_degree for s in built])
+        self.parts = [VectorBearingEnv(s, num_worlds=num_worlds, reward=reward, obs_max_degree=D, max_cycles=max_cycles)
+                      for s in built]
+        self.repeat = [repeats(decision_period, s.control_dt) for s in built]
+        if base is not None:
+            from baselines import make_baseline
+
+            make_baseline(base)  # an unknown name fails here, with the registry's message
+        self.maps = [ActionMap(action_scale, make_baseline(base) if base else None, gate_eps) for _ in built]
+        self.action_scale, self.base = float(action_scale), base
+        self.num_worlds, self.d, self.layout = num_worlds, dims[0], self.parts[0].layout
         self.features = features
-        self._keep = feature_indices(self.vec.layout, features)
-        obs_space = self.vec.observation_space
+        self._keep = feature_indices(self.layout, features)
+        rows = [num_worlds * v.n_f for v in self.parts]
+        self._offsets = np.concatenate([[0], np.cumsum(rows)])
+        obs_space = self.parts[0].observation_space
         observation_space = spaces.Box(obs_space.low[self._keep].astype(np.float32),
                                        obs_space.high[self._keep].astype(np.float32), dtype=np.float32)
         action_space = spaces.Box(-1.0, 1.0, (self.d,), np.float32)
-        super().__init__(num_worlds * self.n_f, observation_space, action_space)
+        super().__init__(int(self._offsets[-1]), observation_space, action_space)
         self._actions: np.ndarray | None = None
+        self._obs: list[np.ndarray] = [None] * len(self.parts)
+        self._starts = [np.ones(num_worlds, bool) for _ in self.parts]
+        self.start_scale = 1.0  # < 1: starts drawn nearer the targets (a curriculum; every later reset)
+
+    @property
+    def scenarios(self) -> list[Scenario]:
+        return [v.scenario for v in self.parts]
 
     # ------------------------------------------------------------------ core API
 
     def reset(self):
-        """Reset every world; world w takes the seed of its first row (``seed()`` sets them)."""
-        obs, _ = self.vec.reset(seed=self._seeds[:: self.n_f], options=self._options[0] or None)
+        """Reset every world; world w of a part takes the seed of its first row (``seed()`` sets them)."""
+        for k, (vec, amap) in enumerate(zip(self.parts, self.maps)):
+            lo = self._offsets[k]
+            self._obs[k], _ = vec.reset(seed=self._seeds[lo:self._offsets[k + 1]:vec.n_f],
+                                        options=self._options[lo] or self._start_options())
+            amap.reset(spec_of(vec), self.num_worlds)
+            self._starts[k][:] = True
         self._reset_seeds()
         self._reset_options()
-        return self._flat(obs)
+        return self._flat_all()
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -69,26 +122,52 @@ class FollowerVecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
-        a = np.clip(self._actions.reshape(self.num_worlds, self.n_f, self.d), -1.0, 1.0)
-        self._actions = None
-        obs, rew, term, trunc, info = self.vec.step(a * self.action_scale)
-        done_world = term | trunc
-        flat_obs = self._flat(obs)
+        actions, self._actions = self._actions.reshape(self.num_envs, self.d), None
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if done_world.any():
-            for w in np.flatnonzero(done_world):
-                for f in range(self.n_f):
-                    r = w * self.n_f + f
-                    infos[r] = {"terminal_observation": flat_obs[r].copy(),
-                                "TimeLimit.truncated": bool(trunc[w] and not term[w]),
-                                "reason": str(info["reason"][w])}
-            new_obs, _ = self.vec.reset_worlds(done_world)
-            flat_obs = self._flat(new_obs)
-        dones = np.repeat(done_world, self.n_f)
-        return flat_obs, rew.reshape(-1).astype(np.float32), dones, infos
+        rew, dones, obs = [], [], []
+        for k, vec in enumerate(self.parts):
+            lo, hi = self._offsets[k], self._offsets[k + 1]
+            r, done, flat = self._step_part(k, actions[lo:hi].reshape(self.num_worlds, vec.n_f, self.d), infos, lo)
+            rew.append(r)
+            dones.append(done)
+            obs.append(flat)
+        return np.concatenate(obs), np.concatenate(rew).astype(np.float32), np.concatenate(dones), infos
+
+    def _step_part(self, k: int, a: np.ndarray, infos: list, lo: int):
+        vec, amap, n_f = self.parts[k], self.maps[k], self.parts[k].n_f
+        total = np.zeros((self.num_worlds, n_f))
+        steps = np.zeros(self.num_worlds)
+        obs = self._obs[k]
+        for _ in range(self.repeat[k]):
+            running = ~vec.done
+            obs, r, term, trunc, info = vec.step(amap.forces(obs, a, self._starts[k]), only_running=True)
+            self._starts[k][:] = False
+            total[running] += r[running]
+            steps[running] += 1
+            if vec.done.all():
+                break
+        done = vec.done.copy()
+        flat = self._flat(obs)
+        for w in np.flatnonzero(done):
+            for f in range(n_f):
+                infos[lo + w * n_f + f] = {"terminal_observation": flat[w * n_f + f].copy(),
+                                           "TimeLimit.truncated": bool(trunc[w] and not term[w]),
+                                           "reason": str(info["reason"][w])}
+        if done.any():
+            obs, _ = vec.reset_worlds(done, options=self._start_options())
+            self._starts[k][done] = True
+            flat = self._flat(obs)
+        self._obs[k] = obs
+        return (total / steps[:, None]).reshape(-1), np.repeat(done, n_f), flat
+
+    def _start_options(self) -> dict | None:
+        return None if self.start_scale == 1.0 else {"start_scale": self.start_scale}
 
     def _flat(self, obs: np.ndarray) -> np.ndarray:
-        return obs.reshape(self.num_envs, -1)[:, self._keep].astype(np.float32)
+        return obs.reshape(-1, obs.shape[-1])[:, self._keep].astype(np.float32)
+
+    def _flat_all(self) -> np.ndarray:
+        return np.concatenate([self._flat(o) for o in self._obs])
 
     def close(self) -> None:
         pass
@@ -96,15 +175,16 @@ class FollowerVecEnv(VecEnv):
     # ------------------------------------------------------------------ SB3 plumbing
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        target = self if attr_name in self.__dict__ or hasattr(type(self), attr_name) else self.vec
+        target = self if attr_name in self.__dict__ or hasattr(type(self), attr_name) else self.parts[0]
         return [getattr(target, attr_name) for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self.vec, attr_name, value)
+        for vec in self.parts:
+            setattr(vec, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        method = getattr(self.vec, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+        results = [getattr(vec, method_name)(*method_args, **method_kwargs) for vec in self.parts]
+        return [results[0] for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]

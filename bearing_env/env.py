@@ -24,7 +24,8 @@ alone) and the env has ``np_random`` (seeded by ``reset(seed)``) for wrappers th
 Arguments: ``scenario`` (a registered name or a Scenario), ``render_mode`` (``"rgb_array"`` or
 ``"human"``), ``reward`` (``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``, and any
 Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, options)`` takes
-``options={"follower_positions": (n_f, d), "follower_velocities": (n_f, d)}``.
+``options={"follower_positions": (n_f, d), "follower_velocities": (n_f, d)}`` or ``{"start_scale": x}``
+(drawn starts at x ∈ [0, 1] of their offset from the targets).
 """
 from __future__ import annotations
 

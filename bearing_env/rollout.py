@@ -16,6 +16,7 @@ from .policy import PolicySpec, spec_of
 from .vector import REASONS
 
 SUCCESS_THRESHOLD = 0.05  # m: final position error of a successful episode (no collision, no divergence)
+FAILED_RMS = 10.0         # m: the RMS error a collided or diverged episode counts as in log_rms_error
 
 
 @dataclass
@@ -172,3 +173,11 @@ def _compiled(policy, vec, seed, options, record_every, max_steps, progress) -> 
     return Rollout(t=tr.t, p=tr.p, target=tr.target, position_error=tr.pos_err, velocity_error=tr.vel_err,
                    bearing_error=tr.bear_err, u=tr.u, min_distance=tr.min_dist, effort=tr.effort,
                    chattering=tr.chattering, steps=tr.steps, reason=reason)
+
+
+def log_rms_error(r: Rollout) -> np.ndarray:
+    """Per episode log10 of the RMS position error of the worst follower, a collided or diverged
+    episode counting as FAILED_RMS: the objective of tuning and of RL checkpoint selection."""
+    rms = np.sqrt(np.mean(r.position_error ** 2, axis=0)).max(axis=1)
+    failed = np.isin(r.reason, ["collision", "diverged"])
+    return np.log10(np.where(failed, FAILED_RMS, np.clip(rms, 1e-4, FAILED_RMS)))

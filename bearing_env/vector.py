@@ -13,9 +13,12 @@ then its own ``p_i (d)``, ``v_i (d)``. Action: force ``u_i ∈ R^d``, clipped to
 
 Reward (per follower, per control step), :class:`RewardConfig`:
 ``tracking`` (default) ``exp(-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖)) - w_effort ‖u_i‖²``;
-``bearing`` ``exp(-w_position Σ_j ‖g_ij - g*_ij‖) - w_effort ‖u_i‖²``; both minus ``failure_penalty``
-on a step that ends in collision or divergence. The tracking term lies in (0, 1], so ending an
-episode early never pays.
+``bearing`` ``exp(-w_position Σ_j ‖g_ij - g*_ij‖) - w_effort ‖u_i‖²``;
+``log`` ``(L(‖p_i - p*_i‖) + w_velocity L(‖v_i - v_r‖)) / (1 + w_velocity) - w_effort ‖u_i‖²`` with
+``L(e) = 1 - log10(e / 1 mm) / 4`` clipped to [0, 1] (decades of error removed between 10 m and 1 mm,
+the unit the leaderboard scores in; ``w_position`` unused); all minus ``failure_penalty`` on a step
+that ends in collision or divergence. The first terms lie in [0, 1], so ending an episode early
+never pays.
 
 Termination: ``collision`` (two agents closer than ``collision_distance``) or ``diverged`` (a
 non-finite state, or a follower farther than ``divergence_distance`` from its target; the state
@@ -34,7 +37,7 @@ from gymnasium import spaces
 from . import checks
 from .core.sensing import ObservationLayout, observe, slot_offsets
 from .core.simulator import Simulator
-from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
+from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, LOG, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
                         diagnose, fused_rollout, resolve, step_kernel)
 from .core.types import Outputs, Sensing, Task, Trace
 from .registry import make_scenario
@@ -43,12 +46,13 @@ from .scenarios import Scenario
 REASONS = ("running", "collision", "diverged", "horizon")  # indexed by the codes of core.step
 
 OBS_DTYPE = np.float64
-_OPTION_KEYS = {"follower_positions", "follower_velocities"}
+_OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
+REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
 
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Per-step reward weights; ``kind`` is ``"tracking"`` or ``"bearing"``."""
+    """Per-step reward weights; ``kind`` is one of :data:`REWARD_KINDS` (module docstring)."""
 
     kind: str = "tracking"
     w_position: float = 1.0
@@ -57,8 +61,8 @@ class RewardConfig:
     failure_penalty: float = 10.0
 
     def __post_init__(self):
-        if self.kind not in ("tracking", "bearing"):
-            raise ValueError(f"unknown reward kind {self.kind!r}; use 'tracking' or 'bearing'")
+        if self.kind not in REWARD_KINDS:
+            raise ValueError(f"unknown reward kind {self.kind!r}; use one of {list(REWARD_KINDS)}")
         for f in ("w_position", "w_velocity", "w_effort", "failure_penalty"):
             checks.real(getattr(self, f), f"RewardConfig.{f}", nonnegative=True)
 
@@ -133,7 +137,7 @@ class VectorBearingEnv:
         self._phys = self.sim.physics()
         self._step_fn = None  # resolved at the first step (core.step.resolve)
         self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
-                          s.divergence_distance, BEARING if c.kind == "bearing" else TRACKING, c.w_position,
+                          s.divergence_distance, REWARD_KINDS[c.kind], c.w_position,
                           c.w_velocity, c.w_effort, c.failure_penalty)
 
     def _observation_space(self) -> spaces.Box:
@@ -151,7 +155,9 @@ class VectorBearingEnv:
 
     def reset(self, seed: int | list[int] | None = None, options: dict | None = None):
         """Reset every world; an int seed gives world b the seed ``seed + b``; a list gives one seed
-        per world (None continues that world's random stream)."""
+        per world (None continues that world's random stream). ``options``: ``follower_positions``
+        and ``follower_velocities`` ((B, n_f, d) or (n_f, d)), or ``start_scale`` in [0, 1] (drawn
+        starts moved to that share of their offset from the targets: a curriculum over start radius)."""
         return self.reset_worlds(np.arange(self.num_worlds), seed, options)
 
     def reset_worlds(self, worlds, seed=None, options: dict | None = None):
@@ -192,10 +198,15 @@ class VectorBearingEnv:
         shape = (w, self.n_f, self.d)
         p_opt = self._option(options, "follower_positions", shape)
         v_opt = self._option(options, "follower_velocities", shape)
+        scale = checks.real(options.get("start_scale", 1.0), "reset option 'start_scale'", nonnegative=True)
+        if scale > 1:
+            raise ValueError(f"reset option 'start_scale' must be in [0, 1], got {scale}")
         p_f, v_f = np.empty(shape), np.empty(shape)
+        targets = s.p_star_array[s.n_l:]
         for k, world in enumerate(worlds):
             if p_opt is None:
                 p_f[k], v_f[k] = s.draw_start(self._rngs[world])
+                p_f[k] = targets + scale * (p_f[k] - targets)  # a curriculum: starts nearer the targets
             else:
                 s.check_start(p_opt[k])
                 p_f[k], v_f[k] = p_opt[k], s.start_velocity()
@@ -211,10 +222,13 @@ class VectorBearingEnv:
 
     # ------------------------------------------------------------------ step
 
-    def step(self, actions):
-        """Advance every world one control period. actions: (B, n_f, d)."""
+    def step(self, actions, *, only_running: bool = False):
+        """Advance every world one control period. actions: (B, n_f, d). With ``only_running``, worlds
+        that have ended stay as they ended (their outputs repeat) instead of raising; the flags
+        returned are each world's current ones."""
         u = check_array(actions, (self.num_worlds, self.n_f, self.d), "actions")
-        self._check_running()
+        if not only_running:
+            self._check_running()
         args = (~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out)
         if self._step_fn is None:
             self._step_fn = resolve(step_kernel(self.num_worlds), *args)

@@ -102,10 +102,11 @@ def _rollout(args) -> int:
           f"horizon {s.horizon} s\nobservation {env.observation_space.shape} per follower, action "
           f"{env.action_space.shape} in [-{s.u_max:g}, {s.u_max:g}]")
     policy = entry.load()
-    if entry.kind == "rl":
-        kwargs = _env_kwargs(policy, s)
-        if kwargs is None:
-            raise ValueError(f"checkpoint {args.policy} cannot act on {s.name} (layout {policy.config['layout']})")
+    if entry.kind == "rl":  # the first checkpoint (of a folder: the lowest seed) that can act on this scenario
+        usable = [(p, k) for p in (make() for make in entry.factories()) if (k := _env_kwargs(p, s)) is not None]
+        if not usable:
+            policy.obs_max_degree(s)  # raises, saying why
+        policy, kwargs = usable[0]
         env = VectorBearingEnv(s, **kwargs)
     r = rollout(policy, env, seed=args.seed, progress=True)
     tag = entry.name.replace(":", "-").replace("/", "-")
@@ -132,36 +133,46 @@ def _train(args) -> int:
         print(f"bearing train needs the rl extra (pip install -e '.[rl]'): {e}", file=sys.stderr)
         return 2
     from bearing_env.registry import SCENARIOS, list_scenarios
+    from bearing_env.registry import suite as suite_items
 
     from bearing_env.io import ensure_writable
 
     ensure_writable(args.out)
-    if SCENARIOS.get(args.scenario).split == "test":
-        raise ValueError(f"{args.scenario!r} is a test scenario; train on the train split: "
-                         f"{', '.join(list_scenarios('train'))}")
+    if args.suite:
+        args.scenario = [it.name for it in suite_items(args.suite, "train")]
+    for name in args.scenario:
+        if SCENARIOS.get(name).split == "test":
+            raise ValueError(f"{name!r} is a test scenario; train on the train split: "
+                             f"{', '.join(list_scenarios('train'))}")
     options = dict(timesteps=args.timesteps, eval_every=args.eval_every, num_worlds=args.num_worlds,
                    horizon=args.horizon, frame_stack=args.frame_stack, normalize=not args.no_normalize,
                    action_scale=args.action_scale, reward=args.reward, reward_scale=args.reward_scale, name=args.name,
-                   obs_max_degree=args.obs_max_degree, features=args.features)
+                   obs_max_degree=args.obs_max_degree, features=args.features, policy=args.policy, base=args.base,
+                   decision_period=args.decision_period, gamma_horizon=args.gamma_horizon, use_sde=args.sde,
+                   log_std_init=args.log_std_init, n_steps=args.n_steps, n_epochs=args.n_epochs,
+                   learning_rate=args.learning_rate, curriculum=args.curriculum)
+    where = args.scenario[0] if len(args.scenario) == 1 else f"{len(args.scenario)} scenarios ({', '.join(args.scenario)})"
     if args.seeds:
         from agents.sweep import parse_seeds, train_seeds
 
         seeds = parse_seeds(args.seeds)
-        print(f"training {args.algo} on {args.scenario}, seeds {seeds}, {args.timesteps} steps each, "
+        print(f"training {args.algo} on {where}, seeds {seeds}, {args.timesteps} steps each, "
               f"executor {args.executor} ...", flush=True)
         summary = train_seeds(seeds, args.out, executor=args.executor, address=args.address, algo=args.algo,
-                              scenario=args.scenario, progress=args.progress, **options)
-        e = summary["final_position_error"]
-        print(f"held-out final position error over {len(seeds)} seeds: mean {e['mean']:.4f}, std {e['std']:.4f}, "
-              f"range [{e['min']:.4f}, {e['max']:.4f}]; wrote {args.out}/seed_*/ and {args.out}/seeds.json")
+                              scenarios=args.scenario, progress=args.progress, **options)
+        e = summary["objective"]
+        print(f"selected checkpoints over {len(seeds)} seeds, validation log10 RMS position error: mean {e['mean']:.3f}, "
+              f"std {e['std']:.3f}, range [{e['min']:.3f}, {e['max']:.3f}]; wrote {args.out}/seed_*/ and "
+              f"{args.out}/seeds.json")
         return 0
-    print(f"training {args.algo} on {args.scenario} for {args.timesteps} steps (seed {args.seed}); building the env, "
+    print(f"training {args.algo} on {where} for {args.timesteps} steps (seed {args.seed}); building the env, "
           "compiling its kernels (about a minute on a cold cache) and evaluating the untrained policy first ...",
           flush=True)
     res = train(args.algo, args.scenario, seed=args.seed, out=args.out, progress=args.progress, **options)
-    f = res["final"]
-    print(f"trained {args.algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; held-out final position "
-          f"error {f['final_position_error']:.4f}, success {f['success_rate']:.2f}; wrote {args.out}/model.zip")
+    f, b = res["final"], res["best"]
+    print(f"trained {args.algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; on validation seeds: final "
+          f"model log10 RMS {f['objective']:.3f}, success {f['success_rate']:.2f}; selected (best.zip, at "
+          f"{b['timesteps']} steps) {b['objective']:.3f}, success {b['success_rate']:.2f}; wrote {args.out}/")
     return 0
 
 
@@ -225,7 +236,7 @@ def _number(positive: bool = False, nonnegative: bool = False):
 
 
 SEED, COUNT, WORKERS = _count(0), _count(1), _count(1)
-POSITIVE, NONNEGATIVE = _number(positive=True), _number(nonnegative=True)
+POSITIVE, NONNEGATIVE, FINITE = _number(positive=True), _number(nonnegative=True), _number()
 
 
 def _trust_arg(p) -> None:
@@ -299,7 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
                  "bearing train --algo ppo --scenario case1_random_start --timesteps 200000 --out results/train/ppo",
                  _train)
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"], help="SB3 algorithm")
-    t.add_argument("--scenario", default="case1_random_start", help="a registered scenario that is not in a test split")
+    t.add_argument("--scenario", nargs="+", default=["case1_random_start"], metavar="NAME",
+                   help="registered scenarios not in a test split; several train one policy on all of them at once")
+    t.add_argument("--suite", default=None, metavar="QUERY",
+                   help="train on every train-split scenario of a suite query instead (e.g. default+2d+sampled)")
     t.add_argument("--timesteps", type=COUNT, default=200_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
@@ -309,14 +323,33 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--address", default=None, help="with --executor ray: the Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
     t.add_argument("--num-worlds", type=COUNT, default=8, help="batched worlds (rows = worlds x followers)")
-    t.add_argument("--horizon", type=POSITIVE, default=20.0, help="training episode length in seconds")
+    t.add_argument("--horizon", type=POSITIVE, default=None,
+                   help="training episode length in seconds (default: each scenario's own, as its tests)")
     t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
     t.add_argument("--no-normalize", action="store_true", help="disable VecNormalize")
     t.add_argument("--action-scale", type=POSITIVE, default=10.0,
                    help="force (N) per unit of policy action (the shipped recipe's value)")
-    t.add_argument("--reward", default="tracking", choices=["tracking", "bearing"], help="reward kind")
+    t.add_argument("--reward", default="tracking", choices=["tracking", "bearing", "log"],
+                   help="reward kind: exp(-w (err + 0.1 verr)), bearing, or log (decades of error removed, "
+                        "10 m to 1 mm: the leaderboard's unit)")
     t.add_argument("--reward-scale", type=NONNEGATIVE, default=1.0,
-                   help="w_position of the reward exp(-w (err + 0.1 verr)); larger asks for more precision")
+                   help="w_position of the tracking reward; larger asks for more precision (velocity weight: 0.1 x)")
+    t.add_argument("--policy", default="mlp", choices=["mlp", "deepsets"],
+                   help="network: an MLP on the padded observation, or the permutation-invariant set encoder "
+                        "(agents.features; needs --features no_position --no-normalize)")
+    t.add_argument("--base", default=None, metavar="BASELINE",
+                   help="train a residual on this registered baseline (u = u_base + gated, bounded correction)")
+    t.add_argument("--decision-period", type=POSITIVE, default=None, metavar="S",
+                   help="hold each action this many seconds (action repeat; default: every control period)")
+    t.add_argument("--gamma-horizon", type=POSITIVE, default=None, metavar="S",
+                   help="discount set per second: gamma = exp(-decision period / S) (default: the algorithm's gamma)")
+    t.add_argument("--sde", action="store_true", help="state-dependent exploration (gSDE)")
+    t.add_argument("--log-std-init", type=FINITE, default=None, help="initial log std of the Gaussian policy")
+    t.add_argument("--n-steps", type=COUNT, default=None, help="PPO rollout length per row (batch: rows x n-steps / 4)")
+    t.add_argument("--n-epochs", type=COUNT, default=None, help="PPO epochs per rollout")
+    t.add_argument("--learning-rate", type=POSITIVE, default=None, help="learning rate")
+    t.add_argument("--curriculum", type=POSITIVE, default=None, metavar="X",
+                   help="start radius curriculum: starts at X of their offset, growing to 1 over half the run")
     t.add_argument("--eval-every", type=COUNT, default=50_000, help="evaluate on held-out seeds this often")
     t.add_argument("--name", default=None, help="entry name on the leaderboard (default: from the algorithm)")
     t.add_argument("--features", default="all", choices=["all", "no_position"],

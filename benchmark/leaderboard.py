@@ -172,7 +172,12 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
            "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
            "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
-           "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", ""]
+           "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", "",
+           "Rates: every analytic entry acts every control period of the scenario (1 kHz on the faithful track, "
+           "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
+           "episode and its CIs are over those (training seed, episode) pairs; it decides every `decision_period` "
+           "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
+           "between, while a residual's base acts every control period (docs/rl.md).", ""]
     out += _tuning_text(meta.get("tuning", []))
     out += _scenario_table(cards) if cards else []
     for t in TRACKS:
@@ -269,11 +274,11 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
 
 
 def episodes_csv(rows: list[dict]) -> str:
-    keys = ["entry", "kind", "track", "scenario", "seed", *METRICS, "score", "steps", "reason"]
+    keys = ["entry", "kind", "track", "scenario", "seed", "train_seed", *METRICS, "score", "steps", "reason"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
     w.writeheader()
-    for r in sorted(rows, key=lambda r: (r["entry"], r["scenario"], r["seed"])):
+    for r in sorted(rows, key=lambda r: (r["entry"], r["scenario"], r.get("train_seed") or 0, r["seed"])):
         w.writerow(r)
     return buf.getvalue()
 

@@ -33,20 +33,30 @@ KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, S
 
 @dataclass(frozen=True)
 class Entry:
-    """A leaderboard entry: a registered baseline, a ``module:factory`` controller, or an RL
-    checkpoint (by path)."""
+    """A leaderboard entry: a registered baseline, a ``module:factory`` controller, or RL
+    checkpoints (a checkpoint path, or a folder of checkpoints: one per training seed and d)."""
 
     name: str
     kind: str            # one of KINDS
-    source: str          # baseline name, module:factory, or checkpoint path
+    source: str          # baseline name, module:factory, checkpoint path or folder
     trust: bool = False  # an RL checkpoint that may be unpickled (--trust-checkpoint)
 
-    def load(self):
+    def checkpoints(self) -> list[Path]:
+        p = Path(self.source)
+        return sorted(p.glob("*.zip")) if p.is_dir() else [p]
+
+    def load(self, checkpoint=None):
         if self.kind == "rl":
             from agents.checkpoint import RLPolicy
 
-            return RLPolicy.load(self.source, trust=self.trust)
+            return RLPolicy.load(checkpoint or self.checkpoints()[0], trust=self.trust)
         return make_baseline(self.source)
+
+    def factories(self) -> list:
+        """One policy factory per training run (RL: per checkpoint; otherwise the entry itself)."""
+        if self.kind != "rl":
+            return [self.load]
+        return [functools.partial(self.load, c) for c in self.checkpoints()]
 
 
 @dataclass(frozen=True)
@@ -80,27 +90,32 @@ def entries_from(policies=(), trust: bool = False) -> list[Entry]:
 
 
 def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entry]:
-    """Shipped checkpoints (agents/checkpoints/*.zip, skipped without the rl extra) plus user paths."""
+    """Shipped checkpoints (agents/checkpoints/: a *.zip, or a folder of them, one per training seed
+    and d; skipped without the rl extra) plus user paths (a checkpoint or such a folder)."""
     import importlib.util
 
     user = [Path(p) for p in paths]
     shipped = shipped and importlib.util.find_spec("stable_baselines3") is not None
-    found = (sorted(CHECKPOINT_DIR.glob("*.zip")) if shipped else []) + user
-    if not found:
-        return []
-
+    found = ((sorted(CHECKPOINT_DIR.glob("*.zip")) + sorted(p for p in CHECKPOINT_DIR.iterdir() if p.is_dir()))
+             if shipped and CHECKPOINT_DIR.is_dir() else []) + user
     out = []
     for p in found:
         if not p.exists():
             raise ValueError(f"--policy {p}: unknown baseline and no such checkpoint (a registered baseline, "
-                             "module:factory or a checkpoint .zip)")
-        cfg = p.with_suffix(".json")
-        if not cfg.exists():
-            raise ValueError(f"--policy {p}: missing config {cfg.name} beside it")
-        try:
-            name = json.loads(cfg.read_text()).get("name", p.stem)
-        except (ValueError, AttributeError) as e:
-            raise ValueError(f"--policy {p}: config {cfg.name} is not a JSON object ({e})") from None
+                             "module:factory, a checkpoint .zip or a folder of them)")
+        zips = sorted(p.glob("*.zip")) if p.is_dir() else [p]
+        if not zips:
+            raise ValueError(f"--policy {p}: a folder with no checkpoint (*.zip) in it")
+        names = set()
+        for z in zips:
+            cfg = z.with_suffix(".json")
+            if not cfg.exists():
+                raise ValueError(f"--policy {z}: missing config {cfg.name} beside it")
+            try:
+                names.add(json.loads(cfg.read_text()).get("name", z.stem))
+            except (ValueError, AttributeError) as e:
+                raise ValueError(f"--policy {z}: config {cfg.name} is not a JSON object ({e})") from None
+        name = p.name if p.is_dir() else names.pop()
         out.append(Entry(f"rl:{name}", "rl", str(p), trust=trust and p in user))
     return out
 
@@ -110,42 +125,49 @@ def validate(entries: list[Entry]) -> None:
     reported now, naming the entry, not after the other jobs."""
     for e in entries:
         try:
-            e.load()
+            for make in e.factories():
+                make()
         except (ValueError, ImportError, OSError, KeyError, TypeError) as err:
             raise ValueError(f"entry {e.name} ({e.source}): {err}") from None
 
 
 def _env_kwargs(policy, scenario):
     """obs_max_degree for an RL layout, or None if the policy cannot act on this scenario."""
-    cfg = getattr(policy, "config", None)
-    if cfg is None:
+    if not hasattr(policy, "obs_max_degree"):
         return {}
-    layout = cfg["layout"]
-    if layout["d"] != scenario.d or layout["max_degree"] < scenario.max_degree:
+    try:
+        return {"obs_max_degree": policy.obs_max_degree(scenario)}
+    except ValueError:
         return None
-    return {"obs_max_degree": layout["max_degree"]}
 
 
 def run_job(job: Job) -> dict:
-    """Evaluate one entry on one scenario; rows of per-episode metrics and a mean curve."""
+    """Evaluate one entry on one scenario: rows of per-episode metrics (an RL entry's rows: every
+    training seed's checkpoint on every episode, ``train_seed`` naming it) and a mean curve."""
     entry, scenario, seeds = job.entry, job.scenario, list(job.seeds)
     if entry.kind == "rl":
         import torch
 
         torch.set_num_threads(1)
-    policy = entry.load()
-    kwargs = _env_kwargs(policy, scenario)
     base = {"entry": entry.name, "kind": entry.kind, "scenario": scenario.name, "track": job.track}
-    if kwargs is None:
+    rows, curves, audits = [], [], []
+    for make in entry.factories():
+        policy = make()
+        kwargs = _env_kwargs(policy, scenario)
+        if kwargs is None:
+            continue
+        # checked, not trusted: follower i's actions must not move when follower j's observations do
+        audits.append(audit_decentralisation(make, scenario, env_kwargs=kwargs).as_dict())
+        env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
+        r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+        run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
+        rows += [{**base, "seed": s, **run, **m} for s, m in zip(seeds, episode_metrics(r))]
+        idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))
+        curves.append((r.t[idx], r.position_error[idx].max(axis=2).mean(axis=1)))
+    if not rows:
         return {**base, "applicable": False, "rows": [], "curve": None}
-    # checked, not trusted: follower i's actions must not move when follower j's observations do
-    audit = audit_decentralisation(entry.load, scenario, env_kwargs=kwargs).as_dict()
-    base["audit"] = audit
-    env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
-    r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
-    rows = [{**base, "seed": s, **m} for s, m in zip(seeds, episode_metrics(r))]
-    idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))
-    curve = {"t": r.t[idx].tolist(), "position_error": r.position_error[idx].max(axis=2).mean(axis=1).tolist()}
+    base["audit"] = next((a for a in audits if not a["decentralised"]), audits[0])
+    curve = {"t": curves[0][0].tolist(), "position_error": np.mean([c[1] for c in curves], axis=0).tolist()}
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
@@ -219,7 +241,9 @@ def job_key(job: Job) -> str:
     h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds))).encode())
     h.update(code_version().encode())
     if job.entry.kind == "rl":
-        h.update(Path(job.entry.source).read_bytes())
+        for c in job.entry.checkpoints():
+            h.update(c.read_bytes())
+            h.update(c.with_suffix(".json").read_bytes())
     return h.hexdigest()[:24]
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from baselines import BASELINES, make_baseline
 from bearing_env import VectorBearingEnv
 from bearing_env.registry import make_scenario, suite as suite_items
-from bearing_env.rollout import rollout
+from bearing_env.rollout import FAILED_RMS, log_rms_error, rollout
 from bearing_env.scenarios import Scenario
 
 SPACES = {  # by registry tag (first match): gain -> (low, high), log-uniform
@@ -32,7 +32,6 @@ SPACES = {  # by registry tag (first match): gain -> (low, high), log-uniform
     "pid": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "k_i": (0.1, 100.0)},
     "adaptive": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0)},
 }
-FAILED_RMS = 10.0   # m: the RMS error a collided or diverged episode counts as
 TRIALS = 40
 SEEDS_PER_SCENARIO = 5
 
@@ -49,9 +48,7 @@ def evaluate(entry: str, gains: dict, scenario: Scenario, seeds: tuple[int, ...]
     """log10 RMS position error (worst follower) per episode, failures at FAILED_RMS."""
     env = VectorBearingEnv(scenario, num_worlds=len(seeds))
     r = rollout(make_baseline(entry, **gains), env, seed=list(seeds), record_every=max(1, scenario.max_cycles // 1000))
-    rms = np.sqrt(np.mean(r.position_error ** 2, axis=0)).max(axis=1)
-    failed = np.isin(r.reason, ["collision", "diverged"])
-    return np.log10(np.where(failed, FAILED_RMS, np.clip(rms, 1e-4, FAILED_RMS))).tolist()
+    return log_rms_error(r).tolist()
 
 
 def _evaluate(args):

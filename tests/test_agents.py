@@ -28,7 +28,7 @@ def test_rows_are_worlds_times_followers_stepped_in_one_batch():
     np.testing.assert_allclose(obs, ref_obs.reshape(12, -1).astype(np.float32))
     a = np.random.default_rng(0).uniform(-1, 1, (12, 2)).astype(np.float32)
     obs, rew, dones, infos = venv.step(a)
-    ref_obs, ref_rew, *_ = ref.step(a.reshape(4, 3, 2) * 10.0)
+    ref_obs, ref_rew, *_ = ref.step(a.reshape(4, 3, 2).astype(np.float64) * 10.0)
     np.testing.assert_allclose(obs, ref_obs.reshape(12, -1).astype(np.float32))
     np.testing.assert_allclose(rew, ref_rew.reshape(-1).astype(np.float32))
     assert rew.shape == (12,) and dones.shape == (12,) and len(infos) == 12
@@ -46,7 +46,7 @@ def test_truncation_sets_timelimit_and_terminal_observation():
         assert info["TimeLimit.truncated"] is True and info["reason"] == "horizon"
         assert info["terminal_observation"].shape == (venv.observation_space.shape[0],)
         assert not np.array_equal(info["terminal_observation"], obs[r])  # obs is already the reset one
-    assert venv.vec.sim.step_count.tolist() == [0, 0]
+    assert venv.parts[0].sim.step_count.tolist() == [0, 0]
 
 
 def test_termination_is_not_truncation():
@@ -66,7 +66,7 @@ def test_termination_is_not_truncation():
 def test_works_under_monitor_normalize_and_framestack():
     venv = VecNormalize(VecFrameStack(VecMonitor(FollowerVecEnv("paper_case1", num_worlds=2, max_cycles=5)), 3))
     obs = venv.reset()
-    assert obs.shape == (6, 3 * venv.venv.venv.venv.vec.layout.size)
+    assert obs.shape == (6, 3 * venv.venv.venv.venv.parts[0].layout.size)
     for _ in range(5):
         obs, rew, dones, infos = venv.step(np.zeros((6, 2), np.float32))
     assert dones.all() and "episode" in infos[0] and infos[0]["episode"]["l"] == 5
@@ -126,7 +126,7 @@ def test_policy_matches_the_training_pipeline(trained):
     policy = RLPolicy.load(out / "model.zip")
     cfg = policy.config
     venv = VecFrameStack(FollowerVecEnv("paper_case1", num_worlds=2, horizon=1.0), 2)
-    env = venv.venv.vec
+    env = venv.venv.parts[0]
     policy.reset(spec_of(env), 2)
     obs = venv.reset()
     raw = env.observe()
@@ -180,7 +180,7 @@ def test_other_algorithms_train_and_load(tmp_path, algo):
 def test_no_position_features_drop_only_the_own_position(tmp_path):
     venv = FollowerVecEnv("paper_case1", num_worlds=1, features="no_position")
     full = FollowerVecEnv("paper_case1", num_worlds=1)
-    layout = full.vec.layout
+    layout = full.parts[0].layout
     assert venv.observation_space.shape[0] == layout.size - layout.d
     np.testing.assert_array_equal(venv.reset(), np.delete(full.reset(), np.arange(layout.size)[layout.p], axis=1))
     trainer = Trainer("ppo", "paper_case1", seed=0, out=tmp_path, num_worlds=1, horizon=0.3, features="no_position")

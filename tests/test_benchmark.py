@@ -124,7 +124,10 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     data = json.loads((tmp_path / "leaderboard.json").read_text())
     assert set(data["per_track"]) >= {"zero|nominal", "pd|stress"}
     rows = json.loads((tmp_path / "episodes.json").read_text())
-    assert len(rows) == (3 + len(runner.rl_entries())) * 2 * 3
+    runs_2d = sum(json.loads(c.with_suffix(".json").read_text())["layout"]["d"] == 2
+                  for e in runner.rl_entries() for c in e.checkpoints())  # one per training seed
+    assert len(rows) == (3 + runs_2d) * 2 * 3
+    assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} <= {0, 1, 2}
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
     assert not list(tmp_path.glob(".*"))  # no temporary files left behind
     assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)

@@ -68,7 +68,7 @@ def test_training_seeds_as_ray_tune_trials_give_the_local_checkpoints(tmp_path):
     assert parse_seeds("0-2") == [0, 1, 2] and parse_seeds("3,7") == [3, 7]
     with pytest.raises(ValueError, match="--seeds"):
         parse_seeds("2-x")
-    kw = dict(algo="ppo", scenario="paper_case2", timesteps=300, num_worlds=1, horizon=0.5, eval_every=10**6)
+    kw = dict(algo="ppo", scenarios="paper_case2", timesteps=300, num_worlds=1, horizon=0.5, eval_every=10**6)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         swept = train_seeds([0, 1], tmp_path / "ray", executor="ray", **kw)

@@ -116,5 +116,5 @@ def test_every_adapter_observation_is_the_sensing_function_of_the_state():
     venv.seed(1)
     rows = venv.reset()
     for _ in range(10):
-        np.testing.assert_array_equal(rows, sensed(venv.vec).reshape(len(rows), -1).astype(np.float32))
+        np.testing.assert_array_equal(rows, sensed(venv.parts[0]).reshape(len(rows), -1).astype(np.float32))
         rows, *_ = venv.step(rng.uniform(-1, 1, (len(rows), 2)).astype(np.float32))

@@ -14,7 +14,8 @@ from .sensing import add_noise_world, observe_world, slot_offsets
 from .simulator import advance_world
 
 RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
-TRACKING, BEARING = 0, 1
+TRACKING, BEARING, LOG = 0, 1, 2
+LOG_FLOOR, LOG_DECADES = 1e-3, 4.0  # the log reward is 1 at <= 1 mm and 0 at >= 10 m
 
 
 @njit(cache=True, error_model="numpy")
@@ -64,6 +65,14 @@ def diagnose_world(b, state, phys, sens, task, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _decades_left(e):
+    """1 - log10(e / LOG_FLOOR) / LOG_DECADES, clipped to [0, 1]: the share of the decades between
+    10 m and 1 mm that an error e has removed (the leaderboard scores decades of RMS error)."""
+    x = 1.0 - np.log10(max(e, LOG_FLOOR) / LOG_FLOOR) / LOG_DECADES
+    return min(max(x, 0.0), 1.0)
+
+
+@njit(cache=True, error_model="numpy")
 def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p_prev, v_prev):
     """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch passed in)."""
     if not active[b]:
@@ -103,6 +112,9 @@ def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p
             effort += u[b, f, a] ** 2
         if task.reward_kind == BEARING:
             rew = np.exp(-task.w_position * out.bear_err[b, f])
+        elif task.reward_kind == LOG:
+            rew = (_decades_left(out.pos_err[b, f]) + task.w_velocity * _decades_left(out.vel_err[b, f])) / (
+                1.0 + task.w_velocity)
         else:
             rew = np.exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
         rew -= task.w_effort * effort

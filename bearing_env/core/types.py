@@ -48,7 +48,7 @@ class Task(NamedTuple):
     max_cycles: int
     collision_distance: float
     divergence_distance: float
-    reward_kind: int         # core.step.TRACKING or BEARING
+    reward_kind: int         # core.step.TRACKING, BEARING or LOG
     w_position: float
     w_velocity: float
     w_effort: float

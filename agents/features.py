@@ -1,0 +1,120 @@
+"""What an RL policy computes from one follower's observation, and how its action becomes a force.
+
+:class:`BearingSetExtractor` is an SB3 features extractor over the bearing-only observation
+(Hüttenrauch et al., JMLR 2019: a mean-embedding/deep-sets encoder). Per neighbour slot it reads
+the bearing error ``e_ij = g_ij - g*_ij`` (never g and g* as separate inputs), the bearing rate
+``ġ_ij`` and ``g*_ij`` as a role feature, all with fixed scales (no running statistics, so a
+padded slot or an unseen degree cannot produce out-of-range inputs). Its output is
+
+    [Σ_j e_ij, c_r Σ_j ġ_ij, ρ(Σ_j φ̃_ij, c_v v_i) - ρ(0, c_v v_i)],   φ̃_ij = φ(e_ij, c_r ġ_ij, g*_ij) - φ(0, 0, g*_ij)
+
+with the sums over real neighbours only (a masked sum: permutation-invariant, any degree). Both
+encoders are centred, so at zero bearing error and zero bearing rate every feature is exactly 0
+and the action is the action layer's bias alone; with a linear action layer (``net_arch pi=[]``)
+the bearing PD law u = k_p Σ e_ij + k_v Σ ġ_ij is exactly representable.
+
+:class:`ActionMap` turns the network's action a ∈ [-1, 1]^d into a force: ``scale · a`` for a
+policy from scratch, or, for a residual entry on a registered baseline,
+
+    u_i = u_base,i + scale · σ_i · a_i,   σ_i = s_i / (s_i + ε),   s_i = Σ_j ‖e_ij‖     (residual)
+
+so the correction is bounded by ``scale`` and vanishes at the target (σ_i = 0 where every bearing
+error is 0): the base's equilibrium and its precision are kept. Training and evaluation both use
+this one map.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from bearing_env.core.sensing import ObservationLayout
+
+RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
+VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
+GATE_EPS = 0.02       # rad-ish: σ = 1/2 at a summed bearing error of 0.02
+
+
+def own_size(d: int, position: bool) -> int:
+    return 2 * d if position else d
+
+
+def degree_of(n_inputs: int, d: int, position: bool) -> int:
+    """The number of neighbour slots in a flat input of ``n_inputs`` entries (ValueError if none fits)."""
+    slot = 1 + 3 * d
+    rest = n_inputs - own_size(d, position)
+    if rest < 0 or rest % slot:
+        raise ValueError(f"an input of {n_inputs} entries is not a {d}-D bearing observation "
+                         f"({slot} per neighbour slot, then {'p, v' if position else 'v'})")
+    return rest // slot
+
+
+def _mlp(n_in: int, widths) -> nn.Sequential:
+    layers = []
+    for w in widths:
+        layers += [nn.Linear(n_in, w), nn.Tanh()]
+        n_in = w
+    return nn.Sequential(*layers)
+
+
+class BearingSetExtractor(BaseFeaturesExtractor):
+    """The deep-sets encoder of the module docstring; the input is one follower's observation
+    without its position (``features="no_position"``), with any number of neighbour slots."""
+
+    def __init__(self, observation_space, d: int, hidden: int = 64, width: int = 64,
+                 rate_scale: float = RATE_SCALE, velocity_scale: float = VELOCITY_SCALE):
+        degree_of(observation_space.shape[0], d, position=False)
+        super().__init__(observation_space, features_dim=2 * d + width)
+        self.d, self.rate_scale, self.velocity_scale = d, rate_scale, velocity_scale
+        self.phi = _mlp(3 * d, [hidden, hidden])
+        self.rho = _mlp(hidden + d, [width, width])
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        d = self.d
+        D = degree_of(obs.shape[-1], d, position=False)
+        slots = obs[:, : D * (1 + 3 * d)].reshape(len(obs), D, 1 + 3 * d)
+        real = slots[..., :1] != 0
+        e = slots[..., 1:1 + d] - slots[..., 1 + 2 * d:1 + 3 * d]
+        rate = slots[..., 1 + d:1 + 2 * d] * self.rate_scale
+        g_star = slots[..., 1 + 2 * d:]
+        zero = torch.zeros_like(e)
+        msg = self.phi(torch.cat([e, rate, g_star], -1)) - self.phi(torch.cat([zero, zero, g_star], -1))
+        # torch.where, not a product with the mask: whatever a padded slot holds cannot leak in
+        pooled = torch.where(real, msg, 0.0).sum(1)
+        v = obs[:, -d:] * self.velocity_scale
+        h = self.rho(torch.cat([pooled, v], -1)) - self.rho(torch.cat([torch.zeros_like(pooled), v], -1))
+        return torch.cat([torch.where(real, e, 0.0).sum(1), torch.where(real, rate, 0.0).sum(1), h], -1)
+
+
+def gate(obs: np.ndarray, layout: ObservationLayout, eps: float = GATE_EPS) -> np.ndarray:
+    """σ_i = s_i / (s_i + ε), s_i = Σ_j ‖g_ij - g*_ij‖ over real slots (eq. residual): (..., size) -> (...)."""
+    o = layout.unpack(obs)
+    s = (np.linalg.norm(o.g - o.g_star, axis=-1) * (o.mask != 0)).sum(-1)
+    return s / (s + eps)
+
+
+class ActionMap:
+    """Network action a ∈ [-1, 1]^d -> force (module docstring): ``scale · a``, or a residual on
+    ``base`` (a Policy) gated by :func:`gate`. ``reset``/``forces`` follow the Policy protocol."""
+
+    def __init__(self, scale: float, base=None, eps: float = GATE_EPS):
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"action_scale must be positive and finite, got {scale}")
+        if not (np.isfinite(eps) and eps > 0):
+            raise ValueError(f"gate eps must be positive and finite, got {eps}")
+        self.scale, self.base, self.eps = float(scale), base, float(eps)
+        self.layout: ObservationLayout | None = None
+
+    def reset(self, spec, num_worlds: int) -> None:
+        self.layout = spec.layout
+        if self.base is not None:
+            self.base.reset(spec, num_worlds)
+
+    def forces(self, obs: np.ndarray, a: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+        """obs (B, n_f, size), a (B, n_f, d) -> u (B, n_f, d), float64."""
+        a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+        if self.base is None:
+            return self.scale * a
+        u = np.asarray(self.base.act(obs, episode_start), dtype=np.float64)
+        return u + self.scale * gate(obs, self.layout, self.eps)[..., None] * a

@@ -1,0 +1,201 @@
+"""The RL entries' report: ``python -m benchmark.rl_report`` -> ``docs/rl/report.md`` + figures.
+
+Reads what ``make train`` shipped (``docs/rl/*_seeds.json``, the learning curves) and what ``make
+leaderboard-docs`` measured (``docs/leaderboard/episodes.json``, ``leaderboard.json``), and writes:
+each run's budget, wall time and validation numbers per seed; each RL entry's RMS position error per
+test scenario per training seed (the spread over seeds); the targets of the RL issue, checked
+against the leaderboard's own CIs (95 % bootstrap over seeds × episodes); and a figure of the
+learning curves. Nothing here is typed in by hand.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from bearing_env.io import save_figure, write_text
+
+ROOT = Path(__file__).resolve().parent.parent
+RESIDUAL_BASES = {"rl:residual-pd": "pd-tuned", "rl:residual-sampled": "sampled-tuned"}
+SCRATCH = "rl:ppo-deepsets"
+
+
+def _fmt(x, digits=3):
+    return "–" if x is None else f"{x:.{digits}g}"
+
+
+def _ci(c):
+    return f"{_fmt(c[0])} [{_fmt(c[1])}, {_fmt(c[2])}]"
+
+
+def training_table(training: Path) -> list[str]:
+    out = ["| run | seed | steps | wall time (s) | selected at | validation log10 RMS | success | failures |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for f in sorted(training.glob("*_seeds.json")):
+        run = f.name.removesuffix("_seeds.json")
+        summary = json.loads(f.read_text())
+        for r in summary["seeds"]:
+            curve = training / f"{run}_seed_{r['seed']}_learning_curve.csv"
+            steps = int(np.loadtxt(curve, delimiter=",", skiprows=1, ndmin=2)[-1, -2]) if curve.exists() else None
+            out.append(f"| {run} | {r['seed']} | {steps if steps is not None else '–'} | {r['wall_time_s']:.0f} | "
+                       f"{r['timesteps']} | {r['objective']:.3f} | {r['success_rate']:.2f} | {r['failure_rate']:.2f} |")
+        o = summary["objective"]
+        out.append(f"| {run} | mean ± sd | | | | {o['mean']:.3f} ± {o['std']:.3f} | | |")
+    return out
+
+
+def per_seed_table(episodes: list[dict]) -> list[str]:
+    rl = [e for e in episodes if e["kind"] == "rl"]
+    entries = list(dict.fromkeys(e["entry"] for e in rl))
+    scenarios = list(dict.fromkeys(e["scenario"] for e in rl))
+    out = ["| entry | train seed | " + " | ".join(scenarios) + " |", "|---|---:|" + "---:|" * len(scenarios)]
+    for name in entries:
+        seeds = sorted({e["train_seed"] for e in rl if e["entry"] == name})
+        for k in seeds:
+            cells = []
+            for s in scenarios:
+                rows = [e for e in rl if e["entry"] == name and e["train_seed"] == k and e["scenario"] == s]
+                if not rows:
+                    cells.append("×")
+                    continue
+                fail = np.mean([r["collided"] or r["diverged"] for r in rows])
+                cells.append(f"{np.mean([r['rms_position_error'] for r in rows]):.3g}" + (f" ({fail:.0%} fail)" if fail else ""))
+            out.append(f"| {name} | {k} | " + " | ".join(cells) + " |")
+    return out
+
+
+def targets(board: dict) -> tuple[list[str], dict]:
+    per_track, per_scenario = board["per_track"], board["per_scenario"]
+    out, verdict = [], {}
+    # 1. from scratch: within 2x of the best analytic entry's RMS on the nominal track, success > 0
+    analytic = [v for v in per_track.values() if v["track"] == "nominal" and not v["entry"].startswith("rl:")
+                and v["entry"] != "zero" and v.get("complete")]
+    mine = per_track.get(f"{SCRATCH}|nominal")
+    if analytic and mine and mine.get("episodes"):
+        best = min(analytic, key=lambda v: v["rms_position_error_iqm"][0])
+        ratio = mine["rms_position_error_iqm"][0] / best["rms_position_error_iqm"][0]
+        ok = ratio <= 2.0 and mine["success_rate"][0] > 0
+        verdict["scratch"] = ok
+        out += [f"**From scratch** (`{SCRATCH}`, nominal track, RMS position error IQM over seeds × episodes): "
+                f"{_ci(mine['rms_position_error_iqm'])} m against the best analytic entry `{best['entry']}` "
+                f"{_ci(best['rms_position_error_iqm'])} m: ratio {ratio:.2f} (target ≤ 2); success "
+                f"{_ci(mine['success_rate'])} (target > 0). **{'Met' if ok else 'Not met'}.**", ""]
+        rows = ["| scenario | " + f"{SCRATCH} | {best['entry']} | ratio | {SCRATCH} success |", "|---|---:|---:|---:|---:|"]
+        for key, v in per_scenario.items():
+            if v["entry"] == SCRATCH and v["track"] == "nominal":
+                b = per_scenario[f"{best['entry']}|{v['scenario']}"]
+                rows.append(f"| {v['scenario']} | {_ci(v['rms_position_error_iqm'])} | {_ci(b['rms_position_error_iqm'])} | "
+                            f"{v['rms_position_error_iqm'][0] / b['rms_position_error_iqm'][0]:.2f} | "
+                            f"{_ci(v['success_rate'])} |")
+        out += rows + [""]
+    # 2. residuals: ahead of the base on a stress scenario, CIs apart, never more failures
+    for entry, base in RESIDUAL_BASES.items():
+        rows = ["| scenario | " + f"{entry} RMS IQM | {base} RMS IQM | CIs apart, better | failures (entry / base) |",
+                "|---|---:|---:|---|---|"]
+        wins, worse_fail = [], []
+        for key, v in per_scenario.items():
+            if v["entry"] != entry:
+                continue
+            b = per_scenario.get(f"{base}|{v['scenario']}")
+            if b is None:
+                continue
+            apart = v["rms_position_error_iqm"][2] < b["rms_position_error_iqm"][1]
+            if v["failure_rate"] > b["failure_rate"]:
+                worse_fail.append(v["scenario"])
+            if v["track"] == "stress" and apart:
+                wins.append(v["scenario"])
+            rows.append(f"| {v['scenario']} ({v['track']}) | {_ci(v['rms_position_error_iqm'])} | "
+                        f"{_ci(b['rms_position_error_iqm'])} | {'yes' if apart else 'no'} | "
+                        f"{v['failure_rate']:.0%} / {b['failure_rate']:.0%} |")
+        if len(rows) == 2:
+            continue
+        ok = bool(wins) and not worse_fail
+        verdict[entry] = ok
+        out += [f"**Residual** `{entry}` on `{base}`: ahead with non-overlapping 95 % CIs on stress scenario(s) "
+                f"{', '.join(wins) or 'none'}; a higher failure rate than its base on {', '.join(worse_fail) or 'no scenario'}. "
+                f"**{'Met' if ok else 'Not met'}.**", ""] + rows + [""]
+    return out, verdict
+
+
+def speed_table(query: str = "default+2d+sampled") -> list[str]:
+    """Leader speeds the train split covers against each test scenario's (item 3 of the RL issue)."""
+    from bearing_env import VectorBearingEnv
+    from bearing_env.registry import make_scenario, suite
+
+    def top(name):
+        s = make_scenario(name)
+        v = np.asarray(VectorBearingEnv(s).sim.leader_vel).reshape(-1, s.d)
+        return s.horizon, float(np.linalg.norm(v, axis=1).max())
+
+    train = {it.name: top(it.name) for it in suite(query, "train")}
+    reach = max(v for _, v in train.values())
+    out = [f"Train split `{query}`: {len(train)} scenarios, horizons "
+           f"{sorted({h for h, _ in train.values()})} s, leader speeds up to {reach:.3f} m/s.", "",
+           "| test scenario | horizon (s) | max leader speed (m/s) | inside the training range |", "|---|---:|---:|---|"]
+    for it in suite(query, "test"):
+        h, v = top(it.name)
+        out.append(f"| {it.name} | {h:g} | {v:.3f} | {'yes' if v <= reach + 1e-9 else 'no (out of distribution)'} |")
+    return out
+
+
+def curves_figure(training: Path, out: Path) -> Path | None:
+    files = sorted(training.glob("*_seed_*_learning_curve.csv"))
+    if not files:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = sorted({f.name.split("_seed_")[0] for f in files})
+    fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 3.2), dpi=110, squeeze=False, sharey=True)
+    for ax, run in zip(axes[0], runs):
+        for f in sorted(training.glob(f"{run}_seed_*_learning_curve.csv")):
+            names = f.read_text().splitlines()[0].split(",")
+            a = np.loadtxt(f, delimiter=",", skiprows=1, ndmin=2)
+            ax.plot(a[:, names.index("timesteps")], a[:, names.index("objective")], marker=".",
+                    label="seed " + f.name.split("_seed_")[1].split("_")[0])
+        ax.set_title(run, fontsize=9)
+        ax.set_xlabel("environment steps (rows)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("validation mean log10 RMS error (m)")
+    fig.tight_layout()
+    path = out / "learning_curves.png"
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def report(leaderboard: Path, training: Path, out: Path) -> dict:
+    board = json.loads((leaderboard / "leaderboard.json").read_text())
+    episodes = json.loads((leaderboard / "episodes.json").read_text())
+    lines, verdict = targets(board)
+    fig = curves_figure(training, out)
+    text = ["# RL entries: training and targets (generated by `python -m benchmark.rl_report`)", "",
+            f"Leaderboard: `{board['meta']['command']}` ({board['meta']['episodes']} episodes). "
+            "CIs: 95 % bootstrap over every (training seed, test episode) pair of the entry.", "",
+            "## Targets", ""] + lines + [
+            "## Training runs (`make train`; validation = seeds 10000-10004 of every train scenario)", ""] + training_table(
+            training) + ["", "## What the training episodes cover", ""] + speed_table() + [
+            "", "## RMS position error (m) per test scenario and training seed", ""] + per_seed_table(
+            episodes) + [""] + ([f"![learning curves]({fig.name})", ""] if fig else [])
+    write_text(out / "report.md", "\n".join(text))
+    return verdict
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--leaderboard", type=Path, default=ROOT / "docs" / "leaderboard")
+    ap.add_argument("--training", type=Path, default=ROOT / "docs" / "rl")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "rl")
+    args = ap.parse_args(argv)
+    verdict = report(args.leaderboard, args.training, args.out)
+    print(f"wrote {args.out / 'report.md'}; targets: {verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,226 @@
+"""The RL entries' building blocks: the set encoder, the residual map, the multi-scenario VecEnv,
+action repeat, and checkpoints that refuse a layout they cannot read."""
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+
+from gymnasium import spaces  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+import bearing_env  # noqa: E402
+from agents.checkpoint import RLPolicy  # noqa: E402
+from agents.features import ActionMap, BearingSetExtractor, gate  # noqa: E402
+from agents.train import Trainer  # noqa: E402
+from agents.vec_env import FollowerVecEnv, feature_indices  # noqa: E402
+from baselines import make_baseline  # noqa: E402
+from bearing_env.core.sensing import ObservationLayout  # noqa: E402
+from bearing_env.policy import spec_of  # noqa: E402
+from bearing_env.rollout import rollout  # noqa: E402
+
+D2 = 2
+
+
+def _observations(rng, n, D, d, degree):
+    """n observations (no position) with ``degree`` real slots first, the rest padding."""
+    lay = ObservationLayout(D, d)
+    obs = np.zeros((n, lay.size))
+    for k in range(degree):
+        sl = lay.slot(k)
+        g = rng.normal(size=(n, d))
+        gs = rng.normal(size=(n, d))
+        obs[:, sl] = np.concatenate([np.ones((n, 1)), g / np.linalg.norm(g, axis=1, keepdims=True),
+                                     rng.normal(scale=0.3, size=(n, d)),
+                                     gs / np.linalg.norm(gs, axis=1, keepdims=True)], 1)
+    obs[:, lay.v] = rng.normal(size=(n, d))
+    return lay, obs[:, feature_indices(lay, "no_position")]
+
+
+def _extractor(d, D=6):
+    torch.manual_seed(0)
+    n = len(feature_indices(ObservationLayout(D, d), "no_position"))
+    return BearingSetExtractor(spaces.Box(-np.inf, np.inf, (n,), np.float32), d=d)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(1, 6))
+def test_set_features_are_permutation_invariant(seed, d, degree):
+    rng = np.random.default_rng(seed)
+    ex = _extractor(d)
+    lay, x = _observations(rng, 4, 6, d, degree)
+    perm = rng.permutation(6)  # padded slots move too: only the set of real slots matters
+    slots = x[:, : 6 * lay.slot_size].reshape(4, 6, lay.slot_size)[:, perm].reshape(4, -1)
+    y = np.concatenate([slots, x[:, 6 * lay.slot_size:]], 1)
+    a, b = (ex(torch.as_tensor(z, dtype=torch.float32)).detach().numpy() for z in (x, y))
+    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(0, 4))
+def test_a_padded_slot_cannot_move_the_features(seed, d, degree):
+    """Whatever a slot with mask 0 holds, even values no sensor emits, the output is bit-identical;
+    and the encoder reads any number of slots (2 real ones in 3 slots or in 6)."""
+    rng = np.random.default_rng(seed)
+    ex = _extractor(d)
+    lay, x = _observations(rng, 4, 6, d, degree)
+    junk = x.copy()
+    for k in range(degree, 6):
+        sl = lay.slot(k)
+        junk[:, sl.start + 1: sl.stop] = rng.choice([1e6, -1e6, 3.0, np.nan], size=(4, lay.slot_size - 1))
+    a, b = (ex(torch.as_tensor(z, dtype=torch.float32)).detach().numpy() for z in (x, junk))
+    np.testing.assert_array_equal(a, b)
+    if degree <= 3:
+        short = np.concatenate([x[:, : 3 * lay.slot_size], x[:, 6 * lay.slot_size:]], 1)
+        np.testing.assert_array_equal(ex(torch.as_tensor(short, dtype=torch.float32)).detach().numpy(), a)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(1, 6))
+def test_zero_bearing_error_and_rate_give_zero_features(seed, d, degree):
+    rng = np.random.default_rng(seed)
+    ex = _extractor(d)
+    lay, x = _observations(rng, 4, 6, d, degree)
+    for k in range(degree):  # g = g*, ġ = 0; velocity and g* arbitrary
+        sl = lay.slot(k)
+        x[:, sl.start + 1: sl.start + 1 + d] = x[:, sl.start + 1 + 2 * d: sl.stop]
+        x[:, sl.start + 1 + d: sl.start + 1 + 2 * d] = 0.0
+    assert not ex(torch.as_tensor(x, dtype=torch.float32)).detach().numpy().any()
+
+
+def _deepsets(scenario, out, **kw):
+    return Trainer("ppo", scenario, num_worlds=2, horizon=1.0, normalize=False, features="no_position",
+                   policy="deepsets", out=out, action_scale=20.0, n_steps=8, **kw)
+
+
+def test_the_set_policy_represents_bearing_pd_exactly(tmp_path):
+    """A linear action layer [k_p/scale I, k_v/scale I, 0] with zero bias is the bearing PD law."""
+    tr = _deepsets("paper_case2", out=tmp_path)
+    k_p, k_v, scale = 3.0, 1.5, 20.0
+    net = tr.model.policy.action_net
+    with torch.no_grad():
+        net.weight.zero_()
+        net.bias.zero_()
+        net.weight[:, :D2] = torch.eye(D2) * k_p / scale
+        net.weight[:, D2:2 * D2] = torch.eye(D2) * k_v / scale
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=1.0)
+    a, b = (rollout(p, env, seed=[4, 5, 6]) for p in (tr.policy(), make_baseline("pd", k_p=k_p, k_v=k_v)))
+    assert np.abs(a.u).max() < scale  # no clipping: the comparison is of the laws
+    np.testing.assert_allclose(a.u, b.u, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(a.position_error, b.position_error, rtol=1e-3, atol=1e-5)
+
+
+def test_a_residual_at_zero_correction_is_its_base_exactly(tmp_path):
+    """Trained from zero: the action layer starts at 0, so the entry acts bit-identically to its base
+    over a whole episode, whatever the network computes before that layer."""
+    tr = _deepsets("paper_case2", out=tmp_path, base="sampled-tuned")
+    assert not tr.model.policy.action_net.weight.any() and not tr.model.policy.action_net.bias.any()
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=3.0)
+    a, b = (rollout(p, env, seed=[1, 2, 3]) for p in (tr.policy(), make_baseline("sampled-tuned")))
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.position_error, b.position_error)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_residual_vanishes_at_the_target_and_is_bounded(seed):
+    rng = np.random.default_rng(seed)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2)
+    obs, _ = env.reset(seed=int(rng.integers(1000)))
+    amap = ActionMap(7.0, make_baseline("pd-tuned"))
+    amap.reset(spec_of(env), 2)
+    base = make_baseline("pd-tuned")
+    base.reset(spec_of(env), 2)
+    a = rng.uniform(-5, 5, (2, 3, 2))  # clipped to [-1, 1]
+    starts = np.ones(2, bool)
+    du = amap.forces(obs, a, starts) - base.act(obs, starts)
+    assert np.all(np.linalg.norm(du, axis=-1) <= 7.0 * np.sqrt(2) + 1e-12)
+    lay = env.layout
+    at_target = obs.copy()
+    o = lay.unpack(at_target)
+    o.g[...] = o.g_star  # views: every bearing error is 0
+    assert not gate(at_target, lay).any()
+    np.testing.assert_array_equal(amap.forces(at_target, a, starts), base.act(at_target, starts))
+
+
+def test_multi_scenario_rows_keep_sb3_truncation_semantics():
+    """Two scenarios of different sizes and horizons in one VecEnv: each part's worlds end on their
+    own step with TimeLimit.truncated and a terminal observation, the others run on."""
+    venv = FollowerVecEnv(["paper_case1", "rand2d_f5_train"], num_worlds=2)
+    venv.parts[0].set_max_cycles(3)
+    venv.parts[1].set_max_cycles(5)
+    n0 = 2 * 3
+    assert venv.num_envs == n0 + 2 * 5 and venv.layout.max_degree >= bearing_env.make_scenario("rand2d_f5_train").max_degree
+    venv.reset()
+    for t in range(1, 6):
+        obs, _, dones, infos = venv.step(np.zeros((venv.num_envs, 2), np.float32))
+        assert dones[:n0].all() == (t == 3) and dones[n0:].all() == (t == 5)
+        assert not dones[:n0].any() or t == 3
+        for r in np.flatnonzero(dones):
+            assert infos[r]["TimeLimit.truncated"] is True
+            assert not np.array_equal(infos[r]["terminal_observation"], obs[r])
+        for r in np.flatnonzero(~dones):
+            assert infos[r] == {}
+
+
+def test_action_repeat_holds_the_action_and_ends_mid_decision():
+    """decision_period 0.05 s at a 0.01 s control period: 5 control steps per decision, the reward is
+    their mean, and an episode that ends inside a decision ends there (truncated, not continued)."""
+    venv = FollowerVecEnv("paper_case2", num_worlds=2, decision_period=0.05, reward="log", action_scale=5.0)
+    ref = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, reward="log")
+    venv.parts[0].set_max_cycles(7)
+    ref.set_max_cycles(7)
+    venv.seed(0)
+    venv.reset()
+    ref.reset(seed=[0, 3])
+    a = np.random.default_rng(1).uniform(-1, 1, (6, 2)).astype(np.float32)
+    _, rew, dones, _ = venv.step(a)
+    want = np.mean([ref.step(a.reshape(2, 3, 2).astype(np.float64) * 5.0)[1] for _ in range(5)], axis=0)
+    np.testing.assert_allclose(rew, want.reshape(-1).astype(np.float32), rtol=1e-6)
+    assert not dones.any()
+    _, _, dones, infos = venv.step(a)
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    with pytest.raises(ValueError, match="not a multiple"):
+        FollowerVecEnv("paper_case2", decision_period=0.015)
+
+
+def test_the_policy_holds_its_decision_for_the_decision_period(tmp_path):
+    tr = _deepsets("paper_case2", out=tmp_path, decision_period=0.05)
+    policy = tr.policy()
+    calls = []
+    network = policy._network
+    policy._network = lambda obs, starts: calls.append(1) or network(obs, starts)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.2)
+    r = rollout(policy, env, seed=0)
+    assert len(calls) == 4 and r.steps.tolist() == [20, 20]  # a decision every 5 control steps
+    u = r.u[1:21, 0, 0]  # sample 0 is the start, before any action
+    assert np.all(u[1:5] == u[0]) and np.all(u[6:10] == u[5])
+
+
+def test_checkpoints_refuse_a_layout_they_cannot_read(tmp_path):
+    tr = _deepsets("paper_case2", out=tmp_path)
+    tr.save(tmp_path / "set.zip")
+    policy = RLPolicy.load(tmp_path / "set.zip")
+    assert policy.obs_max_degree(bearing_env.make_scenario("rand2d_f10_train")) == 0  # any degree
+    with pytest.raises(ValueError, match="acts in 2-D; scenario 'rand3d_f6_train' is 3-D"):
+        policy.obs_max_degree(bearing_env.make_scenario("rand3d_f6_train"))
+    env3 = bearing_env.VectorBearingEnv("rand3d_f6_train")
+    with pytest.raises(ValueError, match="not another d"):
+        policy.reset(spec_of(env3), 1)
+    mlp = Trainer("ppo", "paper_case2", num_worlds=2, horizon=1.0, out=tmp_path, n_steps=8)  # 4 slots
+    mlp.save(tmp_path / "mlp.zip")
+    policy = RLPolicy.load(tmp_path / "mlp.zip")
+    with pytest.raises(ValueError, match="reads 4 neighbour slots; scenario 'rand2d_f10_train' has followers with 5"):
+        policy.obs_max_degree(bearing_env.make_scenario("rand2d_f10_train"))
+    with pytest.raises(ValueError, match="obs_max_degree=4"):
+        policy.reset(spec_of(bearing_env.VectorBearingEnv("paper_case2", obs_max_degree=5)), 1)
+
+
+def test_the_deepsets_recipe_is_checked():
+    with pytest.raises(ValueError, match="fixed scales"):
+        Trainer("ppo", "paper_case2", policy="deepsets", normalize=True, out="unused")
+    with pytest.raises(ValueError, match="mix dimensions"):
+        FollowerVecEnv(["paper_case2", "rand3d_f6_train"])
+    with pytest.raises(ValueError, match="unknown baseline"):
+        FollowerVecEnv("paper_case2", base="pdd")
