@@ -14,7 +14,8 @@ $(BIN)/python:
 
 # torch is pinned (==2.13.0, the CPU wheel on these machines) in pyproject's rl extra
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -e '.[dev,rl,torchrl,ray]'
+	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
+	$(BIN)/pip install --no-deps 'benchmarl==1.5.2'  # its torchvision requirement is unused here (pyproject)
 	touch $@
 
 # everything, slow tests included (CI runs this)
@@ -78,7 +79,7 @@ design: $(VENV)/.dev
 	$(BIN)/python -m benchmark.design --out docs/design
 
 bench: $(VENV)/.dev
-	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,bench]'
+	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
 clean:

@@ -1,11 +1,22 @@
 """Training RL policies (PPO, SAC, RecurrentPPO) under the bearing-only observation.
 
-``train(...)`` builds the native VecEnv (worlds × followers rows, one shared policy), wraps it in
-VecMonitor (+ VecFrameStack, + VecNormalize), trains with a progress bar, evaluates on held-out
-seeds every ``eval_every`` steps, and writes to ``out``: ``model.zip`` (final), ``best.zip``
-(best evaluation), each with its config JSON (scenario, overrides, observation layout, scaling,
-normalisation statistics, library versions), ``learning_curve.csv`` and ``learning_curve.png``,
-and TensorBoard logs when tensorboard is installed.
+``train(algo, scenarios, ...)`` builds the native VecEnv over one scenario or several at once
+(worlds × followers rows of every scenario, one shared policy; :mod:`agents.vec_env`), wraps it in
+VecMonitor (+ VecFrameStack, + VecNormalize), trains with a progress bar, and every ``eval_every``
+steps evaluates on validation seeds (``VALIDATION_SEEDS`` of every training scenario: never a
+training, tuning or test seed) by the leaderboard's own metric (mean log10 RMS position error,
+failures at 10 m: what ``bearing tune`` minimises). It writes to ``out``: ``best.zip`` (the selected
+checkpoint: best validation objective; what ``make train`` ships), ``model.zip`` (the last one),
+each with its config JSON (scenarios, overrides, observation layout, policy, action map, decision
+period, normalisation statistics, library versions), ``learning_curve.csv`` / ``.png`` and
+TensorBoard logs when tensorboard is installed.
+
+``policy="deepsets"`` uses :class:`agents.features.BearingSetExtractor` (bearing errors, fixed
+scales, any degree) with a linear action layer; ``base="pd-tuned"`` trains a residual on that
+baseline from a zero correction. Options for precise control: ``decision_period`` (action repeat)
+with ``gamma_horizon`` (γ per second), ``use_sde``, ``log_std_init``, ``n_steps`` (the batch size
+scales with the rows), ``reward="log"`` (decades of error removed, bounded in [0, 1]),
+``curriculum`` (start radius grown to the scenario's over the first half of training).
 """
 from __future__ import annotations
 

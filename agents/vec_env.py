@@ -88,9 +88,9 @@ class FollowerVecEnv(VecEnv):
         self._keep = feature_indices(self.layout, features)
         rows = [num_worlds * v.n_f for v in self.parts]
         self._offsets = np.concatenate([[0], np.cumsum(rows)])
-        obs_space = self.parts[0].observation_space
-        observation_space = spaces.Box(obs_space.low[self._keep].astype(np.float32),
-                                       obs_space.high[self._keep].astype(np.float32), dtype=np.float32)
+        low = np.min([v.observation_space.low for v in self.parts], axis=0)[self._keep]  # the union of the parts'
+        high = np.max([v.observation_space.high for v in self.parts], axis=0)[self._keep]
+        observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         action_space = spaces.Box(-1.0, 1.0, (self.d,), np.float32)
         super().__init__(int(self._offsets[-1]), observation_space, action_space)
         self._actions: np.ndarray | None = None

@@ -69,6 +69,9 @@ class BearingFormationEnv(ParallelEnv):
     @max_cycles.setter
     def max_cycles(self, value: int) -> None:
         self.vec.set_max_cycles(value)
+        box = self.vec.observation_space  # the position bounds follow the leaders' path over the horizon
+        for obs_space, _ in self._spaces.values():
+            obs_space.low[:], obs_space.high[:] = box.low, box.high
 
     def observation_space(self, agent):
         self._check_agent(agent)

@@ -51,6 +51,7 @@ class Scenario:
     u_max: float = 100.0                           # action bound per component (NO_SATURATION: none)
     collision_distance: float = 0.05               # episode ends if two agents come closer
     divergence_distance: float = 50.0              # episode ends if ‖p_i - p*_i‖ exceeds this
+    max_speed: float = 100.0                       # episode ends (diverged) if a follower moves faster (m/s)
     p_f0: tuple[tuple[float, ...], ...] | None = None  # fixed follower starts (n_f, d), or
     init_radius: float = 0.0                       # random starts in balls around the targets
     v_f0: tuple[tuple[float, ...], ...] | None = None  # follower start velocities (default 0)
@@ -68,13 +69,13 @@ class Scenario:
         set_("n_l", integer(self.n_l, "n_l"))
         edges = tuple((integer(i, "edge index"), integer(j, "edge index")) for i, j in self.edges)
         set_("edges", edges)
-        for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance",
+        for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance", "max_speed",
                     "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
             val = float(getattr(self, key))
             if not np.isfinite(val):
                 raise ValueError(f"{key} must be finite, got {val}")
             set_(key, val)
-        for key in ("control_dt", "horizon", "u_max", "divergence_distance"):
+        for key in ("control_dt", "horizon", "u_max", "divergence_distance", "max_speed"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"{key} must be positive, got {getattr(self, key)}")
         if self.max_cycles < 1:

@@ -21,8 +21,9 @@ that ends in collision or divergence. The first terms lie in [0, 1], so ending a
 never pays.
 
 Termination: ``collision`` (two agents closer than ``collision_distance``) or ``diverged`` (a
-non-finite state, or a follower farther than ``divergence_distance`` from its target; the state
-is then kept at its last finite value). Truncation: ``horizon`` after ``max_cycles`` steps.
+non-finite state, a follower farther than ``divergence_distance`` from its target or faster than
+``max_speed``; the state is then kept at its last finite value). These limits make the observation
+space finite (``_observation_space``); observations are clipped into it. Truncation: ``horizon`` after ``max_cycles`` steps.
 
 ``info["privileged"]`` holds what a policy must never see: true position and velocity errors,
 bearing errors, minimum inter-agent distance and time.
@@ -96,7 +97,6 @@ class VectorBearingEnv:
         self.layout = ObservationLayout(D, s.d)
         B = self.num_worlds
         self._sens = self._sensing(s, D, B)
-        self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
         self._out = Outputs(obs=np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE), rew=np.zeros((B, s.n_f)),
@@ -120,8 +120,9 @@ class VectorBearingEnv:
             neighbours[f, : len(nb)] = nb
             e = p[nb] - p[i]
             g_star[f, : len(nb)] = e / np.linalg.norm(e, axis=1, keepdims=True)
+        size = ObservationLayout(D, s.d).size
         return Sensing(np.arange(s.n_l, s.n, dtype=np.int64), neighbours, degree, g_star, s.bearing_noise,
-                       s.rate_noise, np.zeros(B, np.uint64))
+                       s.rate_noise, np.zeros(B, np.uint64), np.full(size, -np.inf), np.full(size, np.inf))
 
     @property
     def max_cycles(self) -> int:
@@ -135,21 +136,37 @@ class VectorBearingEnv:
         """The kernel's Physics and Task (core.types), built once per horizon."""
         s, c = self.scenario, self.reward_config
         self._phys = self.sim.physics()
+        self.observation_space = self._observation_space()  # its p bounds follow the leaders' path
         self._step_fn = None  # resolved at the first step (core.step.resolve)
         self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
-                          s.divergence_distance, REWARD_KINDS[c.kind], c.w_position,
+                          s.divergence_distance, s.max_speed, REWARD_KINDS[c.kind], c.w_position,
                           c.w_velocity, c.w_effort, c.failure_penalty)
 
     def _observation_space(self) -> spaces.Box:
-        L, d = self.layout, self.d
-        low = np.full(L.size, -np.inf, OBS_DTYPE)
-        high = np.full(L.size, np.inf, OBS_DTYPE)
+        """The observation space, finite wherever the scenario bounds it (written into the kernel's
+        Sensing too, which clips every observation into it): mask [0, 1]; g, g* [-1, 1]; ġ by
+        (max_speed + the faster of max_speed and the leaders' speed) / collision_distance (infinite
+        without a collision distance); p by the followers' target paths over the horizon ±
+        divergence_distance; v by ±max_speed. Past these the episode has ended (collision or
+        divergence), so clipping changes only the last observation of such an episode, or noise."""
+        s, L, d = self.scenario, self.layout, self.d
+        low, high = self._sens.obs_low, self._sens.obs_high
+        leader_speed = float(np.linalg.norm(self.sim.leader_vel, axis=-1).max())
+        rate = np.inf if s.collision_distance == 0 else (s.max_speed + max(s.max_speed, leader_speed)) / s.collision_distance
         for k in range(L.max_degree):
-            m, g, _, g_star = slot_offsets(k, d)
+            m, g, g_dot, g_star = slot_offsets(k, d)
             low[m], high[m] = 0.0, 1.0                            # mask
             low[g:g + d], high[g:g + d] = -1.0, 1.0               # g
+            low[g_dot:g_dot + d], high[g_dot:g_dot + d] = -rate, rate  # ġ
             low[g_star:g_star + d], high[g_star:g_star + d] = -1.0, 1.0  # g*
-        return spaces.Box(low, high, dtype=OBS_DTYPE)
+        paths = s.p_star_array[s.n_l:][None] + np.asarray(self.sim.leader_disp)[:, None]  # (T, n_f, d)
+        low[L.p] = paths.min(axis=(0, 1)) - s.divergence_distance
+        high[L.p] = paths.max(axis=(0, 1)) + s.divergence_distance
+        low[L.v], high[L.v] = -s.max_speed, s.max_speed
+        if getattr(self, "observation_space", None) is None:
+            return spaces.Box(low.copy(), high.copy(), dtype=OBS_DTYPE)
+        self.observation_space.low[:], self.observation_space.high[:] = low, high  # a new horizon: same object
+        return self.observation_space
 
     # ------------------------------------------------------------------ reset
 

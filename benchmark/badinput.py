@@ -34,7 +34,7 @@ from bearing_env.scenarios import random_formation
 from baselines import make_baseline
 
 NAN, INF = float("nan"), float("inf")
-SHIPPED = "agents/checkpoints/ppo-mlp.zip"
+SHIPPED = "agents/checkpoints/ppo-deepsets/d2_seed0.zip"
 
 
 def reset(**kw):

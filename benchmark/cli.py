@@ -152,18 +152,23 @@ def _train(args) -> int:
                    log_std_init=args.log_std_init, n_steps=args.n_steps, n_epochs=args.n_epochs,
                    learning_rate=args.learning_rate, curriculum=args.curriculum)
     where = args.scenario[0] if len(args.scenario) == 1 else f"{len(args.scenario)} scenarios ({', '.join(args.scenario)})"
+    if args.grid and not args.seeds:
+        args.seeds = str(args.seed)
     if args.seeds:
-        from agents.sweep import parse_seeds, train_seeds
+        from agents.sweep import parse_grid, parse_seeds, train_seeds
 
         seeds = parse_seeds(args.seeds)
+        grid = parse_grid(args.grid, set(options) - {"timesteps", "eval_every", "name"})
         print(f"training {args.algo} on {where}, seeds {seeds}, {args.timesteps} steps each, "
               f"executor {args.executor} ...", flush=True)
         summary = train_seeds(seeds, args.out, executor=args.executor, address=args.address, algo=args.algo,
-                              scenarios=args.scenario, progress=args.progress, **options)
+                              scenarios=args.scenario, progress=args.progress, grid=grid, **options)
         e = summary["objective"]
         print(f"selected checkpoints over {len(seeds)} seeds, validation log10 RMS position error: mean {e['mean']:.3f}, "
               f"std {e['std']:.3f}, range [{e['min']:.3f}, {e['max']:.3f}]; wrote {args.out}/seed_*/ and "
               f"{args.out}/seeds.json")
+        for g in summary.get("grid", []):
+            print(f"  {g['options']}: mean {g['objective']['mean']:.3f} (sd {g['objective']['std']:.3f})")
         return 0
     print(f"training {args.algo} on {where} for {args.timesteps} steps (seed {args.seed}); building the env, "
           "compiling its kernels (about a minute on a cold cache) and evaluating the untrained policy first ...",
@@ -318,6 +323,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
                    help="train one policy per seed into OUT/seed_<k>/ and summarise them in OUT/seeds.json")
+    t.add_argument("--grid", action="append", default=None, metavar="KEY=V1,V2",
+                   help="train every seed at every combination of these option values (repeatable; e.g. "
+                        "learning_rate=3e-4,1e-4); with --executor ray each is a Ray Tune trial")
     t.add_argument("--executor", default="local", choices=["local", "ray"],
                    help="with --seeds: one after another, or as Ray Tune trials (needs the ray extra)")
     t.add_argument("--address", default=None, help="with --executor ray: the Ray cluster to join (default: a local Ray)")

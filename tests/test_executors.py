@@ -62,22 +62,27 @@ def test_training_seeds_as_ray_tune_trials_give_the_local_checkpoints(tmp_path):
 
     import bearing_env
     from agents.checkpoint import RLPolicy
-    from agents.sweep import parse_seeds, train_seeds
+    from agents.sweep import parse_grid, parse_seeds, train_seeds
     from bearing_env.rollout import rollout
 
     assert parse_seeds("0-2") == [0, 1, 2] and parse_seeds("3,7") == [3, 7]
     with pytest.raises(ValueError, match="--seeds"):
         parse_seeds("2-x")
     kw = dict(algo="ppo", scenarios="paper_case2", timesteps=300, num_worlds=1, horizon=0.5, eval_every=10**6)
+    grid = parse_grid(["log_std_init=-1,-2.5"], {"log_std_init", "learning_rate"})
+    assert grid == {"log_std_init": [-1, -2.5]}
+    with pytest.raises(ValueError, match="unknown option 'gama'"):
+        parse_grid(["gama=0.9"], {"log_std_init"})
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        swept = train_seeds([0, 1], tmp_path / "ray", executor="ray", **kw)
+        swept = train_seeds([0, 1], tmp_path / "ray", executor="ray", grid=grid, **kw)
     finally:
         ray.shutdown()
-    local = train_seeds([0], tmp_path / "local", progress=False, **kw)
-    assert [r["seed"] for r in swept["seeds"]] == [0, 1]
-    assert swept["seeds"][0]["final_position_error"] == local["seeds"][0]["final_position_error"]
+    local = train_seeds([1], tmp_path / "local", progress=False, grid={"log_std_init": [-2.5]}, **kw)
+    assert [(r["options"]["log_std_init"], r["seed"]) for r in swept["seeds"]] == [(-1, 0), (-1, 1), (-2.5, 0), (-2.5, 1)]
+    assert [g["options"] for g in swept["grid"]] != [] and len(swept["grid"]) == 2
+    assert swept["seeds"][3]["final_position_error"] == local["seeds"][0]["final_position_error"]
     env = bearing_env.VectorBearingEnv("paper_case2", horizon=0.3)
-    a = rollout(RLPolicy.load(tmp_path / "ray" / "seed_0" / "model.zip"), env, seed=0)
-    b = rollout(RLPolicy.load(tmp_path / "local" / "seed_0" / "model.zip"), env, seed=0)
+    a = rollout(RLPolicy.load(tmp_path / "ray" / "log_std_init=-2.5" / "seed_1" / "model.zip"), env, seed=0)
+    b = rollout(RLPolicy.load(tmp_path / "local" / "log_std_init=-2.5" / "seed_1" / "model.zip"), env, seed=0)
     np.testing.assert_array_equal(a.u, b.u)

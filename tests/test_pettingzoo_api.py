@@ -81,3 +81,62 @@ def test_pickle_roundtrip_preserves_the_episode():
     o2 = clone.step(act)[0]
     for a in o1:
         np.testing.assert_array_equal(o1[a], o2[a])
+
+
+def test_supersuit_normalize_obs_and_frame_skip_wrap_the_env():
+    """SuperSuit's own wrappers: normalize_obs_v0 needs finite bounds (given where the scenario sets
+    them: collision and divergence distances, max_speed) and maps observations into [0, 1];
+    frame_skip_v0 needs np_random; each agent has its own space objects."""
+    ss = pytest.importorskip("supersuit")
+    env = ss.normalize_obs_v0(bearing_env.parallel_env("case2"))
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+    for o in obs.values():
+        assert 0.0 <= o.min() and o.max() <= 1.0
+    skip = ss.frame_skip_v0(bearing_env.parallel_env("case2"), 4)
+    skip.reset(seed=0)
+    _, rew, *_ = skip.step({a: np.zeros(2, np.float32) for a in skip.agents})
+    base = bearing_env.parallel_env("case2")
+    base.reset(seed=0)
+    total = dict.fromkeys(base.agents, 0.0)
+    for _ in range(4):
+        _, r, *_ = base.step({a: np.zeros(2, np.float32) for a in base.agents})
+        total = {a: total[a] + r[a] for a in total}
+    assert rew == pytest.approx(total)
+    spaces_ = [base.action_space(a) for a in base.possible_agents]
+    assert len({id(s) for s in spaces_}) == len(spaces_)
+
+
+@pytest.mark.parametrize("name", ["case2", "rand3d_f4", "noise_3deg"])
+def test_every_observation_lies_in_the_finite_observation_space(name):
+    """Bounds are finite (the scenario ends episodes past them) and hold for every observation,
+    the last one of a diverging episode and noisy ones included; a new horizon moves the position
+    bounds in place (the same space objects)."""
+    env = bearing_env.parallel_env(name)
+    box = env.observation_space(env.possible_agents[0])
+    assert np.isfinite(box.low).all() and np.isfinite(box.high).all()
+    env.max_cycles = 50
+    assert env.observation_space(env.possible_agents[0]) is box
+    np.testing.assert_array_equal(box.high, env.vec.observation_space.high)
+    obs, _ = env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    ended = None
+    for _ in range(50):
+        assert all(box.contains(o) for o in obs.values())
+        push = {a: rng.choice([-1, 1], size=env.scenario.d).astype(np.float32) * 1e4 for a in env.agents}
+        obs, _, term, trunc, info = env.step(push)
+        if any(term.values()) or any(trunc.values()):
+            ended = info
+            break
+    assert all(box.contains(o) for o in obs.values())
+    assert ended is not None
+
+
+def test_a_follower_faster_than_max_speed_ends_the_episode_as_diverged():
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, max_speed=2.0, u_max=1e4)
+    env.reset(seed=0, options={"follower_velocities": np.stack([np.zeros((3, 2)), np.full((3, 2), 3.0)])})
+    _, _, term, _, info = env.step(np.zeros((2, 3, 2)))
+    assert term.tolist() == [False, True] and info["reason"].tolist() == ["running", "diverged"]
+    with pytest.raises(ValueError, match="max_speed must be positive"):
+        bearing_env.make_scenario("paper_case2", max_speed=0.0)

@@ -132,10 +132,20 @@ def observe_world(p, v, sens, out):
 
 
 @njit(cache=True, error_model="numpy")
+def clip_world(obs, sens):
+    """Clip one world's observations (n_f, size) into [sens.obs_low, sens.obs_high] (the observation
+    space): only a step that ends the episode, or sensor noise, can reach past them."""
+    for f in range(obs.shape[0]):
+        for k in range(obs.shape[1]):
+            obs[f, k] = min(max(obs[f, k], sens.obs_low[k]), sens.obs_high[k])
+
+
+@njit(cache=True, error_model="numpy")
 def observe(p, v, sens, out):
-    """observe_world for every world: out (B, n_f, size)."""
+    """observe_world (then clip_world) for every world: out (B, n_f, size)."""
     for b in range(p.shape[0]):
         observe_world(p[b], v[b], sens, out[b])
+        clip_world(out[b], sens)
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .sensing import add_noise_world, observe_world, slot_offsets
+from .sensing import add_noise_world, clip_world, observe_world, slot_offsets
 from .simulator import advance_world
 
 RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
@@ -65,6 +65,18 @@ def diagnose_world(b, state, phys, sens, task, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _max_speed(v, n_l):
+    """The largest follower speed ‖v_i‖ of one world."""
+    best = 0.0
+    for i in range(n_l, v.shape[0]):
+        s = 0.0
+        for a in range(v.shape[1]):
+            s += v[i, a] ** 2
+        best = max(best, s)
+    return np.sqrt(best)
+
+
+@njit(cache=True, error_model="numpy")
 def _decades_left(e):
     """1 - log10(e / LOG_FLOOR) / LOG_DECADES, clipped to [0, 1]: the share of the decades between
     10 m and 1 mm that an error e has removed (the leaderboard scores decades of RMS error)."""
@@ -98,12 +110,13 @@ def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p
     diagnose_world(b, state, phys, sens, task, out)
     if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:  # after the diagnostics, which use true bearings
         add_noise_world(out.obs[b], sens, b, state.step[b])
+    clip_world(out.obs[b], sens)
     r = RUNNING
     if state.step[b] >= task.max_cycles:
         r = HORIZON
     if out.min_dist[b] < task.collision_distance:
         r = COLLISION
-    if not finite or np.max(out.pos_err[b]) > task.divergence_distance:
+    if not finite or np.max(out.pos_err[b]) > task.divergence_distance or _max_speed(v, phys.n_l) > task.max_speed:
         r = DIVERGED
     out.reason[b] = r
     for f in range(n_f):
@@ -178,6 +191,7 @@ def diagnose(worlds, state, phys, sens, task, out):
         diagnose_world(b, state, phys, sens, task, out)
         if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:
             add_noise_world(out.obs[b], sens, b, state.step[b])
+            clip_world(out.obs[b], sens)
 
 
 @njit(cache=True, error_model="numpy")

@@ -38,6 +38,8 @@ class Sensing(NamedTuple):
     bearing_noise: float     # std of the line-of-sight angle error (rad)
     rate_noise: float        # std of the bearing-rate error (1/s)
     noise_keys: np.ndarray   # (B,) uint64 per-world noise key (changes at reset)
+    obs_low: np.ndarray      # (size,) the observation space's bounds: every observation is clipped into
+    obs_high: np.ndarray     # them (reached only in a step that ends the episode, or by sensor noise)
 
 
 class Task(NamedTuple):
@@ -48,6 +50,7 @@ class Task(NamedTuple):
     max_cycles: int
     collision_distance: float
     divergence_distance: float
+    max_speed: float         # a follower faster than this ends the episode as diverged
     reward_kind: int         # core.step.TRACKING, BEARING or LOG
     w_position: float
     w_velocity: float

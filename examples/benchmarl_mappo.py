@@ -1,0 +1,60 @@
+"""MAPPO, IPPO or MASAC on a bearing-formation task through BenchMARL's own experiment runner.
+
+The task (:mod:`bearing_env.integrations.benchmarl`) is batched like VMAS: BenchMARL's collector
+steps ``--envs`` worlds in one call. BenchMARL's experiment defaults (``ExperimentConfig``
+``base_experiment.yaml``) apply except what is set below.
+
+    pip install -e '.[rl,benchmarl]'
+    python examples/benchmarl_mappo.py --algorithm mappo --scenario case2 --iterations 20
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+
+
+def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: int = 2, envs: int = 16,
+               frames: int = 2000, horizon: float = 5.0, seed: int = 0, folder: str | None = None):
+    from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
+    from benchmarl.experiment import Experiment, ExperimentConfig
+    from benchmarl.models.mlp import MlpConfig
+
+    from bearing_env.integrations.benchmarl import BearingTask
+
+    algorithms = {"mappo": MappoConfig, "ippo": IppoConfig, "masac": MasacConfig}
+    config = ExperimentConfig.get_from_yaml()
+    config.max_n_iters, config.max_n_frames = iterations, None
+    config.on_policy_collected_frames_per_batch = config.off_policy_collected_frames_per_batch = frames
+    config.on_policy_n_envs_per_worker = config.off_policy_n_envs_per_worker = envs
+    config.on_policy_minibatch_size = config.off_policy_train_batch_size = frames // 4
+    config.on_policy_n_minibatch_iters, config.off_policy_n_optimizer_steps = 4, 16
+    config.off_policy_memory_size = 10 * frames
+    config.evaluation, config.render, config.loggers, config.create_json = False, False, ["csv"], False
+    config.checkpoint_at_end, config.save_folder = False, folder or tempfile.mkdtemp(prefix="benchmarl_")
+    config.lr = 3e-4
+    task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon})
+    return Experiment(task=task, algorithm_config=algorithms[algorithm].get_from_yaml(),
+                      model_config=MlpConfig.get_from_yaml(), critic_model_config=MlpConfig.get_from_yaml(),
+                      seed=seed, config=config)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--algorithm", default="mappo", choices=["mappo", "ippo", "masac"])
+    ap.add_argument("--scenario", default="case2")
+    ap.add_argument("--iterations", type=int, default=2)
+    ap.add_argument("--envs", type=int, default=16, help="batched worlds per collection")
+    ap.add_argument("--frames", type=int, default=2000, help="frames (world steps) per iteration")
+    ap.add_argument("--horizon", type=float, default=5.0, help="episode length (s)")
+    ap.add_argument("--folder", default=None, help="BenchMARL's output folder (default: a temporary one)")
+    args = ap.parse_args(argv)
+    exp = experiment(args.algorithm, args.scenario, args.iterations, args.envs, args.frames, args.horizon,
+                     folder=args.folder)
+    exp.run()
+    print(f"{args.algorithm} on {args.scenario}: {exp.n_iters_performed} iterations, {exp.total_frames} frames; "
+          f"BenchMARL's logs in {exp.folder_name}")
+    return exp
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,96 @@
+"""Multi-agent PPO with parameter sharing in RLlib (new API stack) on the bearing-only env.
+
+RLlib's own PettingZoo adapter (``ParallelPettingZooEnv``) wraps ``bearing_env.parallel_env`` as is:
+every follower maps to one shared RLModule. Episodes are ``--horizon`` seconds (the scenario's own
+is 30-100 s, 3 000-10 000 steps, so RLlib would report no episode metric for a long while).
+
+    pip install -e '.[rl,rllib]'
+    python examples/rllib_ppo.py --scenario case2 --iterations 20
+
+After training, the shared module acts through the benchmark's own ``rollout`` (deterministic:
+the mean action), so the result is scored like any other entry.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+
+def make_env(config: dict):
+    import bearing_env
+    from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+
+    return ParallelPettingZooEnv(bearing_env.parallel_env(config["scenario"], horizon=config["horizon"]))
+
+
+def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed: int = 0):
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+    from ray.tune.registry import register_env
+
+    register_env("bearing_formation", make_env)
+    config = (PPOConfig()
+              .environment("bearing_formation", env_config={"scenario": scenario, "horizon": horizon})
+              .env_runners(num_env_runners=0)
+              .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *args, **kwargs: "shared")
+              .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={"shared": RLModuleSpec()}))
+              .training(train_batch_size_per_learner=batch, minibatch_size=batch // 4, num_epochs=4, lr=3e-4,
+                        gamma=0.99)
+              .debugging(seed=seed))
+    return config.build_algo()
+
+
+class RLlibPolicy:
+    """The trained shared module as a ``bearing_env.policy.Policy`` (mean action, no exploration)."""
+
+    def __init__(self, algo):
+        self.module = algo.get_module("shared")
+
+    def reset(self, spec, num_worlds, seed=None):
+        self.n_f, self.d = spec.n_f, spec.d
+
+    def act(self, obs, episode_start):
+        import torch
+        from ray.rllib.core.columns import Columns
+
+        x = torch.as_tensor(np.asarray(obs, np.float32).reshape(-1, obs.shape[-1]))
+        with torch.no_grad():
+            out = self.module.forward_inference({Columns.OBS: x})
+        mean = out[Columns.ACTION_DIST_INPUTS][:, : self.d].numpy()  # Gaussian: [mean, log_std]
+        return mean.reshape(len(obs), self.n_f, self.d).astype(np.float64)
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="case2")
+    ap.add_argument("--horizon", type=float, default=5.0, help="training episode length (s)")
+    ap.add_argument("--iterations", type=int, default=2)
+    ap.add_argument("--batch", type=int, default=2000, help="env steps per iteration (all agents)")
+    args = ap.parse_args(argv)
+
+    import ray
+
+    import bearing_env
+    from bearing_env.rollout import rollout
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    try:
+        algo = build(args.scenario, args.horizon, args.batch)
+        for i in range(args.iterations):
+            res = algo.train()
+            ret = res.get("env_runners", {}).get("episode_return_mean", float("nan"))
+            print(f"iteration {i + 1}: {res['num_env_steps_sampled_lifetime']} env steps, episode return mean {ret:.3f}")
+        env = bearing_env.VectorBearingEnv(args.scenario, num_worlds=4, horizon=args.horizon)
+        r = rollout(RLlibPolicy(algo), env, seed=0)
+        final = float(r.position_error[-1].max(axis=1).mean())
+        print(f"greedy policy on 4 episodes: mean final position error {final:.3f} m")
+        algo.stop()
+        return {"iterations": args.iterations, "final_position_error": final, "episode_return_mean": ret}
+    finally:
+        ray.shutdown()
+
+
+if __name__ == "__main__":
+    main()
