@@ -43,7 +43,7 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
     docs.mkdir(parents=True, exist_ok=True)
     for run in runs:
         shutil.copyfile(results / run / "seeds.json", docs / f"{run}_seeds.json")
-        for curve in sorted((results / run).glob("seed_*/learning_curve.*")):
+        for curve in sorted((results / run).glob("seed_*/learning_curve.csv")):  # figure: benchmark.rl_report
             shutil.copyfile(curve, docs / f"{run}_{curve.parent.name}_{curve.name}")
     return shipped
 

@@ -21,7 +21,8 @@ def test_sensed_bearing_rate_is_derivative_of_bearing(e, e_dot):
     """The sensor's ġ = P_g ė/‖e‖ (observe_world) equals d/dt (e/‖e‖) by central differences."""
     assume(np.linalg.norm(e) > 0.5)
     sens = Sensing(followers=np.array([1]), neighbours=np.array([[0]]), degree=np.array([1]),
-                   g_star=np.zeros((1, 1, 3)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64))
+                   g_star=np.zeros((1, 1, 3)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64),
+                   obs_low=np.full(13, -np.inf), obs_high=np.full(13, np.inf))
     p, v = np.stack([e, np.zeros(3)]), np.stack([e_dot, np.zeros(3)])  # neighbour 0 at e from follower 1
     out = np.zeros((1, ObservationLayout(1, 3).size))
     observe_world(p, v, sens, out)
