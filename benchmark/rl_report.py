@@ -150,8 +150,12 @@ def curves_figure(training: Path, out: Path) -> Path | None:
     import matplotlib.pyplot as plt
 
     runs = sorted({f.name.split("_seed_")[0] for f in files})
-    fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 3.2), dpi=110, squeeze=False, sharey=True)
-    for ax, run in zip(axes[0], runs):
+    cols = min(3, len(runs))
+    rows = -(-len(runs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), dpi=110, squeeze=False, sharey=True)
+    for ax in axes.flat[len(runs):]:
+        ax.set_visible(False)
+    for ax, run in zip(axes.flat, runs):
         for f in sorted(training.glob(f"{run}_seed_*_learning_curve.csv")):
             names = f.read_text().splitlines()[0].split(",")
             a = np.loadtxt(f, delimiter=",", skiprows=1, ndmin=2)
@@ -161,7 +165,8 @@ def curves_figure(training: Path, out: Path) -> Path | None:
         ax.set_xlabel("environment steps (rows)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    axes[0][0].set_ylabel("validation mean log10 RMS error (m)")
+    for row in axes:
+        row[0].set_ylabel("validation mean\nlog10 RMS error (m)")
     fig.tight_layout()
     path = out / "learning_curves.png"
     save_figure(fig, path)

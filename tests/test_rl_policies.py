@@ -38,23 +38,27 @@ def _observations(rng, n, D, d, degree):
     return lay, obs[:, feature_indices(lay, "no_position")]
 
 
-def _extractor(d, D=6):
+def _case(seed, d, degree, D=6):
+    """A random generator, an extractor for d and 4 observations with ``degree`` of D slots real."""
     torch.manual_seed(0)
     n = len(feature_indices(ObservationLayout(D, d), "no_position"))
-    return BearingSetExtractor(spaces.Box(-np.inf, np.inf, (n,), np.float32), d=d)
+    rng = np.random.default_rng(seed)
+    return (rng, BearingSetExtractor(spaces.Box(-np.inf, np.inf, (n,), np.float32), d=d),
+            *_observations(rng, 4, D, d, degree))
+
+
+def _features(ex, x):
+    return ex(torch.as_tensor(x, dtype=torch.float32)).detach().numpy()
 
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(1, 6))
 def test_set_features_are_permutation_invariant(seed, d, degree):
-    rng = np.random.default_rng(seed)
-    ex = _extractor(d)
-    lay, x = _observations(rng, 4, 6, d, degree)
+    rng, ex, lay, x = _case(seed, d, degree)
     perm = rng.permutation(6)  # padded slots move too: only the set of real slots matters
     slots = x[:, : 6 * lay.slot_size].reshape(4, 6, lay.slot_size)[:, perm].reshape(4, -1)
     y = np.concatenate([slots, x[:, 6 * lay.slot_size:]], 1)
-    a, b = (ex(torch.as_tensor(z, dtype=torch.float32)).detach().numpy() for z in (x, y))
-    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(_features(ex, x), _features(ex, y), rtol=1e-5, atol=1e-6)
 
 
 @settings(max_examples=25, deadline=None)
@@ -62,31 +66,27 @@ def test_set_features_are_permutation_invariant(seed, d, degree):
 def test_a_padded_slot_cannot_move_the_features(seed, d, degree):
     """Whatever a slot with mask 0 holds, even values no sensor emits, the output is bit-identical;
     and the encoder reads any number of slots (2 real ones in 3 slots or in 6)."""
-    rng = np.random.default_rng(seed)
-    ex = _extractor(d)
-    lay, x = _observations(rng, 4, 6, d, degree)
+    rng, ex, lay, x = _case(seed, d, degree)
     junk = x.copy()
     for k in range(degree, 6):
         sl = lay.slot(k)
         junk[:, sl.start + 1: sl.stop] = rng.choice([1e6, -1e6, 3.0, np.nan], size=(4, lay.slot_size - 1))
-    a, b = (ex(torch.as_tensor(z, dtype=torch.float32)).detach().numpy() for z in (x, junk))
-    np.testing.assert_array_equal(a, b)
+    a = _features(ex, x)
+    np.testing.assert_array_equal(_features(ex, junk), a)
     if degree <= 3:
         short = np.concatenate([x[:, : 3 * lay.slot_size], x[:, 6 * lay.slot_size:]], 1)
-        np.testing.assert_array_equal(ex(torch.as_tensor(short, dtype=torch.float32)).detach().numpy(), a)
+        np.testing.assert_array_equal(_features(ex, short), a)
 
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(1, 6))
 def test_zero_bearing_error_and_rate_give_zero_features(seed, d, degree):
-    rng = np.random.default_rng(seed)
-    ex = _extractor(d)
-    lay, x = _observations(rng, 4, 6, d, degree)
+    _, ex, lay, x = _case(seed, d, degree)
     for k in range(degree):  # g = g*, ġ = 0; velocity and g* arbitrary
         sl = lay.slot(k)
         x[:, sl.start + 1: sl.start + 1 + d] = x[:, sl.start + 1 + 2 * d: sl.stop]
         x[:, sl.start + 1 + d: sl.start + 1 + 2 * d] = 0.0
-    assert not ex(torch.as_tensor(x, dtype=torch.float32)).detach().numpy().any()
+    assert not _features(ex, x).any()
 
 
 def _deepsets(scenario, out, **kw):
