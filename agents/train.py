@@ -78,7 +78,7 @@ def hyperparameters(algo: str, policy: str, rows: int, decision_dt: float, *, ga
             raise ValueError("use_sde is not offered for recurrent_ppo here")
         h["use_sde"] = True
     for key, value in (("n_steps", n_steps), ("n_epochs", n_epochs)):
-        if value is not None:
+        if value is not None and key in h:  # on-policy algorithms only (SAC has neither)
             h[key] = checks.integer(value, key, minimum=1)
     if learning_rate is not None:
         h["learning_rate"] = checks.real(learning_rate, "learning_rate", positive=True)

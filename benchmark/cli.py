@@ -126,31 +126,44 @@ def _rollout(args) -> int:
     return 0 if np.all(np.isfinite(r.position_error)) else 1
 
 
+def train_options(args) -> tuple[list[str], dict]:
+    """The scenarios and ``agents.train.train`` keywords that ``bearing train`` ARGS ask for, with
+    the defaults that depend on other options resolved (deepsets for ppo, a 0.05 s decision period
+    for a memoryless policy, no own position for deepsets, VecNormalize for mlp only)."""
+    from bearing_env.registry import SCENARIOS, list_scenarios
+    from bearing_env.registry import suite as suite_items
+
+    scenarios = args.scenario
+    if args.suite or not scenarios:
+        scenarios = [it.name for it in suite_items(args.suite or "default+2d+sampled", "train")]
+    for name in scenarios:
+        if SCENARIOS.get(name).split == "test":
+            raise ValueError(f"{name!r} is a test scenario; train on the train split: "
+                             f"{', '.join(list_scenarios('train'))}")
+    policy = args.policy or ("deepsets" if args.algo == "ppo" else "mlp")
+    deepsets = policy == "deepsets"
+    memoryless = args.frame_stack == 1 and args.algo != "recurrent_ppo"
+    decision = args.decision_period if args.decision_period is not None else (0.05 if memoryless else 0.0)
+    options = dict(timesteps=args.timesteps, eval_every=args.eval_every, num_worlds=args.num_worlds,
+                   horizon=args.horizon, frame_stack=args.frame_stack, normalize=not (args.no_normalize or deepsets),
+                   action_scale=args.action_scale, reward=args.reward, reward_scale=args.reward_scale, name=args.name,
+                   obs_max_degree=args.obs_max_degree, features=args.features or ("no_position" if deepsets else "all"),
+                   policy=policy, base=args.base, decision_period=decision or None, gamma_horizon=args.gamma_horizon,
+                   use_sde=args.sde, log_std_init=args.log_std_init, n_steps=args.n_steps, n_epochs=args.n_epochs,
+                   learning_rate=args.learning_rate, curriculum=args.curriculum)
+    return scenarios, options
+
+
 def _train(args) -> int:
     try:
         from agents.train import train
     except ImportError as e:
         print(f"bearing train needs the rl extra (pip install -e '.[rl]'): {e}", file=sys.stderr)
         return 2
-    from bearing_env.registry import SCENARIOS, list_scenarios
-    from bearing_env.registry import suite as suite_items
-
     from bearing_env.io import ensure_writable
 
     ensure_writable(args.out)
-    if args.suite:
-        args.scenario = [it.name for it in suite_items(args.suite, "train")]
-    for name in args.scenario:
-        if SCENARIOS.get(name).split == "test":
-            raise ValueError(f"{name!r} is a test scenario; train on the train split: "
-                             f"{', '.join(list_scenarios('train'))}")
-    options = dict(timesteps=args.timesteps, eval_every=args.eval_every, num_worlds=args.num_worlds,
-                   horizon=args.horizon, frame_stack=args.frame_stack, normalize=not args.no_normalize,
-                   action_scale=args.action_scale, reward=args.reward, reward_scale=args.reward_scale, name=args.name,
-                   obs_max_degree=args.obs_max_degree, features=args.features, policy=args.policy, base=args.base,
-                   decision_period=args.decision_period, gamma_horizon=args.gamma_horizon, use_sde=args.sde,
-                   log_std_init=args.log_std_init, n_steps=args.n_steps, n_epochs=args.n_epochs,
-                   learning_rate=args.learning_rate, curriculum=args.curriculum)
+    args.scenario, options = train_options(args)
     where = args.scenario[0] if len(args.scenario) == 1 else f"{len(args.scenario)} scenarios ({', '.join(args.scenario)})"
     if args.grid and not args.seeds:
         args.seeds = str(args.seed)
@@ -312,14 +325,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="10 s horizons instead of 100 s / 30 s")
 
     t = _command(sub, "train", "train an RL policy (PPO, SAC, RecurrentPPO) under the same observation",
-                 "bearing train --algo ppo --scenario case1_random_start --timesteps 200000 --out results/train/ppo",
+                 "bearing train --suite default+2d+sampled --seeds 0-2 --out results/train/ppo-deepsets",
                  _train)
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"], help="SB3 algorithm")
-    t.add_argument("--scenario", nargs="+", default=["case1_random_start"], metavar="NAME",
+    t.add_argument("--scenario", nargs="+", default=None, metavar="NAME",
                    help="registered scenarios not in a test split; several train one policy on all of them at once")
     t.add_argument("--suite", default=None, metavar="QUERY",
-                   help="train on every train-split scenario of a suite query instead (e.g. default+2d+sampled)")
-    t.add_argument("--timesteps", type=COUNT, default=200_000, help="environment steps, counted per follower row")
+                   help="train on every train-split scenario of a suite query (default, without --scenario: "
+                        "default+2d+sampled, the shipped 2-D entries' split)")
+    t.add_argument("--timesteps", type=COUNT, default=1_500_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
                    help="train one policy per seed into OUT/seed_<k>/ and summarise them in OUT/seeds.json")
@@ -330,40 +344,47 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --seeds: one after another, or as Ray Tune trials (needs the ray extra)")
     t.add_argument("--address", default=None, help="with --executor ray: the Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
-    t.add_argument("--num-worlds", type=COUNT, default=8, help="batched worlds (rows = worlds x followers)")
+    t.add_argument("--num-worlds", type=COUNT, default=2,
+                   help="batched worlds per scenario (rows = worlds x followers, over every scenario)")
     t.add_argument("--horizon", type=POSITIVE, default=None,
                    help="training episode length in seconds (default: each scenario's own, as its tests)")
     t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
-    t.add_argument("--no-normalize", action="store_true", help="disable VecNormalize")
-    t.add_argument("--action-scale", type=POSITIVE, default=10.0,
-                   help="force (N) per unit of policy action (the shipped recipe's value)")
-    t.add_argument("--reward", default="tracking", choices=["tracking", "bearing", "log"],
+    t.add_argument("--no-normalize", action="store_true",
+                   help="disable VecNormalize of observations for --policy mlp (deepsets never uses it)")
+    t.add_argument("--action-scale", type=POSITIVE, default=20.0,
+                   help="force (N) per unit of policy action; for --base, the bound of the correction")
+    t.add_argument("--reward", default="log", choices=["tracking", "bearing", "log"],
                    help="reward kind: exp(-w (err + 0.1 verr)), bearing, or log (decades of error removed, "
                         "10 m to 1 mm: the leaderboard's unit)")
     t.add_argument("--reward-scale", type=NONNEGATIVE, default=1.0,
                    help="w_position of the tracking reward; larger asks for more precision (velocity weight: 0.1 x)")
-    t.add_argument("--policy", default="mlp", choices=["mlp", "deepsets"],
+    t.add_argument("--policy", default=None, choices=["mlp", "deepsets"],
                    help="network: an MLP on the padded observation, or the permutation-invariant set encoder "
-                        "(agents.features; needs --features no_position --no-normalize)")
+                        "(agents.features; the default for ppo, mlp for the others)")
     t.add_argument("--base", default=None, metavar="BASELINE",
                    help="train a residual on this registered baseline (u = u_base + gated, bounded correction)")
-    t.add_argument("--decision-period", type=POSITIVE, default=None, metavar="S",
-                   help="hold each action this many seconds (action repeat; default: every control period)")
-    t.add_argument("--gamma-horizon", type=POSITIVE, default=None, metavar="S",
-                   help="discount set per second: gamma = exp(-decision period / S) (default: the algorithm's gamma)")
+    t.add_argument("--decision-period", type=NONNEGATIVE, default=None, metavar="S",
+                   help="hold each action this many seconds (action repeat; 0: decide every control period; "
+                        "default 0.05 for a memoryless policy, 0 with --frame-stack or recurrent_ppo)")
+    t.add_argument("--gamma-horizon", type=POSITIVE, default=2.0, metavar="S",
+                   help="discount set per second: gamma = exp(-decision period / S) per decision")
     t.add_argument("--sde", action="store_true", help="state-dependent exploration (gSDE)")
     t.add_argument("--log-std-init", type=FINITE, default=None, help="initial log std of the Gaussian policy")
-    t.add_argument("--n-steps", type=COUNT, default=None, help="PPO rollout length per row (batch: rows x n-steps / 4)")
-    t.add_argument("--n-epochs", type=COUNT, default=None, help="PPO epochs per rollout")
+    t.add_argument("--n-steps", type=COUNT, default=128,
+                   help="PPO / RecurrentPPO rollout length per row (batch: rows x n-steps / 4)")
+    t.add_argument("--n-epochs", type=COUNT, default=5, help="PPO / RecurrentPPO epochs per rollout")
     t.add_argument("--learning-rate", type=POSITIVE, default=None, help="learning rate")
     t.add_argument("--curriculum", type=POSITIVE, default=None, metavar="X",
                    help="start radius curriculum: starts at X of their offset, growing to 1 over half the run")
-    t.add_argument("--eval-every", type=COUNT, default=50_000, help="evaluate on held-out seeds this often")
+    t.add_argument("--eval-every", type=COUNT, default=200_000,
+                   help="evaluate on the validation seeds this often (the best evaluation is best.zip)")
     t.add_argument("--name", default=None, help="entry name on the leaderboard (default: from the algorithm)")
-    t.add_argument("--features", default="all", choices=["all", "no_position"],
-                   help="no_position: the policy ignores its own absolute position")
+    t.add_argument("--features", default=None, choices=["all", "no_position"],
+                   help="no_position: the policy ignores its own absolute position (default for deepsets, "
+                        "which needs it; all for mlp)")
     t.add_argument("--obs-max-degree", type=SEED, default=7,
-                   help="pad the observation to this many neighbour slots (to act on larger formations)")
+                   help="mlp: pad the observation to this many neighbour slots (to act on larger formations); "
+                        "deepsets reads any number")
     _progress_arg(t)
 
     tu = _command(sub, "tune", "choose an entry's gains on a suite's train split (optuna TPE, fixed budget)",

@@ -34,3 +34,20 @@ def test_reproduce_quick_writes_every_panel(tmp_path, capsys):
     run = summary["runs"][0]
     assert run["variant"] == "paper" and abs(run["position_error_at_10s"] - 0.2042) < 5e-3
     assert "| fig1 | paper_case1 | paper |" in (tmp_path / "summary.md").read_text()
+
+
+def test_train_defaults_are_the_shipped_recipe():
+    """`bearing train --out X` asks for exactly what the Makefile's recipe for the shipped 2-D
+    entries asks for (same scenarios, same options), so the CLI's defaults cannot drift from it."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    from benchmark.cli import train_options
+
+    text = (Path(__file__).resolve().parent.parent / "Makefile").read_text().replace("\\\n", " ")
+    recipe = [w for var in ("RL", "RL2D") for w in shlex.split(re.search(rf"^{var}\s*:=(.*)$", text, re.M).group(1))]
+    timesteps = re.search(r"^RL_ARGS_ppo-deepsets-d2\s*:=.*--timesteps (\d+)", text, re.M).group(1)
+    parse = build_parser().parse_args
+    shipped = train_options(parse(["train", "--out", "x", *recipe, "--timesteps", timesteps, "--eval-every", "200000"]))
+    assert train_options(parse(["train", "--out", "x"])) == shipped
