@@ -250,7 +250,7 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["train", "--timesteps", "-1", "--out", "{tmp}"], "--timesteps: must be >= 1"),
     (["train", "--grid", "gama=0.9", "--out", "{tmp}"], "unknown option 'gama'"),
     (["train", "--grid", "learning_rate", "--out", "{tmp}"], "expected KEY=V1,V2"),
-    (["train", "--decision-period", "-0.05", "--out", "{tmp}"], "--decision-period: must be > 0"),
+    (["train", "--decision-period", "-0.05", "--out", "{tmp}"], "--decision-period: must be >= 0"),
     (["train", "--policy", "transformer", "--out", "{tmp}"], "invalid choice"),
     (["train", "--scenario", "case1", "--out", "{tmp}"], "is a test scenario"),
     (["train", "--suite", "nosuch", "--out", "{tmp}"], "unknown suite"),
