@@ -81,6 +81,7 @@ design: $(VENV)/.dev
 bench: $(VENV)/.dev
 	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
+	$(BIN)/python speed/bench_train.py --out docs/train_speed.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
