@@ -104,6 +104,15 @@ class Case:
 
 
 C = Case
+VEC = "__import__('agents.vec_env').vec_env.FollowerVecEnv"
+TRAINER = "__import__('agents.train').train.Trainer"
+
+
+def RL(entry: str, code: str, match: str) -> "Case":
+    """A case of the RL layer (needs the rl extra)."""
+    return C(entry, code, match, "stable_baselines3")
+
+
 CASES: list[Case] = [
     # VectorBearingEnv / parallel_env construction
     C("VectorBearingEnv", "VectorBearingEnv(num_worlds=2.9)", "num_worlds must be an integer"),
@@ -195,37 +204,23 @@ CASES: list[Case] = [
     C("certify", "certify('paper_case1', -1.0)", r"must be in \(0, 2\]"),
     C("certify", "certify('paper_case1', 0.9, seed=1.5)", "seed must be an integer"),
     # checkpoints are data, not code
-    C("RLPolicy.load", "load_checkpoint(TMP / 'missing.zip')", "no checkpoint at", "stable_baselines3"),
-    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: {k: v for k, v in c.items() "
-      "if k != 'algo'}))", "lacks", "stable_baselines3"),
-    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, zip_bytes=b'not a zip'))", "not an SB3 checkpoint",
-      "stable_baselines3"),
-    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='policy_class'))", "refusing checkpoint",
-      "stable_baselines3"),
-    C("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='extra'))", "refusing checkpoint",
-      "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(num_worlds=2.9)",
-      "num_worlds must be an integer", "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(action_scale=NAN)", "action_scale",
-      "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(features='distances')",
-      "unknown features", "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(decision_period=0.015)",
-      "not a multiple of the control period", "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(['paper_case2', 'rand3d_f6_train'])",
-      "mix dimensions", "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv([])", "at least one scenario",
-      "stable_baselines3"),
-    C("FollowerVecEnv", "__import__('agents.vec_env').vec_env.FollowerVecEnv(base='pdd')", "unknown baseline",
-      "stable_baselines3"),
-    C("Trainer", "__import__('agents.train').train.Trainer(policy='deepsets', out=str(TMP))", "fixed scales",
-      "stable_baselines3"),
-    C("Trainer", "__import__('agents.train').train.Trainer(policy='transformer', out=str(TMP))", "unknown policy",
-      "stable_baselines3"),
-    C("Trainer", "__import__('agents.train').train.Trainer(curriculum=1.5, out=str(TMP))", "first start scale",
-      "stable_baselines3"),
-    C("Trainer", "__import__('agents.train').train.Trainer(gamma_horizon=-2.0, out=str(TMP))",
-      "gamma_horizon must be positive", "stable_baselines3"),
+    RL("RLPolicy.load", "load_checkpoint(TMP / 'missing.zip')", "no checkpoint at"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: {k: v for k, v in c.items() "
+       "if k != 'algo'}))", "lacks"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, zip_bytes=b'not a zip'))", "not an SB3 checkpoint"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='policy_class'))", "refusing checkpoint"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='extra'))", "refusing checkpoint"),
+    RL("FollowerVecEnv", f"{VEC}(num_worlds=2.9)", "num_worlds must be an integer"),
+    RL("FollowerVecEnv", f"{VEC}(action_scale=NAN)", "action_scale"),
+    RL("FollowerVecEnv", f"{VEC}(features='distances')", "unknown features"),
+    RL("FollowerVecEnv", f"{VEC}(decision_period=0.015)", "not a multiple of the control period"),
+    RL("FollowerVecEnv", f"{VEC}(['paper_case2', 'rand3d_f6_train'])", "mix dimensions"),
+    RL("FollowerVecEnv", f"{VEC}([])", "at least one scenario"),
+    RL("FollowerVecEnv", f"{VEC}(base='pdd')", "unknown baseline"),
+    RL("Trainer", f"{TRAINER}(policy='deepsets', out=str(TMP))", "fixed scales"),
+    RL("Trainer", f"{TRAINER}(policy='transformer', out=str(TMP))", "unknown policy"),
+    RL("Trainer", f"{TRAINER}(curriculum=1.5, out=str(TMP))", "first start scale"),
+    RL("Trainer", f"{TRAINER}(gamma_horizon=-2.0, out=str(TMP))", "gamma_horizon must be positive"),
     C("reset", "reset().reset(seed=0, options={'start_scale': 2.0})", r"must be in \[0, 1\]"),
     C("reset", "reset().reset(seed=0, options={'start_scale': NAN})", "start_scale' must be a finite number"),
     C("Scenario", "make_scenario('paper_case2', max_speed=0.0)", "max_speed must be positive"),
