@@ -82,7 +82,8 @@ def rebuilt_entries(config: dict) -> dict:
     return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
             "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
             "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
-            "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": policy_kwargs(config), "clip_range": float(hyper.get("clip_range", 0.2)),
+            "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": policy_kwargs(config),
+            "clip_range": float(hyper.get("clip_range", 0.2)),
             "train_freq": 1, "rollout_buffer_class": None, "replay_buffer_class": None,
             "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
             "_last_lstm_states": None, "ep_info_buffer": None, "ep_success_buffer": None}

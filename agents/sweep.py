@@ -68,7 +68,7 @@ def _value(text: str):
 
 
 def _points(grid: dict) -> list[dict]:
-    return [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())] if grid else [{}]
+    return [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]  # no grid: [{}]
 
 
 def _folder(point: dict) -> str:
@@ -82,8 +82,7 @@ def _one(seed: int, out: str, kwargs: dict, point: dict | None = None) -> dict:
 
     torch.set_num_threads(1)  # as in a one-CPU Ray trial: the same float order, so the same checkpoint
     point = point or {}
-    where = Path(out) / _folder(point) if point else Path(out)
-    res = train(seed=seed, out=str(where / f"seed_{seed}"), **{**kwargs, **point})
+    res = train(seed=seed, out=str(Path(out) / _folder(point) / f"seed_{seed}"), **{**kwargs, **point})
     # the selected checkpoint's (best.zip) validation numbers, and where it was taken
     return {**res["best"], "seed": seed, "options": point, "wall_time_s": res["wall_time_s"]}
 

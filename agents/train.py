@@ -115,14 +115,14 @@ def _obs_rms(venv) -> dict | None:
             "clip": norm.clip_obs}
 
 
-def evaluate(policy, scenarios, overrides: dict, seeds=VALIDATION_SEEDS) -> dict:
+def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
     """The selection metric on held-out seeds of the training scenarios: ``objective`` is the mean
     over episodes of log10 RMS position error with failures at FAILED_RMS (what `bearing tune`
     minimises, the leaderboard's primary metric); also the final position error (mean of the worst
     follower's), success and failure rates."""
     logs, final, vfinal, ok, failed = [], [], [], [], []
     for s in scenarios:
-        env = VectorBearingEnv(s, num_worlds=len(seeds), obs_max_degree=policy.obs_max_degree(s), **overrides)
+        env = VectorBearingEnv(s, num_worlds=len(seeds), obs_max_degree=policy.obs_max_degree(s))
         r = rollout(policy, env, seed=list(seeds), record_every=max(1, env.max_cycles // 1000))
         f = r.position_error[-1].max(axis=1)
         fail = np.isin(r.reason, ["collision", "diverged"])
@@ -234,7 +234,7 @@ class Trainer:
         return RLPolicy(self.model, self.config, obs_rms=_obs_rms(self.venv))
 
     def evaluate_now(self, timesteps: int) -> dict:
-        res = evaluate(self.policy(), self.scenarios, {})
+        res = evaluate(self.policy(), self.scenarios)
         res.update(timesteps=int(timesteps), wall_time_s=round(time.perf_counter() - self.t0, 1))
         self.curve.append(res)
         if res["objective"] < self.best:

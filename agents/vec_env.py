@@ -79,10 +79,7 @@ class FollowerVecEnv(VecEnv):
         self.repeat = [repeats(decision_period, s.control_dt) for s in built]
         if base is not None:
             from baselines import make_baseline
-
-            make_baseline(base)  # an unknown name fails here, with the registry's message
         self.maps = [ActionMap(action_scale, make_baseline(base) if base else None, gate_eps) for _ in built]
-        self.action_scale, self.base = float(action_scale), base
         self.num_worlds, self.d, self.layout = num_worlds, dims[0], self.parts[0].layout
         self.features = features
         self._keep = feature_indices(self.layout, features)
