@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-fast leaderboard leaderboard-docs reproduce train tune conditioning heldout design bench clean
+.PHONY: test test-slow leaderboard leaderboard-docs reproduce train tune conditioning heldout design bench clean
 TUNED  := pd pid smooth+projection smooth+projection+prior sampled sampled+prior
 CKPT   := agents/checkpoints
 
@@ -16,15 +16,16 @@ $(BIN)/python:
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
 	$(BIN)/pip install --no-deps 'benchmarl==1.5.2'  # its torchvision requirement is unused here (pyproject)
+	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about 30 s)
 	touch $@
 
-# everything, slow tests included (CI runs this)
+# the edit loop: every test not marked slow (long episodes, worker pools, training, Ray)
 test: $(VENV)/.dev
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow" --durations=5
 
-# the edit loop: skips tests marked slow (long episodes, worker pools, training)
-test-fast: $(VENV)/.dev
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow"
+# the tests marked slow (CI runs `make test` and then this)
+test-slow: $(VENV)/.dev
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m slow --durations=5
 
 leaderboard: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out $(OUT)/leaderboard

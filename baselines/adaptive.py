@@ -27,6 +27,7 @@ from numba import njit
 
 from bearing_env.core.models import regressor
 from bearing_env.core.sensing import own_offsets, slot_offsets
+from bearing_env.core.step import fused_rollout, register_driver
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -141,6 +142,15 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                 eta[b, f, a] += prm.dt * eta_dot[a]
 
 
+@njit(cache=True, error_model="numpy")
+def adaptive_rollout(args):
+    """core.step.fused_rollout of adaptive_law, cached on disk (core.step.register_driver)."""
+    return fused_rollout(adaptive_law, args)
+
+
+register_driver(adaptive_law, adaptive_rollout)
+
+
 class AdaptiveBearingLaw(CompiledPolicy):
     """The paper's law as a Policy. ``gains`` default to the paper's (:data:`bearing_env.PAPER_GAINS`:
     k_p 40, k_v 30, β 0.1, Λ 45 I, γ = 1 when the leaders accelerate, else 0); keyword arguments
@@ -198,7 +208,7 @@ class AdaptiveBearingLaw(CompiledPolicy):
                                  f"got {self._theta0.shape}")
 
     def compiled(self, episode_start: np.ndarray):
-        """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; restarts
+        """(kernel, args) with ``kernel(obs, u, args)`` one control step in compiled code; restarts
         η (at 0) and Θ̂ (at Θ̂(0)) of the worlds where ``episode_start`` is true."""
         start = np.asarray(episode_start, dtype=bool)
         self.eta[start] = 0.0

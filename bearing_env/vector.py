@@ -39,7 +39,7 @@ from . import checks
 from .core.sensing import ObservationLayout, observe, slot_offsets
 from .core.simulator import Simulator
 from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, LOG, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
-                        diagnose, fused_rollout, resolve, step_kernel)
+                        diagnose, driver, resolve, step_kernel)
 from .core.types import Outputs, Sensing, Task, Trace
 from .registry import make_scenario
 from .scenarios import Scenario
@@ -280,7 +280,7 @@ class VectorBearingEnv:
                       steps=np.zeros(B, np.int64), u_last=np.zeros((B, n_f, d)))
         active = np.ones(B, dtype=bool)
         u = np.zeros((B, n_f, d))
-        kernel = step_kernel(B, PARALLEL_MIN_WORLDS_FUSED)
+        run, parallel = driver(law), B >= PARALLEL_MIN_WORLDS_FUSED
         chunk = record_every * max(1, 20_000 // record_every)  # back in Python this often, for the bar
         bar = None
         if progress:
@@ -288,9 +288,9 @@ class VectorBearingEnv:
             bar = tqdm(total=n_steps, desc=progress, unit="step", mininterval=0.5)
         done, n_rec = 0, 0
         while done < n_steps and active.any():
-            k, n_rec = fused_rollout(min(chunk, n_steps - done), record_every, law, law_args, kernel, active, u,
-                                     self.sim.state(), self._phys, self._sens, self._task, self._out,
-                                     s.control_dt, trace, n_rec, done > 0)
+            k, n_rec = run((min(chunk, n_steps - done), record_every, law_args, parallel, active, u,
+                            self.sim.state(), self._phys, self._sens, self._task, self._out,
+                            s.control_dt, trace, n_rec, done > 0))
             done += k
             if bar is not None:
                 bar.update(k)

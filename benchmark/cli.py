@@ -194,6 +194,13 @@ def _train(args) -> int:
     return 0
 
 
+def _warmup(args) -> int:
+    from .warmup import warmup
+
+    print(f"warmup: done in {warmup(args.workers):.0f} s; later processes load the kernels from numba's cache")
+    return 0
+
+
 def _tune(args) -> int:
     from bearing_env.io import write_json
 
@@ -414,6 +421,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "default: start a local Ray)")
     _trust_arg(lb)
     _progress_arg(lb)
+
+    w = _command(sub, "warmup", "compile every kernel once for this machine (numba's on-disk cache; make does it "
+                                "after installing)", "bearing warmup", _warmup)
+    w.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core, at most 2)")
 
     o = _command(sub, "rollout", "roll out one episode of a baseline, controller or checkpoint and plot it",
                  "bearing rollout --scenario paper_case2 --policy paper --out results/rollout", _rollout)

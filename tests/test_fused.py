@@ -1,9 +1,14 @@
 """The fused compiled rollout gives exactly what the step-by-step Python loop gives."""
+import subprocess
+import sys
+
+import numba
 import numpy as np
 import pytest
 
 import bearing_env
 from baselines import AdaptiveBearingLaw, BearingPD, ZeroPolicy
+from bearing_env.core.step import _DRIVERS
 from bearing_env.rollout import Uncompiled, rollout
 
 FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance",
@@ -37,3 +42,58 @@ def test_fused_handles_worlds_that_end_early():
     np.testing.assert_array_equal(r.p[-1, 4], r.p[-2, 4])
     with pytest.raises(RuntimeError, match="have ended"):
         env.step(np.zeros((5, 3, 2)))
+
+
+class _Halving:
+    """A compiled policy whose law has no registered driver: the generic fused loop runs it."""
+
+    def reset(self, spec, num_worlds, seed=None):
+        self.u = np.zeros((num_worlds, spec.n_f, spec.d))
+
+    def act(self, obs, episode_start):
+        _halving_law(obs, self.u)
+        return self.u.copy()
+
+    def compiled(self, episode_start):
+        return _halving_law, ()
+
+
+@numba.njit
+def _halving_law(obs, u):
+    u[:] = -0.5 * obs[:, :, -u.shape[2]:]  # damp the own velocity
+
+
+def test_a_law_without_a_driver_runs_in_the_generic_loop():
+    assert _halving_law not in _DRIVERS
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=3, horizon=1.0)
+    slow = rollout(Uncompiled(_Halving()), env, seed=0, record_every=5)
+    fast = rollout(_Halving(), env, seed=0, record_every=5)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(fast, f), getattr(slow, f), err_msg=f)
+
+
+_FRESH = """
+import numpy as np, bearing_env
+from baselines import AdaptiveBearingLaw, BearingPID, ZeroPolicy
+from bearing_env.core.step import _DRIVERS, env_step, env_step_parallel
+from bearing_env.rollout import rollout
+for policy in (AdaptiveBearingLaw("sampled"), BearingPID(), ZeroPolicy()):
+    for B in (1, 64):
+        rollout(policy, bearing_env.VectorBearingEnv("random_3d", num_worlds=B), seed=0, max_steps=3)
+par = bearing_env.parallel_env()
+par.reset(seed=0)
+par.step({a: np.zeros(2) for a in par.agents})
+for f in [*_DRIVERS.values(), env_step, env_step_parallel]:
+    print(f.__name__, sum(f.stats.cache_misses.values()))
+"""
+
+
+def test_fresh_processes_load_every_kernel_from_the_cache():
+    """The fused drivers and step kernels are cacheable (no function passed as a value): a second
+    fresh process compiles nothing (the first may, if the cache is cold)."""
+    for k in range(2):
+        p = subprocess.run([sys.executable, "-c", _FRESH], capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr[-3000:]
+    misses = dict(line.split() for line in p.stdout.split("\n") if line)
+    assert set(misses) >= {"adaptive_rollout", "pid_rollout", "zero_rollout", "env_step", "env_step_parallel"}
+    assert all(v == "0" for v in misses.values()), misses

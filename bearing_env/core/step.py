@@ -213,15 +213,22 @@ def _record(trace, n_rec, state, phys, task, out, dt):
     trace.t[n_rec] = t_max
 
 
-@njit(error_model="numpy")
-def fused_rollout(n_steps, record_every, law, law_args, kernel, active, u, state, phys, sens, task, out, dt,
-                  trace, n_rec, has_last):
-    """Up to n_steps of law → kernel (env_step or env_step_parallel) for every active world, without
-    leaving compiled code.
+@njit(inline="always", error_model="numpy")
+def fused_rollout(law, args):
+    """Up to n_steps of law → env step (env_step_parallel if ``parallel``) for every active world,
+    without leaving compiled code.
 
     Worlds that end stop (inactive) with their data frozen. Samples go into ``trace`` from index
     ``n_rec`` (n_rec = 0 records the current state first), every ``record_every`` steps and
-    whenever a world ends. Returns (steps run, samples written so far)."""
+    whenever a world ends. Returns (steps run, samples written so far).
+
+    Called from Python with ``law`` a dispatcher this is compiled in every process (numba cannot
+    cache a function that takes a function as a value); a law's own cached driver (``driver``)
+    inlines it with the law fixed at compile time, so numba's on-disk cache serves it. ``args`` is
+    (n_steps, record_every, law_args, parallel, active, u, state, phys, sens, task, out, dt, trace,
+    n_rec, has_last), one tuple so that a driver is one line (numba inlines no ``*args``)."""
+    (n_steps, record_every, law_args, parallel, active, u, state, phys, sens, task, out, dt, trace, n_rec,
+     has_last) = args
     B, n, d = state.p.shape
     n_f = n - phys.n_l
     if n_rec == 0:
@@ -230,7 +237,10 @@ def fused_rollout(n_steps, record_every, law, law_args, kernel, active, u, state
     k = 0
     while k < n_steps:
         law(out.obs, u, *law_args)
-        kernel(active, u, state, phys, sens, task, out)
+        if parallel:
+            env_step_parallel(active, u, state, phys, sens, task, out)
+        else:
+            env_step(active, u, state, phys, sens, task, out)
         any_ended = False
         for b in range(B):
             if not active[b]:
@@ -262,3 +272,19 @@ def fused_rollout(n_steps, record_every, law, law_args, kernel, active, u, state
         if n_active == 0:
             break
     return k, n_rec
+
+
+_DRIVERS: dict = {}
+
+
+def register_driver(law, driver) -> None:
+    """Declare ``driver`` (a module-level ``@njit(cache=True)`` function ``driver(args)`` whose body
+    is ``return fused_rollout(law, args)``) the cached fused rollout of the kernel ``law``."""
+    _DRIVERS[law] = driver
+
+
+def driver(law):
+    """The fused rollout for ``law``: its registered cached driver, else the generic (uncached)
+    ``fused_rollout`` with ``law`` as its first argument."""
+    d = _DRIVERS.get(law)
+    return d if d is not None else (lambda args: fused_rollout(law, args))

@@ -1,0 +1,68 @@
+"""Compile every kernel once per machine, into numba's on-disk cache (``bearing warmup``).
+
+The step kernels, the reset kernels and one cached fused-rollout driver per law family
+(``core.step.register_driver``) are compiled for the one set of argument types the package uses;
+afterwards every process (a fresh ``parallel_env()``, a leaderboard worker, a test) loads them from
+the cache instead of compiling (docs/performance.md: cold and warm starts). ``make`` runs this right
+after installing; a user of ``pip install`` runs ``bearing warmup`` once (or pays the same
+compilation on first use).
+
+The work is split over processes so that no two compile the same function: the serial and the
+parallel step first (one process each), then the law drivers, which link those two.
+"""
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+WARM_SCENARIO = "paper_case1"
+
+
+def _steps(parallel: bool) -> str:
+    """One reset and step of the serial (ParallelEnv, B = 1) or the parallel (B = 64) kernel."""
+    import bearing_env
+    from bearing_env.core.step import PARALLEL_MIN_WORLDS_FUSED
+
+    if parallel:
+        env = bearing_env.VectorBearingEnv(WARM_SCENARIO, num_worlds=PARALLEL_MIN_WORLDS_FUSED)
+        env.reset(seed=0)
+        env.step(np.zeros((env.num_worlds, env.n_f, env.d)))
+        return "parallel step"
+    par = bearing_env.parallel_env(WARM_SCENARIO)
+    par.reset(seed=0)
+    par.step({a: np.zeros(par.vec.d) for a in par.agents})
+    return "serial step, reset"
+
+
+def _laws(names: tuple[str, ...]) -> str:
+    """A two-step fused rollout (serial and parallel) and one ``act`` of each named baseline."""
+    import bearing_env
+    from baselines import make_baseline
+    from bearing_env.core.step import PARALLEL_MIN_WORLDS_FUSED
+    from bearing_env.rollout import Uncompiled, rollout
+
+    for name in names:
+        for B in (1, PARALLEL_MIN_WORLDS_FUSED):
+            rollout(make_baseline(name), bearing_env.VectorBearingEnv(WARM_SCENARIO, num_worlds=B), seed=0,
+                    max_steps=2)
+        rollout(Uncompiled(make_baseline(name)), bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
+    return "laws " + ", ".join(names)
+
+
+# one baseline per compiled law family (adaptive_law, pid_law, zero_law); the others share them
+LAW_GROUPS = (("smooth+projection",), ("pd", "zero"))
+
+
+def warmup(workers: int | None = None, progress: bool = True) -> float:
+    """Compile everything (see the module docstring); returns the wall time in seconds."""
+    t0 = time.perf_counter()
+    workers = max(1, min(workers or os.cpu_count() or 1, 2))
+    say = print if progress else (lambda *a, **k: None)
+    with ProcessPoolExecutor(workers) as pool:  # a fresh interpreter per task group
+        for stage in ([pool.submit(_steps, p) for p in (False, True)], [pool.submit(_laws, g) for g in LAW_GROUPS]):
+            for f in stage:
+                say(f"warmup: {f.result()} compiled ({time.perf_counter() - t0:.0f} s)", flush=True)
+    return time.perf_counter() - t0
