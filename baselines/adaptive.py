@@ -27,7 +27,7 @@ from numba import njit
 
 from bearing_env.core.models import regressor
 from bearing_env.core.sensing import own_offsets, slot_offsets
-from bearing_env.core.step import fused_rollout, register_driver
+from bearing_env.core.step import env_step, fused_rollout, register_driver
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -70,23 +70,22 @@ class LawParams(NamedTuple):
     dt: float               # control period
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _sgn(x, eps):
     """sgn(x), or the boundary layer tanh(x/ε) when ε > 0."""
     return np.sign(x) if eps == 0.0 else np.tanh(x / eps)
 
 
 @njit(cache=True, error_model="numpy")
-def adaptive_law(obs, u, eta, theta_hat, prm):
-    """One control step for every follower of every world: writes u, advances η and Θ̂ in place."""
+def adaptive_law(obs, u, eta, theta_hat, prm, work):
+    """One control step for every follower of every world: writes u, advances η and Θ̂ in place
+    (``work``: scratch of (3 + n_params) d floats, allocated once per reset)."""
     B, n_f, _ = obs.shape
     d = eta.shape[2]
     n_params = theta_hat.shape[2]
     p_at, v_at = own_offsets(prm.D, d)
-    eta_dot = np.empty(d)
-    sg = np.empty(d)
-    s = np.empty(d)
-    Y = np.empty((d, n_params))
+    eta_dot, sg, s = work[:d], work[d:2 * d], work[2 * d:3 * d]
+    Y = work[3 * d:3 * d + d * n_params].reshape((d, n_params))
     for b in range(B):
         for f in range(n_f):
             o = obs[b, f]
@@ -145,7 +144,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
 @njit(cache=True, error_model="numpy")
 def adaptive_rollout(args):
     """core.step.fused_rollout of adaptive_law, cached on disk (core.step.register_driver)."""
-    return fused_rollout(adaptive_law, args)
+    return fused_rollout(adaptive_law, env_step, args)
 
 
 register_driver(adaptive_law, adaptive_rollout)
@@ -192,6 +191,7 @@ class AdaptiveBearingLaw(CompiledPolicy):
     def reset_memory(self, spec: PolicySpec, num_worlds: int) -> None:
         self.eta = np.zeros((num_worlds, spec.n_f, spec.d))
         self.theta_hat = np.zeros((num_worlds, spec.n_f, spec.n_params))
+        self._work = np.zeros((3 + spec.n_params) * spec.d)
         self._gamma = self.gains.gamma_for(spec.delta_a)
         bounds = np.asarray(self.theta_bounds or spec.theta_bounds, dtype=np.float64)
         if bounds.shape != (spec.n_params, 2):
@@ -218,4 +218,4 @@ class AdaptiveBearingLaw(CompiledPolicy):
                         self._lam, self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
                         self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"], self.dead_zone,
                         float(self.spec.control_dt))
-        return adaptive_law, (self.eta, self.theta_hat, prm)
+        return adaptive_law, (self.eta, self.theta_hat, prm, self._work)

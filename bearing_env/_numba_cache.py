@@ -5,6 +5,12 @@ calls kernels from other files (env_step -> acceleration, the adaptive law -> re
 old machine code of its callees. We therefore cache under a folder named by a hash of every source
 file that defines kernels, so any edit recompiles everything once. A user's NUMBA_CACHE_DIR wins.
 
+numba's cache is not safe for concurrent writers (numba issues 4807, 10128): two processes that
+compile different signatures of one function at once can leave an index entry that points at the
+other's machine code, and the next process to load it crashes. Saving an entry (index, then data)
+therefore holds an exclusive lock on the cache folder, and loading one a shared lock
+(:func:`serialise_cache_writes`; POSIX only, where ``fcntl`` exists).
+
 The folder is the first writable one of ``$XDG_CACHE_HOME`` (if absolute, as the XDG spec asks),
 ``~/.cache`` and the system temporary folder; a read-only home or install therefore still imports
 (with one warning naming where the cache went).
@@ -54,7 +60,32 @@ def cache_candidates() -> list[Path]:
     return out
 
 
+def _locked(method, mode):
+    import fcntl
+
+    def wrapper(self, *args):
+        with open(os.path.join(self._cache_path, ".lock"), "a") as fh:
+            fcntl.flock(fh, mode)  # released when fh closes
+            return method(self, *args)
+
+    wrapper.__wrapped__ = method
+    return wrapper
+
+
+def serialise_cache_writes() -> None:
+    """Make numba's IndexDataCacheFile.save exclusive and .load shared, per cache folder (once)."""
+    try:
+        import fcntl
+        from numba.core.caching import IndexDataCacheFile
+    except ImportError:  # no fcntl (Windows) or another numba layout: numba's own behaviour
+        return
+    if not hasattr(IndexDataCacheFile.save, "__wrapped__"):
+        IndexDataCacheFile.save = _locked(IndexDataCacheFile.save, fcntl.LOCK_EX)
+        IndexDataCacheFile.load = _locked(IndexDataCacheFile.load, fcntl.LOCK_SH)
+
+
 def configure_numba_cache() -> None:
+    serialise_cache_writes()
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     import numba

@@ -45,6 +45,7 @@ from .registry import make_scenario
 from .scenarios import Scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")  # indexed by the codes of core.step
+_REASON_NAMES = np.asarray(REASONS, dtype=object)
 
 OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
@@ -280,7 +281,7 @@ class VectorBearingEnv:
                       steps=np.zeros(B, np.int64), u_last=np.zeros((B, n_f, d)))
         active = np.ones(B, dtype=bool)
         u = np.zeros((B, n_f, d))
-        run, parallel = driver(law), B >= PARALLEL_MIN_WORLDS_FUSED
+        run = driver(law, parallel=B >= PARALLEL_MIN_WORLDS_FUSED)
         chunk = record_every * max(1, 20_000 // record_every)  # back in Python this often, for the bar
         bar = None
         if progress:
@@ -288,7 +289,7 @@ class VectorBearingEnv:
             bar = tqdm(total=n_steps, desc=progress, unit="step", mininterval=0.5)
         done, n_rec = 0, 0
         while done < n_steps and active.any():
-            k, n_rec = run((min(chunk, n_steps - done), record_every, law_args, parallel, active, u,
+            k, n_rec = run((min(chunk, n_steps - done), record_every, law_args, active, u,
                             self.sim.state(), self._phys, self._sens, self._task, self._out,
                             s.control_dt, trace, n_rec, done > 0))
             done += k
@@ -298,7 +299,7 @@ class VectorBearingEnv:
             bar.close()
         self.done[:] = True
         ended = ~active | (trace.steps >= self.max_cycles)
-        reason = np.where(ended, np.asarray(REASONS, dtype=object)[self._out.reason], "running")
+        reason = np.where(ended, _REASON_NAMES[self._out.reason], "running")
         return trace._replace(**{f: getattr(trace, f)[:n_rec] for f in
                                  ("t", "p", "target", "pos_err", "vel_err", "bear_err", "u", "min_dist")}), reason
 
@@ -309,9 +310,7 @@ class VectorBearingEnv:
         if compute:
             observe(self.sim.p, self.sim.v, self._sens, self._out.obs)
             diagnose(np.arange(self.num_worlds), self.sim.state(), self._phys, self._sens, self._task, self._out)
-        if not np.isfinite(self._out.obs).all():
-            np.nan_to_num(self._out.obs, copy=False)
-        return self._out.obs.copy()
+        return self._out.obs.copy()  # finite: the kernels' clip_world maps NaN and inf into the space
 
     def diagnostics(self) -> dict:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies)."""
@@ -321,7 +320,7 @@ class VectorBearingEnv:
                 "time": self.sim.time.astype(np.float64)}
 
     def _info(self, clipped, reason):
-        return {"clipped": clipped, "reason": np.asarray(REASONS, dtype=object)[reason],
+        return {"clipped": clipped, "reason": _REASON_NAMES[reason],
                 "reason_code": np.asarray(reason, dtype=np.int64).copy(), "privileged": self.diagnostics()}
 
     def __getstate__(self):

@@ -38,17 +38,15 @@ def _steps(parallel: bool) -> str:
 
 
 def _laws(names: tuple[str, ...]) -> str:
-    """A two-step fused rollout (serial and parallel) and one ``act`` of each named baseline."""
+    """A two-step fused rollout (the cached serial driver) and one ``act`` of each named baseline
+    (fused rollouts of 64 worlds or more compile per process: core.step.fused_rollout)."""
     import bearing_env
     from baselines import make_baseline
-    from bearing_env.core.step import PARALLEL_MIN_WORLDS_FUSED
     from bearing_env.rollout import Uncompiled, rollout
 
     for name in names:
-        for B in (1, PARALLEL_MIN_WORLDS_FUSED):
-            rollout(make_baseline(name), bearing_env.VectorBearingEnv(WARM_SCENARIO, num_worlds=B), seed=0,
-                    max_steps=2)
-        rollout(Uncompiled(make_baseline(name)), bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
+        for policy in (make_baseline(name), Uncompiled(make_baseline(name))):
+            rollout(policy, bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
     return "laws " + ", ".join(names)
 
 

@@ -19,10 +19,15 @@ import tempfile
 import time
 
 import numpy as np
+from numba import njit
 
 import bearing_env
 from baselines import AdaptiveBearingLaw
+from baselines.adaptive import adaptive_law
+from bearing_env.core.sensing import observe_world
+from bearing_env.core.simulator import advance_world
 from bearing_env.io import write_text
+from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
 
 
@@ -36,13 +41,49 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+@njit(cache=True, error_model="numpy")
+def _limit_loop(n_steps, p, v, u, obs, law_args, phys, sens, u_max):
+    """The faithful run's lower bound: the same law, actuator bound, plant and sensing kernels for one
+    world, with nothing else (no diagnostics, reward, termination, recording, bookkeeping)."""
+    d = p.shape[1]
+    acc, k4 = np.empty(d), np.empty((8, d))
+    for step in range(n_steps):
+        adaptive_law(obs, u, *law_args)
+        for f in range(u.shape[1]):
+            for a in range(d):
+                u[0, f, a] = min(max(u[0, f, a], -u_max), u_max)
+        advance_world(p, v, u[0], step, phys, acc, k4)
+        observe_world(p, v, sens, obs[0])
+
+
+def faithful_limit(env):
+    """Time the hand-fused loop from the state after ``env.reset(seed=0)``; returns (seconds, final p)."""
+    policy = AdaptiveBearingLaw("paper")
+    policy.reset(spec_of(env), 1)
+    env.reset(seed=0)
+    law, args = policy.compiled(np.ones(1, dtype=bool))
+    p, v, obs = env.sim.p[0].copy(), env.sim.v[0].copy(), env.observe()
+    t0 = time.perf_counter()
+    _limit_loop(env.max_cycles, p, v, np.zeros((1, env.n_f, env.d)), obs, args, env._phys, env._sens,
+                env.scenario.u_max)
+    return time.perf_counter() - t0, p
+
+
 def faithful(repeats):
+    """The public rollout of the paper's law on Case 1 at 1e-4 s, its hand-fused limit (the same final
+    state, checked), and the step-by-step Python loop."""
     env = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1)
     fused = median_time(lambda: rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100), repeats)
+    final = env.positions()[0]
+    faithful_limit(env)  # compiles
+    runs = [faithful_limit(env) for _ in range(repeats)]
+    limit = statistics.median(t for t, _ in runs)
+    if not np.array_equal(runs[0][1], final):
+        raise AssertionError("the hand-fused loop did not reproduce the rollout's final state")
     short = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1, horizon=5.0)
     loop = median_time(lambda: rollout(Uncompiled(AdaptiveBearingLaw("paper")), short, seed=0, record_every=100),
                        max(1, repeats // 2)) * 20  # 5 s of 100 s
-    return fused, loop
+    return fused, limit, loop
 
 
 def vector_rate(scenario, B, repeats, steps=None):

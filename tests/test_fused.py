@@ -1,4 +1,5 @@
 """The fused compiled rollout gives exactly what the step-by-step Python loop gives."""
+import os
 import subprocess
 import sys
 
@@ -78,11 +79,13 @@ from baselines import AdaptiveBearingLaw, BearingPID, ZeroPolicy
 from bearing_env.core.step import _DRIVERS, env_step, env_step_parallel
 from bearing_env.rollout import rollout
 for policy in (AdaptiveBearingLaw("sampled"), BearingPID(), ZeroPolicy()):
-    for B in (1, 64):
-        rollout(policy, bearing_env.VectorBearingEnv("random_3d", num_worlds=B), seed=0, max_steps=3)
+    rollout(policy, bearing_env.VectorBearingEnv("random_3d"), seed=0, max_steps=3)
 par = bearing_env.parallel_env()
 par.reset(seed=0)
 par.step({a: np.zeros(2) for a in par.agents})
+vec = bearing_env.VectorBearingEnv("paper_case1", num_worlds=64)
+vec.reset(seed=0)
+vec.step(np.zeros((64, 3, 2)))
 for f in [*_DRIVERS.values(), env_step, env_step_parallel]:
     print(f.__name__, sum(f.stats.cache_misses.values()))
 """
@@ -97,3 +100,16 @@ def test_fresh_processes_load_every_kernel_from_the_cache():
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
     assert set(misses) >= {"adaptive_rollout", "pid_rollout", "zero_rollout", "env_step", "env_step_parallel"}
     assert all(v == "0" for v in misses.values()), misses
+
+
+@pytest.mark.slow
+def test_drivers_compiled_beside_a_cached_parallel_step_load_in_a_third_process(tmp_path):
+    """The sequence that once wrote a broken driver (a segfault at the next load): one process caches
+    the parallel step, a second compiles and caches the drivers, a third loads and runs them."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    first = ("import numpy as np, bearing_env; e = bearing_env.VectorBearingEnv('paper_case1', num_worlds=64); "
+             "e.reset(seed=0); e.step(np.zeros((64, 3, 2)))")
+    for code in (first, _FRESH, _FRESH):
+        p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, (code[:60], p.returncode, p.stderr[-3000:])
+    assert all(line.split()[1] == "0" for line in p.stdout.split("\n") if line), p.stdout

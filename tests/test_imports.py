@@ -1,4 +1,5 @@
 """`import bearing_env` stays light: no torch, no SB3, no matplotlib until rendering."""
+import os
 import subprocess
 import sys
 
@@ -22,3 +23,45 @@ def test_numba_cache_is_keyed_by_the_kernel_sources(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     assert run(env).endswith(_source_hash())
     assert run(dict(env, NUMBA_CACHE_DIR=str(tmp_path))) == str(tmp_path)
+
+
+_RACER = """
+import os, sys, time
+import numpy as np
+import bearing_env  # installs the cache lock
+from numba import njit
+from numba.core.caching import IndexDataCacheFile
+
+barrier, me = sys.argv[1], sys.argv[2]
+plain_save_index = IndexDataCacheFile._save_index
+
+def save_index_at_the_barrier(self, overloads):
+    open(os.path.join(barrier, me), "w").close()  # arrive, then wait (at most 3 s) for the other
+    t = time.time()
+    while len(os.listdir(barrier)) < 2 and time.time() - t < 3:
+        time.sleep(0.05)
+    plain_save_index(self, overloads)
+
+IndexDataCacheFile._save_index = save_index_at_the_barrier
+sys.path.insert(0, barrier + "/..")
+from racemod import f
+print(f(np.int64(2)) if me == "int" else f(2.5))
+"""
+
+
+def test_processes_compiling_one_function_at_once_keep_both_cache_entries(tmp_path):
+    """numba's cache index has no cross-process arbitration: two processes that both read an empty
+    index before either writes it store their two signatures under one data file. With the lock
+    (bearing_env._numba_cache) the second waits for the first, and a third process loads both."""
+    (tmp_path / "racemod.py").write_text("from numba import njit\n\n@njit(cache=True)\ndef f(x):\n    return x * 3\n")
+    barrier = tmp_path / "barrier"
+    barrier.mkdir()
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    racers = [subprocess.Popen([sys.executable, "-c", _RACER, str(barrier), kind], env=env, stdout=subprocess.PIPE,
+                               text=True) for kind in ("int", "float")]
+    assert [p.communicate(timeout=120)[0].split() for p in racers] == [["6"], ["7.5"]]
+    check = ("import numpy as np, bearing_env, sys; sys.path.insert(0, %r); from racemod import f; "
+             "print(f(np.int64(2)), f(2.5), sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()))")
+    out = subprocess.run([sys.executable, "-c", check % str(tmp_path)], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["6", "7.5", "2", "0"]

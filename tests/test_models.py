@@ -6,6 +6,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from bearing_env import FollowerModel, Scenario, VectorBearingEnv
+from bearing_env.core.models import acceleration
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 MODELS = [(FollowerModel(), 2), (FollowerModel("double_integrator", (2.5,)), 2),
@@ -22,6 +23,18 @@ def test_regressor_reproduces_dynamics(model, d, data):
     lhs = model.Y(p, v, x, xd) @ np.asarray(model.theta)
     rhs = model.M(p) @ xd + model.C(p, v) @ x + model.G(p)
     np.testing.assert_allclose(lhs, rhs, rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("model,d", MODELS, ids=lambda x: getattr(x, "name", str(x)))
+@given(data=st.data(), payload=st.floats(0, 2), friction=st.floats(0, 3))
+def test_simulator_acceleration_solves_the_dynamics(model, d, data, payload, friction):
+    """The simulator's scalar p̈ satisfies (M + payload I) p̈ + C ṗ + G + friction ṗ = u (eq:dym), with
+    M, C, G the model's own matrices."""
+    p, v, u = (data.draw(vec(d)) for _ in range(3))
+    acc = np.empty(d)
+    acceleration(model.kind, np.asarray(model.theta), payload, friction, p, v, u, acc)
+    lhs = (model.M(p) + payload * np.eye(d)) @ acc + model.C(p, v) @ v + model.G(p) + friction * v
+    np.testing.assert_allclose(lhs, u, rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("model,d", MODELS, ids=lambda x: getattr(x, "name", str(x)))

@@ -90,7 +90,7 @@ def gravity(kind, theta, p, G):
         G[2] = theta[1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def regressor(kind, p, v, x, x_dot, Y):
     """Y(p, ṗ, x, ẋ) into Y (d, n_params) with Y Θ = M ẋ + C x + G (eq:linear_para)."""
     Y[:] = 0.0
@@ -108,51 +108,31 @@ def regressor(kind, p, v, x, x_dot, Y):
             Y[2, 1] = 1.0
 
 
-@njit(cache=True, error_model="numpy")
-def solve_small(A, b, out):
-    """out = A⁻¹ b: Cramer's rule for d = 2, else Gaussian elimination with partial pivoting
-    (A, b are overwritten)."""
-    d = b.shape[0]
-    if d == 2:
-        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-        out[0] = (A[1, 1] * b[0] - A[0, 1] * b[1]) / det
-        out[1] = (A[0, 0] * b[1] - A[1, 0] * b[0]) / det
-        return
-    for col in range(d):
-        piv = col
-        for r in range(col + 1, d):
-            if abs(A[r, col]) > abs(A[piv, col]):
-                piv = r
-        if piv != col:
-            for c in range(d):
-                A[col, c], A[piv, c] = A[piv, c], A[col, c]
-            b[col], b[piv] = b[piv], b[col]
-        for r in range(col + 1, d):
-            f = A[r, col] / A[col, col]
-            for c in range(col, d):
-                A[r, c] -= f * A[col, c]
-            b[r] -= f * b[col]
-    for r in range(d - 1, -1, -1):
-        acc = b[r]
-        for c in range(r + 1, d):
-            acc -= A[r, c] * out[c]
-        out[r] = acc / A[r, r]
+@njit(cache=True, inline="always", error_model="numpy")
+def acceleration(kind, theta, payload, friction, p, v, u, out):
+    """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) into out (eq:dym, plus unmodelled terms).
 
-
-@njit(cache=True, error_model="numpy")
-def acceleration(kind, theta, payload, friction, p, v, u, out, M, C, rhs):
-    """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) (eq:dym, plus unmodelled terms)."""
+    Written out per model in scalars (M, C, G as :func:`mass_matrix`, :func:`coriolis`,
+    :func:`gravity`; tests/test_models.py checks the two agree): 2×2 matrices in scratch arrays
+    cost ten times as much in the simulator's inner loop (docs/performance.md)."""
     d = p.shape[0]
-    mass_matrix(kind, theta, p, M)
-    coriolis(kind, theta, p, v, C)
-    gravity(kind, theta, p, rhs)
-    for a in range(d):
-        M[a, a] += payload
-        acc = u[a] - rhs[a] - friction * v[a]
-        for c in range(d):
-            acc -= C[a, c] * v[c]
-        rhs[a] = acc
-    solve_small(M, rhs, out)
+    if kind == TWO_LINK:
+        c, s = np.cos(p[1]), np.sin(p[1])
+        m00 = theta[0] + 2.0 * theta[1] * c + payload
+        m01 = theta[2] + theta[1] * c
+        m11 = theta[2] + payload
+        ts = theta[1] * s
+        r0 = u[0] - friction * v[0] + ts * (v[1] * v[0] + (v[0] + v[1]) * v[1])  # u - C ṗ - friction ṗ
+        r1 = u[1] - friction * v[1] - ts * v[0] * v[0]
+        det = m00 * m11 - m01 * m01
+        out[0] = (m11 * r0 - m01 * r1) / det
+        out[1] = (m00 * r1 - m01 * r0) / det
+    else:
+        m = theta[0] + payload
+        for a in range(d):
+            out[a] = (u[a] - friction * v[a]) / m
+        if kind == POINT_MASS_GRAVITY:
+            out[2] -= theta[1] / m
 
 
 @njit(cache=True, error_model="numpy")

@@ -13,21 +13,24 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+_FLOAT_MAX = np.finfo(np.float64).max
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def slot_offsets(k, d):
     """Offsets of neighbour slot k's entries ``mask, g (d), ġ (d), g* (d)`` in one observation."""
     base = k * (1 + 3 * d)
     return base, base + 1, base + 1 + d, base + 1 + 2 * d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def own_offsets(D, d):
     """Offsets of the follower's own ``p (d), v (d)`` after its D neighbour slots."""
     base = D * (1 + 3 * d)
     return base, base + d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def bearing_sums(o, D, d, a):
     """Component a of Σ_j (g_ij - g*_ij) and of Σ_j ġ_ij over the real slots of one observation."""
     e = 0.0
@@ -100,7 +103,7 @@ class ObservationLayout:
         return out + [f"{q}[{a}]" for q in ("p", "v") for a in range(self.d)]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def observe_world(p, v, sens, out):
     """Fill out (n_f, size) with one world's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate)."""
     d = p.shape[1]
@@ -131,13 +134,17 @@ def observe_world(p, v, sens, out):
             o[v_at + a] = v[i, a]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def clip_world(obs, sens):
     """Clip one world's observations (n_f, size) into [sens.obs_low, sens.obs_high] (the observation
-    space): only a step that ends the episode, or sensor noise, can reach past them."""
+    space): only a step that ends the episode, or sensor noise, can reach past them. A NaN becomes 0
+    and an infinity where the space is unbounded the largest float (numpy.nan_to_num), so what the
+    env emits is always finite."""
     for f in range(obs.shape[0]):
         for k in range(obs.shape[1]):
-            obs[f, k] = min(max(obs[f, k], sens.obs_low[k]), sens.obs_high[k])
+            x = obs[f, k]
+            x = 0.0 if x != x else min(max(x, sens.obs_low[k]), sens.obs_high[k])
+            obs[f, k] = min(max(x, -_FLOAT_MAX), _FLOAT_MAX)
 
 
 @njit(cache=True, error_model="numpy")
@@ -153,7 +160,7 @@ _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _uniform(key, step, index):
     """A uniform in (0, 1] from (world key, step, index) by SplitMix64: noise that depends on the
     world's seed and the time only, never on batch size or evaluation path."""
@@ -164,7 +171,7 @@ def _uniform(key, step, index):
     return (float(z >> np.uint64(11)) + 1.0) * 2.0**-53
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _normal(key, step, index):
     """A standard normal by Box–Muller from two uniforms."""
     u1 = _uniform(key, step, 2 * index)

@@ -17,33 +17,33 @@ SEMI_IMPLICIT_EULER, RK4 = 0, 1
 INTEGRATORS = {"semi_implicit_euler": SEMI_IMPLICIT_EULER, "rk4": RK4}
 
 
-@njit(cache=True, error_model="numpy")
-def _rk4_step(kind, theta, payload, friction, p, v, u, h, M, C, rhs, k):
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_step(kind, theta, payload, friction, p, v, u, h, k):
     """One RK4 step of (ṗ, v̇) = (v, p̈(p, v, u)) in place; k is scratch (8, d)."""
     d = p.shape[0]
     pk, vk, kv1, kv2, kv3, kv4, kp2, kp3 = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
-    acceleration(kind, theta, payload, friction, p, v, u, kv1, M, C, rhs)
+    acceleration(kind, theta, payload, friction, p, v, u, kv1)
     for a in range(d):
         kp2[a] = v[a] + 0.5 * h * kv1[a]
         pk[a] = p[a] + 0.5 * h * v[a]
         vk[a] = kp2[a]
-    acceleration(kind, theta, payload, friction, pk, vk, u, kv2, M, C, rhs)
+    acceleration(kind, theta, payload, friction, pk, vk, u, kv2)
     for a in range(d):
         kp3[a] = v[a] + 0.5 * h * kv2[a]
         pk[a] = p[a] + 0.5 * h * kp2[a]
         vk[a] = kp3[a]
-    acceleration(kind, theta, payload, friction, pk, vk, u, kv3, M, C, rhs)
+    acceleration(kind, theta, payload, friction, pk, vk, u, kv3)
     for a in range(d):
         pk[a] = p[a] + h * kp3[a]
         vk[a] = v[a] + h * kv3[a]
-    acceleration(kind, theta, payload, friction, pk, vk, u, kv4, M, C, rhs)
+    acceleration(kind, theta, payload, friction, pk, vk, u, kv4)
     for a in range(d):
         p[a] += h / 6.0 * (v[a] + 2.0 * kp2[a] + 2.0 * kp3[a] + vk[a])
         v[a] += h / 6.0 * (kv1[a] + 2.0 * kv2[a] + 2.0 * kv3[a] + kv4[a])
 
 
-@njit(cache=True, error_model="numpy")
-def advance_world(p, v, u, step, phys, M, C, rhs, acc, k):
+@njit(cache=True, inline="always", error_model="numpy")
+def advance_world(p, v, u, step, phys, acc, k):
     """Advance one world (p, v: (n, d)) from control step ``step`` by one period under held u (eq:dym)."""
     n, d = p.shape
     h = phys.h
@@ -51,12 +51,12 @@ def advance_world(p, v, u, step, phys, M, C, rhs, acc, k):
         i = phys.n_l + f
         for _ in range(phys.substeps):
             if phys.integrator == SEMI_IMPLICIT_EULER:
-                acceleration(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], acc, M, C, rhs)
+                acceleration(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], acc)
                 for a in range(d):
                     v[i, a] += h * acc[a]
                     p[i, a] += h * v[i, a]
             else:
-                _rk4_step(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], h, M, C, rhs, k)
+                _rk4_step(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], h, k)
     for i in range(phys.n_l):
         for a in range(d):
             p[i, a] = phys.p_l0[i, a] + phys.leader_disp[step + 1, a]

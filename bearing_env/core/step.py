@@ -18,7 +18,7 @@ TRACKING, BEARING, LOG = 0, 1, 2
 LOG_FLOOR, LOG_DECADES = 1e-3, 4.0  # the log reward is 1 at <= 1 mm and 0 at >= 10 m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _all_finite(x):
     """np.isfinite(x).all() for a 2-D array, without a temporary."""
     for i in range(x.shape[0]):
@@ -28,7 +28,7 @@ def _all_finite(x):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def diagnose_world(b, state, phys, sens, task, out):
     """True position/velocity errors and bearing errors Σ_j‖g_ij - g*_ij‖ of world b (from its
     noise-free observation), and its smallest inter-agent distance."""
@@ -64,7 +64,7 @@ def diagnose_world(b, state, phys, sens, task, out):
     out.min_dist[b] = np.sqrt(best)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _max_speed(v, n_l):
     """The largest follower speed ‖v_i‖ of one world."""
     best = 0.0
@@ -76,7 +76,7 @@ def _max_speed(v, n_l):
     return np.sqrt(best)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _decades_left(e):
     """1 - log10(e / LOG_FLOOR) / LOG_DECADES, clipped to [0, 1]: the share of the decades between
     10 m and 1 mm that an error e has removed (the leaderboard scores decades of RMS error)."""
@@ -84,8 +84,8 @@ def _decades_left(e):
     return min(max(x, 0.0), 1.0)
 
 
-@njit(cache=True, error_model="numpy")
-def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p_prev, v_prev):
+@njit(cache=True, inline="always", error_model="numpy")
+def step_world(b, active, u, state, phys, sens, task, out, acc, k4, p_prev, v_prev):
     """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch passed in)."""
     if not active[b]:
         return
@@ -100,7 +100,7 @@ def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p
             if abs(u[b, f, a]) > task.u_max:
                 out.clipped[b, f] = 1
                 u[b, f, a] = task.u_max if u[b, f, a] > 0 else -task.u_max
-    advance_world(p, v, u[b], state.step[b], phys, M, C, rhs, acc, k4)
+    advance_world(p, v, u[b], state.step[b], phys, acc, k4)
     state.step[b] += 1
     finite = _all_finite(p) and _all_finite(v)
     if not finite:  # keep the last finite state
@@ -138,18 +138,17 @@ def step_world(b, active, u, state, phys, sens, task, out, M, C, rhs, acc, k4, p
 
 @njit(cache=True, error_model="numpy")
 def _scratch(B, n, d):
-    """Per-world scratch (M, C, rhs, acc, RK4 stages, previous p and v), allocated once per call."""
-    return (np.empty((B, d, d)), np.empty((B, d, d)), np.empty((B, d)), np.empty((B, d)), np.empty((B, 8, d)),
-            np.empty((B, n, d)), np.empty((B, n, d)))
+    """Per-world scratch (acceleration, RK4 stages, previous p and v), allocated once per call."""
+    return np.empty((B, d)), np.empty((B, 8, d)), np.empty((B, n, d)), np.empty((B, n, d))
 
 
 @njit(cache=True, error_model="numpy")
 def env_step(active, u, state, phys, sens, task, out):
     """One control period for every active world (step_world over the batch)."""
     B, n, d = state.p.shape
-    M, C, rhs, acc, k4, pp, vp = _scratch(B, n, d)
+    acc, k4, pp, vp = _scratch(B, n, d)
     for b in range(B):
-        step_world(b, active, u, state, phys, sens, task, out, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
+        step_world(b, active, u, state, phys, sens, task, out, acc[b], k4[b], pp[b], vp[b])
 
 
 # The same loop over cores, for large batches. A function of its own: numba's cache would
@@ -158,9 +157,9 @@ def env_step(active, u, state, phys, sens, task, out):
 def env_step_parallel(active, u, state, phys, sens, task, out):
     """env_step with worlds spread over threads."""
     B, n, d = state.p.shape
-    M, C, rhs, acc, k4, pp, vp = _scratch(B, n, d)
+    acc, k4, pp, vp = _scratch(B, n, d)
     for b in prange(B):
-        step_world(b, active, u, state, phys, sens, task, out, M[b], C[b], rhs[b], acc[b], k4[b], pp[b], vp[b])
+        step_world(b, active, u, state, phys, sens, task, out, acc[b], k4[b], pp[b], vp[b])
 
 
 # Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
@@ -214,21 +213,23 @@ def _record(trace, n_rec, state, phys, task, out, dt):
 
 
 @njit(inline="always", error_model="numpy")
-def fused_rollout(law, args):
-    """Up to n_steps of law → env step (env_step_parallel if ``parallel``) for every active world,
-    without leaving compiled code.
+def fused_rollout(law, step, args):
+    """Up to n_steps of law → step (env_step or env_step_parallel) for every active world, without
+    leaving compiled code.
 
     Worlds that end stop (inactive) with their data frozen. Samples go into ``trace`` from index
     ``n_rec`` (n_rec = 0 records the current state first), every ``record_every`` steps and
-    whenever a world ends. Returns (steps run, samples written so far).
+    whenever a world ends. Returns (steps run, samples written so far). ``args`` is (n_steps,
+    record_every, law_args, active, u, state, phys, sens, task, out, dt, trace, n_rec, has_last), one
+    tuple so that a driver is one line (numba inlines no ``*args``).
 
-    Called from Python with ``law`` a dispatcher this is compiled in every process (numba cannot
-    cache a function that takes a function as a value); a law's own cached driver (``driver``)
-    inlines it with the law fixed at compile time, so numba's on-disk cache serves it. ``args`` is
-    (n_steps, record_every, law_args, parallel, active, u, state, phys, sens, task, out, dt, trace,
-    n_rec, has_last), one tuple so that a driver is one line (numba inlines no ``*args``)."""
-    (n_steps, record_every, law_args, parallel, active, u, state, phys, sens, task, out, dt, trace, n_rec,
-     has_last) = args
+    Called from Python with ``law`` and ``step`` dispatchers this is compiled in every process (numba
+    cannot cache a function that takes functions as values); a law's own cached driver inlines it
+    with ``law`` and the serial ``env_step`` fixed at compile time, so numba's on-disk cache serves it.
+    The parallel step is never fixed into a cached driver: numba writes a broken entry for a cached
+    function that links a ``parallel=True`` kernel loaded from the cache (the next process to load
+    it crashes; tests/test_fused.py), so large batches compile their loop once per process."""
+    (n_steps, record_every, law_args, active, u, state, phys, sens, task, out, dt, trace, n_rec, has_last) = args
     B, n, d = state.p.shape
     n_f = n - phys.n_l
     if n_rec == 0:
@@ -237,10 +238,7 @@ def fused_rollout(law, args):
     k = 0
     while k < n_steps:
         law(out.obs, u, *law_args)
-        if parallel:
-            env_step_parallel(active, u, state, phys, sens, task, out)
-        else:
-            env_step(active, u, state, phys, sens, task, out)
+        step(active, u, state, phys, sens, task, out)
         any_ended = False
         for b in range(B):
             if not active[b]:
@@ -279,12 +277,13 @@ _DRIVERS: dict = {}
 
 def register_driver(law, driver) -> None:
     """Declare ``driver`` (a module-level ``@njit(cache=True)`` function ``driver(args)`` whose body
-    is ``return fused_rollout(law, args)``) the cached fused rollout of the kernel ``law``."""
+    is ``return fused_rollout(law, env_step, args)``) the cached fused rollout of the kernel ``law``."""
     _DRIVERS[law] = driver
 
 
-def driver(law):
-    """The fused rollout for ``law``: its registered cached driver, else the generic (uncached)
-    ``fused_rollout`` with ``law`` as its first argument."""
-    d = _DRIVERS.get(law)
-    return d if d is not None else (lambda args: fused_rollout(law, args))
+def driver(law, parallel: bool = False):
+    """The fused rollout for ``law``: its registered cached driver (serial), else the generic
+    ``fused_rollout`` compiled in this process (always for ``parallel``)."""
+    d = None if parallel else _DRIVERS.get(law)
+    step = env_step_parallel if parallel else env_step
+    return d if d is not None else (lambda args: fused_rollout(law, step, args))
