@@ -23,9 +23,11 @@ $(VENV)/.dev: pyproject.toml | $(BIN)/python
 test: $(VENV)/.dev
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow" --durations=5
 
-# the tests marked slow (CI runs `make test` and then this)
+# the tests marked slow (CI runs `make test` and then this); those that start a local Ray run alone,
+# since Ray's start-up on 2 busy cores took over a minute
 test-slow: $(VENV)/.dev
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m slow --durations=5
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "slow and not ray" --durations=5
+	$(BIN)/python -m pytest -p no:xdist -q -m ray --durations=5
 
 leaderboard: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out $(OUT)/leaderboard
@@ -79,10 +81,12 @@ heldout: $(VENV)/.dev
 design: $(VENV)/.dev
 	$(BIN)/python -m benchmark.design --out docs/design
 
+# the speed tables against VMAS, MPE2 and SuperSuit, training throughput, cold starts -> docs/performance.md
+# (about 15 min for speed/bench_env.py, then 15 min for the cold and warm leaderboards of speed/bench_cold.py)
 bench: $(VENV)/.dev
 	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
-	$(BIN)/python speed/bench_train.py --out docs/train_speed.md
+	$(BIN)/python speed/bench_cold.py --out docs/performance.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -27,7 +27,7 @@ from numba import njit
 
 from bearing_env.core.models import regressor
 from bearing_env.core.sensing import own_offsets, slot_offsets
-from bearing_env.core.step import env_step, fused_rollout, register_driver
+from bearing_env.core.step import fused_rollout, register_driver, serial_step
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -144,7 +144,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm, work):
 @njit(cache=True, error_model="numpy")
 def adaptive_rollout(args):
     """core.step.fused_rollout of adaptive_law, cached on disk (core.step.register_driver)."""
-    return fused_rollout(adaptive_law, env_step, args)
+    return fused_rollout(adaptive_law, serial_step, args)
 
 
 register_driver(adaptive_law, adaptive_rollout)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from bearing_env.core.step import env_step, fused_rollout, register_driver
+from bearing_env.core.step import fused_rollout, register_driver, serial_step
 from bearing_env.paper import PAPER_GAINS, Gains
 
 from .base import CompiledPolicy
@@ -29,7 +29,7 @@ def zero_law(obs, u):
 @njit(cache=True, error_model="numpy")
 def zero_rollout(args):
     """core.step.fused_rollout of zero_law, cached on disk (core.step.register_driver)."""
-    return fused_rollout(zero_law, env_step, args)
+    return fused_rollout(zero_law, serial_step, args)
 
 
 register_driver(zero_law, zero_rollout)

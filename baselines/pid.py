@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from bearing_env.core.sensing import bearing_sums
-from bearing_env.core.step import env_step, fused_rollout, register_driver
+from bearing_env.core.step import fused_rollout, register_driver, serial_step
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -39,7 +39,7 @@ def pid_law(obs, u, xi, D, k_p, k_v, k_i, i_max, dt):
 @njit(cache=True, error_model="numpy")
 def pid_rollout(args):
     """core.step.fused_rollout of pid_law, cached on disk (core.step.register_driver)."""
-    return fused_rollout(pid_law, env_step, args)
+    return fused_rollout(pid_law, serial_step, args)
 
 
 register_driver(pid_law, pid_rollout)

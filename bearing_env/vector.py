@@ -40,7 +40,7 @@ from .core.sensing import ObservationLayout, observe, slot_offsets
 from .core.simulator import Simulator
 from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, LOG, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
                         diagnose, driver, resolve, step_kernel)
-from .core.types import Outputs, Sensing, Task, Trace
+from .core.types import Outputs, Sensing, Task, Trace, Work
 from .registry import make_scenario
 from .scenarios import Scenario
 
@@ -104,6 +104,7 @@ class VectorBearingEnv:
                             pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
                             bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
                             clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
+        self._work = Work(np.zeros((B, s.d)), np.zeros((B, 8, s.d)), np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)))
         self._rngs: list[np.random.Generator | None] = [None] * B
         self.done = np.ones(B, dtype=bool)
         self._renderer, self._render_world = None, 0
@@ -247,7 +248,7 @@ class VectorBearingEnv:
         u = check_array(actions, (self.num_worlds, self.n_f, self.d), "actions")
         if not only_running:
             self._check_running()
-        args = (~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out)
+        args = (~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out, self._work)
         if self._step_fn is None:
             self._step_fn = resolve(step_kernel(self.num_worlds), *args)
         self._step_fn(*args)
@@ -290,7 +291,7 @@ class VectorBearingEnv:
         done, n_rec = 0, 0
         while done < n_steps and active.any():
             k, n_rec = run((min(chunk, n_steps - done), record_every, law_args, active, u,
-                            self.sim.state(), self._phys, self._sens, self._task, self._out,
+                            self.sim.state(), self._phys, self._sens, self._task, self._out, self._work,
                             s.control_dt, trace, n_rec, done > 0))
             done += k
             if bar is not None:

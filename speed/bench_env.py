@@ -1,9 +1,11 @@
 """Speed of bearing-formation, measured against its peers in the same run.
 
-Rows: the faithful Case 1 (paper law at 1e-4 s, 10^6 control steps) through the public batched
-API, batched throughput over B and n_f, the ParallelEnv against PettingZoo MPE2's simple_spread,
-the native SB3 VecEnv against SuperSuit's adapter (env steps and PPO training), and the first-call
-compile time. Each number is the median of --repeats timed runs after a warm-up.
+Sections: batched throughput against VMAS (the batched MARL simulator BenchMARL users pick), the
+faithful Case 1 (paper law at 1e-4 s, 10^6 control steps) through the public rollout against a
+hand-fused loop of the same kernels, the ParallelEnv against PettingZoo MPE2, the native SB3 VecEnv
+against SuperSuit's adapter, training throughput (speed/bench_train.py), and cold against warm starts
+(speed/bench_cold.py adds `make leaderboard`). Each number is the median of --repeats timed runs
+after a warm-up; ratios are of two medians of the same run.
 
     python speed/bench_env.py --out docs/performance.md      (or: make bench)
 """
@@ -23,9 +25,6 @@ from numba import njit
 
 import bearing_env
 from baselines import AdaptiveBearingLaw
-from baselines.adaptive import adaptive_law
-from bearing_env.core.sensing import observe_world
-from bearing_env.core.simulator import advance_world
 from bearing_env.io import write_text
 from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
@@ -42,18 +41,61 @@ def median_time(fn, repeats: int) -> float:
 
 
 @njit(cache=True, error_model="numpy")
-def _limit_loop(n_steps, p, v, u, obs, law_args, phys, sens, u_max):
-    """The faithful run's lower bound: the same law, actuator bound, plant and sensing kernels for one
-    world, with nothing else (no diagnostics, reward, termination, recording, bookkeeping)."""
-    d = p.shape[1]
-    acc, k4 = np.empty(d), np.empty((8, d))
+def _hand_fused(n_steps, p, v, eta, th, u_max, prm, phys, nb, degree, g_star):
+    """The faithful run written by hand for one 2-D world of two-link followers: the paper's law
+    (exact sgn; η, Θ̂ by Euler), the actuator bound, semi-implicit Euler of the plant, the leaders'
+    table, in scalars with nothing else (no observation vector, errors, reward, termination, trace).
+    Operations are in the kernels' order, so the final state equals the rollout's bit for bit."""
+    n_l, n = phys.n_l, p.shape[0]
+    u = np.empty((n - n_l, 2))
     for step in range(n_steps):
-        adaptive_law(obs, u, *law_args)
-        for f in range(u.shape[1]):
-            for a in range(d):
-                u[0, f, a] = min(max(u[0, f, a], -u_max), u_max)
-        advance_world(p, v, u[0], step, phys, acc, k4)
-        observe_world(p, v, sens, obs[0])
+        for f in range(n - n_l):  # the law, on the current state
+            i = n_l + f
+            e0 = 0.0
+            e1 = 0.0
+            for k in range(degree[f]):
+                j = nb[f, k]
+                dist = max(np.sqrt((p[j, 0] - p[i, 0]) ** 2 + (p[j, 1] - p[i, 1]) ** 2), 1e-12)
+                g0 = (p[j, 0] - p[i, 0]) / dist
+                g1 = (p[j, 1] - p[i, 1]) / dist
+                gv = g0 * (v[j, 0] - v[i, 0]) + g1 * (v[j, 1] - v[i, 1])
+                r0 = ((v[j, 0] - v[i, 0]) - g0 * gv) / dist
+                r1 = ((v[j, 1] - v[i, 1]) - g1 * gv) / dist
+                s0, s1 = np.sign(r0), np.sign(r1)
+                gs = g0 * s0 + g1 * s1
+                e0 += prm.k_p * (g0 - g_star[f, k, 0]) + prm.k_v * r0 + prm.gamma * (s0 - g0 * gs)
+                e1 += prm.k_p * (g1 - g_star[f, k, 1]) + prm.k_v * r1 + prm.gamma * (s1 - g1 * gs)
+            c, sn = np.cos(p[i, 1]), np.sin(p[i, 1])
+            x0, x1 = eta[f, 0], eta[f, 1]
+            y01 = 2.0 * c * e0 + c * e1 - sn * v[i, 1] * x0 - sn * (v[i, 0] + v[i, 1]) * x1
+            y11 = c * e0 + sn * v[i, 0] * x0
+            y12 = e0 + e1
+            q0, q1 = v[i, 0] - x0, v[i, 1] - x1
+            u0 = e0 - prm.beta * np.sign(q0) - prm.k_s * q0 + e0 * th[f, 0] + y01 * th[f, 1] + e1 * th[f, 2]
+            u1 = e1 - prm.beta * np.sign(q1) - prm.k_s * q1 + 0.0 * th[f, 0] + y11 * th[f, 1] + y12 * th[f, 2]
+            th[f, 0] -= prm.dt * prm.lam[0] * (0.0 + e0 * q0 + 0.0 * q1)
+            th[f, 1] -= prm.dt * prm.lam[1] * (0.0 + y01 * q0 + y11 * q1)
+            th[f, 2] -= prm.dt * prm.lam[2] * (0.0 + e1 * q0 + y12 * q1)
+            eta[f, 0] += prm.dt * e0
+            eta[f, 1] += prm.dt * e1
+            u[f, 0] = min(max(u0, -u_max), u_max)
+            u[f, 1] = min(max(u1, -u_max), u_max)
+        for f in range(n - n_l):  # the plant under the held u
+            i = n_l + f
+            t = phys.theta[f]
+            c, ts = np.cos(p[i, 1]), t[1] * np.sin(p[i, 1])
+            m00, m01, m11 = t[0] + 2.0 * t[1] * c + phys.payload, t[2] + t[1] * c, t[2] + phys.payload
+            r0 = u[f, 0] - phys.friction * v[i, 0] + ts * (v[i, 1] * v[i, 0] + (v[i, 0] + v[i, 1]) * v[i, 1])
+            r1 = u[f, 1] - phys.friction * v[i, 1] - ts * v[i, 0] * v[i, 0]
+            det = m00 * m11 - m01 * m01
+            v[i, 0] += phys.h * ((m11 * r0 - m01 * r1) / det)
+            p[i, 0] += phys.h * v[i, 0]
+            v[i, 1] += phys.h * ((m00 * r1 - m01 * r0) / det)
+            p[i, 1] += phys.h * v[i, 1]
+        for i in range(n_l):
+            for a in range(2):
+                p[i, a] = phys.p_l0[i, a] + phys.leader_disp[step + 1, a]
+                v[i, a] = phys.leader_vel[step + 1, a]
 
 
 def faithful_limit(env):
@@ -61,11 +103,13 @@ def faithful_limit(env):
     policy = AdaptiveBearingLaw("paper")
     policy.reset(spec_of(env), 1)
     env.reset(seed=0)
-    law, args = policy.compiled(np.ones(1, dtype=bool))
-    p, v, obs = env.sim.p[0].copy(), env.sim.v[0].copy(), env.observe()
+    _, (eta, theta_hat, prm, _) = policy.compiled(np.ones(1, dtype=bool))
+    assert prm.eps == 0 and not (prm.project or prm.normalise) and prm.sigma == prm.dead_zone == prm.eta_dot_max == 0
+    p, v = env.sim.p[0].copy(), env.sim.v[0].copy()
+    sens = env._sens
     t0 = time.perf_counter()
-    _limit_loop(env.max_cycles, p, v, np.zeros((1, env.n_f, env.d)), obs, args, env._phys, env._sens,
-                env.scenario.u_max)
+    _hand_fused(env.max_cycles, p, v, eta[0].copy(), theta_hat[0].copy(), env.scenario.u_max, prm, env._phys,
+                sens.neighbours, sens.degree, sens.g_star)
     return time.perf_counter() - t0, p
 
 
@@ -87,6 +131,7 @@ def faithful(repeats):
 
 
 def vector_rate(scenario, B, repeats, steps=None):
+    """VectorBearingEnv.step world-steps/s, random actions, ended worlds reset (as a training loop)."""
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-1, 1, (B, env.n_f, env.d))
@@ -99,6 +144,26 @@ def vector_rate(scenario, B, repeats, steps=None):
             env.step(u)
 
     return B * steps / median_time(run, repeats)
+
+
+def vmas_rate(scenario, B, repeats):
+    """VMAS world-steps/s on the CPU (torch, all cores), its own random actions, the same loop."""
+    import vmas
+
+    env = vmas.make_env(scenario, num_envs=B, device="cpu", continuous_actions=True, seed=0)
+    env.reset()
+    actions = [env.get_random_action(a) for a in env.agents]
+    steps = max(20, 20_000 // B)
+
+    def run():
+        for _ in range(steps):
+            env.step(actions)
+
+    return B * steps / median_time(run, repeats)
+
+
+# the like-for-like point-mass case: the paper formation with double-integrator followers, one substep
+POINT_MASS = dict(model=bearing_env.FollowerModel("double_integrator"), substeps=1)
 
 
 def parallel_rate(make, steps, repeats):
@@ -147,115 +212,200 @@ def sb3_rates(worlds, repeats, train_steps):
     return rows, out
 
 
-def compile_times():
-    """First env step in a fresh process with an empty numba cache, then with a warm one."""
+def first_step_times(repeats):
+    """First ParallelEnv reset + step in a fresh process (import included): on an empty numba cache,
+    and after `bearing warmup` (what make runs after installing)."""
     code = ("import time; t=time.perf_counter(); import numpy as np, bearing_env; "
             "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
             "print(time.perf_counter()-t)")
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        cold = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                                    check=True).stdout)
-        warm = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                                    check=True).stdout)
-    return cold, warm
+    run = lambda env: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,  # noqa: E731
+                                           text=True, check=True).stdout)
+    cold, warm, warmup = [], [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            cold.append(run(env))
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "benchmark.cli", "warmup"], env=env, capture_output=True, check=True)
+            warmup.append(time.perf_counter() - t0)
+            warm.append(run(env))
+    return statistics.median(cold), statistics.median(warmup), statistics.median(warm)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (median reported)")
     ap.add_argument("--out", help="write docs (markdown) to this file")
-    ap.add_argument("--skip-peers", action="store_true", help="skip MPE2 / SuperSuit rows (not installed)")
+    ap.add_argument("--skip-peers", action="store_true", help="skip VMAS / MPE2 / SuperSuit rows (not installed)")
+    ap.add_argument("--skip-train", action="store_true", help="skip the training-throughput table")
+    ap.add_argument("--train-steps", type=int, default=50_000, help="PPO steps per training run")
     args = ap.parse_args(argv)
     R = args.repeats
-    lines = []
+    import torch
 
-    def row(*cells):
-        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
-        print(lines[-1], flush=True)
+    torch.set_num_threads(os.cpu_count() or 1)
+    sections = {}
 
-    fused, loop = faithful(max(1, R // 2))
-    row("what", "setting", "result", "target")
-    row("---", "---", "---:", "---")
-    row("faithful Case 1, paper law, 10^6 control steps (fused compiled rollout)", "1e-4 s, 1 substep",
-        f"{fused:.2f} s wall", "≤ 5 s")
-    row("same through the step-by-step Python loop (extrapolated from 5 s)", "1e-4 s, 1 substep",
-        f"{loop:.0f} s wall ({loop / fused:.0f}× slower)", "")
-    for B in (1, 64, 1024, 4096):
-        row("VectorBearingEnv.step, random actions, paper formation (n_f = 3)", f"100 Hz × 10 substeps, B = {B}",
-            f"{vector_rate('paper_case1', B, R):,.0f} world-steps/s", "≥ 2·10^5 at B = 1024" if B == 1024 else "")
+    def table(name, header):
+        sections[name] = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+
+    def row(name, *cells):
+        sections[name].append("| " + " | ".join(str(c) for c in cells) + " |")
+        print(sections[name][-1], flush=True)
+
+    sizes = (64, 1024, 4096)
+    table("batched", ["simulator", "scenario", *(f"B = {B}" for B in sizes)])
+    ours = {"paper": [vector_rate("paper_case1", B, R) for B in sizes],
+            "point": [vector_rate(bearing_env.make_scenario("paper_case1", **POINT_MASS), B, R) for B in sizes]}
+    row("batched", "VectorBearingEnv", "paper formation, two-link followers, 100 Hz × 10 substeps",
+        *(f"{x:,.0f}" for x in ours["paper"]))
+    row("batched", "VectorBearingEnv", "paper formation, double-integrator followers, 1 substep",
+        *(f"{x:,.0f}" for x in ours["point"]))
+    vm = {}
+    if not args.skip_peers:
+        for name in ("simple_spread", "navigation"):
+            vm[name] = [vmas_rate(name, B, R) for B in sizes]
+            row("batched", "VMAS (torch CPU)", name, *(f"{x:,.0f}" for x in vm[name]))
     for n_f in (10, 30):
         s = bearing_env.random_formation(3, n_f, 2, seed=1)
-        row("VectorBearingEnv.step, random 2-D formation", f"100 Hz, B = 1024, n_f = {n_f}",
-            f"{vector_rate(s, 1024, R, steps=20):,.0f} world-steps/s", "")
-    ours = parallel_rate(bearing_env.parallel_env, 3000, R)
-    row("ParallelEnv.step (dict API), paper_case1", "B = 1", f"{ours:,.0f} steps/s", "≥ MPE2 simple_spread")
+        row("batched", "VectorBearingEnv", f"random 2-D formation, n_f = {n_f}, two-link, 10 substeps", "",
+            f"{vector_rate(s, 1024, R, steps=20):,.0f}", "")
+    ratios = []
+    if vm:
+        k = sizes.index(1024)
+        ratios = [f"point-mass case / VMAS simple_spread at B = 1024: **{ours['point'][k] / vm['simple_spread'][k]:.1f}×** "
+                  "(target ≥ 5×)",
+                  f"two-link case at 10 substeps / VMAS simple_spread at B = 1024: "
+                  f"**{ours['paper'][k] / vm['simple_spread'][k]:.1f}×** (target ≥ 2×)",
+                  f"point-mass case / VMAS navigation at B = 1024: {ours['point'][k] / vm['navigation'][k]:.0f}×"]
+
+    fused, limit, loop = faithful(R)
+    table("faithful", ["path", "wall time", "vs the limit"])
+    row("faithful", "public `rollout(AdaptiveBearingLaw('paper'), env)` (cached fused driver)", f"{fused:.2f} s",
+        f"**{fused / limit:.2f}×** (target ≤ 3×)")
+    row("faithful", "hand-fused limit: law, actuator bound, plant, sensing, nothing else (same final state)",
+        f"{limit:.2f} s", "1")
+    row("faithful", "step-by-step Python loop (`Uncompiled`, extrapolated from 5 s)", f"{loop:.0f} s",
+        f"{loop / limit:.0f}×")
+
+    table("pettingzoo", ["what", "setting", "result", "ratio"])
+    par = parallel_rate(bearing_env.parallel_env, 3000, R)
+    row("pettingzoo", "ParallelEnv.step (dict API), paper_case1", "B = 1", f"{par:,.0f} steps/s", "")
     if not args.skip_peers:
         from mpe2 import simple_spread_v3
 
         mpe = parallel_rate(lambda: simple_spread_v3.parallel_env(max_cycles=10**9), 3000, R)
-        row("MPE2 simple_spread_v3 parallel_env.step (same run)", "3 agents", f"{mpe:,.0f} steps/s",
-            f"ratio ours/MPE2 = {ours / mpe:.2f}")
+        row("pettingzoo", "MPE2 simple_spread_v3 parallel_env.step", "3 agents", f"{mpe:,.0f} steps/s",
+            f"ours / MPE2 = {par / mpe:.2f}")
         for worlds in (8, 64):
             rows, r = sb3_rates(worlds, R, 20_000)
-            row("native SB3 VecEnv (FollowerVecEnv), env steps", f"{rows} rows", f"{r['native']:,.0f} row-steps/s",
-                f"ratio native/SuperSuit = {r['native'] / r['supersuit']:.1f} (≥ 20)")
-            row("SuperSuit pettingzoo_env_to_vec_env_v1 + concat_vec_envs_v1", f"{rows} rows",
+            row("pettingzoo", "native SB3 VecEnv (FollowerVecEnv), env steps", f"{rows} rows",
+                f"{r['native']:,.0f} row-steps/s", f"native / SuperSuit = {r['native'] / r['supersuit']:.1f}")
+            row("pettingzoo", "SuperSuit pettingzoo_env_to_vec_env_v1 + concat_vec_envs_v1", f"{rows} rows",
                 f"{r['supersuit']:,.0f} row-steps/s", "")
-            row("PPO training with the native VecEnv", f"{rows} rows", f"{r['native_ppo']:,.0f} steps/s",
-                f"ratio = {r['native_ppo'] / r['supersuit_ppo']:.1f}")
-            row("PPO training with SuperSuit", f"{rows} rows", f"{r['supersuit_ppo']:,.0f} steps/s", "")
-    cold, warm = compile_times()
-    row("first ParallelEnv reset + step in a new process", "empty numba cache", f"{cold:.1f} s", "")
-    row("first ParallelEnv reset + step in a new process", "warm numba cache (cache=True)", f"{warm:.1f} s",
-        "no recompilation")
+            row("pettingzoo", "PPO (MlpPolicy) training on the native VecEnv", f"{rows} rows",
+                f"{r['native_ppo']:,.0f} steps/s", f"{r['native_ppo'] / r['supersuit_ppo']:.1f}")
+            row("pettingzoo", "PPO (MlpPolicy) training on SuperSuit", f"{rows} rows", f"{r['supersuit_ppo']:,.0f} steps/s", "")
+
+    cold, warmup_s, warm = first_step_times(R)
+    table("cold", ["what", "result"])
+    row("cold", "first `parallel_env().reset(); step()` in a fresh process, empty numba cache", f"{cold:.1f} s")
+    row("cold", "`bearing warmup` on an empty cache (make runs it after installing)", f"{warmup_s:.0f} s")
+    row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
+        "(target ≤ 3 s)")
+
+    train = [] if args.skip_train else __import__("bench_train").table(args.train_steps, R)
     if args.out:
         import numba
 
+        vmas_v = ""
+        if not args.skip_peers:
+            import vmas
+
+            vmas_v = f", VMAS {vmas.__version__}"
         head = (f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-                f"numpy {np.__version__}, numba {numba.__version__}; median of {R} timed runs after a warm-up.\n"
-                f"Command: `python speed/bench_env.py --out docs/performance.md` (`make bench`).\n")
-        write_text(args.out, DOC.format(head=head, table="\n".join(lines)))
+                f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__} "
+                f"({torch.get_num_threads()} threads){vmas_v}; median of {R} timed runs after a warm-up, ratios "
+                f"of two medians of the same run.\nCommand: `python speed/bench_env.py --out docs/performance.md` "
+                f"(`make bench`).")
+        body = {k: "\n".join(v) for k, v in sections.items()}
+        write_text(args.out, DOC.format(head=head, ratios="\n".join(f"- {x}" for x in ratios), train="\n".join(train),
+                                        cold_lb=_cold_leaderboard(args.out), **body))
+
+
+def _cold_leaderboard(out) -> str:
+    """The `make leaderboard` section written by speed/bench_cold.py, kept across regenerations."""
+    import re
+    from pathlib import Path
+
+    old = Path(out).read_text() if Path(out).exists() else ""
+    m = re.search(r"<!-- bench_cold -->.*?<!-- /bench_cold -->", old, re.S)
+    return m.group(0) if m else "<!-- bench_cold -->\n(not measured yet: `python speed/bench_cold.py`)\n<!-- /bench_cold -->"
 
 
 DOC = """# Performance
 
 {head}
-{table}
 
-## Where the time goes, before and after
+## Batched throughput against VMAS (world-steps/s)
 
-Profiled with cProfile (`python -m cProfile -s tottime`) on the faithful Case 1 run.
+`VectorBearingEnv.step` with random actions and ended worlds reset, against VMAS's `env.step` with its own
+random actions, on the CPU, in the same run. A world-step is one control period of one world.
 
-- **Before**: one `VectorBearingEnv.step` was about fifteen small NumPy calls (clip, copy, finite
-  checks, norms for errors, pairwise distances, reward, bearing errors) around a compiled physics
-  kernel, plus the law's own NumPy; about 100–130 µs per control step at B = 1, so the 10^6 steps of
-  the faithful run took about 140 s. `cProfile` put 70 % of the time in `vector.step` and NumPy
-  reductions, not in physics.
-- **After**: the whole step (clip, integrate, finite check, sense, diagnose, reward) is one compiled
-  function, `core.step.env_step`, the only implementation of a step; `VectorBearingEnv.step` validates
-  and packages around it. Compiled policies (the adaptive law, PD, zero) expose `compiled()` and
-  `rollout` then runs law and step alternately inside compiled code (`fused_rollout`), returning
-  to Python only every 20 000 steps for the progress bar. Results are identical to the step-by-step
-  loop (`tests/test_fused.py` compares every recorded array exactly).
-- Large batches (B ≥ 64) use the same step compiled with `parallel=True` (worlds over cores).
-- The leader trajectory is tabulated once per horizon (exact integral of v_r), so leaders cost a copy.
-- Remaining cost per world-step at 100 Hz is the 10 physics substeps × n_f two-link accelerations
-  (a 2×2 solve, a sine and a cosine each); that scales linearly in n_f, as the table shows.
+{batched}
 
-## Known limits and findings (measured here)
+{ratios}
 
-- Until this change the "parallel" step and the serial step were compiled from one Python function
-  (`njit(...)(f)` twice); numba's on-disk cache keys on the function, so both dispatchers loaded the
-  same (serial) build and `parallel=True` showed no speed-up. Two functions of their own fixed it:
-  from B = 8 the parallel build is used, 3–5× the old throughput at B = 1024.
-- A kernel's cache is invalidated only by edits to its own file, not to the kernels it calls; the
-  package therefore caches under a folder named by a hash of all kernel sources
-  (`bearing_env/_numba_cache.py`).
-- One thread launch per control step is slow when the cores are busy (seen under pytest-xdist), so
-  the fused rollout keeps the serial step below 64 worlds.
-- The native VecEnv's lead over SuperSuit is bounded by physics: SuperSuit wraps our own
-  ParallelEnv, whose step already runs the compiled kernel, so the gap is Python overhead only.
+## The faithful Case 1: 10^6 control steps of the paper's law at 1e-4 s, one world
+
+{faithful}
+
+## PettingZoo and SB3 peers
+
+{pettingzoo}
+
+## Training throughput (`bearing train`'s pipeline, `speed/bench_train.py`)
+
+{train}
+
+## Cold and warm starts
+
+{cold}
+
+{cold_lb}
+
+## What the profile showed, and what changed
+
+Profiled per kernel (each piece timed alone in a compiled loop over 1 024 worlds), then with cProfile
+around `VectorBearingEnv.step`:
+
+- **Numba calls with array arguments are not free.** A compiled function called with views (`p[i]`,
+  `theta[f]`, `u[f]`) pays reference counting per argument and is not inlined by LLVM: the follower
+  acceleration, a 2×2 solve, cost 200–230 ns per call against 24 ns written out in scalars and inlined.
+  10 substeps × 3 followers of it were 7 µs of the paper formation's 8 µs world-step. Now
+  `core.models.acceleration` is written out per model (checked against M, C, G by a hypothesis test)
+  and the small kernels of the step (sensing, offsets, errors, the integrator) are `inline="always"`.
+  The batched step went from 3.7·10^5 to about 10^6 world-steps/s (paper formation, B = 1024) and from
+  1.1·10^6 to about 3·10^6 (point-mass case).
+- **The serial step is slower per world than the parallel one on one thread** (numba's outlined
+  `prange` body optimises better: 1.3 against 2.2 µs per world for the same physics); unexplained, left
+  as is: small batches (B < 8) use the serial step.
+- **Python around the kernel**: at B = 1024 the copies of the returned arrays (observations,
+  rewards, flags, privileged diagnostics) take about 50 µs of the 320 µs of a point-mass step; the
+  finite check of the observations moved into the kernel (`clip_world` maps NaN and inf into the
+  observation space).
+- **Cold starts**: the fused rollout took the law and the step as first-class function arguments,
+  which numba cannot cache, so every process compiled it per law (17 s for the first `pd` rollout).
+  Each law now has a cached driver (`core.step.register_driver`: the law fixed at compile time), and
+  `bearing warmup` compiles everything once per machine; make runs it after installing.
+- **Two numba cache bugs found on the way** (both crash the *next* process that loads the entry):
+  concurrent writers of one function's cache index can point one signature at another's machine code
+  (numba issues 4807 and 10128; `bearing_env/_numba_cache.py` now locks each cache folder while saving),
+  and a cached function that links a `parallel=True` kernel loaded from the cache is written broken
+  (so the cached drivers use the serial step; fused rollouts of 64 worlds or more compile their loop
+  once per process). Both have a regression test.
 """
 
 

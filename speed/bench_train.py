@@ -5,8 +5,9 @@ world, so 24 rows = 8 worlds, 192 rows = 64 worlds), trains for --steps environm
 row) and splits the wall time into the env (the VecEnv's step_wait: physics, sensing, reward, resets),
 the update (PPO.train: the gradient epochs) and the rest of collection (policy inference, buffers).
 Evaluation is off (its cost is separate: `--eval-every` in `bearing train`). Median of --repeats runs.
+`make bench` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
 
-    python speed/bench_train.py --out docs/train_speed.md
+    python speed/bench_train.py
 """
 from __future__ import annotations
 
@@ -50,32 +51,30 @@ def once(policy: str, rows: int, steps: int) -> dict:
             "other": 1 - (spent["env"] + spent["update"]) / wall}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--steps", type=int, default=50_000, help="environment steps per run (rounded up to whole rollouts)")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--out", default=None, help="write the table here (markdown)")
-    args = ap.parse_args(argv)
+def table(steps: int, repeats: int) -> list[str]:
+    """The markdown table (a heading line, then one row per configuration), printed as it goes."""
     torch.set_num_threads(1)  # as `bearing train --seeds` runs each seed
-    lines = ["# Training throughput (`python speed/bench_train.py`)", "",
-             f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
+    lines = [f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
              f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), paper Case 1, "
-             f"0.05 s decisions, evaluation off; {args.steps} steps per run, median of {args.repeats} runs (the shares "
+             f"0.05 s decisions, evaluation off; {steps} steps per run, median of {repeats} runs (the shares "
              "are of the median run's wall time).", "",
              "| policy | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers |",
              "|---|---:|---:|---:|---:|---:|"]
     for policy, rows in CONFIGS:
-        runs = sorted((once(policy, rows, args.steps) for _ in range(args.repeats)), key=lambda r: r["steps_per_s"])
+        runs = sorted((once(policy, rows, steps) for _ in range(repeats)), key=lambda r: r["steps_per_s"])
         m = runs[len(runs) // 2]
         lines.append(f"| {policy} | {rows} | {statistics.median(r['steps_per_s'] for r in runs):.3g} | {m['env']:.0%} | "
                      f"{m['update']:.0%} | {m['other']:.0%} |")
         print(lines[-1], flush=True)
-    text = "\n".join(lines) + "\n"
-    if args.out:
-        from bearing_env.io import write_text
+    return lines
 
-        write_text(args.out, text)
-    print(text)
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=50_000, help="environment steps per run (rounded up to whole rollouts)")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args(argv)
+    table(args.steps, args.repeats)
     return 0
 
 

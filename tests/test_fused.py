@@ -102,14 +102,27 @@ def test_fresh_processes_load_every_kernel_from_the_cache():
     assert all(v == "0" for v in misses.values()), misses
 
 
+_BESIDE = """
+import numpy as np, bearing_env
+from baselines import ZeroPolicy
+from baselines.pd import zero_rollout
+from bearing_env.rollout import rollout
+rollout(ZeroPolicy(), bearing_env.VectorBearingEnv("paper_case1"), seed=0, max_steps=3)
+print(sum(zero_rollout.stats.cache_misses.values()))
+"""
+
+
 @pytest.mark.slow
+@pytest.mark.xdist_group("heavy")
 def test_drivers_compiled_beside_a_cached_parallel_step_load_in_a_third_process(tmp_path):
     """The sequence that once wrote a broken driver (a segfault at the next load): one process caches
-    the parallel step, a second compiles and caches the drivers, a third loads and runs them."""
+    the parallel step, a second compiles and caches a driver, a third loads and runs it."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     first = ("import numpy as np, bearing_env; e = bearing_env.VectorBearingEnv('paper_case1', num_worlds=64); "
              "e.reset(seed=0); e.step(np.zeros((64, 3, 2)))")
-    for code in (first, _FRESH, _FRESH):
+    out = []
+    for code in (first, _BESIDE, _BESIDE):
         p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
         assert p.returncode == 0, (code[:60], p.returncode, p.stderr[-3000:])
-    assert all(line.split()[1] == "0" for line in p.stdout.split("\n") if line), p.stdout
+        out.append(p.stdout.strip())
+    assert out == ["", "1", "0"]  # compiled by the second process, loaded by the third

@@ -224,15 +224,18 @@ def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_pa
 
 
 _BOUNDSCHECK = """
+import sys
 import numpy as np
 import bearing_env
 from bearing_env import VectorBearingEnv
 from bearing_env.rollout import rollout
 from baselines import make_baseline
 for scen in ("paper_case1", "gravity3d_f4"):
-    for name in ("pd", "pid", "smooth+projection", "sampled+prior"):
+    for name in sys.argv[1].split(","):
         r = rollout(make_baseline(name), VectorBearingEnv(scen, num_worlds=3, max_cycles=20), seed=0)
         assert np.isfinite(r.position_error).all()
+    if sys.argv[2] != "steps":
+        continue
     env = VectorBearingEnv(scen, num_worlds=2, max_cycles=20, obs_max_degree=9)
     env.reset(seed=1)
     for k in range(20):
@@ -246,9 +249,14 @@ print("ok")
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("heavy")
 def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path):
     """The public paths (env step, fused rollouts of each law family, ParallelEnv, padded layouts)
     compiled with bounds checks: an out-of-bounds index raises IndexError instead of reading memory."""
-    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path))
-    p = subprocess.run([sys.executable, "-c", _BOUNDSCHECK], env=env, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-3000:]
+    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_OPT="0", NUMBA_CACHE_DIR=str(tmp_path))  # OPT 0: compiles fast
+    runs = [subprocess.Popen([sys.executable, "-c", _BOUNDSCHECK, *job], env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)  # split over two processes, both at once
+            for job in (("pd,pid", "steps"), ("smooth+projection,sampled+prior", "-"))]
+    for p in runs:
+        out, err = p.communicate(timeout=600)
+        assert p.returncode == 0 and out.strip() == "ok", err[-3000:]

@@ -16,3 +16,29 @@ def test_bench_train_times_the_env_and_the_update_inside_a_real_training_run():
     r = once("deepsets", 24, 3072)
     assert r["steps_per_s"] > 0
     assert r["env"] > 0.01 and r["update"] > 0.01 and r["env"] + r["update"] < 1
+
+
+def _module(name):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, SPEED / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bench_cold_replaces_only_its_section(tmp_path, monkeypatch):
+    """bench_cold times warmup, first, warm and bare leaderboards (in that order) and rewrites the
+    marked section of the page; the rest of the page is kept byte for byte."""
+    cold = _module("bench_cold")
+    times = iter([30.0, 100.0, 80.0, 150.0])
+    calls = []
+    monkeypatch.setattr(cold, "timed", lambda args, env: calls.append((args[0], env["NUMBA_CACHE_DIR"])) or next(times))
+    page = tmp_path / "performance.md"
+    page.write_text("# head\n<!-- bench_cold -->\nSTALE\n<!-- /bench_cold -->\ntail\n")
+    cold.main(["--out", str(page)])
+    text = page.read_text()
+    assert text.startswith("# head\n<!-- bench_cold -->") and text.endswith("<!-- /bench_cold -->\ntail\n")
+    assert "STALE" not in text and "**1.25×**" in text and "1.88×" in text
+    assert [c[0] for c in calls] == ["warmup", "leaderboard", "leaderboard", "leaderboard"]
+    assert calls[0][1] == calls[1][1] == calls[2][1] != calls[3][1]  # the bare run starts from an empty cache

@@ -104,10 +104,20 @@ class ObservationLayout:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _clip(x, lo, hi):
+    """x clipped into [lo, hi]; NaN becomes 0 and an infinity left by an unbounded side the largest
+    float (numpy.nan_to_num), so what the env emits is always finite."""
+    x = 0.0 if x != x else min(max(x, lo), hi)
+    return min(max(x, -_FLOAT_MAX), _FLOAT_MAX)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def observe_world(p, v, sens, out):
-    """Fill out (n_f, size) with one world's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate)."""
+    """Fill out (n_f, size) with one world's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate),
+    each clipped into the observation space as it is written (:func:`_clip`)."""
     d = p.shape[1]
     D = sens.neighbours.shape[1]
+    lo, hi = sens.obs_low, sens.obs_high
     for f in range(out.shape[0]):
         i = sens.followers[f]
         o = out[f]
@@ -126,33 +136,29 @@ def observe_world(p, v, sens, out):
                 gv += ga * (v[j, a] - v[i, a])
             o[m] = 1.0
             for a in range(d):
-                o[g_dot + a] = ((v[j, a] - v[i, a]) - o[g + a] * gv) / dist
-                o[g_star + a] = sens.g_star[f, s, a]
+                o[g_dot + a] = _clip(((v[j, a] - v[i, a]) - o[g + a] * gv) / dist, lo[g_dot + a], hi[g_dot + a])
+                o[g + a] = _clip(o[g + a], lo[g + a], hi[g + a])
+                o[g_star + a] = _clip(sens.g_star[f, s, a], lo[g_star + a], hi[g_star + a])
         p_at, v_at = own_offsets(D, d)
         for a in range(d):
-            o[p_at + a] = p[i, a]
-            o[v_at + a] = v[i, a]
+            o[p_at + a] = _clip(p[i, a], lo[p_at + a], hi[p_at + a])
+            o[v_at + a] = _clip(v[i, a], lo[v_at + a], hi[v_at + a])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def clip_world(obs, sens):
-    """Clip one world's observations (n_f, size) into [sens.obs_low, sens.obs_high] (the observation
-    space): only a step that ends the episode, or sensor noise, can reach past them. A NaN becomes 0
-    and an infinity where the space is unbounded the largest float (numpy.nan_to_num), so what the
-    env emits is always finite."""
+    """Clip one world's observations (n_f, size) into the observation space (:func:`_clip`), after
+    sensor noise (only noise or a step that ends the episode can reach past the bounds)."""
     for f in range(obs.shape[0]):
         for k in range(obs.shape[1]):
-            x = obs[f, k]
-            x = 0.0 if x != x else min(max(x, sens.obs_low[k]), sens.obs_high[k])
-            obs[f, k] = min(max(x, -_FLOAT_MAX), _FLOAT_MAX)
+            obs[f, k] = _clip(obs[f, k], sens.obs_low[k], sens.obs_high[k])
 
 
 @njit(cache=True, error_model="numpy")
 def observe(p, v, sens, out):
-    """observe_world (then clip_world) for every world: out (B, n_f, size)."""
+    """observe_world for every world: out (B, n_f, size)."""
     for b in range(p.shape[0]):
         observe_world(p[b], v[b], sens, out[b])
-        clip_world(out[b], sens)
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)

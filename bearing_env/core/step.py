@@ -92,8 +92,10 @@ def step_world(b, active, u, state, phys, sens, task, out, acc, k4, p_prev, v_pr
     p, v = state.p[b], state.v[b]
     n, d = p.shape
     n_f = n - phys.n_l
-    p_prev[:] = p
-    v_prev[:] = v
+    for i in range(n):  # explicit loops: a slice copy costs 0.2 µs here
+        for a in range(d):
+            p_prev[i, a] = p[i, a]
+            v_prev[i, a] = v[i, a]
     for f in range(n_f):
         out.clipped[b, f] = 0
         for a in range(d):
@@ -104,13 +106,15 @@ def step_world(b, active, u, state, phys, sens, task, out, acc, k4, p_prev, v_pr
     state.step[b] += 1
     finite = _all_finite(p) and _all_finite(v)
     if not finite:  # keep the last finite state
-        p[:] = p_prev
-        v[:] = v_prev
+        for i in range(n):
+            for a in range(d):
+                p[i, a] = p_prev[i, a]
+                v[i, a] = v_prev[i, a]
     observe_world(p, v, sens, out.obs[b])
     diagnose_world(b, state, phys, sens, task, out)
     if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:  # after the diagnostics, which use true bearings
         add_noise_world(out.obs[b], sens, b, state.step[b])
-    clip_world(out.obs[b], sens)
+        clip_world(out.obs[b], sens)
     r = RUNNING
     if state.step[b] >= task.max_cycles:
         r = HORIZON
@@ -136,30 +140,30 @@ def step_world(b, active, u, state, phys, sens, task, out, acc, k4, p_prev, v_pr
         out.rew[b, f] = rew
 
 
-@njit(cache=True, error_model="numpy")
-def _scratch(B, n, d):
-    """Per-world scratch (acceleration, RK4 stages, previous p and v), allocated once per call."""
-    return np.empty((B, d)), np.empty((B, 8, d)), np.empty((B, n, d)), np.empty((B, n, d))
+@njit(cache=True, inline="always", error_model="numpy")
+def serial_step(active, u, state, phys, sens, task, out, work):
+    """One control period for every active world (step_world over the batch); inlined where it is
+    called (the drivers of core.step.fused_rollout), since a call passing the kernel contract's ~30
+    arrays costs their reference counting, ~0.5 µs."""
+    for b in range(state.p.shape[0]):
+        step_world(b, active, u, state, phys, sens, task, out, work.acc[b], work.stages[b], work.p_prev[b],
+                   work.v_prev[b])
 
 
 @njit(cache=True, error_model="numpy")
-def env_step(active, u, state, phys, sens, task, out):
-    """One control period for every active world (step_world over the batch)."""
-    B, n, d = state.p.shape
-    acc, k4, pp, vp = _scratch(B, n, d)
-    for b in range(B):
-        step_world(b, active, u, state, phys, sens, task, out, acc[b], k4[b], pp[b], vp[b])
+def env_step(active, u, state, phys, sens, task, out, work):
+    """serial_step as a function of its own (VectorBearingEnv.step calls it from Python)."""
+    serial_step(active, u, state, phys, sens, task, out, work)
 
 
 # The same loop over cores, for large batches. A function of its own: numba's cache would
 # otherwise serve one compiled variant for both (same source function).
 @njit(cache=True, parallel=True, error_model="numpy")
-def env_step_parallel(active, u, state, phys, sens, task, out):
+def env_step_parallel(active, u, state, phys, sens, task, out, work):
     """env_step with worlds spread over threads."""
-    B, n, d = state.p.shape
-    acc, k4, pp, vp = _scratch(B, n, d)
-    for b in prange(B):
-        step_world(b, active, u, state, phys, sens, task, out, acc[b], k4[b], pp[b], vp[b])
+    for b in prange(state.p.shape[0]):
+        step_world(b, active, u, state, phys, sens, task, out, work.acc[b], work.stages[b], work.p_prev[b],
+                   work.v_prev[b])
 
 
 # Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
@@ -214,22 +218,22 @@ def _record(trace, n_rec, state, phys, task, out, dt):
 
 @njit(inline="always", error_model="numpy")
 def fused_rollout(law, step, args):
-    """Up to n_steps of law → step (env_step or env_step_parallel) for every active world, without
+    """Up to n_steps of law → step (serial_step or env_step_parallel) for every active world, without
     leaving compiled code.
 
     Worlds that end stop (inactive) with their data frozen. Samples go into ``trace`` from index
     ``n_rec`` (n_rec = 0 records the current state first), every ``record_every`` steps and
     whenever a world ends. Returns (steps run, samples written so far). ``args`` is (n_steps,
-    record_every, law_args, active, u, state, phys, sens, task, out, dt, trace, n_rec, has_last), one
+    record_every, law_args, active, u, state, phys, sens, task, out, work, dt, trace, n_rec, has_last), one
     tuple so that a driver is one line (numba inlines no ``*args``).
 
     Called from Python with ``law`` and ``step`` dispatchers this is compiled in every process (numba
     cannot cache a function that takes functions as values); a law's own cached driver inlines it
-    with ``law`` and the serial ``env_step`` fixed at compile time, so numba's on-disk cache serves it.
+    with ``law`` and ``serial_step`` fixed (and inlined) at compile time, so numba's on-disk cache serves it.
     The parallel step is never fixed into a cached driver: numba writes a broken entry for a cached
     function that links a ``parallel=True`` kernel loaded from the cache (the next process to load
     it crashes; tests/test_fused.py), so large batches compile their loop once per process."""
-    (n_steps, record_every, law_args, active, u, state, phys, sens, task, out, dt, trace, n_rec, has_last) = args
+    (n_steps, record_every, law_args, active, u, state, phys, sens, task, out, work, dt, trace, n_rec, has_last) = args
     B, n, d = state.p.shape
     n_f = n - phys.n_l
     if n_rec == 0:
@@ -238,7 +242,7 @@ def fused_rollout(law, step, args):
     k = 0
     while k < n_steps:
         law(out.obs, u, *law_args)
-        step(active, u, state, phys, sens, task, out)
+        step(active, u, state, phys, sens, task, out, work)
         any_ended = False
         for b in range(B):
             if not active[b]:
@@ -277,7 +281,7 @@ _DRIVERS: dict = {}
 
 def register_driver(law, driver) -> None:
     """Declare ``driver`` (a module-level ``@njit(cache=True)`` function ``driver(args)`` whose body
-    is ``return fused_rollout(law, env_step, args)``) the cached fused rollout of the kernel ``law``."""
+    is ``return fused_rollout(law, serial_step, args)``) the cached fused rollout of the kernel ``law``."""
     _DRIVERS[law] = driver
 
 
@@ -285,5 +289,5 @@ def driver(law, parallel: bool = False):
     """The fused rollout for ``law``: its registered cached driver (serial), else the generic
     ``fused_rollout`` compiled in this process (always for ``parallel``)."""
     d = None if parallel else _DRIVERS.get(law)
-    step = env_step_parallel if parallel else env_step
+    step = env_step_parallel if parallel else serial_step
     return d if d is not None else (lambda args: fused_rollout(law, step, args))

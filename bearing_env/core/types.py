@@ -79,6 +79,15 @@ class Outputs(NamedTuple):
     reason: np.ndarray       # (B,) int: core.step.RUNNING, COLLISION, DIVERGED or HORIZON
 
 
+class Work(NamedTuple):
+    """Scratch of the step, per world, allocated once by the env (not per call)."""
+
+    acc: np.ndarray          # (B, d) a follower's acceleration
+    stages: np.ndarray       # (B, 8, d) RK4 stages
+    p_prev: np.ndarray       # (B, n, d) the state before the step (kept if the step is not finite)
+    v_prev: np.ndarray       # (B, n, d)
+
+
 class Trace(NamedTuple):
     """Samples a fused rollout records, plus per-follower accumulators over every step."""
 
