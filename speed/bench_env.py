@@ -130,24 +130,27 @@ def faithful(repeats):
     return fused, limit, loop
 
 
-def vector_rate(scenario, B, repeats, steps=None):
-    """VectorBearingEnv.step world-steps/s, random actions, ended worlds reset (as a training loop)."""
+def vector_runner(scenario, B, steps=None):
+    """One timed run of VectorBearingEnv.step (random actions, ended worlds reset, as a training
+    loop) → world-steps/s."""
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-1, 1, (B, env.n_f, env.d))
     steps = steps or max(20, 20_000 // B)
 
     def run():
+        t0 = time.perf_counter()
         for _ in range(steps):
             if env.done.any():
                 env.reset_worlds(env.done)
             env.step(u)
+        return B * steps / (time.perf_counter() - t0)
 
-    return B * steps / median_time(run, repeats)
+    return run
 
 
-def vmas_rate(scenario, B, repeats):
-    """VMAS world-steps/s on the CPU (torch, all cores), its own random actions, the same loop."""
+def vmas_runner(scenario, B):
+    """One timed run of VMAS's env.step on the CPU (torch, all cores), its own random actions → world-steps/s."""
     import vmas
 
     env = vmas.make_env(scenario, num_envs=B, device="cpu", continuous_actions=True, seed=0)
@@ -156,10 +159,24 @@ def vmas_rate(scenario, B, repeats):
     steps = max(20, 20_000 // B)
 
     def run():
+        t0 = time.perf_counter()
         for _ in range(steps):
             env.step(actions)
+        return B * steps / (time.perf_counter() - t0)
 
-    return B * steps / median_time(run, repeats)
+    return run
+
+
+def interleaved(runners: dict, repeats: int) -> dict:
+    """The median rate of each runner, timed in turns (one run of each per round, after a warm-up
+    round) so that a slow minute of a shared machine hits every row alike."""
+    for run in runners.values():
+        run()
+    rates = {k: [] for k in runners}
+    for _ in range(repeats):
+        for k, run in runners.items():
+            rates[k].append(run())
+    return {k: statistics.median(v) for k, v in rates.items()}
 
 
 # the like-for-like point-mass case: the paper formation with double-integrator followers, one substep
@@ -257,29 +274,32 @@ def main(argv=None):
 
     sizes = (64, 1024, 4096)
     table("batched", ["simulator", "scenario", *(f"B = {B}" for B in sizes)])
-    ours = {"paper": [vector_rate("paper_case1", B, R) for B in sizes],
-            "point": [vector_rate(bearing_env.make_scenario("paper_case1", **POINT_MASS), B, R) for B in sizes]}
-    row("batched", "VectorBearingEnv", "paper formation, two-link followers, 100 Hz × 10 substeps",
-        *(f"{x:,.0f}" for x in ours["paper"]))
-    row("batched", "VectorBearingEnv", "paper formation, double-integrator followers, 1 substep",
-        *(f"{x:,.0f}" for x in ours["point"]))
-    vm = {}
+    point_mass = bearing_env.make_scenario("paper_case1", **POINT_MASS)
+    rows = {"paper": ("VectorBearingEnv", "paper formation, two-link followers, 100 Hz × 10 substeps"),
+            "point": ("VectorBearingEnv", "paper formation, double-integrator followers, 1 substep")}
     if not args.skip_peers:
-        for name in ("simple_spread", "navigation"):
-            vm[name] = [vmas_rate(name, B, R) for B in sizes]
-            row("batched", "VMAS (torch CPU)", name, *(f"{x:,.0f}" for x in vm[name]))
+        rows |= {name: ("VMAS (torch CPU)", name) for name in ("simple_spread", "navigation")}
+    rate = {}
+    for B in sizes:
+        runners = {"paper": vector_runner("paper_case1", B), "point": vector_runner(point_mass, B)}
+        if not args.skip_peers:
+            runners |= {name: vmas_runner(name, B) for name in ("simple_spread", "navigation")}
+        for k, r in interleaved(runners, R).items():
+            rate[k, B] = r
+    for k, (sim, what) in rows.items():
+        row("batched", sim, what, *(f"{rate[k, B]:,.0f}" for B in sizes))
     for n_f in (10, 30):
         s = bearing_env.random_formation(3, n_f, 2, seed=1)
+        big = interleaved({"x": vector_runner(s, 1024, steps=20)}, R)["x"]
         row("batched", "VectorBearingEnv", f"random 2-D formation, n_f = {n_f}, two-link, 10 substeps", "",
-            f"{vector_rate(s, 1024, R, steps=20):,.0f}", "")
+            f"{big:,.0f}", "")
     ratios = []
-    if vm:
-        k = sizes.index(1024)
-        ratios = [f"point-mass case / VMAS simple_spread at B = 1024: **{ours['point'][k] / vm['simple_spread'][k]:.1f}×** "
-                  "(target ≥ 5×)",
+    if not args.skip_peers:
+        ratios = [f"point-mass case / VMAS simple_spread at B = 1024: "
+                  f"**{rate['point', 1024] / rate['simple_spread', 1024]:.1f}×** (target ≥ 5×)",
                   f"two-link case at 10 substeps / VMAS simple_spread at B = 1024: "
-                  f"**{ours['paper'][k] / vm['simple_spread'][k]:.1f}×** (target ≥ 2×)",
-                  f"point-mass case / VMAS navigation at B = 1024: {ours['point'][k] / vm['navigation'][k]:.0f}×"]
+                  f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.1f}×** (target ≥ 2×)",
+                  f"point-mass case / VMAS navigation at B = 1024: {rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
 
     fused, limit, loop = faithful(R)
     table("faithful", ["path", "wall time", "vs the limit"])

@@ -85,3 +85,27 @@ def test_piecewise_acceleration_profile():
     assert m.delta_a == pytest.approx(0.02)
     with pytest.raises(ValueError, match="times must start at 0"):
         PiecewiseAcceleration(times=(1.0, 2.0), accelerations=((0, 0), (0, 0)))
+
+
+@pytest.mark.parametrize("scenario,kw", [("paper_case1", {}), ("random_3d", dict(integrator="rk4")),
+                                         ("paper_case2", dict(bearing_noise=0.05, rate_noise=0.05))])
+def test_parallel_step_equals_serial_step(scenario, kw):
+    """env_step_parallel (B >= PARALLEL_MIN_WORLDS) and env_step give bit-identical outputs, including
+    for worlds that end early and stay ended (an inlined world step inside the prange body once gave
+    wrong states)."""
+    from bearing_env.core.step import env_step, env_step_parallel
+
+    runs = []
+    for kernel in (env_step, env_step_parallel):
+        env = bearing_env.VectorBearingEnv(scenario, num_worlds=12, horizon=1.0, **kw)
+        env.reset(seed=3)
+        env._step_fn = kernel
+        u = np.random.default_rng(0).uniform(-60, 60, (12, env.n_f, env.d))  # large: some worlds fail
+        out = []
+        for _ in range(60):
+            obs, rew, term, trunc, info = env.step(u, only_running=True)
+            out.append((env.positions(), obs, rew, term, info["privileged"]["min_distance"]))
+        runs.append(out)
+    for a, b in zip(*runs):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)

@@ -158,12 +158,19 @@ def env_step(active, u, state, phys, sens, task, out, work):
 
 # The same loop over cores, for large batches. A function of its own: numba's cache would
 # otherwise serve one compiled variant for both (same source function).
+@njit(cache=True, error_model="numpy")
+def _step_one_world(b, active, u, state, phys, sens, task, out, work):
+    """step_world as a call of its own: inlined into a prange body it computes wrong states (the
+    parallel step then differed from the serial one; tests/test_simulator.py checks they agree)."""
+    step_world(b, active, u, state, phys, sens, task, out, work.acc[b], work.stages[b], work.p_prev[b],
+               work.v_prev[b])
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def env_step_parallel(active, u, state, phys, sens, task, out, work):
     """env_step with worlds spread over threads."""
     for b in prange(state.p.shape[0]):
-        step_world(b, active, u, state, phys, sens, task, out, work.acc[b], work.stages[b], work.p_prev[b],
-                   work.v_prev[b])
+        _step_one_world(b, active, u, state, phys, sens, task, out, work)
 
 
 # Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
