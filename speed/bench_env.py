@@ -314,10 +314,14 @@ def main(argv=None):
     par = parallel_rate(bearing_env.parallel_env, 3000, R)
     row("pettingzoo", "ParallelEnv.step (dict API), paper_case1", "B = 1", f"{par:,.0f} steps/s", "")
     if not args.skip_peers:
-        from mpe2 import simple_spread_v3
+        import importlib.util
 
-        mpe = parallel_rate(lambda: simple_spread_v3.parallel_env(max_cycles=10**9), 3000, R)
-        row("pettingzoo", "MPE2 simple_spread_v3 parallel_env.step", "3 agents", f"{mpe:,.0f} steps/s",
+        import mpe2
+
+        name = next(v for v in ("simple_spread_v4", "simple_spread_v3") if importlib.util.find_spec(f"mpe2.{v}"))
+        spread = importlib.import_module(f"mpe2.{name}")  # mpe2 1.2 renamed v3 to v4
+        mpe = parallel_rate(lambda: spread.parallel_env(max_cycles=10**9), 3000, R)
+        row("pettingzoo", f"MPE2 {mpe2.__version__} {name} parallel_env.step", "3 agents", f"{mpe:,.0f} steps/s",
             f"ours / MPE2 = {par / mpe:.2f}")
         for worlds in (8, 64):
             rows, r = sb3_rates(worlds, R, 20_000)
@@ -336,6 +340,7 @@ def main(argv=None):
     row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
         "(target ≤ 3 s)")
 
+    threads = torch.get_num_threads()  # VMAS's; the training table runs torch on 1 thread (bench_train)
     train = [] if args.skip_train else __import__("bench_train").table(args.train_steps, R)
     if args.out:
         import numba
@@ -347,7 +352,7 @@ def main(argv=None):
             vmas_v = f", VMAS {vmas.__version__}"
         head = (f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
                 f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__} "
-                f"({torch.get_num_threads()} threads){vmas_v}; median of {R} timed runs after a warm-up, ratios "
+                f"({threads} threads for VMAS){vmas_v}; median of {R} timed runs after a warm-up, ratios "
                 f"of two medians of the same run.\nCommand: `python speed/bench_env.py --out docs/performance.md` "
                 f"(`make bench`).")
         body = {k: "\n".join(v) for k, v in sections.items()}
@@ -398,24 +403,31 @@ random actions, on the CPU, in the same run. A world-step is one control period 
 
 ## What the profile showed, and what changed
 
-Profiled per kernel (each piece timed alone in a compiled loop over 1 024 worlds), then with cProfile
-around `VectorBearingEnv.step`:
+Profiled per kernel (each piece timed alone in a compiled loop over 1 024 worlds or 10^6 steps of one
+world), then with cProfile around `VectorBearingEnv.step`:
 
 - **Numba calls with array arguments are not free.** A compiled function called with views (`p[i]`,
   `theta[f]`, `u[f]`) pays reference counting per argument and is not inlined by LLVM: the follower
-  acceleration, a 2×2 solve, cost 200–230 ns per call against 24 ns written out in scalars and inlined.
-  10 substeps × 3 followers of it were 7 µs of the paper formation's 8 µs world-step. Now
-  `core.models.acceleration` is written out per model (checked against M, C, G by a hypothesis test)
-  and the small kernels of the step (sensing, offsets, errors, the integrator) are `inline="always"`.
-  The batched step went from 3.7·10^5 to about 10^6 world-steps/s (paper formation, B = 1024) and from
-  1.1·10^6 to about 3·10^6 (point-mass case).
-- **The serial step is slower per world than the parallel one on one thread** (numba's outlined
-  `prange` body optimises better: 1.3 against 2.2 µs per world for the same physics); unexplained, left
-  as is: small batches (B < 8) use the serial step.
+  acceleration, a 2×2 solve through scratch matrices, cost 200–230 ns per call against 24 ns written
+  out in scalars and inlined; 10 substeps × 3 followers of it were most of the paper formation's
+  world-step. `core.models.acceleration` is now written out per model (checked against M, C, G by a
+  hypothesis test) and the small kernels of the step are `inline="always"`; the step's scratch is
+  allocated once per env (`core.types.Work`) instead of once per call (0.5 µs per call at B = 1).
+  Before this round, on this machine: 3.9·10^5 (paper formation) and 8.5·10^5 (point-mass case)
+  world-steps/s at B = 1024; the table has the figures now.
+- **The parallel step pays a call per world.** Inlining the world step into the `prange` body made
+  the parallel step fast and wrong (states differed from the serial step's; found when a leaderboard's
+  RL rows came out identical, now a test), so each world is one call that passes the kernel
+  contract's ~30 arrays. The serial step, for its part, is slower per world than numba's outlined
+  `prange` body of the same code on one thread (1.3 against 2.2 µs for the paper physics): unexplained.
+- **The faithful run**: the public rollout is one compiled loop (a cached driver per law), but its
+  step does what the hand-fused loop does not: the observation vector (padded slots, clipping into the
+  observation space), true errors and the minimum inter-agent distance, finite and speed checks,
+  reward, effort and chattering, samples. A rollout of the zero policy alone takes about 1.7 µs per
+  step against the hand-fused loop's 0.26 µs for everything, and the array-based law 0.5 µs.
 - **Python around the kernel**: at B = 1024 the copies of the returned arrays (observations,
-  rewards, flags, privileged diagnostics) take about 50 µs of the 320 µs of a point-mass step; the
-  finite check of the observations moved into the kernel (`clip_world` maps NaN and inf into the
-  observation space).
+  rewards, flags, privileged diagnostics) take about 50 µs per step; the finite check of the
+  observations moved into the kernel (observations are clipped into the space as they are written).
 - **Cold starts**: the fused rollout took the law and the step as first-class function arguments,
   which numba cannot cache, so every process compiled it per law (17 s for the first `pd` rollout).
   Each law now has a cached driver (`core.step.register_driver`: the law fixed at compile time), and
