@@ -23,11 +23,11 @@ $(VENV)/.dev: pyproject.toml | $(BIN)/python
 test: $(VENV)/.dev
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow" --durations=5
 
-# the tests marked slow (CI runs `make test` and then this); those that start a local Ray run alone,
-# since Ray's start-up on 2 busy cores took over a minute
+# the tests marked slow (CI runs `make test` and then this); those marked alone (a local Ray, cold
+# compiles in subprocesses) run in a process of their own: beside other tests on 2 cores they took minutes
 test-slow: $(VENV)/.dev
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "slow and not ray" --durations=5
-	$(BIN)/python -m pytest -p no:xdist -q -m ray --durations=5
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "slow and not alone" --durations=5
+	$(BIN)/python -m pytest -p no:xdist -q -m alone --durations=5
 
 leaderboard: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out $(OUT)/leaderboard

@@ -34,7 +34,7 @@ def test_a_shard_from_other_code_or_seeds_does_not_match():
 
 
 @pytest.mark.slow
-@pytest.mark.ray  # a local Ray: make test-slow runs these alone, after the rest
+@pytest.mark.alone  # a local Ray: make test-slow runs these in a process of their own
 def test_ray_executor_gives_the_local_numbers(tmp_path):
     ray = pytest.importorskip("ray")
     jobs = _jobs()
@@ -54,7 +54,7 @@ def test_unknown_executor_is_refused():
 
 
 @pytest.mark.slow
-@pytest.mark.ray
+@pytest.mark.alone
 def test_training_seeds_as_ray_tune_trials_give_the_local_checkpoints(tmp_path):
     ray = pytest.importorskip("ray")
     pytest.importorskip("ray.tune")

@@ -9,7 +9,7 @@ import pytest
 
 import bearing_env
 from baselines import AdaptiveBearingLaw, BearingPD, ZeroPolicy
-from bearing_env.core.step import _DRIVERS
+from bearing_env.core.step import _DRIVERS, env_step
 from bearing_env.rollout import Uncompiled, rollout
 
 FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance",
@@ -113,7 +113,7 @@ print(sum(zero_rollout.stats.cache_misses.values()))
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("heavy")
+@pytest.mark.alone  # three cold compiles in a row
 def test_drivers_compiled_beside_a_cached_parallel_step_load_in_a_third_process(tmp_path):
     """The sequence that once wrote a broken driver (a segfault at the next load): one process caches
     the parallel step, a second compiles and caches a driver, a third loads and runs it."""
@@ -126,3 +126,26 @@ def test_drivers_compiled_beside_a_cached_parallel_step_load_in_a_third_process(
         assert p.returncode == 0, (code[:60], p.returncode, p.stderr[-3000:])
         out.append(p.stdout.strip())
     assert out == ["", "1", "0"]  # compiled by the second process, loaded by the third
+
+
+def test_every_registered_scenario_gives_the_kernels_one_signature():
+    """`bearing warmup` compiles the step for paper_case1's argument types; every registered scenario
+    (2-D and 3-D, files, generated formations), and one whose arrays arrive read-only (as Ray's
+    zero-copy unpickling delivers them to its workers), must give the same types, or its first
+    episode in a fresh process recompiles."""
+    from bearing_env.registry import SCENARIOS
+
+    def signature(name):
+        env = bearing_env.VectorBearingEnv(name, num_worlds=2)
+        args = (~env.done, np.zeros((2, env.n_f, env.d)), env.sim.state(), env._phys, env._sens, env._task,
+                env._out, env._work)
+        return tuple(str(env_step.typeof_pyval(a)) for a in args)
+
+    reference = signature("paper_case1")
+    for r in SCENARIOS.query():
+        assert signature(r.name) == reference, r.name
+    case1 = bearing_env.make_scenario("paper_case1")
+    frozen = np.array(case1.p_star_array)
+    frozen.setflags(write=False)
+    case1.__dict__["p_star_array"] = frozen  # the cached property, as a Ray worker unpickles it
+    assert signature(case1) == reference

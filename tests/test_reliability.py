@@ -249,7 +249,6 @@ print("ok")
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("heavy")
 def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path):
     """The public paths (env step, fused rollouts of each law family, ParallelEnv, padded layouts)
     compiled with bounds checks: an out-of-bounds index raises IndexError instead of reading memory."""

@@ -11,7 +11,7 @@ EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "rllib_ppo.py"
 
 
 @pytest.mark.slow
-@pytest.mark.ray
+@pytest.mark.alone
 def test_rllib_trains_shared_ppo_and_its_policy_is_scored_by_the_benchmark():
     main = runpy.run_path(str(EXAMPLE))["main"]
     res = main(["--scenario", "case2", "--iterations", "2", "--horizon", "1", "--batch", "400"])

@@ -72,7 +72,7 @@ class Simulator:
         self.num_worlds = integer(num_worlds, "num_worlds", minimum=1, floats=False)
         self.n, self.d, self.n_l = s.n, s.d, s.n_l
         self.theta = np.ascontiguousarray(s.follower_theta)  # (n_f, n_params)
-        self.p_star = s.p_star_array
+        self.p_star = np.array(s.p_star_array, dtype=np.float64)  # a writeable copy: one kernel signature
         self.p = np.zeros((self.num_worlds, self.n, self.d))
         self.v = np.zeros_like(self.p)
         self.step_count = np.zeros(self.num_worlds, dtype=np.int64)
