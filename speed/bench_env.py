@@ -431,7 +431,10 @@ world), then with cProfile around `VectorBearingEnv.step`:
 - **Cold starts**: the fused rollout took the law and the step as first-class function arguments,
   which numba cannot cache, so every process compiled it per law (17 s for the first `pd` rollout).
   Each law now has a cached driver (`core.step.register_driver`: the law fixed at compile time), and
-  `bearing warmup` compiles everything once per machine; make runs it after installing.
+  `bearing warmup` compiles everything once per machine; make runs it after installing. One
+  signature per kernel: targets that arrive read-only (Ray's workers unpickle arrays read-only) gave
+  every kernel a second specialisation, compiled in each worker; the simulator now copies them (a
+  test checks every registered scenario gives paper_case1's argument types).
 - **Two numba cache bugs found on the way** (both crash the *next* process that loads the entry):
   concurrent writers of one function's cache index can point one signature at another's machine code
   (numba issues 4807 and 10128; `bearing_env/_numba_cache.py` now locks each cache folder while saving),
