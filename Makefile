@@ -16,7 +16,7 @@ $(BIN)/python:
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
 	$(BIN)/pip install --no-deps 'benchmarl==1.5.2'  # its torchvision requirement is unused here (pyproject)
-	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about 30 s)
+	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about a minute)
 	touch $@
 
 # the edit loop: every test not marked slow (long episodes, worker pools, training, Ray)

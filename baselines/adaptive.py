@@ -208,7 +208,7 @@ class AdaptiveBearingLaw(CompiledPolicy):
                                  f"got {self._theta0.shape}")
 
     def compiled(self, episode_start: np.ndarray):
-        """(kernel, args) with ``kernel(obs, u, args)`` one control step in compiled code; restarts
+        """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; restarts
         η (at 0) and Θ̂ (at Θ̂(0)) of the worlds where ``episode_start`` is true."""
         start = np.asarray(episode_start, dtype=bool)
         self.eta[start] = 0.0

@@ -311,7 +311,7 @@ class VectorBearingEnv:
         if compute:
             observe(self.sim.p, self.sim.v, self._sens, self._out.obs)
             diagnose(np.arange(self.num_worlds), self.sim.state(), self._phys, self._sens, self._task, self._out)
-        return self._out.obs.copy()  # finite: the kernels' clip_world maps NaN and inf into the space
+        return self._out.obs.copy()  # finite: the kernels clip every entry into the space as they write it
 
     def diagnostics(self) -> dict:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies)."""

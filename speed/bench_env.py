@@ -186,7 +186,6 @@ POINT_MASS = dict(model=bearing_env.FollowerModel("double_integrator"), substeps
 def parallel_rate(make, steps, repeats):
     env = make()
     env.reset(seed=0)
-    rng = np.random.default_rng(0)
     spaces = {a: env.action_space(a) for a in env.possible_agents}
     for sp in spaces.values():
         sp.seed(0)
@@ -197,7 +196,6 @@ def parallel_rate(make, steps, repeats):
                 env.reset()
             env.step({a: spaces[a].sample() for a in env.agents})
 
-    rng.random()
     return steps / median_time(run, repeats)
 
 

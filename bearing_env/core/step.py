@@ -85,10 +85,11 @@ def _decades_left(e):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def step_world(b, active, u, state, phys, sens, task, out, acc, k4, p_prev, v_prev):
-    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch passed in)."""
+def step_world(b, active, u, state, phys, sens, task, out, work):
+    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work)."""
     if not active[b]:
         return
+    acc, k4, p_prev, v_prev = work.acc[b], work.stages[b], work.p_prev[b], work.v_prev[b]
     p, v = state.p[b], state.v[b]
     n, d = p.shape
     n_f = n - phys.n_l
@@ -146,8 +147,7 @@ def serial_step(active, u, state, phys, sens, task, out, work):
     called (the drivers of core.step.fused_rollout), since a call passing the kernel contract's ~30
     arrays costs their reference counting, ~0.5 µs."""
     for b in range(state.p.shape[0]):
-        step_world(b, active, u, state, phys, sens, task, out, work.acc[b], work.stages[b], work.p_prev[b],
-                   work.v_prev[b])
+        step_world(b, active, u, state, phys, sens, task, out, work)
 
 
 @njit(cache=True, error_model="numpy")
@@ -156,16 +156,15 @@ def env_step(active, u, state, phys, sens, task, out, work):
     serial_step(active, u, state, phys, sens, task, out, work)
 
 
-# The same loop over cores, for large batches. A function of its own: numba's cache would
-# otherwise serve one compiled variant for both (same source function).
 @njit(cache=True, error_model="numpy")
 def _step_one_world(b, active, u, state, phys, sens, task, out, work):
     """step_world as a call of its own: inlined into a prange body it computes wrong states (the
     parallel step then differed from the serial one; tests/test_simulator.py checks they agree)."""
-    step_world(b, active, u, state, phys, sens, task, out, work.acc[b], work.stages[b], work.p_prev[b],
-               work.v_prev[b])
+    step_world(b, active, u, state, phys, sens, task, out, work)
 
 
+# The same loop over cores, for large batches. A function of its own: numba's cache would
+# otherwise serve one compiled variant for both (same source function).
 @njit(cache=True, parallel=True, error_model="numpy")
 def env_step_parallel(active, u, state, phys, sens, task, out, work):
     """env_step with worlds spread over threads."""
