@@ -76,6 +76,15 @@ def _sgn(x, eps):
     return np.sign(x) if eps == 0.0 else np.tanh(x / eps)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _norm(x):
+    """‖x‖ without a temporary (the fused drivers compile without numba's allocator)."""
+    acc = 0.0
+    for a in range(x.shape[0]):
+        acc += x[a] ** 2
+    return np.sqrt(acc)
+
+
 @njit(cache=True, error_model="numpy")
 def adaptive_law(obs, u, eta, theta_hat, prm, work):
     """One control step for every follower of every world: writes u, advances η and Θ̂ in place
@@ -106,7 +115,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm, work):
                 for a in range(d):  # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
                     eta_dot[a] += prm.k_p * (g[a] - g_star[a]) + prm.k_v * g_dot[a] + prm.gamma * (sg[a] - g[a] * gs)
             if prm.eta_dot_max > 0.0:  # saturated reference acceleration, per neighbour (sampled variant)
-                norm = np.sqrt(np.sum(eta_dot ** 2))
+                norm = _norm(eta_dot)
                 bound = prm.eta_dot_max * degree
                 if norm > bound:
                     eta_dot *= bound / norm
@@ -121,7 +130,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm, work):
                 u[b, f, a] = acc
             step = prm.dt
             if prm.dead_zone > 0.0:  # smooth dead zone: the step fades to 0 as ‖s‖ falls to the floor
-                ns = np.sqrt(np.sum(s ** 2))
+                ns = _norm(s)
                 step *= max(0.0, 1.0 - prm.dead_zone / ns) if ns > 0.0 else 0.0
             if prm.normalise:  # Θ̂ step bounded whatever ‖Y‖: dt / (1 + dt ‖Y‖²_Λ)
                 yy = 0.0
@@ -141,7 +150,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm, work):
                 eta[b, f, a] += prm.dt * eta_dot[a]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def adaptive_rollout(args):
     """core.step.fused_rollout of adaptive_law, cached on disk (core.step.register_driver)."""
     return fused_rollout(adaptive_law, serial_step, args)

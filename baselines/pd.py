@@ -26,7 +26,7 @@ def zero_law(obs, u):
     u[:] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def zero_rollout(args):
     """core.step.fused_rollout of zero_law, cached on disk (core.step.register_driver)."""
     return fused_rollout(zero_law, serial_step, args)

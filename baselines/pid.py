@@ -36,7 +36,7 @@ def pid_law(obs, u, xi, D, k_p, k_v, k_i, i_max, dt):
                     xi[b, f, a] = min(max(nxt, -i_max / k_i), i_max / k_i)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def pid_rollout(args):
     """core.step.fused_rollout of pid_law, cached on disk (core.step.register_driver)."""
     return fused_rollout(pid_law, serial_step, args)

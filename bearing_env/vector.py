@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -104,7 +105,7 @@ class VectorBearingEnv:
                             pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
                             bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
                             clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
-        self._work = Work(np.zeros((B, s.d)), np.zeros((B, 8, s.d)), np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)))
+        self._work = Work(np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)), numba.get_num_threads())
         self._rngs: list[np.random.Generator | None] = [None] * B
         self.done = np.ones(B, dtype=bool)
         self._renderer, self._render_world = None, 0

@@ -24,9 +24,9 @@ def test_sensed_bearing_rate_is_derivative_of_bearing(e, e_dot):
                    g_star=np.zeros((1, 1, 3)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64),
                    obs_low=np.full(13, -np.inf), obs_high=np.full(13, np.inf))
     p, v = np.stack([e, np.zeros(3)]), np.stack([e_dot, np.zeros(3)])  # neighbour 0 at e from follower 1
-    out = np.zeros((1, ObservationLayout(1, 3).size))
-    observe_world(p, v, sens, out)
-    obs = ObservationLayout(1, 3).unpack(out)
+    out = np.zeros((1, 1, ObservationLayout(1, 3).size))  # world 0 of a batch of one
+    observe_world(0, p[None], v[None], sens, out)
+    obs = ObservationLayout(1, 3).unpack(out[0])
     h = 1e-6
     fd = (geometry.bearing(e + h * e_dot) - geometry.bearing(e - h * e_dot)) / (2 * h)
     np.testing.assert_allclose(obs.g[0, 0], geometry.bearing(e), atol=1e-12)

@@ -31,8 +31,10 @@ def test_simulator_acceleration_solves_the_dynamics(model, d, data, payload, fri
     """The simulator's scalar p̈ satisfies (M + payload I) p̈ + C ṗ + G + friction ṗ = u (eq:dym), with
     M, C, G the model's own matrices."""
     p, v, u = (data.draw(vec(d)) for _ in range(3))
-    acc = np.empty(d)
-    acceleration(model.kind, np.asarray(model.theta), payload, friction, p, v, u, acc)
+    pad = lambda x: tuple(np.concatenate([x, np.zeros(3 - len(x))]))  # noqa: E731 (3-tuples, zero past the end)
+    acc = acceleration(model.kind, pad(np.asarray(model.theta)), payload, friction, pad(p), pad(v), pad(u))
+    assert acc[d:] == (0.0,) * (3 - d)
+    acc = np.array(acc[:d])
     lhs = (model.M(p) + payload * np.eye(d)) @ acc + model.C(p, v) @ v + model.G(p) + friction * v
     np.testing.assert_allclose(lhs, u, rtol=1e-9, atol=1e-9)
 

@@ -109,13 +109,13 @@ def regressor(kind, p, v, x, x_dot, Y):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def acceleration(kind, theta, payload, friction, p, v, u, out):
-    """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) into out (eq:dym, plus unmodelled terms).
-
-    Written out per model in scalars (M, C, G as :func:`mass_matrix`, :func:`coriolis`,
-    :func:`gravity`; tests/test_models.py checks the two agree): 2×2 matrices in scratch arrays
-    cost ten times as much in the simulator's inner loop (docs/performance.md)."""
-    d = p.shape[0]
+def acceleration(kind, theta, payload, friction, p, v, u):
+    """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) of one follower with parameters Θ = theta
+    (eq:dym, plus unmodelled terms). theta, p, v, u and the result are 3-tuples, zero past their
+    length, so that the simulator's inner loop keeps a follower on registers: array views there
+    (rows of p, a 2×2 solve in scratch) cost ten times the arithmetic (docs/performance.md).
+    Written out per model (M, C, G as :func:`mass_matrix`, :func:`coriolis`, :func:`gravity`;
+    tests/test_models.py checks they agree)."""
     if kind == TWO_LINK:
         c, s = np.cos(p[1]), np.sin(p[1])
         m00 = theta[0] + 2.0 * theta[1] * c + payload
@@ -125,14 +125,12 @@ def acceleration(kind, theta, payload, friction, p, v, u, out):
         r0 = u[0] - friction * v[0] + ts * (v[1] * v[0] + (v[0] + v[1]) * v[1])  # u - C ṗ - friction ṗ
         r1 = u[1] - friction * v[1] - ts * v[0] * v[0]
         det = m00 * m11 - m01 * m01
-        out[0] = (m11 * r0 - m01 * r1) / det
-        out[1] = (m00 * r1 - m01 * r0) / det
-    else:
-        m = theta[0] + payload
-        for a in range(d):
-            out[a] = (u[a] - friction * v[a]) / m
-        if kind == POINT_MASS_GRAVITY:
-            out[2] -= theta[1] / m
+        return (m11 * r0 - m01 * r1) / det, (m00 * r1 - m01 * r0) / det, 0.0
+    m = theta[0] + payload
+    a2 = (u[2] - friction * v[2]) / m
+    if kind == POINT_MASS_GRAVITY:
+        a2 -= theta[1] / m
+    return (u[0] - friction * v[0]) / m, (u[1] - friction * v[1]) / m, a2
 
 
 @njit(cache=True, error_model="numpy")

@@ -104,61 +104,64 @@ class ObservationLayout:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _clip(x, lo, hi):
-    """x clipped into [lo, hi]; NaN becomes 0 and an infinity left by an unbounded side the largest
+def _clip(x, sens, k):
+    """x clipped into entry k's bounds [obs_low[k], obs_high[k]]; NaN becomes 0 and an infinity left by an unbounded side the largest
     float (numpy.nan_to_num), so what the env emits is always finite."""
-    x = 0.0 if x != x else min(max(x, lo), hi)
+    x = 0.0 if x != x else min(max(x, sens.obs_low[k]), sens.obs_high[k])
     return min(max(x, -_FLOAT_MAX), _FLOAT_MAX)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def observe_world(p, v, sens, out):
-    """Fill out (n_f, size) with one world's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate),
-    each clipped into the observation space as it is written (:func:`_clip`)."""
-    d = p.shape[1]
+def observe_world(b, p, v, sens, obs):
+    """Fill obs[b] (n_f, size) with world b's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate)
+    from p, v (B, n, d), each clipped into the observation space as it is written (:func:`_clip`).
+    Indexed, not sliced: a view per row costs more than the arithmetic here."""
+    d = p.shape[2]
     D = sens.neighbours.shape[1]
-    lo, hi = sens.obs_low, sens.obs_high
-    for f in range(out.shape[0]):
+    for f in range(obs.shape[1]):
         i = sens.followers[f]
-        o = out[f]
-        o[:] = 0.0
-        for s in range(sens.degree[f]):
-            j = sens.neighbours[f, s]
+        for s in range(D):
             m, g, g_dot, g_star = slot_offsets(s, d)
+            if s >= sens.degree[f]:  # padding
+                for k in range(m, g_star + d):
+                    obs[b, f, k] = 0.0
+                continue
+            j = sens.neighbours[f, s]
             dist2 = 0.0
             for a in range(d):
-                dist2 += (p[j, a] - p[i, a]) ** 2
+                dist2 += (p[b, j, a] - p[b, i, a]) ** 2
             dist = max(np.sqrt(dist2), 1e-12)
             gv = 0.0
             for a in range(d):
-                ga = (p[j, a] - p[i, a]) / dist
-                o[g + a] = ga
-                gv += ga * (v[j, a] - v[i, a])
-            o[m] = 1.0
+                ga = (p[b, j, a] - p[b, i, a]) / dist
+                obs[b, f, g + a] = ga
+                gv += ga * (v[b, j, a] - v[b, i, a])
+            obs[b, f, m] = 1.0
             for a in range(d):
-                o[g_dot + a] = _clip(((v[j, a] - v[i, a]) - o[g + a] * gv) / dist, lo[g_dot + a], hi[g_dot + a])
-                o[g + a] = _clip(o[g + a], lo[g + a], hi[g + a])
-                o[g_star + a] = _clip(sens.g_star[f, s, a], lo[g_star + a], hi[g_star + a])
+                ga = obs[b, f, g + a]
+                obs[b, f, g_dot + a] = _clip(((v[b, j, a] - v[b, i, a]) - ga * gv) / dist, sens, g_dot + a)
+                obs[b, f, g + a] = _clip(ga, sens, g + a)
+                obs[b, f, g_star + a] = _clip(sens.g_star[f, s, a], sens, g_star + a)
         p_at, v_at = own_offsets(D, d)
         for a in range(d):
-            o[p_at + a] = _clip(p[i, a], lo[p_at + a], hi[p_at + a])
-            o[v_at + a] = _clip(v[i, a], lo[v_at + a], hi[v_at + a])
+            obs[b, f, p_at + a] = _clip(p[b, i, a], sens, p_at + a)
+            obs[b, f, v_at + a] = _clip(v[b, i, a], sens, v_at + a)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def clip_world(obs, sens):
-    """Clip one world's observations (n_f, size) into the observation space (:func:`_clip`), after
-    sensor noise (only noise or a step that ends the episode can reach past the bounds)."""
-    for f in range(obs.shape[0]):
-        for k in range(obs.shape[1]):
-            obs[f, k] = _clip(obs[f, k], sens.obs_low[k], sens.obs_high[k])
+def clip_world(b, obs, sens):
+    """Clip world b's observations obs[b] (n_f, size) into the observation space (:func:`_clip`),
+    after sensor noise (only noise or a step that ends the episode can reach past the bounds)."""
+    for f in range(obs.shape[1]):
+        for k in range(obs.shape[2]):
+            obs[b, f, k] = _clip(obs[b, f, k], sens, k)
 
 
 @njit(cache=True, error_model="numpy")
-def observe(p, v, sens, out):
-    """observe_world for every world: out (B, n_f, size)."""
+def observe(p, v, sens, obs):
+    """observe_world for every world: obs (B, n_f, size)."""
     for b in range(p.shape[0]):
-        observe_world(p[b], v[b], sens, out[b])
+        observe_world(b, p, v, sens, obs)
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -186,35 +189,32 @@ def _normal(key, step, index):
 
 
 @njit(cache=True, error_model="numpy")
-def add_noise_world(obs, sens, b, step):
-    """Perturb world b's measurements (n_f, size) in place: g ← normalise(g + σ_g P_g ξ) (an
+def add_noise_world(b, obs, sens, step):
+    """Perturb world b's measurements obs[b] (n_f, size) in place: g ← normalise(g + σ_g P_g ξ) (an
     angle error of about σ_g rad), ġ ← ġ + σ_ġ P_g ξ'; masks, g*, p and v stay exact."""
     d = sens.g_star.shape[2]
     key = sens.noise_keys[b]
-    xi = np.empty(d)
-    for f in range(obs.shape[0]):
+    for f in range(obs.shape[1]):
         for s in range(sens.degree[f]):
-            _, g_at, g_dot_at, _ = slot_offsets(s, d)
-            g = obs[f, g_at: g_at + d]
-            g_dot = obs[f, g_dot_at: g_dot_at + d]
+            _, g, g_dot, _ = slot_offsets(s, d)
             for which in range(2):
                 sigma = sens.bearing_noise if which == 0 else sens.rate_noise
                 if sigma == 0.0:
                     continue
+                at = ((f * 64 + s) * 2 + which) * 8
+                xi = (_normal(key, step, at), _normal(key, step, at + 1) if d > 1 else 0.0,
+                      _normal(key, step, at + 2) if d > 2 else 0.0)
                 gx = 0.0
                 for a in range(d):
-                    xi[a] = _normal(key, step, ((f * 64 + s) * 2 + which) * 8 + a)
-                    gx += g[a] * xi[a]
-                for a in range(d):
-                    xi[a] = sigma * (xi[a] - gx * g[a])  # P_g ξ
+                    gx += obs[b, f, g + a] * xi[a]
                 if which == 1:
                     for a in range(d):
-                        g_dot[a] += xi[a]
+                        obs[b, f, g_dot + a] += sigma * (xi[a] - gx * obs[b, f, g + a])  # P_g ξ
                 else:
                     norm = 0.0
                     for a in range(d):
-                        g[a] += xi[a]
-                        norm += g[a] ** 2
+                        obs[b, f, g + a] += sigma * (xi[a] - gx * obs[b, f, g + a])
+                        norm += obs[b, f, g + a] ** 2
                     norm = np.sqrt(norm)
                     for a in range(d):
-                        g[a] /= norm
+                        obs[b, f, g + a] /= norm

@@ -18,49 +18,70 @@ INTEGRATORS = {"semi_implicit_euler": SEMI_IMPLICIT_EULER, "rk4": RK4}
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4_step(kind, theta, payload, friction, p, v, u, h, k):
-    """One RK4 step of (ṗ, v̇) = (v, p̈(p, v, u)) in place; k is scratch (8, d)."""
-    d = p.shape[0]
-    pk, vk, kv1, kv2, kv3, kv4, kp2, kp3 = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
-    acceleration(kind, theta, payload, friction, p, v, u, kv1)
-    for a in range(d):
-        kp2[a] = v[a] + 0.5 * h * kv1[a]
-        pk[a] = p[a] + 0.5 * h * v[a]
-        vk[a] = kp2[a]
-    acceleration(kind, theta, payload, friction, pk, vk, u, kv2)
-    for a in range(d):
-        kp3[a] = v[a] + 0.5 * h * kv2[a]
-        pk[a] = p[a] + 0.5 * h * kp2[a]
-        vk[a] = kp3[a]
-    acceleration(kind, theta, payload, friction, pk, vk, u, kv3)
-    for a in range(d):
-        pk[a] = p[a] + h * kp3[a]
-        vk[a] = v[a] + h * kv3[a]
-    acceleration(kind, theta, payload, friction, pk, vk, u, kv4)
-    for a in range(d):
-        p[a] += h / 6.0 * (v[a] + 2.0 * kp2[a] + 2.0 * kp3[a] + vk[a])
-        v[a] += h / 6.0 * (kv1[a] + 2.0 * kv2[a] + 2.0 * kv3[a] + kv4[a])
+def row(x, i, d):
+    """x[i, :d] of a 2-D array as a 3-tuple, zero past d (a follower's Θ on registers)."""
+    return x[i, 0], x[i, 1] if d > 1 else 0.0, x[i, 2] if d > 2 else 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def advance_world(p, v, u, step, phys, acc, k):
-    """Advance one world (p, v: (n, d)) from control step ``step`` by one period under held u (eq:dym)."""
-    n, d = p.shape
+def load(x, b, i, d):
+    """x[b, i, :d] of a 3-D array as a 3-tuple, zero past d (a follower's p, v or u on registers)."""
+    return x[b, i, 0], x[b, i, 1] if d > 1 else 0.0, x[b, i, 2] if d > 2 else 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _axpy(x, a, y):
+    """x + a y for 3-tuples."""
+    return x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_sum(x, h6, k1, k2, k3, k4):
+    """x + h/6 (k1 + 2 k2 + 2 k3 + k4) for 3-tuples."""
+    return (x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_step(phys, th, p, v, u):
+    """One classical RK4 step of (ṗ, v̇) = (v, p̈(p, v, u)) of a follower with parameters th: the new (p, v)."""
     h = phys.h
-    for f in range(n - phys.n_l):
+    kv1 = acceleration(phys.kind, th, phys.payload, phys.friction, p, v, u)
+    kp2 = _axpy(v, 0.5 * h, kv1)
+    kv2 = acceleration(phys.kind, th, phys.payload, phys.friction, _axpy(p, 0.5 * h, v), kp2, u)
+    kp3 = _axpy(v, 0.5 * h, kv2)
+    kv3 = acceleration(phys.kind, th, phys.payload, phys.friction, _axpy(p, 0.5 * h, kp2), kp3, u)
+    kp4 = _axpy(v, h, kv3)
+    kv4 = acceleration(phys.kind, th, phys.payload, phys.friction, _axpy(p, h, kp3), kp4, u)
+    return _rk4_sum(p, h / 6.0, v, kp2, kp3, kp4), _rk4_sum(v, h / 6.0, kv1, kv2, kv3, kv4)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def advance_world(b, state, u, phys):
+    """Advance world b of the state by one control period under the held u (B, n_f, d) (eq:dym).
+    Arrays are read as ``state.p[b, i, a]``, never bound to local names and never sliced: either
+    costs reference counting per world that is most of a point-mass step (docs/performance.md)."""
+    d = state.p.shape[2]
+    h = phys.h
+    for f in range(state.p.shape[1] - phys.n_l):
         i = phys.n_l + f
+        th = row(phys.theta, f, phys.theta.shape[1])
+        p_i, v_i, u_f = load(state.p, b, i, d), load(state.v, b, i, d), load(u, b, f, d)
         for _ in range(phys.substeps):
             if phys.integrator == SEMI_IMPLICIT_EULER:
-                acceleration(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], acc)
-                for a in range(d):
-                    v[i, a] += h * acc[a]
-                    p[i, a] += h * v[i, a]
+                v_i = _axpy(v_i, h, acceleration(phys.kind, th, phys.payload, phys.friction, p_i, v_i, u_f))
+                p_i = _axpy(p_i, h, v_i)
             else:
-                _rk4_step(phys.kind, phys.theta[f], phys.payload, phys.friction, p[i], v[i], u[f], h, k)
+                p_i, v_i = _rk4_step(phys, th, p_i, v_i, u_f)
+        for a in range(d):
+            state.p[b, i, a] = p_i[a]
+            state.v[b, i, a] = v_i[a]
+    k = state.step[b] + 1
     for i in range(phys.n_l):
         for a in range(d):
-            p[i, a] = phys.p_l0[i, a] + phys.leader_disp[step + 1, a]
-            v[i, a] = phys.leader_vel[step + 1, a]
+            state.p[b, i, a] = phys.p_l0[i, a] + phys.leader_disp[k, a]
+            state.v[b, i, a] = phys.leader_vel[k, a]
 
 
 class Simulator:

@@ -19,59 +19,58 @@ LOG_FLOOR, LOG_DECADES = 1e-3, 4.0  # the log reward is 1 at <= 1 mm and 0 at >=
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _all_finite(x):
-    """np.isfinite(x).all() for a 2-D array, without a temporary."""
-    for i in range(x.shape[0]):
-        for j in range(x.shape[1]):
-            if not np.isfinite(x[i, j]):
-                return False
-    return True
+def _finite(state, b):
+    """Whether world b's p and v are finite."""
+    ok = True
+    for i in range(state.p.shape[1]):
+        for a in range(state.p.shape[2]):
+            ok = ok and np.isfinite(state.p[b, i, a]) and np.isfinite(state.v[b, i, a])
+    return ok
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def diagnose_world(b, state, phys, sens, task, out):
     """True position/velocity errors and bearing errors Σ_j‖g_ij - g*_ij‖ of world b (from its
     noise-free observation), and its smallest inter-agent distance."""
-    p, v, step = state.p[b], state.v[b], state.step[b]
-    obs = out.obs[b]
-    n, d = p.shape
+    k = state.step[b]
+    _, n, d = state.p.shape
     D = sens.neighbours.shape[1]
     for f in range(n - phys.n_l):
         i = phys.n_l + f
         e_p = 0.0
         e_v = 0.0
         for a in range(d):
-            e_p += (p[i, a] - task.p_star[i, a] - phys.leader_disp[step, a]) ** 2
-            e_v += (v[i, a] - phys.leader_vel[step, a]) ** 2
+            e_p += (state.p[b, i, a] - task.p_star[i, a] - phys.leader_disp[k, a]) ** 2
+            e_v += (state.v[b, i, a] - phys.leader_vel[k, a]) ** 2
         out.pos_err[b, f] = np.sqrt(e_p)
         out.vel_err[b, f] = np.sqrt(e_v)
         acc = 0.0
-        for k in range(D):
-            m, g, _, g_star = slot_offsets(k, d)
-            if obs[f, m] != 0.0:
-                s = 0.0
+        for s in range(D):
+            m, g, _, g_star = slot_offsets(s, d)
+            if out.obs[b, f, m] != 0.0:
+                e = 0.0
                 for a in range(d):
-                    s += (obs[f, g + a] - obs[f, g_star + a]) ** 2
-                acc += np.sqrt(s)
+                    e += (out.obs[b, f, g + a] - out.obs[b, f, g_star + a]) ** 2
+                acc += np.sqrt(e)
         out.bear_err[b, f] = acc
     best = np.inf
     for i in range(n):
         for j in range(i + 1, n):
-            s = 0.0
+            e = 0.0
             for a in range(d):
-                s += (p[i, a] - p[j, a]) ** 2
-            best = min(best, s)
+                e += (state.p[b, i, a] - state.p[b, j, a]) ** 2
+            best = min(best, e)
     out.min_dist[b] = np.sqrt(best)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _max_speed(v, n_l):
-    """The largest follower speed ‖v_i‖ of one world."""
+def _max_speed(state, b, n_l):
+    """The largest follower speed ‖v_i‖ of world b."""
     best = 0.0
-    for i in range(n_l, v.shape[0]):
+    for i in range(n_l, state.v.shape[1]):
         s = 0.0
-        for a in range(v.shape[1]):
-            s += v[i, a] ** 2
+        for a in range(state.v.shape[2]):
+            s += state.v[b, i, a] ** 2
         best = max(best, s)
     return np.sqrt(best)
 
@@ -85,43 +84,45 @@ def _decades_left(e):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def step_world(b, active, u, state, phys, sens, task, out, work):
-    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work)."""
-    if not active[b]:
-        return
-    acc, k4, p_prev, v_prev = work.acc[b], work.stages[b], work.p_prev[b], work.v_prev[b]
-    p, v = state.p[b], state.v[b]
-    n, d = p.shape
+def step_world(b, u, state, phys, sens, task, out, work):
+    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work).
+    Arrays are indexed as ``state.p[b, i, a]``: slicing a world out, binding an array to a local
+    name or returning early from an inlined kernel each cost reference counting per world that
+    was most of a point-mass step (docs/performance.md)."""
+    _, n, d = state.p.shape
     n_f = n - phys.n_l
-    for i in range(n):  # explicit loops: a slice copy costs 0.2 µs here
+    for i in range(n):
         for a in range(d):
-            p_prev[i, a] = p[i, a]
-            v_prev[i, a] = v[i, a]
+            work.p_prev[b, i, a] = state.p[b, i, a]
+            work.v_prev[b, i, a] = state.v[b, i, a]
     for f in range(n_f):
         out.clipped[b, f] = 0
         for a in range(d):
             if abs(u[b, f, a]) > task.u_max:
                 out.clipped[b, f] = 1
                 u[b, f, a] = task.u_max if u[b, f, a] > 0 else -task.u_max
-    advance_world(p, v, u[b], state.step[b], phys, acc, k4)
+    advance_world(b, state, u, phys)
     state.step[b] += 1
-    finite = _all_finite(p) and _all_finite(v)
+    finite = _finite(state, b)
     if not finite:  # keep the last finite state
         for i in range(n):
             for a in range(d):
-                p[i, a] = p_prev[i, a]
-                v[i, a] = v_prev[i, a]
-    observe_world(p, v, sens, out.obs[b])
+                state.p[b, i, a] = work.p_prev[b, i, a]
+                state.v[b, i, a] = work.v_prev[b, i, a]
+    observe_world(b, state.p, state.v, sens, out.obs)
     diagnose_world(b, state, phys, sens, task, out)
     if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:  # after the diagnostics, which use true bearings
-        add_noise_world(out.obs[b], sens, b, state.step[b])
-        clip_world(out.obs[b], sens)
+        add_noise_world(b, out.obs, sens, state.step[b])
+        clip_world(b, out.obs, sens)
     r = RUNNING
     if state.step[b] >= task.max_cycles:
         r = HORIZON
     if out.min_dist[b] < task.collision_distance:
         r = COLLISION
-    if not finite or np.max(out.pos_err[b]) > task.divergence_distance or _max_speed(v, phys.n_l) > task.max_speed:
+    worst = 0.0
+    for f in range(n_f):
+        worst = max(worst, out.pos_err[b, f])
+    if not finite or worst > task.divergence_distance or _max_speed(state, b, phys.n_l) > task.max_speed:
         r = DIVERGED
     out.reason[b] = r
     for f in range(n_f):
@@ -147,29 +148,36 @@ def serial_step(active, u, state, phys, sens, task, out, work):
     called (the drivers of core.step.fused_rollout), since a call passing the kernel contract's ~30
     arrays costs their reference counting, ~0.5 µs."""
     for b in range(state.p.shape[0]):
-        step_world(b, active, u, state, phys, sens, task, out, work)
+        if active[b]:
+            step_world(b, u, state, phys, sens, task, out, work)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def env_step(active, u, state, phys, sens, task, out, work):
     """serial_step as a function of its own (VectorBearingEnv.step calls it from Python)."""
     serial_step(active, u, state, phys, sens, task, out, work)
 
 
-@njit(cache=True, error_model="numpy")
-def _step_one_world(b, active, u, state, phys, sens, task, out, work):
-    """step_world as a call of its own: inlined into a prange body it computes wrong states (the
-    parallel step then differed from the serial one; tests/test_simulator.py checks they agree)."""
-    step_world(b, active, u, state, phys, sens, task, out, work)
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _step_worlds(lo, hi, active, u, state, phys, sens, task, out, work):
+    """step_world for worlds lo..hi-1: one call per chunk of worlds, not per world (a call passes the
+    kernel contract's ~30 arrays). Inlined into a prange body, step_world computed wrong states
+    (tests/test_simulator.py checks the parallel step against the serial one)."""
+    for b in range(lo, hi):
+        if active[b]:
+            step_world(b, u, state, phys, sens, task, out, work)
 
 
 # The same loop over cores, for large batches. A function of its own: numba's cache would
 # otherwise serve one compiled variant for both (same source function).
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", _nrt=False)
 def env_step_parallel(active, u, state, phys, sens, task, out, work):
-    """env_step with worlds spread over threads."""
-    for b in prange(state.p.shape[0]):
-        _step_one_world(b, active, u, state, phys, sens, task, out, work)
+    """env_step with the worlds cut into one chunk per thread (``work.chunks``): the call of a chunk
+    costs both threads reference counting on the same ~30 arrays (~10 µs), so few and large."""
+    B = state.p.shape[0]
+    chunks = max(1, min(B, work.chunks))
+    for c in prange(chunks):
+        _step_worlds(c * B // chunks, (c + 1) * B // chunks, active, u, state, phys, sens, task, out, work)
 
 
 # Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
@@ -193,14 +201,14 @@ def resolve(dispatcher, *args):
     return dispatcher.overloads[sig].entry_point if sig in dispatcher.overloads else dispatcher.compile(sig)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def diagnose(worlds, state, phys, sens, task, out):
     """Diagnostics of the given worlds' current state (after a reset), then their sensor noise."""
     for b in worlds:
         diagnose_world(b, state, phys, sens, task, out)
         if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:
-            add_noise_world(out.obs[b], sens, b, state.step[b])
-            clip_world(out.obs[b], sens)
+            add_noise_world(b, out.obs, sens, state.step[b])
+            clip_world(b, out.obs, sens)
 
 
 @njit(cache=True, error_model="numpy")
@@ -210,14 +218,16 @@ def _record(trace, n_rec, state, phys, task, out, dt):
     t_max = 0.0
     for b in range(B):
         t_max = max(t_max, state.step[b] * dt)
-        trace.p[n_rec, b] = state.p[b]
         for i in range(n):
             for a in range(d):
+                trace.p[n_rec, b, i, a] = state.p[b, i, a]
                 trace.target[n_rec, b, i, a] = task.p_star[i, a] + phys.leader_disp[state.step[b], a]
-        trace.pos_err[n_rec, b] = out.pos_err[b]
-        trace.vel_err[n_rec, b] = out.vel_err[b]
-        trace.bear_err[n_rec, b] = out.bear_err[b]
-        trace.u[n_rec, b] = trace.u_last[b]
+        for f in range(n - phys.n_l):
+            trace.pos_err[n_rec, b, f] = out.pos_err[b, f]
+            trace.vel_err[n_rec, b, f] = out.vel_err[b, f]
+            trace.bear_err[n_rec, b, f] = out.bear_err[b, f]
+            for a in range(d):
+                trace.u[n_rec, b, f, a] = trace.u_last[b, f, a]
         trace.min_dist[n_rec, b] = out.min_dist[b]
     trace.t[n_rec] = t_max
 

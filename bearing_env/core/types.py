@@ -82,10 +82,9 @@ class Outputs(NamedTuple):
 class Work(NamedTuple):
     """Scratch of the step, per world, allocated once by the env (not per call)."""
 
-    acc: np.ndarray          # (B, d) a follower's acceleration
-    stages: np.ndarray       # (B, 8, d) RK4 stages
     p_prev: np.ndarray       # (B, n, d) the state before the step (kept if the step is not finite)
     v_prev: np.ndarray       # (B, n, d)
+    chunks: int              # the parallel step's share of worlds per call: numba's thread count
 
 
 class Trace(NamedTuple):
