@@ -122,7 +122,7 @@ class VectorBearingEnv:
             degree[f] = len(nb)
             neighbours[f, : len(nb)] = nb
             e = p[nb] - p[i]
-            g_star[f, : len(nb)] = e / np.linalg.norm(e, axis=1, keepdims=True)
+            g_star[f, : len(nb)] = np.clip(e / np.linalg.norm(e, axis=1, keepdims=True), -1.0, 1.0)  # the space's g* bounds
         size = ObservationLayout(D, s.d).size
         return Sensing(np.arange(s.n_l, s.n, dtype=np.int64), neighbours, degree, g_star, s.bearing_noise,
                        s.rate_noise, np.zeros(B, np.uint64), np.full(size, -np.inf), np.full(size, np.inf))

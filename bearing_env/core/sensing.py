@@ -141,7 +141,7 @@ def observe_world(b, p, v, sens, obs):
                 ga = obs[b, f, g + a]
                 obs[b, f, g_dot + a] = _clip(((v[b, j, a] - v[b, i, a]) - ga * gv) / dist, sens, g_dot + a)
                 obs[b, f, g + a] = _clip(ga, sens, g + a)
-                obs[b, f, g_star + a] = _clip(sens.g_star[f, s, a], sens, g_star + a)
+                obs[b, f, g_star + a] = sens.g_star[f, s, a]  # within [-1, 1] by construction (VectorBearingEnv)
         p_at, v_at = own_offsets(D, d)
         for a in range(d):
             obs[b, f, p_at + a] = _clip(p[b, i, a], sens, p_at + a)

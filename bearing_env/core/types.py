@@ -34,7 +34,7 @@ class Sensing(NamedTuple):
     followers: np.ndarray    # (n_f,) agent index of each follower
     neighbours: np.ndarray   # (n_f, D) agent index in each slot
     degree: np.ndarray       # (n_f,) real slots per follower
-    g_star: np.ndarray       # (n_f, D, d) desired bearings per slot
+    g_star: np.ndarray       # (n_f, D, d) desired bearings per slot, within [-1, 1] (observed as they are)
     bearing_noise: float     # std of the line-of-sight angle error (rad)
     rate_noise: float        # std of the bearing-rate error (1/s)
     noise_keys: np.ndarray   # (B,) uint64 per-world noise key (changes at reset)
