@@ -33,6 +33,22 @@ def test_sensed_bearing_rate_is_derivative_of_bearing(e, e_dot):
     np.testing.assert_allclose(obs.g_dot[0, 0], fd, atol=1e-6)
 
 
+@given(d=st.integers(1, 3), data=st.data())
+def test_sensed_bearing_components_never_leave_the_unit_interval(d, data):
+    """observe_world writes g unclipped: every component of e/‖e‖ as computed lies in [-1, 1] for any
+    finite positions (tiny, huge, subnormal, coincident), and is never NaN (g is 0 where ‖e‖ overflows)."""
+    coords = st.floats(allow_nan=False, allow_infinity=False) | st.floats(-1e-300, 1e-300)
+    p = np.array([[data.draw(coords) for _ in range(d)] for _ in range(2)])
+    size = ObservationLayout(1, d).size
+    sens = Sensing(followers=np.array([1]), neighbours=np.array([[0]]), degree=np.array([1]),
+                   g_star=np.zeros((1, 1, d)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64),
+                   obs_low=np.full(size, -np.inf), obs_high=np.full(size, np.inf))
+    out = np.zeros((1, 1, size))
+    observe_world(0, p[None], np.zeros((1, 2, d)), sens, out)
+    g = ObservationLayout(1, d).unpack(out[0]).g
+    assert np.all(np.abs(g) <= 1.0), (p, g)
+
+
 @given(g=arrays(np.float64, (3,), elements=st.floats(-5, 5)))
 def test_projection_is_orthogonal_projector(g):
     assume(np.linalg.norm(g) > 1e-3)

@@ -114,8 +114,9 @@ def _clip(x, sens, k):
 @njit(cache=True, inline="always", error_model="numpy")
 def observe_world(b, p, v, sens, obs):
     """Fill obs[b] (n_f, size) with world b's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate)
-    from p, v (B, n, d), each clipped into the observation space as it is written (:func:`_clip`).
-    Indexed, not sliced: a view per row costs more than the arithmetic here."""
+    from p, v (B, n, d), clipped into the observation space as they are written (:func:`_clip`).
+    g needs no clip: with round-to-nearest, fl(√fl(x²)) = |x| and rounding is monotone, so every
+    |e_a| <= the computed ‖e‖ and |g_a| <= 1 (tests/test_geometry.py); g* is in bounds already."""
     d = p.shape[2]
     D = sens.neighbours.shape[1]
     for f in range(obs.shape[1]):
@@ -140,7 +141,7 @@ def observe_world(b, p, v, sens, obs):
             for a in range(d):
                 ga = obs[b, f, g + a]
                 obs[b, f, g_dot + a] = _clip(((v[b, j, a] - v[b, i, a]) - ga * gv) / dist, sens, g_dot + a)
-                obs[b, f, g + a] = _clip(ga, sens, g + a)
+                obs[b, f, g + a] = ga if ga == ga else 0.0  # |g_a| <= 1 (see below); NaN only from inf - inf
                 obs[b, f, g_star + a] = sens.g_star[f, s, a]  # within [-1, 1] by construction (VectorBearingEnv)
         p_at, v_at = own_offsets(D, d)
         for a in range(d):
