@@ -25,9 +25,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bearing_env.core.models import regressor
+from bearing_env.core.models import regressor_rows
 from bearing_env.core.sensing import own_offsets, slot_offsets
 from bearing_env.core.step import fused_rollout, register_driver, serial_step
+from bearing_env.core.vec3 import dot, load, scale, vec
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -77,75 +78,64 @@ def _sgn(x, eps):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _norm(x):
-    """‖x‖ without a temporary (the fused drivers compile without numba's allocator)."""
-    acc = 0.0
-    for a in range(x.shape[0]):
-        acc += x[a] ** 2
-    return np.sqrt(acc)
+def _sgn3(x, eps):
+    """_sgn of each component of a 3-tuple (sgn(0) = tanh(0) = 0 keeps the padding at zero)."""
+    return _sgn(x[0], eps), _sgn(x[1], eps), _sgn(x[2], eps)
 
 
 @njit(cache=True, error_model="numpy")
-def adaptive_law(obs, u, eta, theta_hat, prm, work):
-    """One control step for every follower of every world: writes u, advances η and Θ̂ in place
-    (``work``: scratch of (3 + n_params) d floats, allocated once per reset)."""
+def adaptive_law(obs, u, eta, theta_hat, prm):
+    """One control step for every follower of every world: writes u, advances η and Θ̂ in place.
+    A follower's vectors are 3-tuples (:mod:`bearing_env.core.vec3`), Y its three rows of three."""
     B, n_f, _ = obs.shape
     d = eta.shape[2]
     n_params = theta_hat.shape[2]
     p_at, v_at = own_offsets(prm.D, d)
-    eta_dot, sg, s = work[:d], work[d:2 * d], work[2 * d:3 * d]
-    Y = work[3 * d:3 * d + d * n_params].reshape((d, n_params))
     for b in range(B):
         for f in range(n_f):
-            o = obs[b, f]
-            eta_dot[:] = 0.0
+            eta_dot = (0.0, 0.0, 0.0)
             degree = 0
             for k in range(prm.D):
                 m, g_at, g_dot_at, g_star_at = slot_offsets(k, d)
-                if o[m] == 0.0:
+                if obs[b, f, m] == 0.0:
                     continue
                 degree += 1
-                g = o[g_at: g_at + d]
-                g_dot = o[g_dot_at: g_dot_at + d]
-                g_star = o[g_star_at: g_star_at + d]
-                gs = 0.0
-                for a in range(d):
-                    sg[a] = _sgn(g_dot[a], prm.eps)
-                    gs += g[a] * sg[a]
-                for a in range(d):  # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
-                    eta_dot[a] += prm.k_p * (g[a] - g_star[a]) + prm.k_v * g_dot[a] + prm.gamma * (sg[a] - g[a] * gs)
+                g, g_dot, g_star = load(obs, b, f, g_at, d), load(obs, b, f, g_dot_at, d), load(obs, b, f, g_star_at, d)
+                sg = _sgn3(g_dot, prm.eps)
+                gs = dot(g, sg)
+                # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ), per component
+                eta_dot = (eta_dot[0] + (prm.k_p * (g[0] - g_star[0]) + prm.k_v * g_dot[0] + prm.gamma * (sg[0] - g[0] * gs)),
+                           eta_dot[1] + (prm.k_p * (g[1] - g_star[1]) + prm.k_v * g_dot[1] + prm.gamma * (sg[1] - g[1] * gs)),
+                           eta_dot[2] + (prm.k_p * (g[2] - g_star[2]) + prm.k_v * g_dot[2] + prm.gamma * (sg[2] - g[2] * gs)))
             if prm.eta_dot_max > 0.0:  # saturated reference acceleration, per neighbour (sampled variant)
-                norm = _norm(eta_dot)
+                norm = np.sqrt(dot(eta_dot, eta_dot))
                 bound = prm.eta_dot_max * degree
                 if norm > bound:
-                    eta_dot *= bound / norm
-            p = o[p_at: p_at + d]
-            v = o[v_at: v_at + d]
-            regressor(prm.kind, p, v, eta[b, f], eta_dot, Y)
+                    eta_dot = scale(eta_dot, bound / norm)
+            eta_f, v = load(eta, b, f, 0, d), load(obs, b, f, v_at, d)
+            Y = regressor_rows(prm.kind, load(obs, b, f, p_at, d), v, eta_f, eta_dot)
+            th = load(theta_hat, b, f, 0, n_params)
+            s = (v[0] - eta_f[0], v[1] - eta_f[1], v[2] - eta_f[2])
+            sg = _sgn3(s, prm.eps)
             for a in range(d):
-                s[a] = v[a] - eta[b, f, a]
-                acc = eta_dot[a] - prm.beta * _sgn(s[a], prm.eps) - prm.k_s * s[a]
-                for c in range(n_params):
-                    acc += Y[a, c] * theta_hat[b, f, c]
-                u[b, f, a] = acc
+                u[b, f, a] = eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a] + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2]
             step = prm.dt
             if prm.dead_zone > 0.0:  # smooth dead zone: the step fades to 0 as ‖s‖ falls to the floor
-                ns = _norm(s)
+                ns = np.sqrt(dot(s, s))
                 step *= max(0.0, 1.0 - prm.dead_zone / ns) if ns > 0.0 else 0.0
+            lam = vec(prm.lam, n_params)
             if prm.normalise:  # Θ̂ step bounded whatever ‖Y‖: dt / (1 + dt ‖Y‖²_Λ)
                 yy = 0.0
                 for c in range(n_params):
                     for a in range(d):
-                        yy += prm.lam[c] * Y[a, c] ** 2
+                        yy += lam[c] * Y[a][c] ** 2
                 step = step / (1.0 + prm.dt * yy)
             for c in range(n_params):  # dΘ̂ = -Λ (Yᵀ (v - η) + σ Θ̂)
-                ys = 0.0
-                for a in range(d):
-                    ys += Y[a, c] * s[a]
-                th = theta_hat[b, f, c] - step * prm.lam[c] * (ys + prm.sigma * theta_hat[b, f, c])
+                ys = 0.0 + Y[0][c] * s[0] + Y[1][c] * s[1] + Y[2][c] * s[2]
+                t = th[c] - step * lam[c] * (ys + prm.sigma * th[c])
                 if prm.project:
-                    th = min(max(th, prm.lo[c]), prm.hi[c])
-                theta_hat[b, f, c] = th
+                    t = min(max(t, prm.lo[c]), prm.hi[c])
+                theta_hat[b, f, c] = t
             for a in range(d):
                 eta[b, f, a] += prm.dt * eta_dot[a]
 
@@ -200,7 +190,6 @@ class AdaptiveBearingLaw(CompiledPolicy):
     def reset_memory(self, spec: PolicySpec, num_worlds: int) -> None:
         self.eta = np.zeros((num_worlds, spec.n_f, spec.d))
         self.theta_hat = np.zeros((num_worlds, spec.n_f, spec.n_params))
-        self._work = np.zeros((3 + spec.n_params) * spec.d)
         self._gamma = self.gains.gamma_for(spec.delta_a)
         bounds = np.asarray(self.theta_bounds or spec.theta_bounds, dtype=np.float64)
         if bounds.shape != (spec.n_params, 2):
@@ -227,4 +216,4 @@ class AdaptiveBearingLaw(CompiledPolicy):
                         self._lam, self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
                         self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"], self.dead_zone,
                         float(self.spec.control_dt))
-        return adaptive_law, (self.eta, self.theta_hat, prm, self._work)
+        return adaptive_law, (self.eta, self.theta_hat, prm)

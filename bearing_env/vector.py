@@ -37,10 +37,10 @@ import numpy as np
 from gymnasium import spaces
 
 from . import checks
-from .core.sensing import ObservationLayout, observe, slot_offsets
+from .core.sensing import ObservationLayout, slot_offsets
 from .core.simulator import Simulator
 from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, LOG, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
-                        diagnose, driver, resolve, step_kernel)
+                        driver, refresh, resolve, step_kernel)
 from .core.types import Outputs, Sensing, Task, Trace, Work
 from .registry import make_scenario
 from .scenarios import Scenario
@@ -194,7 +194,7 @@ class VectorBearingEnv:
         self.done[worlds] = False
         if self._renderer is not None and self._render_world in worlds:
             self._renderer.clear()
-        obs = self.observe()
+        obs = self.observe(worlds=worlds)
         self._out.reason[worlds] = RUNNING
         self._out.clipped[worlds] = 0
         return obs, self._info(self._out.clipped.copy(), self._out.reason.copy())
@@ -305,13 +305,13 @@ class VectorBearingEnv:
         return trace._replace(**{f: getattr(trace, f)[:n_rec] for f in
                                  ("t", "p", "target", "pos_err", "vel_err", "bear_err", "u", "min_dist")}), reason
 
-    def observe(self, compute: bool = True) -> np.ndarray:
+    def observe(self, compute: bool = True, worlds: np.ndarray | None = None) -> np.ndarray:
         """Current observations (B, n_f, size), float64, always finite. With ``compute`` they
-        and the diagnostics are recomputed from the state (sensor noise is a function of each
-        world's seed and time, so recomputing never changes it)."""
+        and the diagnostics of ``worlds`` (default: all) are recomputed from the state (sensor
+        noise is a function of each world's seed and time, so recomputing never changes it)."""
         if compute:
-            observe(self.sim.p, self.sim.v, self._sens, self._out.obs)
-            diagnose(np.arange(self.num_worlds), self.sim.state(), self._phys, self._sens, self._task, self._out)
+            worlds = np.arange(self.num_worlds) if worlds is None else worlds
+            refresh(worlds, self.sim.state(), self._phys, self._sens, self._task, self._out)
         return self._out.obs.copy()  # finite: the kernels clip every entry into the space as they write it
 
     def diagnostics(self) -> dict:

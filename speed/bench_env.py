@@ -103,7 +103,7 @@ def faithful_limit(env):
     policy = AdaptiveBearingLaw("paper")
     policy.reset(spec_of(env), 1)
     env.reset(seed=0)
-    _, (eta, theta_hat, prm, _) = policy.compiled(np.ones(1, dtype=bool))
+    _, (eta, theta_hat, prm) = policy.compiled(np.ones(1, dtype=bool))
     assert prm.eps == 0 and not (prm.project or prm.normalise) and prm.sigma == prm.dead_zone == prm.eta_dot_max == 0
     p, v = env.sim.p[0].copy(), env.sim.v[0].copy()
     sens = env._sens
@@ -130,13 +130,18 @@ def faithful(repeats):
     return fused, limit, loop
 
 
+# world-steps per timed run of a batched simulator (ours and VMAS alike): 2·10^5 keeps each run at tens of
+# milliseconds or more, where 2·10^4 (20 steps at B = 1024, ~7 ms) let thread wake-ups and a busy minute decide
+WORLD_STEPS = 200_000
+
+
 def vector_runner(scenario, B, steps=None):
     """One timed run of VectorBearingEnv.step (random actions, ended worlds reset, as a training
     loop) → world-steps/s."""
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-1, 1, (B, env.n_f, env.d))
-    steps = steps or max(20, 20_000 // B)
+    steps = steps or max(20, WORLD_STEPS // B)
 
     def run():
         t0 = time.perf_counter()
@@ -156,7 +161,7 @@ def vmas_runner(scenario, B):
     env = vmas.make_env(scenario, num_envs=B, device="cpu", continuous_actions=True, seed=0)
     env.reset()
     actions = [env.get_random_action(a) for a in env.agents]
-    steps = max(20, 20_000 // B)
+    steps = max(20, WORLD_STEPS // B)
 
     def run():
         t0 = time.perf_counter()

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .vec3 import vec
+
 TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
 PAPER_THETA = (1.301, 0.056, 0.296)
 
@@ -91,21 +93,26 @@ def gravity(kind, theta, p, G):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def regressor(kind, p, v, x, x_dot, Y):
-    """Y(p, ṗ, x, ẋ) into Y (d, n_params) with Y Θ = M ẋ + C x + G (eq:linear_para)."""
-    Y[:] = 0.0
+def regressor_rows(kind, p, v, x, x_dot):
+    """Y(p, ṗ, x, ẋ) with Y Θ = M ẋ + C x + G (eq:linear_para) for 3-tuples p, v, x, ẋ (zero past
+    d, :mod:`bearing_env.core.vec3`): three rows of three, zero past d and n_params."""
     if kind == TWO_LINK:
         c, s = np.cos(p[1]), np.sin(p[1])
-        Y[0, 0] = x_dot[0]
-        Y[0, 1] = 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1]
-        Y[0, 2] = x_dot[1]
-        Y[1, 1] = c * x_dot[0] + s * v[0] * x[0]
-        Y[1, 2] = x_dot[0] + x_dot[1]
-    else:
-        for a in range(p.shape[0]):
-            Y[a, 0] = x_dot[a]
-        if kind == POINT_MASS_GRAVITY:
-            Y[2, 1] = 1.0
+        return ((x_dot[0], 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1], x_dot[1]),
+                (0.0, c * x_dot[0] + s * v[0] * x[0], x_dot[0] + x_dot[1]),
+                (0.0, 0.0, 0.0))
+    gravity_column = 1.0 if kind == POINT_MASS_GRAVITY else 0.0
+    return (x_dot[0], 0.0, 0.0), (x_dot[1], 0.0, 0.0), (x_dot[2], gravity_column, 0.0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def regressor(kind, p, v, x, x_dot, Y):
+    """:func:`regressor_rows` of arrays p, v, x, ẋ (d,) into Y (d, n_params)."""
+    d, n_params = Y.shape
+    rows = regressor_rows(kind, vec(p, d), vec(v, d), vec(x, d), vec(x_dot, d))
+    for a in range(d):
+        for c in range(n_params):
+            Y[a, c] = rows[a][c]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

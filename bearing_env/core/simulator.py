@@ -12,27 +12,10 @@ from numba import njit
 from ..checks import fits_in_memory, integer
 from .models import acceleration
 from .types import Physics, State
+from .vec3 import axpy, load, row
 
 SEMI_IMPLICIT_EULER, RK4 = 0, 1
 INTEGRATORS = {"semi_implicit_euler": SEMI_IMPLICIT_EULER, "rk4": RK4}
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def row(x, i, d):
-    """x[i, :d] of a 2-D array as a 3-tuple, zero past d (a follower's Θ on registers)."""
-    return x[i, 0], x[i, 1] if d > 1 else 0.0, x[i, 2] if d > 2 else 0.0
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def load(x, b, i, d):
-    """x[b, i, :d] of a 3-D array as a 3-tuple, zero past d (a follower's p, v or u on registers)."""
-    return x[b, i, 0], x[b, i, 1] if d > 1 else 0.0, x[b, i, 2] if d > 2 else 0.0
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _axpy(x, a, y):
-    """x + a y for 3-tuples."""
-    return x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -48,35 +31,35 @@ def _rk4_step(phys, th, p, v, u):
     """One classical RK4 step of (ṗ, v̇) = (v, p̈(p, v, u)) of a follower with parameters th: the new (p, v)."""
     h = phys.h
     kv1 = acceleration(phys.kind, th, phys.payload, phys.friction, p, v, u)
-    kp2 = _axpy(v, 0.5 * h, kv1)
-    kv2 = acceleration(phys.kind, th, phys.payload, phys.friction, _axpy(p, 0.5 * h, v), kp2, u)
-    kp3 = _axpy(v, 0.5 * h, kv2)
-    kv3 = acceleration(phys.kind, th, phys.payload, phys.friction, _axpy(p, 0.5 * h, kp2), kp3, u)
-    kp4 = _axpy(v, h, kv3)
-    kv4 = acceleration(phys.kind, th, phys.payload, phys.friction, _axpy(p, h, kp3), kp4, u)
+    kp2 = axpy(v, 0.5 * h, kv1)
+    kv2 = acceleration(phys.kind, th, phys.payload, phys.friction, axpy(p, 0.5 * h, v), kp2, u)
+    kp3 = axpy(v, 0.5 * h, kv2)
+    kv3 = acceleration(phys.kind, th, phys.payload, phys.friction, axpy(p, 0.5 * h, kp2), kp3, u)
+    kp4 = axpy(v, h, kv3)
+    kv4 = acceleration(phys.kind, th, phys.payload, phys.friction, axpy(p, h, kp3), kp4, u)
     return _rk4_sum(p, h / 6.0, v, kp2, kp3, kp4), _rk4_sum(v, h / 6.0, kv1, kv2, kv3, kv4)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def advance_world(b, state, u, phys):
     """Advance world b of the state by one control period under the held u (B, n_f, d) (eq:dym).
-    Arrays are read as ``state.p[b, i, a]``, never bound to local names and never sliced: either
-    costs reference counting per world that is most of a point-mass step (docs/performance.md)."""
+    Substeps outside, followers inside: each follower's substeps are one chain of dependent
+    operations, and the followers' chains side by side are what the CPU can overlap."""
     d = state.p.shape[2]
     h = phys.h
-    for f in range(state.p.shape[1] - phys.n_l):
-        i = phys.n_l + f
-        th = row(phys.theta, f, phys.theta.shape[1])
-        p_i, v_i, u_f = load(state.p, b, i, d), load(state.v, b, i, d), load(u, b, f, d)
-        for _ in range(phys.substeps):
+    for _ in range(phys.substeps):
+        for f in range(state.p.shape[1] - phys.n_l):
+            i = phys.n_l + f
+            th = row(phys.theta, f, phys.theta.shape[1])
+            p_i, v_i, u_f = load(state.p, b, i, 0, d), load(state.v, b, i, 0, d), load(u, b, f, 0, d)
             if phys.integrator == SEMI_IMPLICIT_EULER:
-                v_i = _axpy(v_i, h, acceleration(phys.kind, th, phys.payload, phys.friction, p_i, v_i, u_f))
-                p_i = _axpy(p_i, h, v_i)
+                v_i = axpy(v_i, h, acceleration(phys.kind, th, phys.payload, phys.friction, p_i, v_i, u_f))
+                p_i = axpy(p_i, h, v_i)
             else:
                 p_i, v_i = _rk4_step(phys, th, p_i, v_i, u_f)
-        for a in range(d):
-            state.p[b, i, a] = p_i[a]
-            state.v[b, i, a] = v_i[a]
+            for a in range(d):
+                state.p[b, i, a] = p_i[a]
+                state.v[b, i, a] = v_i[a]
     k = state.step[b] + 1
     for i in range(phys.n_l):
         for a in range(d):

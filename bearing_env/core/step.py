@@ -202,9 +202,11 @@ def resolve(dispatcher, *args):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def diagnose(worlds, state, phys, sens, task, out):
-    """Diagnostics of the given worlds' current state (after a reset), then their sensor noise."""
+def refresh(worlds, state, phys, sens, task, out):
+    """Observations and diagnostics of the given worlds from their current state (after a reset),
+    then their sensor noise; the other worlds' outputs stay as they are."""
     for b in worlds:
+        observe_world(b, state.p, state.v, sens, out.obs)
         diagnose_world(b, state, phys, sens, task, out)
         if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:
             add_noise_world(b, out.obs, sens, state.step[b])
@@ -232,7 +234,7 @@ def _record(trace, n_rec, state, phys, task, out, dt):
     trace.t[n_rec] = t_max
 
 
-@njit(inline="always", error_model="numpy")
+@njit(inline="always", error_model="numpy", _nrt=False)
 def fused_rollout(law, step, args):
     """Up to n_steps of law → step (serial_step or env_step_parallel) for every active world, without
     leaving compiled code.
