@@ -135,38 +135,45 @@ def faithful(repeats):
 WORLD_STEPS = 200_000
 
 
+# random actions cycle through a bank drawn before timing (a policy's actions change every step; drawing
+# them inside the timed loop would time the random generator). Until this session one action was held for
+# the whole run: it drove every follower away at constant force, so most steps also reset ended worlds.
+ACTION_BANK = 16
+
+
 def vector_runner(scenario, B, steps=None):
-    """One timed run of VectorBearingEnv.step (random actions, ended worlds reset, as a training
-    loop) → world-steps/s."""
+    """One timed run of VectorBearingEnv.step (random actions from a bank, ended worlds reset, as a
+    training loop) → world-steps/s."""
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
-    u = np.random.default_rng(0).uniform(-1, 1, (B, env.n_f, env.d))
+    bank = np.random.default_rng(0).uniform(-1, 1, (ACTION_BANK, B, env.n_f, env.d))
     steps = steps or max(20, WORLD_STEPS // B)
 
     def run():
         t0 = time.perf_counter()
-        for _ in range(steps):
+        for k in range(steps):
             if env.done.any():
                 env.reset_worlds(env.done)
-            env.step(u)
+            env.step(bank[k % ACTION_BANK])
         return B * steps / (time.perf_counter() - t0)
 
     return run
 
 
 def vmas_runner(scenario, B):
-    """One timed run of VMAS's env.step on the CPU (torch, all cores), its own random actions → world-steps/s."""
+    """One timed run of VMAS's env.step on the CPU (torch, all cores), its own random actions from a
+    bank → world-steps/s."""
     import vmas
 
     env = vmas.make_env(scenario, num_envs=B, device="cpu", continuous_actions=True, seed=0)
     env.reset()
-    actions = [env.get_random_action(a) for a in env.agents]
+    bank = [[env.get_random_action(a) for a in env.agents] for _ in range(ACTION_BANK)]
     steps = max(20, WORLD_STEPS // B)
 
     def run():
         t0 = time.perf_counter()
-        for _ in range(steps):
-            env.step(actions)
+        for k in range(steps):
+            env.step(bank[k % ACTION_BANK])
         return B * steps / (time.perf_counter() - t0)
 
     return run

@@ -4,6 +4,11 @@ rollout driver that calls a compiled policy kernel in the same loop.
 ``env_step`` is the only implementation of a step: ``VectorBearingEnv.step`` calls it once per
 control period; ``fused_rollout`` calls it ``n_steps`` times without returning to Python.
 Arguments are the named structures of :mod:`bearing_env.core.types`.
+
+The kernels that run the step (``env_step``, its parallel form, ``refresh``, the fused drivers)
+compile without numba's runtime (``_nrt=False``): no reference counting of the ~30 arrays of the
+kernel contract at every inlined call and view, which was half of a point-mass world-step
+(docs/performance.md), and no allocation (a kernel that allocates does not compile).
 """
 from __future__ import annotations
 
@@ -85,10 +90,7 @@ def _decades_left(e):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def step_world(b, u, state, phys, sens, task, out, work):
-    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work).
-    Arrays are indexed as ``state.p[b, i, a]``: slicing a world out, binding an array to a local
-    name or returning early from an inlined kernel each cost reference counting per world that
-    was most of a point-mass step (docs/performance.md)."""
+    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work)."""
     _, n, d = state.p.shape
     n_f = n - phys.n_l
     for i in range(n):
@@ -145,8 +147,7 @@ def step_world(b, u, state, phys, sens, task, out, work):
 @njit(cache=True, inline="always", error_model="numpy")
 def serial_step(active, u, state, phys, sens, task, out, work):
     """One control period for every active world (step_world over the batch); inlined where it is
-    called (the drivers of core.step.fused_rollout), since a call passing the kernel contract's ~30
-    arrays costs their reference counting, ~0.5 µs."""
+    called (the drivers of core.step.fused_rollout)."""
     for b in range(state.p.shape[0]):
         if active[b]:
             step_world(b, u, state, phys, sens, task, out, work)
@@ -160,9 +161,9 @@ def env_step(active, u, state, phys, sens, task, out, work):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _step_worlds(lo, hi, active, u, state, phys, sens, task, out, work):
-    """step_world for worlds lo..hi-1: one call per chunk of worlds, not per world (a call passes the
-    kernel contract's ~30 arrays). Inlined into a prange body, step_world computed wrong states
-    (tests/test_simulator.py checks the parallel step against the serial one)."""
+    """step_world for worlds lo..hi-1, a call per chunk of worlds. step_world inlined into a prange
+    body instead computed wrong states (numba 0.68; now its array analysis rejects the 3-tuples);
+    tests/test_simulator.py checks the parallel step against the serial one bit for bit."""
     for b in range(lo, hi):
         if active[b]:
             step_world(b, u, state, phys, sens, task, out, work)
@@ -172,18 +173,20 @@ def _step_worlds(lo, hi, active, u, state, phys, sens, task, out, work):
 # otherwise serve one compiled variant for both (same source function).
 @njit(cache=True, parallel=True, error_model="numpy", _nrt=False)
 def env_step_parallel(active, u, state, phys, sens, task, out, work):
-    """env_step with the worlds cut into one chunk per thread (``work.chunks``): the call of a chunk
-    costs both threads reference counting on the same ~30 arrays (~10 µs), so few and large."""
+    """env_step with the worlds cut into one chunk per thread (``work.chunks``): numba's parallel
+    loop counts references to the arrays it passes at each iteration, from every thread on the same
+    counters (~10 µs per chunk on 2 threads), so the chunks are few and large."""
     B = state.p.shape[0]
     chunks = max(1, min(B, work.chunks))
     for c in prange(chunks):
         _step_worlds(c * B // chunks, (c + 1) * B // chunks, active, u, state, phys, sens, task, out, work)
 
 
-# Measured (docs/performance.md): the parallel build is 2.7x faster per step at B = 8 and 3.7x at
-# B = 64 on an idle 2-core machine, but one thread launch per step is slow when the cores are busy,
-# so the fused rollout (many steps in a row, often small B) switches later.
-PARALLEL_MIN_WORLDS = 8
+# Measured on 2 cores (kernel alone, medians of 5): the parallel call costs a few µs of thread wake-up,
+# so at B = 8-16 the serial step is as fast or faster; at 32 they are even for point masses and the
+# parallel one is 1.2x for the two-link plant; at 64, 1.5-1.8x. The fused rollout (many steps in a row,
+# often small B) switches later.
+PARALLEL_MIN_WORLDS = 32
 PARALLEL_MIN_WORLDS_FUSED = 64
 
 

@@ -1,9 +1,10 @@
 """3-vectors on registers: tuples of three floats, zero past the dimension d ≤ 3.
 
 The compiled inner loops (the simulator's follower update, the paper's law) keep a follower's
-p, v, u, Θ and η̇ in such tuples instead of rows of arrays: in numba a row view or a scratch
-array costs more than the arithmetic on it (docs/performance.md). Components past d are zero
-and stay zero through every operation here, so sums over three components equal sums over d.
+p, v, u, Θ and η̇ in such tuples instead of rows of arrays or scratch arrays, which go through
+memory at every operation (the paper's law took 290 ns per step of the faithful run on scratch
+arrays, 176 ns on tuples; docs/performance.md). Components past d are zero and stay zero through
+every operation here, so sums over three components equal sums over d, bit for bit.
 """
 from __future__ import annotations
 
