@@ -141,13 +141,13 @@ WORLD_STEPS = 200_000
 ACTION_BANK = 16
 
 
-def vector_runner(scenario, B, steps=None):
+def vector_runner(scenario, B):
     """One timed run of VectorBearingEnv.step (random actions from a bank, ended worlds reset, as a
     training loop) → world-steps/s."""
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
     bank = np.random.default_rng(0).uniform(-1, 1, (ACTION_BANK, B, env.n_f, env.d))
-    steps = steps or max(20, WORLD_STEPS // B)
+    steps = max(20, WORLD_STEPS // B)
 
     def run():
         t0 = time.perf_counter()
@@ -300,7 +300,7 @@ def main(argv=None):
         row("batched", sim, what, *(f"{rate[k, B]:,.0f}" for B in sizes))
     for n_f in (10, 30):
         s = bearing_env.random_formation(3, n_f, 2, seed=1)
-        big = interleaved({"x": vector_runner(s, 1024, steps=20)}, R)["x"]
+        big = interleaved({"x": vector_runner(s, 1024)}, R)["x"]
         row("batched", "VectorBearingEnv", f"random 2-D formation, n_f = {n_f}, two-link, 10 substeps", "",
             f"{big:,.0f}", "")
     ratios = []
@@ -387,7 +387,8 @@ DOC = """# Performance
 ## Batched throughput against VMAS (world-steps/s)
 
 `VectorBearingEnv.step` with random actions and ended worlds reset, against VMAS's `env.step` with its own
-random actions, on the CPU, in the same run. A world-step is one control period of one world.
+random actions, on the CPU, in the same run (both cycle through 16 random actions drawn before timing; each
+run steps 2·10^5 worlds). A world-step is one control period of one world.
 
 {batched}
 
@@ -414,40 +415,59 @@ random actions, on the CPU, in the same run. A world-step is one control period 
 ## What the profile showed, and what changed
 
 Profiled per kernel (each piece timed alone in a compiled loop over 1 024 worlds or 10^6 steps of one
-world), then with cProfile around `VectorBearingEnv.step`:
+world, and by ablation: the step with one piece removed at a time), then with cProfile around
+`VectorBearingEnv.step`. Every change below leaves results bit for bit as they were: the committed
+leaderboard regenerates with identical episodes, and the hand-fused loop reproduces the rollout's
+final state exactly.
 
-- **Numba calls with array arguments are not free.** A compiled function called with views (`p[i]`,
-  `theta[f]`, `u[f]`) pays reference counting per argument and is not inlined by LLVM: the follower
-  acceleration, a 2×2 solve through scratch matrices, cost 200–230 ns per call against 24 ns written
-  out in scalars and inlined; 10 substeps × 3 followers of it were most of the paper formation's
-  world-step. `core.models.acceleration` is now written out per model (checked against M, C, G by a
-  hypothesis test) and the small kernels of the step are `inline="always"`; the step's scratch is
-  allocated once per env (`core.types.Work`) instead of once per call (0.5 µs per call at B = 1).
-  Before this round, on this machine: 3.9·10^5 (paper formation) and 8.5·10^5 (point-mass case)
-  world-steps/s at B = 1024; the table has the figures now.
-- **The parallel step pays a call per world.** Inlining the world step into the `prange` body made
-  the parallel step fast and wrong (states differed from the serial step's; found when a leaderboard's
-  RL rows came out identical, now a test), so each world is one call that passes the kernel
-  contract's ~30 arrays. The serial step, for its part, is slower per world than numba's outlined
-  `prange` body of the same code on one thread (1.3 against 2.2 µs for the paper physics): unexplained.
-- **The faithful run**: the public rollout is one compiled loop (a cached driver per law), but its
-  step does what the hand-fused loop does not: the observation vector (padded slots, clipping into the
-  observation space), true errors and the minimum inter-agent distance, finite and speed checks,
-  reward, effort and chattering, samples. A rollout of the zero policy alone takes about 1.7 µs per
-  step against the hand-fused loop's 0.26 µs for everything, and the array-based law 0.5 µs.
+- **Reference counting was half of a world-step.** numba counts references to every array it binds:
+  each inlined call binds its arguments, and a NamedTuple of the kernel contract is ~30 arrays, so an
+  inlined `step_world` incremented and decremented ~90 counters per world (the LLVM IR of the serial
+  step had 92 `NRT_incref` calls its pruning pass could not remove). Compiled without numba's runtime
+  (`_nrt=False`: no counting, no allocation) the point-mass world-step fell from 1.05 to 0.49 µs.
+  The step, its parallel form, the reset refresh and the fused drivers compile that way; the law
+  kernels lost their last temporaries (`np.sum(x**2)`) so that the drivers can inline them.
+- **Row views and scratch arrays.** The follower update read rows (`p[i]`, `theta[f]`) and solved
+  in scratch: now a follower's p, v, u, Θ are 3-tuples on registers (`core.vec3`), and the paper's
+  law keeps η̇, sgn(ġ), s and the regressor's rows in tuples too (290 → 176 ns per step of the
+  faithful run).
+- **Substeps outside the followers.** Each follower's 10 substeps are one chain of dependent
+  operations (the next substep needs the last one's angle); with the substep loop outside, the
+  followers' chains sit side by side and the CPU overlaps them: the two-link plant went from 1.0 to
+  0.6 µs per world-step.
+- **The parallel step.** A call per world passed the contract's arrays at every call, and numba's
+  parallel loop counts references to what it passes at each iteration, from both threads on the
+  same counters (~10 µs per iteration on 2 threads): the worlds are now cut into one chunk per
+  thread. Inlining the world step into the `prange` body computed wrong states last round; numba's
+  array analysis now rejects it outright (the tuples). Below 32 worlds the serial step is as fast
+  (thread wake-up), so the parallel one starts there.
+- **Resets and the sensor.** A reset recomputed the observations of every world; it now refreshes
+  the worlds it resets. g* is clipped into the space once when the sensing is built, and g is written
+  without a clip: with round-to-nearest fl(√fl(x²)) = |x| and rounding is monotone, so every computed
+  |g_a| ≤ 1 (a hypothesis test).
+- **What is left in the faithful run**: its step still does what the hand-fused loop does not (the
+  observation vector with clipping, true errors and the minimum distance over all pairs, finite and
+  speed checks, reward, effort and chattering, samples), and the law reads its inputs from that
+  vector. The paper formation's sensor (12 bearings and rates, a square root and four divisions
+  each) is now the largest piece of a world-step.
 - **Python around the kernel**: at B = 1024 the copies of the returned arrays (observations,
-  rewards, flags, privileged diagnostics) take about 50 µs per step; the finite check of the
-  observations moved into the kernel (observations are clipped into the space as they are written).
-- **Cold starts**: the fused rollout took the law and the step as first-class function arguments,
-  which numba cannot cache, so every process compiled it per law (17 s for the first `pd` rollout).
-  Each law now has a cached driver (`core.step.register_driver`: the law fixed at compile time), and
-  `bearing warmup` compiles everything once per machine; make runs it after installing. One
-  signature per kernel: targets that arrive read-only (Ray's workers unpickle arrays read-only) gave
-  every kernel a second specialisation, compiled in each worker; the simulator now copies them (a
-  test checks every registered scenario gives paper_case1's argument types).
-- **Two numba cache bugs found on the way** (both crash the *next* process that loads the entry):
+  rewards, flags, privileged diagnostics) and the action check take about 40 µs per step, kept (the
+  returned arrays must not alias the next step's).
+- **How the batched rows are timed**: each run steps 2·10^5 worlds (it was 2·10^4: 20 steps at
+  B = 1024, a few milliseconds, where thread wake-ups and a busy minute decided), and both simulators
+  cycle through a bank of 16 random actions drawn before timing. Until this round one action was held
+  for the whole run, which drove every follower away at constant force: most of our steps then also
+  reset ended worlds, something VMAS's runner never does.
+- **This machine** is a 2-vCPU VM whose speed moves by up to 2× from one minute to the next (the
+  same kernel call took 220 or 520 µs in consecutive batches of 300); the rows of one table are timed
+  in turns so that a slow minute hits every simulator alike, and ratios are of medians of one run.
+- **Cold starts** (last round): each law has a cached driver (`core.step.register_driver`: the law
+  fixed at compile time), `bearing warmup` compiles everything once per machine and make runs it
+  after installing; one signature per kernel (read-only targets from Ray's workers gave every kernel
+  a second specialisation; the simulator copies them).
+- **Two numba cache bugs** (last round; both crash the *next* process that loads the entry):
   concurrent writers of one function's cache index can point one signature at another's machine code
-  (numba issues 4807 and 10128; `bearing_env/_numba_cache.py` now locks each cache folder while saving),
+  (numba issues 4807 and 10128; `bearing_env/_numba_cache.py` locks each cache folder while saving),
   and a cached function that links a `parallel=True` kernel loaded from the cache is written broken
   (so the cached drivers use the serial step; fused rollouts of 64 worlds or more compile their loop
   once per process). Both have a regression test.
