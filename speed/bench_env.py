@@ -306,9 +306,9 @@ def main(argv=None):
     ratios = []
     if not args.skip_peers:
         ratios = [f"point-mass case / VMAS simple_spread at B = 1024: "
-                  f"**{rate['point', 1024] / rate['simple_spread', 1024]:.1f}×** (target ≥ 5×)",
+                  f"**{rate['point', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 5×)",
                   f"two-link case at 10 substeps / VMAS simple_spread at B = 1024: "
-                  f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.1f}×** (target ≥ 2×)",
+                  f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 2×)",
                   f"point-mass case / VMAS navigation at B = 1024: {rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
 
     fused, limit, loop = faithful(R)
@@ -453,6 +453,13 @@ final state exactly.
 - **Python around the kernel**: at B = 1024 the copies of the returned arrays (observations,
   rewards, flags, privileged diagnostics) and the action check take about 40 µs per step, kept (the
   returned arrays must not alias the next step's).
+- **What is left against VMAS**: the point-mass row sits on the 5× line (4.97× in this table; 3.0–5.7×
+  across the runs of this round on this machine) and the two-link row short of 2× (1.73×). Its plant is
+  ten dependent substeps per follower (a sincos and two divisions each, 0.6 µs per world-step of the
+  kernel's ~1.0), and under random torques its worlds end about once per step after the first seconds:
+  each reset costs ~0.25 ms at B = 1024, ~14 % of the row's time (VMAS's scenarios never end, so its
+  runner never resets). Not tried: fewer divisions (1/det, 1/‖e‖ computed once; results would change in
+  the last bits and knife-edge leaderboard rows with them), the sensor on tuples, the observation copy.
 - **How the batched rows are timed**: each run steps 2·10^5 worlds (it was 2·10^4: 20 steps at
   B = 1024, a few milliseconds, where thread wake-ups and a busy minute decided), and both simulators
   cycle through a bank of 16 random actions drawn before timing. Until this round one action was held

@@ -84,7 +84,7 @@ class Work(NamedTuple):
 
     p_prev: np.ndarray       # (B, n, d) the state before the step (kept if the step is not finite)
     v_prev: np.ndarray       # (B, n, d)
-    chunks: int              # the parallel step's share of worlds per call: numba's thread count
+    chunks: int              # chunks of worlds in the parallel step: numba's thread count at construction
 
 
 class Trace(NamedTuple):
