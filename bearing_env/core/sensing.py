@@ -12,6 +12,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .vec3 import dot, load, sub
+
 
 _FLOAT_MAX = np.finfo(np.float64).max
 
@@ -121,6 +123,7 @@ def observe_world(b, p, v, sens, obs):
     D = sens.neighbours.shape[1]
     for f in range(obs.shape[1]):
         i = sens.followers[f]
+        p_i, v_i = load(p, b, i, 0, d), load(v, b, i, 0, d)
         for s in range(D):
             m, g, g_dot, g_star = slot_offsets(s, d)
             if s >= sens.degree[f]:  # padding
@@ -128,25 +131,19 @@ def observe_world(b, p, v, sens, obs):
                     obs[b, f, k] = 0.0
                 continue
             j = sens.neighbours[f, s]
-            dist2 = 0.0
-            for a in range(d):
-                dist2 += (p[b, j, a] - p[b, i, a]) ** 2
-            dist = max(np.sqrt(dist2), 1e-12)
-            gv = 0.0
-            for a in range(d):
-                ga = (p[b, j, a] - p[b, i, a]) / dist
-                obs[b, f, g + a] = ga
-                gv += ga * (v[b, j, a] - v[b, i, a])
+            e, e_dot = sub(load(p, b, j, 0, d), p_i), sub(load(v, b, j, 0, d), v_i)
+            dist = max(np.sqrt(dot(e, e)), 1e-12)
+            g_ij = (e[0] / dist, e[1] / dist, e[2] / dist)
+            gv = dot(g_ij, e_dot)
             obs[b, f, m] = 1.0
             for a in range(d):
-                ga = obs[b, f, g + a]
-                obs[b, f, g_dot + a] = _clip(((v[b, j, a] - v[b, i, a]) - ga * gv) / dist, sens, g_dot + a)
-                obs[b, f, g + a] = ga if ga == ga else 0.0  # |g_a| <= 1 (see below); NaN only from inf - inf
+                obs[b, f, g_dot + a] = _clip((e_dot[a] - g_ij[a] * gv) / dist, sens, g_dot + a)
+                obs[b, f, g + a] = g_ij[a] if g_ij[a] == g_ij[a] else 0.0  # |g_a| <= 1 (above); NaN only from inf - inf
                 obs[b, f, g_star + a] = sens.g_star[f, s, a]  # within [-1, 1] by construction (VectorBearingEnv)
         p_at, v_at = own_offsets(D, d)
         for a in range(d):
-            obs[b, f, p_at + a] = _clip(p[b, i, a], sens, p_at + a)
-            obs[b, f, v_at + a] = _clip(v[b, i, a], sens, v_at + a)
+            obs[b, f, p_at + a] = _clip(p_i[a], sens, p_at + a)
+            obs[b, f, v_at + a] = _clip(v_i[a], sens, v_at + a)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

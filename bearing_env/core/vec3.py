@@ -36,6 +36,12 @@ def axpy(x, a, y):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def sub(x, y):
+    """x - y."""
+    return x[0] - y[0], x[1] - y[1], x[2] - y[2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def scale(x, a):
     """a x."""
     return x[0] * a, x[1] * a, x[2] * a
