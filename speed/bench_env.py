@@ -449,17 +449,22 @@ final state exactly.
   observation vector with clipping, true errors and the minimum distance over all pairs, finite and
   speed checks, reward, effort and chattering, samples), and the law reads its inputs from that
   vector. The paper formation's sensor (12 bearings and rates, a square root and four divisions
-  each) is now the largest piece of a world-step.
+  each) is the largest piece of a world-step; on 3-tuples (a neighbour's p and v loaded once, g computed
+  once and written once) it took 15–30 % less.
 - **Python around the kernel**: at B = 1024 the copies of the returned arrays (observations,
   rewards, flags, privileged diagnostics) and the action check take about 40 µs per step, kept (the
   returned arrays must not alias the next step's).
-- **What is left against VMAS**: the point-mass row sits on the 5× line (4.97× in this table; 3.0–5.7×
-  across the runs of this round on this machine) and the two-link row short of 2× (1.73×). Its plant is
-  ten dependent substeps per follower (a sincos and two divisions each, 0.6 µs per world-step of the
-  kernel's ~1.0), and under random torques its worlds end about once per step after the first seconds:
-  each reset costs ~0.25 ms at B = 1024, ~14 % of the row's time (VMAS's scenarios never end, so its
-  runner never resets). Not tried: fewer divisions (1/det, 1/‖e‖ computed once; results would change in
-  the last bits and knife-edge leaderboard rows with them), the sensor on tuples, the observation copy.
+- **What is left, and how steady the verdict is**: two `make bench` runs this round, an hour apart on
+  this machine: at 964f801 point-mass / simple_spread 4.97×, two-link 1.73×, faithful run 2.68× its
+  limit; at the commit after it (the sensor on tuples, bit-identical results) 4.75×, 2.17× and 3.20× —
+  the second in a slow phase of the VM (every row, VMAS's too, ~40 % slower; the faithful run's 0.94 s
+  against 0.72 s). So the point-mass row sits just under the 5× line, and the two-link row and the
+  faithful run straddle theirs. The two-link plant is ten dependent substeps per follower (a sincos and
+  two divisions each, 0.6 µs of the kernel's ~1.0 µs per world-step), and under random torques its worlds
+  end about once per step after the first seconds: each reset costs ~0.25 ms at B = 1024, ~14 % of the
+  row's time (VMAS's scenarios never end, so its runner never resets). Not tried: fewer divisions (1/det,
+  1/‖e‖ computed once; results would change in the last bits and knife-edge leaderboard rows with them),
+  the observation copy (the returned arrays must not alias the next step's).
 - **How the batched rows are timed**: each run steps 2·10^5 worlds (it was 2·10^4: 20 steps at
   B = 1024, a few milliseconds, where thread wake-ups and a busy minute decided), and both simulators
   cycle through a bank of 16 random actions drawn before timing. Until this round one action was held
