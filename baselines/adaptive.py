@@ -28,7 +28,7 @@ from numba import njit
 from bearing_env.core.models import regressor_rows
 from bearing_env.core.sensing import own_offsets, slot_offsets
 from bearing_env.core.step import fused_rollout, register_driver, serial_step
-from bearing_env.core.vec3 import dot, load, scale, vec
+from bearing_env.core.vec3 import dot, load, scale, sub, vec
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -115,7 +115,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
             eta_f, v = load(eta, b, f, 0, d), load(obs, b, f, v_at, d)
             Y = regressor_rows(prm.kind, load(obs, b, f, p_at, d), v, eta_f, eta_dot)
             th = load(theta_hat, b, f, 0, n_params)
-            s = (v[0] - eta_f[0], v[1] - eta_f[1], v[2] - eta_f[2])
+            s = sub(v, eta_f)
             sg = _sgn3(s, prm.eps)
             for a in range(d):
                 u[b, f, a] = eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a] + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2]

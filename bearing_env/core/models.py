@@ -119,8 +119,8 @@ def regressor(kind, p, v, x, x_dot, Y):
 def acceleration(kind, theta, payload, friction, p, v, u):
     """p̈ = (M + payload I)⁻¹ (u - C ṗ - G - friction ṗ) of one follower with parameters Θ = theta
     (eq:dym, plus unmodelled terms). theta, p, v, u and the result are 3-tuples, zero past their
-    length, so that the simulator's inner loop keeps a follower on registers: array views there
-    (rows of p, a 2×2 solve in scratch) cost ten times the arithmetic (docs/performance.md).
+    length, so that the simulator's inner loop keeps a follower on registers instead of going
+    through rows of p and a 2×2 solve in scratch memory (docs/performance.md).
     Written out per model (M, C, G as :func:`mass_matrix`, :func:`coriolis`, :func:`gravity`;
     tests/test_models.py checks they agree)."""
     if kind == TWO_LINK:
