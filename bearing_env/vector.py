@@ -147,7 +147,7 @@ class VectorBearingEnv:
 
     def _observation_space(self) -> spaces.Box:
         """The observation space, finite wherever the scenario bounds it (written into the kernel's
-        Sensing too, which clips every observation into it): mask [0, 1]; g, g* [-1, 1]; ġ by
+        Sensing too, with infinite sides as the largest float, and every observation clipped into it): mask [0, 1]; g, g* [-1, 1]; ġ by
         (max_speed + the faster of max_speed and the leaders' speed) / collision_distance (infinite
         without a collision distance); p by the followers' target paths over the horizon ±
         divergence_distance; v by ±max_speed. Past these the episode has ended (collision or
@@ -166,10 +166,15 @@ class VectorBearingEnv:
         low[L.p] = paths.min(axis=(0, 1)) - s.divergence_distance
         high[L.p] = paths.max(axis=(0, 1)) + s.divergence_distance
         low[L.v], high[L.v] = -s.max_speed, s.max_speed
-        if getattr(self, "observation_space", None) is None:
-            return spaces.Box(low.copy(), high.copy(), dtype=OBS_DTYPE)
-        self.observation_space.low[:], self.observation_space.high[:] = low, high  # a new horizon: same object
-        return self.observation_space
+        space = getattr(self, "observation_space", None)
+        if space is None:
+            space = spaces.Box(low.copy(), high.copy(), dtype=OBS_DTYPE)
+        else:
+            space.low[:], space.high[:] = low, high  # a new horizon: same object
+        big = np.finfo(np.float64).max  # the kernel's clip bounds are finite (an infinite side: the largest float)
+        np.clip(low, -big, big, out=low)
+        np.clip(high, -big, big, out=high)
+        return space
 
     # ------------------------------------------------------------------ reset
 

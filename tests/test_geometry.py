@@ -25,7 +25,7 @@ def test_sensed_bearing_rate_is_derivative_of_bearing(e, e_dot):
                    obs_low=np.full(13, -np.inf), obs_high=np.full(13, np.inf))
     p, v = np.stack([e, np.zeros(3)]), np.stack([e_dot, np.zeros(3)])  # neighbour 0 at e from follower 1
     out = np.zeros((1, 1, ObservationLayout(1, 3).size))  # world 0 of a batch of one
-    observe_world(0, p[None], v[None], sens, out)
+    observe_world(0, p[None], v[None], sens, out, np.zeros((1, 1)))
     obs = ObservationLayout(1, 3).unpack(out[0])
     h = 1e-6
     fd = (geometry.bearing(e + h * e_dot) - geometry.bearing(e - h * e_dot)) / (2 * h)
@@ -44,7 +44,7 @@ def test_sensed_bearing_components_never_leave_the_unit_interval(d, data):
                    g_star=np.zeros((1, 1, d)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64),
                    obs_low=np.full(size, -np.inf), obs_high=np.full(size, np.inf))
     out = np.zeros((1, 1, size))
-    observe_world(0, p[None], np.zeros((1, 2, d)), sens, out)
+    observe_world(0, p[None], np.zeros((1, 2, d)), sens, out, np.zeros((1, 1)))
     g = ObservationLayout(1, d).unpack(out[0]).g
     assert np.all(np.abs(g) <= 1.0), (p, g)
 

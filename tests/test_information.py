@@ -94,7 +94,7 @@ def test_every_adapter_observation_is_the_sensing_function_of_the_state():
 
     def sensed(vec):
         out = np.zeros_like(vec._out.obs)
-        observe(vec.sim.p, vec.sim.v, vec._sens, out)
+        observe(vec.sim.p, vec.sim.v, vec._sens, out, np.zeros(out.shape[:2]))
         return out
 
     par = bearing_env.parallel_env("rand2d_f6", max_cycles=30)

@@ -12,10 +12,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .vec3 import dot, load, sub
+from .vec3 import dot, load, nan_to_zero, sub
 
-
-_FLOAT_MAX = np.finfo(np.float64).max
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -107,16 +105,16 @@ class ObservationLayout:
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _clip(x, sens, k):
-    """x clipped into entry k's bounds [obs_low[k], obs_high[k]]; NaN becomes 0 and an infinity left by an unbounded side the largest
-    float (numpy.nan_to_num), so what the env emits is always finite."""
-    x = 0.0 if x != x else min(max(x, sens.obs_low[k]), sens.obs_high[k])
-    return min(max(x, -_FLOAT_MAX), _FLOAT_MAX)
+    """x clipped into entry k's bounds [obs_low[k], obs_high[k]], NaN as 0: the bounds are finite
+    (an unbounded side of the space is the largest float), so what the env emits is always finite."""
+    return 0.0 if x != x else min(max(x, sens.obs_low[k]), sens.obs_high[k])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def observe_world(b, p, v, sens, obs):
+def observe_world(b, p, v, sens, obs, bear_err):
     """Fill obs[b] (n_f, size) with world b's measurements g_ij, ġ_ij (eq:e_ij_g_ij and its rate)
-    from p, v (B, n, d), clipped into the observation space as they are written (:func:`_clip`).
+    from p, v (B, n, d), clipped into the observation space as they are written (:func:`_clip`),
+    and bear_err[b] (n_f) with each follower's bearing error Σ_j ‖g_ij - g*_ij‖ (noise-free).
     g needs no clip: with round-to-nearest, fl(√fl(x²)) = |x| and rounding is monotone, so every
     |e_a| <= the computed ‖e‖ and |g_a| <= 1 (tests/test_geometry.py); g* is in bounds already."""
     d = p.shape[2]
@@ -124,6 +122,7 @@ def observe_world(b, p, v, sens, obs):
     for f in range(obs.shape[1]):
         i = sens.followers[f]
         p_i, v_i = load(p, b, i, 0, d), load(v, b, i, 0, d)
+        err = 0.0
         for s in range(D):
             m, g, g_dot, g_star = slot_offsets(s, d)
             if s >= sens.degree[f]:  # padding
@@ -135,11 +134,16 @@ def observe_world(b, p, v, sens, obs):
             dist = max(np.sqrt(dot(e, e)), 1e-12)
             g_ij = (e[0] / dist, e[1] / dist, e[2] / dist)
             gv = dot(g_ij, e_dot)
+            g_ok = nan_to_zero(g_ij)  # |g_a| <= 1 (above); NaN only from inf - inf
+            g_s = load(sens.g_star, f, s, 0, d)  # within [-1, 1] by construction (VectorBearingEnv)
             obs[b, f, m] = 1.0
             for a in range(d):
                 obs[b, f, g_dot + a] = _clip((e_dot[a] - g_ij[a] * gv) / dist, sens, g_dot + a)
-                obs[b, f, g + a] = g_ij[a] if g_ij[a] == g_ij[a] else 0.0  # |g_a| <= 1 (above); NaN only from inf - inf
-                obs[b, f, g_star + a] = sens.g_star[f, s, a]  # within [-1, 1] by construction (VectorBearingEnv)
+                obs[b, f, g + a] = g_ok[a]
+                obs[b, f, g_star + a] = g_s[a]
+            diff = sub(g_ok, g_s)
+            err += np.sqrt(dot(diff, diff))
+        bear_err[b, f] = err
         p_at, v_at = own_offsets(D, d)
         for a in range(d):
             obs[b, f, p_at + a] = _clip(p_i[a], sens, p_at + a)
@@ -156,10 +160,10 @@ def clip_world(b, obs, sens):
 
 
 @njit(cache=True, error_model="numpy")
-def observe(p, v, sens, obs):
-    """observe_world for every world: obs (B, n_f, size)."""
+def observe(p, v, sens, obs, bear_err):
+    """observe_world for every world: obs (B, n_f, size), bear_err (B, n_f)."""
     for b in range(p.shape[0]):
-        observe_world(b, p, v, sens, obs)
+        observe_world(b, p, v, sens, obs, bear_err)
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)

@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .sensing import add_noise_world, clip_world, observe_world, slot_offsets
+from .sensing import add_noise_world, clip_world, observe_world
 from .simulator import advance_world
+from .vec3 import dot, load, row, sub
 
 RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
 TRACKING, BEARING, LOG = 0, 1, 2
@@ -34,37 +35,24 @@ def _finite(state, b):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def diagnose_world(b, state, phys, sens, task, out):
-    """True position/velocity errors and bearing errors Σ_j‖g_ij - g*_ij‖ of world b (from its
-    noise-free observation), and its smallest inter-agent distance."""
+def diagnose_world(b, state, phys, task, out):
+    """True position and velocity errors of world b's followers and its smallest inter-agent
+    distance (the bearing errors come with the observation, sensing.observe_world)."""
     k = state.step[b]
     _, n, d = state.p.shape
-    D = sens.neighbours.shape[1]
+    disp, v_r = row(phys.leader_disp, k, d), row(phys.leader_vel, k, d)
     for f in range(n - phys.n_l):
         i = phys.n_l + f
-        e_p = 0.0
-        e_v = 0.0
-        for a in range(d):
-            e_p += (state.p[b, i, a] - task.p_star[i, a] - phys.leader_disp[k, a]) ** 2
-            e_v += (state.v[b, i, a] - phys.leader_vel[k, a]) ** 2
-        out.pos_err[b, f] = np.sqrt(e_p)
-        out.vel_err[b, f] = np.sqrt(e_v)
-        acc = 0.0
-        for s in range(D):
-            m, g, _, g_star = slot_offsets(s, d)
-            if out.obs[b, f, m] != 0.0:
-                e = 0.0
-                for a in range(d):
-                    e += (out.obs[b, f, g + a] - out.obs[b, f, g_star + a]) ** 2
-                acc += np.sqrt(e)
-        out.bear_err[b, f] = acc
+        e_p = sub(sub(load(state.p, b, i, 0, d), row(task.p_star, i, d)), disp)
+        e_v = sub(load(state.v, b, i, 0, d), v_r)
+        out.pos_err[b, f] = np.sqrt(dot(e_p, e_p))
+        out.vel_err[b, f] = np.sqrt(dot(e_v, e_v))
     best = np.inf
     for i in range(n):
+        p_i = load(state.p, b, i, 0, d)
         for j in range(i + 1, n):
-            e = 0.0
-            for a in range(d):
-                e += (state.p[b, i, a] - state.p[b, j, a]) ** 2
-            best = min(best, e)
+            e = sub(p_i, load(state.p, b, j, 0, d))
+            best = min(best, dot(e, e))
     out.min_dist[b] = np.sqrt(best)
 
 
@@ -111,9 +99,9 @@ def step_world(b, u, state, phys, sens, task, out, work):
             for a in range(d):
                 state.p[b, i, a] = work.p_prev[b, i, a]
                 state.v[b, i, a] = work.v_prev[b, i, a]
-    observe_world(b, state.p, state.v, sens, out.obs)
-    diagnose_world(b, state, phys, sens, task, out)
-    if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:  # after the diagnostics, which use true bearings
+    observe_world(b, state.p, state.v, sens, out.obs, out.bear_err)
+    diagnose_world(b, state, phys, task, out)
+    if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:  # after the bearing errors, which use true bearings
         add_noise_world(b, out.obs, sens, state.step[b])
         clip_world(b, out.obs, sens)
     r = RUNNING
@@ -209,8 +197,8 @@ def refresh(worlds, state, phys, sens, task, out):
     """Observations and diagnostics of the given worlds from their current state (after a reset),
     then their sensor noise; the other worlds' outputs stay as they are."""
     for b in worlds:
-        observe_world(b, state.p, state.v, sens, out.obs)
-        diagnose_world(b, state, phys, sens, task, out)
+        observe_world(b, state.p, state.v, sens, out.obs, out.bear_err)
+        diagnose_world(b, state, phys, task, out)
         if sens.bearing_noise > 0.0 or sens.rate_noise > 0.0:
             add_noise_world(b, out.obs, sens, state.step[b])
             clip_world(b, out.obs, sens)

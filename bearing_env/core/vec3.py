@@ -51,3 +51,9 @@ def scale(x, a):
 def dot(x, y):
     """x · y, summed from 0.0 in component order (as a loop over d would)."""
     return 0.0 + x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def nan_to_zero(x):
+    """x with NaN components replaced by 0."""
+    return (x[0] if x[0] == x[0] else 0.0, x[1] if x[1] == x[1] else 0.0, x[2] if x[2] == x[2] else 0.0)
