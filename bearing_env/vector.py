@@ -104,7 +104,8 @@ class VectorBearingEnv:
         self._out = Outputs(obs=np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE), rew=np.zeros((B, s.n_f)),
                             pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
                             bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
-                            clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64))
+                            clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64),
+                            obs_out=np.zeros((0, 0, 0), OBS_DTYPE))
         self._work = Work(np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)), numba.get_num_threads())
         self._rngs: list[np.random.Generator | None] = [None] * B
         self.done = np.ones(B, dtype=bool)
@@ -254,7 +255,12 @@ class VectorBearingEnv:
         u = check_array(actions, (self.num_worlds, self.n_f, self.d), "actions")
         if not only_running:
             self._check_running()
-        args = (~self.done, u, self.sim.state(), self._phys, self._sens, self._task, self._out, self._work)
+        active = ~self.done
+        obs = np.empty_like(self._out.obs)  # the step writes its copy as it goes (cheaper than copying after)
+        if not active.all():
+            obs[~active] = self._out.obs[~active]  # ended worlds' observations repeat
+        args = (active, u, self.sim.state(), self._phys, self._sens, self._task, self._out._replace(obs_out=obs),
+                self._work)
         if self._step_fn is None:
             self._step_fn = resolve(step_kernel(self.num_worlds), *args)
         self._step_fn(*args)
@@ -262,8 +268,7 @@ class VectorBearingEnv:
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
         self.done = terminated | truncated
-        return (self.observe(compute=False), self._out.rew.copy(), terminated, truncated,
-                self._info(self._out.clipped.copy(), reason))
+        return obs, self._out.rew.copy(), terminated, truncated, self._info(self._out.clipped.copy(), reason)
 
     def _check_running(self) -> None:
         if np.any(self.done):

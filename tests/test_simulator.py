@@ -109,3 +109,42 @@ def test_parallel_step_equals_serial_step(scenario, kw):
     for a, b in zip(*runs):
         for x, y in zip(a, b):
             np.testing.assert_array_equal(x, y)
+
+
+
+@pytest.mark.parametrize("num_worlds", [3, 40])  # the serial and the parallel step
+def test_what_a_step_returns_is_the_callers(num_worlds):
+    """Arrays a step or reset returns are never written by later calls, and writing into them changes
+    nothing the env returns later: an env whose caller scribbles NaN over everything it gets back
+    returns what an untouched twin does, including the repeated outputs of ended worlds and the
+    worlds a partial reset leaves alone."""
+    def run(scribble):
+        env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=num_worlds, horizon=0.5)
+        returned, at_the_time = [], []
+
+        def got(*arrays):
+            returned.append(arrays)
+            at_the_time.append([x.copy() for x in arrays])
+            if scribble:
+                for x in arrays:
+                    x[...] = np.nan if x.dtype.kind == "f" else 7
+
+        obs, info = env.reset(seed=3)
+        got(obs, info["privileged"]["min_distance"])
+        rng = np.random.default_rng(0)
+        for t in range(60):
+            u = rng.uniform(-80, 80, (num_worlds, env.n_f, env.d))  # large: some worlds end
+            obs, rew, term, _, info = env.step(u, only_running=True)
+            got(obs, rew, term, info["reason_code"], info["privileged"]["position_error"])
+            if t == 30 and env.done.any():
+                obs, info = env.reset_worlds(env.done)
+                got(obs, info["privileged"]["bearing_error"])
+        assert env.done.any(), "no world ended: the repeated outputs were not exercised"
+        return returned, at_the_time
+
+    _, scribbled_on = run(scribble=True)
+    twin, twin_at_the_time = run(scribble=False)
+    for mine, theirs, theirs_now in zip(scribbled_on, twin_at_the_time, twin, strict=True):
+        for a, b, c in zip(mine, theirs, theirs_now, strict=True):
+            np.testing.assert_array_equal(a, b)  # scribbling changed nothing later
+            np.testing.assert_array_equal(c, b)  # later calls did not write what was returned

@@ -78,7 +78,8 @@ def _decades_left(e):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def step_world(b, u, state, phys, sens, task, out, work):
-    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work)."""
+    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work),
+    and the copy of its observation into out.obs_out if one is wanted."""
     _, n, d = state.p.shape
     n_f = n - phys.n_l
     for i in range(n):
@@ -130,6 +131,10 @@ def step_world(b, u, state, phys, sens, task, out, work):
         if r == COLLISION or r == DIVERGED:
             rew -= task.failure_penalty
         out.rew[b, f] = rew
+    if out.obs_out.shape[0] > 0:
+        for f in range(n_f):
+            for k in range(out.obs.shape[2]):
+                out.obs_out[b, f, k] = out.obs[b, f, k]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

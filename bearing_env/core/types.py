@@ -77,6 +77,8 @@ class Outputs(NamedTuple):
     min_dist: np.ndarray     # (B,) smallest inter-agent distance
     clipped: np.ndarray      # (B, n_f) int: action clipped this step
     reason: np.ndarray       # (B,) int: core.step.RUNNING, COLLISION, DIVERGED or HORIZON
+    obs_out: np.ndarray      # (B, n_f, size) a copy of obs the step writes while obs[b] is in cache (a fresh
+                             # array VectorBearingEnv.step hands out), or (0, 0, 0): no copy
 
 
 class Work(NamedTuple):
