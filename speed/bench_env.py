@@ -136,9 +136,15 @@ WORLD_STEPS = 200_000
 
 
 # random actions cycle through a bank drawn before timing (a policy's actions change every step; drawing
-# them inside the timed loop would time the random generator). Until this session one action was held for
-# the whole run: it drove every follower away at constant force, so most steps also reset ended worlds.
+# them inside the timed loop would time the random generator), centred so that they sum to zero: a bank's
+# mean is a constant force over a whole run (one action held for the run, as until session 6, or the mean
+# of 16 draws, as in session 6), which drove followers away until most steps also reset ended worlds.
 ACTION_BANK = 16
+
+
+def centred(bank):
+    """The bank minus its mean action (per world and agent): cycling through it exerts no net force."""
+    return bank - bank.mean(axis=0, keepdims=True)
 
 
 def vector_runner(scenario, B):
@@ -146,7 +152,7 @@ def vector_runner(scenario, B):
     training loop) → world-steps/s."""
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
-    bank = np.random.default_rng(0).uniform(-1, 1, (ACTION_BANK, B, env.n_f, env.d))
+    bank = centred(np.random.default_rng(0).uniform(-1, 1, (ACTION_BANK, B, env.n_f, env.d)))
     steps = max(20, WORLD_STEPS // B)
 
     def run():
@@ -162,12 +168,15 @@ def vector_runner(scenario, B):
 
 def vmas_runner(scenario, B):
     """One timed run of VMAS's env.step on the CPU (torch, all cores), its own random actions from a
-    bank → world-steps/s."""
+    bank (halved, so that the centred bank stays within VMAS's action range) → world-steps/s."""
     import vmas
 
     env = vmas.make_env(scenario, num_envs=B, device="cpu", continuous_actions=True, seed=0)
     env.reset()
-    bank = [[env.get_random_action(a) for a in env.agents] for _ in range(ACTION_BANK)]
+    import torch
+
+    drawn = [0.5 * torch.stack([env.get_random_action(a) for _ in range(ACTION_BANK)]) for a in env.agents]
+    bank = [list(step) for step in zip(*(centred(x) for x in drawn))]  # bank[k][agent]
     steps = max(20, WORLD_STEPS // B)
 
     def run():
