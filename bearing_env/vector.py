@@ -271,7 +271,7 @@ class VectorBearingEnv:
         return obs, self._out.rew.copy(), terminated, truncated, self._info(self._out.clipped.copy(), reason)
 
     def _check_running(self) -> None:
-        if np.any(self.done):
+        if self.done.any():
             raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
                                "never reset); call reset() or reset_worlds() first")
 
@@ -329,7 +329,7 @@ class VectorBearingEnv:
         out = self._out
         return {"position_error": out.pos_err.copy(), "velocity_error": out.vel_err.copy(),
                 "bearing_error": out.bear_err.copy(), "min_distance": out.min_dist.copy(),
-                "time": self.sim.time.astype(np.float64)}
+                "time": self.sim.time}
 
     def _info(self, clipped, reason):
         return {"clipped": clipped, "reason": _REASON_NAMES[reason],

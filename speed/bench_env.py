@@ -359,6 +359,7 @@ def main(argv=None):
     row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
         "(target ≤ 3 s)")
 
+    profile = __import__("profile_step").table(R)
     threads = torch.get_num_threads()  # VMAS's; the training table runs torch on 1 thread (bench_train)
     train = [] if args.skip_train else __import__("bench_train").table(args.train_steps, R)
     if args.out:
@@ -376,7 +377,7 @@ def main(argv=None):
                 f"(`make bench`).")
         body = {k: "\n".join(v) for k, v in sections.items()}
         write_text(args.out, DOC.format(head=head, ratios="\n".join(f"- {x}" for x in ratios), train="\n".join(train),
-                                        cold_lb=_cold_leaderboard(args.out), **body))
+                                        profile="\n".join(profile), cold_lb=_cold_leaderboard(args.out), **body))
 
 
 def _cold_leaderboard(out) -> str:

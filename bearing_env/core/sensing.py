@@ -159,9 +159,10 @@ def clip_world(b, obs, sens):
             obs[b, f, k] = _clip(obs[b, f, k], sens, k)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def observe(p, v, sens, obs, bear_err):
-    """observe_world for every world: obs (B, n_f, size), bear_err (B, n_f)."""
+    """observe_world for every world: obs (B, n_f, size), bear_err (B, n_f) (compiled as the step
+    kernels are, without reference counting: core.step)."""
     for b in range(p.shape[0]):
         observe_world(b, p, v, sens, obs, bear_err)
 
