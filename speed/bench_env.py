@@ -424,75 +424,65 @@ run steps 2·10^5 worlds). A world-step is one control period of one world.
 
 ## What the profile showed, and what changed
 
-Profiled per kernel (each piece timed alone in a compiled loop over 1 024 worlds or 10^6 steps of one
-world, and by ablation: the step with one piece removed at a time), then with cProfile around
-`VectorBearingEnv.step`. Every change below leaves results bit for bit as they were: the committed
-leaderboard regenerates with identical episodes, and the hand-fused loop reproduces the rollout's
-final state exactly.
+Profiled with `speed/profile_step.py` (this run's table below), by ablation (the step with one
+piece removed at a time, timed in a compiled loop over 1 024 worlds or 10^6 steps of one world) and
+by timing each statement of `VectorBearingEnv.step` in turn. Every change leaves results bit for bit
+as they were: the committed leaderboard regenerates with identical episodes, the hand-fused loop
+reproduces the rollout's final state exactly, and every output of 150 random steps of every
+registered scenario hashes the same before and after.
 
-- **Reference counting was half of a world-step.** numba counts references to every array it binds:
-  each inlined call binds its arguments, and a NamedTuple of the kernel contract is ~30 arrays, so an
-  inlined `step_world` incremented and decremented ~90 counters per world (the LLVM IR of the serial
-  step had 92 `NRT_incref` calls its pruning pass could not remove). Compiled without numba's runtime
-  (`_nrt=False`: no counting, no allocation) the point-mass world-step fell from 1.05 to 0.49 µs.
-  The step, its parallel form, the reset refresh and the fused drivers compile that way; the law
-  kernels lost their last temporaries (`np.sum(x**2)`) so that the drivers can inline them.
-- **Row views and scratch arrays.** The follower update read rows (`p[i]`, `theta[f]`) and solved
-  in scratch: now a follower's p, v, u, Θ are 3-tuples on registers (`core.vec3`), and the paper's
-  law keeps η̇, sgn(ġ), s and the regressor's rows in tuples too (290 → 176 ns per step of the
-  faithful run).
-- **Substeps outside the followers.** Each follower's 10 substeps are one chain of dependent
-  operations (the next substep needs the last one's angle); with the substep loop outside, the
-  followers' chains sit side by side and the CPU overlaps them: the two-link plant went from 1.0 to
-  0.6 µs per world-step.
-- **The parallel step.** A call per world passed the contract's arrays at every call, and numba's
-  parallel loop counts references to what it passes at each iteration, from both threads on the
-  same counters (~10 µs per iteration on 2 threads): the worlds are now cut into one chunk per
-  thread. Inlining the world step into the `prange` body computed wrong states last round; numba's
-  array analysis now rejects it outright (the tuples). Below 32 worlds the serial step is as fast
-  (thread wake-up), so the parallel one starts there.
-- **Resets and the sensor.** A reset recomputed the observations of every world; it now refreshes
-  the worlds it resets. g* is clipped into the space once when the sensing is built, and g is written
-  without a clip: with round-to-nearest fl(√fl(x²)) = |x| and rounding is monotone, so every computed
-  |g_a| ≤ 1 (a hypothesis test).
-- **What is left in the faithful run**: its step still does what the hand-fused loop does not (the
-  observation vector with clipping, true errors and the minimum distance over all pairs, finite and
-  speed checks, reward, effort and chattering, samples), and the law reads its inputs from that
-  vector. The paper formation's sensor (12 bearings and rates, a square root and four divisions
-  each) is the largest piece of a world-step; on 3-tuples (a neighbour's p and v loaded once, g computed
-  once and written once) it took 15–30 % less.
-- **Python around the kernel**: at B = 1024 the copies of the returned arrays (observations,
-  rewards, flags, privileged diagnostics) and the action check take about 40 µs per step, kept (the
-  returned arrays must not alias the next step's).
-- **What is left, and how steady the verdict is**: two `make bench` runs this round, an hour apart on
-  this machine: at 964f801 point-mass / simple_spread 4.97×, two-link 1.73×, faithful run 2.68× its
-  limit; at the commit after it (the sensor on tuples, bit-identical results) 4.75×, 2.17× and 3.20× —
-  the second in a slow phase of the VM (every row, VMAS's too, ~40 % slower; the faithful run's 0.94 s
-  against 0.72 s). So the point-mass row sits just under the 5× line, and the two-link row and the
-  faithful run straddle theirs. The two-link plant is ten dependent substeps per follower (a sincos and
-  two divisions each, 0.6 µs of the kernel's ~1.0 µs per world-step), and under random torques its worlds
-  end about once per step after the first seconds: each reset costs ~0.25 ms at B = 1024, ~14 % of the
-  row's time (VMAS's scenarios never end, so its runner never resets). Not tried: fewer divisions (1/det,
-  1/‖e‖ computed once; results would change in the last bits and knife-edge leaderboard rows with them),
-  the observation copy (the returned arrays must not alias the next step's).
-- **How the batched rows are timed**: each run steps 2·10^5 worlds (it was 2·10^4: 20 steps at
-  B = 1024, a few milliseconds, where thread wake-ups and a busy minute decided), and both simulators
-  cycle through a bank of 16 random actions drawn before timing. Until this round one action was held
-  for the whole run, which drove every follower away at constant force: most of our steps then also
-  reset ended worlds, something VMAS's runner never does.
-- **This machine** is a 2-vCPU VM whose speed moves by up to 2× from one minute to the next (the
-  same kernel call took 220 or 520 µs in consecutive batches of 300); the rows of one table are timed
-  in turns so that a slow minute hits every simulator alike, and ratios are of medians of one run.
-- **Cold starts** (last round): each law has a cached driver (`core.step.register_driver`: the law
-  fixed at compile time), `bearing warmup` compiles everything once per machine and make runs it
-  after installing; one signature per kernel (read-only targets from Ray's workers gave every kernel
-  a second specialisation; the simulator copies them).
-- **Two numba cache bugs** (last round; both crash the *next* process that loads the entry):
-  concurrent writers of one function's cache index can point one signature at another's machine code
-  (numba issues 4807 and 10128; `bearing_env/_numba_cache.py` locks each cache folder while saving),
-  and a cached function that links a `parallel=True` kernel loaded from the cache is written broken
-  (so the cached drivers use the serial step; fused rollouts of 64 worlds or more compile their loop
-  once per process). Both have a regression test.
+{profile}
+
+This round:
+- **The observation copy after the kernel.** `step()` returned a copy of the kernel's observation
+  buffer (786 kB at B = 1024): ~20 µs alone but ~40 µs right after the kernel, whose writes were
+  still in the caches. The kernel now writes the array it hands out as it goes (`Outputs.obs_out`,
+  a fresh array per step, each world's rows copied while they are in L1): the point-mass step fell
+  from 0.33 to 0.25 ms. What a step or reset returns is still the caller's (a test scribbles over
+  everything returned and compares with an untouched twin).
+- **The sensor and the diagnostics** (ablation, point mass, one thread: 405 ns per world-step, of
+  which the sensor 215, the diagnostics 95 — bearing errors 45, the minimum distance 32 — the rate
+  clip 33, the reward 25): the bearing errors Σ‖g_ij − g*_ij‖ now come with the observation, from the
+  bearings on registers, instead of being read back from the observation vector; the true errors and
+  the minimum distance are on 3-tuples; the clip bounds are finite in the kernel's copy of the space
+  (an infinite side is the largest float), which drops one clamp per entry; no division for the
+  components past d: 405 → 334 ns.
+- **The benchmark's actions are centred.** Both simulators cycle through a bank of 16 random actions;
+  the bank's mean is a constant force over a whole run, which drove our followers away until most
+  steps also reset ended worlds (VMAS's scenarios never end, so its runner never resets). The banks now
+  sum to zero (VMAS's draws are halved first so that the centred bank stays in its action range). A
+  reset is its own cost, in the profile table: a training loop pays it whenever a world ends.
+
+Earlier rounds:
+- **Reference counting was half of a world-step.** numba counts references to every array it binds,
+  and the NamedTuples of the kernel contract hold ~30 arrays: an inlined `step_world` did ~90
+  increments and decrements per world. The step kernels compile without numba's runtime
+  (`_nrt=False`: no counting, no allocation): point-mass world-step 1.05 → 0.49 µs.
+- **3-tuples on registers** (`core.vec3`): a follower's p, v, u, Θ in the plant, the paper's law's
+  η̇, sgn(ġ), s and regressor rows, each neighbour's p and v in the sensor (the law 290 → 176 ns per
+  step of the faithful run).
+- **Substeps outside the followers**: each follower's 10 substeps are one chain of dependent
+  operations; side by side the CPU overlaps the followers' chains (two-link plant 1.0 → 0.6 µs per
+  world-step).
+- **The parallel step**: one chunk of worlds per thread (numba's parallel loop counts references to
+  what it passes at every iteration, from both threads on the same counters), from 32 worlds up.
+- **Resets** recompute the observations of the worlds they reset only.
+- **Cold starts**: each law has a cached driver (`core.step.register_driver`), `bearing warmup`
+  compiles everything once per machine and make runs it after installing; one signature per kernel.
+- **Two numba cache bugs** (both crash the *next* process that loads the entry): concurrent writers
+  of one function's cache index (`bearing_env/_numba_cache.py` locks each cache folder while saving),
+  and a cached function that links a `parallel=True` kernel (the cached drivers use the serial step).
+
+What is left:
+- **The two-link plant** is ten dependent substeps per follower, each a sincos (LLVM already merges
+  the cos and sin into one call) and two divisions: about 20 ns per follower-substep, 0.6 of its
+  world-step. Fewer divisions (1/det, 1/‖e‖ once) would change results in the last bits; a faster
+  sincos (a vector library) would too.
+- **The Python around the kernel** (table): argument checks, the small output copies and the info
+  dict, ~50–70 µs at B = 1024; and `reset_worlds`, which draws each world's start with its own numpy
+  Generator (what keeps episodes reproducible per seed) and copies every output.
+- **This machine** is a 2-vCPU VM whose speed moves by up to 2× between minutes: the rows of a table
+  are timed in turns, and the ratios are of medians of one run.
 """
 
 

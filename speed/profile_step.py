@@ -39,14 +39,18 @@ def per_call(fn, calls: int, repeats: int) -> float:
 
 
 def step_parts(overrides: dict, repeats: int) -> dict:
-    """Seconds per call at B worlds of: the public step, the parallel and serial kernels, the sensor."""
+    """Seconds per call at B worlds of: resetting two of them, the public step, the parallel and serial
+    kernels, the sensor."""
     env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=B, **overrides)
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-1, 1, (B, env.n_f, env.d)) * 1e-3  # small: no world ends
     args = (~env.done, u, env.sim.state(), env._phys, env._sens, env._task, env._out, env._work)
     parallel, serial = resolve(env_step_parallel, *args), resolve(env_step, *args)
     out = env._out
-    return {"step": per_call(lambda: env.step(u), 200, repeats),
+    two = np.zeros(B, dtype=bool)
+    two[[1, B // 2]] = True
+    return {"reset": per_call(lambda: env.reset_worlds(two), 200, repeats),
+            "step": per_call(lambda: env.step(u), 200, repeats),
             "parallel": per_call(lambda: parallel(*args), 200, repeats),
             "serial": per_call(lambda: serial(*args), 50, repeats),
             "sensor": per_call(lambda: sensing.observe(env.sim.p, env.sim.v, env._sens, out.obs, out.bear_err),
@@ -67,14 +71,15 @@ def table(repeats: int) -> list[str]:
     lines = [f"B = {B} worlds of the paper formation (ns per world-step; the public step and the Python "
              "around its kernel in µs per call); median of "
              f"{repeats} batches. `python speed/profile_step.py`", "",
-             "| followers | `step()` | kernel, 2 threads | kernel, 1 thread | sensor alone, 1 thread | Python around the kernel |",
-             "|---|---|---|---|---|---|"]
+             "| followers | `step()` | kernel, 2 threads | kernel, 1 thread | sensor alone, 1 thread | Python around the "
+             "kernel | `reset_worlds` of 2 worlds |",
+             "|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
     for name, kw in CASES.items():
         t = step_parts(kw, repeats)
         lines.append(f"| {name} | {t['step'] * 1e6:.0f} µs | {t['parallel'] / B * 1e9:.0f} ns | "
                      f"{t['serial'] / B * 1e9:.0f} ns | {t['sensor'] / B * 1e9:.0f} ns | "
-                     f"{(t['step'] - t['parallel']) * 1e6:.0f} µs |")
+                     f"{(t['step'] - t['parallel']) * 1e6:.0f} µs | {t['reset'] * 1e6:.0f} µs |")
         print(lines[-1], flush=True)
     f = faithful_parts(max(1, repeats // 2))
     lines += ["", f"Faithful Case 1 (one world, 1e-4 s, fused): {f['paper'] * 1e9:.0f} ns per control step with the "
