@@ -28,16 +28,7 @@ from baselines import AdaptiveBearingLaw
 from bearing_env.io import write_text
 from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
-
-
-def median_time(fn, repeats: int) -> float:
-    fn()  # warm-up (compiles)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+from timing import interleaved, median_time
 
 
 @njit(cache=True, error_model="numpy")
@@ -114,20 +105,26 @@ def faithful_limit(env):
 
 
 def faithful(repeats):
-    """The public rollout of the paper's law on Case 1 at 1e-4 s, its hand-fused limit (the same final
-    state, checked), and the step-by-step Python loop."""
+    """The public rollout of the paper's law on Case 1 at 1e-4 s and its hand-fused limit, timed in
+    turns (interleaved: a slow minute of the machine hits both alike; until session 7 the five runs of
+    one followed the five of the other), the limit's final state checked against the rollout's; and
+    the step-by-step Python loop."""
     env = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1)
-    fused = median_time(lambda: rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100), repeats)
-    final = env.positions()[0]
-    faithful_limit(env)  # compiles
-    runs = [faithful_limit(env) for _ in range(repeats)]
-    limit = statistics.median(t for t, _ in runs)
-    if not np.array_equal(runs[0][1], final):
+
+    def public():
+        t0 = time.perf_counter()
+        rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100)
+        return time.perf_counter() - t0
+
+    t = interleaved({"fused": public, "limit": lambda: faithful_limit(env)[0]}, repeats)
+    public()
+    final = env.positions()[0]  # before faithful_limit, which resets env
+    if not np.array_equal(faithful_limit(env)[1], final):
         raise AssertionError("the hand-fused loop did not reproduce the rollout's final state")
     short = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1, horizon=5.0)
     loop = median_time(lambda: rollout(Uncompiled(AdaptiveBearingLaw("paper")), short, seed=0, record_every=100),
                        max(1, repeats // 2)) * 20  # 5 s of 100 s
-    return fused, limit, loop
+    return t["fused"], t["limit"], loop
 
 
 # world-steps per timed run of a batched simulator (ours and VMAS alike): 2·10^5 keeps each run at tens of
@@ -186,18 +183,6 @@ def vmas_runner(scenario, B):
         return B * steps / (time.perf_counter() - t0)
 
     return run
-
-
-def interleaved(runners: dict, repeats: int) -> dict:
-    """The median rate of each runner, timed in turns (one run of each per round, after a warm-up
-    round) so that a slow minute of a shared machine hits every row alike."""
-    for run in runners.values():
-        run()
-    rates = {k: [] for k in runners}
-    for _ in range(repeats):
-        for k, run in runners.items():
-            rates[k].append(run())
-    return {k: statistics.median(v) for k, v in rates.items()}
 
 
 # the like-for-like point-mass case: the paper formation with double-integrator followers, one substep
@@ -397,8 +382,9 @@ DOC = """# Performance
 ## Batched throughput against VMAS (world-steps/s)
 
 `VectorBearingEnv.step` with random actions and ended worlds reset, against VMAS's `env.step` with its own
-random actions, on the CPU, in the same run (both cycle through 16 random actions drawn before timing; each
-run steps 2·10^5 worlds). A world-step is one control period of one world.
+random actions, on the CPU, in the same run (both cycle through a bank of 16 random actions drawn before
+timing and centred so that they sum to zero; each run steps 2·10^5 worlds). A world-step is one control
+period of one world.
 
 {batched}
 
@@ -433,6 +419,9 @@ registered scenario hashes the same before and after.
 
 {profile}
 
+The profile is timed after the tables above, in minutes of its own: on this VM it can sit in a
+different phase from them (compare its `step()` with the batched rows' rate at B = 1024).
+
 This round:
 - **The observation copy after the kernel.** `step()` returned a copy of the kernel's observation
   buffer (786 kB at B = 1024): ~20 µs alone but ~40 µs right after the kernel, whose writes were
@@ -452,6 +441,9 @@ This round:
   steps also reset ended worlds (VMAS's scenarios never end, so its runner never resets). The banks now
   sum to zero (VMAS's draws are halved first so that the centred bank stays in its action range). A
   reset is its own cost, in the profile table: a training loop pays it whenever a world ends.
+- **The faithful run and its limit are timed in turns**, as the batched rows are: the five runs of one
+  used to follow the five of the other, and the first `make bench` of this round put the limit in a
+  slow minute (0.38 s against 0.25 s a few minutes before: a flattering 1.58×).
 
 Earlier rounds:
 - **Reference counting was half of a world-step.** numba counts references to every array it binds,

@@ -2,7 +2,8 @@
 Python around the kernel in ``VectorBearingEnv.step``; for the faithful Case 1, the paper's law
 against the zero law in the same fused loop (the law's share of a step).
 
-Every figure is the median of --repeats timed batches after a warm-up, in this process.
+Every figure is the median of --repeats timed batches after a warm-up, the figures of a table timed
+in turns (speed/timing.py).
 `make bench` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
 
     python speed/profile_step.py
@@ -10,8 +11,6 @@ Every figure is the median of --repeats timed batches after a warm-up, in this p
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 
@@ -20,22 +19,11 @@ from baselines import AdaptiveBearingLaw, ZeroPolicy
 from bearing_env.core import sensing
 from bearing_env.core.step import env_step, env_step_parallel, resolve
 from bearing_env.rollout import rollout
+from timing import interleaved, per_call
 
 B = 1024
 CASES = {"two-link, 10 substeps": dict(),
          "double integrator, 1 substep": dict(model=bearing_env.FollowerModel("double_integrator"), substeps=1)}
-
-
-def per_call(fn, calls: int, repeats: int) -> float:
-    """Median seconds per call of fn over ``repeats`` batches of ``calls`` calls (after one warm-up call)."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        times.append((time.perf_counter() - t0) / calls)
-    return statistics.median(times)
 
 
 def step_parts(overrides: dict, repeats: int) -> dict:
@@ -49,21 +37,21 @@ def step_parts(overrides: dict, repeats: int) -> dict:
     out = env._out
     two = np.zeros(B, dtype=bool)
     two[[1, B // 2]] = True
-    return {"reset": per_call(lambda: env.reset_worlds(two), 200, repeats),
-            "step": per_call(lambda: env.step(u), 200, repeats),
-            "parallel": per_call(lambda: parallel(*args), 200, repeats),
-            "serial": per_call(lambda: serial(*args), 50, repeats),
-            "sensor": per_call(lambda: sensing.observe(env.sim.p, env.sim.v, env._sens, out.obs, out.bear_err),
-                               50, repeats)}
+    return interleaved({"reset": per_call(lambda: env.reset_worlds(two), 200),
+                        "step": per_call(lambda: env.step(u), 200),
+                        "parallel": per_call(lambda: parallel(*args), 200),
+                        "serial": per_call(lambda: serial(*args), 50),
+                        "sensor": per_call(lambda: sensing.observe(env.sim.p, env.sim.v, env._sens, out.obs,
+                                                                   out.bear_err), 50)}, repeats)
 
 
 def faithful_parts(repeats: int) -> dict:
     """Seconds per control step of the fused Case 1 rollout at 1e-4 s (10^6 steps) with the paper's
     law and with the zero law (the step and the loop alone)."""
     env = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1)
-    n = env.max_cycles
-    return {name: per_call(lambda: rollout(make(), env, seed=0, record_every=100), 1, repeats) / n
-            for name, make in (("paper", lambda: AdaptiveBearingLaw("paper")), ("zero", ZeroPolicy))}
+    t = interleaved({name: per_call(lambda make=make: rollout(make(), env, seed=0, record_every=100), 1)
+                     for name, make in (("paper", lambda: AdaptiveBearingLaw("paper")), ("zero", ZeroPolicy))}, repeats)
+    return {k: v / env.max_cycles for k, v in t.items()}
 
 
 def table(repeats: int) -> list[str]:

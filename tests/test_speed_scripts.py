@@ -19,8 +19,12 @@ def test_bench_train_times_the_env_and_the_update_inside_a_real_training_run():
 
 
 def _module(name):
+    """A script of speed/ as a module (they import their helpers, speed/timing.py, as scripts do)."""
     import importlib.util
+    import sys
 
+    if str(SPEED) not in sys.path:
+        sys.path.insert(0, str(SPEED))
     spec = importlib.util.spec_from_file_location(name, SPEED / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
