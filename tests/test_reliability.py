@@ -231,7 +231,7 @@ from bearing_env import VectorBearingEnv
 from bearing_env.rollout import rollout
 from baselines import make_baseline
 for scen in ("paper_case1", "gravity3d_f4"):
-    for name in sys.argv[1].split(","):
+    for name in filter(None, sys.argv[1].split(",")):
         r = rollout(make_baseline(name), VectorBearingEnv(scen, num_worlds=3, max_cycles=20), seed=0)
         assert np.isfinite(r.position_error).all()
     if sys.argv[2] != "steps":
@@ -249,13 +249,13 @@ print("ok")
 
 
 @pytest.mark.slow
-def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path):
+@pytest.mark.parametrize("laws,steps", [("pd,pid", "-"), ("smooth+projection,sampled+prior", "-"), ("", "steps")],
+                         ids=["pid-family", "adaptive-family", "steps"])
+def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path, laws, steps):
     """The public paths (env step, fused rollouts of each law family, ParallelEnv, padded layouts)
-    compiled with bounds checks: an out-of-bounds index raises IndexError instead of reading memory."""
+    compiled with bounds checks: an out-of-bounds index raises IndexError instead of reading memory.
+    One process per test (each compiles for about half a minute; in one test they took over one)."""
     env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_OPT="0", NUMBA_CACHE_DIR=str(tmp_path))  # OPT 0: compiles fast
-    runs = [subprocess.Popen([sys.executable, "-c", _BOUNDSCHECK, *job], env=env, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)  # split over two processes, both at once
-            for job in (("pd,pid", "steps"), ("smooth+projection,sampled+prior", "-"))]
-    for p in runs:
-        out, err = p.communicate(timeout=600)
-        assert p.returncode == 0 and out.strip() == "ok", err[-3000:]
+    p = subprocess.run([sys.executable, "-c", _BOUNDSCHECK, laws, steps], env=env, capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-3000:]
