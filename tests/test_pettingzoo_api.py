@@ -35,9 +35,24 @@ def test_parallel_seed(name):
     parallel_seed_test(module_for(name).parallel_env, num_cycles=200)
 
 
+def _seeded(factory):
+    """factory(**kw) with its starts and its action spaces' samples seeded."""
+    def make(**kw):
+        env = factory(**kw)
+        base = env.unwrapped
+        base.vec.reset(seed=0)  # later unseeded resets continue these streams
+        for k, a in enumerate(base.possible_agents):
+            base.action_space(a).seed(k)
+        return env
+    return make
+
+
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_max_cycles(name):
-    max_cycles_test(module_for(name))
+    """max_cycles_test draws random actions from random starts and assumes no agent ends early; on
+    smoke_noise 6 of 20 000 such 4-step episodes collide (measured), which failed a run: seeded here."""
+    m = module_for(name)
+    max_cycles_test(types.SimpleNamespace(parallel_env=_seeded(m.parallel_env), env=_seeded(m.env)))
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
