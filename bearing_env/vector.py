@@ -148,11 +148,12 @@ class VectorBearingEnv:
 
     def _observation_space(self) -> spaces.Box:
         """The observation space, finite wherever the scenario bounds it (written into the kernel's
-        Sensing too, with infinite sides as the largest float, and every observation clipped into it): mask [0, 1]; g, g* [-1, 1]; ġ by
-        (max_speed + the faster of max_speed and the leaders' speed) / collision_distance (infinite
-        without a collision distance); p by the followers' target paths over the horizon ±
-        divergence_distance; v by ±max_speed. Past these the episode has ended (collision or
-        divergence), so clipping changes only the last observation of such an episode, or noise."""
+        Sensing too, with infinite sides as the largest float, and every observation clipped into
+        it): mask [0, 1]; g, g* [-1, 1]; ġ by (max_speed + the faster of max_speed and the leaders'
+        speed) / collision_distance (infinite without a collision distance); p by the followers'
+        target paths over the horizon ± divergence_distance; v by ±max_speed. Past these the episode
+        has ended (collision or divergence), so clipping changes only the last observation of such
+        an episode, or noise."""
         s, L, d = self.scenario, self.layout, self.d
         low, high = self._sens.obs_low, self._sens.obs_high
         leader_speed = float(np.linalg.norm(self.sim.leader_vel, axis=-1).max())
@@ -172,7 +173,7 @@ class VectorBearingEnv:
             space = spaces.Box(low.copy(), high.copy(), dtype=OBS_DTYPE)
         else:
             space.low[:], space.high[:] = low, high  # a new horizon: same object
-        big = np.finfo(np.float64).max  # the kernel's clip bounds are finite (an infinite side: the largest float)
+        big = np.finfo(np.float64).max  # the kernel's clip bounds are finite (infinity: the largest float)
         np.clip(low, -big, big, out=low)
         np.clip(high, -big, big, out=high)
         return space
@@ -259,8 +260,8 @@ class VectorBearingEnv:
         obs = np.empty_like(self._out.obs)  # the step writes its copy as it goes (cheaper than copying after)
         if not active.all():
             obs[~active] = self._out.obs[~active]  # ended worlds' observations repeat
-        args = (active, u, self.sim.state(), self._phys, self._sens, self._task, self._out._replace(obs_out=obs),
-                self._work)
+        out = self._out._replace(obs_out=obs)
+        args = (active, u, self.sim.state(), self._phys, self._sens, self._task, out, self._work)
         if self._step_fn is None:
             self._step_fn = resolve(step_kernel(self.num_worlds), *args)
         self._step_fn(*args)

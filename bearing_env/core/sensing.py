@@ -15,7 +15,6 @@ from numba import njit
 from .vec3 import dot, load, nan_to_zero, sub
 
 
-
 @njit(cache=True, inline="always", error_model="numpy")
 def slot_offsets(k, d):
     """Offsets of neighbour slot k's entries ``mask, g (d), ġ (d), g* (d)`` in one observation."""
@@ -132,7 +131,7 @@ def observe_world(b, p, v, sens, obs, bear_err):
             j = sens.neighbours[f, s]
             e, e_dot = sub(load(p, b, j, 0, d), p_i), sub(load(v, b, j, 0, d), v_i)
             dist = max(np.sqrt(dot(e, e)), 1e-12)
-            g_ij = (e[0] / dist, e[1] / dist if d > 1 else 0.0, e[2] / dist if d > 2 else 0.0)  # no division by 0 past d
+            g_ij = (e[0] / dist, e[1] / dist if d > 1 else 0.0, e[2] / dist if d > 2 else 0.0)  # none past d
             gv = dot(g_ij, e_dot)
             g_ok = nan_to_zero(g_ij)  # |g_a| <= 1 (above); NaN only from inf - inf
             g_s = load(sens.g_star, f, s, 0, d)  # within [-1, 1] by construction (VectorBearingEnv)

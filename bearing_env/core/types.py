@@ -38,8 +38,9 @@ class Sensing(NamedTuple):
     bearing_noise: float     # std of the line-of-sight angle error (rad)
     rate_noise: float        # std of the bearing-rate error (1/s)
     noise_keys: np.ndarray   # (B,) uint64 per-world noise key (changes at reset)
-    obs_low: np.ndarray      # (size,) the observation space's bounds, an infinite side as ±the largest float: every
-    obs_high: np.ndarray     # observation is clipped into them (reached only in a step that ends the episode, or by noise)
+    obs_low: np.ndarray      # (size,) the observation space's bounds, an infinite side as ±the largest
+    obs_high: np.ndarray     # float: every observation is clipped into them (reached only in a step that
+                             # ends the episode, or by sensor noise)
 
 
 class Task(NamedTuple):
