@@ -28,7 +28,7 @@ from numba import njit
 from bearing_env.core.models import regressor_rows
 from bearing_env.core.sensing import own_offsets, slot_offsets
 from bearing_env.core.step import fused_rollout, register_driver, serial_step
-from bearing_env.core.vec3 import dot, load, scale, sub, vec
+from bearing_env.core.vec3 import add, dot, load, scale, sub, vec
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -102,11 +102,9 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                 degree += 1
                 g, g_dot, g_star = load(obs, b, f, g_at, d), load(obs, b, f, g_dot_at, d), load(obs, b, f, g_star_at, d)
                 sg = _sgn3(g_dot, prm.eps)
-                gs = dot(g, sg)
-                # k_p (g - g*) + k_v ġ + γ P_g sgn(ġ), per component
-                eta_dot = (eta_dot[0] + (prm.k_p * (g[0] - g_star[0]) + prm.k_v * g_dot[0] + prm.gamma * (sg[0] - g[0] * gs)),
-                           eta_dot[1] + (prm.k_p * (g[1] - g_star[1]) + prm.k_v * g_dot[1] + prm.gamma * (sg[1] - g[1] * gs)),
-                           eta_dot[2] + (prm.k_p * (g[2] - g_star[2]) + prm.k_v * g_dot[2] + prm.gamma * (sg[2] - g[2] * gs)))
+                projected = sub(sg, scale(g, dot(g, sg)))  # P_g sgn(ġ)
+                eta_dot = add(eta_dot, add(add(scale(sub(g, g_star), prm.k_p), scale(g_dot, prm.k_v)),
+                                           scale(projected, prm.gamma)))  # + k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
             if prm.eta_dot_max > 0.0:  # saturated reference acceleration, per neighbour (sampled variant)
                 norm = np.sqrt(dot(eta_dot, eta_dot))
                 bound = prm.eta_dot_max * degree

@@ -19,7 +19,7 @@ def load(x, b, i, at, d):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def row(x, i, d):
-    """x[i, :d] of a 2-D array (a follower's Θ)."""
+    """x[i, :d] of a 2-D array (a follower's Θ, a row of a table)."""
     return x[i, 0], x[i, 1] if d > 1 else 0.0, x[i, 2] if d > 2 else 0.0
 
 
@@ -33,6 +33,12 @@ def vec(x, d):
 def axpy(x, a, y):
     """x + a y."""
     return x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def add(x, y):
+    """x + y."""
+    return x[0] + y[0], x[1] + y[1], x[2] + y[2]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
