@@ -30,9 +30,11 @@ def once(policy: str, rows: int, steps: int) -> dict:
     tr = Trainer("ppo", "paper_case1", num_worlds=rows // 3, out="/tmp/bench_train_unused", **kw)
     env, model = tr.env, tr.model
     spent = {"env": 0.0, "update": 0.0}
+    calls = {"env": 0, "update": 0}
 
     def timed(fn, key):
         def wrapper(*a, **k):
+            calls[key] += 1
             t0 = time.perf_counter()
             try:
                 return fn(*a, **k)
@@ -48,7 +50,7 @@ def once(policy: str, rows: int, steps: int) -> dict:
     wall = time.perf_counter() - t0
     done = model.num_timesteps
     return {"steps_per_s": done / wall, "env": spent["env"] / wall, "update": spent["update"] / wall,
-            "other": 1 - (spent["env"] + spent["update"]) / wall}
+            "other": 1 - (spent["env"] + spent["update"]) / wall, "calls": calls, "n_steps": model.n_steps}
 
 
 def table(steps: int, repeats: int) -> list[str]:
