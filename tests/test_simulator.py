@@ -111,7 +111,6 @@ def test_parallel_step_equals_serial_step(scenario, kw):
             np.testing.assert_array_equal(x, y)
 
 
-
 @pytest.mark.parametrize("num_worlds", [3, 40])  # the serial and the parallel step
 def test_what_a_step_returns_is_the_callers(num_worlds):
     """Arrays a step or reset returns are never written by later calls, and writing into them changes
