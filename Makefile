@@ -4,8 +4,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow leaderboard leaderboard-docs reproduce train tune conditioning heldout design bench clean
-TUNED  := pd pid smooth+projection smooth+projection+prior sampled sampled+prior
+.PHONY: test test-slow lint leaderboard leaderboard-docs reproduce train tune conditioning heldout design rl-report \
+        bad-input bench clean
 CKPT   := agents/checkpoints
 
 $(BIN)/python:
@@ -36,9 +36,15 @@ leaderboard: $(VENV)/.dev
 leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
 
+# ruff (rule set in pyproject.toml) on the code, mypy on the public API (bearing_env's package surface)
+lint: $(VENV)/.dev
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+
+# studies/: the work behind the benchmark's choices, not shipped in the wheel
 # the paper's Section IV: figures and summary (committed copy in docs/reproduce/)
 reproduce: $(VENV)/.dev
-	$(BIN)/bearing reproduce --out docs/reproduce
+	$(BIN)/python -m studies.reproduce --out docs/reproduce
 
 # the shipped RL entries, each trained with 3 seeds on the default suite's train split (2-D: the 8 sampled-time
 # scenarios at once; 3-D: the 2 of them), checkpoints selected on validation seeds by the leaderboard's metric;
@@ -64,22 +70,31 @@ $(OUT)/train/%/seeds.json: | $(VENV)/.dev
 	$(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
 	  --eval-every 200000 --out $(OUT)/train/$*
 
-# one procedure, one budget for every analytic entry: gains chosen on the default suite's train split
-# (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as NAME-tuned (about 1 min each)
+# one procedure, one budget for every analytic entry that declares a tuning space (bearing tune --list): gains
+# chosen on the default suite's train split (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as
+# NAME-tuned (about 1 min each)
 tune: $(VENV)/.dev
-	for e in $(TUNED); do $(BIN)/bearing tune --entry $$e --suite default --trials 40 || exit 1; done
+	$(BIN)/bearing tune --all --suite default --trials 40
 
 # the study behind the generator's WellPosed thresholds -> docs/conditioning/ (about 4 min)
 conditioning: $(VENV)/.dev
-	$(BIN)/python -m benchmark.conditioning --out docs/conditioning
+	$(BIN)/python -m studies.conditioning --out docs/conditioning
 
 # tuned entries on fresh formations from seeds no command uses -> docs/heldout/ (about 2 min)
 heldout: $(VENV)/.dev
-	$(BIN)/python -m benchmark.heldout --out docs/heldout
+	$(BIN)/python -m studies.heldout --out docs/heldout
 
 # the sampled law's dead zone, chosen on validation formations -> docs/design/ (about 2 min)
 design: $(VENV)/.dev
-	$(BIN)/python -m benchmark.design --out docs/design
+	$(BIN)/python -m studies.design --out docs/design
+
+# the RL entries' report from the shipped training records and docs/leaderboard -> docs/rl/report.md
+rl-report: $(VENV)/.dev
+	$(BIN)/python -m studies.rl_report
+
+# every bad input of tests/badinput.py in its own process: refused / silent / traceback / hang / crash
+bad-input: $(VENV)/.dev
+	$(BIN)/python tests/badinput.py
 
 # the speed tables against VMAS, MPE2 and SuperSuit, training throughput, cold starts -> docs/performance.md
 # (about 15 min for speed/bench_env.py, then 15 min for the cold and warm leaderboards of speed/bench_cold.py)

@@ -35,9 +35,9 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNorma
 from bearing_env import RewardConfig, VectorBearingEnv, checks
 from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.registry import make_scenario
-from bearing_env.rollout import SUCCESS_THRESHOLD, log_rms_error, rollout
-
+from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
+from benchmark.evaluate import failed, log_rms_error, succeeded
 
 from .features import GATE_EPS
 from .checkpoint import ALGOS, RLPolicy, algo_class, config_path, policy_kwargs, policy_name
@@ -120,21 +120,19 @@ def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
     over episodes of log10 RMS position error with failures at FAILED_RMS (what `bearing tune`
     minimises, the leaderboard's primary metric); also the final position error (mean of the worst
     follower's), success and failure rates."""
-    logs, final, vfinal, ok, failed = [], [], [], [], []
+    logs, final, vfinal, ok, fails = [], [], [], [], []
     for s in scenarios:
         env = VectorBearingEnv(s, num_worlds=len(seeds), obs_max_degree=policy.obs_max_degree(s))
         r = rollout(policy, env, seed=list(seeds), record_every=max(1, env.max_cycles // 1000))
-        f = r.position_error[-1].max(axis=1)
-        fail = np.isin(r.reason, ["collision", "diverged"])
         logs.append(log_rms_error(r))
-        final.append(f)
+        final.append(r.position_error[-1].max(axis=1))
         vfinal.append(r.velocity_error[-1].max(axis=1))
-        ok.append((f < SUCCESS_THRESHOLD) & ~fail)
-        failed.append(fail)
+        ok.append(succeeded(r))
+        fails.append(failed(r))
     cat = np.concatenate
     return {"objective": float(cat(logs).mean()), "final_position_error": float(cat(final).mean()),
             "final_velocity_error": float(cat(vfinal).mean()), "success_rate": float(cat(ok).mean()),
-            "failure_rate": float(cat(failed).mean())}
+            "failure_rate": float(cat(fails).mean())}
 
 
 class _EvalCallback(BaseCallback):
@@ -298,3 +296,32 @@ def train(algo="ppo", scenarios="paper_case1", timesteps=100_000, seed=0, out="r
     """Train one policy; returns the final and best evaluations (see the module docstring)."""
     trainer = Trainer(algo, scenarios, seed=seed, out=out, **kwargs)
     return trainer.learn(timesteps, eval_every=eval_every, progress=progress)
+
+
+def training_scenarios(scenarios=None, suite: str | None = None) -> list[str]:
+    """The scenarios to train on: ``scenarios`` as given, else the train split of ``suite``
+    (default ``default+2d+sampled``, the shipped 2-D entries' split); a test scenario is refused."""
+    from bearing_env.registry import SCENARIOS, list_scenarios
+    from bearing_env.registry import suite as suite_items
+
+    if suite or not scenarios:
+        scenarios = [it.name for it in suite_items(suite or "default+2d+sampled", "train")]
+    for name in scenarios:
+        if SCENARIOS.get(name).split == "test":
+            raise ValueError(f"{name!r} is a test scenario; train on the train split: "
+                             f"{', '.join(list_scenarios('train'))}")
+    return list(scenarios)
+
+
+def resolve_options(algo: str = "ppo", policy: str | None = None, frame_stack: int = 1,
+                    decision_period: float | None = None, normalize: bool = True, features: str | None = None,
+                    **options) -> dict:
+    """:func:`train` keywords with the defaults that depend on other options resolved: deepsets for
+    ppo (mlp otherwise), a 0.05 s decision period for a memoryless policy (0 with a frame stack or
+    recurrent_ppo), no own position and no VecNormalize for deepsets."""
+    policy = policy or ("deepsets" if algo == "ppo" else "mlp")
+    deepsets = policy == "deepsets"
+    memoryless = frame_stack == 1 and algo != "recurrent_ppo"
+    decision = decision_period if decision_period is not None else (0.05 if memoryless else 0.0)
+    return dict(options, policy=policy, frame_stack=frame_stack, normalize=normalize and not deepsets,
+                features=features or ("no_position" if deepsets else "all"), decision_period=decision or None)

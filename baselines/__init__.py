@@ -2,9 +2,12 @@
 and the zero policy. Each implements ``bearing_env.policy.Policy`` from observations alone.
 
 :data:`BASELINES` is the one list of them (name → factory with its default gains); the benchmark
-runner and the CLI read it. A new baseline is a file here plus one ``BASELINES.register`` line; a
-controller from elsewhere joins with :func:`register_baseline` or as ``module:factory``
-(:func:`load_factory`).
+and the CLI read it. A new baseline is a file here plus one :func:`register_baseline` line, which
+declares everything the rest of the project reads: its tags, its tuning space (``space``: gain →
+(low, high), log-uniform; ``bearing tune --all`` tunes every entry that has one and ships it as
+``NAME-tuned``) and, through its class, its compiled kernel (``law``: ``bearing warmup`` compiles
+each kernel once). A controller from elsewhere joins with :func:`register_baseline` or as
+``module:factory`` (:func:`load_factory`).
 """
 from __future__ import annotations
 
@@ -15,29 +18,63 @@ from pathlib import Path
 
 from bearing_env.registry import Registry
 
-from .adaptive import VARIANTS, AdaptiveBearingLaw
+from .adaptive import SAMPLED_SPACE, SPACE, VARIANTS, AdaptiveBearingLaw
 from .pd import BearingPD, ZeroPolicy
-from .pid import BearingPID
+from .pid import PD_SPACE, PID_SPACE, BearingPID
 
-__all__ = ["BASELINES", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingPID", "ZeroPolicy", "load_factory",
-           "make_baseline", "register_baseline"]
+__all__ = ["BASELINES", "TUNED_DIR", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingPID", "ZeroPolicy",
+           "load_factory", "make_baseline", "register_baseline", "tunable", "tuned_path", "tuning_space"]
 
 BASELINES = Registry("baseline")
-for _variant in VARIANTS:
-    BASELINES.register(_variant, functools.partial(AdaptiveBearingLaw, _variant),
-                       tags=("adaptive",) + (("sampled",) if _variant == "sampled" else ()),
-                       doc=f"the adaptive law, variant {_variant} (paper gains)")
-BASELINES.register("smooth+projection+prior", functools.partial(AdaptiveBearingLaw, "smooth+projection",
-                                                                theta_hat0="nominal"), tags=("adaptive",),
-                   doc="the adaptive law, smooth+projection, started at the nominal parameters")
-BASELINES.register("sampled+prior", functools.partial(AdaptiveBearingLaw, "sampled", theta_hat0="nominal"),
-                   tags=("adaptive", "sampled"), doc="the sampled-time adaptive law, started at the nominal parameters")
-BASELINES.register("pd", BearingPD, tags=("pd",), doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ (paper gains)")
-BASELINES.register("pid", BearingPID, tags=("pid",), doc="bearing PID with a clamped integral (anti-windup)")
-BASELINES.register("zero", ZeroPolicy, tags=("reference",), doc="u = 0, the floor every entry must beat")
-
-
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
+
+
+def register_baseline(name: str, factory, *, tags=(), space: dict | None = None, doc: str | None = None,
+                      replace: bool = False):
+    """Add a controller factory (keyword arguments → a Policy) to :data:`BASELINES`; ``space``
+    (gain → (low, high)) makes it tunable by ``bearing tune``."""
+    for gain, bounds in (space or {}).items():
+        if not (isinstance(bounds, tuple) and len(bounds) == 2 and 0 < bounds[0] < bounds[1]):
+            raise ValueError(f"baseline {name!r}: space[{gain!r}] must be (low, high) with 0 < low < high, "
+                             f"got {bounds!r}")
+    return BASELINES.register(name, factory, tags=tags, doc=doc, replace=replace,
+                              meta={"space": dict(space)} if space else None)
+
+
+for _variant in VARIANTS:
+    register_baseline(_variant, functools.partial(AdaptiveBearingLaw, _variant),
+                      tags=("adaptive",) + (("sampled",) if _variant == "sampled" else ()),
+                      space={"smooth+projection": SPACE, "sampled": SAMPLED_SPACE}.get(_variant),
+                      doc=f"the adaptive law, variant {_variant} (paper gains)")
+register_baseline("smooth+projection+prior", functools.partial(AdaptiveBearingLaw, "smooth+projection",
+                                                               theta_hat0="nominal"), tags=("adaptive",), space=SPACE,
+                  doc="the adaptive law, smooth+projection, started at the nominal parameters")
+register_baseline("sampled+prior", functools.partial(AdaptiveBearingLaw, "sampled", theta_hat0="nominal"),
+                  tags=("adaptive", "sampled"), space=SAMPLED_SPACE,
+                  doc="the sampled-time adaptive law, started at the nominal parameters")
+register_baseline("pd", BearingPD, tags=("pd",), space=PD_SPACE,
+                  doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ (paper gains)")
+register_baseline("pid", BearingPID, tags=("pid",), space=PID_SPACE,
+                  doc="bearing PID with a clamped integral (anti-windup)")
+register_baseline("zero", ZeroPolicy, tags=("reference",), doc="u = 0, the floor every entry must beat")
+
+
+def tuning_space(entry: str) -> dict:
+    """The gains ``bearing tune`` searches for ``entry`` (declared at its registration)."""
+    space = BASELINES.get(entry).meta.get("space")
+    if not space:
+        raise ValueError(f"entry {entry!r} has no tuning space; tunable entries: {', '.join(tunable())}")
+    return space
+
+
+def tunable() -> list[str]:
+    """Every registered baseline with a tuning space, in registration order."""
+    return [r.name for r in BASELINES if r.meta.get("space")]
+
+
+def tuned_path(entry: str) -> Path:
+    """Where ``bearing tune`` writes ``entry``'s gains (from which ``ENTRY-tuned`` is registered)."""
+    return TUNED_DIR / f"{entry}.json"
 
 
 def _register_tuned() -> None:
@@ -45,15 +82,10 @@ def _register_tuned() -> None:
     for f in sorted(TUNED_DIR.glob("*.json")):
         data = json.loads(f.read_text())
         base = BASELINES.get(data["entry"])
-        BASELINES.register(f"{data['entry']}-tuned", functools.partial(base.factory, **data["gains"]),
-                           tags=base.tags | {"tuned"}, replace=True,
-                           doc=f"{data['entry']} with gains tuned on the {data['suite']} train split "
-                               f"({data['budget']} trials): {data['gains']}")
-
-
-def register_baseline(name: str, factory, *, tags=(), replace: bool = False):
-    """Add a controller factory (keyword arguments → a Policy) to :data:`BASELINES`."""
-    return BASELINES.register(name, factory, tags=tags, replace=replace)
+        register_baseline(f"{data['entry']}-tuned", functools.partial(base.factory, **data["gains"]),
+                          tags=base.tags | {"tuned"}, replace=True,
+                          doc=f"{data['entry']} with gains tuned on the {data['suite']} train split "
+                              f"({data['budget']} trials): {data['gains']}")
 
 
 def load_factory(spec: str):

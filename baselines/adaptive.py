@@ -6,7 +6,7 @@ Follower i, from its observation only:
     dΘ̂_i/dt = -Λ_i Y_iᵀ(p_i, v_i, η_i, η̇_i) (v_i - η_i)                          (eq:local_controller_theta)
 The control is held over the control period; η and Θ̂ advance by explicit Euler at that period.
 
-Variants (SPEC §6): ``paper`` (exact sgn), ``smooth`` (tanh(x/ε) boundary layer), ``projection``
+Variants (docs/spec.md §6): ``paper`` (exact sgn), ``smooth`` (tanh(x/ε) boundary layer), ``projection``
 (Θ̂ kept in a box), ``smooth+projection``, and ``sigma`` / ``smooth+sigma`` (σ-modification,
 dΘ̂/dt = -Λ(Yᵀ(v - η) + σ Θ̂)). ``sampled`` is designed for 100 Hz (see :data:`SAMPLED`): the
 boundary layer and projection, plus a normalised gradient step
@@ -27,7 +27,7 @@ from numba import njit
 
 from bearing_env.core.models import regressor_rows
 from bearing_env.core.sensing import own_offsets, slot_offsets
-from bearing_env.core.step import fused_rollout, register_driver, serial_step
+from bearing_env.core.step import fused_rollout, serial_step
 from bearing_env.core.vec3 import add, dot, load, scale, sub, vec
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
@@ -139,12 +139,13 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def adaptive_rollout(args):
-    """core.step.fused_rollout of adaptive_law, cached on disk (core.step.register_driver)."""
+def adaptive_rollout(args):  # the fused rollout of adaptive_law, cached on disk (baselines.base.CompiledPolicy)
     return fused_rollout(adaptive_law, serial_step, args)
 
 
-register_driver(adaptive_law, adaptive_rollout)
+# bearing tune: gain -> (low, high), log-uniform
+SPACE = {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0)}
+SAMPLED_SPACE = SPACE | {"k_s": (0.5, 50.0)}
 
 
 class AdaptiveBearingLaw(CompiledPolicy):
@@ -156,6 +157,8 @@ class AdaptiveBearingLaw(CompiledPolicy):
     (zero, the paper's), ``"nominal"`` (the model structure's catalogue Θ, ``PolicySpec.theta_nominal``;
     a scenario's true Θ may differ from it) or a vector; it enters Theorem 1 through the parameter
     term ½Θ̃ᵀΛ⁻¹Θ̃ of V(0) (``bearing_env.certify.certify(..., theta_hat0=...)``)."""
+
+    law, rollout_driver = adaptive_law, staticmethod(adaptive_rollout)
 
     def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
                  sigma: float = 0.01, theta_bounds=None, theta_hat0=None, k_s: float | None = None,

@@ -1,5 +1,11 @@
 """Plumbing shared by the compiled baselines: memory allocation at reset, and ``act`` as one call
-of the kernel that ``compiled(episode_start)`` returns (the same kernel the env's compiled loop runs)."""
+of the kernel that ``compiled(episode_start)`` returns (the same kernel the env's compiled loop runs).
+
+A compiled baseline names its kernel ``law`` and that kernel's fused rollout ``rollout_driver``: a
+module-level ``@njit(cache=True)`` function whose body is ``return fused_rollout(law, serial_step,
+args)``, which ``rollout`` hands to the env's compiled loop. It is written out once per law because
+numba's on-disk cache serves no function made by a factory (a closure over the law misses the cache
+in every process), and a law without one compiles the generic loop once per process."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,6 +18,8 @@ class CompiledPolicy:
     one control step, and allocate their memory in ``reset_memory``."""
 
     spec: PolicySpec | None = None
+    law = None             # the compiled kernel law(obs, u, *args): warmup compiles each once
+    rollout_driver = None  # its cached fused rollout, staticmethod(driver)
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         self.spec = spec

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from bearing_env.core.step import fused_rollout, register_driver, serial_step
+from bearing_env.core.step import fused_rollout, serial_step
 from bearing_env.paper import PAPER_GAINS, Gains
 
 from .base import CompiledPolicy
@@ -27,18 +27,15 @@ def zero_law(obs, u):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def zero_rollout(args):
-    """core.step.fused_rollout of zero_law, cached on disk (core.step.register_driver)."""
+def zero_rollout(args):  # the fused rollout of zero_law, cached on disk (baselines.base.CompiledPolicy)
     return fused_rollout(zero_law, serial_step, args)
-
-
-register_driver(zero_law, zero_rollout)
 
 
 class ZeroPolicy(CompiledPolicy):
     """u = 0: the floor every controller must beat."""
 
     name = "zero"
+    law, rollout_driver = zero_law, staticmethod(zero_rollout)
 
     def compiled(self, episode_start):
         return zero_law, ()

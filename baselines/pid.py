@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from bearing_env.core.sensing import bearing_sums
-from bearing_env.core.step import fused_rollout, register_driver, serial_step
+from bearing_env.core.step import fused_rollout, serial_step
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -37,12 +37,12 @@ def pid_law(obs, u, xi, D, k_p, k_v, k_i, i_max, dt):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def pid_rollout(args):
-    """core.step.fused_rollout of pid_law, cached on disk (core.step.register_driver)."""
+def pid_rollout(args):  # the fused rollout of pid_law, cached on disk (baselines.base.CompiledPolicy)
     return fused_rollout(pid_law, serial_step, args)
 
 
-register_driver(pid_law, pid_rollout)
+PD_SPACE = {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0)}   # bearing tune: gain -> (low, high), log-uniform
+PID_SPACE = PD_SPACE | {"k_i": (0.1, 100.0)}
 
 
 class BearingPID(CompiledPolicy):
@@ -50,6 +50,7 @@ class BearingPID(CompiledPolicy):
     gains, ``k_i`` to 10 (``bearing tune`` chooses all three on the train split)."""
 
     name = "pid"
+    law, rollout_driver = pid_law, staticmethod(pid_rollout)
 
     def __init__(self, gains: Gains = PAPER_GAINS, *, k_i: float = 10.0, windup: float = 0.5, **gain_changes):
         for key, val in dict(k_i=k_i, windup=windup).items():

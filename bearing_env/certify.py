@@ -88,13 +88,10 @@ class _Geometry:
         e = np.array([p[j] - p[i] for i, j in s.edges])
         self.e_norm = np.linalg.norm(e, axis=1)
         g = e / self.e_norm[:, None]
-        self.alpha, self.beta, self.N_norm = [], [], []
-        for k in range(len(s.edges)):
-            N = np.kron(self.R[k][None, :], np.eye(d)) @ inv_sqrt
-            self.alpha.append(float(np.linalg.norm(g[k] @ N)))
-            self.beta.append(float(np.linalg.norm(geometry.projection(g[k]) @ N, 2)))
-            self.N_norm.append(float(np.linalg.norm(N, 2)))
-        self.alpha, self.beta, self.N_norm = map(np.asarray, (self.alpha, self.beta, self.N_norm))
+        N = [np.kron(self.R[k][None, :], np.eye(d)) @ inv_sqrt for k in range(len(s.edges))]
+        self.alpha = np.array([float(np.linalg.norm(g[k] @ N_k)) for k, N_k in enumerate(N)])
+        self.beta = np.array([float(np.linalg.norm(geometry.projection(g[k]) @ N_k, 2)) for k, N_k in enumerate(N)])
+        self.N_norm = np.array([float(np.linalg.norm(N_k, 2)) for N_k in N])
         self.mu_max = float(np.min(self.e_norm / np.maximum(self.alpha, 1e-300)))
 
     def epsilon(self, mu: float) -> np.ndarray:
@@ -156,7 +153,7 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
     s = make_scenario(scenario)
     if not (np.isfinite(mu) and 0 < mu <= 2):
         raise ValueError(f"mu (a level of the bearing error, which is at most 2) must be in (0, 2], got {mu}")
-    seed = checks.seed(seed)
+    seed = checks.integer(seed, "seed", minimum=0)
     geo = _Geometry(s)
     p_draw, v_draw = s.draw_start(np.random.default_rng(seed))
     p_follow = p_draw if p_f is None else check_array(p_f, p_draw.shape, "p_f")

@@ -29,8 +29,10 @@ Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, o
 """
 from __future__ import annotations
 
+import copy
+from typing import Any
+
 import numpy as np
-from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
@@ -43,7 +45,7 @@ PRIVILEGED = ("privileged_position_error", "privileged_velocity_error", "privile
 class BearingFormationEnv(ParallelEnv):
     """See the module docstring."""
 
-    metadata = {"render_modes": ["human", "rgb_array"], "name": "bearing_formation_v0",
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "name": "bearing_formation_v0",
                 "is_parallelizable": True, "render_fps": 20}
 
     def __init__(self, scenario="paper_case1", render_mode: str | None = None, **kwargs):
@@ -58,9 +60,9 @@ class BearingFormationEnv(ParallelEnv):
         self.agents: list[str] = []
         self.state_space = self.vec.state_space
         box = self.vec.observation_space, self.vec.action_space
-        self._spaces = {a: tuple(spaces.Box(b.low, b.high, b.shape, b.dtype) for b in box) for a in self.possible_agents}
+        self._spaces = {a: tuple(copy.deepcopy(b) for b in box) for a in self.possible_agents}  # one per agent
         self.np_random = np.random.default_rng()
-        self._renderer = None
+        self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
 
     @property
     def max_cycles(self) -> int:
@@ -152,7 +154,7 @@ class BearingFormationEnv(ParallelEnv):
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None
+            self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
 
     def __getstate__(self):
         state = self.__dict__.copy()

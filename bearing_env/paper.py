@@ -1,4 +1,4 @@
-"""The paper in one place (Song, Liu, Feng; SPEC §3 and §5): the gains of eq:local_control_law with
+"""The paper in one place (Song, Liu, Feng; docs/spec.md §3 and §5): the gains of eq:local_control_law with
 their Section IV values, and the Section IV formation and its two cases.
 
 :class:`Gains` is shared by the adaptive law (``baselines.adaptive``), bearing PD, the certificate

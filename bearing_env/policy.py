@@ -6,6 +6,10 @@ keeping its memory (e.g. the adaptive law's η, Θ̂) inside and clearing it whe
 ``episode_start`` is true. ``reset(spec, num_worlds, seed)`` gives it a :class:`PolicySpec`: the
 observation layout, d, the control period, the leader acceleration bound δ_a (a design input,
 Assumption 2) and the follower model's *structure* (its regressor), never its parameters.
+
+Optional, for speed: ``compiled(episode_start) -> (law, args)``, a numba kernel ``law(obs, u, *args)``
+that :func:`bearing_env.rollout.rollout` runs inside the env's compiled loop, and ``rollout_driver``,
+that kernel's fused rollout cached on disk (:mod:`baselines.base`).
 """
 from __future__ import annotations
 

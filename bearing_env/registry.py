@@ -15,8 +15,8 @@ suite tag and a split tag it reaches ``bearing leaderboard`` (``--import your_mo
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "stress")
@@ -44,6 +44,7 @@ class Registered:
     tags: frozenset[str]
     seeds: tuple[int, ...] = ()
     doc: str = ""
+    meta: Mapping[str, Any] = field(default_factory=dict)  # what a registry's readers need besides tags
 
     def has(self, *tags: str) -> bool:
         return set(tags) <= self.tags
@@ -70,7 +71,8 @@ class Registry:
         self._items: dict[str, Registered] = {}
 
     def register(self, name: str, factory: Callable[..., Any], *, tags: Iterable[str] = (),
-                 seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False) -> Registered:
+                 seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False,
+                 meta: Mapping[str, Any] | None = None) -> Registered:
         """Add ``factory`` under ``name``; a name already taken raises unless ``replace``."""
         if not isinstance(name, str) or not name or any(c.isspace() for c in name):
             raise ValueError(f"{self.kind} name must be a non-empty string without spaces, got {name!r}")
@@ -87,7 +89,8 @@ class Registry:
         seeds = tuple(seeds)
         if not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
             raise ValueError(f"{self.kind} {name!r}: seeds must be non-negative integers, got {seeds}")
-        item = Registered(name, factory, tags, seeds, doc if doc is not None else (factory.__doc__ or "").strip())
+        item = Registered(name, factory, tags, seeds, doc if doc is not None else (factory.__doc__ or "").strip(),
+                          dict(meta or {}))
         self._items[name] = item
         return item
 
@@ -148,6 +151,20 @@ def make_scenario(scenario="paper_case1", **overrides):
     else:
         raise ValueError(f"scenario must be a registered name or a Scenario, got {type(scenario).__name__}")
     return base.replace(**overrides) if overrides else base
+
+
+def describe(*tags: str) -> list[dict]:
+    """One row per registered scenario carrying every tag: name, tags, size, model, rate, the
+    conditioning λ_min(B*_ff) and the number of evaluation seeds (``bearing scenarios``)."""
+    from .core.geometry import lambda_min_Bff
+
+    rows = []
+    for r in SCENARIOS.query(*tags):
+        s = make_scenario(r.name)
+        rows.append({"name": r.name, "tags": sorted(r.tags), "n_f": s.n_f, "d": s.d, "model": s.model.name,
+                     "control_hz": 1 / s.control_dt, "lambda_min_Bff": lambda_min_Bff(s.p_star_array, s.edges, s.n_l),
+                     "seeds": len(r.seeds)})
+    return rows
 
 
 def parse_query(text: str) -> tuple[str, ...]:

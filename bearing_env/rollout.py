@@ -12,16 +12,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .checks import fits_in_memory, integer
+from .core.step import account_step
+from .core.types import Trace
 from .policy import PolicySpec, spec_of
 from .vector import REASONS
-
-SUCCESS_THRESHOLD = 0.05  # m: final position error of a successful episode (no collision, no divergence)
-FAILED_RMS = 10.0         # m: the RMS error a collided or diverged episode counts as in log_rms_error
 
 
 @dataclass
 class Rollout:
-    """One episode per world; per-step series are sampled every ``record_every`` steps."""
+    """One episode per world, the one record of an episode: per-step series sampled every
+    ``record_every`` steps and whenever a world ends, and totals over every step. The compiled loop
+    writes it as the kernel's Trace (:meth:`from_trace`); the step-by-step loop records the same
+    series; both accumulate effort, chattering and steps with one function, ``core.step.account``."""
 
     t: np.ndarray                 # (T,)
     p: np.ndarray                 # (T, B, n, d) all agents
@@ -36,6 +38,13 @@ class Rollout:
     steps: np.ndarray             # (B,) control steps until the episode ended
     reason: np.ndarray            # (B,) why it ended
     extras: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_trace(cls, tr: Trace, reason: np.ndarray) -> Rollout:
+        """The Rollout of a fused rollout's Trace (the same arrays, the paper's names)."""
+        return cls(t=tr.t, p=tr.p, target=tr.target, position_error=tr.pos_err, velocity_error=tr.vel_err,
+                   bearing_error=tr.bear_err, u=tr.u, min_distance=tr.min_dist, effort=tr.effort,
+                   chattering=tr.chattering, steps=tr.steps, reason=reason)
 
 
 class Uncompiled:
@@ -109,9 +118,7 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
     live = np.ones(B, dtype=bool)
     steps = np.zeros(B, dtype=np.int64)
     reason = np.full(B, "running", dtype=object)
-    effort = np.zeros((B, s.n_f))
-    chatter = np.zeros((B, s.n_f))
-    u_prev = None
+    effort, chatter, u_last = np.zeros((B, s.n_f)), np.zeros((B, s.n_f)), np.zeros((B, s.n_f, s.d))
     series: dict[str, list] = {k: [] for k in ("t", "p", "target", "position_error", "velocity_error",
                                                "bearing_error", "u", "min_distance")}
     _record(series, vec, vec.diagnostics(), np.zeros((B, s.n_f, s.d)))
@@ -120,16 +127,12 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
         from tqdm.auto import tqdm
         bar = tqdm(total=n_steps, desc=f"{s.name}", unit="step", mininterval=0.5)
     for k in range(n_steps):
-        u = np.clip(np.asarray(policy.act(obs, episode_start), dtype=np.float64), -s.u_max, s.u_max)
+        u = np.ascontiguousarray(np.clip(np.asarray(policy.act(obs, episode_start), dtype=np.float64), -s.u_max, s.u_max))
         episode_start = np.zeros(B, dtype=bool)
         obs, _, term, trunc, info = view.step(u)
         was_dead = ~live
         ended = (term | trunc) & live
-        effort[live] += np.sum(u[live] ** 2, axis=-1) * s.control_dt
-        if u_prev is not None:
-            chatter[live] += np.linalg.norm(u[live] - u_prev[live], axis=-1)
-        u_prev = u
-        steps[live] += 1
+        account_step(live, u, effort, chatter, steps, u_last, float(s.control_dt), k > 0)
         reason[ended] = info["reason"][ended]
         live &= ~ended
         if (k + 1) % record_every == 0 or ended.any():
@@ -144,8 +147,10 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
     if bar is not None:
         bar.close()
     reason[live] = "horizon" if steps.max() >= vec.max_cycles else "running"
-    arrays = {k: np.asarray(v) for k, v in series.items()}
-    return Rollout(effort=effort, chattering=chatter, steps=steps, reason=reason, **arrays)
+    a = {k: np.asarray(v) for k, v in series.items()}
+    return Rollout(t=a["t"], p=a["p"], target=a["target"], position_error=a["position_error"],
+                   velocity_error=a["velocity_error"], bearing_error=a["bearing_error"], u=a["u"],
+                   min_distance=a["min_distance"], effort=effort, chattering=chatter, steps=steps, reason=reason)
 
 
 def _record(series, vec, priv, u, frozen=None):
@@ -169,15 +174,6 @@ def _compiled(policy, vec, seed, options, record_every, max_steps, progress) -> 
     vec.reset(seed=seed, options=options)
     law, law_args = policy.compiled(np.ones(vec.num_worlds, dtype=bool))
     tr, reason = vec.run_compiled(law, law_args, n_steps, record_every,
-                                  progress=vec.scenario.name if progress else None)
-    return Rollout(t=tr.t, p=tr.p, target=tr.target, position_error=tr.pos_err, velocity_error=tr.vel_err,
-                   bearing_error=tr.bear_err, u=tr.u, min_distance=tr.min_dist, effort=tr.effort,
-                   chattering=tr.chattering, steps=tr.steps, reason=reason)
-
-
-def log_rms_error(r: Rollout) -> np.ndarray:
-    """Per episode log10 of the RMS position error of the worst follower, a collided or diverged
-    episode counting as FAILED_RMS: the objective of tuning and of RL checkpoint selection."""
-    rms = np.sqrt(np.mean(r.position_error ** 2, axis=0)).max(axis=1)
-    failed = np.isin(r.reason, ["collision", "diverged"])
-    return np.log10(np.where(failed, FAILED_RMS, np.clip(rms, 1e-4, FAILED_RMS)))
+                                  progress=vec.scenario.name if progress else None,
+                                  cached_driver=getattr(policy, "rollout_driver", None))
+    return Rollout.from_trace(tr, reason)

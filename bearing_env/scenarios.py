@@ -12,12 +12,13 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
 from .checks import integer
 from .core import geometry
-from .core.leaders import ConstantVelocity, LeaderMotion, TanhSine
+from .core.leaders import LeaderMotion, TanhSine
 from .core.models import FollowerModel
 from .core.simulator import INTEGRATORS
 
@@ -241,7 +242,7 @@ class WellPosed:
     """What a generated formation must meet beyond rigidity, so that a bearing-only law can hold
     it: floors on λ_min(B*_ff) and on every follower's λ_min(Σ_j P_g*ij), and in 3-D a ceiling on
     the gravity compliance (geometry.conditioning). Thresholds from the study in
-    docs/conditioning.md (``python -m benchmark.conditioning``)."""
+    docs/conditioning/conditioning.md (``make conditioning``)."""
 
     min_lambda: float = 0.05
     min_local: float = 0.1
@@ -296,12 +297,12 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
         if len(edges) <= (degree + 1) * n_f:  # about one edge per follower beyond its nearest: take it
             break
     if best is None:
-        worst = max(failures, key=failures.get)
+        worst = max(failures, key=lambda k: failures[k])
         raise RuntimeError(f"could not draw a formation with n_l={n_l}, n_f={n_f}, d={d} in {attempts} attempts, "
                            f"even with every edge: most often failed {worst} ({failures[worst]} draws)")
     p, edges = best
     model = FollowerModel("point_mass_gravity") if d == 3 else FollowerModel()
-    defaults = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
+    defaults: dict[str, Any] = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
     defaults.update(fields)
     return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l,
                     edges=edges, **defaults)

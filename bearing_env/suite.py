@@ -4,7 +4,7 @@
   (``random_2d``, ``random_3d``), untagged by suite.
 - The ``default`` suite, per track:
   ``faithful``: the paper's cases at 1 kHz, where the continuous-time laws' discretisation is sound
-  (SPEC §6: the boundary-layer variants are stable there; the exact sgn law needs 1e-4 s, see
+  (docs/spec.md §6: the boundary-layer variants are stable there; the exact sgn law needs 1e-4 s, see
   ``bearing reproduce``);
   ``nominal``: the paper's Case 1 and Case 2 at 100 Hz (sampled time);
   ``generalisation``: random bearing-rigid formations (2-D two-link followers, 3-D point masses

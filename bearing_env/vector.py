@@ -31,6 +31,7 @@ bearing errors, minimum inter-agent distance and time.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -39,8 +40,8 @@ from gymnasium import spaces
 from . import checks
 from .core.sensing import ObservationLayout, slot_offsets
 from .core.simulator import Simulator
-from .core.step import (BEARING, COLLISION, DIVERGED, HORIZON, LOG, PARALLEL_MIN_WORLDS_FUSED, RUNNING, TRACKING,
-                        driver, refresh, resolve, step_kernel)
+from .core.reward import BEARING, LOG, TRACKING
+from .core.step import COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, driver, refresh, resolve, step_kernel
 from .core.types import Outputs, Sensing, Task, Trace, Work
 from .registry import make_scenario
 from .scenarios import Scenario
@@ -109,7 +110,8 @@ class VectorBearingEnv:
         self._work = Work(np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)), numba.get_num_threads())
         self._rngs: list[np.random.Generator | None] = [None] * B
         self.done = np.ones(B, dtype=bool)
-        self._renderer, self._render_world = None, 0
+        self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
+        self._render_world = 0
         self._build_kernel_args()
 
     @staticmethod
@@ -141,7 +143,7 @@ class VectorBearingEnv:
         s, c = self.scenario, self.reward_config
         self._phys = self.sim.physics()
         self.observation_space = self._observation_space()  # its p bounds follow the leaders' path
-        self._step_fn = None  # resolved at the first step (core.step.resolve)
+        self._step_fn: Any = None  # resolved at the first step (core.step.resolve)
         self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
                           s.divergence_distance, s.max_speed, REWARD_KINDS[c.kind], c.w_position,
                           c.w_velocity, c.w_effort, c.failure_penalty)
@@ -210,7 +212,7 @@ class VectorBearingEnv:
         if seed is None:
             return [None] * count
         if np.ndim(seed) == 0:
-            return [checks.seed(seed) + k for k in range(count)]
+            return [checks.integer(seed, "seed", minimum=0) + k for k in range(count)]
         seeds = [checks.seed(x, "seed[k]") for x in seed]
         if len(seeds) != count:
             raise ValueError(f"got {len(seeds)} seeds for {count} worlds")
@@ -277,12 +279,13 @@ class VectorBearingEnv:
                                "never reset); call reset() or reset_worlds() first")
 
     def run_compiled(self, law, law_args: tuple, n_steps: int, record_every: int = 1,
-                     progress: str | None = None) -> tuple[Trace, np.ndarray]:
+                     progress: str | None = None, cached_driver=None) -> tuple[Trace, np.ndarray]:
         """Run a compiled policy kernel ``law(obs, u, *law_args)`` and the step alternately in
         compiled code for up to ``n_steps`` steps from the current state (call ``reset`` first).
         Returns the trace (samples every ``record_every`` steps and whenever a world ends, plus
         effort, chattering and steps per world) and the reason each world stopped; afterwards every
-        world counts as ended (reset before stepping again). ``progress``: a tqdm label, or None."""
+        world counts as ended (reset before stepping again). ``progress``: a tqdm label, or None;
+        ``cached_driver``: the law's cached fused rollout (``core.step.driver``), if it has one."""
         self._check_running()
         B, s = self.num_worlds, self.scenario
         n, d, n_f = s.n, s.d, s.n_f
@@ -294,7 +297,7 @@ class VectorBearingEnv:
                       steps=np.zeros(B, np.int64), u_last=np.zeros((B, n_f, d)))
         active = np.ones(B, dtype=bool)
         u = np.zeros((B, n_f, d))
-        run = driver(law, parallel=B >= PARALLEL_MIN_WORLDS_FUSED)
+        run = driver(law, parallel=B >= PARALLEL_MIN_WORLDS_FUSED, cached=cached_driver)
         chunk = record_every * max(1, 20_000 // record_every)  # back in Python this often, for the bar
         bar = None
         if progress:

@@ -1,317 +1,52 @@
-"""`bearing leaderboard`: run every entry on a suite, rank per track with confidence intervals,
-write leaderboard.md / .json, episodes.csv / .json and plots, print the table."""
+"""`bearing leaderboard`: the benchmark pipeline wired end to end.
+
+    entries (what competes) → jobs (every entry on every test scenario of the suite)
+      → evaluate (audit, roll out, score: benchmark.evaluate; run by benchmark.execute)
+      → aggregate (scores, CIs, ranks) → report (markdown, JSON, CSV, plots)
+
+Each stage hands values forward and none calls back.
+"""
 from __future__ import annotations
 
-import csv
-import io
 import shutil
 import time
 from pathlib import Path
 
-import numpy as np
+from bearing_env.io import MANIFEST, staged_dir
 
-from bearing_env.io import MANIFEST, save_figure, staged_dir, write_json, write_manifest, write_text
-from bearing_env.registry import TRACK_NOTES, TRACKS
+from .aggregate import aggregate
+from .entries import all_entries, validate
+from .execute import run_jobs
+from .jobs import jobs_for
+from .report import scenario_cards, tuning_summary, write_report
 
-from . import runner, stats
-from .metrics import METRICS
-
-PRIMARY = "rms_position_error"
-KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
-
-
-def aggregate(results: list[dict]) -> dict:
-    """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates."""
-    centralised = centralised_entries(results)
-    results = [res for res in results if res["entry"] not in centralised]
-    rows = [r for res in results for r in res["rows"]]
-    entries = list(dict.fromkeys(res["entry"] for res in results))
-    kind = {res["entry"]: res["kind"] for res in results}
-    scenarios = list(dict.fromkeys(res["scenario"] for res in results))
-    track_of = {res["scenario"]: res["track"] for res in results}
-    applicable = {(res["entry"], res["scenario"]): res["applicable"] for res in results}
-    by = {}
-    for r in rows:
-        by.setdefault((r["entry"], r["scenario"]), []).append(r)
-
-    def mean_err(e, s):
-        return float(np.mean([r[PRIMARY] for r in by[(e, s)]]))
-
-    refs = {}
-    for s in scenarios:
-        analytic = [e for e in entries if kind[e] == "analytic" and e != "zero" and (e, s) in by]
-        zero = mean_err("zero", s) if ("zero", s) in by else max(mean_err(e, s) for e in entries if (e, s) in by)
-        best = min(mean_err(e, s) for e in analytic) if analytic else zero
-        refs[s] = {"zero": zero, "best_analytic": best}
-    for (e, s), rs in by.items():
-        err = np.array([r[PRIMARY] for r in rs])
-        failed = np.array([r["collided"] or r["diverged"] for r in rs])
-        for r, sc in zip(rs, stats.normalised_score(err, refs[s]["zero"], refs[s]["best_analytic"], failed)):
-            r["score"] = float(sc)
-    per_scenario, per_track = {}, {}
-    for e in entries:
-        for s in scenarios:
-            if not applicable.get((e, s), False):
-                continue
-            rs = by[(e, s)]
-            per_scenario[f"{e}|{s}"] = _summary(rs) | {"entry": e, "scenario": s, "track": track_of[s]}
-        for t in TRACKS:
-            ss = [s for s in scenarios if track_of[s] == t]
-            if not ss:
-                continue
-            complete = all(applicable.get((e, s), False) for s in ss)
-            rs = [r for s in ss for r in by.get((e, s), [])]
-            per_track[f"{e}|{t}"] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
-                                     | (_summary(rs) if rs else {}))
-    return {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
-            "episodes": rows, "centralised": centralised}
-
-
-def centralised_entries(results: list[dict]) -> dict[str, dict]:
-    """Entries that failed the decentralisation audit (bearing_env.audit) on some scenario: not
-    ranked, listed with the first violation."""
-    out = {}
-    for res in results:
-        a = res.get("audit")
-        if a is not None and not a["decentralised"] and res["entry"] not in out:
-            out[res["entry"]] = {"scenario": res["scenario"], **a}
-    return out
-
-
-def _summary(rs: list[dict]) -> dict:
-    score = np.array([r["score"] for r in rs])
-    err = np.array([r[PRIMARY] for r in rs])
-    succ = sum(r["success"] for r in rs)
-    fail = sum(r["collided"] or r["diverged"] for r in rs)
-    return {"episodes": len(rs), "score_iqm": stats.bootstrap_ci(score, stats.iqm),
-            "score_mean": stats.bootstrap_ci(score), "rms_position_error_iqm": stats.bootstrap_ci(err, stats.iqm),
-            "rms_position_error_mean": stats.bootstrap_ci(err),
-            "final_position_error_median": float(np.median([r["final_position_error"] for r in rs])),
-            "success_rate": stats.success_ci(succ, len(rs)), "failure_rate": fail / len(rs),
-            "control_effort_median": float(np.median([r["control_effort"] for r in rs]))}
-
-
-def _ci(x, fmt="{:.3f}"):
-    est, lo, hi = x
-    return f"{fmt.format(est)} [{fmt.format(lo)}, {fmt.format(hi)}]"
-
-
-def ranked(agg: dict, track: str) -> list[dict]:
-    rows = [v for v in agg["per_track"].values() if v["track"] == track and v.get("episodes")]
-    return sorted(rows, key=lambda v: (not v["complete"], -v["score_iqm"][0]))
-
-
-def scenario_cards(suite: str) -> dict[str, dict]:
-    """Per test scenario: size, rate, conditioning, the certificate (paper gains, Θ̂(0) = 0) and
-    whether its seeds are distinct episodes."""
-    from bearing_env.certify import certified_fraction
-    from bearing_env.registry import make_scenario, suite as suite_items
-
-    cards = {}
-    for item in suite_items(suite, "test"):
-        s = make_scenario(item.name)
-        cert = certified_fraction(s)
-        noisy = s.bearing_noise > 0 or s.rate_noise > 0
-        cards[item.name] = {"track": item.track, "n_f": s.n_f, "d": s.d, "model": s.model.name,
-                            "control_hz": 1 / s.control_dt, "rate": "faithful" if "faithful" in item.tags else "sampled",
-                            "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
-                            "certified_fraction": cert.fraction, "certified_starts": cert.starts,
-                            "distinct_episodes": cert.distinct or noisy,
-                            "seeds": len(item.seeds)}
-    return cards
-
-
-def _scenario_table(cards: dict) -> list[str]:
-    out = ["## Scenarios", "",
-           "Certified: share of the scenario's start distribution for which Theorem 1 holds for some μ < μ̄ "
-           "(paper gains, Θ̂(0) = 0; `bearing certify`). Distinct: whether the seeds are distinct episodes (random "
-           "starts or noise); where they are not, every CI on that scenario is over one episode repeated.", "",
-           "| scenario | track | n_f | d | control | λ_min(B*_ff) | μ̄ | certified | distinct episodes |",
-           "|---|---|---:|---:|---|---:|---:|---:|---|"]
-    for name, c in cards.items():
-        out.append(f"| {name} | {c['track']} | {c['n_f']} | {c['d']} | {c['control_hz']:g} Hz ({c['rate']}) | "
-                   f"{c['lambda_min_Bff']:.3g} | {c['mu_bar']:.3g} | {c['certified_fraction']:.0%} "
-                   f"(of {c['certified_starts']}) | {'yes' if c['distinct_episodes'] else 'NO: one fixed episode'} |")
-    return out + [""]
-
-
-def tuning_summary() -> list[dict]:
-    """What ``bearing tune`` recorded for each shipped NAME-tuned entry."""
-    import json
-
-    from baselines import TUNED_DIR
-
-    out = []
-    for f in sorted(TUNED_DIR.glob("*.json")):
-        d = json.loads(f.read_text())
-        out.append({k: d[k] for k in ("entry", "suite", "budget", "seeds_per_scenario", "sampler", "objective",
-                                      "gains", "default_objective", "best_objective", "scenarios")})
-    return out
-
-
-def _tuning_text(tuned: list[dict]) -> list[str]:
-    if not tuned:
-        return []
-    t0 = tuned[0]
-    out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
-           f"`{t0['suite']}` suite's **train** split only ({len(t0['scenarios'])} scenarios × {t0['seeds_per_scenario']} "
-           f"train seeds), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios "
-           "and seeds are never seen. RL entries train on the same train split.", "",
-           "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
-    for t in tuned:
-        gains = ", ".join(f"{k} {v:.3g}" for k, v in t["gains"].items())
-        out.append(f"| {t['entry']}-tuned | {gains} | {t['default_objective']:.3f} → {t['best_objective']:.3f} |")
-    return out + [""]
-
-
-def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
-    out = [f"# Leaderboard: suite `{meta['suite']}`", "",
-           f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
-           f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
-           "Score: per episode (log e_zero − log e) / max(log e_zero − log e_best, 1) on the RMS position error, "
-           "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
-           "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
-           "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
-           "success = final position error < 0.05 m with no collision or divergence (95 % Wilson CI).", "",
-           "Rates: every analytic entry acts every control period of the scenario (1 kHz on the faithful track, "
-           "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
-           "episode and its CIs are over those (training seed, episode) pairs; it decides every `decision_period` "
-           "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
-           "between, while a residual's base acts every control period (docs/rl.md).", ""]
-    out += _tuning_text(meta.get("tuning", []))
-    out += _scenario_table(cards) if cards else []
-    for t in TRACKS:
-        rows = ranked(agg, t)
-        if not rows:
-            continue
-        out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "", "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
-                "| median final pos. err (m) | success [95 % CI] | failures | median effort |",
-                "|---:|---|---|---|---|---|---|---|---|"]
-        for k, v in enumerate(rows, 1):
-            name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
-            out.append(f"| {k} | {name} | {_ci(v['score_iqm'], '{:.2f}')} | {_ci(v['score_mean'], '{:.2f}')} | "
-                       f"{v['rms_position_error_iqm'][0]:.3g} | {v['final_position_error_median']:.2g} | "
-                       f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
-                       f"{v['control_effort_median']:.3g} |")
-        out.append("")
-    out += ["## Decentralisation audit", "",
-            "Before each job the entry is audited on that scenario (`bearing_env.audit`): follower j's "
-            "observations are perturbed from the first step and every other follower's actions must stay "
-            "bit-identical. An entry that fails is not ranked.", ""]
-    if agg["centralised"]:
-        out += ["| entry | scenario | first violation (step, world, follower) | largest Δu |", "|---|---|---|---:|"]
-        out += [f"| {e} | {a['scenario']} | {tuple(a['first_violation'])} | {a['worst']:.3g} |"
-                for e, a in agg["centralised"].items()]
-    else:
-        out.append(f"Every entry passed on every scenario ({len(agg['entries'])} entries).")
-    out.append("")
-    out += ["## Per scenario (RMS position error IQM, m; × = not applicable)", ""]
-    scen = list(dict.fromkeys(v["scenario"] for v in agg["per_scenario"].values()))
-    out += ["| entry | " + " | ".join(scen) + " |", "|---|" + "---|" * len(scen)]
-    for e in agg["entries"]:
-        cells = []
-        for s in scen:
-            v = agg["per_scenario"].get(f"{e}|{s}")
-            cells.append("×" if v is None else f"{v['rms_position_error_iqm'][0]:.2g}"
-                         + (f" ({v['failure_rate']:.0%} fail)" if v["failure_rate"] else ""))
-        out.append(f"| {e} | " + " | ".join(cells) + " |")
-    return "\n".join(out) + "\n"
-
-
-def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    files = []
-    kind_of = {res["entry"]: res["kind"] for res in results}
-    tracks = [t for t in TRACKS if ranked(agg, t)]
-    fig, axes = plt.subplots(1, len(tracks), figsize=(5.5 * len(tracks), 4.5), dpi=110, squeeze=False)
-    for ax, t in zip(axes[0], tracks):
-        rows = ranked(agg, t)[::-1]
-        est = np.array([r["score_iqm"][0] for r in rows])
-        err = np.array([[r["score_iqm"][0] - r["score_iqm"][1], r["score_iqm"][2] - r["score_iqm"][0]] for r in rows]).T
-        colors = [KIND_COLORS[kind_of[r["entry"]]] for r in rows]
-        ax.barh([r["entry"] + ("*" if not r["complete"] else "") for r in rows], est, xerr=np.nan_to_num(err),
-                color=colors, capsize=3)
-        ax.axvline(0, color="k", lw=0.8)
-        ax.axvline(1, color="k", lw=0.8, ls=":")
-        ax.set_title(f"{t}: normalised score (IQM, 95 % CI)", fontsize=10)
-        ax.set_xlabel("score: 0 = zero policy, 1 = best analytic entry (log RMS position error)", fontsize=8)
-        ax.tick_params(labelsize=8)
-    from matplotlib.patches import Patch
-
-    shown = sorted(set(kind_of.values()), key=list(KIND_COLORS).index)
-    handles = [Patch(color=KIND_COLORS[k], label={"analytic": "analytic law", "external": "external controller",
-                                                 "rl": "RL policy"}[k]) for k in shown]
-    if any(not r["complete"] for t in tracks for r in ranked(agg, t)):
-        handles.append(Patch(color="none", label="* partial: not every scenario of the track applies"))
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
-    save_figure(fig, out / "leaderboard.png")
-    plt.close(fig)
-    files.append("leaderboard.png")
-    curves = {(r["entry"], r["scenario"]): r["curve"] for r in results if r["curve"]}
-    for t in tracks:
-        scen = next(r["scenario"] for r in results if r["track"] == t)
-        top = [r["entry"] for r in ranked(agg, t)[:4]]
-        fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=110)
-        for e in top:
-            c = curves.get((e, scen))
-            if c:
-                ax.semilogy(c["t"], np.maximum(c["position_error"], 1e-6), label=e)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("worst-follower position error, mean over seeds (m)")
-        ax.set_title(f"{t}: top entries on {scen}", fontsize=10)
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        save_figure(fig, out / f"curves_{t}.png")
-        plt.close(fig)
-        files.append(f"curves_{t}.png")
-    return files
-
-
-def episodes_csv(rows: list[dict]) -> str:
-    keys = ["entry", "kind", "track", "scenario", "seed", "train_seed", *METRICS, "score", "steps", "reason"]
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
-    w.writeheader()
-    for r in sorted(rows, key=lambda r: (r["entry"], r["scenario"], r.get("train_seed") or 0, r["seed"])):
-        w.writerow(r)
-    return buf.getvalue()
+QUICK_SEEDS = 5
 
 
 def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
                 workers: int | None = None, progress: bool = True, command: str = "", imports=(),
                 trust: bool = False, executor: str = "local", address: str | None = None) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
-    or checkpoint paths) on the suite query's test split; see the module docstring."""
+    or checkpoint paths) on the suite query's test split (``quick``: the quick suite, 5 seeds);
+    writes the report into ``out`` whole or not at all, prints the table, returns the aggregate."""
     out = Path(out)
     t0 = time.perf_counter()
-    entries = runner.analytic_entries() + runner.rl_entries()
-    entries += [e for e in runner.entries_from(policies, trust=trust) if e not in entries]
-    seeds = 5 if quick else None
+    suite, seeds = ("quick", QUICK_SEEDS) if quick else (suite, None)
+    entries = all_entries(policies, trust=trust)
+    validate(entries)
+    jobs = jobs_for(entries, suite, seeds_per_scenario=seeds)
     shards = out.parent / f".{out.name}.shards"  # one file per finished job: an interrupted run resumes
     with staged_dir(out, owned=(MANIFEST, "leaderboard.json")) as tmp:
-        results = runner.run(entries, "quick" if quick else suite, workers=workers, seeds_per_scenario=seeds,
-                             progress=progress, imports=imports, executor=executor, address=address,
-                             shards=shards)
+        results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
+                           address=address, shards=shards)
         agg = aggregate(results)
-        meta = {"suite": "quick" if quick else suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
+        meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
-        cards = scenario_cards(meta["suite"])
-        md = markdown(agg, meta, cards)
-        files = plots(agg, results, tmp)
-        write_text(tmp / "episodes.csv", episodes_csv(agg["episodes"]))
-        write_json(tmp / "episodes.json", agg["episodes"])
-        write_json(tmp / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
-                                              "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
-                                              "centralised": agg["centralised"]})
-        write_text(tmp / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
-        write_manifest(tmp, command=meta["command"], suite=meta["suite"])
+        md, files = write_report(tmp, agg, results, meta, scenario_cards(jobs))
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     return {"meta": meta, "aggregate": agg, "files": files}
+
+
+__all__ = ["leaderboard"]

@@ -4,12 +4,13 @@ An entry's gains are searched on the **train** split of a suite only (test scena
 built), with optuna's TPE sampler (seeded, so a seed gives the same gains twice) for a fixed number
 of trials. Each trial runs the entry on every train scenario with the first ``seeds`` train seeds
 and scores it by the leaderboard's own primary metric: the mean over episodes of
-log10(RMS position error), a collided or diverged episode counting as ``FAILED_RMS``. The search
-space depends on the entry's family (its registry tags, :data:`SPACES`), log-uniform in each gain.
-The result is written as ``baselines/tuned/NAME.json`` (or ``--out``), from which ``NAME-tuned``
-is registered.
+log10(RMS position error), a collided or diverged episode counting as ``FAILED_RMS``
+(:func:`benchmark.evaluate.log_rms_error`). The search space is the one the entry declared at its
+registration (``baselines.register_baseline(..., space=...)``), log-uniform in each gain. The result
+is written as ``baselines/tuned/NAME.json`` (or ``--out``), from which ``NAME-tuned`` is registered.
 
     bearing tune --entry pd --suite default --trials 40 --out baselines/tuned/pd.json
+    bearing tune --all      # every entry with a tuning space, one after another
 """
 from __future__ import annotations
 
@@ -17,31 +18,21 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
-from baselines import BASELINES, make_baseline
+from baselines import make_baseline, tuned_path, tuning_space
 from bearing_env import VectorBearingEnv
+from bearing_env.io import write_json
 from bearing_env.registry import make_scenario, suite as suite_items
-from bearing_env.rollout import FAILED_RMS, log_rms_error, rollout
+from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
 
-SPACES = {  # by registry tag (first match): gain -> (low, high), log-uniform
-    "sampled": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0), "k_s": (0.5, 50.0)},
-    "pd": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0)},
-    "pid": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "k_i": (0.1, 100.0)},
-    "adaptive": {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0)},
-}
+from .evaluate import FAILED_RMS, log_rms_error
+
 TRIALS = 40
 SEEDS_PER_SCENARIO = 5
-
-
-def space_for(entry: str) -> dict:
-    tags = BASELINES.get(entry).tags
-    for tag, space in SPACES.items():
-        if tag in tags:
-            return space
-    raise ValueError(f"entry {entry!r} has no tuning space (tags {sorted(tags)}; tunable families: {sorted(SPACES)})")
 
 
 def evaluate(entry: str, gains: dict, scenario: Scenario, seeds: tuple[int, ...]) -> list[float]:
@@ -68,7 +59,7 @@ def tune(entry: str, suite: str = "default", trials: int = TRIALS, seed: int = 0
 
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ValueError(f"trials must be an integer >= 1, got {trials!r}")
-    space = space_for(entry)
+    space = tuning_space(entry)
     items = suite_items(suite, "train")
     scenarios = [(it.name, make_scenario(it.name), it.seeds[:seeds_per_scenario]) for it in items]
     workers = workers or min(len(scenarios), os.cpu_count() or 1)
@@ -117,5 +108,14 @@ def _default(entry: str, gain: str) -> float:
     val = getattr(policy, gain, None)
     if val is None:
         val = getattr(policy.gains, gain)
-    lo, hi = space_for(entry)[gain]
+    lo, hi = tuning_space(entry)[gain]
     return float(min(max(val, lo), hi))
+
+
+def tune_and_write(entry: str, suite: str = "default", out=None, command: str = "", **options):
+    """:func:`tune`, then write its record (default: ``baselines/tuned/ENTRY.json``); returns
+    (record, path)."""
+    res = tune(entry, suite, **options)
+    path = Path(out) if out else tuned_path(entry)
+    write_json(path, res | {"command": command or f"bearing tune --entry {entry} --suite {suite}"})
+    return res, path

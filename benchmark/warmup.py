@@ -1,7 +1,7 @@
 """Compile every kernel once per machine, into numba's on-disk cache (``bearing warmup``).
 
-The step kernels, the reset kernels and one cached fused-rollout driver per law family
-(``core.step.register_driver``) are compiled for the one set of argument types the package uses;
+The step kernels, the reset kernels and the cached fused-rollout driver of every compiled
+baseline kernel (``baselines.base.CompiledPolicy``) are compiled for the one set of argument types the package uses;
 afterwards every process (a fresh ``parallel_env()``, a leaderboard worker, a test) loads them from
 the cache instead of compiling (docs/performance.md: cold and warm starts). ``make`` runs this right
 after installing; a user of ``pip install`` runs ``bearing warmup`` once (or pays the same
@@ -50,8 +50,18 @@ def _laws(names: tuple[str, ...]) -> str:
     return "laws " + ", ".join(names)
 
 
-# one baseline per compiled law family (adaptive_law, pid_law, zero_law); the others share them
-LAW_GROUPS = (("smooth+projection",), ("pd", "zero"))
+def law_groups(groups: int) -> list[tuple[str, ...]]:
+    """One registered baseline per compiled kernel (the ``law`` each class declares; the others
+    share it), dealt into ``groups`` groups: what the processes of :func:`warmup` compile."""
+    from baselines import BASELINES, make_baseline
+
+    first = {}
+    for r in BASELINES:
+        law = getattr(make_baseline(r.name), "law", None)
+        if law is not None:
+            first.setdefault(law, r.name)
+    names = list(first.values())
+    return [tuple(names[k::groups]) for k in range(min(groups, len(names)))]
 
 
 def warmup(workers: int | None = None, progress: bool = True) -> float:
@@ -60,7 +70,7 @@ def warmup(workers: int | None = None, progress: bool = True) -> float:
     workers = max(1, min(workers or os.cpu_count() or 1, 2))
     say = print if progress else (lambda *a, **k: None)
     with ProcessPoolExecutor(workers) as pool:  # a fresh interpreter per task group
-        for stage in ([pool.submit(_steps, p) for p in (False, True)], [pool.submit(_laws, g) for g in LAW_GROUPS]):
+        for stage in ([pool.submit(_steps, p) for p in (False, True)], [pool.submit(_laws, g) for g in law_groups(workers)]):
             for f in stage:
                 say(f"warmup: {f.result()} compiled ({time.perf_counter() - t0:.0f} s)", flush=True)
     return time.perf_counter() - t0

@@ -106,9 +106,8 @@ def faithful_limit(env):
 
 def faithful(repeats):
     """The public rollout of the paper's law on Case 1 at 1e-4 s and its hand-fused limit, timed in
-    turns (interleaved: a slow minute of the machine hits both alike; until session 7 the five runs of
-    one followed the five of the other), the limit's final state checked against the rollout's; and
-    the step-by-step Python loop."""
+    turns (interleaved: a slow minute of the machine hits both alike), the limit's final state checked
+    against the rollout's; and the step-by-step Python loop."""
     env = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1)
 
     def public():
@@ -134,8 +133,8 @@ WORLD_STEPS = 200_000
 
 # random actions cycle through a bank drawn before timing (a policy's actions change every step; drawing
 # them inside the timed loop would time the random generator), centred so that they sum to zero: a bank's
-# mean is a constant force over a whole run (one action held for the run, as until session 6, or the mean
-# of 16 draws, as in session 6), which drove followers away until most steps also reset ended worlds.
+# mean is a constant force over a whole run, which drove followers away until most steps also reset ended
+# worlds.
 ACTION_BANK = 16
 
 
@@ -408,7 +407,7 @@ period of one world.
 
 {cold_lb}
 
-## What the profile showed, and what changed
+## Where a step's time goes
 
 Profiled with `speed/profile_step.py` (this run's table below), by ablation (the step with one
 piece removed at a time, timed in a compiled loop over 1 024 worlds or 10^6 steps of one world) and
@@ -422,48 +421,37 @@ registered scenario hashes the same before and after.
 The profile is timed after the tables above, in minutes of its own: on this VM it can sit in a
 different phase from them (compare its `step()` with the batched rows' rate at B = 1024).
 
-This round:
-- **The observation copy after the kernel.** `step()` returned a copy of the kernel's observation
-  buffer (786 kB at B = 1024): ~20 µs alone but ~40 µs right after the kernel, whose writes were
-  still in the caches. The kernel now writes the array it hands out as it goes (`Outputs.obs_out`,
-  a fresh array per step, each world's rows copied while they are in L1): the point-mass step fell
-  from 0.33 to 0.25 ms. What a step or reset returns is still the caller's (a test scribbles over
-  everything returned and compares with an untouched twin).
-- **The sensor and the diagnostics** (ablation, point mass, one thread: 405 ns per world-step, of
-  which the sensor 215, the diagnostics 95 — bearing errors 45, the minimum distance 32 — the rate
-  clip 33, the reward 25): the bearing errors Σ‖g_ij − g*_ij‖ now come with the observation, from the
-  bearings on registers, instead of being read back from the observation vector; the true errors and
-  the minimum distance are on 3-tuples; the clip bounds are finite in the kernel's copy of the space
-  (an infinite side is the largest float), which drops one clamp per entry; no division for the
-  components past d: 405 → 334 ns.
-- **The benchmark's actions are centred.** Both simulators cycle through a bank of 16 random actions;
-  the bank's mean is a constant force over a whole run, which drove our followers away until most
-  steps also reset ended worlds (VMAS's scenarios never end, so its runner never resets). The banks now
-  sum to zero (VMAS's draws are halved first so that the centred bank stays in its action range). A
-  reset is its own cost, in the profile table: a training loop pays it whenever a world ends.
-- **The faithful run and its limit are timed in turns**, as the batched rows are: the five runs of one
-  used to follow the five of the other, and the first `make bench` of this round put the limit in a
-  slow minute (0.38 s against 0.25 s a few minutes before: a flattering 1.58×).
-
-Earlier rounds:
-- **Reference counting was half of a world-step.** numba counts references to every array it binds,
-  and the NamedTuples of the kernel contract hold ~30 arrays: an inlined `step_world` did ~90
-  increments and decrements per world. The step kernels compile without numba's runtime
-  (`_nrt=False`: no counting, no allocation): point-mass world-step 1.05 → 0.49 µs.
+How the kernels are built, and why (each choice was measured when it was made; `CHANGELOG.md` has
+the before and after numbers):
+- **No reference counting.** numba counts references to every array it binds, and the NamedTuples of
+  the kernel contract hold ~30 arrays: an inlined `step_world` would do ~90 increments and
+  decrements per world. The step kernels compile without numba's runtime (`_nrt=False`: no
+  counting, no allocation).
 - **3-tuples on registers** (`core.vec3`): a follower's p, v, u, Θ in the plant, the paper's law's
-  η̇, sgn(ġ), s and regressor rows, each neighbour's p and v in the sensor (the law 290 → 176 ns per
-  step of the faithful run).
+  η̇, sgn(ġ), s and regressor rows, each neighbour's p and v in the sensor; the true errors and the
+  minimum distance too.
 - **Substeps outside the followers**: each follower's 10 substeps are one chain of dependent
-  operations; side by side the CPU overlaps the followers' chains (two-link plant 1.0 → 0.6 µs per
-  world-step).
+  operations; side by side the CPU overlaps the followers' chains.
 - **The parallel step**: one chunk of worlds per thread (numba's parallel loop counts references to
   what it passes at every iteration, from both threads on the same counters), from 32 worlds up.
+- **The observation handed out is written by the kernel as it goes** (`Outputs.obs_out`, a fresh
+  array per step, each world's rows copied while they are in L1) instead of copied after it; what a
+  step or reset returns is still the caller's (a test scribbles over everything returned).
+- **The sensor**: the bearing errors Σ‖g_ij − g*_ij‖ come with the observation, from the bearings on
+  registers; the clip bounds are finite in the kernel's copy of the space (an infinite side is the
+  largest float), which saves one clamp per entry; no division for the components past d.
 - **Resets** recompute the observations of the worlds they reset only.
-- **Cold starts**: each law has a cached driver (`core.step.register_driver`), `bearing warmup`
-  compiles everything once per machine and make runs it after installing; one signature per kernel.
-- **Two numba cache bugs** (both crash the *next* process that loads the entry): concurrent writers
-  of one function's cache index (`bearing_env/_numba_cache.py` locks each cache folder while saving),
-  and a cached function that links a `parallel=True` kernel (the cached drivers use the serial step).
+- **Cold starts**: each compiled baseline names a cached fused-rollout driver (`rollout_driver`,
+  `baselines/base.py`), `bearing warmup` compiles every kernel once per machine and make runs it
+  after installing; one signature per kernel.
+- **Two numba cache bugs** (both crash the *next* process that loads the entry) are guarded:
+  concurrent writers of one function's cache index (`bearing_env/_numba_cache.py` locks each cache
+  folder while saving), and a cached function that links a `parallel=True` kernel (the cached
+  drivers use the serial step).
+- **The benchmark itself**: both simulators cycle through a bank of 16 random actions that sums to
+  zero (a bank's mean is a constant force over a whole run, which drove followers away until most
+  steps reset ended worlds; VMAS's draws are halved first so that its centred bank stays in range);
+  the faithful run and its hand-fused limit are timed in turns, as the batched rows are.
 
 What is left:
 - **The two-link plant** is ten dependent substeps per follower, each a sincos (LLVM already merges

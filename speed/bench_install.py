@@ -43,7 +43,7 @@ def main(argv=None) -> int:
             dt = install(extra, Path(tmp))
             rows.append((extra or "(base)", dt))
             print(f"{extra or '(base)'}: {dt:.0f} s", flush=True)
-    text = "\n".join([f"# Install time per extra (`python speed/bench_install.py`)", "",
+    text = "\n".join(["# Install time per extra (`python speed/bench_install.py`)", "",
                       f"Machine: {platform.machine()}, {platform.python_version()}, "
                       f"{__import__('os').cpu_count()} cores; pip cache warm; one run each; a fresh venv per extra, "
                       "creation and pip upgrade included.", "",

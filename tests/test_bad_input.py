@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import bearing_env
-from benchmark import badinput
-from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
+import badinput
+from bearing_env.paper import PAPER_TARGET
 
 
 @pytest.fixture
@@ -140,7 +140,7 @@ def test_clipped_actions_are_counted():
     assert info["follower_3"]["clipped"] == 1 and info["follower_4"]["clipped"] == 0
 
 
-# ---------------------------------------------------------------- the bad-input table (benchmark/badinput.py)
+# ---------------------------------------------------------------- the bad-input table (tests/badinput.py)
 
 def _case_id(c):
     return f"{c.entry}:{c.code[:60]}"

@@ -1,4 +1,4 @@
-"""The paper's law and the ablations, pinned with margins against SPEC §6."""
+"""The paper's law and the ablations, pinned with margins against docs/spec.md §6."""
 import pickle
 
 import numpy as np
@@ -20,7 +20,7 @@ def at(r, t):
 @pytest.mark.slow
 def test_case2_paper_law_at_1e4():
     """Case 2, exact sgn at 1e-4 s, seeds 0..9 (random starts up to 4 m off target). The law is
-    local: one draw collides in the first second; the rest track. SPEC §6 saw < 1e-3 by 6–9 s;
+    local: one draw collides in the first second; the rest track. docs/spec.md §6 saw < 1e-3 by 6–9 s;
     some seeds show bounded bumps from Θ̂ drift, so position is checked with a margin."""
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=10, horizon=15.0, **FAITHFUL)
     r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=500)
@@ -46,12 +46,12 @@ def test_case1_paper_law_at_1e4_over_10s():
     r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100)
     assert r.reason.tolist() == ["horizon"]
     assert r.velocity_error[at(r, 5.0):].max() < 0.01
-    # SPEC §6: the sign term stalls the position error at 0.08–0.22 (0.0849, 0.1018, 0.2042 at 10 s)
+    # docs/spec.md §6: the sign term stalls the position error at 0.08–0.22 (0.0849, 0.1018, 0.2042 at 10 s)
     np.testing.assert_allclose(r.position_error[-1, 0], [0.0849, 0.1018, 0.2042], atol=5e-3)
 
 
 def test_paper_law_at_5e4_diverges_unclipped_before_10s():
-    """SPEC §6: the sgn law at >= 5e-4 s diverges within 10 s; a 100 N clip hides it (reaches 12 s)."""
+    """docs/spec.md §6: the sgn law at >= 5e-4 s diverges within 10 s; a 100 N clip hides it (reaches 12 s)."""
     from bearing_env.scenarios import NO_SATURATION
 
     kw = dict(control_dt=5e-4, substeps=1, horizon=12.0)

@@ -1,11 +1,13 @@
-"""Metrics with known answers, statistics that cover, a deterministic runner, a whole run."""
+"""Metrics with known answers, statistics that cover, a deterministic evaluation, a whole run."""
 import json
 
 import numpy as np
 import pytest
 
 from bearing_env.rollout import Rollout
-from benchmark import metrics, runner, stats
+from benchmark import aggregate as stats, entries, evaluate as metrics, execute
+from benchmark.entries import Entry
+from benchmark.jobs import jobs_for
 from benchmark.leaderboard import leaderboard
 from bearing_env.registry import SCENARIOS, TRACKS, make_scenario, suite
 
@@ -87,9 +89,9 @@ def test_a_scenario_registered_from_outside_reaches_the_suite():
                       tags=("smoke", "nominal", "test", "2d", "sampled"), seeds=(7, 8))
     try:
         assert "outside_test_formation" in [e.name for e in suite("smoke")]
-        jobs = runner.jobs_for([runner.Entry("pd", "analytic", "pd")], "smoke")
+        jobs = jobs_for([Entry("pd", "analytic", "pd")], "smoke")
         job = next(j for j in jobs if j.scenario.name == "outside_test_formation")
-        res = runner.run_job(job)
+        res = metrics.evaluate(job)
         assert [r["seed"] for r in res["rows"]] == [7, 8] and res["track"] == "nominal"
         with pytest.raises(ValueError, match="already registered"):
             register_scenario("outside_test_formation", lambda: None)
@@ -97,26 +99,26 @@ def test_a_scenario_registered_from_outside_reaches_the_suite():
         SCENARIOS._items.pop("outside_test_formation")
 
 
-def test_runner_is_deterministic():
-    job = next(j for j in runner.jobs_for([runner.Entry("smooth", "analytic", "smooth")], "smoke")
+def test_evaluation_is_deterministic():
+    job = next(j for j in jobs_for([Entry("smooth", "analytic", "smooth")], "smoke")
                if j.scenario.name == "smoke_noise")
-    a = runner.run_job(job)
-    b = runner.run_job(job)
+    a = metrics.evaluate(job)
+    b = metrics.evaluate(job)
     assert a["rows"] == b["rows"] and a["curve"] == b["curve"]
 
 
 @pytest.mark.slow
 def test_parallel_run_equals_serial_run():
-    entries = [runner.Entry("pd", "analytic", "pd"), runner.Entry("zero", "analytic", "zero")]
-    serial = runner.run(entries, "smoke", workers=1, progress=False)
-    parallel = runner.run(entries, "smoke", workers=2, progress=False)
+    field = [Entry("pd", "analytic", "pd"), Entry("zero", "analytic", "zero")]
+    serial = execute.run_jobs(jobs_for(field, "smoke"), workers=1, progress=False)
+    parallel = execute.run_jobs(jobs_for(field, "smoke"), workers=2, progress=False)
     assert [r["rows"] for r in serial] == [r["rows"] for r in parallel]
 
 
 @pytest.mark.slow
 def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     keep = ("smooth+projection", "pd", "zero")
-    monkeypatch.setattr(runner, "analytic_entries", lambda: [runner.Entry(n, "analytic", n) for n in keep])
+    monkeypatch.setattr(entries, "analytic_entries", lambda: [Entry(n, "analytic", n) for n in keep])
     res = leaderboard("smoke", tmp_path, workers=1, progress=False)
     for name in ("leaderboard.md", "leaderboard.json", "episodes.csv", "episodes.json", "leaderboard.png",
                  "curves_nominal.png", "curves_stress.png"):
@@ -125,7 +127,7 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert set(data["per_track"]) >= {"zero|nominal", "pd|stress"}
     rows = json.loads((tmp_path / "episodes.json").read_text())
     runs_2d = sum(json.loads(c.with_suffix(".json").read_text())["layout"]["d"] == 2
-                  for e in runner.rl_entries() for c in e.checkpoints())  # one per training seed
+                  for e in entries.rl_entries() for c in e.checkpoints())  # one per training seed
     assert len(rows) == (3 + runs_2d) * 2 * 3
     assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} <= {0, 1, 2}
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()

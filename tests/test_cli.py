@@ -11,9 +11,9 @@ def test_help_lists_every_command(capsys):
         main(["--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("certify", "reproduce", "train", "leaderboard", "rollout"):
+    for cmd in ("scenarios", "certify", "train", "tune", "leaderboard", "warmup", "rollout"):
         assert cmd in out
-    for cmd in ("certify", "reproduce", "train", "leaderboard", "rollout"):
+    for cmd in ("certify", "train", "leaderboard", "rollout"):
         assert build_parser().parse_args([cmd, "--out", "x"] if cmd != "certify" else [cmd]).command == cmd
 
 
@@ -24,18 +24,6 @@ def test_certify_prints_the_paper_numbers(capsys, tmp_path):
     assert json.loads((tmp_path / "c.json").read_text())["holds"] is True
 
 
-@pytest.mark.slow
-def test_reproduce_quick_writes_every_panel(tmp_path, capsys):
-    assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 0
-    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert len(pngs) == 16 and "fig1_paper_0.0001s_a_trajectories.png" in pngs
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["certificates"]["paper_case1"]["holds"]
-    run = summary["runs"][0]
-    assert run["variant"] == "paper" and abs(run["position_error_at_10s"] - 0.2042) < 5e-3
-    assert "| fig1 | paper_case1 | paper |" in (tmp_path / "summary.md").read_text()
-
-
 def test_train_defaults_are_the_shipped_recipe():
     """`bearing train --out X` asks for exactly what the Makefile's recipe for the shipped 2-D
     entries asks for (same scenarios, same options), so the CLI's defaults cannot drift from it."""
@@ -43,7 +31,7 @@ def test_train_defaults_are_the_shipped_recipe():
     import shlex
     from pathlib import Path
 
-    from benchmark.cli import train_options
+    from benchmark.cli.train import train_options
 
     text = (Path(__file__).resolve().parent.parent / "Makefile").read_text().replace("\\\n", " ")
     recipe = [w for var in ("RL", "RL2D") for w in shlex.split(re.search(rf"^{var}\s*:=(.*)$", text, re.M).group(1))]

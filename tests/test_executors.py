@@ -4,33 +4,35 @@ import json
 
 import pytest
 
-from benchmark import runner
+from benchmark import execute
+from benchmark.entries import Entry
+from benchmark.jobs import Job, job_key, jobs_for
 
 
 def _jobs():
-    entries = [runner.Entry("pd", "analytic", "pd"), runner.Entry("zero", "analytic", "zero")]
-    return runner.jobs_for(entries, "smoke", seeds_per_scenario=2)
+    entries = [Entry("pd", "analytic", "pd"), Entry("zero", "analytic", "zero")]
+    return jobs_for(entries, "smoke", seeds_per_scenario=2)
 
 
 def test_shards_resume_where_an_interrupted_sweep_stopped(tmp_path, monkeypatch):
     jobs = _jobs()
-    first = runner.run_jobs(jobs[:2], workers=1, progress=False, shards=tmp_path)  # "interrupted" after 2 jobs
+    first = execute.run_jobs(jobs[:2], workers=1, progress=False, shards=tmp_path)  # "interrupted" after 2 jobs
     assert len(list(tmp_path.glob("*.json"))) == 2
     ran = []
-    real = runner.run_job
-    monkeypatch.setattr(runner, "run_job", lambda j: ran.append(j) or real(j))
-    resumed = runner.run_jobs(jobs, workers=1, progress=False, shards=tmp_path)
+    real = execute.evaluate
+    monkeypatch.setattr(execute, "evaluate", lambda j: ran.append(j) or real(j))
+    resumed = execute.run_jobs(jobs, workers=1, progress=False, shards=tmp_path)
     assert ran == jobs[2:]  # only the jobs without a shard ran
     assert json.dumps(resumed[:2], default=float) == json.dumps(first, default=float)
-    fresh = runner.run_jobs(jobs, workers=1, progress=False)
+    fresh = execute.run_jobs(jobs, workers=1, progress=False)
     assert json.dumps(resumed, default=float) == json.dumps(fresh, default=float)
 
 
 def test_a_shard_from_other_code_or_seeds_does_not_match():
     a, b = _jobs()[:2]
-    assert runner.job_key(a) != runner.job_key(b)
-    assert runner.job_key(a) == runner.job_key(runner.Job(a.entry, a.scenario, a.track, tuple(a.seeds)))
-    assert runner.job_key(a) != runner.job_key(runner.Job(a.entry, a.scenario, a.track, a.seeds[:1]))
+    assert job_key(a) != job_key(b)
+    assert job_key(a) == job_key(Job(a.entry, a.scenario, a.track, tuple(a.seeds)))
+    assert job_key(a) != job_key(Job(a.entry, a.scenario, a.track, a.seeds[:1]))
 
 
 @pytest.mark.slow
@@ -38,10 +40,10 @@ def test_a_shard_from_other_code_or_seeds_does_not_match():
 def test_ray_executor_gives_the_local_numbers(tmp_path):
     ray = pytest.importorskip("ray")
     jobs = _jobs()
-    local = runner.run_jobs(jobs, workers=1, progress=False)
+    local = execute.run_jobs(jobs, workers=1, progress=False)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        remote = runner.run_jobs(jobs, progress=False, executor="ray", shards=tmp_path)
+        remote = execute.run_jobs(jobs, progress=False, executor="ray", shards=tmp_path)
     finally:
         ray.shutdown()
     assert json.dumps(remote, default=float) == json.dumps(local, default=float)
@@ -50,7 +52,7 @@ def test_ray_executor_gives_the_local_numbers(tmp_path):
 
 def test_unknown_executor_is_refused():
     with pytest.raises(ValueError, match="unknown executor"):
-        runner.run_jobs([], executor="dask")
+        execute.run_jobs([], executor="dask")
 
 
 @pytest.mark.slow

@@ -9,7 +9,7 @@ import pytest
 
 import bearing_env
 from baselines import AdaptiveBearingLaw, BearingPD, ZeroPolicy
-from bearing_env.core.step import _DRIVERS, env_step
+from bearing_env.core.step import env_step
 from bearing_env.rollout import Uncompiled, rollout
 
 FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance",
@@ -46,7 +46,7 @@ def test_fused_handles_worlds_that_end_early():
 
 
 class _Halving:
-    """A compiled policy whose law has no registered driver: the generic fused loop runs it."""
+    """A compiled policy whose law has no cached driver: the generic fused loop runs it."""
 
     def reset(self, spec, num_worlds, seed=None):
         self.u = np.zeros((num_worlds, spec.n_f, spec.d))
@@ -65,7 +65,7 @@ def _halving_law(obs, u):
 
 
 def test_a_law_without_a_driver_runs_in_the_generic_loop():
-    assert _halving_law not in _DRIVERS
+    assert getattr(_Halving(), "rollout_driver", None) is None
     env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=3, horizon=1.0)
     slow = rollout(Uncompiled(_Halving()), env, seed=0, record_every=5)
     fast = rollout(_Halving(), env, seed=0, record_every=5)
@@ -76,17 +76,19 @@ def test_a_law_without_a_driver_runs_in_the_generic_loop():
 _FRESH = """
 import numpy as np, bearing_env
 from baselines import AdaptiveBearingLaw, BearingPID, ZeroPolicy
-from bearing_env.core.step import _DRIVERS, env_step, env_step_parallel
-from bearing_env.rollout import rollout
-for policy in (AdaptiveBearingLaw("sampled"), BearingPID(), ZeroPolicy()):
+from bearing_env.core.step import account_step, env_step, env_step_parallel
+from bearing_env.rollout import Uncompiled, rollout
+policies = (AdaptiveBearingLaw("sampled"), BearingPID(), ZeroPolicy())
+for policy in policies:
     rollout(policy, bearing_env.VectorBearingEnv("random_3d"), seed=0, max_steps=3)
+rollout(Uncompiled(ZeroPolicy()), bearing_env.VectorBearingEnv("random_3d"), seed=0, max_steps=3)
 par = bearing_env.parallel_env()
 par.reset(seed=0)
 par.step({a: np.zeros(2) for a in par.agents})
 vec = bearing_env.VectorBearingEnv("paper_case1", num_worlds=64)
 vec.reset(seed=0)
 vec.step(np.zeros((64, 3, 2)))
-for f in [*_DRIVERS.values(), env_step, env_step_parallel]:
+for f in [*(p.rollout_driver for p in policies), account_step, env_step, env_step_parallel]:
     print(f.__name__, sum(f.stats.cache_misses.values()))
 """
 
@@ -94,11 +96,12 @@ for f in [*_DRIVERS.values(), env_step, env_step_parallel]:
 def test_fresh_processes_load_every_kernel_from_the_cache():
     """The fused drivers and step kernels are cacheable (no function passed as a value): a second
     fresh process compiles nothing (the first may, if the cache is cold)."""
-    for k in range(2):
+    for _ in range(2):
         p = subprocess.run([sys.executable, "-c", _FRESH], capture_output=True, text=True, timeout=600)
         assert p.returncode == 0, p.stderr[-3000:]
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
-    assert set(misses) >= {"adaptive_rollout", "pid_rollout", "zero_rollout", "env_step", "env_step_parallel"}
+    assert set(misses) >= {"adaptive_rollout", "pid_rollout", "zero_rollout", "account_step", "env_step",
+                           "env_step_parallel"}
     assert all(v == "0" for v in misses.values()), misses
 
 

@@ -91,7 +91,7 @@ def test_incidence_orientation():
 
 
 def test_paper_formation_is_unique():
-    """SPEC §4: λ_min(B*_ff) = 0.99950 for the paper's target formation."""
+    """docs/spec.md §4: λ_min(B*_ff) = 0.99950 for the paper's target formation."""
     lam = geometry.lambda_min_Bff(np.asarray(PAPER_TARGET), PAPER_EDGES, 3)
     assert abs(lam - 0.99950) < 5e-5
 
@@ -112,7 +112,7 @@ def test_generator_gives_unique_formations(seed, d, n_f):
 
 @given(n_f=st.integers(1, 8), d=st.sampled_from([2, 3]), seed=st.integers(0, 10_000))
 def test_generated_formations_are_well_posed(n_f, d, seed):
-    """The generator's guarantees: rigid, and every WellPosed floor met (docs/conditioning.md)."""
+    """The generator's guarantees: rigid, and every WellPosed floor met (docs/conditioning/conditioning.md)."""
     from bearing_env.scenarios import WELL_POSED
 
     s = random_formation(3, n_f, d, seed=seed)

@@ -70,9 +70,9 @@ def test_model_rejects_bad_parameters():
         FollowerModel("double_integrator", (np.nan,))
 
 
-def _free_flight(integrator: str, substeps: int, model=FollowerModel(), steps=200):
+def _free_flight(integrator: str, substeps: int, model: FollowerModel | None = None, steps=200):
     """Followers with u = 0 from random velocities; returns kinetic energy per step (B, T, n_f)."""
-    s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model, integrator=integrator,
+    s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model or FollowerModel(), integrator=integrator,
                  substeps=substeps, control_dt=0.01, collision_distance=0.0, divergence_distance=1e6)
     env = VectorBearingEnv(s, num_worlds=4)
     sim = env.sim
@@ -103,3 +103,22 @@ def test_energy_drift_shrinks_with_step():
     coarse = np.abs(np.diff(_free_flight("semi_implicit_euler", 2)[..., [0, -1], :], axis=1)).max()
     fine = np.abs(np.diff(_free_flight("semi_implicit_euler", 20)[..., [0, -1], :], axis=1)).max()
     assert fine < coarse / 3
+
+
+@pytest.mark.parametrize("change,match", [
+    (dict(params=("a", "b", "c", "d"), nominal=(1.0,) * 4, theta_bounds=((0.0, 2.0),) * 4), "4 parameters"),
+    (dict(params=(), nominal=(), theta_bounds=()), "0 parameters"),
+    (dict(dims=(4,)), "dims"),
+    (dict(nominal=(1.0,)), "one entry per parameter"),
+    (dict(nominal=(20.0, 9.81)), "outside theta_bounds"),
+])
+def test_a_model_the_kernels_cannot_carry_is_refused_where_it_is_declared(change, match):
+    """A fourth parameter or a fourth dimension would be dropped by the 3-tuples of core.vec3."""
+    import dataclasses
+
+    from bearing_env.core.models import MODELS, ModelInfo
+
+    fields = {f.name: getattr(MODELS["point_mass_gravity"], f.name) for f in dataclasses.fields(ModelInfo)}
+    with pytest.raises(ValueError, match=match):
+        ModelInfo(**(fields | change))
+    assert ModelInfo(**fields) == MODELS["point_mass_gravity"]

@@ -57,7 +57,11 @@ def test_the_audit_catches_one_bit_of_coordination(policy, ok):
 
 
 def test_a_centralised_entry_is_not_ranked(tmp_path):
-    from benchmark import leaderboard, runner
+    from benchmark.aggregate import aggregate
+    from benchmark.entries import Entry
+    from benchmark.execute import run_jobs
+    from benchmark.jobs import jobs_for
+    from benchmark.report import markdown
 
     mod = tmp_path / "central_plugin.py"
     import inspect
@@ -66,16 +70,16 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
                    + "\ndef make():\n    return Coordinating(1e-6)\n")
     sys.path.insert(0, str(tmp_path))
     try:
-        entries = [runner.Entry("zero", "analytic", "zero"), runner.Entry("pd", "analytic", "pd"),
-                   runner.Entry("central", "external", "central_plugin:make")]
-        jobs = runner.jobs_for(entries, "smoke", seeds_per_scenario=2)
-        results = runner.run_jobs(jobs, workers=1, progress=False)
+        entries = [Entry("zero", "analytic", "zero"), Entry("pd", "analytic", "pd"),
+                   Entry("central", "external", "central_plugin:make")]
+        jobs = jobs_for(entries, "smoke", seeds_per_scenario=2)
+        results = run_jobs(jobs, workers=1, progress=False)
     finally:
         sys.path.remove(str(tmp_path))
-    agg = leaderboard.aggregate(results)
+    agg = aggregate(results)
     assert set(agg["centralised"]) == {"central"} and "central" not in agg["entries"]
     assert all(v["entry"] != "central" for v in agg["per_track"].values())
-    md = leaderboard.markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": 2, "wall_time_s": 0, "workers": 1,
+    md = markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": 2, "wall_time_s": 0, "workers": 1,
                                     "command": "test"})
     assert "| central |" in md and "Decentralisation audit" in md
 
@@ -129,11 +133,11 @@ def test_leaderboard_validates_entries_before_any_job(tmp_path):
 _POOL = """
 import sys, time
 sys.path.insert(0, {root!r})
-from benchmark.runner import _init_worker
+from benchmark.execute import init_worker
 from concurrent.futures import ProcessPoolExecutor
 import multiprocessing, os
 if __name__ == "__main__":
-    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
+    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"), initializer=init_worker,
                                initargs=((), os.getpid()))
     pids = [f.result() for f in [pool.submit(os.getpid) for _ in range(4)]]
     print(" ".join(map(str, set(pids))), flush=True)
@@ -197,7 +201,7 @@ def test_hostile_actions_never_emit_nan():
         env = bearing_env.VectorBearingEnv(name, num_worlds=256, u_max=1e6, max_cycles=800)
         obs, _ = env.reset(seed=0)
         shape = (env.num_worlds, env.n_f, env.d)
-        for k in range(800):
+        for _ in range(800):
             scale = rng.choice([0.0, 5e-324, 1e-310, 1.0, 1e3, 1e6], size=shape)
             u = scale * rng.choice([-1.0, 1.0], size=shape)
             obs, rew, term, trunc, info = env.step(u)

@@ -230,9 +230,9 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
     """Every shipped checkpoint: three training seeds per entry and d, loaded without unpickling,
     decentralised by the audit on a scenario of its d (rows are computed independently)."""
     from bearing_env.audit import audit_decentralisation
-    from benchmark import runner
+    from benchmark.entries import rl_entries
 
-    entries = [e for e in runner.rl_entries() if e.source.endswith(("ppo-deepsets", "residual-pd", "residual-sampled"))]
+    entries = [e for e in rl_entries() if e.source.endswith(("ppo-deepsets", "residual-pd", "residual-sampled"))]
     assert len(entries) == 3
     for e in entries:
         checkpoints = e.checkpoints()
@@ -240,6 +240,6 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
         for c in checkpoints:
             policy = RLPolicy.load(c)
             s = bearing_env.make_scenario("rand2d_f6" if policy.config["layout"]["d"] == 2 else "rand3d_f4")
-            a = audit_decentralisation(lambda: RLPolicy.load(c), s, steps=5,
+            a = audit_decentralisation(lambda c=c: RLPolicy.load(c), s, steps=5,
                                        env_kwargs={"obs_max_degree": policy.obs_max_degree(s)})
             assert a.decentralised, (c, a)

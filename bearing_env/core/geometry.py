@@ -95,7 +95,7 @@ def weighted_bearing_laplacian(p: np.ndarray, edges: Edges) -> np.ndarray:
 
 
 def conditioning(p: np.ndarray, edges: Edges, n_l: int) -> dict:
-    """How well a bearing-only law can hold formation p (see docs/conditioning.md):
+    """How well a bearing-only law can hold formation p (see docs/conditioning/conditioning.md):
     ``lambda_min`` λ_min(B_ff) (Lemma 1); ``stiffness`` λ_min of the scale-free weighted B_ff;
     ``local`` the smallest λ_min(Σ_j P_g*ij) over followers (a follower whose neighbours are
     nearly collinear with it is weak across that line); and in 3-D ``gravity_compliance``

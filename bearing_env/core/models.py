@@ -26,6 +26,9 @@ TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
 PAPER_THETA = (1.301, 0.056, 0.296)
 
 
+MAX_PARAMS = MAX_DIM = 3  # a follower's Θ and vectors live on 3-tuples in the kernels (core.vec3)
+
+
 @dataclass(frozen=True)
 class ModelInfo:
     """What the code needs to know about a model structure (never the true Θ of a scenario)."""
@@ -35,6 +38,19 @@ class ModelInfo:
     dims: tuple[int, ...]                        # dimensions d it is defined for
     nominal: tuple[float, ...]                   # nominal Θ: a scenario's default, a controller's prior
     theta_bounds: tuple[tuple[float, float], ...]  # prior box [lo, hi] per parameter (projection)
+
+    def __post_init__(self):
+        """Refuse what the kernels cannot carry: they hold Θ, p, v and u on 3-tuples (core.vec3)."""
+        where = f"model kind {self.kind} ({', '.join(self.params) or 'no parameters'})"
+        if not 1 <= len(self.params) <= MAX_PARAMS:
+            raise ValueError(f"{where}: {len(self.params)} parameters; the kernels carry 1 to {MAX_PARAMS}")
+        if not self.dims or not all(isinstance(d, int) and 1 <= d <= MAX_DIM for d in self.dims):
+            raise ValueError(f"{where}: dims {self.dims}; the kernels carry d in 1..{MAX_DIM}")
+        if len(self.nominal) != len(self.params) or len(self.theta_bounds) != len(self.params):
+            raise ValueError(f"{where}: nominal {self.nominal} and theta_bounds {self.theta_bounds} need one "
+                             f"entry per parameter")
+        if not all(lo <= th <= hi for th, (lo, hi) in zip(self.nominal, self.theta_bounds)):
+            raise ValueError(f"{where}: nominal {self.nominal} lies outside theta_bounds {self.theta_bounds}")
 
     @property
     def n_params(self) -> int:

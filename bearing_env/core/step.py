@@ -15,13 +15,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .reward import reward_world
 from .sensing import add_noise_world, clip_world, observe_world
 from .simulator import advance_world
 from .vec3 import dot, load, row, sub
 
 RUNNING, COLLISION, DIVERGED, HORIZON = 0, 1, 2, 3
-TRACKING, BEARING, LOG = 0, 1, 2
-LOG_FLOOR, LOG_DECADES = 1e-3, 4.0  # the log reward is 1 at <= 1 mm and 0 at >= 10 m
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -69,17 +68,9 @@ def _max_speed(state, b, n_l):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _decades_left(e):
-    """1 - log10(e / LOG_FLOOR) / LOG_DECADES, clipped to [0, 1]: the share of the decades between
-    10 m and 1 mm that an error e has removed (the leaderboard scores decades of RMS error)."""
-    x = 1.0 - np.log10(max(e, LOG_FLOOR) / LOG_FLOOR) / LOG_DECADES
-    return min(max(x, 0.0), 1.0)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def step_world(b, u, state, phys, sens, task, out, work):
-    """One control period of world b: clip u, integrate, sense, diagnose, reward (scratch in work),
-    and the copy of its observation into out.obs_out if one is wanted."""
+    """One control period of world b: clip u, integrate, sense, diagnose, end the episode or not,
+    reward (core.reward), and the copy of its observation into out.obs_out if one is wanted."""
     _, n, d = state.p.shape
     n_f = n - phys.n_l
     for i in range(n):
@@ -116,21 +107,7 @@ def step_world(b, u, state, phys, sens, task, out, work):
     if not finite or worst > task.divergence_distance or _max_speed(state, b, phys.n_l) > task.max_speed:
         r = DIVERGED
     out.reason[b] = r
-    for f in range(n_f):
-        effort = 0.0
-        for a in range(d):
-            effort += u[b, f, a] ** 2
-        if task.reward_kind == BEARING:
-            rew = np.exp(-task.w_position * out.bear_err[b, f])
-        elif task.reward_kind == LOG:
-            rew = (_decades_left(out.pos_err[b, f]) + task.w_velocity * _decades_left(out.vel_err[b, f])) / (
-                1.0 + task.w_velocity)
-        else:
-            rew = np.exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
-        rew -= task.w_effort * effort
-        if r == COLLISION or r == DIVERGED:
-            rew -= task.failure_penalty
-        out.rew[b, f] = rew
+    reward_world(b, u, r == COLLISION or r == DIVERGED, task, out)
     if out.obs_out.shape[0] > 0:
         for f in range(n_f):
             for k in range(out.obs.shape[2]):
@@ -230,6 +207,34 @@ def _record(trace, n_rec, state, phys, task, out, dt):
     trace.t[n_rec] = t_max
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def account(active, u, effort, chattering, steps, u_last, dt, has_last):
+    """After a step with the applied control u: effort ∫‖u_i‖² dt and chattering Σ‖u(t+Δ) - u(t)‖
+    (from the second step, ``has_last``) of every follower of the active worlds, their step
+    counts, and u kept as u_last. The one place episode totals are computed, on either path."""
+    B, n_f, d = u.shape
+    for b in range(B):
+        if not active[b]:
+            continue
+        for f in range(n_f):
+            e = 0.0
+            c = 0.0
+            for a in range(d):
+                e += u[b, f, a] ** 2
+                c += (u[b, f, a] - u_last[b, f, a]) ** 2
+                u_last[b, f, a] = u[b, f, a]
+            effort[b, f] += e * dt
+            if has_last:
+                chattering[b, f] += np.sqrt(c)
+        steps[b] += 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def account_step(active, u, effort, chattering, steps, u_last, dt, has_last):
+    """account as a call of its own (the step-by-step rollout calls it from Python)."""
+    account(active, u, effort, chattering, steps, u_last, dt, has_last)
+
+
 @njit(inline="always", error_model="numpy", _nrt=False)
 def fused_rollout(law, step, args):
     """Up to n_steps of law → step (serial_step or env_step_parallel) for every active world, without
@@ -242,14 +247,14 @@ def fused_rollout(law, step, args):
     tuple so that a driver is one line (numba inlines no ``*args``).
 
     Called from Python with ``law`` and ``step`` dispatchers this is compiled in every process (numba
-    cannot cache a function that takes functions as values); a law's own cached driver inlines it
-    with ``law`` and ``serial_step`` fixed (and inlined) at compile time, so numba's on-disk cache serves it.
+    cannot cache a function that takes functions as values); a law's own cached driver (a policy's
+    ``rollout_driver``) inlines it with ``law`` and ``serial_step`` fixed (and inlined) at compile
+    time, so numba's on-disk cache serves it.
     The parallel step is never fixed into a cached driver: numba writes a broken entry for a cached
     function that links a ``parallel=True`` kernel loaded from the cache (the next process to load
     it crashes; tests/test_fused.py), so large batches compile their loop once per process."""
     (n_steps, record_every, law_args, active, u, state, phys, sens, task, out, work, dt, trace, n_rec, has_last) = args
-    B, n, d = state.p.shape
-    n_f = n - phys.n_l
+    B = state.p.shape[0]
     if n_rec == 0:
         _record(trace, 0, state, phys, task, out, dt)
         n_rec = 1
@@ -257,22 +262,10 @@ def fused_rollout(law, step, args):
     while k < n_steps:
         law(out.obs, u, *law_args)
         step(active, u, state, phys, sens, task, out, work)
+        account(active, u, trace.effort, trace.chattering, trace.steps, trace.u_last, dt, has_last)
         any_ended = False
         for b in range(B):
-            if not active[b]:
-                continue
-            for f in range(n_f):
-                e = 0.0
-                c = 0.0
-                for a in range(d):
-                    e += u[b, f, a] ** 2
-                    c += (u[b, f, a] - trace.u_last[b, f, a]) ** 2
-                    trace.u_last[b, f, a] = u[b, f, a]
-                trace.effort[b, f] += e * dt
-                if has_last:
-                    trace.chattering[b, f] += np.sqrt(c)
-            trace.steps[b] += 1
-            if out.reason[b] != RUNNING:
+            if active[b] and out.reason[b] != RUNNING:
                 any_ended = True
         has_last = True
         k += 1
@@ -290,18 +283,11 @@ def fused_rollout(law, step, args):
     return k, n_rec
 
 
-_DRIVERS: dict = {}
-
-
-def register_driver(law, driver) -> None:
-    """Declare ``driver`` (a module-level ``@njit(cache=True)`` function ``driver(args)`` whose body
-    is ``return fused_rollout(law, serial_step, args)``) the cached fused rollout of the kernel ``law``."""
-    _DRIVERS[law] = driver
-
-
-def driver(law, parallel: bool = False):
-    """The fused rollout for ``law``: its registered cached driver (serial), else the generic
-    ``fused_rollout`` compiled in this process (always for ``parallel``)."""
-    d = None if parallel else _DRIVERS.get(law)
+def driver(law, parallel: bool = False, cached=None):
+    """The fused rollout for ``law``: ``cached`` (the law's own cached serial driver, see
+    ``fused_rollout``) where given and not ``parallel``, else the generic ``fused_rollout``
+    compiled in this process (always for ``parallel``)."""
+    if cached is not None and not parallel:
+        return cached
     step = env_step_parallel if parallel else serial_step
-    return d if d is not None else (lambda args: fused_rollout(law, step, args))
+    return lambda args: fused_rollout(law, step, args)

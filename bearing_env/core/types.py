@@ -52,7 +52,7 @@ class Task(NamedTuple):
     collision_distance: float
     divergence_distance: float
     max_speed: float         # a follower faster than this ends the episode as diverged
-    reward_kind: int         # core.step.TRACKING, BEARING or LOG
+    reward_kind: int         # core.reward.TRACKING, BEARING or LOG
     w_position: float
     w_velocity: float
     w_effort: float

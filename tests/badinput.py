@@ -2,7 +2,7 @@
 
 ``CASES`` (Python API) and ``CLI_CASES`` (the ``bearing`` command) say what must be refused and with
 which message; ``tests/test_bad_input.py`` runs every line, and a new entry point gets its cases by
-adding lines here. ``python -m benchmark.badinput`` is the census: it runs every case in its own
+adding lines here. ``python tests/badinput.py`` is the census: it runs every case in its own
 process (so a hang or a crash is seen as one, not taken for a refusal) and counts
 
     refused   a ValueError / RuntimeError (CLI: exit 2 and an ``error:`` line) naming the problem
@@ -261,7 +261,10 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["leaderboard", "--policy", "{tmp}/none.zip", "--out", "{tmp}/lb"], "no such checkpoint"),
     (["tune", "--entry", "nope"], "unknown baseline"),
     (["tune", "--entry", "pd", "--trials", "0"], "--trials: must be >= 1"),
-    (["reproduce", "--seed", "-3", "--out", "{tmp}"], "--seed: must be >= 0"),
+    (["rollout", "--seed", "-3", "--out", "{tmp}"], "--seed: must be >= 0"),
+    (["train", "--obs-max-degree", "0", "--out", "{tmp}"], "--obs-max-degree: must be >= 1"),
+    (["tune", "--all", "--out", "{tmp}/x.json"], "--out names one gains file"),
+    (["scenarios", "--tags", "+"], "empty suite query"),
 ]
 
 
@@ -273,8 +276,8 @@ def run_case(case: Case, tmp) -> None:
 
 _CHILD = '''
 import re, sys
-sys.path.insert(0, {root!r})
-from benchmark.badinput import CASES, run_case
+sys.path[:0] = [{root!r}, {root!r} + "/tests"]
+from badinput import CASES, run_case
 case = CASES[{index}]
 try:
     run_case(case, {tmp!r})
@@ -325,7 +328,7 @@ def census(timeout: float = 120.0, jobs: int = 2) -> list[tuple[str, str, str]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmark.badinput", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python tests/badinput.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds before a case counts as a hang (default %(default)s)")
     ap.add_argument("--jobs", type=int, default=2, help="cases run at once (default %(default)s)")
     args = ap.parse_args(argv)

@@ -9,7 +9,7 @@ with each candidate dead zone, at the gains ``bearing tune`` had chosen with no 
 (:data:`STUDY_GAINS`, so the study reruns as it ran); the shipped default is the candidate with
 the most successes (ties: the smaller dead zone). The entry was then re-tuned with that default.
 
-    python -m benchmark.design --out docs/design        (about 2 minutes on 2 cores)
+    python -m studies.design --out docs/design        (about 2 minutes on 2 cores)
 """
 from __future__ import annotations
 
@@ -22,9 +22,10 @@ from baselines import make_baseline
 from bearing_env import VectorBearingEnv
 from bearing_env.io import write_json, write_text
 from bearing_env.registry import TEST_SEEDS
-from bearing_env.rollout import SUCCESS_THRESHOLD, rollout
+from bearing_env.rollout import rollout
+from benchmark.evaluate import succeeded
 
-from .heldout import fresh_scenarios
+from studies.heldout import fresh_scenarios
 
 VALIDATION_SEED = 5_000_000
 CANDIDATES = (0.0, 0.005, 0.01, 0.02, 0.05)
@@ -46,7 +47,7 @@ def study(entry: str = "sampled", gains=STUDY_GAINS, formations: int = 20, candi
             r = rollout(make_baseline(entry, dead_zone=dz, **gains), VectorBearingEnv(s, num_worlds=len(seeds)), seed=seeds,
                         record_every=100)
             final = r.position_error[-1].max(axis=1)
-            ok = (final < SUCCESS_THRESHOLD) & ~np.isin(r.reason, ["collision", "diverged"])
+            ok = succeeded(r)
             per[s.name] = {"success": int(ok.sum()), "median_final": float(np.median(final))}
         out[dz] = {"success": sum(v["success"] for v in per.values()), "episodes": len(seeds) * len(scenarios),
                    "per_formation": per}
@@ -56,13 +57,13 @@ def study(entry: str = "sampled", gains=STUDY_GAINS, formations: int = 20, candi
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmark.design", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m studies.design", description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="output folder (dead_zone.md, dead_zone.json)")
     ap.add_argument("--formations", type=int, default=20, help="validation formations (default %(default)s)")
     args = ap.parse_args(argv)
     res = study(formations=args.formations)
     lines = ["# The sampled law's adaptation dead zone, chosen on validation formations", "",
-             f"Command: `python -m benchmark.design --out {args.out}`. {args.formations} 2-D formations from seeds "
+             f"Command: `python -m studies.design --out {args.out}`. {args.formations} 2-D formations from seeds "
              f"{VALIDATION_SEED}+k, 10 starts each, 30 s at 100 Hz, entry `{res['entry']}`. Success = final position "
              "error < 0.05 m without collision or divergence. Gains: "
              + ", ".join(f"{k} {v:.3g}" for k, v in res["gains"].items()) + " (tuned with no dead zone).", "",

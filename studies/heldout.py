@@ -5,7 +5,7 @@ were tuned on its train split; this check draws new well-posed formations from s
 uses (7 000 000 + k), 2-D two-link and 3-D point masses under gravity, with per-follower parameter
 factors in [0.5, 2.5], and runs the given entries at 100 Hz from starts within 0.5 m.
 
-    python -m benchmark.heldout --out docs/heldout        (about 2 minutes on 2 cores)
+    python -m studies.heldout --out docs/heldout        (about 2 minutes on 2 cores)
 """
 from __future__ import annotations
 
@@ -18,7 +18,10 @@ from bearing_env.io import write_json, write_text
 from bearing_env.registry import TEST_SEEDS
 from bearing_env.scenarios import random_formation
 
-from . import runner, stats
+from benchmark.aggregate import success_ci
+from benchmark.entries import entries_from
+from benchmark.execute import run_jobs
+from benchmark.jobs import Job
 
 ENTRIES = ("pd-tuned", "pid-tuned", "smooth+projection-tuned", "sampled-tuned", "sampled+prior-tuned")
 BASE_SEED = 7_000_000
@@ -42,11 +45,11 @@ def main(argv=None) -> int:
     ap.add_argument("--formations", type=int, default=20, help="fresh formations (default %(default)s)")
     ap.add_argument("--workers", type=int, default=None)
     args = ap.parse_args(argv)
-    entries = runner.entries_from(ENTRIES)
-    jobs = [runner.Job(e, s, "heldout", TEST_SEEDS) for e in entries for s in fresh_scenarios(args.formations)]
-    results = runner.run_jobs(jobs, workers=args.workers, desc="held-out formations")
+    entries = entries_from(ENTRIES)
+    jobs = [Job(e, s, "heldout", TEST_SEEDS) for e in entries for s in fresh_scenarios(args.formations)]
+    results = run_jobs(jobs, workers=args.workers, desc="held-out formations")
     lines = ["# Held-out formations", "",
-             f"Command: `python -m benchmark.heldout --out {args.out}`. {args.formations} formations drawn from seeds "
+             f"Command: `python -m studies.heldout --out {args.out}`. {args.formations} formations drawn from seeds "
              f"{BASE_SEED}+k (never used elsewhere), alternating 2-D two-link and 3-D point mass with gravity, "
              "n_f in 3..8, per-follower parameter factors uniform in [0.5, 2.5], 10 starts within 0.5 m each, 30 s at "
              "100 Hz. Success = final position error < 0.05 m without collision or divergence.", "",
@@ -57,7 +60,7 @@ def main(argv=None) -> int:
         rows = [r for res in results if res["entry"] == e.name for r in res["rows"]]
         two = [r for r in rows if "_2d_" in r["scenario"]]
         three = [r for r in rows if "_3d_" in r["scenario"]]
-        s2, s3 = (stats.success_ci(sum(r["success"] for r in x), len(x)) for x in (two, three))
+        s2, s3 = (success_ci(sum(r["success"] for r in x), len(x)) for x in (two, three))
         fail = np.mean([r["collided"] or r["diverged"] for r in rows])
         rms = float(np.median([r["rms_position_error"] for r in rows]))
         summary[e.name] = {"success_2d": s2, "success_3d": s3, "failure_rate": float(fail), "median_rms": rms,

@@ -1,4 +1,4 @@
-"""`bearing reproduce`: the paper's Section IV, Case 1 and Case 2, figures and a summary.
+"""The paper's Section IV, Case 1 and Case 2: Fig. 1 and 2 panels and a summary (`make reproduce`).
 
 Each case is run with the ``paper`` variant at a 1e-4 s control period (1 physics substep) and
 with ``smooth+projection`` at 100 Hz (10 substeps of 1 ms); Case 1 for 100 s, Case 2 for 30 s.
@@ -18,7 +18,7 @@ from bearing_env.io import write_json, write_text
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import NO_SATURATION
 
-from .plots import formation_figure_panels
+from benchmark.figures import formation_figure_panels
 
 RUNS = [  # (figure, scenario, horizon, variant, timing)
     ("fig1", "paper_case1", 100.0, "paper", dict(control_dt=1e-4, substeps=1)),
@@ -85,3 +85,25 @@ def summary_markdown(summary: dict) -> str:
                      f"{r['position_error_max_last_half']:.2e} | {vel} | {r['control_effort']:.3g} |")
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for r in summary["runs"] for f in r["figures"]), ""]
     return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from bearing_env.io import ensure_writable
+
+    ap = argparse.ArgumentParser(prog="python -m studies.reproduce", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, help="output folder for PNGs, summary.json, summary.md")
+    ap.add_argument("--seed", type=int, default=0, help="seed for Case 2's random starts (default %(default)s)")
+    ap.add_argument("--quick", action="store_true", help="10 s horizons instead of 100 s / 30 s")
+    args = ap.parse_args(argv)
+    if args.seed < 0:
+        ap.error(f"--seed: must be >= 0, got {args.seed}")
+    ensure_writable(args.out)
+    summary = run(Path(args.out), seed=args.seed, quick=args.quick)
+    print((Path(args.out) / "summary.md").read_text())
+    return 0 if summary else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -6,7 +6,7 @@ of the targets, with the followers' own weight compensated exactly (an oracle, i
 fails then fails for lack of conditioning, not for lack of a model. We record the conditioning
 measures of ``geometry.conditioning`` and the success rate, and report success by measure.
 
-    python -m benchmark.conditioning --out docs/conditioning        (about 2 minutes on 2 cores)
+    python -m studies.conditioning --out docs/conditioning        (about 2 minutes on 2 cores)
 """
 from __future__ import annotations
 
@@ -21,8 +21,9 @@ from baselines import BearingPD, BearingPID
 from bearing_env import VectorBearingEnv
 from bearing_env.core.geometry import conditioning
 from bearing_env.io import save_figure, write_text
-from bearing_env.rollout import SUCCESS_THRESHOLD, Uncompiled, rollout
+from bearing_env.rollout import Uncompiled, rollout
 from bearing_env.scenarios import WELL_POSED, random_formation
+from benchmark.evaluate import failed, succeeded
 
 MEASURES = ("lambda_min", "local", "gravity_compliance")
 N_F = (3, 5, 8, 10)
@@ -53,13 +54,12 @@ def study_one(d: int, n_f: int, seed: int) -> dict:
     edges = np.array([np.linalg.norm(s.p_star_array[j] - s.p_star_array[i]) for i, j in s.edges])
     return {"d": d, "n_f": n_f, "seed": seed, **c, "mean_edge": float(edges.mean()),
             "pd_sag_kp40": 9.81 * float(edges.mean()) * c["gravity_compliance"] / 40.0,
-            "success": _success(r), "failure": float(np.isin(r.reason, ["collision", "diverged"]).mean()),
+            "success": _success(r), "failure": float(failed(r).mean()),
             "success_pid": _success(pid)}
 
 
 def _success(r) -> float:
-    final = r.position_error[-1].max(axis=1)
-    return float(np.mean((final < SUCCESS_THRESHOLD) & ~np.isin(r.reason, ["collision", "diverged"])))
+    return float(np.mean(succeeded(r)))
 
 
 def table_by(rows: list[dict], measure: str, edges: list[float]) -> list[str]:
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
     acc = accepted(rows, WELL_POSED)
     rej = [r for r in rows if r not in acc]
     lines = ["# Formation conditioning: the study behind `WellPosed`", "",
-             f"Command: `python -m benchmark.conditioning --out {out}`; {len(rows)} formations "
+             f"Command: `python -m studies.conditioning --out {out}`; {len(rows)} formations "
              f"({args.formations} per d ∈ {{2, 3}} and n_f ∈ {N_F}), each run from {len(EPISODE_SEEDS)} starts "
              "within 0.5 m of the targets for 30 s at 100 Hz with bearing PD (k_p 40, k_v 10), the weight "
              "compensated exactly in 3-D (an oracle: failures are conditioning, not modelling), and with bearing PID "

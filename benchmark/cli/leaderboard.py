@@ -1,0 +1,35 @@
+"""``bearing leaderboard``: every entry on a suite, ranked with confidence intervals."""
+from __future__ import annotations
+
+from .common import WORKERS, command, command_line, progress_arg, trust_arg
+
+
+def add(sub) -> None:
+    lb = command(sub, "leaderboard", "evaluate every entry on a suite and rank them with CIs",
+                 "bearing leaderboard --suite default --out results/leaderboard --policy my_model.zip", run)
+    lb.add_argument("--suite", default="default",
+                    help="a suite: a tag or tags joined by + (default, quick, smoke, 3d+default, ...)")
+    lb.add_argument("--out", required=True, help="output folder (replaced whole when the run completes)")
+    lb.add_argument("--policy", action="append", default=[],
+                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; repeatable")
+    lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
+    lb.add_argument("--workers", type=WORKERS, default=None,
+                    help="worker processes, or Ray CPUs for a local Ray (default: one per core)")
+    lb.add_argument("--executor", default="local", choices=["local", "ray"],
+                    help="run the jobs in a local process pool or as Ray tasks (needs the ray extra)")
+    lb.add_argument("--address", default=None,
+                    help="with --executor ray: the cluster to join (ray.init's address, e.g. auto or ray://host:10001; "
+                         "default: start a local Ray)")
+    trust_arg(lb)
+    progress_arg(lb)
+
+
+def run(args) -> int:
+    from ..leaderboard import leaderboard
+
+    res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
+                      command=command_line(args), imports=args.imports, trust=args.trust_checkpoint,
+                      progress=args.progress, executor=args.executor, address=args.address)
+    print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
+          f"in {res['meta']['wall_time_s']:.0f} s")
+    return 0

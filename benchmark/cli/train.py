@@ -1,0 +1,123 @@
+"""``bearing train``: an RL policy under the same observation, one seed or several."""
+from __future__ import annotations
+
+import sys
+
+from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command, progress_arg
+
+# options handed to agents.train.resolve_options as they are
+PASSED = ("algo", "policy", "frame_stack", "decision_period", "features", "timesteps", "eval_every", "num_worlds",
+          "horizon", "action_scale", "reward", "reward_scale", "name", "obs_max_degree", "base", "gamma_horizon",
+          "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init")
+
+
+def add(sub) -> None:
+    t = command(sub, "train", "train an RL policy (PPO, SAC, RecurrentPPO) under the same observation",
+                "bearing train --suite default+2d+sampled --seeds 0-2 --out results/train/ppo-deepsets", run)
+    t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "recurrent_ppo"], help="SB3 algorithm")
+    t.add_argument("--scenario", nargs="+", default=None, metavar="NAME",
+                   help="registered scenarios not in a test split; several train one policy on all of them at once")
+    t.add_argument("--suite", default=None, metavar="QUERY",
+                   help="train on every train-split scenario of a suite query (default, without --scenario: "
+                        "default+2d+sampled, the shipped 2-D entries' split)")
+    t.add_argument("--timesteps", type=COUNT, default=1_500_000, help="environment steps, counted per follower row")
+    t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
+    t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
+                   help="train one policy per seed into OUT/seed_<k>/ and summarise them in OUT/seeds.json")
+    t.add_argument("--grid", action="append", default=None, metavar="KEY=V1,V2",
+                   help="train every seed at every combination of these option values (repeatable; e.g. "
+                        "learning_rate=3e-4,1e-4); with --executor ray each is a Ray Tune trial")
+    t.add_argument("--executor", default="local", choices=["local", "ray"],
+                   help="with --seeds: one after another, or as Ray Tune trials (needs the ray extra)")
+    t.add_argument("--address", default=None, help="with --executor ray: the Ray cluster to join (default: a local Ray)")
+    t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
+    t.add_argument("--num-worlds", type=COUNT, default=2,
+                   help="batched worlds per scenario (rows = worlds x followers, over every scenario)")
+    t.add_argument("--horizon", type=POSITIVE, default=None,
+                   help="training episode length in seconds (default: each scenario's own, as its tests)")
+    t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
+    t.add_argument("--no-normalize", action="store_true",
+                   help="disable VecNormalize of observations for --policy mlp (deepsets never uses it)")
+    t.add_argument("--action-scale", type=POSITIVE, default=20.0,
+                   help="force (N) per unit of policy action; for --base, the bound of the correction")
+    t.add_argument("--reward", default="log", choices=["tracking", "bearing", "log"],
+                   help="reward kind: exp(-w (err + 0.1 verr)), bearing, or log (decades of error removed, "
+                        "10 m to 1 mm: the leaderboard's unit)")
+    t.add_argument("--reward-scale", type=NONNEGATIVE, default=1.0,
+                   help="w_position of the tracking reward; larger asks for more precision (velocity weight: 0.1 x)")
+    t.add_argument("--policy", default=None, choices=["mlp", "deepsets"],
+                   help="network: an MLP on the padded observation, or the permutation-invariant set encoder "
+                        "(agents.features; the default for ppo, mlp for the others)")
+    t.add_argument("--base", default=None, metavar="BASELINE",
+                   help="train a residual on this registered baseline (u = u_base + gated, bounded correction)")
+    t.add_argument("--decision-period", type=NONNEGATIVE, default=None, metavar="S",
+                   help="hold each action this many seconds (action repeat; 0: decide every control period; "
+                        "default 0.05 for a memoryless policy, 0 with --frame-stack or recurrent_ppo)")
+    t.add_argument("--gamma-horizon", type=POSITIVE, default=2.0, metavar="S",
+                   help="discount set per second: gamma = exp(-decision period / S) per decision")
+    t.add_argument("--sde", action="store_true", help="state-dependent exploration (gSDE)")
+    t.add_argument("--log-std-init", type=FINITE, default=None, help="initial log std of the Gaussian policy")
+    t.add_argument("--n-steps", type=COUNT, default=128,
+                   help="PPO / RecurrentPPO rollout length per row (batch: rows x n-steps / 4)")
+    t.add_argument("--n-epochs", type=COUNT, default=5, help="PPO / RecurrentPPO epochs per rollout")
+    t.add_argument("--learning-rate", type=POSITIVE, default=None, help="learning rate")
+    t.add_argument("--curriculum", type=POSITIVE, default=None, metavar="X",
+                   help="start radius curriculum: starts at X of their offset, growing to 1 over half the run")
+    t.add_argument("--eval-every", type=COUNT, default=200_000,
+                   help="evaluate on the validation seeds this often (the best evaluation is best.zip)")
+    t.add_argument("--name", default=None, help="entry name on the leaderboard (default: from the algorithm)")
+    t.add_argument("--features", default=None, choices=["all", "no_position"],
+                   help="no_position: the policy ignores its own absolute position (default for deepsets, "
+                        "which needs it; all for mlp)")
+    t.add_argument("--obs-max-degree", type=DEGREE, default=7,
+                   help="mlp: pad the observation to this many neighbour slots (to act on larger formations); "
+                        "deepsets reads any number")
+    progress_arg(t)
+
+
+def train_options(args) -> tuple[list[str], dict]:
+    """The scenarios and ``agents.train.train`` keywords these arguments ask for."""
+    from agents.train import resolve_options, training_scenarios
+
+    options = resolve_options(normalize=not args.no_normalize, use_sde=args.sde,
+                              **{k: getattr(args, k) for k in PASSED})
+    return training_scenarios(args.scenario, args.suite), options
+
+
+def run(args) -> int:
+    try:
+        from agents.sweep import parse_grid, parse_seeds, train_seeds
+        from agents.train import train
+    except ImportError as e:
+        print(f"bearing train needs the rl extra (pip install -e '.[rl]'): {e}", file=sys.stderr)
+        return 2
+    from bearing_env.io import ensure_writable
+
+    ensure_writable(args.out)
+    scenarios, options = train_options(args)
+    algo = args.algo
+    where = scenarios[0] if len(scenarios) == 1 else f"{len(scenarios)} scenarios ({', '.join(scenarios)})"
+    seeds_text = args.seeds or (str(args.seed) if args.grid else None)
+    if seeds_text:
+        seeds = parse_seeds(seeds_text)
+        grid = parse_grid(args.grid, set(options) - {"timesteps", "eval_every", "name"})
+        print(f"training {algo} on {where}, seeds {seeds}, {args.timesteps} steps each, "
+              f"executor {args.executor} ...", flush=True)
+        summary = train_seeds(seeds, args.out, executor=args.executor, address=args.address, algo=algo,
+                              scenarios=scenarios, progress=args.progress, grid=grid, **options)
+        e = summary["objective"]
+        print(f"selected checkpoints over {len(seeds)} seeds, validation log10 RMS position error: mean {e['mean']:.3f}, "
+              f"std {e['std']:.3f}, range [{e['min']:.3f}, {e['max']:.3f}]; wrote {args.out}/seed_*/ and "
+              f"{args.out}/seeds.json")
+        for g in summary.get("grid", []):
+            print(f"  {g['options']}: mean {g['objective']['mean']:.3f} (sd {g['objective']['std']:.3f})")
+        return 0
+    print(f"training {algo} on {where} for {args.timesteps} steps (seed {args.seed}); building the env, "
+          "compiling its kernels (about a minute on a cold cache) and evaluating the untrained policy first ...",
+          flush=True)
+    res = train(algo, scenarios, seed=args.seed, out=args.out, progress=args.progress, **options)
+    f, b = res["final"], res["best"]
+    print(f"trained {algo} for {args.timesteps} steps in {res['wall_time_s']:.0f} s; on validation seeds: final "
+          f"model log10 RMS {f['objective']:.3f}, success {f['success_rate']:.2f}; selected (best.zip, at "
+          f"{b['timesteps']} steps) {b['objective']:.3f}, success {b['success_rate']:.2f}; wrote {args.out}/")
+    return 0

@@ -1,0 +1,42 @@
+"""``bearing tune``: an entry's gains chosen on a suite's train split, with a fixed budget."""
+from __future__ import annotations
+
+from .common import COUNT, SEED, WORKERS, command, command_line, progress_arg
+
+
+def add(sub) -> None:
+    tu = command(sub, "tune", "choose an entry's gains on a suite's train split (optuna TPE, fixed budget)",
+                 "bearing tune --entry pd --suite default --trials 40", run)
+    which = tu.add_mutually_exclusive_group(required=True)
+    which.add_argument("--entry", help="a registered baseline with a tuning space (bearing tune --list shows them)")
+    which.add_argument("--all", action="store_true",
+                       help="every baseline with a tuning space, one after another, each into baselines/tuned/")
+    which.add_argument("--list", action="store_true", help="list the tunable baselines and their spaces")
+    tu.add_argument("--suite", default="default", help="suite whose train split is searched")
+    tu.add_argument("--trials", type=COUNT, default=40, help="budget: trials")
+    tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per scenario in each trial")
+    tu.add_argument("--seed", type=SEED, default=0, help="sampler seed")
+    tu.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
+    tu.add_argument("--out", default=None, help="with --entry: gains file to write (default: baselines/tuned/ENTRY.json)")
+    progress_arg(tu)
+
+
+def run(args) -> int:
+    from baselines import tunable, tuning_space
+
+    from ..tune import tune_and_write
+
+    if args.list:
+        for name in tunable():
+            print(f"{name}: " + ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in tuning_space(name).items()))
+        return 0
+    if args.all and args.out:
+        raise ValueError("--out names one gains file: use it with --entry, not --all")
+    for entry in tunable() if args.all else [args.entry]:
+        res, path = tune_and_write(entry, args.suite, out=args.out, command=command_line(args), trials=args.trials,
+                                   seed=args.seed, seeds_per_scenario=args.seeds, workers=args.workers,
+                                   progress=args.progress)
+        print(f"{entry}: objective {res['default_objective']:.3f} with its default gains -> "
+              f"{res['best_objective']:.3f} with {res['gains']} ({args.trials} trials on {len(res['scenarios'])} "
+              f"train scenarios, {res['wall_time_s']:.0f} s); wrote {path}")
+    return 0

@@ -1,0 +1,136 @@
+"""Stage 3 of the pipeline, evaluate: one job (an entry on a scenario's seeds) is audited, rolled
+out and scored. The one home of what counts as success, failure and the ranking metric.
+
+Scoring (docs/spec.md §7), per episode, worst follower for errors, mean over followers for effort:
+
+- success: final position error < :data:`SUCCESS_THRESHOLD`, no collision, no divergence;
+- failure: a collided or diverged episode; in :func:`log_rms_error` it counts as :data:`FAILED_RMS`;
+- :data:`PRIMARY`: the metric every ranking, tuning and checkpoint selection uses (RMS position error;
+  tuning and selection minimise its mean log10, :func:`log_rms_error`).
+
+This module imports ``bearing_env`` only, so ``agents`` (checkpoint selection) and ``benchmark.tune``
+score episodes with the same functions as the leaderboard.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from bearing_env import VectorBearingEnv
+from bearing_env.audit import audit_decentralisation
+from bearing_env.rollout import Rollout, rollout
+
+SUCCESS_THRESHOLD = 0.05    # m: final position error of a successful episode
+SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
+FAILED_RMS = 10.0           # m: the RMS error a collided or diverged episode counts as in log_rms_error
+PRIMARY = "rms_position_error"
+FAILURES = ("collision", "diverged")
+CURVE_POINTS = 300          # samples of the mean error curve a job returns
+
+METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
+           "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
+           "min_distance", "collided", "diverged", "success")
+
+
+def rms(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, threshold: float = SETTLING_THRESHOLD) -> np.ndarray:
+    """First time after which err (T, ...) stays below threshold; inf if it never settles."""
+    above = err >= threshold
+    last_above = np.where(above.any(axis=0), len(t) - 1 - np.argmax(above[::-1], axis=0), -1)
+    out = np.full(err.shape[1:], np.inf)
+    settled = last_above < len(t) - 1
+    out[settled] = t[last_above[settled] + 1]
+    return out
+
+
+def failed(r: Rollout) -> np.ndarray:
+    """(B,) whether each episode collided or diverged."""
+    return np.isin(r.reason, FAILURES)
+
+
+def succeeded(r: Rollout) -> np.ndarray:
+    """(B,) final worst-follower position error below SUCCESS_THRESHOLD and no failure."""
+    return (r.position_error[-1].max(axis=1) < SUCCESS_THRESHOLD) & ~failed(r)
+
+
+def log_rms_error(r: Rollout) -> np.ndarray:
+    """Per episode log10 of the worst follower's RMS position error, a failed episode counting as
+    FAILED_RMS: the objective of tuning and of RL checkpoint selection."""
+    err = rms(r.position_error).max(axis=1)
+    return np.log10(np.where(failed(r), FAILED_RMS, np.clip(err, 1e-4, FAILED_RMS)))
+
+
+def episode_metrics(r: Rollout) -> list[dict]:
+    """One dict of :data:`METRICS` (plus steps and reason) per world of the Rollout ``r``."""
+    half = len(r.t) // 2
+    pos, vel, bear = r.position_error, r.velocity_error, r.bearing_error
+    settle = settling_time(r.t, pos).max(axis=1)
+    rows = []
+    for b in range(pos.shape[1]):
+        collided, diverged = r.reason[b] == "collision", r.reason[b] == "diverged"
+        final = float(pos[-1, b].max())
+        rows.append({
+            "rms_position_error": float(rms(pos[:, b]).max()),
+            "final_position_error": final,
+            "max_position_error_last_half": float(pos[half:, b].max()),
+            "rms_velocity_error": float(rms(vel[:, b]).max()),
+            "final_velocity_error": float(vel[-1, b].max()),
+            "rms_bearing_error": float(rms(bear[:, b]).max()),
+            "settling_time": float(settle[b]),
+            "control_effort": float(r.effort[b].mean()),
+            "chattering": float(r.chattering[b].mean()),
+            "min_distance": float(r.min_distance[:, b].min()),
+            "collided": bool(collided), "diverged": bool(diverged),
+            "success": bool(final < SUCCESS_THRESHOLD and not collided and not diverged),
+            "steps": int(r.steps[b]), "reason": str(r.reason[b]),
+        })
+    return rows
+
+
+def env_kwargs(policy, scenario) -> dict | None:
+    """The env options a policy needs on ``scenario`` (an RL layout's ``obs_max_degree``), or None
+    if it cannot act there."""
+    if not hasattr(policy, "obs_max_degree"):
+        return {}
+    try:
+        return {"obs_max_degree": policy.obs_max_degree(scenario)}
+    except ValueError:
+        return None
+
+
+def evaluate(job) -> dict:
+    """Audit and roll out one job (``benchmark.jobs.Job``): rows of per-episode metrics (an RL
+    entry's rows: every training seed's checkpoint on every episode, ``train_seed`` naming it), the
+    audit, and a mean error curve. Deterministic: the result depends on the job only."""
+    entry, scenario, seeds = job.entry, job.scenario, list(job.seeds)
+    if entry.kind == "rl":
+        import torch
+
+        torch.set_num_threads(1)
+    base = {"entry": entry.name, "kind": entry.kind, "scenario": scenario.name, "track": job.track}
+    rows, curves, audits = [], [], []
+    for make in entry.factories():
+        policy = make()
+        kwargs = env_kwargs(policy, scenario)
+        if kwargs is None:
+            continue
+        # checked, not trusted: follower i's actions must not move when follower j's observations do
+        audits.append(audit_decentralisation(make, scenario, env_kwargs=kwargs).as_dict())
+        env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
+        r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+        run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
+        rows += [{**base, "seed": s, **run, **m} for s, m in zip(seeds, episode_metrics(r))]
+        idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))
+        curves.append((r.t[idx], r.position_error[idx].max(axis=2).mean(axis=1)))
+    if not rows:
+        return {**base, "applicable": False, "rows": [], "curve": None}
+    base["audit"] = next((a for a in audits if not a["decentralised"]), audits[0])
+    curve = {"t": curves[0][0].tolist(), "position_error": np.mean([c[1] for c in curves], axis=0).tolist()}
+    return {**base, "applicable": True, "rows": rows, "curve": curve}
+
+
+__all__ = ["CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
+           "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms_error", "rms", "settling_time",
+           "succeeded"]

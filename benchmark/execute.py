@@ -1,0 +1,115 @@
+"""The evaluate stage over many jobs: in this process, a local process pool or Ray tasks, with
+resumable shards. Results come back in job order and depend on the jobs only."""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from bearing_env.io import write_json
+
+from .evaluate import evaluate
+from .jobs import Job, job_key
+
+EXECUTORS = ("local", "ray")
+
+
+def _exit_with_parent(parent: int, every: float = 1.0) -> None:
+    """A daemon thread that ends this worker when the process that spawned it is gone (a SIGKILLed
+    leaderboard would otherwise leave its pool, and so the resource tracker, running)."""
+    import threading
+    import time
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
+def init_worker(modules=(), parent: int | None = None):
+    """One thread per worker process (the pool already spreads jobs over the cores); exit with the
+    parent; import the user's plugin modules so their baselines resolve by name."""
+    import importlib
+
+    import numba
+
+    if parent is not None:
+        _exit_with_parent(parent)
+    numba.set_num_threads(1)
+    for m in modules:
+        importlib.import_module(m)
+
+
+def _ray_job(job: Job, imports=()) -> dict:
+    """evaluate inside a Ray worker (one numba thread, the user's plugin modules imported)."""
+    init_worker(imports)
+    return evaluate(job)
+
+
+def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True, imports=(),
+             desc: str = "jobs", executor: str = "local", address: str | None = None, shards=None) -> list[dict]:
+    """:func:`benchmark.evaluate.evaluate` for every job, results in job order.
+
+    ``executor="local"``: ``workers`` spawned processes (1: in this one). ``executor="ray"``: Ray
+    tasks, on a local Ray with ``workers`` CPUs or on the cluster at ``address`` (``ray.init``'s).
+    With ``shards`` (a folder), each finished job is written there as one JSON file named by
+    :func:`benchmark.jobs.job_key`, and jobs whose shard exists are not run again: an interrupted
+    sweep resumes where it stopped, on either executor, with the same numbers."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}; use one of {EXECUTORS}")
+    results: list[dict | None] = [None] * len(jobs)
+    keys = [job_key(j) for j in jobs] if shards is not None else None
+    if shards is not None:
+        shards = Path(shards)
+        shards.mkdir(parents=True, exist_ok=True)
+        for i, k in enumerate(keys):
+            f = shards / f"{k}.json"
+            if f.exists():
+                results[i] = json.loads(f.read_text())
+    todo = [(i, j) for i, j in enumerate(jobs) if results[i] is None]
+    workers = workers or min(max(len(todo), 1), os.cpu_count() or 1)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit="job")
+
+    def finished(i: int, res: dict) -> None:
+        results[i] = res
+        if shards is not None:
+            write_json(shards / f"{keys[i]}.json", res)
+        if bar is not None:
+            bar.update(1)
+
+    if executor == "ray":
+        _run_on_ray(todo, workers, address, imports, finished)
+    elif workers <= 1:
+        for i, j in todo:
+            finished(i, evaluate(j))
+    else:
+        # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=init_worker, initargs=(tuple(imports), os.getpid())) as pool:
+            for (i, _), res in zip(todo, pool.map(evaluate, [j for _, j in todo])):
+                finished(i, res)
+    if bar is not None:
+        bar.close()
+    return results
+
+
+def _run_on_ray(todo, workers: int, address: str | None, imports, finished) -> None:
+    from bearing_env.integrations.ray import ray_session
+
+    with ray_session(address, workers) as ray:
+        task = ray.remote(num_cpus=1)(_ray_job)
+        pending = {task.remote(j, tuple(imports)): i for i, j in todo}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                finished(pending.pop(ref), ray.get(ref))
+
+
+__all__ = ["EXECUTORS", "init_worker", "run_jobs"]

@@ -1,0 +1,64 @@
+"""Stage 2 of the pipeline, jobs: every entry on every scenario of a suite's split. Scenarios are
+built here, once, in the parent process, so a scenario registered by a plugin travels with its job;
+a job's key names its result (the resumable shards of :mod:`benchmark.execute`)."""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+from dataclasses import dataclass
+
+from bearing_env.registry import make_scenario
+from bearing_env.registry import suite as suite_items
+from bearing_env.scenarios import Scenario
+
+from .entries import Entry
+
+
+@dataclass(frozen=True)
+class Job:
+    """One entry on one scenario's seeds, ranked on ``track``."""
+
+    entry: Entry
+    scenario: Scenario
+    track: str
+    seeds: tuple[int, ...]
+
+
+def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
+             seeds_per_scenario: int | None = None) -> list[Job]:
+    """Entries × the suite query's scenarios of ``split`` (the first ``seeds_per_scenario`` seeds)."""
+    items = suite_items(suite, split)
+    built = [make_scenario(it.name) for it in items]
+    return [Job(e, s, it.track or "other", it.seeds[:seeds_per_scenario] if seeds_per_scenario else it.seeds)
+            for e in entries for it, s in zip(items, built)]
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Hash of the package sources and the shipped tuned gains: a shard from other code never matches."""
+    from bearing_env._numba_cache import _source_hash
+
+    from baselines import TUNED_DIR
+
+    h = hashlib.sha256(_source_hash().encode())
+    for f in sorted(TUNED_DIR.glob("*.json")):
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def job_key(job: Job) -> str:
+    """The shard name of a job: the entry, every field of the scenario, the track, the seeds, the
+    code version and, for a checkpoint, the checkpoint's bytes (a value whose repr is not stable,
+    such as a user's leader-velocity function, only ever makes a shard miss, never match wrongly)."""
+    fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
+    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds))).encode())
+    h.update(code_version().encode())
+    if job.entry.kind == "rl":
+        for c in job.entry.checkpoints():
+            h.update(c.read_bytes())
+            h.update(c.with_suffix(".json").read_bytes())
+    return h.hexdigest()[:24]
+
+
+__all__ = ["Job", "code_version", "job_key", "jobs_for"]

@@ -1,0 +1,222 @@
+"""Stage 5 of the pipeline, report: the leaderboard as markdown, JSON, CSV and plots, written into
+a staged folder. Scenario cards are computed from the jobs' own scenarios."""
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+
+from bearing_env.io import save_figure, write_json, write_manifest, write_text
+from bearing_env.registry import FAITHFUL_MAX_DT, TRACK_NOTES, TRACKS
+
+from .aggregate import ranked
+from .evaluate import METRICS, SUCCESS_THRESHOLD
+
+KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
+
+
+def _ci(x, fmt="{:.3f}"):
+    est, lo, hi = x
+    return f"{fmt.format(est)} [{fmt.format(lo)}, {fmt.format(hi)}]"
+
+
+def scenario_cards(jobs) -> dict[str, dict]:
+    """Per scenario of ``jobs`` (benchmark.jobs.Job): size, rate, conditioning, the certificate
+    (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes."""
+    from bearing_env.certify import certified_fraction
+
+    cards = {}
+    for job in jobs:
+        s = job.scenario
+        if s.name in cards:
+            continue
+        cert = certified_fraction(s)
+        noisy = s.bearing_noise > 0 or s.rate_noise > 0
+        cards[s.name] = {"track": job.track, "n_f": s.n_f, "d": s.d, "model": s.model.name,
+                         "control_hz": 1 / s.control_dt, "rate": "faithful" if s.control_dt <= FAITHFUL_MAX_DT
+                         else "sampled", "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
+                         "certified_fraction": cert.fraction, "certified_starts": cert.starts,
+                         "distinct_episodes": cert.distinct or noisy, "seeds": len(job.seeds)}
+    return cards
+
+
+def _scenario_table(cards: dict) -> list[str]:
+    out = ["## Scenarios", "",
+           "Certified: share of the scenario's start distribution for which Theorem 1 holds for some μ < μ̄ "
+           "(paper gains, Θ̂(0) = 0; `bearing certify`). Distinct: whether the seeds are distinct episodes (random "
+           "starts or noise); where they are not, every CI on that scenario is over one episode repeated.", "",
+           "| scenario | track | n_f | d | control | λ_min(B*_ff) | μ̄ | certified | distinct episodes |",
+           "|---|---|---:|---:|---|---:|---:|---:|---|"]
+    for name, c in cards.items():
+        out.append(f"| {name} | {c['track']} | {c['n_f']} | {c['d']} | {c['control_hz']:g} Hz ({c['rate']}) | "
+                   f"{c['lambda_min_Bff']:.3g} | {c['mu_bar']:.3g} | {c['certified_fraction']:.0%} "
+                   f"(of {c['certified_starts']}) | {'yes' if c['distinct_episodes'] else 'NO: one fixed episode'} |")
+    return out + [""]
+
+
+def tuning_summary() -> list[dict]:
+    """What ``bearing tune`` recorded for each shipped NAME-tuned entry."""
+    import json
+
+    from baselines import TUNED_DIR
+
+    out = []
+    for f in sorted(TUNED_DIR.glob("*.json")):
+        d = json.loads(f.read_text())
+        out.append({k: d[k] for k in ("entry", "suite", "budget", "seeds_per_scenario", "sampler", "objective",
+                                      "gains", "default_objective", "best_objective", "scenarios")})
+    return out
+
+
+def _tuning_text(tuned: list[dict]) -> list[str]:
+    if not tuned:
+        return []
+    t0 = tuned[0]
+    out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
+           f"`{t0['suite']}` suite's **train** split only ({len(t0['scenarios'])} scenarios × {t0['seeds_per_scenario']} "
+           f"train seeds), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios "
+           "and seeds are never seen. RL entries train on the same train split.", "",
+           "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
+    for t in tuned:
+        gains = ", ".join(f"{k} {v:.3g}" for k, v in t["gains"].items())
+        out.append(f"| {t['entry']}-tuned | {gains} | {t['default_objective']:.3f} → {t['best_objective']:.3f} |")
+    return out + [""]
+
+
+def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
+    out = [f"# Leaderboard: suite `{meta['suite']}`", "",
+           f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
+           f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
+           "Score: per episode (log e_zero − log e) / max(log e_zero − log e_best, 1) on the RMS position error, "
+           "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
+           "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
+           "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
+           f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence (95 % Wilson CI).", "",
+           "Rates: every analytic entry acts every control period of the scenario (1 kHz on the faithful track, "
+           "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
+           "episode and its CIs are over those (training seed, episode) pairs; it decides every `decision_period` "
+           "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
+           "between, while a residual's base acts every control period (docs/rl.md).", ""]
+    out += _tuning_text(meta.get("tuning", []))
+    out += _scenario_table(cards) if cards else []
+    for t in TRACKS:
+        rows = ranked(agg, t)
+        if not rows:
+            continue
+        out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "", "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
+                "| median final pos. err (m) | success [95 % CI] | failures | median effort |",
+                "|---:|---|---|---|---|---|---|---|---|"]
+        for k, v in enumerate(rows, 1):
+            name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
+            out.append(f"| {k} | {name} | {_ci(v['score_iqm'], '{:.2f}')} | {_ci(v['score_mean'], '{:.2f}')} | "
+                       f"{v['rms_position_error_iqm'][0]:.3g} | {v['final_position_error_median']:.2g} | "
+                       f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
+                       f"{v['control_effort_median']:.3g} |")
+        out.append("")
+    out += ["## Decentralisation audit", "",
+            "Before each job the entry is audited on that scenario (`bearing_env.audit`): follower j's "
+            "observations are perturbed from the first step and every other follower's actions must stay "
+            "bit-identical. An entry that fails is not ranked.", ""]
+    if agg["centralised"]:
+        out += ["| entry | scenario | first violation (step, world, follower) | largest Δu |", "|---|---|---|---:|"]
+        out += [f"| {e} | {a['scenario']} | {tuple(a['first_violation'])} | {a['worst']:.3g} |"
+                for e, a in agg["centralised"].items()]
+    else:
+        out.append(f"Every entry passed on every scenario ({len(agg['entries'])} entries).")
+    out.append("")
+    out += ["## Per scenario (RMS position error IQM, m; × = not applicable)", ""]
+    scen = list(dict.fromkeys(v["scenario"] for v in agg["per_scenario"].values()))
+    out += ["| entry | " + " | ".join(scen) + " |", "|---|" + "---|" * len(scen)]
+    for e in agg["entries"]:
+        cells = []
+        for s in scen:
+            v = agg["per_scenario"].get(f"{e}|{s}")
+            cells.append("×" if v is None else f"{v['rms_position_error_iqm'][0]:.2g}"
+                         + (f" ({v['failure_rate']:.0%} fail)" if v["failure_rate"] else ""))
+        out.append(f"| {e} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    kind_of = {res["entry"]: res["kind"] for res in results}
+    tracks = [t for t in TRACKS if ranked(agg, t)]
+    fig, axes = plt.subplots(1, len(tracks), figsize=(5.5 * len(tracks), 4.5), dpi=110, squeeze=False)
+    for ax, t in zip(axes[0], tracks):
+        rows = ranked(agg, t)[::-1]
+        est = np.array([r["score_iqm"][0] for r in rows])
+        err = np.array([[r["score_iqm"][0] - r["score_iqm"][1], r["score_iqm"][2] - r["score_iqm"][0]] for r in rows]).T
+        colors = [KIND_COLORS[kind_of[r["entry"]]] for r in rows]
+        ax.barh([r["entry"] + ("*" if not r["complete"] else "") for r in rows], est, xerr=np.nan_to_num(err),
+                color=colors, capsize=3)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.axvline(1, color="k", lw=0.8, ls=":")
+        ax.set_title(f"{t}: normalised score (IQM, 95 % CI)", fontsize=10)
+        ax.set_xlabel("score: 0 = zero policy, 1 = best analytic entry (log RMS position error)", fontsize=8)
+        ax.tick_params(labelsize=8)
+    from matplotlib.patches import Patch
+
+    shown = sorted(set(kind_of.values()), key=list(KIND_COLORS).index)
+    handles = [Patch(color=KIND_COLORS[k], label={"analytic": "analytic law", "external": "external controller",
+                                                 "rl": "RL policy"}[k]) for k in shown]
+    if any(not r["complete"] for t in tracks for r in ranked(agg, t)):
+        handles.append(Patch(color="none", label="* partial: not every scenario of the track applies"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    save_figure(fig, out / "leaderboard.png")
+    plt.close(fig)
+    files.append("leaderboard.png")
+    curves = {(r["entry"], r["scenario"]): r["curve"] for r in results if r["curve"]}
+    for t in tracks:
+        scen = next(r["scenario"] for r in results if r["track"] == t)
+        top = [r["entry"] for r in ranked(agg, t)[:4]]
+        fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=110)
+        for e in top:
+            c = curves.get((e, scen))
+            if c:
+                ax.semilogy(c["t"], np.maximum(c["position_error"], 1e-6), label=e)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("worst-follower position error, mean over seeds (m)")
+        ax.set_title(f"{t}: top entries on {scen}", fontsize=10)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        save_figure(fig, out / f"curves_{t}.png")
+        plt.close(fig)
+        files.append(f"curves_{t}.png")
+    return files
+
+
+def episodes_csv(rows: list[dict]) -> str:
+    keys = ["entry", "kind", "track", "scenario", "seed", "train_seed", *METRICS, "score", "steps", "reason"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
+    w.writeheader()
+    for r in sorted(rows, key=lambda r: (r["entry"], r["scenario"], r.get("train_seed") or 0, r["seed"])):
+        w.writerow(r)
+    return buf.getvalue()
+
+
+def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: dict) -> tuple[str, list[str]]:
+    """Write leaderboard.md / .json, episodes.csv / .json, the plots and a manifest into ``out``
+    (a staged folder); returns the markdown and the plot files."""
+    md = markdown(agg, meta, cards)
+    files = plots(agg, results, out)
+    write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
+    write_json(out / "episodes.json", agg["episodes"])
+    write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
+                                          "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
+                                          "centralised": agg["centralised"]})
+    write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
+    write_manifest(out, command=meta["command"], suite=meta["suite"])
+    return md, files
+
+
+__all__ = ["episodes_csv", "markdown", "plots", "scenario_cards", "tuning_summary", "write_report"]
