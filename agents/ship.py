@@ -49,7 +49,8 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("results", type=Path, help="the folder holding the runs (make train: results/train)")
     ap.add_argument("runs", nargs="+", help="run folders named ENTRY-d2 / ENTRY-d3")
     args = ap.parse_args(argv)

@@ -2,10 +2,10 @@
 
 ``train_seeds(seeds, out, executor="ray", **train_kwargs)`` trains one policy per seed into
 ``out/seed_<k>/`` (the files of :func:`agents.train.train`) and writes ``out/seeds.json`` with each
-seed's validation numbers of its selected checkpoint (``best.zip``) and their spread. With ``executor="ray"`` every seed is a Ray Tune trial
-of one CPU (``tune.grid_search`` over the seeds, on a local Ray or the cluster at ``address``);
-each trial runs the same ``train`` call on one torch thread (a local sweep too), so a seed gives
-the same checkpoint on either executor.
+seed's validation numbers of its selected checkpoint (``best.zip``) and their spread. With
+``executor="ray"`` every seed is a Ray Tune trial of one CPU (``tune.grid_search`` over the seeds,
+on a local Ray or the cluster at ``address``); each trial runs the same ``train`` call on one torch
+thread (a local sweep too), so a seed gives the same checkpoint on either executor.
 
 With ``grid`` (``--grid learning_rate=3e-4,1e-4 --grid log_std_init=-1,-2``) every seed is trained at
 every point of the options' product, into ``out/KEY=V,.../seed_<k>/``; ``seeds.json`` then ranks the
@@ -134,8 +134,10 @@ def train_seeds(seeds, out, executor: str = "local", address: str | None = None,
                "final_position_error": _spread(rows, "final_position_error"),
                "success_rate": _spread(rows, "success_rate")}
     if grid:
-        summary["grid"] = sorted(({"options": p, "objective": _spread([r for r in rows if r["options"] == p], "objective")}
-                                  for p in points), key=lambda g: g["objective"]["mean"])
+        def objective_at(p):
+            return _spread([r for r in rows if r["options"] == p], "objective")
+        summary["grid"] = sorted(({"options": p, "objective": objective_at(p)} for p in points),
+                                 key=lambda g: g["objective"]["mean"])
     write_json(out / "seeds.json", summary)
     return summary
 

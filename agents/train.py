@@ -174,7 +174,8 @@ class Trainer:
                 raise ValueError("policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "
                                  "normalize=False, features='no_position'")
         if decision_period is not None and (frame_stack > 1 or algo == "recurrent_ppo"):
-            raise ValueError("a decision_period (action repeat) needs a memoryless policy (frame_stack 1, not recurrent)")
+            raise ValueError("a decision_period (action repeat) needs a memoryless policy "
+                             "(frame_stack 1, not recurrent)")
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
         self.algo, self.seed, self.out = algo, checks.integer(seed, "seed", minimum=0), Path(out)
         self.overrides = dict(overrides) if horizon is None else dict(overrides, horizon=horizon)
@@ -208,8 +209,9 @@ class Trainer:
         self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
                        "algo": algo, "policy": policy, "scenario": self.scenario_name,
                        "scenarios": [sc.name for sc in self.scenarios], "overrides": self.overrides,
-                       "reward": asdict(reward_config), "action_scale": action_scale, "base": base, "gate_eps": GATE_EPS,
-                       "decision_period": decision_period, "curriculum": curriculum, "features": features, "frame_stack": frame_stack,
+                       "reward": asdict(reward_config), "action_scale": action_scale, "base": base,
+                       "gate_eps": GATE_EPS, "decision_period": decision_period, "curriculum": curriculum,
+                       "features": features, "frame_stack": frame_stack,
                        "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,
                        "obs_max_degree": obs_max_degree,
                        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},

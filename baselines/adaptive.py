@@ -116,7 +116,8 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
             s = sub(v, eta_f)
             sg = _sgn3(s, prm.eps)
             for a in range(d):
-                u[b, f, a] = eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a] + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2]
+                u[b, f, a] = (eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a]
+                              + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2])
             step = prm.dt
             if prm.dead_zone > 0.0:  # smooth dead zone: the step fades to 0 as ‖s‖ falls to the floor
                 ns = np.sqrt(dot(s, s))

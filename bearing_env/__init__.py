@@ -28,7 +28,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "Gains", "LeaderMotion",
-    "MODELS", "PAPER_GAINS", "PRIVILEGED", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS", "RewardConfig",
+    "MODELS", "PAPER_GAINS", "PRIVILEGED", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS",
+    "RewardConfig",
     "Rollout", "SCENARIOS", "Scenario", "TanhSine", "VectorBearingEnv", "env", "list_scenarios", "make_scenario",
     "parallel_env", "random_formation", "raw_env", "register_scenario", "rollout",
 ]

@@ -48,7 +48,8 @@ class Gains:
         """A copy with some gains changed; unknown names raise ValueError."""
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
-            raise ValueError(f"unknown gain(s) {sorted(unknown)}; gains are {[f.name for f in dataclasses.fields(self)]}")
+            known = [f.name for f in dataclasses.fields(self)]
+            raise ValueError(f"unknown gain(s) {sorted(unknown)}; gains are {known}")
         return dataclasses.replace(self, **changes)
 
 

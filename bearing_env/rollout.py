@@ -127,7 +127,8 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
         from tqdm.auto import tqdm
         bar = tqdm(total=n_steps, desc=f"{s.name}", unit="step", mininterval=0.5)
     for k in range(n_steps):
-        u = np.ascontiguousarray(np.clip(np.asarray(policy.act(obs, episode_start), dtype=np.float64), -s.u_max, s.u_max))
+        u = np.asarray(policy.act(obs, episode_start), dtype=np.float64)
+        u = np.ascontiguousarray(np.clip(u, -s.u_max, s.u_max))
         episode_start = np.zeros(B, dtype=bool)
         obs, _, term, trunc, info = view.step(u)
         was_dead = ~live

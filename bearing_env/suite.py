@@ -90,7 +90,8 @@ DEFAULT = [  # (name, track, split, dimension, factory)
      _case1_variant(leader_motion=TanhSine(v0=0.25, kappa=0.5, omega=2 * np.pi / 60, tau=15.0))),
     # adaptation: the followers' parameters differ from the nominal model and from each other
     ("unequal_arms", "adaptation", "test", "2d", _case1_variant(theta_scale=(1.8, 0.6, 2.5))),
-    ("unequal_arms_brisk", "adaptation", "test", "2d", _case1_variant(theta_scale=(2.0, 1.0, 3.0), leader_motion=_BRISK)),
+    ("unequal_arms_brisk", "adaptation", "test", "2d",
+     _case1_variant(theta_scale=(2.0, 1.0, 3.0), leader_motion=_BRISK)),
     ("gravity3d_f4", "adaptation", "test", "3d", _random(4, 3, 21, theta_scale=(0.6, 1.0, 1.5, 2.0), init_radius=0.5)),
     ("gravity3d_f6", "adaptation", "test", "3d",
      _random(6, 3, 22, theta_scale=(1.8, 0.7, 1.2, 2.2, 0.9, 1.5), init_radius=0.5)),

@@ -23,7 +23,8 @@ never pays.
 Termination: ``collision`` (two agents closer than ``collision_distance``) or ``diverged`` (a
 non-finite state, a follower farther than ``divergence_distance`` from its target or faster than
 ``max_speed``; the state is then kept at its last finite value). These limits make the observation
-space finite (``_observation_space``); observations are clipped into it. Truncation: ``horizon`` after ``max_cycles`` steps.
+space finite (``_observation_space``); observations are clipped into it. Truncation: ``horizon`` after
+``max_cycles`` steps.
 
 ``info["privileged"]`` holds what a policy must never see: true position and velocity errors,
 bearing errors, minimum inter-agent distance and time.
@@ -41,7 +42,8 @@ from . import checks
 from .core.sensing import ObservationLayout, slot_offsets
 from .core.simulator import Simulator
 from .core.reward import BEARING, LOG, TRACKING
-from .core.step import COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, driver, refresh, resolve, step_kernel
+from .core.step import (COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, driver, refresh, resolve,
+                        step_kernel)
 from .core.types import Outputs, Sensing, Task, Trace, Work
 from .registry import make_scenario
 from .scenarios import Scenario
@@ -125,7 +127,8 @@ class VectorBearingEnv:
             degree[f] = len(nb)
             neighbours[f, : len(nb)] = nb
             e = p[nb] - p[i]
-            g_star[f, : len(nb)] = np.clip(e / np.linalg.norm(e, axis=1, keepdims=True), -1.0, 1.0)  # the space's g* bounds
+            # clipped into the space's g* bounds
+            g_star[f, : len(nb)] = np.clip(e / np.linalg.norm(e, axis=1, keepdims=True), -1.0, 1.0)
         size = ObservationLayout(D, s.d).size
         return Sensing(np.arange(s.n_l, s.n, dtype=np.int64), neighbours, degree, g_star, s.bearing_noise,
                        s.rate_noise, np.zeros(B, np.uint64), np.full(size, -np.inf), np.full(size, np.inf))
@@ -159,7 +162,8 @@ class VectorBearingEnv:
         s, L, d = self.scenario, self.layout, self.d
         low, high = self._sens.obs_low, self._sens.obs_high
         leader_speed = float(np.linalg.norm(self.sim.leader_vel, axis=-1).max())
-        rate = np.inf if s.collision_distance == 0 else (s.max_speed + max(s.max_speed, leader_speed)) / s.collision_distance
+        closing = s.max_speed + max(s.max_speed, leader_speed)
+        rate = np.inf if s.collision_distance == 0 else closing / s.collision_distance
         for k in range(L.max_degree):
             m, g, g_dot, g_star = slot_offsets(k, d)
             low[m], high[m] = 0.0, 1.0                            # mask

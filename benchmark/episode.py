@@ -35,7 +35,8 @@ def prepare(scenario="paper_case1", policy: str = "smooth+projection", horizon: 
     entry = entries_from([policy], trust=trust)[0]
     agent = entry.load()
     if entry.kind == "rl":
-        usable = [(p, k) for p in (make() for make in entry.factories()) if (k := env_kwargs(p, env.scenario)) is not None]
+        usable = [(p, k) for p in (make() for make in entry.factories())
+                  if (k := env_kwargs(p, env.scenario)) is not None]
         if not usable:
             agent.obs_max_degree(env.scenario)  # raises, saying why
         agent, kwargs = usable[0]

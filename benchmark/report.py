@@ -75,7 +75,8 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
         return []
     t0 = tuned[0]
     out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
-           f"`{t0['suite']}` suite's **train** split only ({len(t0['scenarios'])} scenarios × {t0['seeds_per_scenario']} "
+           f"`{t0['suite']}` suite's **train** split only ({len(t0['scenarios'])} scenarios × "
+           f"{t0['seeds_per_scenario']} "
            f"train seeds), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios "
            "and seeds are never seen. RL entries train on the same train split.", "",
            "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
@@ -93,7 +94,8 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
            "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
            "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
-           f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence (95 % Wilson CI).", "",
+           f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence "
+           "(95 % Wilson CI).", "",
            "Rates: every analytic entry acts every control period of the scenario (1 kHz on the faithful track, "
            "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
            "episode and its CIs are over those (training seed, episode) pairs; it decides every `decision_period` "
@@ -105,7 +107,8 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
         rows = ranked(agg, t)
         if not rows:
             continue
-        out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "", "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
+        out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "",
+                "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
                 "| median final pos. err (m) | success [95 % CI] | failures | median effort |",
                 "|---:|---|---|---|---|---|---|---|---|"]
         for k, v in enumerate(rows, 1):

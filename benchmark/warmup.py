@@ -70,7 +70,8 @@ def warmup(workers: int | None = None, progress: bool = True) -> float:
     workers = max(1, min(workers or os.cpu_count() or 1, 2))
     say = print if progress else (lambda *a, **k: None)
     with ProcessPoolExecutor(workers) as pool:  # a fresh interpreter per task group
-        for stage in ([pool.submit(_steps, p) for p in (False, True)], [pool.submit(_laws, g) for g in law_groups(workers)]):
+        stages = ([pool.submit(_steps, p) for p in (False, True)], [pool.submit(_laws, g) for g in law_groups(workers)])
+        for stage in stages:
             for f in stage:
                 say(f"warmup: {f.result()} compiled ({time.perf_counter() - t0:.0f} s)", flush=True)
     return time.perf_counter() - t0

@@ -81,7 +81,8 @@ def main(argv=None) -> dict:
         for i in range(args.iterations):
             res = algo.train()
             ret = res.get("env_runners", {}).get("episode_return_mean", float("nan"))
-            print(f"iteration {i + 1}: {res['num_env_steps_sampled_lifetime']} env steps, episode return mean {ret:.3f}")
+            steps = res["num_env_steps_sampled_lifetime"]
+            print(f"iteration {i + 1}: {steps} env steps, episode return mean {ret:.3f}")
         env = bearing_env.VectorBearingEnv(args.scenario, num_worlds=4, horizon=args.horizon)
         r = rollout(RLlibPolicy(algo), env, seed=0)
         final = float(r.position_error[-1].max(axis=1).mean())

@@ -41,7 +41,8 @@ def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per
         in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "state_value")])
     frames = num_worlds * steps_per_batch
     collector = Collector(env, actor, frames_per_batch=frames, total_frames=frames * iterations)
-    buffer = ReplayBuffer(storage=LazyTensorStorage(frames), sampler=SamplerWithoutReplacement(), batch_size=frames // 4)
+    buffer = ReplayBuffer(storage=LazyTensorStorage(frames), sampler=SamplerWithoutReplacement(),
+                          batch_size=frames // 4)
     loss = ClipPPOLoss(actor_network=actor, critic_network=critic, clip_epsilon=0.2, entropy_coeff=1e-3,
                        normalize_advantage=False)
     loss.set_keys(reward=(GROUP, "reward"), action=(GROUP, "action"), value=(GROUP, "state_value"),
@@ -54,7 +55,8 @@ def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per
             batch.set(("next", GROUP, key), batch.get(("next", key)).unsqueeze(-1).expand(
                 batch.get_item_shape(("next", GROUP, "reward"))))
         with torch.no_grad():
-            loss.value_estimator(batch, params=loss.critic_network_params, target_params=loss.target_critic_network_params)
+            loss.value_estimator(batch, params=loss.critic_network_params,
+                                 target_params=loss.target_critic_network_params)
         buffer.extend(batch.reshape(-1))
         for _ in range(epochs):
             for _ in range(4):

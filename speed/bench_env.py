@@ -225,7 +225,8 @@ def sb3_rates(worlds, repeats, train_steps):
                 venv.step(a)
 
         out[name] = 200 * rows / median_time(run, repeats)
-        model = PPO("MlpPolicy", venv, n_steps=256, batch_size=rows * 64, device="cpu", verbose=0)  # no seed: SuperSuit lacks seed()
+        # no seed: SuperSuit's vector env lacks seed()
+        model = PPO("MlpPolicy", venv, n_steps=256, batch_size=rows * 64, device="cpu", verbose=0)
         t0 = time.perf_counter()
         model.learn(train_steps)
         out[name + "_ppo"] = model.num_timesteps / (time.perf_counter() - t0)
@@ -302,7 +303,8 @@ def main(argv=None):
                   f"**{rate['point', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 5×)",
                   f"two-link case at 10 substeps / VMAS simple_spread at B = 1024: "
                   f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 2×)",
-                  f"point-mass case / VMAS navigation at B = 1024: {rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
+                  "point-mass case / VMAS navigation at B = 1024: "
+                  f"{rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
 
     fused, limit, loop = faithful(R)
     table("faithful", ["path", "wall time", "vs the limit"])
@@ -334,7 +336,8 @@ def main(argv=None):
                 f"{r['supersuit']:,.0f} row-steps/s", "")
             row("pettingzoo", "PPO (MlpPolicy) training on the native VecEnv", f"{rows} rows",
                 f"{r['native_ppo']:,.0f} steps/s", f"{r['native_ppo'] / r['supersuit_ppo']:.1f}")
-            row("pettingzoo", "PPO (MlpPolicy) training on SuperSuit", f"{rows} rows", f"{r['supersuit_ppo']:,.0f} steps/s", "")
+            row("pettingzoo", "PPO (MlpPolicy) training on SuperSuit", f"{rows} rows",
+                f"{r['supersuit_ppo']:,.0f} steps/s", "")
 
     cold, warmup_s, warm = first_step_times(R)
     table("cold", ["what", "result"])
@@ -371,7 +374,8 @@ def _cold_leaderboard(out) -> str:
 
     old = Path(out).read_text() if Path(out).exists() else ""
     m = re.search(r"<!-- bench_cold -->.*?<!-- /bench_cold -->", old, re.S)
-    return m.group(0) if m else "<!-- bench_cold -->\n(not measured yet: `python speed/bench_cold.py`)\n<!-- /bench_cold -->"
+    return m.group(0) if m else ("<!-- bench_cold -->\n(not measured yet: `python speed/bench_cold.py`)\n"
+                                 "<!-- /bench_cold -->")
 
 
 DOC = """# Performance

@@ -32,8 +32,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (default %(default)s)")
     args = ap.parse_args(argv)
-    rows = [("PettingZooWrapper(parallel_env)", 1,
-             rate(PettingZooWrapper(env=bearing_env.parallel_env("paper_case1"), use_mask=False), 200, 1, args.repeats))]
+    wrapped = PettingZooWrapper(env=bearing_env.parallel_env("paper_case1"), use_mask=False)
+    rows = [("PettingZooWrapper(parallel_env)", 1, rate(wrapped, 200, 1, args.repeats))]
     for B in (64, 1024):
         rows.append((f"BearingTorchEnv(num_worlds={B})", B,
                      rate(BearingTorchEnv("paper_case1", num_worlds=B), 100, B, args.repeats)))

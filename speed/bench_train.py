@@ -57,7 +57,8 @@ def table(steps: int, repeats: int) -> list[str]:
     """The markdown table (a heading line, then one row per configuration), printed as it goes."""
     torch.set_num_threads(1)  # as `bearing train --seeds` runs each seed
     lines = [f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
-             f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), paper Case 1, "
+             f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), "
+             "paper Case 1, "
              f"0.05 s decisions, evaluation off; {steps} steps per run, median of {repeats} runs (the shares "
              "are of the median run's wall time).", "",
              "| policy | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers |",
@@ -65,7 +66,8 @@ def table(steps: int, repeats: int) -> list[str]:
     for policy, rows in CONFIGS:
         runs = sorted((once(policy, rows, steps) for _ in range(repeats)), key=lambda r: r["steps_per_s"])
         m = runs[len(runs) // 2]
-        lines.append(f"| {policy} | {rows} | {statistics.median(r['steps_per_s'] for r in runs):.3g} | {m['env']:.0%} | "
+        rate = statistics.median(r["steps_per_s"] for r in runs)
+        lines.append(f"| {policy} | {rows} | {rate:.3g} | {m['env']:.0%} | "
                      f"{m['update']:.0%} | {m['other']:.0%} |")
         print(lines[-1], flush=True)
     return lines
@@ -73,7 +75,8 @@ def table(steps: int, repeats: int) -> list[str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--steps", type=int, default=50_000, help="environment steps per run (rounded up to whole rollouts)")
+    ap.add_argument("--steps", type=int, default=50_000,
+                    help="environment steps per run (rounded up to whole rollouts)")
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
     table(args.steps, args.repeats)

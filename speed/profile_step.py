@@ -59,8 +59,8 @@ def table(repeats: int) -> list[str]:
     lines = [f"B = {B} worlds of the paper formation (ns per world-step; the public step and the Python "
              "around its kernel in µs per call); median of "
              f"{repeats} batches. `python speed/profile_step.py`", "",
-             "| followers | `step()` | kernel, 2 threads | kernel, 1 thread | sensor alone, 1 thread | Python around the "
-             "kernel | `reset_worlds` of 2 worlds |",
+             "| followers | `step()` | kernel, 2 threads | kernel, 1 thread | sensor alone, 1 thread | "
+             "Python around the kernel | `reset_worlds` of 2 worlds |",
              "|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
     for name, kw in CASES.items():

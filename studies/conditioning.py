@@ -134,15 +134,17 @@ def main(argv=None) -> int:
              f"Thresholds in force (`bearing_env.scenarios.WELL_POSED`): λ_min(B*_ff) ≥ {WELL_POSED.min_lambda}, "
              f"every follower's λ_min(Σ_j P_g*ij) ≥ {WELL_POSED.min_local}, 3-D gravity compliance ≤ "
              f"{WELL_POSED.max_gravity_compliance} (bearing PD with gain k_p sags by m g d̄ · compliance / k_p).", "",
-             f"Accepted: {len(acc)} formations, oracle-PD success {np.mean([r['success'] for r in acc]):.1%} of episodes "
-             f"(worst formation {min(r['success'] for r in acc):.0%}), PID {np.mean([r['success_pid'] for r in acc]):.1%}; "
+             f"Accepted: {len(acc)} formations, oracle-PD success {np.mean([r['success'] for r in acc]):.1%} of "
+             f"episodes (worst formation {min(r['success'] for r in acc):.0%}), "
+             f"PID {np.mean([r['success_pid'] for r in acc]):.1%}; "
              f"rejected: {len(rej)}, oracle-PD {np.mean([r['success'] for r in rej]) if rej else float('nan'):.1%}, "
              f"PID {np.mean([r['success_pid'] for r in rej]) if rej else float('nan'):.1%}.", ""]
     for m, edges in (("lambda_min", [0, 1e-3, 3e-3, 0.01, 0.03, 0.05, 0.1, 0.3, 10]),
                      ("local", [0, 0.05, 0.1, 0.2, 0.3, 0.5, 1, 10]),
                      ("gravity_compliance", [0, 1, 2, 3, 5, 10, 1e9])):
         floor = WELL_POSED.min_lambda
-        sel = [r for r in rows if (m != "gravity_compliance" or r["d"] == 3) and (m == "lambda_min" or r["lambda_min"] >= floor)]
+        sel = [r for r in rows if (m != "gravity_compliance" or r["d"] == 3)
+               and (m == "lambda_min" or r["lambda_min"] >= floor)]
         lines += [f"## By {m}" + (" (3-D)" if m == "gravity_compliance" else ""), ""]
         if m != "lambda_min":
             lines += [f"Formations with λ_min(B*_ff) ≥ {floor} only.", ""]

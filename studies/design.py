@@ -44,16 +44,16 @@ def study(entry: str = "sampled", gains=STUDY_GAINS, formations: int = 20, candi
     for dz in tqdm(candidates, desc="dead zone", disable=not progress):
         per = {}
         for s in scenarios:
-            r = rollout(make_baseline(entry, dead_zone=dz, **gains), VectorBearingEnv(s, num_worlds=len(seeds)), seed=seeds,
-                        record_every=100)
+            r = rollout(make_baseline(entry, dead_zone=dz, **gains), VectorBearingEnv(s, num_worlds=len(seeds)),
+                        seed=seeds, record_every=100)
             final = r.position_error[-1].max(axis=1)
             ok = succeeded(r)
             per[s.name] = {"success": int(ok.sum()), "median_final": float(np.median(final))}
         out[dz] = {"success": sum(v["success"] for v in per.values()), "episodes": len(seeds) * len(scenarios),
                    "per_formation": per}
     best = max(candidates, key=lambda dz: (out[dz]["success"], -dz))
-    return {"entry": entry, "gains": dict(gains), "validation_seed": VALIDATION_SEED, "formations": formations, "results": out,
-            "chosen": best}
+    return {"entry": entry, "gains": dict(gains), "validation_seed": VALIDATION_SEED, "formations": formations,
+            "results": out, "chosen": best}
 
 
 def main(argv=None) -> int:

@@ -154,7 +154,8 @@ CASES: list[Case] = [
     C("VectorBearingEnv.step", "VectorBearingEnv().step(np.zeros((1, 3, 2)))", "never reset"),
     C("VectorBearingEnv.render", "reset(num_worlds=2).render(2)", r"world must be in 0\.\.1"),
     C("ParallelEnv.render", "parallel_env(render_mode='rgb_array').render('human')", "render_mode='rgb_array'"),
-    C("save_video", "__import__('bearing_env.render').render.save_video(np.zeros((2, 8, 8, 3), np.uint8), TMP / 'a.avi')",
+    C("save_video",
+      "__import__('bearing_env.render').render.save_video(np.zeros((2, 8, 8, 3), np.uint8), TMP / 'a.avi')",
       "must end in .mp4 or .gif"),
     C("VectorBearingEnv.step", "reset().step(np.full((1, 3, 2), NAN))", "NaN or inf"),
     C("VectorBearingEnv.step", "reset().step(np.zeros((1, 3, 3)))", "expected shape"),
@@ -329,7 +330,8 @@ def census(timeout: float = 120.0, jobs: int = 2) -> list[tuple[str, str, str]]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python tests/badinput.py", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--timeout", type=float, default=120.0, help="seconds before a case counts as a hang (default %(default)s)")
+    ap.add_argument("--timeout", type=float, default=120.0,
+                    help="seconds before a case counts as a hang (default %(default)s)")
     ap.add_argument("--jobs", type=int, default=2, help="cases run at once (default %(default)s)")
     args = ap.parse_args(argv)
     rows = census(args.timeout, args.jobs)

@@ -81,7 +81,8 @@ def test_training_seeds_as_ray_tune_trials_give_the_local_checkpoints(tmp_path):
     finally:
         ray.shutdown()
     local = train_seeds([1], tmp_path / "local", progress=False, grid={"log_std_init": [-2.5]}, **kw)
-    assert [(r["options"]["log_std_init"], r["seed"]) for r in swept["seeds"]] == [(-1, 0), (-1, 1), (-2.5, 0), (-2.5, 1)]
+    runs = [(r["options"]["log_std_init"], r["seed"]) for r in swept["seeds"]]
+    assert runs == [(-1, 0), (-1, 1), (-2.5, 0), (-2.5, 1)]
     assert [g["options"] for g in swept["grid"]] != [] and len(swept["grid"]) == 2
     assert swept["seeds"][3]["final_position_error"] == local["seeds"][0]["final_position_error"]
     env = bearing_env.VectorBearingEnv("paper_case2", horizon=0.3)

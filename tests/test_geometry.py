@@ -127,7 +127,8 @@ def test_gravity_compliance_predicts_the_pd_sag():
     import bearing_env
     from baselines import BearingPD
 
-    s = random_formation(3, 4, 3, seed=2, init_radius=0.0, horizon=40.0, leader_motion=bearing_env.ConstantVelocity((0, 0, 0)))
+    s = random_formation(3, 4, 3, seed=2, init_radius=0.0, horizon=40.0,
+                         leader_motion=bearing_env.ConstantVelocity((0, 0, 0)))
     c = geometry.conditioning(s.p_star_array, s.edges, s.n_l)
     mean_edge = np.mean([np.linalg.norm(s.p_star_array[j] - s.p_star_array[i]) for i, j in s.edges])
     predicted = 9.81 * mean_edge * c["gravity_compliance"] / 400.0

@@ -65,3 +65,60 @@ def test_processes_compiling_one_function_at_once_keep_both_cache_entries(tmp_pa
     out = subprocess.run([sys.executable, "-c", check % str(tmp_path)], env=env, capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["6", "7.5", "2", "0"]
+
+
+def _imports(path) -> set[str]:
+    """The modules a source file imports (absolute names; relative ones resolved in its package)."""
+    import ast
+    from pathlib import Path
+
+    path = Path(path)
+    package = ".".join(path.with_suffix("").parts[:-1])
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+            out.add(f"{base}.{node.module}" if node.level and node.module else node.module or base)
+    return out
+
+
+def test_the_layers_and_the_pipeline_stages_import_downwards_only():
+    """bearing_env imports no upper layer, baselines no agents or benchmark; each stage of the
+    benchmark pipeline imports earlier stages only (entries -> jobs -> evaluate -> aggregate ->
+    report), and the stages the wiring composes never import the wiring or the CLI."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    forbidden = {"bearing_env": ("baselines", "agents", "benchmark", "studies"),
+                 "baselines": ("agents", "benchmark", "studies"), "agents": ("studies",)}
+    for package, above in forbidden.items():
+        for f in (root / package).rglob("*.py"):
+            bad = {m for m in _imports(f.relative_to(root)) if m.split(".")[0] in above}
+            assert not bad, (f, bad)
+    order = ["entries", "jobs", "evaluate", "execute", "aggregate", "report", "leaderboard", "cli"]
+    allowed = {"evaluate": set(), "execute": {"evaluate", "jobs"}, "aggregate": {"evaluate"},
+               "report": {"aggregate", "evaluate"}}
+    for k, stage in enumerate(order[:-1]):
+        mine = {m.split(".")[1] for m in _imports(f"benchmark/{stage}.py") if m.startswith("benchmark.")}
+        assert not mine & set(order[k + 1:]), (stage, mine)
+        if stage in allowed:
+            assert mine <= allowed[stage], (stage, mine)
+    agents_use = {m for f in (root / "agents").rglob("*.py") for m in _imports(f.relative_to(root))
+                  if m.startswith("benchmark")}
+    assert agents_use <= {"benchmark.evaluate"}, agents_use
+
+
+def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
+    code = ("import sys, benchmark.evaluate; "
+            "print(sorted(m for m in ('torch', 'baselines', 'agents', 'benchmark.entries', 'matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    import tomllib
+    from pathlib import Path
+
+    meta = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    shipped = meta["tool"]["setuptools"]["packages"]["find"]["include"]
+    assert "benchmark*" in shipped and not any(p.startswith(("studies", "tests")) for p in shipped)

@@ -72,7 +72,8 @@ def test_model_rejects_bad_parameters():
 
 def _free_flight(integrator: str, substeps: int, model: FollowerModel | None = None, steps=200):
     """Followers with u = 0 from random velocities; returns kinetic energy per step (B, T, n_f)."""
-    s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model or FollowerModel(), integrator=integrator,
+    model = model or FollowerModel()
+    s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model, integrator=integrator,
                  substeps=substeps, control_dt=0.01, collision_distance=0.0, divergence_distance=1e6)
     env = VectorBearingEnv(s, num_worlds=4)
     sim = env.sim

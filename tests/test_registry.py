@@ -1,10 +1,12 @@
 """dm_control's suite test: every registered baseline acts on every kind of scenario; registries,
 plugins and the CLI listing."""
+import numba
 import numpy as np
 import pytest
 
 import bearing_env
 from baselines import BASELINES, load_factory, make_baseline, register_baseline
+from baselines.base import CompiledPolicy
 from bearing_env.policy import spec_of
 from bearing_env.registry import SCENARIOS, Registry, suite
 from bearing_env.rollout import rollout
@@ -97,3 +99,49 @@ def test_plugin_module_reaches_the_leaderboard_through_the_cli(tmp_path, monkeyp
         SCENARIOS._items.pop("plugin_triangle", None)
         BASELINES._items.pop("plugin_pd", None)
     assert main(["--import", "no_such_module_here", "scenarios"]) == 2
+
+
+@numba.njit
+def _damping_law(obs, u, k):
+    B, n_f, d = u.shape
+    size = obs.shape[2]
+    for b in range(B):
+        for f in range(n_f):
+            for a in range(d):
+                u[b, f, a] = -k * obs[b, f, size - d + a]  # damp the own velocity
+
+
+class _Damping(CompiledPolicy):
+    """A baseline written as a user would: a compiled law, its class, one registration."""
+
+    law = _damping_law
+
+    def __init__(self, k: float = 1.0):
+        self.k = k
+
+    def compiled(self, episode_start):
+        return _damping_law, (self.k,)
+
+
+def test_a_baseline_is_one_file_and_one_registration():
+    """The registration declares what the rest reads: bearing tune's space (and --all), warmup's
+    kernel groups, the leaderboard's entries and the CLI's list; nothing else is edited."""
+    from baselines import tunable, tuning_space
+    from benchmark.entries import analytic_entries
+    from benchmark.warmup import law_groups
+
+    register_baseline("damping_test", _Damping, tags=("test",), space={"k": (0.1, 10.0)})
+    try:
+        assert "damping_test" in tunable() and tuning_space("damping_test") == {"k": (0.1, 10.0)}
+        assert "damping_test" in [n for g in law_groups(2) for n in g]
+        assert [n for g in law_groups(2) for n in g].count("damping_test") == 1
+        assert "damping_test" in [e.name for e in analytic_entries()]
+        r = rollout(make_baseline("damping_test", k=2.0), bearing_env.VectorBearingEnv("paper_case2"), seed=0,
+                    max_steps=20)
+        assert r.steps.tolist() == [20]
+        with pytest.raises(ValueError, match="no tuning space; tunable entries: .*damping_test"):
+            tuning_space("zero")
+        with pytest.raises(ValueError, match=r"space\['k'\] must be \(low, high\)"):
+            register_baseline("damping_bad", _Damping, space={"k": (1.0, 0.5)})
+    finally:
+        BASELINES._items.pop("damping_test")

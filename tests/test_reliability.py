@@ -221,7 +221,8 @@ def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_pa
     names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
     for entry in ("ppo-deepsets", "residual-pd", "residual-sampled"):
         for d in (2, 3):
-            assert {f"agents/checkpoints/{entry}/d{d}_seed{k}.{x}" for k in range(3) for x in ("zip", "json")} <= set(names)
+            shipped = {f"agents/checkpoints/{entry}/d{d}_seed{k}.{x}" for k in range(3) for x in ("zip", "json")}
+            assert shipped <= set(names)
     assert any(n.startswith("baselines/tuned/") and n.endswith(".json") for n in names)
     top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert top == {"bearing_env", "baselines", "agents", "benchmark"}, top

@@ -151,7 +151,8 @@ def test_multi_scenario_rows_keep_sb3_truncation_semantics():
     venv.parts[0].set_max_cycles(3)
     venv.parts[1].set_max_cycles(5)
     n0 = 2 * 3
-    assert venv.num_envs == n0 + 2 * 5 and venv.layout.max_degree >= bearing_env.make_scenario("rand2d_f5_train").max_degree
+    assert venv.num_envs == n0 + 2 * 5
+    assert venv.layout.max_degree >= bearing_env.make_scenario("rand2d_f5_train").max_degree
     venv.reset()
     for t in range(1, 6):
         obs, _, dones, infos = venv.step(np.zeros((venv.num_envs, 2), np.float32))

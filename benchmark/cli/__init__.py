@@ -21,10 +21,9 @@ COMMANDS = (scenarios, certify, train, tune, leaderboard, warmup, rollout)
 def build_parser() -> argparse.ArgumentParser:
     from bearing_env import __version__
 
-    ap = argparse.ArgumentParser(prog="bearing", formatter_class=Help,
-                                 description="Bearing-only formation control benchmark: scenarios, the paper's "
-                                             "certificate, baselines, RL training, tuning and the leaderboard.\n\n"
-                                             "Example:\n  bearing leaderboard --suite default --out results/leaderboard")
+    ap = argparse.ArgumentParser(prog="bearing", formatter_class=Help, description=(
+        "Bearing-only formation control benchmark: scenarios, the paper's certificate, baselines, RL training, "
+        "tuning and the leaderboard.\n\nExample:\n  bearing leaderboard --suite default --out results/leaderboard"))
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     ap.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                     help="import MODULE first (it may register scenarios and baselines); repeatable")

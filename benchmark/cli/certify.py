@@ -17,7 +17,8 @@ def add(sub) -> None:
     c.add_argument("--k-p", type=NONNEGATIVE, default=None,
                    help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
     c.add_argument("--adaptation-gain", type=NONNEGATIVE, default=None,
-                   help=f"Lambda = this times I (default: the file's, else the paper's {PAPER_GAINS.adaptation_gain:g})")
+                   help="Lambda = this times I (default: the file's, else the paper's "
+                        f"{PAPER_GAINS.adaptation_gain:g})")
     c.add_argument("--beta", type=NONNEGATIVE, default=None,
                    help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
     c.add_argument("--gamma", type=NONNEGATIVE, default=None,

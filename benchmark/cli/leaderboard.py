@@ -11,7 +11,8 @@ def add(sub) -> None:
                     help="a suite: a tag or tags joined by + (default, quick, smoke, 3d+default, ...)")
     lb.add_argument("--out", required=True, help="output folder (replaced whole when the run completes)")
     lb.add_argument("--policy", action="append", default=[],
-                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; repeatable")
+                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; "
+                         "repeatable")
     lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
     lb.add_argument("--workers", type=WORKERS, default=None,
                     help="worker processes, or Ray CPUs for a local Ray (default: one per core)")

@@ -28,7 +28,8 @@ def run(args) -> int:
     print(f"{s.name}: n = {s.n} (leaders {s.n_l}, followers {s.n_f}), d = {s.d}, model {s.model.name}, "
           f"leaders {type(s.leader_motion).__name__}, control period {s.control_dt} s x {s.substeps} substeps, "
           f"horizon {s.horizon} s\nobservation {env.observation_space.shape} per follower, action "
-          f"{env.action_space.shape} in [-{s.u_max:g}, {s.u_max:g}]" + (f"; then rendering {args.video}" if args.video else ""))
+          f"{env.action_space.shape} in [-{s.u_max:g}, {s.u_max:g}]"
+          + (f"; then rendering {args.video}" if args.video else ""))
     result = run_episode(ep, args.out, seed=args.seed, video=args.video)
     print(json.dumps({k: result[k] for k in ("ended", "final_position_error", "final_velocity_error")}, indent=1))
     print(f"wrote {len(result['figures'])} figures and a JSON summary to {args.out}/")

@@ -29,7 +29,8 @@ def add(sub) -> None:
                         "learning_rate=3e-4,1e-4); with --executor ray each is a Ray Tune trial")
     t.add_argument("--executor", default="local", choices=["local", "ray"],
                    help="with --seeds: one after another, or as Ray Tune trials (needs the ray extra)")
-    t.add_argument("--address", default=None, help="with --executor ray: the Ray cluster to join (default: a local Ray)")
+    t.add_argument("--address", default=None,
+                   help="with --executor ray: the Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
     t.add_argument("--num-worlds", type=COUNT, default=2,
                    help="batched worlds per scenario (rows = worlds x followers, over every scenario)")
@@ -106,9 +107,9 @@ def run(args) -> int:
         summary = train_seeds(seeds, args.out, executor=args.executor, address=args.address, algo=algo,
                               scenarios=scenarios, progress=args.progress, grid=grid, **options)
         e = summary["objective"]
-        print(f"selected checkpoints over {len(seeds)} seeds, validation log10 RMS position error: mean {e['mean']:.3f}, "
-              f"std {e['std']:.3f}, range [{e['min']:.3f}, {e['max']:.3f}]; wrote {args.out}/seed_*/ and "
-              f"{args.out}/seeds.json")
+        print(f"selected checkpoints over {len(seeds)} seeds, validation log10 RMS position error: "
+              f"mean {e['mean']:.3f}, std {e['std']:.3f}, range [{e['min']:.3f}, {e['max']:.3f}]; "
+              f"wrote {args.out}/seed_*/ and {args.out}/seeds.json")
         for g in summary.get("grid", []):
             print(f"  {g['options']}: mean {g['objective']['mean']:.3f} (sd {g['objective']['std']:.3f})")
         return 0

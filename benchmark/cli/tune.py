@@ -17,7 +17,8 @@ def add(sub) -> None:
     tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per scenario in each trial")
     tu.add_argument("--seed", type=SEED, default=0, help="sampler seed")
     tu.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
-    tu.add_argument("--out", default=None, help="with --entry: gains file to write (default: baselines/tuned/ENTRY.json)")
+    tu.add_argument("--out", default=None,
+                    help="with --entry: gains file to write (default: baselines/tuned/ENTRY.json)")
     progress_arg(tu)
 
 
