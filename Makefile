@@ -12,9 +12,10 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
 
-# torch is pinned (==2.13.0, the CPU wheel on these machines) in pyproject's rl extra
-$(VENV)/.dev: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
+# constraints.txt pins torch to the CPU wheel these machines carry (pyproject's extras accept any torch >= 2.3)
+PIP    := $(BIN)/pip install -c constraints.txt
+$(VENV)/.dev: pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
 	$(BIN)/pip install --no-deps 'benchmarl==1.5.2'  # its torchvision requirement is unused here (pyproject)
 	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about a minute)
 	touch $@
@@ -99,7 +100,7 @@ bad-input: $(VENV)/.dev
 # the speed tables against VMAS, MPE2 and SuperSuit, training throughput, cold starts -> docs/performance.md
 # (about 15 min for speed/bench_env.py, then 15 min for the cold and warm leaderboards of speed/bench_cold.py)
 bench: $(VENV)/.dev
-	$(BIN)/pip install -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
+	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 	$(BIN)/python speed/bench_cold.py --out docs/performance.md
 

@@ -34,10 +34,10 @@ def scenario_cards(jobs) -> dict[str, dict]:
             continue
         cert = certified_fraction(s)
         noisy = s.bearing_noise > 0 or s.rate_noise > 0
+        rate = "faithful" if s.control_dt <= FAITHFUL_MAX_DT else "sampled"
         cards[s.name] = {"track": job.track, "n_f": s.n_f, "d": s.d, "model": s.model.name,
-                         "control_hz": 1 / s.control_dt, "rate": "faithful" if s.control_dt <= FAITHFUL_MAX_DT
-                         else "sampled", "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
-                         "certified_fraction": cert.fraction, "certified_starts": cert.starts,
+                         "control_hz": 1 / s.control_dt, "rate": rate, "lambda_min_Bff": cert.lambda_min_Bff,
+                         "mu_bar": cert.mu_bar, "certified_fraction": cert.fraction, "certified_starts": cert.starts,
                          "distinct_episodes": cert.distinct or noisy, "seeds": len(job.seeds)}
     return cards
 

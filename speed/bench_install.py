@@ -26,7 +26,8 @@ def install(extra: str, where: Path) -> float:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
     subprocess.run(pip + ["--upgrade", "pip"], check=True)
-    subprocess.run(pip + ["-e", f"{ROOT}[{extra}]" if extra else str(ROOT)], check=True)
+    subprocess.run(pip + ["-c", str(ROOT / "constraints.txt"), "-e", f"{ROOT}[{extra}]" if extra else str(ROOT)],
+                   check=True)
     if extra in AFTER:
         subprocess.run(pip + ["--no-deps"] + AFTER[extra], check=True)
     return time.perf_counter() - t0

@@ -122,3 +122,20 @@ def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
     meta = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
     shipped = meta["tool"]["setuptools"]["packages"]["find"]["include"]
     assert "benchmark*" in shipped and not any(p.startswith(("studies", "tests")) for p in shipped)
+
+
+def test_torch_is_pinned_where_the_project_installs_itself_not_for_users():
+    """make (and so CI) installs with constraints.txt, which pins the CPU wheel; the extras accept a range."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    assert re.search(r"^torch==2\.13\.0$", (root / "constraints.txt").read_text(), re.M)
+    make = (root / "Makefile").read_text()
+    installs = [line for line in make.splitlines() if re.search(r"\bpip install\b|\$\(PIP\)", line) and "-e" in line]
+    assert installs and all("$(PIP)" in line for line in installs), installs
+    assert "PIP    := $(BIN)/pip install -c constraints.txt" in make
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    torch = [r for reqs in extras.values() for r in reqs if r.startswith("torch") and not r.startswith("torchrl")]
+    assert torch and all(r == "torch>=2.3" for r in torch), torch
