@@ -134,6 +134,19 @@ def untrusted_content(path: Path, known) -> list[str]:
     return problems
 
 
+def _check_base(base, cfg_file, trust: bool) -> None:
+    """A residual's ``base`` names a baseline this project ships (with ``trust``, any registered one):
+    never ``module:callable``, which would run code named by a file."""
+    if base is None:
+        return
+    from baselines import BASELINES, shipped
+
+    if not isinstance(base, str) or ":" in base or base not in BASELINES or not (trust or shipped(base)):
+        known = ", ".join(r.name for r in BASELINES if shipped(r.name))
+        raise ValueError(f"checkpoint config {cfg_file}: 'base' {base!r} is not a baseline this project ships "
+                         f"(a config names one of {known}; never module:callable)")
+
+
 class RLPolicy:
     """An SB3 model plus the config it was trained with (layout, scaling, stacking, normalisation)."""
 
@@ -159,6 +172,7 @@ class RLPolicy:
         missing = [k for k in ("algo", "layout", "action_scale") if k not in config]
         if missing:
             raise ValueError(f"checkpoint config {cfg_file} lacks {missing}")
+        _check_base(config.get("base"), cfg_file, trust)
         algo = algo_class(config["algo"])
         if trust:
             return cls(algo.load(path, device="cpu"), config)

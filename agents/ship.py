@@ -12,7 +12,7 @@ import re
 import shutil
 from pathlib import Path
 
-from bearing_env.io import staged_dir, write_manifest
+from bearing_env.io import MANIFEST, staged_dir, write_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
 CHECKPOINTS = ROOT / "agents" / "checkpoints"
@@ -34,7 +34,7 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
             entries.setdefault(m.group(1), []).append((f"d{m.group(2)}_seed{k}", best))
     shipped = {}
     for entry, files in entries.items():
-        with staged_dir(checkpoints / entry) as tmp:
+        with staged_dir(checkpoints / entry, legacy=(MANIFEST,), protect=False) as tmp:
             for stem, best in files:
                 shutil.copyfile(best, tmp / f"{stem}.zip")
                 shutil.copyfile(best.with_suffix(".json"), tmp / f"{stem}.json")

@@ -23,7 +23,7 @@ from .pd import BearingPD, ZeroPolicy
 from .pid import PD_SPACE, PID_SPACE, BearingPID
 
 __all__ = ["BASELINES", "TUNED_DIR", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingPID", "ZeroPolicy",
-           "load_factory", "make_baseline", "register_baseline", "tunable", "tuned_path", "tuning_space"]
+           "load_factory", "make_baseline", "register_baseline", "shipped", "tunable", "tuned_path", "tuning_space"]
 
 BASELINES = Registry("baseline")
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
@@ -117,3 +117,11 @@ def make_baseline(name: str, **kwargs):
 
 
 _register_tuned()
+_SHIPPED = {r.name: r.factory for r in BASELINES}  # what this package registered, factory by factory
+
+
+def shipped(name: str) -> bool:
+    """Whether ``name`` is a baseline this package ships (registered at its import with the factory it
+    still has): its code is the project's. A plugin's baseline, or a shipped name re-registered by one,
+    is foreign code, evaluated in ``benchmark.harness``."""
+    return name in BASELINES and _SHIPPED.get(name) is BASELINES.get(name).factory

@@ -12,13 +12,18 @@ therefore holds an exclusive lock on the cache folder, and loading one a shared 
 (:func:`serialise_cache_writes`; POSIX only, where ``fcntl`` exists).
 
 The folder is the first writable one of ``$XDG_CACHE_HOME`` (if absolute, as the XDG spec asks),
-``~/.cache`` and the system temporary folder; a read-only home or install therefore still imports
-(with one warning naming where the cache went).
+``~/.cache`` and a private folder in the system temporary folder; a read-only home or install
+therefore still imports (with one warning naming where the cache went). numba loads pickled code
+from its cache, so the shared temporary folder is used only through a folder of our own: created
+with mode 0700, refused if it is a link or another user's, emptied if others could write into it
+(someone else could have planted code there).
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
+import stat
 import tempfile
 import warnings
 from pathlib import Path
@@ -45,6 +50,24 @@ def _writable(folder: Path) -> bool:
         return False
 
 
+def private_folder(folder: Path) -> bool:
+    """Make ``folder`` a private folder of this user (mode 0700) if it can be: created so if missing;
+    owned by us and writable by no one else, its mode is narrowed; owned by us but writable by others
+    (so what it holds may be anyone's), emptied first. False for a link or another user's folder."""
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        st = os.lstat(folder)
+        if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid():
+            return False
+        if stat.S_IMODE(st.st_mode) & 0o022:
+            shutil.rmtree(folder)
+            folder.mkdir(mode=0o700)
+        os.chmod(folder, 0o700)
+    except OSError:
+        return False
+    return True
+
+
 def cache_candidates() -> list[Path]:
     """Where the cache may go, in order of preference."""
     out = []
@@ -64,7 +87,13 @@ def _locked(method, mode):
     import fcntl
 
     def wrapper(self, *args):
-        with open(os.path.join(self._cache_path, ".lock"), "a") as fh:
+        try:
+            fh = open(os.path.join(self._cache_path, ".lock"), "a")
+        except OSError:  # a read-only cache (a sandboxed follower process): nothing writes it, load unlocked
+            if mode == fcntl.LOCK_SH:
+                return method(self, *args)
+            raise
+        with fh:
             fcntl.flock(fh, mode)  # released when fh closes
             return method(self, *args)
 
@@ -93,7 +122,12 @@ def configure_numba_cache() -> None:
     sub = Path("bearing-formation") / "numba" / _source_hash()
     candidates = cache_candidates()
     for k, base in enumerate(candidates):
-        folder = base / sub if k < len(candidates) - 1 else base / "numba" / sub.name
+        shared = k == len(candidates) - 1  # in the system temporary folder: ours only if private
+        folder = base / "numba" / sub.name if shared else base / sub
+        if shared and not private_folder(base):
+            raise RuntimeError(f"bearing_env: {candidates[0]} is not writable, and the fallback {base} is a link or "
+                               "another user's folder: refusing to load numba code from it; set NUMBA_CACHE_DIR to "
+                               "a folder of your own")
         if _writable(folder):
             if k > 0:
                 warnings.warn(f"bearing_env: {candidates[0]} is not writable; numba's cache is in {folder}",

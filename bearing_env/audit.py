@@ -33,25 +33,38 @@ class Audit:
                 "first_violation": self.first_violation}
 
 
-def audit_decentralisation(make_policy, scenario, steps: int = 20, seed: int = 0, scale: float = 0.05,
+def audit_decentralisation(make_policy, scenario, steps: int | None = 20, seed: int = 0, scale: float = 0.05,
                            env_kwargs=None) -> Audit:
-    """Audit the policy ``make_policy()`` builds on ``scenario`` (see the module docstring).
-    ``make_policy`` is called twice: the two copies must not share state. ``env_kwargs`` are
-    VectorBearingEnv's own options (obs_max_degree, reward, max_cycles)."""
+    """Audit the policy ``make_policy()`` builds on ``scenario`` (see the module docstring) for
+    ``steps`` control steps (None: the whole episode). ``make_policy`` is called twice: the two
+    copies must not share state. Both are reset as a scored rollout resets a policy (a list of
+    per-world seeds). ``env_kwargs`` are VectorBearingEnv's own options (obs_max_degree, reward,
+    max_cycles). Copies with a ``close()`` method are closed afterwards."""
     from .registry import make_scenario
     from .vector import VectorBearingEnv
 
     scenario = make_scenario(scenario)
     n_f = scenario.n_f
     env = VectorBearingEnv(scenario, num_worlds=n_f, **(env_kwargs or {}))
-    steps = int(min(steps, env.max_cycles))
+    steps = env.max_cycles if steps is None else int(min(steps, env.max_cycles))
     truth, perturbed = make_policy(), make_policy()
     if truth is perturbed:
         raise ValueError("make_policy must build a fresh policy on each call")
+    try:
+        return _audit(truth, perturbed, env, steps, seed, scale)
+    finally:
+        for p in (truth, perturbed):
+            if callable(getattr(p, "close", None)):
+                p.close()
+
+
+def _audit(truth, perturbed, env, steps: int, seed: int, scale: float) -> Audit:
+    n_f = env.n_f
+    seeds = [seed + w for w in range(n_f)]
     spec = spec_of(env)
     for p in (truth, perturbed):
-        p.reset(spec, n_f, seed)
-    obs, _ = env.reset(seed=[seed + w for w in range(n_f)])
+        p.reset(spec, n_f, seeds)
+    obs, _ = env.reset(seed=seeds)
     rng = np.random.default_rng(seed)
     mask = np.zeros(env.layout.size, dtype=bool)
     mask[[env.layout.slot(k).start for k in range(env.layout.max_degree)]] = True
@@ -63,8 +76,8 @@ def audit_decentralisation(make_policy, scenario, steps: int = 20, seed: int = 0
     for k in range(steps):
         noisy = obs.copy()
         noisy[w, w] += np.where(mask, 0.0, scale * rng.standard_normal((n_f, env.layout.size)))
-        u = np.asarray(truth.act(obs, start), dtype=np.float64)
-        u_noisy = np.asarray(perturbed.act(noisy, start), dtype=np.float64)
+        u = np.array(truth.act(obs, start), dtype=np.float64)  # copies: one array returned twice is no proof
+        u_noisy = np.array(perturbed.act(noisy, start), dtype=np.float64)
         diff = np.abs(u - u_noisy).max(axis=-1)
         changed = (u != u_noisy).any(axis=-1) & keep
         if changed.any():

@@ -1,6 +1,8 @@
 """Atomic writes: every artefact is written whole or not at all (temporary file, then rename),
 a run's folder is swapped in whole (:func:`staged_dir`), and files get the user's umask (a
-temporary file is created 0600)."""
+temporary file is created 0600). An output folder is never the working folder, a folder that holds
+it or the project, nor inside the package's own folders (:func:`check_out`); a folder is replaced
+only if it is empty or carries the marker a run of this project left there (:data:`MARKER`)."""
 from __future__ import annotations
 
 import hashlib
@@ -8,6 +10,7 @@ import json
 import os
 import shutil
 import tempfile
+import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -35,34 +38,81 @@ def atomic_path(path: str | os.PathLike):
         raise
 
 
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE_FOLDERS = ("bearing_env", "baselines", "agents", "benchmark", "studies", "tests", ".git")
+
+
+def check_out(folder) -> Path:
+    """``folder`` as an output folder, or ValueError: not the working folder or one that holds it, not
+    the project's folder or one that holds it, not inside the package's own folders (what is written
+    there would be read back as the package's: a gains file, a checkpoint)."""
+    p = Path(folder).resolve()
+    cwd = Path.cwd().resolve()
+    if p == cwd or p in cwd.parents:
+        raise ValueError(f"--out {folder}: the working folder or a folder that holds it; name a folder of its own")
+    if p == ROOT or p in ROOT.parents:
+        raise ValueError(f"--out {folder}: the project's folder or a folder that holds it; name a folder of its own")
+    for name in PACKAGE_FOLDERS:
+        if p == ROOT / name or ROOT / name in p.parents:
+            raise ValueError(f"--out {folder}: inside the package's own folder {name}/ (what is written there would "
+                             "be read back as the package's); name a folder outside it")
+    return Path(folder)
+
+
 def ensure_writable(folder) -> Path:
-    """Create ``folder`` and prove a file can be written there (an OSError now, not after the work)."""
-    folder = Path(folder)
+    """Check ``folder`` (:func:`check_out`), create it and prove a file can be written there (an
+    error now, not after the work)."""
+    folder = check_out(folder)
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryFile(dir=folder):
         pass
     return folder
 
 
+def ensure_file_writable(path) -> Path:
+    """Prove a file can be written beside ``path`` (where :func:`atomic_path` will write it), now."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryFile(dir=path.parent):
+        pass
+    return path
+
+
 MANIFEST = "manifest.json"
+MARKER = ".bearing-formation-output"  # {"written_by": "bearing-formation", "id": ...} in every staged run folder
+
+
+def _marked(folder: Path) -> bool:
+    """Whether ``folder`` carries this project's marker (a small regular file with the right contents)."""
+    f = folder / MARKER
+    try:
+        if not f.is_file() or f.is_symlink() or f.stat().st_size > 4096:
+            return False
+        data = json.loads(f.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get("written_by") == "bearing-formation" and "id" in data
 
 
 @contextmanager
-def staged_dir(path: str | os.PathLike, owned=(MANIFEST,)):
-    """Yield a fresh folder beside ``path``; on success it replaces ``path`` whole, so a run's
-    artefacts are consistent as a set (no mix of two runs). An existing ``path`` must be empty
-    or hold one of ``owned`` (a previous run's), so no user file is deleted. The parent folder is
-    created and tested for writing before the caller's work starts."""
-    path = Path(path)
+def staged_dir(path: str | os.PathLike, legacy=(), protect: bool = True):
+    """Yield a fresh folder beside ``path`` (marked with :data:`MARKER`); on success it replaces
+    ``path`` whole, so a run's artefacts are consistent as a set (no mix of two runs). An existing
+    ``path`` must be empty or carry the marker (or, for folders this project wrote before it had
+    one, a file named in ``legacy``), so no user file is deleted. ``protect``: :func:`check_out` the
+    path (the package's own writers, agents.ship, pass False). The parent folder is created and
+    tested for writing before the caller's work starts."""
+    path = check_out(path) if protect else Path(path)
     if path.exists() and not path.is_dir():
         raise ValueError(f"--out {path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not any((path / f).exists() for f in owned):
-        raise ValueError(f"--out {path} holds files this command did not write (no {owned[0]}); "
+    if path.is_dir() and any(path.iterdir()) and not _marked(path) and not any((path / f).is_file() for f in legacy):
+        raise ValueError(f"--out {path} holds files this command did not write (no {MARKER} marker); "
                          "choose a new or empty folder")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.new.", dir=path.parent))
     try:
         os.chmod(tmp, 0o777 & ~_umask())
+        write_json(tmp / MARKER, {"written_by": "bearing-formation", "id": uuid.uuid4().hex})
         yield tmp
         old = None
         if path.exists():
@@ -80,7 +130,7 @@ def write_manifest(folder, **about) -> dict:
     """``folder/manifest.json``: every file of the run with its SHA-256, plus ``about``."""
     folder = Path(folder)
     files = {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
-             for f in sorted(folder.rglob("*")) if f.is_file() and f.name != MANIFEST}
+             for f in sorted(folder.rglob("*")) if f.is_file() and f.name not in (MANIFEST, MARKER)}
     manifest = {**about, "files": files}
     write_json(folder / MANIFEST, manifest)
     return manifest

@@ -1,5 +1,10 @@
 """Stage 1 of the pipeline, entries: what competes. A registered baseline, a ``module:factory``
-controller, or RL checkpoints (a checkpoint, or a folder of them: one per training seed and d)."""
+controller, or RL checkpoints (a checkpoint, or a folder of them: one per training seed and d).
+
+Kinds: ``analytic`` (a baseline this project ships; its code runs in the evaluator, fused),
+``external`` (a ``module:factory`` or a baseline a plugin registered: code the project does not
+ship, evaluated one follower per sandboxed process by :mod:`benchmark.harness`), ``rl`` (checkpoints
+loaded as data and evaluated by the project's own forward pass)."""
 from __future__ import annotations
 
 import functools
@@ -8,7 +13,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from baselines import BASELINES, make_baseline
+from baselines import BASELINES, make_baseline, shipped
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
 KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, SB3 checkpoint
@@ -22,6 +27,7 @@ class Entry:
     kind: str            # one of KINDS
     source: str
     trust: bool = False  # an RL checkpoint that may be unpickled (--trust-checkpoint)
+    imports: tuple[str, ...] = ()  # external: the plugin modules its follower processes import first
 
     def checkpoints(self) -> list[Path]:
         p = Path(self.source)
@@ -32,6 +38,10 @@ class Entry:
             from agents.checkpoint import RLPolicy
 
             return RLPolicy.load(checkpoint or self.checkpoints()[0], trust=self.trust)
+        if self.kind == "external":
+            from .harness import IsolatedPolicy
+
+            return IsolatedPolicy(self.source, self.imports)
         return make_baseline(self.source)
 
     def factories(self) -> list:
@@ -41,21 +51,28 @@ class Entry:
         return [functools.partial(self.load, c) for c in self.checkpoints()]
 
 
-def analytic_entries() -> list[Entry]:
-    """Every registered baseline (baselines.BASELINES)."""
-    return [Entry(r.name, "analytic", r.name) for r in BASELINES]
+def _baseline(name: str, imports=()) -> Entry:
+    return Entry(name, "analytic", name) if shipped(name) else Entry(name, "external", name, imports=tuple(imports))
 
 
-def entries_from(policies=(), trust: bool = False) -> list[Entry]:
+def analytic_entries(imports=()) -> list[Entry]:
+    """Every registered baseline (baselines.BASELINES); those a plugin registered are ``external``."""
+    return [_baseline(r.name, imports) for r in BASELINES]
+
+
+def entries_from(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     """Entries for ``--policy`` values: registered names, ``module:factory`` or checkpoint paths
-    (``trust``: user checkpoints may be unpickled)."""
+    (``trust``: user checkpoints may be unpickled). A ``module:factory`` is not imported here: its
+    code runs in the follower processes only (:func:`validate` tries it there)."""
     out = []
     for p in policies:
         if ":" in p and not Path(p).exists():
-            make_baseline(p)  # fails now, with a clear message, rather than in a worker
-            out.append(Entry(p, "external", p))
+            module, _, attr = p.partition(":")
+            if not module or not attr:
+                raise ValueError(f"policy {p!r}: expected module:factory (e.g. mypkg.control:make_lqr)")
+            out.append(Entry(p, "external", p, imports=tuple(imports)))
         elif p in BASELINES:
-            out.append(Entry(p, "analytic", p))
+            out.append(_baseline(p, imports))
         else:
             out += rl_entries([p], shipped=False, trust=trust)
     return out
@@ -90,21 +107,43 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
     return out
 
 
-def all_entries(policies=(), trust: bool = False) -> list[Entry]:
+def all_entries(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     """The leaderboard's field: every registered baseline, the shipped RL checkpoints, then
     ``policies`` (:func:`entries_from`) not already among them."""
-    entries = analytic_entries() + rl_entries()
-    return entries + [e for e in entries_from(policies, trust=trust) if e not in entries]
+    entries = analytic_entries(imports) + rl_entries()
+    entries += [e for e in entries_from(policies, trust=trust, imports=imports) if e not in entries]
+    names: dict[str, Entry] = {}
+    for e in entries:
+        if e.name in names:
+            raise ValueError(f"two entries are named {e.name!r} ({names[e.name].source} and {e.source}): rename one "
+                             "(a checkpoint's name is its config's 'name' or its folder's); entries are never pooled")
+        names[e.name] = e
+    return entries
+
+
+VALIDATION_SCENARIO = "smoke_case1"
 
 
 def validate(entries: list[Entry]) -> None:
     """Load every entry once, before any job runs: a corrupt checkpoint or a broken factory is
-    reported now, naming the entry, not after the other jobs."""
+    reported now, naming the entry, not after the other jobs. An external entry is reset and acts
+    once on ``VALIDATION_SCENARIO``, in its follower processes."""
+    import numpy as np
+
+    from bearing_env import VectorBearingEnv
+    from bearing_env.policy import spec_of
+
     for e in entries:
         try:
             for make in e.factories():
-                make()
-        except (ValueError, ImportError, OSError, KeyError, TypeError) as err:
+                policy = make()
+                if e.kind == "external":
+                    env = VectorBearingEnv(VALIDATION_SCENARIO)
+                    obs, _ = env.reset(seed=[0])
+                    policy.reset(spec_of(env), 1, [0])
+                    policy.act(obs, np.ones(1, dtype=bool))
+                    policy.close()
+        except (ValueError, ImportError, OSError, KeyError, TypeError, RuntimeError) as err:
             raise ValueError(f"entry {e.name} ({e.source}): {err}") from None
 
 

@@ -25,6 +25,7 @@ FAILED_RMS = 10.0           # m: the RMS error a collided or diverged episode co
 PRIMARY = "rms_position_error"
 FAILURES = ("collision", "diverged")
 CURVE_POINTS = 300          # samples of the mean error curve a job returns
+AUDIT_STEPS = 20            # steps of the audit of the project's own entries; foreign ones: the whole episode
 
 METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
            "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
@@ -111,15 +112,21 @@ def evaluate(job) -> dict:
         torch.set_num_threads(1)
     base = {"entry": entry.name, "kind": entry.kind, "scenario": scenario.name, "track": job.track}
     rows, curves, audits = [], [], []
+    foreign = entry.kind == "external"  # run one follower per sandboxed process (benchmark.harness)
     for make in entry.factories():
         policy = make()
         kwargs = env_kwargs(policy, scenario)
         if kwargs is None:
             continue
         # checked, not trusted: follower i's actions must not move when follower j's observations do
-        audits.append(audit_decentralisation(make, scenario, env_kwargs=kwargs).as_dict())
+        audit = audit_decentralisation(make, scenario, steps=None if foreign else AUDIT_STEPS, env_kwargs=kwargs)
+        audits.append(audit.as_dict() | ({"isolation": policy.isolation} if foreign else {}))
         env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
-        r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+        try:
+            r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+        finally:
+            if foreign:
+                policy.close()
         run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
         rows += [{**base, "seed": s, **run, **m} for s, m in zip(seeds, episode_metrics(r))]
         idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))

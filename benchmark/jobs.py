@@ -47,10 +47,37 @@ def code_version() -> str:
     return h.hexdigest()
 
 
+def _module_sources(name: str) -> bytes:
+    """The source bytes of module ``name`` (all of its package, for a package), found without importing
+    it; empty if it cannot be found."""
+    import importlib.util
+    from pathlib import Path
+
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return b""
+    if spec is None or not spec.origin or not Path(spec.origin).is_file():
+        return b""
+    origin = Path(spec.origin)
+    files = sorted(origin.parent.rglob("*.py")) if origin.name == "__init__.py" else [origin]
+    return b"".join(f.as_posix().encode() + f.read_bytes() for f in files)
+
+
+@functools.lru_cache(maxsize=1)
+def installed_versions() -> str:
+    """Every installed distribution and its version: what a foreign entry's imports may be."""
+    from importlib.metadata import distributions
+
+    return repr(sorted((d.metadata["Name"] or "", d.version) for d in distributions()))
+
+
 def job_key(job: Job) -> str:
     """The shard name of a job: the entry, every field of the scenario, the track, the seeds, the
-    code version and, for a checkpoint, the checkpoint's bytes (a value whose repr is not stable,
-    such as a user's leader-velocity function, only ever makes a shard miss, never match wrongly)."""
+    code version and, for a checkpoint, the checkpoint's bytes; for code the project does not ship, the
+    sources of its module and of the plugin modules it imports, and the installed packages' versions
+    (a value whose repr is not stable, such as a user's leader-velocity function, only ever makes a
+    shard miss, never match wrongly)."""
     fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
     h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds))).encode())
     h.update(code_version().encode())
@@ -58,6 +85,10 @@ def job_key(job: Job) -> str:
         for c in job.entry.checkpoints():
             h.update(c.read_bytes())
             h.update(c.with_suffix(".json").read_bytes())
+    if job.entry.kind == "external":
+        for module in (job.entry.source.partition(":")[0], *job.entry.imports):
+            h.update(_module_sources(module))
+        h.update(installed_versions().encode())
     return h.hexdigest()[:24]
 
 

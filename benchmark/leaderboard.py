@@ -12,7 +12,7 @@ import shutil
 import time
 from pathlib import Path
 
-from bearing_env.io import MANIFEST, staged_dir
+from bearing_env.io import staged_dir
 
 from .aggregate import aggregate
 from .entries import all_entries, validate
@@ -32,11 +32,11 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     out = Path(out)
     t0 = time.perf_counter()
     suite, seeds = ("quick", QUICK_SEEDS) if quick else (suite, None)
-    entries = all_entries(policies, trust=trust)
+    entries = all_entries(policies, trust=trust, imports=imports)
     validate(entries)
     jobs = jobs_for(entries, suite, seeds_per_scenario=seeds)
     shards = out.parent / f".{out.name}.shards"  # one file per finished job: an interrupted run resumes
-    with staged_dir(out, owned=(MANIFEST, "leaderboard.json")) as tmp:
+    with staged_dir(out) as tmp:
         results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
                            address=address, shards=shards)
         agg = aggregate(results)

@@ -12,7 +12,7 @@ from bearing_env.io import save_figure, write_json, write_manifest, write_text
 from bearing_env.registry import FAITHFUL_MAX_DT, TRACK_NOTES, TRACKS
 
 from .aggregate import ranked
-from .evaluate import METRICS, SUCCESS_THRESHOLD
+from .evaluate import AUDIT_STEPS, METRICS, SUCCESS_THRESHOLD
 
 KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
 
@@ -119,9 +119,13 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
                        f"{v['control_effort_median']:.3g} |")
         out.append("")
     out += ["## Decentralisation audit", "",
-            "Before each job the entry is audited on that scenario (`bearing_env.audit`): follower j's "
-            "observations are perturbed from the first step and every other follower's actions must stay "
-            "bit-identical. An entry that fails is not ranked.", ""]
+            "Code the project does not ship (`module:factory` entries, baselines a plugin registered) acts one "
+            "follower per process (`benchmark.harness`; sandboxed where the platform allows), so it sees its own "
+            "rows only and cannot couple followers. On top of that every job is audited on its scenario "
+            "(`bearing_env.audit`): follower j's observations are perturbed from the first step and every other "
+            f"follower's actions must stay bit-identical, for {AUDIT_STEPS} steps for the project's own entries and "
+            "the whole episode for foreign ones (two copies, each in its own processes). An entry that fails is "
+            "not ranked.", ""]
     if agg["centralised"]:
         out += ["| entry | scenario | first violation (step, world, follower) | largest Δu |", "|---|---|---|---:|"]
         out += [f"| {e} | {a['scenario']} | {tuple(a['first_violation'])} | {a['worst']:.3g} |"

@@ -24,7 +24,7 @@ import numpy as np
 
 from baselines import make_baseline, tuned_path, tuning_space
 from bearing_env import VectorBearingEnv
-from bearing_env.io import write_json
+from bearing_env.io import ensure_file_writable, write_json
 from bearing_env.registry import make_scenario, suite as suite_items
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
@@ -113,9 +113,9 @@ def _default(entry: str, gain: str) -> float:
 
 
 def tune_and_write(entry: str, suite: str = "default", out=None, command: str = "", **options):
-    """:func:`tune`, then write its record (default: ``baselines/tuned/ENTRY.json``); returns
-    (record, path)."""
+    """:func:`tune`, then write its record (default: ``baselines/tuned/ENTRY.json``, checked writable
+    before the first trial); returns (record, path)."""
+    path = ensure_file_writable(Path(out) if out else tuned_path(entry))
     res = tune(entry, suite, **options)
-    path = Path(out) if out else tuned_path(entry)
     write_json(path, res | {"command": command or f"bearing tune --entry {entry} --suite {suite}"})
     return res, path

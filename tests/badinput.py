@@ -211,6 +211,13 @@ CASES: list[Case] = [
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, zip_bytes=b'not a zip'))", "not an SB3 checkpoint"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='policy_class'))", "refusing checkpoint"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='extra'))", "refusing checkpoint"),
+    # a config names registered baselines only: no module:callable runs because a file says so
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'os:abort'}))",
+       "'base' 'os:abort' is not a baseline this project ships"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | "
+       "{'base': 'faulthandler:_sigsegv'}))", "is not a baseline this project ships"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': ['pd']}))",
+       "is not a baseline this project ships"),
     RL("FollowerVecEnv", f"{VEC}(num_worlds=2.9)", "num_worlds must be an integer"),
     RL("FollowerVecEnv", f"{VEC}(action_scale=NAN)", "action_scale"),
     RL("FollowerVecEnv", f"{VEC}(features='distances')", "unknown features"),
@@ -265,6 +272,9 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["rollout", "--seed", "-3", "--out", "{tmp}"], "--seed: must be >= 0"),
     (["train", "--obs-max-degree", "0", "--out", "{tmp}"], "--obs-max-degree: must be >= 1"),
     (["tune", "--all", "--out", "{tmp}/x.json"], "--out names one gains file"),
+    (["tune", "--entry", "pd", "--out", "/proc/forbidden/pd.json"], "error: "),
+    (["leaderboard", "--suite", "smoke", "--out", "."], "the working folder"),
+    (["rollout", "--out", "baselines/tuned"], "inside the package's own folder baselines/"),
     (["scenarios", "--tags", "+"], "empty suite query"),
 ]
 

@@ -89,3 +89,30 @@ def test_training_seeds_as_ray_tune_trials_give_the_local_checkpoints(tmp_path):
     a = rollout(RLPolicy.load(tmp_path / "ray" / "log_std_init=-2.5" / "seed_1" / "model.zip"), env, seed=0)
     b = rollout(RLPolicy.load(tmp_path / "local" / "log_std_init=-2.5" / "seed_1" / "model.zip"), env, seed=0)
     np.testing.assert_array_equal(a.u, b.u)
+
+
+def test_a_foreign_entrys_shard_follows_its_module_source(tmp_path, monkeypatch):
+    """Editing a plugin between an interrupted run and its resumption must not resume the old numbers."""
+    plugin = tmp_path / "resume_plugin.py"
+    plugin.write_text("from baselines import BearingPD\n\ndef make():\n    return BearingPD(k_v=10)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    job = jobs_for([Entry("resume_plugin:make", "external", "resume_plugin:make")], "smoke")[0]
+    before = job_key(job)
+    assert job_key(job) == before
+    plugin.write_text("from baselines import BearingPD\n\ndef make():\n    return BearingPD(k_v=20)\n")
+    assert job_key(job) != before
+
+
+def test_two_entries_of_one_name_are_refused_not_pooled(tmp_path):
+    """A user checkpoint whose config calls itself ppo-deepsets would join the shipped row."""
+    import shutil
+
+    from benchmark.entries import CHECKPOINT_DIR, all_entries
+
+    pytest.importorskip("stable_baselines3")
+    for suffix in (".zip", ".json"):
+        shutil.copy(CHECKPOINT_DIR / "ppo-deepsets" / f"d2_seed0{suffix}", tmp_path / f"mine{suffix}")
+    cfg = json.loads((tmp_path / "mine.json").read_text())
+    (tmp_path / "mine.json").write_text(json.dumps(cfg | {"name": "ppo-deepsets"}))
+    with pytest.raises(ValueError, match="two entries are named 'rl:ppo-deepsets'"):
+        all_entries([str(tmp_path / "mine.zip")])

@@ -15,7 +15,7 @@ import pytest
 import bearing_env
 from baselines import make_baseline
 from bearing_env.audit import audit_decentralisation
-from bearing_env.io import MANIFEST, staged_dir, write_manifest, write_text
+from bearing_env.io import MANIFEST, MARKER, staged_dir, write_manifest, write_text
 from bearing_env.registry import make_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,6 +57,11 @@ def test_the_audit_catches_one_bit_of_coordination(policy, ok):
 
 
 def test_a_centralised_entry_is_not_ranked(tmp_path):
+    """A submitted coupling law runs in the harness, one follower per process, so it cannot couple: it is
+    ranked as the per-follower law it becomes. An entry whose audit fails (only possible for code that
+    runs in the evaluator) is listed with its violation and left out of every ranking."""
+    import inspect
+
     from benchmark.aggregate import aggregate
     from benchmark.entries import Entry
     from benchmark.execute import run_jobs
@@ -64,24 +69,26 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
     from benchmark.report import markdown
 
     mod = tmp_path / "central_plugin.py"
-    import inspect
-
     mod.write_text("import numpy as np\n" + inspect.getsource(Coordinating)
                    + "\ndef make():\n    return Coordinating(1e-6)\n")
     sys.path.insert(0, str(tmp_path))
     try:
         entries = [Entry("zero", "analytic", "zero"), Entry("pd", "analytic", "pd"),
                    Entry("central", "external", "central_plugin:make")]
-        jobs = jobs_for(entries, "smoke", seeds_per_scenario=2)
-        results = run_jobs(jobs, workers=1, progress=False)
+        results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2), workers=1, progress=False)
     finally:
         sys.path.remove(str(tmp_path))
+    central = [r for r in results if r["entry"] == "central"]
+    assert all(r["audit"]["decentralised"] and r["audit"]["isolation"].startswith("process") for r in central)
+    assert "central" in aggregate(results)["entries"]
+    for r in results:  # as an in-process entry that coupled would be recorded
+        if r["entry"] == "pd":
+            r["audit"] = {"decentralised": False, "steps": 20, "worst": 1e-6, "first_violation": (0, 0, 1)}
     agg = aggregate(results)
-    assert set(agg["centralised"]) == {"central"} and "central" not in agg["entries"]
-    assert all(v["entry"] != "central" for v in agg["per_track"].values())
-    md = markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": 2, "wall_time_s": 0, "workers": 1,
-                                    "command": "test"})
-    assert "| central |" in md and "Decentralisation audit" in md
+    assert set(agg["centralised"]) == {"pd"} and "pd" not in agg["entries"]
+    assert all(v["entry"] != "pd" for v in agg["per_track"].values())
+    md = markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": 2, "wall_time_s": 0, "workers": 1, "command": "test"})
+    assert "| pd |" in md and "Decentralisation audit" in md
 
 
 def test_staged_dir_swaps_a_whole_run_in_and_keeps_the_old_one_on_failure(tmp_path):
@@ -93,17 +100,35 @@ def test_staged_dir_swaps_a_whole_run_in_and_keeps_the_old_one_on_failure(tmp_pa
     with pytest.raises(KeyboardInterrupt), staged_dir(out) as d:
         write_text(d / "b.txt", "two")
         raise KeyboardInterrupt  # an interrupted second run
-    assert sorted(p.name for p in out.iterdir()) == ["a.txt", MANIFEST]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "a.txt", MANIFEST]
     assert [p.name for p in tmp_path.iterdir()] == ["lb"]  # no staging folder left behind
     with staged_dir(out) as d:
         write_text(d / "c.txt", "three")
-    assert sorted(p.name for p in out.iterdir()) == ["c.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "c.txt"]
     user = tmp_path / "mine"
     user.mkdir()
     (user / "notes.txt").write_text("keep me")
-    with pytest.raises(ValueError, match="did not write"), staged_dir(user):
-        pass
-    assert (user / "notes.txt").read_text() == "keep me"
+    for planted in ({}, {MANIFEST: "{}"}, {"leaderboard.json": "{}"}, {MARKER: "{}"}):  # any manifest is not ours
+        for name, text in planted.items():
+            (user / name).write_text(text)
+        with pytest.raises(ValueError, match="did not write"), staged_dir(user):
+            pass
+        assert (user / "notes.txt").read_text() == "keep me"
+
+
+@pytest.mark.parametrize("where", [".", "..", "baselines/tuned", "agents/checkpoints/x", "bearing_env", "tests/out"])
+def test_output_folders_the_package_reads_or_that_hold_the_work_are_refused(where, monkeypatch):
+    """--out . would replace the working folder (and fail after the whole run); output inside the
+    package's folders would be read back as the package's (a gains file, a checkpoint)."""
+    from bearing_env.io import ensure_writable
+
+    monkeypatch.chdir(ROOT)
+    before = sorted(p.name for p in (ROOT / "baselines" / "tuned").iterdir())
+    for call in (lambda: staged_dir(where).__enter__(), lambda: ensure_writable(where)):
+        with pytest.raises(ValueError, match="--out"):
+            call()
+    assert sorted(p.name for p in (ROOT / "baselines" / "tuned").iterdir()) == before
+    assert not (ROOT / "agents" / "checkpoints" / "x").exists() and not (ROOT / "tests" / "out").exists()
 
 
 def test_artefacts_get_the_users_umask(tmp_path):
@@ -189,6 +214,34 @@ def test_a_read_only_home_still_imports_with_one_warning(tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().startswith(str(tmp_path)) and p.stderr.count("not writable") == 1
     assert list(cwd.iterdir()) == []  # an empty XDG_CACHE_HOME does not put the cache in the working directory
+
+
+@pytest.mark.parametrize("planted", ["world-writable", "link", "group-readable"])
+def test_a_planted_cache_fallback_is_emptied_refused_or_narrowed(tmp_path, planted):
+    """With the home cache unwritable the cache falls back to TMPDIR/bearing-formation-UID: a folder
+    others could write into is emptied before use (its pickles could be anyone's), a link is refused,
+    a folder of ours only readable by others is narrowed to 0700."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(HOME="/proc/no-such-home", XDG_CACHE_HOME="", TMPDIR=str(tmp_path))
+    fallback = tmp_path / f"bearing-formation-{os.getuid()}"
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    if planted == "link":
+        fallback.symlink_to(elsewhere)
+    else:
+        fallback.mkdir()
+        (fallback / "planted.nbi").write_text("pickled code")
+        fallback.chmod(0o777 if planted == "world-writable" else 0o750)
+    code = "import bearing_env, numba; print(numba.config.CACHE_DIR)"
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                       timeout=120)
+    if planted == "link":
+        assert p.returncode != 0 and "is a link or another user's folder" in p.stderr
+        assert list(elsewhere.iterdir()) == []
+        return
+    assert p.returncode == 0, p.stderr
+    assert stat.S_IMODE(fallback.stat().st_mode) == 0o700
+    assert (fallback / "planted.nbi").exists() == (planted == "group-readable")
 
 
 @pytest.mark.slow
