@@ -25,8 +25,10 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
+from bearing_env import checks
 from bearing_env.core.sensing import ObservationLayout
-from bearing_env.policy import PolicySpec
+from bearing_env.io import LARGE_FILE, bounded_file, load_json
+from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 from .features import GATE_EPS, ActionMap
 from .vec_env import feature_indices, repeats
@@ -134,6 +136,20 @@ def untrusted_content(path: Path, known) -> list[str]:
     return problems
 
 
+def check_members(path: Path) -> None:
+    """Refuse a zip whose members declare more than LARGE_FILE bytes in all (zipfile reads a member
+    only up to its declared size, so this bounds what loading inflates)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            sizes = {i.filename: i.file_size for i in z.infolist()}
+    except (zipfile.BadZipFile, OSError) as e:
+        raise ValueError(f"checkpoint {path}: not an SB3 checkpoint ({e})") from None
+    if sum(sizes.values()) > LARGE_FILE:
+        big = max(sizes, key=lambda k: sizes[k])
+        raise ValueError(f"checkpoint {path}: its members declare {sum(sizes.values())} bytes (at most {LARGE_FILE}; "
+                         f"{big!r} alone {sizes[big]})")
+
+
 def _check_base(base, cfg_file, trust: bool) -> None:
     """A residual's ``base`` names a baseline this project ships (with ``trust``, any registered one):
     never ``module:callable``, which would run code named by a file."""
@@ -163,26 +179,36 @@ class RLPolicy:
         cfg_file = config_path(path)
         if not path.is_file():
             raise ValueError(f"no checkpoint at {path}")
-        if not cfg_file.is_file():
+        if not cfg_file.exists():
             raise ValueError(f"checkpoint {path} has no config {cfg_file.name} beside it")
-        try:
-            config = json.loads(cfg_file.read_text())
-        except ValueError as e:
-            raise ValueError(f"checkpoint config {cfg_file} is not valid JSON: {e}") from None
+        check_members(bounded_file(path, LARGE_FILE, "checkpoint"))
+        config = load_json(cfg_file, what="checkpoint config")
+        if not isinstance(config, dict):
+            raise ValueError(f"checkpoint config {cfg_file} is not a JSON object")
+        checks.integer(config.get("frame_stack", 1), f"checkpoint config {cfg_file}: frame_stack", minimum=1,
+                       maximum=checks.MAX_FRAME_STACK)
         missing = [k for k in ("algo", "layout", "action_scale") if k not in config]
         if missing:
             raise ValueError(f"checkpoint config {cfg_file} lacks {missing}")
         _check_base(config.get("base"), cfg_file, trust)
         algo = algo_class(config["algo"])
-        if trust:
-            return cls(algo.load(path, device="cpu"), config)
-        custom = rebuilt_entries(config)
-        problems = untrusted_content(path, custom)
-        if problems:
-            raise ValueError(f"refusing checkpoint {path}: " + "; ".join(problems)
-                             + ". Loading it would run code from the file; pass trust=True "
-                             "(--trust-checkpoint) only for a file whose origin you trust.")
-        return cls(algo.load(path, device="cpu", custom_objects=custom), config)
+        custom = None
+        if not trust:
+            custom = rebuilt_entries(config)
+            problems = untrusted_content(path, custom)
+            if problems:
+                raise ValueError(f"refusing checkpoint {path}: " + "; ".join(problems)
+                                 + ". Loading it would run code from the file; pass trust=True "
+                                 "(--trust-checkpoint) only for a file whose origin you trust.")
+        try:
+            model = algo.load(path, device="cpu", custom_objects=custom)
+        except (RuntimeError, AssertionError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as e:
+            raise ValueError(f"checkpoint {path} cannot be loaded as {config['algo']} with its config "
+                             f"({type(e).__name__}: {str(e)[:300]})") from None
+        for name, p in model.policy.named_parameters():
+            if not bool(p.isfinite().all()):
+                raise ValueError(f"checkpoint {path}: parameter {name} holds NaN or inf")
+        return cls(model, config)
 
     @property
     def is_set_policy(self) -> bool:
@@ -235,7 +261,8 @@ class RLPolicy:
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
-        starts = np.asarray(episode_start, bool)
+        obs = check_observation(obs, self.spec, self.num_worlds)
+        starts = check_episode_start(episode_start, self.num_worlds)
         self._count[starts] = 0
         due = self._count % self._repeat == 0  # a new decision every decision_period; held in between
         if due.any():

@@ -168,7 +168,7 @@ class Trainer:
             raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; known: {list(POLICIES)}")
-        frame_stack = checks.integer(frame_stack, "frame_stack", minimum=1)
+        frame_stack = checks.integer(frame_stack, "frame_stack", minimum=1, maximum=checks.MAX_FRAME_STACK)
         if policy == "deepsets":
             if frame_stack > 1 or normalize or features != "no_position":
                 raise ValueError("policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "

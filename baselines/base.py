@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bearing_env.policy import PolicySpec, check_observation
+from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 
 class CompiledPolicy:
@@ -33,7 +33,7 @@ class CompiledPolicy:
         if self.spec is None:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
         obs = check_observation(obs, self.spec, self._u.shape[0])
-        fn, args = self.compiled(episode_start)
+        fn, args = self.compiled(check_episode_start(episode_start, self._u.shape[0]))
         fn(obs, self._u, *args)
         return self._u.copy()
 

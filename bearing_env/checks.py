@@ -8,14 +8,23 @@ import os
 import numpy as np
 
 
-def integer(x, name: str, minimum: int | None = None, floats: bool = True) -> int:
+# Counts a run may ask for: past these the arrays alone exceed any machine this project targets,
+# so the request is refused by name instead of failing in an allocation.
+MAX_AGENTS = 1024        # agents per scenario (leaders and followers)
+MAX_WORLDS = 1 << 20     # worlds in one batch
+MAX_FRAME_STACK = 64     # observations an RL policy stacks
+
+
+def integer(x, name: str, minimum: int | None = None, floats: bool = True, maximum: int | None = None) -> int:
     """x as an int, or ValueError if it is a bool, a non-integral float (any float unless
-    ``floats``), not a number, or below ``minimum``."""
+    ``floats``), not a number, below ``minimum`` or above ``maximum``."""
     kinds = (int, np.integer, float, np.floating) if floats else (int, np.integer)
     if isinstance(x, bool) or not isinstance(x, kinds) or not math.isfinite(x) or x != int(x):
         raise ValueError(f"{name} must be an integer, got {x!r}")
     if minimum is not None and x < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {x!r}")
+    if maximum is not None and x > maximum:
+        raise ValueError(f"{name} must be an integer <= {maximum} (the limit this project sets), got {x!r}")
     return int(x)
 
 
@@ -76,4 +85,5 @@ def fits_in_memory(nbytes: float, what: str, share: float = 0.5) -> None:
                          "record_every.")
 
 
-__all__ = ["available_memory", "fits_in_memory", "indices", "integer", "real", "seed"]
+__all__ = ["MAX_AGENTS", "MAX_FRAME_STACK", "MAX_WORLDS", "available_memory", "fits_in_memory", "indices", "integer",
+           "real", "seed"]

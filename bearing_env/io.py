@@ -69,6 +69,46 @@ def ensure_writable(folder) -> Path:
     return folder
 
 
+SMALL_FILE = 1 << 20     # bytes: a config, a sidecar or a scenario file
+LARGE_FILE = 1 << 28     # bytes: a checkpoint
+
+
+def bounded_file(path, limit: int = SMALL_FILE, what: str = "file") -> Path:
+    """``path`` if it is a regular file (after links) of at most ``limit`` bytes, else ValueError
+    naming it: a FIFO would block its reader, a device (``/dev/zero``) never ends."""
+    import stat
+
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        raise ValueError(f"{what} {path}: {e.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"{what} {path} is not a regular file")
+    if st.st_size > limit:
+        raise ValueError(f"{what} {path} has {st.st_size} bytes; at most {limit} are read")
+    return path
+
+
+def read_bounded(path, limit: int = SMALL_FILE, what: str = "file") -> bytes:
+    """The bytes of ``path``, checked by :func:`bounded_file` first."""
+    with open(bounded_file(path, limit, what), "rb") as f:
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"{what} {path} grew past {limit} bytes while it was read")
+    return data
+
+
+def load_json(path, limit: int = SMALL_FILE, what: str = "JSON file"):
+    """The JSON object at ``path`` (read with :func:`read_bounded`), or ValueError naming it, for
+    invalid text and for nesting too deep to parse alike."""
+    data = read_bounded(path, limit, what)
+    try:
+        return json.loads(data)
+    except (ValueError, RecursionError) as e:
+        raise ValueError(f"{what} {path} is not valid JSON ({type(e).__name__}: {e})") from None
+
+
 def ensure_file_writable(path) -> Path:
     """Prove a file can be written beside ``path`` (where :func:`atomic_path` will write it), now."""
     path = Path(path)

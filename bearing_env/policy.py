@@ -89,3 +89,13 @@ def check_observation(obs, spec: PolicySpec, num_worlds: int) -> np.ndarray:
     if not np.isfinite(a).all():
         raise ValueError("obs: contains NaN or inf (the env never emits them)")
     return a
+
+
+def check_episode_start(episode_start, num_worlds: int) -> np.ndarray:
+    """episode_start as a boolean array of shape (num_worlds,), or ValueError naming the problem."""
+    a = np.asarray(episode_start)
+    if a.shape != (num_worlds,):
+        raise ValueError(f"episode_start: expected shape ({num_worlds},) (one flag per world), got {a.shape}")
+    if a.dtype != bool and not np.isin(a, (0, 1)).all():
+        raise ValueError("episode_start: expected booleans")
+    return a.astype(bool)

@@ -21,6 +21,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+from .io import read_bounded
 from .core.leaders import ConstantVelocity, PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel
 from .paper import Gains
@@ -53,21 +54,21 @@ def _build(cls, fields: dict, what: str, path: Path):
 def load_scenario_file(path) -> tuple[Scenario, Gains | None]:
     """The Scenario a JSON or TOML file describes, and its gains table (None if it has none)."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ValueError(f"scenario file {path} does not exist")
-    text = path.read_text()
+    text = read_bounded(path, what="scenario file").decode(errors="replace")
     if path.suffix == ".json":
         try:
             data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{path}: not valid JSON ({e})") from e
+        except (ValueError, RecursionError) as e:
+            raise ValueError(f"{path}: not valid JSON ({type(e).__name__}: {e})") from None
     elif path.suffix == ".toml":
         import tomllib  # Python >= 3.11
 
         try:
             data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"{path}: not valid TOML ({e})") from e
+        except (tomllib.TOMLDecodeError, RecursionError) as e:
+            raise ValueError(f"{path}: not valid TOML ({type(e).__name__}: {e})") from None
     else:
         raise ValueError(f"scenario file {path}: use a .json or .toml file")
     if not isinstance(data, dict):

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import integer
+from .checks import MAX_AGENTS, integer
 from .core import geometry
 from .core.leaders import LeaderMotion, TanhSine
 from .core.models import FollowerModel
@@ -67,12 +67,17 @@ class Scenario:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("p_star", _as_rows(self.p_star, "p_star"))
         n, d = self.n, self.d
+        if n > MAX_AGENTS:
+            raise ValueError(f"p_star has {n} agents; at most {MAX_AGENTS} (the limit this project sets)")
         set_("n_l", integer(self.n_l, "n_l"))
         edges = tuple((integer(i, "edge index"), integer(j, "edge index")) for i, j in self.edges)
         set_("edges", edges)
         for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance", "max_speed",
                     "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
-            val = float(getattr(self, key))
+            val = getattr(self, key)
+            if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)):
+                raise ValueError(f"{key} must be a number, got {val!r}")
+            val = float(val)
             if not np.isfinite(val):
                 raise ValueError(f"{key} must be finite, got {val}")
             set_(key, val)

@@ -95,12 +95,14 @@ class VectorBearingEnv:
         self.reward_config = RewardConfig(reward) if isinstance(reward, str) else reward
         if not isinstance(self.reward_config, RewardConfig):
             raise ValueError(f"reward must be a RewardConfig or a kind name, got {reward!r}")
-        obs_max_degree = checks.integer(obs_max_degree, "obs_max_degree", minimum=0)
+        obs_max_degree = checks.integer(obs_max_degree, "obs_max_degree", minimum=0, maximum=checks.MAX_AGENTS - 1)
         self.sim = Simulator(s, num_worlds, max_cycles)
         self.num_worlds, self.n_f, self.d = self.sim.num_worlds, s.n_f, s.d
         D = max(s.max_degree, obs_max_degree)  # pad further to share a layout across scenarios
         self.layout = ObservationLayout(D, s.d)
         B = self.num_worlds
+        checks.fits_in_memory(8.0 * B * s.n_f * self.layout.size * 3, f"the observations of {B} worlds x {s.n_f} "
+                              f"followers x {self.layout.size} entries")
         self._sens = self._sensing(s, D, B)
         self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import functools
 import importlib.util
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from baselines import BASELINES, make_baseline, shipped
+from bearing_env.io import load_json
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
 KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, SB3 checkpoint
@@ -98,10 +98,10 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
             cfg = z.with_suffix(".json")
             if not cfg.exists():
                 raise ValueError(f"--policy {z}: missing config {cfg.name} beside it")
-            try:
-                names.add(json.loads(cfg.read_text()).get("name", z.stem))
-            except (ValueError, AttributeError) as e:
-                raise ValueError(f"--policy {z}: config {cfg.name} is not a JSON object ({e})") from None
+            config = load_json(cfg, what=f"--policy {z}: config")
+            if not isinstance(config, dict):
+                raise ValueError(f"--policy {z}: config {cfg.name} is not a JSON object")
+            names.add(str(config.get("name", z.stem)))
         name = p.name if p.is_dir() else names.pop()
         out.append(Entry(f"rl:{name}", "rl", str(p), trust=trust and p in user))
     return out

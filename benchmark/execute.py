@@ -6,6 +6,7 @@ import json
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from bearing_env.io import write_json
@@ -93,8 +94,13 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                  initializer=init_worker, initargs=(tuple(imports), os.getpid())) as pool:
-            for (i, _), res in zip(todo, pool.map(evaluate, [j for _, j in todo])):
-                finished(i, res)
+            futures = [(i, j, pool.submit(evaluate, j)) for i, j in todo]
+            for i, j, f in futures:
+                try:
+                    finished(i, f.result())
+                except BrokenProcessPool:
+                    raise RuntimeError(f"a worker process died while evaluating {j.entry.name} on {j.scenario.name} "
+                                       "(or a job running beside it); finished jobs are kept in the shards") from None
     if bar is not None:
         bar.close()
     return results

@@ -28,7 +28,7 @@ import sys
 
 import numpy as np
 
-from bearing_env.policy import PolicySpec, check_observation
+from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 ANSWER_TIMEOUT = 120.0  # s a follower process may take for one reset or act before the entry is refused
 _CLONE = {"ns": 0x00020000, "ipc": 0x08000000, "net": 0x40000000, "pid": 0x20000000}
@@ -187,7 +187,7 @@ class IsolatedPolicy:
         if self.spec is None or not self._conns:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
         obs = check_observation(obs, self.spec, self._B)
-        start = np.asarray(episode_start, dtype=bool).reshape(self._B).copy()
+        start = check_episode_start(episode_start, self._B)
         for k, conn in enumerate(self._conns):
             conn.send((np.ascontiguousarray(obs[:, k:k + 1]), start))
         u = np.empty((self._B, self.spec.n_f, self.spec.d))

@@ -8,6 +8,7 @@ import functools
 import hashlib
 from dataclasses import dataclass
 
+from bearing_env.io import LARGE_FILE, read_bounded
 from bearing_env.registry import make_scenario
 from bearing_env.registry import suite as suite_items
 from bearing_env.scenarios import Scenario
@@ -83,8 +84,8 @@ def job_key(job: Job) -> str:
     h.update(code_version().encode())
     if job.entry.kind == "rl":
         for c in job.entry.checkpoints():
-            h.update(c.read_bytes())
-            h.update(c.with_suffix(".json").read_bytes())
+            h.update(read_bounded(c, LARGE_FILE, "checkpoint"))
+            h.update(read_bounded(c.with_suffix(".json"), what="checkpoint config"))
     if job.entry.kind == "external":
         for module in (job.entry.source.partition(":")[0], *job.entry.imports):
             h.update(_module_sources(module))

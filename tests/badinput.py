@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 PRELUDE = '''
+import os
 import numpy as np
 import bearing_env
 from bearing_env import RewardConfig, VectorBearingEnv, parallel_env
@@ -43,11 +44,11 @@ def reset(**kw):
     return env
 
 
-def act(name, obs, **kw):
+def act(name, obs, episode_start_len=1, **kw):
     env = VectorBearingEnv(**kw)
     policy = make_baseline(name)
     policy.reset(spec_of(env), 1)
-    return policy.act(np.asarray(obs, dtype=float), np.ones(1, bool))
+    return policy.act(np.asarray(obs, dtype=float), np.ones(episode_start_len, bool))
 
 
 def nan_leader():
@@ -82,6 +83,27 @@ def checkpoint_copy(tmp, config_change=None, zip_bytes=None, hostile_key=None):
     else:
         shutil.copy(src, dst)
     return dst
+
+
+def nan_weights(tmp):
+    """A copy of the shipped checkpoint whose first weight matrix holds a NaN."""
+    import torch
+    from agents.checkpoint import RLPolicy
+    dst = checkpoint_copy(tmp)
+    model = RLPolicy.load(dst).model
+    with torch.no_grad():
+        next(model.policy.parameters()).view(-1)[0] = float("nan")
+    model.save(dst)
+    return dst
+
+
+def special(tmp, kind):
+    """A FIFO, or a link to /dev/zero, where a file is expected."""
+    import os
+    from pathlib import Path
+    f = Path(tmp) / "special.json"
+    os.mkfifo(f) if kind == "fifo" else f.symlink_to("/dev/zero")
+    return f
 
 
 def load_checkpoint(path):
@@ -211,6 +233,31 @@ CASES: list[Case] = [
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, zip_bytes=b'not a zip'))", "not an SB3 checkpoint"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='policy_class'))", "refusing checkpoint"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='extra'))", "refusing checkpoint"),
+    # bounded inputs: a FIFO or a device where a file belongs, nesting too deep, counts past the limits
+    C("load_scenario_file", "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
+      "(lambda f: (f.write_text('[' * 100000 + ']' * 100000), f)[1])(TMP / 'deep.json'))", "RecursionError"),
+    C("load_scenario_file", "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
+      "special(TMP, 'fifo'))", "is not a regular file"),
+    C("load_scenario_file", "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
+      "special(TMP, 'zero'))", "is not a regular file"),
+    RL("RLPolicy.load", "(lambda d: (d.with_suffix('.json').unlink(), os.mkfifo(d.with_suffix('.json')), "
+       "load_checkpoint(d)))(checkpoint_copy(TMP))", "is not a regular file"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'frame_stack': 10**9}))",
+       "frame_stack must be an integer <= 64"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'algo': 'sac'}))",
+       "cannot be loaded as sac"),
+    RL("RLPolicy.load", "load_checkpoint(nan_weights(TMP))", "holds NaN or inf"),
+    RL("RLPolicy.act", "(lambda p, e: (p.reset(spec_of(e), 1), p.act(np.zeros((1, 3, 5)), np.ones(1, bool))))("
+       "load_checkpoint(checkpoint_copy(TMP)), VectorBearingEnv('paper_case1'))", "obs: expected shape"),
+    C("Policy.act", "act('pd', reset().observe(), episode_start_len=3)", "episode_start: expected shape"),
+    C("Scenario", "make_scenario('paper_case1', horizon=True)", "horizon must be a number, got True"),
+    C("Scenario", "make_scenario('paper_case1', control_dt='0.5')", "control_dt must be a number, got '0.5'"),
+    C("Scenario", "make_scenario('paper_case1', p_star=np.arange(20002 * 2.0).reshape(-1, 2), n_l=3, edges=[])",
+      "p_star has 20002 agents; at most 1024"),
+    C("VectorBearingEnv", "VectorBearingEnv(num_worlds=10**7)", "num_worlds must be an integer <= 1048576"),
+    C("VectorBearingEnv", "VectorBearingEnv(obs_max_degree=10**8)", "obs_max_degree must be an integer <= 1023"),
+    RL("Trainer", f"{TRAINER}('ppo', 'paper_case2', frame_stack=10**9, policy='mlp')",
+       "frame_stack must be an integer <= 64"),
     # a config names registered baselines only: no module:callable runs because a file says so
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'os:abort'}))",
        "'base' 'os:abort' is not a baseline this project ships"),
@@ -275,6 +322,8 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["tune", "--entry", "pd", "--out", "/proc/forbidden/pd.json"], "error: "),
     (["leaderboard", "--suite", "smoke", "--out", "."], "the working folder"),
     (["rollout", "--out", "baselines/tuned"], "inside the package's own folder baselines/"),
+    (["train", "--obs-max-degree", "100000000", "--timesteps", "10", "--out", "{tmp}"],
+     "obs_max_degree must be an integer <= 1023"),
     (["scenarios", "--tags", "+"], "empty suite query"),
 ]
 

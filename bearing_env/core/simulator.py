@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..checks import fits_in_memory, integer
+from ..checks import MAX_WORLDS, fits_in_memory, integer
 from .models import acceleration
 from .types import Physics, State
 from .vec3 import axpy, load, row
@@ -73,8 +73,9 @@ class Simulator:
 
     def __init__(self, scenario, num_worlds: int = 1, max_cycles: int | None = None):
         self.scenario = s = scenario
-        self.num_worlds = integer(num_worlds, "num_worlds", minimum=1, floats=False)
+        self.num_worlds = integer(num_worlds, "num_worlds", minimum=1, floats=False, maximum=MAX_WORLDS)
         self.n, self.d, self.n_l = s.n, s.d, s.n_l
+        fits_in_memory(8.0 * self.num_worlds * self.n * self.d * 8, f"{self.num_worlds} worlds of {self.n} agents")
         self.theta = np.ascontiguousarray(s.follower_theta)  # (n_f, n_params)
         self.p_star = np.array(s.p_star_array, dtype=np.float64)  # a writeable copy: one kernel signature
         self.p = np.zeros((self.num_worlds, self.n, self.d))

@@ -50,6 +50,12 @@ def main(argv=None) -> int:
     except OSError as e:  # an unwritable or missing path
         print(f"bearing {args.command}: error: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
+    except RuntimeError as e:  # a worker or a follower process that died or hung, named by the message
+        print(f"bearing {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:  # Ctrl-C: one line; staged output was never swapped in, shards are kept
+        print(f"bearing {args.command}: interrupted; earlier output is unchanged", file=sys.stderr)
+        return 130
 
 
 __all__ = ["COMMANDS", "build_parser", "main"]
