@@ -25,6 +25,7 @@ import dataclasses
 import multiprocessing
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -206,8 +207,10 @@ class IsolatedPolicy:
                 conn.send(None)
             except OSError:
                 pass
+        deadline = time.monotonic() + 5.0  # for all of them together; then the rest are killed
         for p in self._procs:
-            p.join(timeout=5)
+            p.join(timeout=max(0.0, deadline - time.monotonic()))
+        for p in self._procs:
             if p.is_alive():
                 p.kill()
                 p.join()

@@ -49,3 +49,14 @@ def test_sandboxed_followers_share_no_writable_folder_and_see_no_other_process()
         rollout(IsolatedPolicy("cheats:ReadsTheEnv"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
     r = rollout(IsolatedPolicy("cheats:SeesOtherProcesses"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
     assert r.reason.tolist() == ["horizon"]  # alone in its PID namespace: no evaluator, no sibling to read
+
+
+def test_a_follower_process_that_hangs_is_named_and_ended(tmp_path, monkeypatch):
+    (tmp_path / "hang_plugin.py").write_text(
+        "import time\nfrom baselines import BearingPD\n\nclass Hang(BearingPD):\n"
+        "    def act(self, obs, episode_start):\n        time.sleep(3600)\n\ndef make():\n    return Hang()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    policy = IsolatedPolicy("hang_plugin:make", timeout=5)
+    with pytest.raises(RuntimeError, match="'hang_plugin:make': follower 0's process did not answer act within 5 s"):
+        rollout(policy, bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
+    assert policy._procs == []  # closed: its processes were ended
