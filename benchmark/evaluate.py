@@ -101,6 +101,15 @@ def env_kwargs(policy, scenario) -> dict | None:
         return None
 
 
+def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict:
+    """The mean of (t, error) curves, one per training run: on the longest run's times, each curve
+    holding its last value after its episodes ended (their worlds stay frozen)."""
+    t = max((c[0] for c in curves), key=len)
+    mean = np.mean([c[1] if len(c[0]) == len(t) and np.array_equal(c[0], t) else np.interp(t, c[0], c[1])
+                    for c in curves], axis=0)
+    return {"t": t.tolist(), "position_error": mean.tolist()}
+
+
 def evaluate(job) -> dict:
     """Audit and roll out one job (``benchmark.jobs.Job``): rows of per-episode metrics (an RL
     entry's rows: every training seed's checkpoint on every episode, ``train_seed`` naming it), the
@@ -134,10 +143,10 @@ def evaluate(job) -> dict:
     if not rows:
         return {**base, "applicable": False, "rows": [], "curve": None}
     base["audit"] = next((a for a in audits if not a["decentralised"]), audits[0])
-    curve = {"t": curves[0][0].tolist(), "position_error": np.mean([c[1] for c in curves], axis=0).tolist()}
+    curve = mean_curve(curves)
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
 __all__ = ["CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
-           "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms_error", "rms", "settling_time",
+           "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms_error", "mean_curve", "rms", "settling_time",
            "succeeded"]

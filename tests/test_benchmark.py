@@ -133,3 +133,36 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
     assert not list(tmp_path.glob(".*"))  # no temporary files left behind
     assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_runs_that_end_at_different_steps_average_into_one_curve():
+    """An entry with several training runs whose episodes end at different steps (one run diverges early)
+    gets one mean curve on the longest run's times; it crashed on arrays of unequal length."""
+    from dataclasses import dataclass
+
+    from baselines import BearingPD
+    from benchmark.jobs import Job
+
+    class Fling:  # full force away from the first neighbour: every world diverges early
+        def reset(self, spec, num_worlds, seed=None):
+            self.layout = spec.layout
+
+        def act(self, obs, episode_start):
+            return -100.0 * self.layout.unpack(obs).g[:, :, 0]
+
+    @dataclass(frozen=True)
+    class Runs:  # an entry of two training runs, as an RL folder of two checkpoints is
+        name: str = "two-runs"
+        kind: str = "analytic"
+
+        def factories(self):
+            return [BearingPD, Fling]
+
+    s = make_scenario("smoke_case1", divergence_distance=2.0)
+    res = metrics.evaluate(Job(Runs(), s, "nominal", (1, 2)))
+    t, err = np.array(res["curve"]["t"]), np.array(res["curve"]["position_error"])
+    assert len(t) == len(err) and t[-1] == pytest.approx(s.horizon)
+    assert [r["reason"] for r in res["rows"]] == ["horizon", "horizon", "diverged", "diverged"]
+    np.testing.assert_allclose(metrics.mean_curve([(np.array([0.0, 1.0, 2.0]), np.array([1.0, 2.0, 3.0])),
+                                                   (np.array([0.0, 1.0]), np.array([3.0, 4.0]))])["position_error"],
+                               [2.0, 3.0, 3.5])
