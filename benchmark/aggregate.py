@@ -1,14 +1,25 @@
 """Stage 4 of the pipeline, aggregate: per scenario and per track, a normalised score (0 = zero
-policy, 1 = best analytic entry) with IQM and mean and their 95 % bootstrap CIs, errors, and
-success with a Wilson interval. Entries that failed the decentralisation audit are set aside."""
+policy, 1 = best analytic entry) with IQM and mean and their 95 % CIs, errors, and success with a
+Wilson interval; per track, each entry against the next in the ranking, paired. Entries that failed
+the decentralisation audit are set aside.
+
+The design decides the statistics: every entry runs on the same episodes (same starts, same noise),
+so comparisons are paired; a learned entry has several training runs, so its CIs resample episodes
+(within each scenario: stratified) and, as a second level, runs; a scenario whose seeds are one
+fixed episode counts once. scipy's ``bootstrap`` resamples one level without strata, and rliable's
+stratified bootstrap (through ``arch``) has no level for training runs, so the resampling is written
+here, vectorised: :func:`two_level_ci`."""
 from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
 
 from bearing_env.registry import TRACKS
 
-from .evaluate import PRIMARY
+from .evaluate import PRIMARY, log_rms
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
@@ -52,8 +63,10 @@ def normalised_score(err: np.ndarray, zero_ref: float, best_ref: float, failed: 
     return np.where(failed, np.minimum(score, 0.0), score)
 
 
-def aggregate(results: list[dict]) -> dict:
-    """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates."""
+def aggregate(results: list[dict], single_episode=()) -> dict:
+    """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates; per track,
+    the paired comparison of each entry with the next in the ranking. ``single_episode``: scenarios whose
+    seeds are one episode repeated (fixed starts, no noise): each counts as one episode."""
     centralised = centralised_entries(results)
     results = [res for res in results if res["entry"] not in centralised]
     rows = [r for res in results for r in res["rows"]]
@@ -80,23 +93,108 @@ def aggregate(results: list[dict]) -> dict:
         failed = np.array([r["collided"] or r["diverged"] for r in rs])
         for r, sc in zip(rs, normalised_score(err, refs[s]["zero"], refs[s]["best_analytic"], failed)):
             r["score"] = float(sc)
+    cells = {key: Cell.of(rs, key[1] in single_episode) for key, rs in by.items()}
     per_scenario, per_track = {}, {}
     for e in entries:
         for s in scenarios:
             if not applicable.get((e, s), False):
                 continue
-            rs = by[(e, s)]
-            per_scenario[f"{e}|{s}"] = _summary(rs) | {"entry": e, "scenario": s, "track": track_of[s]}
+            per_scenario[f"{e}|{s}"] = _summary([cells[(e, s)]], f"{e}|{s}") | {"entry": e, "scenario": s,
+                                                                                 "track": track_of[s]}
         for t in TRACKS:
             ss = [s for s in scenarios if track_of[s] == t]
             if not ss:
                 continue
             complete = all(applicable.get((e, s), False) for s in ss)
-            rs = [r for s in ss for r in by.get((e, s), [])]
+            mine = [cells[(e, s)] for s in ss if (e, s) in cells]
             per_track[f"{e}|{t}"] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
-                                     | (_summary(rs) if rs else {}))
-    return {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
-            "episodes": rows, "centralised": centralised}
+                                     | (_summary(mine, f"{e}|{t}") if mine else {}))
+    agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
+           "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode)}
+    agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
+    return agg
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One entry on one scenario as arrays (episodes, runs): an episode is a seed, a run a training seed
+    (one run for a scripted entry). A scenario whose seeds are one episode keeps its first seed only."""
+
+    score: np.ndarray
+    rms: np.ndarray
+    objective: np.ndarray      # log10 RMS error, failures at FAILED_RMS (evaluate.log_rms)
+    rows: tuple
+
+    @classmethod
+    def of(cls, rows: list[dict], single: bool) -> Cell:
+        seeds = sorted({r["seed"] for r in rows})[: 1 if single else None]
+        runs = sorted({r.get("train_seed") or 0 for r in rows})
+        at = {(r["seed"], r.get("train_seed") or 0): r for r in rows}
+        if any((s, k) not in at for s in seeds for k in runs):
+            raise ValueError(f"{rows[0]['entry']} on {rows[0]['scenario']}: not every run has every episode")
+        grid = [[at[(s, k)] for k in runs] for s in seeds]
+
+        def field(f):
+            return np.array([[f(r) for r in line] for line in grid], dtype=float)
+
+        return cls(field(lambda r: r["score"]), field(lambda r: r[PRIMARY]),
+                   field(lambda r: log_rms(r[PRIMARY], r["collided"] or r["diverged"])),
+                   tuple(r for line in grid for r in line))
+
+
+def _rng(*key: str) -> np.random.Generator:
+    """A generator seeded by the names it serves (the same numbers whatever the order of the work)."""
+    return np.random.default_rng(zlib.crc32("|".join(key).encode()))
+
+
+def _episode_draws(rng, cells, n=N_RESAMPLES) -> list[np.ndarray]:
+    """Per scenario, (n, episodes) indices: episodes resampled within their scenario (stratified)."""
+    return [rng.integers(0, c.score.shape[0], (n, c.score.shape[0])) for c in cells]
+
+
+def _run_draws(rng, runs: int, n=N_RESAMPLES) -> np.ndarray:
+    """(n, runs) indices: training runs resampled (the second level), the same runs on every scenario."""
+    return rng.integers(0, runs, (n, runs)) if runs > 1 else np.zeros((n, 1), dtype=int)
+
+
+def _per_episode(arrays, episodes, runs) -> np.ndarray:
+    """(n, all episodes) run-means of the resampled runs on the resampled episodes."""
+    return np.concatenate([a[e[:, :, None], runs[:, None, :]].mean(axis=2) for a, e in zip(arrays, episodes)],
+                          axis=1)
+
+
+def two_level_ci(arrays: list[np.ndarray], statistic, episodes, runs) -> tuple[float, float, float]:
+    """(estimate, low, high): ``statistic`` of the per-episode run-means (each episode once), with a
+    95 % percentile interval over the given resamples of episodes (within scenario) and runs."""
+    est = float(statistic(np.concatenate([a.mean(axis=1) for a in arrays]), axis=0))
+    if all(np.all(a == a.flat[0]) for a in arrays) and len({float(a.flat[0]) for a in arrays}) == 1:
+        return est, est, est
+    boot = statistic(_per_episode(arrays, episodes, runs), axis=1)
+    lo, hi = np.percentile(boot, [100 * (1 - CONFIDENCE) / 2, 100 * (1 + CONFIDENCE) / 2])
+    return est, float(lo), float(hi)
+
+
+def _neighbours(agg: dict, track: str, cells: dict, track_of: dict) -> list[dict]:
+    """For each entry of the track's ranking and the next one, on the scenarios both complete: the
+    paired ratio of RMS errors (10^mean log-ratio, failures at FAILED_RMS) with its 95 % two-level
+    CI, the probability that the first does better on an episode, and whether the CI includes 1."""
+    order = [v["entry"] for v in ranked(agg, track) if v["complete"]]
+    out = []
+    for a, b in zip(order, order[1:]):
+        ss = [s for s, t in track_of.items() if t == track and (a, s) in cells and (b, s) in cells]
+        ca, cb = [cells[(a, s)] for s in ss], [cells[(b, s)] for s in ss]
+        rng = _rng(track, a, b)
+        episodes = _episode_draws(rng, ca)  # shared: the comparison is paired
+        diff = _per_episode([c.objective for c in ca], episodes, _run_draws(rng, ca[0].objective.shape[1])) \
+            - _per_episode([c.objective for c in cb], episodes, _run_draws(rng, cb[0].objective.shape[1]))
+        d = np.concatenate([x.objective.mean(axis=1) - y.objective.mean(axis=1) for x, y in zip(ca, cb)])
+        lo, hi = np.percentile(diff.mean(axis=1), [100 * (1 - CONFIDENCE) / 2, 100 * (1 + CONFIDENCE) / 2])
+        wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
+                               + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
+                               for x, y in zip(ca, cb)])
+        out.append({"entry": a, "next": b, "ratio": (10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
+                    "p_better": float(wins.mean()), "tied": bool(lo <= 0.0 <= hi), "episodes": len(d)})
+    return out
 
 
 def centralised_entries(results: list[dict]) -> dict[str, dict]:
@@ -110,14 +208,21 @@ def centralised_entries(results: list[dict]) -> dict[str, dict]:
     return out
 
 
-def _summary(rs: list[dict]) -> dict:
-    score = np.array([r["score"] for r in rs])
-    err = np.array([r[PRIMARY] for r in rs])
+def _summary(cells: list[Cell], key: str) -> dict:
+    """Scores and errors of one entry over some scenarios: IQM and mean with two-level stratified CIs
+    (episodes within scenario, then training runs), each episode counted once; success (Wilson),
+    failures, medians over every (episode, run)."""
+    rng = _rng(key)
+    episodes, runs = _episode_draws(rng, cells), _run_draws(rng, cells[0].score.shape[1])
+    rs = [r for c in cells for r in c.rows]
     succ = sum(r["success"] for r in rs)
     fail = sum(r["collided"] or r["diverged"] for r in rs)
-    return {"episodes": len(rs), "score_iqm": bootstrap_ci(score, iqm),
-            "score_mean": bootstrap_ci(score), "rms_position_error_iqm": bootstrap_ci(err, iqm),
-            "rms_position_error_mean": bootstrap_ci(err),
+    scores, errs = [c.score for c in cells], [c.rms for c in cells]
+    return {"episodes": sum(c.score.shape[0] for c in cells), "runs": cells[0].score.shape[1],
+            "score_iqm": two_level_ci(scores, iqm, episodes, runs),
+            "score_mean": two_level_ci(scores, np.mean, episodes, runs),
+            "rms_position_error_iqm": two_level_ci(errs, iqm, episodes, runs),
+            "rms_position_error_mean": two_level_ci(errs, np.mean, episodes, runs),
             "final_position_error_median": float(np.median([r["final_position_error"] for r in rs])),
             "success_rate": success_ci(succ, len(rs)), "failure_rate": fail / len(rs),
             "control_effort_median": float(np.median([r["control_effort"] for r in rs]))}
@@ -128,4 +233,5 @@ def ranked(agg: dict, track: str) -> list[dict]:
     return sorted(rows, key=lambda v: (not v["complete"], -v["score_iqm"][0]))
 
 
-__all__ = ["aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score", "ranked", "success_ci"]
+__all__ = ["Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score", "ranked",
+           "success_ci", "two_level_ci"]

@@ -56,11 +56,15 @@ def succeeded(r: Rollout) -> np.ndarray:
     return (r.position_error[-1].max(axis=1) < SUCCESS_THRESHOLD) & ~failed(r)
 
 
+def log_rms(err, failure) -> np.ndarray:
+    """log10 of an RMS position error clipped to [1e-4, FAILED_RMS] m, a failure counting as FAILED_RMS."""
+    return np.log10(np.where(failure, FAILED_RMS, np.clip(err, 1e-4, FAILED_RMS)))
+
+
 def log_rms_error(r: Rollout) -> np.ndarray:
-    """Per episode log10 of the worst follower's RMS position error, a failed episode counting as
-    FAILED_RMS: the objective of tuning and of RL checkpoint selection."""
-    err = rms(r.position_error).max(axis=1)
-    return np.log10(np.where(failed(r), FAILED_RMS, np.clip(err, 1e-4, FAILED_RMS)))
+    """Per episode :func:`log_rms` of the worst follower's RMS position error: the objective of tuning,
+    of RL checkpoint selection and of the leaderboard's paired comparisons."""
+    return log_rms(rms(r.position_error).max(axis=1), failed(r))
 
 
 def episode_metrics(r: Rollout) -> list[dict]:
@@ -148,5 +152,5 @@ def evaluate(job) -> dict:
 
 
 __all__ = ["CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
-           "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms_error", "mean_curve", "rms", "settling_time",
-           "succeeded"]
+           "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error", "mean_curve", "rms",
+           "settling_time", "succeeded"]

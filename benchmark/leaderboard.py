@@ -39,11 +39,12 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     with staged_dir(out) as tmp:
         results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
                            address=address, shards=shards)
-        agg = aggregate(results)
+        cards = scenario_cards(jobs)
+        agg = aggregate(results, single_episode={n for n, c in cards.items() if not c["distinct_episodes"]})
         meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
-        md, files = write_report(tmp, agg, results, meta, scenario_cards(jobs))
+        md, files = write_report(tmp, agg, results, meta, cards)
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     return {"meta": meta, "aggregate": agg, "files": files}

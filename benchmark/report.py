@@ -22,6 +22,14 @@ def _ci(x, fmt="{:.3f}"):
     return f"{fmt.format(est)} [{fmt.format(lo)}, {fmt.format(hi)}]"
 
 
+def _vs_next(pair: dict | None) -> str:
+    if pair is None:
+        return ""
+    r = pair["ratio"]
+    return (f"×{r[0]:.2f} [{r[1]:.2f}, {r[2]:.2f}], P(better) {pair['p_better']:.2f}"
+            + (" **tied**" if pair["tied"] else ""))
+
+
 def scenario_cards(jobs) -> dict[str, dict]:
     """Per scenario of ``jobs`` (benchmark.jobs.Job): size, rate, conditioning, the certificate
     (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes."""
@@ -93,12 +101,17 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "Score: per episode (log e_zero − log e) / max(log e_zero − log e_best, 1) on the RMS position error, "
            "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
            "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
-           "collisions and divergences score ≤ 0). IQM and mean with 95 % bootstrap CIs; "
+           "collisions and divergences score ≤ 0). IQM and mean of the per-episode scores, each episode counted "
+           "once (a learned entry's: the mean over its training runs; a scenario whose seeds are one fixed "
+           "episode: once), with 95 % CIs from a two-level stratified bootstrap (episodes resampled within each "
+           "scenario, then training runs). *vs next*: the paired ratio of RMS errors to the next entry on the same "
+           "episodes (geometric mean, failures at 10 m, 95 % CI) and the probability of doing better on an "
+           "episode; **tied** where the CI includes 1. "
            f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence "
            "(95 % Wilson CI).", "",
            "Rates: every analytic entry acts every control period of the scenario (1 kHz on the faithful track, "
            "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
-           "episode and its CIs are over those (training seed, episode) pairs; it decides every `decision_period` "
+           "episode and its CIs resample both; it decides every `decision_period` "
            "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
            "between, while a residual's base acts every control period (docs/rl.md).", ""]
     out += _tuning_text(meta.get("tuning", []))
@@ -109,14 +122,15 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
             continue
         out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "",
                 "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
-                "| median final pos. err (m) | success [95 % CI] | failures | median effort |",
-                "|---:|---|---|---|---|---|---|---|---|"]
+                "| median final pos. err (m) | success [95 % CI] | failures | median effort | vs next |",
+                "|---:|---|---|---|---|---|---|---|---|---|"]
+        pairs = {p["entry"]: p for p in agg.get("pairs", {}).get(t, [])}
         for k, v in enumerate(rows, 1):
             name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
             out.append(f"| {k} | {name} | {_ci(v['score_iqm'], '{:.2f}')} | {_ci(v['score_mean'], '{:.2f}')} | "
                        f"{v['rms_position_error_iqm'][0]:.3g} | {v['final_position_error_median']:.2g} | "
                        f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
-                       f"{v['control_effort_median']:.3g} |")
+                       f"{v['control_effort_median']:.3g} | {_vs_next(pairs.get(v['entry']))} |")
         out.append("")
     out += ["## Decentralisation audit", "",
             "Code the project does not ship (`module:factory` entries, baselines a plugin registered) acts one "
@@ -220,6 +234,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     write_json(out / "episodes.json", agg["episodes"])
     write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
                                           "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
+                                          "pairs": agg["pairs"], "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"]})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
     write_manifest(out, command=meta["command"], suite=meta["suite"])

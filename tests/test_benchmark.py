@@ -8,6 +8,7 @@ from bearing_env.rollout import Rollout
 from benchmark import aggregate as stats, entries, evaluate as metrics, execute
 from benchmark.entries import Entry
 from benchmark.jobs import jobs_for
+from bearing_env.io import MARKER
 from benchmark.leaderboard import leaderboard
 from bearing_env.registry import SCENARIOS, TRACKS, make_scenario, suite
 
@@ -118,7 +119,7 @@ def test_parallel_run_equals_serial_run():
 @pytest.mark.slow
 def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     keep = ("smooth+projection", "pd", "zero")
-    monkeypatch.setattr(entries, "analytic_entries", lambda: [Entry(n, "analytic", n) for n in keep])
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry(n, "analytic", n) for n in keep])
     res = leaderboard("smoke", tmp_path, workers=1, progress=False)
     for name in ("leaderboard.md", "leaderboard.json", "episodes.csv", "episodes.json", "leaderboard.png",
                  "curves_nominal.png", "curves_stress.png"):
@@ -131,7 +132,7 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert len(rows) == (3 + runs_2d) * 2 * 3
     assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} <= {0, 1, 2}
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
-    assert not list(tmp_path.glob(".*"))  # no temporary files left behind
+    assert [p.name for p in tmp_path.glob(".*")] == [MARKER]  # no temporary files left behind, our marker
     assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
 
 
@@ -166,3 +167,47 @@ def test_runs_that_end_at_different_steps_average_into_one_curve():
     np.testing.assert_allclose(metrics.mean_curve([(np.array([0.0, 1.0, 2.0]), np.array([1.0, 2.0, 3.0])),
                                                    (np.array([0.0, 1.0]), np.array([3.0, 4.0]))])["position_error"],
                                [2.0, 3.0, 3.5])
+
+
+def _results(errors: dict, single=()):
+    """Leaderboard results from {entry: {scenario: (seeds, runs) RMS errors}}: what evaluate returns."""
+    out = []
+    for entry, by_scenario in errors.items():
+        for scenario, err in by_scenario.items():
+            err = np.asarray(err, dtype=float)
+            rows = [{"entry": entry, "kind": "rl" if err.shape[1] > 1 else "analytic", "scenario": scenario,
+                     "track": "nominal", "seed": s, "train_seed": k if err.shape[1] > 1 else None,
+                     "rms_position_error": float(err[s, k]), "final_position_error": float(err[s, k]),
+                     "collided": False, "diverged": False, "success": bool(err[s, k] < 0.05), "control_effort": 1.0}
+                    for s in range(err.shape[0]) for k in range(err.shape[1])]
+            out.append({"entry": entry, "kind": rows[0]["kind"], "scenario": scenario, "track": "nominal",
+                        "applicable": True, "rows": rows, "audit": {"decentralised": True}})
+    return out
+
+
+def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
+    """B is 10 % worse than A on every shared episode while episodes spread over two decades: the
+    paired ratio is 1/1.1 with a tight CI, P(A better) = 1, not tied; zero is the floor entry."""
+    rng = np.random.default_rng(3)
+    base = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
+    agg = stats.aggregate(_results({"zero": {s: np.ones((10, 1)) for s in base}, "a": base,
+                                    "b": {s: 1.1 * e for s, e in base.items()}}))
+    pair = next(p for p in agg["pairs"]["nominal"] if p["entry"] == "a")
+    assert pair["next"] == "b" and not pair["tied"] and pair["p_better"] == 1.0
+    assert pair["ratio"][0] == pytest.approx(1 / 1.1) and pair["ratio"][2] - pair["ratio"][1] < 1e-9
+    a, b = agg["per_track"]["a|nominal"]["score_iqm"], agg["per_track"]["b|nominal"]["score_iqm"]
+    assert a[1] < b[2]  # unpaired, their intervals overlap
+
+
+def test_a_fixed_episode_counts_once_and_training_runs_are_a_second_level():
+    errs = {"zero": {"fixed": np.ones((10, 1)), "random": np.ones((10, 1))},
+            "rl": {"fixed": np.full((10, 3), 0.01), "random": np.tile([[0.001, 0.01, 0.1]], (10, 1))}}
+    agg = stats.aggregate(_results(errs), single_episode={"fixed"})
+    assert agg["per_scenario"]["rl|fixed"]["episodes"] == 1 and agg["per_track"]["rl|nominal"]["episodes"] == 11
+    assert agg["per_track"]["rl|nominal"]["runs"] == 3
+    one = agg["per_scenario"]["rl|random"]["score_mean"]  # episodes identical: the spread is the runs'
+    assert one[1] < one[0] < one[2]
+    flat = stats.aggregate(_results({"zero": errs["zero"], "rl": {"fixed": errs["rl"]["fixed"],
+                                                                  "random": np.full((10, 3), 0.01)}}))
+    lo_hi = flat["per_scenario"]["rl|random"]["score_mean"]
+    assert lo_hi[1] == lo_hi[2] == lo_hi[0]  # nothing varies: a point
