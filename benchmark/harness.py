@@ -15,13 +15,14 @@ capabilities, no new privileges, not dumpable, killed with its parent. Two follo
 share no writable file, socket, IPC object or signal target, and neither can read the other's memory
 or the evaluator's. Not guaranteed: timing (CPU load) as a covert channel, and reading files the
 machine already holds (read-only: the project's sources, earlier results). Elsewhere the processes
-are separate but not sandboxed (``ISOLATION`` says which), so cooperating processes could still meet
+are separate but not sandboxed (:func:`isolation` says which), so cooperating processes could still meet
 in a shared folder.
 """
 from __future__ import annotations
 
 import ctypes
 import dataclasses
+import functools
 import multiprocessing
 import os
 import sys
@@ -38,12 +39,22 @@ _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_CAPBSET_DROP, _PR_SET_NO_NEW_PRIVS = 1,
 SCRATCH = "/tmp/.bearing-formation-sandbox"  # an empty mount point; each sandbox mounts its own tmpfs on it
 
 
+@functools.lru_cache(maxsize=1)
 def can_sandbox() -> bool:
-    """Whether :func:`sandbox` can run here (Linux, root)."""
-    return sys.platform == "linux" and os.geteuid() == 0
+    """Whether :func:`sandbox` can run here: Linux, root, and the namespaces granted (a forked probe
+    unshares them; root in a container without CAP_SYS_ADMIN is refused)."""
+    if sys.platform != "linux" or os.geteuid() != 0:
+        return False
+    pid = os.fork()
+    if pid == 0:  # the probe: one system call, then gone
+        os._exit(0 if _libc().unshare(_CLONE["ns"] | _CLONE["ipc"] | _CLONE["net"] | _CLONE["pid"]) == 0 else 1)
+    _, status = os.waitpid(pid, 0)
+    return os.waitstatus_to_exitcode(status) == 0
 
 
-ISOLATION = "process+sandbox" if can_sandbox() else "process"
+def isolation() -> str:
+    """``process+sandbox`` where :func:`can_sandbox`, else ``process``."""
+    return "process+sandbox" if can_sandbox() else "process"
 
 
 def _libc():
@@ -143,7 +154,9 @@ class IsolatedPolicy:
     the follower processes import first. Has no ``compiled`` attribute, so rollouts take the
     step-by-step path; call :meth:`close` (or let it be collected) to end the processes."""
 
-    isolation = ISOLATION
+    @property
+    def isolation(self) -> str:
+        return isolation()
 
     def __init__(self, source: str, imports=(), timeout: float = ANSWER_TIMEOUT):
         self.source, self.imports, self.timeout = source, tuple(imports), float(timeout)
@@ -225,4 +238,4 @@ class IsolatedPolicy:
             pass
 
 
-__all__ = ["ANSWER_TIMEOUT", "ISOLATION", "IsolatedPolicy", "can_sandbox", "sandbox"]
+__all__ = ["ANSWER_TIMEOUT", "IsolatedPolicy", "can_sandbox", "isolation", "sandbox"]

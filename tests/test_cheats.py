@@ -7,7 +7,7 @@ import bearing_env
 from bearing_env.audit import audit_decentralisation
 from bearing_env.registry import make_scenario
 from bearing_env.rollout import rollout
-from benchmark.harness import ISOLATION, IsolatedPolicy
+from benchmark.harness import IsolatedPolicy, isolation
 from cheats import CHEATS
 
 
@@ -41,7 +41,7 @@ def test_the_harness_hands_each_follower_its_own_rows_only():
     assert not np.array_equal(coupled.u, alone.u)  # in one process the cheat does couple
 
 
-@pytest.mark.skipif(ISOLATION != "process+sandbox", reason="the sandbox needs Linux and root")
+@pytest.mark.skipif(isolation() != "process+sandbox", reason="the sandbox needs Linux, root and namespaces")
 def test_sandboxed_followers_share_no_writable_folder_and_see_no_other_process():
     with pytest.raises(ValueError, match="cheats:WritesAFile', follower 0, at act: .*Read-only file system"):
         rollout(IsolatedPolicy("cheats:WritesAFile"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
