@@ -121,6 +121,29 @@ def all_entries(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     return entries
 
 
+def conditions(entry: Entry) -> dict:
+    """What an entry was given, for the table: its tuning or training budget (``budget``; wall minutes on
+    this project's 2-core machines where recorded) and a force bound of its own below the scenario's
+    u_max (``force_bound``, N per axis), if it has one."""
+    if entry.kind == "external":
+        return {"budget": "not stated (submitted)", "force_bound": None}
+    if entry.kind == "rl":
+        configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]
+        steps = max(int(c.get("timesteps", 0)) for c in configs)
+        minutes = sum(float(c.get("wall_time_s", 0.0)) for c in configs) / 60
+        bound = None if any(c.get("base") for c in configs) else float(configs[0]["action_scale"])
+        return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps, no "
+                          f"hyperparameter search, {minutes:.0f} min", "force_bound": bound}
+    from baselines import BASELINES, tuned_path
+
+    if "tuned" not in BASELINES.get(entry.source).tags:
+        return {"budget": "none (default gains)", "force_bound": None}
+    record = load_json(tuned_path(entry.source.removesuffix("-tuned")), what="tuning record")
+    episodes = len(record["scenarios"]) * int(record["seeds_per_scenario"])
+    return {"budget": f"{record['budget']} trials × {episodes} train episodes, {record['wall_time_s'] / 60:.0f} min",
+            "force_bound": None}
+
+
 VALIDATION_SCENARIO = "smoke_case1"
 
 
@@ -147,5 +170,5 @@ def validate(entries: list[Entry]) -> None:
             raise ValueError(f"entry {e.name} ({e.source}): {err}") from None
 
 
-__all__ = ["CHECKPOINT_DIR", "KINDS", "Entry", "all_entries", "analytic_entries", "entries_from", "rl_entries",
-           "validate"]
+__all__ = ["CHECKPOINT_DIR", "KINDS", "Entry", "all_entries", "analytic_entries", "conditions", "entries_from",
+           "rl_entries", "validate"]

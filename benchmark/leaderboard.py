@@ -15,7 +15,7 @@ from pathlib import Path
 from bearing_env.io import staged_dir
 
 from .aggregate import aggregate
-from .entries import all_entries, validate
+from .entries import all_entries, conditions, validate
 from .execute import run_jobs
 from .jobs import jobs_for
 from .report import scenario_cards, tuning_summary, write_report
@@ -43,7 +43,8 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         agg = aggregate(results, single_episode={n for n, c in cards.items() if not c["distinct_episodes"]})
         meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
-                "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary()}
+                "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
+                "conditions": {e.name: conditions(e) for e in entries}}
         md, files = write_report(tmp, agg, results, meta, cards)
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)

@@ -22,6 +22,13 @@ def _ci(x, fmt="{:.3f}"):
     return f"{fmt.format(est)} [{fmt.format(lo)}, {fmt.format(hi)}]"
 
 
+def _budget(cond: dict | None) -> str:
+    if cond is None:
+        return ""
+    bound = cond.get("force_bound")
+    return cond["budget"] + (f"; its force ≤ {bound:g} N per axis" if bound is not None else "")
+
+
 def _vs_next(pair: dict | None) -> str:
     if pair is None:
         return ""
@@ -113,7 +120,12 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
            "episode and its CIs resample both; it decides every `decision_period` "
            "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
-           "between, while a residual's base acts every control period (docs/rl.md).", ""]
+           "between, while a residual's base acts every control period (docs/rl.md).", "",
+           "Budget: what each entry was given before the test episodes: tuning trials × train episodes for a "
+           "`-tuned` entry, training runs × environment steps for an `rl:` entry (no hyperparameter search for the "
+           "shipped ones), wall minutes on 2 cores; and a force bound of the entry's own where it acts within less "
+           "than the scenario's u_max (every entry is clipped to u_max; the shipped from-scratch policy scales its "
+           "action to 20 N per axis, so it cannot hold a follower heavier than 2.04 kg under gravity).", ""]
     out += _tuning_text(meta.get("tuning", []))
     out += _scenario_table(cards) if cards else []
     for t in TRACKS:
@@ -122,15 +134,16 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
             continue
         out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "",
                 "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
-                "| median final pos. err (m) | success [95 % CI] | failures | median effort | vs next |",
-                "|---:|---|---|---|---|---|---|---|---|---|"]
+                "| median final pos. err (m) | success [95 % CI] | failures | median effort | vs next | budget |",
+                "|---:|---|---|---|---|---|---|---|---|---|---|"]
         pairs = {p["entry"]: p for p in agg.get("pairs", {}).get(t, [])}
         for k, v in enumerate(rows, 1):
             name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
             out.append(f"| {k} | {name} | {_ci(v['score_iqm'], '{:.2f}')} | {_ci(v['score_mean'], '{:.2f}')} | "
                        f"{v['rms_position_error_iqm'][0]:.3g} | {v['final_position_error_median']:.2g} | "
                        f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
-                       f"{v['control_effort_median']:.3g} | {_vs_next(pairs.get(v['entry']))} |")
+                       f"{v['control_effort_median']:.3g} | {_vs_next(pairs.get(v['entry']))} | "
+                       f"{_budget(meta.get('conditions', {}).get(v['entry']))} |")
         out.append("")
     out += ["## Decentralisation audit", "",
             "Code the project does not ship (`module:factory` entries, baselines a plugin registered) acts one "

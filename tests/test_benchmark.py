@@ -211,3 +211,20 @@ def test_a_fixed_episode_counts_once_and_training_runs_are_a_second_level():
                                                                   "random": np.full((10, 3), 0.01)}}))
     lo_hi = flat["per_scenario"]["rl|random"]["score_mean"]
     assert lo_hi[1] == lo_hi[2] == lo_hi[0]  # nothing varies: a point
+
+
+def test_each_entry_states_its_budget_and_its_own_force_bound():
+    from baselines import tuned_path
+    from benchmark.entries import conditions, rl_entries
+
+    assert conditions(Entry("pd", "analytic", "pd")) == {"budget": "none (default gains)", "force_bound": None}
+    record = json.loads(tuned_path("pd").read_text())
+    episodes = len(record["scenarios"]) * record["seeds_per_scenario"]
+    assert conditions(Entry("pd-tuned", "analytic", "pd-tuned"))["budget"].startswith(
+        f"{record['budget']} trials × {episodes} train episodes")
+    assert conditions(Entry("x:y", "external", "x:y"))["budget"].startswith("not stated")
+    pytest.importorskip("stable_baselines3")
+    rl = {e.name: conditions(e) for e in rl_entries()}
+    scale = json.loads((entries.CHECKPOINT_DIR / "ppo-deepsets" / "d2_seed0.json").read_text())["action_scale"]
+    assert rl["rl:ppo-deepsets"]["force_bound"] == scale and rl["rl:residual-pd"]["force_bound"] is None
+    assert "no hyperparameter search" in rl["rl:ppo-deepsets"]["budget"]
