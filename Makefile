@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow lint leaderboard leaderboard-docs reproduce train tune conditioning heldout design rl-report \
+.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report \
         bad-input bench clean
 CKPT   := agents/checkpoints
 
@@ -36,6 +36,11 @@ leaderboard: $(VENV)/.dev
 # refresh the committed copy of the default leaderboard
 leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
+
+# the leaderboard again on a disjoint second draw of test episodes: rank stability per track -> docs/stability/
+# (about 5 min on 2 cores)
+stability: $(VENV)/.dev
+	$(BIN)/bearing stability --suite default --out docs/stability
 
 # ruff (rule set in pyproject.toml) on the code, mypy on the public API (bearing_env's package surface)
 lint: $(VENV)/.dev

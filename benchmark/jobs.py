@@ -26,12 +26,17 @@ class Job:
     seeds: tuple[int, ...]
 
 
+SECOND_DRAW = 1_000_000  # added to every test seed for the second draw: seeds 2_000_000 and up, used nowhere else
+
+
 def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
-             seeds_per_scenario: int | None = None) -> list[Job]:
-    """Entries × the suite query's scenarios of ``split`` (the first ``seeds_per_scenario`` seeds)."""
+             seeds_per_scenario: int | None = None, draw: int = 0) -> list[Job]:
+    """Entries × the suite query's scenarios of ``split`` (the first ``seeds_per_scenario`` seeds);
+    ``draw`` 1 shifts every seed by SECOND_DRAW: as many episodes, disjoint from the registered ones."""
     items = suite_items(suite, split)
     built = [make_scenario(it.name) for it in items]
-    return [Job(e, s, it.track or "other", it.seeds[:seeds_per_scenario] if seeds_per_scenario else it.seeds)
+    return [Job(e, s, it.track or "other", tuple(x + draw * SECOND_DRAW for x in
+                                                 (it.seeds[:seeds_per_scenario] if seeds_per_scenario else it.seeds)))
             for e in entries for it, s in zip(items, built)]
 
 

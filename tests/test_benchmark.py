@@ -228,3 +228,42 @@ def test_each_entry_states_its_budget_and_its_own_force_bound():
     scale = json.loads((entries.CHECKPOINT_DIR / "ppo-deepsets" / "d2_seed0.json").read_text())["action_scale"]
     assert rl["rl:ppo-deepsets"]["force_bound"] == scale and rl["rl:residual-pd"]["force_bound"] is None
     assert "no hyperparameter search" in rl["rl:ppo-deepsets"]["budget"]
+
+
+def test_the_second_draw_is_disjoint_and_a_reversed_clear_pair_is_a_flip():
+    from benchmark.jobs import SECOND_DRAW
+    from benchmark.stability import compare
+
+    one = jobs_for([Entry("pd", "analytic", "pd")], "smoke")
+    two = jobs_for([Entry("pd", "analytic", "pd")], "smoke", draw=1)
+    assert [j.seeds for j in one] == [tuple(s - SECOND_DRAW for s in j.seeds) for j in two]
+    assert not {s for j in one for s in j.seeds} & {s for j in two for s in j.seeds}
+    rng = np.random.default_rng(0)
+    base = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
+
+    def board(scale_b):
+        return stats.aggregate(_results({"zero": {s: np.ones((10, 1)) for s in base}, "a": base,
+                                         "b": {s: scale_b * e for s, e in base.items()},
+                                         "c": {s: 3.0 * e for s, e in base.items()}}))
+
+    same = compare(board(1.5), board(1.4))["nominal"]
+    assert same["spearman_top"] == pytest.approx(1.0) and same["flips"] == []
+    flipped = compare(board(1.5), board(0.5))["nominal"]  # b now beats a, which the first draw had clearly ahead
+    assert [(f["entry"], f["next"]) for f in flipped["flips"]] == [("a", "b")] and flipped["flips"][0]["ratio"][2] < 1
+    assert flipped["spearman_top"] < 1.0 and flipped["rank_against_ratio"] == []
+
+
+@pytest.mark.slow
+def test_stability_runs_both_draws_and_writes_its_page(tmp_path, capsys, monkeypatch):
+    from benchmark.cli import main
+
+    keep = ("smooth+projection", "pd", "pid", "zero")
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry(n, "analytic", n) for n in keep])
+    monkeypatch.setattr(entries, "rl_entries", lambda *a, **k: [])
+    argv = ["stability", "--suite", "smoke", "--workers", "1", "--no-progress", "--out", str(tmp_path / "st")]
+    assert main(argv) == 0
+    data = json.loads((tmp_path / "st" / "stability.json").read_text())
+    assert set(data["tracks"]) == {"nominal", "stress"} and all(-1 <= v["spearman_top"] <= 1
+                                                               for v in data["tracks"].values())
+    assert "| nominal |" in (tmp_path / "st" / "stability.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["st"]  # no shards left after a complete run

@@ -12,10 +12,10 @@ import argparse
 import importlib
 import sys
 
-from . import certify, leaderboard, rollout, scenarios, train, tune, warmup
+from . import certify, leaderboard, rollout, scenarios, stability, train, tune, warmup
 from .common import Help
 
-COMMANDS = (scenarios, certify, train, tune, leaderboard, warmup, rollout)
+COMMANDS = (scenarios, certify, train, tune, leaderboard, stability, warmup, rollout)
 
 
 def build_parser() -> argparse.ArgumentParser:

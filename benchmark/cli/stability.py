@@ -1,0 +1,28 @@
+"""``bearing stability``: the ranking on a second, disjoint draw of test episodes."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .common import WORKERS, command, command_line, progress_arg
+
+
+def add(sub) -> None:
+    s = command(sub, "stability", "rerun the leaderboard on a disjoint second draw and compare the rankings",
+                "bearing stability --suite default --out results/stability", run)
+    s.add_argument("--suite", default="default", help="a suite: a tag or tags joined by +")
+    s.add_argument("--out", required=True, help="output folder for stability.md / .json (replaced whole)")
+    s.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
+    progress_arg(s)
+
+
+def run(args) -> int:
+    from ..stability import stability
+
+    res = stability(args.suite, args.out, workers=args.workers, progress=args.progress, imports=args.imports,
+                    command=command_line(args))
+    print((Path(args.out) / "stability.md").read_text())
+    for track, f in res["flips"]:
+        print(f"FLIP on {track}: {f['entry']} was ahead of {f['next']} with its paired CI apart (x{f['ratio'][0]:.2f}) "
+              "and is behind it on the second draw", file=sys.stderr)
+    return 0

@@ -1,0 +1,102 @@
+"""`bearing stability`: is a ranking stable on a second draw? The leaderboard's pipeline twice, on the
+registered test seeds and on as many disjoint ones (``jobs.SECOND_DRAW``), then per track the Spearman
+correlation of the two rankings over the first draw's top 10, and every pair of neighbours the first
+draw separated (the higher-ranked clearly better: its paired RMS ratio CI below 1) whose order the second
+draw reverses (a flip, said loudly). Neighbours whose ranking (by score) disagrees with their paired RMS
+ratio (the higher-ranked clearly worse) are listed apart: the two metrics weigh scenarios differently.
+
+A track of fixed formations draws new starts (and noise) only; where tracks become distributions the
+same command draws new formations too."""
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from bearing_env.io import staged_dir, write_json, write_text
+from bearing_env.registry import TRACKS
+
+from .aggregate import aggregate, ranked
+from .entries import all_entries, validate
+from .execute import run_jobs
+from .jobs import SECOND_DRAW, jobs_for
+from .report import scenario_cards
+
+TOP = 10
+
+
+def _pair(p: dict) -> dict:
+    return {"entry": p["entry"], "next": p["next"], "ratio": p["ratio"]}
+
+
+def _swapped(p: dict, order: list[str]) -> bool:
+    """Whether ``order`` (a ranking) has the pair's entries the other way round."""
+    return p["entry"] in order and p["next"] in order and order.index(p["entry"]) > order.index(p["next"])
+
+
+def compare(first: dict, second: dict, top: int = TOP) -> dict:
+    """Per track of two aggregates: Spearman over the first's top ``top`` (their ranks in both), the
+    flips, and the first draw's neighbours whose ranking disagrees with their paired ratio."""
+    out = {}
+    for t in TRACKS:
+        a = [v["entry"] for v in ranked(first, t) if v["complete"]]
+        b = [v["entry"] for v in ranked(second, t) if v["complete"]]
+        if len(a) < 3:
+            continue
+        head = [e for e in a[:top] if e in b]
+        rho = float(stats.spearmanr([a.index(e) for e in head], [b.index(e) for e in head]).statistic)
+        pairs = first["pairs"].get(t, [])
+        flips = [_pair(p) for p in pairs if p["ratio"][2] < 1.0 and _swapped(p, b)]
+        disagree = [_pair(p) for p in pairs if p["ratio"][1] > 1.0]
+        out[t] = {"spearman_top": rho, "top": head, "first": a[:top], "second": b[:top], "flips": flips,
+                  "rank_against_ratio": disagree}
+    return out
+
+
+def stability(suite: str = "default", out="results/stability", workers: int | None = None, progress: bool = True,
+              imports=(), command: str = "") -> dict:
+    """Run both draws (resumable shards beside ``out``), compare them, write stability.md / .json."""
+    out = Path(out)
+    t0 = time.perf_counter()
+    entries = all_entries(imports=imports)
+    validate(entries)
+    shards = out.parent / f".{out.name}.shards"
+    with staged_dir(out) as tmp:
+        aggs = []
+        for draw in (0, 1):
+            jobs = jobs_for(entries, suite, draw=draw)
+            cards = scenario_cards(jobs)
+            results = run_jobs(jobs, workers, progress, imports, desc=f"{suite}, draw {draw + 1}", shards=shards)
+            aggs.append(aggregate(results, single_episode={n for n, c in cards.items() if not c["distinct_episodes"]}))
+        tracks = compare(*aggs)
+        command = command or f"bearing stability --suite {suite} --out {out}"
+        lines = [f"# Rank stability: suite `{suite}`", "",
+                 f"The leaderboard on its test seeds and on as many others (each seed + {SECOND_DRAW:,}: used nowhere "
+                 f"else), {time.perf_counter() - t0:.0f} s. Command: `{command}`. Spearman: the first draw's top "
+                 f"{TOP} ranked in both. A flip: neighbours the first draw separated (the higher-ranked clearly "
+                 "better, its paired RMS ratio CI below 1), in the other order on the second. Rank against ratio: "
+                 "first-draw neighbours ranked by score one way and by paired RMS ratio clearly the other (the score "
+                 "weighs each scenario by its decades of error, the ratio by its log error). Fixed formations draw "
+                 "new starts and noise only.", "",
+                 "| track | Spearman, top 10 | flips | rank against ratio | first draw, top 5 | second draw, top 5 |",
+                 "|---|---:|---|---|---|---|"]
+
+        def listed(pairs):
+            return "; ".join(f"{f['entry']} / {f['next']} (×{f['ratio'][0]:.2f})" for f in pairs) or "none"
+
+        for t, v in tracks.items():
+            lines.append(f"| {t} | {v['spearman_top']:.2f} | {listed(v['flips'])} | {listed(v['rank_against_ratio'])} "
+                         f"| {', '.join(v['first'][:5])} | {', '.join(v['second'][:5])} |")
+        write_text(tmp / "stability.md", "\n".join(lines) + "\n")
+        write_json(tmp / "stability.json", {"suite": suite, "command": command, "second_draw_offset": SECOND_DRAW,
+                                            "tracks": tracks})
+    shutil.rmtree(shards, ignore_errors=True)
+    flipped = [(t, f) for t, v in tracks.items() for f in v["flips"]]
+    return {"tracks": tracks, "flips": flipped, "min_spearman": min((v["spearman_top"] for v in tracks.values()),
+                                                                      default=float(np.nan))}
+
+
+__all__ = ["TOP", "compare", "stability"]
