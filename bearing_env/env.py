@@ -154,7 +154,7 @@ class BearingFormationEnv(ParallelEnv):
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
+            self._renderer = None
 
     def __getstate__(self):
         state = self.__dict__.copy()

@@ -9,6 +9,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 import uuid
 from contextlib import contextmanager
@@ -76,8 +77,6 @@ LARGE_FILE = 1 << 28     # bytes: a checkpoint
 def bounded_file(path, limit: int = SMALL_FILE, what: str = "file") -> Path:
     """``path`` if it is a regular file (after links) of at most ``limit`` bytes, else ValueError
     naming it: a FIFO would block its reader, a device (``/dev/zero``) never ends."""
-    import stat
-
     path = Path(path)
     try:
         st = os.stat(path)
@@ -125,11 +124,11 @@ MARKER = ".bearing-formation-output"  # {"written_by": "bearing-formation", "id"
 def _marked(folder: Path) -> bool:
     """Whether ``folder`` carries this project's marker (a small regular file with the right contents)."""
     f = folder / MARKER
+    if f.is_symlink():
+        return False
     try:
-        if not f.is_file() or f.is_symlink() or f.stat().st_size > 4096:
-            return False
-        data = json.loads(f.read_text())
-    except (OSError, ValueError):
+        data = load_json(f, 4096, "marker")
+    except ValueError:
         return False
     return isinstance(data, dict) and data.get("written_by") == "bearing-formation" and "id" in data
 

@@ -31,16 +31,13 @@ def iqm(x: np.ndarray, axis=-1) -> np.ndarray:
 
 
 def bootstrap_ci(x, statistic=np.mean, seed: int = 0) -> tuple[float, float, float]:
-    """(estimate, low, high) with a 95 % percentile bootstrap interval; deterministic by ``seed``."""
+    """(estimate, low, high) with a 95 % percentile bootstrap interval over one sample (:func:`two_level_ci`
+    with one scenario and one run); deterministic by ``seed``."""
     x = np.asarray(x, dtype=float)
-    est = float(statistic(x))
-    if len(x) < 2 or np.all(x == x[0]):
-        return est, est, est
-    if not np.all(np.isfinite(x)):
-        return est, float("nan"), float("nan")
-    res = stats.bootstrap((x,), lambda s, axis: statistic(s, axis=axis), confidence_level=CONFIDENCE,
-                          n_resamples=N_RESAMPLES, method="percentile", random_state=np.random.default_rng(seed))
-    return est, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if len(x) >= 2 and not np.all(x == x[0]) and not np.all(np.isfinite(x)):
+        return float(statistic(x)), float("nan"), float("nan")
+    arrays, rng = [x[:, None]], np.random.default_rng(seed)
+    return two_level_ci(arrays, statistic, _episode_draws(rng, arrays), _run_draws(rng, 1))
 
 
 def success_ci(successes: int, n: int) -> tuple[float, float, float]:
@@ -147,9 +144,10 @@ def _rng(*key: str) -> np.random.Generator:
     return np.random.default_rng(zlib.crc32("|".join(key).encode()))
 
 
-def _episode_draws(rng, cells, n=N_RESAMPLES) -> list[np.ndarray]:
-    """Per scenario, (n, episodes) indices: episodes resampled within their scenario (stratified)."""
-    return [rng.integers(0, c.score.shape[0], (n, c.score.shape[0])) for c in cells]
+def _episode_draws(rng, arrays, n=N_RESAMPLES) -> list[np.ndarray]:
+    """Per scenario's (episodes, runs) array, (n, episodes) indices: episodes resampled within their
+    scenario (stratified)."""
+    return [rng.integers(0, len(a), (n, len(a))) for a in arrays]
 
 
 def _run_draws(rng, runs: int, n=N_RESAMPLES) -> np.ndarray:
@@ -167,11 +165,16 @@ def two_level_ci(arrays: list[np.ndarray], statistic, episodes, runs) -> tuple[f
     """(estimate, low, high): ``statistic`` of the per-episode run-means (each episode once), with a
     95 % percentile interval over the given resamples of episodes (within scenario) and runs."""
     est = float(statistic(np.concatenate([a.mean(axis=1) for a in arrays]), axis=0))
-    if all(np.all(a == a.flat[0]) for a in arrays) and len({float(a.flat[0]) for a in arrays}) == 1:
+    values = np.concatenate([a.ravel() for a in arrays])
+    if np.all(values == values[0]):
         return est, est, est
-    boot = statistic(_per_episode(arrays, episodes, runs), axis=1)
+    return (est, *_interval(statistic(_per_episode(arrays, episodes, runs), axis=1)))
+
+
+def _interval(boot: np.ndarray) -> tuple[float, float]:
+    """The 95 % percentile interval of bootstrap replicates."""
     lo, hi = np.percentile(boot, [100 * (1 - CONFIDENCE) / 2, 100 * (1 + CONFIDENCE) / 2])
-    return est, float(lo), float(hi)
+    return float(lo), float(hi)
 
 
 def _neighbours(agg: dict, track: str, cells: dict, track_of: dict) -> list[dict]:
@@ -184,11 +187,11 @@ def _neighbours(agg: dict, track: str, cells: dict, track_of: dict) -> list[dict
         ss = [s for s, t in track_of.items() if t == track and (a, s) in cells and (b, s) in cells]
         ca, cb = [cells[(a, s)] for s in ss], [cells[(b, s)] for s in ss]
         rng = _rng(track, a, b)
-        episodes = _episode_draws(rng, ca)  # shared: the comparison is paired
+        episodes = _episode_draws(rng, [c.objective for c in ca])  # shared: the comparison is paired
         diff = _per_episode([c.objective for c in ca], episodes, _run_draws(rng, ca[0].objective.shape[1])) \
             - _per_episode([c.objective for c in cb], episodes, _run_draws(rng, cb[0].objective.shape[1]))
         d = np.concatenate([x.objective.mean(axis=1) - y.objective.mean(axis=1) for x, y in zip(ca, cb)])
-        lo, hi = np.percentile(diff.mean(axis=1), [100 * (1 - CONFIDENCE) / 2, 100 * (1 + CONFIDENCE) / 2])
+        lo, hi = _interval(diff.mean(axis=1))
         wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
                                + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
                                for x, y in zip(ca, cb)])
@@ -213,7 +216,7 @@ def _summary(cells: list[Cell], key: str) -> dict:
     (episodes within scenario, then training runs), each episode counted once; success (Wilson),
     failures, medians over every (episode, run)."""
     rng = _rng(key)
-    episodes, runs = _episode_draws(rng, cells), _run_draws(rng, cells[0].score.shape[1])
+    episodes, runs = _episode_draws(rng, [c.score for c in cells]), _run_draws(rng, cells[0].score.shape[1])
     rs = [r for c in cells for r in c.rows]
     succ = sum(r["success"] for r in rs)
     fail = sum(r["collided"] or r["diverged"] for r in rs)

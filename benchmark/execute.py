@@ -17,6 +17,13 @@ from .jobs import Job, job_key
 EXECUTORS = ("local", "ray")
 
 
+def shards_beside(out) -> Path:
+    """The shard folder of a run writing to ``out``: one file per finished job, so an interrupted run
+    resumes; removed when the run completes."""
+    out = Path(out)
+    return out.parent / f".{out.name}.shards"
+
+
 def _exit_with_parent(parent: int, every: float = 1.0) -> None:
     """A daemon thread that ends this worker when the process that spawned it is gone (a SIGKILLed
     leaderboard would otherwise leave its pool, and so the resource tracker, running)."""
@@ -118,4 +125,4 @@ def _run_on_ray(todo, workers: int, address: str | None, imports, finished) -> N
                 finished(pending.pop(ref), ray.get(ref))
 
 
-__all__ = ["EXECUTORS", "init_worker", "run_jobs"]
+__all__ = ["EXECUTORS", "init_worker", "run_jobs", "shards_beside"]

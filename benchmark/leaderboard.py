@@ -16,9 +16,9 @@ from bearing_env.io import staged_dir
 
 from .aggregate import aggregate
 from .entries import all_entries, conditions, validate
-from .execute import run_jobs
+from .execute import run_jobs, shards_beside
 from .jobs import jobs_for
-from .report import scenario_cards, tuning_summary, write_report
+from .report import fixed_episodes, scenario_cards, tuning_summary, write_report
 
 QUICK_SEEDS = 5
 
@@ -35,12 +35,12 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     entries = all_entries(policies, trust=trust, imports=imports)
     validate(entries)
     jobs = jobs_for(entries, suite, seeds_per_scenario=seeds)
-    shards = out.parent / f".{out.name}.shards"  # one file per finished job: an interrupted run resumes
+    shards = shards_beside(out)
     with staged_dir(out) as tmp:
         results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
                            address=address, shards=shards)
         cards = scenario_cards(jobs)
-        agg = aggregate(results, single_episode={n for n, c in cards.items() if not c["distinct_episodes"]})
+        agg = aggregate(results, single_episode=fixed_episodes(cards))
         meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),

@@ -57,6 +57,11 @@ def scenario_cards(jobs) -> dict[str, dict]:
     return cards
 
 
+def fixed_episodes(cards: dict) -> set[str]:
+    """The scenarios whose seeds are one episode repeated (aggregate counts each once)."""
+    return {name for name, c in cards.items() if not c["distinct_episodes"]}
+
+
 def _scenario_table(cards: dict) -> list[str]:
     out = ["## Scenarios", "",
            "Certified: share of the scenario's start distribution for which Theorem 1 holds for some μ < μ̄ "
@@ -254,4 +259,4 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     return md, files
 
 
-__all__ = ["episodes_csv", "markdown", "plots", "scenario_cards", "tuning_summary", "write_report"]
+__all__ = ["episodes_csv", "fixed_episodes", "markdown", "plots", "scenario_cards", "tuning_summary", "write_report"]

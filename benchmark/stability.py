@@ -21,9 +21,9 @@ from bearing_env.registry import TRACKS
 
 from .aggregate import aggregate, ranked
 from .entries import all_entries, validate
-from .execute import run_jobs
+from .execute import run_jobs, shards_beside
 from .jobs import SECOND_DRAW, jobs_for
-from .report import scenario_cards
+from .report import fixed_episodes, scenario_cards
 
 TOP = 10
 
@@ -63,14 +63,14 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
     t0 = time.perf_counter()
     entries = all_entries(imports=imports)
     validate(entries)
-    shards = out.parent / f".{out.name}.shards"
+    shards = shards_beside(out)
     with staged_dir(out) as tmp:
         aggs = []
         for draw in (0, 1):
             jobs = jobs_for(entries, suite, draw=draw)
             cards = scenario_cards(jobs)
             results = run_jobs(jobs, workers, progress, imports, desc=f"{suite}, draw {draw + 1}", shards=shards)
-            aggs.append(aggregate(results, single_episode={n for n, c in cards.items() if not c["distinct_episodes"]}))
+            aggs.append(aggregate(results, single_episode=fixed_episodes(cards)))
         tracks = compare(*aggs)
         command = command or f"bearing stability --suite {suite} --out {out}"
         lines = [f"# Rank stability: suite `{suite}`", "",
