@@ -300,16 +300,21 @@ def train(algo="ppo", scenarios="paper_case1", timesteps=100_000, seed=0, out="r
     return trainer.learn(timesteps, eval_every=eval_every, progress=progress)
 
 
-def training_scenarios(scenarios=None, suite: str | None = None) -> list[str]:
+TRAIN_FORMATIONS = 16  # formations of each train distribution a run trains on (one VecEnv part each)
+
+
+def training_scenarios(scenarios=None, suite: str | None = None, formations: int = TRAIN_FORMATIONS) -> list[str]:
     """The scenarios to train on: ``scenarios`` as given, else the train split of ``suite``
-    (default ``default+2d+sampled``, the shipped 2-D entries' split); a test scenario is refused."""
-    from bearing_env.registry import SCENARIOS, list_scenarios
+    (default ``default+2d+sampled``, the shipped 2-D entries' split), a distribution as its first
+    ``formations`` members (``NAME@SEED``); a test scenario (or a member of one) is refused."""
+    from bearing_env.registry import SCENARIOS, list_scenarios, members
     from bearing_env.registry import suite as suite_items
 
     if suite or not scenarios:
-        scenarios = [it.name for it in suite_items(suite or "default+2d+sampled", "train")]
+        scenarios = [name for it in suite_items(suite or "default+2d+sampled", "train")
+                     for name in ([it.name] if it.distribution is None else [m[0] for m in members(it, formations)])]
     for name in scenarios:
-        if SCENARIOS.get(name).split == "test":
+        if SCENARIOS.get(name.partition("@")[0]).split == "test":
             raise ValueError(f"{name!r} is a test scenario; train on the train split: "
                              f"{', '.join(list_scenarios('train'))}")
     return list(scenarios)

@@ -18,7 +18,8 @@ from .core.models import MODELS, FollowerModel
 from .core.sensing import Observation, ObservationLayout
 from .env import PRIVILEGED, BearingFormationEnv, env, parallel_env, raw_env
 from .paper import PAPER_GAINS, Gains
-from .registry import SCENARIOS, list_scenarios, make_scenario, register_scenario
+from .distributions import FormationDistribution
+from .registry import SCENARIOS, list_scenarios, make_scenario, register_distribution, register_scenario
 from .rollout import Rollout, rollout
 from .scenarios import Scenario, random_formation
 from .vector import REASONS, RewardConfig, VectorBearingEnv
@@ -27,11 +28,12 @@ from . import suite as _suite  # noqa: E402,F401  (registers the named scenarios
 __version__ = "0.1.0"
 
 __all__ = [
-    "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "Gains", "LeaderMotion",
+    "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "FormationDistribution", "Gains",
+    "LeaderMotion",
     "MODELS", "PAPER_GAINS", "PRIVILEGED", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS",
     "RewardConfig",
     "Rollout", "SCENARIOS", "Scenario", "TanhSine", "VectorBearingEnv", "env", "list_scenarios", "make_scenario",
-    "parallel_env", "random_formation", "raw_env", "register_scenario", "rollout",
+    "parallel_env", "random_formation", "raw_env", "register_distribution", "register_scenario", "rollout",
 ]
 
 

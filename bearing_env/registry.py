@@ -3,8 +3,8 @@
 One :class:`Registry` holds named factories with tags; a suite is a query over tags. Scenario
 tags follow conventions every command understands:
 
-- track: ``faithful``, ``nominal``, ``generalisation``, ``adaptation``, ``stress`` (leaderboard
-  tracks; ``faithful`` is also a rate);
+- track: ``faithful``, ``nominal``, ``generalisation``, ``adaptation``, ``shift``, ``stress``
+  (leaderboard tracks; ``faithful`` is also a rate);
 - split: ``train`` (tuning and RL) or ``test`` (ranking only);
 - dimension: ``2d`` or ``3d``; rate: ``faithful`` (control period ≤ 1 ms, where the paper's
   continuous-time law is sound) or ``sampled`` (100 Hz and slower: sampled-time stress);
@@ -15,16 +15,21 @@ suite tag and a split tag it reaches ``bearing leaderboard`` (``--import your_mo
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "stress")
+TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "shift", "stress")
 TRACK_NOTES = {
     "faithful": "1 kHz control: the paper's continuous-time laws where their discretisation is sound",
     "nominal": "the paper's cases at 100 Hz (sampled time)",
-    "generalisation": "other formations, leader motions and parameters, 100 Hz (sampled time)",
-    "adaptation": "unknown parameters decide the outcome, 100 Hz (sampled time)",
+    "generalisation": "a fresh formation per episode from the declared 2-D and 3-D distributions the train split "
+                      "draws from (other seeds), 100 Hz",
+    "adaptation": "a fresh formation per episode whose followers' parameters differ from the nominal model and from "
+                  "each other (distributions shared with the train split), 100 Hz",
+    "shift": "a fresh formation per episode from wider distributions than any train scenario (more followers, "
+             "parameter factors outside the training range, accelerating leaders), 100 Hz",
     "stress": "noise, 20 Hz control, saturation, fast leaders, unmodelled dynamics (sampled-time stress)",
 }
 SPLITS = ("train", "test")
@@ -62,6 +67,11 @@ class Registered:
     def split(self) -> str | None:
         return self._one_of(SPLITS)
 
+    @property
+    def distribution(self):
+        """The FormationDistribution of a registered distribution (each seed one formation), else None."""
+        return self.meta.get("distribution")
+
 
 class Registry:
     """Named factories with tags. ``kind`` names what it holds, for error messages."""
@@ -74,8 +84,8 @@ class Registry:
                  seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False,
                  meta: Mapping[str, Any] | None = None) -> Registered:
         """Add ``factory`` under ``name``; a name already taken raises unless ``replace``."""
-        if not isinstance(name, str) or not name or any(c.isspace() for c in name):
-            raise ValueError(f"{self.kind} name must be a non-empty string without spaces, got {name!r}")
+        if not isinstance(name, str) or not name or any(c.isspace() for c in name) or "@" in name:
+            raise ValueError(f"{self.kind} name must be a non-empty string without spaces or '@', got {name!r}")
         if not callable(factory):
             raise ValueError(f"{self.kind} {name!r}: factory must be callable, got {type(factory).__name__}")
         if name in self._items and not replace:
@@ -133,6 +143,38 @@ def register_scenario(name: str, factory: Callable[[], Any], *, tags: Iterable[s
     return SCENARIOS.register(name, factory, tags=tags, seeds=seeds, replace=replace)
 
 
+def register_distribution(name: str, distribution, *, tags: Iterable[str] = (), seeds: Iterable[int] | None = None,
+                          replace: bool = False) -> Registered:
+    """Register a :class:`~bearing_env.distributions.FormationDistribution` under ``name``: a scenario
+    whose seeds are formations (seed s is member ``name@s``, one episode). Give a train and a test
+    registration of one distribution disjoint seeds."""
+    from .distributions import FormationDistribution
+
+    if not isinstance(distribution, FormationDistribution):
+        raise ValueError(f"distribution {name!r} must be a FormationDistribution, got {type(distribution).__name__}")
+    tags = tuple(tags)
+    seeds = tuple(seeds) if seeds is not None else TRAIN_SEEDS if "train" in tags else TEST_SEEDS
+    if not seeds:
+        raise ValueError(f"distribution {name!r} needs at least one seed (one formation)")
+    return SCENARIOS.register(name, functools.partial(distribution.draw, seeds[0]), tags=tags, seeds=seeds,
+                              replace=replace, meta={"distribution": distribution},
+                              doc=f"formations of {distribution.name}")
+
+
+def members(item: Registered, limit: int | None = None) -> list[tuple[str, Any, tuple[int, ...]]]:
+    """What a registered scenario runs, as (member name, Scenario, seeds): one scenario on its first
+    ``limit`` seeds, or for a distribution its first ``limit`` formations, each on its own seed."""
+    seeds = item.seeds[:limit] if limit else item.seeds
+    if item.distribution is None:
+        return [(item.name, make_scenario(item.name), tuple(seeds))]
+    return [(f"{item.name}@{s}", _member(item, s), (s,)) for s in seeds]
+
+
+def _member(item: Registered, seed: int):
+    s = item.distribution.draw(seed)
+    return s.replace(name=f"{item.name}@{seed}") if s.name != f"{item.name}@{seed}" else s
+
+
 def list_scenarios(*tags: str) -> list[str]:
     """Names of the registered scenarios carrying every given tag (all of them without tags)."""
     return SCENARIOS.names(*tags)
@@ -144,6 +186,13 @@ def make_scenario(scenario="paper_case1", **overrides):
 
     if isinstance(scenario, Scenario):
         base = scenario
+    elif isinstance(scenario, str) and "@" in scenario:  # a member of a distribution: NAME@SEED
+        name, _, seed = scenario.partition("@")
+        item = SCENARIOS.get(name)
+        if item.distribution is None or not seed.isdigit():
+            raise ValueError(f"{scenario!r}: NAME@SEED names a member of a registered distribution "
+                             f"({', '.join(r.name for r in SCENARIOS if r.distribution is not None) or 'none'})")
+        base = _member(item, int(seed))
     elif isinstance(scenario, str):
         base = SCENARIOS.get(scenario).factory()
         if base.name != scenario:
@@ -155,15 +204,20 @@ def make_scenario(scenario="paper_case1", **overrides):
 
 def describe(*tags: str) -> list[dict]:
     """One row per registered scenario carrying every tag: name, tags, size, model, rate, the
-    conditioning λ_min(B*_ff) and the number of evaluation seeds (``bearing scenarios``)."""
+    conditioning λ_min(B*_ff) and the number of evaluation seeds (``bearing scenarios``); for a
+    distribution, the range of n_f, its first member's model and rate, the number of formations and
+    the declaration."""
     from .core.geometry import lambda_min_Bff
 
     rows = []
     for r in SCENARIOS.query(*tags):
         s = make_scenario(r.name)
-        rows.append({"name": r.name, "tags": sorted(r.tags), "n_f": s.n_f, "d": s.d, "model": s.model.name,
-                     "control_hz": 1 / s.control_dt, "lambda_min_Bff": lambda_min_Bff(s.p_star_array, s.edges, s.n_l),
-                     "seeds": len(r.seeds)})
+        dist = r.distribution
+        rows.append({"name": r.name, "tags": sorted(r.tags),
+                     "n_f": s.n_f if dist is None else "{}-{}".format(*dist.n_f), "d": s.d, "model": s.model.name,
+                     "control_hz": 1 / s.control_dt,
+                     "lambda_min_Bff": lambda_min_Bff(s.p_star_array, s.edges, s.n_l) if dist is None else None,
+                     "seeds": len(r.seeds), "distribution": None if dist is None else dist.describe()})
     return rows
 
 

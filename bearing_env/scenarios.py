@@ -10,6 +10,7 @@ formations. Named scenarios live in :mod:`bearing_env.registry`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -213,8 +214,9 @@ class Scenario:
         leaders = self.p_star_array[: self.n_l]
         for _ in range(1000):
             direction = rng.standard_normal((self.n_f, self.d))
-            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-            radius = self.init_radius * rng.uniform(size=(self.n_f, 1)) ** (1.0 / self.d)
+            direction /= np.array([[math.hypot(*row)] for row in direction])
+            # the d-th root through the C library, element by element: numpy's power is CPU-dispatched
+            radius = self.init_radius * np.array([[math.pow(x, 1.0 / self.d)] for x in rng.uniform(size=self.n_f)])
             p = targets + radius * direction
             if geometry.min_pairwise_distance(np.vstack([leaders, p])) > 2 * self.collision_distance:
                 return p, v_f

@@ -7,16 +7,21 @@
   (docs/spec.md §6: the boundary-layer variants are stable there; the exact sgn law needs 1e-4 s, see
   ``bearing reproduce``);
   ``nominal``: the paper's Case 1 and Case 2 at 100 Hz (sampled time);
-  ``generalisation``: random bearing-rigid formations (2-D two-link followers, 3-D point masses
-  with gravity, n_f from 3 to 10), other leader motions and other model parameters;
-  ``adaptation``: followers whose parameters differ from the nominal model and from each other
-  (two-link arms up to 3× heavier, 3-D point masses under gravity), where unknown parameters
-  decide the outcome;
+  ``generalisation``: a fresh formation per episode from ``gen2d`` / ``gen3d`` (2-D two-link
+  followers, 3-D point masses under gravity, 3-8 followers, 2-3 leaders, parameters within ±25 %
+  of nominal, tanh-sine or constant leader velocities);
+  ``adaptation``: a fresh formation per episode from ``adapt2d`` / ``adapt3d`` (per-follower
+  parameter factors in [0.5, 3], accelerating leaders too), where unknown parameters decide;
+  ``shift``: ``shift2d`` / ``shift3d``, wider than any train split (9-12 followers, 2-4 leaders,
+  factors in [0.35, 0.5] ∪ [3, 4], faster and accelerating leaders, larger starts);
   ``stress``: bearing noise, 20 Hz control, saturation, leaders accelerating beyond the designed
   δ_a, unmodelled payload and friction.
-  Each track has ``train`` scenarios (tuning and RL) and ``test`` scenarios (ranking only), with
-  disjoint seeds. Every scenario but the paper's own ``case1`` draws its starts per seed.
-  Horizons are 30 s (Case 1: 60 s) to keep the suite within minutes.
+  Each track but shift has ``train`` scenarios (tuning and RL) and ``test`` scenarios (ranking
+  only) with disjoint seeds; a distribution's train registration is the same declaration on other
+  seeds. The train split covers every control rate the tests use (1 kHz, 100 Hz, 20 Hz). Every
+  fixed scenario but the paper's own ``case1`` draws its starts per seed. Horizons are 30 s
+  (Case 1: 60 s) to keep the suite within minutes.
+- ``fixed``: the formations of the earlier fixed-case generalisation and adaptation tracks.
 - ``quick`` (a subset of ``default``) and ``smoke`` (1 s episodes, for tests).
 """
 from __future__ import annotations
@@ -26,7 +31,8 @@ import numpy as np
 from .core.leaders import PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel
 from .paper import paper_case1, paper_case2
-from .registry import TEST_SEEDS, register_scenario
+from .distributions import MOTIONS, FormationDistribution
+from .registry import TEST_SEEDS, register_distribution, register_scenario
 from .scenarios import random_formation
 
 
@@ -57,14 +63,14 @@ _HEAVY = FollowerModel("two_link", (1.8, 0.09, 0.4))
 _BRISK = PiecewiseAcceleration(times=(0.0, 5.0, 10.0, 15.0, 20.0, 25.0),
                                accelerations=((0.12, 0.0), (0.0, 0.12), (-0.12, 0.0), (0.0, -0.12), (0.08, 0.08),
                                               (-0.08, 0.0)), v0=(0.0, 0.0))
-_QUICK = {"case2_1khz", "case1", "case2", "rand2d_f3", "rand3d_f4", "noise_1deg", "saturation"}
+_QUICK = {"case2_1khz", "case1", "case2", "gen2d", "gen3d", "shift2d", "noise_1deg", "saturation"}
 
 register_scenario("paper_case1", paper_case1, tags=("2d", "sampled"))
 register_scenario("paper_case2", paper_case2, tags=("2d", "sampled"))
 register_scenario("random_2d", lambda: random_formation(3, 5, 2, seed=0, name="random_2d"), tags=("2d", "sampled"))
 register_scenario("random_3d", lambda: random_formation(3, 5, 3, seed=0, name="random_3d"), tags=("3d", "sampled"))
 
-DEFAULT = [  # (name, track, split, dimension, factory)
+DEFAULT = [  # (name, track, split, dimension, factory): the fixed cases
     ("case1_1khz", "faithful", "test", "2d", _case1_variant(**FAITHFUL)),
     ("case2_1khz", "faithful", "test", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
     ("rand2d_f3_1khz", "faithful", "test", "2d", _random(3, 2, 11, **FAITHFUL)),
@@ -73,6 +79,18 @@ DEFAULT = [  # (name, track, split, dimension, factory)
     ("case2", "nominal", "test", "2d", _paper(paper_case2, horizon=30.0)),
     ("case1_random_start", "nominal", "train", "2d", _paper(paper_case1, p_f0=None, init_radius=1.0, horizon=30.0)),
     ("case2_train", "nominal", "train", "2d", _paper(paper_case2, horizon=30.0)),
+    ("noise_1deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(1.0), rate_noise=0.01)),
+    ("noise_3deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(3.0), rate_noise=0.03)),
+    ("control_20hz", "stress", "test", "2d", _case1_variant(control_dt=0.05, substeps=50)),
+    ("saturation", "stress", "test", "2d", _paper(paper_case2, horizon=30.0, u_max=5.0)),
+    ("fast_leaders", "stress", "test", "2d", _case1_variant(leader_motion=_FAST, design_delta_a=0.0105)),
+    ("payload_friction", "stress", "test", "2d", _case1_variant(payload=0.5, friction=0.3)),
+    ("noise_2deg_train", "stress", "train", "2d", _case1_variant(bearing_noise=np.deg2rad(2.0), rate_noise=0.02)),
+    ("control_20hz_train", "stress", "train", "2d",
+     _paper(paper_case2, p_f0=None, init_radius=0.5, horizon=30.0, control_dt=0.05, substeps=50)),
+]
+
+FIXED = [  # formations of the earlier fixed-case tracks, kept as named scenarios (suite ``fixed``)
     ("rand2d_f3", "generalisation", "test", "2d", _random(3, 2, 11)),
     ("rand2d_f6", "generalisation", "test", "2d", _random(6, 2, 12)),
     ("rand2d_f10", "generalisation", "test", "2d", _random(10, 2, 13)),
@@ -98,17 +116,42 @@ DEFAULT = [  # (name, track, split, dimension, factory)
     ("unequal_arms_train", "adaptation", "train", "2d", _case1_variant(theta_scale=(1.4, 2.2, 0.8))),
     ("gravity3d_f5_train", "adaptation", "train", "3d",
      _random(5, 3, 121, theta_scale=(1.3, 0.8, 2.0, 1.1, 1.6), init_radius=0.5)),
-    ("noise_1deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(1.0), rate_noise=0.01)),
-    ("noise_3deg", "stress", "test", "2d", _case1_variant(bearing_noise=np.deg2rad(3.0), rate_noise=0.03)),
-    ("control_20hz", "stress", "test", "2d", _case1_variant(control_dt=0.05, substeps=50)),
-    ("saturation", "stress", "test", "2d", _paper(paper_case2, horizon=30.0, u_max=5.0)),
-    ("fast_leaders", "stress", "test", "2d", _case1_variant(leader_motion=_FAST, design_delta_a=0.0105)),
-    ("payload_friction", "stress", "test", "2d", _case1_variant(payload=0.5, friction=0.3)),
-    ("noise_2deg_train", "stress", "train", "2d", _case1_variant(bearing_noise=np.deg2rad(2.0), rate_noise=0.02)),
 ]
+
 for name, track, split, dim, factory in DEFAULT:
     rate = "faithful" if track == "faithful" else "sampled"
     register_scenario(name, factory, tags=("default", track, split, dim, rate) + (("quick",) if name in _QUICK else ()))
+for name, track, split, dim, factory in FIXED:
+    register_scenario(name, factory, tags=("fixed", track, split, dim, "sampled"))
+
+# The distribution tracks: one fresh formation per episode. generalisation and adaptation share their
+# distributions with the train split (other seeds); shift is wider than anything trained on.
+FORMATIONS = 1000        # test formations registered per distribution (the leaderboard runs the first 50: --formations)
+TRAIN_FORMATIONS = 1000  # train formations per distribution (tuning and RL take the first 16)
+_TRAIN_SEEDS = tuple(range(TRAIN_FORMATIONS))
+_TEST_SEEDS = tuple(range(TEST_SEEDS[0], TEST_SEEDS[0] + FORMATIONS))
+_SPACING = dict(min_separation=1.5, init_radius=(0.3, 0.6))  # targets 1.5 m apart, starts within 0.3-0.6 m
+_SHIFT = dict(n_f=(9, 12), n_l=(2, 4), theta_factor=((0.35, 0.5), (3.0, 4.0)), motions=MOTIONS, speed=(0.2, 0.4),
+              acceleration=(0.03, 0.06), init_radius=(0.5, 0.8), min_separation=1.5)  # wider than any train split
+DISTRIBUTIONS = {  # name: (track, distribution, has a train split)
+    "gen2d": ("generalisation", FormationDistribution("gen2d", d=2, theta_factor=((0.8, 1.25),), **_SPACING), True),
+    "gen3d": ("generalisation", FormationDistribution("gen3d", d=3, theta_factor=((0.8, 1.25),), **_SPACING), True),
+    "adapt2d": ("adaptation", FormationDistribution("adapt2d", d=2, n_f=(3, 6), theta_factor=((0.5, 3.0),),
+                                                    motions=MOTIONS, acceleration=(0.01, 0.03),
+                                                    init_radius=(0.5, 0.5), min_separation=1.5), True),
+    "adapt3d": ("adaptation", FormationDistribution("adapt3d", d=3, n_f=(3, 6), theta_factor=((0.5, 3.0),),
+                                                    motions=MOTIONS, acceleration=(0.01, 0.03),
+                                                    init_radius=(0.5, 0.5), min_separation=1.5), True),
+    "shift2d": ("shift", FormationDistribution("shift2d", d=2, **_SHIFT), False),
+    "shift3d": ("shift", FormationDistribution("shift3d", d=3, **_SHIFT), False),
+}
+for name, (track, dist, trained) in DISTRIBUTIONS.items():
+    dim = f"{dist.d}d"
+    register_distribution(name, dist, seeds=_TEST_SEEDS,
+                          tags=("default", track, "test", dim, "sampled") + (("quick",) if name in _QUICK else ()))
+    if trained:
+        register_distribution(f"{name}_train", dist, seeds=_TRAIN_SEEDS,
+                              tags=("default", track, "train", dim, "sampled"))
 
 register_scenario("smoke_case1", _paper(paper_case1, horizon=1.0), seeds=TEST_SEEDS[:3],
                   tags=("smoke", "nominal", "test", "2d", "sampled"))

@@ -71,7 +71,10 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     kind = {res["entry"]: res["kind"] for res in results}
     scenarios = list(dict.fromkeys(res["scenario"] for res in results))
     track_of = {res["scenario"]: res["track"] for res in results}
-    applicable = {(res["entry"], res["scenario"]): res["applicable"] for res in results}
+    applicable: dict[tuple[str, str], bool] = {}  # a distribution applies if every formation of it does
+    for res in results:
+        key = (res["entry"], res["scenario"])
+        applicable[key] = applicable.get(key, True) and res["applicable"]
     by = {}
     for r in rows:
         by.setdefault((r["entry"], r["scenario"]), []).append(r)
@@ -109,7 +112,33 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
            "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode)}
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
+    agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
     return agg
+
+
+SHIFT_FROM = "generalisation"  # the track whose distributions the shift track widens
+
+
+def _shift_drop(entries, cells, track_of, per_track) -> dict:
+    """Per entry complete on both tracks: its score IQM on ``generalisation`` minus on ``shift`` (the
+    formations differ, so the two are resampled independently, 95 % CI) and both success rates."""
+    out = {}
+    for e in entries:
+        a, b = per_track.get(f"{e}|{SHIFT_FROM}"), per_track.get(f"{e}|shift")
+        if not (a and b and a["complete"] and b["complete"]):
+            continue
+        boots, ests = [], []
+        for t in (SHIFT_FROM, "shift"):
+            cs = [cells[(e, s)] for s, tt in track_of.items() if tt == t and (e, s) in cells]
+            rng = _rng("shift_drop", t, e)
+            arrays = [c.score for c in cs]
+            boots.append(iqm(_per_episode(arrays, _episode_draws(rng, arrays), _run_draws(rng, arrays[0].shape[1])),
+                             axis=1))
+            ests.append(float(iqm(np.concatenate([x.mean(axis=1) for x in arrays]))))
+        out[e] = {"generalisation": ests[0], "shift": ests[1],
+                  "drop": (ests[0] - ests[1], *_interval(boots[0] - boots[1])),
+                  "success": (a["success_rate"][0], b["success_rate"][0])}
+    return out
 
 
 @dataclass(frozen=True)

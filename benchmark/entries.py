@@ -139,7 +139,7 @@ def conditions(entry: Entry) -> dict:
     if "tuned" not in BASELINES.get(entry.source).tags:
         return {"budget": "none (default gains)", "force_bound": None}
     record = load_json(tuned_path(entry.source.removesuffix("-tuned")), what="tuning record")
-    episodes = len(record["scenarios"]) * int(record["seeds_per_scenario"])
+    episodes = int(record["episodes"])
     return {"budget": f"{record['budget']} trials × {episodes} train episodes, {record['wall_time_s'] / 60:.0f} min",
             "force_bound": None}
 

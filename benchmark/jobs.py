@@ -9,7 +9,7 @@ import hashlib
 from dataclasses import dataclass
 
 from bearing_env.io import LARGE_FILE, read_bounded
-from bearing_env.registry import make_scenario
+from bearing_env.registry import members
 from bearing_env.registry import suite as suite_items
 from bearing_env.scenarios import Scenario
 
@@ -18,26 +18,36 @@ from .entries import Entry
 
 @dataclass(frozen=True)
 class Job:
-    """One entry on one scenario's seeds, ranked on ``track``."""
+    """One entry on one scenario's seeds, ranked on ``track``; ``group`` names the registered scenario
+    a job belongs to (a distribution's name for one of its formations; default the scenario's)."""
 
     entry: Entry
     scenario: Scenario
     track: str
     seeds: tuple[int, ...]
+    group: str = ""
+
+    @property
+    def label(self) -> str:
+        """The registered scenario the job's rows count for."""
+        return self.group or self.scenario.name
 
 
 SECOND_DRAW = 1_000_000  # added to every test seed for the second draw: seeds 2_000_000 and up, used nowhere else
+FORMATIONS = 50          # formations per distribution a leaderboard runs (each one episode): 100 per track
 
 
 def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
-             seeds_per_scenario: int | None = None, draw: int = 0) -> list[Job]:
-    """Entries × the suite query's scenarios of ``split`` (the first ``seeds_per_scenario`` seeds);
-    ``draw`` 1 shifts every seed by SECOND_DRAW: as many episodes, disjoint from the registered ones."""
-    items = suite_items(suite, split)
-    built = [make_scenario(it.name) for it in items]
-    return [Job(e, s, it.track or "other", tuple(x + draw * SECOND_DRAW for x in
-                                                 (it.seeds[:seeds_per_scenario] if seeds_per_scenario else it.seeds)))
-            for e in entries for it, s in zip(items, built)]
+             seeds_per_scenario: int | None = None, draw: int = 0, formations: int | None = FORMATIONS) -> list[Job]:
+    """Entries × the suite query's scenarios of ``split``: a scenario on its first ``seeds_per_scenario``
+    seeds, a distribution as one job per formation (its first ``formations``); ``draw`` 1 shifts every
+    seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones."""
+    built = []
+    for it in suite_items(suite, split):
+        shifted = dataclasses.replace(it, seeds=tuple(s + draw * SECOND_DRAW for s in it.seeds))
+        limit = formations if it.distribution is not None else seeds_per_scenario
+        built += [(it, scenario, seeds) for _, scenario, seeds in members(shifted, limit)]
+    return [Job(e, s, it.track or "other", seeds, it.name) for e in entries for it, s, seeds in built]
 
 
 @functools.lru_cache(maxsize=1)
@@ -85,7 +95,7 @@ def job_key(job: Job) -> str:
     (a value whose repr is not stable, such as a user's leader-velocity function, only ever makes a
     shard miss, never match wrongly)."""
     fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
-    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds))).encode())
+    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label)).encode())
     h.update(code_version().encode())
     if job.entry.kind == "rl":
         for c in job.entry.checkpoints():
@@ -98,4 +108,4 @@ def job_key(job: Job) -> str:
     return h.hexdigest()[:24]
 
 
-__all__ = ["Job", "code_version", "job_key", "jobs_for"]
+__all__ = ["FORMATIONS", "Job", "SECOND_DRAW", "code_version", "job_key", "jobs_for"]

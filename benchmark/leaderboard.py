@@ -17,7 +17,7 @@ from bearing_env.io import staged_dir
 from .aggregate import aggregate
 from .entries import all_entries, conditions, validate
 from .execute import run_jobs, shards_beside
-from .jobs import jobs_for
+from .jobs import FORMATIONS, jobs_for
 from .report import fixed_episodes, scenario_cards, tuning_summary, write_report
 
 QUICK_SEEDS = 5
@@ -25,23 +25,25 @@ QUICK_SEEDS = 5
 
 def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
                 workers: int | None = None, progress: bool = True, command: str = "", imports=(),
-                trust: bool = False, executor: str = "local", address: str | None = None) -> dict:
+                trust: bool = False, executor: str = "local", address: str | None = None,
+                formations: int = FORMATIONS) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
-    or checkpoint paths) on the suite query's test split (``quick``: the quick suite, 5 seeds);
+    or checkpoint paths) on the suite query's test split (``formations`` per distribution; ``quick``: the
+    quick suite, 5 seeds and 5 formations);
     writes the report into ``out`` whole or not at all, prints the table, returns the aggregate."""
     out = Path(out)
     t0 = time.perf_counter()
-    suite, seeds = ("quick", QUICK_SEEDS) if quick else (suite, None)
+    suite, seeds, formations = ("quick", QUICK_SEEDS, QUICK_SEEDS) if quick else (suite, None, formations)
     entries = all_entries(policies, trust=trust, imports=imports)
     validate(entries)
-    jobs = jobs_for(entries, suite, seeds_per_scenario=seeds)
+    jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations)
     shards = shards_beside(out)
     with staged_dir(out) as tmp:
         results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
                            address=address, shards=shards)
         cards = scenario_cards(jobs)
         agg = aggregate(results, single_episode=fixed_episodes(cards))
-        meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10,
+        meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10, "formations": formations,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries}}

@@ -12,7 +12,7 @@ from bearing_env.io import save_figure, write_json, write_manifest, write_text
 from bearing_env.registry import FAITHFUL_MAX_DT, TRACK_NOTES, TRACKS
 
 from .aggregate import ranked
-from .evaluate import AUDIT_STEPS, METRICS, SUCCESS_THRESHOLD
+from .evaluate import AUDIT_STEPS, METRICS, SUCCESS_THRESHOLD, mean_curve
 
 KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
 
@@ -38,22 +38,36 @@ def _vs_next(pair: dict | None) -> str:
 
 
 def scenario_cards(jobs) -> dict[str, dict]:
-    """Per scenario of ``jobs`` (benchmark.jobs.Job): size, rate, conditioning, the certificate
-    (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes."""
+    """Per registered scenario of ``jobs`` (benchmark.jobs.Job): size, rate, conditioning, the
+    certificate (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes; for a
+    distribution, the ranges over its formations (one episode each) and its declaration."""
     from bearing_env.certify import certified_fraction
+    from bearing_env.core.geometry import lambda_min_Bff
+    from bearing_env.registry import SCENARIOS
 
-    cards = {}
+    groups: dict[str, dict] = {}
     for job in jobs:
-        s = job.scenario
-        if s.name in cards:
+        groups.setdefault(job.label, {"track": job.track, "scenarios": {}})["scenarios"].setdefault(
+            job.scenario.name, (job.scenario, job.seeds))
+    cards = {}
+    for label, g in groups.items():
+        members = list(g["scenarios"].values())
+        s, seeds = members[0]
+        rate = "faithful" if s.control_dt <= FAITHFUL_MAX_DT else "sampled"
+        card = {"track": g["track"], "d": s.d, "model": s.model.name, "control_hz": 1 / s.control_dt, "rate": rate}
+        dist = SCENARIOS.get(label).distribution if label in SCENARIOS else None
+        if dist is not None:
+            lam = [lambda_min_Bff(m.p_star_array, m.edges, m.n_l) for m, _ in members]
+            cards[label] = card | {"n_f": [min(m.n_f for m, _ in members), max(m.n_f for m, _ in members)],
+                                   "lambda_min_Bff": [float(min(lam)), float(np.median(lam))],
+                                   "formations": len(members), "distinct_episodes": True, "seeds": len(members),
+                                   "distribution": dist.describe()}
             continue
         cert = certified_fraction(s)
         noisy = s.bearing_noise > 0 or s.rate_noise > 0
-        rate = "faithful" if s.control_dt <= FAITHFUL_MAX_DT else "sampled"
-        cards[s.name] = {"track": job.track, "n_f": s.n_f, "d": s.d, "model": s.model.name,
-                         "control_hz": 1 / s.control_dt, "rate": rate, "lambda_min_Bff": cert.lambda_min_Bff,
-                         "mu_bar": cert.mu_bar, "certified_fraction": cert.fraction, "certified_starts": cert.starts,
-                         "distinct_episodes": cert.distinct or noisy, "seeds": len(job.seeds)}
+        cards[label] = card | {"n_f": s.n_f, "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
+                               "certified_fraction": cert.fraction, "certified_starts": cert.starts,
+                               "distinct_episodes": cert.distinct or noisy, "seeds": len(seeds)}
     return cards
 
 
@@ -69,11 +83,30 @@ def _scenario_table(cards: dict) -> list[str]:
            "starts or noise); where they are not, every CI on that scenario is over one episode repeated.", "",
            "| scenario | track | n_f | d | control | λ_min(B*_ff) | μ̄ | certified | distinct episodes |",
            "|---|---|---:|---:|---|---:|---:|---:|---|"]
+    dists = {name: c for name, c in cards.items() if "distribution" in c}
     for name, c in cards.items():
+        if name in dists:
+            continue
         out.append(f"| {name} | {c['track']} | {c['n_f']} | {c['d']} | {c['control_hz']:g} Hz ({c['rate']}) | "
                    f"{c['lambda_min_Bff']:.3g} | {c['mu_bar']:.3g} | {c['certified_fraction']:.0%} "
                    f"(of {c['certified_starts']}) | {'yes' if c['distinct_episodes'] else 'NO: one fixed episode'} |")
-    return out + [""]
+    out.append("")
+    if dists:
+        out += ["Distributions: every episode is a fresh formation drawn from the declared distribution "
+                "(`bearing scenarios`, `bearing_env/suite.py`); the train split draws from the same one with other "
+                "seeds, except for `shift`, which is wider than anything trained on.", "",
+                "| distribution | track | formations | n_f drawn | d, model | λ_min(B*_ff) min / median | n_l | "
+                "Θ factor per follower | leader motions | start radius (m) |",
+                "|---|---|---:|---|---|---|---|---|---|---|"]
+        for name, c in dists.items():
+            dd = c["distribution"]
+            factors = " ∪ ".join(f"[{lo:g}, {hi:g}]" for lo, hi in dd["theta_factor"])
+            out.append(f"| {name} | {c['track']} | {c['formations']} | {c['n_f'][0]}–{c['n_f'][1]} | {c['d']}, "
+                       f"{c['model']} | {c['lambda_min_Bff'][0]:.3g} / {c['lambda_min_Bff'][1]:.3g} | "
+                       f"{dd['n_l'][0]}–{dd['n_l'][1]} | {factors} | {', '.join(dd['motions'])} | "
+                       f"{dd['init_radius'][0]:g}–{dd['init_radius'][1]:g} |")
+        out.append("")
+    return out
 
 
 def tuning_summary() -> list[dict]:
@@ -85,8 +118,9 @@ def tuning_summary() -> list[dict]:
     out = []
     for f in sorted(TUNED_DIR.glob("*.json")):
         d = json.loads(f.read_text())
-        out.append({k: d[k] for k in ("entry", "suite", "budget", "seeds_per_scenario", "sampler", "objective",
-                                      "gains", "default_objective", "best_objective", "scenarios")})
+        out.append({k: d[k] for k in ("entry", "suite", "budget", "seeds_per_scenario", "formations_per_distribution",
+                                      "episodes", "sampler", "objective", "gains", "default_objective",
+                                      "best_objective", "scenarios")})
     return out
 
 
@@ -95,10 +129,11 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
         return []
     t0 = tuned[0]
     out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
-           f"`{t0['suite']}` suite's **train** split only ({len(t0['scenarios'])} scenarios × "
-           f"{t0['seeds_per_scenario']} "
-           f"train seeds), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios "
-           "and seeds are never seen. RL entries train on the same train split.", "",
+           f"`{t0['suite']}` suite's **train** split only ({t0['episodes']} episodes per trial: every fixed train "
+           f"scenario on {t0['seeds_per_scenario']} train seeds and the first {t0['formations_per_distribution']} "
+           "formations of each train distribution, at every control rate the test tracks use: 1 kHz, 100 Hz and "
+           f"20 Hz), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios, "
+           "formations and seeds are never seen.", "",
            "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
     for t in tuned:
         gains = ", ".join(f"{k} {v:.3g}" for k, v in t["gains"].items())
@@ -149,6 +184,18 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
                        f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
                        f"{v['control_effort_median']:.3g} | {_vs_next(pairs.get(v['entry']))} | "
                        f"{_budget(meta.get('conditions', {}).get(v['entry']))} |")
+        out.append("")
+    drops = agg.get("shift_drop", {})
+    if drops:
+        out += ["## Shift: generalisation → shift", "",
+                "Each entry's score IQM on the generalisation track and on the shift track (formations from wider "
+                "distributions than anything trained or tuned on), the drop with a 95 % CI (the two tracks' "
+                "formations differ: resampled independently), and success on each. Sorted by the drop.", "",
+                "| entry | generalisation | shift | drop [95 % CI] | success: generalisation → shift |",
+                "|---|---:|---:|---|---|"]
+        for e, v in sorted(drops.items(), key=lambda kv: kv[1]["drop"][0]):
+            out.append(f"| {e} | {v['generalisation']:.2f} | {v['shift']:.2f} | {_ci(v['drop'], '{:.2f}')} | "
+                       f"{v['success'][0]:.0%} → {v['success'][1]:.0%} |")
         out.append("")
     out += ["## Decentralisation audit", "",
             "Code the project does not ship (`module:factory` entries, baselines a plugin registered) acts one "
@@ -212,7 +259,12 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     save_figure(fig, out / "leaderboard.png")
     plt.close(fig)
     files.append("leaderboard.png")
-    curves = {(r["entry"], r["scenario"]): r["curve"] for r in results if r["curve"]}
+    per: dict[tuple[str, str], list] = {}  # a distribution's formations share one time grid: their mean
+    for r in results:
+        if r["curve"]:
+            per.setdefault((r["entry"], r["scenario"]), []).append((np.asarray(r["curve"]["t"]),
+                                                                      np.asarray(r["curve"]["position_error"])))
+    curves = {key: mean_curve(cs) for key, cs in per.items()}
     for t in tracks:
         scen = next(r["scenario"] for r in results if r["track"] == t)
         top = [r["entry"] for r in ranked(agg, t)[:4]]
@@ -222,7 +274,7 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
             if c:
                 ax.semilogy(c["t"], np.maximum(c["position_error"], 1e-6), label=e)
         ax.set_xlabel("t (s)")
-        ax.set_ylabel("worst-follower position error, mean over seeds (m)")
+        ax.set_ylabel("worst-follower position error, mean over episodes (m)")
         ax.set_title(f"{t}: top entries on {scen}", fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
@@ -252,7 +304,8 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     write_json(out / "episodes.json", agg["episodes"])
     write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
                                           "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
-                                          "pairs": agg["pairs"], "single_episode": agg["single_episode"],
+                                          "pairs": agg["pairs"], "shift_drop": agg.get("shift_drop", {}),
+                                          "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"]})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
     write_manifest(out, command=meta["command"], suite=meta["suite"])

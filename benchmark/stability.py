@@ -5,8 +5,8 @@ draw separated (the higher-ranked clearly better: its paired RMS ratio CI below 
 draw reverses (a flip, said loudly). Neighbours whose ranking (by score) disagrees with their paired RMS
 ratio (the higher-ranked clearly worse) are listed apart: the two metrics weigh scenarios differently.
 
-A track of fixed formations draws new starts (and noise) only; where tracks become distributions the
-same command draws new formations too."""
+A track of fixed formations draws new starts (and noise) only; a distribution track draws new
+formations (seed + SECOND_DRAW is another member of the same distribution)."""
 from __future__ import annotations
 
 import shutil
@@ -22,7 +22,7 @@ from bearing_env.registry import TRACKS
 from .aggregate import aggregate, ranked
 from .entries import all_entries, validate
 from .execute import run_jobs, shards_beside
-from .jobs import SECOND_DRAW, jobs_for
+from .jobs import FORMATIONS, SECOND_DRAW, jobs_for
 from .report import fixed_episodes, scenario_cards
 
 TOP = 10
@@ -57,7 +57,7 @@ def compare(first: dict, second: dict, top: int = TOP) -> dict:
 
 
 def stability(suite: str = "default", out="results/stability", workers: int | None = None, progress: bool = True,
-              imports=(), command: str = "") -> dict:
+              imports=(), command: str = "", formations: int = FORMATIONS) -> dict:
     """Run both draws (resumable shards beside ``out``), compare them, write stability.md / .json."""
     out = Path(out)
     t0 = time.perf_counter()
@@ -67,7 +67,7 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
     with staged_dir(out) as tmp:
         aggs = []
         for draw in (0, 1):
-            jobs = jobs_for(entries, suite, draw=draw)
+            jobs = jobs_for(entries, suite, draw=draw, formations=formations)
             cards = scenario_cards(jobs)
             results = run_jobs(jobs, workers, progress, imports, desc=f"{suite}, draw {draw + 1}", shards=shards)
             aggs.append(aggregate(results, single_episode=fixed_episodes(cards)))

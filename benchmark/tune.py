@@ -2,7 +2,9 @@
 
 An entry's gains are searched on the **train** split of a suite only (test scenarios are never
 built), with optuna's TPE sampler (seeded, so a seed gives the same gains twice) for a fixed number
-of trials. Each trial runs the entry on every train scenario with the first ``seeds`` train seeds
+of trials. Each trial runs the entry on every train scenario with the first ``seeds`` train seeds (on a
+distribution: its first ``formations`` formations, one episode each; the train split mixes every
+control rate the test tracks use, 1 kHz, 100 Hz and 20 Hz, so tuned gains are tuned on that mix)
 and scores it by the leaderboard's own primary metric: the mean over episodes of
 log10(RMS position error), a collided or diverged episode counting as ``FAILED_RMS``
 (:func:`benchmark.evaluate.log_rms_error`). The search space is the one the entry declared at its
@@ -25,7 +27,7 @@ import numpy as np
 from baselines import make_baseline, tuned_path, tuning_space
 from bearing_env import VectorBearingEnv
 from bearing_env.io import ensure_file_writable, write_json
-from bearing_env.registry import make_scenario, suite as suite_items
+from bearing_env.registry import members, suite as suite_items
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
 
@@ -33,6 +35,7 @@ from .evaluate import FAILED_RMS, log_rms_error
 
 TRIALS = 40
 SEEDS_PER_SCENARIO = 5
+FORMATIONS_PER_DISTRIBUTION = 16  # a train distribution's first formations, one episode each
 
 
 def evaluate(entry: str, gains: dict, scenario: Scenario, seeds: tuple[int, ...]) -> list[float]:
@@ -53,15 +56,16 @@ def _init_worker():
 
 
 def tune(entry: str, suite: str = "default", trials: int = TRIALS, seed: int = 0,
-         seeds_per_scenario: int = SEEDS_PER_SCENARIO, workers: int | None = None, progress: bool = True) -> dict:
+         seeds_per_scenario: int = SEEDS_PER_SCENARIO, formations: int = FORMATIONS_PER_DISTRIBUTION,
+         workers: int | None = None, progress: bool = True) -> dict:
     """Search the entry's gains on the suite's train split; returns the record that is written."""
     import optuna
 
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ValueError(f"trials must be an integer >= 1, got {trials!r}")
     space = tuning_space(entry)
-    items = suite_items(suite, "train")
-    scenarios = [(it.name, make_scenario(it.name), it.seeds[:seeds_per_scenario]) for it in items]
+    scenarios = [m for it in suite_items(suite, "train")
+                 for m in members(it, formations if it.distribution is not None else seeds_per_scenario)]
     workers = workers or min(len(scenarios), os.cpu_count() or 1)
     t0 = time.perf_counter()
     history = []
@@ -94,7 +98,8 @@ def tune(entry: str, suite: str = "default", trials: int = TRIALS, seed: int = 0
             bar.close()
     best = history[study.best_trial.number]
     return {"entry": entry, "suite": suite, "split": "train", "scenarios": [n for n, _, _ in scenarios],
-            "seeds_per_scenario": seeds_per_scenario, "budget": trials, "seed": seed,
+            "seeds_per_scenario": seeds_per_scenario, "formations_per_distribution": formations,
+            "episodes": sum(len(seeds) for _, _, seeds in scenarios), "budget": trials, "seed": seed,
             "sampler": f"optuna {optuna.__version__} TPESampler(seed={seed}), trial 0 = the default gains",
             "objective": "mean over train episodes of log10(RMS position error), failures at "
                          f"{FAILED_RMS:g} m", "space": {k: list(v) for k, v in space.items()},

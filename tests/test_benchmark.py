@@ -61,7 +61,7 @@ def test_iqm_success_interval_and_score():
 
 def test_suite_splits_and_seeds():
     tracks = {e.track for e in suite("default")}
-    assert tracks == {"faithful", "nominal", "generalisation", "adaptation", "stress"}
+    assert tracks == {"faithful", "nominal", "generalisation", "adaptation", "shift", "stress"}
     assert all(len(e.seeds) >= 10 for e in suite("default"))
     benchmark = [e for e in SCENARIOS if e.track]
     train_seeds = {s for e in benchmark if e.split == "train" for s in e.seeds}

@@ -57,7 +57,7 @@ def test_every_name_works_everywhere():
         env = bearing_env.parallel_env(name)
         assert env.scenario.name == name
         assert certify(name).lambda_min_Bff > 0
-    assert [e.name for e in suite("quick+3d")] == ["rand3d_f4"]
+    assert [e.name for e in suite("quick+3d")] == ["gen3d"]
 
 
 def test_external_controller_by_module_factory(tmp_path, monkeypatch):

@@ -5,11 +5,13 @@ A motion gives v_r(t), v̇_r(t) vectorised over a time array, and the bound δ_a
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 
 class LeaderMotion:
@@ -40,6 +42,18 @@ def _sup_norm(f: Callable[[np.ndarray], np.ndarray], t_end: float) -> float:
     return float(np.linalg.norm(f(t), axis=1).max())
 
 
+@njit(cache=True, error_model="numpy")
+def _tanh_sin_cos(t, tau, omega):
+    """tanh(t/τ), sin(ωt), cos(ωt) one element at a time through the C library, not numpy's
+    CPU-dispatched SIMD loops (whose AVX-512 versions round differently): the same table on any x86-64."""
+    th, sin, cos = np.empty(t.size), np.empty(t.size), np.empty(t.size)
+    for k in range(t.size):
+        th[k] = math.tanh(t[k] / tau)
+        sin[k] = math.sin(omega * t[k])
+        cos[k] = math.cos(omega * t[k])
+    return th, sin, cos
+
+
 @dataclass(frozen=True)
 class TanhSine(LeaderMotion):
     """The paper's Case 1: v_r = [v0 tanh(t/τ), v0 κ tanh(t/τ) sin(ωt)] (zero in further axes)."""
@@ -51,21 +65,18 @@ class TanhSine(LeaderMotion):
     d: int = 2
 
     def velocity(self, t):
-        t = np.asarray(t, float)
-        th = np.tanh(t / self.tau)
-        out = np.zeros((t.size, self.d))
+        th, sin, _ = _tanh_sin_cos(np.asarray(t, float).ravel(), self.tau, self.omega)
+        out = np.zeros((th.size, self.d))
         out[:, 0] = self.v0 * th
-        out[:, 1] = self.v0 * self.kappa * th * np.sin(self.omega * t)
+        out[:, 1] = self.v0 * self.kappa * th * sin
         return out
 
     def acceleration(self, t):
-        t = np.asarray(t, float)
-        th = np.tanh(t / self.tau)
-        sech2 = 1.0 - th**2
-        out = np.zeros((t.size, self.d))
+        th, sin, cos = _tanh_sin_cos(np.asarray(t, float).ravel(), self.tau, self.omega)
+        sech2 = 1.0 - th * th
+        out = np.zeros((th.size, self.d))
         out[:, 0] = self.v0 * sech2 / self.tau
-        out[:, 1] = self.v0 * self.kappa * (
-            sech2 / self.tau * np.sin(self.omega * t) + th * self.omega * np.cos(self.omega * t))
+        out[:, 1] = self.v0 * self.kappa * (sech2 / self.tau * sin + th * self.omega * cos)
         return out
 
     @cached_property

@@ -1,7 +1,8 @@
 """``bearing leaderboard``: every entry on a suite, ranked with confidence intervals."""
 from __future__ import annotations
 
-from .common import WORKERS, command, command_line, progress_arg, trust_arg
+from ..jobs import FORMATIONS
+from .common import COUNT, WORKERS, command, command_line, progress_arg, trust_arg
 
 
 def add(sub) -> None:
@@ -13,7 +14,11 @@ def add(sub) -> None:
     lb.add_argument("--policy", action="append", default=[],
                     help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; "
                          "repeatable")
-    lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario")
+    lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario and 5 formations "
+                    "per distribution")
+    lb.add_argument("--formations", type=COUNT, default=FORMATIONS,
+                    help=f"formations per distribution, each one episode (default {FORMATIONS}: "
+                         f"{2 * FORMATIONS} per distribution track)")
     lb.add_argument("--workers", type=WORKERS, default=None,
                     help="worker processes, or Ray CPUs for a local Ray (default: one per core)")
     lb.add_argument("--executor", default="local", choices=["local", "ray"],
@@ -30,7 +35,8 @@ def run(args) -> int:
 
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
                       command=command_line(args), imports=args.imports, trust=args.trust_checkpoint,
-                      progress=args.progress, executor=args.executor, address=args.address)
+                      progress=args.progress, executor=args.executor, address=args.address,
+                      formations=args.formations)
     print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
           f"in {res['meta']['wall_time_s']:.0f} s")
     return 0

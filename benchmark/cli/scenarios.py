@@ -15,11 +15,22 @@ def run(args) -> int:
     from bearing_env.registry import describe, parse_query
 
     rows = [("name", "tags", "n_f", "d", "model", "control", "λ_min(B*_ff)", "seeds")]
+    dists = []
     for r in describe(*(parse_query(args.tags) if args.tags else ())):
+        lam = "per formation" if r["distribution"] else f"{r['lambda_min_Bff']:.4f}"
         rows.append((r["name"], ",".join(r["tags"]), str(r["n_f"]), str(r["d"]), r["model"], f"{r['control_hz']:g} Hz",
-                     f"{r['lambda_min_Bff']:.4f}", str(r["seeds"])))
+                     lam, str(r["seeds"]) + (" formations" if r["distribution"] else "")))
+        if r["distribution"]:
+            dists.append(r)
     widths = [max(len(row[k]) for row in rows) for k in range(len(rows[0]))]
     for row in rows:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
+    if dists:
+        print("\ndistributions (each seed one formation, NAME@SEED; declare your own with "
+              "bearing_env.register_distribution):")
+        for r in dists:
+            d = r["distribution"]
+            print(f"  {r['name']}: " + ", ".join(f"{k}={v}" for k, v in d.items() if k not in ("name", "fields"))
+                  + (f", fields={d['fields']}" if d["fields"] else ""))
     print("\nbaselines: " + ", ".join(r.name for r in BASELINES))
     return 0

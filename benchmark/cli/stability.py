@@ -4,7 +4,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import WORKERS, command, command_line, progress_arg
+from ..jobs import FORMATIONS
+from .common import COUNT, WORKERS, command, command_line, progress_arg
 
 
 def add(sub) -> None:
@@ -13,6 +14,7 @@ def add(sub) -> None:
     s.add_argument("--suite", default="default", help="a suite: a tag or tags joined by +")
     s.add_argument("--out", required=True, help="output folder for stability.md / .json (replaced whole)")
     s.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
+    s.add_argument("--formations", type=COUNT, default=FORMATIONS, help="formations per distribution in each draw")
     progress_arg(s)
 
 
@@ -20,7 +22,7 @@ def run(args) -> int:
     from ..stability import stability
 
     res = stability(args.suite, args.out, workers=args.workers, progress=args.progress, imports=args.imports,
-                    command=command_line(args))
+                    command=command_line(args), formations=args.formations)
     print((Path(args.out) / "stability.md").read_text())
     for track, f in res["flips"]:
         print(f"FLIP on {track}: {f['entry']} was ahead of {f['next']} with its paired CI apart (x{f['ratio'][0]:.2f}) "

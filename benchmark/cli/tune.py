@@ -14,7 +14,9 @@ def add(sub) -> None:
     which.add_argument("--list", action="store_true", help="list the tunable baselines and their spaces")
     tu.add_argument("--suite", default="default", help="suite whose train split is searched")
     tu.add_argument("--trials", type=COUNT, default=40, help="budget: trials")
-    tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per scenario in each trial")
+    tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per fixed scenario in each trial")
+    tu.add_argument("--formations", type=COUNT, default=16,
+                    help="formations per train distribution in each trial (one episode each)")
     tu.add_argument("--seed", type=SEED, default=0, help="sampler seed")
     tu.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
     tu.add_argument("--out", default=None,
@@ -35,9 +37,10 @@ def run(args) -> int:
         raise ValueError("--out names one gains file: use it with --entry, not --all")
     for entry in tunable() if args.all else [args.entry]:
         res, path = tune_and_write(entry, args.suite, out=args.out, command=command_line(args), trials=args.trials,
-                                   seed=args.seed, seeds_per_scenario=args.seeds, workers=args.workers,
+                                   seed=args.seed, seeds_per_scenario=args.seeds, formations=args.formations,
+                                   workers=args.workers,
                                    progress=args.progress)
         print(f"{entry}: objective {res['default_objective']:.3f} with its default gains -> "
-              f"{res['best_objective']:.3f} with {res['gains']} ({args.trials} trials on {len(res['scenarios'])} "
-              f"train scenarios, {res['wall_time_s']:.0f} s); wrote {path}")
+              f"{res['best_objective']:.3f} with {res['gains']} ({args.trials} trials × {res['episodes']} "
+              f"train episodes, {res['wall_time_s']:.0f} s); wrote {path}")
     return 0
