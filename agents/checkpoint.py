@@ -16,6 +16,7 @@ caller passes ``trust=True`` (``--trust-checkpoint`` on the CLI), which uses SB3
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import pickletools
 import zipfile
@@ -210,6 +211,19 @@ class RLPolicy:
                 raise ValueError(f"checkpoint {path}: parameter {name} holds NaN or inf")
         return cls(model, config)
 
+    @functools.cached_property
+    def network_kernel(self):
+        """The deterministic network as a compiled kernel (agents.compiled) for a deep-sets policy of the
+        shipped shape, else None (torch evaluates it)."""
+        if not self.is_set_policy:
+            return None
+        from .compiled import CompiledSetNetwork
+
+        try:
+            return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]))
+        except ValueError:
+            return None
+
     @property
     def is_set_policy(self) -> bool:
         """A deep-sets policy acts on any number of neighbour slots (see agents.features)."""
@@ -273,9 +287,12 @@ class RLPolicy:
     def _network(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
         """The deterministic network action a ∈ [-1, 1]^d per follower, (B, n_f, d)."""
         n_f, d = self.spec.n_f, self.spec.d
+        if self.network_kernel is not None:  # the set encoder takes any number of slots; compiled: CPU-independent
+            x64 = np.asarray(obs, dtype=np.float64).reshape(self.num_worlds * n_f, -1)[:, self._keep]
+            return self.network_kernel(x64).reshape(self.num_worlds, n_f, d)
         x = np.asarray(obs, dtype=np.float32).reshape(self.num_worlds * n_f, -1)[:, self._keep]
         rows = np.repeat(starts, n_f)
-        if self.is_set_policy:  # straight to torch: the set encoder takes any number of slots
+        if self.is_set_policy:  # a set policy of another shape: torch
             import torch
 
             with torch.no_grad():

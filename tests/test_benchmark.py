@@ -219,7 +219,8 @@ def test_each_entry_states_its_budget_and_its_own_force_bound():
 
     assert conditions(Entry("pd", "analytic", "pd")) == {"budget": "none (default gains)", "force_bound": None}
     record = json.loads(tuned_path("pd").read_text())
-    episodes = len(record["scenarios"]) * record["seeds_per_scenario"]
+    episodes = record["episodes"]
+    assert episodes == sum(5 if "@" not in n else 1 for n in record["scenarios"])  # 16 formations per distribution
     assert conditions(Entry("pd-tuned", "analytic", "pd-tuned"))["budget"].startswith(
         f"{record['budget']} trials × {episodes} train episodes")
     assert conditions(Entry("x:y", "external", "x:y"))["budget"].startswith("not stated")

@@ -244,3 +244,23 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
             a = audit_decentralisation(lambda c=c: RLPolicy.load(c), s, steps=5,
                                        env_kwargs={"obs_max_degree": policy.obs_max_degree(s)})
             assert a.decentralised, (c, a)
+
+
+@pytest.mark.parametrize("entry", ["ppo-deepsets", "residual-pd", "residual-sampled"])
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_compiled_network_is_the_torch_network(entry, d):
+    """Every shipped set policy is evaluated by agents.compiled (CPU-independent); it computes what
+    torch computes, to float32 rounding, on observations with padded slots and any degree."""
+    from pathlib import Path
+
+    path = Path("agents/checkpoints") / entry / f"d{d}_seed0.zip"
+    policy = RLPolicy.load(path)
+    kernel = policy.network_kernel
+    assert kernel is not None
+    rng = np.random.default_rng(d)
+    for degree in (1, 4, 7):
+        _, x = _observations(rng, 32, degree + 2, d, degree)
+        with torch.no_grad():
+            ref = policy.model.policy.get_distribution(torch.as_tensor(x, dtype=torch.float32)).get_actions(
+                deterministic=True).numpy()
+        np.testing.assert_allclose(kernel(x), np.clip(ref, -1, 1), atol=1e-5)

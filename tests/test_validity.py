@@ -83,11 +83,12 @@ def tiny_train_suite():
 
 
 def test_tuner_is_reproducible_and_reads_only_the_train_split(tiny_train_suite, monkeypatch):
+    import bearing_env.registry as registry
     from benchmark import tune as tune_module
 
     built = []
-    real = tune_module.make_scenario
-    monkeypatch.setattr(tune_module, "make_scenario", lambda name, **kw: built.append(name) or real(name, **kw))
+    real = registry.make_scenario
+    monkeypatch.setattr(registry, "make_scenario", lambda name, **kw: built.append(name) or real(name, **kw))
     a = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)
     b = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)
     assert a["gains"] == b["gains"] and a["best_objective"] == b["best_objective"]

@@ -1,0 +1,47 @@
+"""The same numbers on any x86-64 CPU (issue 22 item 6): nothing that shapes a trajectory goes
+through a CPU-dispatched kernel. Episodes of every entry family (a tuned PD, a 3-D non-smooth
+adaptive law, a prior-tuned adaptive law, the zero policy, an RL checkpoint from scratch and a
+residual one) are bit-identical with numpy's SIMD dispatch limited to x86-64-v2, MKL limited to
+SSE4.2 and ATen to its default kernels, and with numba compiling for a generic x86-64 instead of
+this host."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.alone]
+
+ENTRIES = "zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:residual-sampled"
+SCENARIOS = "gen3d@1000003,adapt2d@1000001,noise_1deg"
+SCRIPT = """
+import json, sys
+from benchmark.entries import all_entries
+from benchmark.evaluate import evaluate
+from benchmark.jobs import Job
+from bearing_env.registry import make_scenario
+entries = {e.name: e for e in all_entries()}
+rows = []
+for name in sys.argv[1].split(","):
+    for scenario in sys.argv[2].split(","):
+        job = Job(entries[name], make_scenario(scenario), "x", (1000000, 1000001), scenario.partition("@")[0])
+        rows += [{k: (v.hex() if isinstance(v, float) else v) for k, v in r.items()} for r in evaluate(job)["rows"]]
+print(json.dumps(rows))
+"""
+LIMITED = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 X86_V3 AVX512_ICL AVX512_SPR", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+           "ATEN_CPU_CAPABILITY": "default"}
+
+
+def _episodes(**env) -> list[dict]:
+    out = subprocess.run([sys.executable, "-c", SCRIPT, ENTRIES, SCENARIOS], capture_output=True, text=True,
+                         env={**os.environ, **env}, timeout=1500, check=True)  # numba's cache is keyed by CPU
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_episodes_are_bit_identical_whatever_the_cpu_dispatch():
+    host = _episodes()
+    # 4 scripted entries and 2 RL ones (3 training runs each), on 3 scenarios, 2 episodes each
+    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) == (4 + 2 * 3) * 3 * 2
+    assert _episodes(**LIMITED) == host
+    assert _episodes(NUMBA_CPU_NAME="generic") == host
