@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report \
+.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report faithful-step \
         bad-input bench clean
 CKPT   := agents/checkpoints
 
@@ -85,6 +85,11 @@ tune: $(VENV)/.dev
 # the study behind the generator's WellPosed thresholds -> docs/conditioning/ (about 4 min)
 conditioning: $(VENV)/.dev
 	$(BIN)/python -m studies.conditioning --out docs/conditioning
+
+# the faithful track's step: the coarsest control period at which the paper's law passes the step-halving
+# check -> docs/faithful_step/ (about 2 min)
+faithful-step: $(VENV)/.dev
+	$(BIN)/python -m studies.faithful_step --out docs/faithful_step
 
 # tuned entries on fresh formations from seeds no command uses -> docs/heldout/ (about 2 min)
 heldout: $(VENV)/.dev

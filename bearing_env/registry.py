@@ -22,7 +22,9 @@ from typing import Any
 
 TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "shift", "stress")
 TRACK_NOTES = {
-    "faithful": "1 kHz control: the paper's continuous-time laws where their discretisation is sound",
+    "faithful": "4 kHz control (0.25 ms): the paper's continuous-time laws at the coarsest step at which the "
+                "exact law passes the step-halving check; scripted entries only (an RL policy decides every "
+                "0.05 s: sampled time)",
     "nominal": "the paper's cases at 100 Hz (sampled time)",
     "generalisation": "a fresh formation per episode from the declared 2-D and 3-D distributions the train split "
                       "draws from (other seeds), 100 Hz",

@@ -65,7 +65,8 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     the paired comparison of each entry with the next in the ranking. ``single_episode``: scenarios whose
     seeds are one episode repeated (fixed starts, no noise): each counts as one episode."""
     centralised = centralised_entries(results)
-    results = [res for res in results if res["entry"] not in centralised]
+    checks = [res for res in results if res.get("refined") and res["entry"] not in centralised]
+    results = [res for res in results if res["entry"] not in centralised and not res.get("refined")]
     rows = [r for res in results for r in res["rows"]]
     entries = list(dict.fromkeys(res["entry"] for res in results))
     kind = {res["entry"]: res["kind"] for res in results}
@@ -113,15 +114,45 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
            "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode)}
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
+    agg["step_check"] = step_check(results, checks)
     return agg
+
+
+STEP_TOLERANCE = 0.10  # the step-halving check: median relative change of the RMS error at half the step
+
+
+def step_check(results: list[dict], refined: list[dict]) -> dict:
+    """Per entry with refined runs (its jobs again at half the control period): the episodes compared,
+    how many keep their outcome (failure or not, success or not), the median and largest relative change
+    of the RMS position error, and whether it passes (every outcome kept, median change within
+    STEP_TOLERANCE)."""
+    def key(r):
+        return r["scenario"], r["seed"], r.get("train_seed") or 0
+
+    fine = {(r["entry"], *key(r)): r for res in refined for r in res["rows"]}
+    out = {}
+    for e in dict.fromkeys(res["entry"] for res in refined):
+        pairs = [(r, fine[(e, *key(r))]) for res in results if res["entry"] == e for r in res["rows"]
+                 if (e, *key(r)) in fine]
+        if not pairs:
+            continue
+        same = [(a["collided"] or a["diverged"]) == (b["collided"] or b["diverged"]) and a["success"] == b["success"]
+                for a, b in pairs]
+        change = np.array([abs(a[PRIMARY] - b[PRIMARY]) / max(b[PRIMARY], 1e-12) for a, b in pairs])
+        out[e] = {"episodes": len(pairs), "outcome_kept": int(sum(same)), "median_change": float(np.median(change)),
+                  "max_change": float(change.max()),
+                  "passes": bool(all(same) and np.median(change) <= STEP_TOLERANCE)}
+    return out
 
 
 SHIFT_FROM = "generalisation"  # the track whose distributions the shift track widens
 
 
 def _shift_drop(entries, cells, track_of, per_track) -> dict:
-    """Per entry complete on both tracks: its score IQM on ``generalisation`` minus on ``shift`` (the
-    formations differ, so the two are resampled independently, 95 % CI) and both success rates."""
+    """Per entry complete on both tracks: how much worse its RMS error is on ``shift`` than on
+    ``generalisation`` (the ratio of geometric means, failures at FAILED_RMS; the formations differ, so
+    the two are resampled independently, 95 % CI), its score IQM and success rate on each. The scores are
+    normalised per distribution by its own best analytic entry, so they compare places, the ratio accuracy."""
     out = {}
     for e in entries:
         a, b = per_track.get(f"{e}|{SHIFT_FROM}"), per_track.get(f"{e}|shift")
@@ -129,14 +160,14 @@ def _shift_drop(entries, cells, track_of, per_track) -> dict:
             continue
         boots, ests = [], []
         for t in (SHIFT_FROM, "shift"):
-            cs = [cells[(e, s)] for s, tt in track_of.items() if tt == t and (e, s) in cells]
+            arrays = [cells[(e, s)].objective for s, tt in track_of.items() if tt == t and (e, s) in cells]
             rng = _rng("shift_drop", t, e)
-            arrays = [c.score for c in cs]
-            boots.append(iqm(_per_episode(arrays, _episode_draws(rng, arrays), _run_draws(rng, arrays[0].shape[1])),
-                             axis=1))
-            ests.append(float(iqm(np.concatenate([x.mean(axis=1) for x in arrays]))))
-        out[e] = {"generalisation": ests[0], "shift": ests[1],
-                  "drop": (ests[0] - ests[1], *_interval(boots[0] - boots[1])),
+            boots.append(_per_episode(arrays, _episode_draws(rng, arrays), _run_draws(rng, arrays[0].shape[1]))
+                         .mean(axis=1))
+            ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
+        lo, hi = _interval(boots[1] - boots[0])
+        out[e] = {"score": (a["score_iqm"][0], b["score_iqm"][0]),
+                  "rms_ratio": (10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi),
                   "success": (a["success_rate"][0], b["success_rate"][0])}
     return out
 
@@ -265,5 +296,6 @@ def ranked(agg: dict, track: str) -> list[dict]:
     return sorted(rows, key=lambda v: (not v["complete"], -v["score_iqm"][0]))
 
 
-__all__ = ["Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score", "ranked",
+__all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
+           "ranked", "step_check",
            "success_ci", "two_level_ci"]

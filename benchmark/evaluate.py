@@ -123,7 +123,8 @@ def evaluate(job) -> dict:
         import torch
 
         torch.set_num_threads(1)
-    base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track}
+    base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track,
+            **({"refined": True} if getattr(job, "refined", False) else {})}
     rows, curves, audits = [], [], []
     foreign = entry.kind == "external"  # run one follower per sandboxed process (benchmark.harness)
     for make in entry.factories():

@@ -26,6 +26,7 @@ class Job:
     track: str
     seeds: tuple[int, ...]
     group: str = ""
+    refined: bool = False  # the step-halving check: the scenario at half its control period (not ranked)
 
     @property
     def label(self) -> str:
@@ -35,19 +36,33 @@ class Job:
 
 SECOND_DRAW = 1_000_000  # added to every test seed for the second draw: seeds 2_000_000 and up, used nowhere else
 FORMATIONS = 50          # formations per distribution a leaderboard runs (each one episode): 100 per track
+TRACK_KINDS = {"faithful": ("analytic", "external")}  # the continuous-time track: scripted entries (RL decides
+#                                                       every 0.05 s, sampled time by construction)
+CHECKED_TRACKS = ("faithful",)  # tracks whose every job also runs at half the step (the step-halving check)
+
+
+def refined(job: Job) -> Job:
+    """The job at half its control period (physics step halved too): the step-halving check."""
+    s = job.scenario
+    return dataclasses.replace(job, scenario=s.replace(control_dt=s.control_dt / 2), refined=True)
 
 
 def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
-             seeds_per_scenario: int | None = None, draw: int = 0, formations: int | None = FORMATIONS) -> list[Job]:
+             seeds_per_scenario: int | None = None, draw: int = 0, formations: int | None = FORMATIONS,
+             check_steps: bool = True) -> list[Job]:
     """Entries × the suite query's scenarios of ``split``: a scenario on its first ``seeds_per_scenario``
     seeds, a distribution as one job per formation (its first ``formations``); ``draw`` 1 shifts every
-    seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones."""
+    seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones. A track
+    in TRACK_KINDS runs those entry kinds only; with ``check_steps`` every job of CHECKED_TRACKS runs a
+    second time at half the step (:func:`refined`), for the step-halving check, not for the ranking."""
     built = []
     for it in suite_items(suite, split):
         shifted = dataclasses.replace(it, seeds=tuple(s + draw * SECOND_DRAW for s in it.seeds))
         limit = formations if it.distribution is not None else seeds_per_scenario
         built += [(it, scenario, seeds) for _, scenario, seeds in members(shifted, limit)]
-    return [Job(e, s, it.track or "other", seeds, it.name) for e in entries for it, s, seeds in built]
+    jobs = [Job(e, s, it.track or "other", seeds, it.name) for e in entries for it, s, seeds in built
+            if e.kind in TRACK_KINDS.get(it.track or "", (e.kind,))]
+    return jobs + [refined(j) for j in jobs if check_steps and j.track in CHECKED_TRACKS]
 
 
 @functools.lru_cache(maxsize=1)
@@ -95,7 +110,7 @@ def job_key(job: Job) -> str:
     (a value whose repr is not stable, such as a user's leader-velocity function, only ever makes a
     shard miss, never match wrongly)."""
     fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
-    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label)).encode())
+    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label, job.refined)).encode())
     h.update(code_version().encode())
     if job.entry.kind == "rl":
         for c in job.entry.checkpoints():
@@ -108,4 +123,5 @@ def job_key(job: Job) -> str:
     return h.hexdigest()[:24]
 
 
-__all__ = ["FORMATIONS", "Job", "SECOND_DRAW", "code_version", "job_key", "jobs_for"]
+__all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "SECOND_DRAW", "TRACK_KINDS", "code_version", "job_key", "jobs_for",
+           "refined"]

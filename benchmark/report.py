@@ -11,7 +11,7 @@ import numpy as np
 from bearing_env.io import save_figure, write_json, write_manifest, write_text
 from bearing_env.registry import FAITHFUL_MAX_DT, TRACK_NOTES, TRACKS
 
-from .aggregate import ranked
+from .aggregate import STEP_TOLERANCE, ranked
 from .evaluate import AUDIT_STEPS, METRICS, SUCCESS_THRESHOLD, mean_curve
 
 KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
@@ -46,7 +46,7 @@ def scenario_cards(jobs) -> dict[str, dict]:
     from bearing_env.registry import SCENARIOS
 
     groups: dict[str, dict] = {}
-    for job in jobs:
+    for job in (j for j in jobs if not j.refined):
         groups.setdefault(job.label, {"track": job.track, "scenarios": {}})["scenarios"].setdefault(
             job.scenario.name, (job.scenario, job.seeds))
     cards = {}
@@ -131,7 +131,7 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
     out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
            f"`{t0['suite']}` suite's **train** split only ({t0['episodes']} episodes per trial: every fixed train "
            f"scenario on {t0['seeds_per_scenario']} train seeds and the first {t0['formations_per_distribution']} "
-           "formations of each train distribution, at every control rate the test tracks use: 1 kHz, 100 Hz and "
+           "formations of each train distribution, at every control rate the test tracks use: 4 kHz, 100 Hz and "
            f"20 Hz), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios, "
            "formations and seeds are never seen.", "",
            "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
@@ -156,8 +156,9 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "episode; **tied** where the CI includes 1. "
            f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence "
            "(95 % Wilson CI).", "",
-           "Rates: every analytic entry acts every control period of the scenario (1 kHz on the faithful track, "
-           "100 Hz or 20 Hz elsewhere). An `rl:` entry is one checkpoint per training seed; each acts on every test "
+           "Rates: every analytic entry acts every control period of the scenario (4 kHz on the faithful track, "
+           "100 Hz or 20 Hz elsewhere). An `rl:` entry (not on the faithful track: it decides every 0.05 s) is one "
+           "checkpoint per training seed; each acts on every test "
            "episode and its CIs resample both; it decides every `decision_period` "
            "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
            "between, while a residual's base acts every control period (docs/rl.md).", "",
@@ -188,14 +189,32 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     drops = agg.get("shift_drop", {})
     if drops:
         out += ["## Shift: generalisation → shift", "",
-                "Each entry's score IQM on the generalisation track and on the shift track (formations from wider "
-                "distributions than anything trained or tuned on), the drop with a 95 % CI (the two tracks' "
-                "formations differ: resampled independently), and success on each. Sorted by the drop.", "",
-                "| entry | generalisation | shift | drop [95 % CI] | success: generalisation → shift |",
-                "|---|---:|---:|---|---|"]
-        for e, v in sorted(drops.items(), key=lambda kv: kv[1]["drop"][0]):
-            out.append(f"| {e} | {v['generalisation']:.2f} | {v['shift']:.2f} | {_ci(v['drop'], '{:.2f}')} | "
-                       f"{v['success'][0]:.0%} → {v['success'][1]:.0%} |")
+                "Each entry on the generalisation track and on the shift track (formations from wider distributions "
+                "than anything trained or tuned on): how many times larger its RMS position error is on shift "
+                "(geometric means, failures at 10 m; the two tracks' formations differ, so they are resampled "
+                "independently, 95 % CI), its success on each, and its score IQM on each (normalised per "
+                "distribution by that distribution's best analytic entry: a place, not an accuracy). Sorted by "
+                "the error ratio.", "",
+                "| entry | RMS error ×, shift / generalisation [95 % CI] | success: generalisation → shift | "
+                "score IQM: generalisation → shift |", "|---|---|---|---|"]
+        for e, v in sorted(drops.items(), key=lambda kv: kv[1]["rms_ratio"][0]):
+            r = v["rms_ratio"]
+            out.append(f"| {e} | ×{r[0]:.2f} [{r[1]:.2f}, {r[2]:.2f}] | {v['success'][0]:.0%} → "
+                       f"{v['success'][1]:.0%} | {v['score'][0]:.2f} → {v['score'][1]:.2f} |")
+        out.append("")
+    checks = agg.get("step_check", {})
+    if checks:
+        out += ["## Faithful track: the step-halving check", "",
+                f"Every entry of the faithful track ran its episodes again at half the control period (and half the "
+                f"physics step). It passes when every episode keeps its outcome (failure or not, success or not) and "
+                f"the median relative change of its RMS position error is within {STEP_TOLERANCE:.0%}. The track "
+                "runs at the coarsest step at which the paper's exact law passes this check on the faithful "
+                "scenarios (docs/faithful_step/, `make faithful-step`).", "",
+                "| entry | episodes | outcome kept | median change | largest change | passes |",
+                "|---|---:|---:|---:|---:|---|"]
+        for e, c in checks.items():
+            out.append(f"| {e} | {c['episodes']} | {c['outcome_kept']} | {c['median_change']:.1%} | "
+                       f"{c['max_change']:.1%} | {'yes' if c['passes'] else '**no**'} |")
         out.append("")
     out += ["## Decentralisation audit", "",
             "Code the project does not ship (`module:factory` entries, baselines a plugin registered) acts one "
@@ -305,6 +324,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
                                           "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
                                           "pairs": agg["pairs"], "shift_drop": agg.get("shift_drop", {}),
+                                          "step_check": agg.get("step_check", {}),
                                           "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"]})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")

@@ -67,7 +67,7 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
     with staged_dir(out) as tmp:
         aggs = []
         for draw in (0, 1):
-            jobs = jobs_for(entries, suite, draw=draw, formations=formations)
+            jobs = jobs_for(entries, suite, draw=draw, formations=formations, check_steps=False)
             cards = scenario_cards(jobs)
             results = run_jobs(jobs, workers, progress, imports, desc=f"{suite}, draw {draw + 1}", shards=shards)
             aggs.append(aggregate(results, single_episode=fixed_episodes(cards)))

@@ -97,3 +97,44 @@ def test_tuner_is_reproducible_and_reads_only_the_train_split(tiny_train_suite, 
     assert a["best_objective"] <= a["default_objective"]
     assert {n for n in a["scenarios"]} == set(tiny_train_suite)
     assert [e.name for e in suite("tunetest", "test")] == ["tunetest_heldout"]
+
+
+def test_the_faithful_track_is_scripted_and_checked_at_half_its_step():
+    from benchmark.entries import Entry
+    from benchmark.jobs import jobs_for
+
+    entries = [Entry("pd", "analytic", "pd"), Entry("rl:x", "rl", "agents/checkpoints/ppo-deepsets")]
+    jobs = jobs_for(entries, "default+faithful")
+    plain, fine = [j for j in jobs if not j.refined], [j for j in jobs if j.refined]
+    assert {j.entry.name for j in jobs} == {"pd"}  # an RL policy decides every 0.05 s: not on this track
+    assert [(j.label, j.seeds) for j in fine] == [(j.label, j.seeds) for j in plain]
+    assert all(f.scenario.control_dt == p.scenario.control_dt / 2 == 1.25e-4 for f, p in zip(fine, plain))
+    assert not any(j.refined for j in jobs_for(entries, "default+faithful", check_steps=False))
+    assert {j.entry.name for j in jobs_for(entries, "quick") if j.track == "nominal"} == {"pd", "rl:x"}
+
+
+def test_the_step_check_passes_kept_outcomes_and_small_changes_only():
+    from benchmark.aggregate import STEP_TOLERANCE, step_check
+
+    def res(entry, rms, success, refined=False):
+        rows = [{"entry": entry, "scenario": "s", "seed": k, "rms_position_error": x, "success": ok, "collided": False,
+                 "diverged": False} for k, (x, ok) in enumerate(zip(rms, success))]
+        return {"entry": entry, "rows": rows, **({"refined": True} if refined else {})}
+
+    small = 1 + STEP_TOLERANCE / 2
+    c = step_check([res("a", [1.0, 2.0], [True, False]), res("b", [1.0, 1.0], [True, True])],
+                   [res("a", [small, 2.0], [True, False], True), res("b", [1.0, 1.0], [True, False], True)])
+    assert c["a"]["passes"] and c["a"]["outcome_kept"] == 2 and c["a"]["episodes"] == 2
+    assert not c["b"]["passes"] and c["b"]["outcome_kept"] == 1  # one success lost at half the step
+    big = step_check([res("a", [1.0], [True])], [res("a", [2.0], [True], True)])["a"]
+    assert not big["passes"] and big["median_change"] == pytest.approx(0.5)
+
+
+@pytest.mark.slow
+def test_the_paper_law_passes_the_step_check_at_the_faithful_tracks_step():
+    from benchmark.entries import entries_from
+    from studies.faithful_step import check
+
+    dt = make_scenario("case1_4khz").control_dt
+    assert check(entries_from(["paper"]), dt, workers=2, progress=False)["paper"]["passes"]
+    assert not check(entries_from(["paper"]), 2 * dt, workers=2, progress=False)["paper"]["passes"]
