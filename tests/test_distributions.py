@@ -82,17 +82,25 @@ def test_a_bad_declaration_is_refused_naming_what_is_wrong(kwargs, match):
         FormationDistribution(**{"name": "bad", **kwargs})
 
 
-def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_the_report():
+@pytest.fixture
+def user_suite():
+    """Two user distributions in a suite of their own, removed afterwards."""
+    register_distribution("user_dist", SMALL, seeds=range(50, 54),
+                          tags=("user_suite", "generalisation", "test", "2d", "sampled"))
+    register_distribution("user_shift", dataclasses.replace(SMALL, name="user_shift", n_f=(5, 6)), seeds=range(60, 63),
+                          tags=("user_suite", "shift", "test", "2d", "sampled"))
+    yield "user_suite"
+    for name in ("user_dist", "user_shift"):
+        SCENARIOS._items.pop(name)
+
+
+def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_the_report(user_suite):
     from benchmark.aggregate import aggregate
     from benchmark.entries import Entry
-    from benchmark.evaluate import evaluate
+    from benchmark.evaluate import evaluate, log_rms
     from benchmark.jobs import jobs_for
     from benchmark.report import fixed_episodes, markdown, scenario_cards
 
-    register_distribution("user_dist", SMALL, seeds=range(50, 54), tags=("user_suite", "generalisation", "test", "2d"),
-                          replace=True)
-    register_distribution("user_shift", dataclasses.replace(SMALL, name="user_shift", n_f=(5, 6)), seeds=range(60, 63),
-                          tags=("user_suite", "shift", "test", "2d"), replace=True)
     with pytest.raises(ValueError, match="must be a FormationDistribution"):
         register_distribution("user_bad", make_scenario("case1"), tags=("test",))
     entries = [Entry("zero", "analytic", "zero"), Entry("pd", "analytic", "pd")]
@@ -108,8 +116,14 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
     agg = aggregate(results, single_episode=fixed_episodes(cards))
     assert agg["per_scenario"]["pd|user_dist"]["episodes"] == 4
     drop = agg["shift_drop"]["pd"]
-    assert drop["drop"][0] == pytest.approx(drop["generalisation"] - drop["shift"])
-    assert drop["drop"][1] <= drop["drop"][0] <= drop["drop"][2]
+    def mean_log(name):
+        rows = [r for r in agg["episodes"] if r["entry"] == "pd" and r["scenario"] == name]
+        return np.mean(log_rms(np.array([r["rms_position_error"] for r in rows]),
+                               np.array([r["collided"] or r["diverged"] for r in rows])))
+
+    assert drop["rms_ratio"][0] == pytest.approx(10 ** (mean_log("user_shift") - mean_log("user_dist")))
+    assert drop["rms_ratio"][1] <= drop["rms_ratio"][0] <= drop["rms_ratio"][2]
+    assert drop["score"][0] == agg["per_track"]["pd|generalisation"]["score_iqm"][0]
     md = markdown(agg, {"suite": "user_suite", "episodes": 14, "seeds": 1, "wall_time_s": 1.0, "workers": 1,
                         "command": "test"}, cards)
     assert "## Shift: generalisation → shift" in md and "| user_dist | generalisation | 4 |" in md
