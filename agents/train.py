@@ -307,12 +307,12 @@ def training_scenarios(scenarios=None, suite: str | None = None, formations: int
     """The scenarios to train on: ``scenarios`` as given, else the train split of ``suite``
     (default ``default+2d+sampled``, the shipped 2-D entries' split), a distribution as its first
     ``formations`` members (``NAME@SEED``); a test scenario (or a member of one) is refused."""
-    from bearing_env.registry import SCENARIOS, list_scenarios, members
+    from bearing_env.registry import SCENARIOS, list_scenarios, member_names
     from bearing_env.registry import suite as suite_items
 
     if suite or not scenarios:
         scenarios = [name for it in suite_items(suite or "default+2d+sampled", "train")
-                     for name in ([it.name] if it.distribution is None else [m[0] for m in members(it, formations)])]
+                     for name in member_names(it, formations)]
     for name in scenarios:
         if SCENARIOS.get(name.partition("@")[0]).split == "test":
             raise ValueError(f"{name!r} is a test scenario; train on the train split: "

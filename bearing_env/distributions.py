@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .checks import integer
+from .core.geometry import unit_rows
 from .core.leaders import ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel, model_info
 from .scenarios import WELL_POSED, Scenario, WellPosed, random_formation
@@ -36,11 +37,6 @@ def _interval(x, name: str, *, positive: bool = True) -> Interval:
         raise ValueError(f"{name} must be an interval (lo, hi) with {'0 <' if positive else '0 <='} lo <= hi, "
                          f"got {x!r}")
     return lo, hi
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    """v / ‖v‖ with the norm from math.hypot (no CPU-dispatched reduction: the same bits on any x86-64)."""
-    return v / math.hypot(*(float(x) for x in v))
 
 
 def _counts(x, name: str, minimum: int) -> tuple[int, int]:
@@ -111,8 +107,8 @@ class FormationDistribution:
         """The generator of member ``seed``: seeded by the distribution's name and the seed."""
         return np.random.default_rng([zlib.crc32(self.name.encode()), integer(seed, "seed", minimum=0)])
 
-    def draw(self, seed: int) -> Scenario:
-        """Member ``seed``: one formation (a Scenario named ``NAME@SEED``)."""
+    def draw(self, seed: int, name: str | None = None) -> Scenario:
+        """Member ``seed``: one formation, a Scenario named ``name`` (default ``NAME@SEED``)."""
         rng = self.rng(seed)
         n_f = int(rng.integers(self.n_f[0], self.n_f[1] + 1))
         n_l = int(rng.integers(self.n_l[0], self.n_l[1] + 1))
@@ -126,14 +122,15 @@ class FormationDistribution:
         model = FollowerModel(self.model)
         return random_formation(n_l, n_f, self.d, seed=geometry_seed, spread=self.spread,
                                 min_separation=self.min_separation, degree=self.degree, well_posed=self.well_posed,
-                                name=f"{self.name}@{seed}", model=model, leader_motion=motion, init_radius=radius,
+                                name=name or f"{self.name}@{seed}", model=model, leader_motion=motion,
+                                init_radius=radius,
                                 theta_scale=None if all(f == 1.0 for f in factors) else tuple(factors),
                                 horizon=self.horizon, **dict(self.fields))
 
     def _motion(self, rng: np.random.Generator) -> LeaderMotion:
         family = self.motions[int(rng.integers(len(self.motions)))]
         speed = float(rng.uniform(*self.speed))
-        direction = _unit(rng.standard_normal(self.d))
+        direction = unit_rows(rng.standard_normal((1, self.d)))[0]
         if family == "tanh_sine":
             return TanhSine(v0=speed, kappa=float(rng.uniform(0.3, 1.2)), omega=2 * np.pi / float(rng.uniform(30, 100)),
                             tau=float(rng.uniform(5.0, 25.0)), d=self.d)
@@ -142,7 +139,8 @@ class FormationDistribution:
         times = tuple(float(k * self.horizon / 4) for k in range(4))
         acc = []
         for _ in times:
-            acc.append(tuple(float(x) for x in _unit(rng.standard_normal(self.d)) * rng.uniform(*self.acceleration)))
+            unit = unit_rows(rng.standard_normal((1, self.d)))[0]
+            acc.append(tuple(float(x) for x in unit * rng.uniform(*self.acceleration)))
         return PiecewiseAcceleration(times=times, accelerations=tuple(acc),
                                      v0=tuple(float(x) for x in speed * direction))
 

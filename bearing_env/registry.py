@@ -154,13 +154,17 @@ def register_distribution(name: str, distribution, *, tags: Iterable[str] = (), 
 
     if not isinstance(distribution, FormationDistribution):
         raise ValueError(f"distribution {name!r} must be a FormationDistribution, got {type(distribution).__name__}")
-    tags = tuple(tags)
-    seeds = tuple(seeds) if seeds is not None else TRAIN_SEEDS if "train" in tags else TEST_SEEDS
-    if not seeds:
+    seeds = None if seeds is None else tuple(seeds)
+    if seeds == ():
         raise ValueError(f"distribution {name!r} needs at least one seed (one formation)")
-    return SCENARIOS.register(name, functools.partial(distribution.draw, seeds[0]), tags=tags, seeds=seeds,
-                              replace=replace, meta={"distribution": distribution},
-                              doc=f"formations of {distribution.name}")
+    return SCENARIOS.register(name, functools.partial(_first_member, name), tags=tags, seeds=seeds, replace=replace,
+                              meta={"distribution": distribution}, doc=f"formations of {distribution.name}")
+
+
+def member_names(item: Registered, limit: int | None = None) -> list[str]:
+    """The names :func:`members` gives, without building a scenario."""
+    seeds = item.seeds[:limit] if limit else item.seeds
+    return [item.name] if item.distribution is None else [f"{item.name}@{s}" for s in seeds]
 
 
 def members(item: Registered, limit: int | None = None) -> list[tuple[str, Any, tuple[int, ...]]]:
@@ -169,12 +173,18 @@ def members(item: Registered, limit: int | None = None) -> list[tuple[str, Any, 
     seeds = item.seeds[:limit] if limit else item.seeds
     if item.distribution is None:
         return [(item.name, make_scenario(item.name), tuple(seeds))]
-    return [(f"{item.name}@{s}", _member(item, s), (s,)) for s in seeds]
+    return [(name, _member(item, s), (s,)) for name, s in zip(member_names(item, limit), seeds)]
 
 
 def _member(item: Registered, seed: int):
-    s = item.distribution.draw(seed)
-    return s.replace(name=f"{item.name}@{seed}") if s.name != f"{item.name}@{seed}" else s
+    """Formation ``seed`` of a registered distribution, named ``NAME@SEED`` by its registration."""
+    return item.distribution.draw(seed, name=f"{item.name}@{seed}")  # the name member_names gives
+
+
+def _first_member(name: str):
+    """A distribution's factory: its first formation."""
+    item = SCENARIOS.get(name)
+    return _member(item, item.seeds[0])
 
 
 def list_scenarios(*tags: str) -> list[str]:

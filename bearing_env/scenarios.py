@@ -214,7 +214,7 @@ class Scenario:
         leaders = self.p_star_array[: self.n_l]
         for _ in range(1000):
             direction = rng.standard_normal((self.n_f, self.d))
-            direction /= np.array([[math.hypot(*row)] for row in direction])
+            direction = geometry.unit_rows(direction)
             # the d-th root through the C library, element by element: numpy's power is CPU-dispatched
             radius = self.init_radius * np.array([[math.pow(x, 1.0 / self.d)] for x in rng.uniform(size=self.n_f)])
             p = targets + radius * direction

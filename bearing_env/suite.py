@@ -131,17 +131,15 @@ TRAIN_FORMATIONS = 1000  # train formations per distribution (tuning and RL take
 _TRAIN_SEEDS = tuple(range(TRAIN_FORMATIONS))
 _TEST_SEEDS = tuple(range(TEST_SEEDS[0], TEST_SEEDS[0] + FORMATIONS))
 _SPACING = dict(min_separation=1.5, init_radius=(0.3, 0.6))  # targets 1.5 m apart, starts within 0.3-0.6 m
+_ADAPT = dict(n_f=(3, 6), theta_factor=((0.5, 3.0),), motions=MOTIONS, acceleration=(0.01, 0.03),
+              init_radius=(0.5, 0.5), min_separation=1.5)  # unequal, unknown parameters decide
 _SHIFT = dict(n_f=(9, 12), n_l=(2, 4), theta_factor=((0.35, 0.5), (3.0, 4.0)), motions=MOTIONS, speed=(0.2, 0.4),
               acceleration=(0.03, 0.06), init_radius=(0.5, 0.8), min_separation=1.5)  # wider than any train split
 DISTRIBUTIONS = {  # name: (track, distribution, has a train split)
     "gen2d": ("generalisation", FormationDistribution("gen2d", d=2, theta_factor=((0.8, 1.25),), **_SPACING), True),
     "gen3d": ("generalisation", FormationDistribution("gen3d", d=3, theta_factor=((0.8, 1.25),), **_SPACING), True),
-    "adapt2d": ("adaptation", FormationDistribution("adapt2d", d=2, n_f=(3, 6), theta_factor=((0.5, 3.0),),
-                                                    motions=MOTIONS, acceleration=(0.01, 0.03),
-                                                    init_radius=(0.5, 0.5), min_separation=1.5), True),
-    "adapt3d": ("adaptation", FormationDistribution("adapt3d", d=3, n_f=(3, 6), theta_factor=((0.5, 3.0),),
-                                                    motions=MOTIONS, acceleration=(0.01, 0.03),
-                                                    init_radius=(0.5, 0.5), min_separation=1.5), True),
+    "adapt2d": ("adaptation", FormationDistribution("adapt2d", d=2, **_ADAPT), True),
+    "adapt3d": ("adaptation", FormationDistribution("adapt3d", d=3, **_ADAPT), True),
     "shift2d": ("shift", FormationDistribution("shift2d", d=2, **_SHIFT), False),
     "shift3d": ("shift", FormationDistribution("shift3d", d=3, **_SHIFT), False),
 }

@@ -124,7 +124,7 @@ def evaluate(job) -> dict:
 
         torch.set_num_threads(1)
     base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track,
-            **({"refined": True} if getattr(job, "refined", False) else {})}
+            **({"refined": True} if job.refined else {})}
     rows, curves, audits = [], [], []
     foreign = entry.kind == "external"  # run one follower per sandboxed process (benchmark.harness)
     for make in entry.factories():

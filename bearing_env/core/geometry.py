@@ -5,6 +5,8 @@ bearings and rates of a running world are computed by the compiled sensor (core.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 Edges = tuple[tuple[int, int], ...]
@@ -13,6 +15,13 @@ Edges = tuple[tuple[int, int], ...]
 def bearing(e: np.ndarray) -> np.ndarray:
     """g = e / ‖e‖ (eq:e_ij_g_ij)."""
     return e / np.linalg.norm(e, axis=-1, keepdims=True)
+
+
+def unit_rows(v: np.ndarray) -> np.ndarray:
+    """:func:`bearing` of the rows of a 2-D array with each norm from ``math.hypot``: no CPU-dispatched
+    numpy reduction, so a value that shapes a trajectory (a random start, a leader direction) has the
+    same bits on any x86-64."""
+    return v / np.array([[math.hypot(*(float(x) for x in row))] for row in v])
 
 
 def projection(g: np.ndarray) -> np.ndarray:
