@@ -31,6 +31,7 @@ from bearing_env.core.sensing import ObservationLayout
 from bearing_env.io import LARGE_FILE, bounded_file, load_json
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
+from .compiled import RESIDUALS, set_law, set_rollout
 from .features import GATE_EPS, ActionMap
 from .vec_env import feature_indices, repeats
 
@@ -271,12 +272,53 @@ class RLPolicy:
         self._map = ActionMap(float(self.config["action_scale"]), base,
                               float(self.config.get("gate_eps", GATE_EPS)))
         self._map.reset(spec, num_worlds)
+        if self._law is not None:
+            self._net = self.network_kernel.net(self._keep, num_worlds * spec.n_f)
+
+    @functools.cached_property
+    def _law(self):
+        """(law, cached driver) of agents.compiled for this policy, or None if torch evaluates it."""
+        if self.network_kernel is None:
+            return None
+        base = self.config.get("base")
+        if base is None:
+            return set_law, set_rollout
+        from baselines import make_baseline
+
+        return RESIDUALS.get(getattr(type(make_baseline(base)), "law", None))  # the class attribute: a dispatcher binds
+
+    @property
+    def compiled(self):
+        """``compiled(episode_start) -> (law, args)`` for the env's compiled loop (``bearing_env.rollout``)
+        when the whole policy is a kernel (agents.compiled: a set network, from scratch or a residual on
+        a compiled base), else None (torch and the step-by-step loop). Call ``reset`` first."""
+        return self._compiled if self._law is not None else None
+
+    @property
+    def rollout_driver(self):
+        """The compiled law's cached fused rollout (None without one)."""
+        return self._law[1] if self._law is not None else None
+
+    def _compiled(self, episode_start: np.ndarray):
+        """Restarts the decision count (and the base's memory) where ``episode_start`` is true."""
+        start = np.asarray(episode_start, dtype=bool)
+        self._count[start] = 0
+        args = (self._net, self._held, self._count, self._repeat, self._map.scale)
+        if self._map.base is None:
+            return self._law[0], args
+        _, base_args = self._map.base.compiled(start)
+        return self._law[0], (*args, self._map.eps, self.spec.layout.max_degree, base_args)
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         if self.spec is None:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
         obs = check_observation(obs, self.spec, self.num_worlds)
         starts = check_episode_start(episode_start, self.num_worlds)
+        if self.compiled is not None:  # one call of the kernel the compiled loop runs
+            law, args = self._compiled(starts)
+            u = np.zeros((self.num_worlds, self.spec.n_f, self.spec.d))
+            law(obs, u, *args)
+            return u
         self._count[starts] = 0
         due = self._count % self._repeat == 0  # a new decision every decision_period; held in between
         if due.any():

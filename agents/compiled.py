@@ -1,4 +1,4 @@
-"""A set policy's network evaluated in a compiled kernel: the same numbers on any x86-64 CPU.
+"""A set policy evaluated in compiled kernels: the same numbers on any x86-64 CPU, inside the fused rollout.
 
 Evaluating a checkpoint through torch runs its matrix products in CPU-dispatched kernels (MKL and
 ATen pick AVX-512, AVX2 or SSE code by the CPU), whose sums round differently; amplified by a
@@ -6,16 +6,28 @@ closed loop, episodes then differ between CPU models. :class:`CompiledSetNetwork
 of a deep-sets checkpoint (``agents.features.BearingSetExtractor`` + tanh policy layers + a linear
 action layer, the shipped recipe) and evaluates the same function in float64 in a numba kernel whose
 sums run in one fixed order and whose tanh is the C library's: bit-identical across CPUs (numba
-contracts no multiply-add without ``fastmath``), and with no per-call torch overhead. It agrees with
-the torch forward to float32 rounding (``tests/test_rl_policies.py``). Policies of another shape
-(MLP with VecNormalize, frame stacks, recurrent) stay on torch.
+contracts no multiply-add without ``fastmath``). It agrees with the torch forward to float32
+rounding (``tests/test_rl_policies.py``).
+
+The whole policy is a kernel law ``law(obs, u, *args)`` of the env's compiled loop
+(``bearing_env.rollout``), as the analytic baselines are: :func:`set_law` (``u = scale · a``) and the
+residuals on the two compiled base laws, :func:`residual_pid_law` and :func:`residual_adaptive_law`
+(``u = u_base + scale · σ · a``, ``agents.features``), each holding the network's decision for the
+decision period. Each has its cached fused rollout (``*_rollout``). Policies of another shape (MLP
+with VecNormalize, frame stacks, recurrent) stay on torch and the step-by-step loop.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+from baselines.adaptive import adaptive_law
+from baselines.pid import pid_law
+from bearing_env.core.sensing import slot_offsets
+from bearing_env.core.step import fused_rollout, serial_step
 
 
 def _layers(module) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -29,6 +41,30 @@ def _layers(module) -> list[tuple[np.ndarray, np.ndarray]]:
         elif not isinstance(m, nn.Tanh):
             raise ValueError(f"layer {type(m).__name__} is not Linear or Tanh")
     return out
+
+
+class SetNet(NamedTuple):
+    """A compiled set network's weights, the observation entries it reads, and its work buffers
+    (rows: followers evaluated at once; slot rows: their real neighbour slots)."""
+
+    keep: np.ndarray     # (inputs,) observation entries read (all but the own position)
+    table: np.ndarray    # (layers, 3) n_out, n_in, offset into params
+    params: np.ndarray   # every layer's W (column-major) then b
+    ranges: np.ndarray   # (4, 2) layers of phi, rho, the policy net and the action layer
+    d: int
+    rate_scale: float
+    velocity_scale: float
+    x: np.ndarray        # (rows, inputs) the inputs of the rows evaluated
+    where: np.ndarray    # (rows, 2) their world and follower
+    owner: np.ndarray    # (slot rows,) the row of each slot row
+    a: np.ndarray        # (slot rows, width) layer buffers
+    b: np.ndarray
+    msg: np.ndarray      # (slot rows, width) phi's output on the slots
+    msg0: np.ndarray     # (slot rows, width) phi's output on their zeroed slots
+    inp: np.ndarray      # (slot rows, width) inputs of a batch of rows
+    inp0: np.ndarray
+    feats: np.ndarray    # (rows, width) the extractor's features
+    res: np.ndarray      # (slot rows, width) a batch's output
 
 
 class CompiledSetNetwork:
@@ -59,92 +95,222 @@ class CompiledSetNetwork:
         self.params = np.concatenate(params).astype(np.float64)
         self.ranges = np.asarray([(counts[k], counts[k + 1]) for k in range(4)], dtype=np.int64)
         self.d, self.rate_scale, self.velocity_scale = d, float(fx.rate_scale), float(fx.velocity_scale)
-        self.width = int(max(self.table[:, 0].max(), self.table[:, 1].max()))
+
+    def net(self, keep: np.ndarray, rows: int) -> SetNet:
+        """The kernel's argument for up to ``rows`` followers at once whose observation entries ``keep``
+        are the network's input."""
+        width = int(max(self.table[:, 0].max(), self.table[:, 1].max())) + 3 * self.d
+        slots = rows * max(1, (len(keep) - self.d) // (1 + 3 * self.d))
+        big = [np.zeros((slots, width)) for _ in range(7)]
+        return SetNet(np.ascontiguousarray(keep, dtype=np.int64), self.table, self.params, self.ranges, self.d,
+                      self.rate_scale, self.velocity_scale, np.zeros((rows, len(keep))),
+                      np.zeros((rows, 2), np.int64), np.zeros(slots, np.int64), *big[:6], np.zeros((rows, width)),
+                      big[6])
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x (rows, inputs) float64 observations without position -> a (rows, d) in [-1, 1]."""
         x = np.ascontiguousarray(x, dtype=np.float64)
-        out = np.empty((len(x), self.d))
-        _set_actions(x, self.d, self.rate_scale, self.velocity_scale, self.table, self.params, self.ranges,
-                     self.width, out)
+        net, out = self.net(np.arange(x.shape[1]), len(x)), np.empty((len(x), self.d))
+        net.x[:] = x
+        _set_actions(net, len(x), out)
         return out
 
 
 @njit(cache=True, error_model="numpy")
-def _dense(table, params, first, stop, x, n, buf_a, buf_b, tanh_last):
-    """Layers first..stop-1 on x[:n]; tanh after each (after the last only if ``tanh_last``);
-    returns (result buffer, its length)."""
-    src, dst = buf_a, buf_b
-    src[:n] = x[:n]
+def _dense(table, params, first, stop, x, rows, n, net, tanh_last):
+    """Layers first..stop-1 on x[:rows, :n] into net.res; tanh after each (after the last only if
+    ``tanh_last``); returns the result's width. Every output sums its terms in the order j = 0, 1, ...
+    (rows and outputs are lanes, never reassociated); a weight column serves every row."""
+    src, dst = net.a, net.b
+    for r in range(rows):
+        for k in range(n):
+            src[r, k] = x[r, k]
     for layer in range(first, stop):
         n_out, n_in, off = table[layer, 0], table[layer, 1], table[layer, 2]
         bias = off + n_out * n_in
-        for i in range(n_out):
-            dst[i] = params[bias + i]
-        for j in range(n_in):  # every output sums its terms in the order j = 0, 1, ...: lanes, not reassociation
-            col, xj = off + j * n_out, src[j]
+        for r in range(rows):
             for i in range(n_out):
-                dst[i] += params[col + i] * xj
+                dst[r, i] = params[bias + i]
+        for j in range(n_in):
+            col = off + j * n_out
+            for r in range(rows):
+                xj = src[r, j]
+                for i in range(n_out):
+                    dst[r, i] += params[col + i] * xj
         if layer < stop - 1 or tanh_last:
-            for i in range(n_out):
-                dst[i] = math.tanh(dst[i])
+            for r in range(rows):
+                for i in range(n_out):
+                    dst[r, i] = math.tanh(dst[r, i])
         src, dst = dst, src
         n = n_out
-    return src, n
+    for r in range(rows):
+        for k in range(n):
+            net.res[r, k] = src[r, k]
+    return n
 
 
 @njit(cache=True, error_model="numpy")
-def _set_actions(x, d, rate_scale, velocity_scale, table, params, ranges, width, out):
-    """The BearingSetExtractor forward (agents.features) then the policy and action layers, per row."""
+def _set_actions(net, rows, out):
+    """The BearingSetExtractor forward (agents.features), then the policy and action layers, for the
+    inputs net.x[:rows]; writes the actions clipped to [-1, 1] into out (rows, d)."""
+    d, table, params, ranges, x = net.d, net.table, net.params, net.ranges, net.x
+    inp, inp0, feats, res = net.inp, net.inp0, net.feats, net.res
+    n_x = x.shape[1]
     slot = 1 + 3 * d
-    D = (x.shape[1] - d) // slot
-    a, b = np.empty(width + 3 * d), np.empty(width + 3 * d)
-    inp, zero_in = np.empty(width + 3 * d), np.empty(width + 3 * d)
+    D = (n_x - d) // slot
     hidden = table[ranges[0, 1] - 1, 0]  # phi's output width
-    pooled, feats = np.empty(hidden + d), np.empty(width + 3 * d)
-    for r in range(x.shape[0]):
-        pooled[:] = 0.0
+    m = 0
+    for r in range(rows):
         for k in range(2 * d):
-            feats[k] = 0.0
+            feats[r, k] = 0.0
         for s in range(D):
             base = s * slot
             if x[r, base] == 0.0:
                 continue  # a padded slot
             for c in range(d):
                 e = x[r, base + 1 + c] - x[r, base + 1 + 2 * d + c]
-                rate = x[r, base + 1 + d + c] * rate_scale
-                inp[c], inp[d + c], inp[2 * d + c] = e, rate, x[r, base + 1 + 2 * d + c]
-                zero_in[c], zero_in[d + c], zero_in[2 * d + c] = 0.0, 0.0, x[r, base + 1 + 2 * d + c]
-                feats[c] += e
-                feats[d + c] += rate
-            m, n = _dense(table, params, ranges[0, 0], ranges[0, 1], inp, 3 * d, a, b, True)
-            for k in range(n):
-                pooled[k] += m[k]
-            m0, n = _dense(table, params, ranges[0, 0], ranges[0, 1], zero_in, 3 * d, a, b, True)
-            for k in range(n):
-                pooled[k] -= m0[k]
-        for c in range(d):
-            v = x[r, x.shape[1] - d + c] * velocity_scale
-            inp[hidden + c], zero_in[hidden + c] = v, v
+                rate = x[r, base + 1 + d + c] * net.rate_scale
+                inp[m, c], inp[m, d + c], inp[m, 2 * d + c] = e, rate, x[r, base + 1 + 2 * d + c]
+                inp0[m, c], inp0[m, d + c], inp0[m, 2 * d + c] = 0.0, 0.0, x[r, base + 1 + 2 * d + c]
+                feats[r, c] += e
+                feats[r, d + c] += rate
+            net.owner[m] = r
+            m += 1
+    n = _dense(table, params, ranges[0, 0], ranges[0, 1], inp, m, 3 * d, net, True)
+    _copy(res, net.msg, m, n)
+    _dense(table, params, ranges[0, 0], ranges[0, 1], inp0, m, 3 * d, net, True)
+    _copy(res, net.msg0, m, n)
+    for r in range(rows):  # rho's inputs: [pooled, c_v v] and [0, c_v v]
         for k in range(hidden):
-            inp[k], zero_in[k] = pooled[k], 0.0
-        h, n = _dense(table, params, ranges[1, 0], ranges[1, 1], inp, hidden + d, a, b, True)
-        for k in range(n):
-            feats[2 * d + k] = h[k]
-        h0, n = _dense(table, params, ranges[1, 0], ranges[1, 1], zero_in, hidden + d, a, b, True)
-        for k in range(n):
-            feats[2 * d + k] -= h0[k]
-        n = 2 * d + n
-        if ranges[2, 1] > ranges[2, 0]:
-            lat, n = _dense(table, params, ranges[2, 0], ranges[2, 1], feats, n, a, b, True)
-            for k in range(n):
-                inp[k] = lat[k]
-        else:
-            for k in range(n):
-                inp[k] = feats[k]
-        act, n = _dense(table, params, ranges[3, 0], ranges[3, 1], inp, n, a, b, False)
+            inp[r, k], inp0[r, k] = 0.0, 0.0
         for c in range(d):
-            out[r, c] = min(max(act[c], -1.0), 1.0)
+            v = x[r, n_x - d + c] * net.velocity_scale
+            inp[r, hidden + c], inp0[r, hidden + c] = v, v
+    for q in range(m):  # pooled: slot by slot, each slot's message then minus its zero message
+        r = net.owner[q]
+        for k in range(hidden):
+            inp[r, k] += net.msg[q, k]
+            inp[r, k] -= net.msg0[q, k]
+    n = _dense(table, params, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, net, True)
+    for r in range(rows):
+        for k in range(n):
+            feats[r, 2 * d + k] = res[r, k]
+    _dense(table, params, ranges[1, 0], ranges[1, 1], inp0, rows, hidden + d, net, True)
+    for r in range(rows):
+        for k in range(n):
+            feats[r, 2 * d + k] -= res[r, k]
+    n = 2 * d + n
+    src = feats
+    if ranges[2, 1] > ranges[2, 0]:
+        n = _dense(table, params, ranges[2, 0], ranges[2, 1], feats, rows, n, net, True)
+        src = res
+    _copy(src, inp, rows, n)
+    _dense(table, params, ranges[3, 0], ranges[3, 1], inp, rows, n, net, False)
+    for r in range(rows):
+        for c in range(d):
+            out[r, c] = min(max(res[r, c], -1.0), 1.0)
 
 
-__all__ = ["CompiledSetNetwork"]
+@njit(cache=True, error_model="numpy")
+def _copy(src, dst, rows, n):
+    for r in range(rows):
+        for k in range(n):
+            dst[r, k] = src[r, k]
+
+
+@njit(cache=True, error_model="numpy")
+def decide(obs, net, held, count, repeat):
+    """A new network action per follower of every world whose decision is due (every ``repeat``
+    control steps from its episode's start), held in ``held`` (B, n_f, d) in between."""
+    B, n_f, _ = obs.shape
+    rows = 0
+    for b in range(B):
+        if count[b] % repeat == 0:
+            for f in range(n_f):
+                for k in range(net.keep.shape[0]):
+                    net.x[rows, k] = obs[b, f, net.keep[k]]
+                net.where[rows, 0], net.where[rows, 1] = b, f
+                rows += 1
+        count[b] += 1
+    if rows == 0:
+        return
+    _set_actions(net, rows, net.res)  # res is free once the action layer has run: reused as the output
+    for r in range(rows):
+        b, f = net.where[r, 0], net.where[r, 1]
+        for c in range(held.shape[2]):
+            held[b, f, c] = net.res[r, c]
+
+
+@njit(cache=True, error_model="numpy")
+def sigma(o, D, d, eps):
+    """σ_i = s_i / (s_i + ε), s_i = Σ_j ‖g_ij - g*_ij‖ over the real slots of one observation (eq. residual)."""
+    s = 0.0
+    for k in range(D):
+        m, g, _, g_star = slot_offsets(k, d)
+        if o[m] != 0.0:
+            sq = 0.0
+            for c in range(d):
+                sq += (o[g + c] - o[g_star + c]) ** 2
+            s += math.sqrt(sq)
+    return s / (s + eps)
+
+
+@njit(cache=True, error_model="numpy")
+def gated(obs, u, a, scale, eps, D):
+    """u += scale · σ_i · a_i for every follower of every world (the residual correction, in place)."""
+    B, n_f, d = u.shape
+    for b in range(B):
+        for f in range(n_f):
+            w = scale * sigma(obs[b, f], D, d, eps)
+            for c in range(d):
+                u[b, f, c] = u[b, f, c] + w * a[b, f, c]
+
+
+@njit(cache=True, error_model="numpy")
+def set_law(obs, u, net, held, count, repeat, scale):
+    """A policy from scratch: u = scale · a (a held for the decision period)."""
+    decide(obs, net, held, count, repeat)
+    B, n_f, d = u.shape
+    for b in range(B):
+        for f in range(n_f):
+            for c in range(d):
+                u[b, f, c] = scale * held[b, f, c]
+
+
+@njit(cache=True, error_model="numpy")
+def residual_pid_law(obs, u, net, held, count, repeat, scale, eps, D, base):
+    """A residual on the bearing PD/PID law (baselines.pid.pid_law with its args ``base``)."""
+    pid_law(obs, u, *base)
+    decide(obs, net, held, count, repeat)
+    gated(obs, u, held, scale, eps, D)
+
+
+@njit(cache=True, error_model="numpy")
+def residual_adaptive_law(obs, u, net, held, count, repeat, scale, eps, D, base):
+    """A residual on the adaptive law (baselines.adaptive.adaptive_law with its args ``base``)."""
+    adaptive_law(obs, u, *base)
+    decide(obs, net, held, count, repeat)
+    gated(obs, u, held, scale, eps, D)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def set_rollout(args):  # the fused rollouts of the three laws, cached on disk (baselines.base)
+    return fused_rollout(set_law, serial_step, args)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def residual_pid_rollout(args):
+    return fused_rollout(residual_pid_law, serial_step, args)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def residual_adaptive_rollout(args):
+    return fused_rollout(residual_adaptive_law, serial_step, args)
+
+
+RESIDUALS = {pid_law: (residual_pid_law, residual_pid_rollout),
+             adaptive_law: (residual_adaptive_law, residual_adaptive_rollout)}  # base law -> residual law, driver
+
+
+__all__ = ["CompiledSetNetwork", "RESIDUALS", "SetNet", "decide", "gated", "residual_adaptive_law",
+           "residual_pid_law", "set_law", "set_rollout", "sigma"]

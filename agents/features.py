@@ -20,7 +20,7 @@ policy from scratch, or, for a residual entry on a registered baseline,
 
 so the correction is bounded by ``scale`` and vanishes at the target (σ_i = 0 where every bearing
 error is 0): the base's equilibrium and its precision are kept. Training and evaluation both use
-this one map.
+this one map, whose correction is the kernel ``agents.compiled.gated`` (the compiled loop's too).
 """
 from __future__ import annotations
 
@@ -30,6 +30,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from bearing_env.core.sensing import ObservationLayout
+
+from .compiled import gated
 
 RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
 VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
@@ -88,10 +90,12 @@ class BearingSetExtractor(BaseFeaturesExtractor):
 
 
 def gate(obs: np.ndarray, layout: ObservationLayout, eps: float = GATE_EPS) -> np.ndarray:
-    """σ_i = s_i / (s_i + ε), s_i = Σ_j ‖g_ij - g*_ij‖ over real slots (eq. residual): (..., size) -> (...)."""
-    o = layout.unpack(obs)
-    s = (np.linalg.norm(o.g - o.g_star, axis=-1) * (o.mask != 0)).sum(-1)
-    return s / (s + eps)
+    """σ_i = s_i / (s_i + ε), s_i = Σ_j ‖g_ij - g*_ij‖ over real slots (eq. residual): (..., size) -> (...),
+    by the kernel the residual laws use (``agents.compiled.sigma``)."""
+    rows = np.ascontiguousarray(obs, dtype=np.float64).reshape(-1, 1, layout.size)
+    out = np.zeros((len(rows), 1, layout.d))
+    gated(rows, out, np.ones_like(out), 1.0, float(eps), layout.max_degree)
+    return out[:, 0, 0].reshape(np.shape(obs)[:-1])
 
 
 class ActionMap:
@@ -116,5 +120,6 @@ class ActionMap:
         a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
         if self.base is None:
             return self.scale * a
-        u = np.asarray(self.base.act(obs, episode_start), dtype=np.float64)
-        return u + self.scale * gate(obs, self.layout, self.eps)[..., None] * a
+        u = np.array(self.base.act(obs, episode_start), dtype=np.float64)
+        gated(np.ascontiguousarray(obs, dtype=np.float64), u, a, self.scale, self.eps, self.layout.max_degree)
+        return u

@@ -1,7 +1,7 @@
 """Running a policy: one episode per world, on either env form, into a :class:`Rollout`.
 
 ``rollout(policy, env)`` takes a :class:`~bearing_env.vector.VectorBearingEnv` or a ParallelEnv.
-A policy with a ``compiled(episode_start)`` kernel on a VectorBearingEnv runs in the env's
+A policy with a ``compiled(episode_start)`` kernel (not None) on a VectorBearingEnv runs in the env's
 compiled loop (``VectorBearingEnv.run_compiled``); every other case goes step by step through
 the env's public ``reset``/``step``. Both give identical results (tests/test_fused.py).
 """
@@ -106,7 +106,7 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
     """Run ``policy`` for one episode in every world of ``env`` (a VectorBearingEnv or a
     ParallelEnv); worlds that end early are masked (their later data is the frozen last value).
     ``max_steps`` caps the number of control steps (default: the episode's ``max_cycles``)."""
-    if hasattr(policy, "compiled") and not hasattr(env, "possible_agents"):
+    if getattr(policy, "compiled", None) is not None and not hasattr(env, "possible_agents"):
         return _compiled(policy, env, seed, options, record_every, max_steps, progress)
     view = _ArrayView(env) if hasattr(env, "possible_agents") else env
     vec = view.vec if isinstance(view, _ArrayView) else view

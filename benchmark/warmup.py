@@ -1,7 +1,8 @@
 """Compile every kernel once per machine, into numba's on-disk cache (``bearing warmup``).
 
 The step kernels, the reset kernels and the cached fused-rollout driver of every compiled
-baseline kernel (``baselines.base.CompiledPolicy``) are compiled for the one set of argument types the package uses;
+baseline kernel (``baselines.base.CompiledPolicy``) and of the shipped RL entries' laws
+(``agents.compiled``) are compiled for the one set of argument types the package uses;
 afterwards every process (a fresh ``parallel_env()``, a leaderboard worker, a test) loads them from
 the cache instead of compiling (docs/performance.md: cold and warm starts). ``make`` runs this right
 after installing; a user of ``pip install`` runs ``bearing warmup`` once (or pays the same
@@ -50,6 +51,24 @@ def _laws(names: tuple[str, ...]) -> str:
     return "laws " + ", ".join(names)
 
 
+def _rl_laws() -> str:
+    """The same for the compiled laws of the shipped RL entries (agents.compiled), if torch is installed."""
+    try:
+        from agents.checkpoint import RLPolicy
+    except ImportError:
+        return "no RL laws (torch is not installed)"
+    import bearing_env
+    from agents.ship import CHECKPOINTS
+    from bearing_env.rollout import Uncompiled, rollout
+
+    shipped = sorted(CHECKPOINTS.glob("*/d2_seed0.zip"))
+    for path in shipped:
+        policy = RLPolicy.load(path)
+        for p in (policy, Uncompiled(policy)):
+            rollout(p, bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
+    return "RL laws of " + ", ".join(path.parent.name for path in shipped)
+
+
 def law_groups(groups: int) -> list[tuple[str, ...]]:
     """One registered baseline per compiled kernel (the ``law`` each class declares; the others
     share it), dealt into ``groups`` groups: what the processes of :func:`warmup` compile."""
@@ -57,7 +76,7 @@ def law_groups(groups: int) -> list[tuple[str, ...]]:
 
     first = {}
     for r in BASELINES:
-        law = getattr(make_baseline(r.name), "law", None)
+        law = getattr(type(make_baseline(r.name)), "law", None)  # the class attribute: a dispatcher binds
         if law is not None:
             first.setdefault(law, r.name)
     names = list(first.values())
@@ -70,7 +89,8 @@ def warmup(workers: int | None = None, progress: bool = True) -> float:
     workers = max(1, min(workers or os.cpu_count() or 1, 2))
     say = print if progress else (lambda *a, **k: None)
     with ProcessPoolExecutor(workers) as pool:  # a fresh interpreter per task group
-        stages = ([pool.submit(_steps, p) for p in (False, True)], [pool.submit(_laws, g) for g in law_groups(workers)])
+        stages = ([pool.submit(_steps, p) for p in (False, True)],
+                  [pool.submit(_laws, g) for g in law_groups(workers)] + [pool.submit(_rl_laws)])
         for stage in stages:
             for f in stage:
                 say(f"warmup: {f.result()} compiled ({time.perf_counter() - t0:.0f} s)", flush=True)

@@ -18,7 +18,7 @@ from agents.vec_env import FollowerVecEnv, feature_indices  # noqa: E402
 from baselines import make_baseline  # noqa: E402
 from bearing_env.core.sensing import ObservationLayout  # noqa: E402
 from bearing_env.policy import spec_of  # noqa: E402
-from bearing_env.rollout import rollout  # noqa: E402
+from bearing_env.rollout import Uncompiled, rollout  # noqa: E402
 
 D2 = 2
 
@@ -187,16 +187,18 @@ def test_action_repeat_holds_the_action_and_ends_mid_decision():
 
 
 def test_the_policy_holds_its_decision_for_the_decision_period(tmp_path):
+    """A decision every 5 control steps, held in between, in the compiled loop and step by step alike."""
     tr = _deepsets("paper_case2", out=tmp_path, decision_period=0.05)
     policy = tr.policy()
-    calls = []
-    network = policy._network
-    policy._network = lambda obs, starts: calls.append(1) or network(obs, starts)
-    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.2)
-    r = rollout(policy, env, seed=0)
-    assert len(calls) == 4 and r.steps.tolist() == [20, 20]  # a decision every 5 control steps
+    assert policy.compiled is not None
+    runs = [rollout(p, bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.2), seed=0)
+            for p in (policy, Uncompiled(policy))]
+    np.testing.assert_array_equal(runs[0].u, runs[1].u)
+    r = runs[0]
+    assert r.steps.tolist() == [20, 20]
     u = r.u[1:21, 0, 0]  # sample 0 is the start, before any action
     assert np.all(u[1:5] == u[0]) and np.all(u[6:10] == u[5])
+    assert len(np.unique(u, axis=0)) == 4  # four decisions
 
 
 def test_checkpoints_refuse_a_layout_they_cannot_read(tmp_path):
@@ -264,3 +266,62 @@ def test_the_compiled_network_is_the_torch_network(entry, d):
             ref = policy.model.policy.get_distribution(torch.as_tensor(x, dtype=torch.float32)).get_actions(
                 deterministic=True).numpy()
         np.testing.assert_allclose(kernel(x), np.clip(ref, -1, 1), atol=1e-5)
+
+
+@pytest.mark.parametrize("entry", ["ppo-deepsets", "residual-pd", "residual-sampled"])
+def test_shipped_policies_run_in_the_compiled_loop_with_torchs_outcomes(entry):
+    """Every shipped checkpoint is a kernel law of the fused rollout (agents.compiled); its episodes
+    equal the step-by-step loop's bit for bit and the torch forward's (float32) in how they end and
+    in error level, with actions within 1e-6 of torch in float64."""
+    from pathlib import Path
+
+    for d, scenario in ((2, "gen2d@1000001"), (3, "gen3d@1000001")):
+        path = Path("agents/checkpoints") / entry / f"d{d}_seed0.zip"
+        runs = []
+        for form in ("compiled", "python", "torch"):
+            policy = RLPolicy.load(path)
+            if form == "torch":
+                policy.__dict__.update(network_kernel=None, _law=None)
+            assert (policy.compiled is not None) == (form != "torch")
+            env = bearing_env.VectorBearingEnv(scenario, num_worlds=3, obs_max_degree=0, horizon=15.0)
+            runs.append(rollout(Uncompiled(policy) if form == "python" else policy, env, seed=[0, 1, 2]))
+        compiled, python, torch_run = runs
+        np.testing.assert_array_equal(compiled.u, python.u)
+        np.testing.assert_array_equal(compiled.position_error, python.position_error)
+        assert compiled.reason.tolist() == torch_run.reason.tolist()
+        # the same error level; success itself can flip: ppo-deepsets never settles, its final error
+        # wanders around the 5 cm threshold, and float32 rounding moves it there (docs/rl.md)
+        final = [r.position_error[-1].max(axis=1) for r in (compiled, torch_run)]
+        np.testing.assert_allclose(np.median(final[0]), np.median(final[1]), rtol=0.5)
+        policy = RLPolicy.load(path)
+        policy.model.policy.double()
+        x = np.random.default_rng(d).normal(0, 0.3, (64, 5 * (1 + 3 * d) + d))
+        x[:, [k * (1 + 3 * d) for k in range(5)]] = np.random.default_rng(d).integers(0, 2, (64, 5))
+        pi = policy.model.policy
+        with torch.no_grad():  # the deterministic action without SB3's float32 preprocessing
+            ref = pi.action_net(pi.mlp_extractor.forward_actor(pi.pi_features_extractor(torch.as_tensor(x)))).numpy()
+        np.testing.assert_allclose(policy.network_kernel(x), np.clip(ref, -1, 1), atol=1e-6)
+
+
+_FRESH_RL = """
+import bearing_env
+from agents import compiled
+from agents.checkpoint import RLPolicy
+from bearing_env.rollout import rollout
+for entry in ("ppo-deepsets", "residual-pd", "residual-sampled"):
+    rollout(RLPolicy.load(f"agents/checkpoints/{entry}/d2_seed0.zip"), bearing_env.VectorBearingEnv("paper_case1"),
+            seed=0, max_steps=3)
+for f in (compiled.set_rollout, compiled.residual_pid_rollout, compiled.residual_adaptive_rollout):
+    print(f.__name__, sum(f.stats.cache_misses.values()))
+"""
+
+
+def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
+    import subprocess
+    import sys
+
+    for _ in range(2):
+        p = subprocess.run([sys.executable, "-c", _FRESH_RL], capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr[-3000:]
+    misses = dict(line.split() for line in p.stdout.split("\n") if line)
+    assert misses == {"set_rollout": "0", "residual_pid_rollout": "0", "residual_adaptive_rollout": "0"}
