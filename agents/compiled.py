@@ -55,12 +55,16 @@ class SetNet(NamedTuple):
     rate_scale: float
     velocity_scale: float
     x: np.ndarray        # (rows, inputs) the inputs of the rows evaluated
-    where: np.ndarray    # (rows, 2) their world and follower
+    where: np.ndarray    # (rows, 3) their world, follower and first slot key (b n_f + f) D
     owner: np.ndarray    # (slot rows,) the row of each slot row
+    key: np.ndarray      # (slot rows,) its slot key
+    todo: np.ndarray     # (slot rows,) slot rows whose zero message is not cached
+    g_star: np.ndarray   # (keys, d) the g* a key's zero message was computed for
+    msg0: np.ndarray     # (keys, width) φ(0, 0, g*) per key: constant while g* is
+    valid: np.ndarray    # (keys,) 1 where msg0 holds a value
     a: np.ndarray        # (slot rows, width) layer buffers
     b: np.ndarray
     msg: np.ndarray      # (slot rows, width) phi's output on the slots
-    msg0: np.ndarray     # (slot rows, width) phi's output on their zeroed slots
     inp: np.ndarray      # (slot rows, width) inputs of a batch of rows
     inp0: np.ndarray
     feats: np.ndarray    # (rows, width) the extractor's features
@@ -97,21 +101,23 @@ class CompiledSetNetwork:
         self.d, self.rate_scale, self.velocity_scale = d, float(fx.rate_scale), float(fx.velocity_scale)
 
     def net(self, keep: np.ndarray, rows: int) -> SetNet:
-        """The kernel's argument for up to ``rows`` followers at once whose observation entries ``keep``
-        are the network's input."""
+        """The kernel's argument for up to ``rows`` followers at once (a world's follower f is row
+        b n_f + f of the cache) whose observation entries ``keep`` are the network's input."""
         width = int(max(self.table[:, 0].max(), self.table[:, 1].max())) + 3 * self.d
         slots = rows * max(1, (len(keep) - self.d) // (1 + 3 * self.d))
+        ints = [np.zeros(slots, np.int64) for _ in range(3)]
         big = [np.zeros((slots, width)) for _ in range(7)]
         return SetNet(np.ascontiguousarray(keep, dtype=np.int64), self.table, self.params, self.ranges, self.d,
                       self.rate_scale, self.velocity_scale, np.zeros((rows, len(keep))),
-                      np.zeros((rows, 2), np.int64), np.zeros(slots, np.int64), *big[:6], np.zeros((rows, width)),
-                      big[6])
+                      np.zeros((rows, 3), np.int64), *ints, np.zeros((slots, self.d)), big[0],
+                      np.zeros(slots, np.int64), *big[1:6], np.zeros((rows, width)), big[6])
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x (rows, inputs) float64 observations without position -> a (rows, d) in [-1, 1]."""
         x = np.ascontiguousarray(x, dtype=np.float64)
         net, out = self.net(np.arange(x.shape[1]), len(x)), np.empty((len(x), self.d))
         net.x[:] = x
+        net.where[:, 2] = np.arange(len(x)) * (len(net.key) // len(x))
         _set_actions(net, len(x), out)
         return out
 
@@ -135,6 +141,8 @@ def _dense(table, params, first, stop, x, rows, n, net, tanh_last):
             col = off + j * n_out
             for r in range(rows):
                 xj = src[r, j]
+                if xj == 0.0:
+                    continue  # adds ±0 to every output: skipped (the zeroed inputs of the centring terms)
                 for i in range(n_out):
                     dst[r, i] += params[col + i] * xj
         if layer < stop - 1 or tanh_last:
@@ -154,12 +162,12 @@ def _set_actions(net, rows, out):
     """The BearingSetExtractor forward (agents.features), then the policy and action layers, for the
     inputs net.x[:rows]; writes the actions clipped to [-1, 1] into out (rows, d)."""
     d, table, params, ranges, x = net.d, net.table, net.params, net.ranges, net.x
-    inp, inp0, feats, res = net.inp, net.inp0, net.feats, net.res
+    inp, inp0, feats, res, msg0 = net.inp, net.inp0, net.feats, net.res, net.msg0
     n_x = x.shape[1]
     slot = 1 + 3 * d
     D = (n_x - d) // slot
     hidden = table[ranges[0, 1] - 1, 0]  # phi's output width
-    m = 0
+    m, t = 0, 0
     for r in range(rows):
         for k in range(2 * d):
             feats[r, k] = 0.0
@@ -167,19 +175,32 @@ def _set_actions(net, rows, out):
             base = s * slot
             if x[r, base] == 0.0:
                 continue  # a padded slot
+            key = net.where[r, 2] + s
+            cached = net.valid[key] == 1
             for c in range(d):
                 e = x[r, base + 1 + c] - x[r, base + 1 + 2 * d + c]
                 rate = x[r, base + 1 + d + c] * net.rate_scale
                 inp[m, c], inp[m, d + c], inp[m, 2 * d + c] = e, rate, x[r, base + 1 + 2 * d + c]
-                inp0[m, c], inp0[m, d + c], inp0[m, 2 * d + c] = 0.0, 0.0, x[r, base + 1 + 2 * d + c]
+                inp0[t, c], inp0[t, d + c], inp0[t, 2 * d + c] = 0.0, 0.0, x[r, base + 1 + 2 * d + c]
+                cached = cached and net.g_star[key, c] == x[r, base + 1 + 2 * d + c]
                 feats[r, c] += e
                 feats[r, d + c] += rate
-            net.owner[m] = r
+            if not cached:
+                net.todo[t] = m
+                t += 1
+            net.owner[m], net.key[m] = r, key
             m += 1
     n = _dense(table, params, ranges[0, 0], ranges[0, 1], inp, m, 3 * d, net, True)
     _copy(res, net.msg, m, n)
-    _dense(table, params, ranges[0, 0], ranges[0, 1], inp0, m, 3 * d, net, True)
-    _copy(res, net.msg0, m, n)
+    if t > 0:  # the zero messages φ(0, 0, g*) not cached yet
+        _dense(table, params, ranges[0, 0], ranges[0, 1], inp0, t, 3 * d, net, True)
+        for q in range(t):
+            key = net.key[net.todo[q]]
+            for k in range(n):
+                msg0[key, k] = res[q, k]
+            for c in range(d):
+                net.g_star[key, c] = inp0[q, 2 * d + c]
+            net.valid[key] = 1
     for r in range(rows):  # rho's inputs: [pooled, c_v v] and [0, c_v v]
         for k in range(hidden):
             inp[r, k], inp0[r, k] = 0.0, 0.0
@@ -190,7 +211,7 @@ def _set_actions(net, rows, out):
         r = net.owner[q]
         for k in range(hidden):
             inp[r, k] += net.msg[q, k]
-            inp[r, k] -= net.msg0[q, k]
+            inp[r, k] -= msg0[net.key[q], k]
     n = _dense(table, params, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, net, True)
     for r in range(rows):
         for k in range(n):
@@ -223,13 +244,14 @@ def decide(obs, net, held, count, repeat):
     """A new network action per follower of every world whose decision is due (every ``repeat``
     control steps from its episode's start), held in ``held`` (B, n_f, d) in between."""
     B, n_f, _ = obs.shape
+    D = net.key.shape[0] // net.x.shape[0]  # slots per follower
     rows = 0
     for b in range(B):
         if count[b] % repeat == 0:
             for f in range(n_f):
                 for k in range(net.keep.shape[0]):
                     net.x[rows, k] = obs[b, f, net.keep[k]]
-                net.where[rows, 0], net.where[rows, 1] = b, f
+                net.where[rows, 0], net.where[rows, 1], net.where[rows, 2] = b, f, (b * n_f + f) * D
                 rows += 1
         count[b] += 1
     if rows == 0:
