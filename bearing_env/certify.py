@@ -155,7 +155,7 @@ def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains
         raise ValueError(f"mu (a level of the bearing error, which is at most 2) must be in (0, 2], got {mu}")
     seed = checks.integer(seed, "seed", minimum=0)
     geo = _Geometry(s)
-    p_draw, v_draw = s.draw_start(np.random.default_rng(seed))
+    p_draw, v_draw = s.draw_start(seed)
     p_follow = p_draw if p_f is None else check_array(p_f, p_draw.shape, "p_f")
     if p_f is not None:
         s.check_start(p_follow)
@@ -223,12 +223,11 @@ def certified_fraction(scenario: str | Scenario, *, gains: Gains = PAPER_GAINS, 
         mu_ok &= gains.gamma_for(delta_a) > np.sqrt(s.n_f) * delta_a / np.sqrt(np.maximum(lam, 1e-300))
         mu_ok &= gains.beta > np.sqrt(s.n_f) * delta_a
     distinct = s.p_f0 is None and s.init_radius > 0
-    rng = np.random.default_rng(seed)
     n = starts if distinct else 1
     v_r0 = s.leader_motion.velocity(np.zeros(1))[0]
     ok = 0
-    for _ in range(n):
-        p_f, v_f = s.draw_start(rng)
+    for episode in range(n):  # the episodes a world seeded ``seed`` starts from, reset after reset
+        p_f, v_f = s.draw_start(seed, episode)
         p = np.vstack([s.p_star_array[: s.n_l], p_f])
         v = np.vstack([np.tile(v_r0, (s.n_l, 1)), v_f])
         V = initial_lyapunov(s, p, v, gains, geo.B_ff, theta_hat0)

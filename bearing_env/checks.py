@@ -39,14 +39,21 @@ def real(x, name: str, positive: bool = False, nonnegative: bool = False) -> flo
     return float(x)
 
 
+SEED_MAX = 2**64 - 1  # seeds key a 64-bit counter-based generator (core.starts)
+
+
 def seed(x, name: str = "seed") -> int | None:
-    """A reset seed: None or a non-negative integer (not a float, not a bool)."""
-    return None if x is None else integer(x, name, minimum=0)
+    """A reset seed: None or an integer in [0, SEED_MAX] (not a float, not a bool)."""
+    return None if x is None else integer(x, name, minimum=0, maximum=SEED_MAX)
 
 
 def indices(x, name: str, size: int) -> np.ndarray:
     """Integer indices in 0..size-1 or a boolean mask of length ``size``, as int64 indices."""
     a = np.asarray(x)
+    if a.dtype == np.int64 and a.ndim == 1:  # the common case, checked without copies
+        if a.size and (a.min() < 0 or a.max() >= size):
+            raise ValueError(f"{name} must be in 0..{size - 1}, got {a.tolist()}")
+        return a
     if a.dtype == bool:
         if a.shape != (size,):
             raise ValueError(f"{name}: a boolean mask must have shape ({size},), got {a.shape}")

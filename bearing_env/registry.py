@@ -22,7 +22,7 @@ from typing import Any
 
 TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "shift", "stress")
 TRACK_NOTES = {
-    "faithful": "4 kHz control (0.25 ms): the paper's continuous-time laws at the coarsest step at which the "
+    "faithful": "8 kHz control (0.125 ms): the paper's continuous-time laws at the coarsest step at which the "
                 "exact law passes the step-halving check; scripted entries only (an RL policy decides every "
                 "0.05 s: sampled time)",
     "nominal": "the paper's cases at 100 Hz (sampled time)",

@@ -143,7 +143,7 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
         if not live.any() or k + 1 == n_steps:
             break
         if np.any(term | trunc):  # reset ended worlds so the batch can go on; their data is masked
-            obs, _ = view.reset_worlds(term | trunc)
+            obs, _ = view.reset_worlds(term | trunc)  # a copy: obs may be the ParallelEnv's
             episode_start = term | trunc
     if bar is not None:
         bar.close()

@@ -10,18 +10,19 @@ formations. Named scenarios live in :mod:`bearing_env.registry`.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from .checks import MAX_AGENTS, integer
+from .checks import MAX_AGENTS, SEED_MAX, integer
 from .core import geometry
 from .core.leaders import LeaderMotion, TanhSine
 from .core.models import FollowerModel
+from .core.sensing import mix64
 from .core.simulator import INTEGRATORS
+from .core.starts import MAX_ATTEMPTS, START, Start, draw_start
 
 
 NO_SATURATION = float(np.finfo(np.float32).max)  # u_max that never clips a finite force (the paper's setting)
@@ -201,26 +202,28 @@ class Scenario:
         theta = np.tile(np.asarray(self.model.theta, dtype=np.float64), (self.n_f, 1))
         return theta if self.theta_scale is None else theta * np.asarray(self.theta_scale)[:, None]
 
-    def draw_start(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """Follower start (p_f, v_f), each (n_f, d): ``p_f0`` if fixed, the targets if
+    @cached_property
+    def start(self) -> Start:
+        """How episodes start, for the reset kernel (core.starts): the followers' targets, a fixed
+        start's offset from them, start velocities, leaders at t = 0, radius and closest approach."""
+        targets = np.ascontiguousarray(self.p_star_array[self.n_l:])
+        fixed = self.p_f0 is not None
+        offset = np.asarray(self.p_f0, dtype=np.float64) - targets if fixed else np.zeros_like(targets)
+        return Start(targets, np.ascontiguousarray(offset), np.ascontiguousarray(self.start_velocity()),
+                     np.ascontiguousarray(self.p_star_array[: self.n_l]), 0.0 if fixed else float(self.init_radius),
+                     2.0 * float(self.collision_distance))
+
+    def draw_start(self, seed: int, episode: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Follower start (p_f, v_f), each (n_f, d), of episode ``episode`` of a world seeded ``seed``
+        (the env's reset draws the same, core.starts): ``p_f0`` if fixed, the targets if
         ``init_radius`` is 0, else uniform in balls of that radius around the targets, redrawn
         until no two agents are within 2 collision_distance; ``v_f0`` or zero."""
-        targets = self.p_star_array[self.n_l:]
-        v_f = self.start_velocity()
-        if self.p_f0 is not None:
-            return np.asarray(self.p_f0, dtype=np.float64), v_f
-        if self.init_radius == 0:
-            return targets.copy(), v_f
-        leaders = self.p_star_array[: self.n_l]
-        for _ in range(1000):
-            direction = rng.standard_normal((self.n_f, self.d))
-            direction = geometry.unit_rows(direction)
-            # the d-th root through the C library, element by element: numpy's power is CPU-dispatched
-            radius = self.init_radius * np.array([[math.pow(x, 1.0 / self.d)] for x in rng.uniform(size=self.n_f)])
-            p = targets + radius * direction
-            if geometry.min_pairwise_distance(np.vstack([leaders, p])) > 2 * self.collision_distance:
-                return p, v_f
-        raise RuntimeError(f"{self.name}: could not draw non-colliding follower starts in 1000 attempts")
+        p = np.zeros((self.n, self.d))
+        seed, episode = integer(seed, "seed", minimum=0, maximum=SEED_MAX), integer(episode, "episode", minimum=0)
+        key = np.uint64(mix64(np.uint64(seed), episode, START))
+        if not draw_start(key, self.start, 1.0, p, self.n_l):
+            raise RuntimeError(f"{self.name}: could not draw non-colliding follower starts in {MAX_ATTEMPTS} attempts")
+        return p[self.n_l:], self.start_velocity()
 
     def start_velocity(self) -> np.ndarray:
         """Follower start velocities (n_f, d): ``v_f0`` or zero."""

@@ -3,7 +3,7 @@
 - The paper's two cases (``paper_case1``, ``paper_case2``) and two generated formations
   (``random_2d``, ``random_3d``), untagged by suite.
 - The ``default`` suite, per track:
-  ``faithful``: the paper's cases and a random formation at 4 kHz (0.25 ms), the coarsest step at
+  ``faithful``: the paper's cases and a random formation at 8 kHz (0.125 ms), the coarsest step at
   which the paper's exact sgn law agrees with itself at half the step (docs/faithful_step/);
   ``nominal``: the paper's Case 1 and Case 2 at 100 Hz (sampled time);
   ``generalisation``: a fresh formation per episode from ``gen2d`` / ``gen3d`` (2-D two-link
@@ -17,7 +17,7 @@
   δ_a, unmodelled payload and friction.
   Each track but shift has ``train`` scenarios (tuning and RL) and ``test`` scenarios (ranking
   only) with disjoint seeds; a distribution's train registration is the same declaration on other
-  seeds. The train split covers every control rate the tests use (4 kHz, 100 Hz, 20 Hz). Every
+  seeds. The train split covers every control rate the tests use (8 kHz, 100 Hz, 20 Hz). Every
   fixed scenario but the paper's own ``case1`` draws its starts per seed. Horizons are 30 s
   (Case 1: 60 s) to keep the suite within minutes.
 - ``fixed``: the formations of the earlier fixed-case generalisation and adaptation tracks.
@@ -45,7 +45,7 @@ def _case1_variant(**fields):
     return _paper(paper_case1, p_f0=None, init_radius=0.5, horizon=30.0, **fields)
 
 
-FAITHFUL = dict(control_dt=2.5e-4, substeps=1)  # the coarsest step at which the paper's exact law passes the
+FAITHFUL = dict(control_dt=1.25e-4, substeps=1)  # the coarsest step at which the paper's exact law passes the
 #                                                step-halving check (docs/faithful_step/, make faithful-step)
 
 
@@ -63,7 +63,7 @@ _HEAVY = FollowerModel("two_link", (1.8, 0.09, 0.4))
 _BRISK = PiecewiseAcceleration(times=(0.0, 5.0, 10.0, 15.0, 20.0, 25.0),
                                accelerations=((0.12, 0.0), (0.0, 0.12), (-0.12, 0.0), (0.0, -0.12), (0.08, 0.08),
                                               (-0.08, 0.0)), v0=(0.0, 0.0))
-_QUICK = {"case2_4khz", "case1", "case2", "gen2d", "gen3d", "shift2d", "noise_1deg", "saturation"}
+_QUICK = {"case2_8khz", "case1", "case2", "gen2d", "gen3d", "shift2d", "noise_1deg", "saturation"}
 
 register_scenario("paper_case1", paper_case1, tags=("2d", "sampled"))
 register_scenario("paper_case2", paper_case2, tags=("2d", "sampled"))
@@ -71,10 +71,10 @@ register_scenario("random_2d", lambda: random_formation(3, 5, 2, seed=0, name="r
 register_scenario("random_3d", lambda: random_formation(3, 5, 3, seed=0, name="random_3d"), tags=("3d", "sampled"))
 
 DEFAULT = [  # (name, track, split, dimension, factory): the fixed cases
-    ("case1_4khz", "faithful", "test", "2d", _case1_variant(**FAITHFUL)),
-    ("case2_4khz", "faithful", "test", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
-    ("rand2d_f3_4khz", "faithful", "test", "2d", _random(3, 2, 11, **FAITHFUL)),
-    ("case2_4khz_train", "faithful", "train", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
+    ("case1_8khz", "faithful", "test", "2d", _case1_variant(**FAITHFUL)),
+    ("case2_8khz", "faithful", "test", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
+    ("rand2d_f3_8khz", "faithful", "test", "2d", _random(3, 2, 11, **FAITHFUL)),
+    ("case2_8khz_train", "faithful", "train", "2d", _paper(paper_case2, horizon=30.0, **FAITHFUL)),
     ("case1", "nominal", "test", "2d", _paper(paper_case1, horizon=60.0)),
     ("case2", "nominal", "test", "2d", _paper(paper_case2, horizon=30.0)),
     ("case1_random_start", "nominal", "train", "2d", _paper(paper_case1, p_f0=None, init_radius=1.0, horizon=30.0)),

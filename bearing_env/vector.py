@@ -41,8 +41,10 @@ from gymnasium import spaces
 from . import checks
 from .core.sensing import ObservationLayout, slot_offsets
 from .core.simulator import Simulator
+from .core.starts import MAX_ATTEMPTS
+from .core.starts import reset_worlds as reset_kernel
 from .core.reward import BEARING, LOG, TRACKING
-from .core.step import (COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, RUNNING, driver, refresh, resolve,
+from .core.step import (COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, driver, refresh, resolve,
                         step_kernel)
 from .core.types import Outputs, Sensing, Task, Trace, Work
 from .registry import make_scenario
@@ -53,6 +55,13 @@ _REASON_NAMES = np.asarray(REASONS, dtype=object)
 
 OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
+_NONE = np.zeros((0, 0, 0))  # reset options not given: the reset kernel draws
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view
 REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
 
 
@@ -112,7 +121,14 @@ class VectorBearingEnv:
                             clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64),
                             obs_out=np.zeros((0, 0, 0), OBS_DTYPE))
         self._work = Work(np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)), numba.get_num_threads())
-        self._rngs: list[np.random.Generator | None] = [None] * B
+        self._seed = np.zeros(B, np.uint64)       # each world's seed and episode: its keys (core.starts)
+        self._episode = np.zeros(B, np.uint64)
+        self._seeded = np.zeros(B, dtype=bool)
+        self._reason_names = _REASON_NAMES[self._out.reason]  # the reasons as names, kept beside the codes
+        self._views = {k: _read_only(getattr(self._out, k)) for k in
+                       ("obs", "pos_err", "vel_err", "bear_err", "min_dist", "clipped", "reason")}
+        self._views["reason_names"] = _read_only(self._reason_names)
+        self._reset_fn: Any = None                # the reset kernel, resolved at the first reset
         self.done = np.ones(B, dtype=bool)
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
         self._render_world = 0
@@ -190,43 +206,64 @@ class VectorBearingEnv:
 
     def reset(self, seed: int | list[int] | None = None, options: dict | None = None):
         """Reset every world; an int seed gives world b the seed ``seed + b``; a list gives one seed
-        per world (None continues that world's random stream). ``options``: ``follower_positions``
+        per world (None continues that world's stream: its next episode). ``options``: ``follower_positions``
         and ``follower_velocities`` ((B, n_f, d) or (n_f, d)), or ``start_scale`` in [0, 1] (drawn
         starts moved to that share of their offset from the targets: a curriculum over start radius)."""
         return self.reset_worlds(np.arange(self.num_worlds), seed, options)
 
-    def reset_worlds(self, worlds, seed=None, options: dict | None = None):
-        """Reset the given worlds (indices or a boolean mask); returns (obs, info) for all worlds."""
+    def reset_worlds(self, worlds, seed=None, options: dict | None = None, copy: bool = True):
+        """Reset the given worlds (indices or a boolean mask); returns (obs, info) for all worlds.
+        A seeded world starts episode 0 of its seed; an unseeded one the next episode of its seed
+        (a fresh random seed the first time): its start and noise depend on (seed, episode) only
+        (core.starts). ``copy=False`` returns read-only views of the env's buffers, valid until
+        the next step or reset (what a training loop that copies anyway wants: no copy of B
+        worlds' observations per call)."""
         worlds = checks.indices(worlds, "reset_worlds: worlds", self.num_worlds)
-        seeds = self._seeds(seed, len(worlds))
-        for w, sd in zip(worlds, seeds):
-            if sd is not None or self._rngs[w] is None:
-                self._rngs[w] = np.random.default_rng(sd)
-        p_f, v_f = self._initial_followers(worlds, options or {})
-        for w in worlds:  # after the starts, so noise-free scenarios draw the same starts
-            self._sens.noise_keys[w] = self._rngs[w].integers(2**63, dtype=np.uint64)
-        self.sim.reset(worlds, p_f, v_f)
+        go_on = worlds
+        if seed is not None:
+            seeds = self._seeds(seed, len(worlds))
+            given = np.array([x is not None for x in seeds], dtype=bool)
+            self._seed[worlds[given]] = np.array([x for x in seeds if x is not None], dtype=np.uint64)
+            self._episode[worlds[given]] = 0
+            self._seeded[worlds[given]] = True
+            go_on = worlds[~given]
+        fresh = go_on[~self._seeded[go_on]]
+        if len(fresh):  # never seeded: a random seed
+            self._seed[fresh] = np.random.SeedSequence().generate_state(len(fresh), np.uint64)
+            self._seeded[fresh] = True
+            self._episode[fresh] = np.uint64(2**64 - 1)  # + 1 below: episode 0
+        self._episode[go_on] += np.uint64(1)
+        scale, given_p, given_v = self._initial_followers(len(worlds), options) if options else (1.0, _NONE, _NONE)
+        args = (worlds, self._seed, self._episode, scale, given_p, given_v, self.scenario.start, self.sim.state(),
+                self._phys, self._sens, self._task, self._out)
+        if self._reset_fn is None:
+            self._reset_fn = resolve(reset_kernel, *args)
+        failed = self._reset_fn(*args)
+        if failed >= 0:
+            raise RuntimeError(f"{self.scenario.name}: could not draw non-colliding follower starts for world "
+                               f"{worlds[failed]} in {MAX_ATTEMPTS} attempts")
         self.done[worlds] = False
         if self._renderer is not None and self._render_world in worlds:
             self._renderer.clear()
-        obs = self.observe(worlds=worlds)
-        self._out.reason[worlds] = RUNNING
-        self._out.clipped[worlds] = 0
-        return obs, self._info(self._out.clipped.copy(), self._out.reason.copy())
+        self._reason_names[worlds] = "running"
+        if not copy:
+            return self._views["obs"], self._info(copy=False)
+        return self._out.obs.copy(), self._info()
 
     def _seeds(self, seed, count: int) -> list:
-        if seed is None:
-            return [None] * count
         if np.ndim(seed) == 0:
-            return [checks.integer(seed, "seed", minimum=0) + k for k in range(count)]
+            first = checks.seed(seed)
+            checks.seed(first + count - 1, f"seed + {count - 1} (the last world's seed)")
+            return [first + k for k in range(count)]
         seeds = [checks.seed(x, "seed[k]") for x in seed]
         if len(seeds) != count:
             raise ValueError(f"got {len(seeds)} seeds for {count} worlds")
         return seeds
 
-    def _initial_followers(self, worlds: np.ndarray, options: dict):
-        """Starts from the reset options where given, else drawn by the scenario (Scenario.draw_start)."""
-        s, w = self.scenario, len(worlds)
+    def _initial_followers(self, w: int, options: dict):
+        """(start_scale, follower positions, follower velocities) of the reset options ((0, n_f, d)
+        where not given: drawn by the reset kernel, Scenario.draw_start)."""
+        s = self.scenario
         unknown = set(options) - _OPTION_KEYS
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: {sorted(_OPTION_KEYS)}")
@@ -236,16 +273,11 @@ class VectorBearingEnv:
         scale = checks.real(options.get("start_scale", 1.0), "reset option 'start_scale'", nonnegative=True)
         if scale > 1:
             raise ValueError(f"reset option 'start_scale' must be in [0, 1], got {scale}")
-        p_f, v_f = np.empty(shape), np.empty(shape)
-        targets = s.p_star_array[s.n_l:]
-        for k, world in enumerate(worlds):
-            if p_opt is None:
-                p_f[k], v_f[k] = s.draw_start(self._rngs[world])
-                p_f[k] = targets + scale * (p_f[k] - targets)  # a curriculum: starts nearer the targets
-            else:
-                s.check_start(p_opt[k])
-                p_f[k], v_f[k] = p_opt[k], s.start_velocity()
-        return p_f, (v_f if v_opt is None else v_opt)
+        if p_opt is not None:
+            for p in p_opt:
+                s.check_start(p)
+        return (float(scale), _NONE if p_opt is None else np.ascontiguousarray(p_opt, dtype=np.float64),
+                _NONE if v_opt is None else np.ascontiguousarray(v_opt, dtype=np.float64))
 
     def _option(self, options, key, shape):
         if key not in options:
@@ -273,11 +305,12 @@ class VectorBearingEnv:
         if self._step_fn is None:
             self._step_fn = resolve(step_kernel(self.num_worlds), *args)
         self._step_fn(*args)
-        reason = self._out.reason.copy()
+        reason = self._out.reason
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
         self.done = terminated | truncated
-        return obs, self._out.rew.copy(), terminated, truncated, self._info(self._out.clipped.copy(), reason)
+        self._reason_names[:] = _REASON_NAMES[reason]
+        return obs, self._out.rew.copy(), terminated, truncated, self._info()
 
     def _check_running(self) -> None:
         if self.done.any():
@@ -320,6 +353,7 @@ class VectorBearingEnv:
         if bar is not None:
             bar.close()
         self.done[:] = True
+        self._reason_names[:] = _REASON_NAMES[self._out.reason]
         ended = ~active | (trace.steps >= self.max_cycles)
         reason = np.where(ended, _REASON_NAMES[self._out.reason], "running")
         return trace._replace(**{f: getattr(trace, f)[:n_rec] for f in
@@ -334,20 +368,25 @@ class VectorBearingEnv:
             refresh(worlds, self.sim.state(), self._phys, self._sens, self._task, self._out)
         return self._out.obs.copy()  # finite: the kernels clip every entry into the space as they write it
 
-    def diagnostics(self) -> dict:
-        """What a policy must never see: true errors, bearing errors, min distance, time (copies)."""
-        out = self._out
-        return {"position_error": out.pos_err.copy(), "velocity_error": out.vel_err.copy(),
-                "bearing_error": out.bear_err.copy(), "min_distance": out.min_dist.copy(),
-                "time": self.sim.time}
+    def diagnostics(self, copy: bool = True) -> dict:
+        """What a policy must never see: true errors, bearing errors, min distance, time (copies,
+        or read-only views with ``copy=False``)."""
+        v = self._views
+        got = {"position_error": v["pos_err"], "velocity_error": v["vel_err"], "bearing_error": v["bear_err"],
+               "min_distance": v["min_dist"]}
+        return {**({k: a.copy() for k, a in got.items()} if copy else got), "time": self.sim.time}
 
-    def _info(self, clipped, reason):
-        return {"clipped": clipped, "reason": _REASON_NAMES[reason],
-                "reason_code": np.asarray(reason, dtype=np.int64).copy(), "privileged": self.diagnostics()}
+    def _info(self, copy: bool = True) -> dict:
+        """The info of a step or reset: copies, or read-only views of the env's buffers."""
+        v = self._views
+        info = {"clipped": v["clipped"], "reason": v["reason_names"], "reason_code": v["reason"]}
+        if copy:
+            info = {k: a.copy() for k, a in info.items()}
+        return info | {"privileged": self.diagnostics(copy)}
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        state["_step_fn"] = None  # a compiled entry point; resolved again at the next step
+        state["_step_fn"] = state["_reset_fn"] = None  # compiled entry points; resolved again at the next call
         state["_renderer"] = None
         return state
 

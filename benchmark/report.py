@@ -131,7 +131,7 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
     out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
            f"`{t0['suite']}` suite's **train** split only ({t0['episodes']} episodes per trial: every fixed train "
            f"scenario on {t0['seeds_per_scenario']} train seeds and the first {t0['formations_per_distribution']} "
-           "formations of each train distribution, at every control rate the test tracks use: 4 kHz, 100 Hz and "
+           "formations of each train distribution, at every control rate the test tracks use: 8 kHz, 100 Hz and "
            f"20 Hz), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios, "
            "formations and seeds are never seen.", "",
            "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
@@ -156,7 +156,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "episode; **tied** where the CI includes 1. "
            f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence "
            "(95 % Wilson CI).", "",
-           "Rates: every analytic entry acts every control period of the scenario (4 kHz on the faithful track, "
+           "Rates: every analytic entry acts every control period of the scenario (8 kHz on the faithful track, "
            "100 Hz or 20 Hz elsewhere). An `rl:` entry (not on the faithful track: it decides every 0.05 s) is one "
            "checkpoint per training seed; each acts on every test "
            "episode and its CIs resample both; it decides every `decision_period` "

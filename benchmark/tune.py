@@ -4,7 +4,7 @@ An entry's gains are searched on the **train** split of a suite only (test scena
 built), with optuna's TPE sampler (seeded, so a seed gives the same gains twice) for a fixed number
 of trials. Each trial runs the entry on every train scenario with the first ``seeds`` train seeds (on a
 distribution: its first ``formations`` formations, one episode each; the train split mixes every
-control rate the test tracks use, 4 kHz, 100 Hz and 20 Hz, so tuned gains are tuned on that mix)
+control rate the test tracks use, 8 kHz, 100 Hz and 20 Hz, so tuned gains are tuned on that mix)
 and scores it by the leaderboard's own primary metric: the mean over episodes of
 log10(RMS position error), a collided or diverged episode counting as ``FAILED_RMS``
 (:func:`benchmark.evaluate.log_rms_error`). The search space is the one the entry declared at its

@@ -1,6 +1,6 @@
 """The faithful track's step: the coarsest control period at which the paper's law agrees with itself.
 
-For each candidate period dt (1 ms, 0.5 ms, 0.25 ms), the continuous-time laws run the faithful
+For each candidate period dt (1 ms, 0.5 ms, 0.25 ms, 0.125 ms), the continuous-time laws run the faithful
 track's test scenarios on their test seeds at dt and at dt/2 (physics step = control period); a law
 passes at dt when every episode keeps its outcome (failure or not, success or not) and the median
 relative change of its RMS position error is within ``benchmark.aggregate.STEP_TOLERANCE``
@@ -23,7 +23,7 @@ from benchmark.execute import run_jobs
 from benchmark.jobs import Job, refined
 
 ENTRIES = ("paper", "smooth", "projection", "sigma", "smooth+projection")
-STEPS = (1e-3, 5e-4, 2.5e-4)
+STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
 
 
 def check(entries, dt: float, workers=None, progress: bool = True) -> dict:
@@ -60,7 +60,7 @@ def main(argv=None) -> int:
         lines.append(f"| {e} | " + " | ".join(cells) + " |")
     lines += ["", f"The coarsest step at which `paper` passes: {chosen * 1e3:g} ms." if chosen else
               "`paper` passes at none of these steps.",
-              f"The suite's faithful track runs at {make_scenario('case1_4khz').control_dt * 1e3:g} ms."]
+              f"The suite's faithful track runs at {make_scenario('case1_8khz').control_dt * 1e3:g} ms."]
     out = Path(args.out)
     write_json(out / "faithful_step.json", {"steps": list(STEPS), "checks": {str(dt): c for dt, c in checks.items()},
                                             "coarsest_passing": chosen})

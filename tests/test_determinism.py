@@ -1,6 +1,8 @@
 """Same seed, same episode: a full episode, batched and unbatched."""
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bearing_env
 from helpers import bearing_pd
@@ -62,3 +64,53 @@ def test_reset_without_seed_continues_stream():
     s1 = env.state()
     env.reset()
     assert not np.array_equal(s1, env.state())
+
+
+def test_a_start_is_a_function_of_seed_and_episode_only():
+    """core.starts: world b's episode e starts where Scenario.draw_start(seed_b, e) says, whatever
+    the batch, the world's slot or the order of resets; unseeded resets go on to the next episode."""
+    s = bearing_env.make_scenario("gen2d@1000003")
+    env = bearing_env.VectorBearingEnv(s, num_worlds=4)
+    env.reset(seed=[9, 40, 7, 40])
+    p = env.positions()[:, s.n_l:]
+    np.testing.assert_array_equal(p[1], p[3])
+    np.testing.assert_array_equal(p[0], s.draw_start(9)[0])
+    env.reset_worlds([2])
+    env.reset_worlds([2, 3])
+    np.testing.assert_array_equal(env.positions()[2, s.n_l:], s.draw_start(7, 2)[0])
+    np.testing.assert_array_equal(env.positions()[3, s.n_l:], s.draw_start(40, 1)[0])
+    np.testing.assert_array_equal(env.positions()[1, s.n_l:], p[1])  # not reset: unchanged
+    one = bearing_env.VectorBearingEnv(s, num_worlds=1)
+    one.reset(seed=7)
+    one.reset(seed=[None])
+    one.reset()
+    np.testing.assert_array_equal(one.state()[0], env.state()[2])
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=2**64 - 2)  # world 1's seed would pass 2**64 - 1
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**64 - 1), st.integers(0, 50))
+def test_drawn_starts_lie_in_their_balls_apart(seed, episode):
+    s = bearing_env.make_scenario("shift3d@1000001")
+    p, v = s.draw_start(seed, episode)
+    targets = s.p_star_array[s.n_l:]
+    assert np.all(np.linalg.norm(p - targets, axis=1) <= s.init_radius * (1 + 1e-12))
+    agents = np.vstack([s.p_star_array[: s.n_l], p])
+    gaps = np.linalg.norm(agents[:, None] - agents[None], axis=-1)[np.triu_indices(len(agents), 1)]
+    assert gaps.min() > 2 * s.collision_distance and not v.any()
+
+
+def test_reset_views_are_read_only_and_equal_the_copies():
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3)
+    env.reset(seed=0)
+    view, info = env.reset_worlds([1], seed=5, copy=False)
+    other = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3)
+    other.reset(seed=0)
+    copy, info_copy = other.reset_worlds([1], seed=5)
+    np.testing.assert_array_equal(view, copy)
+    assert info["reason"].tolist() == info_copy["reason"].tolist() == ["running"] * 3
+    with pytest.raises(ValueError, match="read-only"):
+        view[0, 0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        info["privileged"]["position_error"][0] = 1.0

@@ -135,6 +135,6 @@ def test_the_paper_law_passes_the_step_check_at_the_faithful_tracks_step():
     from benchmark.entries import entries_from
     from studies.faithful_step import check
 
-    dt = make_scenario("case1_4khz").control_dt
+    dt = make_scenario("case1_8khz").control_dt
     assert check(entries_from(["paper"]), dt, workers=2, progress=False)["paper"]["passes"]
     assert not check(entries_from(["paper"]), 2 * dt, workers=2, progress=False)["paper"]["passes"]

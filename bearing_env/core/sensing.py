@@ -172,14 +172,20 @@ _MIX2 = np.uint64(0x94D049BB133111EB)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _uniform(key, step, index):
-    """A uniform in (0, 1] from (world key, step, index) by SplitMix64: noise that depends on the
-    world's seed and the time only, never on batch size or evaluation path."""
+def mix64(key, step, index):
+    """SplitMix64's finaliser of (key, step, index): a counter-based generator, the same 64 bits on
+    any machine for the same three integers."""
     z = key + np.uint64(step) * _GOLDEN + np.uint64(index) * _MIX2
     z = (z ^ (z >> np.uint64(30))) * _MIX1
     z = (z ^ (z >> np.uint64(27))) * _MIX2
-    z = z ^ (z >> np.uint64(31))
-    return (float(z >> np.uint64(11)) + 1.0) * 2.0**-53
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _uniform(key, step, index):
+    """A uniform in (0, 1] from (world key, step, index) (:func:`mix64`): noise that depends on the
+    world's seed and the time only, never on batch size or evaluation path."""
+    return (float(mix64(key, step, index) >> np.uint64(11)) + 1.0) * 2.0**-53
 
 
 @njit(cache=True, inline="always", error_model="numpy")
