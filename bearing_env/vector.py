@@ -252,7 +252,7 @@ class VectorBearingEnv:
 
     def _seeds(self, seed, count: int) -> list:
         if np.ndim(seed) == 0:
-            first = checks.seed(seed)
+            first = checks.integer(seed, "seed", minimum=0, maximum=checks.SEED_MAX)
             checks.seed(first + count - 1, f"seed + {count - 1} (the last world's seed)")
             return [first + k for k in range(count)]
         seeds = [checks.seed(x, "seed[k]") for x in seed]
