@@ -1,0 +1,92 @@
+"""Learned entries against analytic ones: the wall time of one leaderboard job (an entry on one
+scenario's 10 seeds, audit included; an RL entry: every training seed's checkpoint on every
+episode), and the RL policies evaluated as before this change for comparison (the torch forward
+called from the step-by-step Python loop).
+
+Every figure is the median of --repeats timed runs, the rows of a scenario timed in turns
+(speed/timing.py). `make bench` puts this table in docs/performance.md (speed/bench_env.py).
+
+    python speed/bench_rl_eval.py
+"""
+from __future__ import annotations
+
+import argparse
+
+from timing import interleaved
+
+SCENARIOS = ("case2", "gen2d@1000000", "gen3d@1000000")
+ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:residual-pd", "rl:residual-sampled")
+SEEDS = tuple(range(10))
+
+
+def _torch_path(entry):
+    """The entry with every checkpoint evaluated by torch step by step (the path before agents.compiled)."""
+    import dataclasses
+
+    from benchmark.entries import Entry
+
+    @dataclasses.dataclass(frozen=True)
+    class OnTorch(Entry):
+        def load(self, checkpoint=None):
+            policy = super().load(checkpoint)
+            policy.__dict__.update(network_kernel=None, _law=None)
+            return policy
+
+    return OnTorch(**dataclasses.asdict(entry))
+
+
+def job_seconds(scenario: str, repeats: int) -> dict:
+    """Seconds of one evaluate(job) per entry on ``scenario`` (and per RL entry on the torch path)."""
+    from bearing_env import make_scenario
+
+    from benchmark.entries import entries_from, rl_entries
+    from benchmark.evaluate import evaluate
+    from benchmark.jobs import Job
+
+    s = make_scenario(scenario)
+    runners = {}
+    entries = entries_from([e for e in ENTRIES if not e.startswith("rl:")]) + \
+        [e for e in rl_entries() if e.name in ENTRIES]
+    for e in entries:
+        runners[e.name] = lambda e=e: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+        if e.kind == "rl":
+            on_torch = _torch_path(e)
+            runners[e.name + " (torch)"] = lambda e=on_torch: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+    return interleaved(runners, repeats)
+
+
+def _timed(fn, *args) -> float:
+    import time
+
+    t0 = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t0
+
+
+def table(repeats: int) -> list[str]:
+    """The markdown table, printed as it goes."""
+    lines = [f"One leaderboard job: an entry on one scenario's {len(SEEDS)} seeds with its audit (an `rl:` entry: "
+             "3 checkpoints × 10 episodes); seconds, median of "
+             f"{repeats} runs timed in turns. `python speed/bench_rl_eval.py`", "",
+             "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
+             "|---|" + "---|" * (len(ENTRIES) + 1)]
+    print("\n".join(lines), flush=True)
+    for scenario in SCENARIOS:
+        t = job_seconds(scenario, repeats)
+        base = t["pd-tuned"]
+        cells = [f"{t[e]:.2f} s" + ("" if e == "pd-tuned" else f" ({t[e] / base:.0f}×)") for e in ENTRIES]
+        torch_cells = ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES
+                                if e.startswith("rl:"))
+        lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs per row (median reported)")
+    table(ap.parse_args(argv).repeats)
+
+
+if __name__ == "__main__":
+    main()
