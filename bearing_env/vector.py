@@ -28,6 +28,10 @@ space finite (``_observation_space``); observations are clipped into it. Truncat
 
 ``info["privileged"]`` holds what a policy must never see: true position and velocity errors,
 bearing errors, minimum inter-agent distance and time.
+
+Episodes: world b's start and sensor noise are functions of its seed and episode number only
+(``core.starts``: a counter-based generator, no library call), so a seed gives the same episode in
+any world of any batch on any machine; ``reset_worlds`` runs in one compiled call.
 """
 from __future__ import annotations
 

@@ -347,6 +347,7 @@ def main(argv=None):
         "(target ≤ 3 s)")
 
     profile = __import__("profile_step").table(R)
+    rl_eval = __import__("bench_rl_eval").table(max(1, R // 2))
     threads = torch.get_num_threads()  # VMAS's; the training table runs torch on 1 thread (bench_train)
     train = [] if args.skip_train else __import__("bench_train").table(args.train_steps, R)
     if args.out:
@@ -364,7 +365,8 @@ def main(argv=None):
                 f"(`make bench`).")
         body = {k: "\n".join(v) for k, v in sections.items()}
         write_text(args.out, DOC.format(head=head, ratios="\n".join(f"- {x}" for x in ratios), train="\n".join(train),
-                                        profile="\n".join(profile), cold_lb=_cold_leaderboard(args.out), **body))
+                                        profile="\n".join(profile), rl_eval="\n".join(rl_eval),
+                                        cold_lb=_cold_leaderboard(args.out), **body))
 
 
 def _cold_leaderboard(out) -> str:
@@ -411,14 +413,20 @@ period of one world.
 
 {cold_lb}
 
+## Learned entries against analytic ones (`speed/bench_rl_eval.py`)
+
+{rl_eval}
+
 ## Where a step's time goes
 
 Profiled with `speed/profile_step.py` (this run's table below), by ablation (the step with one
 piece removed at a time, timed in a compiled loop over 1 024 worlds or 10^6 steps of one world) and
-by timing each statement of `VectorBearingEnv.step` in turn. Every change leaves results bit for bit
-as they were: the committed leaderboard regenerates with identical episodes, the hand-fused loop
-reproduces the rollout's final state exactly, and every output of 150 random steps of every
-registered scenario hashes the same before and after.
+by timing each statement of `VectorBearingEnv.step` in turn. Every change but one leaves results
+bit for bit as they were: the committed leaderboard regenerates with identical episodes, the
+hand-fused loop reproduces the rollout's final state exactly, and every output of 150 random steps
+of every registered scenario hashes the same before and after. The exception: starts drawn in the
+reset kernel by a counter-based generator instead of numpy's, which draws other episodes
+(`CHANGELOG.md`).
 
 {profile}
 
@@ -463,8 +471,14 @@ What is left:
   world-step. Fewer divisions (1/det, 1/‖e‖ once) would change results in the last bits; a faster
   sincos (a vector library) would too.
 - **The Python around the kernel** (table): argument checks, the small output copies and the info
-  dict, ~50–70 µs at B = 1024; and `reset_worlds`, which draws each world's start with its own numpy
-  Generator (what keeps episodes reproducible per seed) and copies every output.
+  dict, ~50–70 µs at B = 1024. `reset_worlds` is one compiled call (`core.starts`: starts and noise
+  keys from a counter-based generator keyed by seed and episode); what is left is the copy of every
+  world's observation it returns, which `copy=False` (read-only views, what the SB3 VecEnv uses) skips.
+- **Learned entries** (table above) run inside the fused loop like analytic ones (`agents/compiled.py`),
+  but a deep-sets forward in float64 with one summation order (what makes its episodes the same on
+  any CPU) costs ~20 µs per follower-decision here, 5–9 GFLOP/s and a tanh per hidden unit: an RL job
+  stays an order of magnitude slower than an analytic one, about as slow as torch's float32 forward
+  from the Python loop was.
 - **This machine** is a 2-vCPU VM whose speed moves by up to 2× between minutes: the rows of a table
   are timed in turns, and the ratios are of medians of one run.
 """

@@ -38,6 +38,7 @@ def step_parts(overrides: dict, repeats: int) -> dict:
     two = np.zeros(B, dtype=bool)
     two[[1, B // 2]] = True
     return interleaved({"reset": per_call(lambda: env.reset_worlds(two), 200),
+                        "reset views": per_call(lambda: env.reset_worlds(two, copy=False), 200),
                         "step": per_call(lambda: env.step(u), 200),
                         "parallel": per_call(lambda: parallel(*args), 200),
                         "serial": per_call(lambda: serial(*args), 50),
@@ -60,14 +61,15 @@ def table(repeats: int) -> list[str]:
              "around its kernel in µs per call); median of "
              f"{repeats} batches. `python speed/profile_step.py`", "",
              "| followers | `step()` | kernel, 2 threads | kernel, 1 thread | sensor alone, 1 thread | "
-             "Python around the kernel | `reset_worlds` of 2 worlds |",
-             "|---|---|---|---|---|---|---|"]
+             "Python around the kernel | `reset_worlds` of 2 worlds | the same, `copy=False` |",
+             "|---|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
     for name, kw in CASES.items():
         t = step_parts(kw, repeats)
         lines.append(f"| {name} | {t['step'] * 1e6:.0f} µs | {t['parallel'] / B * 1e9:.0f} ns | "
                      f"{t['serial'] / B * 1e9:.0f} ns | {t['sensor'] / B * 1e9:.0f} ns | "
-                     f"{(t['step'] - t['parallel']) * 1e6:.0f} µs | {t['reset'] * 1e6:.0f} µs |")
+                     f"{(t['step'] - t['parallel']) * 1e6:.0f} µs | {t['reset'] * 1e6:.0f} µs | "
+                     f"{t['reset views'] * 1e6:.0f} µs |")
         print(lines[-1], flush=True)
     f = faithful_parts(max(1, repeats // 2))
     lines += ["", f"Faithful Case 1 (one world, 1e-4 s, fused): {f['paper'] * 1e9:.0f} ns per control step with the "

@@ -59,3 +59,17 @@ def test_profile_step_gives_a_row_per_case_and_the_law_share():
     assert [r.split(" | ")[0][2:] for r in rows] == list(prof.CASES)
     assert all(len(r.strip("|").split("|")) == 7 for r in rows)
     assert lines[-1].startswith("Faithful Case 1") and "the law is" in lines[-1]
+
+
+@pytest.mark.slow
+def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
+    """One row per scenario: every entry's job time, its ratio to pd-tuned, and the RL entries on the
+    torch path (the evaluation before agents.compiled)."""
+    bench = _module("bench_rl_eval")
+    monkeypatch.setattr(bench, "SCENARIOS", ("case2",))
+    monkeypatch.setattr(bench, "ENTRIES", ("pd-tuned", "rl:ppo-deepsets"))
+    monkeypatch.setattr(bench, "SEEDS", (0,))
+    lines = bench.table(1)
+    cells = lines[-1].strip("|").split("|")
+    assert lines[-1].startswith("| case2 |") and len(cells) == 4
+    assert cells[2].strip().endswith("×)") and "ppo-deepsets" in cells[3]
