@@ -38,7 +38,7 @@ leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
 
 # the leaderboard again on a disjoint second draw of test episodes: rank stability per track -> docs/stability/
-# (about 13 min on 2 cores: both draws run; the leaderboard alone about 13 min)
+# (about 13 min on 2 cores for both draws, which skip the faithful track's step-halving runs)
 stability: $(VENV)/.dev
 	$(BIN)/bearing stability --suite default --out docs/stability
 
