@@ -132,6 +132,12 @@ class VectorBearingEnv:
         self._views = {k: _read_only(getattr(self._out, k)) for k in
                        ("obs", "pos_err", "vel_err", "bear_err", "min_dist", "clipped", "reason")}
         self._views["reason_names"] = _read_only(self._reason_names)
+        self._time = np.zeros(B)
+        v = self._views
+        self._info_views = {"clipped": v["clipped"], "reason": v["reason_names"], "reason_code": v["reason"]}
+        self._privileged_views = {"position_error": v["pos_err"], "velocity_error": v["vel_err"],
+                                  "bearing_error": v["bear_err"], "min_distance": v["min_dist"],
+                                  "time": _read_only(self._time)}
         self._reset_fn: Any = None                # the reset kernel, resolved at the first reset
         self.done = np.ones(B, dtype=bool)
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
@@ -375,18 +381,14 @@ class VectorBearingEnv:
     def diagnostics(self, copy: bool = True) -> dict:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies,
         or read-only views with ``copy=False``)."""
-        v = self._views
-        got = {"position_error": v["pos_err"], "velocity_error": v["vel_err"], "bearing_error": v["bear_err"],
-               "min_distance": v["min_dist"]}
-        return {**({k: a.copy() for k, a in got.items()} if copy else got), "time": self.sim.time}
+        np.multiply(self.sim.step_count, self.scenario.control_dt, out=self._time)
+        got = self._privileged_views
+        return {k: a.copy() for k, a in got.items()} if copy else dict(got)
 
     def _info(self, copy: bool = True) -> dict:
         """The info of a step or reset: copies, or read-only views of the env's buffers."""
-        v = self._views
-        info = {"clipped": v["clipped"], "reason": v["reason_names"], "reason_code": v["reason"]}
-        if copy:
-            info = {k: a.copy() for k, a in info.items()}
-        return info | {"privileged": self.diagnostics(copy)}
+        got = self._info_views
+        return ({k: a.copy() for k, a in got.items()} if copy else dict(got)) | {"privileged": self.diagnostics(copy)}
 
     def __getstate__(self):
         state = self.__dict__.copy()
