@@ -51,13 +51,13 @@ def test_bench_cold_replaces_only_its_section(tmp_path, monkeypatch):
 
 
 def test_profile_step_gives_a_row_per_case_and_the_law_share():
-    """speed/profile_step.py's table: a row per follower model with all seven cells, and the faithful
+    """speed/profile_step.py's table: a row per follower model with all eight cells, and the faithful
     run's line (the law's share is the paper's law's step minus the zero law's)."""
     prof = _module("profile_step")
     lines = prof.table(1)
     rows = [x for x in lines if x.startswith("| ") and "µs" in x]
     assert [r.split(" | ")[0][2:] for r in rows] == list(prof.CASES)
-    assert all(len(r.strip("|").split("|")) == 7 for r in rows)
+    assert all(len(r.strip("|").split("|")) == 8 for r in rows)
     assert lines[-1].startswith("Faithful Case 1") and "the law is" in lines[-1]
 
 

@@ -108,7 +108,7 @@ def test_the_faithful_track_is_scripted_and_checked_at_half_its_step():
     plain, fine = [j for j in jobs if not j.refined], [j for j in jobs if j.refined]
     assert {j.entry.name for j in jobs} == {"pd"}  # an RL policy decides every 0.05 s: not on this track
     assert [(j.label, j.seeds) for j in fine] == [(j.label, j.seeds) for j in plain]
-    assert all(f.scenario.control_dt == p.scenario.control_dt / 2 == 1.25e-4 for f, p in zip(fine, plain))
+    assert all(f.scenario.control_dt == p.scenario.control_dt / 2 == 6.25e-5 for f, p in zip(fine, plain))
     assert not any(j.refined for j in jobs_for(entries, "default+faithful", check_steps=False))
     assert {j.entry.name for j in jobs_for(entries, "quick") if j.track == "nominal"} == {"pd", "rl:x"}
 
