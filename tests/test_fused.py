@@ -35,9 +35,10 @@ def test_fused_equals_step_by_step(make, scenario, kw, record_every):
 
 @pytest.mark.slow
 def test_fused_handles_worlds_that_end_early():
-    """Case 2 seed 4 collides early (see test_baselines); the other worlds go on, data frozen."""
+    """Case 2 seed 32 collides after 0.1 s (a start found by scanning seeds 0-39); the other worlds
+    go on, its data frozen."""
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=5, control_dt=1e-4, substeps=1, horizon=0.5)
-    r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100)
+    r = rollout(AdaptiveBearingLaw("paper"), env, seed=[0, 1, 2, 3, 32], record_every=100)
     assert r.reason.tolist() == ["horizon"] * 4 + ["collision"]
     assert r.steps[4] < r.steps[0] == 5000
     np.testing.assert_array_equal(r.p[-1, 4], r.p[-2, 4])
