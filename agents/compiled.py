@@ -105,12 +105,18 @@ class CompiledSetNetwork:
         b n_f + f of the cache) whose observation entries ``keep`` are the network's input."""
         width = int(max(self.table[:, 0].max(), self.table[:, 1].max())) + 3 * self.d
         slots = rows * max(1, (len(keep) - self.d) // (1 + 3 * self.d))
-        ints = [np.zeros(slots, np.int64) for _ in range(3)]
-        big = [np.zeros((slots, width)) for _ in range(7)]
-        return SetNet(np.ascontiguousarray(keep, dtype=np.int64), self.table, self.params, self.ranges, self.d,
-                      self.rate_scale, self.velocity_scale, np.zeros((rows, len(keep))),
-                      np.zeros((rows, 3), np.int64), *ints, np.zeros((slots, self.d)), big[0],
-                      np.zeros(slots, np.int64), *big[1:6], np.zeros((rows, width)), big[6])
+
+        def ints():
+            return np.zeros(slots, np.int64)
+
+        def wide(n=slots):
+            return np.zeros((n, width))
+
+        return SetNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self.table, params=self.params,
+                      ranges=self.ranges, d=self.d, rate_scale=self.rate_scale, velocity_scale=self.velocity_scale,
+                      x=np.zeros((rows, len(keep))), where=np.zeros((rows, 3), np.int64), owner=ints(), key=ints(),
+                      todo=ints(), g_star=np.zeros((slots, self.d)), msg0=wide(), valid=ints(), a=wide(), b=wide(),
+                      msg=wide(), inp=wide(), inp0=wide(), feats=wide(rows), res=wide())
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x (rows, inputs) float64 observations without position -> a (rows, d) in [-1, 1]."""

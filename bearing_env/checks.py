@@ -50,20 +50,17 @@ def seed(x, name: str = "seed") -> int | None:
 def indices(x, name: str, size: int) -> np.ndarray:
     """Integer indices in 0..size-1 or a boolean mask of length ``size``, as int64 indices."""
     a = np.asarray(x)
-    if a.dtype == np.int64 and a.ndim == 1:  # the common case, checked without copies
-        if a.size and (a.min() < 0 or a.max() >= size):
-            raise ValueError(f"{name} must be in 0..{size - 1}, got {a.tolist()}")
-        return a
     if a.dtype == bool:
         if a.shape != (size,):
             raise ValueError(f"{name}: a boolean mask must have shape ({size},), got {a.shape}")
         return np.flatnonzero(a)
     a = a.ravel()
-    if a.size and (a.dtype.kind not in "iu"):
-        if a.dtype.kind != "f" or not np.all(np.isfinite(a)) or np.any(a != np.round(a)):
-            raise ValueError(f"{name} must be integer indices or a boolean mask, got {x!r}")
-    a = a.astype(np.int64)
-    if np.any((a < 0) | (a >= size)):
+    if a.dtype != np.int64:
+        if a.size and (a.dtype.kind not in "iu"):
+            if a.dtype.kind != "f" or not np.all(np.isfinite(a)) or np.any(a != np.round(a)):
+                raise ValueError(f"{name} must be integer indices or a boolean mask, got {x!r}")
+        a = a.astype(np.int64)
+    if a.size and (a.min() < 0 or a.max() >= size):
         raise ValueError(f"{name} must be in 0..{size - 1}, got {a.tolist()}")
     return a
 

@@ -60,13 +60,13 @@ _REASON_NAMES = np.asarray(REASONS, dtype=object)
 OBS_DTYPE = np.float64
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
 _NONE = np.zeros((0, 0, 0))  # reset options not given: the reset kernel draws
+REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
     view = a.view()
     view.flags.writeable = False
     return view
-REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
 
 
 @dataclass(frozen=True)
@@ -128,16 +128,10 @@ class VectorBearingEnv:
         self._seed = np.zeros(B, np.uint64)       # each world's seed and episode: its keys (core.starts)
         self._episode = np.zeros(B, np.uint64)
         self._seeded = np.zeros(B, dtype=bool)
-        self._reason_names = _REASON_NAMES[self._out.reason]  # the reasons as names, kept beside the codes
-        self._views = {k: _read_only(getattr(self._out, k)) for k in
-                       ("obs", "pos_err", "vel_err", "bear_err", "min_dist", "clipped", "reason")}
-        self._views["reason_names"] = _read_only(self._reason_names)
-        self._time = np.zeros(B)
-        v = self._views
-        self._info_views = {"clipped": v["clipped"], "reason": v["reason_names"], "reason_code": v["reason"]}
-        self._privileged_views = {"position_error": v["pos_err"], "velocity_error": v["vel_err"],
-                                  "bearing_error": v["bear_err"], "min_distance": v["min_dist"],
-                                  "time": _read_only(self._time)}
+        out = self._out  # read-only views of the buffers, what copy=False hands out
+        self._obs_view, self._clipped_view, self._reason_view = map(_read_only, (out.obs, out.clipped, out.reason))
+        self._privileged_views = {"position_error": _read_only(out.pos_err), "velocity_error": _read_only(out.vel_err),
+                                  "bearing_error": _read_only(out.bear_err), "min_distance": _read_only(out.min_dist)}
         self._reset_fn: Any = None                # the reset kernel, resolved at the first reset
         self.done = np.ones(B, dtype=bool)
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
@@ -255,9 +249,8 @@ class VectorBearingEnv:
         self.done[worlds] = False
         if self._renderer is not None and self._render_world in worlds:
             self._renderer.clear()
-        self._reason_names[worlds] = "running"
         if not copy:
-            return self._views["obs"], self._info(copy=False)
+            return self._obs_view, self._info(copy=False)
         return self._out.obs.copy(), self._info()
 
     def _seeds(self, seed, count: int) -> list:
@@ -319,7 +312,6 @@ class VectorBearingEnv:
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
         self.done = terminated | truncated
-        self._reason_names[:] = _REASON_NAMES[reason]
         return obs, self._out.rew.copy(), terminated, truncated, self._info()
 
     def _check_running(self) -> None:
@@ -363,7 +355,6 @@ class VectorBearingEnv:
         if bar is not None:
             bar.close()
         self.done[:] = True
-        self._reason_names[:] = _REASON_NAMES[self._out.reason]
         ended = ~active | (trace.steps >= self.max_cycles)
         reason = np.where(ended, _REASON_NAMES[self._out.reason], "running")
         return trace._replace(**{f: getattr(trace, f)[:n_rec] for f in
@@ -381,14 +372,16 @@ class VectorBearingEnv:
     def diagnostics(self, copy: bool = True) -> dict:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies,
         or read-only views with ``copy=False``)."""
-        np.multiply(self.sim.step_count, self.scenario.control_dt, out=self._time)
         got = self._privileged_views
-        return {k: a.copy() for k, a in got.items()} if copy else dict(got)
+        return {**({k: a.copy() for k, a in got.items()} if copy else got), "time": self.sim.time}
 
     def _info(self, copy: bool = True) -> dict:
-        """The info of a step or reset: copies, or read-only views of the env's buffers."""
-        got = self._info_views
-        return ({k: a.copy() for k, a in got.items()} if copy else dict(got)) | {"privileged": self.diagnostics(copy)}
+        """The info of a step or reset: copies, or read-only views of the env's buffers (the reason
+        names are a new array either way)."""
+        out = self._out
+        return {"clipped": out.clipped.copy() if copy else self._clipped_view, "reason": _REASON_NAMES[out.reason],
+                "reason_code": out.reason.copy() if copy else self._reason_view,
+                "privileged": self.diagnostics(copy)}
 
     def __getstate__(self):
         state = self.__dict__.copy()

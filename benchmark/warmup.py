@@ -41,14 +41,20 @@ def _steps(parallel: bool) -> str:
 def _laws(names: tuple[str, ...]) -> str:
     """A two-step fused rollout (the cached serial driver) and one ``act`` of each named baseline
     (fused rollouts of 64 worlds or more compile per process: core.step.fused_rollout)."""
-    import bearing_env
     from baselines import make_baseline
-    from bearing_env.rollout import Uncompiled, rollout
 
     for name in names:
-        for policy in (make_baseline(name), Uncompiled(make_baseline(name))):
-            rollout(policy, bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
+        _both_loops(make_baseline(name))
     return "laws " + ", ".join(names)
+
+
+def _both_loops(policy) -> None:
+    """Two steps of ``policy`` in the compiled loop and two step by step (its ``act``)."""
+    import bearing_env
+    from bearing_env.rollout import Uncompiled, rollout
+
+    for p in (policy, Uncompiled(policy)):
+        rollout(p, bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
 
 
 def _rl_laws() -> str:
@@ -57,15 +63,11 @@ def _rl_laws() -> str:
         from agents.checkpoint import RLPolicy
     except ImportError:
         return "no RL laws (torch is not installed)"
-    import bearing_env
     from agents.ship import CHECKPOINTS
-    from bearing_env.rollout import Uncompiled, rollout
 
     shipped = sorted(CHECKPOINTS.glob("*/d2_seed0.zip"))
     for path in shipped:
-        policy = RLPolicy.load(path)
-        for p in (policy, Uncompiled(policy)):
-            rollout(p, bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
+        _both_loops(RLPolicy.load(path))
     return "RL laws of " + ", ".join(path.parent.name for path in shipped)
 
 
