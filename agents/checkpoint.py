@@ -16,7 +16,9 @@ caller passes ``trust=True`` (``--trust-checkpoint`` on the CLI), which uses SB3
 from __future__ import annotations
 
 import base64
+import copy
 import functools
+import hashlib
 import json
 import pickletools
 import zipfile
@@ -28,7 +30,7 @@ from stable_baselines3.common.vec_env.stacked_observations import StackedObserva
 
 from bearing_env import checks
 from bearing_env.core.sensing import ObservationLayout
-from bearing_env.io import LARGE_FILE, bounded_file, load_json
+from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 from .compiled import RESIDUALS, set_law, set_rollout
@@ -165,6 +167,14 @@ def _check_base(base, cfg_file, trust: bool) -> None:
                          f"(a config names one of {known}; never module:callable)")
 
 
+@functools.lru_cache(maxsize=64)
+def _loaded(cls, path: str, trust: bool, digest: str):
+    """One checked load per (file contents, trust) per process: a leaderboard job loads each checkpoint
+    for its audit and its rollout, and a worker runs many jobs of one entry. ``digest`` keys the cache by
+    the bytes, so a rewritten file is read again."""
+    return cls._read(Path(path), trust)
+
+
 class RLPolicy:
     """An SB3 model plus the config it was trained with (layout, scaling, stacking, normalisation)."""
 
@@ -176,13 +186,24 @@ class RLPolicy:
 
     @classmethod
     def load(cls, path, trust: bool = False) -> "RLPolicy":
-        """Load without unpickling (see the module docstring); ``trust=True`` allows SB3's own loader."""
+        """Load without unpickling (see the module docstring); ``trust=True`` allows SB3's own loader.
+        A process loads a file's bytes once (:func:`_loaded`, keyed by the checkpoint's and its config's
+        contents); each call returns a fresh policy around that model (its own episode state)."""
         path = Path(path)
         cfg_file = config_path(path)
         if not path.is_file():
             raise ValueError(f"no checkpoint at {path}")
         if not cfg_file.exists():
             raise ValueError(f"checkpoint {path} has no config {cfg_file.name} beside it")
+        digest = hashlib.sha256(read_bounded(path, LARGE_FILE, "checkpoint")
+                                + read_bounded(cfg_file, what="checkpoint config")).hexdigest()
+        model, config = _loaded(cls, str(path), trust, digest)
+        return cls(model, copy.deepcopy(config))
+
+    @classmethod
+    def _read(cls, path: Path, trust: bool):
+        """(model, config) of the checkpoint at ``path``, checked (see :meth:`load`)."""
+        cfg_file = config_path(path)
         check_members(bounded_file(path, LARGE_FILE, "checkpoint"))
         config = load_json(cfg_file, what="checkpoint config")
         if not isinstance(config, dict):
@@ -210,7 +231,7 @@ class RLPolicy:
         for name, p in model.policy.named_parameters():
             if not bool(p.isfinite().all()):
                 raise ValueError(f"checkpoint {path}: parameter {name} holds NaN or inf")
-        return cls(model, config)
+        return model, config
 
     @functools.cached_property
     def network_kernel(self):

@@ -28,16 +28,21 @@ import tempfile
 import warnings
 from pathlib import Path
 
-_PACKAGES = ("bearing_env", "baselines")
+_PACKAGES = ("bearing_env", "baselines", "agents")
 
 
-def _source_hash() -> str:
+def _source_hash(packages=_PACKAGES, kernels_only: bool = True) -> str:
+    """A hash of the packages' source files; ``kernels_only``: of the files that use numba (a file that
+    defines no kernel cannot change compiled code, so editing it does not recompile everything)."""
     root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
-    for pkg in _PACKAGES:
+    for pkg in packages:
         for f in sorted((root / pkg).rglob("*.py")):
+            data = f.read_bytes()
+            if kernels_only and b"numba" not in data:
+                continue
             h.update(f.relative_to(root).as_posix().encode())
-            h.update(f.read_bytes())
+            h.update(data)
     return h.hexdigest()[:16]
 
 

@@ -118,9 +118,13 @@ FIXED = [  # formations of the earlier fixed-case tracks, kept as named scenario
      _random(5, 3, 121, theta_scale=(1.3, 0.8, 2.0, 1.1, 1.6), init_radius=0.5)),
 ]
 
+# Case 2 stands for the nominal track (Case 1 is one fixed episode): 50 seeds, so that the track's ranking
+# holds on a second draw (docs/stability/); every other scenario runs the registry's 10 test seeds
+_SEEDS = {"case2": tuple(range(TEST_SEEDS[0], TEST_SEEDS[0] + 50))}
 for name, track, split, dim, factory in DEFAULT:
     rate = "faithful" if track == "faithful" else "sampled"
-    register_scenario(name, factory, tags=("default", track, split, dim, rate) + (("quick",) if name in _QUICK else ()))
+    register_scenario(name, factory, seeds=_SEEDS.get(name),
+                      tags=("default", track, split, dim, rate) + (("quick",) if name in _QUICK else ()))
 for name, track, split, dim, factory in FIXED:
     register_scenario(name, factory, tags=("fixed", track, split, dim, "sampled"))
 

@@ -1,7 +1,11 @@
-"""Stage 4 of the pipeline, aggregate: per scenario and per track, a normalised score (0 = zero
-policy, 1 = best analytic entry) with IQM and mean and their 95 % CIs, errors, and success with a
-Wilson interval; per track, each entry against the next in the ranking, paired. Entries that failed
-the decentralisation audit are set aside.
+"""Stage 4 of the pipeline, aggregate: per scenario and per track, the ranking metric (the geometric
+mean of the RMS position error, failures at FAILED_RMS: the mean of the objective that tuning and RL
+checkpoint selection minimise), a normalised score (0 = zero policy, 1 = best analytic entry) with
+IQM and mean, all with 95 % CIs, errors, and success with a Wilson interval; per track, each entry
+against the next in the ranking, paired. The ranking and the paired comparison are one statistic:
+the paired log-ratio of two neighbours is the difference of their ranking metrics, so a pair whose CI
+excludes 1 is ordered by the data, not by a choice of metric. Entries that failed the decentralisation
+audit are set aside.
 
 The design decides the statistics: every entry runs on the same episodes (same starts, same noise),
 so comparisons are paired; a learned entry has several training runs, so its CIs resample episodes
@@ -282,6 +286,7 @@ def _summary(cells: list[Cell], key: str) -> dict:
     fail = sum(r["collided"] or r["diverged"] for r in rs)
     scores, errs = [c.score for c in cells], [c.rms for c in cells]
     return {"episodes": sum(c.score.shape[0] for c in cells), "runs": cells[0].score.shape[1],
+            "objective_mean": two_level_ci([c.objective for c in cells], np.mean, episodes, runs),
             "score_iqm": two_level_ci(scores, iqm, episodes, runs),
             "score_mean": two_level_ci(scores, np.mean, episodes, runs),
             "rms_position_error_iqm": two_level_ci(errs, iqm, episodes, runs),
@@ -292,8 +297,10 @@ def _summary(cells: list[Cell], key: str) -> dict:
 
 
 def ranked(agg: dict, track: str) -> list[dict]:
+    """The track's entries, best first: complete ones by their mean objective (log10 of the geometric-mean
+    RMS error, failures at FAILED_RMS), then the partial ones."""
     rows = [v for v in agg["per_track"].values() if v["track"] == track and v.get("episodes")]
-    return sorted(rows, key=lambda v: (not v["complete"], -v["score_iqm"][0]))
+    return sorted(rows, key=lambda v: (not v["complete"], v["objective_mean"][0]))
 
 
 __all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",

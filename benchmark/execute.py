@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
@@ -78,7 +78,8 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
             f = shards / f"{k}.json"
             if f.exists():
                 results[i] = json.loads(f.read_text())
-    todo = [(i, j) for i, j in enumerate(jobs) if results[i] is None]
+    # longest first (results stay in job order): a long job started last would leave the other workers idle
+    todo = sorted(((i, j) for i, j in enumerate(jobs) if results[i] is None), key=lambda ij: -ij[1].cost)
     workers = workers or min(max(len(todo), 1), os.cpu_count() or 1)
     bar = None
     if progress:
@@ -101,8 +102,9 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                  initializer=init_worker, initargs=(tuple(imports), os.getpid())) as pool:
-            futures = [(i, j, pool.submit(evaluate, j)) for i, j in todo]
-            for i, j, f in futures:
+            futures = {pool.submit(evaluate, j): (i, j) for i, j in todo}
+            for f in as_completed(futures):  # written as they finish: an interrupted run keeps them all
+                i, j = futures[f]
                 try:
                     finished(i, f.result())
                 except BrokenProcessPool:

@@ -33,6 +33,14 @@ class Job:
         """The registered scenario the job's rows count for."""
         return self.group or self.scenario.name
 
+    @property
+    def cost(self) -> int:
+        """A rough work estimate (physics steps × followers × episodes × training runs), for scheduling
+        the longest jobs first; results never depend on it."""
+        s = self.scenario
+        runs = len(self.entry.checkpoints()) if self.entry.kind == "rl" else 1
+        return s.max_cycles * s.substeps * s.n_f * len(self.seeds) * runs
+
 
 SECOND_DRAW = 1_000_000  # added to every test seed for the second draw: seeds 2_000_000 and up, used nowhere else
 FORMATIONS = 50          # formations per distribution a leaderboard runs (each one episode): 100 per track
@@ -72,7 +80,7 @@ def code_version() -> str:
 
     from baselines import TUNED_DIR
 
-    h = hashlib.sha256(_source_hash().encode())
+    h = hashlib.sha256(_source_hash(("bearing_env", "baselines", "agents", "benchmark"), kernels_only=False).encode())
     for f in sorted(TUNED_DIR.glob("*.json")):
         h.update(f.read_bytes())
     return h.hexdigest()

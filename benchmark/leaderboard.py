@@ -43,7 +43,9 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                            address=address, shards=shards)
         cards = scenario_cards(jobs)
         agg = aggregate(results, single_episode=fixed_episodes(cards))
-        meta = {"suite": suite, "episodes": len(agg["episodes"]), "seeds": seeds or 10, "formations": formations,
+        meta = {"suite": suite, "episodes": len(agg["episodes"]),
+                "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
+                "formations": formations,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries}}

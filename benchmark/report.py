@@ -12,7 +12,7 @@ from bearing_env.io import save_figure, write_json, write_manifest, write_text
 from bearing_env.registry import FAITHFUL_MAX_DT, TRACK_NOTES, TRACKS
 
 from .aggregate import STEP_TOLERANCE, ranked
-from .evaluate import AUDIT_STEPS, METRICS, SUCCESS_THRESHOLD, mean_curve
+from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
 
 KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
 
@@ -27,6 +27,21 @@ def _budget(cond: dict | None) -> str:
         return ""
     bound = cond.get("force_bound")
     return cond["budget"] + (f"; its force ≤ {bound:g} N per axis" if bound is not None else "")
+
+
+def _seeds(counts: dict[str, int]) -> str:
+    """'10 seeds per fixed scenario (case2: 50)': the usual count and the exceptions."""
+    if not counts:
+        return "no fixed scenario"
+    usual = max(set(counts.values()), key=list(counts.values()).count)
+    other = ", ".join(f"{k}: {v}" for k, v in counts.items() if v != usual)
+    return f"{usual} seeds per fixed scenario" + (f" ({other})" if other else "")
+
+
+def _geometric(objective: tuple) -> str:
+    """A mean log10 RMS error (estimate, low, high) as metres."""
+    est, lo, hi = (10 ** x for x in objective)
+    return f"{est:.3g} [{lo:.3g}, {hi:.3g}]"
 
 
 def _vs_next(pair: dict | None) -> str:
@@ -143,17 +158,21 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
 
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "",
-           f"{meta['episodes']} episodes, {meta['seeds']} seeds per scenario, wall time {meta['wall_time_s']:.0f} s "
+           f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}, {meta['formations']} formations per "
+           f"distribution), wall time {meta['wall_time_s']:.0f} s "
            f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
-           "Score: per episode (log e_zero − log e) / max(log e_zero − log e_best, 1) on the RMS position error, "
-           "with e_zero the zero policy's and e_best the best analytic entry's mean on that scenario (0 = zero "
-           "policy, 1 = best analytic, or one decade better than zero where the best analytic entry gains less; "
-           "collisions and divergences score ≤ 0). IQM and mean of the per-episode scores, each episode counted "
-           "once (a learned entry's: the mean over its training runs; a scenario whose seeds are one fixed "
-           "episode: once), with 95 % CIs from a two-level stratified bootstrap (episodes resampled within each "
-           "scenario, then training runs). *vs next*: the paired ratio of RMS errors to the next entry on the same "
-           "episodes (geometric mean, failures at 10 m, 95 % CI) and the probability of doing better on an "
-           "episode; **tied** where the CI includes 1. "
+           "Ranking: by the geometric mean of the worst follower's RMS position error over the track's episodes "
+           f"(clipped to [1e-4, {FAILED_RMS:g}] m, a collision or divergence counting as {FAILED_RMS:g} m): the mean "
+           "of the objective every `-tuned` entry's tuning and every RL checkpoint selection minimise. Each "
+           "episode counts once (a learned entry's: the mean over its training runs; a scenario whose seeds are "
+           "one fixed episode: once); 95 % CIs from a two-level stratified bootstrap (episodes resampled within "
+           "each scenario, then training runs). *vs next*: the paired ratio of RMS errors to the next entry on the "
+           "same episodes (the ratio of the two geometric means, so the ranking's own difference) with its paired "
+           "95 % CI and the probability of doing better on an episode; **tied** where the CI includes 1: that "
+           "pair's order is not established. Score (a place, not an accuracy): per episode (log e_zero − log e) / "
+           "max(log e_zero − log e_best, 1), with e_zero the zero policy's and e_best the best analytic entry's "
+           "mean on that scenario (0 = zero policy, 1 = best analytic, or one decade better than zero where the "
+           "best analytic entry gains less; failures score ≤ 0), its IQM with the same bootstrap. "
            f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence "
            "(95 % Wilson CI).", "",
            "Rates: every analytic entry acts every control period of the scenario (8 kHz on the faithful track, "
@@ -174,16 +193,17 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
         if not rows:
             continue
         out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "",
-                "| rank | entry | score IQM [95 % CI] | score mean [95 % CI] | RMS pos. err IQM (m) "
-                "| median final pos. err (m) | success [95 % CI] | failures | median effort | vs next | budget |",
+                "| rank | entry | RMS pos. err, geometric mean (m) [95 % CI] | vs next | score IQM [95 % CI] "
+                "| RMS pos. err IQM (m) | median final pos. err (m) | success [95 % CI] | failures | median effort "
+                "| budget |",
                 "|---:|---|---|---|---|---|---|---|---|---|---|"]
         pairs = {p["entry"]: p for p in agg.get("pairs", {}).get(t, [])}
         for k, v in enumerate(rows, 1):
             name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
-            out.append(f"| {k} | {name} | {_ci(v['score_iqm'], '{:.2f}')} | {_ci(v['score_mean'], '{:.2f}')} | "
-                       f"{v['rms_position_error_iqm'][0]:.3g} | {v['final_position_error_median']:.2g} | "
-                       f"{_ci(v['success_rate'], '{:.2f}')} | {v['failure_rate']:.0%} | "
-                       f"{v['control_effort_median']:.3g} | {_vs_next(pairs.get(v['entry']))} | "
+            out.append(f"| {k} | {name} | {_geometric(v['objective_mean'])} | {_vs_next(pairs.get(v['entry']))} | "
+                       f"{_ci(v['score_iqm'], '{:.2f}')} | {v['rms_position_error_iqm'][0]:.3g} | "
+                       f"{v['final_position_error_median']:.2g} | {_ci(v['success_rate'], '{:.2f}')} | "
+                       f"{v['failure_rate']:.0%} | {v['control_effort_median']:.3g} | "
                        f"{_budget(meta.get('conditions', {}).get(v['entry']))} |")
         out.append("")
     drops = agg.get("shift_drop", {})
@@ -256,15 +276,14 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     fig, axes = plt.subplots(1, len(tracks), figsize=(5.5 * len(tracks), 4.5), dpi=110, squeeze=False)
     for ax, t in zip(axes[0], tracks):
         rows = ranked(agg, t)[::-1]
-        est = np.array([r["score_iqm"][0] for r in rows])
-        err = np.array([[r["score_iqm"][0] - r["score_iqm"][1], r["score_iqm"][2] - r["score_iqm"][0]] for r in rows]).T
+        est, lo, hi = (10 ** np.array([r["objective_mean"][i] for r in rows]) for i in range(3))
         colors = [KIND_COLORS[kind_of[r["entry"]]] for r in rows]
-        ax.barh([r["entry"] + ("*" if not r["complete"] else "") for r in rows], est, xerr=np.nan_to_num(err),
-                color=colors, capsize=3)
-        ax.axvline(0, color="k", lw=0.8)
-        ax.axvline(1, color="k", lw=0.8, ls=":")
-        ax.set_title(f"{t}: normalised score (IQM, 95 % CI)", fontsize=10)
-        ax.set_xlabel("score: 0 = zero policy, 1 = best analytic entry (log RMS position error)", fontsize=8)
+        ax.barh([r["entry"] + ("*" if not r["complete"] else "") for r in rows], est,
+                xerr=np.nan_to_num([est - lo, hi - est]), color=colors, capsize=3)
+        ax.set_xscale("log")
+        ax.axvline(FAILED_RMS, color="k", lw=0.8, ls=":")
+        ax.set_title(f"{t}: ranked by RMS error (geometric mean, 95 % CI)", fontsize=10)
+        ax.set_xlabel(f"RMS position error, worst follower (m; a failure counts {FAILED_RMS:g} m)", fontsize=8)
         ax.tick_params(labelsize=8)
     from matplotlib.patches import Patch
 

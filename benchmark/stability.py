@@ -2,8 +2,8 @@
 registered test seeds and on as many disjoint ones (``jobs.SECOND_DRAW``), then per track the Spearman
 correlation of the two rankings over the first draw's top 10, and every pair of neighbours the first
 draw separated (the higher-ranked clearly better: its paired RMS ratio CI below 1) whose order the second
-draw reverses (a flip, said loudly). Neighbours whose ranking (by score) disagrees with their paired RMS
-ratio (the higher-ranked clearly worse) are listed apart: the two metrics weigh scenarios differently.
+draw reverses (a flip, said loudly). The ranking is by the statistic the paired ratio compares (the
+geometric-mean RMS error), so a flip is the data disagreeing with itself, never two metrics.
 
 A track of fixed formations draws new starts (and noise) only; a distribution track draws new
 formations (seed + SECOND_DRAW is another member of the same distribution)."""
@@ -38,8 +38,8 @@ def _swapped(p: dict, order: list[str]) -> bool:
 
 
 def compare(first: dict, second: dict, top: int = TOP) -> dict:
-    """Per track of two aggregates: Spearman over the first's top ``top`` (their ranks in both), the
-    flips, and the first draw's neighbours whose ranking disagrees with their paired ratio."""
+    """Per track of two aggregates: Spearman over the first's top ``top`` (their ranks in both) and the
+    flips."""
     out = {}
     for t in TRACKS:
         a = [v["entry"] for v in ranked(first, t) if v["complete"]]
@@ -50,9 +50,7 @@ def compare(first: dict, second: dict, top: int = TOP) -> dict:
         rho = float(stats.spearmanr([a.index(e) for e in head], [b.index(e) for e in head]).statistic)
         pairs = first["pairs"].get(t, [])
         flips = [_pair(p) for p in pairs if p["ratio"][2] < 1.0 and _swapped(p, b)]
-        disagree = [_pair(p) for p in pairs if p["ratio"][1] > 1.0]
-        out[t] = {"spearman_top": rho, "top": head, "first": a[:top], "second": b[:top], "flips": flips,
-                  "rank_against_ratio": disagree}
+        out[t] = {"spearman_top": rho, "top": head, "first": a[:top], "second": b[:top], "flips": flips}
     return out
 
 
@@ -77,18 +75,16 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
                  f"The leaderboard on its test seeds and on as many others (each seed + {SECOND_DRAW:,}: used nowhere "
                  f"else), {time.perf_counter() - t0:.0f} s. Command: `{command}`. Spearman: the first draw's top "
                  f"{TOP} ranked in both. A flip: neighbours the first draw separated (the higher-ranked clearly "
-                 "better, its paired RMS ratio CI below 1), in the other order on the second. Rank against ratio: "
-                 "first-draw neighbours ranked by score one way and by paired RMS ratio clearly the other (the score "
-                 "weighs each scenario by its decades of error, the ratio by its log error). Fixed formations draw "
+                 "better, its paired RMS ratio CI below 1), in the other order on the second. Fixed formations draw "
                  "new starts and noise only.", "",
-                 "| track | Spearman, top 10 | flips | rank against ratio | first draw, top 5 | second draw, top 5 |",
-                 "|---|---:|---|---|---|---|"]
+                 "| track | Spearman, top 10 | flips | first draw, top 5 | second draw, top 5 |",
+                 "|---|---:|---|---|---|"]
 
         def listed(pairs):
             return "; ".join(f"{f['entry']} / {f['next']} (×{f['ratio'][0]:.2f})" for f in pairs) or "none"
 
         for t, v in tracks.items():
-            lines.append(f"| {t} | {v['spearman_top']:.2f} | {listed(v['flips'])} | {listed(v['rank_against_ratio'])} "
+            lines.append(f"| {t} | {v['spearman_top']:.2f} | {listed(v['flips'])} "
                          f"| {', '.join(v['first'][:5])} | {', '.join(v['second'][:5])} |")
         write_text(tmp / "stability.md", "\n".join(lines) + "\n")
         write_json(tmp / "stability.json", {"suite": suite, "command": command, "second_draw_offset": SECOND_DRAW,

@@ -251,7 +251,7 @@ def test_the_second_draw_is_disjoint_and_a_reversed_clear_pair_is_a_flip():
     assert same["spearman_top"] == pytest.approx(1.0) and same["flips"] == []
     flipped = compare(board(1.5), board(0.5))["nominal"]  # b now beats a, which the first draw had clearly ahead
     assert [(f["entry"], f["next"]) for f in flipped["flips"]] == [("a", "b")] and flipped["flips"][0]["ratio"][2] < 1
-    assert flipped["spearman_top"] < 1.0 and flipped["rank_against_ratio"] == []
+    assert flipped["spearman_top"] < 1.0
 
 
 @pytest.mark.slow
@@ -268,3 +268,21 @@ def test_stability_runs_both_draws_and_writes_its_page(tmp_path, capsys, monkeyp
                                                                for v in data["tracks"].values())
     assert "| nominal |" in (tmp_path / "st" / "stability.md").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["st"]  # no shards left after a complete run
+
+
+def test_the_ranking_is_the_statistic_its_paired_comparison_tests():
+    """b is ten times better than a on 7 of 10 episodes and fails the other 3 (counting 10 m): its score
+    IQM (which trims the failures) is higher, yet its geometric-mean error is worse; the ranking follows
+    the geometric mean, and the neighbours' paired ratio is exactly the ratio of their ranking metrics."""
+    a = np.full((10, 1), 0.01)
+    b = np.where(np.arange(10)[:, None] < 7, 0.001, 10.0)
+    res = _results({"zero": {"s": np.ones((10, 1))}, "a": {"s": a}, "b": {"s": b}})
+    for r in res[2]["rows"][7:]:
+        r["diverged"] = True
+    agg = stats.aggregate(res)
+    track = {v["entry"]: v for v in stats.ranked(agg, "nominal")}
+    assert track["b"]["score_iqm"][0] > track["a"]["score_iqm"][0]
+    assert [v["entry"] for v in stats.ranked(agg, "nominal")] == ["a", "b", "zero"]
+    pair = agg["pairs"]["nominal"][0]
+    assert (pair["entry"], pair["next"]) == ("a", "b")
+    assert pair["ratio"][0] == pytest.approx(10 ** (track["a"]["objective_mean"][0] - track["b"]["objective_mean"][0]))

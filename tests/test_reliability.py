@@ -87,7 +87,8 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
     agg = aggregate(results)
     assert set(agg["centralised"]) == {"pd"} and "pd" not in agg["entries"]
     assert all(v["entry"] != "pd" for v in agg["per_track"].values())
-    md = markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": 2, "wall_time_s": 0, "workers": 1, "command": "test"})
+    md = markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": {"smoke_case1": 2}, "formations": 0,
+                        "wall_time_s": 0, "workers": 1, "command": "test"})
     assert "| pd |" in md and "Decentralisation audit" in md
 
 
