@@ -26,6 +26,7 @@ from numba import njit
 
 from baselines.adaptive import adaptive_law
 from baselines.pid import pid_law
+from bearing_env.core.elementary import tanh
 from bearing_env.core.sensing import slot_offsets
 from bearing_env.core.step import fused_rollout, serial_step
 
@@ -126,29 +127,6 @@ class CompiledSetNetwork:
         net.where[:, 2] = np.arange(len(x)) * (len(net.key) // len(x))
         _set_actions(net, len(x), out)
         return out
-
-
-_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  # fdlibm's split of ln 2
-_POW2 = np.array([2.0**k for k in range(64)])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def tanh(x):
-    """tanh in additions, multiplications and one division (within 3 ulp of the C library's on
-    [-25, 25]): expm1(2|x|) by Cody–Waite reduction and its Taylor series to r^13 (|r| ≤ ln2/2,
-    truncation below 1e-17), then expm1/(expm1 + 2). No library call, so the same bits on any
-    x86-64 CPU and C library, and 2.4× faster than libm's tanh here."""
-    if x != x:
-        return x  # NaN (never reaches here from an env: its observations are finite)
-    y = 2.0 * min(abs(x), 19.5)  # tanh(9.75) is 1 in double precision
-    k = math.floor(y * 1.4426950408889634 + 0.5)
-    r = (y - k * _LN2_HI) - k * _LN2_LO
-    p = r * (1.0 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (1 / 720 + r * (
-        1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (1 / 3628800 + r * (1 / 39916800 + r * (
-            1 / 479001600 + r * (1 / 6227020800)))))))))))))
-    scale = _POW2[int(k)]
-    em = scale * p + (scale - 1.0)  # expm1(y) = 2^k (1 + p) - 1
-    return math.copysign(em / (em + 2.0), x)
 
 
 @njit(cache=True, error_model="numpy")

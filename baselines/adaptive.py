@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bearing_env.core.elementary import tanh
 from bearing_env.core.models import regressor_rows
 from bearing_env.core.sensing import own_offsets, slot_offsets
 from bearing_env.core.step import fused_rollout, serial_step
@@ -74,7 +75,7 @@ class LawParams(NamedTuple):
 @njit(cache=True, inline="always", error_model="numpy")
 def _sgn(x, eps):
     """sgn(x), or the boundary layer tanh(x/ε) when ε > 0."""
-    return np.sign(x) if eps == 0.0 else np.tanh(x / eps)
+    return np.sign(x) if eps == 0.0 else tanh(x / eps)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

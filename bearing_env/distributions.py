@@ -14,7 +14,6 @@ lists the distribution and its ranges.
 """
 from __future__ import annotations
 
-import math
 import zlib
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .checks import integer
+from .core.elementary import exp, log
 from .core.geometry import unit_rows
 from .core.leaders import ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel, model_info
@@ -115,7 +115,7 @@ class FormationDistribution:
         factors = []
         for _ in range(n_f):
             lo, hi = self.theta_factor[int(rng.integers(len(self.theta_factor)))]
-            factors.append(math.exp(float(rng.uniform(math.log(lo), math.log(hi)))))  # libm, not numpy's SIMD
+            factors.append(exp(float(rng.uniform(log(lo), log(hi)))))  # core.elementary: no libm
         motion = self._motion(rng)
         radius = float(rng.uniform(*self.init_radius))
         geometry_seed = int(rng.integers(2**31))

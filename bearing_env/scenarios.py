@@ -18,6 +18,7 @@ import numpy as np
 
 from .checks import MAX_AGENTS, SEED_MAX, integer
 from .core import geometry
+from .core.elementary import power
 from .core.leaders import LeaderMotion, TanhSine
 from .core.models import FollowerModel
 from .core.sensing import mix64
@@ -323,7 +324,7 @@ def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree, well_posed
     edges with k the smallest (bisection; rigidity and the floors only grow with edges) that make
     the formation rigid and well-posed. Returns (p, edges, []) or (p, None, violations)."""
     n = n_l + n_f
-    half = spread * max(1.0, (n / 6) ** (1 / d))
+    half = spread * max(1.0, power(n / 6, 1 / d))  # core.elementary: no libm pow
     p = np.empty((0, d))
     tries = 0
     while len(p) < n:

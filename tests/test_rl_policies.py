@@ -325,15 +325,3 @@ def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
         assert p.returncode == 0, p.stderr[-3000:]
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
     assert misses == {"set_rollout": "0", "residual_pid_rollout": "0", "residual_adaptive_rollout": "0"}
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.floats(-40, 40) | st.floats(-1e-6, 1e-6))
-def test_the_kernels_tanh_is_the_libraries_within_3_ulp(x):
-    import math
-
-    from agents.compiled import tanh
-
-    ref = math.tanh(x)
-    assert abs(tanh(x) - ref) <= 3 * np.spacing(abs(ref)) or ref == tanh(x)
-    assert math.copysign(1.0, tanh(x)) == math.copysign(1.0, x)

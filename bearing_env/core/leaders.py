@@ -5,13 +5,14 @@ A motion gives v_r(t), v̇_r(t) vectorised over a time array, and the bound δ_a
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 from numba import njit
+
+from . import elementary
 
 
 class LeaderMotion:
@@ -44,13 +45,12 @@ def _sup_norm(f: Callable[[np.ndarray], np.ndarray], t_end: float) -> float:
 
 @njit(cache=True, error_model="numpy")
 def _tanh_sin_cos(t, tau, omega):
-    """tanh(t/τ), sin(ωt), cos(ωt) one element at a time through the C library, not numpy's
-    CPU-dispatched SIMD loops (whose AVX-512 versions round differently): the same table on any x86-64."""
+    """tanh(t/τ), sin(ωt), cos(ωt) one element at a time by :mod:`bearing_env.core.elementary`, not
+    numpy's CPU-dispatched loops nor the C library's: the same table on any x86-64."""
     th, sin, cos = np.empty(t.size), np.empty(t.size), np.empty(t.size)
     for k in range(t.size):
-        th[k] = math.tanh(t[k] / tau)
-        sin[k] = math.sin(omega * t[k])
-        cos[k] = math.cos(omega * t[k])
+        th[k] = elementary.tanh(t[k] / tau)
+        sin[k], cos[k] = elementary.sincos(omega * t[k])
     return th, sin, cos
 
 

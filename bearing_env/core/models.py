@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .elementary import cos, sin, sincos
+
 from .vec3 import vec
 
 TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
@@ -79,7 +81,7 @@ def mass_matrix(kind, theta, p, M):
     d = p.shape[0]
     M[:] = 0.0
     if kind == TWO_LINK:
-        c = np.cos(p[1])
+        c = cos(p[1])
         M[0, 0] = theta[0] + 2.0 * theta[1] * c
         M[0, 1] = theta[2] + theta[1] * c
         M[1, 0] = M[0, 1]
@@ -94,7 +96,7 @@ def coriolis(kind, theta, p, v, C):
     """C(p, ṗ) into C (d, d)."""
     C[:] = 0.0
     if kind == TWO_LINK:
-        s = np.sin(p[1])
+        s = sin(p[1])
         C[0, 0] = -theta[1] * s * v[1]
         C[0, 1] = -theta[1] * s * (v[0] + v[1])
         C[1, 0] = theta[1] * s * v[0]
@@ -113,7 +115,7 @@ def regressor_rows(kind, p, v, x, x_dot):
     """Y(p, ṗ, x, ẋ) with Y Θ = M ẋ + C x + G (eq:linear_para) for 3-tuples p, v, x, ẋ (zero past
     d, :mod:`bearing_env.core.vec3`): three rows of three, zero past d and n_params."""
     if kind == TWO_LINK:
-        c, s = np.cos(p[1]), np.sin(p[1])
+        s, c = sincos(p[1])
         return ((x_dot[0], 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1], x_dot[1]),
                 (0.0, c * x_dot[0] + s * v[0] * x[0], x_dot[0] + x_dot[1]),
                 (0.0, 0.0, 0.0))
@@ -140,7 +142,7 @@ def acceleration(kind, theta, payload, friction, p, v, u):
     Written out per model (M, C, G as :func:`mass_matrix`, :func:`coriolis`, :func:`gravity`;
     tests/test_models.py checks they agree)."""
     if kind == TWO_LINK:
-        c, s = np.cos(p[1]), np.sin(p[1])
+        s, c = sincos(p[1])
         m00 = theta[0] + 2.0 * theta[1] * c + payload
         m01 = theta[2] + theta[1] * c
         m11 = theta[2] + payload

@@ -8,8 +8,9 @@ each minus w_effort ‖u_i‖² and, on a collision or divergence, the failure p
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
+
+from .elementary import exp, log10
 
 TRACKING, BEARING, LOG = 0, 1, 2
 LOG_FLOOR, LOG_DECADES = 1e-3, 4.0  # the log reward is 1 at <= 1 mm and 0 at >= 10 m
@@ -18,7 +19,7 @@ LOG_FLOOR, LOG_DECADES = 1e-3, 4.0  # the log reward is 1 at <= 1 mm and 0 at >=
 @njit(cache=True, inline="always", error_model="numpy")
 def _decades_left(e):
     """1 - log10(e / LOG_FLOOR) / LOG_DECADES, clipped to [0, 1]."""
-    x = 1.0 - np.log10(max(e, LOG_FLOOR) / LOG_FLOOR) / LOG_DECADES
+    x = 1.0 - log10(max(e, LOG_FLOOR) / LOG_FLOOR) / LOG_DECADES
     return min(max(x, 0.0), 1.0)
 
 
@@ -32,12 +33,12 @@ def reward_world(b, u, failed, task, out):
         for a in range(d):
             effort += u[b, f, a] ** 2
         if task.reward_kind == BEARING:
-            rew = np.exp(-task.w_position * out.bear_err[b, f])
+            rew = exp(-task.w_position * out.bear_err[b, f])
         elif task.reward_kind == LOG:
             rew = (_decades_left(out.pos_err[b, f]) + task.w_velocity * _decades_left(out.vel_err[b, f])) / (
                 1.0 + task.w_velocity)
         else:
-            rew = np.exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
+            rew = exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
         rew -= task.w_effort * effort
         if failed:
             rew -= task.failure_penalty

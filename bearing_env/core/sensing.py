@@ -12,6 +12,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .elementary import cos, log
+
 from .vec3 import dot, load, nan_to_zero, sub
 
 
@@ -193,7 +195,7 @@ def _normal(key, step, index):
     """A standard normal by Box–Muller from two uniforms."""
     u1 = _uniform(key, step, 2 * index)
     u2 = _uniform(key, step, 2 * index + 1)
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    return np.sqrt(-2.0 * log(u1)) * cos(2.0 * np.pi * u2)
 
 
 @njit(cache=True, error_model="numpy")
