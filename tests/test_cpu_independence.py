@@ -1,15 +1,12 @@
 """The same numbers on any x86-64 CPU (issue 22 item 6): nothing that shapes a trajectory goes
 through a CPU-dispatched kernel. Episodes of every entry family (a tuned PD, a 3-D non-smooth
 adaptive law, a prior-tuned adaptive law, the zero policy, an RL checkpoint from scratch and a
-residual one) are bit-identical with numpy's SIMD dispatch limited to x86-64-v2, MKL limited to
-SSE4.2, ATen to its default kernels and glibc's libm to its code for CPUs without AVX-512, and with
-numba compiling for a generic x86-64 instead of this host.
-
-Not covered, and not true: a CPU without FMA (x86-64 before Haswell or Piledriver). glibc's libm
-picks FMA variants of sin, cos, exp and log (and of tanh through expm1) where the CPU has FMA; with
-``GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA`` they differ by 1 ulp (tanh 3) on about 0.07 % of
-arguments, and the two-link plant, the leader tables and the sensor noise call them. The RL network
-and the starts call no library function (agents.compiled.tanh, core.starts)."""
+residual one) on a 3-D and a 2-D two-link formation and a noisy Case 1 (tanh-sine leaders) are
+bit-identical with numpy's SIMD dispatch limited to x86-64-v2, MKL limited to SSE4.2, ATen to its
+default kernels and glibc to its code for CPUs without AVX-512, AVX2 or FMA (x86-64 before
+Haswell: glibc's libm would pick other variants of sin, cos, exp and log there, 1 ulp apart on
+about 0.07 % of arguments; the simulator calls none, bearing_env.core.elementary), and with numba
+compiling for a generic x86-64 instead of this host."""
 import json
 import os
 import subprocess
@@ -36,7 +33,7 @@ for name in sys.argv[1].split(","):
 print(json.dumps(rows))
 """
 LIMITED = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 X86_V3 AVX512_ICL AVX512_SPR", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
-           "ATEN_CPU_CAPABILITY": "default", "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX512F"}
+           "ATEN_CPU_CAPABILITY": "default", "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX512F,-AVX2,-FMA"}
 
 
 def _episodes(**env) -> list[dict]:
