@@ -75,6 +75,11 @@ def test_no_library_call_in_the_machine_code():
     the LLVM IR of each names no libm symbol but frexp/ldexp (exact, the same on every CPU)."""
     libm = ("@sin", "@cos", "@exp", "@log", "@tanh", "@pow", "@expm1", "@llvm.sin", "@llvm.cos", "@llvm.exp",
             "@llvm.log", "@llvm.pow", "@llvm.fma", "@llvm.fmuladd")
-    for f in (em.exp, em.log, em.tanh):
-        ir = "\n".join(f.inspect_llvm().values())
+    from numba import njit
+
+    for f in (em.exp, em.log, em.tanh, em._kernel_sin, em._kernel_cos, em._rem_pio2):
+        fresh = njit(error_model="numpy")(f.py_func)  # not from numba's cache, which keeps no IR
+        fresh(*(0.3,) * f.py_func.__code__.co_argcount)
+        ir = "\n".join(fresh.inspect_llvm().values())
+        assert "numba_ldexp" in ir or f is not em.exp  # the IR is real: exp's exact scaling is there
         assert not [s for s in libm if s + "(" in ir or s + "." in ir], f
