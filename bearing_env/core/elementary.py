@@ -24,7 +24,7 @@ _POW2 = np.array([2.0**k for k in range(64)])  # tanh's 2^k, k ≤ 57
 _ROUND = 6755399441055744.0  # 1.5 · 2^52: x + _ROUND - _ROUND rounds x to an integer (|x| < 2^51)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def exp(x):
     """e^x (fdlibm's e_exp.c): x = k ln2 + r, |r| ≤ ln2/2, a degree-5 minimax rational for e^r, × 2^k."""
     if x != x:
@@ -44,7 +44,7 @@ def exp(x):
     return math.ldexp(y, int(k))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def log(x):
     """ln x (fdlibm's e_log.c): x = 2^k (1 + f), √2/2 ≤ 1 + f < √2, s = f / (2 + f) and a minimax
     polynomial in s²."""
@@ -69,7 +69,7 @@ def log(x):
     return dk * _LN2_HI - ((hfsq - (s * (hfsq + r) + dk * _LN2_LO)) - f)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _kernel_sin(x, y):
     """sin(x + y) for |x + y| ≤ π/4, y the tail of x (fdlibm's k_sin.c)."""
     z = x * x
@@ -79,7 +79,7 @@ def _kernel_sin(x, y):
     return x - ((z * (0.5 * y - v * r) - y) - v * -1.66666666666666324348e-01)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _kernel_cos(x, y):
     """cos(x + y) for |x + y| ≤ π/4, y the tail of x (FreeBSD's k_cos.c)."""
     z = x * x
@@ -94,7 +94,7 @@ def _kernel_cos(x, y):
 _REDUCIBLE = 1.0e6  # |x| below which the three-part Cody–Waite reduction is exact (fdlibm: < 2^20 π/2)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _rem_pio2(x):
     """(n mod 4, y0, y1): x = n π/2 + y0 + y1, |y0 + y1| ≤ π/4, with π/2 in three parts of 33 bits
     (fdlibm's e_rem_pio2.c medium path, all three steps always)."""
@@ -112,10 +112,12 @@ def _rem_pio2(x):
     return int(fn) & 3, y0, (r - y0) - w
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sincos(x):
     """(sin x, cos x) (fdlibm's s_sin.c and s_cos.c). Beyond |x| = 1e6 rad (no plant or leader gets
     there before its episode has diverged) the C library's."""
+    if abs(x) <= 0.7853981633974483:  # π/4: no reduction (what _rem_pio2 gives there: n = 0, y1 = 0)
+        return _kernel_sin(x, 0.0), _kernel_cos(x, 0.0)
     if not abs(x) < _REDUCIBLE:
         return math.sin(x), math.cos(x)  # also inf and NaN: NaN
     n, y0, y1 = _rem_pio2(x)
@@ -129,12 +131,12 @@ def sincos(x):
     return -c, s
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sin(x):
     return sincos(x)[0]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def cos(x):
     return sincos(x)[1]
 
@@ -146,7 +148,9 @@ def tanh(x):
     truncation below 1e-17), then expm1/(expm1 + 2)."""
     if x != x:
         return x
-    y = 2.0 * min(abs(x), 19.5)  # tanh(9.75) is 1 in double precision
+    if abs(x) >= 19.5:
+        return math.copysign(1.0, x)  # 1 in double precision (the formula gives 1.0 there too)
+    y = 2.0 * abs(x)
     k = math.floor(y * _INV_LN2 + 0.5)
     r = (y - k * _LN2_HI) - k * _LN2_LO
     p = r * (1.0 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (1 / 720 + r * (
@@ -160,7 +164,7 @@ def tanh(x):
 _LOG10_E = 4.34294481903251827651e-01
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def log10(x):
     """log10 x as ln x · log10 e (within 2 ulp)."""
     return log(x) * _LOG10_E
