@@ -17,6 +17,7 @@ from bearing_env.io import staged_dir
 from .aggregate import aggregate
 from .entries import all_entries, conditions, validate
 from .execute import run_jobs, shards_beside
+from .html import chosen_replays
 from .jobs import FORMATIONS, jobs_for
 from .report import fixed_episodes, scenario_cards, tuning_summary, write_report
 
@@ -30,7 +31,8 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split (``formations`` per distribution; ``quick``: the
     quick suite, 5 seeds and 5 formations);
-    writes the report into ``out`` whole or not at all, prints the table, returns the aggregate."""
+    writes the report (markdown, a static HTML page, JSON, CSV, plots) into ``out`` whole or not at all,
+    prints the table, returns the aggregate."""
     out = Path(out)
     t0 = time.perf_counter()
     suite, seeds, formations = ("quick", QUICK_SEEDS, QUICK_SEEDS) if quick else (suite, None, formations)
@@ -49,7 +51,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries}}
-        md, files = write_report(tmp, agg, results, meta, cards)
+        md, files = write_report(tmp, agg, results, meta, cards, chosen_replays(agg, jobs))
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     return {"meta": meta, "aggregate": agg, "files": files}

@@ -333,11 +333,16 @@ def episodes_csv(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: dict) -> tuple[str, list[str]]:
-    """Write leaderboard.md / .json, episodes.csv / .json, the plots and a manifest into ``out``
-    (a staged folder); returns the markdown and the plot files."""
+def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: dict,
+                 replays: list[dict] = ()) -> tuple[str, list[str]]:
+    """Write leaderboard.md / .json / .html, episodes.csv / .json, the plots and a manifest into ``out``
+    (a staged folder); returns the markdown and the plot files. ``replays``: the episodes the HTML page
+    replays (benchmark.html.chosen_replays)."""
+    from .html import html_page
+
     md = markdown(agg, meta, cards)
     files = plots(agg, results, out)
+    write_text(out / "leaderboard.html", html_page(agg, meta, files, list(replays)))
     write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
     write_json(out / "episodes.json", agg["episodes"])
     write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
