@@ -84,34 +84,46 @@ class Renderer:
                         *self._labels, self._title]
         for a in self._moving:
             a.set_animated(True)
-        self._view = None           # (centre, half) of the current 2-D frame
+        self._view = None           # (centre, half) of the current frame
+        self._fixed = False         # fix_view: one view for every frame
         self._background = None
 
     def clear(self) -> None:
         self._history = np.zeros((self.trail, self.scenario.n, self.scenario.d))
         self._count = 0
-        self._view = None
+        self._view, self._fixed, self._background = None, False, None
+
+    def fix_view(self, points: np.ndarray) -> None:
+        """Hold one view for every later frame: the box around ``points`` (k, d) with a margin (a video
+        of a whole episode keeps its axes)."""
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        self._set_view((lo + hi) / 2, 0.55 * max(float((hi - lo).max()), 1.0))
+        self._fixed = True
 
     def _frame(self, p, target) -> bool:
         """Choose a view that holds the formation; True when it changed (a full redraw)."""
+        if self._fixed:
+            return False
         pts = np.concatenate([p, target])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         if self._view is not None:
             centre, half = self._view
             if np.all(lo >= centre - half) and np.all(hi <= centre + half):
                 return False
-        centre = (lo + hi) / 2
-        half = 0.75 * max(float((hi - lo).max()), 2.0)  # margin so the view moves rarely
-        self._view = (centre, half)
+        self._set_view((lo + hi) / 2, 0.75 * max(float((hi - lo).max()), 2.0))  # margin: the view moves rarely
+        return True
+
+    def _set_view(self, centre, half) -> None:
+        self._view, self._background = (centre, half), None
         ax = self.ax
         ax.set_xlim(centre[0] - half, centre[0] + half)
         ax.set_ylim(centre[1] - half, centre[1] + half)
         if self.d3:
             ax.set_zlim(centre[2] - half, centre[2] + half)
-        return True
 
-    def draw(self, p: np.ndarray, target: np.ndarray, t: float):
-        """Update the artists to positions ``p`` (n, d) and targets (n, d) at time ``t``."""
+    def draw(self, p: np.ndarray, target: np.ndarray, t: float, note: str = ""):
+        """Update the artists to positions ``p`` (n, d) and targets (n, d) at time ``t``; ``note``
+        follows the time in the title (a video's last frames: the outcome)."""
         s = self.scenario
         self._history = np.roll(self._history, -1, axis=0)
         self._history[-1] = p
@@ -122,7 +134,8 @@ class Renderer:
         self._set(self._target, target)
         self._set(self._leaders, p[: s.n_l])
         self._set(self._followers, p[s.n_l:])
-        self._title.set_text(f"{s.name}   t = {t:.2f} s")
+        self._title.set_text(f"{s.name}   t = {t:.2f} s" + (f"   {note}" if note else ""))
+        self._title.set_color("tab:red" if note.startswith(("diverged", "collision")) else "k")
         reframed = self._frame(p, target)
         shift = np.zeros(s.d)
         shift[:2] = 0.06 * self._view[1]  # ids up and right of their disc
@@ -179,23 +192,27 @@ def save_video(frames, path, fps: int = 20) -> Path:
     return path
 
 
+OUTCOME_SECONDS = 1.5  # the last frame, titled with the outcome, is held this long
+
+
 def rollout_video(policy, env, path, seed=0, fps: int = 20, world: int = 0, max_frames: int = 2000) -> Path:
-    """Run ``policy`` for one episode of a VectorBearingEnv and write world ``world`` as a video,
-    one frame per 1/fps s of simulated time (at most ``max_frames``)."""
-    from .policy import spec_of
+    """Run ``policy`` for one episode of a VectorBearingEnv (``bearing_env.rollout``) and write world
+    ``world`` as a video, one frame per 1/fps s of simulated time (at most ``max_frames``), on fixed
+    axes that hold the whole episode (beyond 20 m of the targets, a diverging agent leaves the frame);
+    the last frame says what happened (``Rollout.outcome``) and is held OUTCOME_SECONDS."""
+    from .rollout import rollout
 
     s = env.scenario
-    every = max(1, int(round(1.0 / (fps * s.control_dt))))
-    every = max(every, int(np.ceil(env.max_cycles / max_frames)))
-    policy.reset(spec_of(env), env.num_worlds, seed)
-    obs, _ = env.reset(seed=seed)
-    start = np.ones(env.num_worlds, bool)
-    frames = [env.render(world)]
-    for k in range(env.max_cycles):
-        obs, _, term, trunc, _ = env.step(np.clip(policy.act(obs, start), -s.u_max, s.u_max))
-        start[:] = False
-        if (k + 1) % every == 0 or term[world] or trunc[world]:
-            frames.append(env.render(world))
-        if term[world] or trunc[world]:
-            break
-    return save_video(frames, path, fps=max(1, int(round(1.0 / (every * s.control_dt)))))
+    every = max(1, int(round(1.0 / (fps * s.control_dt))), int(np.ceil(env.max_cycles / max_frames)))
+    r = rollout(policy, env, seed=seed, record_every=every, progress=False)
+    ended = float(r.t[-1]) * int(r.steps[world]) / max(int(r.steps.max()), 1)
+    keep = r.t <= ended + 0.5 * every * s.control_dt  # this world's records (ended worlds stay frozen)
+    p, target, t = r.p[keep, world], r.target[keep, world], r.t[keep]
+    near = np.abs(p - target[:, :1].mean(axis=1, keepdims=True)) <= 20.0  # the formation, not a runaway
+    view = Renderer(s, trail=200)
+    view.fix_view(np.concatenate([p[near.all(axis=2)], target.reshape(-1, s.d)]))
+    frames = [view.draw(p[k], target[k], float(t[k])) for k in range(len(t) - 1)]
+    rate = max(1, int(round(1.0 / (every * s.control_dt))))
+    last = view.draw(p[-1], target[-1], float(t[-1]), note=r.outcome(world))
+    frames += [last] * max(1, int(OUTCOME_SECONDS * rate))
+    return save_video(frames, path, fps=rate)

@@ -17,6 +17,8 @@ from .core.types import Trace
 from .policy import PolicySpec, spec_of
 from .vector import REASONS
 
+SUCCESS_THRESHOLD = 0.05  # m: the final worst-follower position error of a successful episode (benchmark.evaluate)
+
 
 @dataclass
 class Rollout:
@@ -38,6 +40,17 @@ class Rollout:
     steps: np.ndarray             # (B,) control steps until the episode ended
     reason: np.ndarray            # (B,) why it ended
     extras: dict = field(default_factory=dict)
+
+    def outcome(self, world: int = 0) -> str:
+        """What happened to world ``world``, in words: "diverged at t = 2.1 s", "collision at t = …",
+        "converged (final error 1.2e-04 m)" or "did not converge (final error 0.31 m)"."""
+        reason = str(self.reason[world])
+        if reason in ("collision", "diverged"):  # t[-1] is the longest world's max(steps) control periods
+            end = float(self.t[-1]) * int(self.steps[world]) / max(int(self.steps.max()), 1)
+            return f"{reason} at t = {end:.2f} s"
+        final = float(self.position_error[-1, world].max())
+        return (f"converged (final error {final:.2g} m)" if final < SUCCESS_THRESHOLD
+                else f"did not converge (final error {final:.2g} m)")
 
     @classmethod
     def from_trace(cls, tr: Trace, reason: np.ndarray) -> Rollout:

@@ -17,9 +17,8 @@ import numpy as np
 
 from bearing_env import VectorBearingEnv
 from bearing_env.audit import audit_decentralisation
-from bearing_env.rollout import Rollout, rollout
+from bearing_env.rollout import SUCCESS_THRESHOLD, Rollout, rollout
 
-SUCCESS_THRESHOLD = 0.05    # m: final position error of a successful episode
 SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
 FAILED_RMS = 10.0           # m: the RMS error a collided or diverged episode counts as in log_rms_error
 PRIMARY = "rms_position_error"

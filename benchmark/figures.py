@@ -13,8 +13,12 @@ from bearing_env.io import save_figure  # noqa: E402
 
 
 def _follower_labels(scenario):
-    """The env's agent names; the paper numbers agents from 1 (follower_i is paper agent i + 1)."""
-    return [f"follower_{i} (paper {i + 1})" for i in range(scenario.n_l, scenario.n)]
+    """The env's agent names (the paper numbers agents from 1: follower_i is its agent i + 1, said in
+    the legend's title)."""
+    return [f"follower_{i}" for i in range(scenario.n_l, scenario.n)]
+
+
+LEGEND_TITLE = "env name (the paper's agent i + 1)"
 
 
 def trajectories(ax, scenario, p, target, world=0, snapshots=5):
@@ -25,8 +29,9 @@ def trajectories(ax, scenario, p, target, world=0, snapshots=5):
                 label=("leader paths" if i == 0 else "follower paths" if i == n_l else None))
     for n, k in enumerate(np.linspace(0, len(P) - 1, snapshots).astype(int)):
         shade = str(0.85 - 0.5 * n / max(snapshots - 1, 1))  # later snapshots darker
-        for i, j in scenario.edges:
-            ax.plot(*P[k, [i, j], :2].T, color=shade, lw=0.8)
+        for e, (i, j) in enumerate(scenario.edges):
+            ax.plot(*P[k, [i, j], :2].T, color=shade, lw=0.8,
+                    label="sensing edges (snapshots, later darker)" if n == snapshots - 1 and e == 0 else None)
         ax.scatter(P[k, :n_l, 0], P[k, :n_l, 1], marker="^", color="tab:red", s=30, zorder=3,
                    label="leaders (snapshots)" if n == 0 else None)
         ax.scatter(P[k, n_l:, 0], P[k, n_l:, 1], color="tab:blue", s=20, zorder=3,
@@ -41,26 +46,24 @@ def trajectories(ax, scenario, p, target, world=0, snapshots=5):
     ax.legend(loc="best", fontsize=8)
 
 
-def error_curves(ax, scenario, t, err, ylabel, world=0, inset_tail=0.2):
-    """Per-follower error curves, with an inset of the last ``inset_tail`` fraction of the run."""
+FLOOR = 1e-6  # errors below this are drawn at it (a log axis has no zero)
+
+
+def error_curves(ax, scenario, t, err, ylabel, world=0):
+    """Per-follower error curves on a log axis (mm-level convergence and divergence both show)."""
     labels = _follower_labels(scenario)
     for f in range(err.shape[2]):
-        ax.plot(t, err[:, world, f], lw=1, label=labels[f])
+        ax.semilogy(t, np.maximum(err[:, world, f], FLOOR), lw=1, label=labels[f])
     ax.set_xlabel("t (s)")
-    ax.set_ylabel(ylabel)
-    ax.legend(loc="upper right", fontsize=8)
-    if inset_tail:
-        k = int(len(t) * (1 - inset_tail))
-        ins = ax.inset_axes([0.45, 0.35, 0.5, 0.35])
-        for f in range(err.shape[2]):
-            ins.plot(t[k:], err[k:, world, f], lw=0.8)
-        ins.tick_params(labelsize=7)
-        ins.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
-        ins.yaxis.get_offset_text().set_fontsize(7)
+    ax.set_ylabel(ylabel + f" (log; floor {FLOOR:g})")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="best", fontsize=8, title=LEGEND_TITLE, title_fontsize=7)
 
 
 def formation_figure_panels(rollout, scenario, out_dir: Path, prefix: str, title: str) -> list[str]:
-    """The four panels of the paper's Fig. 1/2 as separate PNGs; returns the file names."""
+    """The four panels of the paper's Fig. 1/2 as separate PNGs, each titled with what happened
+    (``Rollout.outcome``); returns the file names."""
+    outcome = rollout.outcome(0)
     out_dir = Path(out_dir)
     panels = [
         ("a_trajectories", lambda ax: trajectories(ax, scenario, rollout.p, rollout.target)),
@@ -75,7 +78,8 @@ def formation_figure_panels(rollout, scenario, out_dir: Path, prefix: str, title
     for suffix, draw in panels:
         fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
         draw(ax)
-        ax.set_title(f"{title} ({suffix[0]})", fontsize=10)
+        ax.set_title(f"{title} ({suffix[0]}): {outcome}", fontsize=10,
+                     color="tab:red" if outcome.startswith(("diverged", "collision")) else "k")
         fig.tight_layout()
         name = f"{prefix}{suffix}.png"
         save_figure(fig, out_dir / name)

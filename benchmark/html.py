@@ -219,12 +219,7 @@ def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edge
     both = np.concatenate([p.reshape(-1, 2), target[:, n_l:].reshape(-1, 2)])
     lo, hi = both.min(axis=0), both.max(axis=0)
     pad = 0.08 * max(float(np.max(hi - lo)), 1e-3)
-    reason = str(r.reason[0])
-    ended = float(r.t[-1])
-    outcome = (f"{reason} at t = {ended:.1f} s" if reason in ("collision", "diverged")
-               else ("converged" if r.position_error[-1, 0].max() < SUCCESS_THRESHOLD else "did not converge")
-               + f" (final error {r.position_error[-1, 0].max():.2g} m)")
-    return {"track": track, "entry": entry, "scenario": scenario, "seed": int(seed), "outcome": outcome,
+    return {"track": track, "entry": entry, "scenario": scenario, "seed": int(seed), "outcome": r.outcome(0),
             "t": np.round(r.t[idx], 4).tolist(), "p": np.round(p, 4).tolist(), "target": np.round(target, 4).tolist(),
             "error": np.round(r.position_error[idx, 0].max(axis=1), 6).tolist(), "n_l": int(n_l),
             "edges": [[int(i), int(j)] for i, j in edges], "box": [float(lo[0] - pad), float(hi[0] + pad),

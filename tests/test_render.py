@@ -57,4 +57,61 @@ def test_video_round_trip(tmp_path, suffix):
     vec = bearing_env.VectorBearingEnv("paper_case2", horizon=1.0)
     path = rollout_video(make_baseline("pd"), vec, tmp_path / f"run{suffix}", fps=20)
     frames = iio.imread(path, index=None)
-    assert len(frames) == 21 and frames.shape[1:3] == (480, 480)
+    from bearing_env.render import OUTCOME_SECONDS
+
+    # 21 records at 20 fps over 1 s, the last one (titled with the outcome) held OUTCOME_SECONDS: an MP4 repeats
+    # it, a GIF stores it once with that duration
+    held = int(OUTCOME_SECONDS * 20) if suffix == ".mp4" else 1
+    assert len(frames) == 20 + held and frames.shape[1:3] == (480, 480)
+
+
+def test_a_fixed_view_holds_while_the_formation_runs_off():
+    from bearing_env.render import Renderer
+
+    s = bearing_env.make_scenario("paper_case2")
+    view = Renderer(s)
+    p = np.asarray(s.p_star_array, float)
+    view.fix_view(p)
+    limits = view.ax.get_xlim(), view.ax.get_ylim()
+    for k in range(5):  # one follower flies away
+        q = p.copy()
+        q[-1] += 10.0 ** k
+        view.draw(q, p, 0.1 * k, note="diverged at t = 0.40 s" if k == 4 else "")
+        assert (view.ax.get_xlim(), view.ax.get_ylim()) == limits
+    assert view._title.get_text().endswith("diverged at t = 0.40 s")
+
+
+def test_the_outcome_in_words():
+    from bearing_env.rollout import Rollout
+
+    t = np.array([0.0, 1.0, 2.0])
+    err = np.array([[[1.0, 1.0], [1.0, 0.5]], [[1.0, 0.01], [1.0, 0.5]], [[1.0, 0.001], [1.0, 0.5]]])
+    r = Rollout(t=t, p=None, target=None, position_error=err, velocity_error=err, bearing_error=err, u=None,
+                min_distance=None, effort=None, chattering=None, steps=np.array([200, 100]),
+                reason=np.array(["horizon", "diverged"]))
+    assert r.outcome(0) == "did not converge (final error 1 m)"
+    assert r.outcome(1) == "diverged at t = 1.00 s"
+    err[-1, 0] = 0.001
+    assert r.outcome(0) == "converged (final error 0.001 m)"
+
+
+def test_the_rollout_figures_say_what_happened_on_log_error_axes(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from benchmark import figures
+    from benchmark.episode import prepare, run_episode
+
+    titles, scales = [], []
+    save = figures.save_figure
+
+    def spy(fig, path, **kw):
+        ax = fig.axes[0]
+        titles.append(ax.get_title())
+        scales.append(ax.get_yscale())
+        save(fig, path, **kw)
+
+    monkeypatch.setattr(figures, "save_figure", spy)
+    result = run_episode(prepare("paper_case2", "paper", horizon=3.0), tmp_path, progress=False)
+    assert result["ended"] == "diverged" and len(result["figures"]) == 4  # the paper's law at 100 Hz (docs/spec.md)
+    assert all("diverged at t = " in t for t in titles) and scales == ["linear", "log", "log", "log"]
+    plt.close("all")
