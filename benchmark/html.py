@@ -4,8 +4,8 @@ figures, a replay of chosen episodes (each track's winner on its first scenario,
 and the per-scenario table. No server and no network: the page's script and data are inline, the
 figures are the PNGs of the same folder.
 
-Opened as ``leaderboard.html#selftest`` the page checks itself once loaded (every table sorts both
-ways, every figure loaded, every replay drew frames) and writes the result as JSON into
+Opened as ``leaderboard.html#selftest`` the page checks itself once loaded (every column of every table
+sorts both ways, every figure loaded, every replay drew frames) and writes the result as JSON into
 ``<pre id="selftest">``: what tests/test_html.py reads from a real headless browser."""
 from __future__ import annotations
 
@@ -35,10 +35,10 @@ img{max-width:100%;border:1px solid #eee}nav a{margin-right:12px}
 
 _SCRIPT = r"""
 function cellValue(td){const v=td.getAttribute('data-value');return v===null?td.textContent.trim():parseFloat(v);}
+function compare(x,y){return (typeof x==='number'&&typeof y==='number')?x-y:String(x).localeCompare(String(y));}
 function sortTable(table,col,dir){
   const body=table.tBodies[0],rows=Array.from(body.rows);
-  rows.sort((a,b)=>{const x=cellValue(a.cells[col]),y=cellValue(b.cells[col]);
-    const c=(typeof x==='number'&&typeof y==='number')?x-y:String(x).localeCompare(String(y));return dir*c;});
+  rows.sort((a,b)=>dir*compare(cellValue(a.cells[col]),cellValue(b.cells[col])));
   rows.forEach(r=>body.appendChild(r));
   Array.from(table.tHead.rows[0].cells).forEach((th,i)=>{th.classList.remove('asc','desc');
     if(i===col)th.classList.add(dir>0?'asc':'desc');});
@@ -76,10 +76,12 @@ function selftest(){
   const out={tables:0,sorted:0,images:0,broken:[],replays:replays.length,replays_drawn:0};
   document.querySelectorAll('table.sortable').forEach(t=>{out.tables++;
     const rows=t.tBodies[0].rows.length;if(rows<2){out.sorted++;return;}
-    sortTable(t,1,1);const a=Array.from(t.tBodies[0].rows).map(r=>cellValue(r.cells[1]));
-    sortTable(t,1,-1);const b=Array.from(t.tBodies[0].rows).map(r=>cellValue(r.cells[1]));
-    sortTable(t,0,1);const ok=a.every((v,i)=>i===0||String(a[i-1]).localeCompare(String(v))<=0)
-      &&b.join()===a.slice().reverse().join();if(ok)out.sorted++;});
+    const ordered=(col,dir)=>{sortTable(t,col,dir);
+      const v=Array.from(t.tBodies[0].rows).map(r=>cellValue(r.cells[col]));
+      return v.length===rows&&v.every((x,i)=>i===0||dir*compare(v[i-1],x)<=0);};
+    const cols=t.tHead.rows[0].cells.length;let ok=true;
+    for(let c=0;c<cols;c++)ok=ok&&ordered(c,1)&&ordered(c,-1);
+    sortTable(t,0,1);if(ok)out.sorted++;});
   document.querySelectorAll('img').forEach(im=>{out.images++;if(!(im.complete&&im.naturalWidth>0))out.broken.push(im.getAttribute('src'));});
   replays.forEach((r,k)=>{drawReplay(k,r.t.length-1);if(drawn[k]>=2)out.replays_drawn++;});
   document.getElementById('selftest').textContent=JSON.stringify(out);
