@@ -5,6 +5,7 @@ BIN    := $(VENV)/bin
 OUT    ?= results
 
 .PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report faithful-step \
+        sampled-law \
         bad-input bench clean
 CKPT   := agents/checkpoints
 
@@ -17,7 +18,7 @@ PIP    := $(BIN)/pip install -c constraints.txt
 $(VENV)/.dev: pyproject.toml constraints.txt | $(BIN)/python
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
 	$(BIN)/pip install --no-deps 'benchmarl==1.5.2'  # its torchvision requirement is unused here (pyproject)
-	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about a minute)
+	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about 2.5 minutes on 2 cores)
 	touch $@
 
 # the edit loop: every test not marked slow (long episodes, worker pools, training, Ray)
@@ -98,6 +99,10 @@ heldout: $(VENV)/.dev
 # the sampled law's dead zone, chosen on validation formations -> docs/design/ (about 2 min)
 design: $(VENV)/.dev
 	$(BIN)/python -m studies.design --out docs/design
+
+# the sampled-time law's results read from docs/leaderboard -> docs/sampled_law/results.md (reruns nothing)
+sampled-law: $(VENV)/.dev
+	$(BIN)/python -m studies.sampled_law --out docs/sampled_law
 
 # the RL entries' report from the shipped training records and docs/leaderboard -> docs/rl/report.md
 rl-report: $(VENV)/.dev

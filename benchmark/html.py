@@ -18,6 +18,7 @@ from bearing_env.registry import TRACK_NOTES, TRACKS
 
 from .aggregate import ranked
 from .evaluate import FAILED_RMS, SUCCESS_THRESHOLD
+from .report import _sentence
 
 REPLAY_FRAMES = 240
 
@@ -26,7 +27,8 @@ body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1300px;padding:
 h1{font-size:24px}h2{margin-top:32px;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;margin:8px 0;font-size:13px}th,td{border:1px solid #ddd;padding:3px 6px}
 th{background:#f3f3f3;cursor:pointer;user-select:none;white-space:nowrap}th.asc:after{content:" ▲"}
-th.desc:after{content:" ▼"}td.num{text-align:right;font-variant-numeric:tabular-nums}
+th.desc:after{content:" ▼"}td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+td{vertical-align:top}td.budget{font-size:11px;min-width:24em}.scroll{overflow-x:auto}
 tr.tied td.vs{color:#a60}.kind-rl td.entry{color:#c60}.kind-external td.entry{color:#080}
 img{max-width:100%;border:1px solid #eee}nav a{margin-right:12px}
 .replay{display:inline-block;margin:6px 12px 6px 0;vertical-align:top}.replay canvas{border:1px solid #ccc}
@@ -104,8 +106,9 @@ def _num(value: float, text: str) -> str:
 
 def _track_table(agg: dict, track: str, kinds: dict, conditions: dict) -> list[str]:
     pairs = {p["entry"]: p for p in agg.get("pairs", {}).get(track, [])}
-    out = ['<table class="sortable"><thead><tr><th>rank</th><th>entry</th><th>RMS error, geometric mean (m) '
-           '[95 % CI]</th><th>vs next: RMS ratio [95 % CI]</th><th>P(better)</th><th>score IQM [95 % CI]</th>'
+    out = ['<div class="scroll"><table class="sortable"><thead><tr><th>rank</th><th>entry</th>'
+           '<th>RMS error, geometric mean (m) [95 % CI]</th><th>vs next: RMS ratio [95 % CI]</th><th>P(better)</th>'
+           '<th>score IQM [95 % CI]</th>'
            '<th>success [95 % CI]</th><th>failures</th><th>episodes × runs</th><th>budget</th></tr></thead><tbody>']
     for k, v in enumerate(ranked(agg, track), 1):
         p = pairs.get(v["entry"])
@@ -120,14 +123,14 @@ def _track_table(agg: dict, track: str, kinds: dict, conditions: dict) -> list[s
                    f'{_num(v["score_iqm"][0], _ci(v["score_iqm"]))}{_num(v["success_rate"][0], _ci(v["success_rate"]))}'
                    f'{_num(v["failure_rate"], format(v["failure_rate"], ".0%"))}'
                    f'{_num(v["episodes"], str(v["episodes"]) + " × " + str(v["runs"]))}'
-                   f'<td>{_e(cond.get("budget", ""))}</td></tr>')
-    return out + ["</tbody></table>"]
+                   f'<td class="budget">{_e(cond.get("budget", ""))}</td></tr>')
+    return out + ["</tbody></table></div>"]
 
 
 def _scenario_table(agg: dict) -> list[str]:
     scen = list(dict.fromkeys(v["scenario"] for v in agg["per_scenario"].values()))
-    out = ['<table class="sortable"><thead><tr><th>entry</th>' + "".join(f"<th>{_e(s)}</th>" for s in scen)
-           + "</tr></thead><tbody>"]
+    head = "".join(f"<th>{_e(s)}</th>" for s in scen)
+    out = [f'<div class="scroll"><table class="sortable"><thead><tr><th>entry</th>{head}</tr></thead><tbody>']
     for e in agg["entries"]:
         cells = []
         for s in scen:
@@ -138,7 +141,7 @@ def _scenario_table(agg: dict) -> list[str]:
             x = v["rms_position_error_iqm"][0]
             cells.append(_num(x, f"{x:.2g}" + (f" ({v['failure_rate']:.0%} fail)" if v["failure_rate"] else "")))
         out.append(f'<tr><td class="entry">{_e(e)}</td>' + "".join(cells) + "</tr>")
-    return out + ["</tbody></table>"]
+    return out + ["</tbody></table></div>"]
 
 
 def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> str:
@@ -161,7 +164,7 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
     if "leaderboard.png" in files:
         body.append('<p><img src="leaderboard.png" alt="every track: RMS error per entry"></p>')
     for t in tracks:
-        body += [f'<h2 id="track-{t}">{t}</h2>', f"<p>{_e(TRACK_NOTES[t].capitalize())}.</p>",
+        body += [f'<h2 id="track-{t}">{t}</h2>', f"<p>{_e(_sentence(TRACK_NOTES[t]))}.</p>",
                  *_track_table(agg, t, kinds, conditions)]
         if f"curves_{t}.png" in files:
             body.append(f'<p><img src="curves_{t}.png" alt="{t}: error curves of the top entries"></p>')

@@ -29,6 +29,11 @@ def _budget(cond: dict | None) -> str:
     return cond["budget"] + (f"; its force ≤ {bound:g} N per axis" if bound is not None else "")
 
 
+def _sentence(text: str) -> str:
+    """``text`` with its first letter upper-cased (str.capitalize lowercases the rest: "kHz", "RL")."""
+    return text[:1].upper() + text[1:]
+
+
 def _seeds(counts: dict[str, int]) -> str:
     """'10 seeds per fixed scenario (case2: 50)': the usual count and the exceptions."""
     if not counts:
@@ -192,7 +197,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
         rows = ranked(agg, t)
         if not rows:
             continue
-        out += [f"## {t}", "", f"{TRACK_NOTES[t].capitalize()}.", "",
+        out += [f"## {t}", "", f"{_sentence(TRACK_NOTES[t])}.", "",
                 "| rank | entry | RMS pos. err, geometric mean (m) [95 % CI] | vs next | score IQM [95 % CI] "
                 "| RMS pos. err IQM (m) | median final pos. err (m) | success [95 % CI] | failures | median effort "
                 "| budget |",
@@ -273,8 +278,14 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     files = []
     kind_of = {res["entry"]: res["kind"] for res in results}
     tracks = [t for t in TRACKS if ranked(agg, t)]
-    fig, axes = plt.subplots(1, len(tracks), figsize=(5.5 * len(tracks), 4.5), dpi=110, squeeze=False)
-    for ax, t in zip(axes[0], tracks):
+    cols = min(3, len(tracks))  # three panels a row: legible at page width
+    rows_n = -(-len(tracks) // cols)
+    longest = max(len(ranked(agg, t)) for t in tracks)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(5.8 * cols, (1.2 + 0.22 * longest) * rows_n), dpi=110,
+                             squeeze=False)
+    for ax in axes.ravel()[len(tracks):]:
+        ax.set_visible(False)
+    for ax, t in zip(axes.ravel(), tracks):
         rows = ranked(agg, t)[::-1]
         est, lo, hi = (10 ** np.array([r["objective_mean"][i] for r in rows]) for i in range(3))
         colors = [KIND_COLORS[kind_of[r["entry"]]] for r in rows]
@@ -292,8 +303,8 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
                                                  "rl": "RL policy"}[k]) for k in shown]
     if any(not r["complete"] for t in tracks for r in ranked(agg, t)):
         handles.append(Patch(color="none", label="* partial: not every scenario of the track applies"))
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     save_figure(fig, out / "leaderboard.png")
     plt.close(fig)
     files.append("leaderboard.png")

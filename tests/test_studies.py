@@ -16,3 +16,11 @@ def test_reproduce_quick_writes_every_panel(tmp_path, capsys):
     run = summary["runs"][0]
     assert run["variant"] == "paper" and abs(run["position_error_at_10s"] - 0.2042) < 5e-3
     assert "| fig1 | paper_case1 | paper |" in (tmp_path / "summary.md").read_text()
+
+
+def test_the_sampled_law_page_reads_the_committed_leaderboard(tmp_path):
+    from studies import sampled_law
+
+    assert sampled_law.main(["--out", str(tmp_path)]) == 0
+    page = (tmp_path / "results.md").read_text()
+    assert "| case2 | nominal |" in page and "| generalisation | " in page and "## Where `sampled-tuned` fails" in page

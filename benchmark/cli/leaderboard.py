@@ -37,6 +37,6 @@ def run(args) -> int:
                       command=command_line(args), imports=args.imports, trust=args.trust_checkpoint,
                       progress=args.progress, executor=args.executor, address=args.address,
                       formations=args.formations)
-    print(f"wrote leaderboard.md, leaderboard.json, episodes.csv/json and {len(res['files'])} plots to {args.out}/ "
-          f"in {res['meta']['wall_time_s']:.0f} s")
+    print(f"wrote leaderboard.md, leaderboard.html, leaderboard.json, episodes.csv/json and {len(res['files'])} plots "
+          f"to {args.out}/ in {res['meta']['wall_time_s']:.0f} s")
     return 0
