@@ -34,6 +34,12 @@ TRACK_NOTES = {
              "parameter factors outside the training range, accelerating leaders), 100 Hz",
     "stress": "noise, 20 Hz control, saturation, fast leaders, unmodelled dynamics (sampled-time stress)",
 }
+
+
+def track_note(track: str) -> str:
+    """The track's note as a sentence (first letter upper-cased, the rest as written: "kHz", "RL")."""
+    text = TRACK_NOTES[track]
+    return text[:1].upper() + text[1:] + "."
 SPLITS = ("train", "test")
 RATES = ("faithful", "sampled")
 FAITHFUL_MAX_DT = 1e-3   # s: the control period at or below which a scenario is "faithful"

@@ -14,11 +14,10 @@ import json
 
 import numpy as np
 
-from bearing_env.registry import TRACK_NOTES, TRACKS
+from bearing_env.registry import TRACKS, track_note
 
 from .aggregate import ranked
 from .evaluate import FAILED_RMS, SUCCESS_THRESHOLD
-from .report import _sentence
 
 REPLAY_FRAMES = 240
 
@@ -164,7 +163,7 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
     if "leaderboard.png" in files:
         body.append('<p><img src="leaderboard.png" alt="every track: RMS error per entry"></p>')
     for t in tracks:
-        body += [f'<h2 id="track-{t}">{t}</h2>', f"<p>{_e(_sentence(TRACK_NOTES[t]))}.</p>",
+        body += [f'<h2 id="track-{t}">{t}</h2>', f"<p>{_e(track_note(t))}</p>",
                  *_track_table(agg, t, kinds, conditions)]
         if f"curves_{t}.png" in files:
             body.append(f'<p><img src="curves_{t}.png" alt="{t}: error curves of the top entries"></p>')

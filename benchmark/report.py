@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import save_figure, write_json, write_manifest, write_text
-from bearing_env.registry import FAITHFUL_MAX_DT, TRACK_NOTES, TRACKS
+from bearing_env.registry import FAITHFUL_MAX_DT, TRACKS, track_note
 
 from .aggregate import STEP_TOLERANCE, ranked
 from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
@@ -27,11 +27,6 @@ def _budget(cond: dict | None) -> str:
         return ""
     bound = cond.get("force_bound")
     return cond["budget"] + (f"; its force ≤ {bound:g} N per axis" if bound is not None else "")
-
-
-def _sentence(text: str) -> str:
-    """``text`` with its first letter upper-cased (str.capitalize lowercases the rest: "kHz", "RL")."""
-    return text[:1].upper() + text[1:]
 
 
 def _seeds(counts: dict[str, int]) -> str:
@@ -197,7 +192,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
         rows = ranked(agg, t)
         if not rows:
             continue
-        out += [f"## {t}", "", f"{_sentence(TRACK_NOTES[t])}.", "",
+        out += [f"## {t}", "", track_note(t), "",
                 "| rank | entry | RMS pos. err, geometric mean (m) [95 % CI] | vs next | score IQM [95 % CI] "
                 "| RMS pos. err IQM (m) | median final pos. err (m) | success [95 % CI] | failures | median effort "
                 "| budget |",

@@ -99,7 +99,9 @@ def test_the_layers_and_the_pipeline_stages_import_downwards_only():
             assert not bad, (f, bad)
     order = ["entries", "jobs", "evaluate", "execute", "aggregate", "report", "leaderboard", "cli"]
     allowed = {"evaluate": set(), "execute": {"evaluate", "jobs"}, "aggregate": {"evaluate"},
-               "report": {"aggregate", "evaluate"}}
+               "report": {"aggregate", "evaluate", "html"}}  # html: the report stage's HTML page
+    html = {m.split(".")[1] for m in _imports("benchmark/html.py") if m.startswith("benchmark.")}
+    assert html <= {"aggregate", "evaluate"}, html
     for k, stage in enumerate(order[:-1]):
         mine = {m.split(".")[1] for m in _imports(f"benchmark/{stage}.py") if m.startswith("benchmark.")}
         assert not mine & set(order[k + 1:]), (stage, mine)
