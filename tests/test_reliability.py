@@ -321,13 +321,15 @@ def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path, laws, steps):
 
 
 def _interrupted_run(folder: Path):
-    """A smoke leaderboard into folder/lb (holding a previous run), sent SIGINT once its first job has
-    finished: (returncode, stderr), or None if the run ended before it could be interrupted."""
+    """The quick leaderboard into folder/lb (holding a previous run), sent SIGINT once its first job has
+    finished: (returncode, stderr), or None if the run ended before it could be interrupted. The quick
+    suite (about 100 s on one worker), not the smoke one (7 s): in CI the smoke run twice ended before
+    this loop saw its first shard."""
     out = folder / "lb"
     with staged_dir(out) as d:
         write_text(d / "leaderboard.md", "the previous run")
-    cmd = [sys.executable, "-m", "benchmark.cli", "leaderboard", "--suite", "smoke", "--workers", "1",
-           "--no-progress", "--out", str(out)]
+    cmd = [sys.executable, "-m", "benchmark.cli", "leaderboard", "--quick", "--workers", "1", "--no-progress",
+           "--out", str(out)]
     p = subprocess.Popen(cmd, cwd=folder, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     shards = folder / ".lb.shards"
     t0 = time.time()
@@ -353,7 +355,7 @@ def test_ctrl_c_ends_a_leaderboard_with_one_line_exit_130_and_the_old_output_int
         result = _interrupted_run(folder)
         if result is not None:
             break
-    assert result is not None, "three smoke runs each ended before SIGINT reached them"
+    assert result is not None, "three quick runs each ended before SIGINT reached them"
     code, err = result
     assert code == 130, err
     assert err.strip().splitlines() == ["bearing leaderboard: interrupted; earlier output is unchanged"], err
