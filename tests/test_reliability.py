@@ -320,44 +320,26 @@ def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path, laws, steps):
     assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-3000:]
 
 
-def _interrupted_run(folder: Path):
-    """The quick leaderboard into folder/lb (holding a previous run), sent SIGINT once its first job has
-    finished: (returncode, stderr), or None if the run ended before it could be interrupted. The quick
-    suite (about 100 s on one worker), not the smoke one (7 s): in CI the smoke run twice ended before
-    this loop saw its first shard."""
-    out = folder / "lb"
-    with staged_dir(out) as d:
-        write_text(d / "leaderboard.md", "the previous run")
-    cmd = [sys.executable, "-m", "benchmark.cli", "leaderboard", "--quick", "--workers", "1", "--no-progress",
-           "--out", str(out)]
-    p = subprocess.Popen(cmd, cwd=folder, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    shards = folder / ".lb.shards"
-    t0 = time.time()
-    while not (shards.is_dir() and any(shards.iterdir())) and time.time() - t0 < 300 and p.poll() is None:
-        time.sleep(0.05)  # interrupt once the first job has finished: mid-run
-    if p.poll() is not None:
-        p.communicate()
-        return None
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
-    return (None if p.returncode == 0 and (out / "leaderboard.md").read_text() != "the previous run"
-            else (p.returncode, err))
-
-
 @pytest.mark.slow
 def test_ctrl_c_ends_a_leaderboard_with_one_line_exit_130_and_the_old_output_intact(tmp_path):
     """SIGINT while the jobs run: one line on stderr, exit 130, the previous run's folder as it was,
-    no staging folder left (the resumable shards stay, by design). A run that finished before the
-    signal reached it (a race this test cannot exclude on a loaded machine) is tried again, twice."""
-    for attempt in range(3):
-        folder = tmp_path / f"try{attempt}"
-        folder.mkdir()
-        result = _interrupted_run(folder)
-        if result is not None:
-            break
-    assert result is not None, "three quick runs each ended before SIGINT reached them"
-    code, err = result
-    assert code == 130, err
+    no staging folder left (the resumable shards stay, by design)."""
+    out = tmp_path / "lb"
+    with staged_dir(out) as d:
+        write_text(d / "leaderboard.md", "the previous run")
+    cmd = [sys.executable, "-m", "benchmark.cli", "leaderboard", "--suite", "smoke", "--workers", "1",
+           "--no-progress", "--out", str(out)]
+    # SIGINT at its default in the child: a runner started in the background by a non-interactive shell
+    # ignores SIGINT, that disposition survives exec, and Python then installs no KeyboardInterrupt handler
+    p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    shards = tmp_path / ".lb.shards"
+    t0 = time.time()
+    while not (shards.is_dir() and any(shards.iterdir())) and time.time() - t0 < 120 and p.poll() is None:
+        time.sleep(0.1)  # interrupt once the first job has finished: mid-run
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
     assert err.strip().splitlines() == ["bearing leaderboard: interrupted; earlier output is unchanged"], err
-    assert (folder / "lb" / "leaderboard.md").read_text() == "the previous run"
-    assert sorted(q.name for q in folder.iterdir()) == [".lb.shards", "lb"]
+    assert (out / "leaderboard.md").read_text() == "the previous run"
+    assert sorted(q.name for q in tmp_path.iterdir()) == [".lb.shards", "lb"]
