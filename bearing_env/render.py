@@ -205,8 +205,7 @@ def rollout_video(policy, env, path, seed=0, fps: int = 20, world: int = 0, max_
     s = env.scenario
     every = max(1, int(round(1.0 / (fps * s.control_dt))), int(np.ceil(env.max_cycles / max_frames)))
     r = rollout(policy, env, seed=seed, record_every=every, progress=False)
-    ended = float(r.t[-1]) * int(r.steps[world]) / max(int(r.steps.max()), 1)
-    keep = r.t <= ended + 0.5 * every * s.control_dt  # this world's records (ended worlds stay frozen)
+    keep = r.t <= r.ended_at(world) + 0.5 * every * s.control_dt  # this world's records (ended worlds stay frozen)
     p, target, t = r.p[keep, world], r.target[keep, world], r.t[keep]
     near = np.abs(p - target[:, :1].mean(axis=1, keepdims=True)) <= 20.0  # the formation, not a runaway
     view = Renderer(s, trail=200)

@@ -41,13 +41,16 @@ class Rollout:
     reason: np.ndarray            # (B,) why it ended
     extras: dict = field(default_factory=dict)
 
+    def ended_at(self, world: int = 0) -> float:
+        """The time world ``world`` ended (t[-1] is the longest world's max(steps) control periods)."""
+        return float(self.t[-1]) * int(self.steps[world]) / max(int(self.steps.max()), 1)
+
     def outcome(self, world: int = 0) -> str:
         """What happened to world ``world``, in words: "diverged at t = 2.1 s", "collision at t = …",
         "converged (final error 1.2e-04 m)" or "did not converge (final error 0.31 m)"."""
         reason = str(self.reason[world])
-        if reason in ("collision", "diverged"):  # t[-1] is the longest world's max(steps) control periods
-            end = float(self.t[-1]) * int(self.steps[world]) / max(int(self.steps.max()), 1)
-            return f"{reason} at t = {end:.2f} s"
+        if reason in ("collision", "diverged"):
+            return f"{reason} at t = {self.ended_at(world):.2f} s"
         final = float(self.position_error[-1, world].max())
         return (f"converged (final error {final:.2g} m)" if final < SUCCESS_THRESHOLD
                 else f"did not converge (final error {final:.2g} m)")

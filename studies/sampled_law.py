@@ -13,15 +13,11 @@ from pathlib import Path
 
 from bearing_env.io import write_text
 from bearing_env.registry import TRACKS
+from benchmark.aggregate import ranked as ranked_entries
 
 ROOT = Path(__file__).resolve().parent.parent
 ENTRIES = ("sampled-tuned", "sampled+prior-tuned", "pd-tuned", "pid-tuned", "smooth+projection-tuned", "sampled")
 FOCUS = "sampled-tuned"
-
-
-def _ranks(board: dict, track: str) -> list[dict]:
-    rows = [v for v in board["per_track"].values() if v["track"] == track and v.get("episodes") and v["complete"]]
-    return sorted(rows, key=lambda v: v["objective_mean"][0])
 
 
 def results(board: dict) -> list[str]:
@@ -43,7 +39,7 @@ def results(board: dict) -> list[str]:
     out += ["", "Per track (rank among the complete entries, geometric-mean RMS error [95 % CI]):", "",
             "| track | " + " | ".join(ENTRIES) + " |", "|---|" + "---|" * len(ENTRIES)]
     for t in TRACKS:
-        ranked = _ranks(board, t)
+        ranked = [v for v in ranked_entries(board, t) if v["complete"]]
         if not ranked:
             continue
         at = {v["entry"]: (k, v) for k, v in enumerate(ranked, 1)}
