@@ -149,7 +149,7 @@ class FollowerVecEnv(VecEnv):
             for f in range(n_f):
                 infos[lo + w * n_f + f] = {"terminal_observation": flat[w * n_f + f].copy(),
                                            "TimeLimit.truncated": bool(trunc[w] and not term[w]),
-                                           "reason": str(info["reason"][w])}
+                                           "reason": int(info["reason"][w])}
         if done.any():  # obs is the step's own array: only the reset worlds' rows are copied in
             obs[done] = vec.reset_worlds(done, options=self._start_options(), copy=False)[0][done]
             self._starts[k][done] = True

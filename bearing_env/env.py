@@ -10,19 +10,23 @@ Action: force ``u_i ∈ R^d``, ``Box(-u_max, u_max)``; larger values are clipped
 ``info[agent]["clipped"]``.
 
 Reward, termination (``collision``, ``diverged``) and truncation (``horizon``, after
-``max_cycles`` steps) are those of :mod:`bearing_env.vector`. ``info[agent]`` is flat and numeric
-so every adapter (TorchRL, BenchMARL, RLlib, SuperSuit) takes it as is: ``reason`` an integer code
-(``bearing_env.REASONS[code]`` names it: running, collision, diverged, horizon), ``clipped`` the
-number of clipped action components, and the diagnostics a policy must not use as floats under
-``PRIVILEGED`` keys (``privileged_position_error``, ``privileged_velocity_error``,
-``privileged_bearing_error``, ``privileged_min_distance``, ``privileged_time``). ``state()`` is
-the full state (all positions, then all velocities) for centralised critics.
+``max_cycles`` steps) are those of :mod:`bearing_env.vector`. ``info[agent]`` has the keys of every
+env form (``INFO_KEYS``, docs/integrations.md#info), flat and numeric so every adapter (TorchRL,
+BenchMARL, RLlib, SuperSuit) takes it as is: ``reason`` an int code (``bearing_env.REASONS[code]``
+names it: running, collision, diverged, horizon), ``clipped`` the number of clipped action
+components, and the diagnostics a policy must not use, floats under the ``PRIVILEGED`` keys
+(``privileged_position_error``, ``privileged_velocity_error``, ``privileged_bearing_error``,
+``privileged_min_distance``, ``privileged_time``). ``state()`` is the full state (all positions,
+then all velocities) for centralised critics.
 
 Every agent has its own space objects (seeding one agent's action space leaves the others
 alone) and the env has ``np_random`` (seeded by ``reset(seed)``) for wrappers that draw from it.
 
 Arguments: ``scenario`` (a registered name or a Scenario), ``render_mode`` (``"rgb_array"`` or
-``"human"``), ``reward`` (``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``, and any
+``"human"``), ``reward`` (``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``,
+``normalized`` (learner-friendly spaces: float32 observations in [-1, 1], ġ and v through tanh at
+fixed scales, actions in [-1, 1] meaning ±u_max; :mod:`bearing_env.vector`; off by default and on
+the leaderboard), and any
 Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, options)`` takes
 ``options={"follower_positions": (n_f, d), "follower_velocities": (n_f, d)}`` or ``{"start_scale": x}``
 (drawn starts at x ∈ [0, 1] of their offset from the targets).
@@ -36,10 +40,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
-from .vector import VectorBearingEnv, check_array
-
-PRIVILEGED = ("privileged_position_error", "privileged_velocity_error", "privileged_bearing_error",
-              "privileged_min_distance", "privileged_time")
+from .vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array
 
 
 class BearingFormationEnv(ParallelEnv):
@@ -124,17 +125,9 @@ class BearingFormationEnv(ParallelEnv):
         return {a: rows[self._index[a]] for a in (agents or self.agents)}
 
     def _per_agent_info(self, info, agents=None):
-        priv = info["privileged"]
-        out = {}
-        for a in agents or self.agents:
-            f = self._index[a]
-            out[a] = {"reason": int(info["reason_code"][0]), "clipped": int(info["clipped"][0, f]),
-                      "privileged_position_error": float(priv["position_error"][0, f]),
-                      "privileged_velocity_error": float(priv["velocity_error"][0, f]),
-                      "privileged_bearing_error": float(priv["bearing_error"][0, f]),
-                      "privileged_min_distance": float(priv["min_distance"][0]),
-                      "privileged_time": float(priv["time"][0])}
-        return out
+        """The vector env's info of world 0, one dict per agent: the same keys, Python scalars."""
+        return {a: {k: info[k][0].item() if k in PER_WORLD else info[k][0, self._index[a]].item()
+                    for k in INFO_KEYS} for a in agents or self.agents}
 
     def state(self) -> np.ndarray:
         return self.vec.state()[0]

@@ -87,6 +87,7 @@ class Registry:
     def __init__(self, kind: str):
         self.kind = kind
         self._items: dict[str, Registered] = {}
+        self.listeners: list[Callable[[Registered], None]] = []  # called with every item registered from now on
 
     def register(self, name: str, factory: Callable[..., Any], *, tags: Iterable[str] = (),
                  seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False,
@@ -110,6 +111,8 @@ class Registry:
         item = Registered(name, factory, tags, seeds, doc if doc is not None else (factory.__doc__ or "").strip(),
                           dict(meta or {}))
         self._items[name] = item
+        for listener in self.listeners:
+            listener(item)
         return item
 
     def add(self, *tags: str, name: str | None = None, seeds: Iterable[int] | None = None):

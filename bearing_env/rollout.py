@@ -15,7 +15,7 @@ from .checks import fits_in_memory, integer
 from .core.step import account_step
 from .core.types import Trace
 from .policy import PolicySpec, spec_of
-from .vector import REASONS
+from .vector import INFO_KEYS, PER_WORLD, REASONS
 
 SUCCESS_THRESHOLD = 0.05  # m: the final worst-follower position error of a successful episode (benchmark.evaluate)
 
@@ -92,12 +92,8 @@ class _ArrayView:
         agents = list(self.par.agents)
         obs, rew, term, trunc, info = self.par.step({a: u[0, f] for f, a in enumerate(agents)})
         a0 = agents[0]
-        priv = {k: np.array([[info[a][f"privileged_{k}"] for a in agents]]) for k in
-                ("position_error", "velocity_error", "bearing_error")}
-        priv["min_distance"] = np.array([info[a0]["privileged_min_distance"]])
-        priv["time"] = np.array([info[a0]["privileged_time"]])
-        info_arr = {"privileged": priv, "reason": np.array([REASONS[info[a0]["reason"]]], dtype=object),
-                    "clipped": np.array([[info[a]["clipped"] for a in agents]])}
+        info_arr = {k: np.array([info[a0][k]]) if k in PER_WORLD else np.array([[info[a][k] for a in agents]])
+                    for k in INFO_KEYS}
         return (np.stack([obs[a] for a in agents])[None], np.array([[rew[a] for a in agents]]),
                 np.array([term[a0]]), np.array([trunc[a0]]), info_arr)
 
@@ -150,10 +146,10 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
         was_dead = ~live
         ended = (term | trunc) & live
         account_step(live, u, effort, chatter, steps, u_last, float(s.control_dt), k > 0)
-        reason[ended] = info["reason"][ended]
+        reason[ended] = np.take(REASONS, info["reason"][ended])
         live &= ~ended
         if (k + 1) % record_every == 0 or ended.any():
-            _record(series, vec, info["privileged"], u, frozen=was_dead)
+            _record(series, vec, vec.diagnostics(copy=False), u, frozen=was_dead)
         if bar is not None:
             bar.update(1)
         if not live.any() or k + 1 == n_steps:

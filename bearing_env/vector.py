@@ -11,6 +11,11 @@ Observation of follower i (``obs[b, f]``, float64, ``layout`` gives named slices
 ``max_degree`` neighbour slots ``[mask, g_ij (d), ġ_ij (d), g*_ij (d)]`` (zeros in unused slots),
 then its own ``p_i (d)``, ``v_i (d)``. Action: force ``u_i ∈ R^d``, clipped to ``±u_max``.
 
+``normalized=True`` (for learners; the leaderboard never sets it): observations are float32 in
+[-1, 1] (mask, g, g* as they are; ġ as tanh(ġ / NORMALIZED_RATE); p mapped linearly from its box,
+the target paths ± divergence distance, onto [-1, 1]; v as tanh(v / NORMALIZED_SPEED)), and actions
+are in [-1, 1], multiplied by u_max before the step (beyond ±1 clipped and counted as ever).
+
 Reward (per follower, per control step), :class:`RewardConfig`:
 ``tracking`` (default) ``exp(-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖)) - w_effort ‖u_i‖²``;
 ``bearing`` ``exp(-w_position Σ_j ‖g_ij - g*_ij‖) - w_effort ‖u_i‖²``;
@@ -26,8 +31,11 @@ non-finite state, a follower farther than ``divergence_distance`` from its targe
 space finite (``_observation_space``); observations are clipped into it. Truncation: ``horizon`` after
 ``max_cycles`` steps.
 
-``info["privileged"]`` holds what a policy must never see: true position and velocity errors,
-bearing errors, minimum inter-agent distance and time.
+Info (the one convention of every env form, docs/integrations.md#info): ``reason`` (B,) int, the
+code of why each world stopped (``REASONS[code]``: running, collision, diverged, horizon);
+``clipped`` (B, n_f) int, action components clipped this step; and what a policy must never see,
+under the ``PRIVILEGED`` keys: ``privileged_position_error``, ``privileged_velocity_error``,
+``privileged_bearing_error`` (B, n_f) float, ``privileged_min_distance``, ``privileged_time`` (B,) float.
 
 Episodes: world b's start and sensor noise are functions of its seed and episode number only
 (``core.starts``: a counter-based generator, no library call), so a seed gives the same episode in
@@ -56,8 +64,16 @@ from .scenarios import Scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")  # indexed by the codes of core.step
 _REASON_NAMES = np.asarray(REASONS, dtype=object)
+PRIVILEGED = ("privileged_position_error", "privileged_velocity_error", "privileged_bearing_error",
+              "privileged_min_distance", "privileged_time")
+INFO_KEYS = ("reason", "clipped", *PRIVILEGED)
+"""Every env form's info keys (per follower in the ParallelEnv/AEC/TorchRL forms; batched here)."""
+PER_WORLD = ("reason", "privileged_min_distance", "privileged_time")  # one value per world; the rest per follower
 
 OBS_DTYPE = np.float64
+NORMALIZED_RATE = 1.0       # 1/s: with normalized=True, ġ_n = tanh(ġ / 1 s⁻¹) (typical rates 0.01-1 /s)
+NORMALIZED_SPEED = 2.0      # m/s: v_n = tanh(v / 2 m/s)
+NORMALIZED_POSITION = 10.0  # m: p_n = tanh(p / 10 m) where the scenario leaves p unbounded (else p's box to [-1, 1])
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
 _NONE = np.zeros((0, 0, 0))  # reset options not given: the reset kernel draws
 REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
@@ -103,8 +119,11 @@ class VectorBearingEnv:
 
     def __init__(self, scenario: str | Scenario = "paper_case1", num_worlds: int = 1, *,
                  reward: RewardConfig | str = "tracking", max_cycles: int | None = None,
-                 obs_max_degree: int = 0, **overrides):
+                 obs_max_degree: int = 0, normalized: bool = False, **overrides):
         self.scenario = s = make_scenario(scenario, **overrides)
+        if not isinstance(normalized, bool):
+            raise ValueError(f"normalized must be True or False, got {normalized!r}")
+        self.normalized = normalized
         self.reward_config = RewardConfig(reward) if isinstance(reward, str) else reward
         if not isinstance(self.reward_config, RewardConfig):
             raise ValueError(f"reward must be a RewardConfig or a kind name, got {reward!r}")
@@ -117,7 +136,8 @@ class VectorBearingEnv:
         checks.fits_in_memory(8.0 * B * s.n_f * self.layout.size * 3, f"the observations of {B} worlds x {s.n_f} "
                               f"followers x {self.layout.size} entries")
         self._sens = self._sensing(s, D, B)
-        self.action_space = spaces.Box(-s.u_max, s.u_max, (s.d,), np.float32)
+        bound = 1.0 if normalized else s.u_max
+        self.action_space = spaces.Box(-bound, bound, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
         self._out = Outputs(obs=np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE), rew=np.zeros((B, s.n_f)),
                             pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
@@ -167,7 +187,14 @@ class VectorBearingEnv:
         """The kernel's Physics and Task (core.types), built once per horizon."""
         s, c = self.scenario, self.reward_config
         self._phys = self.sim.physics()
-        self.observation_space = self._observation_space()  # its p bounds follow the leaders' path
+        self.raw_observation_space = self._observation_space()  # its p bounds follow the leaders' path
+        if self.normalized:
+            self._scales = self._normalization()
+            size = self.layout.size
+            if getattr(self, "observation_space", None) is None:
+                self.observation_space = spaces.Box(-1.0, 1.0, (size,), np.float32)
+        else:
+            self.observation_space = self.raw_observation_space
         self._step_fn: Any = None  # resolved at the first step (core.step.resolve)
         self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
                           s.divergence_distance, s.max_speed, REWARD_KINDS[c.kind], c.w_position,
@@ -196,7 +223,7 @@ class VectorBearingEnv:
         low[L.p] = paths.min(axis=(0, 1)) - s.divergence_distance
         high[L.p] = paths.max(axis=(0, 1)) + s.divergence_distance
         low[L.v], high[L.v] = -s.max_speed, s.max_speed
-        space = getattr(self, "observation_space", None)
+        space = getattr(self, "raw_observation_space", None)
         if space is None:
             space = spaces.Box(low.copy(), high.copy(), dtype=OBS_DTYPE)
         else:
@@ -249,6 +276,8 @@ class VectorBearingEnv:
         self.done[worlds] = False
         if self._renderer is not None and self._render_world in worlds:
             self._renderer.clear()
+        if self.normalized:
+            return self._emit(self._out.obs), self._info(copy)
         if not copy:
             return self._obs_view, self._info(copy=False)
         return self._out.obs.copy(), self._info()
@@ -297,6 +326,8 @@ class VectorBearingEnv:
         that have ended stay as they ended (their outputs repeat) instead of raising; the flags
         returned are each world's current ones."""
         u = check_array(actions, (self.num_worlds, self.n_f, self.d), "actions")
+        if self.normalized:
+            u = u * self.scenario.u_max  # [-1, 1] is ±u_max; the kernel clips beyond it and counts it
         if not only_running:
             self._check_running()
         active = ~self.done
@@ -312,7 +343,32 @@ class VectorBearingEnv:
         terminated = (reason == COLLISION) | (reason == DIVERGED)
         truncated = reason == HORIZON
         self.done = terminated | truncated
-        return obs, self._out.rew.copy(), terminated, truncated, self._info()
+        return self._emit(obs), self._out.rew.copy(), terminated, truncated, self._info()
+
+    def _normalization(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(centre, scale, squash) per entry of the normalized observation: x_n = (x - centre) / scale,
+        through tanh where ``squash`` (ġ, v), clipped to [-1, 1] where not (p; mask, g, g* are as they are)."""
+        L, d, box = self.layout, self.d, self.raw_observation_space
+        centre, scale, squash = np.zeros(L.size), np.ones(L.size), np.zeros(L.size, dtype=bool)
+        for k in range(L.max_degree):
+            g_dot = slot_offsets(k, d)[2]
+            scale[g_dot:g_dot + d], squash[g_dot:g_dot + d] = NORMALIZED_RATE, True
+        low, high = box.low[L.p], box.high[L.p]
+        finite = np.isfinite(low) & np.isfinite(high)
+        centre[L.p] = np.where(finite, (low + high) / 2, 0.0)
+        scale[L.p] = np.where(finite, (high - low) / 2, NORMALIZED_POSITION)
+        squash[L.p] = ~finite
+        scale[L.v], squash[L.v] = NORMALIZED_SPEED, True
+        return centre, scale, squash
+
+    def _emit(self, obs: np.ndarray) -> np.ndarray:
+        """What the caller gets: the observation itself, or with ``normalized`` its float32 normal form."""
+        if not self.normalized:
+            return obs
+        centre, scale, squash = self._scales
+        x = (obs - centre) / scale
+        x[..., squash] = np.tanh(x[..., squash])
+        return np.clip(x, -1.0, 1.0).astype(np.float32)
 
     def _check_running(self) -> None:
         if self.done.any():
@@ -367,7 +423,7 @@ class VectorBearingEnv:
         if compute:
             worlds = np.arange(self.num_worlds) if worlds is None else worlds
             refresh(worlds, self.sim.state(), self._phys, self._sens, self._task, self._out)
-        return self._out.obs.copy()  # finite: the kernels clip every entry into the space as they write it
+        return self._emit(self._out.obs.copy())  # finite: the kernels clip every entry into the space as they write it
 
     def diagnostics(self, copy: bool = True) -> dict:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies,
@@ -376,12 +432,13 @@ class VectorBearingEnv:
         return {**({k: a.copy() for k, a in got.items()} if copy else got), "time": self.sim.time}
 
     def _info(self, copy: bool = True) -> dict:
-        """The info of a step or reset: copies, or read-only views of the env's buffers (the reason
-        names are a new array either way)."""
+        """The info of a step or reset (``INFO_KEYS``): copies, or read-only views of the env's buffers."""
         out = self._out
-        return {"clipped": out.clipped.copy() if copy else self._clipped_view, "reason": _REASON_NAMES[out.reason],
-                "reason_code": out.reason.copy() if copy else self._reason_view,
-                "privileged": self.diagnostics(copy)}
+        priv = self.diagnostics(copy)
+        return {"reason": out.reason.copy() if copy else self._reason_view,
+                "clipped": out.clipped.copy() if copy else self._clipped_view,
+                **{f"privileged_{k}": priv[k] for k in ("position_error", "velocity_error", "bearing_error",
+                                                        "min_distance", "time")}}
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -389,15 +446,20 @@ class VectorBearingEnv:
         state["_renderer"] = None
         return state
 
-    def render(self, world: int = 0) -> np.ndarray:
-        """An RGB frame (480, 480, 3) uint8 of world ``world`` (bearing_env.render); 3-D scenarios in 3-D."""
+    def render(self, world: int = 0, mode: str = "rgb_array") -> np.ndarray | None:
+        """A frame of world ``world`` (bearing_env.render; 3-D scenarios in 3-D): an RGB array (480, 480, 3)
+        uint8 with ``mode="rgb_array"``, a matplotlib window with ``"human"`` (returns None)."""
         world = checks.integer(world, "world", minimum=0)
         if world >= self.num_worlds:
             raise ValueError(f"world must be in 0..{self.num_worlds - 1}, got {world}")
-        if self._renderer is None:
+        if mode not in ("rgb_array", "human"):
+            raise ValueError(f"unknown render mode {mode!r}; use 'rgb_array' or 'human'")
+        if self._renderer is None or self._renderer.mode != mode:
             from .render import Renderer  # matplotlib only when rendering
 
-            self._renderer = Renderer(self.scenario, "rgb_array")
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = Renderer(self.scenario, mode)
         if world != self._render_world:
             self._renderer.clear()
             self._render_world = world

@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+from pathlib import Path
 
 
 def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: int = 2, envs: int = 16,
-               frames: int = 2000, horizon: float = 5.0, seed: int = 0, folder: str | None = None):
+               frames: int = 2000, horizon: float = 5.0, seed: int = 0, folder: str | None = None,
+               video: bool = False):
     from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
     from benchmarl.experiment import Experiment, ExperimentConfig
     from benchmarl.models.mlp import MlpConfig
 
-    from bearing_env.integrations.benchmarl import BearingTask
+    from bearing_env.integrations.benchmarl import BearingTask, VideoCallback
 
     algorithms = {"mappo": MappoConfig, "ippo": IppoConfig, "masac": MasacConfig}
     config = ExperimentConfig.get_from_yaml()
@@ -29,13 +31,18 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: in
     config.on_policy_minibatch_size = config.off_policy_train_batch_size = frames // 4
     config.on_policy_n_minibatch_iters, config.off_policy_n_optimizer_steps = 4, 16
     config.off_policy_memory_size = 10 * frames
-    config.evaluation, config.render, config.loggers, config.create_json = False, False, ["csv"], False
+    # video: evaluate once at the end (BenchMARL's evaluation); VideoCallback draws world 0 into
+    # videos/<scenario>_iter<k>.mp4 (BenchMARL's own render needs torchvision: bearing_env.integrations.benchmarl)
+    config.evaluation, config.render, config.loggers, config.create_json = video, False, ["csv"], False
+    config.evaluation_interval = iterations * frames
+    if folder is not None:
+        Path(folder).mkdir(parents=True, exist_ok=True)  # BenchMARL creates its run folder inside, not the parents
     config.checkpoint_at_end, config.save_folder = False, folder or tempfile.mkdtemp(prefix="benchmarl_")
     config.lr = 3e-4
     task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon})
     return Experiment(task=task, algorithm_config=algorithms[algorithm].get_from_yaml(),
                       model_config=MlpConfig.get_from_yaml(), critic_model_config=MlpConfig.get_from_yaml(),
-                      seed=seed, config=config)
+                      seed=seed, config=config, callbacks=[VideoCallback()] if video else [])
 
 
 def main(argv=None):
@@ -46,10 +53,13 @@ def main(argv=None):
     ap.add_argument("--envs", type=int, default=16, help="batched worlds per collection")
     ap.add_argument("--frames", type=int, default=2000, help="frames (world steps) per iteration")
     ap.add_argument("--horizon", type=float, default=5.0, help="episode length (s)")
-    ap.add_argument("--folder", default=None, help="BenchMARL's output folder (default: a temporary one)")
+    ap.add_argument("--folder", default=None, help="BenchMARL's output folder, created if missing (default: a "
+                    "temporary one)")
+    ap.add_argument("--video", action="store_true", help="evaluate at the end and write the video of world 0 "
+                    "(FOLDER/<run>/videos/)")
     args = ap.parse_args(argv)
     exp = experiment(args.algorithm, args.scenario, args.iterations, args.envs, args.frames, args.horizon,
-                     folder=args.folder)
+                     folder=args.folder, video=args.video)
     exp.run()
     print(f"{args.algorithm} on {args.scenario}: {exp.n_iters_performed} iterations, {exp.total_frames} frames; "
           f"BenchMARL's logs in {exp.folder_name}")

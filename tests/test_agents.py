@@ -42,7 +42,7 @@ def test_truncation_sets_timelimit_and_terminal_observation():
     obs, _, dones, infos = venv.step(np.zeros((6, 2), np.float32))
     assert dones.all()
     for r, info in enumerate(infos):
-        assert info["TimeLimit.truncated"] is True and info["reason"] == "horizon"
+        assert info["TimeLimit.truncated"] is True and bearing_env.REASONS[info["reason"]] == "horizon"
         assert info["terminal_observation"].shape == (venv.observation_space.shape[0],)
         assert not np.array_equal(info["terminal_observation"], obs[r])  # obs is already the reset one
     assert venv.parts[0].sim.step_count.tolist() == [0, 0]
@@ -58,7 +58,7 @@ def test_termination_is_not_truncation():
         if dones.any():
             break
     assert dones[:3].all() and not dones[3:].any()
-    assert infos[0]["TimeLimit.truncated"] is False and infos[0]["reason"] == "diverged"
+    assert infos[0]["TimeLimit.truncated"] is False and bearing_env.REASONS[infos[0]["reason"]] == "diverged"
     assert "terminal_observation" not in infos[3]
 
 

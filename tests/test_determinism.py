@@ -29,7 +29,7 @@ def test_full_episode_is_deterministic(scenario):
     a = rollout(scenario, seed=7, horizon=20.0)
     b = rollout(scenario, seed=7, horizon=20.0)
     assert a[2] == b[2] == 2000, "the episode should run to the horizon"
-    assert a[3]["reason"].tolist() == ["horizon"] * 3
+    assert np.take(bearing_env.REASONS, a[3]["reason"]).tolist() == ["horizon"] * 3
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_array_equal(a[1], b[1])
     c = rollout(scenario, seed=8, horizon=20.0)
@@ -109,8 +109,8 @@ def test_reset_views_are_read_only_and_equal_the_copies():
     other.reset(seed=0)
     copy, info_copy = other.reset_worlds([1], seed=5)
     np.testing.assert_array_equal(view, copy)
-    assert info["reason"].tolist() == info_copy["reason"].tolist() == ["running"] * 3
+    assert info["reason"].tolist() == info_copy["reason"].tolist() == [0] * 3
     with pytest.raises(ValueError, match="read-only"):
         view[0, 0, 0] = 1.0
     with pytest.raises(ValueError, match="read-only"):
-        info["privileged"]["position_error"][0] = 1.0
+        info["privileged_position_error"][0] = 1.0

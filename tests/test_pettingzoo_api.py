@@ -152,6 +152,7 @@ def test_a_follower_faster_than_max_speed_ends_the_episode_as_diverged():
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, max_speed=2.0, u_max=1e4)
     env.reset(seed=0, options={"follower_velocities": np.stack([np.zeros((3, 2)), np.full((3, 2), 3.0)])})
     _, _, term, _, info = env.step(np.zeros((2, 3, 2)))
-    assert term.tolist() == [False, True] and info["reason"].tolist() == ["running", "diverged"]
+    assert term.tolist() == [False, True]
+    assert np.take(bearing_env.REASONS, info["reason"]).tolist() == ["running", "diverged"]
     with pytest.raises(ValueError, match="max_speed must be positive"):
         bearing_env.make_scenario("paper_case2", max_speed=0.0)

@@ -16,7 +16,7 @@ def test_reward_formula(kind):
     env.reset(seed=0)
     u = np.random.default_rng(0).uniform(-5, 5, (3, 3, 2))
     _, rew, _, _, info = env.step(u)
-    pv = info["privileged"]
+    pv = {k: info[f"privileged_{k}"] for k in ("position_error", "velocity_error", "bearing_error")}
     if kind == "tracking":
         want = np.exp(-(0.7 * pv["position_error"] + 0.2 * pv["velocity_error"])) - 1e-3 * np.sum(u**2, -1)
     elif kind == "bearing":

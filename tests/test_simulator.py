@@ -24,8 +24,8 @@ def test_timing_settings_agree(control_dt, substeps, integrator):
                                        integrator=integrator)
     info = run(env, 1.0)
     ref = run(bearing_env.VectorBearingEnv("paper_case1", control_dt=0.001, substeps=10, integrator="rk4"), 1.0)
-    np.testing.assert_allclose(info["privileged"]["time"], 1.0)
-    err = np.abs(info["privileged"]["position_error"] - ref["privileged"]["position_error"]).max()
+    np.testing.assert_allclose(info["privileged_time"], 1.0)
+    err = np.abs(info["privileged_position_error"] - ref["privileged_position_error"]).max()
     assert err < (2e-3 if control_dt == 0.01 else 2e-4)
 
 
@@ -104,7 +104,7 @@ def test_parallel_step_equals_serial_step(scenario, kw):
         out = []
         for _ in range(60):
             obs, rew, term, trunc, info = env.step(u, only_running=True)
-            out.append((env.positions(), obs, rew, term, info["privileged"]["min_distance"]))
+            out.append((env.positions(), obs, rew, term, info["privileged_min_distance"]))
         runs.append(out)
     for a, b in zip(*runs):
         for x, y in zip(a, b):
@@ -129,15 +129,15 @@ def test_what_a_step_returns_is_the_callers(num_worlds):
                     x[...] = np.nan if x.dtype.kind == "f" else 7
 
         obs, info = env.reset(seed=3)
-        got(obs, info["privileged"]["min_distance"])
+        got(obs, info["privileged_min_distance"])
         rng = np.random.default_rng(0)
         for t in range(60):
             u = rng.uniform(-80, 80, (num_worlds, env.n_f, env.d))  # large: some worlds end
             obs, rew, term, _, info = env.step(u, only_running=True)
-            got(obs, rew, term, info["reason_code"], info["privileged"]["position_error"])
+            got(obs, rew, term, info["reason"], info["privileged_position_error"])
             if t == 30 and env.done.any():
                 obs, info = env.reset_worlds(env.done)
-                got(obs, info["privileged"]["bearing_error"])
+                got(obs, info["privileged_bearing_error"])
         assert env.done.any(), "no world ended: the repeated outputs were not exercised"
         return returned, at_the_time
 

@@ -42,17 +42,81 @@ def test_batched_env_matches_the_vector_env_and_resets_only_masked_worlds():
     assert not np.array_equal(after[0], before[0]) and np.array_equal(after[1], before[1])
 
 
-def test_pettingzoo_wrapper_takes_the_env_as_is_and_privileged_values_stay_out_of_the_observation():
+def test_pettingzoo_wrapper_takes_the_env_as_is_with_the_batched_envs_info_keys():
+    """One info convention: TorchRL's PettingZooWrapper over the ParallelEnv finds the batched env's
+    info keys (it casts them to float32, its own choice); policies read the observation only."""
     from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
     env = PettingZooWrapper(env=bearing_env.parallel_env("paper_case1", max_cycles=5), use_mask=False)
     check_env_specs(env)
     obs_keys = [k for k in env.observation_spec.keys(True, True) if k[-1] == "observation"]
     assert obs_keys == [("follower", "observation")]
-    info = [k for k in env.observation_spec.keys(True, True) if "info" in k]
-    assert {k[-1] for k in info} == {"reason", "clipped", *bearing_env.PRIVILEGED}
+    wrapped = {k[-1] for k in env.observation_spec.keys(True, True) if "info" in k}
     batched = BearingTorchEnv("paper_case1", num_worlds=1)
-    assert not any("privileged" in "/".join(map(str, k)) for k in batched.observation_spec.keys(True, True))
+    ours = {k[-1] for k in batched.observation_spec.keys(True, True) if "info" in k}
+    assert wrapped == ours == set(bearing_env.INFO_KEYS)
+
+
+def test_info_done_and_vmas_names_per_follower():
+    """The tensordict's info equals the ParallelEnv's info of the same episode, key by key; done,
+    terminated and truncated are per follower as well as per world; n_agents and render as in VmasEnv."""
+    env = BearingTorchEnv("paper_case2", num_worlds=2, seed=4, max_cycles=3, group="agents")
+    par = bearing_env.parallel_env("paper_case2", max_cycles=3)
+    td = env.reset()
+    _, info = par.reset(seed=4)
+    u = np.random.default_rng(1).uniform(-200, 200, (2, 3, 2)).astype(np.float32)  # beyond u_max: clipped
+    for _ in range(3):
+        td["agents", "action"] = torch.as_tensor(u)
+        td = env.step(td)["next"]
+        _, _, term, trunc, info = par.step({a: u[0, f] for f, a in enumerate(par.possible_agents)})
+    assert env.n_agents == 3 and env.agent_names == par.possible_agents
+    for k in bearing_env.INFO_KEYS:
+        got = td["agents", "info", k][0].numpy()
+        np.testing.assert_allclose(got, [info[a][k] for a in par.possible_agents], rtol=1e-12, err_msg=k)
+        assert got.dtype == (np.int64 if k in ("reason", "clipped") else np.float64)
+    assert bearing_env.REASONS[int(td["agents", "info", "reason"][0, 0])] == "horizon"
+    assert td["agents", "info", "clipped"].max() > 0
+    for k in ("done", "truncated", "terminated"):
+        assert td["agents", k].shape == (2, 3, 1)
+        assert td["agents", k].all() == td[k].all() == (k != "terminated")
+    frame = env.render(mode="rgb_array", env_index=1)
+    assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    with pytest.raises(ValueError, match="world must be in 0..1"):
+        env.render(env_index=2)
+    with pytest.raises(TypeError, match="visualize_when_rgb"):
+        env.render(visualize_when_rgb=True)
+
+
+def test_torchrls_multiagent_ppo_tutorial_runs_with_the_group_name_as_the_only_change(tmp_path, monkeypatch):
+    """TorchRL's own MAPPO tutorial (v0.11.1, tests/data), written for VmasEnv: the env built here, its
+    ("agents", ...) keys renamed ("followers", ...), and smaller sizes; then its render recipe."""
+    import re
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    source = (Path(__file__).parent / "data" / "torchrl_multiagent_ppo.py").read_text()
+    env_call = re.search(r"\nenv = VmasEnv\(.*?\n\)\n", source, re.S)
+    assert env_call and '"agents"' in source
+    source = source.replace(env_call.group(0), "\nenv = BearingTorchEnv('case2', num_worlds=num_vmas_envs, "
+                            "max_cycles=max_steps, seed=0)\n").replace('"agents"', '"followers"')
+    sizes = {"frames_per_batch": "600", "n_iters": "2", "num_epochs": "2", "minibatch_size": "200"}
+    for name, value in sizes.items():
+        source, n = re.subn(rf"^{name} = [\d_]+", f"{name} = {value}", source, flags=re.M)
+        assert n == 1, name
+    monkeypatch.chdir(tmp_path)
+    scope = {"BearingTorchEnv": BearingTorchEnv, "__name__": "tutorial"}
+    exec(compile(source, "torchrl_multiagent_ppo.py", "exec"), scope)
+    rewards = scope["episode_reward_mean_list"]
+    assert len(rewards) == 2 and np.all(np.isfinite(rewards))
+    env, policy = scope["env"], scope["policy"]
+    env.frames = []
+    with torch.no_grad():  # the tutorial's Colab render recipe, PIL aside
+        env.rollout(max_steps=5, policy=policy, callback=lambda e, td: e.frames.append(e.render(mode="rgb_array")),
+                    auto_cast_to_device=True, break_when_any_done=False)
+    assert len(env.frames) >= 4 and env.frames[0].shape == (480, 480, 3)  # TorchRL calls it between steps
+    assert not np.array_equal(env.frames[0], env.frames[-1])  # the followers moved
 
 
 def test_the_mappo_example_trains_through_torchrls_collector_and_loss():
