@@ -11,7 +11,7 @@ fields, an optional ``[gains]`` table (fields of :class:`bearing_env.Gains`), an
     edges = [[0, 2], [1, 2]]
     [leader_motion]
     kind = "constant_velocity"
-    velocity = [0.1, 0.0]
+    v = [0.1, 0.0]
     [gains]
     k_p = 30.0
 """

@@ -4,7 +4,8 @@ controller, or RL checkpoints (a checkpoint, or a folder of them: one per traini
 Kinds: ``analytic`` (a baseline this project ships; its code runs in the evaluator, fused),
 ``external`` (a ``module:factory`` or a baseline a plugin registered: code the project does not
 ship, evaluated one follower per sandboxed process by :mod:`benchmark.harness`), ``rl`` (checkpoints
-loaded as data and evaluated by the project's own forward pass)."""
+loaded as data and evaluated by the project's own forward pass: SB3 zips, :mod:`agents.checkpoint`;
+TorchRL/BenchMARL ``.pt`` files and RLlib module folders, :mod:`agents.foreign`)."""
 from __future__ import annotations
 
 import functools
@@ -12,11 +13,12 @@ import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
+from agents.foreign import is_foreign as _foreign  # numpy only: torch is imported when an actor is read
 from baselines import BASELINES, make_baseline, shipped
 from bearing_env.io import load_json
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
-KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, SB3 checkpoint
+KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, RL checkpoint (SB3, TorchRL, RLlib)
 
 
 @dataclass(frozen=True)
@@ -31,13 +33,18 @@ class Entry:
 
     def checkpoints(self) -> list[Path]:
         p = Path(self.source)
-        return sorted(p.glob("*.zip")) if p.is_dir() else [p]
+        return sorted(p.glob("*.zip")) if p.is_dir() and not _foreign(p) else [p]
 
     def load(self, checkpoint=None):
         if self.kind == "rl":
+            path = checkpoint or self.checkpoints()[0]
+            if _foreign(path):
+                from agents.foreign import ForeignActor
+
+                return ForeignActor.load(path)
             from agents.checkpoint import RLPolicy
 
-            return RLPolicy.load(checkpoint or self.checkpoints()[0], trust=self.trust)
+            return RLPolicy.load(path, trust=self.trust)
         if self.kind == "external":
             from .harness import IsolatedPolicy
 
@@ -89,7 +96,13 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
     for p in found:
         if not p.exists():
             raise ValueError(f"--policy {p}: unknown baseline and no such checkpoint (a registered baseline, "
-                             "module:factory, a checkpoint .zip or a folder of them)")
+                             "module:factory, a checkpoint .zip or a folder of them, a TorchRL/BenchMARL .pt, "
+                             "an RLlib module folder)")
+        if _foreign(p):
+            from agents.foreign import ForeignActor
+
+            out.append(Entry(f"rl:{ForeignActor.load(p).name}", "rl", str(p)))
+            continue
         zips = sorted(p.glob("*.zip")) if p.is_dir() else [p]
         if not zips:
             raise ValueError(f"--policy {p}: a folder with no checkpoint (*.zip) in it")
@@ -126,6 +139,8 @@ def conditions(entry: Entry) -> dict:
     this project's 2-core machines where recorded) and a force bound of its own below the scenario's
     u_max (``force_bound``, N per axis), if it has one."""
     if entry.kind == "external":
+        return {"budget": "not stated (submitted)", "force_bound": None}
+    if entry.kind == "rl" and _foreign(entry.source):
         return {"budget": "not stated (submitted)", "force_bound": None}
     if entry.kind == "rl":
         configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]

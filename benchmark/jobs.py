@@ -121,9 +121,11 @@ def job_key(job: Job) -> str:
     h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label, job.refined)).encode())
     h.update(code_version().encode())
     if job.entry.kind == "rl":
+        from agents import foreign
+
         for c in job.entry.checkpoints():
-            h.update(read_bounded(c, LARGE_FILE, "checkpoint"))
-            h.update(read_bounded(c.with_suffix(".json"), what="checkpoint config"))
+            for f in foreign.files(c) if foreign.is_foreign(c) else (c, c.with_suffix(".json")):
+                h.update(read_bounded(f, LARGE_FILE, "checkpoint"))
     if job.entry.kind == "external":
         for module in (job.entry.source.partition(":")[0], *job.entry.imports):
             h.update(_module_sources(module))

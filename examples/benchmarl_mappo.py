@@ -16,7 +16,7 @@ from pathlib import Path
 
 def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: int = 2, envs: int = 16,
                frames: int = 2000, horizon: float = 5.0, seed: int = 0, folder: str | None = None,
-               video: bool = False):
+               video: bool = False, checkpoint: bool = False):
     from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
     from benchmarl.experiment import Experiment, ExperimentConfig
     from benchmarl.models.mlp import MlpConfig
@@ -37,7 +37,9 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: in
     config.evaluation_interval = iterations * frames
     if folder is not None:
         Path(folder).mkdir(parents=True, exist_ok=True)  # BenchMARL creates its run folder inside, not the parents
-    config.checkpoint_at_end, config.save_folder = False, folder or tempfile.mkdtemp(prefix="benchmarl_")
+    # checkpoint: BenchMARL's own checkpoint at the end, <folder>/<run>/checkpoints/checkpoint_<frames>.pt, which
+    # bearing leaderboard --policy ranks (agents.foreign reads its actor's weights as data)
+    config.checkpoint_at_end, config.save_folder = checkpoint, folder or tempfile.mkdtemp(prefix="benchmarl_")
     config.lr = 3e-4
     task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon})
     return Experiment(task=task, algorithm_config=algorithms[algorithm].get_from_yaml(),
@@ -55,14 +57,19 @@ def main(argv=None):
     ap.add_argument("--horizon", type=float, default=5.0, help="episode length (s)")
     ap.add_argument("--folder", default=None, help="BenchMARL's output folder, created if missing (default: a "
                     "temporary one)")
+    ap.add_argument("--checkpoint", action="store_true", help="write BenchMARL's checkpoint at the end (then: "
+                    "bearing leaderboard --policy <its .pt>)")
     ap.add_argument("--video", action="store_true", help="evaluate at the end and write the video of world 0 "
                     "(FOLDER/<run>/videos/)")
     args = ap.parse_args(argv)
     exp = experiment(args.algorithm, args.scenario, args.iterations, args.envs, args.frames, args.horizon,
-                     folder=args.folder, video=args.video)
+                     folder=args.folder, video=args.video,
+                     checkpoint=args.checkpoint)
     exp.run()
     print(f"{args.algorithm} on {args.scenario}: {exp.n_iters_performed} iterations, {exp.total_frames} frames; "
           f"BenchMARL's logs in {exp.folder_name}")
+    for path in sorted(Path(exp.folder_name).glob("checkpoints/*.pt")):
+        print(f"checkpoint: {path} (bearing leaderboard --policy {path})")
     return exp
 
 

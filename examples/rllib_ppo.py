@@ -7,14 +7,14 @@ is 30-100 s, 3 000-10 000 steps, so RLlib would report no episode metric for a l
     pip install -e '.[rl,rllib]'
     python examples/rllib_ppo.py --scenario case2 --iterations 20
 
-After training, the shared module acts through the benchmark's own ``rollout`` (deterministic:
-the mean action), so the result is scored like any other entry.
+After training, the shared module is saved (``--save DIR``, RLlib's own ``save_to_path``) and read
+back as data by ``agents.foreign`` (no RLlib code at evaluation), which acts through the benchmark's
+own ``rollout`` (deterministic: the mean action, unsquashed to ±u_max as RLlib's
+``normalize_actions`` does in training); ``bearing leaderboard --policy DIR`` ranks it.
 """
 from __future__ import annotations
 
 import argparse
-
-import numpy as np
 
 
 def make_env(config: dict):
@@ -42,37 +42,21 @@ def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed
     return config.build_algo()
 
 
-class RLlibPolicy:
-    """The trained shared module as a ``bearing_env.policy.Policy`` (mean action, no exploration)."""
-
-    def __init__(self, algo):
-        self.module = algo.get_module("shared")
-
-    def reset(self, spec, num_worlds, seed=None):
-        self.n_f, self.d = spec.n_f, spec.d
-
-    def act(self, obs, episode_start):
-        import torch
-        from ray.rllib.core.columns import Columns
-
-        x = torch.as_tensor(np.asarray(obs, np.float32).reshape(-1, obs.shape[-1]))
-        with torch.no_grad():
-            out = self.module.forward_inference({Columns.OBS: x})
-        mean = out[Columns.ACTION_DIST_INPUTS][:, : self.d].numpy()  # Gaussian: [mean, log_std]
-        return mean.reshape(len(obs), self.n_f, self.d).astype(np.float64)
-
-
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="case2")
     ap.add_argument("--horizon", type=float, default=5.0, help="training episode length (s)")
     ap.add_argument("--iterations", type=int, default=2)
     ap.add_argument("--batch", type=int, default=2000, help="env steps per iteration (all agents)")
+    ap.add_argument("--save", default=None, help="folder for the trained RLModule (default: a temporary one)")
     args = ap.parse_args(argv)
+
+    import tempfile
 
     import ray
 
     import bearing_env
+    from agents.foreign import ForeignActor, describe
     from bearing_env.rollout import rollout
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
@@ -83,12 +67,16 @@ def main(argv=None) -> dict:
             ret = res.get("env_runners", {}).get("episode_return_mean", float("nan"))
             steps = res["num_env_steps_sampled_lifetime"]
             print(f"iteration {i + 1}: {steps} env steps, episode return mean {ret:.3f}")
+        save = args.save or tempfile.mkdtemp(prefix="rllib_module_")
+        algo.get_module("shared").save_to_path(save)
+        describe(save, name=f"rllib-ppo-{args.scenario}")
         env = bearing_env.VectorBearingEnv(args.scenario, num_worlds=4, horizon=args.horizon)
-        r = rollout(RLlibPolicy(algo), env, seed=0)
+        r = rollout(ForeignActor.load(save), env, seed=0)
         final = float(r.position_error[-1].max(axis=1).mean())
         print(f"greedy policy on 4 episodes: mean final position error {final:.3f} m")
         algo.stop()
-        return {"iterations": args.iterations, "final_position_error": final, "episode_return_mean": ret}
+        return {"iterations": args.iterations, "final_position_error": final, "episode_return_mean": ret,
+                "module": save}
     finally:
         ray.shutdown()
 

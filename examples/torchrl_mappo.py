@@ -1,6 +1,7 @@
 """MAPPO (shared actor, centralised critic) on the batched TorchRL env, TorchRL's own modules and loss.
 
-    python examples/torchrl_mappo.py --iterations 50          (needs: pip install -e '.[torchrl]')
+    python examples/torchrl_mappo.py --iterations 50 --save mappo.pt    (needs: pip install -e '.[torchrl]')
+    bearing leaderboard --suite default --policy mappo.pt                 (ranks the actor: agents.foreign)
 
 The actor sees each follower's own observation only (MultiAgentMLP, centralised=False, shared
 parameters); the critic, used in training only, sees all followers' observations of a world.
@@ -22,19 +23,28 @@ from torchrl.objectives import ClipPPOLoss, ValueEstimators
 from bearing_env.integrations.torchrl import GROUP, BearingTorchEnv
 
 
-def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per_batch=64, epochs=4, seed=0):
-    torch.manual_seed(seed)
-    env = BearingTorchEnv(scenario, num_worlds=num_worlds, seed=seed, max_cycles=500)
+def make_actor(env: BearingTorchEnv, width: int = 64) -> ProbabilisticActor:
+    """The decentralised actor: one MLP shared by the followers, on each one's own observation."""
     n_f, d, size = env.n_f, env.d, env.vec.layout.size
     u_max = float(env.vec.scenario.u_max)
     actor_net = nn.Sequential(
         MultiAgentMLP(n_agent_inputs=size, n_agent_outputs=2 * d, n_agents=n_f, centralised=False, share_params=True,
-                      depth=2, num_cells=64, activation_class=nn.Tanh),
+                      depth=2, num_cells=width, activation_class=nn.Tanh),
         NormalParamExtractor())
-    actor = ProbabilisticActor(
+    return ProbabilisticActor(
         TensorDictModule(actor_net, in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "loc"), (GROUP, "scale")]),
         in_keys=[(GROUP, "loc"), (GROUP, "scale")], out_keys=[(GROUP, "action")], spec=env.full_action_spec_unbatched,
         distribution_class=TanhNormal, distribution_kwargs={"low": -u_max, "high": u_max}, return_log_prob=True)
+
+
+def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per_batch=64, epochs=4, seed=0,
+          save=None):
+    """MAPPO for ``iterations``; returns the mean reward per iteration. ``save``: a ``.pt`` path for the
+    actor's weights (``bearing leaderboard --policy PATH`` ranks it: agents.foreign)."""
+    torch.manual_seed(seed)
+    env = BearingTorchEnv(scenario, num_worlds=num_worlds, seed=seed, max_cycles=500)
+    n_f, size = env.n_f, env.vec.layout.size
+    actor = make_actor(env)
     critic = TensorDictModule(
         MultiAgentMLP(n_agent_inputs=size, n_agent_outputs=1, n_agents=n_f, centralised=True, share_params=True,
                       depth=2, num_cells=64, activation_class=nn.Tanh),
@@ -70,6 +80,13 @@ def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per
         history.append(float(batch.get(("next", GROUP, "reward")).mean()))
         print(f"iteration {len(history)}: mean reward {history[-1]:.4f}", flush=True)
     collector.shutdown()
+    if save is not None:
+        from agents.foreign import describe
+        from bearing_env.io import atomic_path
+
+        with atomic_path(save) as tmp:  # its folder is created
+            torch.save(actor.state_dict(), tmp)
+        describe(save, name=f"torchrl-mappo-{scenario}")
     return history
 
 
@@ -77,5 +94,7 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=10)
     ap.add_argument("--scenario", default="case1_random_start")
+    ap.add_argument("--save", default=None, help="write the actor's weights to this .pt (then: bearing leaderboard "
+                    "--policy SAVE)")
     args = ap.parse_args()
-    train(args.scenario, args.iterations)
+    train(args.scenario, args.iterations, save=args.save)

@@ -12,8 +12,9 @@ def add(sub) -> None:
                     help="a suite: a tag or tags joined by + (default, quick, smoke, 3d+default, ...)")
     lb.add_argument("--out", required=True, help="output folder (replaced whole when the run completes)")
     lb.add_argument("--policy", action="append", default=[],
-                    help="extra entry: an RL checkpoint (.zip with its .json) or a module:factory controller; "
-                         "repeatable")
+                    help="extra entry: an SB3 checkpoint (.zip with its .json, or a folder of them), a TorchRL or "
+                         "BenchMARL actor checkpoint (.pt), an RLlib RLModule folder (all read as data: "
+                         "agents.foreign), or a module:factory controller; repeatable")
     lb.add_argument("--quick", action="store_true", help="the quick suite with 5 seeds per scenario and 5 formations "
                     "per distribution")
     lb.add_argument("--formations", type=COUNT, default=FORMATIONS,

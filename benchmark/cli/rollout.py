@@ -11,7 +11,8 @@ def add(sub) -> None:
                 "bearing rollout --scenario paper_case2 --policy paper --out results/rollout", run)
     o.add_argument("--scenario", default="paper_case1", help="a registered scenario")
     o.add_argument("--policy", default="smooth+projection",
-                   help="a registered baseline (bearing scenarios lists them), module:factory or a checkpoint .zip")
+                   help="a registered baseline (bearing scenarios lists them), module:factory, an SB3 checkpoint "
+                        ".zip, a TorchRL/BenchMARL .pt or an RLlib module folder")
     o.add_argument("--seed", type=SEED, default=0, help="seed of the start (and noise)")
     o.add_argument("--horizon", type=POSITIVE, default=None, help="episode length in seconds (default: the scenario's)")
     o.add_argument("--out", required=True, help="output folder")

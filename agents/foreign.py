@@ -1,0 +1,241 @@
+"""Actors trained with TorchRL, BenchMARL or RLlib as leaderboard entries, read as data.
+
+``--policy PATH`` takes, besides SB3 zips (:mod:`agents.checkpoint`):
+
+- **torchrl**: ``torch.save(actor.state_dict(), "X.pt")`` of an actor built as TorchRL's multi-agent
+  PPO tutorial builds it: a ``MultiAgentMLP`` (``centralised=False``; shared or per-follower
+  parameters) then ``NormalParamExtractor`` and ``TanhNormal`` over the action spec.
+- **benchmarl**: a BenchMARL experiment checkpoint (``<run>/checkpoints/checkpoint_<frames>.pt``) of
+  an MLP actor on a bearing task (``bearing_env.integrations.benchmarl``).
+- **rllib**: an RLModule checkpoint folder (``module.save_to_path(dir)``, or
+  ``<algorithm checkpoint>/learner_group/learner/rl_module/<module id>``) of RLlib's default PPO
+  module (MLP encoder, then the ``pi`` head; Gaussian, actions normalised to the space's bounds, RLlib's
+  ``normalize_actions=True`` default).
+
+Data, not code: ``.pt`` files are read with ``torch.load(weights_only=True)``; RLlib's
+``module_state.pkl`` with an unpickler that builds numpy arrays, dtypes and dicts only (anything
+else in the file is refused, never imported); RLlib's ``class_and_ctor_args.pkl`` (pickled code) is
+never read. The network is rebuilt here from the weights alone, as a chain of dense layers with
+``activation`` between them, and evaluated in float64 by numpy on each follower's own row: an
+actor is decentralised by construction (the audit checks it as for every entry).
+
+An optional JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``) says what the
+weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identity", "action":
+"tanh_normal" | "unsquash" | "identity"}`` (defaults: the file's stem, tanh, and the library's
+action map: TorchRL/BenchMARL ``tanh_normal``, u = u_max tanh(loc); RLlib ``unsquash``,
+u = u_max clip(mean, -1, 1)). :func:`describe` writes it. The observation is the env's own
+(``bearing_env`` default spaces, not ``normalized``); the layout is read from the first layer's width.
+"""
+from __future__ import annotations
+
+import io
+import json
+import pickle
+import re
+from pathlib import Path
+
+import numpy as np
+
+from bearing_env import checks
+from bearing_env.io import LARGE_FILE, atomic_path, load_json, read_bounded
+from bearing_env.policy import PolicySpec, check_episode_start, check_observation
+
+LIBRARIES = ("torchrl", "benchmarl", "rllib")
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0), "identity": lambda x: x,
+               "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))}
+ACTIONS = ("tanh_normal", "unsquash", "identity")
+DEFAULT_ACTION = {"torchrl": "tanh_normal", "benchmarl": "tanh_normal", "rllib": "unsquash"}
+RLLIB_STATE = "module_state.pkl"
+_PARAM = re.compile(r"^(?P<prefix>.*)\.(?P<k>\d+)\.(?P<kind>weight|bias)$")
+_RLLIB_LAYERS = ("encoder.actor_encoder.net.mlp.", "pi.net.mlp.")
+
+
+def is_foreign(path) -> bool:
+    """Whether ``path`` is a checkpoint of this module's kinds (a ``.pt`` file, or an RLlib module folder)."""
+    p = Path(path)
+    return (p.is_file() and p.suffix == ".pt") or (p.is_dir() and (p / RLLIB_STATE).is_file())
+
+
+def config_file(path) -> Path:
+    p = Path(path)
+    return p.with_suffix(".json") if p.is_file() else p.parent / f"{p.name}.json"
+
+
+def files(path) -> list[Path]:
+    """The files whose bytes define the actor (for the leaderboard's shard key)."""
+    p = Path(path)
+    weights = p / RLLIB_STATE if p.is_dir() else p
+    return [weights] + ([config_file(p)] if config_file(p).exists() else [])
+
+
+def describe(path, name: str | None = None, activation: str = "tanh", action: str | None = None) -> Path:
+    """Write the JSON beside checkpoint ``path`` (see the module docstring); returns its path."""
+    p = Path(path)
+    if not is_foreign(p):
+        raise ValueError(f"{p}: not a TorchRL/BenchMARL .pt file or an RLlib module folder ({RLLIB_STATE})")
+    cfg = {"name": name or p.stem, "activation": activation, **({"action": action} if action else {})}
+    _check_config(cfg, p)
+    out = config_file(p)
+    with atomic_path(out) as tmp:
+        Path(tmp).write_text(json.dumps(cfg, indent=2) + "\n")
+    return out
+
+
+def _check_config(cfg: dict, path: Path) -> None:
+    unknown = sorted(set(cfg) - {"name", "activation", "action"})
+    if unknown:
+        raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action")
+    if cfg.get("activation", "tanh") not in ACTIVATIONS:
+        raise ValueError(f"{config_file(path)}: activation {cfg['activation']!r} is not one of {sorted(ACTIVATIONS)}")
+    if cfg.get("action", "tanh_normal") not in ACTIONS:
+        raise ValueError(f"{config_file(path)}: action {cfg['action']!r} is not one of {list(ACTIONS)}")
+
+
+class _ArraysOnly(pickle.Unpickler):
+    """Builds numpy arrays, dtypes and dicts; refuses every other global a pickle names."""
+
+    ALLOWED = {("numpy._core.numeric", "_frombuffer"), ("numpy.core.numeric", "_frombuffer"),
+               ("numpy", "dtype"), ("collections", "OrderedDict"),
+               ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "_reconstruct"),
+               ("numpy", "ndarray")}
+
+    def find_class(self, module, name):
+        if (module, name) not in self.ALLOWED:
+            raise ValueError(f"it would import {module}.{name}, which is not data")
+        import importlib
+
+        return getattr(importlib.import_module(module), name)
+
+
+def _flat(tree, prefix="") -> dict[str, np.ndarray]:
+    """Nested dicts of tensors/arrays as {dotted key: float64 array}."""
+    out = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flat(v, key + "."))
+        elif hasattr(v, "shape") and hasattr(v, "dtype") and str(v.dtype).replace("torch.", "").startswith("float"):
+            out[key] = np.asarray(v.detach().cpu().double() if hasattr(v, "detach") else v, dtype=np.float64)
+    return out
+
+
+def _chain(params: dict[str, np.ndarray], prefix: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    found: dict[int, dict[str, np.ndarray]] = {}
+    for key, a in params.items():
+        m = _PARAM.match(key)
+        if m and m["prefix"] == prefix:
+            found.setdefault(int(m["k"]), {})[m["kind"]] = a
+    return [(found[k]["weight"], found[k]["bias"]) for k in sorted(found)]
+
+
+def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
+    """(library, dense layers [(W (out, in) or (n_agents, out, in), b)]) of checkpoint ``path``."""
+    p = Path(path)
+    if p.is_dir():
+        raw = read_bounded(p / RLLIB_STATE, LARGE_FILE, "RLlib module state")
+        try:
+            state = _ArraysOnly(io.BytesIO(raw)).load()
+        except Exception as e:  # noqa: BLE001 - any failure to read it as data refuses it
+            raise ValueError(f"{p / RLLIB_STATE}: not an RLlib module state readable as data ({e})") from None
+        params = _flat(state) if isinstance(state, dict) else {}
+        layers = [layer for prefix in _RLLIB_LAYERS for layer in _chain(params, prefix.rstrip("."))]
+        library = "rllib"
+    else:
+        import torch
+
+        try:
+            state = torch.load(io.BytesIO(read_bounded(p, LARGE_FILE, "checkpoint")), weights_only=True,
+                               map_location="cpu")
+        except Exception as e:  # noqa: BLE001 - weights_only refuses anything that is not data
+            raise ValueError(f"{p}: not a torch checkpoint readable as data ({e})") from None
+        if not isinstance(state, dict):
+            raise ValueError(f"{p}: a torch file holding {type(state).__name__}, not a state dict")
+        params = _flat(state)
+        losses = sorted({k.split(".")[0] for k in params if k.startswith("loss_")})
+        library = "benchmarl" if losses else "torchrl"
+        if losses:
+            if len(losses) > 1:
+                raise ValueError(f"{p}: a BenchMARL checkpoint with several groups {losses}; one group is expected")
+            params = {k: v for k, v in params.items() if k.startswith(f"{losses[0]}.actor_network_params.")}
+        prefixes = sorted({m["prefix"] for k in params if (m := _PARAM.match(k)) and m["prefix"].endswith("params")})
+        if len(prefixes) != 1:
+            raise ValueError(f"{p}: expected one MultiAgentMLP's weights (...params.K.weight), found "
+                             f"{prefixes or 'none'}")
+        layers = _chain(params, prefixes[0])
+    if not layers:
+        raise ValueError(f"{p}: no dense layers found")
+    for (w1, _), (w2, _) in zip(layers, layers[1:]):
+        if w1.shape[-2] != w2.shape[-1] or w1.ndim != w2.ndim:
+            raise ValueError(f"{p}: layer widths do not chain ({w1.shape} then {w2.shape})")
+    return library, layers
+
+
+class ForeignActor:
+    """A TorchRL/BenchMARL/RLlib actor as a ``bearing_env.policy.Policy`` (module docstring)."""
+
+    def __init__(self, layers, library: str, config: dict):
+        self.layers, self.library = layers, library
+        self.activation = ACTIVATIONS[config.get("activation", "tanh")]
+        self.action = config.get("action", DEFAULT_ACTION[library])
+        self.name = str(config["name"])
+        self.config = {"seed": None, **config, "library": library}
+        self.n_in = layers[0][0].shape[-1]
+        self.n_out = layers[-1][0].shape[-2]
+        self.n_agents = layers[0][0].shape[0] if layers[0][0].ndim == 3 else None  # per-follower parameters
+
+    @classmethod
+    def load(cls, path) -> "ForeignActor":
+        p = Path(path)
+        library, layers = read_layers(p)
+        cfg_file = config_file(p)
+        cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
+        if not isinstance(cfg, dict):
+            raise ValueError(f"{cfg_file}: not a JSON object")
+        _check_config(cfg, p)
+        return cls(layers, library, {"name": p.stem, **cfg})
+
+    def obs_max_degree(self, scenario) -> int:
+        """The neighbour slots this actor reads on ``scenario`` (ValueError if it cannot act there)."""
+        d = scenario.d
+        slots, rest = divmod(self.n_in - 2 * d, 1 + 3 * d)
+        if rest or slots < 0 or self.n_out < d:
+            raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs and writes {self.n_out}: not a {d}-D "
+                             f"bearing observation and action (scenario {scenario.name!r})")
+        if slots < scenario.max_degree:
+            raise ValueError(f"actor {self.name!r} reads {slots} neighbour slots; scenario {scenario.name!r} has "
+                             f"followers with {scenario.max_degree} neighbours")
+        if self.n_agents is not None and self.n_agents != scenario.n_f:
+            raise ValueError(f"actor {self.name!r} has parameters for {self.n_agents} followers; scenario "
+                             f"{scenario.name!r} has {scenario.n_f}")
+        return int(slots)
+
+    def reset(self, spec: PolicySpec, num_worlds: int, seed=None) -> None:
+        if spec.layout.size != self.n_in:
+            raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs; the env's observation has "
+                             f"{spec.layout.size} (build it with obs_max_degree from obs_max_degree())")
+        if self.n_agents is not None and spec.n_f != self.n_agents:
+            raise ValueError(f"actor {self.name!r} has parameters for {self.n_agents} followers, the env has "
+                             f"{spec.n_f}")
+        self.spec, self.num_worlds = spec, checks.integer(num_worlds, "num_worlds", minimum=1)
+
+    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+        """Each follower's force from its own row: the dense chain, then the action map."""
+        spec = self.spec
+        obs = check_observation(obs, spec, self.num_worlds)
+        check_episode_start(episode_start, self.num_worlds)
+        x = np.asarray(obs, dtype=np.float64)  # (B, n_f, n_in)
+        for k, (w, b) in enumerate(self.layers):
+            x = (np.einsum("bfi,oi->bfo", x, w) + b if w.ndim == 2 else np.einsum("bfi,foi->bfo", x, w) + b)
+            if k < len(self.layers) - 1:
+                x = self.activation(x)
+        loc = x[..., : spec.d]  # NormalParamExtractor / RLlib's Gaussian inputs: [loc, scale]
+        u_max = spec.u_max
+        if self.action == "tanh_normal":
+            return u_max * np.tanh(loc)
+        if self.action == "unsquash":
+            return u_max * np.clip(loc, -1.0, 1.0)
+        return loc
+
+
+__all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "config_file", "describe", "files", "is_foreign",
+           "read_layers"]

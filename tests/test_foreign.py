@@ -1,0 +1,146 @@
+"""Actors from TorchRL, BenchMARL and RLlib as leaderboard entries (agents.foreign): each trained for a
+few iterations with the library's own loop, saved with its own format, read back as data, equal to
+the library's own deterministic action, audited and ranked."""
+import json
+import pickle
+import runpy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("torchrl")
+
+import bearing_env  # noqa: E402
+from agents.foreign import ForeignActor, describe  # noqa: E402
+from bearing_env.integrations.torchrl import GROUP, BearingTorchEnv  # noqa: E402
+from bearing_env.policy import spec_of  # noqa: E402
+from benchmark import entries  # noqa: E402
+from benchmark.entries import Entry  # noqa: E402
+from benchmark.leaderboard import leaderboard  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _deterministic(actor, td):
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        return actor(td)[GROUP, "action"].double().numpy()
+
+
+def _ours(path, scenario, obs):
+    actor = ForeignActor.load(path)
+    env = bearing_env.VectorBearingEnv(scenario, num_worlds=len(obs))
+    actor.reset(spec_of(env), len(obs))
+    return actor.act(obs.astype(np.float64), np.ones(len(obs), dtype=bool))
+
+
+def _rank(tmp_path, monkeypatch, paths):
+    """The smoke leaderboard with two scripted entries and ``paths``: the entries' rows and audits."""
+    scripted = [Entry(n, "analytic", n) for n in ("zero", "pd")]
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): scripted)
+    monkeypatch.setattr(entries, "CHECKPOINT_DIR", tmp_path / "no_shipped_checkpoints")
+    leaderboard("smoke", tmp_path / "lb", policies=[str(p) for p in paths], workers=1, progress=False)
+    rows = json.loads((tmp_path / "lb" / "episodes.json").read_text())
+    table = (tmp_path / "lb" / "leaderboard.md").read_text()
+    return rows, table
+
+
+def test_torchrl_and_benchmarl_actors_train_save_and_rank(tmp_path, monkeypatch):
+    pytest.importorskip("benchmarl")
+    tr = runpy.run_path(str(EXAMPLES / "torchrl_mappo.py"))
+    history = tr["train"]("case2", iterations=2, num_worlds=4, steps_per_batch=16, epochs=1, save=tmp_path / "mappo.pt")
+    assert len(history) == 2
+    env = BearingTorchEnv("case2", num_worlds=5, seed=3)
+    actor = tr["make_actor"](env)
+    actor.load_state_dict(torch.load(tmp_path / "mappo.pt", weights_only=True))
+    td = env.reset()
+    obs = td[GROUP, "observation"].numpy()
+    np.testing.assert_allclose(_ours(tmp_path / "mappo.pt", "case2", obs), _deterministic(actor, td), atol=1e-4)
+
+    exp = runpy.run_path(str(EXAMPLES / "benchmarl_mappo.py"))["experiment"](
+        "mappo", "case2", iterations=1, envs=8, frames=800, horizon=1.0, folder=str(tmp_path / "bm"), checkpoint=True)
+    exp.run()
+    (ckpt,) = Path(exp.folder_name).glob("checkpoints/*.pt")
+    describe(ckpt, name="benchmarl-mappo")
+    np.testing.assert_allclose(_ours(ckpt, "case2", obs), _deterministic(exp.policy, td), atol=1e-4)
+
+    rows, table = _rank(tmp_path, monkeypatch, [tmp_path / "mappo.pt", ckpt])
+    for name in ("rl:torchrl-mappo-case2", "rl:benchmarl-mappo"):
+        mine = [r for r in rows if r["entry"] == name]
+        assert len(mine) == 2 * 3 and all(np.isfinite(r["rms_position_error"]) for r in mine), name
+        assert f"| {name} |" in table or name in table
+
+
+@pytest.mark.slow
+@pytest.mark.alone
+def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch):
+    pytest.importorskip("ray.rllib")
+    res = runpy.run_path(str(EXAMPLES / "rllib_ppo.py"))["main"](
+        ["--scenario", "case2", "--iterations", "1", "--horizon", "1", "--batch", "400", "--save", str(tmp_path / "m")])
+    from ray.rllib.core.columns import Columns
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    module = RLModule.from_checkpoint(res["module"])  # RLlib's own loader (pickles: trusted here, never by us)
+    env = bearing_env.VectorBearingEnv("case2", num_worlds=4)
+    obs, _ = env.reset(seed=1)
+    with torch.no_grad():
+        x = torch.as_tensor(obs.reshape(-1, obs.shape[-1]), dtype=torch.float32)
+        out = module.forward_inference({Columns.OBS: x})
+    mean = out[Columns.ACTION_DIST_INPUTS][:, :2].double().numpy().reshape(4, 3, 2)
+    want = env.scenario.u_max * np.clip(mean, -1, 1)  # RLlib's unsquash of a normalised action
+    np.testing.assert_allclose(_ours(res["module"], "case2", obs), want, atol=1e-3)
+    rows, _ = _rank(tmp_path, monkeypatch, [res["module"]])
+    assert len([r for r in rows if r["entry"] == "rl:rllib-ppo-case2"]) == 2 * 3
+
+
+def _tiny_pt(path, n_in=32, n_out=4, agents=None):
+    lead = () if agents is None else (agents,)
+    shapes = {0: (8, n_in), 2: (n_out, 8)}  # an activation sits between the layers (index 1)
+    sd = {f"module.0.module.0.params.{k}.{w}": torch.randn(*lead, *s)
+          for k, (a, b) in shapes.items() for w, s in (("weight", (a, b)), ("bias", (a,)))}
+    torch.save(sd, path)
+    return path
+
+
+def test_a_handmade_actor_matches_its_own_forward_and_says_where_it_cannot_act(tmp_path):
+    path = _tiny_pt(tmp_path / "a.pt")
+    sd = torch.load(path, weights_only=True)
+    env = bearing_env.VectorBearingEnv("case2", num_worlds=2)
+    obs, _ = env.reset(seed=0)
+    h = np.tanh(obs @ sd["module.0.module.0.params.0.weight"].double().numpy().T
+                + sd["module.0.module.0.params.0.bias"].double().numpy())
+    loc = (h @ sd["module.0.module.0.params.2.weight"].double().numpy().T
+           + sd["module.0.module.0.params.2.bias"].double().numpy())[..., :2]
+    np.testing.assert_allclose(_ours(path, "case2", obs), env.scenario.u_max * np.tanh(loc), rtol=1e-12)
+    actor = ForeignActor.load(path)
+    assert actor.obs_max_degree(env.scenario) == 4 and actor.name == "a"
+    with pytest.raises(ValueError, match="not a 3-D bearing observation"):
+        actor.obs_max_degree(bearing_env.make_scenario("gravity3d_f4"))
+    per_follower = ForeignActor.load(_tiny_pt(tmp_path / "b.pt", agents=3))
+    assert per_follower.obs_max_degree(env.scenario) == 4
+    with pytest.raises(ValueError, match="parameters for 3 followers"):
+        per_follower.obs_max_degree(bearing_env.make_scenario("adapt2d_train"))  # 4 followers
+
+
+class _Payload:
+    def __reduce__(self):
+        return (print, ("this ran",))
+
+
+def test_what_is_not_data_is_refused_and_never_run(tmp_path, capsys):
+    torch.save({"module.0.module.0.params.0.weight": _Payload()}, tmp_path / "evil.pt")
+    with pytest.raises(ValueError, match="not a torch checkpoint readable as data"):
+        ForeignActor.load(tmp_path / "evil.pt")
+    folder = tmp_path / "evil_module"
+    folder.mkdir()
+    (folder / "module_state.pkl").write_bytes(pickle.dumps({"pi.net.mlp.0.weight": _Payload()}))
+    with pytest.raises(ValueError, match="builtins.print, which is not data"):
+        ForeignActor.load(folder)
+    assert "this ran" not in capsys.readouterr().out
+    path = _tiny_pt(tmp_path / "a.pt")
+    (tmp_path / "a.json").write_text(json.dumps({"name": "x", "activaton": "relu"}))
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['activaton'\]"):
+        ForeignActor.load(path)
