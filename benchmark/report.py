@@ -288,8 +288,8 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
                 xerr=np.nan_to_num([est - lo, hi - est]), color=colors, capsize=3)
         ax.set_xscale("log")
         ax.axvline(FAILED_RMS, color="k", lw=0.8, ls=":")
-        ax.set_title(f"{t}: ranked by RMS error (geometric mean, 95 % CI)", fontsize=10)
-        ax.set_xlabel(f"RMS position error, worst follower (m; a failure counts {FAILED_RMS:g} m)", fontsize=8)
+        ax.set_title(t, fontsize=11, fontweight="bold")
+        ax.set_xlabel("RMS position error of the worst follower (m)", fontsize=8)
         ax.tick_params(labelsize=8)
     from matplotlib.patches import Patch
 
@@ -299,7 +299,9 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     if any(not r["complete"] for t in tracks for r in ranked(agg, t)):
         handles.append(Patch(color="none", label="* partial: not every scenario of the track applies"))
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    fig.suptitle(f"Each track's entries ranked by the geometric mean of the worst follower's RMS position error "
+                 f"(bars: 95 % CI; a failed episode counts {FAILED_RMS:g} m, the dotted line)", fontsize=11)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     save_figure(fig, out / "leaderboard.png")
     plt.close(fig)
     files.append("leaderboard.png")
