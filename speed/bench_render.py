@@ -1,7 +1,9 @@
 """Frame rate of ``render()`` (rgb_array, 480 x 480) and of video export, one row per scenario.
 
 Each row: the median over --repeats runs of the frames/s of 60 consecutive frames (one env step
-between frames, the step excluded from the time), after a warm-up frame.
+between frames, the step excluded from the time), after a warm-up frame; then the frames/s of
+writing those 60 frames as MP4 and as GIF (``bearing_env.render.save_video``, median of --repeats)
+and each file's size.
 
     python speed/bench_render.py            (prints a markdown table)
 """
@@ -31,16 +33,40 @@ def frame_rate(name: str, frames: int = 60) -> float:
     return frames / spent
 
 
+def export(frames: np.ndarray, suffix: str) -> tuple[float, int]:
+    """(frames/s of writing ``frames`` as a ``suffix`` video, its size in bytes)."""
+    import tempfile
+    from pathlib import Path
+
+    from bearing_env.render import save_video
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"v{suffix}"
+        t0 = time.perf_counter()
+        save_video(frames, path)
+        return len(frames) / (time.perf_counter() - t0), path.stat().st_size
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (default %(default)s)")
     args = ap.parse_args(argv)
-    print("| scenario | d | followers | render frames/s (median of %d) |" % args.repeats)
-    print("|---|---:|---:|---:|")
+    print(f"| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s | GIF kB |"
+          f"\n|---|---:|---:|---:|---:|---:|---:|---:|")
     for name in SCENARIOS:
         s = bearing_env.make_scenario(name)
         fps = statistics.median(frame_rate(name) for _ in range(args.repeats))
-        print(f"| {name} | {s.d} | {s.n_f} | {fps:.0f} |")
+        env = bearing_env.parallel_env(name, render_mode="rgb_array")
+        env.reset(seed=0)
+        frames = []
+        for _ in range(60):
+            env.step({a: np.full(env.scenario.d, 5.0) for a in env.agents})
+            frames.append(env.render())
+        frames = np.asarray(frames)
+        mp4 = [export(frames, ".mp4") for _ in range(args.repeats)]
+        gif = [export(frames, ".gif") for _ in range(args.repeats)]
+        print(f"| {name} | {s.d} | {s.n_f} | {fps:.0f} | {statistics.median(r for r, _ in mp4):.0f} | "
+              f"{mp4[0][1] / 1e3:.0f} | {statistics.median(r for r, _ in gif):.0f} | {gif[0][1] / 1e3:.0f} |")
     return 0
 
 

@@ -17,7 +17,8 @@ def add(sub) -> None:
     o.add_argument("--horizon", type=POSITIVE, default=None, help="episode length in seconds (default: the scenario's)")
     o.add_argument("--out", required=True, help="output folder")
     o.add_argument("--video", default=None, metavar="FILE",
-                   help="also write the episode as a video: FILE.mp4 or FILE.gif (needs the video extra)")
+                   help="also write the episode as a video: FILE.mp4 or FILE.gif (needs the video extra; a GIF writes "
+                        "about 4x slower and is about 10x larger: docs/performance.md)")
     trust_arg(o)
 
 
