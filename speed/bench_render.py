@@ -51,8 +51,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (default %(default)s)")
     args = ap.parse_args(argv)
-    print(f"| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s | GIF kB |"
-          f"\n|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s "
+          "| GIF kB |\n|---|---:|---:|---:|---:|---:|---:|---:|")
     for name in SCENARIOS:
         s = bearing_env.make_scenario(name)
         fps = statistics.median(frame_rate(name) for _ in range(args.repeats))
