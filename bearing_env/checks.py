@@ -49,7 +49,7 @@ def seed(x, name: str = "seed") -> int | None:
 
 def indices(x, name: str, size: int) -> np.ndarray:
     """Integer indices in 0..size-1 or a boolean mask of length ``size``, as int64 indices."""
-    a = np.asarray(x)
+    a = x if isinstance(x, np.ndarray) else np.asarray(x)
     if a.dtype == bool:
         if a.shape != (size,):
             raise ValueError(f"{name}: a boolean mask must have shape ({size},), got {a.shape}")

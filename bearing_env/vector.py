@@ -68,6 +68,7 @@ PRIVILEGED = ("privileged_position_error", "privileged_velocity_error", "privile
               "privileged_min_distance", "privileged_time")
 INFO_KEYS = ("reason", "clipped", *PRIVILEGED)
 """Every env form's info keys (per follower in the ParallelEnv/AEC/TorchRL forms; batched here)."""
+_PRIVILEGED_FIELDS = ("position_error", "velocity_error", "bearing_error", "min_distance", "time")  # diagnostics()
 PER_WORLD = ("reason", "privileged_min_distance", "privileged_time")  # one value per world; the rest per follower
 
 OBS_DTYPE = np.float64
@@ -148,10 +149,16 @@ class VectorBearingEnv:
         self._seed = np.zeros(B, np.uint64)       # each world's seed and episode: its keys (core.starts)
         self._episode = np.zeros(B, np.uint64)
         self._seeded = np.zeros(B, dtype=bool)
+        self._all_seeded = False
         out = self._out  # read-only views of the buffers, what copy=False hands out
         self._obs_view, self._clipped_view, self._reason_view = map(_read_only, (out.obs, out.clipped, out.reason))
         self._privileged_views = {"position_error": _read_only(out.pos_err), "velocity_error": _read_only(out.vel_err),
                                   "bearing_error": _read_only(out.bear_err), "min_distance": _read_only(out.min_dist)}
+        self._time = np.zeros(B)  # what copy=False hands out as the time, refilled at every call
+        self._time_view = _read_only(self._time)
+        views = {**self._privileged_views, "time": self._time_view}
+        self._info_views = {"reason": self._reason_view, "clipped": self._clipped_view,
+                            **{f"privileged_{k}": views[k] for k in _PRIVILEGED_FIELDS}}
         self._reset_fn: Any = None                # the reset kernel, resolved at the first reset
         self.done = np.ones(B, dtype=bool)
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
@@ -258,22 +265,25 @@ class VectorBearingEnv:
             self._episode[worlds[given]] = 0
             self._seeded[worlds[given]] = True
             go_on = worlds[~given]
-        fresh = go_on[~self._seeded[go_on]]
-        if len(fresh):  # never seeded: a random seed
-            self._seed[fresh] = np.random.SeedSequence().generate_state(len(fresh), np.uint64)
-            self._seeded[fresh] = True
-            self._episode[fresh] = np.uint64(2**64 - 1)  # + 1 below: episode 0
-        self._episode[go_on] += np.uint64(1)
+        if not self._all_seeded:
+            fresh = go_on[~self._seeded[go_on]]
+            if len(fresh):  # never seeded: a random seed
+                self._seed[fresh] = np.random.SeedSequence().generate_state(len(fresh), np.uint64)
+                self._seeded[fresh] = True
+                self._episode[fresh] = np.uint64(2**64 - 1)  # + 1 below: episode 0
+            self._all_seeded = bool(self._seeded.all())
+        advance = go_on is worlds  # the kernel moves every world on by one episode (else: those not seeded here)
+        if not advance:
+            self._episode[go_on] += np.uint64(1)
         scale, given_p, given_v = self._initial_followers(len(worlds), options) if options else (1.0, _NONE, _NONE)
-        args = (worlds, self._seed, self._episode, scale, given_p, given_v, self.scenario.start, self.sim.state(),
-                self._phys, self._sens, self._task, self._out)
+        args = (worlds, self._seed, self._episode, advance, scale, given_p, given_v, self.scenario.start,
+                self.sim.state(), self._phys, self._sens, self._task, self._out, self.done)
         if self._reset_fn is None:
             self._reset_fn = resolve(reset_kernel, *args)
-        failed = self._reset_fn(*args)
+        failed = self._reset_fn(*args)  # clears done of the worlds it reset
         if failed >= 0:
             raise RuntimeError(f"{self.scenario.name}: could not draw non-colliding follower starts for world "
                                f"{worlds[failed]} in {MAX_ATTEMPTS} attempts")
-        self.done[worlds] = False
         if self._renderer is not None and self._render_world in worlds:
             self._renderer.clear()
         if self.normalized:
@@ -429,16 +439,19 @@ class VectorBearingEnv:
         """What a policy must never see: true errors, bearing errors, min distance, time (copies,
         or read-only views with ``copy=False``)."""
         got = self._privileged_views
-        return {**({k: a.copy() for k, a in got.items()} if copy else got), "time": self.sim.time}
+        if copy:
+            return {**{k: a.copy() for k, a in got.items()}, "time": self.sim.time}
+        self.sim.time_into(self._time)
+        return {**got, "time": self._time_view}
 
     def _info(self, copy: bool = True) -> dict:
         """The info of a step or reset (``INFO_KEYS``): copies, or read-only views of the env's buffers."""
-        out = self._out
-        priv = self.diagnostics(copy)
-        return {"reason": out.reason.copy() if copy else self._reason_view,
-                "clipped": out.clipped.copy() if copy else self._clipped_view,
-                **{f"privileged_{k}": priv[k] for k in ("position_error", "velocity_error", "bearing_error",
-                                                        "min_distance", "time")}}
+        if not copy:
+            self.sim.time_into(self._time)
+            return dict(self._info_views)
+        priv = self.diagnostics()
+        return {"reason": self._out.reason.copy(), "clipped": self._out.clipped.copy(),
+                **{f"privileged_{k}": priv[k] for k in _PRIVILEGED_FIELDS}}
 
     def __getstate__(self):
         state = self.__dict__.copy()

@@ -31,6 +31,7 @@ def _steps(parallel: bool) -> str:
         env = bearing_env.VectorBearingEnv(WARM_SCENARIO, num_worlds=PARALLEL_MIN_WORLDS_FUSED)
         env.reset(seed=0)
         env.step(np.zeros((env.num_worlds, env.n_f, env.d)))
+        env.reset_worlds([0], copy=False)  # the views' time (core.simulator._times)
         return "parallel step"
     par = bearing_env.parallel_env(WARM_SCENARIO)
     par.reset(seed=0)

@@ -348,6 +348,7 @@ def main(argv=None):
 
     profile = __import__("profile_step").table(R)
     rl_eval = __import__("bench_rl_eval").table(max(1, R // 2))
+    render = __import__("bench_render").table(max(1, R // 2))
     threads = torch.get_num_threads()  # VMAS's; the training table runs torch on 1 thread (bench_train)
     train = [] if args.skip_train else __import__("bench_train").table(args.train_steps, R)
     if args.out:
@@ -366,6 +367,7 @@ def main(argv=None):
         body = {k: "\n".join(v) for k, v in sections.items()}
         write_text(args.out, DOC.format(head=head, ratios="\n".join(f"- {x}" for x in ratios), train="\n".join(train),
                                         profile="\n".join(profile), rl_eval="\n".join(rl_eval),
+                                        render="\n".join(render), repeats=max(1, R // 2),
                                         cold_lb=_cold_leaderboard(args.out), **body))
 
 
@@ -406,6 +408,18 @@ period of one world.
 ## Training throughput (`bearing train`'s pipeline, `speed/bench_train.py`)
 
 {train}
+
+## Rendering and video export (`speed/bench_render.py`)
+
+`render()` at 480 × 480 (rgb_array; the ParallelEnv, `VectorBearingEnv.render` and TorchRL's
+`render(mode="rgb_array")` draw with the same `bearing_env.render.Renderer`), and writing 60 of
+those frames with `bearing_env.render.save_video`; medians of {repeats} runs:
+
+{render}
+
+MP4 (the default: `bearing rollout --video FILE.mp4`) writes several times faster than GIF and is an
+order of magnitude smaller; a GIF is for pages that cannot embed a video. Drawing, not the simulator,
+bounds a rendered rollout.
 
 ## Cold and warm starts
 
@@ -472,8 +486,10 @@ What is left:
   sincos (a vector library) would too.
 - **The Python around the kernel** (table): argument checks, the small output copies and the info
   dict, ~50–70 µs at B = 1024. `reset_worlds` is one compiled call (`core.starts`: starts and noise
-  keys from a counter-based generator keyed by seed and episode); what is left is the copy of every
-  world's observation it returns, which `copy=False` (read-only views, what the SB3 VecEnv uses) skips.
+  keys from a counter-based generator keyed by seed and episode; the kernel advances the episode
+  numbers and clears `done` itself); with `copy=False` (read-only views, what the SB3 VecEnv uses) a
+  call is 7-10 µs, about 3 of them unboxing the kernel's ~40 arrays; the default copies every world's
+  observation it returns (~50 µs at B = 1024).
 - **Learned entries** (table above) run inside the fused loop like analytic ones (`agents/compiled.py`),
   but a deep-sets forward in float64 with one summation order (what makes its episodes the same on
   any CPU) costs ~20 µs per follower-decision here, 5–9 GFLOP/s and a tanh per hidden unit: an RL job

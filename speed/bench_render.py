@@ -5,7 +5,7 @@ between frames, the step excluded from the time), after a warm-up frame; then th
 writing those 60 frames as MP4 and as GIF (``bearing_env.render.save_video``, median of --repeats)
 and each file's size.
 
-    python speed/bench_render.py            (prints a markdown table)
+    python speed/bench_render.py            (prints a markdown table; make bench puts it in docs/performance.md)
 """
 from __future__ import annotations
 
@@ -47,15 +47,14 @@ def export(frames: np.ndarray, suffix: str) -> tuple[float, int]:
         return len(frames) / (time.perf_counter() - t0), path.stat().st_size
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (default %(default)s)")
-    args = ap.parse_args(argv)
-    print("| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s "
-          "| GIF kB |\n|---|---:|---:|---:|---:|---:|---:|---:|")
+def table(repeats: int) -> list[str]:
+    """The markdown table, one row per scenario, printed as it goes."""
+    lines = ["| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s "
+             "| GIF kB |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    print("\n".join(lines), flush=True)
     for name in SCENARIOS:
         s = bearing_env.make_scenario(name)
-        fps = statistics.median(frame_rate(name) for _ in range(args.repeats))
+        fps = statistics.median(frame_rate(name) for _ in range(repeats))
         env = bearing_env.parallel_env(name, render_mode="rgb_array")
         env.reset(seed=0)
         frames = []
@@ -63,10 +62,18 @@ def main(argv=None) -> int:
             env.step({a: np.full(env.scenario.d, 5.0) for a in env.agents})
             frames.append(env.render())
         frames = np.asarray(frames)
-        mp4 = [export(frames, ".mp4") for _ in range(args.repeats)]
-        gif = [export(frames, ".gif") for _ in range(args.repeats)]
-        print(f"| {name} | {s.d} | {s.n_f} | {fps:.0f} | {statistics.median(r for r, _ in mp4):.0f} | "
-              f"{mp4[0][1] / 1e3:.0f} | {statistics.median(r for r, _ in gif):.0f} | {gif[0][1] / 1e3:.0f} |")
+        mp4 = [export(frames, ".mp4") for _ in range(repeats)]
+        gif = [export(frames, ".gif") for _ in range(repeats)]
+        lines.append(f"| {name} | {s.d} | {s.n_f} | {fps:.0f} | {statistics.median(r for r, _ in mp4):.0f} | "
+                     f"{mp4[0][1] / 1e3:.0f} | {statistics.median(r for r, _ in gif):.0f} | {gif[0][1] / 1e3:.0f} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (default %(default)s)")
+    table(ap.parse_args(argv).repeats)
     return 0
 
 

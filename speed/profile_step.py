@@ -39,7 +39,7 @@ def step_parts(overrides: dict, repeats: int) -> dict:
     two[[1, B // 2]] = True
     return interleaved({"reset": per_call(lambda: env.reset_worlds(two), 200),
                         "reset views": per_call(lambda: env.reset_worlds(two, copy=False), 200),
-                        "step": per_call(lambda: env.step(u), 200),
+                        "step": per_call(lambda: env.step(u, only_running=True), 200),  # ~2 700 steps in: a collision
                         "parallel": per_call(lambda: parallel(*args), 200),
                         "serial": per_call(lambda: serial(*args), 50),
                         "sensor": per_call(lambda: sensing.observe(env.sim.p, env.sim.v, env._sens, out.obs,

@@ -102,14 +102,24 @@ def test_drawn_starts_lie_in_their_balls_apart(seed, episode):
 
 
 def test_reset_views_are_read_only_and_equal_the_copies():
-    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3)
-    env.reset(seed=0)
-    view, info = env.reset_worlds([1], seed=5, copy=False)
-    other = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3)
-    other.reset(seed=0)
-    copy, info_copy = other.reset_worlds([1], seed=5)
+    """Views and copies agree after a few steps (the unreset worlds' time and errors included), and
+    an unseeded reset of worlds 0 and 2 continues their episodes in both."""
+    envs = [bearing_env.VectorBearingEnv("paper_case2", num_worlds=3) for _ in range(2)]
+    got = []
+    for env, copy in zip(envs, (False, True)):
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.full((3, 3, 2), 0.5))
+        env.reset_worlds([0, 2], copy=copy)
+        env.step(np.full((3, 3, 2), 0.5))
+        got.append(env.reset_worlds([1], seed=5, copy=copy))
+        assert not env.done.any()
+    (view, info), (copy, info_copy) = got
     np.testing.assert_array_equal(view, copy)
     assert info["reason"].tolist() == info_copy["reason"].tolist() == [0] * 3
+    np.testing.assert_allclose(info["privileged_time"], [0.01, 0.0, 0.01])
+    for k in bearing_env.INFO_KEYS:  # the views hold what the copies do
+        np.testing.assert_array_equal(info[k], info_copy[k], err_msg=k)
     with pytest.raises(ValueError, match="read-only"):
         view[0, 0, 0] = 1.0
     with pytest.raises(ValueError, match="read-only"):

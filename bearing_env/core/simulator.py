@@ -18,6 +18,12 @@ SEMI_IMPLICIT_EULER, RK4 = 0, 1
 INTEGRATORS = {"semi_implicit_euler": SEMI_IMPLICIT_EULER, "rk4": RK4}
 
 
+@njit(cache=True, error_model="numpy")
+def _times(step_count, dt, out):
+    for b in range(step_count.shape[0]):
+        out[b] = step_count[b] * dt
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _rk4_sum(x, h6, k1, k2, k3, k4):
     """x + h/6 (k1 + 2 k2 + 2 k3 + k4) for 3-tuples."""
@@ -117,6 +123,11 @@ class Simulator:
     @property
     def time(self) -> np.ndarray:
         return self.step_count * self.scenario.control_dt
+
+    def time_into(self, out: np.ndarray) -> np.ndarray:
+        """``time`` written into ``out`` (B,), what ``time`` gives bit for bit, without allocating."""
+        _times(self.step_count, self.scenario.control_dt, out)
+        return out
 
     def target(self) -> np.ndarray:
         """p*(t) (B, n, d): the t = 0 target shifted by the leaders' displacement."""

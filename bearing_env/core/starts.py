@@ -72,15 +72,19 @@ def draw_start(key, start, scale, p, n_l):
 
 
 @njit(cache=True, error_model="numpy")
-def reset_worlds(worlds, seeds, episodes, scale, given_p, given_v, start, state, phys, sens, task, out):
+def reset_worlds(worlds, seeds, episodes, advance, scale, given_p, given_v, start, state, phys, sens, task, out,
+                 done):
     """Reset ``worlds`` in place: t = 0, leaders at p_l(0) with v_r(0), followers drawn (or at
     ``given_p``, (len(worlds), n_f, d), when it has rows; ``given_v`` likewise), their noise key,
-    outputs, observations and diagnostics. Returns -1, or the position in ``worlds`` of a world whose
-    start could not be drawn (nothing after it is reset)."""
+    outputs, observations and diagnostics, ``done`` cleared; with ``advance`` each world's episode
+    number first moves on by one (uint64, wrapping). Returns -1, or the position in ``worlds`` of a
+    world whose start could not be drawn (nothing after it is reset)."""
     n_l = phys.n_l
     n_f, d = start.targets.shape
     for k in range(worlds.shape[0]):
         b = worlds[k]
+        if advance:
+            episodes[b] += np.uint64(1)
         state.step[b] = 0
         for i in range(n_l):
             for a in range(d):
@@ -99,6 +103,7 @@ def reset_worlds(worlds, seeds, episodes, scale, given_p, given_v, start, state,
         out.reason[b] = RUNNING
         for f in range(n_f):
             out.clipped[b, f] = 0
+        done[b] = False
     refresh(worlds, state, phys, sens, task, out)
     return -1
 
