@@ -25,6 +25,7 @@ from numba import njit
 
 import bearing_env
 from baselines import AdaptiveBearingLaw
+from bearing_env.core.elementary import sincos
 from bearing_env.io import write_text
 from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
@@ -56,7 +57,7 @@ def _hand_fused(n_steps, p, v, eta, th, u_max, prm, phys, nb, degree, g_star):
                 gs = g0 * s0 + g1 * s1
                 e0 += prm.k_p * (g0 - g_star[f, k, 0]) + prm.k_v * r0 + prm.gamma * (s0 - g0 * gs)
                 e1 += prm.k_p * (g1 - g_star[f, k, 1]) + prm.k_v * r1 + prm.gamma * (s1 - g1 * gs)
-            c, sn = np.cos(p[i, 1]), np.sin(p[i, 1])
+            sn, c = sincos(p[i, 1])  # the kernels' libm-free sin and cos (bearing_env.core.elementary)
             x0, x1 = eta[f, 0], eta[f, 1]
             y01 = 2.0 * c * e0 + c * e1 - sn * v[i, 1] * x0 - sn * (v[i, 0] + v[i, 1]) * x1
             y11 = c * e0 + sn * v[i, 0] * x0
@@ -74,7 +75,8 @@ def _hand_fused(n_steps, p, v, eta, th, u_max, prm, phys, nb, degree, g_star):
         for f in range(n - n_l):  # the plant under the held u
             i = n_l + f
             t = phys.theta[f]
-            c, ts = np.cos(p[i, 1]), t[1] * np.sin(p[i, 1])
+            sn, c = sincos(p[i, 1])
+            ts = t[1] * sn
             m00, m01, m11 = t[0] + 2.0 * t[1] * c + phys.payload, t[2] + t[1] * c, t[2] + phys.payload
             r0 = u[f, 0] - phys.friction * v[i, 0] + ts * (v[i, 1] * v[i, 0] + (v[i, 0] + v[i, 1]) * v[i, 1])
             r1 = u[f, 1] - phys.friction * v[i, 1] - ts * v[i, 0] * v[i, 0]
@@ -263,11 +265,54 @@ def main(argv=None):
     ap.add_argument("--skip-train", action="store_true", help="skip the training-throughput table")
     ap.add_argument("--train-steps", type=int, default=50_000, help="PPO steps per training run")
     args = ap.parse_args(argv)
-    R = args.repeats
     import torch
 
     torch.set_num_threads(os.cpu_count() or 1)
-    sections = {}
+    sections: dict[str, list[str]] = {}
+    try:
+        _measure(args, sections)
+    except KeyboardInterrupt:
+        print(f"interrupted: {args.out or 'nothing'} holds the sections measured so far", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _write(args, sections: dict, done: bool) -> None:
+    """docs/performance.md with the sections measured so far (written after each one, atomically: an
+    interrupted run leaves a page that says which sections it did not reach)."""
+    if not args.out:
+        return
+    import numba
+    import torch
+
+    vmas_v = ""
+    if not args.skip_peers and "batched" in sections:
+        import vmas
+
+        vmas_v = f", VMAS {vmas.__version__}"
+    head = (f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__}{vmas_v}; median of "
+            f"{args.repeats} timed runs after a warm-up, ratios of two medians of the same run.\nCommand: "
+            "`python speed/bench_env.py --out docs/performance.md` (`make bench`)."
+            + ("" if done else "\n\n**Partial page**: the run stopped before the sections marked *not measured*."))
+
+    class Missing(dict):
+        def __missing__(self, key):
+            return "*not measured*: the run stopped before this section."
+
+    body = Missing({k: "\n".join(v) for k, v in sections.items()}, head=head, cold_lb=_cold_leaderboard(args.out),
+                   repeats=max(1, args.repeats // 2))
+    write_text(args.out, DOC.format_map(body))
+
+
+def _measure(args, sections: dict) -> None:
+    """Every section in turn, each printed row by row and written to --out as soon as it is complete."""
+    R = args.repeats
+
+    def done(name: str, lines=None) -> None:
+        if lines is not None:
+            sections[name] = list(lines)
+        _write(args, sections, done=name == "train")
 
     def table(name, header):
         sections[name] = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
@@ -305,6 +350,7 @@ def main(argv=None):
                   f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 2×)",
                   "point-mass case / VMAS navigation at B = 1024: "
                   f"{rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
+    done("ratios", [f"- {x}" for x in ratios])
 
     fused, limit, loop = faithful(R)
     table("faithful", ["path", "wall time", "vs the limit"])
@@ -314,6 +360,7 @@ def main(argv=None):
         f"{limit:.2f} s", "1")
     row("faithful", "step-by-step Python loop (`Uncompiled`, extrapolated from 5 s)", f"{loop:.0f} s",
         f"{loop / limit:.0f}×")
+    done("faithful")
 
     table("pettingzoo", ["what", "setting", "result", "ratio"])
     par = parallel_rate(bearing_env.parallel_env, 3000, R)
@@ -338,6 +385,7 @@ def main(argv=None):
                 f"{r['native_ppo']:,.0f} steps/s", f"{r['native_ppo'] / r['supersuit_ppo']:.1f}")
             row("pettingzoo", "PPO (MlpPolicy) training on SuperSuit", f"{rows} rows",
                 f"{r['supersuit_ppo']:,.0f} steps/s", "")
+    done("pettingzoo")
 
     cold, warmup_s, warm = first_step_times(R)
     table("cold", ["what", "result"])
@@ -345,30 +393,13 @@ def main(argv=None):
     row("cold", "`bearing warmup` on an empty cache (make runs it after installing)", f"{warmup_s:.0f} s")
     row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
         "(target ≤ 3 s)")
-
-    profile = __import__("profile_step").table(R)
-    rl_eval = __import__("bench_rl_eval").table(max(1, R // 2))
-    render = __import__("bench_render").table(max(1, R // 2))
-    threads = torch.get_num_threads()  # VMAS's; the training table runs torch on 1 thread (bench_train)
-    train = [] if args.skip_train else __import__("bench_train").table(args.train_steps, R)
-    if args.out:
-        import numba
-
-        vmas_v = ""
-        if not args.skip_peers:
-            import vmas
-
-            vmas_v = f", VMAS {vmas.__version__}"
-        head = (f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-                f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__} "
-                f"({threads} threads for VMAS){vmas_v}; median of {R} timed runs after a warm-up, ratios "
-                f"of two medians of the same run.\nCommand: `python speed/bench_env.py --out docs/performance.md` "
-                f"(`make bench`).")
-        body = {k: "\n".join(v) for k, v in sections.items()}
-        write_text(args.out, DOC.format(head=head, ratios="\n".join(f"- {x}" for x in ratios), train="\n".join(train),
-                                        profile="\n".join(profile), rl_eval="\n".join(rl_eval),
-                                        render="\n".join(render), repeats=max(1, R // 2),
-                                        cold_lb=_cold_leaderboard(args.out), **body))
+    done("cold")
+    done("profile", __import__("profile_step").table(R))
+    done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2)))
+    done("render", __import__("bench_render").table(max(1, R // 2)))
+    if args.skip_train:
+        sections["train"] = ["(skipped: --skip-train)"]
+    done("train", None if args.skip_train else __import__("bench_train").table(args.train_steps, R))
 
 
 def _cold_leaderboard(out) -> str:
@@ -501,4 +532,4 @@ What is left:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -176,6 +176,45 @@ def test_other_algorithms_train_and_load(tmp_path, algo):
     np.testing.assert_array_equal(a.u, b.u)
 
 
+@pytest.mark.slow
+def test_one_seed_trains_the_same_checkpoint_twice(tmp_path):
+    """Reproducible training on one machine: the shipped recipe's pieces (deep sets, raw observations,
+    the log reward), one seed, two runs: every tensor of both checkpoints (weights, optimiser state) and
+    every number of the learning curve but the wall time are equal."""
+    import io
+    import zipfile
+
+    import torch
+
+    runs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        Trainer("ppo", "paper_case1", seed=3, out=out, num_worlds=2, horizon=1.0, policy="deepsets",
+                features="no_position", normalize=False, reward="log").learn(3000, eval_every=2000, progress=False)
+        runs.append(out)
+    for name in ("model.zip", "best.zip"):
+        a, b = (zipfile.ZipFile(r / name) for r in runs)
+        members = [m for m in a.namelist() if m.endswith(".pth")]
+        assert members and members == [m for m in b.namelist() if m.endswith(".pth")]
+        for m in members:
+            ta, tb = (torch.load(io.BytesIO(z.read(m)), weights_only=True) for z in (a, b))
+            assert _tensors(ta, torch) and all(torch.equal(x, y) for x, y in zip(_tensors(ta, torch),
+                                                                                  _tensors(tb, torch))), (name, m)
+    curves = [[line.rsplit(",", 1)[0] for line in (r / "learning_curve.csv").read_text().splitlines()] for r in runs]
+    assert len(curves[0]) >= 3 and curves[0] == curves[1]
+
+
+def _tensors(tree, torch) -> list:
+    """Every tensor of a nested state dict, in key order."""
+    if isinstance(tree, torch.Tensor):
+        return [tree]
+    if isinstance(tree, dict):
+        return [t for k in sorted(tree, key=str) for t in _tensors(tree[k], torch)]
+    if isinstance(tree, (list, tuple)):
+        return [t for v in tree for t in _tensors(v, torch)]
+    return []
+
+
 def test_no_position_features_drop_only_the_own_position(tmp_path):
     venv = FollowerVecEnv("paper_case1", num_worlds=1, features="no_position")
     full = FollowerVecEnv("paper_case1", num_worlds=1)

@@ -73,3 +73,21 @@ def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
     cells = lines[-1].strip("|").split("|")
     assert lines[-1].startswith("| case2 |") and len(cells) == 4
     assert cells[2].strip().endswith("×)") and "ppo-deepsets" in cells[3]
+
+
+def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
+    """make bench writes the page after every section: a run stopped by Ctrl-C leaves the sections it
+    finished, the others marked not measured, and says the page is partial."""
+    bench = _module("bench_env")
+
+    def measure(args, sections):
+        sections["faithful"] = ["| path | wall time | vs the limit |", "|---|---|---|", "| fused | 1.00 s | 1 |"]
+        bench._write(args, sections, done=False)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "_measure", measure)
+    page = tmp_path / "performance.md"
+    assert bench.main(["--out", str(page), "--skip-peers"]) == 130
+    text = page.read_text()
+    assert "| fused | 1.00 s | 1 |" in text and "**Partial page**" in text
+    assert text.count("*not measured*") >= 8 and "{" not in text.split("## Batched")[1][:400]
