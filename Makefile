@@ -6,7 +6,7 @@ OUT    ?= results
 
 .PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report faithful-step \
         sampled-law \
-        bad-input bench clean
+        bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
 
 $(BIN)/python:
@@ -114,9 +114,13 @@ bad-input: $(VENV)/.dev
 
 # the speed tables against VMAS, MPE2 and SuperSuit, training throughput, cold starts -> docs/performance.md
 # (about 15 min for speed/bench_env.py, then 15 min for the cold and warm leaderboards of speed/bench_cold.py)
+# speed against the peers, each section written to docs/performance.md as it finishes (about 10 min on 2 cores)
 bench: $(VENV)/.dev
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
+
+# the cold and warm `make leaderboard` (three leaderboards, ~25 min): its section of docs/performance.md
+bench-cold: $(VENV)/.dev
 	$(BIN)/python speed/bench_cold.py --out docs/performance.md
 
 clean:

@@ -236,25 +236,26 @@ def sb3_rates(worlds, repeats, train_steps):
 
 
 def first_step_times(repeats):
-    """First ParallelEnv reset + step in a fresh process (import included): on an empty numba cache,
-    and after `bearing warmup` (what make runs after installing)."""
+    """First ParallelEnv reset + step in a fresh process (import included): on an empty numba cache
+    (min(repeats, 3) runs, each about 20 s of compiling), and after one `bearing warmup` (what make runs
+    after installing; one run: 2-3 minutes of compiling, whose spread is small beside it) in
+    ``repeats`` fresh processes."""
     code = ("import time; t=time.perf_counter(); import numpy as np, bearing_env; "
             "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
             "print(time.perf_counter()-t)")
     run = lambda env: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,  # noqa: E731
                                            text=True, check=True).stdout)
-    cold, warm, warmup = [], [], []
-    for _ in range(repeats):
+    cold = []
+    for _ in range(min(repeats, 3)):
         with tempfile.TemporaryDirectory() as cache:
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-            cold.append(run(env))
-        with tempfile.TemporaryDirectory() as cache:
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "benchmark.cli", "warmup"], env=env, capture_output=True, check=True)
-            warmup.append(time.perf_counter() - t0)
-            warm.append(run(env))
-    return statistics.median(cold), statistics.median(warmup), statistics.median(warm)
+            cold.append(run(dict(os.environ, NUMBA_CACHE_DIR=cache)))
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "benchmark.cli", "warmup"], env=env, capture_output=True, check=True)
+        warmup = time.perf_counter() - t0
+        warm = [run(env) for _ in range(repeats)]
+    return statistics.median(cold), warmup, statistics.median(warm)
 
 
 def main(argv=None):
@@ -389,8 +390,9 @@ def _measure(args, sections: dict) -> None:
 
     cold, warmup_s, warm = first_step_times(R)
     table("cold", ["what", "result"])
-    row("cold", "first `parallel_env().reset(); step()` in a fresh process, empty numba cache", f"{cold:.1f} s")
-    row("cold", "`bearing warmup` on an empty cache (make runs it after installing)", f"{warmup_s:.0f} s")
+    row("cold", f"first `parallel_env().reset(); step()` in a fresh process, empty numba cache (median of "
+        f"{min(R, 3)})", f"{cold:.1f} s")
+    row("cold", "`bearing warmup` on an empty cache (make runs it after installing; one run)", f"{warmup_s:.0f} s")
     row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
         "(target ≤ 3 s)")
     done("cold")
