@@ -237,7 +237,7 @@ def sb3_rates(worlds, repeats, train_steps):
 
 def first_step_times(repeats):
     """First ParallelEnv reset + step in a fresh process (import included): on an empty numba cache
-    (min(repeats, 3) runs, each about 20 s of compiling), and after one `bearing warmup` (what make runs
+    (min(repeats, 2) runs, each about 25 s of compiling), and after one `bearing warmup` (what make runs
     after installing; one run: 2-3 minutes of compiling, whose spread is small beside it) in
     ``repeats`` fresh processes."""
     code = ("import time; t=time.perf_counter(); import numpy as np, bearing_env; "
@@ -246,7 +246,7 @@ def first_step_times(repeats):
     run = lambda env: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,  # noqa: E731
                                            text=True, check=True).stdout)
     cold = []
-    for _ in range(min(repeats, 3)):
+    for _ in range(min(repeats, 2)):
         with tempfile.TemporaryDirectory() as cache:
             cold.append(run(dict(os.environ, NUMBA_CACHE_DIR=cache)))
     with tempfile.TemporaryDirectory() as cache:
@@ -391,7 +391,7 @@ def _measure(args, sections: dict) -> None:
     cold, warmup_s, warm = first_step_times(R)
     table("cold", ["what", "result"])
     row("cold", f"first `parallel_env().reset(); step()` in a fresh process, empty numba cache (median of "
-        f"{min(R, 3)})", f"{cold:.1f} s")
+        f"{min(R, 2)})", f"{cold:.1f} s")
     row("cold", "`bearing warmup` on an empty cache (make runs it after installing; one run)", f"{warmup_s:.0f} s")
     row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
         "(target ≤ 3 s)")

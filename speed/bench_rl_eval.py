@@ -17,6 +17,7 @@ from timing import interleaved
 SCENARIOS = ("case2", "gen2d@1000000", "gen3d@1000000")
 ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:residual-pd", "rl:residual-sampled")
 SEEDS = tuple(range(10))
+TORCH_SCENARIOS = ("case2",)  # the torch comparison column (twice the time of the compiled path) on these only
 
 
 def _torch_path(entry):
@@ -35,8 +36,9 @@ def _torch_path(entry):
     return OnTorch(**dataclasses.asdict(entry))
 
 
-def job_seconds(scenario: str, repeats: int) -> dict:
-    """Seconds of one evaluate(job) per entry on ``scenario`` (and per RL entry on the torch path)."""
+def job_seconds(scenario: str, repeats: int, on_torch: bool = True) -> dict:
+    """Seconds of one evaluate(job) per entry on ``scenario`` (and, with ``on_torch``, per RL entry on the
+    torch path)."""
     from bearing_env import make_scenario
 
     from benchmark.entries import entries_from, rl_entries
@@ -49,9 +51,9 @@ def job_seconds(scenario: str, repeats: int) -> dict:
         [e for e in rl_entries() if e.name in ENTRIES]
     for e in entries:
         runners[e.name] = lambda e=e: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
-        if e.kind == "rl":
-            on_torch = _torch_path(e)
-            runners[e.name + " (torch)"] = lambda e=on_torch: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+        if e.kind == "rl" and on_torch:
+            slow = _torch_path(e)
+            runners[e.name + " (torch)"] = lambda e=slow: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
     return interleaved(runners, repeats)
 
 
@@ -72,11 +74,11 @@ def table(repeats: int) -> list[str]:
              "|---|" + "---|" * (len(ENTRIES) + 1)]
     print("\n".join(lines), flush=True)
     for scenario in SCENARIOS:
-        t = job_seconds(scenario, repeats)
+        t = job_seconds(scenario, repeats, on_torch=scenario in TORCH_SCENARIOS)
         base = t["pd-tuned"]
         cells = [f"{t[e]:.2f} s" + ("" if e == "pd-tuned" else f" ({t[e] / base:.0f}×)") for e in ENTRIES]
         torch_cells = ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES
-                                if e.startswith("rl:"))
+                                if e.startswith("rl:")) if scenario in TORCH_SCENARIOS else "not timed"
         lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
         print(lines[-1], flush=True)
     return lines
