@@ -196,10 +196,12 @@ def test_one_seed_trains_the_same_checkpoint_twice(tmp_path):
         a, b = (zipfile.ZipFile(r / name) for r in runs)
         members = [m for m in a.namelist() if m.endswith(".pth")]
         assert members and members == [m for m in b.namelist() if m.endswith(".pth")]
-        for m in members:
-            ta, tb = (torch.load(io.BytesIO(z.read(m)), weights_only=True) for z in (a, b))
-            assert _tensors(ta, torch) and all(torch.equal(x, y) for x, y in zip(_tensors(ta, torch),
-                                                                                  _tensors(tb, torch))), (name, m)
+        compared = 0
+        for m in members:  # policy.pth (weights), policy.optimizer.pth (Adam's moments), pytorch_variables.pth
+            ta, tb = (_tensors(torch.load(io.BytesIO(z.read(m)), weights_only=True), torch) for z in (a, b))
+            assert len(ta) == len(tb) and all(torch.equal(x, y) for x, y in zip(ta, tb)), (name, m)
+            compared += len(ta)
+        assert compared > 10, name
     curves = [[line.rsplit(",", 1)[0] for line in (r / "learning_curve.csv").read_text().splitlines()] for r in runs]
     assert len(curves[0]) >= 3 and curves[0] == curves[1]
 
