@@ -81,6 +81,17 @@ def describe(path, name: str | None = None, activation: str = "tanh", action: st
     return out
 
 
+def read_config(path) -> dict:
+    """The checkpoint's JSON (checked), with its name defaulting to the file's stem; the weights are not read."""
+    p = Path(path)
+    cfg_file = config_file(p)
+    cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{cfg_file}: not a JSON object")
+    _check_config(cfg, p)
+    return {"name": p.stem, **cfg}
+
+
 def _check_config(cfg: dict, path: Path) -> None:
     unknown = sorted(set(cfg) - {"name", "activation", "action"})
     if unknown:
@@ -185,14 +196,8 @@ class ForeignActor:
 
     @classmethod
     def load(cls, path) -> "ForeignActor":
-        p = Path(path)
-        library, layers = read_layers(p)
-        cfg_file = config_file(p)
-        cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
-        if not isinstance(cfg, dict):
-            raise ValueError(f"{cfg_file}: not a JSON object")
-        _check_config(cfg, p)
-        return cls(layers, library, {"name": p.stem, **cfg})
+        library, layers = read_layers(path)
+        return cls(layers, library, read_config(path))
 
     def obs_max_degree(self, scenario) -> int:
         """The neighbour slots this actor reads on ``scenario`` (ValueError if it cannot act there)."""
@@ -238,4 +243,4 @@ class ForeignActor:
 
 
 __all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "config_file", "describe", "files", "is_foreign",
-           "read_layers"]
+           "read_config", "read_layers"]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from agents.foreign import is_foreign as _foreign  # numpy only: torch is imported when an actor is read
+from agents.foreign import read_config
 from baselines import BASELINES, make_baseline, shipped
 from bearing_env.io import load_json
 
@@ -98,10 +99,8 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
             raise ValueError(f"--policy {p}: unknown baseline and no such checkpoint (a registered baseline, "
                              "module:factory, a checkpoint .zip or a folder of them, a TorchRL/BenchMARL .pt, "
                              "an RLlib module folder)")
-        if _foreign(p):
-            from agents.foreign import ForeignActor
-
-            out.append(Entry(f"rl:{ForeignActor.load(p).name}", "rl", str(p)))
+        if _foreign(p):  # its name from its JSON; the weights are read by validate()
+            out.append(Entry(f"rl:{read_config(p)['name']}", "rl", str(p)))
             continue
         zips = sorted(p.glob("*.zip")) if p.is_dir() else [p]
         if not zips:

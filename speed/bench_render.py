@@ -20,17 +20,18 @@ import bearing_env
 SCENARIOS = ("paper_case1", "rand2d_f10", "gravity3d_f6")
 
 
-def frame_rate(name: str, frames: int = 60) -> float:
+def frame_rate(name: str, frames: int = 60) -> tuple[float, np.ndarray]:
+    """(frames/s of ``frames`` renders, one step apart, the steps untimed; the frames)."""
     env = bearing_env.parallel_env(name, render_mode="rgb_array")
     env.reset(seed=0)
     env.render()
-    spent = 0.0
+    spent, drawn = 0.0, []
     for _ in range(frames):
         env.step({a: np.full(env.scenario.d, 5.0) for a in env.agents})
         t0 = time.perf_counter()
-        env.render()
+        drawn.append(env.render())
         spent += time.perf_counter() - t0
-    return frames / spent
+    return frames / spent, np.asarray(drawn)
 
 
 def export(frames: np.ndarray, suffix: str) -> tuple[float, int]:
@@ -54,14 +55,8 @@ def table(repeats: int) -> list[str]:
     print("\n".join(lines), flush=True)
     for name in SCENARIOS:
         s = bearing_env.make_scenario(name)
-        fps = statistics.median(frame_rate(name) for _ in range(repeats))
-        env = bearing_env.parallel_env(name, render_mode="rgb_array")
-        env.reset(seed=0)
-        frames = []
-        for _ in range(60):
-            env.step({a: np.full(env.scenario.d, 5.0) for a in env.agents})
-            frames.append(env.render())
-        frames = np.asarray(frames)
+        runs = [frame_rate(name) for _ in range(repeats)]
+        fps, frames = statistics.median(r for r, _ in runs), runs[0][1]
         mp4 = [export(frames, ".mp4") for _ in range(repeats)]
         gif = [export(frames, ".gif") for _ in range(repeats)]
         lines.append(f"| {name} | {s.d} | {s.n_f} | {fps:.0f} | {statistics.median(r for r, _ in mp4):.0f} | "
