@@ -49,8 +49,8 @@ class SetNet(NamedTuple):
     (rows: followers evaluated at once; slot rows: their real neighbour slots)."""
 
     keep: np.ndarray     # (inputs,) observation entries read (all but the own position)
-    table: np.ndarray    # (layers, 3) n_out, n_in, offset into params
-    params: np.ndarray   # every layer's W (column-major) then b
+    table: np.ndarray    # (layers, 3) n_out, n_in, first row in weights
+    weights: np.ndarray  # (rows, widest): a layer's W^T (row j: input j's weight on every output), then b
     ranges: np.ndarray   # (4, 2) layers of phi, rho, the policy net and the action layer
     d: int
     rate_scale: float
@@ -88,16 +88,18 @@ class CompiledSetNetwork:
             raise ValueError("policy layers other than Linear + Tanh")
         nets = [_layers(fx.phi), _layers(fx.rho), _layers(policy.mlp_extractor.policy_net),
                 _layers([policy.action_net])]
-        table, params = [], []
-        offset = 0
+        table, blocks = [], []
+        first = 0
         for net in nets:
             for W, b in net:
-                table.append((W.shape[0], W.shape[1], offset))
-                params += [W.T.ravel(), b]  # column-major: the kernel's inner loop runs over outputs
-                offset += W.size + b.size
+                table.append((W.shape[0], W.shape[1], first))
+                blocks += [W.T, b[None]]  # input j's weights on every output are a row: the inner loop's
+                first += W.shape[1] + 1
+        widest = max(block.shape[1] for block in blocks)
         counts = np.cumsum([0] + [len(n) for n in nets])
         self.table = np.asarray(table, dtype=np.int64)
-        self.params = np.concatenate(params).astype(np.float64)
+        self.weights = np.ascontiguousarray(np.concatenate(  # C order: a row is contiguous (vector loads)
+            [np.pad(block, ((0, 0), (0, widest - block.shape[1]))) for block in blocks]), dtype=np.float64)
         self.ranges = np.asarray([(counts[k], counts[k + 1]) for k in range(4)], dtype=np.int64)
         self.d, self.rate_scale, self.velocity_scale = d, float(fx.rate_scale), float(fx.velocity_scale)
 
@@ -113,7 +115,7 @@ class CompiledSetNetwork:
         def wide(n=slots):
             return np.zeros((n, width))
 
-        return SetNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self.table, params=self.params,
+        return SetNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self.table, weights=self.weights,
                       ranges=self.ranges, d=self.d, rate_scale=self.rate_scale, velocity_scale=self.velocity_scale,
                       x=np.zeros((rows, len(keep))), where=np.zeros((rows, 3), np.int64), owner=ints(), key=ints(),
                       todo=ints(), g_star=np.zeros((slots, self.d)), msg0=wide(), valid=ints(), a=wide(), b=wide(),
@@ -130,32 +132,43 @@ class CompiledSetNetwork:
 
 
 @njit(cache=True, error_model="numpy")
-def _dense(table, params, first, stop, x, rows, n, net, tanh_last):
-    """Layers first..stop-1 on x[:rows, :n] into net.res; tanh after each (after the last only if
-    ``tanh_last``); returns the result's width. Every output sums its terms in the order j = 0, 1, ...
-    (rows and outputs are lanes, never reassociated); a weight column serves every row."""
+def _affine(weights, first, n_out, j0, n_in, s, o):
+    """o = b + Σ_{j ≥ j0} s_j W[:, j] for one row (s_j = 0 below j0: the centring terms' zeroed inputs).
+    Each output sums its terms in the order j = j0, j0 + 1, ... (outputs are the vector lanes, never
+    reassociated), four inputs per pass over the outputs."""
+    bias = weights[first + n_in]
+    for i in range(n_out):
+        o[i] = bias[i]
+    j = j0
+    while j + 4 <= n_in:
+        w0, w1, w2, w3 = weights[first + j], weights[first + j + 1], weights[first + j + 2], weights[first + j + 3]
+        x0, x1, x2, x3 = s[j], s[j + 1], s[j + 2], s[j + 3]
+        for i in range(n_out):
+            o[i] = (((o[i] + w0[i] * x0) + w1[i] * x1) + w2[i] * x2) + w3[i] * x3
+        j += 4
+    while j < n_in:
+        w, xj = weights[first + j], s[j]
+        for i in range(n_out):
+            o[i] += w[i] * xj
+        j += 1
+
+
+@njit(cache=True, error_model="numpy")
+def _dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last):
+    """Layers first..stop-1 on x[:rows, :n] into net.res (the first layer's inputs below j0 are zero);
+    tanh after each (after the last only if ``tanh_last``); returns the result's width."""
     src, dst = net.a, net.b
     for r in range(rows):
         for k in range(n):
             src[r, k] = x[r, k]
     for layer in range(first, stop):
-        n_out, n_in, off = table[layer, 0], table[layer, 1], table[layer, 2]
-        bias = off + n_out * n_in
+        n_out, n_in, row = table[layer, 0], table[layer, 1], table[layer, 2]
         for r in range(rows):
-            for i in range(n_out):
-                dst[r, i] = params[bias + i]
-        for j in range(n_in):
-            col = off + j * n_out
-            for r in range(rows):
-                xj = src[r, j]
-                if xj == 0.0:
-                    continue  # adds ±0 to every output: skipped (the zeroed inputs of the centring terms)
+            o = dst[r]
+            _affine(weights, row, n_out, j0 if layer == first else 0, n_in, src[r], o)
+            if layer < stop - 1 or tanh_last:
                 for i in range(n_out):
-                    dst[r, i] += params[col + i] * xj
-        if layer < stop - 1 or tanh_last:
-            for r in range(rows):
-                for i in range(n_out):
-                    dst[r, i] = tanh(dst[r, i])
+                    o[i] = tanh(o[i])
         src, dst = dst, src
         n = n_out
     for r in range(rows):
@@ -168,7 +181,7 @@ def _dense(table, params, first, stop, x, rows, n, net, tanh_last):
 def _set_actions(net, rows, out):
     """The BearingSetExtractor forward (agents.features), then the policy and action layers, for the
     inputs net.x[:rows]; writes the actions clipped to [-1, 1] into out (rows, d)."""
-    d, table, params, ranges, x = net.d, net.table, net.params, net.ranges, net.x
+    d, table, weights, ranges, x = net.d, net.table, net.weights, net.ranges, net.x
     inp, inp0, feats, res, msg0 = net.inp, net.inp0, net.feats, net.res, net.msg0
     n_x = x.shape[1]
     slot = 1 + 3 * d
@@ -197,10 +210,10 @@ def _set_actions(net, rows, out):
                 t += 1
             net.owner[m], net.key[m] = r, key
             m += 1
-    n = _dense(table, params, ranges[0, 0], ranges[0, 1], inp, m, 3 * d, net, True)
+    n = _dense(table, weights, ranges[0, 0], ranges[0, 1], inp, m, 3 * d, 0, net, True)
     _copy(res, net.msg, m, n)
     if t > 0:  # the zero messages φ(0, 0, g*) not cached yet
-        _dense(table, params, ranges[0, 0], ranges[0, 1], inp0, t, 3 * d, net, True)
+        _dense(table, weights, ranges[0, 0], ranges[0, 1], inp0, t, 3 * d, 2 * d, net, True)
         for q in range(t):
             key = net.key[net.todo[q]]
             for k in range(n):
@@ -219,21 +232,21 @@ def _set_actions(net, rows, out):
         for k in range(hidden):
             inp[r, k] += net.msg[q, k]
             inp[r, k] -= msg0[net.key[q], k]
-    n = _dense(table, params, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, net, True)
+    n = _dense(table, weights, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, 0, net, True)
     for r in range(rows):
         for k in range(n):
             feats[r, 2 * d + k] = res[r, k]
-    _dense(table, params, ranges[1, 0], ranges[1, 1], inp0, rows, hidden + d, net, True)
+    _dense(table, weights, ranges[1, 0], ranges[1, 1], inp0, rows, hidden + d, hidden, net, True)
     for r in range(rows):
         for k in range(n):
             feats[r, 2 * d + k] -= res[r, k]
     n = 2 * d + n
     src = feats
     if ranges[2, 1] > ranges[2, 0]:
-        n = _dense(table, params, ranges[2, 0], ranges[2, 1], feats, rows, n, net, True)
+        n = _dense(table, weights, ranges[2, 0], ranges[2, 1], feats, rows, n, 0, net, True)
         src = res
     _copy(src, inp, rows, n)
-    _dense(table, params, ranges[3, 0], ranges[3, 1], inp, rows, n, net, False)
+    _dense(table, weights, ranges[3, 0], ranges[3, 1], inp, rows, n, 0, net, False)
     for r in range(rows):
         for c in range(d):
             out[r, c] = min(max(res[r, c], -1.0), 1.0)
