@@ -73,20 +73,69 @@ class BearingSetExtractor(BaseFeaturesExtractor):
         self.rho = _mlp(hidden + d, [width, width])
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        d = self.d
+        """The features of the module docstring, by :func:`_centred`: φ on the real slots only (a padded
+        slot is never read) with its centring term once per distinct g* of the batch, ρ's centring
+        term's first layer on v alone; a third of the plain formula's work on the train suites (about
+        half of their slots are padding, and few g* repeat)."""
+        d, n = self.d, len(obs)
         D = degree_of(obs.shape[-1], d, position=False)
-        slots = obs[:, : D * (1 + 3 * d)].reshape(len(obs), D, 1 + 3 * d)
-        real = slots[..., :1] != 0
-        e = slots[..., 1:1 + d] - slots[..., 1 + 2 * d:1 + 3 * d]
-        rate = slots[..., 1 + d:1 + 2 * d] * self.rate_scale
-        g_star = slots[..., 1 + 2 * d:]
-        zero = torch.zeros_like(e)
-        msg = self.phi(torch.cat([e, rate, g_star], -1)) - self.phi(torch.cat([zero, zero, g_star], -1))
-        # torch.where, not a product with the mask: whatever a padded slot holds cannot leak in
-        pooled = torch.where(real, msg, 0.0).sum(1)
-        v = obs[:, -d:] * self.velocity_scale
-        h = self.rho(torch.cat([pooled, v], -1)) - self.rho(torch.cat([torch.zeros_like(pooled), v], -1))
-        return torch.cat([torch.where(real, e, 0.0).sum(1), torch.where(real, rate, 0.0).sum(1), h], -1)
+        slots = obs[:, : D * (1 + 3 * d)].reshape(n, D, 1 + 3 * d)
+        where = (slots[..., 0] != 0).nonzero(as_tuple=True)  # (row, slot) of every real slot
+        real = slots[where]
+        e = real[:, 1:1 + d] - real[:, 1 + 2 * d:]
+        rate = real[:, 1 + d:1 + 2 * d] * self.rate_scale
+        er = torch.cat([e, rate], -1)
+        terms = torch.cat([er, _centred(self.phi, er, *_distinct_rows(real[:, 1 + 2 * d:]))], -1)
+        # the sums over a row's slots in slot order, not index_add_ (whose CPU kernel adds in parallel)
+        placed = terms.new_zeros(n, D, terms.shape[1])
+        placed[where] = terms
+        sums = placed.sum(1)
+        v = (obs[:, -d:] * self.velocity_scale).contiguous()  # a GEMM's rounding depends on its input's layout
+        return torch.cat([sums[:, :2 * d], _centred(self.rho, sums[:, 2 * d:], v)], -1)
+
+
+def plain_features(ex: BearingSetExtractor, obs: torch.Tensor) -> torch.Tensor:
+    """The module docstring's formula computed in full, the reference ``BearingSetExtractor.forward`` is
+    tested and timed against (tests/test_rl_policies.py, speed/bench_train.py): φ and its centring
+    term on every slot, padded ones included, masked sums, ρ on [pooled, v] and on [0, v]."""
+    d = ex.d
+    D = degree_of(obs.shape[-1], d, position=False)
+    slots = obs[:, : D * (1 + 3 * d)].reshape(len(obs), D, 1 + 3 * d)
+    real = slots[..., :1] != 0
+    e = slots[..., 1:1 + d] - slots[..., 1 + 2 * d:]
+    rate = slots[..., 1 + d:1 + 2 * d] * ex.rate_scale
+    g_star = slots[..., 1 + 2 * d:]
+    msg = ex.phi(torch.cat([e, rate, g_star], -1)) - ex.phi(torch.cat([0 * e, 0 * rate, g_star], -1))
+    pooled = torch.where(real, msg, 0.0).sum(1)
+    v = obs[:, -d:] * ex.velocity_scale
+    h = ex.rho(torch.cat([pooled, v], -1)) - ex.rho(torch.cat([0 * pooled, v], -1))
+    return torch.cat([torch.where(real, e, 0.0).sum(1), torch.where(real, rate, 0.0).sum(1), h], -1)
+
+
+def _centred(mlp: nn.Sequential, a: torch.Tensor, s: torch.Tensor, which: torch.Tensor | None = None):
+    """mlp([a, s]) - mlp([0, s]) for rows (a_k, s[which_k]) (which=None: s row by row), the first
+    layer's share of s computed once and shared by both terms: where a is 0 the two first-layer
+    outputs are the same numbers, so the difference is exactly 0 (at zero bearing error and rate)."""
+    first, k = mlp[0], a.shape[1]
+    base = nn.functional.linear(s, first.weight[:, k:], first.bias)
+    zero = mlp[1:](base)
+    if which is not None:  # index_select: its gradient is index_add_, whose CPU kernel adds in index order
+        base, zero = base.index_select(0, which), zero.index_select(0, which)  # (x[which]'s: atomic adds)
+    return mlp[1:](base + nn.functional.linear(a, first.weight[:, :k])) - zero
+
+
+def _distinct_rows(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(the distinct rows of x, each row's index among them): ``torch.unique(x, dim=0,
+    return_inverse=True)`` by one stable sort per column (30× faster on the CPU)."""
+    order = torch.arange(len(x), device=x.device)
+    for c in reversed(range(x.shape[1])):
+        order = order[torch.sort(x[order, c], stable=True).indices]
+    ordered = x[order]
+    new = torch.ones(len(x), dtype=torch.bool, device=x.device)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(1)
+    which = torch.empty_like(order)
+    which[order] = new.cumsum(0) - 1
+    return ordered[new], which
 
 
 def gate(obs: np.ndarray, layout: ObservationLayout, eps: float = GATE_EPS) -> np.ndarray:

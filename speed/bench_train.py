@@ -1,10 +1,13 @@
 """Training throughput: PPO steps/s of `bearing train`'s pipeline and where the time goes.
 
-For each (policy, rows) it builds the same Trainer `bearing train` builds (paper Case 1, 3 followers per
-world, so 24 rows = 8 worlds, 192 rows = 64 worlds), trains for --steps environment steps (counted per
-row) and splits the wall time into the env (the VecEnv's step_wait: physics, sensing, reward, resets),
-the update (PPO.train: the gradient epochs) and the rest of collection (policy inference, buffers).
-Evaluation is off (its cost is separate: `--eval-every` in `bearing train`). Median of --repeats runs.
+For each configuration it builds the Trainer `bearing train` builds (paper Case 1, 3 followers per world,
+so 24 rows = 8 worlds, 192 rows = 64 worlds; and the shipped recipe itself, `make train`'s 2-D and 3-D
+train splits), trains for --steps environment steps (counted per row, rounded up to whole rollouts) and
+splits the wall time into the env (the VecEnv's step_wait: physics, sensing, reward, resets), the update
+(PPO.train: the gradient epochs) and the rest of collection (policy inference, buffers). Evaluation is
+off (its cost is separate: `--eval-every` in `bearing train`). A deep-sets row is timed twice in turns:
+with the encoder as it is and with its formula computed in full (`agents.features.plain_features`, the
+encoder before it skipped padded slots and shared its centring terms). Median of --repeats runs.
 `make bench` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
 
     python speed/bench_train.py
@@ -16,18 +19,41 @@ import os
 import platform
 import statistics
 import time
+from typing import NamedTuple
 
 import torch
 
-from agents.train import Trainer
+from agents.features import BearingSetExtractor, plain_features
+from agents.train import Trainer, training_scenarios
 
-CONFIGS = [("mlp", 24), ("mlp", 192), ("deepsets", 24), ("deepsets", 192)]
+
+class Config(NamedTuple):
+    policy: str
+    label: str
+    suite: str | None  # a train split (the shipped recipe), or None: paper Case 1
+    num_worlds: int
 
 
-def once(policy: str, rows: int, steps: int) -> dict:
-    kw = dict(policy=policy, normalize=policy == "mlp", features="no_position" if policy == "deepsets" else "all",
-              decision_period=0.05, gamma_horizon=2.0, n_steps=128, n_epochs=5, reward="log", horizon=30.0)
-    tr = Trainer("ppo", "paper_case1", num_worlds=rows // 3, out="/tmp/bench_train_unused", **kw)
+CONFIGS = [Config("mlp", "Case 1", None, 8), Config("mlp", "Case 1", None, 64),
+           Config("deepsets", "Case 1", None, 8), Config("deepsets", "Case 1", None, 64),
+           Config("deepsets", "shipped 2-D recipe (`make train`)", "default+2d+sampled", 2),
+           Config("deepsets", "shipped 3-D recipe (`make train`)", "default+3d", 4)]
+
+
+def once(config: Config, steps: int, plain: bool = False) -> dict:
+    """One timed training run; ``plain``: the deep-sets encoder computes its formula in full."""
+    kw = dict(policy=config.policy, normalize=config.policy == "mlp",
+              features="no_position" if config.policy == "deepsets" else "all", decision_period=0.05,
+              gamma_horizon=2.0, n_steps=128, n_epochs=5, reward="log")
+    if config.suite is None:
+        tr = Trainer("ppo", "paper_case1", num_worlds=config.num_worlds, out="/tmp/bench_train_unused",
+                     horizon=30.0, **kw)
+    else:
+        tr = Trainer("ppo", training_scenarios(suite=config.suite), num_worlds=config.num_worlds,
+                     out="/tmp/bench_train_unused", horizon=None, action_scale=20.0, **kw)
+    if plain:
+        for fx in {id(m): m for m in tr.model.policy.modules() if isinstance(m, BearingSetExtractor)}.values():
+            fx.forward = lambda obs, fx=fx: plain_features(fx, obs)
     env, model = tr.env, tr.model
     spent = {"env": 0.0, "update": 0.0}
     calls = {"env": 0, "update": 0}
@@ -50,25 +76,35 @@ def once(policy: str, rows: int, steps: int) -> dict:
     wall = time.perf_counter() - t0
     done = model.num_timesteps
     return {"steps_per_s": done / wall, "env": spent["env"] / wall, "update": spent["update"] / wall,
-            "other": 1 - (spent["env"] + spent["update"]) / wall, "calls": calls, "n_steps": model.n_steps}
+            "other": 1 - (spent["env"] + spent["update"]) / wall, "calls": calls, "n_steps": model.n_steps,
+            "rows": model.n_envs}
 
 
-def table(steps: int, repeats: int) -> list[str]:
+def table(steps: int, repeats: int, configs=CONFIGS) -> list[str]:
     """The markdown table (a heading line, then one row per configuration), printed as it goes."""
     torch.set_num_threads(1)  # as `bearing train --seeds` runs each seed
     lines = [f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
              f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), "
-             "paper Case 1, "
-             f"0.05 s decisions, evaluation off; {steps} steps per run, median of {repeats} runs (the shares "
-             "are of the median run's wall time).", "",
-             "| policy | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers |",
-             "|---|---:|---:|---:|---:|---:|"]
-    for policy, rows in CONFIGS:
-        runs = sorted((once(policy, rows, steps) for _ in range(repeats)), key=lambda r: r["steps_per_s"])
+             f"0.05 s decisions, evaluation off; at least {steps} steps per run, median of {repeats} runs (the "
+             "shares are of the median run's wall time); deep-sets rows also with the encoder's formula "
+             "computed in full (`plain_features`: the encoder before this change), timed in turns.", "",
+             "| policy | scenarios | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers "
+             "| steps/s, encoder in full | speed-up |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    print("\n".join(lines), flush=True)
+    for config in configs:
+        runs, plain = [], []
+        for _ in range(repeats):
+            runs.append(once(config, steps))
+            if config.policy == "deepsets":
+                plain.append(once(config, steps, plain=True))
+        runs.sort(key=lambda r: r["steps_per_s"])
         m = runs[len(runs) // 2]
         rate = statistics.median(r["steps_per_s"] for r in runs)
-        lines.append(f"| {policy} | {rows} | {rate:.3g} | {m['env']:.0%} | "
-                     f"{m['update']:.0%} | {m['other']:.0%} |")
+        before = statistics.median(r["steps_per_s"] for r in plain) if plain else None
+        tail = f"{before:.3g} | {rate / before:.1f}×" if before else " | "
+        lines.append(f"| {config.policy} | {config.label} | {m['rows']} | {rate:.3g} | {m['env']:.0%} | "
+                     f"{m['update']:.0%} | {m['other']:.0%} | {tail} |")
         print(lines[-1], flush=True)
     return lines
 

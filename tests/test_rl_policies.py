@@ -12,7 +12,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 import bearing_env  # noqa: E402
 from agents.checkpoint import RLPolicy  # noqa: E402
-from agents.features import ActionMap, BearingSetExtractor, gate  # noqa: E402
+from agents.features import ActionMap, BearingSetExtractor, gate, plain_features  # noqa: E402
 from agents.train import Trainer  # noqa: E402
 from agents.vec_env import FollowerVecEnv, feature_indices  # noqa: E402
 from baselines import make_baseline  # noqa: E402
@@ -59,6 +59,41 @@ def test_set_features_are_permutation_invariant(seed, d, degree):
     slots = x[:, : 6 * lay.slot_size].reshape(4, 6, lay.slot_size)[:, perm].reshape(4, -1)
     y = np.concatenate([slots, x[:, 6 * lay.slot_size:]], 1)
     np.testing.assert_allclose(_features(ex, x), _features(ex, y), rtol=1e-5, atol=1e-6)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(0, 6), st.integers(1, 5))
+def test_the_set_encoder_computes_its_formula(seed, d, degree, formations):
+    """The encoder skips padded slots, computes φ(0, 0, g*) once per distinct g* and ρ(0, v)'s first
+    layer on v alone: its features and their gradients equal the formula's computed in full (float64),
+    with g* repeated across rows as in a batch from few formations."""
+    rng, ex, lay, x = _case(seed, d, degree)
+    x = np.repeat(x, 8, axis=0)
+    x[:, -d:] = rng.normal(size=(len(x), d))  # v (the last d entries once the position is dropped)
+    for k in range(degree):
+        sl = lay.slot(k)
+        x[:, sl.stop - d:sl.stop] = x[rng.integers(0, formations, len(x)), sl.stop - d:sl.stop]
+        x[::3, sl.start] = 0.0  # some rows have fewer real slots
+    ex = ex.double()
+    obs = torch.as_tensor(x)
+    got, want = ex(obs), plain_features(ex, obs)
+    torch.testing.assert_close(got, want, rtol=1e-12, atol=1e-12)
+    grads = [torch.autograd.grad(f.square().sum(), list(ex.parameters())) for f in (ex(obs), plain_features(ex, obs))]
+    for a, b in zip(*grads):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 2.0]), st.sampled_from([0.0, 1.0, -3.0]),
+                          st.sampled_from([0.25, -0.25])), min_size=0, max_size=40), st.sampled_from([2, 3]))
+def test_distinct_rows_is_unique_with_its_inverse(rows, d):
+    from agents.features import _distinct_rows
+
+    x = torch.tensor([r[:d] for r in rows], dtype=torch.float32).reshape(len(rows), d)
+    distinct, which = _distinct_rows(x)
+    want, want_which = torch.unique(x, dim=0, return_inverse=True)
+    assert torch.equal(distinct, want) and torch.equal(which, want_which)
+    assert torch.equal(distinct[which], x)
 
 
 @settings(max_examples=25, deadline=None)

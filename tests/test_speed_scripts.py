@@ -13,8 +13,8 @@ def test_bench_train_times_the_env_and_the_update_inside_a_real_training_run():
     """The wrappers must see every VecEnv step and every PPO update of the run (a count of 0 would mean
     the timing missed the method SB3 calls), and the two must leave time for inference. Counts, not
     shares, are asserted: on a loaded machine the env's share of one short rollout fell to 0.5 %."""
-    once = runpy.run_path(str(SPEED / "bench_train.py"))["once"]
-    r = once("deepsets", 24, 2 * 3072)  # two rollouts of 128 steps of 24 rows
+    mod = runpy.run_path(str(SPEED / "bench_train.py"))
+    r = mod["once"](mod["Config"]("deepsets", "Case 1", None, 8), 2 * 3072)  # two rollouts of 128 steps of 24 rows
     assert r["steps_per_s"] > 0
     assert r["calls"] == {"env": 2 * r["n_steps"], "update": 2}
     assert r["env"] > 0 and r["update"] > 0 and r["env"] + r["update"] < 1
