@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report faithful-step \
+.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -118,6 +118,12 @@ bad-input: $(VENV)/.dev
 bench: $(VENV)/.dev
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
+
+# time to competence: the shipped from-scratch recipe retrained (2-D and 3-D, 3 seeds, two runs at once, ~15 min)
+# against the shipped entries' curves (docs/rl/), beside pd-tuned's validation objective -> docs/time_to_competence.png
+time-to-competence: $(VENV)/.dev
+	$(MAKE) -j2 OUT=$(OUT)/ttc $(OUT)/ttc/train/ppo-deepsets-d2/seeds.json $(OUT)/ttc/train/ppo-deepsets-d3/seeds.json
+	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc/train --out docs/time_to_competence.png
 
 # the cold and warm `make leaderboard` (three leaderboards, ~25 min): its section of docs/performance.md
 bench-cold: $(VENV)/.dev

@@ -119,10 +119,12 @@ def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
     """The selection metric on held-out seeds of the training scenarios: ``objective`` is the mean
     over episodes of log10 RMS position error with failures at FAILED_RMS (what `bearing tune`
     minimises, the leaderboard's primary metric); also the final position error (mean of the worst
-    follower's), success and failure rates."""
+    follower's), success and failure rates. ``policy``: a checkpoint or any Policy (a baseline: the
+    analytic reference of a learning curve)."""
     logs, final, vfinal, ok, fails = [], [], [], [], []
     for s in scenarios:
-        env = VectorBearingEnv(s, num_worlds=len(seeds), obs_max_degree=policy.obs_max_degree(s))
+        pad = policy.obs_max_degree(s) if hasattr(policy, "obs_max_degree") else 0
+        env = VectorBearingEnv(s, num_worlds=len(seeds), obs_max_degree=pad)
         r = rollout(policy, env, seed=list(seeds), record_every=max(1, env.max_cycles // 1000))
         logs.append(log_rms_error(r))
         final.append(r.position_error[-1].max(axis=1))

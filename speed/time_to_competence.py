@@ -1,0 +1,95 @@
+"""Time to competence: a from-scratch policy's validation objective against wall-clock minutes of its
+training, before and after a change to the training pipeline, beside the analytic entries' objective on
+the same validation episodes.
+
+Each panel reads the learning curves (``learning_curve.csv``: the validation objective, the mean
+log10 RMS position error over the validation seeds of every train scenario, at each evaluation, with
+the run's wall time) of every seed of two runs of the same recipe, ``before`` and ``after``, and
+evaluates ``pd-tuned`` and ``sampled+prior-tuned`` on the same episodes (agents.train.evaluate). It
+prints, per run and seed, the minutes until the curve first reaches ``pd-tuned``'s objective (or that
+it never does), and writes the figure.
+
+    python speed/time_to_competence.py --after results/ttc --out docs/time_to_competence.png
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+PANELS = (("2-D (`default+2d+sampled` train split)", "default+2d+sampled", "ppo-deepsets-d2"),
+          ("3-D (`default+3d` train split)", "default+3d", "ppo-deepsets-d3"))
+REFERENCES = ("pd-tuned", "sampled+prior-tuned")
+
+
+def curves(prefix: Path) -> list[list[dict]]:
+    """The learning curves of every seed of a run: ``prefix/seed_K/learning_curve.csv`` (a `bearing
+    train --seeds` folder) or ``prefix_seed_K_learning_curve.csv`` (the copies in docs/rl/)."""
+    files = sorted(prefix.glob("seed_*/learning_curve.csv")) or \
+        sorted(prefix.parent.glob(f"{prefix.name}_seed_*_learning_curve.csv"))
+    if not files:
+        raise SystemExit(f"no learning curves under {prefix}")
+    return [[{k: float(v) for k, v in row.items()} for row in csv.DictReader(f.open())] for f in files]
+
+
+def minutes_to(curve: list[dict], target: float) -> float | None:
+    """Wall-clock minutes until the validation objective first reaches ``target`` (None: never)."""
+    for row in curve:
+        if row["objective"] <= target:
+            return row["wall_time_s"] / 60
+    return None
+
+
+def references(suite: str) -> dict:
+    from agents.train import evaluate, training_scenarios
+    from baselines import make_baseline
+    from bearing_env import make_scenario
+
+    scenarios = [make_scenario(n) for n in training_scenarios(suite=suite)]
+    return {name: evaluate(make_baseline(name), scenarios)["objective"] for name in REFERENCES}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--before", default="docs/rl", help="folder of the runs before the change (default: the "
+                    "shipped entries' curves, docs/rl/)")
+    ap.add_argument("--after", required=True, help="folder of the runs after it (`make time-to-competence` "
+                    "trains them into results/ttc/)")
+    ap.add_argument("--out", required=True, help="figure to write (PNG)")
+    args = ap.parse_args(argv)
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from bearing_env.io import save_figure
+
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(12, 4.4), dpi=110)
+    print("| panel | run | seed | minutes to pd-tuned's validation objective | best objective | wall time |")
+    print("|---|---|---:|---:|---:|---:|")
+    for ax, (title, suite, run) in zip(axes, PANELS):
+        ref = references(suite)
+        for label, folder, color in (("before", args.before, "tab:gray"), ("after", args.after, "tab:blue")):
+            for k, curve in enumerate(curves(Path(folder) / run)):
+                ax.plot([r["wall_time_s"] / 60 for r in curve], [r["objective"] for r in curve], color=color,
+                        marker="o", ms=3, lw=1.2, alpha=0.85, label=label if k == 0 else None)
+                m = minutes_to(curve, ref["pd-tuned"])
+                print(f"| {title.split(' ')[0]} | {label} | {k} | {'never' if m is None else f'{m:.1f}'} | "
+                      f"{min(r['objective'] for r in curve):.3f} | {curve[-1]['wall_time_s'] / 60:.1f} min |")
+        for (name, value), style in zip(ref.items(), ("--", ":")):
+            ax.axhline(value, color="tab:orange", ls=style, lw=1.2, label=f"{name} ({value:.2f})")
+        ax.set_title(title)
+        ax.set_xlabel("training wall time (min, one core per run, two runs at once)")
+        ax.set_ylabel("validation: mean log10 RMS position error (m)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Time to competence of `rl:ppo-deepsets` (the shipped recipe, 3 seeds): lower is better")
+    fig.tight_layout()
+    save_figure(fig, args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
