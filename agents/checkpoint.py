@@ -242,9 +242,15 @@ class RLPolicy:
         from .compiled import CompiledSetNetwork
 
         try:
-            return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]))
+            return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]), self.action_bound)
         except ValueError:
             return None
+
+    @property
+    def action_bound(self) -> float:
+        """A: the network acts in [-A, A]^d and ``action_scale · A`` is its largest force (its correction's,
+        for a residual) per axis; 1 for a checkpoint whose config predates the key."""
+        return float(self.config.get("action_bound", 1.0))
 
     @property
     def is_set_policy(self) -> bool:
@@ -291,7 +297,7 @@ class RLPolicy:
 
             base = make_baseline(base)
         self._map = ActionMap(float(self.config["action_scale"]), base,
-                              float(self.config.get("gate_eps", GATE_EPS)))
+                              float(self.config.get("gate_eps", GATE_EPS)), self.action_bound)
         self._map.reset(spec, num_worlds)
         if self._law is not None:
             self._net = self.network_kernel.net(self._keep, num_worlds * spec.n_f)
@@ -348,7 +354,7 @@ class RLPolicy:
         return self._map.forces(obs, self._held, starts)
 
     def _network(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        """The deterministic network action a ∈ [-1, 1]^d per follower, (B, n_f, d)."""
+        """The deterministic network action a ∈ [-A, A]^d per follower (A: :attr:`action_bound`), (B, n_f, d)."""
         n_f, d = self.spec.n_f, self.spec.d
         if self.network_kernel is not None:  # the set encoder takes any number of slots; compiled: CPU-independent
             x64 = np.asarray(obs, dtype=np.float64).reshape(self.num_worlds * n_f, -1)[:, self._keep]
@@ -360,7 +366,7 @@ class RLPolicy:
 
             with torch.no_grad():
                 a = self.model.policy.get_distribution(torch.as_tensor(x)).get_actions(deterministic=True)
-            return np.clip(a.numpy(), -1.0, 1.0).reshape(self.num_worlds, n_f, d)
+            return np.clip(a.numpy(), -self.action_bound, self.action_bound).reshape(self.num_worlds, n_f, d)
         if self._stack is not None:
             if self._fresh:
                 x = self._stack.reset(x)
@@ -373,4 +379,4 @@ class RLPolicy:
             x = np.clip((x - np.asarray(r["mean"])) / np.sqrt(np.asarray(r["var"]) + r["epsilon"]),
                         -r["clip"], r["clip"]).astype(np.float32)
         actions, self._state = self.model.predict(x, state=self._state, episode_start=rows, deterministic=True)
-        return np.clip(actions, -1.0, 1.0).reshape(self.num_worlds, n_f, d)
+        return np.clip(actions, -self.action_bound, self.action_bound).reshape(self.num_worlds, n_f, d)

@@ -53,6 +53,7 @@ class SetNet(NamedTuple):
     weights: np.ndarray  # (rows, widest): a layer's W^T (row j: input j's weight on every output), then b
     ranges: np.ndarray   # (4, 2) layers of phi, rho, the policy net and the action layer
     d: int
+    bound: float         # the action's bound A: actions are clipped to [-A, A]
     rate_scale: float
     velocity_scale: float
     x: np.ndarray        # (rows, inputs) the inputs of the rows evaluated
@@ -75,7 +76,7 @@ class SetNet(NamedTuple):
 class CompiledSetNetwork:
     """The deterministic action of a deep-sets SB3 policy (see the module docstring)."""
 
-    def __init__(self, policy, d: int):
+    def __init__(self, policy, d: int, bound: float = 1.0):
         from torch import nn
 
         from .features import BearingSetExtractor
@@ -102,6 +103,7 @@ class CompiledSetNetwork:
             [np.pad(block, ((0, 0), (0, widest - block.shape[1]))) for block in blocks]), dtype=np.float64)
         self.ranges = np.asarray([(counts[k], counts[k + 1]) for k in range(4)], dtype=np.int64)
         self.d, self.rate_scale, self.velocity_scale = d, float(fx.rate_scale), float(fx.velocity_scale)
+        self.bound = float(bound)
 
     def net(self, keep: np.ndarray, rows: int) -> SetNet:
         """The kernel's argument for up to ``rows`` followers at once (a world's follower f is row
@@ -116,13 +118,14 @@ class CompiledSetNetwork:
             return np.zeros((n, width))
 
         return SetNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self.table, weights=self.weights,
-                      ranges=self.ranges, d=self.d, rate_scale=self.rate_scale, velocity_scale=self.velocity_scale,
+                      ranges=self.ranges, d=self.d, bound=self.bound, rate_scale=self.rate_scale,
+                      velocity_scale=self.velocity_scale,
                       x=np.zeros((rows, len(keep))), where=np.zeros((rows, 3), np.int64), owner=ints(), key=ints(),
                       todo=ints(), g_star=np.zeros((slots, self.d)), msg0=wide(), valid=ints(), a=wide(), b=wide(),
                       msg=wide(), inp=wide(), inp0=wide(), feats=wide(rows), res=wide())
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """x (rows, inputs) float64 observations without position -> a (rows, d) in [-1, 1]."""
+        """x (rows, inputs) float64 observations without position -> a (rows, d) in [-A, A] (A: the bound)."""
         x = np.ascontiguousarray(x, dtype=np.float64)
         net, out = self.net(np.arange(x.shape[1]), len(x)), np.empty((len(x), self.d))
         net.x[:] = x
@@ -180,7 +183,7 @@ def _dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last):
 @njit(cache=True, error_model="numpy")
 def _set_actions(net, rows, out):
     """The BearingSetExtractor forward (agents.features), then the policy and action layers, for the
-    inputs net.x[:rows]; writes the actions clipped to [-1, 1] into out (rows, d)."""
+    inputs net.x[:rows]; writes the actions clipped to [-A, A] (A = net.bound) into out (rows, d)."""
     d, table, weights, ranges, x = net.d, net.table, net.weights, net.ranges, net.x
     inp, inp0, feats, res, msg0 = net.inp, net.inp0, net.feats, net.res, net.msg0
     n_x = x.shape[1]
@@ -249,7 +252,7 @@ def _set_actions(net, rows, out):
     _dense(table, weights, ranges[3, 0], ranges[3, 1], inp, rows, n, 0, net, False)
     for r in range(rows):
         for c in range(d):
-            out[r, c] = min(max(res[r, c], -1.0), 1.0)
+            out[r, c] = min(max(res[r, c], -net.bound), net.bound)
 
 
 @njit(cache=True, error_model="numpy")

@@ -13,12 +13,13 @@ encoders are centred, so at zero bearing error and zero bearing rate every featu
 and the action is the action layer's bias alone; with a linear action layer (``net_arch pi=[]``)
 the bearing PD law u = k_p Σ e_ij + k_v Σ ġ_ij is exactly representable.
 
-:class:`ActionMap` turns the network's action a ∈ [-1, 1]^d into a force: ``scale · a`` for a
-policy from scratch, or, for a residual entry on a registered baseline,
+:class:`ActionMap` turns the network's action a ∈ [-A, A]^d (the action bound A, 1 unless the run set
+it: ``scale · A`` is the largest force per axis) into a force: ``scale · a`` for a policy from scratch,
+or, for a residual entry on a registered baseline,
 
     u_i = u_base,i + scale · σ_i · a_i,   σ_i = s_i / (s_i + ε),   s_i = Σ_j ‖e_ij‖     (residual)
 
-so the correction is bounded by ``scale`` and vanishes at the target (σ_i = 0 where every bearing
+so the correction is bounded by ``scale · A`` and vanishes at the target (σ_i = 0 where every bearing
 error is 0): the base's equilibrium and its precision are kept. Training and evaluation both use
 this one map, whose correction is the kernel ``agents.compiled.gated`` (the compiled loop's too).
 """
@@ -148,15 +149,17 @@ def gate(obs: np.ndarray, layout: ObservationLayout, eps: float = GATE_EPS) -> n
 
 
 class ActionMap:
-    """Network action a ∈ [-1, 1]^d -> force (module docstring): ``scale · a``, or a residual on
+    """Network action a ∈ [-A, A]^d -> force (module docstring): ``scale · a``, or a residual on
     ``base`` (a Policy) gated by :func:`gate`. ``reset``/``forces`` follow the Policy protocol."""
 
-    def __init__(self, scale: float, base=None, eps: float = GATE_EPS):
+    def __init__(self, scale: float, base=None, eps: float = GATE_EPS, bound: float = 1.0):
         if not (np.isfinite(scale) and scale > 0):
             raise ValueError(f"action_scale must be positive and finite, got {scale}")
         if not (np.isfinite(eps) and eps > 0):
             raise ValueError(f"gate eps must be positive and finite, got {eps}")
-        self.scale, self.base, self.eps = float(scale), base, float(eps)
+        if not (np.isfinite(bound) and bound > 0):
+            raise ValueError(f"action_bound must be positive and finite, got {bound}")
+        self.scale, self.base, self.eps, self.bound = float(scale), base, float(eps), float(bound)
         self.layout: ObservationLayout | None = None
 
     def reset(self, spec, num_worlds: int) -> None:
@@ -166,7 +169,7 @@ class ActionMap:
 
     def forces(self, obs: np.ndarray, a: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
         """obs (B, n_f, size), a (B, n_f, d) -> u (B, n_f, d), float64."""
-        a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+        a = np.clip(np.asarray(a, dtype=np.float64), -self.bound, self.bound)
         if self.base is None:
             return self.scale * a
         u = np.array(self.base.act(obs, episode_start), dtype=np.float64)

@@ -13,10 +13,15 @@ TensorBoard logs when tensorboard is installed.
 
 ``policy="deepsets"`` uses :class:`agents.features.BearingSetExtractor` (bearing errors, fixed
 scales, any degree) with a linear action layer; ``base="pd-tuned"`` trains a residual on that
-baseline from a zero correction. Options for precise control: ``decision_period`` (action repeat)
-with ``gamma_horizon`` (γ per second), ``use_sde``, ``log_std_init``, ``n_steps`` (the batch size
-scales with the rows), ``reward="log"`` (decades of error removed, bounded in [0, 1]),
-``curriculum`` (start radius grown to the scenario's over the first half of training).
+baseline from a zero correction. The action a ∈ [-A, A]^d is ``action_scale`` newtons per unit, so
+``action_scale · A`` is its largest force: ``action_bound`` A is 1 by default (the shipped recipe:
+20 N, below the scenarios' u_max of 100 N); ``action_bound="reach"`` sets A = u_max / action_scale
+(the largest over the training scenarios), the actuator's whole range, as every analytic entry has
+(docs/rl.md: the action-bound ablation; a residual's correction keeps A = 1, its base has the range).
+Options for precise control: ``decision_period`` (action repeat) with ``gamma_horizon`` (γ per
+second), ``use_sde``, ``log_std_init``, ``n_steps`` (the batch size scales with the rows), ``reward="log"`` (decades of
+error removed, bounded in [0, 1]), ``curriculum`` (start radius grown to the scenario's over the
+first half of training).
 """
 from __future__ import annotations
 
@@ -160,7 +165,8 @@ class Trainer:
 
     def __init__(self, algo: str = "ppo", scenarios="paper_case1", *, seed: int = 0, out="results/train",
                  num_worlds: int = 8, horizon: float | None = 20.0, frame_stack: int = 1, normalize: bool = True,
-                 action_scale: float = 20.0, reward: str = "tracking", reward_scale: float = 1.0,
+                 action_scale: float = 20.0, action_bound: float | str = 1.0, reward: str = "tracking",
+                 reward_scale: float = 1.0,
                  obs_max_degree: int = 0, features: str = "all", name: str | None = None, policy: str = "mlp",
                  base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,
                  use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
@@ -184,9 +190,14 @@ class Trainer:
         self.scenarios = [make_scenario(sc, **self.overrides) for sc in listed]
         self.scenario_name = ", ".join(sc.name for sc in self.scenarios)
         reward_config = RewardConfig(reward, w_position=reward_scale, w_velocity=0.1 * reward_scale)
-        env = FollowerVecEnv(self.scenarios, num_worlds, action_scale=action_scale, reward=reward_config,
-                             features=features, obs_max_degree=obs_max_degree, decision_period=decision_period,
-                             base=base)
+        if action_bound == "reach":  # actuator parity: the force range covers every training scenario's u_max
+            bounds = [s.u_max for s in self.scenarios if np.isfinite(s.u_max)]
+            action_bound = 1.0 if base or not bounds else max(1.0, max(bounds) / action_scale)
+        elif isinstance(action_bound, str):
+            raise ValueError(f"action_bound must be a positive number or 'reach', got {action_bound!r}")
+        env = FollowerVecEnv(self.scenarios, num_worlds, action_scale=action_scale, action_bound=action_bound,
+                             reward=reward_config, features=features, obs_max_degree=obs_max_degree,
+                             decision_period=decision_period, base=base)
         if self.seed + env.num_envs > VALIDATION_SEEDS[0]:
             raise ValueError(f"seed {seed} + {env.num_envs} rows would reach the validation seeds "
                              f"({VALIDATION_SEEDS[0]} and up); use a smaller seed")
@@ -211,7 +222,8 @@ class Trainer:
         self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
                        "algo": algo, "policy": policy, "scenario": self.scenario_name,
                        "scenarios": [sc.name for sc in self.scenarios], "overrides": self.overrides,
-                       "reward": asdict(reward_config), "action_scale": action_scale, "base": base,
+                       "reward": asdict(reward_config), "action_scale": action_scale,
+                       "action_bound": env.maps[0].bound, "base": base,
                        "gate_eps": GATE_EPS, "decision_period": decision_period, "curriculum": curriculum,
                        "features": features, "frame_stack": frame_stack,
                        "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,

@@ -9,8 +9,9 @@ that ends is reset at once (SB3's autoreset): its rows get ``terminal_observatio
 ``TimeLimit.truncated`` (True for a horizon end, False for collision/divergence) in ``info``, so
 bootstrapping treats truncation correctly.
 
-Actions are in [-1, 1]^d and become forces through :class:`agents.features.ActionMap` (a scale, or
-a gated residual on a registered baseline); the physical bound ``u_max`` still applies. With a
+Actions are in [-A, A]^d (``action_bound`` A, 1 by default) and become forces through
+:class:`agents.features.ActionMap` (a scale, or a gated residual on a registered baseline); the
+physical bound ``u_max`` still applies. With a
 ``decision_period`` (seconds, a multiple of every part's control period) an action is held for
 that long (action repeat); the base of a residual still acts every control period; the reward is
 the mean over the held steps. Observations are float32 copies of the env's; ``features=
@@ -62,7 +63,7 @@ class FollowerVecEnv(VecEnv):
     module docstring. ``base``: a registered baseline name, for a residual policy."""
 
     def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
-                 reward="tracking", features: str = "all", obs_max_degree: int = 0,
+                 action_bound: float = 1.0, reward="tracking", features: str = "all", obs_max_degree: int = 0,
                  decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
                  max_cycles: int | None = None, **overrides):
         self.render_mode = None
@@ -79,7 +80,8 @@ class FollowerVecEnv(VecEnv):
         self.repeat = [repeats(decision_period, s.control_dt) for s in built]
         if base is not None:
             from baselines import make_baseline
-        self.maps = [ActionMap(action_scale, make_baseline(base) if base else None, gate_eps) for _ in built]
+        self.maps = [ActionMap(action_scale, make_baseline(base) if base else None, gate_eps, action_bound)
+                     for _ in built]
         self.num_worlds, self.d, self.layout = num_worlds, dims[0], self.parts[0].layout
         self.features = features
         self._keep = feature_indices(self.layout, features)
@@ -88,7 +90,7 @@ class FollowerVecEnv(VecEnv):
         low = np.min([v.observation_space.low for v in self.parts], axis=0)[self._keep]  # the union of the parts'
         high = np.max([v.observation_space.high for v in self.parts], axis=0)[self._keep]
         observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-        action_space = spaces.Box(-1.0, 1.0, (self.d,), np.float32)
+        action_space = spaces.Box(-self.maps[0].bound, self.maps[0].bound, (self.d,), np.float32)
         super().__init__(int(self._offsets[-1]), observation_space, action_space)
         self._actions: np.ndarray | None = None
         self._obs: list[np.ndarray] = [None] * len(self.parts)

@@ -145,7 +145,8 @@ def conditions(entry: Entry) -> dict:
         configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]
         steps = max(int(c.get("timesteps", 0)) for c in configs)
         minutes = sum(float(c.get("wall_time_s", 0.0)) for c in configs) / 60
-        bound = None if any(c.get("base") for c in configs) else float(configs[0]["action_scale"])
+        bound = None if any(c.get("base") for c in configs) else \
+            max(float(c["action_scale"]) * float(c.get("action_bound", 1.0)) for c in configs)
         return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps, no "
                           f"hyperparameter search, {minutes:.0f} min", "force_bound": bound}
     from baselines import BASELINES, tuned_path

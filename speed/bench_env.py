@@ -401,7 +401,7 @@ def _measure(args, sections: dict) -> None:
     done("render", __import__("bench_render").table(max(1, R // 2)))
     if args.skip_train:
         sections["train"] = ["(skipped: --skip-train)"]
-    done("train", None if args.skip_train else __import__("bench_train").table(args.train_steps, R))
+    done("train", None if args.skip_train else __import__("bench_train").table(args.train_steps, max(3, R // 2)))
 
 
 def _cold_leaderboard(out) -> str:
@@ -523,11 +523,15 @@ What is left:
   numbers and clears `done` itself); with `copy=False` (read-only views, what the SB3 VecEnv uses) a
   call is 7-10 µs, about 3 of them unboxing the kernel's ~40 arrays; the default copies every world's
   observation it returns (~50 µs at B = 1024).
-- **Learned entries** (table above) run inside the fused loop like analytic ones (`agents/compiled.py`),
-  but a deep-sets forward in float64 with one summation order (what makes its episodes the same on
-  any CPU) costs ~20 µs per follower-decision here, 5–9 GFLOP/s and a tanh per hidden unit: an RL job
-  stays an order of magnitude slower than an analytic one, about as slow as torch's float32 forward
-  from the Python loop was.
+- **Learned entries** (table above) run inside the fused loop like analytic ones (`agents/compiled.py`).
+  The shipped network is φ (6 or 9 → 64 → 64) per real neighbour slot, ρ (66 → 64 → 64) twice (the
+  centring term, its first layer on v alone) and a linear action layer: ~26 000 multiply-adds and ~640
+  tanh per follower-decision at degree 3. In float64 with one summation order per output (what makes its
+  episodes the same on any CPU) that is ~6 µs here: the layers read a C-ordered weight table, one
+  input row's weights a vector load, four inputs per pass over a row's outputs (~8–10 GFLOP/s; the
+  table was Fortran-ordered before, which cost a factor 2), and the fdlibm-style tanh vectorises
+  (~2.5 ns). An RL job is still ~10× an analytic one: three checkpoints, each a network ~100× the work
+  of the bearing PD law per decision.
 - **This machine** is a 2-vCPU VM whose speed moves by up to 2× between minutes: the rows of a table
   are timed in turns, and the ratios are of medians of one run.
 """

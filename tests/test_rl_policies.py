@@ -146,6 +146,31 @@ def test_the_set_policy_represents_bearing_pd_exactly(tmp_path):
     np.testing.assert_allclose(a.position_error, b.position_error, rtol=1e-3, atol=1e-5)
 
 
+@pytest.mark.parametrize("bound, bias, force", [(1.0, 4.0, 20.0), ("reach", 4.0, 80.0), ("reach", 9.0, 100.0)])
+def test_the_action_bound_sets_the_largest_force(tmp_path, bound, bias, force):
+    """action_bound A: actions in [-A, A], force = action_scale · a. "reach" makes A = u_max / scale (100 N /
+    20 N = 5 on paper_case2): a constant action of 4 is 80 N, not 20 N clipped; 9 is clipped to A (100 N).
+    The compiled kernel and the torch forward clip alike; the VecEnv's space, the config and the
+    leaderboard's force bound say A."""
+    from benchmark.entries import conditions, entries_from
+
+    tr = _deepsets("paper_case2", out=tmp_path, action_bound=bound)
+    A = 5.0 if bound == "reach" else 1.0
+    assert tr.env.action_space.high.tolist() == [A, A] and tr.config["action_bound"] == A
+    net = tr.model.policy.action_net
+    with torch.no_grad():
+        net.weight.zero_()
+        net.bias.fill_(bias)
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.05)
+    compiled, on_torch = tr.policy(), tr.policy()
+    on_torch.__dict__.update(network_kernel=None, _law=None)
+    for p in (compiled, on_torch):
+        r = rollout(p, env, seed=[1, 2])
+        np.testing.assert_allclose(r.u[1:], force, rtol=1e-6)  # u[0]: the record before the first step
+    tr.save(tmp_path / "best.zip")
+    assert conditions(entries_from([str(tmp_path / "best.zip")])[0])["force_bound"] == 20.0 * A
+
+
 def test_a_residual_at_zero_correction_is_its_base_exactly(tmp_path):
     """Trained from zero: the action layer starts at 0, so the entry acts bit-identically to its base
     over a whole episode, whatever the network computes before that layer."""

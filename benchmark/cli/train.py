@@ -7,8 +7,12 @@ from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command,
 
 # options handed to agents.train.resolve_options as they are
 PASSED = ("algo", "policy", "frame_stack", "decision_period", "features", "timesteps", "eval_every", "num_worlds",
-          "horizon", "action_scale", "reward", "reward_scale", "name", "obs_max_degree", "base", "gamma_horizon",
-          "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init")
+          "horizon", "action_scale", "action_bound", "reward", "reward_scale", "name", "obs_max_degree", "base",
+          "gamma_horizon", "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init")
+
+
+def _bound(text: str):
+    return text if text == "reach" else POSITIVE(text)
 
 
 def add(sub) -> None:
@@ -41,6 +45,9 @@ def add(sub) -> None:
                    help="disable VecNormalize of observations for --policy mlp (deepsets never uses it)")
     t.add_argument("--action-scale", type=POSITIVE, default=20.0,
                    help="force (N) per unit of policy action; for --base, the bound of the correction")
+    t.add_argument("--action-bound", type=_bound, default=1.0, metavar="A|reach",
+                   help="the action space is [-A, A] per axis, so A x action-scale is the largest force; reach: "
+                        "u_max / action-scale over the training scenarios, the actuator's whole range (1 with --base)")
     t.add_argument("--reward", default="log", choices=["tracking", "bearing", "log"],
                    help="reward kind: exp(-w (err + 0.1 verr)), bearing, or log (decades of error removed, "
                         "10 m to 1 mm: the leaderboard's unit)")
