@@ -4,12 +4,14 @@ the same validation episodes.
 
 Each panel reads the learning curves (``learning_curve.csv``: the validation objective, the mean
 log10 RMS position error over the validation seeds of every train scenario, at each evaluation, with
-the run's wall time) of every seed of two runs of the same recipe, ``before`` and ``after``, and
-evaluates ``pd-tuned`` and ``sampled+prior-tuned`` on the same episodes (agents.train.evaluate). It
+the run's wall time) of every seed of two runs of the same recipe on the same train scenarios,
+``before`` and ``after`` (the shipped checkpoints' curves in docs/rl/ and a rerun; a mismatch of the
+scenarios is refused), and evaluates ``pd-tuned`` and ``sampled+prior-tuned`` on the same episodes
+(agents.train.evaluate). It
 prints, per run and seed, the minutes until the curve first reaches ``pd-tuned``'s objective (or that
-it never does), and writes the figure.
+it never does) and until it comes within 0.1 decade of it (26 % in error), and writes the figure.
 
-    python speed/time_to_competence.py --after results/ttc --out docs/time_to_competence.png
+    python speed/time_to_competence.py --after results/ttc --out docs/time_to_competence.png  (make time-to-competence)
 """
 from __future__ import annotations
 
@@ -17,8 +19,8 @@ import argparse
 import csv
 from pathlib import Path
 
-PANELS = (("2-D (`default+2d+sampled` train split)", "default+2d+sampled", "ppo-deepsets-d2"),
-          ("3-D (`default+3d` train split)", "default+3d", "ppo-deepsets-d3"))
+PANELS = (("2-D", "ppo-deepsets-d2", "agents/checkpoints/ppo-deepsets/d2_seed0.json"),
+          ("3-D", "ppo-deepsets-d3", "agents/checkpoints/ppo-deepsets/d3_seed0.json"))
 REFERENCES = ("pd-tuned", "sampled+prior-tuned")
 
 
@@ -40,12 +42,23 @@ def minutes_to(curve: list[dict], target: float) -> float | None:
     return None
 
 
-def references(suite: str) -> dict:
-    from agents.train import evaluate, training_scenarios
+def train_scenarios(before_config: Path, after: Path) -> list[str]:
+    """The train scenarios both runs share (SystemExit if the after run trained on others)."""
+    from bearing_env.io import load_json
+
+    want = load_json(before_config, what="checkpoint config")["scenarios"]
+    got = load_json(sorted(after.glob("seed_*/best.json"))[0], what="checkpoint config")["scenarios"]
+    if got != want:
+        raise SystemExit(f"{after} trained on {got}, the curves before on {want}: not the same recipe")
+    return want
+
+
+def references(names: list[str]) -> dict:
+    from agents.train import evaluate
     from baselines import make_baseline
     from bearing_env import make_scenario
 
-    scenarios = [make_scenario(n) for n in training_scenarios(suite=suite)]
+    scenarios = [make_scenario(n) for n in names]
     return {name: evaluate(make_baseline(name), scenarios)["objective"] for name in REFERENCES}
 
 
@@ -66,25 +79,28 @@ def main(argv=None) -> int:
     from bearing_env.io import save_figure
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(12, 4.4), dpi=110)
-    print("| panel | run | seed | minutes to pd-tuned's validation objective | best objective | wall time |")
-    print("|---|---|---:|---:|---:|---:|")
-    for ax, (title, suite, run) in zip(axes, PANELS):
-        ref = references(suite)
+    print("| panel | run | seed | minutes to pd-tuned's validation objective | to within 0.1 decade of it "
+          "| best objective | wall time |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for ax, (title, run, before_config) in zip(axes, PANELS):
+        names = train_scenarios(Path(before_config), Path(args.after) / run)
+        ref = references(names)
         for label, folder, color in (("before", args.before, "tab:gray"), ("after", args.after, "tab:blue")):
             for k, curve in enumerate(curves(Path(folder) / run)):
                 ax.plot([r["wall_time_s"] / 60 for r in curve], [r["objective"] for r in curve], color=color,
                         marker="o", ms=3, lw=1.2, alpha=0.85, label=label if k == 0 else None)
-                m = minutes_to(curve, ref["pd-tuned"])
-                print(f"| {title.split(' ')[0]} | {label} | {k} | {'never' if m is None else f'{m:.1f}'} | "
+                m, near = (minutes_to(curve, ref["pd-tuned"] + margin) for margin in (0.0, 0.1))
+                print(f"| {title} | {label} | {k} | {'never' if m is None else f'{m:.1f}'} | "
+                      f"{'never' if near is None else f'{near:.1f}'} | "
                       f"{min(r['objective'] for r in curve):.3f} | {curve[-1]['wall_time_s'] / 60:.1f} min |")
         for (name, value), style in zip(ref.items(), ("--", ":")):
             ax.axhline(value, color="tab:orange", ls=style, lw=1.2, label=f"{name} ({value:.2f})")
-        ax.set_title(title)
+        ax.set_title(f"{title}: {len(names)} train scenarios ({', '.join(names[:3])}, ...)", fontsize=9)
         ax.set_xlabel("training wall time (min, one core per run, two runs at once)")
         ax.set_ylabel("validation: mean log10 RMS position error (m)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Time to competence of `rl:ppo-deepsets` (the shipped recipe, 3 seeds): lower is better")
+    fig.suptitle("Time to competence of rl:ppo-deepsets (the shipped recipe, 3 seeds): lower is better")
     fig.tight_layout()
     save_figure(fig, args.out)
     print(f"wrote {args.out}")

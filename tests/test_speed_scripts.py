@@ -91,3 +91,25 @@ def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
     text = page.read_text()
     assert "| fused | 1.00 s | 1 |" in text and "**Partial page**" in text
     assert text.count("*not measured*") >= 8 and "{" not in text.split("## Batched")[1][:400]
+
+
+def test_time_to_competence_reads_both_curve_layouts_and_refuses_another_split(tmp_path):
+    """A `bearing train --seeds` folder and docs/rl's flat copies give the same curves; the minutes are
+    those of the first evaluation at or below the target; runs on other train scenarios are refused."""
+    import json
+
+    ttc = _module("time_to_competence")
+    text = "objective,timesteps,wall_time_s\n1.0,0,6\n-0.5,100,60\n-1.2,200,120\n-0.9,300,180\n"
+    (tmp_path / "run" / "seed_0").mkdir(parents=True)
+    (tmp_path / "run" / "seed_0" / "learning_curve.csv").write_text(text)
+    (tmp_path / "flat").mkdir()
+    (tmp_path / "flat" / "run_seed_0_learning_curve.csv").write_text(text)
+    a, b = ttc.curves(tmp_path / "run"), ttc.curves(tmp_path / "flat" / "run")
+    assert a == b and len(a) == 1 and len(a[0]) == 4
+    assert ttc.minutes_to(a[0], -1.0) == 2.0 and ttc.minutes_to(a[0], -0.5) == 1.0 and ttc.minutes_to(a[0], -2) is None
+    (tmp_path / "run" / "seed_0" / "best.json").write_text(json.dumps({"scenarios": ["case2_train"]}))
+    (tmp_path / "before.json").write_text(json.dumps({"scenarios": ["case2_train"]}))
+    assert ttc.train_scenarios(tmp_path / "before.json", tmp_path / "run") == ["case2_train"]
+    (tmp_path / "before.json").write_text(json.dumps({"scenarios": ["case1_random_start"]}))
+    with pytest.raises(SystemExit, match="not the same recipe"):
+        ttc.train_scenarios(tmp_path / "before.json", tmp_path / "run")
