@@ -5,9 +5,10 @@ so 24 rows = 8 worlds, 192 rows = 64 worlds; and the shipped recipe itself, `mak
 train splits), trains for --steps environment steps (counted per row, rounded up to whole rollouts) and
 splits the wall time into the env (the VecEnv's step_wait: physics, sensing, reward, resets), the update
 (PPO.train: the gradient epochs) and the rest of collection (policy inference, buffers). Evaluation is
-off (its cost is separate: `--eval-every` in `bearing train`). A deep-sets row is timed twice in turns:
-with the encoder as it is and with its formula computed in full (`agents.features.plain_features`, the
-encoder before it skipped padded slots and shared its centring terms). Median of --repeats runs.
+off (its cost is separate: `--eval-every` in `bearing train`). A shipped-recipe row runs one rollout and its
+update, timed twice in turns: with the encoder as it is and with its formula computed in full
+(`agents.features.plain_features`, the encoder before it skipped padded slots and shared its centring
+terms). Median of --repeats runs.
 `make bench` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
 
     python speed/bench_train.py
@@ -85,19 +86,21 @@ def table(steps: int, repeats: int, configs=CONFIGS) -> list[str]:
     torch.set_num_threads(1)  # as `bearing train --seeds` runs each seed
     lines = [f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
              f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), "
-             f"0.05 s decisions, evaluation off; at least {steps} steps per run, median of {repeats} runs (the "
-             "shares are of the median run's wall time); deep-sets rows also with the encoder's formula "
-             "computed in full (`plain_features`: the encoder before this change), timed in turns.", "",
+             f"0.05 s decisions, evaluation off; {steps} steps per Case 1 run, one rollout and its update per "
+             f"shipped-recipe run; median of {repeats} runs (the shares are of the median run's wall time). The "
+             "shipped-recipe rows also with the encoder's formula computed in full (`plain_features`, what the "
+             "encoder computed before it skipped padded slots and shared its centring terms), timed in turns.", "",
              "| policy | scenarios | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers "
              "| steps/s, encoder in full | speed-up |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     print("\n".join(lines), flush=True)
     for config in configs:
         runs, plain = [], []
+        n = steps if config.suite is None else 1  # a shipped-recipe run: one rollout (43 776 or 78 848 steps)
         for _ in range(repeats):
-            runs.append(once(config, steps))
-            if config.policy == "deepsets":
-                plain.append(once(config, steps, plain=True))
+            runs.append(once(config, n))
+            if config.suite is not None:
+                plain.append(once(config, n, plain=True))
         runs.sort(key=lambda r: r["steps_per_s"])
         m = runs[len(runs) // 2]
         rate = statistics.median(r["steps_per_s"] for r in runs)
