@@ -445,9 +445,9 @@ period of one world.
 The update is compute-bound: a deep-sets sample costs ~38 000 multiply-adds forward (φ on each real
 slot, ρ twice, the value net) and three times that with its gradient, five epochs of it per sample,
 all in float32 on one core (`bearing train --seeds` and `make train` run one per core). The encoder
-now computes φ on the real slots only (about half of the train splits' slots are padding), its
-centring term φ(0, 0, g*) once per distinct g* of a minibatch (few repeat: g* is fixed per
-formation), and ρ's centring term's first layer on v alone (its other inputs are zero): the same
+computes φ on the real slots only (about half of the train splits' slots are padding), its
+centring term φ(0, 0, g*) once per distinct g* of a minibatch (g* is fixed per formation, so
+few are distinct), and ρ's centring term's first layer on v alone (its other inputs are zero): the same
 function, at a third of the work of computing it in full (last two columns; `agents/features.py`,
 tested against the formula and for determinism). What is left of the update is matrix products and
 tanh at ~25 GFLOP/s; another 2.5× would need fewer FLOPs per sample than the
@@ -455,7 +455,7 @@ shipped recipe has (a smaller network, fewer epochs) or more cores per run.
 
 Time to competence (`make time-to-competence`: the shipped from-scratch recipe retrained on the shipped
 checkpoints' train scenarios, 3 seeds per dimension, two runs at once, against the shipped curves in
-`docs/rl/`, trained by the code before this change): ![time to competence](time_to_competence.png)
+`docs/rl/`, trained before the encoder skipped padded slots): ![time to competence](time_to_competence.png)
 
 ## Rendering and video export (`speed/bench_render.py`)
 
