@@ -122,16 +122,15 @@ bench: $(VENV)/.dev
 # time to competence: the shipped from-scratch recipe retrained on the shipped checkpoints' own train scenarios (2-D
 # and 3-D, 3 seeds, two runs at once, ~12 min) against their curves (docs/rl/), beside pd-tuned's validation
 # objective -> docs/time_to_competence.png
-TTC_2D := case1_random_start case2_train rand2d_f5_train rand2d_f8_train rand2d_f10_train case1_tanh_train \
-          unequal_arms_train noise_2deg_train
-TTC_3D := rand3d_f6_train gravity3d_f5_train
+TTC_2D := --scenario case1_random_start case2_train rand2d_f5_train rand2d_f8_train rand2d_f10_train \
+          case1_tanh_train unequal_arms_train noise_2deg_train --num-worlds 2 --timesteps 1500000
+TTC_3D := --scenario rand3d_f6_train gravity3d_f5_train --num-worlds 4 --timesteps 2000000
 time-to-competence: $(VENV)/.dev
 	$(MAKE) -j2 $(OUT)/ttc/ppo-deepsets-d2/seeds.json $(OUT)/ttc/ppo-deepsets-d3/seeds.json
 	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc --out docs/time_to_competence.png
 
 $(OUT)/ttc/ppo-deepsets-d%/seeds.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RL) --name ppo-deepsets --scenario $(TTC_$*D) --num-worlds $(if $(filter 2,$*),2,4) \
-	  --timesteps $(if $(filter 2,$*),1500000,2000000) --seeds $(SEEDS) --eval-every 200000 --out $(@D)
+	$(BIN)/bearing train $(RL) --name ppo-deepsets $(TTC_$*D) --seeds $(SEEDS) --eval-every 200000 --out $(@D)
 
 # the cold and warm `make leaderboard` (three leaderboards, ~25 min): its section of docs/performance.md
 bench-cold: $(VENV)/.dev

@@ -19,9 +19,9 @@ baseline from a zero correction. The action a ∈ [-A, A]^d is ``action_scale`` 
 (the largest over the training scenarios), the actuator's whole range, as every analytic entry has
 (docs/rl.md: the action-bound ablation; a residual's correction keeps A = 1, its base has the range).
 Options for precise control: ``decision_period`` (action repeat) with ``gamma_horizon`` (γ per
-second), ``use_sde``, ``log_std_init``, ``n_steps`` (the batch size scales with the rows), ``reward="log"`` (decades of
-error removed, bounded in [0, 1]), ``curriculum`` (start radius grown to the scenario's over the
-first half of training).
+second), ``use_sde``, ``log_std_init``, ``n_steps`` (the batch size scales with the rows),
+``reward="log"`` (decades of error removed, bounded in [0, 1]), ``curriculum`` (start radius grown
+to the scenario's over the first half of training).
 """
 from __future__ import annotations
 

@@ -53,8 +53,9 @@ def once(config: Config, steps: int, plain: bool = False) -> dict:
         tr = Trainer("ppo", training_scenarios(suite=config.suite), num_worlds=config.num_worlds,
                      out="/tmp/bench_train_unused", horizon=None, action_scale=20.0, **kw)
     if plain:
-        for fx in {id(m): m for m in tr.model.policy.modules() if isinstance(m, BearingSetExtractor)}.values():
-            fx.forward = lambda obs, fx=fx: plain_features(fx, obs)
+        for fx in tr.model.policy.modules():  # each module once, a shared extractor too
+            if isinstance(fx, BearingSetExtractor):
+                fx.forward = lambda obs, fx=fx: plain_features(fx, obs)
     env, model = tr.env, tr.model
     spent = {"env": 0.0, "update": 0.0}
     calls = {"env": 0, "update": 0}
