@@ -47,7 +47,10 @@ def train_scenarios(before_config: Path, after: Path) -> list[str]:
     from bearing_env.io import load_json
 
     want = load_json(before_config, what="checkpoint config")["scenarios"]
-    got = load_json(sorted(after.glob("seed_*/best.json"))[0], what="checkpoint config")["scenarios"]
+    runs = sorted(after.glob("seed_*/best.json"))
+    if not runs:
+        raise SystemExit(f"no training run under {after} (seed_*/best.json): `make time-to-competence` trains them")
+    got = load_json(runs[0], what="checkpoint config")["scenarios"]
     if got != want:
         raise SystemExit(f"{after} trained on {got}, the curves before on {want}: not the same recipe")
     return want

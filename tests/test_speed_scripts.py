@@ -113,3 +113,5 @@ def test_time_to_competence_reads_both_curve_layouts_and_refuses_another_split(t
     (tmp_path / "before.json").write_text(json.dumps({"scenarios": ["case1_random_start"]}))
     with pytest.raises(SystemExit, match="not the same recipe"):
         ttc.train_scenarios(tmp_path / "before.json", tmp_path / "run")
+    with pytest.raises(SystemExit, match="no training run under"):
+        ttc.train_scenarios(tmp_path / "before.json", tmp_path / "flat")
