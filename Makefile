@@ -53,21 +53,26 @@ lint: $(VENV)/.dev
 reproduce: $(VENV)/.dev
 	$(BIN)/python -m studies.reproduce --out docs/reproduce
 
-# the shipped RL entries, each trained with 3 seeds on the default suite's train split (2-D: the 8 sampled-time
-# scenarios at once; 3-D: the 2 of them), checkpoints selected on validation seeds by the leaderboard's metric;
-# two runs at a time (one core each): about 45 min on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
-RL     := --policy deepsets --features no_position --no-normalize --reward log --action-scale 20 \
+# the shipped RL entries, each trained with 5 seeds on the default suite's distribution train split (2-D:
+# default+2d+sampled, 3-D: default+3d), one world per formation, with the actuator's whole range (--action-bound
+# reach: a residual's correction keeps |a| <= 1), checkpoints selected on validation seeds by the leaderboard's
+# metric; two runs at a time (one core each): about 75 min on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
+RECIPE := --policy deepsets --features no_position --no-normalize --reward log --action-scale 20 \
           --decision-period 0.05 --gamma-horizon 2 --n-steps 128 --n-epochs 5 --no-progress
-RL2D   := --suite default+2d+sampled --num-worlds 2
-RL3D   := --suite default+3d --num-worlds 4
-SEEDS  := 0-2
-RUNS   := ppo-deepsets-d2 ppo-deepsets-d3 residual-pd-d2 residual-pd-d3 residual-sampled-d2 residual-sampled-d3
-RL_ARGS_ppo-deepsets-d2      := $(RL2D) --timesteps 1500000
-RL_ARGS_ppo-deepsets-d3      := $(RL3D) --timesteps 2000000
+RL     := $(RECIPE) --action-bound reach --num-worlds 1
+RL2D   := --suite default+2d+sampled
+RL3D   := --suite default+3d
+SEEDS  := 0-4
+RUNS   := ppo-deepsets-d2 ppo-deepsets-d3 residual-pd-d2 residual-pd-d3 residual-sampled-d2 residual-sampled-d3 \
+          residual-prior-d2 residual-prior-d3
+RL_ARGS_ppo-deepsets-d2      := $(RL2D) --timesteps 3000000
+RL_ARGS_ppo-deepsets-d3      := $(RL3D) --timesteps 3000000
 RL_ARGS_residual-pd-d2       := $(RL2D) --timesteps 1000000 --base pd-tuned
 RL_ARGS_residual-pd-d3       := $(RL3D) --timesteps 1000000 --base pd-tuned
 RL_ARGS_residual-sampled-d2  := $(RL2D) --timesteps 1000000 --base sampled-tuned
 RL_ARGS_residual-sampled-d3  := $(RL3D) --timesteps 1000000 --base sampled-tuned
+RL_ARGS_residual-prior-d2    := $(RL2D) --timesteps 1000000 --base sampled+prior-tuned
+RL_ARGS_residual-prior-d3    := $(RL3D) --timesteps 1000000 --base sampled+prior-tuned
 
 train: $(VENV)/.dev
 	$(MAKE) -j2 $(addprefix $(OUT)/train/,$(addsuffix /seeds.json,$(RUNS)))
@@ -130,7 +135,7 @@ time-to-competence: $(VENV)/.dev
 	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc --out docs/time_to_competence.png
 
 $(OUT)/ttc/ppo-deepsets-d%/seeds.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RL) --name ppo-deepsets $(TTC_$*D) --seeds $(SEEDS) --eval-every 200000 --out $(@D)
+	$(BIN)/bearing train $(RECIPE) --name ppo-deepsets $(TTC_$*D) --seeds 0-2 --eval-every 200000 --out $(@D)
 
 # the cold and warm `make leaderboard` (three leaderboards, ~25 min): its section of docs/performance.md
 bench-cold: $(VENV)/.dev
