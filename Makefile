@@ -124,8 +124,8 @@ bench: $(VENV)/.dev
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
-# time to competence: the shipped from-scratch recipe retrained on the shipped checkpoints' own train scenarios (2-D
-# and 3-D, 3 seeds, two runs at once, ~12 min) against their curves (docs/rl/), beside pd-tuned's validation
+# time to competence: the from-scratch recipe of the checkpoints shipped before the encoder change, retrained on their train scenarios (2-D
+# and 3-D, 3 seeds, two runs at once, ~12 min) against their curves (speed/ttc_before/), beside pd-tuned's validation
 # objective -> docs/time_to_competence.png
 TTC_2D := --scenario case1_random_start case2_train rand2d_f5_train rand2d_f8_train rand2d_f10_train \
           case1_tanh_train unequal_arms_train noise_2deg_train --num-worlds 2 --timesteps 1500000

@@ -453,9 +453,9 @@ tested against the formula and for determinism). What is left of the update is m
 tanh at ~25 GFLOP/s; another 2.5× would need fewer FLOPs per sample than the
 shipped recipe has (a smaller network, fewer epochs) or more cores per run.
 
-Time to competence (`make time-to-competence`: the shipped from-scratch recipe retrained on the shipped
-checkpoints' train scenarios, 3 seeds per dimension, two runs at once, against the shipped curves in
-`docs/rl/`, trained before the encoder skipped padded slots): ![time to competence](time_to_competence.png)
+Time to competence (`make time-to-competence`: the from-scratch recipe of the checkpoints shipped
+before the encoder skipped padded slots, retrained on their train scenarios, 3 seeds per dimension, two
+runs at once, against their curves, kept in `speed/ttc_before/`): ![time to competence](time_to_competence.png)
 
 ## Rendering and video export (`speed/bench_render.py`)
 

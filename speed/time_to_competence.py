@@ -5,9 +5,9 @@ the same validation episodes.
 Each panel reads the learning curves (``learning_curve.csv``: the validation objective, the mean
 log10 RMS position error over the validation seeds of every train scenario, at each evaluation, with
 the run's wall time) of every seed of two runs of the same recipe on the same train scenarios,
-``before`` and ``after`` (the shipped checkpoints' curves in docs/rl/ and a rerun; a mismatch of the
-scenarios is refused), and evaluates ``pd-tuned`` and ``sampled+prior-tuned`` on the same episodes
-(agents.train.evaluate). It
+``before`` and ``after`` (the curves of the checkpoints shipped before the change, kept in
+speed/ttc_before/ with their config, and a rerun; a mismatch of the scenarios is refused), and
+evaluates ``pd-tuned`` and ``sampled+prior-tuned`` on the same episodes (agents.train.evaluate). It
 prints, per run and seed, the minutes until the curve first reaches ``pd-tuned``'s objective (or that
 it never does) and until it comes within 0.1 decade of it (26 % in error), and writes the figure.
 
@@ -19,14 +19,14 @@ import argparse
 import csv
 from pathlib import Path
 
-PANELS = (("2-D", "ppo-deepsets-d2", "agents/checkpoints/ppo-deepsets/d2_seed0.json"),
-          ("3-D", "ppo-deepsets-d3", "agents/checkpoints/ppo-deepsets/d3_seed0.json"))
+BEFORE = Path(__file__).resolve().parent / "ttc_before"
+PANELS = (("2-D", "ppo-deepsets-d2"), ("3-D", "ppo-deepsets-d3"))
 REFERENCES = ("pd-tuned", "sampled+prior-tuned")
 
 
 def curves(prefix: Path) -> list[list[dict]]:
     """The learning curves of every seed of a run: ``prefix/seed_K/learning_curve.csv`` (a `bearing
-    train --seeds` folder) or ``prefix_seed_K_learning_curve.csv`` (the copies in docs/rl/)."""
+    train --seeds` folder) or ``prefix_seed_K_learning_curve.csv`` (the copies in docs/rl/ and speed/ttc_before/)."""
     files = sorted(prefix.glob("seed_*/learning_curve.csv")) or \
         sorted(prefix.parent.glob(f"{prefix.name}_seed_*_learning_curve.csv"))
     if not files:
@@ -67,8 +67,8 @@ def references(names: list[str]) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--before", default="docs/rl", help="folder of the runs before the change (default: the "
-                    "shipped entries' curves, docs/rl/)")
+    ap.add_argument("--before", default=str(BEFORE), help="folder of the runs before the change, with "
+                    "RUN_config.json (default: speed/ttc_before/, the curves of the entries shipped before it)")
     ap.add_argument("--after", required=True, help="folder of the runs after it (`make time-to-competence` "
                     "trains them into results/ttc/)")
     ap.add_argument("--out", required=True, help="figure to write (PNG)")
@@ -85,8 +85,8 @@ def main(argv=None) -> int:
     print("| panel | run | seed | minutes to pd-tuned's validation objective | to within 0.1 decade of it "
           "| best objective | wall time |")
     print("|---|---|---:|---:|---:|---:|---:|")
-    for ax, (title, run, before_config) in zip(axes, PANELS):
-        names = train_scenarios(Path(before_config), Path(args.after) / run)
+    for ax, (title, run) in zip(axes, PANELS):
+        names = train_scenarios(Path(args.before) / f"{run}_config.json", Path(args.after) / run)
         ref = references(names)
         for label, folder, color in (("before", args.before, "tab:gray"), ("after", args.after, "tab:blue")):
             for k, curve in enumerate(curves(Path(folder) / run)):

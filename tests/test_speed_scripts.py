@@ -115,3 +115,19 @@ def test_time_to_competence_reads_both_curve_layouts_and_refuses_another_split(t
         ttc.train_scenarios(tmp_path / "before.json", tmp_path / "run")
     with pytest.raises(SystemExit, match="no training run under"):
         ttc.train_scenarios(tmp_path / "before.json", tmp_path / "flat")
+
+
+def test_time_to_competence_reruns_the_scenarios_of_its_curves_before():
+    """`make time-to-competence` trains on the scenarios of the kept curves (speed/ttc_before/), so the
+    figure compares one recipe on one split."""
+    import re
+
+    from bearing_env.io import load_json
+
+    make = (SPEED.parent / "Makefile").read_text()
+    for d in (2, 3):
+        args = re.search(rf"^TTC_{d}D := (.*?)(?<!\\)$", make, re.M | re.S).group(1).replace("\\\n", " ")
+        scenarios = args.split("--scenario")[1].split("--")[0].split()
+        config = load_json(SPEED / "ttc_before" / f"ppo-deepsets-d{d}_config.json", what="config")
+        assert scenarios == config["scenarios"]
+        assert len(_module("time_to_competence").curves(SPEED / "ttc_before" / f"ppo-deepsets-d{d}")) == 3
