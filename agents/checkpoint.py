@@ -34,7 +34,7 @@ from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 from .compiled import RESIDUALS, set_law, set_rollout
-from .features import GATE_EPS, ActionMap
+from .features import GATE_EPS, ActionMap, BearingIntegral
 from .vec_env import feature_indices, repeats
 
 ALGOS = ("ppo", "sac", "recurrent_ppo")
@@ -72,7 +72,7 @@ def policy_kwargs(config: dict) -> dict:
         from .features import BearingSetExtractor
 
         pk.update(features_extractor_class=BearingSetExtractor,
-                  features_extractor_kwargs=dict(d=int(config["layout"]["d"])))
+                  features_extractor_kwargs=dict(d=int(config["layout"]["d"]), integral=bool(config.get("integral"))))
     return pk
 
 
@@ -83,7 +83,8 @@ def rebuilt_entries(config: dict) -> dict:
 
     algo = config["algo"]
     layout = ObservationLayout(int(config["layout"]["max_degree"]), int(config["layout"]["d"]))
-    n_in = len(feature_indices(layout, config.get("features", "all"))) * int(config.get("frame_stack", 1))
+    n_in = len(feature_indices(layout, config.get("features", "all"))) * int(config.get("frame_stack", 1)) \
+        + (layout.d if config.get("integral") else 0)
     hyper = config.get("hyperparameters", {})
     return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
             "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
@@ -291,6 +292,8 @@ class RLPolicy:
         self._repeat = repeats(self.config.get("decision_period"), spec.control_dt)
         self._count = np.zeros(num_worlds, np.int64)
         self._held = np.zeros((num_worlds, spec.n_f, spec.d))
+        self._integral = BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt) \
+            if self.config.get("integral") else None
         base = self.config.get("base")
         if base is not None:
             from baselines import make_baseline
@@ -349,12 +352,13 @@ class RLPolicy:
         self._count[starts] = 0
         due = self._count % self._repeat == 0  # a new decision every decision_period; held in between
         if due.any():
-            self._held[due] = self._network(obs, starts)[due]
+            self._held[due] = self._network(obs, starts, due)[due]
         self._count += 1
         return self._map.forces(obs, self._held, starts)
 
-    def _network(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        """The deterministic network action a ∈ [-A, A]^d per follower (A: :attr:`action_bound`), (B, n_f, d)."""
+    def _network(self, obs: np.ndarray, starts: np.ndarray, due: np.ndarray) -> np.ndarray:
+        """The deterministic network action a ∈ [-A, A]^d per follower (A: :attr:`action_bound`), (B, n_f, d),
+        for the worlds ``due`` to decide (the integral memory steps there only)."""
         n_f, d = self.spec.n_f, self.spec.d
         if self.network_kernel is not None:  # the set encoder takes any number of slots; compiled: CPU-independent
             x64 = np.asarray(obs, dtype=np.float64).reshape(self.num_worlds * n_f, -1)[:, self._keep]
@@ -363,6 +367,10 @@ class RLPolicy:
         rows = np.repeat(starts, n_f)
         if self.is_set_policy:  # a set policy of another shape: torch
             import torch
+
+            if self._integral is not None:  # eq. (integral), after v
+                z = self._integral.step(obs, starts, due).reshape(len(x), d)
+                x = np.concatenate([x, z.astype(np.float32)], 1)
 
             with torch.no_grad():
                 a = self.model.policy.get_distribution(torch.as_tensor(x)).get_actions(deterministic=True)

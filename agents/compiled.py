@@ -14,7 +14,7 @@ The whole policy is a kernel law ``law(obs, u, *args)`` of the env's compiled lo
 residuals on the two compiled base laws, :func:`residual_pid_law` and :func:`residual_adaptive_law`
 (``u = u_base + scale · σ · a``, ``agents.features``), each holding the network's decision for the
 decision period. Each has its cached fused rollout (``*_rollout``). Policies of another shape (MLP
-with VecNormalize, frame stacks, recurrent) stay on torch and the step-by-step loop.
+with VecNormalize, frame stacks, recurrent, the integral memory) stay on torch and the step-by-step loop.
 """
 from __future__ import annotations
 
@@ -84,6 +84,8 @@ class CompiledSetNetwork:
         fx = policy.pi_features_extractor if hasattr(policy, "pi_features_extractor") else policy.features_extractor
         if not isinstance(fx, BearingSetExtractor):
             raise ValueError(f"features extractor {type(fx).__name__} is not BearingSetExtractor")
+        if fx.memory:
+            raise ValueError("a set policy with the integral memory (torch evaluates it)")
         if policy.mlp_extractor.policy_net is not None and any(
                 not isinstance(m, (nn.Linear, nn.Tanh)) for m in policy.mlp_extractor.policy_net):
             raise ValueError("policy layers other than Linear + Tanh")

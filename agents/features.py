@@ -8,7 +8,16 @@ padded slot or an unseen degree cannot produce out-of-range inputs). Its output 
 
     [Σ_j e_ij, c_r Σ_j ġ_ij, ρ(Σ_j φ̃_ij, c_v v_i) - ρ(0, c_v v_i)],   φ̃_ij = φ(e_ij, c_r ġ_ij, g*_ij) - φ(0, 0, g*_ij)
 
-with the sums over real neighbours only (a masked sum: permutation-invariant, any degree). Both
+with the sums over real neighbours only (a masked sum: permutation-invariant, any degree). With
+``integral=True`` the follower also keeps a memory, the integral of its first feature
+
+    z_i ← clip(z_i + Δ Σ_j e_ij, ±Z)   after each decision (Δ: the decision period, Z: anti-windup)    (integral)
+
+(:class:`BearingIntegral`, its own observation history only; a decision reads z_i of the earlier
+decisions, as ``baselines.pid`` reads its ξ_i), read as an input after v and passed
+to the action layer as a feature of its own, [Σ_j e_ij, c_r Σ_j ġ_ij, z_i, ρ(...)]: the bearing PID
+law is then exactly representable, and a force held at the target (a follower's own weight) can be
+learned as k_i z_i instead of one bias shared by every follower. Both
 encoders are centred, so at zero bearing error and zero bearing rate every feature is exactly 0
 and the action is the action layer's bias alone; with a linear action layer (``net_arch pi=[]``)
 the bearing PD law u = k_p Σ e_ij + k_v Σ ġ_ij is exactly representable.
@@ -37,6 +46,7 @@ from .compiled import gated
 RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
 VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
 GATE_EPS = 0.02       # rad-ish: σ = 1/2 at a summed bearing error of 0.02
+INTEGRAL_LIMIT = 10.0  # rad·s: the integral's anti-windup bound per axis (eq. integral)
 
 
 def own_size(d: int, position: bool) -> int:
@@ -61,14 +71,40 @@ def _mlp(n_in: int, widths) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def error_sum(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
+    """Σ_j (g_ij - g*_ij) over a follower's real neighbour slots: (..., size) -> (..., d)."""
+    o = layout.unpack(obs)
+    return np.where(o.mask[..., None] != 0, o.g - o.g_star, 0.0).sum(-2)
+
+
+class BearingIntegral:
+    """Each follower's memory z_i of eq. (integral), (num_worlds, n_f, d), for one batch of worlds.
+    ``step(obs, restart, due)`` zeroes the worlds that restart and returns z as this decision reads it,
+    then integrates the worlds due for a decision from their observation (B, n_f, size). Training
+    (agents.vec_env) and evaluation (agents.checkpoint) both keep it with this class."""
+
+    def __init__(self, layout: ObservationLayout, num_worlds: int, n_f: int, period: float,
+                 limit: float = INTEGRAL_LIMIT):
+        self.layout, self.period, self.limit = layout, float(period), float(limit)
+        self.z = np.zeros((num_worlds, n_f, layout.d))
+
+    def step(self, obs: np.ndarray, restart: np.ndarray, due: np.ndarray) -> np.ndarray:
+        self.z[restart] = 0.0
+        read = self.z.copy()
+        self.z[due] = np.clip(self.z[due] + self.period * error_sum(obs[due], self.layout), -self.limit, self.limit)
+        return read
+
+
 class BearingSetExtractor(BaseFeaturesExtractor):
     """The deep-sets encoder of the module docstring; the input is one follower's observation
-    without its position (``features="no_position"``), with any number of neighbour slots."""
+    without its position (``features="no_position"``), with any number of neighbour slots, then
+    z_i with ``integral``."""
 
     def __init__(self, observation_space, d: int, hidden: int = 64, width: int = 64,
-                 rate_scale: float = RATE_SCALE, velocity_scale: float = VELOCITY_SCALE):
-        degree_of(observation_space.shape[0], d, position=False)
-        super().__init__(observation_space, features_dim=2 * d + width)
+                 rate_scale: float = RATE_SCALE, velocity_scale: float = VELOCITY_SCALE, integral: bool = False):
+        self.memory = d if integral else 0
+        degree_of(observation_space.shape[0] - self.memory, d, position=False)
+        super().__init__(observation_space, features_dim=2 * d + self.memory + width)
         self.d, self.rate_scale, self.velocity_scale = d, rate_scale, velocity_scale
         self.phi = _mlp(3 * d, [hidden, hidden])
         self.rho = _mlp(hidden + d, [width, width])
@@ -78,6 +114,7 @@ class BearingSetExtractor(BaseFeaturesExtractor):
         slot is never read) with its centring term once per distinct g* of the batch, ρ's centring
         term's first layer on v alone; a third of the plain formula's work on the train suites (about
         half of their slots are padding, and few g* repeat)."""
+        obs, z = _split(self, obs)
         d, n = self.d, len(obs)
         D = degree_of(obs.shape[-1], d, position=False)
         slots = obs[:, : D * (1 + 3 * d)].reshape(n, D, 1 + 3 * d)
@@ -92,13 +129,20 @@ class BearingSetExtractor(BaseFeaturesExtractor):
         placed[where] = terms
         sums = placed.sum(1)
         v = (obs[:, -d:] * self.velocity_scale).contiguous()  # a GEMM's rounding depends on its input's layout
-        return torch.cat([sums[:, :2 * d], _centred(self.rho, sums[:, 2 * d:], v)], -1)
+        return torch.cat([sums[:, :2 * d], z, _centred(self.rho, sums[:, 2 * d:], v)], -1)
+
+
+def _split(ex: BearingSetExtractor, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(the observation, z_i): the input's last ``ex.memory`` entries are the integral (eq. integral)."""
+    m = obs.shape[-1] - ex.memory
+    return obs[:, :m], obs[:, m:]
 
 
 def plain_features(ex: BearingSetExtractor, obs: torch.Tensor) -> torch.Tensor:
     """The module docstring's formula computed in full, the reference ``BearingSetExtractor.forward`` is
     tested and timed against (tests/test_rl_policies.py, speed/bench_train.py): φ and its centring
     term on every slot, padded ones included, masked sums, ρ on [pooled, v] and on [0, v]."""
+    obs, z = _split(ex, obs)
     d = ex.d
     D = degree_of(obs.shape[-1], d, position=False)
     slots = obs[:, : D * (1 + 3 * d)].reshape(len(obs), D, 1 + 3 * d)
@@ -110,7 +154,7 @@ def plain_features(ex: BearingSetExtractor, obs: torch.Tensor) -> torch.Tensor:
     pooled = torch.where(real, msg, 0.0).sum(1)
     v = obs[:, -d:] * ex.velocity_scale
     h = ex.rho(torch.cat([pooled, v], -1)) - ex.rho(torch.cat([0 * pooled, v], -1))
-    return torch.cat([torch.where(real, e, 0.0).sum(1), torch.where(real, rate, 0.0).sum(1), h], -1)
+    return torch.cat([torch.where(real, e, 0.0).sum(1), torch.where(real, rate, 0.0).sum(1), z, h], -1)
 
 
 def _centred(mlp: nn.Sequential, a: torch.Tensor, s: torch.Tensor, which: torch.Tensor | None = None):

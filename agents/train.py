@@ -171,7 +171,7 @@ class Trainer:
                  base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,
                  use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
                  n_epochs: int | None = None, learning_rate: float | None = None, curriculum: float | None = None,
-                 **overrides):
+                 integral: bool = False, **overrides):
         if algo not in ALGOS:
             raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
         if policy not in POLICIES:
@@ -181,6 +181,8 @@ class Trainer:
             if frame_stack > 1 or normalize or features != "no_position":
                 raise ValueError("policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "
                                  "normalize=False, features='no_position'")
+        if integral and policy != "deepsets":
+            raise ValueError("the integral memory (integral=True) is an input of the deepsets policy")
         if decision_period is not None and (frame_stack > 1 or algo == "recurrent_ppo"):
             raise ValueError("a decision_period (action repeat) needs a memoryless policy "
                              "(frame_stack 1, not recurrent)")
@@ -197,7 +199,7 @@ class Trainer:
             raise ValueError(f"action_bound must be a positive number or 'reach', got {action_bound!r}")
         env = FollowerVecEnv(self.scenarios, num_worlds, action_scale=action_scale, action_bound=action_bound,
                              reward=reward_config, features=features, obs_max_degree=obs_max_degree,
-                             decision_period=decision_period, base=base)
+                             decision_period=decision_period, base=base, integral=integral)
         if self.seed + env.num_envs > VALIDATION_SEEDS[0]:
             raise ValueError(f"seed {seed} + {env.num_envs} rows would reach the validation seeds "
                              f"({VALIDATION_SEEDS[0]} and up); use a smaller seed")
@@ -225,6 +227,7 @@ class Trainer:
                        "reward": asdict(reward_config), "action_scale": action_scale,
                        "action_bound": env.maps[0].bound, "base": base,
                        "gate_eps": GATE_EPS, "decision_period": decision_period, "curriculum": curriculum,
+                       "integral": bool(integral),
                        "features": features, "frame_stack": frame_stack,
                        "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,
                        "obs_max_degree": obs_max_degree,

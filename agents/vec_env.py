@@ -16,7 +16,9 @@ physical bound ``u_max`` still applies. With a
 that long (action repeat); the base of a residual still acts every control period; the reward is
 the mean over the held steps. Observations are float32 copies of the env's; ``features=
 "no_position"`` drops the agent's own absolute position (non-stationary while the formation
-travels), never adding anything.
+travels). ``integral=True`` appends each follower's memory z_i (agents.features, eq. integral),
+kept per part by :class:`agents.features.BearingIntegral` at every decision from the follower's own
+observations and zeroed when its world restarts.
 """
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ from bearing_env.policy import spec_of
 from bearing_env.registry import make_scenario
 from bearing_env.scenarios import Scenario
 
-from .features import GATE_EPS, ActionMap
+from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral
 
 FEATURES = ("all", "no_position")
 
@@ -65,7 +67,7 @@ class FollowerVecEnv(VecEnv):
     def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
                  action_bound: float = 1.0, reward="tracking", features: str = "all", obs_max_degree: int = 0,
                  decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
-                 max_cycles: int | None = None, **overrides):
+                 integral: bool = False, max_cycles: int | None = None, **overrides):
         self.render_mode = None
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
         if not listed:
@@ -89,6 +91,10 @@ class FollowerVecEnv(VecEnv):
         self._offsets = np.concatenate([[0], np.cumsum(rows)])
         low = np.min([v.observation_space.low for v in self.parts], axis=0)[self._keep]  # the union of the parts'
         high = np.max([v.observation_space.high for v in self.parts], axis=0)[self._keep]
+        self.integrals = [BearingIntegral(self.layout, num_worlds, v.n_f, k * s.control_dt)
+                          for v, k, s in zip(self.parts, self.repeat, built)] if integral else None
+        if integral:
+            low, high = np.append(low, [-INTEGRAL_LIMIT] * self.d), np.append(high, [INTEGRAL_LIMIT] * self.d)
         observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         action_space = spaces.Box(-self.maps[0].bound, self.maps[0].bound, (self.d,), np.float32)
         super().__init__(int(self._offsets[-1]), observation_space, action_space)
@@ -113,7 +119,7 @@ class FollowerVecEnv(VecEnv):
             self._starts[k][:] = True
         self._reset_seeds()
         self._reset_options()
-        return self._flat_all()
+        return np.concatenate([self._flat(k, o, self._starts[k]) for k, o in enumerate(self._obs)])
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -146,7 +152,7 @@ class FollowerVecEnv(VecEnv):
             if vec.done.all():
                 break
         done = vec.done.copy()
-        flat = self._flat(obs)
+        flat = self._flat(k, obs, np.zeros_like(done), np.ones_like(done))  # every world observes this step
         for w in np.flatnonzero(done):
             for f in range(n_f):
                 infos[lo + w * n_f + f] = {"terminal_observation": flat[w * n_f + f].copy(),
@@ -155,18 +161,22 @@ class FollowerVecEnv(VecEnv):
         if done.any():  # obs is the step's own array: only the reset worlds' rows are copied in
             obs[done] = vec.reset_worlds(done, options=self._start_options(), copy=False)[0][done]
             self._starts[k][done] = True
-            flat = self._flat(obs)
+            rows = np.repeat(done, n_f)
+            flat[rows] = self._flat(k, obs, done)[rows]
         self._obs[k] = obs
         return (total / steps[:, None]).reshape(-1), np.repeat(done, n_f), flat
 
     def _start_options(self) -> dict | None:
         return None if self.start_scale == 1.0 else {"start_scale": self.start_scale}
 
-    def _flat(self, obs: np.ndarray) -> np.ndarray:
-        return obs.reshape(-1, obs.shape[-1])[:, self._keep].astype(np.float32)
-
-    def _flat_all(self) -> np.ndarray:
-        return np.concatenate([self._flat(o) for o in self._obs])
+    def _flat(self, k: int, obs: np.ndarray, restart: np.ndarray, due: np.ndarray | None = None) -> np.ndarray:
+        """Part k's rows as the policy reads them, float32; with the integral, z as this decision reads it,
+        then integrated where ``due`` (the worlds that decide now; default those that restart)."""
+        x = obs.reshape(-1, obs.shape[-1])[:, self._keep]
+        if self.integrals is not None:
+            z = self.integrals[k].step(obs, restart, restart if due is None else due)
+            x = np.concatenate([x, z.reshape(-1, self.d)], 1)
+        return x.astype(np.float32)
 
     def close(self) -> None:
         pass

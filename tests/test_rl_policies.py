@@ -38,13 +38,16 @@ def _observations(rng, n, D, d, degree):
     return lay, obs[:, feature_indices(lay, "no_position")]
 
 
-def _case(seed, d, degree, D=6):
-    """A random generator, an extractor for d and 4 observations with ``degree`` of D slots real."""
+def _case(seed, d, degree, D=6, integral=False):
+    """A random generator, an extractor for d and 4 observations with ``degree`` of D slots real (then
+    z_i with ``integral``)."""
     torch.manual_seed(0)
-    n = len(feature_indices(ObservationLayout(D, d), "no_position"))
+    n = len(feature_indices(ObservationLayout(D, d), "no_position")) + (d if integral else 0)
     rng = np.random.default_rng(seed)
-    return (rng, BearingSetExtractor(spaces.Box(-np.inf, np.inf, (n,), np.float32), d=d),
-            *_observations(rng, 4, D, d, degree))
+    lay, obs = _observations(rng, 4, D, d, degree)
+    if integral:
+        obs = np.concatenate([obs, rng.normal(size=(4, d))], 1)
+    return rng, BearingSetExtractor(spaces.Box(-np.inf, np.inf, (n,), np.float32), d=d, integral=integral), lay, obs
 
 
 def _features(ex, x):
@@ -62,14 +65,14 @@ def test_set_features_are_permutation_invariant(seed, d, degree):
 
 
 @settings(max_examples=20, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(0, 6), st.integers(1, 5))
-def test_the_set_encoder_computes_its_formula(seed, d, degree, formations):
+@given(st.integers(0, 2**32 - 1), st.sampled_from([2, 3]), st.integers(0, 6), st.integers(1, 5), st.booleans())
+def test_the_set_encoder_computes_its_formula(seed, d, degree, formations, integral):
     """The encoder skips padded slots, computes φ(0, 0, g*) once per distinct g* and ρ(0, v)'s first
     layer on v alone: its features and their gradients equal the formula's computed in full (float64),
-    with g* repeated across rows as in a batch from few formations."""
-    rng, ex, lay, x = _case(seed, d, degree)
+    with g* repeated across rows as in a batch from few formations; z_i, if read, is a feature as is."""
+    rng, ex, lay, x = _case(seed, d, degree, integral=integral)
     x = np.repeat(x, 8, axis=0)
-    x[:, -d:] = rng.normal(size=(len(x), d))  # v (the last d entries once the position is dropped)
+    x[:, -d:] = rng.normal(size=(len(x), d))  # v or z (the last d entries once the position is dropped)
     for k in range(degree):
         sl = lay.slot(k)
         x[:, sl.stop - d:sl.stop] = x[rng.integers(0, formations, len(x)), sl.stop - d:sl.stop]
@@ -78,6 +81,8 @@ def test_the_set_encoder_computes_its_formula(seed, d, degree, formations):
     obs = torch.as_tensor(x)
     got, want = ex(obs), plain_features(ex, obs)
     torch.testing.assert_close(got, want, rtol=1e-12, atol=1e-12)
+    if integral:
+        assert torch.equal(got[:, 2 * d:3 * d], obs[:, -d:])
     grads = [torch.autograd.grad(f.square().sum(), list(ex.parameters())) for f in (ex(obs), plain_features(ex, obs))]
     for a, b in zip(*grads):
         torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
@@ -144,6 +149,58 @@ def test_the_set_policy_represents_bearing_pd_exactly(tmp_path):
     assert np.abs(a.u).max() < scale  # no clipping: the comparison is of the laws
     np.testing.assert_allclose(a.u, b.u, rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(a.position_error, b.position_error, rtol=1e-3, atol=1e-5)
+
+
+def test_the_integral_memory_makes_the_set_policy_the_bearing_pid_law(tmp_path):
+    """With the integral (eq. integral), the action layer [k_p/scale I, k_v/scale I, k_i/scale I, 0] is
+    baselines.pid's law step for step (z read before it integrates, as ξ); the policy runs on torch."""
+    tr = _deepsets("paper_case2", out=tmp_path, integral=True)
+    k_p, k_v, k_i, scale = 3.0, 1.5, 4.0, 20.0
+    net = tr.model.policy.action_net
+    with torch.no_grad():
+        net.weight.zero_()
+        net.bias.zero_()
+        for k, gain in enumerate((k_p, k_v, k_i)):
+            net.weight[:, k * D2:(k + 1) * D2] = torch.eye(D2) * gain / scale
+    policy = tr.policy()
+    assert policy.compiled is None and tr.config["integral"]
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=2.0)
+    a, b = (rollout(p, env, seed=[4, 5, 6]) for p in (policy, make_baseline("pid", k_p=k_p, k_v=k_v, k_i=k_i,
+                                                                            windup=1e9)))
+    assert np.abs(a.u).max() < scale
+    np.testing.assert_allclose(a.u, b.u, rtol=1e-4, atol=1e-4)
+    tr.save(tmp_path / "best.zip")
+    loaded = RLPolicy.load(tmp_path / "best.zip")
+    np.testing.assert_allclose(rollout(loaded, env, seed=[4, 5, 6]).u, a.u, rtol=1e-6, atol=1e-6)
+
+
+def test_the_training_env_keeps_each_followers_integral_across_episode_ends():
+    """The VecEnv's last d entries are z: the decision period times the summed bearing errors of the
+    follower's earlier decisions in this episode, terminal observation included; 0 after a restart."""
+    from agents.features import error_sum
+
+    venv = FollowerVecEnv("paper_case2", num_worlds=2, decision_period=0.05, features="no_position", integral=True)
+    venv.parts[0].set_max_cycles(12)  # the episode ends inside the third decision
+    venv.seed(0)
+    obs = venv.reset()
+    lay, dt = venv.layout, 0.05
+    full = np.zeros((len(obs), lay.size))
+
+    def errors(x):  # Σ_j e_ij from the rows the policy reads (slots first, then v, z)
+        full[:, : lay.max_degree * lay.slot_size] = x[:, : lay.max_degree * lay.slot_size]
+        return error_sum(full, lay)
+
+    z = np.zeros((len(obs), D2))
+    rng = np.random.default_rng(0)
+    for step in range(5):
+        np.testing.assert_allclose(obs[:, -D2:], z, rtol=1e-6, atol=1e-7)
+        z = z + dt * errors(obs)
+        obs, _, dones, infos = venv.step(rng.uniform(-1, 1, (len(obs), D2)).astype(np.float32))
+        assert dones.all() == (step == 2)
+        for r in np.flatnonzero(dones):
+            np.testing.assert_allclose(infos[r]["terminal_observation"][-D2:], z[r], rtol=1e-6, atol=1e-7)
+        z[dones] = 0.0
+    assert np.abs(z).max() > 0.01
 
 
 @pytest.mark.parametrize("bound, bias, force", [(1.0, 4.0, 20.0), ("reach", 4.0, 80.0), ("reach", 9.0, 100.0)])

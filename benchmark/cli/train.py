@@ -8,7 +8,7 @@ from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command,
 # options handed to agents.train.resolve_options as they are
 PASSED = ("algo", "policy", "frame_stack", "decision_period", "features", "timesteps", "eval_every", "num_worlds",
           "horizon", "action_scale", "action_bound", "reward", "reward_scale", "name", "obs_max_degree", "base",
-          "gamma_horizon", "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init")
+          "gamma_horizon", "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init", "integral")
 
 
 def _bound(text: str):
@@ -41,6 +41,9 @@ def add(sub) -> None:
     t.add_argument("--horizon", type=POSITIVE, default=None,
                    help="training episode length in seconds (default: each scenario's own, as its tests)")
     t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
+    t.add_argument("--integral", action="store_true",
+                   help="deepsets: each follower also reads z_i, the integral of its summed bearing error over "
+                        "its own decisions (memory: a force held at the target, e.g. its weight, is learnable)")
     t.add_argument("--no-normalize", action="store_true",
                    help="disable VecNormalize of observations for --policy mlp (deepsets never uses it)")
     t.add_argument("--action-scale", type=POSITIVE, default=20.0,
