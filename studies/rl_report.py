@@ -18,7 +18,8 @@ import numpy as np
 from bearing_env.io import save_figure, write_text
 
 ROOT = Path(__file__).resolve().parent.parent
-RESIDUAL_BASES = {"rl:residual-pd": "pd-tuned", "rl:residual-sampled": "sampled-tuned"}
+RESIDUAL_BASES = {"rl:residual-pd": "pd-tuned", "rl:residual-sampled": "sampled-tuned",
+                  "rl:residual-prior": "sampled+prior-tuned"}
 SCRATCH = "rl:ppo-deepsets"
 
 
@@ -146,6 +147,27 @@ def speed_table(query: str = "default+2d+sampled") -> list[str]:
     return out
 
 
+def _curves(training: Path, run: str) -> list[np.ndarray]:
+    """Every seed's learning curve of ``run`` as rows (timesteps, objective)."""
+    out = []
+    for f in sorted(training.glob(f"{run}_seed_*_learning_curve.csv")):
+        names = f.read_text().splitlines()[0].split(",")
+        a = np.loadtxt(f, delimiter=",", skiprows=1, ndmin=2)
+        out.append(a[:, [names.index("timesteps"), names.index("objective")]])
+    return out
+
+
+def _band(ax, curves: list[np.ndarray], color, label, x=lambda t: t) -> None:
+    """The median over seeds with the band from the best to the worst seed, at the evaluations all
+    seeds share; each seed a thin line."""
+    for c in curves:
+        ax.plot(x(c[:, 0]), c[:, 1], color=color, lw=0.5, alpha=0.35)
+    n = min(len(c) for c in curves)
+    t, y = curves[0][:n, 0], np.array([c[:n, 1] for c in curves])
+    ax.fill_between(x(t), y.min(0), y.max(0), color=color, alpha=0.2, lw=0)
+    ax.plot(x(t), np.median(y, 0), color=color, lw=1.6, label=f"{label} (median, band: {len(curves)} seeds)")
+
+
 def curves_figure(training: Path, out: Path) -> Path | None:
     files = sorted(training.glob("*_seed_*_learning_curve.csv"))
     if not files:
@@ -156,23 +178,20 @@ def curves_figure(training: Path, out: Path) -> Path | None:
     import matplotlib.pyplot as plt
 
     runs = sorted({f.name.split("_seed_")[0] for f in files})
-    cols = min(3, len(runs))
+    cols = min(4, len(runs))
     rows = -(-len(runs) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), dpi=110, squeeze=False, sharey=True)
     for ax in axes.flat[len(runs):]:
         ax.set_visible(False)
     for ax, run in zip(axes.flat, runs):
-        for f in sorted(training.glob(f"{run}_seed_*_learning_curve.csv")):
-            names = f.read_text().splitlines()[0].split(",")
-            a = np.loadtxt(f, delimiter=",", skiprows=1, ndmin=2)
-            ax.plot(a[:, names.index("timesteps")], a[:, names.index("objective")], marker=".",
-                    label="seed " + f.name.split("_seed_")[1].split("_")[0])
+        _band(ax, _curves(training, run), "tab:blue", "validation")
         ax.set_title(run, fontsize=9)
         ax.set_xlabel("environment steps (rows)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     for row in axes:
         row[0].set_ylabel("validation mean\nlog10 RMS error (m)")
+    fig.suptitle("Learning curves of the shipped runs (lower is better)", fontsize=10)
     fig.tight_layout()
     path = out / "learning_curves.png"
     save_figure(fig, path)
@@ -180,11 +199,84 @@ def curves_figure(training: Path, out: Path) -> Path | None:
     return path
 
 
-def report(leaderboard: Path, training: Path, out: Path) -> dict:
+TUNED = ("pd", "sampled", "sampled+prior")  # the analytic tunings on the sample-efficiency plot
+
+
+def rl_episodes(config: dict):
+    """Environment steps (rows) -> world-episodes of full length a ``bearing train`` run has played:
+    each row decides once per step, a world of part k plays one episode per H_k / Δ decisions."""
+    from bearing_env import make_scenario
+
+    period = config["decision_period"]
+    per_decision = sum(config["num_worlds"] * (period or s.control_dt) / s.horizon
+                       for s in (make_scenario(n, **config.get("overrides", {})) for n in config["scenarios"]))
+    return lambda steps: np.asarray(steps) / config["rows"] * per_decision
+
+
+def tuning_curve(entry: str, scenarios: list[str]) -> tuple[list[int], list[float]]:
+    """The analytic tuning's sample efficiency: after each trial, the validation objective (the RL
+    runs' metric and episodes, agents.train.evaluate) of the best gains so far, against the episodes
+    the search had run (each trial plays the whole train split, every dimension)."""
+    from agents.train import evaluate
+    from baselines import make_baseline, tuned_path
+    from bearing_env import make_scenario
+
+    record = json.loads(tuned_path(entry).read_text())
+    built = [make_scenario(n) for n in scenarios]
+    best, value, xs, ys = np.inf, None, [], []
+    for k, trial in enumerate(record["trials"]):
+        if trial["objective"] < best:
+            best = trial["objective"]
+            value = evaluate(make_baseline(entry, **trial["gains"]), built)["objective"]
+        xs.append((k + 1) * record["episodes"])
+        ys.append(value)
+    return xs, ys
+
+
+def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Path | None:
+    """From-scratch RL and the analytic tunings on one plot per dimension: validation objective
+    against episodes (:func:`rl_episodes`, :func:`tuning_curve`)."""
+    panels = [(d, _curves(training, f"ppo-deepsets-d{d}"), checkpoints / "ppo-deepsets" / f"d{d}_seed0.json")
+              for d in (2, 3)]
+    panels = [p for p in panels if p[1] and p[2].exists()]
+    if not panels:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from agents.train import VALIDATION_SEEDS
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), dpi=110, squeeze=False)
+    for ax, (d, curves, config_file) in zip(axes[0], panels):
+        config = json.loads(config_file.read_text())
+        _band(ax, curves, "tab:blue", "rl:ppo-deepsets (PPO)", rl_episodes(config))
+        for entry, color in zip(TUNED, ("tab:orange", "tab:green", "tab:red")):
+            xs, ys = tuning_curve(entry, config["scenarios"])
+            ax.step(xs, ys, where="post", color=color, lw=1.4, label=f"{entry}: optuna TPE, best so far")
+        ax.set_xscale("log")
+        ax.set_title(f"{d}-D: validation seeds {VALIDATION_SEEDS[0]}-{VALIDATION_SEEDS[-1]} of the "
+                     f"{len(config['scenarios'])} train scenarios", fontsize=9)
+        ax.set_xlabel("episodes played (RL: world-episodes of full length; tuning: every trial's train split)")
+        ax.set_ylabel("validation: mean log10 RMS position error (m)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("Sample efficiency: learned and tuned entries on the same validation episodes (lower is better)",
+                 fontsize=10)
+    fig.tight_layout()
+    path = out / "sample_efficiency.png"
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def report(leaderboard: Path, training: Path, out: Path, checkpoints: Path = ROOT / "agents" / "checkpoints") -> dict:
     board = json.loads((leaderboard / "leaderboard.json").read_text())
     episodes = json.loads((leaderboard / "episodes.json").read_text())
     lines, verdict = targets(board)
     fig = curves_figure(training, out)
+    efficiency = sample_efficiency_figure(training, checkpoints, out)
     text = ["# RL entries: training and targets (generated by `python -m studies.rl_report`)", "",
             f"Leaderboard: `{board['meta']['command']}` ({board['meta']['episodes']} episodes). "
             "CIs: 95 %, a two-level stratified bootstrap (test episodes within each scenario, then the entry's "
@@ -193,7 +285,11 @@ def report(leaderboard: Path, training: Path, out: Path) -> dict:
             "## Training runs (`make train`; validation = seeds 10000-10004 of every train scenario)", "",
             *training_table(training), "", "## What the training episodes cover", "", *speed_table(),
             "", "## RMS position error (m) per test scenario and training seed", "", *per_seed_table(episodes), "",
-            *([f"![learning curves]({fig.name})", ""] if fig else [])]
+            *([f"![learning curves]({fig.name})", ""] if fig else []),
+            *(["## Sample efficiency", "", "Validation objective against episodes played, from-scratch PPO "
+               "(every seed) beside the analytic entries' optuna tuning (best gains so far after each trial, "
+               "evaluated on the same validation episodes).", "", f"![sample efficiency]({efficiency.name})", ""]
+              if efficiency else [])]
     write_text(out / "report.md", "\n".join(text))
     return verdict
 
