@@ -142,6 +142,17 @@ def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
             "failure_rate": float(cat(fails).mean())}
 
 
+def episodes_played(config: dict):
+    """Environment steps (follower rows) -> world-episodes of full length a run with this checkpoint
+    config has played: every row decides once per step, and each world of part k plays one episode
+    per H_k / Δ decisions (Δ: the decision period, else the control period). Episodes that end early
+    (a collision, a divergence) are counted at full length, so this is a lower bound."""
+    period = config.get("decision_period")
+    per_decision = sum(config["num_worlds"] * (period or s.control_dt) / s.horizon
+                       for s in (make_scenario(n, **config.get("overrides", {})) for n in config["scenarios"]))
+    return lambda steps: np.asarray(steps) / config["rows"] * per_decision
+
+
 class _EvalCallback(BaseCallback):
     """Evaluates every ``every`` steps; with a curriculum, grows the start scale linearly from the
     trainer's ``curriculum`` to 1 over the first half of ``total`` steps."""

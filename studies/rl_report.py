@@ -202,17 +202,6 @@ def curves_figure(training: Path, out: Path) -> Path | None:
 TUNED = ("pd", "sampled", "sampled+prior")  # the analytic tunings on the sample-efficiency plot
 
 
-def rl_episodes(config: dict):
-    """Environment steps (rows) -> world-episodes of full length a ``bearing train`` run has played:
-    each row decides once per step, a world of part k plays one episode per H_k / Δ decisions."""
-    from bearing_env import make_scenario
-
-    period = config["decision_period"]
-    per_decision = sum(config["num_worlds"] * (period or s.control_dt) / s.horizon
-                       for s in (make_scenario(n, **config.get("overrides", {})) for n in config["scenarios"]))
-    return lambda steps: np.asarray(steps) / config["rows"] * per_decision
-
-
 def tuning_curve(entry: str, scenarios: list[str]) -> tuple[list[int], list[float]]:
     """The analytic tuning's sample efficiency: after each trial, the validation objective (the RL
     runs' metric and episodes, agents.train.evaluate) of the best gains so far, against the episodes
@@ -235,7 +224,7 @@ def tuning_curve(entry: str, scenarios: list[str]) -> tuple[list[int], list[floa
 
 def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Path | None:
     """From-scratch RL and the analytic tunings on one plot per dimension: validation objective
-    against episodes (:func:`rl_episodes`, :func:`tuning_curve`)."""
+    against episodes (agents.train.episodes_played, :func:`tuning_curve`)."""
     panels = [(d, _curves(training, f"ppo-deepsets-d{d}"), checkpoints / "ppo-deepsets" / f"d{d}_seed0.json")
               for d in (2, 3)]
     panels = [p for p in panels if p[1] and p[2].exists()]
@@ -246,12 +235,12 @@ def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from agents.train import VALIDATION_SEEDS
+    from agents.train import VALIDATION_SEEDS, episodes_played
 
     fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), dpi=110, squeeze=False)
     for ax, (d, curves, config_file) in zip(axes[0], panels):
         config = json.loads(config_file.read_text())
-        _band(ax, curves, "tab:blue", "rl:ppo-deepsets (PPO)", rl_episodes(config))
+        _band(ax, curves, "tab:blue", "rl:ppo-deepsets (PPO)", episodes_played(config))
         for entry, color in zip(TUNED, ("tab:orange", "tab:green", "tab:red")):
             xs, ys = tuning_curve(entry, config["scenarios"])
             ax.step(xs, ys, where="post", color=color, lw=1.4, label=f"{entry}: optuna TPE, best so far")

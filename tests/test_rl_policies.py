@@ -442,3 +442,19 @@ def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
         assert p.returncode == 0, p.stderr[-3000:]
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
     assert misses == {"set_rollout": "0", "residual_pid_rollout": "0", "residual_adaptive_rollout": "0"}
+
+
+def test_rl_runs_count_world_episodes_of_full_length():
+    """Every row decides once per step, so ``steps / rows`` decisions per row; each of a part's worlds
+    plays one full episode per H_k / Δ of them (Δ: the decision period, else the control period)."""
+    from agents.train import episodes_played
+
+    names = ["case2_train", "case1_random_start"]
+    built = [bearing_env.make_scenario(n) for n in names]
+    rows = 3 * sum(s.n_f for s in built)
+    config = {"decision_period": 0.05, "num_worlds": 3, "scenarios": names, "rows": rows, "overrides": {}}
+    decisions = 1200
+    want = sum(3 * decisions * 0.05 / s.horizon for s in built)
+    assert episodes_played(config)(decisions * rows) == pytest.approx(want)
+    assert episodes_played(dict(config, decision_period=None))(decisions * rows) == pytest.approx(
+        sum(3 * decisions * s.control_dt / s.horizon for s in built))

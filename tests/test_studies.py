@@ -25,19 +25,3 @@ def test_the_sampled_law_page_reads_the_committed_leaderboard(tmp_path):
     page = (tmp_path / "results.md").read_text()
     assert "| case2 | nominal |" in page and "| generalisation | " in page and "## Where `sampled-tuned` fails" in page
 
-
-def test_rl_episodes_count_world_episodes_of_full_length():
-    """Every row decides once per step, so ``steps / rows`` decisions per row; each of a part's worlds
-    plays one full episode per H_k / Δ of them (Δ: the decision period, else the control period)."""
-    from bearing_env import make_scenario
-    from studies.rl_report import rl_episodes
-
-    names = ["case2_train", "case1_random_start"]
-    built = [make_scenario(n) for n in names]
-    rows = 3 * sum(s.n_f for s in built)
-    config = {"decision_period": 0.05, "num_worlds": 3, "scenarios": names, "rows": rows, "overrides": {}}
-    decisions = 1200
-    want = sum(3 * decisions * 0.05 / s.horizon for s in built)
-    assert rl_episodes(config)(decisions * rows) == pytest.approx(want)
-    assert rl_episodes(dict(config, decision_period=None))(decisions * rows) == pytest.approx(
-        sum(3 * decisions * s.control_dt / s.horizon for s in built))

@@ -31,6 +31,10 @@ def add(sub) -> None:
     t.add_argument("--grid", action="append", default=None, metavar="KEY=V1,V2",
                    help="train every seed at every combination of these option values (repeatable; e.g. "
                         "learning_rate=3e-4,1e-4); with --executor ray each is a Ray Tune trial")
+    t.add_argument("--search", type=COUNT, default=None, metavar="TRIALS",
+                   help="an optuna TPE search of this many trials over the PPO options of agents.search.SPACE "
+                        "(trial 0: this command's options), one --seed each, into OUT/trial_K/ and OUT/search.json "
+                        "with its budget in environment steps, episodes and CPU minutes")
     t.add_argument("--executor", default="local", choices=["local", "ray"],
                    help="with --seeds: one after another, or as Ray Tune trials (needs the ray extra)")
     t.add_argument("--address", default=None,
@@ -108,6 +112,25 @@ def run(args) -> int:
     scenarios, options = train_options(args)
     algo = args.algo
     where = scenarios[0] if len(scenarios) == 1 else f"{len(scenarios)} scenarios ({', '.join(scenarios)})"
+    if args.search is not None:
+        if args.seeds or args.grid or args.executor != "local":
+            print("bearing train: --search trains one --seed per trial, locally: drop --seeds, --grid and "
+                  "--executor", file=sys.stderr)
+            return 2
+        from agents.search import search
+
+        print(f"searching {args.search} trials of {algo} on {where}, {args.timesteps} steps each ...", flush=True)
+        try:
+            record = search(args.search, args.out, seed=args.seed, algo=algo, scenarios=scenarios,
+                            progress=args.progress, **options)
+        except ValueError as e:
+            print(f"bearing train: {e}", file=sys.stderr)
+            return 2
+        b, budget = record["best"], record["budget"]
+        print(f"best trial {b['trial']}: validation log10 RMS {b['objective']:.3f} with {b['options']}; budget "
+              f"{budget['env_steps']} environment steps, {budget['episodes']:.0f} episodes, "
+              f"{budget['cpu_minutes']} CPU minutes; wrote {args.out}/search.json")
+        return 0
     seeds_text = args.seeds or (str(args.seed) if args.grid else None)
     if seeds_text:
         seeds = parse_seeds(seeds_text)
