@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -81,6 +81,17 @@ train: $(VENV)/.dev
 $(OUT)/train/%/seeds.json: | $(VENV)/.dev
 	$(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
 	  --eval-every 200000 --out $(OUT)/train/$*
+
+# the RL recipe's hyperparameter search (agents.search): optuna TPE, 6 trials x 10^6 steps per dimension from the
+# shipped recipe (trial 0), on the train split of make train, validation seeds; two at once, about 20 min on 2 cores
+SEARCH_TRIALS := 6
+search: $(VENV)/.dev
+	$(MAKE) -j2 $(OUT)/search/d2/search.json $(OUT)/search/d3/search.json
+	$(BIN)/python -m agents.search --ship $(OUT)/search/d2/search.json $(OUT)/search/d3/search.json
+
+$(OUT)/search/d%/search.json: | $(VENV)/.dev
+	$(BIN)/bearing train $(RL) --name ppo-deepsets $(RL$*D) --timesteps 1000000 --search $(SEARCH_TRIALS) \
+	  --eval-every 200000 --out $(@D)
 
 # one procedure, one budget for every analytic entry that declares a tuning space (bearing tune --list): gains
 # chosen on the default suite's train split (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as

@@ -13,6 +13,10 @@ the analytic tuning's budget) and CPU minutes (the process's CPU time; each tria
 thread), beside every trial's options and numbers and the best trial.
 
     bearing train --suite default+2d+sampled --search 8 --timesteps 1000000 --out results/search/d2
+
+``python -m agents.search --ship RECORD ...`` (``make search``) copies each record to
+``agents/searches/ENTRY-dD.json``, where the leaderboard's budget column reads it for the entry the
+search trained (``--name``).
 """
 from __future__ import annotations
 
@@ -20,6 +24,8 @@ import time
 from pathlib import Path
 
 from bearing_env.io import load_json, write_json
+
+SHIPPED = Path(__file__).resolve().parent / "searches"
 
 # option -> (kind, low, high) or ("choice", values): what TPE chooses; the rest of the command is fixed
 SPACE = {"learning_rate": ("log", 1e-4, 1e-3), "n_epochs": ("int", 3, 10), "gamma_horizon": ("log", 0.5, 4.0),
@@ -91,4 +97,39 @@ def _record(rows: list[dict], study, seed: int, sampler_seed: int, kwargs: dict,
             "wall_time_s": round(wall, 1), "best": best, "trials": rows}
 
 
-__all__ = ["DEFAULTS", "SPACE", "search"]
+def shipped(entry: str) -> list[dict]:
+    """The shipped search records of an RL entry (``rl:NAME``), one per dimension searched."""
+    return [load_json(f, what="search record") for f in sorted(SHIPPED.glob(f"{entry.removeprefix('rl:')}-d*.json"))]
+
+
+def ship(records: list[Path], into: Path = SHIPPED) -> list[Path]:
+    from bearing_env import make_scenario
+
+    out = []
+    for f in records:
+        record = load_json(f, what="search record")
+        dims = {make_scenario(n).d for n in record["fixed"]["scenarios"]}
+        if len(dims) != 1 or not record["fixed"].get("name"):
+            raise ValueError(f"{f}: a shipped search names its entry (--name) and trains in one dimension")
+        out.append(into / f"{record['fixed']['name']}-d{dims.pop()}.json")
+        write_json(out[-1], record)
+    return out
+
+
+__all__ = ["DEFAULTS", "SPACE", "search", "ship", "shipped"]
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description="ship RL search records (OUT/search.json of bearing train --search) "
+                                             "to agents/searches/ for the leaderboard's budget column")
+    ap.add_argument("--ship", nargs="+", type=Path, required=True, metavar="RECORD")
+    for path in ship(ap.parse_args(argv).ship):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+

@@ -12,7 +12,7 @@ import re
 import shutil
 from pathlib import Path
 
-from bearing_env.io import MANIFEST, staged_dir, write_manifest
+from bearing_env.io import MANIFEST, load_json, staged_dir, write_json, write_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
 CHECKPOINTS = ROOT / "agents" / "checkpoints"
@@ -37,7 +37,11 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
         with staged_dir(checkpoints / entry, legacy=(MANIFEST,), protect=False) as tmp:
             for stem, best in files:
                 shutil.copyfile(best, tmp / f"{stem}.zip")
-                shutil.copyfile(best.with_suffix(".json"), tmp / f"{stem}.json")
+                config = load_json(best.with_suffix(".json"), what="checkpoint config")
+                last = best.parent / "model.json"  # the run's last checkpoint: every step it trained
+                if "timesteps_run" not in config and last.exists():
+                    config["timesteps_run"] = int(load_json(last, what="checkpoint config")["timesteps"])
+                write_json(tmp / f"{stem}.json", config)
             write_manifest(tmp, command="python -m agents.ship", runs=[str(results / r) for r in runs])
         shipped[entry] = sorted((checkpoints / entry).glob("*.zip"))
     docs.mkdir(parents=True, exist_ok=True)

@@ -294,6 +294,7 @@ class Trainer:
                                                  "wall_time_s": round(wall, 1)})
         best = json.loads(config_path(self.out / "best.zip").read_text())
         best["wall_time_s"] = round(wall, 1)  # the run's, for the record; the weights are the selected ones
+        best["timesteps_run"] = int(self.model.num_timesteps)
         write_json(config_path(self.out / "best.zip"), best)
         self._write_curve()
         return {"final": final, "best": best["evaluation"], "best_objective": self.best, "wall_time_s": wall}

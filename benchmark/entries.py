@@ -143,19 +143,29 @@ def conditions(entry: Entry) -> dict:
         return {"budget": "not stated (submitted)", "force_bound": None}
     if entry.kind == "rl":
         configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]
-        steps = max(int(c.get("timesteps", 0)) for c in configs)
+        run = [int(c.get("timesteps_run", c.get("timesteps", 0))) for c in configs]  # older configs: selected at
+        steps = max(run)
         minutes = sum(float(c.get("wall_time_s", 0.0)) for c in configs) / 60
         bound = None if any(c.get("base") for c in configs) else \
             max(float(c["action_scale"]) * float(c.get("action_bound", 1.0)) for c in configs)
-        return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps, no "
-                          f"hyperparameter search, {minutes:.0f} min", "force_bound": bound}
+        from agents.search import shipped
+        from agents.train import episodes_played
+
+        episodes = sum(float(episodes_played(c)(n)) for c, n in zip(configs, run))
+        searches = shipped(entry.name)
+        search = ("no hyperparameter search" if not searches else "recipe from an optuna search of " + " + ".join(
+            f"{r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
+            f"{r['budget']['episodes']:.0f} episodes, {r['budget']['cpu_minutes']:.0f} CPU min)" for r in searches))
+        return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps "
+                          f"(≥{episodes:.0f} episodes in all), {search}, {minutes:.0f} min", "force_bound": bound}
     from baselines import BASELINES, tuned_path
 
     if "tuned" not in BASELINES.get(entry.source).tags:
         return {"budget": "none (default gains)", "force_bound": None}
     record = load_json(tuned_path(entry.source.removesuffix("-tuned")), what="tuning record")
     episodes = int(record["episodes"])
-    return {"budget": f"{record['budget']} trials × {episodes} train episodes, {record['wall_time_s'] / 60:.0f} min",
+    return {"budget": f"{record['budget']} trials × {episodes} train episodes ({record['budget'] * episodes} "
+                      f"episodes), {record['wall_time_s'] / 60:.0f} min",
             "force_bound": None}
 
 

@@ -182,10 +182,10 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
            "between, while a residual's base acts every control period (docs/rl.md).", "",
            "Budget: what each entry was given before the test episodes: tuning trials × train episodes for a "
-           "`-tuned` entry, training runs × environment steps for an `rl:` entry (no hyperparameter search for the "
-           "shipped ones), wall minutes on 2 cores; and a force bound of the entry's own where it acts within less "
-           "than the scenario's u_max (every entry is clipped to u_max; the shipped from-scratch policy scales its "
-           "action to 20 N per axis, so it cannot hold a follower heavier than 2.04 kg under gravity).", ""]
+           "`-tuned` entry; for an `rl:` entry, training runs × environment steps, the world-episodes they played, "
+           "and the hyperparameter search that chose its recipe, if any (`make search`: trials, steps, episodes, "
+           "CPU minutes); wall minutes on 2 cores; and a force bound of the entry's own where it acts within less "
+           "than the scenario's u_max (every entry is clipped to u_max).", ""]
     out += _tuning_text(meta.get("tuning", []))
     out += _scenario_table(cards) if cards else []
     for t in TRACKS:

@@ -228,7 +228,12 @@ def test_each_entry_states_its_budget_and_its_own_force_bound():
     rl = {e.name: conditions(e) for e in rl_entries()}
     scale = json.loads((entries.CHECKPOINT_DIR / "ppo-deepsets" / "d2_seed0.json").read_text())["action_scale"]
     assert rl["rl:ppo-deepsets"]["force_bound"] == scale and rl["rl:residual-pd"]["force_bound"] is None
-    assert "no hyperparameter search" in rl["rl:ppo-deepsets"]["budget"]
+    from agents.search import shipped
+
+    for name, c in rl.items():
+        searches = shipped(name)
+        assert ("no hyperparameter search" in c["budget"]) == (not searches)
+        assert all(f"{r['budget']['trials']} trials" in c["budget"] for r in searches)
 
 
 def test_the_second_draw_is_disjoint_and_a_reversed_clear_pair_is_a_flip():
