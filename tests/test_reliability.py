@@ -273,10 +273,10 @@ def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_pa
     subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
                     "-w", str(tmp_path)], check=True, timeout=300)
     names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
-    for entry in ("ppo-deepsets", "residual-pd", "residual-sampled"):
-        for d in (2, 3):
-            shipped = {f"agents/checkpoints/{entry}/d{d}_seed{k}.{x}" for k in range(3) for x in ("zip", "json")}
-            assert shipped <= set(names)
+    shipped = {str(f.relative_to(ROOT)) for f in (ROOT / "agents" / "checkpoints").glob("*/*")
+               if f.suffix in (".zip", ".json")}
+    assert len(shipped) >= 4 * 2 * 5 * 2 and shipped <= set(names)  # >= 4 entries x 2 d x 5 seeds x (zip, config)
+    assert {str(f.relative_to(ROOT)) for f in (ROOT / "agents" / "searches").glob("*.json")} <= set(names)
     assert any(n.startswith("baselines/tuned/") and n.endswith(".json") for n in names)
     top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert top == {"bearing_env", "baselines", "agents", "benchmark"}, top

@@ -1,5 +1,7 @@
 """The RL entries' building blocks: the set encoder, the residual map, the multi-scenario VecEnv,
 action repeat, and checkpoints that refuse a layout they cannot read."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -21,6 +23,8 @@ from bearing_env.policy import spec_of  # noqa: E402
 from bearing_env.rollout import Uncompiled, rollout  # noqa: E402
 
 D2 = 2
+CHECKPOINTS = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
+SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir() if (p / "manifest.json").exists())  # what make train ships
 
 
 def _observations(rng, n, D, d, degree):
@@ -352,11 +356,13 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
     from bearing_env.audit import audit_decentralisation
     from benchmark.entries import rl_entries
 
-    entries = [e for e in rl_entries() if e.source.endswith(("ppo-deepsets", "residual-pd", "residual-sampled"))]
-    assert len(entries) == 3
+    entries = [e for e in rl_entries() if e.source.endswith(tuple(SHIPPED))]
+    assert len(entries) == len(SHIPPED) >= 4
     for e in entries:
         checkpoints = e.checkpoints()
-        assert sorted(c.stem for c in checkpoints) == [f"d{d}_seed{k}" for d in (2, 3) for k in range(3)]
+        seeds = len(checkpoints) // 2
+        assert seeds >= 5 and sorted(c.stem for c in checkpoints) == [f"d{d}_seed{k}" for d in (2, 3)
+                                                                     for k in range(seeds)]
         for c in checkpoints:
             policy = RLPolicy.load(c)
             s = bearing_env.make_scenario("rand2d_f6" if policy.config["layout"]["d"] == 2 else "rand3d_f4")
@@ -365,13 +371,11 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
             assert a.decentralised, (c, a)
 
 
-@pytest.mark.parametrize("entry", ["ppo-deepsets", "residual-pd", "residual-sampled"])
+@pytest.mark.parametrize("entry", SHIPPED)
 @pytest.mark.parametrize("d", [2, 3])
 def test_the_compiled_network_is_the_torch_network(entry, d):
     """Every shipped set policy is evaluated by agents.compiled (CPU-independent); it computes what
     torch computes, to float32 rounding, on observations with padded slots and any degree."""
-    from pathlib import Path
-
     path = Path("agents/checkpoints") / entry / f"d{d}_seed0.zip"
     policy = RLPolicy.load(path)
     kernel = policy.network_kernel
@@ -382,16 +386,14 @@ def test_the_compiled_network_is_the_torch_network(entry, d):
         with torch.no_grad():
             ref = policy.model.policy.get_distribution(torch.as_tensor(x, dtype=torch.float32)).get_actions(
                 deterministic=True).numpy()
-        np.testing.assert_allclose(kernel(x), np.clip(ref, -1, 1), atol=1e-5)
+        np.testing.assert_allclose(kernel(x), np.clip(ref, -policy.action_bound, policy.action_bound), atol=1e-5)
 
 
-@pytest.mark.parametrize("entry", ["ppo-deepsets", "residual-pd", "residual-sampled"])
+@pytest.mark.parametrize("entry", SHIPPED)
 def test_shipped_policies_run_in_the_compiled_loop_with_torchs_outcomes(entry):
     """Every shipped checkpoint is a kernel law of the fused rollout (agents.compiled); its episodes
     equal the step-by-step loop's bit for bit and the torch forward's (float32) in how they end and
     in error level, with actions within 1e-6 of torch in float64."""
-    from pathlib import Path
-
     for d, scenario in ((2, "gen2d@1000001"), (3, "gen3d@1000001")):
         path = Path("agents/checkpoints") / entry / f"d{d}_seed0.zip"
         runs = []
@@ -417,7 +419,8 @@ def test_shipped_policies_run_in_the_compiled_loop_with_torchs_outcomes(entry):
         pi = policy.model.policy
         with torch.no_grad():  # the deterministic action without SB3's float32 preprocessing
             ref = pi.action_net(pi.mlp_extractor.forward_actor(pi.pi_features_extractor(torch.as_tensor(x)))).numpy()
-        np.testing.assert_allclose(policy.network_kernel(x), np.clip(ref, -1, 1), atol=1e-6)
+        np.testing.assert_allclose(policy.network_kernel(x), np.clip(ref, -policy.action_bound, policy.action_bound),
+                                   atol=1e-6)
 
 
 _FRESH_RL = """
@@ -425,7 +428,7 @@ import bearing_env
 from agents import compiled
 from agents.checkpoint import RLPolicy
 from bearing_env.rollout import rollout
-for entry in ("ppo-deepsets", "residual-pd", "residual-sampled"):
+for entry in ENTRIES:
     rollout(RLPolicy.load(f"agents/checkpoints/{entry}/d2_seed0.zip"), bearing_env.VectorBearingEnv("paper_case1"),
             seed=0, max_steps=3)
 for f in (compiled.set_rollout, compiled.residual_pid_rollout, compiled.residual_adaptive_rollout):
@@ -438,7 +441,8 @@ def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
     import sys
 
     for _ in range(2):
-        p = subprocess.run([sys.executable, "-c", _FRESH_RL], capture_output=True, text=True, timeout=600)
+        p = subprocess.run([sys.executable, "-c", f"ENTRIES = {SHIPPED!r}\n" + _FRESH_RL], capture_output=True,
+                           text=True, timeout=600)
         assert p.returncode == 0, p.stderr[-3000:]
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
     assert misses == {"set_rollout": "0", "residual_pid_rollout": "0", "residual_adaptive_rollout": "0"}
