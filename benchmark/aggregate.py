@@ -117,6 +117,7 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
            "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode)}
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
+    agg["versus_best_analytic"] = {t: _versus_best_analytic(agg, t, cells, track_of, kind) for t in TRACKS}
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
     agg["step_check"] = step_check(results, checks)
     return agg
@@ -241,27 +242,40 @@ def _interval(boot: np.ndarray) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+def paired(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict:
+    """Entry a against entry b on the track's scenarios both completed: the paired ratio of RMS errors
+    (10^mean log-ratio, failures at FAILED_RMS) with its 95 % two-level CI (the same episodes resampled
+    for both, then each one's training runs), the probability that a does better on an episode, and
+    whether the CI includes 1."""
+    ss = [s for s, t in track_of.items() if t == track and (a, s) in cells and (b, s) in cells]
+    ca, cb = [cells[(a, s)] for s in ss], [cells[(b, s)] for s in ss]
+    rng = _rng(track, a, b)
+    episodes = _episode_draws(rng, [c.objective for c in ca])  # shared: the comparison is paired
+    diff = _per_episode([c.objective for c in ca], episodes, _run_draws(rng, ca[0].objective.shape[1])) \
+        - _per_episode([c.objective for c in cb], episodes, _run_draws(rng, cb[0].objective.shape[1]))
+    d = np.concatenate([x.objective.mean(axis=1) - y.objective.mean(axis=1) for x, y in zip(ca, cb)])
+    lo, hi = _interval(diff.mean(axis=1))
+    wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
+                           + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
+                           for x, y in zip(ca, cb)])
+    return {"entry": a, "next": b, "ratio": (10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
+            "p_better": float(wins.mean()), "tied": bool(lo <= 0.0 <= hi), "episodes": len(d)}
+
+
 def _neighbours(agg: dict, track: str, cells: dict, track_of: dict) -> list[dict]:
-    """For each entry of the track's ranking and the next one, on the scenarios both complete: the
-    paired ratio of RMS errors (10^mean log-ratio, failures at FAILED_RMS) with its 95 % two-level
-    CI, the probability that the first does better on an episode, and whether the CI includes 1."""
+    """:func:`paired` for each entry of the track's ranking and the next one."""
     order = [v["entry"] for v in ranked(agg, track) if v["complete"]]
-    out = []
-    for a, b in zip(order, order[1:]):
-        ss = [s for s, t in track_of.items() if t == track and (a, s) in cells and (b, s) in cells]
-        ca, cb = [cells[(a, s)] for s in ss], [cells[(b, s)] for s in ss]
-        rng = _rng(track, a, b)
-        episodes = _episode_draws(rng, [c.objective for c in ca])  # shared: the comparison is paired
-        diff = _per_episode([c.objective for c in ca], episodes, _run_draws(rng, ca[0].objective.shape[1])) \
-            - _per_episode([c.objective for c in cb], episodes, _run_draws(rng, cb[0].objective.shape[1]))
-        d = np.concatenate([x.objective.mean(axis=1) - y.objective.mean(axis=1) for x, y in zip(ca, cb)])
-        lo, hi = _interval(diff.mean(axis=1))
-        wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
-                               + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
-                               for x, y in zip(ca, cb)])
-        out.append({"entry": a, "next": b, "ratio": (10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
-                    "p_better": float(wins.mean()), "tied": bool(lo <= 0.0 <= hi), "episodes": len(d)})
-    return out
+    return [paired(track, a, b, cells, track_of) for a, b in zip(order, order[1:])]
+
+
+def _versus_best_analytic(agg: dict, track: str, cells: dict, track_of: dict, kind: dict) -> list[dict]:
+    """:func:`paired` for every complete RL entry of the track against its best complete analytic
+    entry (``zero`` aside; ``next`` names it)."""
+    order = [v["entry"] for v in ranked(agg, track) if v["complete"]]
+    analytic = [e for e in order if kind[e] == "analytic" and e != "zero"]
+    if not analytic:
+        return []
+    return [paired(track, e, analytic[0], cells, track_of) for e in order if kind[e] == "rl"]
 
 
 def centralised_entries(results: list[dict]) -> dict[str, dict]:
@@ -304,5 +318,5 @@ def ranked(agg: dict, track: str) -> list[dict]:
 
 
 __all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
-           "ranked", "step_check",
+           "paired", "ranked", "step_check",
            "success_ci", "two_level_ci"]

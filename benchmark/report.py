@@ -355,7 +355,9 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     write_json(out / "episodes.json", agg["episodes"])
     write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
                                           "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
-                                          "pairs": agg["pairs"], "shift_drop": agg.get("shift_drop", {}),
+                                          "pairs": agg["pairs"],
+                                          "versus_best_analytic": agg.get("versus_best_analytic", {}),
+                                          "shift_drop": agg.get("shift_drop", {}),
                                           "step_check": agg.get("step_check", {}),
                                           "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"]})

@@ -185,6 +185,21 @@ def _results(errors: dict, single=()):
     return out
 
 
+def test_every_rl_entry_is_paired_with_the_best_analytic_entry_of_the_track():
+    """Not with its neighbour: an RL entry (3 training runs) 20 % worse than the best analytic entry on
+    every episode and run has the paired ratio 1.2 against it, whatever ranks in between; the floor
+    entry zero is never the reference."""
+    rng = np.random.default_rng(4)
+    best = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
+    agg = stats.aggregate(_results({"zero": {s: np.full((10, 1), 1e-6) for s in best}, "best": best,
+                                    "middle": {s: 1.1 * e for s, e in best.items()},
+                                    "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()}}))
+    (vs,) = agg["versus_best_analytic"]["nominal"]
+    assert (vs["entry"], vs["next"]) == ("rl", "best") and not vs["tied"] and vs["p_better"] == 0.0
+    assert vs["ratio"][0] == pytest.approx(1.2) and vs["ratio"][1] == pytest.approx(1.2)
+    assert [p["next"] for p in agg["pairs"]["nominal"] if p["entry"] == "middle"] == ["rl"]
+
+
 def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
     """B is 10 % worse than A on every shared episode while episodes spread over two decades: the
     paired ratio is 1/1.1 with a tight CI, P(A better) = 1, not tied; zero is the floor entry."""
