@@ -68,34 +68,57 @@ def per_seed_table(episodes: list[dict]) -> list[str]:
     return out
 
 
-def targets(board: dict) -> tuple[list[str], dict]:
-    per_track, per_scenario = board["per_track"], board["per_scenario"]
+def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
+    """The RL issue's targets, from the leaderboard's own numbers: from-scratch success on the
+    generalisation track per dimension (≥ 95 %); per track, the best RL entry's RMS IQM within 1.2× of
+    the best analytic entry's, and its paired ratio against that entry (leaderboard.json's
+    ``versus_best_analytic``: ahead where the CI lies below 1); each residual against its base."""
+    from benchmark.aggregate import ranked
+
     out, verdict = [], {}
-    # 1. from scratch: within 2x of the best analytic entry's RMS on the nominal track, success > 0
-    analytic = [v for v in per_track.values() if v["track"] == "nominal" and not v["entry"].startswith("rl:")
-                and v["entry"] != "zero" and v.get("complete")]
-    mine = per_track.get(f"{SCRATCH}|nominal")
-    if analytic and mine and mine.get("episodes"):
-        best = min(analytic, key=lambda v: v["rms_position_error_iqm"][0])
-        ratio = mine["rms_position_error_iqm"][0] / best["rms_position_error_iqm"][0]
-        ok = ratio <= 2.0 and mine["success_rate"][0] > 0
-        verdict["scratch"] = ok
-        out += [f"**From scratch** (`{SCRATCH}`, nominal track, RMS position error IQM over episodes, each the mean "
-                "over training seeds): "
-                f"{_ci(mine['rms_position_error_iqm'])} m against the best analytic entry `{best['entry']}` "
-                f"{_ci(best['rms_position_error_iqm'])} m: ratio {ratio:.2f} (target ≤ 2); success "
-                f"{_ci(mine['success_rate'])} (target > 0). **{'Met' if ok else 'Not met'}.**", ""]
-        rows = ["| scenario | " + f"{SCRATCH} | {best['entry']} | ratio | {SCRATCH} success |",
-                "|---|---:|---:|---:|---:|"]
-        for v in per_scenario.values():
-            if v["entry"] == SCRATCH and v["track"] == "nominal":
-                b = per_scenario[f"{best['entry']}|{v['scenario']}"]
-                rows.append(f"| {v['scenario']} | {_ci(v['rms_position_error_iqm'])} | "
-                            f"{_ci(b['rms_position_error_iqm'])} | "
-                            f"{v['rms_position_error_iqm'][0] / b['rms_position_error_iqm'][0]:.2f} | "
-                            f"{_ci(v['success_rate'])} |")
-        out += rows + [""]
-    # 2. residuals: ahead of the base on a stress scenario, CIs apart, never more failures
+    cards = board["scenarios"]
+    rows = [e for e in episodes if e["entry"] == SCRATCH and e["track"] == "generalisation"]
+    cells = []
+    for d in (2, 3):
+        mine = [e for e in rows if cards[e["scenario"]]["d"] == d]
+        rate = float(np.mean([e["success"] for e in mine])) if mine else None
+        verdict[f"scratch_success_{d}d"] = rate is not None and rate >= 0.95
+        cells.append(f"{d}-D {_fmt(rate)} of {len(mine)} (episode, training seed) pairs")
+    met = verdict["scratch_success_2d"] and verdict["scratch_success_3d"]
+    out += [f"**From-scratch success on the generalisation track** (`{SCRATCH}`, target ≥ 95 % in 2-D and 3-D): "
+            + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
+            "", "| track | best RL entry | its RMS IQM (m) | best analytic entry | its RMS IQM (m) | IQM ratio (≤ 1.2) "
+            "| paired ratio of errors [95 % CI] | ahead (CI below 1) |", "|---|---|---:|---|---:|---:|---:|---|"]
+    within, ahead = [], []
+    for track in dict.fromkeys(v["track"] for v in board["per_track"].values()):
+        order = [v for v in ranked(board, track) if v["complete"]]
+        rl = [v for v in order if v["entry"].startswith("rl:")]
+        analytic = [v for v in order if not v["entry"].startswith("rl:") and v["entry"] != "zero"]
+        if not analytic:
+            continue
+        if not rl:
+            out.append(f"| {track} | none acts on every scenario of the track | | {analytic[0]['entry']} | "
+                       f"{_ci(analytic[0]['rms_position_error_iqm'])} | | | |")
+            within.append(False)
+            continue
+        a, b = rl[0], analytic[0]
+        ratio = a["rms_position_error_iqm"][0] / b["rms_position_error_iqm"][0]
+        pair = next((p for p in board.get("versus_best_analytic", {}).get(track, []) if p["entry"] == a["entry"]),
+                    None)
+        is_ahead = pair is not None and pair["ratio"][2] < 1.0
+        within.append(ratio <= 1.2)
+        ahead.append(is_ahead)
+        out.append(f"| {track} | {a['entry']} | {_ci(a['rms_position_error_iqm'])} | {b['entry']} | "
+                   f"{_ci(b['rms_position_error_iqm'])} | {ratio:.2f} | {_ci(pair['ratio']) if pair else '–'} | "
+                   f"{'yes' if is_ahead else 'no'} |")
+    verdict["within_1.2_every_track"], verdict["ahead_on_a_track"] = bool(within) and all(within), any(ahead)
+    said = {k: "met" if verdict[k] else "not met" for k in ("within_1.2_every_track", "ahead_on_a_track")}
+    out += ["", f"Within 1.2× on every track: **{said['within_1.2_every_track']}**; ahead with a paired CI "
+            f"excluding 1 on at least one track: **{said['ahead_on_a_track']}** "
+            "(the analytic entries were tuned on the train split, which holds every rate of the tracks: 8 kHz, "
+            "100 Hz, 20 Hz).", ""]
+    per_scenario = board["per_scenario"]
+    # residuals: ahead of the base on a stress scenario, CIs apart, never more failures
     for entry, base in RESIDUAL_BASES.items():
         rows = ["| scenario | " + f"{entry} RMS IQM | {base} RMS IQM | CIs apart, better | failures (entry / base) |",
                 "|---|---:|---:|---|---|"]
@@ -263,7 +286,7 @@ def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Pa
 def report(leaderboard: Path, training: Path, out: Path, checkpoints: Path = ROOT / "agents" / "checkpoints") -> dict:
     board = json.loads((leaderboard / "leaderboard.json").read_text())
     episodes = json.loads((leaderboard / "episodes.json").read_text())
-    lines, verdict = targets(board)
+    lines, verdict = targets(board, episodes)
     fig = curves_figure(training, out)
     efficiency = sample_efficiency_figure(training, checkpoints, out)
     text = ["# RL entries: training and targets (generated by `python -m studies.rl_report`)", "",
