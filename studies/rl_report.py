@@ -94,8 +94,8 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
         order = [v for v in ranked(board, track) if v["complete"]]
         rl = [v for v in order if v["entry"].startswith("rl:")]
         analytic = [v for v in order if not v["entry"].startswith("rl:") and v["entry"] != "zero"]
-        if not analytic:
-            continue
+        if not analytic or not any(v["entry"].startswith("rl:") for v in ranked(board, track)):
+            continue  # a track RL entries do not run on (benchmark.jobs.TRACK_KINDS: faithful, continuous time)
         if not rl:
             out.append(f"| {track} | none acts on every scenario of the track | | {analytic[0]['entry']} | "
                        f"{_ci(analytic[0]['rms_position_error_iqm'])} | | | |")
