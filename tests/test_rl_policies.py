@@ -462,3 +462,13 @@ def test_rl_runs_count_world_episodes_of_full_length():
     assert episodes_played(config)(decisions * rows) == pytest.approx(want)
     assert episodes_played(dict(config, decision_period=None))(decisions * rows) == pytest.approx(
         sum(3 * decisions * s.control_dt / s.horizon for s in built))
+
+
+def test_the_memory_probe_sees_pd_rest_below_its_targets_and_the_adaptive_law_on_them():
+    """Under gravity a memoryless law rests where its bearing errors make up the weight (below the
+    target, lower for heavier followers); the adaptive law with its estimate of Θ rests on it."""
+    from studies.memory_probe import probe
+
+    pd, adaptive = (probe(make_baseline(name), formations=1) for name in ("pd-tuned", "sampled+prior-tuned"))
+    assert pd["offset"] > 0.05 and pd["slope_mm_per_n"] < 0
+    assert adaptive["offset"] < 0.005 < pd["offset"] / 10
