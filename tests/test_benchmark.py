@@ -241,8 +241,9 @@ def test_each_entry_states_its_budget_and_its_own_force_bound():
     assert conditions(Entry("x:y", "external", "x:y"))["budget"].startswith("not stated")
     pytest.importorskip("stable_baselines3")
     rl = {e.name: conditions(e) for e in rl_entries()}
-    scale = json.loads((entries.CHECKPOINT_DIR / "ppo-deepsets" / "d2_seed0.json").read_text())["action_scale"]
-    assert rl["rl:ppo-deepsets"]["force_bound"] == scale and rl["rl:residual-pd"]["force_bound"] is None
+    config = json.loads((entries.CHECKPOINT_DIR / "ppo-deepsets" / "d2_seed0.json").read_text())
+    assert rl["rl:ppo-deepsets"]["force_bound"] == config["action_scale"] * config["action_bound"]
+    assert rl["rl:residual-pd"]["force_bound"] is None
     from agents.search import shipped
 
     for name, c in rl.items():
