@@ -111,7 +111,8 @@ def ship(records: list[Path], into: Path = SHIPPED) -> list[Path]:
         dims = {make_scenario(n).d for n in record["fixed"]["scenarios"]}
         if len(dims) != 1 or not record["fixed"].get("name"):
             raise ValueError(f"{f}: a shipped search names its entry (--name) and trains in one dimension")
-        out.append(into / f"{record['fixed']['name']}-d{dims.pop()}.json")
+        record["d"] = dims.pop()
+        out.append(into / f"{record['fixed']['name']}-d{record['d']}.json")
         write_json(out[-1], record)
     return out
 

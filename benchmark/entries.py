@@ -153,9 +153,10 @@ def conditions(entry: Entry) -> dict:
 
         episodes = sum(float(episodes_played(c)(n)) for c, n in zip(configs, run))
         searches = shipped(entry.name)
-        search = ("no hyperparameter search" if not searches else "recipe from an optuna search of " + " + ".join(
-            f"{r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
-            f"{r['budget']['episodes']:.0f} episodes, {r['budget']['cpu_minutes']:.0f} CPU min)" for r in searches))
+        search = ("no hyperparameter search" if not searches else "an optuna search of its recipe: " + " + ".join(
+            f"{r.get('d', '?')}-D {r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
+            f"{r['budget']['episodes']:.0f} episodes, {r['budget']['cpu_minutes']:.0f} CPU min; best: trial "
+            f"{r['best']['trial']}{', the recipe' if r['best']['trial'] == 0 else ''})" for r in searches))
         return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps "
                           f"(≥{episodes:.0f} episodes in all), {search}, {minutes:.0f} min", "force_bound": bound}
     from baselines import BASELINES, tuned_path
