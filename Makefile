@@ -146,7 +146,8 @@ time-to-competence: $(VENV)/.dev
 	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc --out docs/time_to_competence.png
 
 $(OUT)/ttc/ppo-deepsets-d%/seeds.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RECIPE) --name ppo-deepsets $(TTC_$*D) --seeds 0-2 --eval-every 200000 --out $(@D)
+	$(BIN)/bearing train $(RECIPE) --action-bound 1 --name ppo-deepsets $(TTC_$*D) --seeds 0-2 --eval-every 200000 \
+	  --out $(@D)
 
 # the cold and warm `make leaderboard` (three leaderboards, ~25 min): its section of docs/performance.md
 bench-cold: $(VENV)/.dev

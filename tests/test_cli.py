@@ -34,7 +34,8 @@ def test_train_defaults_are_the_shipped_recipe():
     from benchmark.cli.train import train_options
 
     text = (Path(__file__).resolve().parent.parent / "Makefile").read_text().replace("\\\n", " ")
-    recipe = [w for var in ("RL", "RL2D") for w in shlex.split(re.search(rf"^{var}\s*:=(.*)$", text, re.M).group(1))]
+    words = [w for var in ("RECIPE", "RL", "RL2D") for w in shlex.split(re.search(rf"^{var}\s*:=(.*)$", text, re.M)[1])]
+    recipe = [w for w in words if w != "$(RECIPE)"]  # RL := $(RECIPE) ...: the words of both
     timesteps = re.search(r"^RL_ARGS_ppo-deepsets-d2\s*:=.*--timesteps (\d+)", text, re.M).group(1)
     parse = build_parser().parse_args
     shipped = train_options(parse(["train", "--out", "x", *recipe, "--timesteps", timesteps, "--eval-every", "200000"]))

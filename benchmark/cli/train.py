@@ -24,7 +24,7 @@ def add(sub) -> None:
     t.add_argument("--suite", default=None, metavar="QUERY",
                    help="train on every train-split scenario of a suite query (default, without --scenario: "
                         "default+2d+sampled, the shipped 2-D entries' split)")
-    t.add_argument("--timesteps", type=COUNT, default=1_500_000, help="environment steps, counted per follower row")
+    t.add_argument("--timesteps", type=COUNT, default=3_000_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
                    help="train one policy per seed into OUT/seed_<k>/ and summarise them in OUT/seeds.json")
@@ -40,7 +40,7 @@ def add(sub) -> None:
     t.add_argument("--address", default=None,
                    help="with --executor ray: the Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output folder for the checkpoint, config, curves, logs")
-    t.add_argument("--num-worlds", type=COUNT, default=2,
+    t.add_argument("--num-worlds", type=COUNT, default=1,
                    help="batched worlds per scenario (rows = worlds x followers, over every scenario)")
     t.add_argument("--horizon", type=POSITIVE, default=None,
                    help="training episode length in seconds (default: each scenario's own, as its tests)")
@@ -52,7 +52,7 @@ def add(sub) -> None:
                    help="disable VecNormalize of observations for --policy mlp (deepsets never uses it)")
     t.add_argument("--action-scale", type=POSITIVE, default=20.0,
                    help="force (N) per unit of policy action; for --base, the bound of the correction")
-    t.add_argument("--action-bound", type=_bound, default=1.0, metavar="A|reach",
+    t.add_argument("--action-bound", type=_bound, default="reach", metavar="A|reach",
                    help="the action space is [-A, A] per axis, so A x action-scale is the largest force; reach: "
                         "u_max / action-scale over the training scenarios, the actuator's whole range (1 with --base)")
     t.add_argument("--reward", default="log", choices=["tracking", "bearing", "log"],
