@@ -130,7 +130,8 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     runs_2d = sum(json.loads(c.with_suffix(".json").read_text())["layout"]["d"] == 2
                   for e in entries.rl_entries() for c in e.checkpoints())  # one per training seed
     assert len(rows) == (3 + runs_2d) * 2 * 3
-    assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} <= {0, 1, 2}
+    seeds = {int(c.stem.rsplit("seed", 1)[1]) for e in entries.rl_entries() for c in e.checkpoints()}
+    assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} == seeds  # every shipped training seed
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
     assert [p.name for p in tmp_path.glob(".*")] == [MARKER]  # no temporary files left behind, our marker
     assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
