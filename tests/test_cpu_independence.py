@@ -10,6 +10,7 @@ compiling for a generic x86-64 instead of this host."""
 import json
 import os
 import subprocess
+from pathlib import Path
 import sys
 
 import pytest
@@ -45,6 +46,8 @@ def _episodes(**env) -> list[dict]:
 def test_episodes_are_bit_identical_whatever_the_cpu_dispatch():
     host = _episodes()
     # 4 scripted entries and 2 RL ones (3 training runs each), on 3 scenarios, 2 episodes each
-    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) == (4 + 2 * 3) * 3 * 2
+    seeds = len(list((Path(__file__).resolve().parent.parent / "agents" / "checkpoints" / "ppo-deepsets").glob(
+        "d2_seed*.zip")))  # training seeds per RL entry and d (make train)
+    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) == (4 + 2 * seeds) * 3 * 2
     assert _episodes(**LIMITED) == host
     assert _episodes(NUMBA_CPU_NAME="generic") == host
