@@ -79,11 +79,11 @@ def search(trials: int, out, seed: int = 0, sampler_seed: int = 0, **train_kwarg
                      "selected_at": res["timesteps"], "env_steps": steps,
                      "episodes": float(episodes_played(config)(steps)), "wall_time_s": res["wall_time_s"],
                      "cpu_time_s": round(cpu, 1)})
-        write_json(out / "search.json", _record(rows, study, seed, sampler_seed, kwargs, time.perf_counter() - t0))
+        write_json(out / "search.json", _record(rows, seed, sampler_seed, kwargs, time.perf_counter() - t0))
     return load_json(out / "search.json", what="search record")
 
 
-def _record(rows: list[dict], study, seed: int, sampler_seed: int, kwargs: dict, wall: float) -> dict:
+def _record(rows: list[dict], seed: int, sampler_seed: int, kwargs: dict, wall: float) -> dict:
     import optuna
 
     best = min(rows, key=lambda r: r["objective"])
