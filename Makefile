@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train train-marl search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -81,6 +81,18 @@ train: $(VENV)/.dev
 $(OUT)/train/%/seeds.json: | $(VENV)/.dev
 	$(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
 	  --eval-every 200000 --out $(OUT)/train/$*
+
+# the multi-agent entries (agents.marl): MAPPO (critic on the full state, training only) and IPPO through BenchMARL's
+# runner, 5 seeds each on the nominal track's train scenario at its control rate, actors selected on validation seeds
+# by the leaderboard's metric and shipped as folders of .pt files (rl:mappo, rl:ippo); the two algorithms side by side
+MARL_SEEDS := 0-4
+train-marl: $(VENV)/.dev
+	$(MAKE) -j2 $(OUT)/marl/mappo/seeds.done $(OUT)/marl/ippo/seeds.done
+	$(BIN)/python -m agents.marl --ship $(OUT)/marl/mappo $(OUT)/marl/ippo
+
+$(OUT)/marl/%/seeds.done: | $(VENV)/.dev
+	TQDM_DISABLE=1 $(BIN)/python -m agents.marl --algorithm $* --seeds $(MARL_SEEDS) --out $(@D)
+	touch $@
 
 # the RL recipe's hyperparameter search (agents.search): optuna TPE, 6 trials x 10^6 steps per dimension from the
 # shipped recipe (trial 0), on the train split of make train, validation seeds; two at once, about 20 min on 2 cores

@@ -21,9 +21,11 @@ actor is decentralised by construction (the audit checks it as for every entry).
 
 An optional JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``) says what the
 weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identity", "action":
-"tanh_normal" | "unsquash" | "identity"}`` (defaults: the file's stem, tanh, and the library's
-action map: TorchRL/BenchMARL ``tanh_normal``, u = u_max tanh(loc); RLlib ``unsquash``,
-u = u_max clip(mean, -1, 1)). :func:`describe` writes it. The observation is the env's own
+"tanh_normal" | "unsquash" | "identity", "training": {...}}`` (defaults: the file's stem, tanh, and the
+library's action map: TorchRL/BenchMARL ``tanh_normal``, u = u_max tanh(loc); RLlib ``unsquash``,
+u = u_max clip(mean, -1, 1)). :func:`describe` writes it. ``training`` is the run's record (its ``seed``
+names the training seed of the leaderboard's rows; :mod:`agents.marl` writes it, with the budget the
+leaderboard shows). A folder of ``.pt`` files, one per training seed, is one entry. The observation is the env's own
 (``bearing_env`` default spaces, not ``normalized``); the layout is read from the first layer's width.
 """
 from __future__ import annotations
@@ -93,9 +95,11 @@ def read_config(path) -> dict:
 
 
 def _check_config(cfg: dict, path: Path) -> None:
-    unknown = sorted(set(cfg) - {"name", "activation", "action"})
+    unknown = sorted(set(cfg) - {"name", "activation", "action", "training"})
     if unknown:
-        raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action")
+        raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action, training")
+    if not isinstance(cfg.get("training", {}), dict):
+        raise ValueError(f"{config_file(path)}: training must be a JSON object (the record of the run)")
     if cfg.get("activation", "tanh") not in ACTIVATIONS:
         raise ValueError(f"{config_file(path)}: activation {cfg['activation']!r} is not one of {sorted(ACTIVATIONS)}")
     if cfg.get("action", "tanh_normal") not in ACTIONS:
@@ -139,6 +143,23 @@ def _chain(params: dict[str, np.ndarray], prefix: str) -> list[tuple[np.ndarray,
     return [(found[k]["weight"], found[k]["bias"]) for k in sorted(found)]
 
 
+def torch_layers(state: dict, label) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
+    """(library, dense layers) of a TorchRL actor's state dict or a BenchMARL experiment's (``loss_<group>``
+    entries: the actor of its one group); ``label`` names the source in errors."""
+    params = _flat(state)
+    losses = sorted({k.split(".")[0] for k in params if k.startswith("loss_")})
+    library = "benchmarl" if losses else "torchrl"
+    if losses:
+        if len(losses) > 1:
+            raise ValueError(f"{label}: a BenchMARL checkpoint with several groups {losses}; one group is expected")
+        params = {k: v for k, v in params.items() if k.startswith(f"{losses[0]}.actor_network_params.")}
+    prefixes = sorted({m["prefix"] for k in params if (m := _PARAM.match(k)) and m["prefix"].endswith("params")})
+    if len(prefixes) != 1:
+        raise ValueError(f"{label}: expected one MultiAgentMLP's weights (...params.K.weight), found "
+                         f"{prefixes or 'none'}")
+    return library, _chain(params, prefixes[0])
+
+
 def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
     """(library, dense layers [(W (out, in) or (n_agents, out, in), b)]) of checkpoint ``path``."""
     p = Path(path)
@@ -161,18 +182,7 @@ def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
             raise ValueError(f"{p}: not a torch checkpoint readable as data ({e})") from None
         if not isinstance(state, dict):
             raise ValueError(f"{p}: a torch file holding {type(state).__name__}, not a state dict")
-        params = _flat(state)
-        losses = sorted({k.split(".")[0] for k in params if k.startswith("loss_")})
-        library = "benchmarl" if losses else "torchrl"
-        if losses:
-            if len(losses) > 1:
-                raise ValueError(f"{p}: a BenchMARL checkpoint with several groups {losses}; one group is expected")
-            params = {k: v for k, v in params.items() if k.startswith(f"{losses[0]}.actor_network_params.")}
-        prefixes = sorted({m["prefix"] for k in params if (m := _PARAM.match(k)) and m["prefix"].endswith("params")})
-        if len(prefixes) != 1:
-            raise ValueError(f"{p}: expected one MultiAgentMLP's weights (...params.K.weight), found "
-                             f"{prefixes or 'none'}")
-        layers = _chain(params, prefixes[0])
+        library, layers = torch_layers(state, p)
     if not layers:
         raise ValueError(f"{p}: no dense layers found")
     for (w1, _), (w2, _) in zip(layers, layers[1:]):
@@ -189,7 +199,7 @@ class ForeignActor:
         self.activation = ACTIVATIONS[config.get("activation", "tanh")]
         self.action = config.get("action", DEFAULT_ACTION[library])
         self.name = str(config["name"])
-        self.config = {"seed": None, **config, "library": library}
+        self.config = {"seed": config.get("training", {}).get("seed"), **config, "library": library}
         self.n_in = layers[0][0].shape[-1]
         self.n_out = layers[-1][0].shape[-2]
         self.n_agents = layers[0][0].shape[0] if layers[0][0].ndim == 3 else None  # per-follower parameters

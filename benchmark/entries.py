@@ -34,7 +34,9 @@ class Entry:
 
     def checkpoints(self) -> list[Path]:
         p = Path(self.source)
-        return sorted(p.glob("*.zip")) if p.is_dir() and not _foreign(p) else [p]
+        if p.is_dir() and not _foreign(p):  # a folder: one SB3 zip, or one .pt, per training seed and d
+            return sorted(p.glob("*.zip")) or sorted(p.glob("*.pt"))
+        return [p]
 
     def load(self, checkpoint=None):
         if self.kind == "rl":
@@ -103,8 +105,11 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
             out.append(Entry(f"rl:{read_config(p)['name']}", "rl", str(p)))
             continue
         zips = sorted(p.glob("*.zip")) if p.is_dir() else [p]
+        if not zips and sorted(p.glob("*.pt")):  # a folder of TorchRL/BenchMARL actors, one per training seed
+            out.append(Entry(f"rl:{p.name}", "rl", str(p)))
+            continue
         if not zips:
-            raise ValueError(f"--policy {p}: a folder with no checkpoint (*.zip) in it")
+            raise ValueError(f"--policy {p}: a folder with no checkpoint (*.zip or *.pt) in it")
         names = set()
         for z in zips:
             cfg = z.with_suffix(".json")
@@ -139,8 +144,16 @@ def conditions(entry: Entry) -> dict:
     u_max (``force_bound``, N per axis), if it has one."""
     if entry.kind == "external":
         return {"budget": "not stated (submitted)", "force_bound": None}
-    if entry.kind == "rl" and _foreign(entry.source):
-        return {"budget": "not stated (submitted)", "force_bound": None}
+    if entry.kind == "rl" and all(_foreign(c) for c in entry.checkpoints()):
+        records = [read_config(c).get("training") for c in entry.checkpoints()]
+        if not all(records):
+            return {"budget": "not stated (submitted)", "force_bound": None}
+        frames = max(int(r["frames"]) for r in records)
+        episodes = sum(float(r["episodes"]) for r in records)
+        minutes = sum(float(r["wall_time_s"]) for r in records) / 60
+        return {"budget": f"{len(records)} runs (one per training seed) × {frames / 1e6:.1f}M frames "
+                          f"(≥{episodes:.0f} episodes in all), {records[0]['algorithm']} through "
+                          f"{records[0]['library']}, no hyperparameter search, {minutes:.0f} min", "force_bound": None}
     if entry.kind == "rl":
         configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]
         run = [int(c.get("timesteps_run", c.get("timesteps", 0))) for c in configs]  # older configs: selected at

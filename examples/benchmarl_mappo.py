@@ -10,41 +10,23 @@ steps ``--envs`` worlds in one call. BenchMARL's experiment defaults (``Experime
 from __future__ import annotations
 
 import argparse
-import tempfile
 from pathlib import Path
 
 
 def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: int = 2, envs: int = 16,
                frames: int = 2000, horizon: float = 5.0, seed: int = 0, folder: str | None = None,
                video: bool = False, checkpoint: bool = False):
-    from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
-    from benchmarl.experiment import Experiment, ExperimentConfig
-    from benchmarl.models.mlp import MlpConfig
+    """BenchMARL's ``Experiment`` (agents.marl.experiment: BenchMARL's defaults, 4 minibatches of ``frames`` / 4
+    per iteration, lr 3e-4). video: evaluate once at the end; VideoCallback draws world 0 into
+    videos/<scenario>_iter<k>.mp4 (BenchMARL's own render needs torchvision). checkpoint: BenchMARL's own
+    checkpoint at the end, <folder>/<run>/checkpoints/checkpoint_<frames>.pt, which bearing leaderboard
+    --policy ranks (agents.foreign reads its actor's weights as data)."""
+    from agents.marl import experiment as build
+    from bearing_env.integrations.benchmarl import VideoCallback
 
-    from bearing_env.integrations.benchmarl import BearingTask, VideoCallback
-
-    algorithms = {"mappo": MappoConfig, "ippo": IppoConfig, "masac": MasacConfig}
-    config = ExperimentConfig.get_from_yaml()
-    config.max_n_iters, config.max_n_frames = iterations, None
-    config.on_policy_collected_frames_per_batch = config.off_policy_collected_frames_per_batch = frames
-    config.on_policy_n_envs_per_worker = config.off_policy_n_envs_per_worker = envs
-    config.on_policy_minibatch_size = config.off_policy_train_batch_size = frames // 4
-    config.on_policy_n_minibatch_iters, config.off_policy_n_optimizer_steps = 4, 16
-    config.off_policy_memory_size = 10 * frames
-    # video: evaluate once at the end (BenchMARL's evaluation); VideoCallback draws world 0 into
-    # videos/<scenario>_iter<k>.mp4 (BenchMARL's own render needs torchvision: bearing_env.integrations.benchmarl)
-    config.evaluation, config.render, config.loggers, config.create_json = video, False, ["csv"], False
-    config.evaluation_interval = iterations * frames
-    if folder is not None:
-        Path(folder).mkdir(parents=True, exist_ok=True)  # BenchMARL creates its run folder inside, not the parents
-    # checkpoint: BenchMARL's own checkpoint at the end, <folder>/<run>/checkpoints/checkpoint_<frames>.pt, which
-    # bearing leaderboard --policy ranks (agents.foreign reads its actor's weights as data)
-    config.checkpoint_at_end, config.save_folder = checkpoint, folder or tempfile.mkdtemp(prefix="benchmarl_")
-    config.lr = 3e-4
-    task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon})
-    return Experiment(task=task, algorithm_config=algorithms[algorithm].get_from_yaml(),
-                      model_config=MlpConfig.get_from_yaml(), critic_model_config=MlpConfig.get_from_yaml(),
-                      seed=seed, config=config, callbacks=[VideoCallback()] if video else [])
+    return build(algorithm, scenario, seed=seed, folder=folder, horizon=horizon, iterations=iterations,
+                 frames_per_batch=frames, envs=envs, checkpoint=checkpoint, evaluation=video,
+                 callbacks=[VideoCallback()] if video else [])
 
 
 def main(argv=None):

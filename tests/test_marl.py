@@ -1,0 +1,92 @@
+"""MAPPO and IPPO through BenchMARL as shipped entries (agents.marl): the critic each algorithm is said to
+have, the kept actor equal to BenchMARL's own deterministic action, a run reproduced by its seed, and the
+shipped folder ranked as one entry with a row per training seed and its budget stated."""
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("benchmarl")
+
+from agents import marl  # noqa: E402
+from agents.foreign import ForeignActor  # noqa: E402
+from bearing_env.integrations.torchrl import GROUP, BearingTorchEnv  # noqa: E402
+from benchmark import entries  # noqa: E402
+from benchmark.entries import Entry  # noqa: E402
+from benchmark.leaderboard import leaderboard  # noqa: E402
+from tests.test_foreign import _deterministic, _ours  # noqa: E402
+
+
+def test_mappos_critic_reads_the_state_ippos_its_own_observation_and_both_actors_their_own():
+    for algorithm, critic in (("mappo", ["state"]), ("ippo", [(GROUP, "observation")])):
+        exp = marl.experiment(algorithm, "case2", iterations=1, frames_per_batch=200, envs=4, horizon=1.0)
+        assert list(exp.losses[GROUP].critic_network.in_keys) == critic, algorithm
+        assert list(exp.policy.in_keys) == [(GROUP, "observation")], algorithm
+
+
+def test_the_kept_actor_is_benchmarls_own_deterministic_action(tmp_path):
+    exp = marl.experiment("mappo", "case2", iterations=1, frames_per_batch=400, envs=4, horizon=1.0,
+                          folder=str(tmp_path))
+    exp.run()
+    torch.save(marl.actor_state(exp), tmp_path / "actor.pt")
+    td = BearingTorchEnv("case2", num_worlds=5, seed=3).reset()
+    obs = td[GROUP, "observation"].numpy()
+    np.testing.assert_allclose(_ours(tmp_path / "actor.pt", "case2", obs), _deterministic(exp.policy, td), atol=1e-4)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, monkeypatch_module):
+    """Two short runs of one seed and one of another, with the recipe's batch cut to 600 frames."""
+    monkeypatch_module.setitem(marl.RECIPE, "frames_per_batch", 600)
+    monkeypatch_module.setitem(marl.RECIPE, "minibatch", 150)
+    monkeypatch_module.setitem(marl.RECIPE, "minibatch_iters", 2)
+    monkeypatch_module.setitem(marl.RECIPE, "envs", 6)
+    root = tmp_path_factory.mktemp("marl")
+    records = {f"{name}/seed_{seed}": marl.train("ippo", seed, root / name / f"seed_{seed}", frames=1200,
+                                                eval_every=600, name="ippo")
+               for name, seed in (("a", 0), ("b", 0), ("a", 1))}
+    return root, records
+
+
+@pytest.fixture(scope="module")
+def monkeypatch_module():
+    with pytest.MonkeyPatch.context() as mp:
+        yield mp
+
+
+def test_a_run_keeps_its_best_validation_score_and_one_seed_reproduces_it(runs):
+    root, records = runs
+    rec = records["a/seed_0"]
+    curve = (root / "a" / "seed_0" / "learning_curve.csv").read_text().splitlines()
+    scores = [float(line.split(",")[0]) for line in curve[1:]]
+    assert [int(line.split(",")[5]) for line in curve[1:]] == [0, 600, 1200]
+    assert rec["evaluation"]["objective"] == min(scores) and rec["frames"] == 1200
+    assert rec["episodes"] == pytest.approx(1200 * 0.01 / marl.RECIPE["horizon"])
+    config = json.loads((root / "a" / "seed_0" / "actor.json").read_text())
+    assert config["training"]["seed"] == 0 and config["training"]["algorithm"] == "ippo"
+    assert (root / "a" / "seed_0" / "actor.pt").read_bytes() == (root / "b" / "seed_0" / "actor.pt").read_bytes()
+    one, other = (ForeignActor.load(root / "a" / f"seed_{k}" / "actor.pt").layers[0][0] for k in (0, 1))
+    assert not np.array_equal(one, other)  # another seed, another actor
+
+
+def test_a_shipped_folder_of_actors_is_one_entry_with_a_row_per_training_seed(runs, tmp_path, monkeypatch):
+    root, _ = runs
+    (shipped,) = marl.ship([root / "a"], checkpoints=tmp_path / "checkpoints", docs=tmp_path / "docs")
+    names = sorted(p.name for p in shipped.iterdir() if not p.name.startswith("."))
+    assert names == ["d2_seed0.json", "d2_seed0.pt", "d2_seed1.json", "d2_seed1.pt", "manifest.json"]
+    assert len(list((tmp_path / "docs").glob("a-d2_seed_*_learning_curve.csv"))) == 2
+    (entry,) = entries.rl_entries([shipped], shipped=False)
+    assert entry.name == "rl:a" and len(entry.checkpoints()) == 2
+    budget = entries.conditions(entry)
+    assert budget["force_bound"] is None
+    assert budget["budget"].startswith("2 runs (one per training seed) × 0.0M frames (≥2 episodes in all), ippo "
+                                       "through BenchMARL, no hyperparameter search")
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry("pd", "analytic", "pd")])
+    monkeypatch.setattr(entries, "CHECKPOINT_DIR", tmp_path / "no_shipped_checkpoints")
+    leaderboard("smoke", tmp_path / "lb", policies=[str(shipped)], workers=1, progress=False)
+    rows = [r for r in json.loads((tmp_path / "lb" / "episodes.json").read_text()) if r["entry"] == "rl:a"]
+    assert sorted({r["train_seed"] for r in rows}) == [0, 1]
+    assert len(rows) == 2 * 2 * 3  # 2 seeds x 2 smoke scenarios x 3 episodes
+    with pytest.raises(ValueError, match="no seed_\\*/actor.pt"):
+        marl.ship([tmp_path / "nothing"], checkpoints=tmp_path / "c2", docs=tmp_path / "d2")
