@@ -40,14 +40,15 @@ from bearing_env.registry import make_scenario
 
 ALGORITHMS = ("mappo", "ippo")
 RECIPE = dict(scenario="case2_train",  # the nominal track's train split (case1_random_start: validation only)
-              horizon=10.0, reward="log", frames=600_000, frames_per_batch=6_000, envs=30, minibatch=1_500,
-              minibatch_iters=16, lr=3e-4, gamma=0.995, lmbda=0.95, cells=[64, 64], scale="biased_softplus_0.1")
+              horizon=None, reward="log", frames=600_000, frames_per_batch=6_000, envs=30, minibatch=1_500,
+              minibatch_iters=8, lr=3e-4, gamma=0.995, lmbda=0.95, cells=[64, 64], scale="biased_softplus_0.1")
 VALIDATION = ("case2_train", "case1_random_start")  # the nominal train split, scored on VALIDATION_SEEDS
 EVAL_EVERY = 60_000  # frames
 
 
 def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int = 0, folder: str | None = None,
-               horizon: float = 5.0, reward: str = "tracking", frames: int | None = None, iterations: int | None = None,
+               horizon: float | None = 5.0, reward: str = "tracking", frames: int | None = None,
+               iterations: int | None = None,
                frames_per_batch: int = 2000, envs: int = 16, minibatch: int | None = None, minibatch_iters: int = 4,
                lr: float = 3e-4, gamma: float | None = None, lmbda: float | None = None, cells=None,
                scale: str | None = None, checkpoint: bool = False, evaluation: bool = False, callbacks=()):
@@ -101,9 +102,11 @@ def actor_state(experiment, group: str = "followers") -> dict:
                               if k.startswith("actor_network_params.") and hasattr(v, "detach")}}
 
 
-def episodes(frames, scenario: str = RECIPE["scenario"], horizon: float = RECIPE["horizon"]) -> float:
-    """World-episodes of full length in ``frames`` world-steps (a lower bound: early ends count as full)."""
-    return float(frames) * make_scenario(scenario).control_dt / horizon
+def episodes(frames, scenario: str | None = None, horizon: float | None = None) -> float:
+    """World-episodes of full length in ``frames`` world-steps of the recipe's scenario and horizon (None: the
+    scenario's own); a lower bound: episodes that end early count as full."""
+    s = make_scenario(scenario or RECIPE["scenario"])
+    return float(frames) * s.control_dt / (horizon or RECIPE["horizon"] or s.horizon)
 
 
 class Select(Callback):
@@ -161,6 +164,7 @@ def train(algorithm: str, seed: int = 0, out="results/marl/run", frames: int = R
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
     torch.set_num_threads(1)
+    torch.set_flush_denormal(True)  # saturated tanh units give denormal gradients, each ~100x slower on the CPU
     recipe = {k: v for k, v in RECIPE.items() if k != "frames"}
     record: dict = {"algorithm": algorithm, "library": "BenchMARL", "seed": int(seed), "recipe": recipe,
                     "critic": "the full state (centralised, training only)" if algorithm == "mappo"
@@ -212,8 +216,9 @@ def _recipe_item(text: str) -> tuple[str, object]:
         parsed = json.loads(value)
     except json.JSONDecodeError:
         parsed = value  # a bare string: scale=biased_softplus_0.2
-    if type(parsed) is not type(RECIPE[key]) and not (isinstance(RECIPE[key], float) and isinstance(parsed, int)):
-        raise argparse.ArgumentTypeError(f"{key}: expected a {type(RECIPE[key]).__name__}, got {value!r}")
+    want = float if key == "horizon" else type(RECIPE[key])  # horizon: None (the scenario's own) or seconds
+    if type(parsed) is not want and not (want is float and isinstance(parsed, int)):
+        raise argparse.ArgumentTypeError(f"{key}: expected a {want.__name__}, got {value!r}")
     return key, parsed
 
 

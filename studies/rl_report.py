@@ -47,6 +47,27 @@ def training_table(training: Path) -> list[str]:
     return out
 
 
+def marl_table(checkpoints: Path) -> list[str]:
+    """The BenchMARL runs shipped by ``make train-marl`` (agents/checkpoints/NAME/d2_seedK.json's ``training``)."""
+    out = ["| entry | critic | seed | frames | episodes | wall time (s) | selected at (frames) | validation log10 RMS "
+           "| success | failures |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for folder in sorted(p for p in checkpoints.iterdir() if p.is_dir() and any(p.glob("*.pt"))):
+        objectives = []
+        for f in sorted(folder.glob("*.json")):
+            r = json.loads(f.read_text()).get("training") if f.name != "manifest.json" else None
+            if not r:
+                continue
+            ev = r["evaluation"]
+            objectives.append(ev["objective"])
+            out.append(f"| rl:{folder.name} | {r['critic']} | {r['seed']} | {r['frames']} | {r['episodes']:.0f} | "
+                       f"{r['wall_time_s']:.0f} | {r['frames_selected']} | {ev['objective']:.3f} | "
+                       f"{ev['success_rate']:.2f} | {ev['failure_rate']:.2f} |")
+        if objectives:
+            out.append(f"| rl:{folder.name} | mean ± sd | | | | | | {np.mean(objectives):.3f} ± "
+                       f"{np.std(objectives, ddof=1) if len(objectives) > 1 else 0.0:.3f} | | |")
+    return out if len(out) > 2 else []
+
+
 def per_seed_table(episodes: list[dict]) -> list[str]:
     rl = [e for e in episodes if e["kind"] == "rl"]
     entries = list(dict.fromkeys(e["entry"] for e in rl))
@@ -176,8 +197,13 @@ def _curves(training: Path, run: str) -> list[np.ndarray]:
     for f in sorted(training.glob(f"{run}_seed_*_learning_curve.csv")):
         names = f.read_text().splitlines()[0].split(",")
         a = np.loadtxt(f, delimiter=",", skiprows=1, ndmin=2)
-        out.append(a[:, [names.index("timesteps"), names.index("objective")]])
+        out.append(a[:, [names.index(_steps(names)), names.index("objective")]])
     return out
+
+
+def _steps(names: list[str]) -> str:
+    """A curve's x column: SB3 runs count rows (``timesteps``), BenchMARL runs world-steps (``frames``)."""
+    return "timesteps" if "timesteps" in names else "frames"
 
 
 def _band(ax, curves: list[np.ndarray], color, label, x=lambda t: t) -> None:
@@ -209,7 +235,9 @@ def curves_figure(training: Path, out: Path) -> Path | None:
     for ax, run in zip(axes.flat, runs):
         _band(ax, _curves(training, run), "tab:blue", "validation")
         ax.set_title(run, fontsize=9)
-        ax.set_xlabel("environment steps (rows)")
+        header = next(training.glob(f"{run}_seed_*_learning_curve.csv")).read_text().splitlines()[0].split(",")
+        ax.set_xlabel("environment steps (rows)" if _steps(header) == "timesteps" else "world-steps (frames, "
+                      "BenchMARL)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     for row in axes:
@@ -295,7 +323,10 @@ def report(leaderboard: Path, training: Path, out: Path, checkpoints: Path = ROO
             "training seeds).", "",
             "## Targets", "", *lines,
             "## Training runs (`make train`; validation = seeds 10000-10004 of every train scenario)", "",
-            *training_table(training), "", "## What the training episodes cover", "", *speed_table(),
+            *training_table(training), "",
+            *(["## Multi-agent runs (`make train-marl`: BenchMARL on the nominal track's train scenario; validation = "
+               "seeds 10000-10004 of its train split)", "", *marl, ""] if (marl := marl_table(checkpoints)) else []),
+            "## What the training episodes cover", "", *speed_table(),
             "", "## RMS position error (m) per test scenario and training seed", "", *per_seed_table(episodes), "",
             *([f"![learning curves]({fig.name})", ""] if fig else []),
             *(["## Sample efficiency", "", "Validation objective against episodes played, from-scratch PPO "

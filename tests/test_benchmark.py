@@ -127,8 +127,7 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     data = json.loads((tmp_path / "leaderboard.json").read_text())
     assert set(data["per_track"]) >= {"zero|nominal", "pd|stress"}
     rows = json.loads((tmp_path / "episodes.json").read_text())
-    runs_2d = sum(json.loads(c.with_suffix(".json").read_text())["layout"]["d"] == 2
-                  for e in entries.rl_entries() for c in e.checkpoints())  # one per training seed
+    runs_2d = sum(c.stem.startswith("d2_") for e in entries.rl_entries() for c in e.checkpoints())  # dD_seedK
     assert len(rows) == (3 + runs_2d) * 2 * 3
     seeds = {int(c.stem.rsplit("seed", 1)[1]) for e in entries.rl_entries() for c in e.checkpoints()}
     assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} == seeds  # every shipped training seed

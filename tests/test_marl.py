@@ -42,6 +42,7 @@ def runs(tmp_path_factory, monkeypatch_module):
     monkeypatch_module.setitem(marl.RECIPE, "minibatch", 150)
     monkeypatch_module.setitem(marl.RECIPE, "minibatch_iters", 2)
     monkeypatch_module.setitem(marl.RECIPE, "envs", 6)
+    monkeypatch_module.setitem(marl.RECIPE, "horizon", 2.0)
     root = tmp_path_factory.mktemp("marl")
     records = {f"{name}/seed_{seed}": marl.train("ippo", seed, root / name / f"seed_{seed}", frames=1200,
                                                 eval_every=600, name="ippo")
@@ -80,7 +81,7 @@ def test_a_shipped_folder_of_actors_is_one_entry_with_a_row_per_training_seed(ru
     assert entry.name == "rl:a" and len(entry.checkpoints()) == 2
     budget = entries.conditions(entry)
     assert budget["force_bound"] is None
-    assert budget["budget"].startswith("2 runs (one per training seed) × 0.0M frames (≥2 episodes in all), ippo "
+    assert budget["budget"].startswith("2 runs (one per training seed) × 0.0M frames (≥12 episodes in all), ippo "
                                        "through BenchMARL, no hyperparameter search")
     monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry("pd", "analytic", "pd")])
     monkeypatch.setattr(entries, "CHECKPOINT_DIR", tmp_path / "no_shipped_checkpoints")
@@ -90,3 +91,25 @@ def test_a_shipped_folder_of_actors_is_one_entry_with_a_row_per_training_seed(ru
     assert len(rows) == 2 * 2 * 3  # 2 seeds x 2 smoke scenarios x 3 episodes
     with pytest.raises(ValueError, match="no seed_\\*/actor.pt"):
         marl.ship([tmp_path / "nothing"], checkpoints=tmp_path / "c2", docs=tmp_path / "d2")
+
+
+def test_the_shipped_multi_agent_entries_have_five_seeds_and_decentralised_actors():
+    """make train-marl's folders: 5 training seeds each, read as data, each follower's force from its own row
+    (the audit the leaderboard runs), and their records say which critic trained them."""
+    from bearing_env.audit import audit_decentralisation
+    from bearing_env.registry import make_scenario
+
+    shipped = {e.name: e for e in entries.rl_entries() if all(c.suffix == ".pt" for c in e.checkpoints())}
+    assert set(shipped) == {"rl:mappo", "rl:ippo"}
+    for name, e in shipped.items():
+        checkpoints = e.checkpoints()
+        assert [c.stem for c in checkpoints] == [f"d2_seed{k}" for k in range(5)], name
+        for c in checkpoints:
+            actor = ForeignActor.load(c)
+            assert actor.config["training"]["algorithm"] == name.removeprefix("rl:")
+            assert actor.config["seed"] == int(c.stem.removeprefix("d2_seed"))
+            s = make_scenario("case2")
+            a = audit_decentralisation(lambda c=c: ForeignActor.load(c), s, steps=5,
+                                       env_kwargs={"obs_max_degree": actor.obs_max_degree(s)})
+            assert a.decentralised, (c, a)
+        assert "no hyperparameter search" in entries.conditions(e)["budget"]

@@ -274,7 +274,7 @@ def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_pa
                     "-w", str(tmp_path)], check=True, timeout=300)
     names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
     shipped = {str(f.relative_to(ROOT)) for f in (ROOT / "agents" / "checkpoints").glob("*/*")
-               if f.suffix in (".zip", ".json")}
+               if f.suffix in (".zip", ".pt", ".json")}
     assert len(shipped) >= 4 * 2 * 5 * 2 and shipped <= set(names)  # >= 4 entries x 2 d x 5 seeds x (zip, config)
     assert {str(f.relative_to(ROOT)) for f in (ROOT / "agents" / "searches").glob("*.json")} <= set(names)
     assert any(n.startswith("baselines/tuned/") and n.endswith(".json") for n in names)

@@ -24,7 +24,8 @@ from bearing_env.rollout import Uncompiled, rollout  # noqa: E402
 
 D2 = 2
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
-SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir() if (p / "manifest.json").exists())  # what make train ships
+SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir()  # what make train ships (make train-marl: .pt, tests/test_marl)
+                 if (p / "manifest.json").exists() and any(p.glob("*.zip")))
 
 
 def _observations(rng, n, D, d, degree):
