@@ -91,7 +91,7 @@ train-marl: $(VENV)/.dev
 	$(BIN)/python -m agents.marl --ship $(OUT)/marl/mappo $(OUT)/marl/ippo
 
 $(OUT)/marl/%/seeds.done: | $(VENV)/.dev
-	TQDM_DISABLE=1 $(BIN)/python -m agents.marl --algorithm $* --seeds $(MARL_SEEDS) --out $(@D)
+	TQDM_DISABLE=1 OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m agents.marl --algorithm $* --seeds $(MARL_SEEDS) --out $(@D)
 	touch $@
 
 # the RL recipe's hyperparameter search (agents.search): optuna TPE, 6 trials x 10^6 steps per dimension from the

@@ -21,9 +21,12 @@ actor is decentralised by construction (the audit checks it as for every entry).
 
 An optional JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``) says what the
 weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identity", "action":
-"tanh_normal" | "unsquash" | "identity", "training": {...}}`` (defaults: the file's stem, tanh, and the
+"tanh_normal" | "unsquash" | "identity", "features": "all" | "no_position",
+"training": {...}}`` (defaults: the file's stem, tanh, and the
 library's action map: TorchRL/BenchMARL ``tanh_normal``, u = u_max tanh(loc); RLlib ``unsquash``,
-u = u_max clip(mean, -1, 1)). :func:`describe` writes it. ``training`` is the run's record (its ``seed``
+u = u_max clip(mean, -1, 1); ``identity``: loc in newtons, clipped to ±u_max by the env; features: all, or
+``no_position``, an actor trained without its own absolute position, e.g. on a ``BearingTask`` with
+``features: no_position``). :func:`describe` writes it. ``training`` is the run's record (its ``seed``
 names the training seed of the leaderboard's rows; :mod:`agents.marl` writes it, with the budget the
 leaderboard shows). A folder of ``.pt`` files, one per training seed, is one entry. The observation is the env's own
 (``bearing_env`` default spaces, not ``normalized``); the layout is read from the first layer's width.
@@ -39,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env import checks
+from bearing_env.core.sensing import FEATURES
 from bearing_env.io import LARGE_FILE, atomic_path, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
@@ -70,12 +74,14 @@ def files(path) -> list[Path]:
     return [weights] + ([config_file(p)] if config_file(p).exists() else [])
 
 
-def describe(path, name: str | None = None, activation: str = "tanh", action: str | None = None) -> Path:
+def describe(path, name: str | None = None, activation: str = "tanh", action: str | None = None,
+             features: str = "all") -> Path:
     """Write the JSON beside checkpoint ``path`` (see the module docstring); returns its path."""
     p = Path(path)
     if not is_foreign(p):
         raise ValueError(f"{p}: not a TorchRL/BenchMARL .pt file or an RLlib module folder ({RLLIB_STATE})")
-    cfg = {"name": name or p.stem, "activation": activation, **({"action": action} if action else {})}
+    cfg = {"name": name or p.stem, "activation": activation, **({"action": action} if action else {}),
+           **({"features": features} if features != "all" else {})}
     _check_config(cfg, p)
     out = config_file(p)
     with atomic_path(out) as tmp:
@@ -95,9 +101,12 @@ def read_config(path) -> dict:
 
 
 def _check_config(cfg: dict, path: Path) -> None:
-    unknown = sorted(set(cfg) - {"name", "activation", "action", "training"})
+    unknown = sorted(set(cfg) - {"name", "activation", "action", "features", "training"})
     if unknown:
-        raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action, training")
+        raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action, features, "
+                         "training")
+    if cfg.get("features", "all") not in FEATURES:
+        raise ValueError(f"{config_file(path)}: features {cfg['features']!r} is not one of {list(FEATURES)}")
     if not isinstance(cfg.get("training", {}), dict):
         raise ValueError(f"{config_file(path)}: training must be a JSON object (the record of the run)")
     if cfg.get("activation", "tanh") not in ACTIVATIONS:
@@ -198,6 +207,7 @@ class ForeignActor:
         self.layers, self.library = layers, library
         self.activation = ACTIVATIONS[config.get("activation", "tanh")]
         self.action = config.get("action", DEFAULT_ACTION[library])
+        self.features = config.get("features", "all")  # no_position: the input leaves out p_i
         self.name = str(config["name"])
         self.config = {"seed": config.get("training", {}).get("seed"), **config, "library": library}
         self.n_in = layers[0][0].shape[-1]
@@ -212,7 +222,7 @@ class ForeignActor:
     def obs_max_degree(self, scenario) -> int:
         """The neighbour slots this actor reads on ``scenario`` (ValueError if it cannot act there)."""
         d = scenario.d
-        slots, rest = divmod(self.n_in - 2 * d, 1 + 3 * d)
+        slots, rest = divmod(self.n_in - (d if self.features == "no_position" else 2 * d), 1 + 3 * d)
         if rest or slots < 0 or self.n_out < d:
             raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs and writes {self.n_out}: not a {d}-D "
                              f"bearing observation and action (scenario {scenario.name!r})")
@@ -225,9 +235,11 @@ class ForeignActor:
         return int(slots)
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed=None) -> None:
-        if spec.layout.size != self.n_in:
+        self._keep = spec.layout.features(self.features)
+        if len(self._keep) != self.n_in:
             raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs; the env's observation has "
-                             f"{spec.layout.size} (build it with obs_max_degree from obs_max_degree())")
+                             f"{len(self._keep)} of its features ({self.features}) (build it with obs_max_degree from "
+                             "obs_max_degree())")
         if self.n_agents is not None and spec.n_f != self.n_agents:
             raise ValueError(f"actor {self.name!r} has parameters for {self.n_agents} followers, the env has "
                              f"{spec.n_f}")
@@ -238,7 +250,7 @@ class ForeignActor:
         spec = self.spec
         obs = check_observation(obs, spec, self.num_worlds)
         check_episode_start(episode_start, self.num_worlds)
-        x = np.asarray(obs, dtype=np.float64)  # (B, n_f, n_in)
+        x = np.asarray(obs, dtype=np.float64)[..., self._keep]  # (B, n_f, n_in)
         for k, (w, b) in enumerate(self.layers):
             x = (np.einsum("bfi,oi->bfo", x, w) + b if w.ndim == 2 else np.einsum("bfi,foi->bfo", x, w) + b)
             if k < len(self.layers) - 1:

@@ -41,7 +41,8 @@ from bearing_env.registry import make_scenario
 ALGORITHMS = ("mappo", "ippo")
 RECIPE = dict(scenario="case2_train",  # the nominal track's train split (case1_random_start: validation only)
               horizon=None, reward="log", frames=600_000, frames_per_batch=6_000, envs=30, minibatch=1_500,
-              minibatch_iters=8, lr=3e-4, gamma=0.995, lmbda=0.95, cells=[64, 64], scale="biased_softplus_0.1")
+              minibatch_iters=8, lr=3e-4, gamma=0.995, lmbda=0.95, cells=[64, 64], tanh=True,
+              scale="biased_softplus_0.1", features="all")
 VALIDATION = ("case2_train", "case1_random_start")  # the nominal train split, scored on VALIDATION_SEEDS
 EVAL_EVERY = 60_000  # frames
 
@@ -51,7 +52,8 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int =
                iterations: int | None = None,
                frames_per_batch: int = 2000, envs: int = 16, minibatch: int | None = None, minibatch_iters: int = 4,
                lr: float = 3e-4, gamma: float | None = None, lmbda: float | None = None, cells=None,
-               scale: str | None = None, checkpoint: bool = False, evaluation: bool = False, callbacks=()):
+               scale: str | None = None, tanh: bool | None = None, features: str = "all", checkpoint: bool = False,
+               evaluation: bool = False, callbacks=()):
     """A BenchMARL ``Experiment`` of ``algorithm`` (mappo, ippo, masac) on bearing task ``scenario``;
     BenchMARL's own defaults (``base_experiment.yaml``, the algorithm's and MlpConfig's YAML) except what
     is passed. ``frames`` or ``iterations`` bound the run; ``checkpoint``: BenchMARL's checkpoint at the
@@ -84,13 +86,14 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int =
     if gamma is not None:
         config.gamma = gamma
     algo = algorithms[algorithm].get_from_yaml()
-    for key, value in (("lmbda", lmbda), ("scale_mapping", scale)):
+    for key, value in (("lmbda", lmbda), ("scale_mapping", scale), ("use_tanh_normal", tanh)):
         if value is not None and hasattr(algo, key):
             setattr(algo, key, value)
     models = [MlpConfig.get_from_yaml() for _ in range(2)]
     for m in models:
         m.num_cells = list(cells or m.num_cells)
-    task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon, "reward": reward})
+    task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon, "reward": reward,
+                                                                    "features": features})
     return Experiment(task=task, algorithm_config=algo, model_config=models[0], critic_model_config=models[1],
                       seed=seed, config=config, callbacks=list(callbacks))
 
@@ -109,6 +112,12 @@ def episodes(frames, scenario: str | None = None, horizon: float | None = None) 
     return float(frames) * s.control_dt / (horizon or RECIPE["horizon"] or s.horizon)
 
 
+def _action() -> str:
+    """The action map of the recipe's actor (agents.foreign): TanhNormal's u_max tanh(loc), or the Gaussian's loc
+    in newtons, clipped to ±u_max by the env."""
+    return "tanh_normal" if RECIPE["tanh"] else "identity"
+
+
 class Select(Callback):
     """A BenchMARL callback: every ``every`` frames, the actor scored on the validation seeds (:data:`VALIDATION`);
     the best one saved to ``out/actor.pt`` and its evaluation to ``record``; ``curve`` holds every score."""
@@ -125,7 +134,8 @@ class Select(Callback):
         from agents.train import evaluate
 
         state = actor_state(self.experiment)
-        actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl", {"name": self.name})
+        actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl",
+                             {"name": self.name, "action": _action(), "features": RECIPE["features"]})
         res = evaluate(actor, [make_scenario(s) for s in VALIDATION])
         res.update(frames=int(frames), episodes=round(episodes(frames), 1),
                    wall_time_s=round(time.perf_counter() - self.t0, 1))
@@ -179,7 +189,8 @@ def train(algorithm: str, seed: int = 0, out="results/marl/run", frames: int = R
     keys = list(select.curve[0])
     write_text(out / "learning_curve.csv", "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys)
                                                                           for r in select.curve]) + "\n")
-    write_json(out / "actor.json", {"name": name, "activation": "tanh", "action": "tanh_normal", "training": record})
+    write_json(out / "actor.json", {"name": name, "activation": "tanh", "action": _action(),
+                                    "features": RECIPE["features"], "training": record})
     return record
 
 

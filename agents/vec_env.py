@@ -35,17 +35,9 @@ from bearing_env.scenarios import Scenario
 
 from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral
 
-FEATURES = ("all", "no_position")
-
-
 def feature_indices(layout, features: str = "all") -> np.ndarray:
-    """Indices of the observation entries a policy uses: all, or all but its own position p_i."""
-    if features not in FEATURES:
-        raise ValueError(f"unknown features {features!r}; use one of {FEATURES}")
-    keep = np.arange(layout.size)
-    if features == "no_position":
-        keep = np.delete(keep, np.arange(layout.size)[layout.p])
-    return keep
+    """Indices of the observation entries a policy uses (``ObservationLayout.features``)."""
+    return layout.features(features)
 
 
 def repeats(decision_period: float | None, control_dt: float) -> int:

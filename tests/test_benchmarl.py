@@ -35,7 +35,8 @@ def test_a_yaml_ships_for_every_scenario_and_get_from_yaml_reads_it():
     for name in shipped:
         assert (bm.CONF / f"{name}.yaml").read_text() == bm.task_yaml(name), name
     task = BearingTask.GRAVITY3D_F6.get_from_yaml()
-    assert task.config == {"horizon": None, "reward": "tracking", "max_cycles": None, "overrides": {}}
+    assert task.config == {"horizon": None, "reward": "tracking", "max_cycles": None, "overrides": {},
+                           "features": "all"}
 
 
 @pytest.mark.parametrize("config, message", [
@@ -46,6 +47,7 @@ def test_a_yaml_ships_for_every_scenario_and_get_from_yaml_reads_it():
     ({"overrides": {"umax": 1.0}}, r"overrides \['umax'\] are not Scenario fields"),
     ({"overrides": {"u_max": -1.0}}, "u_max"),
     ({"max_cycles": 0}, "max_cycles must be a positive integer"),
+    ({"features": "no_pos"}, "unknown features 'no_pos'"),
 ])
 def test_a_bad_task_config_fails_when_the_task_is_built(config, message):
     with pytest.raises(ValueError, match=message):

@@ -10,7 +10,8 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("benchmarl")
 
 from agents import marl  # noqa: E402
-from agents.foreign import ForeignActor  # noqa: E402
+import bearing_env  # noqa: E402
+from agents.foreign import ForeignActor, describe  # noqa: E402
 from bearing_env.integrations.torchrl import GROUP, BearingTorchEnv  # noqa: E402
 from benchmark import entries  # noqa: E402
 from benchmark.entries import Entry  # noqa: E402
@@ -33,6 +34,25 @@ def test_the_kept_actor_is_benchmarls_own_deterministic_action(tmp_path):
     td = BearingTorchEnv("case2", num_worlds=5, seed=3).reset()
     obs = td[GROUP, "observation"].numpy()
     np.testing.assert_allclose(_ours(tmp_path / "actor.pt", "case2", obs), _deterministic(exp.policy, td), atol=1e-4)
+
+
+def test_an_actor_without_its_position_acting_in_newtons_is_benchmarls_own_action(tmp_path):
+    """features no_position (the task's observation leaves out p_i) and a Gaussian on newtons (no tanh): read back
+    by the leaderboard's reader from the env's whole observation, the same action as BenchMARL's."""
+    exp = marl.experiment("ippo", "case2", iterations=1, frames_per_batch=400, envs=4, horizon=1.0,
+                          folder=str(tmp_path), tanh=False, features="no_position")
+    exp.run()
+    torch.save(marl.actor_state(exp), tmp_path / "actor.pt")
+    describe(tmp_path / "actor.pt", name="np", action="identity", features="no_position")
+    full = BearingTorchEnv("case2", num_worlds=5, seed=3).reset()[GROUP, "observation"].numpy()
+    td = BearingTorchEnv("case2", num_worlds=5, seed=3, features="no_position").reset()
+    layout = bearing_env.VectorBearingEnv("case2").layout
+    np.testing.assert_array_equal(td[GROUP, "observation"].numpy(), np.delete(full, np.arange(layout.size)[layout.p],
+                                                                              axis=-1))
+    np.testing.assert_allclose(_ours(tmp_path / "actor.pt", "case2", full), _deterministic(exp.policy, td), atol=1e-4)
+    (tmp_path / "actor.json").write_text(json.dumps({"features": "no_pos"}))
+    with pytest.raises(ValueError, match="features 'no_pos' is not one of"):
+        ForeignActor.load(tmp_path / "actor.pt")
 
 
 @pytest.fixture(scope="module")

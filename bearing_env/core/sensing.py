@@ -55,6 +55,9 @@ class Observation(NamedTuple):
     v: np.ndarray       # (..., d)        own velocity
 
 
+FEATURES = ("all", "no_position")  # ObservationLayout.features
+
+
 @dataclass(frozen=True)
 class ObservationLayout:
     """Flat layout of one follower's observation: D slots of 1 + 3d entries, then p, v."""
@@ -79,6 +82,14 @@ class ObservationLayout:
     def v(self) -> slice:
         start = own_offsets.py_func(self.max_degree, self.d)[1]
         return slice(start, start + self.d)
+
+    def features(self, which: str = "all") -> np.ndarray:
+        """Indices of the entries a policy reads: ``all``, or ``no_position`` (all but its own absolute
+        position p_i, non-stationary while the formation travels)."""
+        if which not in FEATURES:
+            raise ValueError(f"unknown features {which!r}; use one of {FEATURES}")
+        keep = np.arange(self.size)
+        return np.delete(keep, keep[self.p]) if which == "no_position" else keep
 
     def slot(self, k: int) -> slice:
         """Entries of neighbour slot k: [mask, g (d), ġ (d), g* (d)]."""

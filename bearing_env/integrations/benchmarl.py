@@ -43,6 +43,7 @@ from benchmarl.utils import _read_yaml_config
 from torchrl.data import Composite
 
 from .. import registry
+from ..core.sensing import FEATURES
 from ..scenarios import Scenario
 from ..vector import REWARD_KINDS
 from .torchrl import GROUP, BearingTorchEnv
@@ -60,10 +61,12 @@ class TaskConfig:
     reward: str = "tracking"          # tracking | bearing | log (bearing_env.vector.RewardConfig)
     max_cycles: int | None = None     # steps per episode, instead of horizon / control_dt
     overrides: dict[str, Any] = field(default_factory=dict)  # other Scenario fields: {"u_max": 50.0}
+    features: str = "all"             # all | no_position (the observation without the own absolute position)
 
     def env_kwargs(self) -> dict[str, Any]:
         horizon = {} if self.horizon is None else {"horizon": self.horizon}
-        return {"reward": self.reward, "max_cycles": self.max_cycles, **horizon, **self.overrides}
+        return {"reward": self.reward, "max_cycles": self.max_cycles, "features": self.features, **horizon,
+                **self.overrides}
 
 
 def check_config(scenario: str, config: dict[str, Any] | None) -> TaskConfig:
@@ -79,6 +82,8 @@ def check_config(scenario: str, config: dict[str, Any] | None) -> TaskConfig:
     if cfg.horizon is not None and (not isinstance(cfg.horizon, (int, float)) or isinstance(cfg.horizon, bool)
                                     or not math.isfinite(cfg.horizon) or cfg.horizon <= 0):
         raise ValueError(f"task {scenario}: horizon must be a positive number of seconds or None, got {cfg.horizon!r}")
+    if cfg.features not in FEATURES:
+        raise ValueError(f"task {scenario}: unknown features {cfg.features!r}; use one of {list(FEATURES)}")
     if cfg.reward not in REWARD_KINDS:
         raise ValueError(f"task {scenario}: unknown reward {cfg.reward!r}; use one of {list(REWARD_KINDS)}")
     if not isinstance(cfg.overrides, dict):
@@ -102,7 +107,8 @@ def task_yaml(scenario: str) -> str:
             f"horizon: null        # episode length in s; null: the scenario's own ({s.horizon:g} s)\n"
             "reward: tracking     # tracking | bearing | log\n"
             "max_cycles: null     # steps per episode instead of the horizon\n"
-            "overrides: {}        # other Scenario fields, e.g. {u_max: 50.0, bearing_noise: 0.05}\n")
+            "overrides: {}        # other Scenario fields, e.g. {u_max: 50.0, bearing_noise: 0.05}\n"
+            "features: all        # all | no_position (no own absolute position in the observation)\n")
 
 
 class BearingTaskClass(TaskClass):

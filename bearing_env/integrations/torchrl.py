@@ -13,7 +13,9 @@ as they take ``VmasEnv``: every world steps in one compiled call, no per-world P
                              per follower (B, n_f): ``reason``, ``clipped`` int64, ``privileged_*`` float64
     "state"                  float32 (B, 2 n d)  full state, for centralised critics only
 
-``group`` is ``"followers"`` unless given (``group="agents"`` is VmasEnv's name). ``n_agents``,
+``features="no_position"`` leaves out each follower's own absolute position
+(:meth:`~bearing_env.core.sensing.ObservationLayout.features`). ``group`` is ``"followers"`` unless given
+(``group="agents"`` is VmasEnv's name). ``n_agents``,
 ``render(mode="rgb_array", env_index=0)`` as in VmasEnv. The info's ``privileged_*`` values are
 for logging (BenchMARL logs the info): a policy's ``in_keys`` must not name them, and the
 leaderboard's runner never hands them to an entry. Partial resets follow TorchRL's ``"_reset"``
@@ -39,11 +41,12 @@ class BearingTorchEnv(EnvBase):
     batch_locked = True
 
     def __init__(self, scenario="paper_case1", num_worlds: int = 64, *, seed: int = 0, device="cpu",
-                 group: str = GROUP, **kwargs):
+                 group: str = GROUP, features: str = "all", **kwargs):
         if not isinstance(group, str) or not group or group in ("state", "done", "terminated", "truncated"):
             raise ValueError(f"group must be a non-empty name other than the root keys, got {group!r}")
         self.vec = VectorBearingEnv(scenario, num_worlds=num_worlds, **kwargs)
-        B, n_f, d, size = self.vec.num_worlds, self.vec.n_f, self.vec.d, self.vec.layout.size
+        self._keep = self.vec.layout.features(features)  # the entries the observation holds
+        B, n_f, d, size = self.vec.num_worlds, self.vec.n_f, self.vec.d, len(self._keep)
         super().__init__(batch_size=torch.Size([B]), device=device)
         self.group, self.n_f, self.d = group, n_f, d
         self.agent_names = [f"follower_{i}" for i in range(self.vec.scenario.n_l, self.vec.scenario.n)]
@@ -51,10 +54,10 @@ class BearingTorchEnv(EnvBase):
         obs = self.vec.observation_space
         info = Composite({k: Unbounded((B, n_f), dtype=torch.int64 if k in _INT_INFO else torch.float64,
                                        device=device) for k in INFO_KEYS}, shape=(B, n_f))
+        low, high = (torch.as_tensor(np.broadcast_to(b[..., self._keep], (B, n_f, size)).copy())
+                     for b in (obs.low, obs.high))
         self.observation_spec = Composite(
-            {group: Composite(observation=Bounded(torch.as_tensor(np.broadcast_to(obs.low, (B, n_f, size)).copy()),
-                                                  torch.as_tensor(np.broadcast_to(obs.high, (B, n_f, size)).copy()),
-                                                  (B, n_f, size), dtype=torch.float32, device=device),
+            {group: Composite(observation=Bounded(low, high, (B, n_f, size), dtype=torch.float32, device=device),
                               info=info, shape=(B, n_f)),
              "state": Unbounded((B, self.vec.state_space.shape[0]), dtype=torch.float32, device=device)},
             shape=(B,))
@@ -90,7 +93,7 @@ class BearingTorchEnv(EnvBase):
                 (("done", done), ("terminated", term), ("truncated", trunc))}
         per_follower = {k: torch.as_tensor(np.broadcast_to(info[k][:, None], (B, n_f)).copy() if k in PER_WORLD
                                            else info[k], device=dev) for k in INFO_KEYS}
-        group = {"observation": torch.as_tensor(obs, dtype=torch.float32, device=dev),
+        group = {"observation": torch.as_tensor(obs[..., self._keep], dtype=torch.float32, device=dev),
                  "info": TensorDict(per_follower, batch_size=(B, n_f)), **each}
         if rew is not None:
             group["reward"] = torch.as_tensor(rew, dtype=torch.float32, device=dev).unsqueeze(-1)
