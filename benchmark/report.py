@@ -176,11 +176,12 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
            f"success = final position error < {SUCCESS_THRESHOLD:g} m with no collision or divergence "
            "(95 % Wilson CI).", "",
            "Rates: every analytic entry acts every control period of the scenario (8 kHz on the faithful track, "
-           "100 Hz or 20 Hz elsewhere). An `rl:` entry (not on the faithful track: it decides every 0.05 s) is one "
+           "100 Hz or 20 Hz elsewhere). An `rl:` entry (not on the faithful track) is one "
            "checkpoint per training seed; each acts on every test "
-           "episode and its CIs resample both; it decides every `decision_period` "
+           "episode and its CIs resample both. An SB3 checkpoint decides every `decision_period` "
            "of its config (0.05 s for the shipped ones, the period they were trained at) and holds its action in "
-           "between, while a residual's base acts every control period (docs/rl.md).", "",
+           "between, while a residual's base acts every control period; a TorchRL, BenchMARL or RLlib actor "
+           "(`rl:mappo`, `rl:ippo`) decides every control period, as it was trained (docs/rl.md).", "",
            "Budget: what each entry was given before the test episodes: tuning trials × train episodes for a "
            "`-tuned` entry; for an `rl:` entry, training runs × environment steps, the world-episodes they played, "
            "and the hyperparameter search that chose its recipe, if any (`make search`: trials, steps, episodes, "
