@@ -16,7 +16,8 @@ Data, not code: ``.pt`` files are read with ``torch.load(weights_only=True)``; R
 ``module_state.pkl`` with an unpickler that builds numpy arrays, dtypes and dicts only (anything
 else in the file is refused, never imported); RLlib's ``class_and_ctor_args.pkl`` (pickled code) is
 never read. The network is rebuilt here from the weights alone, as a chain of dense layers with
-``activation`` between them, and evaluated in float64 by numpy on each follower's own row: an
+``activation`` between them, and evaluated in float64 on each follower's own row by a compiled
+kernel that sums in one fixed order with an arithmetic tanh (the same forces on any x86-64 CPU): an
 actor is decentralised by construction (the audit checks it as for every entry).
 
 An optional JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``) says what the
@@ -40,8 +41,10 @@ import re
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from bearing_env import checks
+from bearing_env.core.elementary import tanh
 from bearing_env.core.sensing import FEATURES
 from bearing_env.io import LARGE_FILE, atomic_path, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
@@ -200,6 +203,36 @@ def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
     return library, layers
 
 
+@njit(cache=True, error_model="numpy")
+def _affine(x, w, b, squash):
+    """y[r, f] = W_f x[r, f] + b_f (W: (n_f or 1, out, in)), then tanh if ``squash``: each sum in one fixed order
+    and an arithmetic tanh, so an actor's forces are the same on any x86-64 CPU (numpy's einsum and tanh
+    round by the CPU's SIMD width)."""
+    n_b, n_f, n_in = x.shape
+    n_out = w.shape[1]
+    y = np.empty((n_b, n_f, n_out))
+    for r in range(n_b):
+        for f in range(n_f):
+            k = f if w.shape[0] > 1 else 0
+            for o in range(n_out):
+                acc = b[k, o]
+                for i in range(n_in):
+                    acc += w[k, o, i] * x[r, f, i]
+                y[r, f, o] = tanh(acc) if squash else acc
+    return y
+
+
+@njit(cache=True, error_model="numpy")
+def _tanh(x):
+    """The arithmetic tanh (bearing_env.core.elementary) of every entry of a 3-D array."""
+    y = np.empty_like(x)
+    for r in range(x.shape[0]):
+        for f in range(x.shape[1]):
+            for o in range(x.shape[2]):
+                y[r, f, o] = tanh(x[r, f, o])
+    return y
+
+
 class ForeignActor:
     """A TorchRL/BenchMARL/RLlib actor as a ``bearing_env.policy.Policy`` (module docstring)."""
 
@@ -213,6 +246,8 @@ class ForeignActor:
         self.n_in = layers[0][0].shape[-1]
         self.n_out = layers[-1][0].shape[-2]
         self.n_agents = layers[0][0].shape[0] if layers[0][0].ndim == 3 else None  # per-follower parameters
+        self._tables = [(np.ascontiguousarray(w if w.ndim == 3 else w[None]), np.ascontiguousarray(np.reshape(
+            b, (-1, b.shape[-1])))) for w, b in layers]  # (F or 1, out, in), (F or 1, out): _affine's operands
 
     @classmethod
     def load(cls, path) -> "ForeignActor":
@@ -250,15 +285,17 @@ class ForeignActor:
         spec = self.spec
         obs = check_observation(obs, spec, self.num_worlds)
         check_episode_start(episode_start, self.num_worlds)
-        x = np.asarray(obs, dtype=np.float64)[..., self._keep]  # (B, n_f, n_in)
-        for k, (w, b) in enumerate(self.layers):
-            x = (np.einsum("bfi,oi->bfo", x, w) + b if w.ndim == 2 else np.einsum("bfi,foi->bfo", x, w) + b)
-            if k < len(self.layers) - 1:
+        x = np.ascontiguousarray(np.asarray(obs, dtype=np.float64)[..., self._keep])  # (B, n_f, n_in)
+        squash = self.activation is np.tanh
+        for k, (w, b) in enumerate(self._tables):
+            hidden = k < len(self._tables) - 1
+            x = _affine(x, w, b, hidden and squash)
+            if hidden and not squash:
                 x = self.activation(x)
         loc = x[..., : spec.d]  # NormalParamExtractor / RLlib's Gaussian inputs: [loc, scale]
         u_max = spec.u_max
         if self.action == "tanh_normal":
-            return u_max * np.tanh(loc)
+            return u_max * _tanh(np.ascontiguousarray(loc))
         if self.action == "unsquash":
             return u_max * np.clip(loc, -1.0, 1.0)
         return loc

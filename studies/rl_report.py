@@ -234,10 +234,11 @@ def curves_figure(training: Path, out: Path) -> Path | None:
         ax.set_visible(False)
     for ax, run in zip(axes.flat, runs):
         _band(ax, _curves(training, run), "tab:blue", "validation")
-        ax.set_title(run, fontsize=9)
         header = next(training.glob(f"{run}_seed_*_learning_curve.csv")).read_text().splitlines()[0].split(",")
-        ax.set_xlabel("environment steps (rows)" if _steps(header) == "timesteps" else "world-steps (frames, "
-                      "BenchMARL)")
+        sb3 = _steps(header) == "timesteps"
+        ax.set_title(run if sb3 else f"{run} (BenchMARL; nominal split)", fontsize=9)
+        ax.set_xlabel("environment steps (rows)" if sb3 else "world-steps (frames)")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     for row in axes:

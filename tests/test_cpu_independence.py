@@ -1,7 +1,7 @@
 """The same numbers on any x86-64 CPU (issue 22 item 6): nothing that shapes a trajectory goes
 through a CPU-dispatched kernel. Episodes of every entry family (a tuned PD, a 3-D non-smooth
-adaptive law, a prior-tuned adaptive law, the zero policy, an RL checkpoint from scratch and a
-residual one) on a 3-D and a 2-D two-link formation and a noisy Case 1 (tanh-sine leaders) are
+adaptive law, a prior-tuned adaptive law, the zero policy, an RL checkpoint from scratch, a
+residual one and a BenchMARL actor) on a 3-D and a 2-D two-link formation and a noisy Case 1 (tanh-sine leaders) are
 bit-identical with numpy's SIMD dispatch limited to x86-64-v2, MKL limited to SSE4.2, ATen to its
 default kernels and glibc to its code for CPUs without AVX-512, AVX2 or FMA (x86-64 before
 Haswell: glibc's libm would pick other variants of sin, cos, exp and log there, 1 ulp apart on
@@ -17,7 +17,7 @@ import pytest
 
 pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
-ENTRIES = "zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:residual-sampled"
+ENTRIES = "zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:residual-sampled,rl:ippo"
 SCENARIOS = "gen3d@1000003,adapt2d@1000001,noise_1deg"
 SCRIPT = """
 import json, sys
@@ -48,6 +48,8 @@ def test_episodes_are_bit_identical_whatever_the_cpu_dispatch():
     # 4 scripted entries and 2 RL ones (3 training runs each), on 3 scenarios, 2 episodes each
     seeds = len(list((Path(__file__).resolve().parent.parent / "agents" / "checkpoints" / "ppo-deepsets").glob(
         "d2_seed*.zip")))  # training seeds per RL entry and d (make train)
-    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) == (4 + 2 * seeds) * 3 * 2
+    marl = [r for r in host if r["entry"] == "rl:ippo"]  # a BenchMARL actor (agents.foreign): 2-D formations only
+    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) - len(marl) == (4 + 2 * seeds) * 3 * 2
+    assert len(marl) >= 5 * 2 and {r["train_seed"] for r in marl} == set(range(5))
     assert _episodes(**LIMITED) == host
     assert _episodes(NUMBA_CPU_NAME="generic") == host
