@@ -66,9 +66,11 @@ def _rl_laws() -> str:
         return "no RL laws (torch is not installed)"
     from agents.ship import CHECKPOINTS
 
-    shipped = sorted(CHECKPOINTS.glob("*/d2_seed0.zip"))
-    for path in shipped:
-        _both_loops(RLPolicy.load(path))
+    from agents.foreign import ForeignActor
+
+    shipped = sorted(CHECKPOINTS.glob("*/d2_seed0.zip")) + sorted(CHECKPOINTS.glob("*/d2_seed0.pt"))
+    for path in shipped:  # a .pt actor (agents.foreign) has no compiled law: its act's kernels compile here
+        _both_loops(RLPolicy.load(path) if path.suffix == ".zip" else ForeignActor.load(path))
     return "RL laws of " + ", ".join(path.parent.name for path in shipped)
 
 
