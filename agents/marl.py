@@ -163,8 +163,6 @@ def train(algorithm: str, seed: int = 0, out="results/marl/run", frames: int = R
     """One run of the shipped recipe (module docstring); returns its training record."""
     import torch
 
-    from agents.train import versions
-
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; use one of {list(ALGORITHMS)}")
     frames = checks.integer(frames, "frames", minimum=RECIPE["frames_per_batch"])
@@ -172,9 +170,20 @@ def train(algorithm: str, seed: int = 0, out="results/marl/run", frames: int = R
     name = name or algorithm
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    threads = torch.get_num_threads()
     torch.manual_seed(seed)
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)  # saturated tanh units give denormal gradients, each ~100x slower on the CPU
+    try:
+        return _run(algorithm, seed, out, frames, eval_every, name)
+    finally:  # the process's floating-point state as it was (flushing denormals is global to the thread)
+        torch.set_flush_denormal(False)
+        torch.set_num_threads(threads)
+
+
+def _run(algorithm: str, seed: int, out: Path, frames: int, eval_every: int, name: str) -> dict:
+    from agents.train import versions
+
     recipe = {k: v for k, v in RECIPE.items() if k != "frames"}
     record: dict = {"algorithm": algorithm, "library": "BenchMARL", "seed": int(seed), "recipe": recipe,
                     "critic": "the full state (centralised, training only)" if algorithm == "mappo"

@@ -64,10 +64,11 @@ def runs(tmp_path_factory, monkeypatch_module):
     monkeypatch_module.setitem(marl.RECIPE, "envs", 6)
     monkeypatch_module.setitem(marl.RECIPE, "horizon", 2.0)
     root = tmp_path_factory.mktemp("marl")
+    threads = torch.get_num_threads()
     records = {f"{name}/seed_{seed}": marl.train("ippo", seed, root / name / f"seed_{seed}", frames=1200,
                                                 eval_every=600, name="ippo")
                for name, seed in (("a", 0), ("b", 0), ("a", 1))}
-    return root, records
+    return root, records, threads
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +78,7 @@ def monkeypatch_module():
 
 
 def test_a_run_keeps_its_best_validation_score_and_one_seed_reproduces_it(runs):
-    root, records = runs
+    root, records, threads = runs
     rec = records["a/seed_0"]
     curve = (root / "a" / "seed_0" / "learning_curve.csv").read_text().splitlines()
     scores = [float(line.split(",")[0]) for line in curve[1:]]
@@ -89,10 +90,12 @@ def test_a_run_keeps_its_best_validation_score_and_one_seed_reproduces_it(runs):
     assert (root / "a" / "seed_0" / "actor.pt").read_bytes() == (root / "b" / "seed_0" / "actor.pt").read_bytes()
     one, other = (ForeignActor.load(root / "a" / f"seed_{k}" / "actor.pt").layers[0][0] for k in (0, 1))
     assert not np.array_equal(one, other)  # another seed, another actor
+    assert np.float64(1e-310) * 3.0 > 0.0 and torch.get_num_threads() == threads  # training flushed denormals and
+    # ran on one thread; the process is given back as it was
 
 
 def test_a_shipped_folder_of_actors_is_one_entry_with_a_row_per_training_seed(runs, tmp_path, monkeypatch):
-    root, _ = runs
+    root, _, _ = runs
     (shipped,) = marl.ship([root / "a"], checkpoints=tmp_path / "checkpoints", docs=tmp_path / "docs")
     names = sorted(p.name for p in shipped.iterdir() if not p.name.startswith("."))
     assert names == ["d2_seed0.json", "d2_seed0.pt", "d2_seed1.json", "d2_seed1.pt", "manifest.json"]
