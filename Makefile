@@ -21,14 +21,16 @@ $(VENV)/.dev: pyproject.toml constraints.txt | $(BIN)/python
 	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about 2.5 minutes on 2 cores)
 	touch $@
 
-# the edit loop: every test not marked slow (long episodes, worker pools, training, Ray)
+# the edit loop: every test not marked slow (long episodes, worker pools, training, Ray). Two xdist workers share the
+# 2 cores, so OpenMP threads wait passively instead of spinning for a core the other worker needs (3 min 45 s -> 3 min
+# 5 s here, one run each; the numbers are the same: the wait policy changes no arithmetic)
 test: $(VENV)/.dev
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow" --durations=5
+	OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow" --durations=5
 
 # the tests marked slow (CI runs `make test` and then this); those marked alone (a local Ray, cold
 # compiles in subprocesses) run in a process of their own: beside other tests on 2 cores they took minutes
 test-slow: $(VENV)/.dev
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "slow and not alone" --durations=5
+	OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "slow and not alone" --durations=5
 	$(BIN)/python -m pytest -p no:xdist -q -m alone --durations=5
 
 leaderboard: $(VENV)/.dev
