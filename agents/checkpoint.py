@@ -35,7 +35,7 @@ from bearing_env.policy import PolicySpec, check_episode_start, check_observatio
 
 from .compiled import RESIDUALS, set_law, set_rollout
 from .features import GATE_EPS, ActionMap, BearingIntegral
-from .vec_env import feature_indices, repeats
+from .vec_env import repeats
 
 ALGOS = ("ppo", "sac", "recurrent_ppo")
 
@@ -83,7 +83,7 @@ def rebuilt_entries(config: dict) -> dict:
 
     algo = config["algo"]
     layout = ObservationLayout(int(config["layout"]["max_degree"]), int(config["layout"]["d"]))
-    n_in = len(feature_indices(layout, config.get("features", "all"))) * int(config.get("frame_stack", 1)) \
+    n_in = len(layout.features(config.get("features", "all"))) * int(config.get("frame_stack", 1)) \
         + (layout.d if config.get("integral") else 0)
     hyper = config.get("hyperparameters", {})
     return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
@@ -280,7 +280,7 @@ class RLPolicy:
                              + (" (a deepsets policy takes any obs_max_degree, not another d)"
                                 if self.is_set_policy else ""))
         self.spec, self.num_worlds = spec, num_worlds
-        self._keep = feature_indices(spec.layout, self.config.get("features", "all"))
+        self._keep = spec.layout.features(self.config.get("features", "all"))
         rows = num_worlds * spec.n_f
         k = int(self.config.get("frame_stack", 1))
         self._stack = None

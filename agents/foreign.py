@@ -222,17 +222,6 @@ def _affine(x, w, b, squash):
     return y
 
 
-@njit(cache=True, error_model="numpy")
-def _tanh(x):
-    """The arithmetic tanh (bearing_env.core.elementary) of every entry of a 3-D array."""
-    y = np.empty_like(x)
-    for r in range(x.shape[0]):
-        for f in range(x.shape[1]):
-            for o in range(x.shape[2]):
-                y[r, f, o] = tanh(x[r, f, o])
-    return y
-
-
 class ForeignActor:
     """A TorchRL/BenchMARL/RLlib actor as a ``bearing_env.policy.Policy`` (module docstring)."""
 
@@ -288,14 +277,14 @@ class ForeignActor:
         x = np.ascontiguousarray(np.asarray(obs, dtype=np.float64)[..., self._keep])  # (B, n_f, n_in)
         squash = self.activation is np.tanh
         for k, (w, b) in enumerate(self._tables):
-            hidden = k < len(self._tables) - 1
-            x = _affine(x, w, b, hidden and squash)
+            hidden = k < len(self._tables) - 1  # the last layer's tanh is tanh_normal's (entry-wise, so alike)
+            x = _affine(x, w, b, squash if hidden else self.action == "tanh_normal")
             if hidden and not squash:
                 x = self.activation(x)
         loc = x[..., : spec.d]  # NormalParamExtractor / RLlib's Gaussian inputs: [loc, scale]
         u_max = spec.u_max
         if self.action == "tanh_normal":
-            return u_max * _tanh(np.ascontiguousarray(loc))
+            return u_max * loc  # u_max tanh(loc), the tanh taken by _affine
         if self.action == "unsquash":
             return u_max * np.clip(loc, -1.0, 1.0)
         return loc

@@ -112,10 +112,11 @@ def episodes(frames, scenario: str | None = None, horizon: float | None = None) 
     return float(frames) * s.control_dt / (horizon or RECIPE["horizon"] or s.horizon)
 
 
-def _action() -> str:
-    """The action map of the recipe's actor (agents.foreign): TanhNormal's u_max tanh(loc), or the Gaussian's loc
-    in newtons, clipped to ±u_max by the env."""
-    return "tanh_normal" if RECIPE["tanh"] else "identity"
+def actor_config(name: str) -> dict:
+    """What the recipe's actor's weights cannot say (agents.foreign's JSON): its activation, its action map
+    (TanhNormal's u_max tanh(loc), or the Gaussian's loc in newtons, clipped to ±u_max by the env) and features."""
+    return {"name": name, "activation": "tanh", "action": "tanh_normal" if RECIPE["tanh"] else "identity",
+            "features": RECIPE["features"]}
 
 
 class Select(Callback):
@@ -134,8 +135,7 @@ class Select(Callback):
         from agents.train import evaluate
 
         state = actor_state(self.experiment)
-        actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl",
-                             {"name": self.name, "action": _action(), "features": RECIPE["features"]})
+        actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl", actor_config(self.name))
         res = evaluate(actor, [make_scenario(s) for s in VALIDATION])
         res.update(frames=int(frames), episodes=round(episodes(frames), 1),
                    wall_time_s=round(time.perf_counter() - self.t0, 1))
@@ -144,7 +144,7 @@ class Select(Callback):
                    f"{res['objective']:.3f}, success {res['success_rate']:.2f}, failure {res['failure_rate']:.2f}")
         if res["objective"] < self.best:
             self.best = res["objective"]
-            torch.save(state, self.out / "actor.pt")
+            torch.save(state, self.out / "actor.pt")  # not via a temporary name: torch.save names its archive by it
             self.record.update(evaluation=res, frames_selected=int(frames))
 
     def on_setup(self):
@@ -198,8 +198,7 @@ def _run(algorithm: str, seed: int, out: Path, frames: int, eval_every: int, nam
     keys = list(select.curve[0])
     write_text(out / "learning_curve.csv", "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys)
                                                                           for r in select.curve]) + "\n")
-    write_json(out / "actor.json", {"name": name, "activation": "tanh", "action": _action(),
-                                    "features": RECIPE["features"], "training": record})
+    write_json(out / "actor.json", {**actor_config(name), "training": record})
     return record
 
 
@@ -271,7 +270,8 @@ def main(argv=None) -> None:
               f"{ev['success_rate']:.2f}, failure {ev['failure_rate']:.2f}")
 
 
-__all__ = ["ALGORITHMS", "RECIPE", "Select", "VALIDATION", "actor_state", "episodes", "experiment", "ship", "train"]
+__all__ = ["ALGORITHMS", "RECIPE", "Select", "VALIDATION", "actor_config", "actor_state", "episodes", "experiment",
+           "ship", "train"]
 
 if __name__ == "__main__":
     main()

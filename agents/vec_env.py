@@ -35,11 +35,6 @@ from bearing_env.scenarios import Scenario
 
 from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral
 
-def feature_indices(layout, features: str = "all") -> np.ndarray:
-    """Indices of the observation entries a policy uses (``ObservationLayout.features``)."""
-    return layout.features(features)
-
-
 def repeats(decision_period: float | None, control_dt: float) -> int:
     """Control periods per decision: 1 without a decision period, else decision_period / control_dt."""
     if decision_period is None:
@@ -78,7 +73,7 @@ class FollowerVecEnv(VecEnv):
                      for _ in built]
         self.num_worlds, self.d, self.layout = num_worlds, dims[0], self.parts[0].layout
         self.features = features
-        self._keep = feature_indices(self.layout, features)
+        self._keep = self.layout.features(features)
         rows = [num_worlds * v.n_f for v in self.parts]
         self._offsets = np.concatenate([[0], np.cumsum(rows)])
         low = np.min([v.observation_space.low for v in self.parts], axis=0)[self._keep]  # the union of the parts'

@@ -51,10 +51,12 @@ def marl_table(checkpoints: Path) -> list[str]:
     """The BenchMARL runs shipped by ``make train-marl`` (agents/checkpoints/NAME/d2_seedK.json's ``training``)."""
     out = ["| entry | critic | seed | frames | episodes | wall time (s) | selected at (frames) | validation log10 RMS "
            "| success | failures |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    from agents.foreign import read_config
+
     for folder in sorted(p for p in checkpoints.iterdir() if p.is_dir() and any(p.glob("*.pt"))):
         objectives = []
-        for f in sorted(folder.glob("*.json")):
-            r = json.loads(f.read_text()).get("training") if f.name != "manifest.json" else None
+        for actor in sorted(folder.glob("*.pt")):
+            r = read_config(actor).get("training")
             if not r:
                 continue
             ev = r["evaluation"]

@@ -16,7 +16,7 @@ import bearing_env  # noqa: E402
 from agents.checkpoint import RLPolicy  # noqa: E402
 from agents.features import ActionMap, BearingSetExtractor, gate, plain_features  # noqa: E402
 from agents.train import Trainer  # noqa: E402
-from agents.vec_env import FollowerVecEnv, feature_indices  # noqa: E402
+from agents.vec_env import FollowerVecEnv  # noqa: E402
 from baselines import make_baseline  # noqa: E402
 from bearing_env.core.sensing import ObservationLayout  # noqa: E402
 from bearing_env.policy import spec_of  # noqa: E402
@@ -40,14 +40,14 @@ def _observations(rng, n, D, d, degree):
                                      rng.normal(scale=0.3, size=(n, d)),
                                      gs / np.linalg.norm(gs, axis=1, keepdims=True)], 1)
     obs[:, lay.v] = rng.normal(size=(n, d))
-    return lay, obs[:, feature_indices(lay, "no_position")]
+    return lay, obs[:, lay.features("no_position")]
 
 
 def _case(seed, d, degree, D=6, integral=False):
     """A random generator, an extractor for d and 4 observations with ``degree`` of D slots real (then
     z_i with ``integral``)."""
     torch.manual_seed(0)
-    n = len(feature_indices(ObservationLayout(D, d), "no_position")) + (d if integral else 0)
+    n = len(ObservationLayout(D, d).features("no_position")) + (d if integral else 0)
     rng = np.random.default_rng(seed)
     lay, obs = _observations(rng, 4, D, d, degree)
     if integral:
