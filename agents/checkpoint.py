@@ -34,7 +34,7 @@ from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 from .compiled import RESIDUALS, set_law, set_rollout
-from .features import GATE_EPS, ActionMap, BearingIntegral
+from .features import GATE_EPS, ActionMap, BearingIntegral, integral_mode
 from .vec_env import repeats
 
 ALGOS = ("ppo", "sac", "recurrent_ppo")
@@ -243,7 +243,8 @@ class RLPolicy:
         from .compiled import CompiledSetNetwork
 
         try:
-            return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]), self.action_bound)
+            return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]), self.action_bound,
+                                      gated=integral_mode(self.config.get("integral")) == "gated")
         except ValueError:
             return None
 
@@ -292,8 +293,9 @@ class RLPolicy:
         self._repeat = repeats(self.config.get("decision_period"), spec.control_dt)
         self._count = np.zeros(num_worlds, np.int64)
         self._held = np.zeros((num_worlds, spec.n_f, spec.d))
-        self._integral = BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt) \
-            if self.config.get("integral") else None
+        memory = integral_mode(self.config.get("integral"))
+        self._integral = BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt,
+                                         mode=memory) if memory else None
         base = self.config.get("base")
         if base is not None:
             from baselines import make_baseline
@@ -303,7 +305,7 @@ class RLPolicy:
                               float(self.config.get("gate_eps", GATE_EPS)), self.action_bound)
         self._map.reset(spec, num_worlds)
         if self._law is not None:
-            self._net = self.network_kernel.net(self._keep, num_worlds * spec.n_f)
+            self._net = self.network_kernel.net(self._keep, num_worlds * spec.n_f, self._repeat * spec.control_dt)
 
     @functools.cached_property
     def _law(self):
@@ -360,17 +362,15 @@ class RLPolicy:
         """The deterministic network action a ∈ [-A, A]^d per follower (A: :attr:`action_bound`), (B, n_f, d),
         for the worlds ``due`` to decide (the integral memory steps there only)."""
         n_f, d = self.spec.n_f, self.spec.d
+        x = np.asarray(obs, dtype=np.float64).reshape(self.num_worlds * n_f, -1)[:, self._keep]
+        if self._integral is not None:  # eq. (integral), after v
+            x = np.concatenate([x, self._integral.step(obs, starts, due).reshape(len(x), d)], 1)
         if self.network_kernel is not None:  # the set encoder takes any number of slots; compiled: CPU-independent
-            x64 = np.asarray(obs, dtype=np.float64).reshape(self.num_worlds * n_f, -1)[:, self._keep]
-            return self.network_kernel(x64).reshape(self.num_worlds, n_f, d)
-        x = np.asarray(obs, dtype=np.float32).reshape(self.num_worlds * n_f, -1)[:, self._keep]
+            return self.network_kernel(x).reshape(self.num_worlds, n_f, d)
+        x = x.astype(np.float32)
         rows = np.repeat(starts, n_f)
         if self.is_set_policy:  # a set policy of another shape: torch
             import torch
-
-            if self._integral is not None:  # eq. (integral), after v
-                z = self._integral.step(obs, starts, due).reshape(len(x), d)
-                x = np.concatenate([x, z.astype(np.float32)], 1)
 
             with torch.no_grad():
                 a = self.model.policy.get_distribution(torch.as_tensor(x)).get_actions(deterministic=True)

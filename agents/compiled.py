@@ -13,8 +13,11 @@ The whole policy is a kernel law ``law(obs, u, *args)`` of the env's compiled lo
 (``bearing_env.rollout``), as the analytic baselines are: :func:`set_law` (``u = scale · a``) and the
 residuals on the two compiled base laws, :func:`residual_pid_law` and :func:`residual_adaptive_law`
 (``u = u_base + scale · σ · a``, ``agents.features``), each holding the network's decision for the
-decision period. Each has its cached fused rollout (``*_rollout``). Policies of another shape (MLP
-with VecNormalize, frame stacks, recurrent, the integral memory) stay on torch and the step-by-step loop.
+decision period. Each has its cached fused rollout (``*_rollout``). A set policy with the integral
+memory (``agents.features``, eq. integral / gated integral) keeps each follower's z_i in the kernel's
+buffers, zeroed where a world's episode starts, with the training env's update (:func:`integrate`).
+Policies of another shape (MLP with VecNormalize, frame stacks, recurrent) stay on torch and the
+step-by-step loop.
 """
 from __future__ import annotations
 
@@ -56,6 +59,12 @@ class SetNet(NamedTuple):
     bound: float         # the action's bound A: actions are clipped to [-A, A]
     rate_scale: float
     velocity_scale: float
+    memory: int          # d with the integral memory (z_i the inputs' last d entries), else 0
+    gated: bool          # eq. (gated integral) rather than eq. (integral)
+    period: float        # Δ, the decision period the memory integrates over
+    eps: float           # ε of eq. (gated integral)
+    limit: float         # Z, the anti-windup bound
+    z: np.ndarray        # (rows, d) each follower's z_i (row b n_f + f)
     x: np.ndarray        # (rows, inputs) the inputs of the rows evaluated
     where: np.ndarray    # (rows, 3) their world, follower and first slot key (b n_f + f) D
     owner: np.ndarray    # (slot rows,) the row of each slot row
@@ -76,7 +85,7 @@ class SetNet(NamedTuple):
 class CompiledSetNetwork:
     """The deterministic action of a deep-sets SB3 policy (see the module docstring)."""
 
-    def __init__(self, policy, d: int, bound: float = 1.0):
+    def __init__(self, policy, d: int, bound: float = 1.0, gated: bool = False):
         from torch import nn
 
         from .features import BearingSetExtractor
@@ -84,8 +93,6 @@ class CompiledSetNetwork:
         fx = policy.pi_features_extractor if hasattr(policy, "pi_features_extractor") else policy.features_extractor
         if not isinstance(fx, BearingSetExtractor):
             raise ValueError(f"features extractor {type(fx).__name__} is not BearingSetExtractor")
-        if fx.memory:
-            raise ValueError("a set policy with the integral memory (torch evaluates it)")
         if policy.mlp_extractor.policy_net is not None and any(
                 not isinstance(m, (nn.Linear, nn.Tanh)) for m in policy.mlp_extractor.policy_net):
             raise ValueError("policy layers other than Linear + Tanh")
@@ -105,11 +112,14 @@ class CompiledSetNetwork:
             [np.pad(block, ((0, 0), (0, widest - block.shape[1]))) for block in blocks]), dtype=np.float64)
         self.ranges = np.asarray([(counts[k], counts[k + 1]) for k in range(4)], dtype=np.int64)
         self.d, self.rate_scale, self.velocity_scale = d, float(fx.rate_scale), float(fx.velocity_scale)
-        self.bound = float(bound)
+        self.bound, self.memory, self.gated = float(bound), int(fx.memory), gated
 
-    def net(self, keep: np.ndarray, rows: int) -> SetNet:
+    def net(self, keep: np.ndarray, rows: int, period: float = 0.0) -> SetNet:
         """The kernel's argument for up to ``rows`` followers at once (a world's follower f is row
-        b n_f + f of the cache) whose observation entries ``keep`` are the network's input."""
+        b n_f + f of the cache) whose observation entries ``keep`` are the network's input (then z_i with
+        the memory, integrated over decisions ``period`` seconds apart)."""
+        from .features import GATE_EPS, INTEGRAL_LIMIT
+
         width = int(max(self.table[:, 0].max(), self.table[:, 1].max())) + 3 * self.d
         slots = rows * max(1, (len(keep) - self.d) // (1 + 3 * self.d))
 
@@ -121,15 +131,18 @@ class CompiledSetNetwork:
 
         return SetNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self.table, weights=self.weights,
                       ranges=self.ranges, d=self.d, bound=self.bound, rate_scale=self.rate_scale,
-                      velocity_scale=self.velocity_scale,
-                      x=np.zeros((rows, len(keep))), where=np.zeros((rows, 3), np.int64), owner=ints(), key=ints(),
-                      todo=ints(), g_star=np.zeros((slots, self.d)), msg0=wide(), valid=ints(), a=wide(), b=wide(),
-                      msg=wide(), inp=wide(), inp0=wide(), feats=wide(rows), res=wide())
+                      velocity_scale=self.velocity_scale, memory=self.memory, gated=self.gated,
+                      period=float(period), eps=GATE_EPS, limit=INTEGRAL_LIMIT, z=np.zeros((rows, self.d)),
+                      x=np.zeros((rows, len(keep) + self.memory)), where=np.zeros((rows, 3), np.int64),
+                      owner=ints(), key=ints(), todo=ints(), g_star=np.zeros((slots, self.d)), msg0=wide(),
+                      valid=ints(), a=wide(), b=wide(), msg=wide(), inp=wide(), inp0=wide(), feats=wide(rows),
+                      res=wide())
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """x (rows, inputs) float64 observations without position -> a (rows, d) in [-A, A] (A: the bound)."""
+        """x (rows, inputs) float64 observations without position (then z_i with the memory) -> a (rows, d)
+        in [-A, A] (A: the bound)."""
         x = np.ascontiguousarray(x, dtype=np.float64)
-        net, out = self.net(np.arange(x.shape[1]), len(x)), np.empty((len(x), self.d))
+        net, out = self.net(np.arange(x.shape[1] - self.memory), len(x)), np.empty((len(x), self.d))
         net.x[:] = x
         net.where[:, 2] = np.arange(len(x)) * (len(net.key) // len(x))
         _set_actions(net, len(x), out)
@@ -188,7 +201,8 @@ def _set_actions(net, rows, out):
     inputs net.x[:rows]; writes the actions clipped to [-A, A] (A = net.bound) into out (rows, d)."""
     d, table, weights, ranges, x = net.d, net.table, net.weights, net.ranges, net.x
     inp, inp0, feats, res, msg0 = net.inp, net.inp0, net.feats, net.res, net.msg0
-    n_x = x.shape[1]
+    mem = net.memory
+    n_x = x.shape[1] - mem  # the observation's entries; z_i after them
     slot = 1 + 3 * d
     D = (n_x - d) // slot
     hidden = table[ranges[0, 1] - 1, 0]  # phi's output width
@@ -239,13 +253,15 @@ def _set_actions(net, rows, out):
             inp[r, k] -= msg0[net.key[q], k]
     n = _dense(table, weights, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, 0, net, True)
     for r in range(rows):
+        for c in range(mem):
+            feats[r, 2 * d + c] = x[r, n_x + c]
         for k in range(n):
-            feats[r, 2 * d + k] = res[r, k]
+            feats[r, 2 * d + mem + k] = res[r, k]
     _dense(table, weights, ranges[1, 0], ranges[1, 1], inp0, rows, hidden + d, hidden, net, True)
     for r in range(rows):
         for k in range(n):
-            feats[r, 2 * d + k] -= res[r, k]
-    n = 2 * d + n
+            feats[r, 2 * d + mem + k] -= res[r, k]
+    n = 2 * d + mem + n
     src = feats
     if ranges[2, 1] > ranges[2, 0]:
         n = _dense(table, weights, ranges[2, 0], ranges[2, 1], feats, rows, n, 0, net, True)
@@ -265,17 +281,40 @@ def _copy(src, dst, rows, n):
 
 
 @njit(cache=True, error_model="numpy")
+def integrate(z, s, period, eps, limit, gated):
+    """z ← clip(z + Δ s, ±Z) (eq. integral) or clip(z + Δ ε s / (ε² + ‖s‖²), ±Z) (eq. gated integral), in
+    place, for each row of z and s (rows, d): s is a follower's summed bearing error Σ_j e_ij."""
+    for r in range(z.shape[0]):
+        w = 1.0
+        if gated:
+            sq = 0.0
+            for c in range(z.shape[1]):
+                sq += s[r, c] * s[r, c]
+            w = eps / (eps * eps + sq)
+        for c in range(z.shape[1]):
+            z[r, c] = min(max(z[r, c] + period * (w * s[r, c]), -limit), limit)
+
+
+@njit(cache=True, error_model="numpy")
 def decide(obs, net, held, count, repeat):
     """A new network action per follower of every world whose decision is due (every ``repeat``
-    control steps from its episode's start), held in ``held`` (B, n_f, d) in between."""
+    control steps from its episode's start), held in ``held`` (B, n_f, d) in between; with the memory,
+    z_i is read as the last inputs, then integrated from this decision's Σ_j e_ij (zeroed at count 0)."""
     B, n_f, _ = obs.shape
     D = net.key.shape[0] // net.x.shape[0]  # slots per follower
+    n_keep, mem = net.keep.shape[0], net.memory
     rows = 0
     for b in range(B):
+        if count[b] == 0:  # a new episode: the memory starts empty
+            for f in range(n_f):
+                for c in range(mem):
+                    net.z[b * n_f + f, c] = 0.0
         if count[b] % repeat == 0:
             for f in range(n_f):
-                for k in range(net.keep.shape[0]):
+                for k in range(n_keep):
                     net.x[rows, k] = obs[b, f, net.keep[k]]
+                for c in range(mem):
+                    net.x[rows, n_keep + c] = net.z[b * n_f + f, c]
                 net.where[rows, 0], net.where[rows, 1], net.where[rows, 2] = b, f, (b * n_f + f) * D
                 rows += 1
         count[b] += 1
@@ -286,6 +325,9 @@ def decide(obs, net, held, count, repeat):
         b, f = net.where[r, 0], net.where[r, 1]
         for c in range(held.shape[2]):
             held[b, f, c] = net.res[r, c]
+        if mem:  # the features' first d entries are this row's Σ_j e_ij
+            i = b * n_f + f
+            integrate(net.z[i:i + 1], net.feats[r:r + 1, :mem], net.period, net.eps, net.limit, net.gated)
 
 
 @njit(cache=True, error_model="numpy")
@@ -359,5 +401,5 @@ RESIDUALS = {pid_law: (residual_pid_law, residual_pid_rollout),
              adaptive_law: (residual_adaptive_law, residual_adaptive_rollout)}  # base law -> residual law, driver
 
 
-__all__ = ["CompiledSetNetwork", "RESIDUALS", "SetNet", "decide", "gated", "residual_adaptive_law",
+__all__ = ["CompiledSetNetwork", "RESIDUALS", "SetNet", "decide", "gated", "integrate", "residual_adaptive_law",
            "residual_pid_law", "set_law", "set_rollout", "sigma"]

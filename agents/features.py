@@ -13,6 +13,13 @@ with the sums over real neighbours only (a masked sum: permutation-invariant, an
 
     z_i ← clip(z_i + Δ Σ_j e_ij, ±Z)   after each decision (Δ: the decision period, Z: anti-windup)    (integral)
 
+or, with ``integral="gated"``, only near the target (conditional integration: the approach winds
+nothing up), in units of ε·s so that z_i is of order 1 where it matters,
+
+    z_i ← clip(z_i + Δ ε s_i / (ε² + ‖s_i‖²), ±Z),   s_i = Σ_j e_ij                        (gated integral)
+
+(s_i/ε per second near the target, at most 1/2 at ‖s_i‖ = ε, ε/‖s_i‖ far from it; ε: GATE_EPS)
+
 (:class:`BearingIntegral`, its own observation history only; a decision reads z_i of the earlier
 decisions, as ``baselines.pid`` reads its ξ_i), read as an input after v and passed
 to the action layer as a feature of its own, [Σ_j e_ij, c_r Σ_j ġ_ij, z_i, ρ(...)]: the bearing PID
@@ -41,12 +48,24 @@ from torch import nn
 
 from bearing_env.core.sensing import ObservationLayout
 
-from .compiled import gated
+from .compiled import gated, integrate
 
 RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
 VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
 GATE_EPS = 0.02       # rad-ish: σ = 1/2 at a summed bearing error of 0.02
 INTEGRAL_LIMIT = 10.0  # rad·s: the integral's anti-windup bound per axis (eq. integral)
+INTEGRALS = ("plain", "gated")  # eq. (integral), eq. (gated integral)
+
+
+def integral_mode(value) -> str | None:
+    """The memory a config or option names: None (memoryless, also False), "plain" (also True) or "gated"."""
+    if value is None or value is False:
+        return None
+    if value is True:
+        return "plain"
+    if value not in INTEGRALS:
+        raise ValueError(f"unknown integral {value!r}; known: {list(INTEGRALS)} (or True / False)")
+    return value
 
 
 def own_size(d: int, position: bool) -> int:
@@ -84,14 +103,18 @@ class BearingIntegral:
     (agents.vec_env) and evaluation (agents.checkpoint) both keep it with this class."""
 
     def __init__(self, layout: ObservationLayout, num_worlds: int, n_f: int, period: float,
-                 limit: float = INTEGRAL_LIMIT):
+                 limit: float = INTEGRAL_LIMIT, mode: str = "plain"):
         self.layout, self.period, self.limit = layout, float(period), float(limit)
+        self.gated = integral_mode(mode) == "gated"
         self.z = np.zeros((num_worlds, n_f, layout.d))
 
     def step(self, obs: np.ndarray, restart: np.ndarray, due: np.ndarray) -> np.ndarray:
         self.z[restart] = 0.0
         read = self.z.copy()
-        self.z[due] = np.clip(self.z[due] + self.period * error_sum(obs[due], self.layout), -self.limit, self.limit)
+        z, d = self.z[due], self.layout.d
+        integrate(z.reshape(-1, d), error_sum(obs[due], self.layout).reshape(-1, d), self.period, GATE_EPS,
+                  self.limit, self.gated)  # the compiled loop's update (agents.compiled.decide)
+        self.z[due] = z
         return read
 
 

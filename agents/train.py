@@ -44,7 +44,7 @@ from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
 from benchmark.evaluate import failed, log_rms_error, succeeded
 
-from .features import GATE_EPS
+from .features import GATE_EPS, integral_mode
 from .checkpoint import ALGOS, RLPolicy, algo_class, config_path, policy_kwargs, policy_name
 from .vec_env import FollowerVecEnv
 
@@ -182,7 +182,7 @@ class Trainer:
                  base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,
                  use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
                  n_epochs: int | None = None, learning_rate: float | None = None, curriculum: float | None = None,
-                 integral: bool = False, **overrides):
+                 integral: bool | str = False, **overrides):
         if algo not in ALGOS:
             raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
         if policy not in POLICIES:
@@ -192,8 +192,9 @@ class Trainer:
             if frame_stack > 1 or normalize or features != "no_position":
                 raise ValueError("policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "
                                  "normalize=False, features='no_position'")
+        integral = integral_mode(integral)
         if integral and policy != "deepsets":
-            raise ValueError("the integral memory (integral=True) is an input of the deepsets policy")
+            raise ValueError(f"the integral memory (integral={integral!r}) is an input of the deepsets policy")
         if decision_period is not None and (frame_stack > 1 or algo == "recurrent_ppo"):
             raise ValueError("a decision_period (action repeat) needs a memoryless policy "
                              "(frame_stack 1, not recurrent)")
@@ -238,7 +239,7 @@ class Trainer:
                        "reward": asdict(reward_config), "action_scale": action_scale,
                        "action_bound": env.maps[0].bound, "base": base,
                        "gate_eps": GATE_EPS, "decision_period": decision_period, "curriculum": curriculum,
-                       "integral": bool(integral),
+                       "integral": True if integral == "plain" else integral or False,
                        "features": features, "frame_stack": frame_stack,
                        "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,
                        "obs_max_degree": obs_max_degree,

@@ -16,7 +16,7 @@ physical bound ``u_max`` still applies. With a
 that long (action repeat); the base of a residual still acts every control period; the reward is
 the mean over the held steps. Observations are float32 copies of the env's; ``features=
 "no_position"`` drops the agent's own absolute position (non-stationary while the formation
-travels). ``integral=True`` appends each follower's memory z_i (agents.features, eq. integral),
+travels). ``integral=True`` (or "gated") appends each follower's memory z_i (agents.features, eq. integral),
 kept per part by :class:`agents.features.BearingIntegral` at every decision from the follower's own
 observations and zeroed when its world restarts.
 """
@@ -33,7 +33,7 @@ from bearing_env.policy import spec_of
 from bearing_env.registry import make_scenario
 from bearing_env.scenarios import Scenario
 
-from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral
+from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral, integral_mode
 
 def repeats(decision_period: float | None, control_dt: float) -> int:
     """Control periods per decision: 1 without a decision period, else decision_period / control_dt."""
@@ -54,7 +54,7 @@ class FollowerVecEnv(VecEnv):
     def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
                  action_bound: float = 1.0, reward="tracking", features: str = "all", obs_max_degree: int = 0,
                  decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
-                 integral: bool = False, max_cycles: int | None = None, **overrides):
+                 integral: bool | str = False, max_cycles: int | None = None, **overrides):
         self.render_mode = None
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
         if not listed:
@@ -78,9 +78,9 @@ class FollowerVecEnv(VecEnv):
         self._offsets = np.concatenate([[0], np.cumsum(rows)])
         low = np.min([v.observation_space.low for v in self.parts], axis=0)[self._keep]  # the union of the parts'
         high = np.max([v.observation_space.high for v in self.parts], axis=0)[self._keep]
-        self.integrals = [BearingIntegral(self.layout, num_worlds, v.n_f, k * s.control_dt)
-                          for v, k, s in zip(self.parts, self.repeat, built)] if integral else None
-        if integral:
+        self.integrals = [BearingIntegral(self.layout, num_worlds, v.n_f, k * s.control_dt, mode=integral)
+                          for v, k, s in zip(self.parts, self.repeat, built)] if integral_mode(integral) else None
+        if self.integrals is not None:
             low, high = np.append(low, [-INTEGRAL_LIMIT] * self.d), np.append(high, [INTEGRAL_LIMIT] * self.d)
         observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         action_space = spaces.Box(-self.maps[0].bound, self.maps[0].bound, (self.d,), np.float32)

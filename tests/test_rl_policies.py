@@ -158,7 +158,8 @@ def test_the_set_policy_represents_bearing_pd_exactly(tmp_path):
 
 def test_the_integral_memory_makes_the_set_policy_the_bearing_pid_law(tmp_path):
     """With the integral (eq. integral), the action layer [k_p/scale I, k_v/scale I, k_i/scale I, 0] is
-    baselines.pid's law step for step (z read before it integrates, as ξ); the policy runs on torch."""
+    baselines.pid's law step for step (z read before it integrates, as ξ), in the compiled loop (z kept in
+    the kernel's buffers) as on torch."""
     tr = _deepsets("paper_case2", out=tmp_path, integral=True)
     k_p, k_v, k_i, scale = 3.0, 1.5, 4.0, 20.0
     net = tr.model.policy.action_net
@@ -168,7 +169,7 @@ def test_the_integral_memory_makes_the_set_policy_the_bearing_pid_law(tmp_path):
         for k, gain in enumerate((k_p, k_v, k_i)):
             net.weight[:, k * D2:(k + 1) * D2] = torch.eye(D2) * gain / scale
     policy = tr.policy()
-    assert policy.compiled is None and tr.config["integral"]
+    assert policy.compiled is not None and tr.config["integral"]
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=2.0)
     a, b = (rollout(p, env, seed=[4, 5, 6]) for p in (policy, make_baseline("pid", k_p=k_p, k_v=k_v, k_i=k_i,
                                                                             windup=1e9)))
@@ -179,21 +180,54 @@ def test_the_integral_memory_makes_the_set_policy_the_bearing_pid_law(tmp_path):
     np.testing.assert_allclose(rollout(loaded, env, seed=[4, 5, 6]).u, a.u, rtol=1e-6, atol=1e-6)
 
 
-def test_the_training_env_keeps_each_followers_integral_across_episode_ends():
-    """The VecEnv's last d entries are z: the decision period times the summed bearing errors of the
-    follower's earlier decisions in this episode, terminal observation included; 0 after a restart."""
-    from agents.features import error_sum
+@pytest.mark.parametrize("mode", [True, "gated"])
+def test_the_compiled_memory_is_the_torch_memory_and_restarts_with_its_world(tmp_path, mode):
+    """A set policy with the memory (eq. integral / gated integral) in the compiled kernel acts as on torch
+    (agents.features.BearingIntegral): with a strong weight on z_i, the forces agree step by step, and a
+    world that restarts mid-way starts with an empty memory in both while the others keep theirs."""
+    from bearing_env.policy import spec_of
 
-    venv = FollowerVecEnv("paper_case2", num_worlds=2, decision_period=0.05, features="no_position", integral=True)
+    tr = _deepsets("paper_case2", out=tmp_path, integral=mode, decision_period=0.05)
+    with torch.no_grad():
+        tr.model.policy.action_net.weight[:, 2 * D2:3 * D2] = torch.eye(D2) * 0.5
+    tr.save(tmp_path / "best.zip")
+    forms = [RLPolicy.load(tmp_path / "best.zip") for _ in range(2)]
+    forms[1].__dict__.update(network_kernel=None, _law=None)  # torch and the step-by-step loop
+    assert forms[0].compiled is not None and forms[1].compiled is None
+    env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=4.0)
+    for p in forms:
+        p.reset(spec_of(env), 3, [4, 5, 6])
+    obs, _ = env.reset(seed=[4, 5, 6])
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        start = np.array([k == 0, k in (0, 137), k == 0])
+        u = [p.act(obs, start) for p in forms]
+        np.testing.assert_allclose(u[0], u[1], rtol=1e-5, atol=1e-5)
+        obs, _, term, trunc, info = env.step(u[0] + rng.normal(0, 1, u[0].shape))
+        assert not (term | trunc).any(), info["reason"]
+    z = forms[0]._net.z.reshape(3, -1, D2)
+    np.testing.assert_allclose(z, forms[1]._integral.z, rtol=1e-9, atol=1e-12)
+    assert np.abs(z).max() > 1e-3
+
+
+@pytest.mark.parametrize("mode", [True, "gated"])
+def test_the_training_env_keeps_each_followers_integral_across_episode_ends(mode):
+    """The VecEnv's last d entries are z: the decision period times the summed bearing errors of the
+    follower's earlier decisions in this episode (eq. integral; gated: ε s/(ε² + ‖s‖²), eq. gated integral),
+    terminal observation included; 0 after a restart."""
+    from agents.features import GATE_EPS, error_sum
+
+    venv = FollowerVecEnv("paper_case2", num_worlds=2, decision_period=0.05, features="no_position", integral=mode)
     venv.parts[0].set_max_cycles(12)  # the episode ends inside the third decision
     venv.seed(0)
     obs = venv.reset()
     lay, dt = venv.layout, 0.05
     full = np.zeros((len(obs), lay.size))
 
-    def errors(x):  # Σ_j e_ij from the rows the policy reads (slots first, then v, z)
+    def errors(x):  # Σ_j e_ij from the rows the policy reads (slots first, then v, z), gated by eq. (gated integral)
         full[:, : lay.max_degree * lay.slot_size] = x[:, : lay.max_degree * lay.slot_size]
-        return error_sum(full, lay)
+        s = error_sum(full, lay)
+        return s if mode is True else GATE_EPS * s / (GATE_EPS ** 2 + np.sum(s * s, -1, keepdims=True))
 
     z = np.zeros((len(obs), D2))
     rng = np.random.default_rng(0)
@@ -205,7 +239,14 @@ def test_the_training_env_keeps_each_followers_integral_across_episode_ends():
         for r in np.flatnonzero(dones):
             np.testing.assert_allclose(infos[r]["terminal_observation"][-D2:], z[r], rtol=1e-6, atol=1e-7)
         z[dones] = 0.0
-    assert np.abs(z).max() > 0.01
+    assert np.abs(z).max() > (0.01 if mode is True else 0.0)
+    if mode == "gated":  # at most Δ/2 per decision, and far from the target (‖s‖ of order 1) far less
+        assert np.abs(z).max() <= 3 * dt / 2
+
+
+def test_an_unknown_integral_is_refused_by_name():
+    with pytest.raises(ValueError, match="unknown integral 'leaky'.*plain.*gated"):
+        FollowerVecEnv("paper_case2", num_worlds=1, features="no_position", integral="leaky")
 
 
 @pytest.mark.parametrize("bound, bias, force", [(1.0, 4.0, 20.0), ("reach", 4.0, 80.0), ("reach", 9.0, 100.0)])

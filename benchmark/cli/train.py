@@ -45,9 +45,10 @@ def add(sub) -> None:
     t.add_argument("--horizon", type=POSITIVE, default=None,
                    help="training episode length in seconds (default: each scenario's own, as its tests)")
     t.add_argument("--frame-stack", type=COUNT, default=1, help="stack this many observations (memory)")
-    t.add_argument("--integral", action="store_true",
+    t.add_argument("--integral", nargs="?", const="plain", default=False, choices=["plain", "gated"],
                    help="deepsets: each follower also reads z_i, the integral of its summed bearing error over "
-                        "its own decisions (memory: a force held at the target, e.g. its weight, is learnable)")
+                        "its own decisions (memory: a force held at the target, e.g. its weight, is learnable); "
+                        "gated: integrated near the target only (agents.features, eq. gated integral)")
     t.add_argument("--no-normalize", action="store_true",
                    help="disable VecNormalize of observations for --policy mlp (deepsets never uses it)")
     t.add_argument("--action-scale", type=POSITIVE, default=20.0,
