@@ -21,6 +21,12 @@ $(VENV)/.dev: pyproject.toml constraints.txt | $(BIN)/python
 	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about 2.5 minutes on 2 cores)
 	touch $@
 
+# two processes at a time on the 2 cores (make -j2 below): each keeps to one torch thread, and OpenMP threads wait
+# passively instead of spinning for the core the other process needs. Two 60 000-step `bearing train` runs side by side
+# took 87 s with the defaults and 21 s with these (one pair each; one run alone: 20 s); at the shipped length (10 seeds
+# of ppo-deepsets, 3e6 steps) 4393 s -> 4110 s summed over the seeds. The checkpoints are the same either way
+ONE_CORE := OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE
+
 # the edit loop: every test not marked slow (long episodes, worker pools, training, Ray). Two xdist workers share the
 # 2 cores, so OpenMP threads wait passively instead of spinning for a core the other worker needs (3 min 45 s -> 3 min
 # 5 s here, one run each; the numbers are the same: the wait policy changes no arithmetic)
@@ -58,17 +64,19 @@ reproduce: $(VENV)/.dev
 # the shipped RL entries, each trained with 5 seeds on the default suite's distribution train split (2-D:
 # default+2d+sampled, 3-D: default+3d), one world per formation, with the actuator's whole range (--action-bound
 # reach: a residual's correction keeps |a| <= 1), checkpoints selected on validation seeds by the leaderboard's
-# metric; two runs at a time (one core each): about 75 min on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
+# metric; two runs at a time (one core each): about 2 h on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
 RECIPE := --policy deepsets --features no_position --no-normalize --reward log --action-scale 20 \
           --decision-period 0.05 --gamma-horizon 2 --n-steps 128 --n-epochs 5 --no-progress
 RL     := $(RECIPE) --action-bound reach --num-worlds 1
 RL2D   := --suite default+2d+sampled
 RL3D   := --suite default+3d
 SEEDS  := 0-4
-RUNS   := ppo-deepsets-d2 ppo-deepsets-d3 residual-pd-d2 residual-pd-d3 residual-sampled-d2 residual-sampled-d3 \
-          residual-prior-d2 residual-prior-d3
+RUNS   := ppo-deepsets-d2 ppo-deepsets-d3 ppo-integral-d2 ppo-integral-d3 residual-pd-d2 residual-pd-d3 \
+          residual-sampled-d2 residual-sampled-d3 residual-prior-d2 residual-prior-d3
 RL_ARGS_ppo-deepsets-d2      := $(RL2D) --timesteps 3000000
 RL_ARGS_ppo-deepsets-d3      := $(RL3D) --timesteps 3000000
+RL_ARGS_ppo-integral-d2      := $(RL2D) --timesteps 3000000 --integral gated
+RL_ARGS_ppo-integral-d3      := $(RL3D) --timesteps 3000000 --integral gated
 RL_ARGS_residual-pd-d2       := $(RL2D) --timesteps 1000000 --base pd-tuned
 RL_ARGS_residual-pd-d3       := $(RL3D) --timesteps 1000000 --base pd-tuned
 RL_ARGS_residual-sampled-d2  := $(RL2D) --timesteps 1000000 --base sampled-tuned
@@ -81,7 +89,7 @@ train: $(VENV)/.dev
 	$(BIN)/python -m agents.ship $(OUT)/train $(RUNS)
 
 $(OUT)/train/%/seeds.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
+	$(ONE_CORE) $(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
 	  --eval-every 200000 --out $(OUT)/train/$*
 
 # the multi-agent entries (agents.marl): MAPPO (critic on the full state, training only) and IPPO through BenchMARL's
@@ -93,7 +101,7 @@ train-marl: $(VENV)/.dev
 	$(BIN)/python -m agents.marl --ship $(OUT)/marl/mappo $(OUT)/marl/ippo
 
 $(OUT)/marl/%/seeds.done: | $(VENV)/.dev
-	TQDM_DISABLE=1 OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m agents.marl --algorithm $* --seeds $(MARL_SEEDS) --out $(@D)
+	TQDM_DISABLE=1 $(ONE_CORE) $(BIN)/python -m agents.marl --algorithm $* --seeds $(MARL_SEEDS) --out $(@D)
 	touch $@
 
 # the RL recipe's hyperparameter search (agents.search): optuna TPE, 6 trials x 10^6 steps per dimension from the
@@ -104,7 +112,7 @@ search: $(VENV)/.dev
 	$(BIN)/python -m agents.search --ship $(OUT)/search/d2/search.json $(OUT)/search/d3/search.json
 
 $(OUT)/search/d%/search.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RL) --name ppo-deepsets $(RL$*D) --timesteps 1000000 --search $(SEARCH_TRIALS) \
+	$(ONE_CORE) $(BIN)/bearing train $(RL) --name ppo-deepsets $(RL$*D) --timesteps 1000000 --search $(SEARCH_TRIALS) \
 	  --eval-every 200000 --out $(@D)
 
 # one procedure, one budget for every analytic entry that declares a tuning space (bearing tune --list): gains

@@ -20,7 +20,7 @@ from bearing_env.io import save_figure, write_text
 ROOT = Path(__file__).resolve().parent.parent
 RESIDUAL_BASES = {"rl:residual-pd": "pd-tuned", "rl:residual-sampled": "sampled-tuned",
                   "rl:residual-prior": "sampled+prior-tuned"}
-SCRATCH = "rl:ppo-deepsets"
+SCRATCH = ("rl:ppo-deepsets", "rl:ppo-integral")  # the from-scratch entries (no base), memoryless and with memory
 
 
 def _fmt(x, digits=3):
@@ -100,16 +100,24 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
 
     out, verdict = [], {}
     cards = board["scenarios"]
-    rows = [e for e in episodes if e["entry"] == SCRATCH and e["track"] == "generalisation"]
     cells = []
     for d in (2, 3):
-        mine = [e for e in rows if cards[e["scenario"]]["d"] == d]
-        rate = float(np.mean([e["success"] for e in mine])) if mine else None
-        verdict[f"scratch_success_{d}d"] = rate is not None and rate >= 0.95
-        cells.append(f"{d}-D {_fmt(rate)} of {len(mine)} (episode, training seed) pairs")
+        verdict[f"scratch_success_{d}d"] = False
+    for entry in SCRATCH:
+        rows = [e for e in episodes if e["entry"] == entry and e["track"] == "generalisation"]
+        if not rows:
+            continue
+        mine_met = True
+        for d in (2, 3):
+            mine = [e for e in rows if cards[e["scenario"]]["d"] == d]
+            rate = float(np.mean([e["success"] for e in mine])) if mine else None
+            mine_met = mine_met and rate is not None and rate >= 0.95
+            cells.append(f"`{entry}` {d}-D {_fmt(rate)} of {len(mine)} (episode, training seed) pairs")
+        if mine_met:  # one from-scratch entry meets it in both dimensions
+            verdict["scratch_success_2d"] = verdict["scratch_success_3d"] = True
     met = verdict["scratch_success_2d"] and verdict["scratch_success_3d"]
-    out += [f"**From-scratch success on the generalisation track** (`{SCRATCH}`, target ≥ 95 % in 2-D and 3-D): "
-            + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
+    out += ["**From-scratch success on the generalisation track** (target ≥ 95 % in 2-D and 3-D for one "
+            "entry): " + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
             "", "| track | best RL entry | its RMS IQM (m) | best analytic entry | its RMS IQM (m) | IQM ratio (≤ 1.2) "
             "| paired ratio of errors [95 % CI] | ahead (CI below 1) |", "|---|---|---:|---|---:|---:|---:|---|"]
     within, ahead = [], []
@@ -279,8 +287,8 @@ def tuning_curve(entry: str, scenarios: list[str]) -> tuple[list[int], list[floa
 def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Path | None:
     """From-scratch RL and the analytic tunings on one plot per dimension: validation objective
     against episodes (agents.train.episodes_played, :func:`tuning_curve`)."""
-    panels = [(d, _curves(training, f"ppo-deepsets-d{d}"), checkpoints / "ppo-deepsets" / f"d{d}_seed0.json")
-              for d in (2, 3)]
+    panels = [(d, _curves(training, f"ppo-deepsets-d{d}"), checkpoints / "ppo-deepsets" / f"d{d}_seed0.json",
+               _curves(training, f"ppo-integral-d{d}")) for d in (2, 3)]
     panels = [p for p in panels if p[1] and p[2].exists()]
     if not panels:
         return None
@@ -292,9 +300,11 @@ def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Pa
     from agents.train import VALIDATION_SEEDS, episodes_played
 
     fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), dpi=110, squeeze=False)
-    for ax, (d, curves, config_file) in zip(axes[0], panels):
+    for ax, (d, curves, config_file, memory) in zip(axes[0], panels):
         config = json.loads(config_file.read_text())
         _band(ax, curves, "tab:blue", "rl:ppo-deepsets (PPO)", episodes_played(config))
+        if memory:  # the same recipe and budget with the gated integral: the same episodes per step
+            _band(ax, memory, "tab:purple", "rl:ppo-integral (PPO, gated integral)", episodes_played(config))
         for entry, color in zip(TUNED, ("tab:orange", "tab:green", "tab:red")):
             xs, ys = tuning_curve(entry, config["scenarios"])
             ax.step(xs, ys, where="post", color=color, lw=1.4, label=f"{entry}: optuna TPE, best so far")

@@ -17,7 +17,8 @@ import pytest
 
 pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
-ENTRIES = "zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:residual-sampled,rl:ippo"
+ENTRIES = ("zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:ppo-integral,rl:residual-sampled,"
+           "rl:ippo")
 SCENARIOS = "gen3d@1000003,adapt2d@1000001,noise_1deg"
 SCRIPT = """
 import json, sys
@@ -45,11 +46,11 @@ def _episodes(**env) -> list[dict]:
 
 def test_episodes_are_bit_identical_whatever_the_cpu_dispatch():
     host = _episodes()
-    # 4 scripted entries and 2 RL ones (3 training runs each), on 3 scenarios, 2 episodes each
+    # 4 scripted entries and 3 SB3 ones (5 training runs each), on 3 scenarios, 2 episodes each
     seeds = len(list((Path(__file__).resolve().parent.parent / "agents" / "checkpoints" / "ppo-deepsets").glob(
         "d2_seed*.zip")))  # training seeds per RL entry and d (make train)
     marl = [r for r in host if r["entry"] == "rl:ippo"]  # a BenchMARL actor (agents.foreign): 2-D formations only
-    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) - len(marl) == (4 + 2 * seeds) * 3 * 2
+    assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) - len(marl) == (4 + 3 * seeds) * 3 * 2
     assert len(marl) >= 5 * 2 and {r["train_seed"] for r in marl} == set(range(5))
     assert _episodes(**LIMITED) == host
     assert _episodes(NUMBA_CPU_NAME="generic") == host

@@ -417,14 +417,16 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
 @pytest.mark.parametrize("d", [2, 3])
 def test_the_compiled_network_is_the_torch_network(entry, d):
     """Every shipped set policy is evaluated by agents.compiled (CPU-independent); it computes what
-    torch computes, to float32 rounding, on observations with padded slots and any degree."""
+    torch computes, to float32 rounding, on observations with padded slots and any degree (then z_i,
+    for a policy with the memory)."""
     path = Path("agents/checkpoints") / entry / f"d{d}_seed0.zip"
     policy = RLPolicy.load(path)
     kernel = policy.network_kernel
-    assert kernel is not None
+    assert kernel is not None and kernel.memory == (d if policy.config.get("integral") else 0)
     rng = np.random.default_rng(d)
     for degree in (1, 4, 7):
         _, x = _observations(rng, 32, degree + 2, d, degree)
+        x = np.concatenate([x, rng.normal(0, 2, (len(x), kernel.memory))], 1)
         with torch.no_grad():
             ref = policy.model.policy.get_distribution(torch.as_tensor(x, dtype=torch.float32)).get_actions(
                 deterministic=True).numpy()
@@ -456,7 +458,7 @@ def test_shipped_policies_run_in_the_compiled_loop_with_torchs_outcomes(entry):
         np.testing.assert_allclose(np.median(final[0]), np.median(final[1]), rtol=0.5)
         policy = RLPolicy.load(path)
         policy.model.policy.double()
-        x = np.random.default_rng(d).normal(0, 0.3, (64, 5 * (1 + 3 * d) + d))
+        x = np.random.default_rng(d).normal(0, 0.3, (64, 5 * (1 + 3 * d) + d + policy.network_kernel.memory))
         x[:, [k * (1 + 3 * d) for k in range(5)]] = np.random.default_rng(d).integers(0, 2, (64, 5))
         pi = policy.model.policy
         with torch.no_grad():  # the deterministic action without SB3's float32 preprocessing
