@@ -244,9 +244,14 @@ class RLPolicy:
 
         try:
             return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]), self.action_bound,
-                                      gated=integral_mode(self.config.get("integral")) == "gated")
+                                      gated=self.memory == "gated")
         except ValueError:
             return None
+
+    @functools.cached_property
+    def memory(self) -> str | None:
+        """The integral memory the policy reads (agents.features: None, "plain" or "gated")."""
+        return integral_mode(self.config.get("integral"))
 
     @property
     def action_bound(self) -> float:
@@ -293,9 +298,8 @@ class RLPolicy:
         self._repeat = repeats(self.config.get("decision_period"), spec.control_dt)
         self._count = np.zeros(num_worlds, np.int64)
         self._held = np.zeros((num_worlds, spec.n_f, spec.d))
-        memory = integral_mode(self.config.get("integral"))
         self._integral = BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt,
-                                         mode=memory) if memory else None
+                                         mode=self.memory) if self.memory else None
         base = self.config.get("base")
         if base is not None:
             from baselines import make_baseline

@@ -100,22 +100,16 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
 
     out, verdict = [], {}
     cards = board["scenarios"]
-    cells = []
-    for d in (2, 3):
-        verdict[f"scratch_success_{d}d"] = False
+    cells, met = [], False
     for entry in SCRATCH:
         rows = [e for e in episodes if e["entry"] == entry and e["track"] == "generalisation"]
-        if not rows:
-            continue
-        mine_met = True
-        for d in (2, 3):
+        rates = []
+        for d in (2, 3) if rows else ():
             mine = [e for e in rows if cards[e["scenario"]]["d"] == d]
-            rate = float(np.mean([e["success"] for e in mine])) if mine else None
-            mine_met = mine_met and rate is not None and rate >= 0.95
-            cells.append(f"`{entry}` {d}-D {_fmt(rate)} of {len(mine)} (episode, training seed) pairs")
-        if mine_met:  # one from-scratch entry meets it in both dimensions
-            verdict["scratch_success_2d"] = verdict["scratch_success_3d"] = True
-    met = verdict["scratch_success_2d"] and verdict["scratch_success_3d"]
+            rates.append(float(np.mean([e["success"] for e in mine])) if mine else None)
+            cells.append(f"`{entry}` {d}-D {_fmt(rates[-1])} of {len(mine)} (episode, training seed) pairs")
+        met = met or (bool(rates) and all(r is not None and r >= 0.95 for r in rates))  # one entry, both dimensions
+    verdict["scratch_success_2d"] = verdict["scratch_success_3d"] = met
     out += ["**From-scratch success on the generalisation track** (target ≥ 95 % in 2-D and 3-D for one "
             "entry): " + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
             "", "| track | best RL entry | its RMS IQM (m) | best analytic entry | its RMS IQM (m) | IQM ratio (≤ 1.2) "
