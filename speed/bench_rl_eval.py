@@ -15,7 +15,7 @@ import argparse
 from timing import interleaved
 
 SCENARIOS = ("case2", "gen2d@1000000", "gen3d@1000000")
-ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:residual-pd", "rl:residual-sampled")
+ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:ppo-integral", "rl:residual-pd", "rl:residual-sampled")
 SEEDS = tuple(range(10))
 TORCH_SCENARIOS = ("case2",)  # the torch comparison column (twice the time of the compiled path) on these only
 
@@ -67,8 +67,12 @@ def _timed(fn, *args) -> float:
 
 def table(repeats: int) -> list[str]:
     """The markdown table, printed as it goes."""
+    from benchmark.entries import rl_entries
+
+    runs = {len([c for c in e.checkpoints() if c.name.startswith("d2_")]) for e in rl_entries() if e.name in ENTRIES}
     lines = [f"One leaderboard job: an entry on one scenario's {len(SEEDS)} seeds with its audit (an `rl:` entry: "
-             "3 checkpoints × 10 episodes); seconds, median of "
+             f"{'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes, one per training seed); "
+             "seconds, median of "
              f"{repeats} runs timed in turns. `python speed/bench_rl_eval.py`", "",
              "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
              "|---|" + "---|" * (len(ENTRIES) + 1)]

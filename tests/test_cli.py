@@ -40,3 +40,15 @@ def test_train_defaults_are_the_shipped_recipe():
     parse = build_parser().parse_args
     shipped = train_options(parse(["train", "--out", "x", *recipe, "--timesteps", timesteps, "--eval-every", "200000"]))
     assert train_options(parse(["train", "--out", "x"])) == shipped
+
+
+def test_train_formations_sets_the_members_of_each_train_distribution():
+    from benchmark.cli.train import train_options
+
+    parse = build_parser().parse_args
+    default, _ = train_options(parse(["train", "--out", "x", "--suite", "default+2d+sampled"]))
+    more, _ = train_options(parse(["train", "--out", "x", "--suite", "default+2d+sampled", "--formations", "20"]))
+    for dist in ("gen2d_train", "adapt2d_train"):
+        assert [n for n in default if n.startswith(dist + "@")] == [f"{dist}@{k}" for k in range(16)]
+        assert [n for n in more if n.startswith(dist + "@")] == [f"{dist}@{k}" for k in range(20)]
+    assert [n for n in more if "@" not in n] == [n for n in default if "@" not in n]  # the fixed scenarios stay

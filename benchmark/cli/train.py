@@ -24,6 +24,9 @@ def add(sub) -> None:
     t.add_argument("--suite", default=None, metavar="QUERY",
                    help="train on every train-split scenario of a suite query (default, without --scenario: "
                         "default+2d+sampled, the shipped 2-D entries' split)")
+    t.add_argument("--formations", type=COUNT, default=None, metavar="N",
+                   help="with --suite: train on the first N formations of each train distribution (default "
+                        "agents.train.TRAIN_FORMATIONS, 16), one world each")
     t.add_argument("--timesteps", type=COUNT, default=3_000_000, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
@@ -93,11 +96,11 @@ def add(sub) -> None:
 
 def train_options(args) -> tuple[list[str], dict]:
     """The scenarios and ``agents.train.train`` keywords these arguments ask for."""
-    from agents.train import resolve_options, training_scenarios
+    from agents.train import TRAIN_FORMATIONS, resolve_options, training_scenarios
 
     options = resolve_options(normalize=not args.no_normalize, use_sde=args.sde,
                               **{k: getattr(args, k) for k in PASSED})
-    return training_scenarios(args.scenario, args.suite), options
+    return training_scenarios(args.scenario, args.suite, args.formations or TRAIN_FORMATIONS), options
 
 
 def run(args) -> int:
