@@ -9,7 +9,8 @@ after installing; a user of ``pip install`` runs ``bearing warmup`` once (or pay
 compilation on first use).
 
 The work is split over processes so that no two compile the same function: the serial and the
-parallel step first (one process each), then the law drivers, which link those two.
+parallel step first (one process each), then the law drivers, which link those two, and the RL
+entries' drivers, grouped by the driver they compile (:func:`rl_groups`).
 """
 from __future__ import annotations
 
@@ -58,20 +59,35 @@ def _both_loops(policy) -> None:
         rollout(p, bearing_env.VectorBearingEnv(WARM_SCENARIO), seed=0, max_steps=2)
 
 
-def _rl_laws() -> str:
-    """The same for the compiled laws of the shipped RL entries (agents.compiled), if torch is installed."""
+def _rl_laws(paths: tuple[str, ...]) -> str:
+    """The same for the compiled laws of shipped RL checkpoints (agents.compiled), if torch is installed."""
+    from pathlib import Path
+
     try:
         from agents.checkpoint import RLPolicy
     except ImportError:
         return "no RL laws (torch is not installed)"
-    from agents.ship import CHECKPOINTS
-
     from agents.foreign import ForeignActor
 
-    shipped = sorted(CHECKPOINTS.glob("*/d2_seed0.zip")) + sorted(CHECKPOINTS.glob("*/d2_seed0.pt"))
-    for path in shipped:  # a .pt actor (agents.foreign) has no compiled law: its act's kernels compile here
+    if not paths:
+        return "no RL laws (no shipped checkpoints)"
+    for path in map(Path, paths):  # a .pt actor (agents.foreign) has no compiled law: its act's kernels compile here
         _both_loops(RLPolicy.load(path) if path.suffix == ".zip" else ForeignActor.load(path))
-    return "RL laws of " + ", ".join(path.parent.name for path in shipped)
+    return "RL laws of " + ", ".join(Path(path).parent.name for path in paths)
+
+
+def rl_groups() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The shipped RL entries' first checkpoints in two groups: those whose drivers link no baseline law
+    (a set network from scratch, the .pt actors' kernels) and the residuals, whose drivers link their
+    base's law (compiled by :func:`law_groups`' processes first). Read from the configs, without torch."""
+    from agents.ship import CHECKPOINTS
+    from bearing_env.io import load_json
+
+    alone, residual = [], []
+    for path in sorted(CHECKPOINTS.glob("*/d2_seed0.zip")) + sorted(CHECKPOINTS.glob("*/d2_seed0.pt")):
+        base = path.suffix == ".zip" and load_json(path.with_suffix(".json"), what="checkpoint config").get("base")
+        (residual if base else alone).append(str(path))
+    return tuple(alone), tuple(residual)
 
 
 def law_groups(groups: int) -> list[tuple[str, ...]]:
@@ -88,15 +104,30 @@ def law_groups(groups: int) -> list[tuple[str, ...]]:
     return [tuple(names[k::groups]) for k in range(min(groups, len(names)))]
 
 
+def _shipped_rl_groups() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """:func:`rl_groups`; without the rl extra an empty group (whose task says so) and none."""
+    from importlib.util import find_spec
+
+    if find_spec("torch") is None or find_spec("stable_baselines3") is None:
+        return (), ()
+    return rl_groups()
+
+
 def warmup(workers: int | None = None, progress: bool = True) -> float:
     """Compile everything (see the module docstring); returns the wall time in seconds."""
     t0 = time.perf_counter()
     workers = max(1, min(workers or os.cpu_count() or 1, 2))
     say = print if progress else (lambda *a, **k: None)
+    alone, residual = _shipped_rl_groups()
     with ProcessPoolExecutor(workers) as pool:  # a fresh interpreter per task group
-        stages = ([pool.submit(_steps, p) for p in (False, True)],
-                  [pool.submit(_laws, g) for g in law_groups(workers)] + [pool.submit(_rl_laws)])
-        for stage in stages:
-            for f in stage:
+
+        def done(futures):
+            for f in futures:
                 say(f"warmup: {f.result()} compiled ({time.perf_counter() - t0:.0f} s)", flush=True)
+
+        done([pool.submit(_steps, p) for p in (False, True)])
+        laws = [pool.submit(_laws, g) for g in law_groups(workers)]
+        rest = [pool.submit(_rl_laws, alone)]  # beside the laws: it links none of them
+        done(laws)
+        done(rest + ([pool.submit(_rl_laws, residual)] if residual else []))
     return time.perf_counter() - t0

@@ -516,3 +516,17 @@ def test_the_memory_probe_sees_pd_rest_below_its_targets_and_the_adaptive_law_on
     pd, adaptive = (probe(make_baseline(name), formations=1) for name in ("pd-tuned", "sampled+prior-tuned"))
     assert pd["offset"] > 0.05 and pd["slope_mm_per_n"] < 0
     assert adaptive["offset"] < 0.005 < pd["offset"] / 10
+
+
+def test_warmup_compiles_every_shipped_rl_entry_once_and_the_residuals_after_their_base_laws():
+    """bearing warmup's RL groups: each shipped entry's first checkpoint in exactly one group, the
+    residuals (whose drivers link their base's law) in the group that starts after the laws."""
+    from benchmark.warmup import rl_groups
+
+    from agents.ship import CHECKPOINTS
+
+    alone, residual = rl_groups()
+    names = [Path(p).parent.name for p in alone + residual]
+    shipped = sorted(p.parent.name for p in CHECKPOINTS.glob("*/d2_seed0.*") if p.suffix in (".zip", ".pt"))
+    assert sorted(names) == shipped and len(set(names)) == len(names)
+    assert {Path(p).parent.name for p in residual} == {n for n in shipped if n.startswith("residual-")}
