@@ -4,17 +4,20 @@ RL trains on the first ``agents.train.TRAIN_FORMATIONS`` formations of each trai
 (``gen2d_train``, ...), one world per formation; the generalisation track ranks on fresh formations of
 the same distribution (``gen2d@1000000``, ...). This runs each policy on both kinds with the same
 episode seeds (``--episodes`` of the test seeds, which no training or tuning uses, so even a seen
-formation starts where it never did): the first ``--formations`` seen formations of ``NAME_train`` and
-as many unseen ones of ``NAME``. Seen ≈ unseen says the shortfall is not a lack of formations; seen ≫
-unseen says it is. Per policy and set it prints the success rate (the leaderboard's definition) with a
-formation-level bootstrap CI, the failure count and the median final position error, then the unseen
-formations where the policy succeeded least, with their size and leader motion.
+formation starts where it never did): ``--formations`` train formations of ``NAME_train`` and as many
+test formations of ``NAME``. Seen ≈ unseen says the shortfall is not a lack of formations; seen ≫
+unseen says it is. ``--offset 16`` compares, on train formations 16 and up, the shipped runs (which
+never saw them) with a ``bearing train --formations 48`` run (which did). Per policy and set it
+prints the success rate (the leaderboard's definition) with a formation-level bootstrap CI, the
+failure count and the median final position error, then the test formations where the first entry
+succeeded least, with their size and leader motion.
 
-    python -m studies.formation_gap --out docs/rl/formation_gap.md     (about 4 minutes on 2 cores)
+    python -m studies.formation_gap --out docs/rl/formation_gap.md     (minutes on 2 cores)
 """
 from __future__ import annotations
 
 import argparse
+import sys
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -37,17 +40,18 @@ def _policies(entry: str) -> list:
     return [make() for e in all_entries() if e.name == entry for make in e.factories()]
 
 
-def run_set(entry: str, dist: str, seen: bool, formations: int, episodes: int) -> dict:
-    """Success per (policy, formation) of ``entry`` on the seen (``DIST_train@k``) or unseen (``DIST@s``)
-    formations, each on the first ``episodes`` test seeds."""
+def run_set(entry: str, dist: str, seen: bool, formations: int, episodes: int, offset: int = 0) -> dict:
+    """Success per (policy, formation) of ``entry`` on train formations ``DIST_train@k`` (seen: k below
+    the run's count of train formations) or test formations ``DIST@s`` (unseen), ``formations`` of them
+    from the ``offset``-th, each on the first ``episodes`` test seeds."""
     from bearing_env import VectorBearingEnv, make_scenario
     from bearing_env.registry import TEST_SEEDS
     from bearing_env.rollout import rollout
     from benchmark.evaluate import env_kwargs, failed, succeeded
 
     seeds = list(TEST_SEEDS[:episodes])
-    names = [f"{dist}_train@{k}" for k in range(formations)] if seen else \
-        [f"{dist}@{TEST_SEEDS[0] + k}" for k in range(formations)]
+    ks = range(offset, offset + formations)
+    names = [f"{dist}_train@{k}" for k in ks] if seen else [f"{dist}@{TEST_SEEDS[0] + k}" for k in ks]
     success, fails, final = [], 0, []
     for name in names:
         s = make_scenario(name)
@@ -84,6 +88,9 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--formations", type=int, default=16, help="formations per set (seen: the trained ones)")
     ap.add_argument("--episodes", type=int, default=5, help="episodes (start draws) per formation")
+    ap.add_argument("--offset", type=int, default=0,
+                    help="start at this formation of each set (e.g. 16: train formations a shipped entry never saw "
+                         "and a --formations 48 run did)")
     ap.add_argument("--entries", nargs="+", default=list(ENTRIES), metavar="ENTRY",
                     help="registered entries, or folders of bearing train outputs (every best.zip under one)")
     ap.add_argument("--workers", type=int, default=2)
@@ -91,21 +98,24 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from bearing_env.io import write_text
 
-    tasks = [(e, dist, seen, args.formations, args.episodes) for e in args.entries for dist in DISTRIBUTIONS
-             for seen in (True, False)]
+    tasks = [(e, dist, seen, args.formations, args.episodes, args.offset) for e in args.entries
+             for dist in DISTRIBUTIONS for seen in (True, False)]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_set, *zip(*tasks)))
-    lines = [f"Seen (trained-on) against unseen formations, {args.formations} of each, {args.episodes} episodes "
-             "each on the test seeds; an RL entry's success is the mean over its training seeds. "
-             "`python -m studies.formation_gap`", "",
+    first, last = args.offset, args.offset + args.formations - 1
+    lines = [f"Train formations {first}–{last} of each train distribution (seen by a run that trained on more than "
+             f"{last}; the shipped runs trained on 0–15) against test formations {first}–{last}, {args.episodes} "
+             "episodes each on the test seeds; an RL entry's success is the mean over its training seeds. "
+             "`python -m studies.formation_gap" + " ".join([""] + (argv if argv is not None else sys.argv[1:])) + "`",
+             "",
              "| entry | distribution | formations | success [95 % CI over formations] | failures | "
              "median final error (m) |", "|---|---|---|---|---:|---:|"]
     results = [r for r in results if r["success"]]
     for r in results:
         lo, hi = _ci(r["success"])
-        lines.append(f"| {r['entry']} | {r['dist']} | {'seen' if r['seen'] else 'unseen'} | "
+        lines.append(f"| {r['entry']} | {r['dist']} | {'train' if r['seen'] else 'test'} {first}–{last} | "
                      f"{np.mean(r['success']):.3f} [{lo:.2f}, {hi:.2f}] | {r['failures']} | {r['final']:.4f} |")
-    lines += ["", "The unseen formations the first entry succeeds least on:", "",
+    lines += ["", "The test formations the first entry succeeds least on:", "",
               "| entry | formation | success | formation's size and leader motion |", "|---|---|---:|---|"]
     for r in results:
         if r["entry"] == args.entries[0] and not r["seen"]:
