@@ -32,7 +32,8 @@ import numpy as np
 
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
-ANSWER_TIMEOUT = 120.0  # s a follower process may take for one reset or act before the entry is refused
+ANSWER_TIMEOUT = 120.0  # s a follower process may take for one reset or act before the entry is refused (its
+#                        start, a fresh interpreter importing numba and the policy, always gets at least this)
 _CLONE = {"ns": 0x00020000, "ipc": 0x08000000, "net": 0x40000000, "pid": 0x20000000}
 _MS_RDONLY, _MS_REMOUNT, _MS_BIND, _MS_REC, _MS_PRIVATE = 1, 32, 4096, 16384, 1 << 18
 _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_CAPBSET_DROP, _PR_SET_NO_NEW_PRIVS = 1, 4, 24, 38
@@ -151,8 +152,10 @@ def _serve(conn, source: str, imports: tuple, spec: PolicySpec, num_worlds: int,
 class IsolatedPolicy:
     """The Policy of a foreign entry, one process per follower index (see the module docstring).
     ``source`` is ``module:factory`` or a registered baseline's name; ``imports`` the plugin modules
-    the follower processes import first. Has no ``compiled`` attribute, so rollouts take the
-    step-by-step path; call :meth:`close` (or let it be collected) to end the processes."""
+    the follower processes import first; ``timeout`` the seconds a follower may take to answer an act
+    (its start, process and reset, gets at least :data:`ANSWER_TIMEOUT`). Has no ``compiled``
+    attribute, so rollouts take the step-by-step path; call :meth:`close` (or let it be collected) to
+    end the processes."""
 
     @property
     def isolation(self) -> str:
@@ -177,20 +180,21 @@ class IsolatedPolicy:
             child.close()
             self._procs.append(p)
             self._conns.append(parent)
-        for k in range(spec.n_f):
-            self._answer(k, "reset")
+        for k in range(spec.n_f):  # a shorter timeout is for act: starting takes seconds on a loaded machine
+            self._answer(k, "reset", max(self.timeout, ANSWER_TIMEOUT))
 
-    def _answer(self, k: int, what: str) -> bytes:
+    def _answer(self, k: int, what: str, timeout: float | None = None) -> bytes:
         conn = self._conns[k]
+        timeout = self.timeout if timeout is None else timeout
         try:
-            ready = conn.poll(self.timeout)
+            ready = conn.poll(timeout)
             data = conn.recv_bytes() if ready else None
         except (EOFError, OSError):
             data = b"error:the process ended without answering"
         if data is None:
             self.close()
             raise RuntimeError(f"policy {self.source!r}: follower {k}'s process did not answer {what} within "
-                               f"{self.timeout:g} s")
+                               f"{timeout:g} s")
         if data.startswith(b"error:"):
             self.close()
             raise ValueError(f"policy {self.source!r}, follower {k}, at {what}: "
