@@ -52,11 +52,12 @@ def run_set(entry: str, dist: str, seen: bool, formations: int, episodes: int, o
     seeds = list(TEST_SEEDS[:episodes])
     ks = range(offset, offset + formations)
     names = [f"{dist}_train@{k}" for k in ks] if seen else [f"{dist}@{TEST_SEEDS[0] + k}" for k in ks]
+    policies = _policies(entry)  # loaded once, reset by every rollout
     success, fails, final = [], 0, []
     for name in names:
         s = make_scenario(name)
         row = []
-        for p in _policies(entry):
+        for p in policies:
             kwargs = env_kwargs(p, s)
             if kwargs is None:  # a checkpoint of the other dimension
                 continue

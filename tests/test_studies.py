@@ -26,7 +26,6 @@ def test_the_sampled_law_page_reads_the_committed_leaderboard(tmp_path):
     assert "| case2 | nominal |" in page and "| generalisation | " in page and "## Where `sampled-tuned` fails" in page
 
 
-
 def test_the_formation_gap_runs_train_and_test_formations_from_the_same_starts():
     """studies.formation_gap: the sets it names are the train members from --offset and the test members
     as far from the first test seed; an entry that settles everywhere scores 1 on both."""
