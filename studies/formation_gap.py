@@ -37,7 +37,11 @@ def _policies(entry: str) -> list:
         return [RLPolicy.load(z) for z in sorted(Path(entry).rglob("best.zip"))]
     from benchmark.entries import all_entries
 
-    return [make() for e in all_entries() if e.name == entry for make in e.factories()]
+    policies = [make() for e in all_entries() if e.name == entry for make in e.factories()]
+    if not policies:
+        raise ValueError(f"unknown entry {entry!r}: not a registered entry (bearing leaderboard's names) nor a "
+                         "folder of bearing train outputs")
+    return policies
 
 
 def run_set(entry: str, dist: str, seen: bool, formations: int, episodes: int, offset: int = 0) -> dict:
