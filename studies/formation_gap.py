@@ -22,6 +22,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from benchmark.aggregate import bootstrap_ci
+
 ENTRIES = ("rl:ppo-integral", "rl:ppo-deepsets", "sampled+prior-tuned")
 DISTRIBUTIONS = ("gen2d", "gen3d")
 
@@ -82,12 +84,6 @@ def _describe(name: str) -> str:
     return f"n_f {s.n_f}, n_l {s.n_l}, {type(s.leader_motion).__name__}"
 
 
-def _ci(x: list[float], draws: int = 2000) -> tuple[float, float]:
-    rng = np.random.default_rng(0)
-    means = rng.choice(np.asarray(x), (draws, len(x))).mean(axis=1)
-    return float(np.quantile(means, 0.025)), float(np.quantile(means, 0.975))
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -117,9 +113,9 @@ def main(argv=None) -> int:
              "median final error (m) |", "|---|---|---|---|---:|---:|"]
     results = [r for r in results if r["success"]]
     for r in results:
-        lo, hi = _ci(r["success"])
+        mean, lo, hi = bootstrap_ci(r["success"])
         lines.append(f"| {r['entry']} | {r['dist']} | {'train' if r['seen'] else 'test'} {first}–{last} | "
-                     f"{np.mean(r['success']):.3f} [{lo:.2f}, {hi:.2f}] | {r['failures']} | {r['final']:.4f} |")
+                     f"{mean:.3f} [{lo:.2f}, {hi:.2f}] | {r['failures']} | {r['final']:.4f} |")
     lines += ["", "The test formations the first entry succeeds least on:", "",
               "| entry | formation | success | formation's size and leader motion |", "|---|---|---:|---|"]
     for r in results:
