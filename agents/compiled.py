@@ -172,6 +172,41 @@ def _affine(weights, first, n_out, j0, n_in, s, o):
 
 
 @njit(cache=True, error_model="numpy")
+def _affine4(weights, first, n_out, j0, n_in, s, o, r):
+    """:func:`_affine` for rows r..r+3 of s into the same rows of o, each weight row loaded once for the
+    four: every output sums its terms in the same order as :func:`_affine` (the same numbers)."""
+    bias = weights[first + n_in]
+    o0, o1, o2, o3 = o[r], o[r + 1], o[r + 2], o[r + 3]
+    s0, s1, s2, s3 = s[r], s[r + 1], s[r + 2], s[r + 3]
+    for i in range(n_out):
+        o0[i], o1[i], o2[i], o3[i] = bias[i], bias[i], bias[i], bias[i]
+    j = j0
+    while j + 4 <= n_in:
+        w0, w1, w2, w3 = weights[first + j], weights[first + j + 1], weights[first + j + 2], weights[first + j + 3]
+        a0, a1, a2, a3 = s0[j], s0[j + 1], s0[j + 2], s0[j + 3]
+        b0, b1, b2, b3 = s1[j], s1[j + 1], s1[j + 2], s1[j + 3]
+        c0, c1, c2, c3 = s2[j], s2[j + 1], s2[j + 2], s2[j + 3]
+        e0, e1, e2, e3 = s3[j], s3[j + 1], s3[j + 2], s3[j + 3]
+        for i in range(n_out):
+            u0, u1, u2, u3 = w0[i], w1[i], w2[i], w3[i]
+            o0[i] = (((o0[i] + u0 * a0) + u1 * a1) + u2 * a2) + u3 * a3
+            o1[i] = (((o1[i] + u0 * b0) + u1 * b1) + u2 * b2) + u3 * b3
+            o2[i] = (((o2[i] + u0 * c0) + u1 * c1) + u2 * c2) + u3 * c3
+            o3[i] = (((o3[i] + u0 * e0) + u1 * e1) + u2 * e2) + u3 * e3
+        j += 4
+    while j < n_in:
+        w = weights[first + j]
+        a0, b0, c0, e0 = s0[j], s1[j], s2[j], s3[j]
+        for i in range(n_out):
+            u = w[i]
+            o0[i] += u * a0
+            o1[i] += u * b0
+            o2[i] += u * c0
+            o3[i] += u * e0
+        j += 1
+
+
+@njit(cache=True, error_model="numpy")
 def _dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last):
     """Layers first..stop-1 on x[:rows, :n] into net.res (the first layer's inputs below j0 are zero);
     tanh after each (after the last only if ``tanh_last``); returns the result's width."""
@@ -181,10 +216,17 @@ def _dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last):
             src[r, k] = x[r, k]
     for layer in range(first, stop):
         n_out, n_in, row = table[layer, 0], table[layer, 1], table[layer, 2]
-        for r in range(rows):
-            o = dst[r]
-            _affine(weights, row, n_out, j0 if layer == first else 0, n_in, src[r], o)
-            if layer < stop - 1 or tanh_last:
+        start = j0 if layer == first else 0
+        r = 0
+        while r + 4 <= rows:
+            _affine4(weights, row, n_out, start, n_in, src, dst, r)
+            r += 4
+        while r < rows:
+            _affine(weights, row, n_out, start, n_in, src[r], dst[r])
+            r += 1
+        if layer < stop - 1 or tanh_last:
+            for r in range(rows):
+                o = dst[r]
                 for i in range(n_out):
                     o[i] = tanh(o[i])
         src, dst = dst, src

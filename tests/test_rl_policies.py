@@ -433,6 +433,20 @@ def test_the_compiled_network_is_the_torch_network(entry, d):
         np.testing.assert_allclose(kernel(x), np.clip(ref, -policy.action_bound, policy.action_bound), atol=1e-5)
 
 
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_compiled_network_gives_each_row_the_same_bits_in_any_batch(d):
+    """The kernel evaluates rows four at a time (each weight loaded once for the four) and the rest one at
+    a time: a follower's action is the same bits whichever batch, and place in it, its decision falls in."""
+    kernel = RLPolicy.load(Path("agents/checkpoints/ppo-integral") / f"d{d}_seed0.zip").network_kernel
+    rng = np.random.default_rng(d)
+    _, x = _observations(rng, 11, 5, d, 3)
+    x[::3, 1 + 3 * d:] = 0.0  # some followers with one real slot of the three
+    x = np.concatenate([x, rng.normal(0, 2, (len(x), kernel.memory))], 1)
+    alone = np.concatenate([kernel(x[i:i + 1]) for i in range(len(x))])
+    for order in (np.arange(len(x)), rng.permutation(len(x))):
+        np.testing.assert_array_equal(kernel(x[order]), alone[order])
+
+
 @pytest.mark.parametrize("entry", SHIPPED)
 def test_shipped_policies_run_in_the_compiled_loop_with_torchs_outcomes(entry):
     """Every shipped checkpoint is a kernel law of the fused rollout (agents.compiled); its episodes
