@@ -165,12 +165,26 @@ def staged_dir(path: str | os.PathLike, legacy=(), protect: bool = True):
         raise
 
 
+def machine() -> dict:
+    """The CPU model (Linux: /proc/cpuinfo's model name, else ``platform.processor()``), core count and
+    Python of this process: what a manifest records beside its files, for comparing runs across machines."""
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
+
+
 def write_manifest(folder, **about) -> dict:
-    """``folder/manifest.json``: every file of the run with its SHA-256, plus ``about``."""
+    """``folder/manifest.json``: every file of the run with its SHA-256, plus ``about`` and :func:`machine`."""
     folder = Path(folder)
     files = {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
              for f in sorted(folder.rglob("*")) if f.is_file() and f.name not in (MANIFEST, MARKER)}
-    manifest = {**about, "files": files}
+    manifest = {**about, "machine": machine(), "files": files}
     write_json(folder / MANIFEST, manifest)
     return manifest
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -52,21 +53,30 @@ def init_worker(modules=(), parent: int | None = None):
         importlib.import_module(m)
 
 
-def _ray_job(job: Job, imports=()) -> dict:
-    """evaluate inside a Ray worker (one numba thread, the user's plugin modules imported)."""
+def timed_evaluate(job: Job) -> tuple[dict, float]:
+    """(evaluate(job), its wall time in seconds in the process that ran it)."""
+    t0 = time.perf_counter()
+    res = evaluate(job)
+    return res, time.perf_counter() - t0
+
+
+def _ray_job(job: Job, imports=()) -> tuple[dict, float]:
+    """timed_evaluate inside a Ray worker (one numba thread, the user's plugin modules imported)."""
     init_worker(imports)
-    return evaluate(job)
+    return timed_evaluate(job)
 
 
 def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True, imports=(),
-             desc: str = "jobs", executor: str = "local", address: str | None = None, shards=None) -> list[dict]:
+             desc: str = "jobs", executor: str = "local", address: str | None = None, shards=None,
+             seconds: dict | None = None) -> list[dict]:
     """:func:`benchmark.evaluate.evaluate` for every job, results in job order.
 
     ``executor="local"``: ``workers`` spawned processes (1: in this one). ``executor="ray"``: Ray
     tasks, on a local Ray with ``workers`` CPUs or on the cluster at ``address`` (``ray.init``'s).
     With ``shards`` (a folder), each finished job is written there as one JSON file named by
     :func:`benchmark.jobs.job_key`, and jobs whose shard exists are not run again: an interrupted
-    sweep resumes where it stopped, on either executor, with the same numbers."""
+    sweep resumes where it stopped, on either executor, with the same numbers. ``seconds`` (a dict), if
+    given, gains each entry's job seconds run here (summed over workers; jobs read from shards add none)."""
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; use one of {EXECUTORS}")
     results: list[dict | None] = [None] * len(jobs)
@@ -86,10 +96,12 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
         from tqdm.auto import tqdm
         bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit="job")
 
-    def finished(i: int, res: dict) -> None:
-        results[i] = res
+    def finished(i: int, timed: tuple[dict, float]) -> None:
+        results[i], s = timed
+        if seconds is not None:
+            seconds[jobs[i].entry.name] = seconds.get(jobs[i].entry.name, 0.0) + s
         if shards is not None:
-            write_json(shards / f"{keys[i]}.json", res)
+            write_json(shards / f"{keys[i]}.json", results[i])
         if bar is not None:
             bar.update(1)
 
@@ -97,12 +109,12 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
         _run_on_ray(todo, workers, address, imports, finished)
     elif workers <= 1:
         for i, j in todo:
-            finished(i, evaluate(j))
+            finished(i, timed_evaluate(j))
     else:
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                  initializer=init_worker, initargs=(tuple(imports), os.getpid())) as pool:
-            futures = {pool.submit(evaluate, j): (i, j) for i, j in todo}
+            futures = {pool.submit(timed_evaluate, j): (i, j) for i, j in todo}
             for f in as_completed(futures):  # written as they finish: an interrupted run keeps them all
                 i, j = futures[f]
                 try:
@@ -127,4 +139,4 @@ def _run_on_ray(todo, workers: int, address: str | None, imports, finished) -> N
                 finished(pending.pop(ref), ray.get(ref))
 
 
-__all__ = ["EXECUTORS", "init_worker", "run_jobs", "shards_beside"]
+__all__ = ["EXECUTORS", "init_worker", "run_jobs", "shards_beside", "timed_evaluate"]

@@ -12,7 +12,7 @@ import shutil
 import time
 from pathlib import Path
 
-from bearing_env.io import staged_dir
+from bearing_env.io import machine, staged_dir
 
 from .aggregate import aggregate
 from .entries import all_entries, conditions, validate
@@ -39,16 +39,21 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     entries = all_entries(policies, trust=trust, imports=imports)
     validate(entries)
     jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations)
-    shards = shards_beside(out)
+    shards, kind = shards_beside(out), {e.name: e.kind for e in entries}
+    seconds: dict[str, float] = {}
     with staged_dir(out) as tmp:
         results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
-                           address=address, shards=shards)
+                           address=address, shards=shards, seconds=seconds)
         cards = scenario_cards(jobs)
         agg = aggregate(results, single_episode=fixed_episodes(cards))
         meta = {"suite": suite, "episodes": len(agg["episodes"]),
                 "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
                 "formations": formations,
                 "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
+                "job_seconds": {name: round(v, 2) for name, v in sorted(seconds.items(), key=lambda kv: -kv[1])},
+                "job_seconds_by_kind": {k: round(sum(v for name, v in seconds.items() if kind[name] == k), 2)
+                                        for k in sorted(set(kind.values()))},
+                "machine": machine(),
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries}}
         md, files = write_report(tmp, agg, results, meta, cards, chosen_replays(agg, jobs))

@@ -156,11 +156,21 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
     return out + [""]
 
 
+def _where(meta: dict) -> str:
+    """" of CPU (cores); jobs N s (each kind of entry's share)" where the meta records them."""
+    text = f" of {meta['machine']['cpu']} ({meta['machine']['cores']} cores)" if "machine" in meta else ""
+    kinds = meta.get("job_seconds_by_kind") or {}
+    if sum(kinds.values()) > 0:
+        text += f"; jobs {sum(kinds.values()):.0f} s summed over the workers (" + ", ".join(
+            f"{k} entries {v / sum(kinds.values()):.0%}" for k, v in kinds.items()) + ")"
+    return text
+
+
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "",
            f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}, {meta['formations']} formations per "
            f"distribution), wall time {meta['wall_time_s']:.0f} s "
-           f"on {meta['workers']} worker processes. Command: `{meta['command']}`.", "",
+           f"on {meta['workers']} worker processes{_where(meta)}. Command: `{meta['command']}`.", "",
            "Ranking: by the geometric mean of the worst follower's RMS position error over the track's episodes "
            f"(clipped to [1e-4, {FAILED_RMS:g}] m, a collision or divergence counting as {FAILED_RMS:g} m): the mean "
            "of the objective every `-tuned` entry's tuning and every RL checkpoint selection minimise. Each "

@@ -134,6 +134,14 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
     assert [p.name for p in tmp_path.glob(".*")] == [MARKER]  # no temporary files left behind, our marker
     assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
+    meta = data["meta"]  # where the time went, and on which CPU
+    assert set(meta["job_seconds"]) == set(keep) | {e.name for e in entries.rl_entries()}
+    assert all(v > 0 for v in meta["job_seconds"].values())
+    assert meta["job_seconds_by_kind"]["rl"] == pytest.approx(
+        sum(v for k, v in meta["job_seconds"].items() if k.startswith("rl:")), abs=0.05)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["machine"]["cpu"] == meta["machine"]["cpu"] != "" and manifest["machine"]["cores"] >= 1
+    assert f"of {meta['machine']['cpu']}" in (tmp_path / "leaderboard.md").read_text()
 
 
 def test_runs_that_end_at_different_steps_average_into_one_curve():
