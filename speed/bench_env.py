@@ -26,7 +26,7 @@ from numba import njit
 import bearing_env
 from baselines import AdaptiveBearingLaw
 from bearing_env.core.elementary import sincos
-from bearing_env.io import write_text
+from bearing_env.io import machine, write_text
 from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
 from timing import interleaved, median_time
@@ -291,7 +291,8 @@ def _write(args, sections: dict, done: bool) -> None:
         import vmas
 
         vmas_v = f", VMAS {vmas.__version__}"
-    head = (f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    head = (f"Machine: {machine()['cpu']} ({platform.machine()}), {os.cpu_count()} cores, Python "
+            f"{platform.python_version()}, "
             f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__}{vmas_v}; median of "
             f"{args.repeats} timed runs after a warm-up, ratios of two medians of the same run.\nCommand: "
             "`python speed/bench_env.py --out docs/performance.md` (`make bench`)."

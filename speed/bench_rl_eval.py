@@ -6,13 +6,16 @@ called from the step-by-step Python loop).
 Every figure is the median of --repeats timed runs, the rows of a scenario timed in turns
 (speed/timing.py). `make bench` puts this table in docs/performance.md (speed/bench_env.py).
 
-    python speed/bench_rl_eval.py
+    python speed/bench_rl_eval.py [--out docs/performance.md]
 """
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from timing import interleaved
+
+from bearing_env.io import write_text
 
 SCENARIOS = ("case2", "gen2d@1000000", "gen3d@1000000")
 ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:ppo-integral", "rl:residual-pd", "rl:residual-sampled")
@@ -65,33 +68,59 @@ def _timed(fn, *args) -> float:
     return time.perf_counter() - t0
 
 
+MARK = ("<!-- rl_eval -->", "<!-- /rl_eval -->")  # the section of docs/performance.md this script can replace
+
+
 def table(repeats: int) -> list[str]:
-    """The markdown table, printed as it goes."""
+    """The markdown section (between the MARK comments), printed as it goes."""
+    from bearing_env import make_scenario
+    from bearing_env.io import machine
+
     from benchmark.entries import rl_entries
 
-    runs = {len([c for c in e.checkpoints() if c.name.startswith("d2_")]) for e in rl_entries() if e.name in ENTRIES}
-    lines = [f"One leaderboard job: an entry on one scenario's {len(SEEDS)} seeds with its audit (an `rl:` entry: "
-             f"{'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes, one per training seed); "
-             "seconds, median of "
-             f"{repeats} runs timed in turns. `python speed/bench_rl_eval.py`", "",
-             "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
+    rl = {e.name: e for e in rl_entries() if e.name in ENTRIES}
+    runs = {len([c for c in e.checkpoints() if c.name.startswith("d2_")]) for e in rl.values()}
+    lines = [MARK[0], f"One leaderboard job: an entry on one scenario's {len(SEEDS)} seeds with its audit (an `rl:` "
+             f"entry: {'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes, one per training "
+             f"seed); seconds, median of {repeats} runs timed in turns, on {machine()['cpu']}; in brackets the ratio "
+             "to `pd-tuned`'s job, and for an `rl:` entry that ratio per checkpoint (its job over its checkpoints: "
+             "what the same number of episodes costs). `python speed/bench_rl_eval.py [--out docs/performance.md]`",
+             "", "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
              "|---|" + "---|" * (len(ENTRIES) + 1)]
     print("\n".join(lines), flush=True)
     for scenario in SCENARIOS:
         t = job_seconds(scenario, repeats, on_torch=scenario in TORCH_SCENARIOS)
-        base = t["pd-tuned"]
-        cells = [f"{t[e]:.2f} s" + ("" if e == "pd-tuned" else f" ({t[e] / base:.0f}×)") for e in ENTRIES]
+        base, d = t["pd-tuned"], make_scenario(scenario).d
+        cells = []
+        for e in ENTRIES:
+            cell = f"{t[e]:.2f} s"
+            if e in rl:
+                n = len([c for c in rl[e].checkpoints() if c.name.startswith(f"d{d}_")])
+                cell += f" ({t[e] / base:.0f}×; {t[e] / base / n:.1f}× per checkpoint)"
+            elif e != "pd-tuned":
+                cell += f" ({t[e] / base:.1f}×)"
+            cells.append(cell)
         torch_cells = ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES
                                 if e.startswith("rl:")) if scenario in TORCH_SCENARIOS else "not timed"
         lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
         print(lines[-1], flush=True)
-    return lines
+    return lines + [MARK[1]]
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per row (median reported)")
-    table(ap.parse_args(argv).repeats)
+    ap.add_argument("--out", help="replace this section of a page written by speed/bench_env.py (its rl_eval marks)")
+    args = ap.parse_args(argv)
+    if args.out:
+        page = Path(args.out).read_text()
+        if MARK[0] not in page or MARK[1] not in page:
+            raise SystemExit(f"{args.out} has no rl_eval section (run speed/bench_env.py --out first)")
+    text = "\n".join(table(args.repeats))
+    if args.out:
+        page = Path(args.out).read_text()
+        head, rest = page.split(MARK[0], 1)
+        write_text(args.out, head + text + rest.split(MARK[1], 1)[1])
 
 
 if __name__ == "__main__":

@@ -70,9 +70,25 @@ def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
     monkeypatch.setattr(bench, "ENTRIES", ("pd-tuned", "rl:ppo-deepsets"))
     monkeypatch.setattr(bench, "SEEDS", (0,))
     lines = bench.table(1)
-    cells = lines[-1].strip("|").split("|")
-    assert lines[-1].startswith("| case2 |") and len(cells) == 4
-    assert cells[2].strip().endswith("×)") and "ppo-deepsets" in cells[3]
+    assert (lines[0], lines[-1]) == bench.MARK
+    cells = lines[-2].strip("|").split("|")
+    assert lines[-2].startswith("| case2 |") and len(cells) == 4
+    assert cells[2].strip().endswith("× per checkpoint)") and "ppo-deepsets" in cells[3]
+
+
+def test_bench_rl_eval_replaces_only_its_section(tmp_path, monkeypatch):
+    """--out rewrites the rl_eval section of the page and keeps the rest byte for byte; a page without the
+    section is refused before anything is timed."""
+    bench = _module("bench_rl_eval")
+    monkeypatch.setattr(bench, "table", lambda repeats: [bench.MARK[0], f"NEW {repeats}", bench.MARK[1]])
+    page = tmp_path / "performance.md"
+    page.write_text(f"# head\n{bench.MARK[0]}\nSTALE\n{bench.MARK[1]}\ntail\n")
+    bench.main(["--out", str(page), "--repeats", "2"])
+    assert page.read_text() == f"# head\n{bench.MARK[0]}\nNEW 2\n{bench.MARK[1]}\ntail\n"
+    page.write_text("# no section\n")
+    with pytest.raises(SystemExit, match="no rl_eval section"):
+        bench.main(["--out", str(page)])
+    assert page.read_text() == "# no section\n"
 
 
 def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
