@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bearing_env.io import write_text
+from bearing_env.io import machine, write_text
 
 
 def timed(args, env) -> float:
@@ -42,8 +42,10 @@ def main(argv=None) -> int:
         warm = timed([*board, f"{tmp}/b"], env)
         env = dict(os.environ, NUMBA_CACHE_DIR=f"{tmp}/empty")
         bare = timed([*board, f"{tmp}/c"], env)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     text = (f"<!-- bench_cold -->\n`make leaderboard` (`bearing leaderboard --suite {args.suite}`), install excluded, "
-            f"one run each (`python speed/bench_cold.py --out docs/performance.md`, {os.cpu_count()} cores):\n\n"
+            f"one run each (`python speed/bench_cold.py --out docs/performance.md`, {os.cpu_count()} cores of "
+            f"{machine()['cpu']}, {time.strftime('%Y-%m-%d')}, commit {commit or 'unknown'}):\n\n"
             "| run | wall time |\n|---|---:|\n"
             f"| `bearing warmup` on an empty cache (the last install step) | {warmup:.0f} s |\n"
             f"| first leaderboard after the install (fresh clone) | {first:.0f} s |\n"

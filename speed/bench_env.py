@@ -541,13 +541,20 @@ What is left:
   observation it returns (~50 µs at B = 1024).
 - **Learned entries** (table above) run inside the fused loop like analytic ones (`agents/compiled.py`).
   The shipped network is φ (6 or 9 → 64 → 64) per real neighbour slot, ρ (66 → 64 → 64) twice (the
-  centring term, its first layer on v alone) and a linear action layer: ~26 000 multiply-adds and ~640
-  tanh per follower-decision at degree 3. In float64 with one summation order per output (what makes its
-  episodes the same on any CPU) that is ~6 µs here: the layers read a C-ordered weight table, one
-  input row's weights a vector load, four inputs per pass over a row's outputs (~8–10 GFLOP/s; the
-  table was Fortran-ordered before, which cost a factor 2), and the fdlibm-style tanh vectorises
-  (~2.5 ns). An RL job is still ~10× an analytic one: three checkpoints, each a network ~100× the work
-  of the bearing PD law per decision.
+  centring term, its first layer on v alone) and a linear action layer: ~26 000 multiply-adds and 640
+  tanh per follower-decision at degree 3, in float64 with one summation order per output (what makes its
+  episodes the same on any CPU). The layers read a C-ordered weight table (one input's weights on every
+  output are a vector load; Fortran order cost a factor 2), four rows at a time (four followers or
+  neighbour slots: each weight row is loaded once for the four) and four inputs per pass over the
+  outputs. The fdlibm-style tanh vectorises but is latency-bound, a 13-term Horner chain per value: the
+  section's last line gives its share. 512-bit vectors sped the tanh loop alone 1.6× and slowed the
+  jobs, so the kernels keep LLVM's 256-bit default. An `rl:` job rolls out one episode per checkpoint
+  and seed, 5× the episodes of an analytic job: with a network that cost nothing it would still be about
+  5× (plant, sensing, audit), so the per-checkpoint ratio is the one the network can move.
+- **The default leaderboard**'s meta records each entry's job seconds (`docs/leaderboard/leaderboard.json`,
+  `job_seconds`): at its last regeneration the `rl:` entries took 56 % of the job time, of which
+  `rl:ippo` and `rl:mappo` (MLP actors on torch, step by step) 10 points, each set-network entry 9–10 %,
+  each analytic one at most 3.4 %.
 - **This machine** is a 2-vCPU VM whose speed moves by up to 2× between minutes: the rows of a table
   are timed in turns, and the ratios are of medians of one run.
 """

@@ -13,13 +13,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from timing import interleaved
+from timing import interleaved, per_call
 
 from bearing_env.io import write_text
 
 SCENARIOS = ("case2", "gen2d@1000000", "gen3d@1000000")
 ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:ppo-integral", "rl:residual-pd", "rl:residual-sampled")
 SEEDS = tuple(range(10))
+CHECKPOINT = Path(__file__).resolve().parent.parent / "agents/checkpoints/ppo-integral/d2_seed0.zip"
 TORCH_SCENARIOS = ("case2",)  # the torch comparison column (twice the time of the compiled path) on these only
 
 
@@ -58,6 +59,41 @@ def job_seconds(scenario: str, repeats: int, on_torch: bool = True) -> dict:
             slow = _torch_path(e)
             runners[e.name + " (torch)"] = lambda e=slow: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
     return interleaved(runners, repeats)
+
+
+def network_line(repeats: int, rows: int = 30, calls: int = 300) -> str:
+    """µs per follower-decision of the shipped 2-D ``rl:ppo-integral`` network in its kernel (``rows``
+    followers at once, 3 real neighbour slots of 4) and of its tanh alone (as many values, the same tanh),
+    timed in turns."""
+    import numpy as np
+    from numba import njit
+
+    from agents.checkpoint import RLPolicy
+    from agents.compiled import _set_actions
+    from bearing_env.core.elementary import tanh
+
+    @njit(error_model="numpy")
+    def tanhs(x, out, reps):
+        for _ in range(reps):
+            for i in range(x.shape[0]):
+                out[i] = tanh(x[i])
+
+    kernel = RLPolicy.load(CHECKPOINT).network_kernel
+    d, slots, slot = 2, 4, 7
+    x = np.random.default_rng(0).normal(0, 0.3, (rows, slots * slot + d + kernel.memory))
+    x[:, [k * slot for k in range(slots)]] = [1.0, 1.0, 1.0, 0.0]  # the real-slot marks
+    net = kernel.net(np.arange(x.shape[1] - kernel.memory), rows)
+    net.x[:] = x
+    net.where[:, 2] = np.arange(rows) * slots
+    out = np.empty((rows, d))
+    n_tanh = 3 * 128 + 2 * 128  # both layers of phi on each real slot, both of rho twice (the centring term)
+    t_in, t_out = np.random.default_rng(1).normal(0, 1.0, n_tanh * rows), np.empty(n_tanh * rows)
+    t = interleaved({"net": per_call(lambda: _set_actions(net, rows, out), calls),
+                     "tanh": per_call(lambda: tanhs(t_in, t_out, 1), calls)}, max(5, repeats))
+    net_us, tanh_us = t["net"] / rows * 1e6, t["tanh"] / rows * 1e6
+    return (f"The network per follower-decision (shipped 2-D `rl:ppo-integral`, {rows} followers at once, 3 real "
+            f"slots): {net_us:.1f} µs, of which its {n_tanh} tanh {tanh_us:.1f} µs ({tanh_us / net_us:.0%}; "
+            f"{tanh_us / n_tanh * 1e3:.1f} ns each). `python speed/bench_rl_eval.py`")
 
 
 def _timed(fn, *args) -> float:
@@ -104,6 +140,8 @@ def table(repeats: int) -> list[str]:
                                 if e.startswith("rl:")) if scenario in TORCH_SCENARIOS else "not timed"
         lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
         print(lines[-1], flush=True)
+    lines += ["", network_line(repeats)]
+    print(lines[-1], flush=True)
     return lines + [MARK[1]]
 
 

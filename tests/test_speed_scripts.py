@@ -64,16 +64,17 @@ def test_profile_step_gives_a_row_per_case_and_the_law_share():
 @pytest.mark.slow
 def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
     """One row per scenario: every entry's job time, its ratio to pd-tuned, and the RL entries on the
-    torch path (the evaluation before agents.compiled)."""
+    torch path (the evaluation before agents.compiled); then the network's time and its tanh's share."""
     bench = _module("bench_rl_eval")
     monkeypatch.setattr(bench, "SCENARIOS", ("case2",))
     monkeypatch.setattr(bench, "ENTRIES", ("pd-tuned", "rl:ppo-deepsets"))
     monkeypatch.setattr(bench, "SEEDS", (0,))
     lines = bench.table(1)
     assert (lines[0], lines[-1]) == bench.MARK
-    cells = lines[-2].strip("|").split("|")
-    assert lines[-2].startswith("| case2 |") and len(cells) == 4
-    assert cells[2].strip().endswith("× per checkpoint)") and "ppo-deepsets" in cells[3]
+    row = next(x for x in lines if x.startswith("| case2 |"))
+    cells = row.strip("|").split("|")
+    assert len(cells) == 4 and cells[2].strip().endswith("× per checkpoint)") and "ppo-deepsets" in cells[3]
+    assert lines[-2].startswith("The network per follower-decision") and "640 tanh" in lines[-2]
 
 
 def test_bench_rl_eval_replaces_only_its_section(tmp_path, monkeypatch):
