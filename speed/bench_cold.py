@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
+from timing import check_section, replace_section
 
-from bearing_env.io import machine, write_text
+from bearing_env.io import machine
 
 
 def timed(args, env) -> float:
@@ -34,6 +33,8 @@ def main(argv=None) -> int:
     ap.add_argument("--suite", default="default", help="the leaderboard suite (make leaderboard: default)")
     ap.add_argument("--out", default=None, help="the performance page whose bench_cold section to replace")
     args = ap.parse_args(argv)
+    if args.out:
+        check_section(args.out, "bench_cold")
     board = ["leaderboard", "--suite", args.suite, "--no-progress", "--out"]
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=f"{tmp}/cache")
@@ -55,11 +56,7 @@ def main(argv=None) -> int:
             "<!-- /bench_cold -->")
     print(text)
     if args.out:
-        page = Path(args.out).read_text()
-        marked = re.compile(r"<!-- bench_cold -->.*?<!-- /bench_cold -->", re.S)
-        if not marked.search(page):
-            raise SystemExit(f"{args.out} has no bench_cold section (run speed/bench_env.py --out first)")
-        write_text(args.out, marked.sub(lambda _: text, page))
+        replace_section(args.out, "bench_cold", text)
     return 0
 
 

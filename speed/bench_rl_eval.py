@@ -13,9 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from timing import interleaved, per_call
-
-from bearing_env.io import write_text
+from timing import check_section, interleaved, marks, per_call, replace_section
 
 SCENARIOS = ("case2", "gen2d@1000000", "gen3d@1000000")
 ENTRIES = ("pd-tuned", "sampled-tuned", "rl:ppo-deepsets", "rl:ppo-integral", "rl:residual-pd", "rl:residual-sampled")
@@ -79,14 +77,16 @@ def network_line(repeats: int, rows: int = 30, calls: int = 300) -> str:
                 out[i] = tanh(x[i])
 
     kernel = RLPolicy.load(CHECKPOINT).network_kernel
-    d, slots, slot = 2, 4, 7
+    d, slots = 2, 4
+    slot = 1 + 3 * d
     x = np.random.default_rng(0).normal(0, 0.3, (rows, slots * slot + d + kernel.memory))
     x[:, [k * slot for k in range(slots)]] = [1.0, 1.0, 1.0, 0.0]  # the real-slot marks
     net = kernel.net(np.arange(x.shape[1] - kernel.memory), rows)
     net.x[:] = x
     net.where[:, 2] = np.arange(rows) * slots
     out = np.empty((rows, d))
-    n_tanh = 3 * 128 + 2 * 128  # both layers of phi on each real slot, both of rho twice (the centring term)
+    widths = [int(kernel.table[a:b, 0].sum()) for a, b in kernel.ranges[:2]]
+    n_tanh = 3 * widths[0] + 2 * widths[1]  # phi's layers on each real slot, rho's twice (the centring term)
     t_in, t_out = np.random.default_rng(1).normal(0, 1.0, n_tanh * rows), np.empty(n_tanh * rows)
     t = interleaved({"net": per_call(lambda: _set_actions(net, rows, out), calls),
                      "tanh": per_call(lambda: tanhs(t_in, t_out, 1), calls)}, max(5, repeats))
@@ -104,7 +104,7 @@ def _timed(fn, *args) -> float:
     return time.perf_counter() - t0
 
 
-MARK = ("<!-- rl_eval -->", "<!-- /rl_eval -->")  # the section of docs/performance.md this script can replace
+MARK = marks("rl_eval")  # the section of docs/performance.md this script can replace
 
 
 def table(repeats: int) -> list[str]:
@@ -151,14 +151,10 @@ def main(argv=None):
     ap.add_argument("--out", help="replace this section of a page written by speed/bench_env.py (its rl_eval marks)")
     args = ap.parse_args(argv)
     if args.out:
-        page = Path(args.out).read_text()
-        if MARK[0] not in page or MARK[1] not in page:
-            raise SystemExit(f"{args.out} has no rl_eval section (run speed/bench_env.py --out first)")
+        check_section(args.out, "rl_eval")
     text = "\n".join(table(args.repeats))
     if args.out:
-        page = Path(args.out).read_text()
-        head, rest = page.split(MARK[0], 1)
-        write_text(args.out, head + text + rest.split(MARK[1], 1)[1])
+        replace_section(args.out, "rl_eval", text)
 
 
 if __name__ == "__main__":

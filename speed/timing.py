@@ -1,4 +1,5 @@
-"""Timing helpers of the speed scripts: medians of repeated runs, and runs timed in turns."""
+"""Helpers of the speed scripts: medians of repeated runs, runs timed in turns, and the marked sections of
+docs/performance.md that a script rewrites on its own."""
 from __future__ import annotations
 
 import statistics
@@ -36,3 +37,30 @@ def interleaved(runners: dict, repeats: int) -> dict:
         for k, run in runners.items():
             results[k].append(run())
     return {k: statistics.median(v) for k, v in results.items()}
+
+
+def marks(name: str) -> tuple[str, str]:
+    """The comments around a page's section ``name``."""
+    return f"<!-- {name} -->", f"<!-- /{name} -->"
+
+
+def check_section(out, name: str) -> None:
+    """SystemExit unless the page ``out`` has section ``name`` (checked before a run that would fill it)."""
+    from pathlib import Path
+
+    page = Path(out).read_text()
+    if not all(m in page for m in marks(name)):
+        raise SystemExit(f"{out} has no {name} section (run speed/bench_env.py --out first)")
+
+
+def replace_section(out, name: str, text: str) -> None:
+    """Section ``name`` of the page ``out`` (marks included) becomes ``text``, which carries the marks; the
+    rest of the page stays byte for byte (written atomically)."""
+    from pathlib import Path
+
+    from bearing_env.io import write_text
+
+    check_section(out, name)
+    begin, end = marks(name)
+    head, rest = Path(out).read_text().split(begin, 1)
+    write_text(out, head + text + rest.split(end, 1)[1])
