@@ -29,7 +29,7 @@ from numba import njit
 
 from baselines.adaptive import adaptive_law
 from baselines.pid import pid_law
-from bearing_env.core.elementary import tanh
+from bearing_env.core.elementary import exp, tanh
 from bearing_env.core.sensing import slot_offsets
 from bearing_env.core.step import fused_rollout, serial_step
 
@@ -45,6 +45,20 @@ def _layers(module) -> list[tuple[np.ndarray, np.ndarray]]:
         elif not isinstance(m, nn.Tanh):
             raise ValueError(f"layer {type(m).__name__} is not Linear or Tanh")
     return out
+
+
+def pack(layers) -> tuple[np.ndarray, np.ndarray]:
+    """Dense layers [(W (out, in), b)] as :func:`dense` reads them: a table (layers, 3) of n_out, n_in and the
+    layer's first row, and one float64 matrix holding each layer's W^T (row j: input j's weight on every
+    output, the inner loop's vector) then b, rows zero-padded to the widest."""
+    table, blocks, first = [], [], 0
+    for W, b in layers:
+        table.append((W.shape[0], W.shape[1], first))
+        blocks += [W.T, b[None]]
+        first += W.shape[1] + 1
+    widest = max(block.shape[1] for block in blocks)
+    return np.asarray(table, dtype=np.int64), np.ascontiguousarray(np.concatenate(  # C order: contiguous rows
+        [np.pad(block, ((0, 0), (0, widest - block.shape[1]))) for block in blocks]), dtype=np.float64)
 
 
 class SetNet(NamedTuple):
@@ -98,18 +112,8 @@ class CompiledSetNetwork:
             raise ValueError("policy layers other than Linear + Tanh")
         nets = [_layers(fx.phi), _layers(fx.rho), _layers(policy.mlp_extractor.policy_net),
                 _layers([policy.action_net])]
-        table, blocks = [], []
-        first = 0
-        for net in nets:
-            for W, b in net:
-                table.append((W.shape[0], W.shape[1], first))
-                blocks += [W.T, b[None]]  # input j's weights on every output are a row: the inner loop's
-                first += W.shape[1] + 1
-        widest = max(block.shape[1] for block in blocks)
         counts = np.cumsum([0] + [len(n) for n in nets])
-        self.table = np.asarray(table, dtype=np.int64)
-        self.weights = np.ascontiguousarray(np.concatenate(  # C order: a row is contiguous (vector loads)
-            [np.pad(block, ((0, 0), (0, widest - block.shape[1]))) for block in blocks]), dtype=np.float64)
+        self.table, self.weights = pack([layer for net in nets for layer in net])
         self.ranges = np.asarray([(counts[k], counts[k + 1]) for k in range(4)], dtype=np.int64)
         self.d, self.rate_scale, self.velocity_scale = d, float(fx.rate_scale), float(fx.velocity_scale)
         self.bound, self.memory, self.gated = float(bound), int(fx.memory), gated
@@ -206,10 +210,24 @@ def _affine4(weights, first, n_out, j0, n_in, s, o, r):
         j += 1
 
 
+@njit(inline="always", error_model="numpy")
+def activate(v, code):
+    """The activation ``code`` of v: 0 tanh, 1 relu, 2 elu, 3 identity (agents.foreign.ACTIVATIONS), in
+    arithmetic only (:mod:`bearing_env.core.elementary`)."""
+    if code == 0:
+        return tanh(v)
+    if code == 1:
+        return 0.0 if v < 0.0 else v  # -0.0 and NaN pass, as numpy's maximum(v, 0) passes them
+    if code == 2:
+        return exp(v) - 1.0 if v < 0.0 else v
+    return v
+
+
 @njit(cache=True, error_model="numpy")
-def _dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last):
+def dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last, activation=0):
     """Layers first..stop-1 on x[:rows, :n] into net.res (the first layer's inputs below j0 are zero);
-    tanh after each (after the last only if ``tanh_last``); returns the result's width."""
+    :func:`activate` after each but the last (tanh after the last only if ``tanh_last``); returns the
+    result's width."""
     src, dst = net.a, net.b
     for r in range(rows):
         for k in range(n):
@@ -224,11 +242,12 @@ def _dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last):
         while r < rows:
             _affine(weights, row, n_out, start, n_in, src[r], dst[r])
             r += 1
-        if layer < stop - 1 or tanh_last:
+        code = activation if layer < stop - 1 else (0 if tanh_last else 3)
+        if code != 3:
             for r in range(rows):
                 o = dst[r]
                 for i in range(n_out):
-                    o[i] = tanh(o[i])
+                    o[i] = activate(o[i], code)
         src, dst = dst, src
         n = n_out
     for r in range(rows):
@@ -271,10 +290,10 @@ def _set_actions(net, rows, out):
                 t += 1
             net.owner[m], net.key[m] = r, key
             m += 1
-    n = _dense(table, weights, ranges[0, 0], ranges[0, 1], inp, m, 3 * d, 0, net, True)
+    n = dense(table, weights, ranges[0, 0], ranges[0, 1], inp, m, 3 * d, 0, net, True)
     _copy(res, net.msg, m, n)
     if t > 0:  # the zero messages φ(0, 0, g*) not cached yet
-        _dense(table, weights, ranges[0, 0], ranges[0, 1], inp0, t, 3 * d, 2 * d, net, True)
+        dense(table, weights, ranges[0, 0], ranges[0, 1], inp0, t, 3 * d, 2 * d, net, True)
         for q in range(t):
             key = net.key[net.todo[q]]
             for k in range(n):
@@ -293,23 +312,23 @@ def _set_actions(net, rows, out):
         for k in range(hidden):
             inp[r, k] += net.msg[q, k]
             inp[r, k] -= msg0[net.key[q], k]
-    n = _dense(table, weights, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, 0, net, True)
+    n = dense(table, weights, ranges[1, 0], ranges[1, 1], inp, rows, hidden + d, 0, net, True)
     for r in range(rows):
         for c in range(mem):
             feats[r, 2 * d + c] = x[r, n_x + c]
         for k in range(n):
             feats[r, 2 * d + mem + k] = res[r, k]
-    _dense(table, weights, ranges[1, 0], ranges[1, 1], inp0, rows, hidden + d, hidden, net, True)
+    dense(table, weights, ranges[1, 0], ranges[1, 1], inp0, rows, hidden + d, hidden, net, True)
     for r in range(rows):
         for k in range(n):
             feats[r, 2 * d + mem + k] -= res[r, k]
     n = 2 * d + mem + n
     src = feats
     if ranges[2, 1] > ranges[2, 0]:
-        n = _dense(table, weights, ranges[2, 0], ranges[2, 1], feats, rows, n, 0, net, True)
+        n = dense(table, weights, ranges[2, 0], ranges[2, 1], feats, rows, n, 0, net, True)
         src = res
     _copy(src, inp, rows, n)
-    _dense(table, weights, ranges[3, 0], ranges[3, 1], inp, rows, n, 0, net, False)
+    dense(table, weights, ranges[3, 0], ranges[3, 1], inp, rows, n, 0, net, False)
     for r in range(rows):
         for c in range(d):
             out[r, c] = min(max(res[r, c], -net.bound), net.bound)
@@ -443,5 +462,5 @@ RESIDUALS = {pid_law: (residual_pid_law, residual_pid_rollout),
              adaptive_law: (residual_adaptive_law, residual_adaptive_rollout)}  # base law -> residual law, driver
 
 
-__all__ = ["CompiledSetNetwork", "RESIDUALS", "SetNet", "decide", "gated", "integrate", "residual_adaptive_law",
-           "residual_pid_law", "set_law", "set_rollout", "sigma"]
+__all__ = ["CompiledSetNetwork", "RESIDUALS", "SetNet", "activate", "decide", "dense", "gated", "integrate", "pack",
+           "residual_adaptive_law", "residual_pid_law", "set_law", "set_rollout", "sigma"]

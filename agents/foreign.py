@@ -16,9 +16,11 @@ Data, not code: ``.pt`` files are read with ``torch.load(weights_only=True)``; R
 ``module_state.pkl`` with an unpickler that builds numpy arrays, dtypes and dicts only (anything
 else in the file is refused, never imported); RLlib's ``class_and_ctor_args.pkl`` (pickled code) is
 never read. The network is rebuilt here from the weights alone, as a chain of dense layers with
-``activation`` between them, and evaluated in float64 on each follower's own row by a compiled
-kernel that sums in one fixed order with an arithmetic tanh (the same forces on any x86-64 CPU): an
-actor is decentralised by construction (the audit checks it as for every entry).
+``activation`` between them, and evaluated in float64 on each follower's own row by the kernel law
+:func:`mlp_law`, which sums in one fixed order with arithmetic-only tanh and exp (the same forces on
+any x86-64 CPU): an actor is decentralised by construction (the audit checks it as for every entry).
+``act`` is one call of that kernel, and the env's compiled loop runs it inside the fused rollout
+(:func:`mlp_rollout`, cached on disk), as it runs the analytic laws.
 
 An optional JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``) says what the
 weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identity", "action":
@@ -39,19 +41,22 @@ import json
 import pickle
 import re
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from baselines.base import CompiledPolicy
 from bearing_env import checks
-from bearing_env.core.elementary import tanh
 from bearing_env.core.sensing import FEATURES
+from bearing_env.core.step import fused_rollout, serial_step
 from bearing_env.io import LARGE_FILE, atomic_path, load_json, read_bounded
-from bearing_env.policy import PolicySpec, check_episode_start, check_observation
+from bearing_env.policy import PolicySpec
+
+from .compiled import dense, pack
 
 LIBRARIES = ("torchrl", "benchmarl", "rllib")
-ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0), "identity": lambda x: x,
-               "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))}
+ACTIVATIONS = ("tanh", "relu", "elu", "identity")  # between layers (mlp_law's codes: their index)
 ACTIONS = ("tanh_normal", "unsquash", "identity")
 DEFAULT_ACTION = {"torchrl": "tanh_normal", "benchmarl": "tanh_normal", "rllib": "unsquash"}
 RLLIB_STATE = "module_state.pkl"
@@ -203,31 +208,68 @@ def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
     return library, layers
 
 
+class MLPNet(NamedTuple):
+    """A dense chain's weights (one block of layers for a shared actor, one per follower otherwise) and
+    work buffers: :func:`mlp_law`'s argument."""
+
+    keep: np.ndarray   # (inputs,) the observation entries the first layer reads
+    table: np.ndarray  # (blocks · layers, 3) agents.compiled.pack's table of every block in turn
+    weights: np.ndarray
+    layers: int
+    activation: int    # between layers: ACTIVATIONS' index
+    action: int        # after the last: ACTIONS' index
+    u_max: float
+    x: np.ndarray      # (rows, inputs) the rows evaluated: followers of every world
+    a: np.ndarray      # (rows, width) layer buffers
+    b: np.ndarray
+    res: np.ndarray
+
+
 @njit(cache=True, error_model="numpy")
-def _affine(x, w, b, squash):
-    """y[r, f] = W_f x[r, f] + b_f (W: (n_f or 1, out, in)), then tanh if ``squash``: each sum in one fixed order
-    and an arithmetic tanh, so an actor's forces are the same on any x86-64 CPU (numpy's einsum and tanh
-    round by the CPU's SIMD width)."""
-    n_b, n_f, n_in = x.shape
-    n_out = w.shape[1]
-    y = np.empty((n_b, n_f, n_out))
-    for r in range(n_b):
-        for f in range(n_f):
-            k = f if w.shape[0] > 1 else 0
-            for o in range(n_out):
-                acc = b[k, o]
-                for i in range(n_in):
-                    acc += w[k, o, i] * x[r, f, i]
-                y[r, f, o] = tanh(acc) if squash else acc
-    return y
+def mlp_law(obs, u, net):
+    """Each follower's force from its own row only: the dense chain (agents.compiled.dense: each sum from
+    b in one fixed order, the activation between layers), then the action map (tanh_normal u = u_max
+    tanh(loc), unsquash u = u_max clip(loc, ±1), identity u = loc): the same forces on any x86-64 CPU."""
+    B, n_f, d = u.shape
+    blocks, n_keep = net.table.shape[0] // net.layers, net.keep.shape[0]
+    for k in range(blocks):  # shared: one block for every follower; per follower: block f for its rows
+        rows = 0
+        for b in range(B):
+            for f in range(n_f):
+                if blocks == 1 or f == k:
+                    for i in range(n_keep):
+                        net.x[rows, i] = obs[b, f, net.keep[i]]
+                    rows += 1
+        dense(net.table, net.weights, k * net.layers, (k + 1) * net.layers, net.x, rows, n_keep, 0, net,
+               net.action == 0, net.activation)
+        rows = 0
+        for b in range(B):
+            for f in range(n_f):
+                if blocks == 1 or f == k:
+                    for c in range(d):  # the last layer's output is [loc, scale]
+                        v = net.res[rows, c]
+                        if net.action == 0:
+                            v = net.u_max * v
+                        elif net.action == 1:
+                            v = net.u_max * (-1.0 if v < -1.0 else (1.0 if v > 1.0 else v))
+                        u[b, f, c] = v
+                    rows += 1
 
 
-class ForeignActor:
-    """A TorchRL/BenchMARL/RLlib actor as a ``bearing_env.policy.Policy`` (module docstring)."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def mlp_rollout(args):  # mlp_law's fused rollout, cached on disk (baselines.base)
+    return fused_rollout(mlp_law, serial_step, args)
+
+
+class ForeignActor(CompiledPolicy):
+    """A TorchRL/BenchMARL/RLlib actor as a ``bearing_env.policy.Policy`` whose whole forward is the
+    kernel :func:`mlp_law`: ``act`` calls it, and the env's compiled loop runs it (module docstring)."""
+
+    law, rollout_driver = mlp_law, staticmethod(mlp_rollout)
 
     def __init__(self, layers, library: str, config: dict):
         self.layers, self.library = layers, library
-        self.activation = ACTIVATIONS[config.get("activation", "tanh")]
+        self.activation = config.get("activation", "tanh")
         self.action = config.get("action", DEFAULT_ACTION[library])
         self.features = config.get("features", "all")  # no_position: the input leaves out p_i
         self.name = str(config["name"])
@@ -235,8 +277,9 @@ class ForeignActor:
         self.n_in = layers[0][0].shape[-1]
         self.n_out = layers[-1][0].shape[-2]
         self.n_agents = layers[0][0].shape[0] if layers[0][0].ndim == 3 else None  # per-follower parameters
-        self._tables = [(np.ascontiguousarray(w if w.ndim == 3 else w[None]), np.ascontiguousarray(np.reshape(
-            b, (-1, b.shape[-1])))) for w, b in layers]  # (F or 1, out, in), (F or 1, out): _affine's operands
+        blocks = self.n_agents or 1  # a block of layers per follower, or one shared
+        self._table, self._weights = pack([(w[k] if w.ndim == 3 else w, np.reshape(b, (-1, b.shape[-1]))[k])
+                                           for k in range(blocks) for w, b in layers])
 
     @classmethod
     def load(cls, path) -> "ForeignActor":
@@ -258,37 +301,26 @@ class ForeignActor:
                              f"{scenario.name!r} has {scenario.n_f}")
         return int(slots)
 
-    def reset(self, spec: PolicySpec, num_worlds: int, seed=None) -> None:
-        self._keep = spec.layout.features(self.features)
-        if len(self._keep) != self.n_in:
+    def reset_memory(self, spec: PolicySpec, num_worlds: int) -> None:
+        keep = spec.layout.features(self.features)
+        if len(keep) != self.n_in:
             raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs; the env's observation has "
-                             f"{len(self._keep)} of its features ({self.features}) (build it with obs_max_degree from "
+                             f"{len(keep)} of its features ({self.features}) (build it with obs_max_degree from "
                              "obs_max_degree())")
         if self.n_agents is not None and spec.n_f != self.n_agents:
             raise ValueError(f"actor {self.name!r} has parameters for {self.n_agents} followers, the env has "
                              f"{spec.n_f}")
-        self.spec, self.num_worlds = spec, checks.integer(num_worlds, "num_worlds", minimum=1)
+        rows = checks.integer(num_worlds, "num_worlds", minimum=1) * spec.n_f
+        width = int(self._table[:, :2].max())
+        self._net = MLPNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self._table, weights=self._weights,
+                           layers=len(self.layers), activation=ACTIVATIONS.index(self.activation),
+                           action=ACTIONS.index(self.action), u_max=float(spec.u_max), x=np.zeros((rows, self.n_in)),
+                           a=np.zeros((rows, width)), b=np.zeros((rows, width)), res=np.zeros((rows, width)))
 
-    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
-        """Each follower's force from its own row: the dense chain, then the action map."""
-        spec = self.spec
-        obs = check_observation(obs, spec, self.num_worlds)
-        check_episode_start(episode_start, self.num_worlds)
-        x = np.ascontiguousarray(np.asarray(obs, dtype=np.float64)[..., self._keep])  # (B, n_f, n_in)
-        squash = self.activation is np.tanh
-        for k, (w, b) in enumerate(self._tables):
-            hidden = k < len(self._tables) - 1  # the last layer's tanh is tanh_normal's (entry-wise, so alike)
-            x = _affine(x, w, b, squash if hidden else self.action == "tanh_normal")
-            if hidden and not squash:
-                x = self.activation(x)
-        loc = x[..., : spec.d]  # NormalParamExtractor / RLlib's Gaussian inputs: [loc, scale]
-        u_max = spec.u_max
-        if self.action == "tanh_normal":
-            return u_max * loc  # u_max tanh(loc), the tanh taken by _affine
-        if self.action == "unsquash":
-            return u_max * np.clip(loc, -1.0, 1.0)
-        return loc
+    def compiled(self, episode_start: np.ndarray):
+        """(:func:`mlp_law`, its args): memoryless, so ``episode_start`` changes nothing."""
+        return mlp_law, (self._net,)
 
 
-__all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "config_file", "describe", "files", "is_foreign",
-           "read_config", "read_layers"]
+__all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "MLPNet", "config_file", "describe", "files",
+           "is_foreign", "mlp_law", "mlp_rollout", "read_config", "read_layers"]

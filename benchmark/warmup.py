@@ -71,7 +71,7 @@ def _rl_laws(paths: tuple[str, ...]) -> str:
 
     if not paths:
         return "no RL laws (no shipped checkpoints)"
-    for path in map(Path, paths):  # a .pt actor (agents.foreign) has no compiled law: its act's kernels compile here
+    for path in map(Path, paths):  # a .pt actor's law is agents.foreign.mlp_law, its driver mlp_rollout
         _both_loops(RLPolicy.load(path) if path.suffix == ".zip" else ForeignActor.load(path))
     return "RL laws of " + ", ".join(Path(path).parent.name for path in paths)
 

@@ -125,6 +125,43 @@ def test_a_handmade_actor_matches_its_own_forward_and_says_where_it_cannot_act(t
         per_follower.obs_max_degree(bearing_env.make_scenario("adapt2d_train"))  # 4 followers
 
 
+NUMPY_ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0), "elu": lambda x: np.where(
+    x > 0, x, np.expm1(np.minimum(x, 0.0))), "identity": lambda x: x}
+
+
+@pytest.mark.parametrize("activation,action,agents", [
+    ("tanh", "tanh_normal", None), ("relu", "unsquash", None), ("elu", "identity", 3), ("identity", "tanh_normal", 3),
+    ("relu", "tanh_normal", 3)])
+def test_every_activation_and_action_map_is_the_dense_chain_on_each_followers_own_row(tmp_path, activation, action,
+                                                                                      agents):
+    """The kernel (agents.foreign.mlp_law) against a numpy forward with each follower's own weights."""
+    path = _tiny_pt(tmp_path / "a.pt", agents=agents)
+    describe(path, activation=activation, action=action)
+    sd = {k.split("params.")[1]: v.double().numpy() for k, v in torch.load(path, weights_only=True).items()}
+    env = bearing_env.VectorBearingEnv("case2", num_worlds=4, horizon=1.0)
+    obs, _ = env.reset(seed=2)
+    obs = obs * 3.0  # inputs beyond tanh's linear range and negative pre-activations for relu/elu
+    h = NUMPY_ACTIVATIONS[activation](np.einsum("...i,...oi->...o", obs, sd["0.weight"]) + sd["0.bias"])
+    loc = (np.einsum("...i,...oi->...o", h, sd["2.weight"]) + sd["2.bias"])[..., :2]
+    u_max = env.scenario.u_max
+    want = {"tanh_normal": u_max * np.tanh(loc), "unsquash": u_max * np.clip(loc, -1, 1), "identity": loc}[action]
+    np.testing.assert_allclose(_ours(path, "case2", obs), want, rtol=1e-12, atol=1e-12)
+
+
+def test_an_actor_runs_in_the_compiled_loop_with_the_episodes_of_the_step_by_step_loop(tmp_path):
+    from bearing_env.rollout import Uncompiled, rollout
+
+    path = _tiny_pt(tmp_path / "a.pt", agents=3)
+    env = bearing_env.VectorBearingEnv("case2", num_worlds=3, horizon=2.0)
+    actor = ForeignActor.load(path)
+    assert actor.compiled is not None and actor.rollout_driver is not None
+    fast = rollout(actor, env, seed=[0, 1, 2], record_every=7)
+    slow = rollout(Uncompiled(ForeignActor.load(path)), env, seed=[0, 1, 2], record_every=7)
+    for f in ("t", "p", "u", "position_error", "min_distance", "effort", "chattering", "steps"):
+        np.testing.assert_array_equal(getattr(fast, f), getattr(slow, f), err_msg=f)
+    assert fast.reason.tolist() == slow.reason.tolist()
+
+
 class _Payload:
     def __reduce__(self):
         return (print, ("this ran",))
