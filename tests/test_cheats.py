@@ -11,7 +11,13 @@ from benchmark.harness import IsolatedPolicy, isolation
 from cheats import CHEATS
 
 
-@pytest.mark.parametrize("name", CHEATS)
+EDIT_LOOP_CHEATS = ("EveryStep", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit")  # one per way to cheat:
+# couple, hide a kernel, read the caller, patch the evaluator; the others (up to 20 s each: six follower processes
+# start) run in the slow tier
+
+
+@pytest.mark.parametrize("name", [n if n in EDIT_LOOP_CHEATS else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in CHEATS])
 def test_every_cheat_is_refused_by_name_or_decentralised_in_the_harness(name):
     """The whole-episode audit of two harnessed copies: a cheat either fails with its name in the error
     (it found nothing to read or nowhere to write) or acts on its own follower's rows only."""

@@ -101,7 +101,10 @@ def _check_command(cmd: str, tmp: Path) -> None:
         raise AssertionError(f"no rule in tests/test_docs.py for the documented command {cmd!r}")
 
 
-@pytest.mark.parametrize("page", SHELL_PAGES, ids=lambda p: p.name)
+# integrations.md trains TorchRL's MAPPO and runs a smoke leaderboard with it (2 min on 2 cores): the slow tier
+# (tests/test_foreign.py runs the same path in seconds)
+@pytest.mark.parametrize("page", [pytest.param(p, marks=pytest.mark.slow) if p.name == "integrations.md" else p
+                                  for p in SHELL_PAGES], ids=lambda p: p.name)
 def test_every_shell_command_runs_or_parses(page, tmp_path):
     (tmp_path / ".venv").symlink_to(ROOT / ".venv")
     (tmp_path / "examples").symlink_to(ROOT / "examples")
