@@ -22,20 +22,69 @@ CHECKPOINT = Path(__file__).resolve().parent.parent / "agents/checkpoints/ppo-in
 TORCH_SCENARIOS = ("case2",)  # the torch comparison column (twice the time of the compiled path) on these only
 
 
-def _torch_path(entry):
-    """The entry with every checkpoint evaluated by torch step by step (the path before agents.compiled)."""
+def _variant(entry, change):
+    """The entry with every loaded checkpoint passed through ``change(policy) -> policy``."""
     import dataclasses
 
     from benchmark.entries import Entry
 
     @dataclasses.dataclass(frozen=True)
-    class OnTorch(Entry):
+    class Changed(Entry):
         def load(self, checkpoint=None):
-            policy = super().load(checkpoint)
-            policy.__dict__.update(network_kernel=None, _law=None)
-            return policy
+            return change(super().load(checkpoint))
 
-    return OnTorch(**dataclasses.asdict(entry))
+    return Changed(**dataclasses.asdict(entry))
+
+
+def _on_torch(policy):
+    """A set policy evaluated by torch step by step (the path before agents.compiled)."""
+    policy.__dict__.update(network_kernel=None, _law=None)
+    return policy
+
+
+def _step_by_step(policy):
+    """A kernel-law policy whose kernel the step-by-step Python loop calls (one call per control step)."""
+    from bearing_env.rollout import Uncompiled
+
+    class StepByStep(Uncompiled):
+        compiled = None
+
+        def __getattr__(self, name):  # obs_max_degree, config: the policy's
+            return getattr(self.policy, name)
+
+    return StepByStep(policy)
+
+
+def _torch_path(entry):
+    return _variant(entry, _on_torch)
+
+
+MARL = ("rl:ippo", "rl:mappo")  # the shipped BenchMARL actors (agents.foreign): 2-D formations of degree <= 4
+
+
+def marl_line(repeats: int, scenario: str = "case2") -> str:
+    """Seconds of one ``scenario`` job of each shipped multi-agent actor in the fused rollout and with its
+    kernel called step by step from Python (the path before agents.foreign.mlp_law), and of pd-tuned's,
+    timed in turns."""
+    from bearing_env import make_scenario
+
+    from benchmark.entries import entries_from, rl_entries
+    from benchmark.evaluate import evaluate
+    from benchmark.jobs import Job
+
+    s = make_scenario(scenario)
+    runners = {}
+    for e in entries_from(["pd-tuned"]) + [e for e in rl_entries() if e.name in MARL]:
+        runners[e.name] = lambda e=e: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+        if e.kind == "rl":
+            slow = _variant(e, _step_by_step)
+            runners[e.name + " (step by step)"] = lambda e=slow: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+    t = interleaved(runners, repeats)
+    cells = [f"`{e}` {t[e]:.2f} s ({t[e] / t['pd-tuned']:.0f}×), step by step {t[e + ' (step by step)']:.2f} s"
+             for e in MARL]
+    return (f"The multi-agent actors (agents.foreign, the MLP in the fused rollout) on {scenario}, 5 checkpoints × "
+            f"{len(SEEDS)} episodes: " + "; ".join(cells) + f"; `pd-tuned` {t['pd-tuned']:.2f} s. "
+            "`python speed/bench_rl_eval.py`")
 
 
 def job_seconds(scenario: str, repeats: int, on_torch: bool = True) -> dict:
@@ -140,6 +189,8 @@ def table(repeats: int) -> list[str]:
                                 if e.startswith("rl:")) if scenario in TORCH_SCENARIOS else "not timed"
         lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
         print(lines[-1], flush=True)
+    lines += ["", marl_line(repeats)]
+    print(lines[-1], flush=True)
     lines += ["", network_line(repeats)]
     print(lines[-1], flush=True)
     return lines + [MARK[1]]

@@ -64,7 +64,8 @@ def test_profile_step_gives_a_row_per_case_and_the_law_share():
 @pytest.mark.slow
 def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
     """One row per scenario: every entry's job time, its ratio to pd-tuned, and the RL entries on the
-    torch path (the evaluation before agents.compiled); then the network's time and its tanh's share."""
+    torch path (the evaluation before agents.compiled); then the multi-agent actors fused and step by step, and
+    the network's time and its tanh's share."""
     bench = _module("bench_rl_eval")
     monkeypatch.setattr(bench, "SCENARIOS", ("case2",))
     monkeypatch.setattr(bench, "ENTRIES", ("pd-tuned", "rl:ppo-deepsets"))
@@ -75,6 +76,9 @@ def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
     cells = row.strip("|").split("|")
     assert len(cells) == 4 and cells[2].strip().endswith("× per checkpoint)") and "ppo-deepsets" in cells[3]
     assert lines[-2].startswith("The network per follower-decision") and "640 tanh" in lines[-2]
+    marl = lines[-4]  # the multi-agent actors fused and step by step, beside pd-tuned
+    assert marl.startswith("The multi-agent actors") and all(f"`{e}`" in marl for e in bench.MARL)
+    assert marl.count("step by step") == len(bench.MARL)
 
 
 def test_bench_rl_eval_replaces_only_its_section(tmp_path, monkeypatch):
