@@ -55,57 +55,43 @@ def _step_by_step(policy):
     return StepByStep(policy)
 
 
-def _torch_path(entry):
-    return _variant(entry, _on_torch)
-
-
 MARL = ("rl:ippo", "rl:mappo")  # the shipped BenchMARL actors (agents.foreign): 2-D formations of degree <= 4
+
+
+def job_seconds(scenario: str, repeats: int, names=None, slow=None) -> dict:
+    """Seconds of one evaluate(job) per entry of ``names`` (default: ENTRIES) on ``scenario``, and with
+    ``slow = (label, change)`` per RL entry whose checkpoints pass through ``change`` ("NAME (label)")."""
+    from bearing_env import make_scenario
+
+    from benchmark.entries import entries_from, rl_entries
+    from benchmark.evaluate import evaluate
+    from benchmark.jobs import Job
+
+    names = ENTRIES if names is None else names
+    s = make_scenario(scenario)
+    runners = {}
+    entries = entries_from([e for e in names if not e.startswith("rl:")]) + [e for e in rl_entries() if e.name in names]
+    for e in entries:
+        runners[e.name] = lambda e=e: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+        if e.kind == "rl" and slow:
+            changed = _variant(e, slow[1])
+            runners[f"{e.name} ({slow[0]})"] = lambda e=changed: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
+    return interleaved(runners, repeats)
 
 
 def marl_line(repeats: int, scenario: str = "case2") -> str:
     """Seconds of one ``scenario`` job of each shipped multi-agent actor in the fused rollout and with its
     kernel called step by step from Python (the path before agents.foreign.mlp_law), and of pd-tuned's,
     timed in turns."""
-    from bearing_env import make_scenario
+    from benchmark.entries import rl_entries
 
-    from benchmark.entries import entries_from, rl_entries
-    from benchmark.evaluate import evaluate
-    from benchmark.jobs import Job
-
-    s = make_scenario(scenario)
-    runners = {}
-    for e in entries_from(["pd-tuned"]) + [e for e in rl_entries() if e.name in MARL]:
-        runners[e.name] = lambda e=e: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
-        if e.kind == "rl":
-            slow = _variant(e, _step_by_step)
-            runners[e.name + " (step by step)"] = lambda e=slow: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
-    t = interleaved(runners, repeats)
+    t = job_seconds(scenario, repeats, ("pd-tuned", *MARL), ("step by step", _step_by_step))
+    runs = {len(e.checkpoints()) for e in rl_entries() if e.name in MARL}
     cells = [f"`{e}` {t[e]:.2f} s ({t[e] / t['pd-tuned']:.0f}×), step by step {t[e + ' (step by step)']:.2f} s"
              for e in MARL]
-    return (f"The multi-agent actors (agents.foreign, the MLP in the fused rollout) on {scenario}, 5 checkpoints × "
-            f"{len(SEEDS)} episodes: " + "; ".join(cells) + f"; `pd-tuned` {t['pd-tuned']:.2f} s. "
-            "`python speed/bench_rl_eval.py`")
-
-
-def job_seconds(scenario: str, repeats: int, on_torch: bool = True) -> dict:
-    """Seconds of one evaluate(job) per entry on ``scenario`` (and, with ``on_torch``, per RL entry on the
-    torch path)."""
-    from bearing_env import make_scenario
-
-    from benchmark.entries import entries_from, rl_entries
-    from benchmark.evaluate import evaluate
-    from benchmark.jobs import Job
-
-    s = make_scenario(scenario)
-    runners = {}
-    entries = entries_from([e for e in ENTRIES if not e.startswith("rl:")]) + \
-        [e for e in rl_entries() if e.name in ENTRIES]
-    for e in entries:
-        runners[e.name] = lambda e=e: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
-        if e.kind == "rl" and on_torch:
-            slow = _torch_path(e)
-            runners[e.name + " (torch)"] = lambda e=slow: _timed(evaluate, Job(e, s, "bench", SEEDS, scenario))
-    return interleaved(runners, repeats)
+    return (f"The multi-agent actors (agents.foreign, the MLP in the fused rollout) on {scenario}, "
+            f"{'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes: " + "; ".join(cells)
+            + f"; `pd-tuned` {t['pd-tuned']:.2f} s. `python speed/bench_rl_eval.py`")
 
 
 def network_line(repeats: int, rows: int = 30, calls: int = 300) -> str:
@@ -174,7 +160,7 @@ def table(repeats: int) -> list[str]:
              "|---|" + "---|" * (len(ENTRIES) + 1)]
     print("\n".join(lines), flush=True)
     for scenario in SCENARIOS:
-        t = job_seconds(scenario, repeats, on_torch=scenario in TORCH_SCENARIOS)
+        t = job_seconds(scenario, repeats, slow=("torch", _on_torch) if scenario in TORCH_SCENARIOS else None)
         base, d = t["pd-tuned"], make_scenario(scenario).d
         cells = []
         for e in ENTRIES:
