@@ -31,7 +31,7 @@ from baselines.adaptive import adaptive_law
 from baselines.pid import pid_law
 from bearing_env.core.elementary import exp, tanh
 from bearing_env.core.sensing import slot_offsets
-from bearing_env.core.step import fused_rollout, serial_step
+from bearing_env.core.step import env_step, fused_rollout
 
 
 def _layers(module) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -445,17 +445,17 @@ def residual_adaptive_law(obs, u, net, held, count, repeat, scale, eps, D, base)
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def set_rollout(args):  # the fused rollouts of the three laws, cached on disk (baselines.base)
-    return fused_rollout(set_law, serial_step, args)
+    return fused_rollout(set_law, env_step, args)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def residual_pid_rollout(args):
-    return fused_rollout(residual_pid_law, serial_step, args)
+    return fused_rollout(residual_pid_law, env_step, args)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def residual_adaptive_rollout(args):
-    return fused_rollout(residual_adaptive_law, serial_step, args)
+    return fused_rollout(residual_adaptive_law, env_step, args)
 
 
 RESIDUALS = {pid_law: (residual_pid_law, residual_pid_rollout),

@@ -49,7 +49,7 @@ from numba import njit
 from baselines.base import CompiledPolicy
 from bearing_env import checks
 from bearing_env.core.sensing import FEATURES
-from bearing_env.core.step import fused_rollout, serial_step
+from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.io import LARGE_FILE, atomic_path, load_json, read_bounded
 from bearing_env.policy import PolicySpec
 
@@ -258,7 +258,7 @@ def mlp_law(obs, u, net):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def mlp_rollout(args):  # mlp_law's fused rollout, cached on disk (baselines.base)
-    return fused_rollout(mlp_law, serial_step, args)
+    return fused_rollout(mlp_law, env_step, args)
 
 
 class ForeignActor(CompiledPolicy):

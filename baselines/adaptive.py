@@ -28,7 +28,7 @@ from numba import njit
 from bearing_env.core.elementary import tanh
 from bearing_env.core.models import regressor_rows
 from bearing_env.core.sensing import own_offsets, slot_offsets
-from bearing_env.core.step import fused_rollout, serial_step
+from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.core.vec3 import add, dot, load, scale, sub, vec
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
@@ -142,7 +142,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def adaptive_rollout(args):  # the fused rollout of adaptive_law, cached on disk (baselines.base.CompiledPolicy)
-    return fused_rollout(adaptive_law, serial_step, args)
+    return fused_rollout(adaptive_law, env_step, args)
 
 
 # bearing tune: gain -> (low, high), log-uniform

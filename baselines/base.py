@@ -2,7 +2,7 @@
 of the kernel that ``compiled(episode_start)`` returns (the same kernel the env's compiled loop runs).
 
 A compiled baseline names its kernel ``law`` and that kernel's fused rollout ``rollout_driver``: a
-module-level ``@njit(cache=True)`` function whose body is ``return fused_rollout(law, serial_step,
+module-level ``@njit(cache=True)`` function whose body is ``return fused_rollout(law, env_step,
 args)``, which ``rollout`` hands to the env's compiled loop. It is written out once per law because
 numba's on-disk cache serves no function made by a factory (a closure over the law misses the cache
 in every process), and a law without one compiles the generic loop once per process."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from bearing_env.core.step import fused_rollout, serial_step
+from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.paper import PAPER_GAINS, Gains
 
 from .base import CompiledPolicy
@@ -28,7 +28,7 @@ def zero_law(obs, u):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def zero_rollout(args):  # the fused rollout of zero_law, cached on disk (baselines.base.CompiledPolicy)
-    return fused_rollout(zero_law, serial_step, args)
+    return fused_rollout(zero_law, env_step, args)
 
 
 class ZeroPolicy(CompiledPolicy):

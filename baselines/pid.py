@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from bearing_env.core.sensing import bearing_sums
-from bearing_env.core.step import fused_rollout, serial_step
+from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.paper import PAPER_GAINS, Gains
 from bearing_env.policy import PolicySpec
 
@@ -38,7 +38,7 @@ def pid_law(obs, u, xi, D, k_p, k_v, k_i, i_max, dt):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def pid_rollout(args):  # the fused rollout of pid_law, cached on disk (baselines.base.CompiledPolicy)
-    return fused_rollout(pid_law, serial_step, args)
+    return fused_rollout(pid_law, env_step, args)
 
 
 PD_SPACE = {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0)}   # bearing tune: gain -> (low, high), log-uniform

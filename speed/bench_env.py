@@ -518,7 +518,15 @@ the before and after numbers):
 - **Resets** recompute the observations of the worlds they reset only.
 - **Cold starts**: each compiled baseline names a cached fused-rollout driver (`rollout_driver`,
   `baselines/base.py`), `bearing warmup` compiles every kernel once per machine and make runs it
-  after installing; one signature per kernel.
+  after installing; one signature per kernel. A driver calls the step kernel (`env_step`) instead of
+  inlining it: numba compiles the step's body once instead of once more per driver (most of a
+  compile is numba's typing and lowering, not LLVM). `python speed/step_call.py` (30 paired runs,
+  2-core Xeon VM): a driver compiles in 5.3 s instead of 41.5 s; rollouts take 1.00–1.02× as long
+  (median paired ratio; 10 and 50 worlds, one 2-D world) and 1.07× for one 3-D world, whose step is
+  short enough for the call (~120 ns: the kernel contract's arrays passed one by one) to show.
+  `bearing warmup` on an empty cache, one run each on that VM type: 439 s before, 149 s after; its
+  law stage 146 → 18 s and its RL stages 159 and 193 → 62 and 69 s, while the step kernels' stage,
+  which this does not change, took 99 s then and 55–62 s now (the VM's speed moves by up to 2×).
 - **Two numba cache bugs** (both crash the *next* process that loads the entry) are guarded:
   concurrent writers of one function's cache index (`bearing_env/_numba_cache.py` locks each cache
   folder while saving), and a cached function that links a `parallel=True` kernel (the cached

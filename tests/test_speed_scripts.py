@@ -152,3 +152,27 @@ def test_time_to_competence_reruns_the_scenarios_of_its_curves_before():
         config = load_json(SPEED / "ttc_before" / f"ppo-deepsets-d{d}_config.json", what="config")
         assert scenarios == config["scenarios"]
         assert len(_module("time_to_competence").curves(SPEED / "ttc_before" / f"ppo-deepsets-d{d}")) == 3
+
+
+@pytest.mark.slow  # compiles the inlined driver cold (~40 s)
+def test_step_call_compiles_both_drivers_and_gives_a_ratio_per_case(capsys):
+    """speed/step_call.py: both drivers run the same episodes (the same final positions), each is
+    compiled in the process, and the table has a paired ratio per case."""
+    import numpy as np
+
+    import bearing_env
+    from baselines import make_baseline
+    from bearing_env.rollout import rollout
+
+    mod = _module("step_call")
+    final = []
+    for driver in (mod.called, mod.inlined):
+        policy = make_baseline("pd-tuned")
+        policy.rollout_driver = driver
+        final.append(rollout(policy, bearing_env.VectorBearingEnv("gen3d@1000000"), seed=0, max_steps=50).p[-1])
+    np.testing.assert_array_equal(*final)
+    mod.main(["--repeats", "2"])
+    out = capsys.readouterr().out
+    assert out.count("compile ") == 2
+    rows = [x for x in out.splitlines() if x.startswith("| ") and x[2].isalpha() and "scenario" not in x]
+    assert [r.split(" | ")[0][2:] for r in rows] == [c[0] for c in mod.CASES]

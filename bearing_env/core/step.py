@@ -114,19 +114,13 @@ def step_world(b, u, state, phys, sens, task, out, work):
                 out.obs_out[b, f, k] = out.obs[b, f, k]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def serial_step(active, u, state, phys, sens, task, out, work):
-    """One control period for every active world (step_world over the batch); inlined where it is
-    called (the drivers of core.step.fused_rollout)."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def env_step(active, u, state, phys, sens, task, out, work):
+    """One control period for every active world (step_world over the batch): what
+    VectorBearingEnv.step calls from Python and every fused rollout calls once per period."""
     for b in range(state.p.shape[0]):
         if active[b]:
             step_world(b, u, state, phys, sens, task, out, work)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def env_step(active, u, state, phys, sens, task, out, work):
-    """serial_step as a function of its own (VectorBearingEnv.step calls it from Python)."""
-    serial_step(active, u, state, phys, sens, task, out, work)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -237,7 +231,7 @@ def account_step(active, u, effort, chattering, steps, u_last, dt, has_last):
 
 @njit(inline="always", error_model="numpy", _nrt=False)
 def fused_rollout(law, step, args):
-    """Up to n_steps of law → step (serial_step or env_step_parallel) for every active world, without
+    """Up to n_steps of law → step (env_step or env_step_parallel) for every active world, without
     leaving compiled code.
 
     Worlds that end stop (inactive) with their data frozen. Samples go into ``trace`` from index
@@ -248,8 +242,10 @@ def fused_rollout(law, step, args):
 
     Called from Python with ``law`` and ``step`` dispatchers this is compiled in every process (numba
     cannot cache a function that takes functions as values); a law's own cached driver (a policy's
-    ``rollout_driver``) inlines it with ``law`` and ``serial_step`` fixed (and inlined) at compile
-    time, so numba's on-disk cache serves it.
+    ``rollout_driver``) inlines it with ``law`` and ``env_step`` fixed at compile time, so numba's
+    on-disk cache serves it. ``step`` is called, not inlined: numba compiles the step's body once
+    (env_step's, about a minute on a 2-core VM) instead of again in every driver, and the call per
+    control period (its arguments are the kernel contract's NamedTuples) changes no arithmetic.
     The parallel step is never fixed into a cached driver: numba writes a broken entry for a cached
     function that links a ``parallel=True`` kernel loaded from the cache (the next process to load
     it crashes; tests/test_fused.py), so large batches compile their loop once per process."""
@@ -289,5 +285,5 @@ def driver(law, parallel: bool = False, cached=None):
     compiled in this process (always for ``parallel``)."""
     if cached is not None and not parallel:
         return cached
-    step = env_step_parallel if parallel else serial_step
+    step = env_step_parallel if parallel else env_step
     return lambda args: fused_rollout(law, step, args)
