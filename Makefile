@@ -150,9 +150,8 @@ rl-report: $(VENV)/.dev
 bad-input: $(VENV)/.dev
 	$(BIN)/python tests/badinput.py
 
-# the speed tables against VMAS, MPE2 and SuperSuit, training throughput, cold starts -> docs/performance.md
-# (about 15 min for speed/bench_env.py, then 15 min for the cold and warm leaderboards of speed/bench_cold.py)
-# speed against the peers, each section written to docs/performance.md as it finishes (about 10 min on 2 cores)
+# the speed tables against VMAS, MPE2 and SuperSuit, training throughput, RL evaluation, the step's profile
+# -> docs/performance.md, each section written as it finishes (the cold and warm leaderboards: make bench-cold)
 bench: $(VENV)/.dev
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md

@@ -155,7 +155,7 @@ def test_time_to_competence_reruns_the_scenarios_of_its_curves_before():
 
 
 @pytest.mark.slow  # compiles the inlined driver cold (~40 s)
-def test_step_call_compiles_both_drivers_and_gives_a_ratio_per_case(capsys):
+def test_step_call_compiles_both_drivers_and_gives_a_ratio_per_case(capsys, monkeypatch):
     """speed/step_call.py: both drivers run the same episodes (the same final positions), each is
     compiled in the process, and the table has a paired ratio per case."""
     import numpy as np
@@ -171,6 +171,7 @@ def test_step_call_compiles_both_drivers_and_gives_a_ratio_per_case(capsys):
         policy.rollout_driver = driver
         final.append(rollout(policy, bearing_env.VectorBearingEnv("gen3d@1000000"), seed=0, max_steps=50).p[-1])
     np.testing.assert_array_equal(*final)
+    monkeypatch.setattr(mod, "CASES", (("gen3d@1000000", 1, 50), ("case2", 4, 50)))  # short: the table's shape
     mod.main(["--repeats", "2"])
     out = capsys.readouterr().out
     assert out.count("compile ") == 2
