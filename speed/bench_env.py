@@ -520,10 +520,15 @@ the before and after numbers):
   `baselines/base.py`), `bearing warmup` compiles every kernel once per machine and make runs it
   after installing; one signature per kernel. A driver calls the step kernel (`env_step`) instead of
   inlining it: numba compiles the step's body once instead of once more per driver (most of a
-  compile is numba's typing and lowering, not LLVM). `python speed/step_call.py` (30 paired runs,
-  2-core Xeon VM): a driver compiles in 5.3 s instead of 41.5 s; rollouts take 1.00–1.02× as long
-  (median paired ratio; 10 and 50 worlds, one 2-D world) and 1.07× for one 3-D world, whose step is
-  short enough for the call (~120 ns: the kernel contract's arrays passed one by one) to show.
+  compile is numba's typing and lowering, not LLVM). `python speed/step_call.py` (30 paired runs
+  each, three runs, 2-core Xeon VM): a driver compiles in 5.3 s instead of 41.5 s (70.7 s in a slow
+  minute); the median paired time ratio, called / inlined, is 0.98–1.02 with 10 or 50 worlds (the
+  faithful track's batches, case2's seeds) and one 2-D world, 1.03–1.07 with one 3-D world and
+  1.10–1.12 with one world at 8 kHz, the shortest step, where the call (~120 ns: the kernel
+  contract's arrays passed one by one) shows (the faithful table's public rollout, one world at
+  1e-4 s, was timed before this change). One run in a noisy minute gave 1.18 (quartiles
+  1.02–1.43) for 10 worlds at 8 kHz; the two variants run at the same time, one per core, gave 1.00
+  there (48 pairs).
   `bearing warmup` on an empty cache, one run each on that VM type: 439 s before, 149 s after; its
   law stage 146 → 18 s and its RL stages 159 and 193 → 62 and 69 s, while the step kernels' stage,
   which this does not change, took 99 s then and 55–62 s now (the VM's speed moves by up to 2×).
