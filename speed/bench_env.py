@@ -527,8 +527,7 @@ the before and after numbers):
   1.10–1.12 with one world at 8 kHz, the shortest step, where the call (~120 ns: the kernel
   contract's arrays passed one by one) shows (the faithful table's public rollout, one world at
   1e-4 s, was timed before this change). One run in a noisy minute gave 1.18 (quartiles
-  1.02–1.43) for 10 worlds at 8 kHz; the two variants run at the same time, one per core, gave 1.00
-  there (48 pairs).
+  1.02–1.43) for 10 worlds at 8 kHz.
   `bearing warmup` on an empty cache, one run each on that VM type: 439 s before, 149 s after; its
   law stage 146 → 18 s and its RL stages 159 and 193 → 62 and 69 s, while the step kernels' stage,
   which this does not change, took 99 s then and 55–62 s now (the VM's speed moves by up to 2×).
