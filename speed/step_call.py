@@ -42,14 +42,14 @@ def called(args):
     return fused_rollout(pid_law, env_step, args)
 
 
-def seconds(driver, scenario: str, worlds: int, steps: int) -> float:
-    """Wall time of one ``pd-tuned`` rollout of ``steps`` control periods run by ``driver``."""
+def timed_rollout(driver, scenario: str, worlds: int, steps: int):
+    """(wall time, result) of one ``pd-tuned`` rollout of ``steps`` control periods run by ``driver``."""
     policy = make_baseline("pd-tuned")
     policy.rollout_driver = driver
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=worlds)
     t0 = time.perf_counter()
-    rollout(policy, env, seed=0, max_steps=steps, record_every=100)
-    return time.perf_counter() - t0
+    result = rollout(policy, env, seed=0, max_steps=steps, record_every=100)
+    return time.perf_counter() - t0, result
 
 
 def main(argv=None) -> None:
@@ -57,15 +57,17 @@ def main(argv=None) -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=40, help="paired runs per scenario (default 40)")
     args = ap.parse_args(argv)
+    if args.repeats < 2:
+        ap.error(f"--repeats must be at least 2 (quartiles of the paired ratios), got {args.repeats}")
     drivers = {"called": called, "inlined": inlined}
     for name, driver in drivers.items():
-        print(f"compile {name}: {seconds(driver, 'paper_case1', 1, 2):.1f} s", flush=True)
+        print(f"compile {name}: {timed_rollout(driver, 'paper_case1', 1, 2)[0]:.1f} s", flush=True)
     print("\n| scenario | worlds | called / inlined, median of paired ratios | quartiles |\n|---|---:|---:|---|")
     for scenario, worlds, steps in CASES:
         ratios = []
         for k in range(args.repeats):
             order = list(drivers) if k % 2 == 0 else list(drivers)[::-1]
-            t = {name: seconds(drivers[name], scenario, worlds, steps) for name in order}
+            t = {name: timed_rollout(drivers[name], scenario, worlds, steps)[0] for name in order}
             ratios.append(t["called"] / t["inlined"])
         q = statistics.quantiles(ratios, n=4)
         print(f"| {scenario} | {worlds} | {statistics.median(ratios):.3f} | {q[0]:.3f}–{q[2]:.3f} |", flush=True)

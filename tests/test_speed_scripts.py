@@ -160,16 +160,8 @@ def test_step_call_compiles_both_drivers_and_gives_a_ratio_per_case(capsys, monk
     compiled in the process, and the table has a paired ratio per case."""
     import numpy as np
 
-    import bearing_env
-    from baselines import make_baseline
-    from bearing_env.rollout import rollout
-
     mod = _module("step_call")
-    final = []
-    for driver in (mod.called, mod.inlined):
-        policy = make_baseline("pd-tuned")
-        policy.rollout_driver = driver
-        final.append(rollout(policy, bearing_env.VectorBearingEnv("gen3d@1000000"), seed=0, max_steps=50).p[-1])
+    final = [mod.timed_rollout(driver, "gen3d@1000000", 1, 50)[1].p[-1] for driver in (mod.called, mod.inlined)]
     np.testing.assert_array_equal(*final)
     monkeypatch.setattr(mod, "CASES", (("gen3d@1000000", 1, 50), ("case2", 4, 50)))  # short: the table's shape
     mod.main(["--repeats", "2"])
