@@ -278,9 +278,10 @@ def main(argv=None):
     return 0
 
 
-def _write(args, sections: dict, done: bool) -> None:
+def _write(args, sections: dict, done: bool, took: dict | None = None) -> None:
     """docs/performance.md with the sections measured so far (written after each one, atomically: an
-    interrupted run leaves a page that says which sections it did not reach)."""
+    interrupted run leaves a page that says which sections it did not reach) and ``took``, the wall
+    seconds of each."""
     if not args.out:
         return
     import numba
@@ -297,6 +298,9 @@ def _write(args, sections: dict, done: bool) -> None:
             f"{args.repeats} timed runs after a warm-up, ratios of two medians of the same run.\nCommand: "
             "`python speed/bench_env.py --out docs/performance.md` (`make bench`)."
             + ("" if done else "\n\n**Partial page**: the run stopped before the sections marked *not measured*."))
+    if took:
+        head += ("\nWall time of each section in this run: "
+                 + ", ".join(f"{name} {s:.0f} s" for name, s in took.items()) + f"; {sum(took.values()):.0f} s in all.")
 
     class Missing(dict):
         def __missing__(self, key):
@@ -308,13 +312,19 @@ def _write(args, sections: dict, done: bool) -> None:
 
 
 def _measure(args, sections: dict) -> None:
-    """Every section in turn, each printed row by row and written to --out as soon as it is complete."""
+    """Every section in turn, each printed row by row and written to --out as soon as it is complete,
+    with its wall time."""
     R = args.repeats
+    took: dict[str, float] = {}
+    clock = [time.perf_counter()]
 
     def done(name: str, lines=None) -> None:
         if lines is not None:
             sections[name] = list(lines)
-        _write(args, sections, done=name == "train")
+        now, label = time.perf_counter(), "batched" if name == "ratios" else name
+        took[label], clock[0] = now - clock[0], now
+        print(f"[{label}: {took[label]:.0f} s]", file=sys.stderr, flush=True)
+        _write(args, sections, done=name == "train", took=took)
 
     def table(name, header):
         sections[name] = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]

@@ -98,12 +98,12 @@ def test_bench_rl_eval_replaces_only_its_section(tmp_path, monkeypatch):
 
 def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
     """make bench writes the page after every section: a run stopped by Ctrl-C leaves the sections it
-    finished, the others marked not measured, and says the page is partial."""
+    finished, the others marked not measured, and says the page is partial and how long each section took."""
     bench = _module("bench_env")
 
     def measure(args, sections):
         sections["faithful"] = ["| path | wall time | vs the limit |", "|---|---|---|", "| fused | 1.00 s | 1 |"]
-        bench._write(args, sections, done=False)
+        bench._write(args, sections, done=False, took={"batched": 98.4, "faithful": 12.6})
         raise KeyboardInterrupt
 
     monkeypatch.setattr(bench, "_measure", measure)
@@ -111,6 +111,7 @@ def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
     assert bench.main(["--out", str(page), "--skip-peers"]) == 130
     text = page.read_text()
     assert "| fused | 1.00 s | 1 |" in text and "**Partial page**" in text
+    assert "section in this run: batched 98 s, faithful 13 s; 111 s in all." in text
     assert text.count("*not measured*") >= 8 and "{" not in text.split("## Batched")[1][:400]
 
 
