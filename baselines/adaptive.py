@@ -79,9 +79,10 @@ def _sgn(x, eps):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _sgn3(x, eps):
-    """_sgn of each component of a 3-tuple (sgn(0) = tanh(0) = 0 keeps the padding at zero)."""
-    return _sgn(x[0], eps), _sgn(x[1], eps), _sgn(x[2], eps)
+def _sgn3(x, eps, d):
+    """_sgn of the first d components of a 3-tuple; the padding past d stays 0 (what sgn(0) = tanh(0)
+    would give, without computing a tanh of 0 per 2-D vector)."""
+    return _sgn(x[0], eps), _sgn(x[1], eps) if d > 1 else 0.0, _sgn(x[2], eps) if d > 2 else 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -102,7 +103,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                     continue
                 degree += 1
                 g, g_dot, g_star = load(obs, b, f, g_at, d), load(obs, b, f, g_dot_at, d), load(obs, b, f, g_star_at, d)
-                sg = _sgn3(g_dot, prm.eps)
+                sg = _sgn3(g_dot, prm.eps, d)
                 projected = sub(sg, scale(g, dot(g, sg)))  # P_g sgn(ġ)
                 eta_dot = add(eta_dot, add(add(scale(sub(g, g_star), prm.k_p), scale(g_dot, prm.k_v)),
                                            scale(projected, prm.gamma)))  # + k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
@@ -115,7 +116,7 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
             Y = regressor_rows(prm.kind, load(obs, b, f, p_at, d), v, eta_f, eta_dot)
             th = load(theta_hat, b, f, 0, n_params)
             s = sub(v, eta_f)
-            sg = _sgn3(s, prm.eps)
+            sg = _sgn3(s, prm.eps, d)
             for a in range(d):
                 u[b, f, a] = (eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a]
                               + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2])

@@ -129,8 +129,15 @@ def faithful(repeats):
 
 
 # world-steps per timed run of a batched simulator (ours and VMAS alike): 2·10^5 keeps each run at tens of
-# milliseconds or more, where 2·10^4 (20 steps at B = 1024, ~7 ms) let thread wake-ups and a busy minute decide
-WORLD_STEPS = 200_000
+# milliseconds or more, where 2·10^4 (20 steps at B = 1024, ~7 ms) let thread wake-ups and a busy minute decide;
+# at most 800 steps a run (5.1·10^4 world-steps at B = 64): 3 125 steps of VMAS's navigation at B = 64 took 9-41 s
+# a run, more than a third of make bench, for a rate that 800 steps (tens of ms of ours) already give
+WORLD_STEPS, MAX_STEPS = 200_000, 800
+
+
+def run_steps(B: int) -> int:
+    """Steps per timed run of B worlds."""
+    return min(MAX_STEPS, max(20, WORLD_STEPS // B))
 
 
 # random actions cycle through a bank drawn before timing (a policy's actions change every step; drawing
@@ -151,7 +158,7 @@ def vector_runner(scenario, B):
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=B)
     env.reset(seed=0)
     bank = centred(np.random.default_rng(0).uniform(-1, 1, (ACTION_BANK, B, env.n_f, env.d)))
-    steps = max(20, WORLD_STEPS // B)
+    steps = run_steps(B)
 
     def run():
         t0 = time.perf_counter()
@@ -175,7 +182,7 @@ def vmas_runner(scenario, B):
 
     drawn = [0.5 * torch.stack([env.get_random_action(a) for _ in range(ACTION_BANK)]) for a in env.agents]
     bank = [list(step) for step in zip(*(centred(x) for x in drawn))]  # bank[k][agent]
-    steps = max(20, WORLD_STEPS // B)
+    steps = run_steps(B)
 
     def run():
         t0 = time.perf_counter()
@@ -434,8 +441,8 @@ DOC = """# Performance
 
 `VectorBearingEnv.step` with random actions and ended worlds reset, against VMAS's `env.step` with its own
 random actions, on the CPU, in the same run (both cycle through a bank of 16 random actions drawn before
-timing and centred so that they sum to zero; each run steps 2·10^5 worlds). A world-step is one control
-period of one world.
+timing and centred so that they sum to zero; each run steps 2·10^5 worlds in at most 800 steps, 5.1·10^4
+at B = 64). A world-step is one control period of one world.
 
 {batched}
 
@@ -514,7 +521,10 @@ the before and after numbers):
   counting, no allocation).
 - **3-tuples on registers** (`core.vec3`): a follower's p, v, u, Θ in the plant, the paper's law's
   η̇, sgn(ġ), s and regressor rows, each neighbour's p and v in the sensor; the true errors and the
-  minimum distance too.
+  minimum distance too. The smooth variants' boundary layer tanh(x/ε) runs on the first d components
+  only (a 2-D vector's third is padding, and tanh(0) costs a whole evaluation): `sampled-tuned`'s
+  rollouts 0.81× as long on case2_8khz (10 worlds) and 0.85× on case2 (50 worlds),
+  `smooth+projection-tuned`'s 0.89× on rand2d_f3_8khz (medians of 6-10 paired runs, same episodes).
 - **Substeps outside the followers**: each follower's 10 substeps are one chain of dependent
   operations; side by side the CPU overlaps the followers' chains.
 - **The parallel step**: one chunk of worlds per thread (numba's parallel loop counts references to
