@@ -131,7 +131,7 @@ def faithful(repeats):
 # world-steps per timed run of a batched simulator (ours and VMAS alike): 2·10^5 keeps each run at tens of
 # milliseconds or more, where 2·10^4 (20 steps at B = 1024, ~7 ms) let thread wake-ups and a busy minute decide;
 # at most 800 steps a run (5.1·10^4 world-steps at B = 64): 3 125 steps of VMAS's navigation at B = 64 took 9-41 s
-# a run, more than a third of make bench, for a rate that 800 steps (tens of ms of ours) already give
+# a run, more than a third of make bench; 800 steps are tens of milliseconds of ours and seconds of VMAS's
 WORLD_STEPS, MAX_STEPS = 200_000, 800
 
 
@@ -323,14 +323,15 @@ def _measure(args, sections: dict) -> None:
     with its wall time."""
     R = args.repeats
     took: dict[str, float] = {}
-    clock = [time.perf_counter()]
+    last = time.perf_counter()
 
     def done(name: str, lines=None) -> None:
+        nonlocal last
         if lines is not None:
             sections[name] = list(lines)
-        now, label = time.perf_counter(), "batched" if name == "ratios" else name
-        took[label], clock[0] = now - clock[0], now
-        print(f"[{label}: {took[label]:.0f} s]", file=sys.stderr, flush=True)
+        now = time.perf_counter()
+        took[name], last = now - last, now
+        print(f"[{name}: {took[name]:.0f} s]", file=sys.stderr, flush=True)
         _write(args, sections, done=name == "train", took=took)
 
     def table(name, header):
@@ -369,7 +370,8 @@ def _measure(args, sections: dict) -> None:
                   f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 2×)",
                   "point-mass case / VMAS navigation at B = 1024: "
                   f"{rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
-    done("ratios", [f"- {x}" for x in ratios])
+    sections["ratios"] = [f"- {x}" for x in ratios]
+    done("batched")
 
     fused, limit, loop = faithful(R)
     table("faithful", ["path", "wall time", "vs the limit"])
@@ -524,7 +526,8 @@ the before and after numbers):
   minimum distance too. The smooth variants' boundary layer tanh(x/ε) runs on the first d components
   only (a 2-D vector's third is padding, and tanh(0) costs a whole evaluation): `sampled-tuned`'s
   rollouts 0.81× as long on case2_8khz (10 worlds) and 0.85× on case2 (50 worlds),
-  `smooth+projection-tuned`'s 0.89× on rand2d_f3_8khz (medians of 6-10 paired runs, same episodes).
+  `smooth+projection-tuned`'s 0.89× on rand2d_f3_8khz (medians of 6-10 paired runs, same episodes;
+  `python speed/sgn_padding.py`).
 - **Substeps outside the followers**: each follower's 10 substeps are one chain of dependent
   operations; side by side the CPU overlaps the followers' chains.
 - **The parallel step**: one chunk of worlds per thread (numba's parallel loop counts references to

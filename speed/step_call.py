@@ -8,8 +8,7 @@ of a shared machine hits both alike). The laws and the episodes are the same bit
 """
 from __future__ import annotations
 
-import argparse
-import statistics
+import functools
 import time
 
 from numba import njit
@@ -19,6 +18,7 @@ from baselines import make_baseline
 from baselines.pid import pid_law
 from bearing_env.core.step import env_step, fused_rollout, step_world
 from bearing_env.rollout import rollout
+from timing import paired_args, paired_ratio
 
 CASES = (("case2_8khz", 10, 3000), ("case2_8khz", 1, 20000), ("gen2d@1000000", 1, 3000), ("gen3d@1000000", 1, 3000),
          ("case2", 50, 600))  # (scenario, worlds, control steps): the faithful track's batches and one world, the
@@ -53,25 +53,15 @@ def timed_rollout(driver, scenario: str, worlds: int, steps: int):
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=40, help="paired runs per scenario (default 40)")
-    args = ap.parse_args(argv)
-    if args.repeats < 2:
-        ap.error(f"--repeats must be at least 2 (quartiles of the paired ratios), got {args.repeats}")
+    args = paired_args(__doc__, 40, argv)
     drivers = {"called": called, "inlined": inlined}
     for name, driver in drivers.items():
         print(f"compile {name}: {timed_rollout(driver, 'paper_case1', 1, 2)[0]:.1f} s", flush=True)
     print("\n| scenario | worlds | called / inlined, median of paired ratios | quartiles |\n|---|---:|---:|---|")
     for scenario, worlds, steps in CASES:
-        ratios = []
-        for k in range(args.repeats):
-            order = list(drivers) if k % 2 == 0 else list(drivers)[::-1]
-            t = {name: timed_rollout(drivers[name], scenario, worlds, steps)[0] for name in order}
-            ratios.append(t["called"] / t["inlined"])
-        q = statistics.quantiles(ratios, n=4)
-        print(f"| {scenario} | {worlds} | {statistics.median(ratios):.3f} | {q[0]:.3f}–{q[2]:.3f} |", flush=True)
-
+        ratio = paired_ratio(functools.partial(timed_rollout, called, scenario, worlds, steps),
+                             functools.partial(timed_rollout, inlined, scenario, worlds, steps), args.repeats)
+        print(f"| {scenario} | {worlds} | {ratio} |", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -64,3 +64,32 @@ def replace_section(out, name: str, text: str) -> None:
     begin, end = marks(name)
     head, rest = Path(out).read_text().split(begin, 1)
     write_text(out, head + text + rest.split(end, 1)[1])
+
+
+def paired_args(doc: str, default: int, argv=None):
+    """The command line of a paired A/B script: ``--repeats`` (paired runs per case, at least 2)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=default, help=f"paired runs per case (default {default})")
+    args = ap.parse_args(argv)
+    if args.repeats < 2:
+        ap.error(f"--repeats must be at least 2 (quartiles of the paired ratios), got {args.repeats}")
+    return args
+
+
+def paired_ratio(first, second, repeats: int) -> str:
+    """``median | q1–q3`` of the seconds of first() over those of second() (each returns (seconds, result),
+    as the A/B scripts' ``timed_rollout``) over ``repeats`` pairs, run in alternating order so that a slow
+    minute of a shared machine hits both alike."""
+    ratios = []
+    for k in range(repeats):
+        if k % 2 == 0:
+            a = first()[0]
+            b = second()[0]
+        else:
+            b = second()[0]
+            a = first()[0]
+        ratios.append(a / b)
+    q = statistics.quantiles(ratios, n=4)
+    return f"{statistics.median(ratios):.3f} | {q[0]:.3f}–{q[2]:.3f}"

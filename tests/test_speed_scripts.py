@@ -170,3 +170,20 @@ def test_step_call_compiles_both_drivers_and_gives_a_ratio_per_case(capsys, monk
     assert out.count("compile ") == 2
     rows = [x for x in out.splitlines() if x.startswith("| ") and x[2].isalpha() and "scenario" not in x]
     assert [r.split(" | ")[0][2:] for r in rows] == [c[0] for c in mod.CASES]
+
+
+@pytest.mark.slow  # compiles the before-law and its driver in the process (~15 s)
+def test_sgn_padding_runs_the_same_episodes_with_both_laws_and_gives_a_ratio_per_case(capsys, monkeypatch):
+    """speed/sgn_padding.py: the before-law (tanh on every component) and the shipped one run the same
+    episodes, and the table has a paired ratio per case."""
+    import numpy as np
+
+    mod = _module("sgn_padding")
+    final = [mod.timed_rollout(d, "sampled-tuned", "case2", 2, 50)[1].p[-1] for d in (None, mod.before)]
+    np.testing.assert_array_equal(*final)
+    cases = (("sampled-tuned", "case2", 4, 50), ("smooth+projection-tuned", "smoke_case1", 2, 30))  # short
+    monkeypatch.setattr(mod, "CASES", cases)
+    mod.main(["--repeats", "2"])
+    out = capsys.readouterr().out.splitlines()
+    rows = [x for x in out if x.startswith("| ") and "entry" not in x and "---" not in x]
+    assert [tuple(r.split(" | ")[:2]) for r in rows] == [("| " + c[0], c[1]) for c in mod.CASES]
