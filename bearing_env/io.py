@@ -10,7 +10,9 @@ import json
 import os
 import shutil
 import stat
+import sys
 import tempfile
+import time
 import uuid
 from contextlib import contextmanager
 from pathlib import Path
@@ -118,48 +120,157 @@ def ensure_file_writable(path) -> Path:
 
 
 MANIFEST = "manifest.json"
-MARKER = ".bearing-formation-output"  # {"written_by": "bearing-formation", "id": ...} in every staged run folder
+MARKER = ".bearing-formation-output"  # {"written_by": "bearing-formation", "id": ..., "files": [...]}: a run folder
+
+
+def _marker(folder: Path) -> dict | None:
+    """The marker of ``folder`` (a small regular file with this project's contents), else None."""
+    f = folder / MARKER
+    if f.is_symlink():
+        return None
+    try:
+        data = load_json(f, SMALL_FILE, "marker")
+    except ValueError:
+        return None
+    ok = isinstance(data, dict) and data.get("written_by") == "bearing-formation" and "id" in data
+    return data if ok else None
 
 
 def _marked(folder: Path) -> bool:
-    """Whether ``folder`` carries this project's marker (a small regular file with the right contents)."""
-    f = folder / MARKER
-    if f.is_symlink():
-        return False
+    """Whether ``folder`` carries this project's marker."""
+    return _marker(folder) is not None
+
+
+def _entries(folder: Path) -> set[str]:
+    """Every file, link and folder under ``folder`` (relative paths; links are not followed)."""
+    found = set()
+    for here, dirs, names in os.walk(folder, followlinks=False):
+        rel = Path(here).relative_to(folder)
+        found.update(str(rel / n) for n in dirs + names)
+    return found
+
+
+def foreign_content(folder: Path, legacy=()) -> str | None:
+    """Why replacing ``folder`` would delete something this project did not write, or None when it may
+    be replaced: it is absent or empty, or carries the marker (:data:`MARKER`) and nothing its run did
+    not list there (a marker older than the list: the marker alone), or, for folders this project wrote
+    before it had a marker, holds a file named in ``legacy``."""
+    if not folder.exists() and not folder.is_symlink():
+        return None
+    if not folder.is_dir():
+        return f"{folder} exists and is not a folder"
+    if not any(folder.iterdir()):
+        return None
+    marker = _marker(folder)
+    if marker is None:
+        if any((folder / f).is_file() for f in legacy):
+            return None
+        return f"{folder} holds files this command did not write ({_some(_entries(folder))}; no {MARKER} marker)"
+    listed = marker.get("files")
+    if not isinstance(listed, list):
+        return None
+    extra = _entries(folder) - set(map(str, listed)) - {MARKER}
+    if extra:
+        return f"{folder} holds files this command did not write ({_some(extra)}: not listed in its {MARKER})"
+    return None
+
+
+def _some(names) -> str:
+    names = sorted(names)
+    return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+
+
+def private_dir(path) -> Path:
+    """``path`` created (with its parents) as a folder only its owner can read (0700): what a run writes
+    while it runs (staging, shards) is not for other uids, such as the sandboxed follower processes."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        data = load_json(f, 4096, "marker")
-    except ValueError:
-        return False
-    return isinstance(data, dict) and data.get("written_by") == "bearing-formation" and "id" in data
+        path.mkdir(mode=0o700)
+    except FileExistsError:
+        if not path.is_dir() or path.is_symlink():
+            raise ValueError(f"{path} exists and is not a folder") from None
+        os.chmod(path, 0o700)
+    return path
+
+
+def _aside(tmp: Path, path: Path, why: str) -> Path:
+    """Rename the finished run ``tmp`` beside ``path`` under a new name (``path.new-<time>``), and say so."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for k in range(1000):
+        where = path.parent / (f"{path.name}.new-{stamp}" + (f"-{k}" if k else ""))
+        if not where.exists() and not where.is_symlink():
+            try:
+                os.rename(tmp, where)  # onto nothing: a folder made there this instant fails the rename
+            except OSError:
+                continue
+            break
+    else:  # pragma: no cover - a thousand names taken in one second
+        where = tmp
+    print(f"warning: {why}, so it was left as it is; this run's results are in {where}", file=sys.stderr, flush=True)
+    return where
+
+
+def _swap(tmp: Path, path: Path, legacy) -> Path:
+    """Put the finished run ``tmp`` at ``path`` if what is there now may be replaced (:func:`foreign_content`,
+    checked again after it was moved away, so what appears meanwhile is never deleted), else beside it
+    (:func:`_aside`). Returns where the results are."""
+    why = foreign_content(path, legacy)
+    if why is not None:
+        return _aside(tmp, path, why)
+    old = None
+    if path.exists() or path.is_symlink():
+        old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
+        try:
+            os.replace(path, old / path.name)
+        except FileNotFoundError:  # gone meanwhile
+            pass
+        moved = old / path.name
+        why = foreign_content(moved, legacy) if (moved.exists() or moved.is_symlink()) else None
+        if why is not None:  # written to between the check and the move: put it back
+            try:
+                os.rename(moved, path)
+                old.rmdir()
+                why = why.replace(str(moved), str(path))
+            except OSError:
+                why = f"{path} changed during the run (now kept in {moved})"
+            return _aside(tmp, path, why)
+    try:
+        os.rename(tmp, path)  # a folder that is not empty, or a file, made there meanwhile stops it
+    except OSError:
+        where = _aside(tmp, path, f"{path} appeared during the run")
+    else:
+        where = path
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return where
 
 
 @contextmanager
 def staged_dir(path: str | os.PathLike, legacy=(), protect: bool = True):
-    """Yield a fresh folder beside ``path`` (marked with :data:`MARKER`); on success it replaces
-    ``path`` whole, so a run's artefacts are consistent as a set (no mix of two runs). An existing
-    ``path`` must be empty or carry the marker (or, for folders this project wrote before it had
-    one, a file named in ``legacy``), so no user file is deleted. ``protect``: :func:`check_out` the
-    path (the package's own writers, agents.ship, pass False). The parent folder is created and
-    tested for writing before the caller's work starts."""
+    """Yield a fresh folder beside ``path`` (marked with :data:`MARKER`; 0700 while the run writes it); on
+    success it replaces ``path`` whole, so a run's artefacts are consistent as a set (no mix of two runs).
+    ``path`` may be replaced only if it is absent, empty or carries the marker and no file the marker does
+    not list (or, for folders this project wrote before it had one, a file named in ``legacy``): checked
+    before the caller's work, and again at the swap, where anything else found there stays and the new
+    results are kept beside it under a new name (``path.new-<time>``, said on stderr), so no user file is
+    ever deleted. The marker lists every file of the run. ``protect``: :func:`check_out` the path (the
+    package's own writers, agents.ship, pass False). The parent folder is created and tested for writing
+    before the caller's work starts."""
     path = check_out(path) if protect else Path(path)
-    if path.exists() and not path.is_dir():
-        raise ValueError(f"--out {path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not _marked(path) and not any((path / f).is_file() for f in legacy):
-        raise ValueError(f"--out {path} holds files this command did not write (no {MARKER} marker); "
-                         "choose a new or empty folder")
+    why = foreign_content(path, legacy)
+    if why is not None:
+        raise ValueError(f"--out {why}; choose a new or empty folder")
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.new.", dir=path.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.new.", dir=path.parent))  # mode 0700
     try:
-        os.chmod(tmp, 0o777 & ~_umask())
-        write_json(tmp / MARKER, {"written_by": "bearing-formation", "id": uuid.uuid4().hex})
+        run = uuid.uuid4().hex
+        write_json(tmp / MARKER, {"written_by": "bearing-formation", "id": run})
         yield tmp
-        old = None
-        if path.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
-            os.replace(path, old / path.name)
-        os.replace(tmp, path)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        write_json(tmp / MARKER, {"written_by": "bearing-formation", "id": run,
+                                  "files": sorted(_entries(tmp) - {MARKER})})
+        os.chmod(tmp, 0o777 & ~_umask())
+        _swap(tmp, path, legacy)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

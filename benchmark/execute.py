@@ -10,7 +10,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-from bearing_env.io import write_json
+from bearing_env.io import private_dir, write_json
 
 from .evaluate import evaluate
 from .jobs import Job, job_key
@@ -82,8 +82,7 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
     results: list[dict | None] = [None] * len(jobs)
     keys = [job_key(j) for j in jobs] if shards is not None else None
     if shards is not None:
-        shards = Path(shards)
-        shards.mkdir(parents=True, exist_ok=True)
+        shards = private_dir(shards)  # 0700: not for the sandboxed followers' uids
         for i, k in enumerate(keys):
             f = shards / f"{k}.json"
             if f.exists():
