@@ -20,6 +20,7 @@ import copy
 import functools
 import hashlib
 import json
+import math
 import pickletools
 import zipfile
 from pathlib import Path
@@ -29,7 +30,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
 from bearing_env import checks
-from bearing_env.core.sensing import ObservationLayout
+from bearing_env.core.sensing import FEATURES, ObservationLayout
 from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
@@ -60,6 +61,109 @@ def config_path(path) -> Path:
 SAFE_MODULES = ("stable_baselines3.", "sb3_contrib.", "gymnasium.spaces.", "numpy", "collections", "agents.")
 
 
+# Sizes a checkpoint config may state, checked before anything is built from it (SB3 builds every layer,
+# with an orthogonal initialisation costing width³, before it reads a weight): the shipped recipes use
+# 7 neighbour slots and layers 64-128 wide; past these a file of a few KB would cost minutes and GBs.
+MAX_DEGREE = checks.MAX_AGENTS - 1     # layout.max_degree: neighbour slots (as VectorBearingEnv's obs_max_degree)
+MAX_WIDTH = 1024                       # units in one layer (net_arch entries, lstm_hidden_size)
+MAX_LAYERS = 16                        # layers in one of net_arch's chains (pi, vf, qf), LSTM layers
+MAX_CRITICS = 8                        # SAC's n_critics
+MAX_PARAMETERS = 1 << 23               # the policy's weights in all, estimated from the config (float32: 32 MB)
+POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "lstm_hidden_size", "n_lstm_layers", "shared_lstm",
+                 "enable_critic_lstm", "n_critics", "use_sde", "full_std", "use_expln", "squash_output",
+                 "share_features_extractor")  # the policy keyword arguments a config may give (JSON values only)
+
+
+def _chain(widths, what: str) -> list[int]:
+    if not isinstance(widths, list) or len(widths) > MAX_LAYERS:
+        raise ValueError(f"{what} must be a list of at most {MAX_LAYERS} layer widths, got {str(widths)[:80]}")
+    return [checks.integer(w, f"{what}[{k}]", minimum=1, floats=False, maximum=MAX_WIDTH) for k, w in enumerate(widths)]
+
+
+def _parameters(n_in: int, widths: list[int], n_out: int) -> int:
+    sizes = [n_in, *widths, n_out]
+    return sum((a + 1) * b for a, b in zip(sizes, sizes[1:]))
+
+
+def check_config(config: dict, where) -> ObservationLayout:
+    """Every size ``config`` states checked against the limits above (ValueError naming ``where`` and the
+    field) before anything is allocated from it; returns its observation layout."""
+    def bad(field, why):
+        return ValueError(f"checkpoint config {where}: {field} {why}")
+
+    checks.integer(config.get("frame_stack", 1), f"checkpoint config {where}: frame_stack", minimum=1,
+                   maximum=checks.MAX_FRAME_STACK)
+    layout = config.get("layout")
+    if not isinstance(layout, dict):
+        raise bad("layout", f"must be an object with max_degree and d, got {str(layout)[:80]}")
+    degree = checks.integer(layout.get("max_degree"), f"checkpoint config {where}: layout.max_degree", minimum=0,
+                            floats=False, maximum=MAX_DEGREE)
+    d = layout.get("d")
+    if d not in (2, 3) or isinstance(d, bool):
+        raise bad("layout.d", f"must be 2 or 3, got {d!r}")
+    lay = ObservationLayout(degree, d)
+    if "size" in layout and layout["size"] != lay.size:
+        raise bad("layout.size", f"{layout['size']!r} is not the size of {degree} slots in {d}-D ({lay.size})")
+    features = config.get("features", "all")
+    if features not in FEATURES:
+        raise bad("features", f"{features!r} is not one of {list(FEATURES)}")
+    for key in ("action_scale", "action_bound", "gate_eps"):
+        if config.get(key) is not None:
+            checks.real(config[key], f"checkpoint config {where}: {key}", positive=True)
+    if config.get("decision_period") is not None:
+        checks.real(config["decision_period"], f"checkpoint config {where}: decision_period", positive=True)
+    integral_mode(config.get("integral"))
+    hyper = config.get("hyperparameters", {})
+    if not isinstance(hyper, dict):
+        raise bad("hyperparameters", "must be an object")
+    if "clip_range" in hyper:
+        checks.real(hyper["clip_range"], f"checkpoint config {where}: hyperparameters.clip_range", positive=True)
+    pk = hyper.get("policy_kwargs", {})
+    if not isinstance(pk, dict):
+        raise bad("hyperparameters.policy_kwargs", "must be an object")
+    unknown = sorted(set(pk) - set(POLICY_KWARGS))
+    if unknown:
+        raise bad("hyperparameters.policy_kwargs", f"has key(s) {unknown} this loader does not take; it takes "
+                  f"{', '.join(POLICY_KWARGS)}")
+    n_in = len(lay.features(features)) * int(config.get("frame_stack", 1)) + (d if config.get("integral") else 0)
+    if config.get("policy", "mlp") == "deepsets":
+        n_in = 2 * d + (d if config.get("integral") else 0) + 64  # BearingSetExtractor's features
+    pkf = f"checkpoint config {where}: hyperparameters.policy_kwargs"
+    arch = pk.get("net_arch", [64, 64])
+    if isinstance(arch, dict):
+        if set(arch) - {"pi", "vf", "qf"}:
+            raise bad("hyperparameters.policy_kwargs.net_arch", f"has chain(s) {sorted(set(arch) - {'pi', 'vf', 'qf'})}"
+                      "; chains are pi, vf and qf")
+        chains = {k: _chain(v, f"{pkf}.net_arch.{k}") for k, v in arch.items()}
+    else:  # one list: the actor's and the critic's chain alike
+        chains = dict.fromkeys(("pi", "vf"), _chain(arch, f"{pkf}.net_arch"))
+    critics = checks.integer(pk.get("n_critics", 2), f"{pkf}.n_critics", minimum=1, floats=False, maximum=MAX_CRITICS)
+    hidden = checks.integer(pk.get("lstm_hidden_size", 0), f"{pkf}.lstm_hidden_size", minimum=0, floats=False,
+                            maximum=MAX_WIDTH)
+    lstm_layers = checks.integer(pk.get("n_lstm_layers", 1), f"{pkf}.n_lstm_layers", minimum=1, floats=False,
+                                 maximum=MAX_LAYERS)
+    if "log_std_init" in pk:
+        checks.real(pk["log_std_init"], f"{pkf}.log_std_init")
+    first = hidden if config.get("algo") == "recurrent_ppo" and hidden else n_in
+    total = sum(_parameters(first, w, d) for w in chains.values()) * (critics if config.get("algo") == "sac" else 1)
+    total += 2 * 4 * hidden * (n_in + hidden + 2) * lstm_layers  # an actor's and a critic's LSTM at most
+    if total > MAX_PARAMETERS:
+        raise bad("hyperparameters.policy_kwargs", f"describes a network of about {total} weights; at most "
+                  f"{MAX_PARAMETERS} are read")
+    rms = config.get("obs_rms")
+    if rms is not None:
+        if not isinstance(rms, dict) or any(k not in rms for k in ("mean", "var", "epsilon", "clip")):
+            raise bad("obs_rms", "must be an object with mean, var, epsilon and clip")
+        for k in ("mean", "var"):
+            a = rms[k]
+            if not isinstance(a, list) or not 1 <= len(a) <= n_in or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in a):
+                raise bad(f"obs_rms.{k}", f"must be a list of at most {n_in} finite numbers (one per input)")
+        checks.real(rms["epsilon"], f"checkpoint config {where}: obs_rms.epsilon", positive=True)
+        checks.real(rms["clip"], f"checkpoint config {where}: obs_rms.clip", positive=True)
+    return lay
+
+
 def policy_name(algo: str) -> str:
     return "MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy"
 
@@ -86,14 +190,20 @@ def rebuilt_entries(config: dict) -> dict:
     n_in = len(layout.features(config.get("features", "all"))) * int(config.get("frame_stack", 1)) \
         + (layout.d if config.get("integral") else 0)
     hyper = config.get("hyperparameters", {})
+    pk = policy_kwargs(config)
+    if algo != "sac":  # every weight is read from the file: no orthogonal initialisation (width³ per layer) first
+        pk["ortho_init"] = False
     return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
             "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
             "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
-            "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": policy_kwargs(config),
+            "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": pk,
             "clip_range": float(hyper.get("clip_range", 0.2)),
             "train_freq": 1, "rollout_buffer_class": None, "replay_buffer_class": None,
             "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
-            "_last_lstm_states": None, "ep_info_buffer": None, "ep_success_buffer": None}
+            "_last_lstm_states": None, "ep_info_buffer": None, "ep_success_buffer": None,
+            # counts the zip states in plain JSON that size training buffers SB3 allocates on load: inference
+            # needs none of them, so a file cannot ask for a 1e10-step rollout buffer
+            "n_envs": 1, "n_steps": 1, "buffer_size": 1}
 
 
 def pickled_globals(payload: bytes) -> set[str]:
@@ -143,16 +253,40 @@ def untrusted_content(path: Path, known) -> list[str]:
 
 def check_members(path: Path) -> None:
     """Refuse a zip whose members declare more than LARGE_FILE bytes in all (zipfile reads a member
-    only up to its declared size, so this bounds what loading inflates)."""
+    only up to its declared size, so this bounds what loading inflates), or whose torch members
+    (``*.pth``: the weights, the optimizer's state) hold a tensor of zero stride, overlapping strides or
+    more values than :data:`agents.foreign.MAX_ELEMENTS` (read with ``weights_only``; nothing is copied)."""
     try:
         with zipfile.ZipFile(path) as z:
             sizes = {i.filename: i.file_size for i in z.infolist()}
+            if sum(sizes.values()) > LARGE_FILE:
+                big = max(sizes, key=lambda k: sizes[k])
+                raise ValueError(f"checkpoint {path}: its members declare {sum(sizes.values())} bytes (at most "
+                                 f"{LARGE_FILE}; {big!r} alone {sizes[big]})")
+            for name in sizes:
+                if name.endswith(".pth"):
+                    _check_torch_member(z.read(name), f"checkpoint {path}: {name}")
     except (zipfile.BadZipFile, OSError) as e:
         raise ValueError(f"checkpoint {path}: not an SB3 checkpoint ({e})") from None
-    if sum(sizes.values()) > LARGE_FILE:
-        big = max(sizes, key=lambda k: sizes[k])
-        raise ValueError(f"checkpoint {path}: its members declare {sum(sizes.values())} bytes (at most {LARGE_FILE}; "
-                         f"{big!r} alone {sizes[big]})")
+
+
+def _check_torch_member(data: bytes, label: str) -> None:
+    import io
+
+    import torch
+
+    from .foreign import check_tensors
+
+    try:
+        tree = torch.load(io.BytesIO(data), weights_only=True, map_location="cpu")
+    except MemoryError:
+        raise ValueError(f"{label}: loading it ran out of memory (MemoryError); refused") from None
+    except Exception as e:  # noqa: BLE001 - weights_only refuses anything that is not data
+        raise ValueError(f"{label}: not torch data ({type(e).__name__}: {str(e)[:200]})") from None
+    if isinstance(tree, (dict, list, tuple)):
+        check_tensors(tree, label)
+    elif hasattr(tree, "shape"):
+        check_tensors([tree], label)
 
 
 def _check_base(base, cfg_file, trust: bool) -> None:
@@ -209,11 +343,10 @@ class RLPolicy:
         config = load_json(cfg_file, what="checkpoint config")
         if not isinstance(config, dict):
             raise ValueError(f"checkpoint config {cfg_file} is not a JSON object")
-        checks.integer(config.get("frame_stack", 1), f"checkpoint config {cfg_file}: frame_stack", minimum=1,
-                       maximum=checks.MAX_FRAME_STACK)
         missing = [k for k in ("algo", "layout", "action_scale") if k not in config]
         if missing:
             raise ValueError(f"checkpoint config {cfg_file} lacks {missing}")
+        check_config(config, cfg_file)
         _check_base(config.get("base"), cfg_file, trust)
         algo = algo_class(config["algo"])
         custom = None
@@ -226,6 +359,8 @@ class RLPolicy:
                                  "(--trust-checkpoint) only for a file whose origin you trust.")
         try:
             model = algo.load(path, device="cpu", custom_objects=custom)
+        except MemoryError:
+            raise ValueError(f"checkpoint {path}: loading it ran out of memory (MemoryError); refused") from None
         except (RuntimeError, AssertionError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as e:
             raise ValueError(f"checkpoint {path} cannot be loaded as {config['algo']} with its config "
                              f"({type(e).__name__}: {str(e)[:300]})") from None

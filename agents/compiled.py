@@ -49,16 +49,22 @@ def _layers(module) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def pack(layers) -> tuple[np.ndarray, np.ndarray]:
     """Dense layers [(W (out, in), b)] as :func:`dense` reads them: a table (layers, 3) of n_out, n_in and the
-    layer's first row, and one float64 matrix holding each layer's W^T (row j: input j's weight on every
-    output, the inner loop's vector) then b, rows zero-padded to the widest."""
+    layer's first entry, and one flat float64 array holding each layer's W^T (row j, n_out entries long: input
+    j's weight on every output, the inner loop's vector) then b, every layer packed at its own width (no
+    padding to the widest: the array holds the weights, not width² of zeros)."""
     table, blocks, first = [], [], 0
     for W, b in layers:
-        table.append((W.shape[0], W.shape[1], first))
-        blocks += [W.T, b[None]]
-        first += W.shape[1] + 1
-    widest = max(block.shape[1] for block in blocks)
-    return np.asarray(table, dtype=np.int64), np.ascontiguousarray(np.concatenate(  # C order: contiguous rows
-        [np.pad(block, ((0, 0), (0, widest - block.shape[1]))) for block in blocks]), dtype=np.float64)
+        n_out, n_in = W.shape
+        table.append((n_out, n_in, first))
+        blocks += [np.ascontiguousarray(W.T, dtype=np.float64).ravel(), np.asarray(b, dtype=np.float64).ravel()]
+        first += (n_in + 1) * n_out
+    return np.asarray(table, dtype=np.int64).reshape(-1, 3), np.ascontiguousarray(np.concatenate(blocks))
+
+
+@njit(inline="always")
+def _row(weights, first, n_out, j):
+    """Row j of a layer packed at ``first`` (:func:`pack`): input j's weight on every output, then b at j = n_in."""
+    return weights[first + j * n_out:first + (j + 1) * n_out]
 
 
 class SetNet(NamedTuple):
@@ -67,7 +73,7 @@ class SetNet(NamedTuple):
 
     keep: np.ndarray     # (inputs,) observation entries read (all but the own position)
     table: np.ndarray    # (layers, 3) n_out, n_in, first row in weights
-    weights: np.ndarray  # (rows, widest): a layer's W^T (row j: input j's weight on every output), then b
+    weights: np.ndarray  # flat (pack): a layer's W^T (row j: input j's weight on every output), then b
     ranges: np.ndarray   # (4, 2) layers of phi, rho, the policy net and the action layer
     d: int
     bound: float         # the action's bound A: actions are clipped to [-A, A]
@@ -158,18 +164,19 @@ def _affine(weights, first, n_out, j0, n_in, s, o):
     """o = b + Σ_{j ≥ j0} s_j W[:, j] for one row (s_j = 0 below j0: the centring terms' zeroed inputs).
     Each output sums its terms in the order j = j0, j0 + 1, ... (outputs are the vector lanes, never
     reassociated), four inputs per pass over the outputs."""
-    bias = weights[first + n_in]
+    bias = _row(weights, first, n_out, n_in)
     for i in range(n_out):
         o[i] = bias[i]
     j = j0
     while j + 4 <= n_in:
-        w0, w1, w2, w3 = weights[first + j], weights[first + j + 1], weights[first + j + 2], weights[first + j + 3]
+        w0, w1 = _row(weights, first, n_out, j), _row(weights, first, n_out, j + 1)
+        w2, w3 = _row(weights, first, n_out, j + 2), _row(weights, first, n_out, j + 3)
         x0, x1, x2, x3 = s[j], s[j + 1], s[j + 2], s[j + 3]
         for i in range(n_out):
             o[i] = (((o[i] + w0[i] * x0) + w1[i] * x1) + w2[i] * x2) + w3[i] * x3
         j += 4
     while j < n_in:
-        w, xj = weights[first + j], s[j]
+        w, xj = _row(weights, first, n_out, j), s[j]
         for i in range(n_out):
             o[i] += w[i] * xj
         j += 1
@@ -179,14 +186,15 @@ def _affine(weights, first, n_out, j0, n_in, s, o):
 def _affine4(weights, first, n_out, j0, n_in, s, o, r):
     """:func:`_affine` for rows r..r+3 of s into the same rows of o, each weight row loaded once for the
     four: every output sums its terms in the same order as :func:`_affine` (the same numbers)."""
-    bias = weights[first + n_in]
+    bias = _row(weights, first, n_out, n_in)
     o0, o1, o2, o3 = o[r], o[r + 1], o[r + 2], o[r + 3]
     s0, s1, s2, s3 = s[r], s[r + 1], s[r + 2], s[r + 3]
     for i in range(n_out):
         o0[i], o1[i], o2[i], o3[i] = bias[i], bias[i], bias[i], bias[i]
     j = j0
     while j + 4 <= n_in:
-        w0, w1, w2, w3 = weights[first + j], weights[first + j + 1], weights[first + j + 2], weights[first + j + 3]
+        w0, w1 = _row(weights, first, n_out, j), _row(weights, first, n_out, j + 1)
+        w2, w3 = _row(weights, first, n_out, j + 2), _row(weights, first, n_out, j + 3)
         a0, a1, a2, a3 = s0[j], s0[j + 1], s0[j + 2], s0[j + 3]
         b0, b1, b2, b3 = s1[j], s1[j + 1], s1[j + 2], s1[j + 3]
         c0, c1, c2, c3 = s2[j], s2[j + 1], s2[j + 2], s2[j + 3]
@@ -199,7 +207,7 @@ def _affine4(weights, first, n_out, j0, n_in, s, o, r):
             o3[i] = (((o3[i] + u0 * e0) + u1 * e1) + u2 * e2) + u3 * e3
         j += 4
     while j < n_in:
-        w = weights[first + j]
+        w = _row(weights, first, n_out, j)
         a0, b0, c0, e0 = s0[j], s1[j], s2[j], s3[j]
         for i in range(n_out):
             u = w[i]

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import pickle
 import re
 from pathlib import Path
@@ -139,30 +140,128 @@ class _ArraysOnly(pickle.Unpickler):
         return getattr(importlib.import_module(module), name)
 
 
-def _flat(tree, prefix="") -> dict[str, np.ndarray]:
-    """Nested dicts of tensors/arrays as {dotted key: float64 array}."""
+# Sizes a weights file may hold, checked on the loaded tensors' shapes and strides before any value is copied
+# (a tensor of stride 0 is one stored number shown as many: 2.4 KB of them would become GBs as float64). The
+# shipped actors have 2-3 layers 64 wide and about 10^4 weights.
+MAX_ELEMENTS = 1 << 24  # float values in all the tensors of one file together (as float64: 128 MB)
+MAX_LAYERS = 16         # dense layers in the actor's chain
+MAX_WIDTH = 1024        # a hidden layer's units (and the outputs)
+MAX_INPUTS = (checks.MAX_AGENTS - 1) * (1 + 3 * 3) + 2 * 3  # the first layer's: the widest observation (3-D)
+MAX_BLOCKS = checks.MAX_AGENTS  # per-follower parameter blocks (a MultiAgentMLP without parameter sharing)
+
+
+def _is_float(v) -> bool:
+    return hasattr(v, "shape") and hasattr(v, "dtype") and str(v.dtype).replace("torch.", "").startswith(
+        ("float", "bfloat"))
+
+
+def check_tensor(v, key: str, label) -> int:
+    """The number of values of tensor/array ``v``, or ValueError naming ``label`` and ``key``: a stride of 0
+    (one stored value repeated along an axis), or more values than its storage holds (overlapping
+    strides), or a tensor that is not dense."""
+    shape = tuple(int(n) for n in v.shape)
+    if hasattr(v, "untyped_storage"):  # torch
+        import torch
+
+        if v.layout != torch.strided:
+            raise ValueError(f"{label}: tensor {key} is {v.layout}, not a dense tensor")
+        strides = tuple(int(s) for s in v.stride())
+        stored = v.untyped_storage().nbytes() // max(v.element_size(), 1) - int(v.storage_offset())
+    else:
+        strides = tuple(int(s) for s in v.strides)
+        stored = None
+    if any(st == 0 and n > 1 for st, n in zip(strides, shape)):
+        raise ValueError(f"{label}: tensor {key} has a zero stride (shape {shape}, strides {strides}): one stored "
+                         "value shown as many; refused")
+    n = math.prod(shape)
+    if stored is not None and n > max(stored, 0):
+        raise ValueError(f"{label}: tensor {key} shows {n} values of a storage holding {stored} (overlapping "
+                         "strides); refused")
+    return n
+
+
+def _walk(tree):
+    """(dotted key, value) of every leaf of nested dicts, lists and tuples, without recursion."""
+    stack = [("", tree)]
+    while stack:
+        prefix, node = stack.pop()
+        items = node.items() if isinstance(node, dict) else enumerate(node)
+        for k, v in items:
+            key = f"{prefix}{k}"
+            if isinstance(v, (dict, list, tuple)):
+                stack.append((key + ".", v))
+            else:
+                yield key, v
+
+
+def check_tensors(tree, label) -> None:
+    """Every float tensor or array in ``tree`` (nested dicts, lists) checked by :func:`check_tensor`, and
+    at most :data:`MAX_ELEMENTS` values in all, before any is copied (ValueError naming ``label``)."""
+    total = 0
+    for key, v in _walk(tree):
+        if hasattr(v, "shape") and hasattr(v, "dtype"):
+            total += check_tensor(v, key, label) if _is_float(v) else 0
+            if total > MAX_ELEMENTS:
+                raise ValueError(f"{label}: its tensors hold more than {MAX_ELEMENTS} values (at {key}); at most "
+                                 f"{MAX_ELEMENTS} are read")
+
+
+def _flat(tree, prefix="") -> dict:
+    """Nested dicts of tensors/arrays as {dotted key: the float tensor or array} (not copied: :func:`_f64`)."""
     out = {}
-    for k, v in tree.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flat(v, key + "."))
-        elif hasattr(v, "shape") and hasattr(v, "dtype") and str(v.dtype).replace("torch.", "").startswith("float"):
-            out[key] = np.asarray(v.detach().cpu().double() if hasattr(v, "detach") else v, dtype=np.float64)
+    stack = [(prefix, tree)]
+    while stack:
+        pre, node = stack.pop()
+        for k, v in node.items():
+            key = f"{pre}{k}"
+            if isinstance(v, dict):
+                stack.append((key + ".", v))
+            elif _is_float(v):
+                out[key] = v
     return out
 
 
-def _chain(params: dict[str, np.ndarray], prefix: str) -> list[tuple[np.ndarray, np.ndarray]]:
-    found: dict[int, dict[str, np.ndarray]] = {}
+def _f64(v) -> np.ndarray:
+    return np.asarray(v.detach().cpu().double() if hasattr(v, "detach") else v, dtype=np.float64)
+
+
+def _chain(params: dict, prefix: str, label) -> list:
+    found: dict[int, dict] = {}
     for key, a in params.items():
         m = _PARAM.match(key)
         if m and m["prefix"] == prefix:
             found.setdefault(int(m["k"]), {})[m["kind"]] = a
+    lacking = [f"{prefix}.{k}.{kind}" for k in sorted(found) for kind in ("weight", "bias") if kind not in found[k]]
+    if lacking:
+        raise ValueError(f"{label}: no {lacking[0]} beside its layer's other parameter")
     return [(found[k]["weight"], found[k]["bias"]) for k in sorted(found)]
+
+
+def check_layers(layers, label) -> None:
+    """The chain's shapes against the limits above (ValueError naming ``label``) before a value is copied:
+    at most :data:`MAX_LAYERS` layers, each W (out, in) or (blocks, out, in) with a bias (out,) or
+    (blocks, out), widths within :data:`MAX_WIDTH` (:data:`MAX_INPUTS` for the first layer's inputs)."""
+    if len(layers) > MAX_LAYERS:
+        raise ValueError(f"{label}: {len(layers)} dense layers; at most {MAX_LAYERS} are read")
+    for k, (w, b) in enumerate(layers):
+        ws, bs = tuple(w.shape), tuple(b.shape)
+        if len(ws) not in (2, 3) or bs != ws[:-1]:
+            raise ValueError(f"{label}: layer {k} has weights {ws} and bias {bs}; expected (out, in) and (out,), or "
+                             "(followers, out, in) and (followers, out)")
+        if len(ws) == 3 and not 1 <= ws[0] <= MAX_BLOCKS:
+            raise ValueError(f"{label}: layer {k} has parameters for {ws[0]} followers; at most {MAX_BLOCKS}")
+        n_out, n_in = ws[-2], ws[-1]
+        if not 1 <= n_out <= MAX_WIDTH or not 1 <= n_in <= (MAX_INPUTS if k == 0 else MAX_WIDTH):
+            most = MAX_INPUTS if k == 0 else MAX_WIDTH
+            raise ValueError(f"{label}: layer {k} is {n_in} -> {n_out} wide; at most {most} inputs and {MAX_WIDTH} "
+                             "outputs are read")
 
 
 def torch_layers(state: dict, label) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
     """(library, dense layers) of a TorchRL actor's state dict or a BenchMARL experiment's (``loss_<group>``
-    entries: the actor of its one group); ``label`` names the source in errors."""
+    entries: the actor of its one group); ``label`` names the source in errors. Every tensor is checked
+    (:func:`check_tensors`, :func:`check_layers`) before one value is copied."""
+    check_tensors(state, label)
     params = _flat(state)
     losses = sorted({k.split(".")[0] for k in params if k.startswith("loss_")})
     library = "benchmarl" if losses else "torchrl"
@@ -174,7 +273,21 @@ def torch_layers(state: dict, label) -> tuple[str, list[tuple[np.ndarray, np.nda
     if len(prefixes) != 1:
         raise ValueError(f"{label}: expected one MultiAgentMLP's weights (...params.K.weight), found "
                          f"{prefixes or 'none'}")
-    return library, _chain(params, prefixes[0])
+    return library, _checked(_chain(params, prefixes[0], label), label)
+
+
+def _checked(layers, label) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``layers`` (tensors or arrays) as float64 arrays, once their shapes passed :func:`check_layers`."""
+    if not layers:
+        raise ValueError(f"{label}: no dense layers found")
+    check_layers(layers, label)
+    for (w1, _), (w2, _) in zip(layers, layers[1:]):
+        if w1.shape[-2] != w2.shape[-1] or tuple(w1.shape[:-2]) != tuple(w2.shape[:-2]):
+            raise ValueError(f"{label}: layer widths do not chain ({tuple(w1.shape)} then {tuple(w2.shape)})")
+    try:
+        return [(_f64(w), _f64(b)) for w, b in layers]
+    except MemoryError:
+        raise ValueError(f"{label}: its layers ran out of memory (MemoryError); refused") from None
 
 
 def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
@@ -184,28 +297,28 @@ def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
         raw = read_bounded(p / RLLIB_STATE, LARGE_FILE, "RLlib module state")
         try:
             state = _ArraysOnly(io.BytesIO(raw)).load()
+        except MemoryError:
+            raise ValueError(f"{p / RLLIB_STATE}: loading it ran out of memory (MemoryError); refused") from None
         except Exception as e:  # noqa: BLE001 - any failure to read it as data refuses it
             raise ValueError(f"{p / RLLIB_STATE}: not an RLlib module state readable as data ({e})") from None
-        params = _flat(state) if isinstance(state, dict) else {}
-        layers = [layer for prefix in _RLLIB_LAYERS for layer in _chain(params, prefix.rstrip("."))]
-        library = "rllib"
-    else:
-        import torch
-
-        try:
-            state = torch.load(io.BytesIO(read_bounded(p, LARGE_FILE, "checkpoint")), weights_only=True,
-                               map_location="cpu")
-        except Exception as e:  # noqa: BLE001 - weights_only refuses anything that is not data
-            raise ValueError(f"{p}: not a torch checkpoint readable as data ({e})") from None
         if not isinstance(state, dict):
-            raise ValueError(f"{p}: a torch file holding {type(state).__name__}, not a state dict")
-        library, layers = torch_layers(state, p)
-    if not layers:
-        raise ValueError(f"{p}: no dense layers found")
-    for (w1, _), (w2, _) in zip(layers, layers[1:]):
-        if w1.shape[-2] != w2.shape[-1] or w1.ndim != w2.ndim:
-            raise ValueError(f"{p}: layer widths do not chain ({w1.shape} then {w2.shape})")
-    return library, layers
+            raise ValueError(f"{p / RLLIB_STATE}: holds {type(state).__name__}, not a module state (a dict)")
+        check_tensors(state, p / RLLIB_STATE)
+        params = _flat(state)
+        return "rllib", _checked([layer for prefix in _RLLIB_LAYERS
+                                  for layer in _chain(params, prefix.rstrip("."), p)], p)
+    import torch
+
+    try:
+        state = torch.load(io.BytesIO(read_bounded(p, LARGE_FILE, "checkpoint")), weights_only=True,
+                           map_location="cpu")
+    except MemoryError:
+        raise ValueError(f"{p}: loading it ran out of memory (MemoryError); refused") from None
+    except Exception as e:  # noqa: BLE001 - weights_only refuses anything that is not data
+        raise ValueError(f"{p}: not a torch checkpoint readable as data ({e})") from None
+    if not isinstance(state, dict):
+        raise ValueError(f"{p}: a torch file holding {type(state).__name__}, not a state dict")
+    return torch_layers(state, p)
 
 
 class MLPNet(NamedTuple):
@@ -322,5 +435,6 @@ class ForeignActor(CompiledPolicy):
         return mlp_law, (self._net,)
 
 
-__all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "MLPNet", "config_file", "describe", "files",
-           "is_foreign", "mlp_law", "mlp_rollout", "read_config", "read_layers"]
+__all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "MAX_BLOCKS", "MAX_ELEMENTS", "MAX_INPUTS",
+           "MAX_LAYERS", "MAX_WIDTH", "MLPNet", "check_layers", "check_tensor", "check_tensors", "config_file",
+           "describe", "files", "is_foreign", "mlp_law", "mlp_rollout", "read_config", "read_layers"]
