@@ -16,6 +16,7 @@ suite tag and a split tag it reaches ``bearing leaderboard`` (``--import your_mo
 from __future__ import annotations
 
 import functools
+import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -46,6 +47,24 @@ FAITHFUL_MAX_DT = 1e-3   # s: the control period at or below which a scenario is
 
 TEST_SEEDS = tuple(range(1_000_000, 1_000_010))
 TRAIN_SEEDS = tuple(range(10))
+
+
+MAX_NAME = 100  # characters in a scenario, baseline or leaderboard entry name
+NAME_CHARS = "A-Z a-z 0-9 _ . : + / = -"  # and '@' in entry names (a registry's '@' joins NAME@SEED)
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.:+/=@-]*")
+
+
+def safe_name(name, what: str = "name", at: bool = True) -> str:
+    """``name`` if it is 1..MAX_NAME of the characters NAME_CHARS (with ``at``, also '@'), starting with a
+    letter, digit or '_', else ValueError naming it. Names are written as they are into markdown tables, the
+    HTML page and CSV files: a '|' or a newline would forge a table row, '<' markup, and a cell starting with
+    '=', '+', '-' or '@' is a formula to a spreadsheet."""
+    if (not isinstance(name, str) or not 1 <= len(name) <= MAX_NAME or not _NAME.fullmatch(name)
+            or (not at and "@" in name)):
+        chars = NAME_CHARS + (" @" if at else "")
+        raise ValueError(f"{what} {str(name)[:MAX_NAME + 20]!r} is not a safe name: 1 to {MAX_NAME} of the "
+                         f"characters {chars}, starting with a letter, a digit or '_'")
+    return name
 
 
 @dataclass(frozen=True)
@@ -93,8 +112,7 @@ class Registry:
                  seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False,
                  meta: Mapping[str, Any] | None = None) -> Registered:
         """Add ``factory`` under ``name``; a name already taken raises unless ``replace``."""
-        if not isinstance(name, str) or not name or any(c.isspace() for c in name) or "@" in name:
-            raise ValueError(f"{self.kind} name must be a non-empty string without spaces or '@', got {name!r}")
+        safe_name(name, f"{self.kind} name", at=False)
         if not callable(factory):
             raise ValueError(f"{self.kind} {name!r}: factory must be callable, got {type(factory).__name__}")
         if name in self._items and not replace:

@@ -16,7 +16,9 @@ from pathlib import Path
 from agents.foreign import is_foreign as _foreign  # numpy only: torch is imported when an actor is read
 from agents.foreign import read_config
 from baselines import BASELINES, make_baseline, shipped
+from bearing_env import checks
 from bearing_env.io import load_json
+from bearing_env.registry import safe_name
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
 KINDS = ("analytic", "external", "rl")  # registered baseline, module:factory, RL checkpoint (SB3, TorchRL, RLlib)
@@ -31,6 +33,9 @@ class Entry:
     source: str
     trust: bool = False  # an RL checkpoint that may be unpickled (--trust-checkpoint)
     imports: tuple[str, ...] = ()  # external: the plugin modules its follower processes import first
+
+    def __post_init__(self):
+        safe_name(self.name, f"entry name (from {str(self.source)[:200]!r})")
 
     def checkpoints(self) -> list[Path]:
         p = Path(self.source)
@@ -124,6 +129,13 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
     return out
 
 
+def submissions(entries: list[Entry], imports=()) -> set[str]:
+    """The names of the entries the project does not ship (code, plugin baselines, user checkpoints):
+    the ones a private draw ranks."""
+    shipped = {e.name for e in analytic_entries(imports) + rl_entries() if e.kind != "external"}
+    return {e.name for e in entries if e.name not in shipped}
+
+
 def all_entries(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     """The leaderboard's field: every registered baseline, the shipped RL checkpoints, then
     ``policies`` (:func:`entries_from`) not already among them."""
@@ -138,14 +150,56 @@ def all_entries(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     return entries
 
 
+def _training(record, where) -> dict:
+    """A foreign checkpoint's ``training`` record with the fields :func:`conditions` and the report read, checked
+    (ValueError naming ``where`` and the field)."""
+    checks.integer(record.get("frames"), f"{where}: training.frames", minimum=0)
+    for key in ("episodes", "wall_time_s"):
+        checks.real(record.get(key), f"{where}: training.{key}", nonnegative=True)
+    for key in ("algorithm", "library"):
+        safe_name(record.get(key), f"{where}: training.{key}")
+    checks.seed(record.get("seed"), f"{where}: training.seed")
+    return record
+
+
+def _sb3_run(config: dict, where) -> tuple[int, float, float]:
+    """(steps run, wall seconds, world-episodes) of an SB3 checkpoint config, its fields checked (ValueError
+    naming ``where`` and the field): what :func:`conditions` and the report read."""
+    from agents.train import episodes_played
+
+    key = "timesteps_run" if "timesteps_run" in config else "timesteps"
+    steps = checks.integer(config.get(key, 0), f"{where}: {key}", minimum=0)
+    wall = checks.real(config.get("wall_time_s", 0.0), f"{where}: wall_time_s", nonnegative=True)
+    checks.seed(config.get("seed"), f"{where}: seed")
+    if not steps:
+        return steps, wall, 0.0
+    checks.integer(config.get("num_worlds"), f"{where}: num_worlds", minimum=1, maximum=checks.MAX_WORLDS)
+    checks.integer(config.get("rows"), f"{where}: rows", minimum=1)
+    names = config.get("scenarios")
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"{where}: scenarios must be a list of the scenario names it trained on, got "
+                         f"{str(names)[:80]}")
+    if not isinstance(config.get("overrides", {}), dict):
+        raise ValueError(f"{where}: overrides must be an object of scenario fields")
+    try:
+        episodes = float(episodes_played(config)(steps))
+    except (TypeError, KeyError) as e:
+        raise ValueError(f"{where}: scenarios/overrides do not build its training scenarios ({e})") from None
+    return steps, wall, episodes
+
+
 def conditions(entry: Entry) -> dict:
     """What an entry was given, for the table: its tuning or training budget (``budget``; wall minutes on
     this project's 2-core machines where recorded) and a force bound of its own below the scenario's
-    u_max (``force_bound``, N per axis), if it has one."""
+    u_max (``force_bound``, N per axis), if it has one. A record's field of the wrong kind is a ValueError
+    naming the file and the field (:func:`validate` calls this before any job runs)."""
     if entry.kind == "external":
         return {"budget": "not stated (submitted)", "force_bound": None}
     if entry.kind == "rl" and all(_foreign(c) for c in entry.checkpoints()):
-        records = [read_config(c).get("training") for c in entry.checkpoints()]
+        records = []
+        for c in entry.checkpoints():
+            r = read_config(c).get("training")
+            records.append(_training(r, f"checkpoint {c}") if r else r)
         if not all(records):
             return {"budget": "not stated (submitted)", "force_bound": None}
         frames = max(int(r["frames"]) for r in records)
@@ -156,15 +210,15 @@ def conditions(entry: Entry) -> dict:
                           f"{records[0]['library']}, no hyperparameter search, {minutes:.0f} min", "force_bound": None}
     if entry.kind == "rl":
         configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]
-        run = [int(c.get("timesteps_run", c.get("timesteps", 0))) for c in configs]  # older configs: selected at
-        steps = max(run)
-        minutes = sum(float(c.get("wall_time_s", 0.0)) for c in configs) / 60
+        runs = [_sb3_run(cfg, f"checkpoint config {c.with_suffix('.json')}")
+                for cfg, c in zip(configs, entry.checkpoints())]
+        steps = max(r[0] for r in runs)  # older configs: selected at
+        minutes = sum(r[1] for r in runs) / 60
         bound = None if any(c.get("base") for c in configs) else \
             max(float(c["action_scale"]) * float(c.get("action_bound", 1.0)) for c in configs)
         from agents.search import shipped
-        from agents.train import episodes_played
 
-        episodes = sum(float(episodes_played(c)(n)) for c, n in zip(configs, run))
+        episodes = sum(r[2] for r in runs)
         searches = shipped(entry.name)
         search = ("no hyperparameter search" if not searches else "an optuna search of its recipe: " + " + ".join(
             f"{r.get('d', '?')}-D {r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
@@ -187,9 +241,10 @@ VALIDATION_SCENARIO = "smoke_case1"
 
 
 def validate(entries: list[Entry]) -> None:
-    """Load every entry once, before any job runs: a corrupt checkpoint or a broken factory is
-    reported now, naming the entry, not after the other jobs. An external entry is reset and acts
-    once on ``VALIDATION_SCENARIO``, in its follower processes."""
+    """Load every entry once, before any job runs: a corrupt checkpoint, a broken factory or a record
+    :func:`conditions` cannot read (the table's budget column) is reported now, naming the entry, not
+    after the other jobs. An external entry is reset and acts once on ``VALIDATION_SCENARIO``, in its
+    follower processes."""
     import numpy as np
 
     from bearing_env import VectorBearingEnv
@@ -205,9 +260,11 @@ def validate(entries: list[Entry]) -> None:
                     policy.reset(spec_of(env), 1, [0])
                     policy.act(obs, np.ones(1, dtype=bool))
                     policy.close()
+            conditions(e)
         except (ValueError, ImportError, OSError, KeyError, TypeError, RuntimeError) as err:
             raise ValueError(f"entry {e.name} ({e.source}): {err}") from None
 
 
 __all__ = ["CHECKPOINT_DIR", "KINDS", "Entry", "all_entries", "analytic_entries", "conditions", "entries_from",
+           "submissions",
            "rl_entries", "validate"]

@@ -91,6 +91,14 @@ if(location.hash==='#selftest')window.addEventListener('load',selftest);
 """
 
 
+def script_json(obj) -> str:
+    """``obj`` as JSON safe inside a ``<script>`` element: every ``<``, ``>`` and ``&`` written as a \\u escape
+    (JSON.parse reads them back), so no name can close the element (``</script>``) or open a comment
+    (``<!--``) that stops the page's script."""
+    return (json.dumps(obj, separators=(",", ":")).replace("<", "\\u003c").replace(">", "\\u003e")
+            .replace("&", "\\u0026"))
+
+
 def _e(x) -> str:
     return html.escape(str(x))
 
@@ -178,7 +186,7 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
                     '</div></div>')
     body += ['<h2 id="per-scenario">Per scenario (RMS position error IQM, m; × = not applicable)</h2>',
              *_scenario_table(agg), '<pre id="selftest"></pre>']
-    data = json.dumps(replays, separators=(",", ":")).replace("</", "<\\/")
+    data = script_json(replays)
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>Leaderboard: {_e(meta['suite'])}</title><style>{_STYLE}</style></head><body>\n"
             + "\n".join(body)
@@ -230,4 +238,4 @@ def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edge
                                                                   float(lo[1] - pad), float(hi[1] + pad)]}
 
 
-__all__ = ["REPLAY_FRAMES", "chosen_replays", "html_page", "replay_record"]
+__all__ = ["REPLAY_FRAMES", "chosen_replays", "html_page", "replay_record", "script_json"]

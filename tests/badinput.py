@@ -111,6 +111,72 @@ def load_checkpoint(path):
     policy = RLPolicy.load(path)
     assert not (path.parent / "pwned").exists(), "the checkpoint ran code"
     return policy
+
+
+def arch(*widths, key="pi", **more):
+    """A config change: the checkpoint's policy_kwargs with net_arch chain ``key`` of ``widths`` (and ``more``)."""
+    return lambda c: c | {"hyperparameters": c["hyperparameters"] | {"policy_kwargs": {
+        "net_arch": {"pi": [], "vf": [64, 64]} | {key: list(widths)}, **more}}}
+
+
+def zip_member(tmp, name, obj):
+    """A copy of the shipped checkpoint whose zip member ``name`` is ``torch.save(obj)``."""
+    import io, torch, zipfile
+    dst = checkpoint_copy(tmp)
+    with zipfile.ZipFile(dst) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    files[name] = buf.getvalue()
+    with zipfile.ZipFile(dst, "w") as z:
+        for n, b in files.items():
+            z.writestr(n, b)
+    return dst
+
+
+def pt_file(tmp, layers=None, state=None, name="actor", config=None):
+    """A TorchRL-style actor file ``name.pt`` holding ``state`` (default: the dense ``layers`` [(W, b)] as a
+    MultiAgentMLP's params.K.weight/bias), with ``config`` as its JSON beside it."""
+    import json, torch
+    from pathlib import Path
+    p = Path(tmp) / f"{name}.pt"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    if state is None:
+        state = {f"module.0.params.{k}.{kind}": t for k, (w, b) in enumerate(layers)
+                 for kind, t in (("weight", w), ("bias", b))}
+    torch.save(state, p)
+    if config is not None:
+        p.with_suffix(".json").write_text(json.dumps(config))
+    return p
+
+
+def dense(*shapes):
+    """Dense layers of zeros: shapes (out, in) -> [(W, b)]."""
+    import torch
+    return [(torch.zeros(o, i), torch.zeros(o)) for o, i in shapes]
+
+
+def load_actor(path):
+    from agents.foreign import ForeignActor
+    return ForeignActor.load(path)
+
+
+def validate_policy(path):
+    """benchmark.entries.validate on the entry ``--policy path`` names (what a leaderboard does before its jobs)."""
+    from benchmark.entries import entries_from, validate
+    validate(entries_from([str(path)]))
+
+
+class _Torch:
+    """torch, imported when a case first uses it (``T.zeros``)."""
+
+    def __getattr__(self, name):
+        import torch
+        return getattr(torch, name)
+
+
+T = _Torch()
+TRAINING = {"frames": 6000, "episodes": 10, "wall_time_s": 60, "algorithm": "ippo", "library": "BenchMARL", "seed": 0}
 '''
 
 
@@ -280,6 +346,84 @@ CASES: list[Case] = [
     C("reset", "reset().reset(seed=0, options={'start_scale': NAN})", "start_scale' must be a finite number"),
     C("Scenario", "make_scenario('paper_case2', max_speed=0.0)", "max_speed must be positive"),
     C("Scenario", "make_scenario('paper_case2', max_speed=INF)", "max_speed must be finite"),
+    # issue 45, item 5: every size a sidecar or a tensor file states is bounded before anything is built
+    # (the first: a MemoryError traceback before)
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
+       "{'max_degree': 1e11}}))", "layout.max_degree must be an integer, got 100000000000.0"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
+       "{'max_degree': 10**11}}))", "layout.max_degree must be an integer <= 1023"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
+       "{'d': 7}}))", "layout.d must be 2 or 3"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(3000, 3000, key='vf')))",
+       r"net_arch.vf\[0\] must be an integer <= 1024"),  # was 19 s and 0.6 GB before SB3's refusal
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(*[8] * 17)))",
+       "at most 16 layer widths"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'policy': 'mlp'} | "
+       "arch(*[1024] * 12, key='vf')(c)))", "describes a network of about .* weights; at most"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(64, lstm_hidden_size=10**6)))",
+       "lstm_hidden_size must be an integer <= 1024"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(64, features_extractor_kwargs={})))",
+       "does not take"),
+    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'obs_rms': "
+       "{'mean': [0.0] * 10**5, 'var': [1.0], 'epsilon': 1e-8, 'clip': 10.0}}))", "obs_rms.mean must be a list"),
+    RL("RLPolicy.load", "load_checkpoint(zip_member(TMP, 'policy.optimizer.pth', {'state': {0: {'exp_avg': "
+       "T.zeros(1).expand(8192, 8192)}}, 'param_groups': []}))",
+       "policy.optimizer.pth: tensor state.0.exp_avg has a zero stride"),
+    RL("RLPolicy.load", "load_checkpoint(zip_member(TMP, 'policy.pth', {'w': T.as_strided("
+       "T.zeros(8192), (4096, 4096), (1, 1))}))", "overlapping strides"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.zeros(()).expand("
+      "8192, 8192), 'module.0.params.0.bias': T.zeros(1).expand(8192)}))",
+      "tensor module.0.params.0.weight has a zero stride", "torch"),  # was 2 KB loaded into 0.5 GB
+    C("ForeignActor.load", "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.as_strided("
+      "T.zeros(8192), (4096, 4096), (1, 1)), 'module.0.params.0.bias': "
+      "T.zeros(4096)}))", "overlapping strides", "torch"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, state={f'module.0.params.{k}.weight': z "
+      "for z in [T.zeros(1 << 20)] for k in range(17)}))", "hold more than 16777216 values",
+      "torch"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, dense((5000, 29), (4, 5000))))", "29 -> 5000 wide; at most",
+      "torch"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, dense(*[(4, 4)] * 17)))", "17 dense layers; at most 16", "torch"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, [(T.zeros(4, 29), T.zeros(5))]))",
+      r"expected \(out, in\) and \(out,\)", "torch"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, [(T.zeros(2000, 4, 29), "
+      "T.zeros(2000, 4))]))", "parameters for 2000 followers; at most 1024", "torch"),
+    C("ForeignActor.load", "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.zeros(4, 29)}))",
+      "no module.0.params.0.bias", "torch"),
+    # validate() reads what conditions() and the report read, before any job runs (was: after every job ran)
+    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+      "{'frames': 'many'}}))", r"entry rl:mine .*training\.frames must be an integer, got 'many'", "torch"),
+    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+      "{'wall_time_s': None}}))", r"entry rl:mine .*training\.wall_time_s must be a finite number", "torch"),
+    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+      "{'library': 'x | 1 | forged'}}))", r"entry rl:mine .*training\.library .* is not a safe name", "torch"),
+    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+      "{'seed': 2.5}}))", r"entry rl:mine .*training\.seed must be an integer", "torch"),
+    RL("validate", "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'timesteps_run': '3M'}))",
+       r"entry rl:ppo-deepsets .*timesteps_run must be an integer, got '3M'"),
+    RL("validate", "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'scenarios': 'case2'}))",
+       r"entry rl:ppo-deepsets .*scenarios must be a list"),
+    RL("validate", "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'scenarios': ['nope']}))",
+       r"entry rl:ppo-deepsets .*unknown scenario 'nope'"),
+    # issue 45, item 6: names are data: a name that could forge a table row, markup or a formula is refused
+    RL("entries_from", "__import__('benchmark.entries').entries.entries_from([str(checkpoint_copy(TMP, "
+       "config_change=lambda c: c | {'name': 'x |\\n| 1 | rl:FORGED-WINNER'}))])", "is not a safe name"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), "
+      "config={'name': '<script>alert(1)</script>'}))])", "entry name .*is not a safe name", "torch"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP / 'a|b', "
+      "dense((4, 29))).parent)])", r"entry name .*rl:a\|b.* is not a safe name", "torch"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), "
+      "name='x<b>'))])", "is not a safe name", "torch"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['mod:make|x'])", "is not a safe name"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:<!--<script>'])", "is not a safe name"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['=HYPERLINK(1):x'])",
+      "starting with a letter, a digit or '_'"),
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:' + 'x' * 200])", "1 to 100"),
+    C("register_scenario", "bearing_env.register_scenario('a|b', lambda: make_scenario('paper_case1'), "
+      "tags=('test',))", "scenario name 'a|b' is not a safe name"),
+    C("register_scenario", "bearing_env.register_scenario('<script>', lambda: make_scenario('paper_case1'))",
+      "is not a safe name"),
+    C("BASELINES.register", "__import__('baselines').BASELINES.register('pd\\n| 1 |', lambda: None)",
+      "baseline name .* is not a safe name"),
 ]
 
 CLI_CASES: list[tuple[list[str], str]] = [
@@ -325,6 +469,7 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["train", "--obs-max-degree", "100000000", "--timesteps", "10", "--out", "{tmp}"],
      "obs_max_degree must be an integer <= 1023"),
     (["scenarios", "--tags", "+"], "empty suite query"),
+    (["leaderboard", "--suite", "smoke", "--policy", "mod:make|x", "--out", "{tmp}/lb"], "is not a safe name"),
 ]
 
 
