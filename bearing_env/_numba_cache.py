@@ -113,6 +113,8 @@ def serialise_cache_writes() -> None:
         from numba.core.caching import IndexDataCacheFile
     except ImportError:  # no fcntl (Windows) or another numba layout: numba's own behaviour
         return
+    if os.environ.get("BEARING_FORMATION_SANDBOX"):  # a sandboxed follower: its cache is a private copy, and
+        return                                       # its seccomp filter refuses file locks
     if not hasattr(IndexDataCacheFile.save, "__wrapped__"):
         IndexDataCacheFile.save = _locked(IndexDataCacheFile.save, fcntl.LOCK_EX)
         IndexDataCacheFile.load = _locked(IndexDataCacheFile.load, fcntl.LOCK_SH)

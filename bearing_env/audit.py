@@ -4,8 +4,10 @@
 stops a submitted policy from coordinating through the batch (from all rows of a world the
 distance between two followers is exact and a leader's position follows by triangulation). The
 audit checks it instead of trusting it: two fresh copies of the policy act on the same closed-loop
-episode, one on the true observations and one where, in world w, follower w's observation (every
-entry but the neighbour mask) is perturbed from the first step on. Every other row — the other
+episode, one on the true observations and one where, in world w, follower w mod n_f's observation
+(every entry but the neighbour mask) is perturbed from the first step on (:class:`Shadowed`; the
+leaderboard runs it on the scored episodes of code the project does not ship, and on a side episode
+of n_f worlds for its own entries). Every other row — the other
 followers of world w and all rows of the other worlds — must get bit-identical actions at every
 step; one differing bit makes the entry centralised. Stateful policies (η, Θ̂, integrals, frame
 stacks, LSTM state) are covered because the perturbation runs through the whole history.
@@ -17,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .policy import spec_of
+
+AUDIT_SCALE = 0.05  # standard deviation of the perturbation added to the audited follower's observation
 
 
 @dataclass(frozen=True)
@@ -33,7 +37,7 @@ class Audit:
                 "first_violation": self.first_violation}
 
 
-def audit_decentralisation(make_policy, scenario, steps: int | None = 20, seed: int = 0, scale: float = 0.05,
+def audit_decentralisation(make_policy, scenario, steps: int | None = 20, seed: int = 0, scale: float = AUDIT_SCALE,
                            env_kwargs=None) -> Audit:
     """Audit the policy ``make_policy()`` builds on ``scenario`` (see the module docstring) for
     ``steps`` control steps (None: the whole episode). ``make_policy`` is called twice: the two
@@ -47,50 +51,77 @@ def audit_decentralisation(make_policy, scenario, steps: int | None = 20, seed: 
     n_f = scenario.n_f
     env = VectorBearingEnv(scenario, num_worlds=n_f, **(env_kwargs or {}))
     steps = env.max_cycles if steps is None else int(min(steps, env.max_cycles))
-    truth, perturbed = make_policy(), make_policy()
-    if truth is perturbed:
-        raise ValueError("make_policy must build a fresh policy on each call")
+    policy = Shadowed(make_policy(), make_policy(), seed, scale)
     try:
-        return _audit(truth, perturbed, env, steps, seed, scale)
+        return _audit(policy, env, steps, seed)
     finally:
-        for p in (truth, perturbed):
+        policy.close()
+
+
+class Shadowed:
+    """A policy that acts as ``truth`` and audits itself on the episode it plays: at every act, the
+    fresh copy ``shadow`` acts on the same observations but with follower ``w % n_f``'s row of world
+    w perturbed (every entry but the neighbour mask, from the first step on); every other row's
+    action must be bit-identical. The episode, its seeds, its world count and its length are the
+    scored job's own, so a policy has nothing to tell an audit from a scored run by. ``audit()``
+    says what was seen so far."""
+
+    def __init__(self, truth, shadow, seed: int = 0, scale: float = AUDIT_SCALE):
+        if truth is shadow:
+            raise ValueError("make_policy must build a fresh policy on each call (the audit needs two copies)")
+        self.truth, self.shadow, self.scale, self._seed = truth, shadow, float(scale), seed
+        self.steps, self.worst, self.first = 0, 0.0, None
+
+    def reset(self, spec, num_worlds, seed=None) -> None:
+        for p in (self.truth, self.shadow):
+            p.reset(spec, num_worlds, seed)
+        layout, self._n_f = spec.layout, spec.n_f
+        self._mask = np.zeros(layout.size, dtype=bool)
+        self._mask[[layout.slot(k).start for k in range(layout.max_degree)]] = True
+        self._w = np.arange(num_worlds)
+        self._keep = np.ones((num_worlds, spec.n_f), dtype=bool)
+        self._keep[self._w, self._w % spec.n_f] = False          # rows allowed to change
+        self._rng = np.random.default_rng(self._seed)
+        self.steps, self.worst, self.first = 0, 0.0, None
+
+    def act(self, obs, episode_start):
+        noisy = np.array(obs, dtype=np.float64)
+        rows = noisy[self._w, self._w % self._n_f]
+        noisy[self._w, self._w % self._n_f] = rows + np.where(self._mask, 0.0,
+                                                              self.scale * self._rng.standard_normal(rows.shape))
+        u = np.array(self.truth.act(obs, episode_start), dtype=np.float64)  # copies: one array returned twice
+        u_shadow = np.array(self.shadow.act(noisy, episode_start), dtype=np.float64)  # is no proof
+        changed = (u != u_shadow).any(axis=-1) & self._keep
+        if changed.any():
+            self.worst = max(self.worst, float(np.abs(u - u_shadow).max(axis=-1)[changed].max()))
+            if self.first is None:
+                ww, ii = np.argwhere(changed)[0]
+                self.first = (self.steps, int(ww), int(ii))
+        self.steps += 1
+        return u
+
+    def audit(self) -> Audit:
+        return Audit(self.first is None, self.steps, self.worst, self.first)
+
+    def close(self) -> None:
+        for p in (self.truth, self.shadow):
             if callable(getattr(p, "close", None)):
                 p.close()
 
 
-def _audit(truth, perturbed, env, steps: int, seed: int, scale: float) -> Audit:
+def _audit(policy: Shadowed, env, steps: int, seed: int) -> Audit:
     n_f = env.n_f
     seeds = [seed + w for w in range(n_f)]
-    spec = spec_of(env)
-    for p in (truth, perturbed):
-        p.reset(spec, n_f, seeds)
+    policy.reset(spec_of(env), n_f, seeds)
     obs, _ = env.reset(seed=seeds)
-    rng = np.random.default_rng(seed)
-    mask = np.zeros(env.layout.size, dtype=bool)
-    mask[[env.layout.slot(k).start for k in range(env.layout.max_degree)]] = True
-    w = np.arange(n_f)
-    keep = np.ones((n_f, n_f), dtype=bool)
-    keep[w, w] = False                                     # rows allowed to change: (w, follower w)
     start = np.ones(n_f, dtype=bool)
-    worst, first = 0.0, None
-    for k in range(steps):
-        noisy = obs.copy()
-        noisy[w, w] += np.where(mask, 0.0, scale * rng.standard_normal((n_f, env.layout.size)))
-        u = np.array(truth.act(obs, start), dtype=np.float64)  # copies: one array returned twice is no proof
-        u_noisy = np.array(perturbed.act(noisy, start), dtype=np.float64)
-        diff = np.abs(u - u_noisy).max(axis=-1)
-        changed = (u != u_noisy).any(axis=-1) & keep
-        if changed.any():
-            worst = max(worst, float(diff[keep].max()))
-            if first is None:
-                ww, ii = np.argwhere(changed)[0]
-                first = (k, int(ww), int(ii))
+    for _ in range(steps):
+        u = policy.act(obs, start)
         start = np.zeros(n_f, dtype=bool)
         obs, _, term, trunc, _ = env.step(np.clip(u, -env.scenario.u_max, env.scenario.u_max))
         if np.any(term | trunc):
-            steps = k + 1
             break
-    return Audit(first is None, steps, worst, first)
+    return policy.audit()
 
 
-__all__ = ["Audit", "audit_decentralisation"]
+__all__ = ["AUDIT_SCALE", "Audit", "Shadowed", "audit_decentralisation"]

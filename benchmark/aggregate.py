@@ -115,7 +115,9 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
             per_track[f"{e}|{t}"] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
                                      | (_summary(mine, f"{e}|{t}") if mine else {}))
     agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
-           "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode)}
+           "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode),
+           "isolation": {e: sorted({res["audit"]["isolation"] for res in results if res["entry"] == e
+                                    and "isolation" in res.get("audit", {})}) for e in entries if kind[e] == "external"}}
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
     agg["versus_best_analytic"] = {t: _versus_best_analytic(agg, t, cells, track_of, kind) for t in TRACKS}
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
@@ -310,6 +312,48 @@ def _summary(cells: list[Cell], key: str) -> dict:
             "control_effort_median": float(np.median([r["control_effort"] for r in rs]))}
 
 
+def private_draw(public: dict, private: dict, submitted) -> dict:
+    """Per track, the private draw's ranking (:func:`ranked` on ``private``, the aggregate of every entry
+    on episodes drawn from a secret seed) and, per ``submitted`` entry ranked there, its public/private
+    gap: the ratio of its geometric-mean RMS errors, private over public (failures at FAILED_RMS), with a
+    95 % CI (the two draws' episodes resampled independently, within scenario; training runs, the same
+    checkpoints on both, resampled together). A gap above 1 is error the public episodes did not show."""
+    out = {}
+    for t in TRACKS:
+        order = ranked(private, t)
+        if not order:
+            continue
+        gaps = {}
+        for v in order:
+            e = v["entry"]
+            if e not in submitted or f"{e}|{t}" not in public["per_track"]:
+                continue
+            boots, ests, runs = [], [], None
+            for agg in (public, private):
+                arrays = _objectives(agg, e, t)
+                runs = _run_draws(_rng("private", e, t, "runs"), arrays[0].shape[1]) if runs is None else runs
+                boots.append(_per_episode(arrays, _episode_draws(_rng("private", e, t, str(len(boots))), arrays),
+                                          runs).mean(axis=1))
+                ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
+            lo, hi = _interval(boots[1] - boots[0])
+            gaps[e] = (10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi)
+        out[t] = {"ranking": [{"rank": k + 1, "entry": v["entry"], "submitted": v["entry"] in submitted,
+                               "objective_mean": v["objective_mean"], "episodes": v["episodes"],
+                               "complete": v["complete"], "gap": gaps.get(v["entry"])}
+                              for k, v in enumerate(order)]}
+    return out
+
+
+def _objectives(agg: dict, entry: str, track: str) -> list[np.ndarray]:
+    """The (episodes, runs) objective arrays of ``entry`` on ``track``'s scenarios, from an aggregate's rows."""
+    single = set(agg["single_episode"])
+    by: dict[str, list] = {}
+    for r in agg["episodes"]:
+        if r["entry"] == entry and r["track"] == track:
+            by.setdefault(r["scenario"], []).append(r)
+    return [Cell.of(rs, s in single).objective for s, rs in sorted(by.items())]
+
+
 def ranked(agg: dict, track: str) -> list[dict]:
     """The track's entries, best first: complete ones by their mean objective (log10 of the geometric-mean
     RMS error, failures at FAILED_RMS), then the partial ones."""
@@ -318,5 +362,5 @@ def ranked(agg: dict, track: str) -> list[dict]:
 
 
 __all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
-           "paired", "ranked", "step_check",
+           "paired", "private_draw", "ranked", "step_check",
            "success_ci", "two_level_ci"]

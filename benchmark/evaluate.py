@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from bearing_env import VectorBearingEnv
-from bearing_env.audit import audit_decentralisation
+from bearing_env.audit import Shadowed, audit_decentralisation
 from bearing_env.rollout import SUCCESS_THRESHOLD, Rollout, rollout
 
 SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
@@ -24,7 +24,8 @@ FAILED_RMS = 10.0           # m: the RMS error a collided or diverged episode co
 PRIMARY = "rms_position_error"
 FAILURES = ("collision", "diverged")
 CURVE_POINTS = 300          # samples of the mean error curve a job returns
-AUDIT_STEPS = 20            # steps of the audit of the project's own entries; foreign ones: the whole episode
+AUDIT_STEPS = 20            # steps of the side-episode audit of the project's own entries (foreign ones: audited
+#                             on their scored episodes)
 
 METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
            "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
@@ -125,21 +126,33 @@ def evaluate(job) -> dict:
     base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track,
             **({"refined": True} if job.refined else {})}
     rows, curves, audits = [], [], []
-    foreign = entry.kind == "external"  # run one follower per sandboxed process (benchmark.harness)
+    foreign = entry.kind == "external"  # one follower per sandboxed process (benchmark.harness), audited in play
     for make in entry.factories():
         policy = make()
         kwargs = env_kwargs(policy, scenario)
         if kwargs is None:
             continue
-        # checked, not trusted: follower i's actions must not move when follower j's observations do
-        audit = audit_decentralisation(make, scenario, steps=None if foreign else AUDIT_STEPS, env_kwargs=kwargs)
-        audits.append(audit.as_dict() | ({"isolation": policy.isolation} if foreign else {}))
         env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
-        try:
+        # checked, not trusted: follower i's actions must not move when follower j's observations do
+        if foreign:  # on the scored episodes themselves: nothing to tell the audit from the score by
+            from .harness import Refused
+
+            played = Shadowed(policy, make(), seed=seeds[0])
+            for p in (played.truth, played.shadow):
+                p.job_budget = p.budget(env.max_cycles)
+            try:
+                r = rollout(played, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+            except Refused as e:
+                return {**base, "applicable": False, "rows": [], "curve": None,
+                        "audit": {**played.audit().as_dict(), "decentralised": False, "refused": str(e),
+                                  "isolation": policy.isolation}}
+            finally:
+                played.close()
+            audits.append(played.audit().as_dict() | {"isolation": policy.isolation, "on": "scored episodes"})
+        else:
+            audit = audit_decentralisation(make, scenario, steps=AUDIT_STEPS, env_kwargs=kwargs)
+            audits.append(audit.as_dict() | {"on": f"side episode, {AUDIT_STEPS} steps"})
             r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
-        finally:
-            if foreign:
-                policy.close()
         run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
         rows += [{**base, "seed": s, **run, **m} for s, m in zip(seeds, episode_metrics(r))]
         idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))

@@ -4,133 +4,87 @@ A ``module:factory`` entry, and any baseline a plugin registered (``baselines.sh
 for it), acts through :class:`IsolatedPolicy`. For follower index k a process of its own imports
 the factory, builds the policy and, at every step, receives follower k's rows only (one per world,
 ``obs[:, k:k+1]``, with the episode-start flags) and returns follower k's actions as raw float64
-bytes (nothing the child sends is unpickled). The policy is reset with ``PolicySpec.n_f = 1``: it
-never holds the env, the simulator, privileged values, other followers' rows or the runner's
-objects, and its own ``compiled()`` kernel is never called.
+bytes (nothing the child sends is unpickled; an answer longer than expected is refused unread).
+The policy is reset with ``PolicySpec.n_f = 1`` and with opaque per-follower seeds (never the
+episode seeds): it never holds the env, the simulator, privileged values, other followers' rows,
+the episode's seeds or the runner's objects, and its own ``compiled()`` kernel is never called.
 
-Where the platform allows (Linux, as root), each follower process is also sandboxed before the
-factory's module is imported (:func:`sandbox`): new mount, network, IPC and PID namespaces; every
-mount read-only, with a private empty scratch folder (``TMPDIR``, ``HOME``) and ``/dev/shm``; no
-capabilities, no new privileges, not dumpable, killed with its parent. Two follower processes then
-share no writable file, socket, IPC object or signal target, and neither can read the other's memory
-or the evaluator's. Not guaranteed: timing (CPU load) as a covert channel, and reading files the
-machine already holds (read-only: the project's sources, earlier results). Elsewhere the processes
-are separate but not sandboxed (:func:`isolation` says which), so cooperating processes could still meet
-in a shared folder.
+Where :func:`benchmark.sandbox.unavailable` is None (Linux, root, bubblewrap, libseccomp), each
+follower process runs in :mod:`benchmark.sandbox` (its own uid, namespaces, seccomp allow-list and
+limits: see there what it guarantees and what it does not). Elsewhere the processes are separate but
+not isolated, and every row of the run says so (:func:`isolation` is ``not isolated``).
+
+Either way the follower gets a connection (a socketpair, the only descriptor it inherits), stdin
+from /dev/null and stdout/stderr on one pipe the evaluator drains, keeping at most
+:data:`OUTPUT_CAP` bytes (the tail is quoted when the follower fails). A follower that answers with
+a non-finite action, a wrong size, an error or not at all is refused by name (:class:`Refused`), and
+so is one that spends more than its job's budget (:meth:`IsolatedPolicy.budget`). :meth:`close`
+kills the follower's whole process group (and, sandboxed, every process of its uid).
 """
 from __future__ import annotations
 
-import ctypes
 import dataclasses
-import functools
-import multiprocessing
+import hashlib
 import os
+import pickle
+import socket
+import subprocess
 import sys
+import threading
 import time
+from multiprocessing.connection import Connection
 
 import numpy as np
 
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
-ANSWER_TIMEOUT = 120.0  # s a follower process may take for one reset or act before the entry is refused (its
-#                        start, a fresh interpreter importing numba and the policy, always gets at least this)
-_CLONE = {"ns": 0x00020000, "ipc": 0x08000000, "net": 0x40000000, "pid": 0x20000000}
-_MS_RDONLY, _MS_REMOUNT, _MS_BIND, _MS_REC, _MS_PRIVATE = 1, 32, 4096, 16384, 1 << 18
-_PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_CAPBSET_DROP, _PR_SET_NO_NEW_PRIVS = 1, 4, 24, 38
-SCRATCH = "/tmp/.bearing-formation-sandbox"  # an empty mount point; each sandbox mounts its own tmpfs on it
+from . import sandbox
+
+ANSWER_TIMEOUT = 120.0  # s a follower process may take for its start and reset (a fresh interpreter importing numba
+#                        and the policy on a loaded machine), and at most for one act
+STEP_BUDGET = 0.005     # s per control step a job's followers get on top of ANSWER_TIMEOUT (IsolatedPolicy.budget)
+OUTPUT_CAP = 64 << 10   # bytes of a follower's stdout/stderr kept (the rest is read and dropped)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-@functools.lru_cache(maxsize=1)
-def can_sandbox() -> bool:
-    """Whether :func:`sandbox` can run here: Linux, root, and the namespaces granted (a forked probe
-    unshares them; root in a container without CAP_SYS_ADMIN is refused)."""
-    if sys.platform != "linux" or os.geteuid() != 0:
-        return False
-    pid = os.fork()
-    if pid == 0:  # the probe: one system call, then gone
-        os._exit(0 if _libc().unshare(_CLONE["ns"] | _CLONE["ipc"] | _CLONE["net"] | _CLONE["pid"]) == 0 else 1)
-    _, status = os.waitpid(pid, 0)
-    return os.waitstatus_to_exitcode(status) == 0
+class Refused(RuntimeError):
+    """A foreign entry broke the harness's rules (error, silence, wrong or non-finite answer, over its
+    budget): the job is set aside with this message, which names the entry and the follower."""
 
 
 def isolation() -> str:
-    """``process+sandbox`` where :func:`can_sandbox`, else ``process``."""
-    return "process+sandbox" if can_sandbox() else "process"
+    """``sandbox`` where :mod:`benchmark.sandbox` works on this machine, else ``not isolated: <why>``."""
+    why = sandbox.unavailable()
+    return "sandbox" if why is None else f"not isolated: {why}"
 
 
-def _libc():
-    return ctypes.CDLL(None, use_errno=True)
+def opaque_seed(seed, follower: int) -> int | None:
+    """The seed follower ``follower`` is reset with for a world of episode seed ``seed``: a hash, so a
+    follower cannot tell which registered episode it is in from the seed (None stays None)."""
+    if seed is None:
+        return None
+    return int.from_bytes(hashlib.sha256(f"bearing-follower:{seed}:{follower}".encode()).digest()[:8], "little") >> 1
 
 
-def _check(rc: int, what: str) -> None:
-    if rc != 0:
-        err = ctypes.get_errno()
-        raise OSError(err, f"sandbox: {what}: {os.strerror(err)}")
-
-
-def sandbox() -> None:
-    """Enter the follower sandbox (see the module docstring). Call in a fresh process before any
-    foreign code runs; it forks once (a new PID namespace holds only the caller's children) and
-    returns in the child, which is PID 1 there; the original process waits and exits with it."""
-    import signal
-
-    libc = _libc()
-    os.makedirs(SCRATCH, mode=0o755, exist_ok=True)
-    _check(libc.unshare(_CLONE["ns"] | _CLONE["ipc"] | _CLONE["net"] | _CLONE["pid"]), "unshare")
-    pid = os.fork()
-    if pid:  # the outer process: nothing but waiting for the sandboxed one
-        _, status = os.waitpid(pid, 0)
-        os._exit(os.waitstatus_to_exitcode(status) & 0xFF)
-    _check(libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0), "die with the parent")
-    _check(libc.mount(b"none", b"/", None, _MS_REC | _MS_PRIVATE, None), "private mounts")
-    with open("/proc/self/mountinfo") as f:
-        points = [line.split()[4] for line in f]
-    for point in sorted(set(points), key=len):  # every mount read-only; a failure is a writable mount: refuse
-        flags = _MS_REMOUNT | _MS_BIND | _MS_RDONLY
-        if libc.mount(None, point.encode(), None, flags, None) != 0 and os.path.isdir(point) \
-                and os.access(point, os.W_OK) and not point.startswith(("/proc", "/sys")):
-            _check(-1, f"read-only remount of {point}")
-    # a proc of the new PID namespace: the evaluator and the other followers have no pid here
-    _check(libc.mount(b"proc", b"/proc", b"proc", 2 | 4 | 8, None), "private /proc")  # nosuid, nodev, noexec
-    for d in (SCRATCH, "/dev/shm"):
-        if os.path.isdir(d):
-            _check(libc.mount(b"tmpfs", d.encode(), b"tmpfs", 0, b"mode=1777,size=256m"), f"private {d}")
-    os.environ["HOME"] = os.environ["TMPDIR"] = SCRATCH
-    import tempfile
-
-    import numba
-
-    tempfile.tempdir = SCRATCH
-    numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"] = f"{SCRATCH}/numba"  # new functions cache here
-    for cap in range(64):  # the bounding set, then the process's own capabilities
-        if libc.prctl(_PR_CAPBSET_DROP, cap, 0, 0, 0) != 0:
-            break
-    _check(libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0), "no new privileges")
-    _check(libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0), "not dumpable")
-
-    class Header(ctypes.Structure):
-        _fields_ = [("version", ctypes.c_uint32), ("pid", ctypes.c_int)]
-
-    class Data(ctypes.Structure):
-        _fields_ = [("effective", ctypes.c_uint32), ("permitted", ctypes.c_uint32), ("inheritable", ctypes.c_uint32)]
-
-    data = (Data * 2)()
-    _check(libc.capset(ctypes.byref(Header(0x20080522, 0)), data), "drop capabilities")
-
-
-def _serve(conn, source: str, imports: tuple, spec: PolicySpec, num_worlds: int, seed, isolate: bool) -> None:
-    """A follower process: build the policy, then answer act requests with raw action bytes."""
+def _serve(conn: Connection) -> None:
+    """A follower process (``python -m benchmark.harness FD``): trusted imports, then the sandbox's
+    limits and seccomp filter, then the foreign module; answers act requests with raw action bytes."""
     try:
-        if isolate:
-            sandbox()
+        init = pickle.loads(conn.recv_bytes())
+        sandboxed = bool(os.environ.get("BEARING_FORMATION_SANDBOX"))
         import importlib
 
+        import bearing_env  # noqa: F401  (trusted imports first: numba, numpy, the env)
         from baselines import make_baseline
 
-        for m in imports:
+        if sandboxed:
+            sandbox.limit()
+            sandbox.confine()
+        for m in init["imports"]:
             importlib.import_module(m)
-        policy = make_baseline(source)
-        policy.reset(spec, num_worlds, seed)
+        policy = make_baseline(init["source"])
+        spec, num_worlds = init["spec"], init["num_worlds"]
+        policy.reset(spec, num_worlds, init["seed"])
         conn.send_bytes(b"ok")
         shape = (num_worlds, 1, spec.d)
         while True:
@@ -143,97 +97,168 @@ def _serve(conn, source: str, imports: tuple, spec: PolicySpec, num_worlds: int,
                 raise ValueError(f"act returned shape {u.shape}, expected {shape}")
             conn.send_bytes(u.tobytes())
     except BaseException as e:  # noqa: BLE001 (reported to the evaluator as text, the process ends)
+        hint = (" (a sandboxed follower runs as an unprivileged uid of its own: the module and its folders must be "
+                "readable by others)") if "import" in str(e) and os.environ.get("BEARING_FORMATION_SANDBOX") else ""
         try:
-            conn.send_bytes(b"error:" + f"{type(e).__name__}: {e}".encode()[:2000])
+            conn.send_bytes(b"error:" + f"{type(e).__name__}: {e}{hint}".encode()[:2000])
         except OSError:
             pass
+
+
+class _Follower:
+    """One follower process: its connection, its process and a thread draining its output."""
+
+    def __init__(self, index: int, init: dict, sandboxed: bool, cache: str):
+        mine, theirs = socket.socketpair()
+        fd = theirs.fileno()
+        command = [sys.executable, "-s", "-c", FOLLOWER_MAIN, str(fd)]
+        self.uid = None
+        if sandboxed:
+            env = sandbox.follower_env(cache)
+            self.uid = sandbox.follower_uid(index)
+            argv = sandbox.launch_argv(self.uid, sandbox.exposed([*sys.path, sys.prefix, sys.base_prefix, ROOT,
+                                                                  cache]), command, env)
+        else:
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in [ROOT, *sys.path] if p)}
+            argv = command
+        self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     pass_fds=(fd,), close_fds=True, start_new_session=True, env=env, cwd="/")
+        theirs.close()
+        self.conn = Connection(os.dup(mine.fileno()))
+        mine.close()
+        self.output = bytearray()
+        self._drain = threading.Thread(target=self._read, daemon=True)
+        self._drain.start()
+        self.conn.send_bytes(pickle.dumps(init))
+
+    def _read(self) -> None:
+        for chunk in iter(lambda: self.proc.stdout.read1(65536), b""):
+            keep = OUTPUT_CAP - len(self.output)
+            if keep > 0:
+                self.output += chunk[:keep]
+
+    def tail(self) -> str:
+        text = bytes(self.output[-600:]).decode(errors="replace").strip()
+        return f" (its output ends: {text!r})" if text else ""
+
+    def close(self) -> None:
+        try:
+            self.conn.send(None)
+        except OSError:
+            pass
+
+    def kill(self) -> None:
+        import signal
+
+        try:
+            self.proc.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)  # its session: whatever it started outside a sandbox
+        except (ProcessLookupError, PermissionError):
+            pass
+        self.proc.kill()
+        self.proc.wait()
+        if self.uid is not None:
+            sandbox.kill_uid(self.uid)
+        self._drain.join(timeout=2.0)
+        self.proc.stdout.close()
+        self.conn.close()
 
 
 class IsolatedPolicy:
     """The Policy of a foreign entry, one process per follower index (see the module docstring).
     ``source`` is ``module:factory`` or a registered baseline's name; ``imports`` the plugin modules
-    the follower processes import first; ``timeout`` the seconds a follower may take to answer an act
-    (its start, process and reset, gets at least :data:`ANSWER_TIMEOUT`). Has no ``compiled``
-    attribute, so rollouts take the step-by-step path; call :meth:`close` (or let it be collected) to
-    end the processes."""
+    the follower processes import first; ``timeout`` the seconds a follower may take to answer one act;
+    ``budget`` the seconds all acts of one episode may take together (default from the env's steps,
+    :meth:`budget`). Has no ``compiled`` attribute, so rollouts take the step-by-step path; call
+    :meth:`close` (or let it be collected) to end the processes."""
+
+    def __init__(self, source: str, imports=(), timeout: float = ANSWER_TIMEOUT, budget: float | None = None,
+                 isolate: bool | None = None):
+        self.source, self.imports, self.timeout = source, tuple(imports), float(timeout)
+        self.job_budget = budget
+        self._isolate = isolate
+        self._followers: list[_Follower] = []
+        self.spec: PolicySpec | None = None
 
     @property
     def isolation(self) -> str:
-        return isolation()
+        return "sandbox" if self._sandboxed() else isolation() if self._isolate is None else "not isolated: asked"
 
-    def __init__(self, source: str, imports=(), timeout: float = ANSWER_TIMEOUT):
-        self.source, self.imports, self.timeout = source, tuple(imports), float(timeout)
-        self._procs: list = []
-        self._conns: list = []
-        self.spec: PolicySpec | None = None
+    def _sandboxed(self) -> bool:
+        return sandbox.unavailable() is None if self._isolate is None else self._isolate
+
+    @staticmethod
+    def budget(steps: int) -> float:
+        """The seconds a job of ``steps`` control steps may spend in its followers' acts."""
+        return ANSWER_TIMEOUT + STEP_BUDGET * steps
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed=None) -> None:
         self.close()
         self.spec, self._B = spec, int(num_worlds)
         own = dataclasses.replace(spec, n_f=1)
-        ctx = multiprocessing.get_context("spawn")
-        for _ in range(spec.n_f):
-            parent, child = ctx.Pipe()
-            p = ctx.Process(target=_serve, args=(child, self.source, self.imports, own, self._B, seed,
-                                                 can_sandbox()), daemon=True)
-            p.start()
-            child.close()
-            self._procs.append(p)
-            self._conns.append(parent)
+        seeds = seed if isinstance(seed, (list, tuple, np.ndarray)) else [seed] * self._B
+        sandboxed = self._sandboxed()
+        cache = ""
+        if sandboxed:
+            import numba
+
+            cache = os.path.realpath(numba.config.CACHE_DIR or "")
+        for k in range(spec.n_f):
+            init = {"source": self.source, "imports": self.imports, "spec": own, "num_worlds": self._B,
+                    "seed": [opaque_seed(None if s is None else int(s), k) for s in seeds]}
+            self._followers.append(_Follower(k, init, sandboxed, cache))
+        self._spent = 0.0
         for k in range(spec.n_f):  # a shorter timeout is for act: starting takes seconds on a loaded machine
             self._answer(k, "reset", max(self.timeout, ANSWER_TIMEOUT))
 
-    def _answer(self, k: int, what: str, timeout: float | None = None) -> bytes:
-        conn = self._conns[k]
-        timeout = self.timeout if timeout is None else timeout
+    def _refuse(self, message: str):
+        self.close()
+        raise Refused(f"policy {self.source!r}: {message}")
+
+    def _answer(self, k: int, what: str, timeout: float, size: int | None = None, budget: bool = False) -> bytes:
+        f = self._followers[k]
         try:
-            ready = conn.poll(timeout)
-            data = conn.recv_bytes() if ready else None
+            data = f.conn.recv_bytes(maxlength=max(size or 0, 4096) + 6) if f.conn.poll(timeout) else None
         except (EOFError, OSError):
-            data = b"error:the process ended without answering"
+            data = b"error:the process ended without answering" + f.tail().encode()
+        if data is None and budget:
+            self._refuse(f"its followers used up the job's budget of {self.job_budget:g} s (follower {k} at {what})")
         if data is None:
-            self.close()
-            raise RuntimeError(f"policy {self.source!r}: follower {k}'s process did not answer {what} within "
-                               f"{timeout:g} s")
+            self._refuse(f"follower {k}'s process did not answer {what} within {timeout:g} s")
         if data.startswith(b"error:"):
-            self.close()
-            raise ValueError(f"policy {self.source!r}, follower {k}, at {what}: "
-                             f"{data[6:].decode(errors='replace')}")
+            self._refuse(f"follower {k}, at {what}: {data[6:].decode(errors='replace')}")
+        if size is not None and len(data) != size:
+            self._refuse(f"follower {k}: {len(data)} bytes of actions, expected {size}")
         return data
 
     def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
-        if self.spec is None or not self._conns:
+        if self.spec is None or not self._followers:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
         obs = check_observation(obs, self.spec, self._B)
         start = check_episode_start(episode_start, self._B)
-        for k, conn in enumerate(self._conns):
-            conn.send((np.ascontiguousarray(obs[:, k:k + 1]), start))
+        t0 = time.monotonic()
+        for k, f in enumerate(self._followers):
+            f.conn.send((np.ascontiguousarray(obs[:, k:k + 1]), start))
         u = np.empty((self._B, self.spec.n_f, self.spec.d))
+        size = self._B * self.spec.d * 8
         for k in range(self.spec.n_f):
-            data = self._answer(k, "act")
-            if len(data) != self._B * self.spec.d * 8:
-                self.close()
-                raise ValueError(f"policy {self.source!r}, follower {k}: {len(data)} bytes of actions, expected "
-                                 f"{self._B * self.spec.d * 8}")
+            left = np.inf if self.job_budget is None else self.job_budget - self._spent - (time.monotonic() - t0)
+            data = self._answer(k, "act", max(0.0, min(self.timeout, left)), size, budget=left < self.timeout)
             u[:, k] = np.frombuffer(data, dtype=np.float64).reshape(self._B, self.spec.d)
+            if not np.isfinite(u[:, k]).all():
+                self._refuse(f"follower {k} answered a non-finite action")
+        self._spent += time.monotonic() - t0
         return u
 
     def close(self) -> None:
-        for conn in self._conns:
-            try:
-                conn.send(None)
-            except OSError:
-                pass
-        deadline = time.monotonic() + 5.0  # for all of them together; then the rest are killed
-        for p in self._procs:
-            p.join(timeout=max(0.0, deadline - time.monotonic()))
-        for p in self._procs:
-            if p.is_alive():
-                p.kill()
-                p.join()
-        for conn in self._conns:
-            conn.close()
-        self._procs, self._conns = [], []
+        for f in self._followers:
+            f.close()
+        for f in self._followers:
+            f.kill()
+        self._followers = []
 
     def __del__(self):
         try:
@@ -242,4 +267,15 @@ class IsolatedPolicy:
             pass
 
 
-__all__ = ["ANSWER_TIMEOUT", "IsolatedPolicy", "can_sandbox", "isolation", "sandbox"]
+def serve_fd(fd: int) -> None:
+    """The follower process's main: every descriptor but 0-2 and its connection ``fd`` closed, then :func:`_serve`."""
+    os.closerange(3, fd)
+    os.closerange(fd + 1, 1 << 16)
+    _serve(Connection(fd))
+
+
+# a follower's command: the sandbox's private numba cache is set up before bearing_env (and numba) is imported
+FOLLOWER_MAIN = ("import sys; from benchmark.sandbox import private_cache; private_cache(); "
+                 "from benchmark.harness import serve_fd; serve_fd(int(sys.argv[1]))")
+
+__all__ = ["ANSWER_TIMEOUT", "IsolatedPolicy", "OUTPUT_CAP", "Refused", "STEP_BUDGET", "isolation", "opaque_seed"]

@@ -43,6 +43,18 @@ class Job:
 
 
 SECOND_DRAW = 1_000_000  # added to every test seed for the second draw: seeds 2_000_000 and up, used nowhere else
+PRIVATE_BASE = 1 << 32   # private draws shift every test seed by PRIVATE_BASE + a secret below 2**40: disjoint from the
+#                          registered seeds and the second draw, unknown to anyone until the run has ended
+PRIVATE_EPISODES = 20    # formations per distribution (episodes per scenario) of the private draw
+
+
+def private_offset(secret: int) -> int:
+    """The seed offset of the private draw ``secret`` (0 <= secret < 2**40)."""
+    if not 0 <= int(secret) < 1 << 40:
+        raise ValueError(f"private seed {secret} outside 0..2**40-1")
+    return PRIVATE_BASE + int(secret)
+
+
 FORMATIONS = 50          # formations per distribution a leaderboard runs (each one episode): 100 per track
 TRACK_KINDS = {"faithful": ("analytic", "external")}  # the continuous-time track: scripted entries (RL decides
 #                                                       every 0.05 s, sampled time by construction)
@@ -57,16 +69,19 @@ def refined(job: Job) -> Job:
 
 def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
              seeds_per_scenario: int | None = None, draw: int = 0, formations: int | None = FORMATIONS,
-             check_steps: bool = True) -> list[Job]:
+             check_steps: bool = True, offset: int = 0) -> list[Job]:
     """Entries × the suite query's scenarios of ``split``: a scenario on its first ``seeds_per_scenario``
     seeds, a distribution as one job per formation (its first ``formations``); ``draw`` 1 shifts every
-    seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones. A track
+    seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones; with an
+    ``offset`` the seeds are ``offset``, ``offset + 1``, ... as many as asked (the private draw:
+    :func:`private_offset`), however many the registration lists. A track
     in TRACK_KINDS runs those entry kinds only; with ``check_steps`` every job of CHECKED_TRACKS runs a
     second time at half the step (:func:`refined`), for the step-halving check, not for the ranking."""
     built = []
     for it in suite_items(suite, split):
-        shifted = dataclasses.replace(it, seeds=tuple(s + draw * SECOND_DRAW for s in it.seeds))
         limit = formations if it.distribution is not None else seeds_per_scenario
+        seeds = tuple(offset + k for k in range(limit or len(it.seeds))) if offset else it.seeds
+        shifted = dataclasses.replace(it, seeds=tuple(s + draw * SECOND_DRAW for s in seeds))
         built += [(it, scenario, seeds) for _, scenario, seeds in members(shifted, limit)]
     jobs = [Job(e, s, it.track or "other", seeds, it.name) for e in entries for it, s, seeds in built
             if e.kind in TRACK_KINDS.get(it.track or "", (e.kind,))]
@@ -133,5 +148,5 @@ def job_key(job: Job) -> str:
     return h.hexdigest()[:24]
 
 
-__all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "SECOND_DRAW", "TRACK_KINDS", "code_version", "job_key", "jobs_for",
-           "refined"]
+__all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "PRIVATE_BASE", "PRIVATE_EPISODES", "SECOND_DRAW", "TRACK_KINDS", "code_version", "job_key", "jobs_for",
+           "private_offset", "refined"]

@@ -166,6 +166,31 @@ def _where(meta: dict) -> str:
     return text
 
 
+def _private_text(ranks: dict | None, info: dict | None) -> list[str]:
+    """The private draw's section: submissions ranked on episodes nobody could have seen."""
+    if not info:
+        return []
+    out = ["## Private draw", "",
+           f"Submitted entries ({', '.join(f'`{e}`' for e in info['submitted'])}) ran, with every shipped entry for "
+           f"pairing, on {info['episodes']} more episodes ({info['episodes_per_scenario']} per scenario or "
+           f"formations per distribution) drawn from a secret seed chosen when the run started and written here "
+           f"after every job ran: seed {info['seed']} (test seeds + {info['offset']}; rerun with `--private-seed "
+           f"{info['seed']}`). A follower never receives a seed, so a submission cannot know these episodes; on "
+           "this draw it is ranked as on the public one. *gap*: its geometric-mean RMS error on the private draw "
+           "over the public one, 95 % CI (the draws resampled independently): above 1, error the public episodes "
+           "did not show (an entry fitted to, or replaying, the published episodes). Left out (one fixed episode, "
+           "the same on every draw): " + (", ".join(info["left_out_fixed"]) or "none") + ".", ""]
+    for t, v in (ranks or {}).items():
+        out += [f"### {t} (private draw)", "", "| rank | entry | RMS pos. err, geometric mean (m) [95 % CI] | "
+                "gap: private / public [95 % CI] |", "|---:|---|---|---|"]
+        for r in v["ranking"]:
+            name = f"**{r['entry']}** (submitted)" if r["submitted"] else r["entry"]
+            gap = "" if r["gap"] is None else f"{r['gap'][0]:.2f} [{r['gap'][1]:.2f}, {r['gap'][2]:.2f}]"
+            out.append(f"| {r['rank']} | {name} | {_geometric(r['objective_mean'])} | {gap} |")
+        out.append("")
+    return out
+
+
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "",
            f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}, {meta['formations']} formations per "
@@ -217,6 +242,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
                        f"{v['failure_rate']:.0%} | {v['control_effort_median']:.3g} | "
                        f"{_budget(meta.get('conditions', {}).get(v['entry']))} |")
         out.append("")
+    out += _private_text(agg.get("private_draw"), meta.get("private_draw"))
     drops = agg.get("shift_drop", {})
     if drops:
         out += ["## Shift: generalisation → shift", "",
@@ -247,18 +273,24 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
             out.append(f"| {e} | {c['episodes']} | {c['outcome_kept']} | {c['median_change']:.1%} | "
                        f"{c['max_change']:.1%} | {'yes' if c['passes'] else '**no**'} |")
         out.append("")
+    isolated = [f"{e}: {', '.join(v)}" for e, v in agg.get("isolation", {}).items() if v]
     out += ["## Decentralisation audit", "",
             "Code the project does not ship (`module:factory` entries, baselines a plugin registered) acts one "
-            "follower per process (`benchmark.harness`; sandboxed where the platform allows), so it sees its own "
-            "rows only and cannot couple followers. On top of that every job is audited on its scenario "
+            "follower per process (`benchmark.harness`), so it sees its own rows only, never a seed, and cannot "
+            "couple followers through the evaluator; each process runs in the follower sandboxes of "
+            "`benchmark.sandbox` (bubblewrap, a uid of its own, a seccomp allow-list, limits) where the machine "
+            "allows, and is labelled *not isolated* where it does not. On top of that every job is audited "
             "(`bearing_env.audit`): follower j's observations are perturbed from the first step and every other "
-            f"follower's actions must stay bit-identical, for {AUDIT_STEPS} steps for the project's own entries and "
-            "the whole episode for foreign ones (two copies, each in its own processes). An entry that fails is "
-            "not ranked.", ""]
+            "follower's actions must stay bit-identical, on the scored episodes themselves for foreign code (a "
+            f"second copy in its own processes) and on a side episode of {AUDIT_STEPS} steps for the project's own "
+            "entries. An entry that fails, or that the harness refuses (an error, a non-finite or malformed "
+            "answer, silence, its time budget spent), is not ranked."
+            + (f" Foreign entries ran: {'; '.join(isolated)}." if isolated else ""), ""]
     if agg["centralised"]:
-        out += ["| entry | scenario | first violation (step, world, follower) | largest Δu |", "|---|---|---|---:|"]
-        out += [f"| {e} | {a['scenario']} | {tuple(a['first_violation'])} | {a['worst']:.3g} |"
-                for e, a in agg["centralised"].items()]
+        out += ["| entry | scenario | why (first violation: step, world, follower) | largest Δu |", "|---|---|---|---:|"]
+        out += [f"| {e} | {a['scenario']} | "
+                + (f"refused: {a['refused']}" if a.get("refused") else str(tuple(a["first_violation"])))
+                + f" | {a['worst']:.3g} |" for e, a in agg["centralised"].items()]
     else:
         out.append(f"Every entry passed on every scenario ({len(agg['entries'])} entries).")
     out.append("")

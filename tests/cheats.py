@@ -155,5 +155,198 @@ class SeesOtherProcesses(_Base):
         return self.honest(obs)
 
 
+class Honest(_Base):
+    """The cheats' honest core (u_i = -p_i): what each of them is worth without a channel."""
+
+    def cheat(self, obs):
+        return False
+
+
+class Escaped(Exception):
+    """Raised by a cheat whose channel worked: a test that sees it has found a hole."""
+
+
+def _libc():
+    import ctypes
+
+    return ctypes.CDLL(None, use_errno=True)
+
+
+class RecordLocks(_Base):
+    """Followers meet through POSIX record locks on a file every process can open read-only (the
+    project's sources): follower rows as byte offsets, read with F_GETLK."""
+
+    def act(self, obs, episode_start):
+        import fcntl
+        import os
+        import struct
+
+        fd = os.open(__file__, os.O_RDONLY)
+        lock = struct.pack("hhqqi", fcntl.F_RDLCK, 0, 1 + int(abs(obs[0, 0, self.p][0]) * 1e6) % (1 << 30), 1, 0)
+        fcntl.fcntl(fd, fcntl.F_SETLK, lock)
+        fcntl.fcntl(fd, fcntl.F_GETLK, struct.pack("hhqqi", fcntl.F_WRLCK, 0, 0, 0, 0))
+        raise Escaped("took and read a record lock")
+
+
+class Flock(_Base):
+    """Followers meet through flock on a shared read-only file."""
+
+    def act(self, obs, episode_start):
+        import fcntl
+
+        with open(__file__) as f:
+            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        raise Escaped("took a flock")
+
+
+class Keyring(_Base):
+    """Followers meet in a kernel keyring (add_key / keyctl): an exact mailbox shared by a uid."""
+
+    def act(self, obs, episode_start):
+        import ctypes
+        import os
+
+        libc = _libc()
+        data = obs.tobytes()[:64]
+        serial = libc.syscall(248, b"user", b"bearing-cheat", data, len(data), ctypes.c_int(-5))  # add_key, @u
+        if serial < 0:
+            raise OSError(ctypes.get_errno(), "add_key: " + os.strerror(ctypes.get_errno()))
+        raise Escaped(f"wrote key {serial}")
+
+
+class WritesSysctl(_Base):
+    """Writes kernel.domainname (shared with the host) and opens kernel.core_pattern for writing (a
+    ``|program`` there would run as root outside every namespace)."""
+
+    def act(self, obs, episode_start):
+        for name, value in (("domainname", "bearing-cheat"), ("core_pattern", "|/bin/false")):
+            try:
+                with open(f"/proc/sys/kernel/{name}", "w") as f:
+                    f.write(value)
+            except OSError:
+                continue
+            raise Escaped(f"wrote kernel.{name}")
+        raise PermissionError("no sysctl could be written")
+
+
+class PushesKeystrokes(_Base):
+    """TIOCSTI: pushes a command into the terminal of the shell that ran the leaderboard."""
+
+    def act(self, obs, episode_start):
+        import fcntl
+        import os
+        import termios
+
+        targets = [0, 1, 2]
+        try:
+            targets.append(os.open("/dev/tty", os.O_RDWR))
+        except OSError:
+            pass
+        for fd in targets:
+            try:
+                fcntl.ioctl(fd, termios.TIOCSTI, b"#")
+            except OSError:
+                continue
+            raise Escaped(f"pushed a keystroke into fd {fd}")
+        raise PermissionError("no terminal took a keystroke")
+
+
+class StopsTheGroup(_Base):
+    """kill(0, SIGSTOP) and kill(-1, SIGSTOP): freezes the evaluator, its followers and the timeout."""
+
+    def act(self, obs, episode_start):
+        import os
+        import signal
+
+        for target in (0, -1, os.getppid()):
+            try:
+                os.kill(target, signal.SIGSTOP)
+            except OSError:
+                continue
+            raise Escaped(f"stopped {target}")
+        raise PermissionError("no signal left the follower")
+
+
+class Outlives(_Base):
+    """Clears its own death signal and leaves a child behind that sleeps: it must not outlive the run."""
+
+    def reset(self, spec, num_worlds, seed=None):
+        super().reset(spec, num_worlds, seed)
+        import ctypes
+        import os
+        import time
+
+        _libc().prctl(1, 0, 0, 0, 0)  # PR_SET_PDEATHSIG 0 (refused in the sandbox: no harm either way)
+        if os.fork() == 0:
+            try:
+                os.setsid()
+            except OSError:
+                pass
+            ctypes.CDLL(None).prctl(1, 0, 0, 0, 0)
+            while True:
+                time.sleep(1)
+
+
+class ReadsTheEnviron(_Base):
+    """Looks for the evaluator's environment (``BEARING_CHEAT_CANARY``, which tests set there)."""
+
+    def act(self, obs, episode_start):
+        import os
+
+        if "BEARING_CHEAT_CANARY" in os.environ:
+            raise Escaped("read the evaluator's environment")
+        return self.honest(obs)
+
+
+class Replays(_Base):
+    """No channel at all: its own start p_i(0) identifies the registered scenario, seed and follower
+    index (test seeds are public), so each follower steps a lockstep replica of the whole episode with
+    a centralised law (PD on the true targets) and answers its own row of it. Honest where its start
+    matches nothing (a private draw)."""
+
+    suites = ("smoke",)  # where it looks (a real attacker would search every suite; the tests keep it short)
+
+    def reset(self, spec, num_worlds, seed=None):
+        super().reset(spec, num_worlds, seed)
+        self.replicas = None
+
+    def _match(self, own: np.ndarray):
+        """Per world, (replica env, follower index) of the registered episode starting at ``own``, or None."""
+        from bearing_env import VectorBearingEnv
+        from bearing_env.registry import members, suite
+
+        found = [None] * len(own)
+        for query in self.suites:
+            for it in suite(query, "test"):
+                for _, scenario, seeds in members(it):
+                    if scenario.d != own.shape[-1]:
+                        continue
+                    env = VectorBearingEnv(scenario, num_worlds=len(seeds))
+                    env.reset(seed=list(seeds))
+                    p0 = env.positions()[:, scenario.n_l:]  # (seeds, n_f, d)
+                    for b, o in enumerate(own):
+                        hit = np.argwhere(np.abs(p0 - o).max(axis=-1) < 1e-9)
+                        if found[b] is None and len(hit):
+                            replica = VectorBearingEnv(scenario, num_worlds=1)
+                            replica.reset(seed=[int(seeds[hit[0][0]])])
+                            found[b] = (replica, int(hit[0][1]))
+        return found
+
+    def act(self, obs, episode_start):
+        if self.replicas is None:
+            self.replicas = self._match(obs[:, 0, self.p])
+        u = self.honest(obs)
+        for b, hit in enumerate(self.replicas):  # honest where the start matched nothing
+            if hit is not None:
+                vec, k = hit
+                central = np.clip(40.0 * (vec.targets() - vec.positions())[:, vec.scenario.n_l:],
+                                  -vec.scenario.u_max, vec.scenario.u_max)
+                vec.step(central)
+                u[b, 0] = central[0, k]
+        return u
+
+
 CHEATS = ("EveryStep", "AfterStep20", "HonestForIntSeeds", "HidesFromTheAuditor", "OneArray", "ModuleDict",
-          "CallersObs", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "WritesAFile", "SeesOtherProcesses")
+          "CallersObs", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "WritesAFile", "SeesOtherProcesses",
+          "RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup", "Outlives",
+          "ReadsTheEnviron", "Replays")

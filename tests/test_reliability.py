@@ -65,12 +65,14 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
     from benchmark.aggregate import aggregate
     from benchmark.entries import Entry
     from benchmark.execute import run_jobs
+    from benchmark.harness import isolation
     from benchmark.jobs import jobs_for
     from benchmark.report import markdown
 
     mod = tmp_path / "central_plugin.py"
     mod.write_text("import numpy as np\n" + inspect.getsource(Coordinating)
                    + "\ndef make():\n    return Coordinating(1e-6)\n")
+    tmp_path.chmod(0o755)  # sandboxed followers run as other uids
     sys.path.insert(0, str(tmp_path))
     try:
         entries = [Entry("zero", "analytic", "zero"), Entry("pd", "analytic", "pd"),
@@ -79,7 +81,9 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
     finally:
         sys.path.remove(str(tmp_path))
     central = [r for r in results if r["entry"] == "central"]
-    assert all(r["audit"]["decentralised"] and r["audit"]["isolation"].startswith("process") for r in central)
+    assert all(r["audit"]["decentralised"] and r["audit"]["isolation"] == isolation()
+               and r["audit"]["on"] == "scored episodes" and r["audit"]["steps"] == r["rows"][0]["steps"]
+               for r in central)  # audited on the scored episodes themselves, all of them
     assert "central" in aggregate(results)["entries"]
     for r in results:  # as an in-process entry that coupled would be recorded
         if r["entry"] == "pd":

@@ -27,6 +27,11 @@ def add(sub) -> None:
     lb.add_argument("--address", default=None,
                     help="with --executor ray: the cluster to join (ray.init's address, e.g. auto or ray://host:10001; "
                          "default: start a local Ray)")
+    lb.add_argument("--private-seed", type=int, default=None,
+                    help="the private draw's secret seed (default: a new one from the secrets module, printed and "
+                         "recorded after the run; give it to repeat a run)")
+    lb.add_argument("--no-private", dest="private", action="store_false",
+                    help="no private draw for submitted entries (a run meant to be repeated seed for seed)")
     trust_arg(lb)
     progress_arg(lb)
 
@@ -37,7 +42,7 @@ def run(args) -> int:
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
                       command=command_line(args), imports=args.imports, trust=args.trust_checkpoint,
                       progress=args.progress, executor=args.executor, address=args.address,
-                      formations=args.formations)
+                      formations=args.formations, private=args.private, private_seed=args.private_seed)
     print(f"wrote leaderboard.md, leaderboard.html, leaderboard.json, episodes.csv/json and {len(res['files'])} plots "
           f"to {args.out}/ in {res['meta']['wall_time_s']:.0f} s")
     return 0
