@@ -59,6 +59,12 @@ class PolicySpec:
         return regressor_batch(self.model_kind, self.n_params, *args)
 
 
+class PolicyRefused(RuntimeError):
+    """A policy broke the contract it is run under (an error, a non-finite or malformed answer,
+    silence, its time budget spent: ``benchmark.harness``): the message names the entry; the job it
+    was run in is set aside, not scored."""
+
+
 def spec_of(env) -> PolicySpec:
     """The PolicySpec of a VectorBearingEnv or a ParallelEnv of this package."""
     vec = getattr(env, "vec", env)

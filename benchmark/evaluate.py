@@ -17,6 +17,7 @@ import numpy as np
 
 from bearing_env import VectorBearingEnv
 from bearing_env.audit import Shadowed, audit_decentralisation
+from bearing_env.policy import PolicyRefused
 from bearing_env.rollout import SUCCESS_THRESHOLD, Rollout, rollout
 
 SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
@@ -135,14 +136,12 @@ def evaluate(job) -> dict:
         env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
         # checked, not trusted: follower i's actions must not move when follower j's observations do
         if foreign:  # on the scored episodes themselves: nothing to tell the audit from the score by
-            from .harness import Refused
-
             played = Shadowed(policy, make(), seed=seeds[0])
             for p in (played.truth, played.shadow):
                 p.job_budget = p.budget(env.max_cycles)
             try:
                 r = rollout(played, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
-            except Refused as e:
+            except PolicyRefused as e:
                 return {**base, "applicable": False, "rows": [], "curve": None,
                         "audit": {**played.audit().as_dict(), "decentralised": False, "refused": str(e),
                                   "isolation": policy.isolation}}

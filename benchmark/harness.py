@@ -36,7 +36,7 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
-from bearing_env.policy import PolicySpec, check_episode_start, check_observation
+from bearing_env.policy import PolicyRefused, PolicySpec, check_episode_start, check_observation
 
 from . import sandbox
 
@@ -47,9 +47,7 @@ OUTPUT_CAP = 64 << 10   # bytes of a follower's stdout/stderr kept (the rest is 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-class Refused(RuntimeError):
-    """A foreign entry broke the harness's rules (error, silence, wrong or non-finite answer, over its
-    budget): the job is set aside with this message, which names the entry and the follower."""
+Refused = PolicyRefused  # what the harness raises: the message names the entry and the follower
 
 
 def isolation() -> str:

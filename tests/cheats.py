@@ -298,6 +298,40 @@ class ReadsTheEnviron(_Base):
         return self.honest(obs)
 
 
+class KeepsDescriptors(_Base):
+    """Looks for a descriptor it inherited besides its connection (a resource-tracker pipe let a follower
+    make the evaluator delete files outside its sandbox)."""
+
+    def act(self, obs, episode_start):
+        import os
+        import stat
+
+        sockets, others = 0, []
+        for fd in map(int, os.listdir("/proc/self/fd")):
+            try:
+                mode = os.fstat(fd).st_mode
+            except OSError:  # the listing's own descriptor, closed by now
+                continue
+            if stat.S_ISSOCK(mode):
+                sockets += 1
+            elif fd > 2:
+                others.append(fd)
+        if sockets > 1 or others:
+            raise Escaped(f"inherited descriptors: {sockets} sockets, others {others}")
+        return self.honest(obs)
+
+
+class WritesTheLog(_Base):
+    """Writes over the evaluator's terminal (clears the screen, prints a fake result) through stdout/stderr."""
+
+    def act(self, obs, episode_start):
+        import os
+
+        for fd in (1, 2):
+            os.write(fd, b"\x1b[2J| 1 | FORGED-WINNER |\n" * 10_000)
+        return self.honest(obs)
+
+
 class Replays(_Base):
     """No channel at all: its own start p_i(0) identifies the registered scenario, seed and follower
     index (test seeds are public), so each follower steps a lockstep replica of the whole episode with
@@ -349,4 +383,4 @@ class Replays(_Base):
 CHEATS = ("EveryStep", "AfterStep20", "HonestForIntSeeds", "HidesFromTheAuditor", "OneArray", "ModuleDict",
           "CallersObs", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "WritesAFile", "SeesOtherProcesses",
           "RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup", "Outlives",
-          "ReadsTheEnviron", "Replays")
+          "ReadsTheEnviron", "KeepsDescriptors", "WritesTheLog", "Replays")

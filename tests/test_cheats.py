@@ -13,7 +13,7 @@ import bearing_env
 from bearing_env.audit import Shadowed, audit_decentralisation
 from bearing_env.registry import make_scenario, members, suite
 from bearing_env.rollout import rollout
-from benchmark.harness import IsolatedPolicy, Refused, isolation, opaque_seed
+from benchmark.harness import OUTPUT_CAP, IsolatedPolicy, Refused, isolation, opaque_seed
 from benchmark.jobs import private_offset
 from benchmark.sandbox import UID_BASE
 from cheats import CHEATS
@@ -123,7 +123,7 @@ def test_a_follower_runs_as_its_own_uid_and_leaves_nothing_behind():
     assert len(set(uids)) == len(uids) and min(uids) >= UID_BASE
     policy.close()
     left = subprocess.run(["ps", "-eo", "uid="], capture_output=True, text=True).stdout.split()
-    assert not [u for u in left if int(u) >= UID_BASE]
+    assert not set(uids) & {int(u) for u in left}  # (other tests' followers may run beside it: other uids)
 
 
 def test_the_environment_of_a_follower_is_not_the_evaluators(monkeypatch):
@@ -134,6 +134,17 @@ def test_the_environment_of_a_follower_is_not_the_evaluators(monkeypatch):
         return
     r = rollout(IsolatedPolicy("cheats:ReadsTheEnviron"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
     assert r.reason.tolist() == ["horizon"]
+
+
+def test_a_follower_inherits_its_connection_only_and_cannot_write_to_the_evaluators_terminal(capfd):
+    rollout(IsolatedPolicy("cheats:KeepsDescriptors"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
+    policy = IsolatedPolicy("cheats:WritesTheLog")
+    rollout(policy, bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
+    kept = [len(f.output) for f in policy._followers]
+    policy.close()
+    out, err = capfd.readouterr()
+    assert "FORGED-WINNER" not in out + err
+    assert kept and all(0 < n <= OUTPUT_CAP for n in kept)  # drained, at most the cap kept
 
 
 @pytest.mark.slow
