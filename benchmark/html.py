@@ -134,6 +134,31 @@ def _track_table(agg: dict, track: str, kinds: dict, conditions: dict) -> list[s
     return out + ["</tbody></table></div>"]
 
 
+def _private_section(agg: dict, meta: dict) -> list[str]:
+    """The private draw: every entry ranked on episodes from a secret seed, the submissions' gap."""
+    info = meta.get("private_draw")
+    if not info:
+        return []
+    out = ['<h2 id="private">Private draw</h2>',
+           f"<p>Submitted entries ran, with every shipped entry for pairing, on {info['episodes']} episodes drawn from "
+           f"a secret seed written here after the run: {info['seed']} (rerun with <code>--private-seed "
+           f"{info['seed']}</code>). <em>gap</em>: private over public geometric-mean RMS error, 95 % CI; above 1, "
+           "error the public episodes did not show. Left out (one fixed episode, the same on every draw): "
+           f"{_e(', '.join(info['left_out_fixed']) or 'none')}.</p>"]
+    for t, v in agg.get("private_draw", {}).items():
+        out += [f"<h3>{_e(t)}</h3>", '<div class="scroll"><table class="sortable"><thead><tr><th>rank</th>'
+                "<th>entry</th><th>RMS error, geometric mean (m) [95 % CI]</th><th>gap: private / public [95 % CI]</th>"
+                "</tr></thead><tbody>"]
+        for r in v["ranking"]:
+            geo = [10 ** x for x in r["objective_mean"]]
+            gap = _num(r["gap"][0], _ci(r["gap"])) if r["gap"] else "<td></td>"
+            out.append(f'<tr class="{"submitted" if r["submitted"] else "shipped"}">{_num(r["rank"], str(r["rank"]))}'
+                       f'<td class="entry">{_e(r["entry"])}{" (submitted)" if r["submitted"] else ""}</td>'
+                       f'{_num(geo[0], _ci(geo, "{:.3g}"))}{gap}</tr>')
+        out.append("</tbody></table></div>")
+    return out
+
+
 def _scenario_table(agg: dict) -> list[str]:
     scen = list(dict.fromkeys(v["scenario"] for v in agg["per_scenario"].values()))
     head = "".join(f"<th>{_e(s)}</th>" for s in scen)
@@ -175,6 +200,7 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
                  *_track_table(agg, t, kinds, conditions)]
         if f"curves_{t}.png" in files:
             body.append(f'<p><img src="curves_{t}.png" alt="{t}: error curves of the top entries"></p>')
+    body += _private_section(agg, meta)
     body += ['<h2 id="replays">Replays</h2>',
              '<p class="small">Each track\'s first-ranked entry on the first episode of its first scenario: leaders '
              "red, followers blue, targets p*(t) as rings, graph edges grey (3-D formations drawn in x–y).</p>"]

@@ -403,7 +403,8 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
                                           "shift_drop": agg.get("shift_drop", {}),
                                           "step_check": agg.get("step_check", {}),
                                           "single_episode": agg["single_episode"],
-                                          "centralised": agg["centralised"]})
+                                          "centralised": agg["centralised"], "isolation": agg.get("isolation", {}),
+                                          "private_draw": agg.get("private_draw")})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
     write_manifest(out, command=meta["command"], suite=meta["suite"])
     return md, files

@@ -197,3 +197,40 @@ def test_the_probe_says_why_a_machine_cannot_sandbox(monkeypatch):
     if os.geteuid() == 0 and sb.sys.platform == "linux":
         assert "bubblewrap (bwrap) is not installed" in sb.unavailable()
     assert IsolatedPolicy("pd").isolation.startswith("not isolated: ")
+
+
+def test_the_private_draw_has_seeds_of_its_own_and_a_bounded_secret():
+    from benchmark.entries import Entry
+    from benchmark.jobs import PRIVATE_BASE, jobs_for
+
+    entries = [Entry("pd", "analytic", "pd")]
+    public = {s for j in jobs_for(entries, "smoke", check_steps=False) for s in j.seeds}
+    hidden = jobs_for(entries, "smoke", seeds_per_scenario=7, check_steps=False, offset=private_offset(99))
+    assert all(j.seeds == tuple(PRIVATE_BASE + 99 + k for k in range(7)) for j in hidden)  # as many as asked
+    assert not public & {s for j in hidden for s in j.seeds}
+    for bad in (-1, 1 << 40):
+        with pytest.raises(ValueError, match="private seed"):
+            private_offset(bad)
+
+
+@pytest.mark.slow
+def test_a_submission_is_ranked_on_a_private_draw_recorded_after_the_run(tmp_path, capsys):
+    """The replayer's public rank is bought by the published episodes: on the private draw its error
+    is its honest core's (the same bits) and its gap is above 1; the seed is in the output and
+    repeats the draw."""
+    import json
+
+    from benchmark.leaderboard import leaderboard
+
+    res = leaderboard("smoke", tmp_path / "lb", policies=["cheats:Replays", "cheats:Honest"], workers=2,
+                      progress=False, private_seed=11)
+    assert "private draw: seed 11 (rerun with --private-seed 11)" in capsys.readouterr().out
+    board = json.loads((tmp_path / "lb" / "leaderboard.json").read_text())
+    assert board["meta"]["private_draw"]["seed"] == 11 and board["meta"]["private_draw"]["left_out_fixed"] == \
+        ["smoke_case1"]
+    rows = {r["entry"]: r for r in board["private_draw"]["stress"]["ranking"]}
+    assert rows["cheats:Replays"]["objective_mean"][0] == rows["cheats:Honest"]["objective_mean"][0]
+    assert rows["cheats:Replays"]["gap"][1] > 1 and rows["cheats:Honest"]["gap"][1] < 1 < rows["cheats:Honest"]["gap"][2]
+    assert not rows["pd"]["submitted"] and rows["pd"]["gap"] is None
+    assert "## Private draw" in (tmp_path / "lb" / "leaderboard.md").read_text()
+    assert res["meta"]["private_draw"]["episodes"] == 20

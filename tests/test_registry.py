@@ -1,5 +1,7 @@
 """dm_control's suite test: every registered baseline acts on every kind of scenario; registries,
 plugins and the CLI listing."""
+import json
+
 import numba
 import numpy as np
 import pytest
@@ -86,6 +88,7 @@ def test_plugin_module_reaches_the_leaderboard_through_the_cli(tmp_path, monkeyp
         "bearing_env.register_scenario('plugin_triangle', lambda: bearing_env.random_formation("
         "3, 2, 2, seed=3, horizon=0.5), tags=('plugin', 'nominal', 'test', '2d', 'sampled'), seeds=(1, 2))\n"
         "baselines.register_baseline('plugin_pd', lambda: baselines.BearingPD(k_v=12.0))\n")
+    tmp_path.chmod(0o755)  # its followers run as other uids (benchmark.sandbox)
     monkeypatch.syspath_prepend(str(tmp_path))
     try:
         assert main(["--import", "my_plugin", "scenarios", "--tags", "plugin"]) == 0
@@ -94,7 +97,9 @@ def test_plugin_module_reaches_the_leaderboard_through_the_cli(tmp_path, monkeyp
         out = tmp_path / "lb"
         assert main(["--import", "my_plugin", "leaderboard", "--suite", "plugin", "--out", str(out),
                      "--workers", "1"]) == 0
-        assert "plugin_pd" in (out / "leaderboard.md").read_text()
+        board = json.loads((out / "leaderboard.json").read_text())
+        assert "plugin_pd" in board["isolation"] and not board["centralised"]  # ranked, not set aside
+        assert board["meta"]["private_draw"]["submitted"] == ["plugin_pd"]  # a plugin's baseline is a submission
     finally:
         SCENARIOS._items.pop("plugin_triangle", None)
         BASELINES._items.pop("plugin_pd", None)
