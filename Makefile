@@ -65,32 +65,14 @@ reproduce: $(VENV)/.dev
 # default+2d+sampled, 3-D: default+3d), one world per formation, with the actuator's whole range (--action-bound
 # reach: a residual's correction keeps |a| <= 1), checkpoints selected on validation seeds by the leaderboard's
 # metric; two runs at a time (one core each): about 2 h on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
-RECIPE := --policy deepsets --features no_position --no-normalize --reward log --action-scale 20 \
-          --decision-period 0.05 --gamma-horizon 2 --n-steps 128 --n-epochs 5 --no-progress
-RL     := $(RECIPE) --action-bound reach --num-worlds 1
-RL2D   := --suite default+2d+sampled
-RL3D   := --suite default+3d
 SEEDS  := 0-4
-RUNS   := ppo-deepsets-d2 ppo-deepsets-d3 ppo-integral-d2 ppo-integral-d3 residual-pd-d2 residual-pd-d3 \
-          residual-sampled-d2 residual-sampled-d3 residual-prior-d2 residual-prior-d3
-RL_ARGS_ppo-deepsets-d2      := $(RL2D) --timesteps 3000000
-RL_ARGS_ppo-deepsets-d3      := $(RL3D) --timesteps 3000000
-RL_ARGS_ppo-integral-d2      := $(RL2D) --timesteps 3000000 --integral gated
-RL_ARGS_ppo-integral-d3      := $(RL3D) --timesteps 3000000 --integral gated
-RL_ARGS_residual-pd-d2       := $(RL2D) --timesteps 1000000 --base pd-tuned
-RL_ARGS_residual-pd-d3       := $(RL3D) --timesteps 1000000 --base pd-tuned
-RL_ARGS_residual-sampled-d2  := $(RL2D) --timesteps 1000000 --base sampled-tuned
-RL_ARGS_residual-sampled-d3  := $(RL3D) --timesteps 1000000 --base sampled-tuned
-RL_ARGS_residual-prior-d2    := $(RL2D) --timesteps 1000000 --base sampled+prior-tuned
-RL_ARGS_residual-prior-d3    := $(RL3D) --timesteps 1000000 --base sampled+prior-tuned
-
+RUNS    = $(shell $(PYTHON) -S -m agents.recipe)  # agents/recipe.py: the recipe and the shipped runs, declared once
 train: $(VENV)/.dev
 	$(MAKE) -j2 $(addprefix $(OUT)/train/,$(addsuffix /seeds.json,$(RUNS)))
 	$(BIN)/python -m agents.ship $(OUT)/train $(RUNS)
 
 $(OUT)/train/%/seeds.json: | $(VENV)/.dev
-	$(ONE_CORE) $(BIN)/bearing train $(RL) --name $(shell echo $* | sed 's/-d[23]$$//') $(RL_ARGS_$*) --seeds $(SEEDS) \
-	  --eval-every 200000 --out $(OUT)/train/$*
+	$(ONE_CORE) $(BIN)/bearing train --run $* --seeds $(SEEDS) --no-progress --out $(OUT)/train/$*
 
 # the multi-agent entries (agents.marl): MAPPO (critic on the full state, training only) and IPPO through BenchMARL's
 # runner, 5 seeds each on the nominal track's train scenario at its control rate, actors selected on validation seeds
@@ -112,8 +94,8 @@ search: $(VENV)/.dev
 	$(BIN)/python -m agents.search --ship $(OUT)/search/d2/search.json $(OUT)/search/d3/search.json
 
 $(OUT)/search/d%/search.json: | $(VENV)/.dev
-	$(ONE_CORE) $(BIN)/bearing train $(RL) --name ppo-deepsets $(RL$*D) --timesteps 1000000 --search $(SEARCH_TRIALS) \
-	  --eval-every 200000 --out $(@D)
+	$(ONE_CORE) $(BIN)/bearing train --run ppo-deepsets-d$* --timesteps 1000000 --search $(SEARCH_TRIALS) --no-progress \
+	  --out $(@D)
 
 # one procedure, one budget for every analytic entry that declares a tuning space (bearing tune --list): gains
 # chosen on the default suite's train split (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as

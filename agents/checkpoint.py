@@ -34,24 +34,14 @@ from bearing_env.core.sensing import FEATURES, ObservationLayout
 from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
+from .algos import ALGOS, algo
 from .compiled import RESIDUALS, set_law, set_rollout
 from .features import GATE_EPS, ActionMap, BearingIntegral, integral_mode
 from .vec_env import repeats
 
-ALGOS = ("ppo", "sac", "recurrent_ppo")
-
-
-def algo_class(algo: str):
-    if algo == "ppo":
-        from stable_baselines3 import PPO
-        return PPO
-    if algo == "sac":
-        from stable_baselines3 import SAC
-        return SAC
-    if algo == "recurrent_ppo":
-        from sb3_contrib import RecurrentPPO
-        return RecurrentPPO
-    raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
+def algo_class(name: str):
+    """The SB3 class of the registered algorithm ``name`` (agents.algos)."""
+    return algo(name).load()
 
 
 def config_path(path) -> Path:
@@ -144,8 +134,9 @@ def check_config(config: dict, where) -> ObservationLayout:
                                  maximum=MAX_LAYERS)
     if "log_std_init" in pk:
         checks.real(pk["log_std_init"], f"{pkf}.log_std_init")
-    first = hidden if config.get("algo") == "recurrent_ppo" and hidden else n_in
-    total = sum(_parameters(first, w, d) for w in chains.values()) * (critics if config.get("algo") == "sac" else 1)
+    kind = algo(config.get("algo"))
+    first = hidden if kind.recurrent and hidden else n_in
+    total = sum(_parameters(first, w, d) for w in chains.values()) * (critics if kind.off_policy else 1)
     total += 2 * 4 * hidden * (n_in + hidden + 2) * lstm_layers  # an actor's and a critic's LSTM at most
     if total > MAX_PARAMETERS:
         raise bad("hyperparameters.policy_kwargs", f"describes a network of about {total} weights; at most "
@@ -164,8 +155,9 @@ def check_config(config: dict, where) -> ObservationLayout:
     return lay
 
 
-def policy_name(algo: str) -> str:
-    return "MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy"
+def policy_name(name: str) -> str:
+    """The SB3 policy class name the registered algorithm ``name`` is built with."""
+    return algo(name).policy
 
 
 def policy_kwargs(config: dict) -> dict:
@@ -185,15 +177,15 @@ def rebuilt_entries(config: dict) -> dict:
     class and the two spaces; schedules, buffers and the last rollout are training state."""
     from stable_baselines3.common.utils import ConstantSchedule
 
-    algo = config["algo"]
+    name = config["algo"]
     layout = ObservationLayout(int(config["layout"]["max_degree"]), int(config["layout"]["d"]))
     n_in = len(layout.features(config.get("features", "all"))) * int(config.get("frame_stack", 1)) \
         + (layout.d if config.get("integral") else 0)
     hyper = config.get("hyperparameters", {})
     pk = policy_kwargs(config)
-    if algo != "sac":  # every weight is read from the file: no orthogonal initialisation (width³ per layer) first
+    if not algo(name).off_policy:  # every weight is read from the file: no orthogonal initialisation (width³) first
         pk["ortho_init"] = False
-    return {"policy_class": algo_class(algo).policy_aliases[policy_name(algo)],
+    return {"policy_class": algo_class(name).policy_aliases[policy_name(name)],
             "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
             "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
             "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": pk,
@@ -348,7 +340,7 @@ class RLPolicy:
             raise ValueError(f"checkpoint config {cfg_file} lacks {missing}")
         check_config(config, cfg_file)
         _check_base(config.get("base"), cfg_file, trust)
-        algo = algo_class(config["algo"])
+        cls = algo_class(config["algo"])
         custom = None
         if not trust:
             custom = rebuilt_entries(config)
@@ -358,7 +350,7 @@ class RLPolicy:
                                  + ". Loading it would run code from the file; pass trust=True "
                                  "(--trust-checkpoint) only for a file whose origin you trust.")
         try:
-            model = algo.load(path, device="cpu", custom_objects=custom)
+            model = cls.load(path, device="cpu", custom_objects=custom)
         except MemoryError:
             raise ValueError(f"checkpoint {path}: loading it ran out of memory (MemoryError); refused") from None
         except (RuntimeError, AssertionError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as e:

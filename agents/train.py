@@ -46,20 +46,14 @@ from bearing_env.scenarios import Scenario
 from benchmark.evaluate import failed, log_rms_error, succeeded
 
 from .features import GATE_EPS, integral_mode
-from .checkpoint import ALGOS, RLPolicy, algo_class, config_path, policy_kwargs, policy_name
+from .algos import ALGOS
+from .algos import algo as get_algo
+from .checkpoint import RLPolicy, algo_class, config_path, policy_kwargs, policy_name
 from .vec_env import FollowerVecEnv
 
 VALIDATION_SEEDS = tuple(range(10_000, 10_005))  # per train scenario: never a training world (seeded below
 # 10_000), never a tuning seed (registry.TRAIN_SEEDS, 0-9), never a test seed (1_000_000 and up)
 
-PPO = dict(n_steps=256, batch_size=1024, n_epochs=10, learning_rate=3e-4, gamma=0.995, gae_lambda=0.95,
-           clip_range=0.2, policy_kwargs=dict(net_arch=[128, 128], log_std_init=-1.0))
-HYPERPARAMETERS = {
-    "ppo": PPO,
-    "recurrent_ppo": dict(PPO, policy_kwargs=dict(net_arch=[128], lstm_hidden_size=64, log_std_init=-1.0)),
-    "sac": dict(buffer_size=200_000, learning_starts=5_000, batch_size=256, gamma=0.995, train_freq=1,
-                gradient_steps=4, policy_kwargs=dict(net_arch=[128, 128])),
-}
 POLICIES = ("mlp", "deepsets")
 MINIBATCHES = 4  # PPO: a rollout of n_steps x rows is cut into this many minibatches (batch size scales with rows)
 
@@ -69,19 +63,21 @@ def hyperparameters(algo: str, policy: str, rows: int, decision_dt: float, *, ga
                     n_epochs: int | None = None, learning_rate: float | None = None) -> dict:
     """SB3 keyword arguments: the algorithm's defaults (HYPERPARAMETERS) with the run's options.
     ``gamma_horizon`` (s) sets γ per second: γ = exp(-decision_dt / gamma_horizon) per decision."""
-    h = {k: (dict(v) if isinstance(v, dict) else v) for k, v in HYPERPARAMETERS[algo].items()}
+    kind = get_algo(algo)
+    h = {k: (dict(v) if isinstance(v, dict) else v) for k, v in kind.hyperparameters.items()}
     pk = h["policy_kwargs"]
     if policy == "deepsets":
-        if algo != "ppo":
-            raise ValueError("policy 'deepsets' is implemented for ppo (an actor-critic with a shared extractor)")
+        if not kind.deepsets:
+            raise ValueError(f"policy 'deepsets' is implemented for {[a for a in ALGOS if ALGOS[a].deepsets]} (an "
+                             "actor-critic with a shared extractor)")
         pk.update(net_arch=dict(pi=[], vf=[64, 64]))  # linear action layer on the set features: PD is exact
     if gamma_horizon is not None:
         h["gamma"] = float(np.exp(-decision_dt / checks.real(gamma_horizon, "gamma_horizon", positive=True)))
     if log_std_init is not None:
         pk["log_std_init"] = checks.real(log_std_init, "log_std_init")
     if use_sde:
-        if algo == "recurrent_ppo":
-            raise ValueError("use_sde is not offered for recurrent_ppo here")
+        if kind.recurrent:
+            raise ValueError(f"use_sde is not offered for {algo} here (a recurrent policy)")
         h["use_sde"] = True
     for key, value in (("n_steps", n_steps), ("n_epochs", n_epochs)):
         if value is not None and key in h:  # on-policy algorithms only (SAC has neither)
@@ -193,8 +189,7 @@ class Trainer:
                  use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
                  n_epochs: int | None = None, learning_rate: float | None = None, curriculum: float | None = None,
                  integral: bool | str = False, **overrides):
-        if algo not in ALGOS:
-            raise ValueError(f"unknown algorithm {algo!r}; known: {list(ALGOS)}")
+        kind = get_algo(algo)
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; known: {list(POLICIES)}")
         frame_stack = checks.integer(frame_stack, "frame_stack", minimum=1, maximum=checks.MAX_FRAME_STACK)
@@ -205,7 +200,7 @@ class Trainer:
         integral = integral_mode(integral)
         if integral and policy != "deepsets":
             raise ValueError(f"the integral memory (integral={integral!r}) is an input of the deepsets policy")
-        if decision_period is not None and (frame_stack > 1 or algo == "recurrent_ppo"):
+        if decision_period is not None and (frame_stack > 1 or kind.recurrent):
             raise ValueError("a decision_period (action repeat) needs a memoryless policy "
                              "(frame_stack 1, not recurrent)")
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
@@ -366,9 +361,9 @@ def resolve_options(algo: str = "ppo", policy: str | None = None, frame_stack: i
     """:func:`train` keywords with the defaults that depend on other options resolved: deepsets for
     ppo (mlp otherwise), a 0.05 s decision period for a memoryless policy (0 with a frame stack or
     recurrent_ppo), no own position and no VecNormalize for deepsets."""
-    policy = policy or ("deepsets" if algo == "ppo" else "mlp")
+    policy = policy or ("deepsets" if get_algo(algo).deepsets else "mlp")
     deepsets = policy == "deepsets"
-    memoryless = frame_stack == 1 and algo != "recurrent_ppo"
+    memoryless = frame_stack == 1 and not get_algo(algo).recurrent
     decision = decision_period if decision_period is not None else (0.05 if memoryless else 0.0)
     return dict(options, policy=policy, frame_stack=frame_stack, normalize=normalize and not deepsets,
                 features=features or ("no_position" if deepsets else "all"), decision_period=decision or None)

@@ -24,22 +24,28 @@ def test_certify_prints_the_paper_numbers(capsys, tmp_path):
     assert json.loads((tmp_path / "c.json").read_text())["holds"] is True
 
 
-def test_train_defaults_are_the_shipped_recipe():
-    """`bearing train --out X` asks for exactly what the Makefile's recipe for the shipped 2-D
-    entries asks for (same scenarios, same options), so the CLI's defaults cannot drift from it."""
-    import re
-    import shlex
+def test_train_runs_are_the_recipe_with_their_changes_and_flags_override_them():
+    """`bearing train --run NAME` asks for RUNS[NAME] (the Makefile's only source), `--out X` alone for
+    the recipe, and a flag given beside --run wins."""
+    from agents.recipe import RECIPE, RUNS
+    from benchmark.cli.train import recipe, train_options
+
+    parse = build_parser().parse_args
+    assert recipe(parse(["train", "--out", "x"])) == RECIPE
+    assert recipe(parse(["train", "--out", "x", "--run", "residual-pd-d3"])) == RUNS["residual-pd-d3"]
+    assert RUNS["residual-pd-d3"].base == "pd-tuned" and RUNS["residual-pd-d3"].suite == "default+3d"
+    mine = recipe(parse(["train", "--out", "x", "--run", "residual-pd-d3", "--timesteps", "5000", "--algo", "sac"]))
+    assert (mine.timesteps, mine.algo, mine.base) == (5000, "sac", "pd-tuned")
+    scenarios, options = train_options(parse(["train", "--out", "x", "--run", "ppo-integral-d2"]))
+    assert options["integral"] == "gated" and options["policy"] == "deepsets" and options["decision_period"] == 0.05
+    assert scenarios == train_options(parse(["train", "--out", "x"]))[0]  # the default split is the 2-D one
+    import subprocess
+    import sys
     from pathlib import Path
 
-    from benchmark.cli.train import train_options
-
-    text = (Path(__file__).resolve().parent.parent / "Makefile").read_text().replace("\\\n", " ")
-    words = [w for var in ("RECIPE", "RL", "RL2D") for w in shlex.split(re.search(rf"^{var}\s*:=(.*)$", text, re.M)[1])]
-    recipe = [w for w in words if w != "$(RECIPE)"]  # RL := $(RECIPE) ...: the words of both
-    timesteps = re.search(r"^RL_ARGS_ppo-deepsets-d2\s*:=.*--timesteps (\d+)", text, re.M).group(1)
-    parse = build_parser().parse_args
-    shipped = train_options(parse(["train", "--out", "x", *recipe, "--timesteps", timesteps, "--eval-every", "200000"]))
-    assert train_options(parse(["train", "--out", "x"])) == shipped
+    listed = subprocess.run([sys.executable, "-S", "-m", "agents.recipe"], capture_output=True, text=True, check=True,
+                            cwd=Path(__file__).resolve().parent.parent).stdout.split()
+    assert listed == list(RUNS)  # what make train runs, with the standard library only
 
 
 def test_train_formations_sets_the_members_of_each_train_distribution():

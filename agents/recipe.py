@@ -1,0 +1,73 @@
+"""The training recipe, declared once: :class:`TrainConfig` holds every option ``bearing train`` has a
+default for (the CLI's defaults are its fields' defaults, so ``bearing train --out X`` asks for the
+shipped recipe), and :data:`RUNS` names the shipped entries' runs as changes to it. ``make train``
+runs ``bearing train --run NAME`` for every name of ``python -m agents.recipe``; an option given on the
+command line beside ``--run`` overrides the run's value.
+
+Standard library only: the Makefile lists the runs with the system Python, before any install.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run's options (``bearing train``'s names; None: resolved from the others by
+    ``agents.train.resolve_options``, e.g. the set policy and a 0.05 s decision period for ppo)."""
+
+    algo: str = "ppo"
+    suite: str | None = None            # None: default+2d+sampled (the shipped 2-D entries' train split)
+    formations: int | None = None       # None: agents.train.TRAIN_FORMATIONS per train distribution
+    timesteps: int = 3_000_000          # environment steps, per follower row
+    eval_every: int = 200_000
+    num_worlds: int = 1                 # one world per formation
+    horizon: float | None = None
+    frame_stack: int = 1
+    integral: str | bool = False
+    no_normalize: bool = False
+    action_scale: float = 20.0
+    action_bound: float | str = "reach"
+    reward: str = "log"
+    reward_scale: float = 1.0
+    policy: str | None = None
+    base: str | None = None
+    decision_period: float | None = None
+    gamma_horizon: float = 2.0
+    sde: bool = False
+    log_std_init: float | None = None
+    n_steps: int = 128
+    n_epochs: int = 5
+    learning_rate: float | None = None
+    curriculum: float | None = None
+    name: str | None = None
+    features: str | None = None
+    obs_max_degree: int = 7
+
+    def replace(self, **changes) -> TrainConfig:
+        return dataclasses.replace(self, **changes)
+
+
+RECIPE = TrainConfig()
+D2, D3 = "default+2d+sampled", "default+3d"  # the 2-D and 3-D train splits of the shipped entries
+
+RUNS: dict[str, TrainConfig] = {}
+for _d, _suite in (("d2", D2), ("d3", D3)):
+    RUNS[f"ppo-deepsets-{_d}"] = RECIPE.replace(suite=_suite, name="ppo-deepsets")
+    RUNS[f"ppo-integral-{_d}"] = RECIPE.replace(suite=_suite, name="ppo-integral", integral="gated")
+    for _entry, _base in (("residual-pd", "pd-tuned"), ("residual-sampled", "sampled-tuned"),
+                          ("residual-prior", "sampled+prior-tuned")):
+        RUNS[f"{_entry}-{_d}"] = RECIPE.replace(suite=_suite, name=_entry, base=_base, timesteps=1_000_000)
+
+
+def fields() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(TrainConfig))
+
+
+__all__ = ["D2", "D3", "RECIPE", "RUNS", "TrainConfig", "fields"]
+
+if __name__ == "__main__":  # the run names, for the Makefile
+    print(" ".join(RUNS))
+    sys.exit(0)
