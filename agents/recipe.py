@@ -45,6 +45,7 @@ class TrainConfig:
     name: str | None = None
     features: str | None = None
     obs_max_degree: int = 7
+    fresh: bool = False                 # a new train formation every episode; the listed ones held out for selection
 
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)

@@ -188,7 +188,7 @@ class Trainer:
                  base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,
                  use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
                  n_epochs: int | None = None, learning_rate: float | None = None, curriculum: float | None = None,
-                 integral: bool | str = False, **overrides):
+                 integral: bool | str = False, fresh: bool = False, **overrides):
         kind = get_algo(algo)
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; known: {list(POLICIES)}")
@@ -214,9 +214,16 @@ class Trainer:
             action_bound = 1.0 if base or not bounds else max(1.0, max(bounds) / action_scale)
         elif isinstance(action_bound, str):
             raise ValueError(f"action_bound must be a positive number or 'reach', got {action_bound!r}")
+        self.streams = fresh_streams(self.scenarios) if fresh else {}
         env = FollowerVecEnv(self.scenarios, num_worlds, action_scale=action_scale, action_bound=action_bound,
                              reward=reward_config, features=features, obs_max_degree=obs_max_degree,
-                             decision_period=decision_period, base=base, integral=integral)
+                             decision_period=decision_period, base=base, integral=integral, fresh=self.streams,
+                             **self.overrides)
+        # with fresh formations the listed members are validation only; the gap is measured on as many
+        # formations the run trains on (the first ones of each stream)
+        self.trained_on = [make_scenario(f"{d}@{st.item.seeds[st.first + k]}", **self.overrides)
+                           for d, st in self.streams.items() for k in range(min(PROBE_FORMATIONS,
+                                                                                 len(st.item.seeds) - st.first))]
         if self.seed + env.num_envs > VALIDATION_SEEDS[0]:
             raise ValueError(f"seed {seed} + {env.num_envs} rows would reach the validation seeds "
                              f"({VALIDATION_SEEDS[0]} and up); use a smaller seed")
@@ -247,7 +254,7 @@ class Trainer:
                        "integral": True if integral == "plain" else integral or False,
                        "features": features, "frame_stack": frame_stack,
                        "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,
-                       "obs_max_degree": obs_max_degree,
+                       "obs_max_degree": obs_max_degree, "fresh": bool(fresh),
                        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
                        "observation_names": layout.names(), "hyperparameters": _jsonable(hyper),
                        "versions": versions()}
@@ -269,6 +276,9 @@ class Trainer:
 
     def evaluate_now(self, timesteps: int) -> dict:
         res = evaluate(self.policy(), self.scenarios)
+        if self.trained_on:  # the generalisation gap: formations it trains on against held-out ones
+            seen = evaluate(self.policy(), self.trained_on)
+            res.update(train_objective=seen["objective"], train_success_rate=seen["success_rate"])
         res.update(timesteps=int(timesteps), wall_time_s=round(time.perf_counter() - self.t0, 1))
         self.curve.append(res)
         if res["objective"] < self.best:
@@ -278,6 +288,8 @@ class Trainer:
 
     def save(self, path: Path, extra: dict | None = None) -> None:
         config = dict(self.config, obs_rms=_obs_rms(self.venv), **(extra or {}))
+        if self.streams:  # what the fresh formations were, so far
+            config["fresh_formations"] = [st.record() for st in self.streams.values()]
         with atomic_path(path) as tmp:
             self.model.save(tmp)
             # SB3 appends .zip when the name lacks it; the temporary name keeps the suffix
@@ -316,12 +328,26 @@ class Trainer:
 
         from bearing_env.io import save_figure
 
-        fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
         steps = [r["timesteps"] for r in self.curve]
-        ax.plot(steps, [r["objective"] for r in self.curve], marker="o")
+        gap = "train_objective" in self.curve[0]
+        fig, axes = plt.subplots(1, 2 if gap else 1, figsize=(11 if gap else 6, 4), dpi=110, squeeze=False)
+        ax = axes[0, 0]
+        ax.plot(steps, [r["objective"] for r in self.curve], marker="o",
+                label="held-out validation formations" if gap else "validation seeds")
+        if gap:
+            ax.plot(steps, [r["train_objective"] for r in self.curve], marker="s", label="formations it trains on")
+            ax.legend()
+            sax = axes[0, 1]
+            sax.plot(steps, [r["success_rate"] for r in self.curve], marker="o", label="validation formations")
+            sax.plot(steps, [r["train_success_rate"] for r in self.curve], marker="s", label="formations it trains on")
+            sax.set_xlabel("environment steps (rows)")
+            sax.set_ylabel("success rate (final error < threshold, no failure)")
+            sax.set_title("the generalisation gap")
+            sax.legend()
+            sax.grid(alpha=0.3)
         ax.set_xlabel("environment steps (rows)")
         ax.set_ylabel("mean log10 RMS position error (m), validation seeds")
-        ax.set_title(f"{self.config['name']} on {self.scenario_name}")
+        ax.set_title(f"{self.config['name']} on {self.scenario_name}"[:80])
         ax.grid(alpha=0.3)
         fig.tight_layout()
         save_figure(fig, self.out / "learning_curve.png")
@@ -335,7 +361,29 @@ def train(algo="ppo", scenarios="paper_case1", timesteps=100_000, seed=0, out="r
     return trainer.learn(timesteps, eval_every=eval_every, progress=progress)
 
 
-TRAIN_FORMATIONS = 16  # formations of each train distribution a run trains on (one VecEnv part each)
+TRAIN_FORMATIONS = 16  # formations of each train distribution a run trains on (one VecEnv part each); with fresh
+#                        formations: the held-out validation formations, the run trains on the others
+PROBE_FORMATIONS = 16  # with fresh formations: trained-on formations per distribution evaluated beside validation
+
+
+def fresh_streams(scenarios) -> dict:
+    """For the distributions whose members are among ``scenarios``: a FormationStream of the members
+    after the listed ones (the listed are left to validation)."""
+    from bearing_env.registry import SCENARIOS
+
+    from .vec_env import FormationStream
+
+    listed: dict[str, set] = {}
+    for sc in scenarios:
+        dist, at, seed = sc.name.partition("@")
+        if at:
+            listed.setdefault(dist, set()).add(int(seed))
+    out = {}
+    for dist, seeds in listed.items():
+        item = SCENARIOS.get(dist)
+        first = max(item.seeds.index(s) for s in seeds) + 1
+        out[dist] = FormationStream(item, first)
+    return out
 
 
 def training_scenarios(scenarios=None, suite: str | None = None, formations: int = TRAIN_FORMATIONS) -> list[str]:

@@ -47,23 +47,75 @@ def repeats(decision_period: float | None, control_dt: float) -> int:
     return k
 
 
+class FormationStream:
+    """Fresh formations of one registered train distribution for :class:`FollowerVecEnv`, each used once
+    (then the seeds again, counted in ``passes``): its members from seed index ``first`` on (the ones
+    before are left to validation), kept in buckets by follower count so that a part always gets a
+    formation of its own size. The VecEnv's layout holds :attr:`max_degree` neighbours, so none is
+    skipped (one with more than a layout holds would be, counted in ``skipped``)."""
+
+    def __init__(self, item, first: int):
+        if item.distribution is None:
+            raise ValueError(f"{item.name!r} is not a distribution: fresh formations come from a distribution")
+        if first >= len(item.seeds):
+            raise ValueError(f"{item.name!r} has {len(item.seeds)} formations; none left after the first {first}")
+        self.item, self.first = item, int(first)
+        self.buckets: dict[int, list] = {}
+        self.episodes = self.drawn = self.skipped = self.passes = 0
+        self._next = self.first
+
+    @property
+    def max_degree(self) -> int:
+        """The most neighbours a member can have (every other agent): the layout that holds them all."""
+        dist = self.item.distribution
+        return dist.n_f[1] + dist.n_l[1] - 1
+
+    def next(self, n_f: int, max_degree: int):
+        from bearing_env.registry import _member
+
+        while not self.buckets.get(n_f):
+            if self._next == len(self.item.seeds):
+                self._next, self.passes = self.first, self.passes + 1
+            scenario = _member(self.item, self.item.seeds[self._next])
+            self._next += 1
+            self.drawn += 1
+            if scenario.max_degree > max_degree:
+                self.skipped += 1
+                continue
+            self.buckets.setdefault(scenario.n_f, []).append(scenario)
+        self.episodes += 1
+        return self.buckets[n_f].pop(0)
+
+    def record(self) -> dict:
+        return {"distribution": self.item.name, "first_seed_index": self.first, "episodes": self.episodes,
+                "formations_drawn": self.drawn, "skipped_for_degree": self.skipped, "passes": self.passes}
+
+
 class FollowerVecEnv(VecEnv):
     """``num_worlds`` worlds of each of ``scenarios`` (a name, a Scenario or a list of them); see the
-    module docstring. ``base``: a registered baseline name, for a residual policy."""
+    module docstring. ``base``: a registered baseline name, for a residual policy. ``fresh``: for
+    distribution names, a :class:`FormationStream` each; a part that is a member of one (``NAME@SEED``)
+    plays a new formation of its size from the stream every episode, never the one it was listed with."""
 
     def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
                  action_bound: float = 1.0, reward="tracking", features: str = "all", obs_max_degree: int = 0,
                  decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
-                 integral: bool | str = False, max_cycles: int | None = None, **overrides):
+                 integral: bool | str = False, max_cycles: int | None = None, fresh: dict | None = None,
+                 **overrides):
         self.render_mode = None
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
         if not listed:
             raise ValueError("scenarios: give at least one scenario")
         built = [make_scenario(s, **overrides) for s in listed]
+        self.fresh = dict(fresh or {})  # distribution name -> FormationStream: its parts change formation every episode
+        if self.fresh and num_worlds != 1:
+            raise ValueError("fresh formations need num_worlds=1 (one world per formation, a new one every episode)")
+        self._overrides, self._max_cycles, self._reward = overrides, max_cycles, reward
         dims = sorted({s.d for s in built})
         if len(dims) > 1:
             raise ValueError(f"scenarios mix dimensions {dims} ({[s.name for s in built]}); one policy acts in one d")
-        D = max([checks.integer(obs_max_degree, "obs_max_degree", minimum=0)] + [s.max_degree for s in built])
+        D = max([checks.integer(obs_max_degree, "obs_max_degree", minimum=0)] + [s.max_degree for s in built]
+                + [stream.max_degree for stream in self.fresh.values()])
         self.parts = [VectorBearingEnv(s, num_worlds=num_worlds, reward=reward, obs_max_degree=D, max_cycles=max_cycles)
                       for s in built]
         self.repeat = [repeats(decision_period, s.control_dt) for s in built]
@@ -89,6 +141,22 @@ class FollowerVecEnv(VecEnv):
         self._obs: list[np.ndarray] = [None] * len(self.parts)
         self._starts = [np.ones(num_worlds, bool) for _ in self.parts]
         self.start_scale = 1.0  # < 1: starts drawn nearer the targets (a curriculum; every later reset)
+        for k in range(len(self.parts)):  # a fresh part never trains on the formation it was listed with
+            self._renew(k)
+
+    def _stream(self, k: int):
+        return self.fresh.get(self.parts[k].scenario.name.partition("@")[0]) if self.fresh else None
+
+    def _renew(self, k: int) -> bool:
+        """Give fresh part ``k`` its stream's next formation of the same size (False: not a fresh part)."""
+        stream = self._stream(k)
+        if stream is None:
+            return False
+        old = self.parts[k]
+        scenario = make_scenario(stream.next(old.n_f, self.layout.max_degree), **self._overrides)
+        self.parts[k] = VectorBearingEnv(scenario, num_worlds=1, reward=self._reward, obs_max_degree=self.layout.max_degree,
+                                         max_cycles=self._max_cycles)
+        return True
 
     @property
     def scenarios(self) -> list[Scenario]:
@@ -104,6 +172,7 @@ class FollowerVecEnv(VecEnv):
                                         options=self._options[lo] or self._start_options())
             amap.reset(spec_of(vec), self.num_worlds)
             self._starts[k][:] = True
+        self._part_seeds = [k if self._seeds[lo] is None else int(self._seeds[lo]) for k, lo in enumerate(self._offsets[:-1])]
         self._reset_seeds()
         self._reset_options()
         return np.concatenate([self._flat(k, o, self._starts[k]) for k, o in enumerate(self._obs)])
@@ -145,7 +214,14 @@ class FollowerVecEnv(VecEnv):
                 infos[lo + w * n_f + f] = {"terminal_observation": flat[w * n_f + f].copy(),
                                            "TimeLimit.truncated": bool(trunc[w] and not term[w]),
                                            "reason": int(info["reason"][w])}
-        if done.any():  # obs is the step's own array: only the reset worlds' rows are copied in
+        if done.any() and self._renew(k):  # a fresh part: its next formation, from its world's seed
+            vec = self.parts[k]
+            obs = vec.reset(seed=[self._part_seeds[k] + 7919 * self._stream(k).episodes],
+                            options=self._start_options())[0]
+            self.maps[k].reset(spec_of(vec), self.num_worlds)
+            self._starts[k][:] = True
+            flat = self._flat(k, obs, done)
+        elif done.any():  # obs is the step's own array: only the reset worlds' rows are copied in
             obs[done] = vec.reset_worlds(done, options=self._start_options(), copy=False)[0][done]
             self._starts[k][done] = True
             rows = np.repeat(done, n_f)

@@ -291,3 +291,33 @@ def test_safe_loading_acts_exactly_like_sb3s_own_loader(trained, tmp_path):
         (tmp_path / "model.json").write_text(json.dumps(cfg))
         (tmp_path / "model.zip").write_bytes((out / "model.zip").read_bytes())
         RLPolicy.load(tmp_path / "model.zip")
+
+
+def test_fresh_formations_change_every_episode_and_never_train_on_the_held_out_ones():
+    """A fresh part plays a new formation of its own size from its distribution every episode, starting
+    after the listed members (held out for selection); the layout holds any member, so none is skipped."""
+    from agents.train import fresh_streams
+    from bearing_env.registry import make_scenario
+
+    listed = [make_scenario(f"gen2d_train@{k}", horizon=0.2) for k in range(2)] + [make_scenario("case2_train")]
+    streams = fresh_streams(listed)
+    assert set(streams) == {"gen2d_train"} and streams["gen2d_train"].first == 2
+    env = FollowerVecEnv(listed, 1, fresh=streams, horizon=0.2)
+    assert env.layout.max_degree >= streams["gen2d_train"].max_degree
+    seen = [[p.scenario.name for p in env.parts]]
+    env.seed(0)
+    env.reset()
+    for _ in range(3 * 20):  # three episodes of 20 control steps
+        _, _, dones, infos = env.step(np.zeros((env.num_envs, env.d), np.float32))
+        if dones[0]:
+            seen.append([p.scenario.name for p in env.parts])
+    fresh = [names[:2] for names in seen]
+    assert len(seen) == 4 and all(n.startswith("gen2d_train@") for names in fresh for n in names)
+    flat = [n for names in fresh for n in names]
+    assert len(set(flat)) == len(flat) and not {"gen2d_train@0", "gen2d_train@1"} & set(flat)
+    assert all(names[2] == "case2_train" for names in seen)  # a fixed scenario stays
+    assert [env.parts[k].n_f for k in range(2)] == [listed[k].n_f for k in range(2)]
+    rec = streams["gen2d_train"].record()
+    assert rec["episodes"] == 8 and rec["skipped_for_degree"] == 0
+    with pytest.raises(ValueError, match="num_worlds=1"):
+        FollowerVecEnv(listed, 2, fresh=fresh_streams(listed))

@@ -12,7 +12,8 @@ from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command,
 # options handed to agents.train.resolve_options as they are
 PASSED = ("algo", "policy", "frame_stack", "decision_period", "features", "timesteps", "eval_every", "num_worlds",
           "horizon", "action_scale", "action_bound", "reward", "reward_scale", "name", "obs_max_degree", "base",
-          "gamma_horizon", "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init", "integral")
+          "gamma_horizon", "n_steps", "n_epochs", "learning_rate", "curriculum", "log_std_init", "integral",
+          "fresh")
 
 
 def _bound(text: str):
@@ -34,6 +35,10 @@ def add(sub) -> None:
     t.add_argument("--formations", type=COUNT, default=R.formations, metavar="N",
                    help="with --suite: train on the first N formations of each train distribution (default "
                         "agents.train.TRAIN_FORMATIONS, 16), one world each")
+    t.add_argument("--fresh-formations", dest="fresh", action="store_true", default=R.fresh,
+                   help="one world per formation, a new one every episode, drawn from the train distributions' "
+                        "members after the first --formations (those are held out: checkpoint selection runs on "
+                        "them); the curve also gives the formations it trains on (the generalisation gap)")
     t.add_argument("--timesteps", type=COUNT, default=R.timesteps, help="environment steps, counted per follower row")
     t.add_argument("--seed", type=SEED, default=0, help="training seed (worlds, network initialisation)")
     t.add_argument("--seeds", default=None, metavar="0-4|1,5,9",
