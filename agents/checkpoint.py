@@ -34,7 +34,7 @@ from bearing_env.core.sensing import FEATURES, ObservationLayout
 from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
-from .algos import ALGOS, algo
+from .algos import algo
 from .compiled import RESIDUALS, set_law, set_rollout
 from .features import GATE_EPS, ActionMap, BearingIntegral, integral_mode
 from .vec_env import repeats

@@ -154,8 +154,8 @@ class FollowerVecEnv(VecEnv):
             return False
         old = self.parts[k]
         scenario = make_scenario(stream.next(old.n_f, self.layout.max_degree), **self._overrides)
-        self.parts[k] = VectorBearingEnv(scenario, num_worlds=1, reward=self._reward, obs_max_degree=self.layout.max_degree,
-                                         max_cycles=self._max_cycles)
+        self.parts[k] = VectorBearingEnv(scenario, num_worlds=1, reward=self._reward,
+                                         obs_max_degree=self.layout.max_degree, max_cycles=self._max_cycles)
         return True
 
     @property
@@ -172,7 +172,8 @@ class FollowerVecEnv(VecEnv):
                                         options=self._options[lo] or self._start_options())
             amap.reset(spec_of(vec), self.num_worlds)
             self._starts[k][:] = True
-        self._part_seeds = [k if self._seeds[lo] is None else int(self._seeds[lo]) for k, lo in enumerate(self._offsets[:-1])]
+        self._part_seeds = [k if self._seeds[lo] is None else int(self._seeds[lo])
+                            for k, lo in enumerate(self._offsets[:-1])]
         self._reset_seeds()
         self._reset_options()
         return np.concatenate([self._flat(k, o, self._starts[k]) for k, o in enumerate(self._obs)])

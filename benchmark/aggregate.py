@@ -116,8 +116,9 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
                                      | (_summary(mine, f"{e}|{t}") if mine else {}))
     agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
            "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode),
-           "isolation": {e: sorted({res["audit"]["isolation"] for res in results if res["entry"] == e
-                                    and "isolation" in res.get("audit", {})}) for e in entries if kind[e] == "external"}}
+           "isolation": {e: sorted({res["audit"]["isolation"] for res in results
+                                    if res["entry"] == e and "isolation" in res.get("audit", {})})
+                         for e in entries if kind[e] == "external"}}
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
     agg["versus_best_analytic"] = {t: _versus_best_analytic(agg, t, cells, track_of, kind) for t in TRACKS}
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)

@@ -148,5 +148,5 @@ def job_key(job: Job) -> str:
     return h.hexdigest()[:24]
 
 
-__all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "PRIVATE_BASE", "PRIVATE_EPISODES", "SECOND_DRAW", "TRACK_KINDS", "code_version", "job_key", "jobs_for",
-           "private_offset", "refined"]
+__all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "PRIVATE_BASE", "PRIVATE_EPISODES", "SECOND_DRAW", "TRACK_KINDS",
+           "code_version", "job_key", "jobs_for", "private_offset", "refined"]

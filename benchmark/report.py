@@ -287,7 +287,8 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
             "answer, silence, its time budget spent), is not ranked."
             + (f" Foreign entries ran: {'; '.join(isolated)}." if isolated else ""), ""]
     if agg["centralised"]:
-        out += ["| entry | scenario | why (first violation: step, world, follower) | largest Δu |", "|---|---|---|---:|"]
+        out += ["| entry | scenario | why (first violation: step, world, follower) | largest Δu |",
+                "|---|---|---|---:|"]
         out += [f"| {e} | {a['scenario']} | "
                 + (f"refused: {a['refused']}" if a.get("refused") else str(tuple(a["first_violation"])))
                 + f" | {a['worst']:.3g} |" for e, a in agg["centralised"].items()]

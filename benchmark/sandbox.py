@@ -98,7 +98,8 @@ def follower_env(cache: str) -> dict[str, str]:
 def bwrap_argv(command: list[str], env: dict[str, str]) -> list[str]:
     """bubblewrap's command line around ``command`` (see the module docstring, step 2)."""
     argv = [shutil.which("bwrap") or "bwrap", "--unshare-user", "--unshare-pid", "--unshare-net", "--unshare-ipc",
-            "--unshare-uts", "--unshare-cgroup-try", "--disable-userns", "--as-pid-1", "--die-with-parent", "--new-session",
+            "--unshare-uts", "--unshare-cgroup-try", "--disable-userns", "--as-pid-1", "--die-with-parent",
+            "--new-session",
             "--hostname", "follower", "--clearenv",
             "--ro-bind", "/", "/", "--bind", "/tmp", "/tmp", "--dev", "/dev", "--proc", "/proc",
             "--remount-ro", "/proc", "--chdir", "/tmp"]
@@ -192,7 +193,7 @@ ALLOWED = (  # system calls a CPython + numpy + numba follower makes (strace of 
     "restart_syscall", "exit", "exit_group", "wait4", "waitid", "recvfrom", "recvmsg", "sendto", "sendmsg",
     "shutdown", "getsockopt", "setsockopt", "getsockname", "getpeername", "socketpair", "memfd_create",
 )
-FCNTL_ALLOWED = (0, 1, 2, 3, 4, 1030, 1032)  # F_DUPFD, F_GETFD, F_SETFD, F_GETFL, F_SETFL, F_DUPFD_CLOEXEC, F_GETPIPE_SZ
+FCNTL_ALLOWED = (0, 1, 2, 3, 4, 1030, 1032)  # F_DUPFD F_GETFD F_SETFD F_GETFL F_SETFL F_DUPFD_CLOEXEC F_GETPIPE_SZ
 IOCTL_ALLOWED = (0x5401, 0x5413, 0x541B, 0x5421, 0x5451, 0x5450)  # TCGETS TIOCGWINSZ FIONREAD FIONBIO FIOCLEX FIONCLEX
 PRCTL_ALLOWED = (15, 16, 3, 23, 36, 37, 40)  # PR_SET_NAME, PR_GET_NAME, PR_GET_DUMPABLE, PR_CAPBSET_READ,
 #                                              PR_SET/GET_CHILD_SUBREAPER, PR_GET_TID_ADDRESS

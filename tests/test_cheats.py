@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import bearing_env
-from bearing_env.audit import Shadowed, audit_decentralisation
+from bearing_env.audit import Shadowed
 from bearing_env.registry import make_scenario, members, suite
 from bearing_env.rollout import rollout
 from benchmark.harness import OUTPUT_CAP, IsolatedPolicy, Refused, isolation, opaque_seed
@@ -177,7 +177,8 @@ def test_a_follower_process_that_hangs_is_named_and_ended(tmp_path, monkeypatch)
 def test_a_job_budget_bounds_slow_answers_and_a_nan_action_is_refused_by_name(tmp_path, monkeypatch):
     (tmp_path / "slow_plugin.py").write_text(
         "import time\nimport numpy as np\nfrom baselines import BearingPD\n\nclass Slow(BearingPD):\n"
-        "    def act(self, obs, episode_start):\n        time.sleep(0.3)\n        return super().act(obs, episode_start)\n"
+        "    def act(self, obs, episode_start):\n        time.sleep(0.3)\n"
+        "        return super().act(obs, episode_start)\n"
         "\nclass NaN(BearingPD):\n    def act(self, obs, episode_start):\n"
         "        return np.full((obs.shape[0], 1, obs.shape[0] * 0 + 2), np.nan)\n"
         "\ndef slow():\n    return Slow()\n\ndef nan():\n    return NaN()\n")
@@ -230,7 +231,8 @@ def test_a_submission_is_ranked_on_a_private_draw_recorded_after_the_run(tmp_pat
         ["smoke_case1"]
     rows = {r["entry"]: r for r in board["private_draw"]["stress"]["ranking"]}
     assert rows["cheats:Replays"]["objective_mean"][0] == rows["cheats:Honest"]["objective_mean"][0]
-    assert rows["cheats:Replays"]["gap"][1] > 1 and rows["cheats:Honest"]["gap"][1] < 1 < rows["cheats:Honest"]["gap"][2]
+    assert rows["cheats:Replays"]["gap"][1] > 1  # the replayer's public episodes were better than its private ones
+    assert rows["cheats:Honest"]["gap"][1] < 1 < rows["cheats:Honest"]["gap"][2]
     assert not rows["pd"]["submitted"] and rows["pd"]["gap"] is None
     assert "## Private draw" in (tmp_path / "lb" / "leaderboard.md").read_text()
     assert res["meta"]["private_draw"]["episodes"] == 20
