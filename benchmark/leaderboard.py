@@ -59,7 +59,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         cards = scenario_cards(jobs)
         fixed = fixed_episodes(cards)
         agg = aggregate(results, single_episode=fixed)
-        hidden = None
+        private_meta = None
         if secret is not None:
             n = min(private_episodes, seeds or private_episodes)
             todo = [j for j in jobs_for(entries, suite, seeds_per_scenario=n, formations=n, check_steps=False,
@@ -67,6 +67,10 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
             hidden = aggregate(run_jobs(todo, workers, progress, imports, desc="private draw", executor=executor,
                                         address=address, seconds=seconds), single_episode=fixed)
             agg["private_draw"] = private_draw(agg, hidden, submitted)
+            private_meta = {"seed": secret, "offset": private_offset(secret), "episodes_per_scenario": n,
+                            "submitted": sorted(submitted), "scenarios": sorted({j.label for j in todo}),
+                            "left_out_fixed": sorted(fixed),
+                            "episodes": len({(r["scenario"], r["seed"]) for r in hidden["episodes"]})}
         meta = {"suite": suite, "episodes": len(agg["episodes"]),
                 "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
                 "formations": formations,
@@ -77,11 +81,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                 "machine": machine(),
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries},
-                "private_draw": None if secret is None else {
-                    "seed": secret, "offset": private_offset(secret), "episodes_per_scenario": n,
-                    "submitted": sorted(submitted), "scenarios": sorted({j.label for j in todo}),
-                    "left_out_fixed": sorted(fixed),
-                    "episodes": len({(r["scenario"], r["seed"]) for r in hidden["episodes"]})}}
+                "private_draw": private_meta}
         md, files = write_report(tmp, agg, results, meta, cards, chosen_replays(agg, jobs))
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
