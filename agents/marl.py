@@ -35,7 +35,7 @@ from benchmarl.experiment.callback import Callback
 from tqdm.auto import tqdm
 
 from bearing_env import checks
-from bearing_env.io import MANIFEST, staged_dir, write_json, write_manifest, write_text
+from bearing_env.io import MANIFEST, load_json, staged_dir, write_json, write_manifest, write_text
 from bearing_env.registry import make_scenario
 
 ALGORITHMS = ("mappo", "ippo")
@@ -207,7 +207,12 @@ def ship(runs: list[Path], checkpoints: Path | None = None, docs: Path | None = 
     replaced whole) and ``docs/NAME-d2_seed_K_learning_curve.csv``."""
     from agents.ship import CHECKPOINTS, DOCS
 
+    from agents.ship import gate
+
     checkpoints, docs = checkpoints or CHECKPOINTS, docs or DOCS
+    actors = [a for run in map(Path, runs) for a in sorted(run.glob("seed_*/actor.pt"))]
+    gate([(a, load_json(a.with_suffix(".json"), what="actor config")["training"].get("frames_selected", 0))
+          for a in actors], checkpoints, replacing=tuple(Path(r).name for r in runs))
     shipped = []
     for run in map(Path, runs):
         seeds = sorted(run.glob("seed_*/actor.pt"))

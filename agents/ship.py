@@ -2,7 +2,7 @@
 
 Each RUN is a ``bearing train --seeds`` output folder ``RESULTS/RUN`` named ``ENTRY-dD`` (D = 2 or 3).
 For every seed, its *selected* checkpoint (``best.zip``: best validation objective, not the last
-one) goes to ``agents/checkpoints/ENTRY/dD_seedK.zip`` with its config; the learning curves and the
+one), once it passes :func:`gate` (not selected at step 0, no weights equal to another checkpoint's), goes to ``agents/checkpoints/ENTRY/dD_seedK.zip`` with its config; the learning curves and the
 per-seed summary go to ``docs/rl/``. An entry's folder is replaced whole, so no stale seed stays.
 """
 from __future__ import annotations
@@ -19,6 +19,37 @@ CHECKPOINTS = ROOT / "agents" / "checkpoints"
 DOCS = ROOT / "docs" / "rl"
 
 
+def weights_digest(path: Path) -> str:
+    """A hash of a checkpoint's weights: an SB3 zip's ``policy.pth`` member (not its metadata), else the file."""
+    import hashlib
+    import zipfile
+
+    if path.suffix == ".zip":
+        with zipfile.ZipFile(path) as z:
+            return hashlib.sha256(z.read("policy.pth")).hexdigest()
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def gate(files: list[tuple[Path, int]], shipped: Path = CHECKPOINTS, replacing: tuple[str, ...] = ()) -> None:
+    """The ship gate: refuse every checkpoint (path, selected step) that was selected at step 0 (its
+    initialisation: it learned nothing on validation), or whose weights equal another checkpoint's
+    (among ``files`` or already shipped, outside the entries being ``replacing``d); one ValueError
+    naming each refused file."""
+    problems, seen = [], {}
+    for path in sorted(shipped.glob("*/*.zip")) + sorted(shipped.glob("*/*.pt")):
+        if path.parent.name not in replacing:
+            seen.setdefault(weights_digest(path), path)
+    for path, step in files:
+        if int(step) == 0:
+            problems.append(f"{path}: selected at step 0, its initialisation (it did not improve on validation)")
+        digest = weights_digest(path)
+        if digest in seen:
+            problems.append(f"{path}: the same weights as {seen[digest]}")
+        seen.setdefault(digest, path)
+    if problems:
+        raise ValueError("ship gate: refusing\n  " + "\n  ".join(problems))
+
+
 def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: Path = DOCS) -> dict[str, list[Path]]:
     entries: dict[str, list[tuple[str, Path]]] = {}
     for run in runs:
@@ -32,6 +63,8 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
         for best in seeds:
             k = best.parent.name.removeprefix("seed_")
             entries.setdefault(m.group(1), []).append((f"d{m.group(2)}_seed{k}", best))
+    gate([(best, load_json(best.with_suffix(".json"), what="checkpoint config").get("timesteps", 0))
+          for files in entries.values() for _, best in files], checkpoints, replacing=tuple(entries))
     shipped = {}
     for entry, files in entries.items():
         with staged_dir(checkpoints / entry, legacy=(MANIFEST,), protect=False) as tmp:

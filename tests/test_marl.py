@@ -2,6 +2,7 @@
 have, the kept actor equal to BenchMARL's own deterministic action, a run reproduced by its seed, and the
 shipped folder ranked as one entry with a row per training seed and its budget stated."""
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -96,7 +97,15 @@ def test_a_run_keeps_its_best_validation_score_and_one_seed_reproduces_it(runs):
 
 def test_a_shipped_folder_of_actors_is_one_entry_with_a_row_per_training_seed(runs, tmp_path, monkeypatch):
     root, _, _ = runs
-    (shipped,) = marl.ship([root / "a"], checkpoints=tmp_path / "checkpoints", docs=tmp_path / "docs")
+    run = tmp_path / "runs" / "a"
+    shutil.copytree(root / "a", run)
+    with pytest.raises(ValueError, match="seed_0/actor.pt: selected at step 0"):  # 1200 frames learn nothing
+        marl.ship([run], checkpoints=tmp_path / "checkpoints", docs=tmp_path / "docs")
+    for cfg in run.glob("seed_*/actor.json"):  # as a run that learned would record it (the gate: tests/test_ship.py)
+        config = json.loads(cfg.read_text())
+        config["training"]["frames_selected"] = 600
+        cfg.write_text(json.dumps(config))
+    (shipped,) = marl.ship([run], checkpoints=tmp_path / "checkpoints", docs=tmp_path / "docs")
     names = sorted(p.name for p in shipped.iterdir() if not p.name.startswith("."))
     assert names == ["d2_seed0.json", "d2_seed0.pt", "d2_seed1.json", "d2_seed1.pt", "manifest.json"]
     assert len(list((tmp_path / "docs").glob("a-d2_seed_*_learning_curve.csv"))) == 2

@@ -1,0 +1,48 @@
+"""The ship gate (agents.ship.gate): a checkpoint that learned nothing on validation, or that is another
+checkpoint's weights, is refused by name before anything is copied."""
+import json
+import shutil
+
+import pytest
+
+from agents.ship import CHECKPOINTS, gate, ship
+
+
+def _run(root, name, sources, steps):
+    """A `bearing train --seeds` folder ROOT/NAME with seed_k/best.zip copied from ``sources``."""
+    for k, (src, step) in enumerate(zip(sources, steps)):
+        seed = root / name / f"seed_{k}"
+        seed.mkdir(parents=True)
+        shutil.copyfile(src, seed / "best.zip")
+        config = json.loads(src.with_suffix(".json").read_text()) | {"timesteps": step}
+        (seed / "best.json").write_text(json.dumps(config))
+    (root / name / "seeds.json").write_text("{}")
+
+
+def test_a_checkpoint_selected_at_step_0_or_equal_to_another_is_refused_by_name(tmp_path):
+    a, b = (CHECKPOINTS / "ppo-deepsets" / f"d2_seed{k}.zip" for k in (0, 1))
+    _run(tmp_path, "good-d2", [a, b], [200_000, 400_000])
+    shipped = ship(tmp_path, ["good-d2"], checkpoints=tmp_path / "ck", docs=tmp_path / "docs")
+    assert [p.name for p in shipped["good"]] == ["d2_seed0.zip", "d2_seed1.zip"]
+    _run(tmp_path, "lazy-d2", [b], [0])
+    _run(tmp_path, "twin-d2", [a, a], [200_000, 200_000])
+    with pytest.raises(ValueError) as e:
+        ship(tmp_path, ["lazy-d2", "twin-d2"], checkpoints=tmp_path / "ck", docs=tmp_path / "docs")
+    msg = str(e.value)
+    assert "lazy-d2/seed_0/best.zip: selected at step 0" in msg
+    assert "lazy-d2/seed_0/best.zip: the same weights as" in msg and "good/d2_seed1.zip" in msg
+    assert "twin-d2/seed_1/best.zip: the same weights as" in msg and "twin-d2/seed_0/best.zip" in msg
+    assert not (tmp_path / "ck" / "lazy").exists() and not (tmp_path / "ck" / "twin").exists()  # nothing copied
+    ship(tmp_path, ["good-d2"], checkpoints=tmp_path / "ck", docs=tmp_path / "docs")  # its own copies: replaced
+
+
+def test_the_gate_finds_what_the_reviewer_found_in_the_shipped_actors():
+    """The committed MARL actors predate the gate: four were selected at frame 0, and ippo's seed 2 is
+    mappo's seed 2 byte for byte (issue 43); the gate names each."""
+    files = [(a, json.loads(a.with_suffix(".json").read_text())["training"]["frames_selected"])
+             for d in ("mappo", "ippo") for a in sorted((CHECKPOINTS / d).glob("*.pt"))]
+    with pytest.raises(ValueError) as e:
+        gate(files, CHECKPOINTS, replacing=("mappo", "ippo"))
+    lines = str(e.value).splitlines()[1:]
+    assert sum("selected at step 0" in line for line in lines) == 4
+    assert any("ippo/d2_seed2.pt: the same weights as" in line and "mappo/d2_seed2.pt" in line for line in lines)
