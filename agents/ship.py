@@ -2,7 +2,8 @@
 
 Each RUN is a ``bearing train --seeds`` output folder ``RESULTS/RUN`` named ``ENTRY-dD`` (D = 2 or 3).
 For every seed, its *selected* checkpoint (``best.zip``: best validation objective, not the last
-one), once it passes :func:`gate` (not selected at step 0, no weights equal to another checkpoint's), goes to ``agents/checkpoints/ENTRY/dD_seedK.zip`` with its config; the learning curves and the
+one), once it passes :func:`gate` (not selected at step 0, no weights equal to another checkpoint's),
+goes to ``agents/checkpoints/ENTRY/dD_seedK.zip`` with its config; the learning curves and the
 per-seed summary go to ``docs/rl/``. An entry's folder is replaced whole, so no stale seed stays.
 """
 from __future__ import annotations
