@@ -28,7 +28,6 @@ from __future__ import annotations
 import functools
 import importlib.util
 import json
-import platform
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -94,19 +93,10 @@ def _jsonable(h: dict) -> dict:
 
 
 def versions() -> dict:
-    import gymnasium
-    import numba
-    import pettingzoo
-    import stable_baselines3
-    import torch
+    """What a checkpoint was made with (bearing_env.version.versions: the suite, the package, the libraries)."""
+    from bearing_env.version import versions as installed
 
-    out = {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
-           "gymnasium": gymnasium.__version__, "pettingzoo": pettingzoo.__version__,
-           "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__}
-    if importlib.util.find_spec("sb3_contrib"):
-        import sb3_contrib
-        out["sb3_contrib"] = sb3_contrib.__version__
-    return out
+    return installed()
 
 
 def _obs_rms(venv) -> dict | None:

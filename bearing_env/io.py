@@ -291,11 +291,14 @@ def machine() -> dict:
 
 
 def write_manifest(folder, **about) -> dict:
-    """``folder/manifest.json``: every file of the run with its SHA-256, plus ``about`` and :func:`machine`."""
+    """``folder/manifest.json``: every file of the run with its SHA-256, plus ``about``, :func:`machine`
+    and the versions (bearing_env.version.versions: the suite, the package, the libraries)."""
+    from .version import versions
+
     folder = Path(folder)
     files = {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
              for f in sorted(folder.rglob("*")) if f.is_file() and f.name not in (MANIFEST, MARKER)}
-    manifest = {**about, "machine": machine(), "files": files}
+    manifest = {**about, "versions": versions(), "machine": machine(), "files": files}
     write_json(folder / MANIFEST, manifest)
     return manifest
 

@@ -99,6 +99,16 @@ def script_json(obj) -> str:
             .replace("&", "\\u0026"))
 
 
+def version_line(meta: dict) -> str:
+    """Which episodes and which code made a page: the suite version, the code version, the libraries."""
+    v = dict(meta.get("versions") or {})
+    if not v:
+        return ""
+    libs = ", ".join(f"{k} {v[k]}" for k in ("numpy", "numba", "torch", "stable-baselines3") if k in v)
+    return (f"Suite version {v.get('suite')} (the episodes), code {str(meta.get('code_version', ''))[:12]}, "
+            f"bearing-formation {v.get('bearing-formation', '?')}; {libs}.")
+
+
 def _e(x) -> str:
     return html.escape(str(x))
 
@@ -191,6 +201,7 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
             f"{SUCCESS_THRESHOLD:g} m without failure. Click a column header to sort. The markdown version of this "
             'page is <a href="leaderboard.md">leaderboard.md</a>; every episode is in '
             '<a href="episodes.csv">episodes.csv</a>.</p>',
+            f'<p class="small">{_e(version_line(meta))}</p>',
             "<nav>" + "".join(f'<a href="#track-{t}">{t}</a>' for t in tracks)
             + '<a href="#replays">replays</a><a href="#per-scenario">per scenario</a></nav>']
     if "leaderboard.png" in files:

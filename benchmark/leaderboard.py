@@ -14,12 +14,13 @@ import time
 from pathlib import Path
 
 from bearing_env.io import machine, staged_dir
+from bearing_env.version import versions
 
 from .aggregate import aggregate, private_draw
 from .entries import all_entries, conditions, submissions, validate
 from .execute import run_jobs, shards_beside
 from .html import chosen_replays
-from .jobs import FORMATIONS, PRIVATE_EPISODES, jobs_for, private_offset
+from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, jobs_for, private_offset
 from .report import fixed_episodes, scenario_cards, tuning_summary, write_report
 
 QUICK_SEEDS = 5
@@ -78,7 +79,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                 "job_seconds": {name: round(v, 2) for name, v in sorted(seconds.items(), key=lambda kv: -kv[1])},
                 "job_seconds_by_kind": {k: round(sum(v for name, v in seconds.items() if kind[name] == k), 2)
                                         for k in sorted(set(kind.values()))},
-                "machine": machine(),
+                "machine": machine(), "versions": versions(), "code_version": code_version(),
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries},
                 "private_draw": private_meta}

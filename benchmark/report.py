@@ -13,6 +13,7 @@ from bearing_env.registry import FAITHFUL_MAX_DT, TRACKS, track_note
 
 from .aggregate import STEP_TOLERANCE, ranked
 from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
+from .html import version_line
 
 KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
 
@@ -192,7 +193,7 @@ def _private_text(ranks: dict | None, info: dict | None) -> list[str]:
 
 
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
-    out = [f"# Leaderboard: suite `{meta['suite']}`", "",
+    out = [f"# Leaderboard: suite `{meta['suite']}`", "", version_line(meta), "",
            f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}, {meta['formations']} formations per "
            f"distribution), wall time {meta['wall_time_s']:.0f} s "
            f"on {meta['workers']} worker processes{_where(meta)}. Command: `{meta['command']}`.", "",
@@ -407,7 +408,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
                                           "centralised": agg["centralised"], "isolation": agg.get("isolation", {}),
                                           "private_draw": agg.get("private_draw")})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
-    write_manifest(out, command=meta["command"], suite=meta["suite"])
+    write_manifest(out, command=meta["command"], suite=meta["suite"], code_version=meta.get("code_version"))
     return md, files
 
 
