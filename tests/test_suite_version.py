@@ -46,8 +46,9 @@ def test_the_reference_episodes_are_the_ones_of_this_suite_version():
     now, then = episode_hashes(), stored[str(SUITE_VERSION)]
     changed = sorted(k for k in then if now.get(k) != then[k])
     assert not changed and set(now) == set(then), (
-        f"episodes changed under SUITE_VERSION {SUITE_VERSION} ({', '.join(changed) or 'the reference set'}): bump "
-        "bearing_env.version.SUITE_VERSION, add its line to the history, then python tests/test_suite_version.py --store")
+        f"episodes changed under SUITE_VERSION {SUITE_VERSION} ({', '.join(changed) or 'the reference set'}): "
+        "bump bearing_env.version.SUITE_VERSION, add its line to the history, then "
+        "python tests/test_suite_version.py --store")
 
 
 if __name__ == "__main__" and "--store" in sys.argv:
