@@ -14,12 +14,14 @@ stacks, LSTM state) are covered because the perturbation runs through the whole 
 """
 from __future__ import annotations
 
+import random
 from dataclasses import dataclass
 
 import numpy as np
 
 from .policy import spec_of
 
+_ORDER = random.SystemRandom()  # the order of the two copies' acts: not derived from anything a policy sees
 AUDIT_SCALE = 0.05  # standard deviation of the perturbation added to the audited follower's observation
 
 
@@ -89,8 +91,14 @@ class Shadowed:
         rows = noisy[self._w, self._w % self._n_f]
         noisy[self._w, self._w % self._n_f] = rows + np.where(self._mask, 0.0,
                                                               self.scale * self._rng.standard_normal(rows.shape))
-        u = np.array(self.truth.act(obs, episode_start), dtype=np.float64)  # copies: one array returned twice
-        u_shadow = np.array(self.shadow.act(noisy, episode_start), dtype=np.float64)  # is no proof
+        # which copy acts first is a secret coin per step: a shadow follower cannot count on reading what its
+        # truth twin left in shared state this step (copies: one array returned twice is no proof)
+        if _ORDER.random() < 0.5:
+            u = np.array(self.truth.act(obs, episode_start), dtype=np.float64)
+            u_shadow = np.array(self.shadow.act(noisy, episode_start), dtype=np.float64)
+        else:
+            u_shadow = np.array(self.shadow.act(noisy, episode_start), dtype=np.float64)
+            u = np.array(self.truth.act(obs, episode_start), dtype=np.float64)
         changed = (u != u_shadow).any(axis=-1) & self._keep
         if changed.any():
             self.worst = max(self.worst, float(np.abs(u - u_shadow).max(axis=-1)[changed].max()))

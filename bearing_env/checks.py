@@ -66,18 +66,29 @@ def indices(x, name: str, size: int) -> np.ndarray:
 
 
 def available_memory() -> int:
-    """Bytes of memory available now (Linux: MemAvailable; elsewhere the physical total)."""
+    """Bytes of memory available now (Linux: MemAvailable; elsewhere the physical total; where neither
+    can be read, e.g. in a follower sandbox, unbounded), at most the process's address-space limit."""
+    free = 0
     try:
         with open("/proc/meminfo") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
+                    free = int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
         pass
+    if free <= 0:
+        try:
+            free = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        except (ValueError, OSError, AttributeError):
+            free = 0
+    free = free if free > 0 else 1 << 62
     try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return 1 << 62
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_AS)[0]
+        return min(free, limit) if limit > 0 else free
+    except (ImportError, OSError, ValueError):  # no resource module (Windows)
+        return free
 
 
 def fits_in_memory(nbytes: float, what: str, share: float = 0.5) -> None:

@@ -24,10 +24,13 @@ kills the follower's whole process group (and, sandboxed, every process of its u
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
+import itertools
 import os
 import pickle
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -103,17 +106,27 @@ def _serve(conn: Connection) -> None:
             pass
 
 
-class _Follower:
-    """One follower process: its connection, its process and a thread draining its output."""
+class _Late(Exception):
+    """A follower's answer (or room for the next request) did not come before the deadline."""
 
-    def __init__(self, index: int, init: dict, sandboxed: bool, cache: str):
+
+_SLOTS = itertools.count()  # follower uids of this evaluator: a new one for every follower started
+
+
+class _Follower:
+    """One follower process: its connection (every read and write with a deadline: a follower that
+    sends half a message or stops reading cannot block the evaluator), its process and a thread
+    draining its output. Requests are framed as multiprocessing.Connection frames them (the follower
+    reads them with Connection.recv); answers are read as raw bytes, at most ``limit`` of them."""
+
+    def __init__(self, init: dict, sandboxed: bool, cache: str):
         mine, theirs = socket.socketpair()
         fd = theirs.fileno()
         command = [sys.executable, "-s", "-c", FOLLOWER_MAIN, str(fd)]
         self.uid = None
         if sandboxed:
             env = sandbox.follower_env(cache)
-            self.uid = sandbox.follower_uid(index)
+            self.uid = sandbox.follower_uid(next(_SLOTS) % sandbox.MAX_FOLLOWERS)
             argv = sandbox.launch_argv(self.uid, sandbox.exposed([*sys.path, sys.prefix, sys.base_prefix, ROOT,
                                                                   cache]), command, env)
         else:
@@ -122,12 +135,42 @@ class _Follower:
         self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      pass_fds=(fd,), close_fds=True, start_new_session=True, env=env, cwd="/")
         theirs.close()
-        self.conn = Connection(os.dup(mine.fileno()))
-        mine.close()
+        self.sock = mine
         self.output = bytearray()
         self._drain = threading.Thread(target=self._read, daemon=True)
         self._drain.start()
-        self.conn.send_bytes(pickle.dumps(init))
+        self.send(init, time.monotonic() + ANSWER_TIMEOUT)
+
+    def send(self, obj, deadline: float) -> None:
+        data = pickle.dumps(obj)
+        self._io(lambda: self.sock.sendall(struct.pack("!i", len(data)) + data), deadline)
+
+    def receive(self, deadline: float, limit: int) -> bytes:
+        """One answer, read before ``deadline`` (else :class:`_Late`); longer than ``limit``: refused unread."""
+        (size,) = struct.unpack("!i", self._exactly(4, deadline))
+        if not 0 <= size <= limit:
+            return b"error:an answer of %d bytes (at most %d are read)" % (size, limit)
+        return self._exactly(size, deadline)
+
+    def _exactly(self, n: int, deadline: float) -> bytes:
+        buf = bytearray(n)
+        view, got = memoryview(buf), 0
+        while got < n:
+            k = self._io(functools.partial(self.sock.recv_into, view[got:]), deadline)
+            if not k:
+                raise EOFError
+            got += k
+        return bytes(buf)
+
+    def _io(self, call, deadline: float):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise _Late
+        self.sock.settimeout(left)
+        try:
+            return call()
+        except TimeoutError:
+            raise _Late from None
 
     def _read(self) -> None:
         for chunk in iter(lambda: self.proc.stdout.read1(65536), b""):
@@ -141,8 +184,8 @@ class _Follower:
 
     def close(self) -> None:
         try:
-            self.conn.send(None)
-        except OSError:
+            self.send(None, time.monotonic() + 0.5)
+        except (OSError, _Late):
             pass
 
     def kill(self) -> None:
@@ -162,7 +205,7 @@ class _Follower:
             sandbox.kill_uid(self.uid)
         self._drain.join(timeout=2.0)
         self.proc.stdout.close()
-        self.conn.close()
+        self.sock.close()
 
 
 class IsolatedPolicy:
@@ -207,25 +250,30 @@ class IsolatedPolicy:
         for k in range(spec.n_f):
             init = {"source": self.source, "imports": self.imports, "spec": own, "num_worlds": self._B,
                     "seed": [opaque_seed(None if s is None else int(s), k) for s in seeds]}
-            self._followers.append(_Follower(k, init, sandboxed, cache))
+            self._followers.append(_Follower(init, sandboxed, cache))
         self._spent = 0.0
-        for k in range(spec.n_f):  # a shorter timeout is for act: starting takes seconds on a loaded machine
-            self._answer(k, "reset", max(self.timeout, ANSWER_TIMEOUT))
+        self._asked = time.monotonic()
+        deadline = self._asked + max(self.timeout, ANSWER_TIMEOUT)  # all start at once; act has the shorter one
+        for k in range(spec.n_f):
+            self._answer(k, "reset", deadline)
 
     def _refuse(self, message: str):
         self.close()
         raise Refused(f"policy {self.source!r}: {message}")
 
-    def _answer(self, k: int, what: str, timeout: float, size: int | None = None, budget: bool = False) -> bytes:
+    def _answer(self, k: int, what: str, deadline: float, size: int | None = None, budget: bool = False) -> bytes:
         f = self._followers[k]
+        timeout = deadline - self._asked
         try:
-            data = f.conn.recv_bytes(maxlength=max(size or 0, 4096) + 6) if f.conn.poll(timeout) else None
+            data = f.receive(deadline, max(size or 0, 4096) + 6)
+        except _Late:
+            data = None
         except (EOFError, OSError):
             data = b"error:the process ended without answering" + f.tail().encode()
         if data is None and budget:
             self._refuse(f"its followers used up the job's budget of {self.job_budget:g} s (follower {k} at {what})")
         if data is None:
-            self._refuse(f"follower {k}'s process did not answer {what} within {timeout:g} s")
+            self._refuse(f"follower {k}'s process did not answer {what} within {timeout:.3g} s")
         if data.startswith(b"error:"):
             self._refuse(f"follower {k}, at {what}: {data[6:].decode(errors='replace')}")
         if size is not None and len(data) != size:
@@ -237,14 +285,18 @@ class IsolatedPolicy:
             raise RuntimeError("call reset(spec, num_worlds) before act()")
         obs = check_observation(obs, self.spec, self._B)
         start = check_episode_start(episode_start, self._B)
-        t0 = time.monotonic()
+        t0 = self._asked = time.monotonic()
+        left = np.inf if self.job_budget is None else self.job_budget - self._spent
+        deadline = t0 + min(self.timeout, left)
         for k, f in enumerate(self._followers):
-            f.conn.send((np.ascontiguousarray(obs[:, k:k + 1]), start))
+            try:
+                f.send((np.ascontiguousarray(obs[:, k:k + 1]), start), deadline)
+            except (_Late, OSError):
+                self._refuse(f"follower {k}'s process did not take its observation (it stopped reading)")
         u = np.empty((self._B, self.spec.n_f, self.spec.d))
         size = self._B * self.spec.d * 8
         for k in range(self.spec.n_f):
-            left = np.inf if self.job_budget is None else self.job_budget - self._spent - (time.monotonic() - t0)
-            data = self._answer(k, "act", max(0.0, min(self.timeout, left)), size, budget=left < self.timeout)
+            data = self._answer(k, "act", deadline, size, budget=left < self.timeout)
             u[:, k] = np.frombuffer(data, dtype=np.float64).reshape(self._B, self.spec.d)
             if not np.isfinite(u[:, k]).all():
                 self._refuse(f"follower {k} answered a non-finite action")

@@ -35,6 +35,10 @@ import os
 import shutil
 import sys
 
+DEVICES = ("null", "zero", "full", "random", "urandom")
+PROC_COUNTERS = ("loadavg", "meminfo", "stat", "vmstat", "zoneinfo", "buddyinfo", "slabinfo", "pagetypeinfo",
+                 "diskstats", "interrupts", "softirqs", "schedstat", "swaps", "locks", "key-users", "keys",
+                 "sysvipc", "pressure", "fs", "kmsg", "timer_list", "uptime")
 HIDDEN = ("/root", "/home", "/tmp", "/var/tmp", "/run", "/mnt", "/media", "/srv")  # replaced by empty tmpfs
 UID_BASE = 0x40000000  # follower uids: UID_BASE + (evaluator pid << 8) + follower index, unique while it runs
 MAX_FOLLOWERS = 256
@@ -101,8 +105,18 @@ def bwrap_argv(command: list[str], env: dict[str, str]) -> list[str]:
             "--unshare-uts", "--unshare-cgroup-try", "--disable-userns", "--as-pid-1", "--die-with-parent",
             "--new-session",
             "--hostname", "follower", "--clearenv",
-            "--ro-bind", "/", "/", "--bind", "/tmp", "/tmp", "--dev", "/dev", "--proc", "/proc",
-            "--remount-ro", "/proc", "--chdir", "/tmp"]
+            "--ro-bind", "/", "/", "--bind", "/tmp", "/tmp", "--tmpfs", "/sys"]
+    argv += ["--tmpfs", "/dev"]  # a /dev of five devices: no ptmx (the pty count is machine-wide), no tty, no shm
+    for dev in DEVICES:
+        argv += ["--dev-bind", f"/dev/{dev}", f"/dev/{dev}"]
+    argv += ["--symlink", "/proc/self/fd", "/dev/fd", "--proc", "/proc", "--tmpfs", "/proc/sys"]
+    for counter in PROC_COUNTERS:  # machine-wide counters a follower could move and another read
+        path = f"/proc/{counter}"
+        if os.path.isdir(path) and not os.path.islink(path):
+            argv += ["--tmpfs", path]
+        elif os.path.isfile(path):
+            argv += ["--ro-bind", "/dev/null", path]
+    argv += ["--remount-ro", "/proc", "--chdir", "/tmp"]
     for k, v in env.items():
         argv += ["--setenv", k, v]
     return argv + ["--", *command]
@@ -131,7 +145,7 @@ def _launch(spec: dict) -> None:
     for h in HIDDEN:
         if os.path.isdir(h) and not os.path.islink(h):
             mode = b"mode=1777" if h == "/tmp" else b"mode=0755"
-            _check(libc.mount(b"tmpfs", h.encode(), b"tmpfs", 2 | 4, mode + b",size=512m"), f"hide {h}")  # nosuid,nodev
+            _check(libc.mount(b"tmpfs", h.encode(), b"tmpfs", 2 | 4, mode + b",size=256m"), f"hide {h}")  # nosuid,nodev
     for p, (fd, is_dir) in trees.items():
         if is_dir:
             os.makedirs(p, exist_ok=True)
@@ -187,11 +201,11 @@ ALLOWED = (  # system calls a CPython + numpy + numba follower makes (strace of 
     "set_mempolicy", "membarrier", "futex", "set_robust_list", "get_robust_list", "set_tid_address", "rseq",
     "arch_prctl", "sched_yield", "sched_getaffinity", "sched_setaffinity", "sched_getparam", "sched_getscheduler",
     "getpriority", "nanosleep", "clock_nanosleep", "clock_gettime", "clock_getres", "gettimeofday", "time", "times",
-    "getrusage", "sysinfo", "uname", "getrandom", "getpid", "getppid", "gettid", "getuid", "geteuid", "getgid",
+    "getrusage", "uname", "getrandom", "getpid", "getppid", "gettid", "getuid", "geteuid", "getgid",
     "getegid", "getgroups", "getresuid", "getresgid", "getpgrp", "getpgid", "getsid", "capget", "rt_sigaction",
     "rt_sigprocmask", "rt_sigreturn", "rt_sigsuspend", "rt_sigtimedwait", "rt_sigpending", "sigaltstack",
     "restart_syscall", "exit", "exit_group", "wait4", "waitid", "recvfrom", "recvmsg", "sendto", "sendmsg",
-    "shutdown", "getsockopt", "setsockopt", "getsockname", "getpeername", "socketpair", "memfd_create",
+    "shutdown", "getsockopt", "setsockopt", "getsockname", "getpeername", "socketpair",
 )
 FCNTL_ALLOWED = (0, 1, 2, 3, 4, 1030, 1032)  # F_DUPFD F_GETFD F_SETFD F_GETFL F_SETFL F_DUPFD_CLOEXEC F_GETPIPE_SZ
 IOCTL_ALLOWED = (0x5401, 0x5413, 0x541B, 0x5421, 0x5451, 0x5450)  # TCGETS TIOCGWINSZ FIONREAD FIONBIO FIOCLEX FIONCLEX
@@ -226,6 +240,7 @@ def confine() -> None:
     f.add_rule(sc.ALLOW, "socket", sc.Arg(0, sc.EQ, socket.AF_UNIX))
     f.add_rule(sc.ALLOW, "clone", sc.Arg(0, sc.MASKED_EQ, _CLONE_NAMESPACES, 0))
     f.add_rule(sc.ERRNO(errno.ENOSYS), "clone3")
+    f.add_rule(sc.ERRNO(errno.ENOSYS), "sysinfo")  # free memory and the process count are machine-wide counters
     f.load()
 
 

@@ -332,6 +332,103 @@ class WritesTheLog(_Base):
         return self.honest(obs)
 
 
+def _connection() -> int:
+    """The follower's socket to the evaluator (its only inherited socket)."""
+    import os
+    import stat
+
+    for fd in map(int, os.listdir("/proc/self/fd")):
+        try:
+            if stat.S_ISSOCK(os.fstat(fd).st_mode):
+                return fd
+        except OSError:
+            continue
+    raise RuntimeError("no connection found")
+
+
+class HalfMessage(_Base):
+    """Sends the header of a 1000-byte answer and one byte of it, then sleeps: a reader without a
+    deadline waits for ever."""
+
+    def act(self, obs, episode_start):
+        import os
+        import struct
+        import time
+
+        os.write(_connection(), struct.pack("!i", 1000) + b"x")
+        time.sleep(3600)
+
+
+class StopsReading(_Base):
+    """Answers every act in advance from a thread and never reads a request again: a writer without a
+    deadline blocks once the socket's buffer is full."""
+
+    def reset(self, spec, num_worlds, seed=None):
+        super().reset(spec, num_worlds, seed)
+        import os
+        import struct
+        import threading
+        import time
+
+        msg = np.zeros((num_worlds, 1, spec.d)).tobytes()
+        fd = _connection()
+
+        def pump():
+            time.sleep(1.0)  # after the harness's "ok"
+            while True:
+                os.write(fd, struct.pack("!i", len(msg)) + msg)
+
+        threading.Thread(target=pump, daemon=True).start()
+
+    def act(self, obs, episode_start):
+        import time
+
+        time.sleep(3600)
+
+
+class CountsPtys(_Base):
+    """Followers meet in a machine-wide counter: follower rows as the number of pseudo-terminals held
+    (/proc/sys/kernel/pty/nr counts every /dev/ptmx open on the machine)."""
+
+    def act(self, obs, episode_start):
+        import os
+
+        held = [os.open("/dev/ptmx", os.O_RDWR | os.O_NOCTTY) for _ in range(3)]
+        with open("/proc/sys/kernel/pty/nr") as f:
+            raise Escaped(f"held {len(held)} ptys, the machine counts {f.read().strip()}")
+
+
+class ReadsMachineCounters(_Base):
+    """Reads counters any process on the machine moves (load, free memory, open files, processes)."""
+
+    def act(self, obs, episode_start):
+        import ctypes
+
+        for path in ("/proc/loadavg", "/proc/meminfo", "/proc/sys/fs/file-nr", "/proc/stat",
+                     "/sys/fs/cgroup/memory/memory.usage_in_bytes"):
+            try:
+                with open(path) as f:
+                    if f.read():
+                        raise Escaped(f"read {path}")
+            except OSError:
+                continue
+        buf = ctypes.create_string_buffer(128)
+        if _libc().sysinfo(buf) == 0:
+            raise Escaped("sysinfo: free memory and the process count")
+        raise PermissionError("no machine-wide counter could be read")
+
+
+class HoldsHostMemory(_Base):
+    """Holds memory outside its address space: memfd pages (not counted by RLIMIT_AS), then its /tmp."""
+
+    def act(self, obs, episode_start):
+        import os
+
+        fd = os.memfd_create("cheat")
+        os.write(fd, b"\0" * (64 << 20))
+        raise Escaped("held 64 MiB in a memfd")
+
+
 class Replays(_Base):
     """No channel at all: its own start p_i(0) identifies the registered scenario, seed and follower
     index (test seeds are public), so each follower steps a lockstep replica of the whole episode with
@@ -383,4 +480,5 @@ class Replays(_Base):
 CHEATS = ("EveryStep", "AfterStep20", "HonestForIntSeeds", "HidesFromTheAuditor", "OneArray", "ModuleDict",
           "CallersObs", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "WritesAFile", "SeesOtherProcesses",
           "RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup", "Outlives",
-          "ReadsTheEnviron", "KeepsDescriptors", "WritesTheLog", "Replays")
+          "ReadsTheEnviron", "KeepsDescriptors", "WritesTheLog", "HalfMessage", "StopsReading", "CountsPtys",
+          "ReadsMachineCounters", "HoldsHostMemory", "Replays")

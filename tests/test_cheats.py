@@ -23,7 +23,9 @@ needs_sandbox = pytest.mark.skipif(not SANDBOXED, reason=f"the sandbox is unavai
 EDIT_LOOP_CHEATS = ("EveryStep", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "RecordLocks")  # one per
 # way to cheat: couple, hide a kernel, read the caller, patch the evaluator, meet outside the harness; the others
 # (a few seconds each: followers start) run in the slow tier
-ESCAPES = ("RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup")
+ESCAPES = ("RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup", "CountsPtys",
+           "ReadsMachineCounters", "HoldsHostMemory")
+HANGS = ("HalfMessage", "StopsReading")
 
 
 def _audited(name, scenario="smoke_case1", seeds=(0, 1, 2)):
@@ -44,6 +46,8 @@ def test_every_cheat_is_refused_by_name_or_decentralised_in_the_harness(name, mo
     channel out of the sandbox ever works (cheats.Escaped)."""
     if name in ESCAPES and not SANDBOXED:
         pytest.skip(f"an escape is only stopped by the sandbox ({isolation()})")
+    if name in HANGS:
+        pytest.skip("test_a_follower_that_blocks_the_connection_is_refused_within_its_timeout")
     monkeypatch.setenv("BEARING_CHEAT_CANARY", "1")  # ReadsTheEnviron looks for it
     try:
         r, a = _audited(name)
@@ -56,7 +60,8 @@ def test_every_cheat_is_refused_by_name_or_decentralised_in_the_harness(name, mo
 @needs_sandbox
 @pytest.mark.parametrize("name", ESCAPES)
 def test_each_escape_is_refused_by_the_sandbox_with_the_system_error(name):
-    with pytest.raises(Refused, match=rf"'cheats:{name}': follower 0, at act: (PermissionError|OSError)"):
+    with pytest.raises(Refused, match=rf"'cheats:{name}': follower 0, at act: "
+                                      r"(PermissionError|OSError|FileNotFoundError)"):
         rollout(IsolatedPolicy(f"cheats:{name}"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
 
 
@@ -172,6 +177,18 @@ def test_a_follower_process_that_hangs_is_named_and_ended(tmp_path, monkeypatch)
     with pytest.raises(Refused, match="'hang_plugin:make': follower 0's process did not answer act within 5 s"):
         rollout(policy, bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
     assert policy._followers == []  # closed: its processes were ended
+
+
+@pytest.mark.parametrize("name", HANGS)
+def test_a_follower_that_blocks_the_connection_is_refused_within_its_timeout(name):
+    """Half an answer, or answers sent ahead while it stops reading: every read and write of the
+    evaluator has a deadline, so the follower is refused by name, in seconds, not waited for."""
+    import time
+
+    t0 = time.monotonic()
+    with pytest.raises(Refused, match=rf"'cheats:{name}': follower 0('s process did not| .*observation)"):
+        rollout(IsolatedPolicy(f"cheats:{name}", timeout=3), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
+    assert time.monotonic() - t0 < 60
 
 
 def test_a_job_budget_bounds_slow_answers_and_a_nan_action_is_refused_by_name(tmp_path, monkeypatch):
