@@ -265,10 +265,17 @@ class Trainer:
         return RLPolicy(self.model, self.config, obs_rms=_obs_rms(self.venv))
 
     def evaluate_now(self, timesteps: int) -> dict:
-        res = evaluate(self.policy(), self.scenarios)
-        if self.trained_on:  # the generalisation gap: formations it trains on against held-out ones
+        if self.trained_on:  # the generalisation gap: formations it trains on against the held-out formations
+            held = [s for s in self.scenarios if "@" in s.name]
+            parts = [evaluate(self.policy(), group) for group in ([s for s in self.scenarios if "@" not in s.name],
+                                                                  held) if group]
+            n = [len(self.scenarios) - len(held), len(held)][-len(parts):]  # scenarios per part, equal seeds each
+            res = {k: float(np.average([p[k] for p in parts], weights=n)) for k in parts[0]}
             seen = evaluate(self.policy(), self.trained_on)
-            res.update(train_objective=seen["objective"], train_success_rate=seen["success_rate"])
+            res.update(heldout_objective=parts[-1]["objective"], heldout_success_rate=parts[-1]["success_rate"],
+                       train_objective=seen["objective"], train_success_rate=seen["success_rate"])
+        else:
+            res = evaluate(self.policy(), self.scenarios)
         res.update(timesteps=int(timesteps), wall_time_s=round(time.perf_counter() - self.t0, 1))
         self.curve.append(res)
         if res["objective"] < self.best:
@@ -323,12 +330,13 @@ class Trainer:
         fig, axes = plt.subplots(1, 2 if gap else 1, figsize=(11 if gap else 6, 4), dpi=110, squeeze=False)
         ax = axes[0, 0]
         ax.plot(steps, [r["objective"] for r in self.curve], marker="o",
-                label="held-out validation formations" if gap else "validation seeds")
+                label="validation (selection): fixed scenarios + held-out formations" if gap else "validation seeds")
         if gap:
+            ax.plot(steps, [r["heldout_objective"] for r in self.curve], marker="^", label="held-out formations")
             ax.plot(steps, [r["train_objective"] for r in self.curve], marker="s", label="formations it trains on")
             ax.legend()
             sax = axes[0, 1]
-            sax.plot(steps, [r["success_rate"] for r in self.curve], marker="o", label="validation formations")
+            sax.plot(steps, [r["heldout_success_rate"] for r in self.curve], marker="^", label="held-out formations")
             sax.plot(steps, [r["train_success_rate"] for r in self.curve], marker="s", label="formations it trains on")
             sax.set_xlabel("environment steps (rows)")
             sax.set_ylabel("success rate (final error < threshold, no failure)")
