@@ -46,3 +46,10 @@ def test_the_gate_finds_what_the_reviewer_found_in_the_shipped_actors():
     lines = str(e.value).splitlines()[1:]
     assert sum("selected at step 0" in line for line in lines) == 4
     assert any("ippo/d2_seed2.pt: the same weights as" in line and "mappo/d2_seed2.pt" in line for line in lines)
+    sb3 = [(z, json.loads(z.with_suffix(".json").read_text())["timesteps"])
+           for z in sorted(CHECKPOINTS.glob("*/*.zip"))]
+    with pytest.raises(ValueError) as e:  # docs/rl.md: three residual-prior d3 seeds are their base's law
+        gate(sb3, CHECKPOINTS, replacing=tuple({z.parent.name for z, _ in sb3}))
+    refused = sorted(line.split(":")[0].rsplit("/", 2)[-2] + "/" + line.split(":")[0].rsplit("/", 1)[-1]
+                     for line in str(e.value).splitlines()[1:])
+    assert refused == [f"residual-prior/d3_seed{k}.zip" for k in (1, 2, 4)]
