@@ -121,6 +121,7 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
                          for e in entries if kind[e] == "external"}}
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
     agg["versus_best_analytic"] = {t: _versus_best_analytic(agg, t, cells, track_of, kind) for t in TRACKS}
+    agg["residuals"] = _residuals(results, agg, cells, track_of)
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
     agg["step_check"] = step_check(results, checks)
     return agg
@@ -279,6 +280,23 @@ def _versus_best_analytic(agg: dict, track: str, cells: dict, track_of: dict, ki
     if not analytic:
         return []
     return [paired(track, e, analytic[0], cells, track_of) for e in order if kind[e] == "rl"]
+
+
+def _residuals(results: list[dict], agg: dict, cells: dict, track_of: dict) -> dict[str, dict]:
+    """Per residual entry: its base, the training runs selected at their initialisation (exactly the
+    base's law) and, per track where both are complete, :func:`paired` against its base."""
+    out: dict[str, dict] = {}
+    for res in results:
+        if res.get("residual_of"):
+            r = out.setdefault(res["entry"], {"base": res["residual_of"], "base_law_runs": set(), "versus_base": {}})
+            r["base_law_runs"] |= set(res.get("base_law_runs", ()))
+    for e, r in out.items():
+        r["base_law_runs"] = sorted(r["base_law_runs"])
+        for t in TRACKS:
+            mine, theirs = agg["per_track"].get(f"{e}|{t}"), agg["per_track"].get(f"{r['base']}|{t}")
+            if mine and theirs and mine["complete"] and theirs["complete"] and mine.get("episodes"):
+                r["versus_base"][t] = paired(t, e, r["base"], cells, track_of)
+    return out
 
 
 def centralised_entries(results: list[dict]) -> dict[str, dict]:

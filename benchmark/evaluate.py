@@ -126,7 +126,8 @@ def evaluate(job) -> dict:
         torch.set_num_threads(1)
     base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track,
             **({"refined": True} if job.refined else {})}
-    rows, curves, audits = [], [], []
+    rows, curves, audits, base_law = [], [], [], []
+    residual_of = None
     foreign = entry.kind == "external"  # one follower per sandboxed process (benchmark.harness), audited in play
     for make in entry.factories():
         policy = make()
@@ -153,12 +154,18 @@ def evaluate(job) -> dict:
             audits.append(audit.as_dict() | {"on": f"side episode, {AUDIT_STEPS} steps"})
             r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
         run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
+        if entry.kind == "rl" and policy.config.get("base"):  # a residual: on its base, from a zero correction
+            residual_of = policy.config["base"]
+            if policy.config.get("timesteps") == 0:  # selected at its initialisation: exactly its base's law
+                base_law.append(policy.config.get("seed"))
         rows += [{**base, "seed": s, **run, **m} for s, m in zip(seeds, episode_metrics(r))]
         idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))
         curves.append((r.t[idx], r.position_error[idx].max(axis=2).mean(axis=1)))
     if not rows:
         return {**base, "applicable": False, "rows": [], "curve": None}
     base["audit"] = next((a for a in audits if not a["decentralised"]), audits[0])
+    if residual_of:
+        base |= {"residual_of": residual_of, "base_law_runs": base_law}
     curve = mean_curve(curves)
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 

@@ -53,6 +53,17 @@ def _vs_next(pair: dict | None) -> str:
             + (" **tied**" if pair["tied"] else ""))
 
 
+def _residual_note(r: dict | None, track: str) -> str:
+    """What a residual entry is: its base, its paired ratio against it, the runs that are its base's law."""
+    if not r:
+        return ""
+    p = r["versus_base"].get(track)
+    vs = f": ×{p['ratio'][0]:.2f} [{p['ratio'][1]:.2f}, {p['ratio'][2]:.2f}] against it" if p else ""
+    law = (f"; training runs {', '.join(map(str, r['base_law_runs']))} are its base's law (selected at step 0)"
+           if r["base_law_runs"] else "")
+    return f" (residual on {r['base']}{vs}{law})"
+
+
 def scenario_cards(jobs) -> dict[str, dict]:
     """Per registered scenario of ``jobs`` (benchmark.jobs.Job): size, rate, conditioning, the
     certificate (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes; for a
@@ -236,7 +247,8 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
                 "|---:|---|---|---|---|---|---|---|---|---|---|"]
         pairs = {p["entry"]: p for p in agg.get("pairs", {}).get(t, [])}
         for k, v in enumerate(rows, 1):
-            name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)")
+            name = v["entry"] + ("" if v["complete"] else " (partial: not every scenario applies)") \
+                + _residual_note(agg.get("residuals", {}).get(v["entry"]), t)
             out.append(f"| {k} | {name} | {_geometric(v['objective_mean'])} | {_vs_next(pairs.get(v['entry']))} | "
                        f"{_ci(v['score_iqm'], '{:.2f}')} | {v['rms_position_error_iqm'][0]:.3g} | "
                        f"{v['final_position_error_median']:.2g} | {_ci(v['success_rate'], '{:.2f}')} | "
@@ -406,6 +418,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
                                           "step_check": agg.get("step_check", {}),
                                           "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"], "isolation": agg.get("isolation", {}),
+                                          "residuals": agg.get("residuals", {}),
                                           "private_draw": agg.get("private_draw")})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
     write_manifest(out, command=meta["command"], suite=meta["suite"], code_version=meta.get("code_version"))

@@ -53,3 +53,27 @@ def test_the_gate_finds_what_the_reviewer_found_in_the_shipped_actors():
     refused = sorted(line.split(":")[0].rsplit("/", 2)[-2] + "/" + line.split(":")[0].rsplit("/", 1)[-1]
                      for line in str(e.value).splitlines()[1:])
     assert refused == [f"residual-prior/d3_seed{k}.zip" for k in (1, 2, 4)]
+
+
+def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_base():
+    """The leaderboard gives a residual entry its base, its paired ratio against it on every track, and
+    the training runs selected at step 0 (its base's law, bit for bit)."""
+    from benchmark.aggregate import aggregate
+    from benchmark.entries import Entry, rl_entries
+    from benchmark.execute import run_jobs
+    from benchmark.jobs import jobs_for
+    from benchmark.report import _residual_note
+
+    (res,) = [e for e in rl_entries() if e.name == "rl:residual-prior"]
+    entries = [Entry("zero", "analytic", "zero"), Entry("sampled+prior-tuned", "analytic", "sampled+prior-tuned"), res]
+    results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2, check_steps=False), workers=1,
+                       progress=False)
+    agg = aggregate(results)
+    r = agg["residuals"]["rl:residual-prior"]
+    assert r["base"] == "sampled+prior-tuned" and r["base_law_runs"] == []  # no 2-D run is its base's law
+    assert set(r["versus_base"]) == {"nominal", "stress"}
+    ratio, lo, hi = r["versus_base"]["nominal"]["ratio"]
+    assert 0 < lo <= ratio <= hi and r["versus_base"]["nominal"]["next"] == "sampled+prior-tuned"
+    assert _residual_note(r | {"base_law_runs": [1, 2]}, "nominal").startswith(" (residual on sampled+prior-tuned: ×")
+    assert "training runs 1, 2 are its base's law" in _residual_note(r | {"base_law_runs": [1, 2]}, "nominal")
+
