@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: test test-slow lint leaderboard leaderboard-docs stability reproduce train train-marl search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: check test test-slow lint leaderboard leaderboard-docs stability reproduce train train-marl search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -18,23 +18,29 @@ PIP    := $(BIN)/pip install -c constraints.txt
 $(VENV)/.dev: pyproject.toml constraints.txt | $(BIN)/python
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl]'
 	$(BIN)/pip install --no-deps 'benchmarl==1.5.2'  # its torchvision requirement is unused here (pyproject)
-	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache; about 2.5 minutes on 2 cores)
+	$(BIN)/bearing warmup  # compile the kernels once for this machine (numba's cache)
 	touch $@
 
 # two processes at a time on the 2 cores (make -j2 below): each keeps to one torch thread, and OpenMP threads wait
 # passively instead of spinning for the core the other process needs. Two 60 000-step `bearing train` runs side by side
-# took 87 s with the defaults and 21 s with these (one pair each; one run alone: 20 s); at the shipped length (10 seeds
-# of ppo-deepsets, 3e6 steps) 4393 s -> 4110 s summed over the seeds. The checkpoints are the same either way
+# ran about four times faster with these (docs/rl.md); the checkpoints are the same either way
 ONE_CORE := OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE
 
-# the edit loop: every test not marked slow (long episodes, worker pools, training, Ray). Two xdist workers share the
-# 2 cores, so OpenMP threads wait passively instead of spinning for a core the other worker needs (3 min 45 s -> 3 min
-# 5 s here, one run each; the numbers are the same: the wait policy changes no arithmetic)
+# the edit loop: lint and the unit tier (no subprocesses, browser or other libraries' runners; the PettingZoo suite on
+# one scenario per track and dimension): every test neither slow nor integration (tests/conftest.py). Two xdist
+# workers share the 2 cores, so OpenMP threads wait passively instead of spinning for a core the other worker needs
+# (the numbers are the same: the wait policy changes no arithmetic)
+check: $(VENV)/.dev
+	$(BIN)/ruff check .
+	OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow and not integration"
+
+# the README's test command: every test not marked slow (long episodes, worker pools, training, Ray), the unit tier
+# and the integration tier
 test: $(VENV)/.dev
 	OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow" --durations=5
 
 # the tests marked slow (CI runs `make test` and then this); those marked alone (a local Ray, cold
-# compiles in subprocesses) run in a process of their own: beside other tests on 2 cores they took minutes
+# compiles in subprocesses) run in a process of their own: beside other tests on 2 cores they are much slower
 test-slow: $(VENV)/.dev
 	OMP_WAIT_POLICY=PASSIVE $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "slow and not alone" --durations=5
 	$(BIN)/python -m pytest -p no:xdist -q -m alone --durations=5
@@ -47,7 +53,7 @@ leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
 
 # the leaderboard again on a disjoint second draw of test episodes: rank stability per track -> docs/stability/
-# (about 13 min on 2 cores for both draws, which skip the faithful track's step-halving runs)
+#
 stability: $(VENV)/.dev
 	$(BIN)/bearing stability --suite default --out docs/stability
 
@@ -64,7 +70,7 @@ reproduce: $(VENV)/.dev
 # the shipped RL entries, each trained with 5 seeds on the default suite's distribution train split (2-D:
 # default+2d+sampled, 3-D: default+3d), one world per formation, with the actuator's whole range (--action-bound
 # reach: a residual's correction keeps |a| <= 1), checkpoints selected on validation seeds by the leaderboard's
-# metric; two runs at a time (one core each): about 2 h on 2 cores (docs/rl.md). `make -j1 train` runs one at a time.
+# metric; two runs at a time (one core each): (docs/rl.md). `make -j1 train` runs one at a time.
 SEEDS  := 0-4
 RUNS    = $(shell $(PYTHON) -S -m agents.recipe)  # agents/recipe.py: the recipe and the shipped runs, declared once
 train: $(VENV)/.dev
@@ -87,7 +93,7 @@ $(OUT)/marl/%/seeds.done: | $(VENV)/.dev
 	touch $@
 
 # the RL recipe's hyperparameter search (agents.search): optuna TPE, 6 trials x 10^6 steps per dimension from the
-# shipped recipe (trial 0), on the train split of make train, validation seeds; two at once, about 20 min on 2 cores
+# shipped recipe (trial 0), on the train split of make train, validation seeds; two at once,
 SEARCH_TRIALS := 6
 search: $(VENV)/.dev
 	$(MAKE) -j2 $(OUT)/search/d2/search.json $(OUT)/search/d3/search.json
@@ -99,24 +105,24 @@ $(OUT)/search/d%/search.json: | $(VENV)/.dev
 
 # one procedure, one budget for every analytic entry that declares a tuning space (bearing tune --list): gains
 # chosen on the default suite's train split (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as
-# NAME-tuned (about 1 min each)
+# NAME-tuned
 tune: $(VENV)/.dev
 	$(BIN)/bearing tune --all --suite default --trials 40
 
-# the study behind the generator's WellPosed thresholds -> docs/conditioning/ (about 4 min)
+# the study behind the generator's WellPosed thresholds -> docs/conditioning/
 conditioning: $(VENV)/.dev
 	$(BIN)/python -m studies.conditioning --out docs/conditioning
 
 # the faithful track's step: the coarsest control period at which the paper's law passes the step-halving
-# check -> docs/faithful_step/ (about 2 min)
+# check -> docs/faithful_step/
 faithful-step: $(VENV)/.dev
 	$(BIN)/python -m studies.faithful_step --out docs/faithful_step
 
-# tuned entries on fresh formations from seeds no command uses -> docs/heldout/ (about 2 min)
+# tuned entries on fresh formations from seeds no command uses -> docs/heldout/
 heldout: $(VENV)/.dev
 	$(BIN)/python -m studies.heldout --out docs/heldout
 
-# the sampled law's dead zone, chosen on validation formations -> docs/design/ (about 2 min)
+# the sampled law's dead zone, chosen on validation formations -> docs/design/
 design: $(VENV)/.dev
 	$(BIN)/python -m studies.design --out docs/design
 
@@ -139,7 +145,7 @@ bench: $(VENV)/.dev
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
 # time to competence: the from-scratch recipe of the checkpoints shipped before the encoder change, retrained on their train scenarios (2-D
-# and 3-D, 3 seeds, two runs at once, ~12 min) against their curves (speed/ttc_before/), beside pd-tuned's validation
+# and 3-D, 3 seeds, two runs at once) against their curves (speed/ttc_before/), beside pd-tuned's validation
 # objective -> docs/time_to_competence.png
 TTC_2D := --scenario case1_random_start case2_train rand2d_f5_train rand2d_f8_train rand2d_f10_train \
           case1_tanh_train unequal_arms_train noise_2deg_train --num-worlds 2 --timesteps 1500000
@@ -152,7 +158,7 @@ $(OUT)/ttc/ppo-deepsets-d%/seeds.json: | $(VENV)/.dev
 	$(BIN)/bearing train $(RECIPE) --action-bound 1 --name ppo-deepsets $(TTC_$*D) --seeds 0-2 --eval-every 200000 \
 	  --out $(@D)
 
-# the cold and warm `make leaderboard` (three leaderboards, ~25 min): its section of docs/performance.md
+# the cold and warm `make leaderboard` (three leaderboards): its section of docs/performance.md
 bench-cold: $(VENV)/.dev
 	$(BIN)/python speed/bench_cold.py --out docs/performance.md
 

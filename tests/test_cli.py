@@ -24,6 +24,7 @@ def test_certify_prints_the_paper_numbers(capsys, tmp_path):
     assert json.loads((tmp_path / "c.json").read_text())["holds"] is True
 
 
+@pytest.mark.integration  # a fresh process
 def test_train_runs_are_the_recipe_with_their_changes_and_flags_override_them():
     """`bearing train --run NAME` asks for RUNS[NAME] (the Makefile's only source), `--out X` alone for
     the recipe, and a flag given beside --run wins."""

@@ -94,6 +94,7 @@ for f in [*(p.rollout_driver for p in policies), account_step, env_step, env_ste
 """
 
 
+@pytest.mark.integration  # a fresh process
 def test_fresh_processes_load_every_kernel_from_the_cache():
     """The fused drivers and step kernels are cacheable (no function passed as a value): a second
     fresh process compiles nothing (the first may, if the cache is cold)."""

@@ -1,4 +1,4 @@
-"""The whole pettingzoo.test suite, for every registered scenario."""
+"""The whole pettingzoo.test suite, for every registered scenario (make check: one per track and dimension)."""
 import functools
 import pickle
 import types
@@ -13,6 +13,23 @@ import bearing_env
 SCENARIOS = bearing_env.list_scenarios()
 
 
+def _families() -> set[str]:
+    """One scenario per (track, dimension): the part of the suite make check runs (make test runs all)."""
+    from bearing_env.registry import SCENARIOS as REGISTERED
+    from bearing_env.registry import TRACKS
+
+    first: dict = {}
+    for name in SCENARIOS:
+        tags = REGISTERED.get(name).tags
+        first.setdefault((next((t for t in tags if t in TRACKS), ""), next((t for t in tags if t in ("2d", "3d")), "")),
+                         name)
+    return set(first.values())
+
+
+FAMILIES = _families()
+CASES = [n if n in FAMILIES else pytest.param(n, marks=pytest.mark.integration) for n in SCENARIOS]
+
+
 def module_for(name):
     """A module-like namespace with the factories, as pettingzoo.test expects of an env module."""
     return types.SimpleNamespace(parallel_env=functools.partial(bearing_env.parallel_env, name),
@@ -20,17 +37,17 @@ def module_for(name):
                                  raw_env=functools.partial(bearing_env.raw_env, name))
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", CASES)
 def test_parallel_api(name):
     parallel_api_test(bearing_env.parallel_env(name), num_cycles=1000)
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", CASES)
 def test_aec_api(name):
     api_test(bearing_env.env(name), num_cycles=200)
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", CASES)
 def test_parallel_seed(name):
     parallel_seed_test(module_for(name).parallel_env, num_cycles=200)
 
@@ -47,7 +64,7 @@ def _seeded(factory):
     return make
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", CASES)
 def test_max_cycles(name):
     """max_cycles_test draws random actions from random starts and assumes no agent ends early; on
     smoke_noise 6 of 20 000 such 4-step episodes collide (measured), which failed a run: seeded here."""
@@ -55,7 +72,7 @@ def test_max_cycles(name):
     max_cycles_test(types.SimpleNamespace(parallel_env=_seeded(m.parallel_env), env=_seeded(m.env)))
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", CASES)
 def test_state(name):
     m = module_for(name)
     state_test(m.env(), m.parallel_env(), num_cycles=20)

@@ -494,6 +494,7 @@ for f in (compiled.set_rollout, compiled.residual_pid_rollout, compiled.residual
 """
 
 
+@pytest.mark.integration  # a fresh process
 def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
     import subprocess
     import sys
