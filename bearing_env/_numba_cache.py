@@ -94,7 +94,7 @@ def _locked(method, mode):
     def wrapper(self, *args):
         try:
             fh = open(os.path.join(self._cache_path, ".lock"), "a")
-        except OSError:  # a read-only cache (a sandboxed follower process): nothing writes it, load unlocked
+        except OSError:  # a read-only cache (a user's NUMBA_CACHE_DIR): nothing writes it, load unlocked
             if mode == fcntl.LOCK_SH:
                 return method(self, *args)
             raise

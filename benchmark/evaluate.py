@@ -135,24 +135,25 @@ def evaluate(job) -> dict:
         if kwargs is None:
             continue
         env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
+        every = max(1, scenario.max_cycles // 3000)
         # checked, not trusted: follower i's actions must not move when follower j's observations do
         if foreign:  # on the scored episodes themselves: nothing to tell the audit from the score by
             played = Shadowed(policy, make(), seed=seeds[0])
             for p in (played.truth, played.shadow):
                 p.job_budget = p.budget(env.max_cycles)
             try:
-                r = rollout(played, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+                r = rollout(played, env, seed=seeds, record_every=every)
             except PolicyRefused as e:
                 return {**base, "applicable": False, "rows": [], "curve": None,
-                        "audit": {**played.audit().as_dict(), "decentralised": False, "refused": str(e),
-                                  "isolation": policy.isolation}}
+                        "audit": played.audit().as_dict() | {"decentralised": False, "refused": str(e),
+                                                             "isolation": policy.isolation}}
             finally:
                 played.close()
             audits.append(played.audit().as_dict() | {"isolation": policy.isolation, "on": "scored episodes"})
         else:
             audit = audit_decentralisation(make, scenario, steps=AUDIT_STEPS, env_kwargs=kwargs)
             audits.append(audit.as_dict() | {"on": f"side episode, {AUDIT_STEPS} steps"})
-            r = rollout(policy, env, seed=seeds, record_every=max(1, scenario.max_cycles // 3000))
+            r = rollout(policy, env, seed=seeds, record_every=every)
         run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
         if entry.kind == "rl" and policy.config.get("base"):  # a residual: on its base, from a zero correction
             residual_of = policy.config["base"]

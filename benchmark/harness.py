@@ -68,8 +68,8 @@ def opaque_seed(seed, follower: int) -> int | None:
 
 
 def _serve(conn: Connection) -> None:
-    """A follower process (``python -m benchmark.harness FD``): trusted imports, then the sandbox's
-    limits and seccomp filter, then the foreign module; answers act requests with raw action bytes."""
+    """A follower process (:data:`FOLLOWER_MAIN`): trusted imports, then the sandbox's limits and
+    seccomp filter, then the foreign module; answers act requests with raw action bytes."""
     try:
         init = pickle.loads(conn.recv_bytes())
         sandboxed = bool(os.environ.get("BEARING_FORMATION_SANDBOX"))
@@ -216,20 +216,15 @@ class IsolatedPolicy:
     :meth:`budget`). Has no ``compiled`` attribute, so rollouts take the step-by-step path; call
     :meth:`close` (or let it be collected) to end the processes."""
 
-    def __init__(self, source: str, imports=(), timeout: float = ANSWER_TIMEOUT, budget: float | None = None,
-                 isolate: bool | None = None):
+    def __init__(self, source: str, imports=(), timeout: float = ANSWER_TIMEOUT, budget: float | None = None):
         self.source, self.imports, self.timeout = source, tuple(imports), float(timeout)
         self.job_budget = budget
-        self._isolate = isolate
         self._followers: list[_Follower] = []
         self.spec: PolicySpec | None = None
 
     @property
     def isolation(self) -> str:
-        return "sandbox" if self._sandboxed() else isolation() if self._isolate is None else "not isolated: asked"
-
-    def _sandboxed(self) -> bool:
-        return sandbox.unavailable() is None if self._isolate is None else self._isolate
+        return isolation()
 
     @staticmethod
     def budget(steps: int) -> float:
@@ -241,7 +236,7 @@ class IsolatedPolicy:
         self.spec, self._B = spec, int(num_worlds)
         own = dataclasses.replace(spec, n_f=1)
         seeds = seed if isinstance(seed, (list, tuple, np.ndarray)) else [seed] * self._B
-        sandboxed = self._sandboxed()
+        sandboxed = sandbox.unavailable() is None
         cache = ""
         if sandboxed:
             import numba

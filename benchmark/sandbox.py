@@ -10,16 +10,17 @@ A follower process is started in three steps, each dropping what the next does n
    follower's uid (:func:`follower_uid`: distinct per follower and per evaluator process) and execs
 2. **bwrap**: new user, PID, network, IPC, UTS and cgroup namespaces (no further user namespaces),
    a new session (no controlling terminal: ``TIOCSTI`` has no target), every mount read-only but a
-   private ``/tmp``, a fresh ``/dev`` and a read-only ``/proc`` of its own PID namespace (the
-   evaluator and the other followers have no pid there), an empty environment but
-   :func:`follower_env`, killed with its parent (and, PID 1 of its namespace being bwrap's, every
-   process it started with it); then
+   private ``/tmp``, an empty ``/sys``, a ``/dev`` of :data:`DEVICES` only and a read-only ``/proc`` of
+   its own PID namespace (the evaluator and the other followers have no pid there; ``/proc/sys`` and
+   :data:`PROC_COUNTERS`, machine-wide counters, blanked), an empty environment but
+   :func:`follower_env`, killed with its parent (the follower is PID 1 of its namespace: when it
+   ends, every process it started ends with it); then
 3. **the follower** (``benchmark.harness``): stdin is /dev/null, stdout and stderr are pipes the
    evaluator reads up to a cap, every descriptor but its connection is closed; trusted imports
    first, then :func:`limit` (memory, processes, CPU time, file size, no core dumps) and
    :func:`confine` (the seccomp allow-list: no file locks, no keyring, no terminal ``ioctl``, signals
-   to itself only, no ``ptrace``, mounts, namespaces, ``io_uring``, ``bpf`` or ``exec``), and only
-   then the foreign module.
+   to itself only, no ``ptrace``, ``memfd_create``, mounts, namespaces, ``io_uring``, ``bpf`` or
+   ``exec``; ``sysinfo`` fails), and only then the foreign module.
 
 :func:`unavailable` says why a machine cannot sandbox (not Linux, not root, no ``bwrap``, no
 libseccomp, user namespaces off); there the harness runs the followers as plain processes and every
