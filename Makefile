@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: check test test-slow lint leaderboard leaderboard-docs stability reproduce train train-marl search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: check test test-slow lint leaderboard leaderboard-docs stability reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -79,6 +79,16 @@ train: $(VENV)/.dev
 
 $(OUT)/train/%/seeds.json: | $(VENV)/.dev
 	$(ONE_CORE) $(BIN)/bearing train --run $* --seeds $(SEEDS) --no-progress --out $(OUT)/train/$*
+
+# the from-scratch ablations of docs/rl.md (agents.recipe.ABLATIONS), 3 seeds each, two runs at a time; each run's
+# seeds.json, curve and learning_curve.png under $(OUT)/ablations/NAME
+ABLATION_SEEDS := 0-2
+ABLATIONS = $(shell $(PYTHON) -S -m agents.recipe ablations)
+ablations: $(VENV)/.dev
+	$(MAKE) -j2 $(addprefix $(OUT)/ablations/,$(addsuffix /seeds.json,$(ABLATIONS)))
+
+$(OUT)/ablations/%/seeds.json: | $(VENV)/.dev
+	$(ONE_CORE) $(BIN)/bearing train --run $* --seeds $(ABLATION_SEEDS) --no-progress --out $(OUT)/ablations/$*
 
 # the multi-agent entries (agents.marl): MAPPO (critic on the full state, training only) and IPPO through BenchMARL's
 # runner, 5 seeds each on the nominal track's train scenario at its control rate, actors selected on validation seeds

@@ -63,12 +63,24 @@ for _d, _suite in (("d2", D2), ("d3", D3)):
         RUNS[f"{_entry}-{_d}"] = RECIPE.replace(suite=_suite, name=_entry, base=_base, timesteps=1_000_000)
 
 
+# the from-scratch ablations of docs/rl.md (``make ablations``, 3 seeds each): the protocol (a fresh train
+# formation every episode, selection on the held-out listed ones) and one change to it per run
+ABLATIONS: dict[str, TrainConfig] = {}
+for _d, _suite in (("d2", D2), ("d3", D3)):
+    _fresh = RECIPE.replace(suite=_suite, name="fresh", fresh=True)
+    ABLATIONS[f"fresh-{_d}"] = _fresh
+    ABLATIONS[f"fresh-every-period-{_d}"] = _fresh.replace(name="fresh-every-period", decision_period=0.0)
+    ABLATIONS[f"fresh-curriculum-{_d}"] = _fresh.replace(name="fresh-curriculum", curriculum=0.3)
+    ABLATIONS[f"fresh-integral-{_d}"] = _fresh.replace(name="fresh-integral", integral="gated")
+    ABLATIONS[f"fresh-recurrent-{_d}"] = _fresh.replace(name="fresh-recurrent", algo="recurrent_ppo")
+
+
 def fields() -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(TrainConfig))
 
 
-__all__ = ["D2", "D3", "RECIPE", "RUNS", "TrainConfig", "fields"]
+__all__ = ["ABLATIONS", "D2", "D3", "RECIPE", "RUNS", "TrainConfig", "fields"]
 
 if __name__ == "__main__":  # the run names, for the Makefile
-    print(" ".join(RUNS))
+    print(" ".join(ABLATIONS if sys.argv[1:] == ["ablations"] else RUNS))
     sys.exit(0)

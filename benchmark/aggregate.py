@@ -15,7 +15,6 @@ stratified bootstrap (through ``arch``) has no level for training runs, so the r
 here, vectorised: :func:`two_level_ci`."""
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,9 +23,9 @@ from scipy import stats
 from bearing_env.registry import TRACKS
 
 from .evaluate import PRIMARY, log_rms
+from .resample import CONFIDENCE, episode_draws, interval, per_episode, rng_for, run_draws, two_level_ci
+from .views import verdicts
 
-CONFIDENCE = 0.95
-N_RESAMPLES = 2000
 
 
 def iqm(x: np.ndarray, axis=-1) -> np.ndarray:
@@ -41,7 +40,7 @@ def bootstrap_ci(x, statistic=np.mean, seed: int = 0) -> tuple[float, float, flo
     if len(x) >= 2 and not np.all(x == x[0]) and not np.all(np.isfinite(x)):
         return float(statistic(x)), float("nan"), float("nan")
     arrays, rng = [x[:, None]], np.random.default_rng(seed)
-    return two_level_ci(arrays, statistic, _episode_draws(rng, arrays), _run_draws(rng, 1))
+    return two_level_ci(arrays, statistic, episode_draws(rng, arrays), run_draws(rng, 1))
 
 
 def success_ci(successes: int, n: int) -> tuple[float, float, float]:
@@ -122,6 +121,8 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
     agg["versus_best_analytic"] = {t: _versus_best_analytic(agg, t, cells, track_of, kind) for t in TRACKS}
     agg["residuals"] = _residuals(results, agg, cells, track_of)
+    agg["verdicts"] = verdicts({t: [v["entry"] for v in ranked(agg, t) if v["complete"]] for t in TRACKS},
+                               cells, track_of, kind, agg["residuals"])
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
     agg["step_check"] = step_check(results, checks)
     return agg
@@ -170,11 +171,11 @@ def _shift_drop(entries, cells, track_of, per_track) -> dict:
         boots, ests = [], []
         for t in (SHIFT_FROM, "shift"):
             arrays = [cells[(e, s)].objective for s, tt in track_of.items() if tt == t and (e, s) in cells]
-            rng = _rng("shift_drop", t, e)
-            boots.append(_per_episode(arrays, _episode_draws(rng, arrays), _run_draws(rng, arrays[0].shape[1]))
+            rng = rng_for("shift_drop", t, e)
+            boots.append(per_episode(arrays, episode_draws(rng, arrays), run_draws(rng, arrays[0].shape[1]))
                          .mean(axis=1))
             ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
-        lo, hi = _interval(boots[1] - boots[0])
+        lo, hi = interval(boots[1] - boots[0])
         out[e] = {"score": (a["score_iqm"][0], b["score_iqm"][0]),
                   "rms_ratio": (10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi),
                   "success": (a["success_rate"][0], b["success_rate"][0])}
@@ -208,42 +209,16 @@ class Cell:
                    tuple(r for line in grid for r in line))
 
 
-def _rng(*key: str) -> np.random.Generator:
-    """A generator seeded by the names it serves (the same numbers whatever the order of the work)."""
-    return np.random.default_rng(zlib.crc32("|".join(key).encode()))
 
 
-def _episode_draws(rng, arrays, n=N_RESAMPLES) -> list[np.ndarray]:
-    """Per scenario's (episodes, runs) array, (n, episodes) indices: episodes resampled within their
-    scenario (stratified)."""
-    return [rng.integers(0, len(a), (n, len(a))) for a in arrays]
 
 
-def _run_draws(rng, runs: int, n=N_RESAMPLES) -> np.ndarray:
-    """(n, runs) indices: training runs resampled (the second level), the same runs on every scenario."""
-    return rng.integers(0, runs, (n, runs)) if runs > 1 else np.zeros((n, 1), dtype=int)
 
 
-def _per_episode(arrays, episodes, runs) -> np.ndarray:
-    """(n, all episodes) run-means of the resampled runs on the resampled episodes."""
-    return np.concatenate([a[e[:, :, None], runs[:, None, :]].mean(axis=2) for a, e in zip(arrays, episodes)],
-                          axis=1)
 
 
-def two_level_ci(arrays: list[np.ndarray], statistic, episodes, runs) -> tuple[float, float, float]:
-    """(estimate, low, high): ``statistic`` of the per-episode run-means (each episode once), with a
-    95 % percentile interval over the given resamples of episodes (within scenario) and runs."""
-    est = float(statistic(np.concatenate([a.mean(axis=1) for a in arrays]), axis=0))
-    values = np.concatenate([a.ravel() for a in arrays])
-    if np.all(values == values[0]):
-        return est, est, est
-    return (est, *_interval(statistic(_per_episode(arrays, episodes, runs), axis=1)))
 
 
-def _interval(boot: np.ndarray) -> tuple[float, float]:
-    """The 95 % percentile interval of bootstrap replicates."""
-    lo, hi = np.percentile(boot, [100 * (1 - CONFIDENCE) / 2, 100 * (1 + CONFIDENCE) / 2])
-    return float(lo), float(hi)
 
 
 def paired(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict:
@@ -253,12 +228,12 @@ def paired(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict:
     whether the CI includes 1."""
     ss = [s for s, t in track_of.items() if t == track and (a, s) in cells and (b, s) in cells]
     ca, cb = [cells[(a, s)] for s in ss], [cells[(b, s)] for s in ss]
-    rng = _rng(track, a, b)
-    episodes = _episode_draws(rng, [c.objective for c in ca])  # shared: the comparison is paired
-    diff = _per_episode([c.objective for c in ca], episodes, _run_draws(rng, ca[0].objective.shape[1])) \
-        - _per_episode([c.objective for c in cb], episodes, _run_draws(rng, cb[0].objective.shape[1]))
+    rng = rng_for(track, a, b)
+    episodes = episode_draws(rng, [c.objective for c in ca])  # shared: the comparison is paired
+    diff = per_episode([c.objective for c in ca], episodes, run_draws(rng, ca[0].objective.shape[1])) \
+        - per_episode([c.objective for c in cb], episodes, run_draws(rng, cb[0].objective.shape[1]))
     d = np.concatenate([x.objective.mean(axis=1) - y.objective.mean(axis=1) for x, y in zip(ca, cb)])
-    lo, hi = _interval(diff.mean(axis=1))
+    lo, hi = interval(diff.mean(axis=1))
     wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
                            + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
                            for x, y in zip(ca, cb)])
@@ -299,6 +274,19 @@ def _residuals(results: list[dict], agg: dict, cells: dict, track_of: dict) -> d
     return out
 
 
+def results_of(rows: list[dict], residual_of: dict[str, str] | None = None) -> list[dict]:
+    """Episode rows (a page's ``episodes.json``) as the job results :func:`aggregate` reads: one per
+    (entry, scenario), applicable, audited clean (a page's rows are of ranked entries only);
+    ``residual_of``: entry -> base, for the residual entries."""
+    by: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        by.setdefault((r["entry"], r["scenario"]), []).append(dict(r))
+    residual_of = residual_of or {}
+    return [{"entry": e, "kind": rs[0]["kind"], "scenario": s, "track": rs[0]["track"], "applicable": True,
+             "rows": rs, **({"residual_of": residual_of[e]} if e in residual_of else {})}
+            for (e, s), rs in by.items()]
+
+
 def centralised_entries(results: list[dict]) -> dict[str, dict]:
     """Entries that failed the decentralisation audit (bearing_env.audit) on some scenario: not
     ranked, listed with the first violation."""
@@ -314,8 +302,8 @@ def _summary(cells: list[Cell], key: str) -> dict:
     """Scores and errors of one entry over some scenarios: IQM and mean with two-level stratified CIs
     (episodes within scenario, then training runs), each episode counted once; success (Wilson),
     failures, medians over every (episode, run)."""
-    rng = _rng(key)
-    episodes, runs = _episode_draws(rng, [c.score for c in cells]), _run_draws(rng, cells[0].score.shape[1])
+    rng = rng_for(key)
+    episodes, runs = episode_draws(rng, [c.score for c in cells]), run_draws(rng, cells[0].score.shape[1])
     rs = [r for c in cells for r in c.rows]
     succ = sum(r["success"] for r in rs)
     fail = sum(r["collided"] or r["diverged"] for r in rs)
@@ -350,11 +338,11 @@ def private_draw(public: dict, private: dict, submitted) -> dict:
             boots, ests, runs = [], [], None
             for agg in (public, private):
                 arrays = _objectives(agg, e, t)
-                runs = _run_draws(_rng("private", e, t, "runs"), arrays[0].shape[1]) if runs is None else runs
-                boots.append(_per_episode(arrays, _episode_draws(_rng("private", e, t, str(len(boots))), arrays),
+                runs = run_draws(rng_for("private", e, t, "runs"), arrays[0].shape[1]) if runs is None else runs
+                boots.append(per_episode(arrays, episode_draws(rng_for("private", e, t, str(len(boots))), arrays),
                                           runs).mean(axis=1))
                 ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
-            lo, hi = _interval(boots[1] - boots[0])
+            lo, hi = interval(boots[1] - boots[0])
             gaps[e] = (10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi)
         out[t] = {"ranking": [{"rank": k + 1, "entry": v["entry"], "submitted": v["entry"] in submitted,
                                "objective_mean": v["objective_mean"], "episodes": v["episodes"],
@@ -381,5 +369,5 @@ def ranked(agg: dict, track: str) -> list[dict]:
 
 
 __all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
-           "paired", "private_draw", "ranked", "step_check",
+           "paired", "private_draw", "ranked", "results_of", "step_check",
            "success_ci", "two_level_ci"]

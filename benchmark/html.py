@@ -18,6 +18,7 @@ from bearing_env.registry import TRACKS, track_note
 
 from .aggregate import ranked
 from .evaluate import FAILED_RMS, SUCCESS_THRESHOLD
+from .views import VERDICT_NOTE, VIEWS, statement, text
 
 REPLAY_FRAMES = 240
 
@@ -31,7 +32,7 @@ td{vertical-align:top}td.budget{font-size:11px;min-width:24em}.scroll{overflow-x
 tr.tied td.vs{color:#a60}.kind-rl td.entry{color:#c60}.kind-external td.entry{color:#080}
 img{max-width:100%;border:1px solid #eee}nav a{margin-right:12px}
 .replay{display:inline-block;margin:6px 12px 6px 0;vertical-align:top}.replay canvas{border:1px solid #ccc}
-.small{color:#666;font-size:12px}
+.small{color:#666;font-size:12px}.note{font-size:12px;color:#444}td.reverses{background:#fde2cf;font-weight:600}
 """
 
 _SCRIPT = r"""
@@ -144,6 +145,22 @@ def _track_table(agg: dict, track: str, kinds: dict, conditions: dict) -> list[s
     return out + ["</tbody></table></div>"]
 
 
+def _verdict_table(agg: dict, track: str) -> list[str]:
+    """The track's verdict under every view (benchmark.views), reversing views marked."""
+    lines = agg.get("verdicts", {}).get(track, [])
+    if not lines:
+        return []
+    out = [f'<p class="note">{_e(VERDICT_NOTE.replace("**Bold**", "Shaded"))}</p>',
+           '<div class="scroll"><table class="verdict"><thead><tr><th>comparison</th>'
+           + "".join(f"<th>{_e(v.name)}</th>" for v in VIEWS) + "<th>verdict</th></tr></thead><tbody>"]
+    for line in lines:
+        cells = "".join(f'<td class="{"reverses" if n in line["reversed_by"] else "agrees"}">{_e(text(n, v))}</td>'
+                        for n, v in line["views"].items())
+        out.append(f'<tr><td class="entry">{_e(line["comparison"] + ": " + line["entry"] + " vs " + line["against"])}'
+                   f'</td>{cells}<td>{_e(statement(line).partition(": ")[2])}</td></tr>')
+    return out + ["</tbody></table></div>"]
+
+
 def _private_section(agg: dict, meta: dict) -> list[str]:
     """The private draw: every entry ranked on episodes from a secret seed, the submissions' gap."""
     info = meta.get("private_draw")
@@ -208,7 +225,7 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
         body.append('<p><img src="leaderboard.png" alt="every track: RMS error per entry"></p>')
     for t in tracks:
         body += [f'<h2 id="track-{t}">{t}</h2>', f"<p>{_e(track_note(t))}</p>",
-                 *_track_table(agg, t, kinds, conditions)]
+                 *_track_table(agg, t, kinds, conditions), *_verdict_table(agg, t)]
         if f"curves_{t}.png" in files:
             body.append(f'<p><img src="curves_{t}.png" alt="{t}: error curves of the top entries"></p>')
     body += _private_section(agg, meta)

@@ -14,6 +14,7 @@ from bearing_env.registry import FAITHFUL_MAX_DT, TRACKS, track_note
 from .aggregate import STEP_TOLERANCE, ranked
 from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
 from .html import version_line
+from .views import VERDICT_NOTE, VIEWS, statement, text
 
 KIND_COLORS = {"analytic": "tab:blue", "external": "tab:green", "rl": "tab:orange"}
 
@@ -203,6 +204,19 @@ def _private_text(ranks: dict | None, info: dict | None) -> list[str]:
     return out
 
 
+def _verdict(lines: list[dict]) -> list[str]:
+    """A track's verdict table (benchmark.views): each comparison under every view, and what it says."""
+    if not lines:
+        return []
+    out = [VERDICT_NOTE, "", "| comparison | " + " | ".join(v.name for v in VIEWS) + " | verdict |",
+           "|---|" + "---|" * (len(VIEWS) + 1)]
+    for line in lines:
+        cells = [(f"**{text(n, v)}**" if n in line["reversed_by"] else text(n, v)) for n, v in line["views"].items()]
+        out.append(f"| {line['comparison']}: {line['entry']} vs {line['against']} | " + " | ".join(cells)
+                   + f" | {statement(line).partition(': ')[2]} |")
+    return out + [""]
+
+
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [f"# Leaderboard: suite `{meta['suite']}`", "", version_line(meta), "",
            f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}, {meta['formations']} formations per "
@@ -255,6 +269,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
                        f"{v['failure_rate']:.0%} | {v['control_effort_median']:.3g} | "
                        f"{_budget(meta.get('conditions', {}).get(v['entry']))} |")
         out.append("")
+        out += _verdict(agg.get("verdicts", {}).get(t, []))
     out += _private_text(agg.get("private_draw"), meta.get("private_draw"))
     drops = agg.get("shift_drop", {})
     if drops:
@@ -419,6 +434,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
                                           "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"], "isolation": agg.get("isolation", {}),
                                           "residuals": agg.get("residuals", {}),
+                                          "verdicts": agg.get("verdicts", {}),
                                           "private_draw": agg.get("private_draw")})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
     write_manifest(out, command=meta["command"], suite=meta["suite"], code_version=meta.get("code_version"))

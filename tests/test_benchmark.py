@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bearing_env.rollout import Rollout
-from benchmark import aggregate as stats, entries, evaluate as metrics, execute
+from benchmark import aggregate as stats, entries, evaluate as metrics, execute, views
 from benchmark.entries import Entry
 from benchmark.jobs import jobs_for
 from bearing_env.io import MARKER
@@ -186,7 +186,7 @@ def _results(errors: dict, single=()):
             rows = [{"entry": entry, "kind": "rl" if err.shape[1] > 1 else "analytic", "scenario": scenario,
                      "track": "nominal", "seed": s, "train_seed": k if err.shape[1] > 1 else None,
                      "rms_position_error": float(err[s, k]), "final_position_error": float(err[s, k]),
-                     "collided": False, "diverged": False, "success": bool(err[s, k] < 0.05), "control_effort": 1.0}
+                     "max_position_error_last_half": float(err[s, k]) / 2, "collided": False, "diverged": False, "success": bool(err[s, k] < 0.05), "control_effort": 1.0}
                     for s in range(err.shape[0]) for k in range(err.shape[1])]
             out.append({"entry": entry, "kind": rows[0]["kind"], "scenario": scenario, "track": "nominal",
                         "applicable": True, "rows": rows, "audit": {"decentralised": True}})
@@ -206,6 +206,49 @@ def test_every_rl_entry_is_paired_with_the_best_analytic_entry_of_the_track():
     assert (vs["entry"], vs["next"]) == ("rl", "best") and not vs["tied"] and vs["p_better"] == 0.0
     assert vs["ratio"][0] == pytest.approx(1.2) and vs["ratio"][1] == pytest.approx(1.2)
     assert [p["next"] for p in agg["pairs"]["nominal"] if p["entry"] == "middle"] == ["rl"]
+
+
+def test_a_verdict_holds_under_every_view_when_every_view_agrees():
+    """RL 0.8x the best analytic entry on every episode and run, no failures: every ratio view is 0.8,
+    P(better) 1, the rates level, and the verdict holds; a residual (its rows name a base) is stated
+    on a line of its own."""
+    rng = np.random.default_rng(5)
+    best = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
+    results = _results({"zero": {s: np.ones((10, 1)) for s in best}, "best": best,
+                        "rl": {s: np.repeat(0.8 * e, 3, axis=1) for s, e in best.items()},
+                        "res": {s: np.repeat(0.9 * e, 3, axis=1) for s, e in best.items()}})
+    for res in results:
+        if res["entry"] == "res":
+            res["residual_of"] = "best"
+    scratch, residual = stats.aggregate(results)["verdicts"]["nominal"]
+    assert (scratch["comparison"], scratch["entry"], scratch["against"]) == ("from scratch", "rl", "best")
+    assert (residual["comparison"], residual["entry"]) == ("residual", "res")
+    assert scratch["holds"] and scratch["reversed_by"] == [] and scratch["ahead"] == "rl" and not scratch["tied"]
+    for name in ("metric", "conditional error", "steady state", "failures at 1 m", "failures at 100 m"):
+        assert scratch["views"][name]["estimate"] == pytest.approx(0.8), name
+    assert scratch["views"]["P(better)"]["estimate"] == 1.0
+    assert scratch["views"]["failure rate"]["favours"] == "neither"
+    assert "holds under every view" in views.statement(scratch)
+
+
+def test_a_verdict_carried_by_the_failure_value_is_reversed_by_the_conditional_error():
+    """The analytic entry collides on 2 of 20 episodes and is 1.2x better on the rest: the ranking
+    metric (failures at 10 m) puts RL ahead, the conditional error (exactly 1.2 on the 18 episodes
+    neither failed) and P(better) reverse it; the failure rate agrees; the statement names the views."""
+    rng = np.random.default_rng(6)
+    best = {s: 10 ** rng.uniform(-3, -1.5, (10, 1)) for s in ("s1", "s2")}
+    results = _results({"zero": {s: np.ones((10, 1)) for s in best}, "best": best,
+                        "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()}})
+    for res in results:
+        if res["entry"] == "best":
+            res["rows"][0] |= {"collided": True, "success": False}
+    (line,) = stats.aggregate(results)["verdicts"]["nominal"]
+    assert line["ahead"] == "rl" and not line["holds"]
+    assert {"conditional error", "P(better)"} <= set(line["reversed_by"]) and "failure rate" not in line["reversed_by"]
+    cond = line["views"]["conditional error"]
+    assert cond["estimate"] == pytest.approx(1.2) and cond["episodes"] == 18 and cond["ci"][0] == pytest.approx(1.2)
+    assert line["views"]["failure rate"]["estimate"] == pytest.approx(-0.1)
+    assert "reversed by" in views.statement(line) and "conditional error" in views.statement(line)
 
 
 def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():

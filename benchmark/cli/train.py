@@ -5,7 +5,7 @@ import sys
 
 from agents.algos import ALGOS
 from agents.recipe import RECIPE as R
-from agents.recipe import RUNS, fields
+from agents.recipe import ABLATIONS, RUNS, fields
 
 from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command, progress_arg
 
@@ -24,9 +24,10 @@ def add(sub) -> None:
     t = command(sub, "train", "train an RL policy (PPO, SAC, RecurrentPPO) under the same observation",
                 "bearing train --suite default+2d+sampled --seeds 0-2 --out results/train/ppo-deepsets", run)
     t.add_argument("--algo", default=R.algo, choices=list(ALGOS), help="SB3 algorithm (agents.algos.ALGOS)")
-    t.add_argument("--run", default=None, choices=list(RUNS), metavar="RUN",
-                   help="a shipped entry's run (agents.recipe.RUNS: " + ", ".join(RUNS) + "); options given beside "
-                        "it override its values")
+    t.add_argument("--run", default=None, choices=[*RUNS, *ABLATIONS], metavar="RUN",
+                   help="a shipped entry's run (agents.recipe.RUNS: " + ", ".join(RUNS) + ") or an ablation's "
+                        "(agents.recipe.ABLATIONS: " + ", ".join(ABLATIONS) + "); options given beside it override "
+                        "its values")
     t.add_argument("--scenario", nargs="+", default=None, metavar="NAME",
                    help="registered scenarios not in a test split; several train one policy on all of them at once")
     t.add_argument("--suite", default=R.suite, metavar="QUERY",
@@ -109,7 +110,7 @@ def add(sub) -> None:
 def recipe(args):
     """The TrainConfig these arguments ask for: ``--run``'s (else the recipe) with every option given
     on the command line (a value other than the recipe's default) in its place."""
-    base = RUNS[args.run] if getattr(args, "run", None) else R
+    base = {**RUNS, **ABLATIONS}[args.run] if getattr(args, "run", None) else R
     return base.replace(**{k: getattr(args, k) for k in fields() if getattr(args, k) != getattr(R, k)})
 
 
