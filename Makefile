@@ -113,11 +113,11 @@ $(OUT)/search/d%/search.json: | $(VENV)/.dev
 	$(ONE_CORE) $(BIN)/bearing train --run ppo-deepsets-d$* --timesteps 1000000 --search $(SEARCH_TRIALS) --no-progress \
 	  --out $(@D)
 
-# one procedure, one budget for every analytic entry that declares a tuning space (bearing tune --list): gains
-# chosen on the default suite's train split (optuna TPE, 40 trials), shipped in baselines/tuned/ and ranked as
-# NAME-tuned
+# one procedure, one budget rule for every analytic entry that declares a tuning space (bearing tune --list): gains
+# chosen per dimension on the default suite's train split (optuna TPE, from 40 trials doubled until a doubling gains
+# < 0.01 decade), shipped in baselines/tuned/ and ranked as NAME-tuned
 tune: $(VENV)/.dev
-	$(BIN)/bearing tune --all --suite default --trials 40
+	$(BIN)/bearing tune --all --suite default --no-progress
 
 # the study behind the generator's WellPosed thresholds -> docs/conditioning/
 conditioning: $(VENV)/.dev

@@ -340,6 +340,13 @@ class RLPolicy:
             raise ValueError(f"checkpoint config {cfg_file} lacks {missing}")
         check_config(config, cfg_file)
         _check_base(config.get("base"), cfg_file, trust)
+        if config.get("base_gains") is not None:
+            from baselines import make_with_gains
+
+            try:
+                make_with_gains(config["base"], config["base_gains"])
+            except (ValueError, TypeError, AttributeError) as e:
+                raise ValueError(f"checkpoint config {cfg_file}: {e}") from e
         cls = algo_class(config["algo"])
         custom = None
         if not trust:
@@ -428,10 +435,11 @@ class RLPolicy:
         self._integral = BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt,
                                          mode=self.memory) if self.memory else None
         base = self.config.get("base")
-        if base is not None:
-            from baselines import make_baseline
+        if base is not None:  # the base it was trained on: its recorded gains where it names them
+            from baselines import make_baseline, make_with_gains
 
-            base = make_baseline(base)
+            gains = self.config.get("base_gains")
+            base = make_with_gains(base, gains) if gains else make_baseline(base)
         self._map = ActionMap(float(self.config["action_scale"]), base,
                               float(self.config.get("gate_eps", GATE_EPS)), self.action_bound)
         self._map.reset(spec, num_worlds)

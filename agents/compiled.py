@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from baselines.adaptive import adaptive_law
-from baselines.pid import pid_law
+from baselines.pid import integrate, pid_law
 from bearing_env.core.elementary import exp, tanh
 from bearing_env.core.sensing import slot_offsets
 from bearing_env.core.step import env_step, fused_rollout
@@ -347,21 +347,6 @@ def _copy(src, dst, rows, n):
     for r in range(rows):
         for k in range(n):
             dst[r, k] = src[r, k]
-
-
-@njit(cache=True, error_model="numpy")
-def integrate(z, s, period, eps, limit, gated):
-    """z ← clip(z + Δ s, ±Z) (eq. integral) or clip(z + Δ ε s / (ε² + ‖s‖²), ±Z) (eq. gated integral), in
-    place, for each row of z and s (rows, d): s is a follower's summed bearing error Σ_j e_ij."""
-    for r in range(z.shape[0]):
-        w = 1.0
-        if gated:
-            sq = 0.0
-            for c in range(z.shape[1]):
-                sq += s[r, c] * s[r, c]
-            w = eps / (eps * eps + sq)
-        for c in range(z.shape[1]):
-            z[r, c] = min(max(z[r, c] + period * (w * s[r, c]), -limit), limit)
 
 
 @njit(cache=True, error_model="numpy")

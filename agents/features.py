@@ -48,11 +48,12 @@ from torch import nn
 
 from bearing_env.core.sensing import ObservationLayout
 
-from .compiled import gated, integrate
+from baselines.pid import GATE_EPS, integrate
+
+from .compiled import gated
 
 RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
 VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
-GATE_EPS = 0.02       # rad-ish: σ = 1/2 at a summed bearing error of 0.02
 INTEGRAL_LIMIT = 10.0  # rad·s: the integral's anti-windup bound per axis (eq. integral)
 INTEGRALS = ("plain", "gated")  # eq. (integral), eq. (gated integral)
 

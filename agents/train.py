@@ -37,6 +37,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
+from baselines import tuned_gains
 from bearing_env import RewardConfig, VectorBearingEnv, checks
 from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.registry import make_scenario
@@ -240,6 +241,7 @@ class Trainer:
                        "scenarios": [sc.name for sc in self.scenarios], "overrides": self.overrides,
                        "reward": asdict(reward_config), "action_scale": action_scale,
                        "action_bound": env.maps[0].bound, "base": base,
+                       "base_gains": tuned_gains(base) if base else None,
                        "gate_eps": GATE_EPS, "decision_period": decision_period, "curriculum": curriculum,
                        "integral": True if integral == "plain" else integral or False,
                        "features": features, "frame_stack": frame_stack,
@@ -298,7 +300,13 @@ class Trainer:
         # SB3 steps in whole chunks (a rollout of n_steps x rows, or one step of every row): asking for
         # a multiple makes the progress bar end at its total instead of overshooting it
         chunk = self.model.n_envs * getattr(self.model, "n_steps", 1)
-        timesteps = -(-timesteps // chunk) * chunk
+        asked, timesteps = timesteps, -(-timesteps // chunk) * chunk
+        if timesteps != asked:
+            import warnings
+
+            warnings.warn(f"{asked} steps run as {timesteps}: {self.model.__class__.__name__} steps in whole chunks of "
+                          f"{chunk} ({self.model.n_envs} follower rows × {getattr(self.model, 'n_steps', 1)} steps)",
+                          stacklevel=2)
         self.evaluate_now(0)
         self.model.learn(timesteps, callback=_EvalCallback(self, eval_every, timesteps), progress_bar=progress)
         last = self.curve[-1]
@@ -312,7 +320,8 @@ class Trainer:
         best["timesteps_run"] = int(self.model.num_timesteps)
         write_json(config_path(self.out / "best.zip"), best)
         self._write_curve()
-        return {"final": final, "best": best["evaluation"], "best_objective": self.best, "wall_time_s": wall}
+        return {"final": final, "best": best["evaluation"], "best_objective": self.best, "wall_time_s": wall,
+                "timesteps": int(self.model.num_timesteps)}
 
     def _write_curve(self) -> None:
         keys = list(self.curve[0])

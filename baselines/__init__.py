@@ -23,7 +23,8 @@ from .pd import BearingPD, ZeroPolicy
 from .pid import PD_SPACE, PID_SPACE, BearingPID
 
 __all__ = ["BASELINES", "TUNED_DIR", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingPID", "ZeroPolicy",
-           "load_factory", "make_baseline", "register_baseline", "shipped", "tunable", "tuned_path", "tuning_space"]
+           "load_factory", "make_baseline", "make_with_gains", "register_baseline", "shipped", "tunable",
+           "tuned_dimensions", "tuned_gains", "tuned_path", "tuning_space"]
 
 BASELINES = Registry("baseline")
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
@@ -53,9 +54,11 @@ register_baseline("sampled+prior", functools.partial(AdaptiveBearingLaw, "sample
                   tags=("adaptive", "sampled"), space=SAMPLED_SPACE,
                   doc="the sampled-time adaptive law, started at the nominal parameters")
 register_baseline("pd", BearingPD, tags=("pd",), space=PD_SPACE,
-                  doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ (paper gains)")
+                  doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ - k_w v (paper gains, k_w = 0)")
 register_baseline("pid", BearingPID, tags=("pid",), space=PID_SPACE,
                   doc="bearing PID with a clamped integral (anti-windup)")
+register_baseline("pid-gated", functools.partial(BearingPID, gated=True), tags=("pid",), space=PID_SPACE,
+                  doc="bearing PID with the gated integral of the from-scratch RL policy (integrates near the target)")
 register_baseline("zero", ZeroPolicy, tags=("reference",), doc="u = 0, the floor every entry must beat")
 
 
@@ -77,15 +80,61 @@ def tuned_path(entry: str) -> Path:
     return TUNED_DIR / f"{entry}.json"
 
 
+def tuned_dimensions(record: dict) -> dict[int, dict]:
+    """A ``bearing tune`` record's searches by dimension (``{2: {...}, 3: {...}}``, each with its
+    ``gains``, ``budget``, ``episodes``, ``plateau``, ``at_edge``)."""
+    return {int(d): r for d, r in record["dimensions"].items()}
+
+
+def _per_dimension(factory, gains: dict[int, dict], **kwargs):
+    """The factory's policy with the gains tuned for each dimension; the scenario's are applied at
+    reset (``baselines.base.CompiledPolicy.by_dimension``)."""
+    policy = factory(**(gains[min(gains)] | kwargs))
+    policy.by_dimension = {d: factory(**(g | kwargs)) for d, g in gains.items()}
+    return policy
+
+
+def tuned_gains(name: str) -> dict[str, dict] | None:
+    """The gains per dimension (``{"2": {...}, "3": {...}}``) a ``NAME-tuned`` entry has now, else None
+    (an entry with its default gains): what a residual trained on it records as ``base_gains``."""
+    if not name.endswith("-tuned") or not tuned_path(name.removesuffix("-tuned")).is_file():
+        return None
+    record = json.loads(tuned_path(name.removesuffix("-tuned")).read_text())
+    return {str(d): dict(r["gains"]) for d, r in tuned_dimensions(record).items()}
+
+
+def make_with_gains(name: str, gains: dict[str, dict]):
+    """``NAME-tuned`` with the given gains per dimension (a residual's recorded base: the gains it was
+    trained on, whatever the tuned file holds now); each gain must be in the family's tuning space (one
+    not given keeps the family's default). ``saturation_aware`` (a bool) may be given beside them: an
+    adaptive base trained before the saturation-aware adaptation records False."""
+    family = name.removesuffix("-tuned")
+    if family == name or family not in BASELINES:
+        raise ValueError(f"base_gains are for a NAME-tuned base, got {name!r}")
+    space = tuning_space(family)
+    by_d = {}
+    for d, g in gains.items():
+        g = dict(g) if isinstance(g, dict) else {None: None}
+        option = {"saturation_aware": g.pop("saturation_aware")} if "saturation_aware" in g else {}
+        if str(d) not in ("2", "3") or not set(g) <= set(space) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < float("inf") for v in g.values()) \
+                or not all(isinstance(v, bool) for v in option.values()):
+            raise ValueError(f"base_gains[{d!r}] for {name!r}: expected a positive finite value for each gain of "
+                             f"{sorted(space)} it names (and saturation_aware a bool), got {gains[d]!r}")
+        by_d[int(d)] = {k: float(v) for k, v in g.items()} | option
+    return _per_dimension(BASELINES.get(family).factory, by_d)
+
+
 def _register_tuned() -> None:
     """``NAME-tuned`` for every gains file ``bearing tune`` wrote into baselines/tuned/."""
     for f in sorted(TUNED_DIR.glob("*.json")):
         data = json.loads(f.read_text())
         base = BASELINES.get(data["entry"])
-        register_baseline(f"{data['entry']}-tuned", functools.partial(base.factory, **data["gains"]),
+        gains = {d: r["gains"] for d, r in tuned_dimensions(data).items()}
+        register_baseline(f"{data['entry']}-tuned", functools.partial(_per_dimension, base.factory, gains),
                           tags=base.tags | {"tuned"}, replace=True,
-                          doc=f"{data['entry']} with gains tuned on the {data['suite']} train split "
-                              f"({data['budget']} trials): {data['gains']}")
+                          doc=f"{data['entry']} with gains tuned per dimension on the {data['suite']} train split "
+                              f"({data['budget_rule']}): " + "; ".join(f"{d}-D {g}" for d, g in gains.items()))
 
 
 def load_factory(spec: str):

@@ -17,6 +17,9 @@ then learnt from the distorted η̇), a smooth dead zone on the adaptation (the 
 max(0, 1 - δ/‖s‖): sampling leaves a floor in s = v - η, and integrating Yᵀs on it made Θ̂ wander),
 and velocity-error feedback -k_s (v_i - η_i), the standard
 term of Slotine–Li designs (it adds -k_s‖s‖² to V̇ in continuous time, so Theorem 1's argument stands).
+``smooth+projection`` and ``sampled`` adapt saturation-aware: while the commanded force exceeds the
+actuator bound u_max on an axis, Θ̂ is held (the error s then reflects the missing force, not the
+model, and integrating it winds Θ̂ up).
 """
 from __future__ import annotations
 
@@ -35,15 +38,15 @@ from bearing_env.policy import PolicySpec
 
 from .base import CompiledPolicy
 
-_OFF = dict(smooth=False, projection=False, sigma=False, sampled=False)
+_OFF = dict(smooth=False, projection=False, sigma=False, sampled=False, saturation=False)
 VARIANTS = {
     "paper": _OFF,
     "smooth": _OFF | dict(smooth=True),
     "projection": _OFF | dict(projection=True),
-    "smooth+projection": _OFF | dict(smooth=True, projection=True),
+    "smooth+projection": _OFF | dict(smooth=True, projection=True, saturation=True),
     "sigma": _OFF | dict(sigma=True),
     "smooth+sigma": _OFF | dict(smooth=True, sigma=True),
-    "sampled": _OFF | dict(smooth=True, projection=True, sampled=True),
+    "sampled": _OFF | dict(smooth=True, projection=True, sampled=True, saturation=True),
 }
 # defaults of the sampled variant's extra terms: k_s (N per m/s), η̇_max (m/s² per neighbour), the
 # adaptation dead zone (m/s; chosen on validation formations, docs/design/dead_zone.md)
@@ -70,6 +73,7 @@ class LawParams(NamedTuple):
     normalise: bool         # normalised gradient step
     dead_zone: float        # no adaptation while ‖v - η‖ < this (0: off)
     dt: float               # control period
+    u_max: float            # Θ̂ held while |u| exceeds it on an axis (saturation-aware adaptation; 0: off)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -117,10 +121,12 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
             th = load(theta_hat, b, f, 0, n_params)
             s = sub(v, eta_f)
             sg = _sgn3(s, prm.eps, d)
+            saturated = False
             for a in range(d):
                 u[b, f, a] = (eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a]
                               + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2])
-            step = prm.dt
+                saturated |= prm.u_max > 0.0 and abs(u[b, f, a]) > prm.u_max
+            step = 0.0 if saturated else prm.dt
             if prm.dead_zone > 0.0:  # smooth dead zone: the step fades to 0 as ‖s‖ falls to the floor
                 ns = np.sqrt(dot(s, s))
                 step *= max(0.0, 1.0 - prm.dead_zone / ns) if ns > 0.0 else 0.0
@@ -146,9 +152,9 @@ def adaptive_rollout(args):  # the fused rollout of adaptive_law, cached on disk
     return fused_rollout(adaptive_law, env_step, args)
 
 
-# bearing tune: gain -> (low, high), log-uniform
-SPACE = {"k_p": (2.0, 200.0), "k_v": (0.5, 100.0), "adaptation_gain": (0.01, 100.0)}
-SAMPLED_SPACE = SPACE | {"k_s": (0.5, 50.0)}
+# bearing tune: gain -> (low, high), log-uniform; wide enough that no tuned gain lies in the outer 10 %
+SPACE = {"k_p": (2.0, 2000.0), "k_v": (0.1, 200.0), "adaptation_gain": (0.01, 1e4)}
+SAMPLED_SPACE = SPACE | {"k_s": (0.1, 500.0)}
 
 
 class AdaptiveBearingLaw(CompiledPolicy):
@@ -159,16 +165,20 @@ class AdaptiveBearingLaw(CompiledPolicy):
     (default: the model's prior box, ``bearing_env.MODELS``). ``theta_hat0`` is Θ̂_i(0): None
     (zero, the paper's), ``"nominal"`` (the model structure's catalogue Θ, ``PolicySpec.theta_nominal``;
     a scenario's true Θ may differ from it) or a vector; it enters Theorem 1 through the parameter
-    term ½Θ̃ᵀΛ⁻¹Θ̃ of V(0) (``bearing_env.certify.certify(..., theta_hat0=...)``)."""
+    term ½Θ̃ᵀΛ⁻¹Θ̃ of V(0) (``bearing_env.certify.certify(..., theta_hat0=...)``). ``saturation_aware``
+    overrides the variant's saturation-aware adaptation (module docstring)."""
 
     law, rollout_driver = adaptive_law, staticmethod(adaptive_rollout)
 
     def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
                  sigma: float = 0.01, theta_bounds=None, theta_hat0=None, k_s: float | None = None,
-                 eta_dot_max: float | None = None, dead_zone: float | None = None, **gain_changes):
+                 eta_dot_max: float | None = None, dead_zone: float | None = None,
+                 saturation_aware: bool | None = None, **gain_changes):
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
         self.variant, self.flags = variant, VARIANTS[variant]
+        if saturation_aware is not None:  # the variant's choice, changed (a residual's recorded base)
+            self.flags = self.flags | {"saturation": bool(saturation_aware)}
         sampled = self.flags["sampled"]
         k_s = (SAMPLED["k_s"] if sampled else 0.0) if k_s is None else k_s
         eta_dot_max = (SAMPLED["eta_dot_max"] if sampled else 0.0) if eta_dot_max is None else eta_dot_max
@@ -219,5 +229,5 @@ class AdaptiveBearingLaw(CompiledPolicy):
         prm = LawParams(self.spec.layout.max_degree, self.spec.model_kind, g.k_p, g.k_v, self._gamma, g.beta,
                         self._lam, self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
                         self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"], self.dead_zone,
-                        float(self.spec.control_dt))
+                        float(self.spec.control_dt), float(self.spec.u_max) if f["saturation"] else 0.0)
         return adaptive_law, (self.eta, self.theta_hat, prm)

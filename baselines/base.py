@@ -18,10 +18,16 @@ class CompiledPolicy:
     one control step, and allocate their memory in ``reset_memory``."""
 
     spec: PolicySpec | None = None
+    by_dimension: dict | None = None  # {d: a policy of this class with d-D gains}: applied at reset (tuned entries)
     law = None             # the compiled kernel law(obs, u, *args): warmup compiles each once
     rollout_driver = None  # its cached fused rollout, staticmethod(driver)
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
+        if self.by_dimension:  # gains tuned per dimension (baselines.tuned_dimensions): this scenario's
+            if spec.d not in self.by_dimension:
+                raise ValueError(f"{self.name}: gains tuned for {sorted(self.by_dimension)}-D formations only, "
+                                 f"not {spec.d}-D")
+            self.__dict__.update(vars(self.by_dimension[spec.d]))
         self.spec = spec
         self._u = np.zeros((num_worlds, spec.n_f, spec.d))
         self.reset_memory(spec, num_worlds)

@@ -259,12 +259,15 @@ def _versus_best_analytic(agg: dict, track: str, cells: dict, track_of: dict, ki
 
 def _residuals(results: list[dict], agg: dict, cells: dict, track_of: dict) -> dict[str, dict]:
     """Per residual entry: its base, the training runs selected at their initialisation (exactly the
-    base's law) and, per track where both are complete, :func:`paired` against its base."""
+    base's law), whether it acts on the base's gains as trained where they are not the board's
+    (``base_as_trained``) and, per track where both are complete, :func:`paired` against its base."""
     out: dict[str, dict] = {}
     for res in results:
         if res.get("residual_of"):
-            r = out.setdefault(res["entry"], {"base": res["residual_of"], "base_law_runs": set(), "versus_base": {}})
+            r = out.setdefault(res["entry"], {"base": res["residual_of"], "base_law_runs": set(), "versus_base": {},
+                                              "base_as_trained": False})
             r["base_law_runs"] |= set(res.get("base_law_runs", ()))
+            r["base_as_trained"] |= bool(res.get("base_as_trained"))
     for e, r in out.items():
         r["base_law_runs"] = sorted(r["base_law_runs"])
         for t in TRACKS:

@@ -217,23 +217,27 @@ def conditions(entry: Entry) -> dict:
         bound = None if any(c.get("base") for c in configs) else \
             max(float(c["action_scale"]) * float(c.get("action_bound", 1.0)) for c in configs)
         from agents.search import shipped
+        from agents.ship import CHECKPOINTS
 
         episodes = sum(r[2] for r in runs)
-        searches = shipped(entry.name)
+        ours = all(c.resolve().parent == (CHECKPOINTS / entry.name.removeprefix("rl:")).resolve()
+                   for c in entry.checkpoints())  # a search chose the recipe of the shipped checkpoints only
+        searches = shipped(entry.name) if ours else []
         search = ("no hyperparameter search" if not searches else "an optuna search of its recipe: " + " + ".join(
             f"{r.get('d', '?')}-D {r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
             f"{r['budget']['episodes']:.0f} episodes, {r['budget']['cpu_minutes']:.0f} CPU min; best: trial "
             f"{r['best']['trial']}{', the recipe' if r['best']['trial'] == 0 else ''})" for r in searches))
         return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps "
                           f"(≥{episodes:.0f} episodes in all), {search}, {minutes:.0f} min", "force_bound": bound}
-    from baselines import BASELINES, tuned_path
+    from baselines import BASELINES, tuned_dimensions, tuned_path
 
     if "tuned" not in BASELINES.get(entry.source).tags:
         return {"budget": "none (default gains)", "force_bound": None}
     record = load_json(tuned_path(entry.source.removesuffix("-tuned")), what="tuning record")
-    episodes = int(record["episodes"])
-    return {"budget": f"{record['budget']} trials × {episodes} train episodes ({record['budget'] * episodes} "
-                      f"episodes), {record['wall_time_s'] / 60:.0f} min",
+    dims = tuned_dimensions(record)
+    parts = [f"{d}-D {int(r['budget'])} trials × {int(r['episodes'])} train episodes" for d, r in dims.items()]
+    total = sum(int(r["budget"]) * int(r["episodes"]) for r in dims.values())
+    return {"budget": f"{'; '.join(parts)} ({total} episodes), {record['wall_time_s'] / 60:.0f} min",
             "force_bound": None}
 
 

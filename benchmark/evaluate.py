@@ -127,7 +127,7 @@ def evaluate(job) -> dict:
     base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track,
             **({"refined": True} if job.refined else {})}
     rows, curves, audits, base_law = [], [], [], []
-    residual_of = None
+    residual_of, stale = None, False
     foreign = entry.kind == "external"  # one follower per sandboxed process (benchmark.harness), audited in play
     for make in entry.factories():
         policy = make()
@@ -156,7 +156,11 @@ def evaluate(job) -> dict:
             r = rollout(policy, env, seed=seeds, record_every=every)
         run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
         if entry.kind == "rl" and policy.config.get("base"):  # a residual: on its base, from a zero correction
+            from baselines import tuned_gains
+
             residual_of = policy.config["base"]
+            recorded = policy.config.get("base_gains")
+            stale |= bool(recorded) and recorded != tuned_gains(residual_of)  # trained on other gains than the board's
             if policy.config.get("timesteps") == 0:  # selected at its initialisation: exactly its base's law
                 base_law.append(policy.config.get("seed"))
         rows += [{**base, "seed": s, **run, **m} for s, m in zip(seeds, episode_metrics(r))]
@@ -166,7 +170,7 @@ def evaluate(job) -> dict:
         return {**base, "applicable": False, "rows": [], "curve": None}
     base["audit"] = next((a for a in audits if not a["decentralised"]), audits[0])
     if residual_of:
-        base |= {"residual_of": residual_of, "base_law_runs": base_law}
+        base |= {"residual_of": residual_of, "base_law_runs": base_law, "base_as_trained": stale}
     curve = mean_curve(curves)
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 

@@ -62,7 +62,9 @@ def _residual_note(r: dict | None, track: str) -> str:
     vs = f": ×{p['ratio'][0]:.2f} [{p['ratio'][1]:.2f}, {p['ratio'][2]:.2f}] against it" if p else ""
     law = (f"; training runs {', '.join(map(str, r['base_law_runs']))} are its base's law (selected at step 0)"
            if r["base_law_runs"] else "")
-    return f" (residual on {r['base']}{vs}{law})"
+    trained = (f"; it acts on {r['base']} with the gains it was trained on, not the board's retuned ones"
+               if r.get("base_as_trained") else "")
+    return f" (residual on {r['base']}{vs}{law}{trained})"
 
 
 def scenario_cards(jobs) -> dict[str, dict]:
@@ -146,9 +148,11 @@ def tuning_summary() -> list[dict]:
     out = []
     for f in sorted(TUNED_DIR.glob("*.json")):
         d = json.loads(f.read_text())
-        out.append({k: d[k] for k in ("entry", "suite", "budget", "seeds_per_scenario", "formations_per_distribution",
-                                      "episodes", "sampler", "objective", "gains", "default_objective",
-                                      "best_objective", "scenarios")})
+        out.append({k: d[k] for k in ("entry", "suite", "budget_rule", "seeds_per_scenario",
+                                      "formations_per_distribution", "objective", "space")}
+                   | {"dimensions": {k: {f: r[f] for f in ("episodes", "budget", "plateau", "sampler", "gains",
+                                                            "default_objective", "best_objective", "at_edge")}
+                                     for k, r in d["dimensions"].items()}})
     return out
 
 
@@ -156,16 +160,24 @@ def _tuning_text(tuned: list[dict]) -> list[str]:
     if not tuned:
         return []
     t0 = tuned[0]
-    out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched on the "
-           f"`{t0['suite']}` suite's **train** split only ({t0['episodes']} episodes per trial: every fixed train "
-           f"scenario on {t0['seeds_per_scenario']} train seeds and the first {t0['formations_per_distribution']} "
-           "formations of each train distribution, at every control rate the test tracks use: 8 kHz, 100 Hz and "
-           f"20 Hz), {t0['budget']} trials each, {t0['sampler']}; objective: {t0['objective']}. Test scenarios, "
-           "formations and seeds are never seen.", "",
-           "| entry | tuned gains | train objective: default → tuned |", "|---|---|---|"]
+    first = next(iter(t0["dimensions"].values()))
+    out = [f"Tuning (`bearing tune`, one procedure for every `-tuned` entry): gains searched per dimension on the "
+           f"`{t0['suite']}` suite's **train** split only (every fixed train scenario of that dimension on "
+           f"{t0['seeds_per_scenario']} train seeds and the first {t0['formations_per_distribution']} formations of "
+           "each train distribution, at every control rate the test tracks use: 8 kHz, 100 Hz and 20 Hz), "
+           f"{first['sampler']}; budget: {t0['budget_rule']}; objective: {t0['objective']}. Test scenarios, "
+           "formations and seeds are never seen. *Plateau*: the best train objective after each doubling of the "
+           "budget; *at edge*: a tuned gain in the outer 10 % of its box (log scale), where the box, not the "
+           "search, chose it.", "",
+           "| entry | d | tuned gains | trials × episodes | plateau | train objective: default → tuned | at edge |",
+           "|---|---|---|---|---|---|---|"]
     for t in tuned:
-        gains = ", ".join(f"{k} {v:.3g}" for k, v in t["gains"].items())
-        out.append(f"| {t['entry']}-tuned | {gains} | {t['default_objective']:.3f} → {t['best_objective']:.3f} |")
+        for d, r in t["dimensions"].items():
+            gains = ", ".join(f"{k} {v:.3g}" for k, v in r["gains"].items())
+            plateau = " → ".join(f"{p['best_objective']:.3f} ({p['trials']})" for p in r["plateau"])
+            out.append(f"| {t['entry']}-tuned | {d}-D | {gains} | {r['budget']} × {r['episodes']} | {plateau} | "
+                       f"{r['default_objective']:.3f} → {r['best_objective']:.3f} | "
+                       f"{', '.join(r['at_edge']) or 'none'} |")
     return out + [""]
 
 

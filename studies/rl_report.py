@@ -97,6 +97,7 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
     the best analytic entry's, and its paired ratio against that entry (leaderboard.json's
     ``versus_best_analytic``: ahead where the CI lies below 1); each residual against its base."""
     from benchmark.aggregate import ranked
+    from benchmark.views import statement
 
     out, verdict = [], {}
     cards = board["scenarios"]
@@ -137,6 +138,10 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
                    f"{_ci(b['rms_position_error_iqm'])} | {ratio:.2f} | {_ci(pair['ratio']) if pair else '–'} | "
                    f"{'yes' if is_ahead else 'no'} |")
     verdict["within_1.2_every_track"], verdict["ahead_on_a_track"] = bool(within) and all(within), any(ahead)
+    out += ["", "**Verdicts under every view** (benchmark.views; the leaderboard's track sections give each view's "
+            "paired estimate): the best RL entry learned from scratch and the best residual, each against the "
+            "track's best analytic entry.", ""]
+    out += [f"- {track}, {statement(line)}" for track, lines in board.get("verdicts", {}).items() for line in lines]
     said = {k: "met" if verdict[k] else "not met" for k in ("within_1.2_every_track", "ahead_on_a_track")}
     out += ["", f"Within 1.2× on every track: **{said['within_1.2_every_track']}**; ahead with a paired CI "
             f"excluding 1 on at least one track: **{said['ahead_on_a_track']}** "
@@ -258,15 +263,15 @@ def curves_figure(training: Path, out: Path) -> Path | None:
 TUNED = ("pd", "sampled", "sampled+prior")  # the analytic tunings on the sample-efficiency plot
 
 
-def tuning_curve(entry: str, scenarios: list[str]) -> tuple[list[int], list[float]]:
-    """The analytic tuning's sample efficiency: after each trial, the validation objective (the RL
-    runs' metric and episodes, agents.train.evaluate) of the best gains so far, against the episodes
-    the search had run (each trial plays the whole train split, every dimension)."""
+def tuning_curve(entry: str, scenarios: list[str], d: int) -> tuple[list[int], list[float]]:
+    """The analytic tuning's sample efficiency in ``d`` dimensions: after each trial, the validation
+    objective (the RL runs' metric and episodes, agents.train.evaluate) of the best gains so far,
+    against the episodes the search had run (each trial plays the dimension's whole train split)."""
     from agents.train import evaluate
-    from baselines import make_baseline, tuned_path
+    from baselines import make_baseline, tuned_dimensions, tuned_path
     from bearing_env import make_scenario
 
-    record = json.loads(tuned_path(entry).read_text())
+    record = tuned_dimensions(json.loads(tuned_path(entry).read_text()))[d]
     built = [make_scenario(n) for n in scenarios]
     best, value, xs, ys = np.inf, None, [], []
     for k, trial in enumerate(record["trials"]):
@@ -300,7 +305,7 @@ def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Pa
         if memory:  # the same recipe and budget with the gated integral: the same episodes per step
             _band(ax, memory, "tab:purple", "rl:ppo-integral (PPO, gated integral)", episodes_played(config))
         for entry, color in zip(TUNED, ("tab:orange", "tab:green", "tab:red")):
-            xs, ys = tuning_curve(entry, config["scenarios"])
+            xs, ys = tuning_curve(entry, config["scenarios"], d)
             ax.step(xs, ys, where="post", color=color, lw=1.4, label=f"{entry}: optuna TPE, best so far")
         ax.set_xscale("log")
         ax.set_title(f"{d}-D: validation seeds {VALIDATION_SEEDS[0]}-{VALIDATION_SEEDS[-1]} of the "

@@ -224,8 +224,9 @@ def test_no_position_features_drop_only_the_own_position(tmp_path):
     assert venv.observation_space.shape[0] == layout.size - layout.d
     np.testing.assert_array_equal(venv.reset(), np.delete(full.reset(), np.arange(layout.size)[layout.p], axis=1))
     trainer = Trainer("ppo", "paper_case1", seed=0, out=tmp_path, num_worlds=1, horizon=0.3, features="no_position")
-    trainer.learn(300, eval_every=10_000, progress=False)
-    # asked for 300, rounded up to whole rollouts (256 steps x 3 rows): SB3's bar total is what it runs
+    with pytest.warns(UserWarning, match=r"300 steps run as 768: PPO steps in whole chunks of 768 \(3 follower rows"):
+        trainer.learn(300, eval_every=10_000, progress=False)
+    # asked for 300, rounded up to whole rollouts (256 steps x 3 rows), said so: SB3's bar total is what it runs
     assert trainer.model._total_timesteps == trainer.model.num_timesteps == 768
     policy = RLPolicy.load(tmp_path / "model.zip")
     env = bearing_env.VectorBearingEnv("paper_case1", horizon=0.2)

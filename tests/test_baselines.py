@@ -173,3 +173,72 @@ def test_sampled_dead_zone_stops_adaptation_only_below_the_floor():
             obs, *_ = env.step(law.act(obs, np.zeros(1, bool)))
         nominal = np.asarray(spec_of(env).theta_nominal)
         assert bool(np.abs(law.theta_hat - nominal).max() > 0) is moves
+
+
+def test_saturation_aware_adaptation_holds_theta_while_the_force_saturates():
+    """smooth+projection and sampled hold Θ̂ while |u| exceeds u_max on an axis (a scenario whose
+    u_max is below every first-step force); with a bound no force reaches, and for the paper's
+    variant (no saturation handling), Θ̂ moves."""
+    import dataclasses
+
+    for variant, u_max, moves in (("sampled", 1e-9, False), ("smooth+projection", 1e-9, False),
+                                  ("sampled", 1e9, True), ("paper", 1e-9, True)):
+        law = AdaptiveBearingLaw(variant, theta_hat0="nominal", dead_zone=0.0)
+        env = bearing_env.VectorBearingEnv("rand2d_f10")
+        obs, _ = env.reset(seed=0)
+        law.reset(dataclasses.replace(spec_of(env), u_max=u_max), 1)
+        for k in range(3):
+            law.act(obs, np.array([k == 0]))
+            obs, *_ = env.step(np.zeros_like(law._u))
+        nominal = np.asarray(spec_of(env).theta_nominal)
+        assert bool(np.abs(law.theta_hat - nominal).max() > 0) is moves, (variant, u_max)
+
+
+def test_pd_feeds_back_the_own_velocity_with_k_w():
+    """u(k_w) - u(0) = -k_w v_i for every follower (the bearing terms unchanged), whatever the state."""
+    env = bearing_env.VectorBearingEnv("rand2d_f10")
+    obs, _ = env.reset(seed=3)
+    obs, *_ = env.step(np.random.default_rng(0).uniform(-5, 5, (1, env.scenario.n_f, 2)))
+    forces = []
+    for k_w in (0.0, 2.5):
+        law = BearingPD(k_w=k_w)
+        law.reset(spec_of(env), 1)
+        forces.append(law.act(obs, np.ones(1, bool)))
+    v = env.layout.unpack(obs).v
+    assert np.abs(v).max() > 0
+    np.testing.assert_allclose(forces[1] - forces[0], -2.5 * v, rtol=1e-12, atol=1e-12)
+
+
+def test_gated_pid_integrates_near_the_target_only():
+    """One step of pid-gated: ξ = Δ ε s / (ε² + ‖s‖²) (eq. gated integral) per follower; the plain
+    PID's ξ = Δ s; far from the target the gated one is smaller by (ε² + ‖s‖²) / ε."""
+    from baselines.pid import GATE_EPS
+
+    env = bearing_env.VectorBearingEnv("rand2d_f10")
+    obs, _ = env.reset(seed=1)
+    o = env.layout.unpack(obs)
+    s = ((o.g - o.g_star) * o.mask[..., None]).sum(axis=-2)[0]
+    dt = env.scenario.control_dt
+    for gated, weight in ((False, np.ones(len(s))), (True, GATE_EPS / (GATE_EPS ** 2 + (s ** 2).sum(-1)))):
+        law = make_baseline("pid-gated" if gated else "pid", k_i=1.0, windup=1e9)
+        law.reset(spec_of(env), 1)
+        law.act(obs, np.ones(1, bool))
+        np.testing.assert_allclose(law.xi[0], dt * weight[:, None] * s, rtol=1e-12)
+
+
+def test_a_tuned_entry_takes_the_gains_of_its_scenario_dimension():
+    """pd-tuned holds one set of gains per dimension (baselines/tuned/pd.json): reset on a 2-D and a
+    3-D scenario gives each its own; a dimension it was not tuned for is refused by name."""
+    import dataclasses
+    import json
+
+    from baselines import tuned_path
+
+    record = json.loads(tuned_path("pd").read_text())["dimensions"]
+    law = make_baseline("pd-tuned")
+    for scenario, d in (("rand2d_f10", "2"), ("rand3d_f4", "3"), ("rand2d_f10", "2")):
+        law.reset(spec_of(bearing_env.VectorBearingEnv(scenario)), 1)
+        assert (law.gains.k_p, law.gains.k_v, law.k_w) == tuple(record[d]["gains"][k] for k in ("k_p", "k_v", "k_w"))
+    assert record["2"]["gains"] != record["3"]["gains"]
+    with pytest.raises(ValueError, match="tuned for \\[2, 3\\]-D formations only, not 1-D"):
+        law.reset(dataclasses.replace(spec_of(bearing_env.VectorBearingEnv("rand2d_f10")), d=1), 1)

@@ -186,7 +186,8 @@ def _results(errors: dict, single=()):
             rows = [{"entry": entry, "kind": "rl" if err.shape[1] > 1 else "analytic", "scenario": scenario,
                      "track": "nominal", "seed": s, "train_seed": k if err.shape[1] > 1 else None,
                      "rms_position_error": float(err[s, k]), "final_position_error": float(err[s, k]),
-                     "max_position_error_last_half": float(err[s, k]) / 2, "collided": False, "diverged": False, "success": bool(err[s, k] < 0.05), "control_effort": 1.0}
+                     "max_position_error_last_half": float(err[s, k]) / 2, "collided": False, "diverged": False,
+                     "success": bool(err[s, k] < 0.05), "control_effort": 1.0}
                     for s in range(err.shape[0]) for k in range(err.shape[1])]
             out.append({"entry": entry, "kind": rows[0]["kind"], "scenario": scenario, "track": "nominal",
                         "applicable": True, "rows": rows, "audit": {"decentralised": True}})
@@ -249,6 +250,12 @@ def test_a_verdict_carried_by_the_failure_value_is_reversed_by_the_conditional_e
     assert cond["estimate"] == pytest.approx(1.2) and cond["episodes"] == 18 and cond["ci"][0] == pytest.approx(1.2)
     assert line["views"]["failure rate"]["estimate"] == pytest.approx(-0.1)
     assert "reversed by" in views.statement(line) and "conditional error" in views.statement(line)
+    from benchmark.report import _verdict
+
+    table = "\n".join(_verdict([line]))
+    assert f"**{views.text('conditional error', cond)}**" in table  # a reversing view in bold
+    assert f"| {views.text('failure rate', line['views']['failure rate'])} |" in table  # an agreeing one not
+    assert "-10 pts" in table and "×1.20 [1.20, 1.20]" in table
 
 
 def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
@@ -279,16 +286,17 @@ def test_a_fixed_episode_counts_once_and_training_runs_are_a_second_level():
     assert lo_hi[1] == lo_hi[2] == lo_hi[0]  # nothing varies: a point
 
 
-def test_each_entry_states_its_budget_and_its_own_force_bound():
+def test_each_entry_states_its_budget_and_its_own_force_bound(tmp_path):
     from baselines import tuned_path
     from benchmark.entries import conditions, rl_entries
 
     assert conditions(Entry("pd", "analytic", "pd")) == {"budget": "none (default gains)", "force_bound": None}
     record = json.loads(tuned_path("pd").read_text())
-    episodes = record["episodes"]
-    assert episodes == sum(5 if "@" not in n else 1 for n in record["scenarios"])  # 16 formations per distribution
-    assert conditions(Entry("pd-tuned", "analytic", "pd-tuned"))["budget"].startswith(
-        f"{record['budget']} trials × {episodes} train episodes")
+    budget = conditions(Entry("pd-tuned", "analytic", "pd-tuned"))["budget"]
+    assert set(record["dimensions"]) == {"2", "3"}  # tuned per dimension
+    for d, r in record["dimensions"].items():
+        assert r["episodes"] == sum(5 if "@" not in n else 1 for n in r["scenarios"])  # 16 formations per distribution
+        assert f"{d}-D {r['budget']} trials × {r['episodes']} train episodes" in budget
     assert conditions(Entry("x:y", "external", "x:y"))["budget"].startswith("not stated")
     pytest.importorskip("stable_baselines3")
     rl = {e.name: conditions(e) for e in rl_entries()}
@@ -301,6 +309,14 @@ def test_each_entry_states_its_budget_and_its_own_force_bound():
         searches = shipped(name)
         assert ("no hyperparameter search" in c["budget"]) == (not searches)
         assert all(f"{r['budget']['trials']} trials" in c["budget"] for r in searches)
+    assert shipped("rl:ppo-deepsets")  # ... but a user's run of the same name is not credited with its search
+    import shutil
+
+    mine = tmp_path / "ppo-deepsets"
+    mine.mkdir()
+    for f in ("d2_seed0.zip", "d2_seed0.json"):
+        shutil.copyfile(entries.CHECKPOINT_DIR / "ppo-deepsets" / f, mine / f)
+    assert "no hyperparameter search" in conditions(Entry("rl:ppo-deepsets", "rl", str(mine)))["budget"]
 
 
 def test_the_second_draw_is_disjoint_and_a_reversed_clear_pair_is_a_flip():

@@ -60,3 +60,21 @@ def test_certificate_holds_along_case1():
     assert s_t[0] == pytest.approx(c.s0)
     assert np.all(s_t < mu**2)
     assert np.all(lambda_min_Bff_along(env.scenario, p) >= c.lambda_lower)
+
+
+def test_the_certificate_reads_true_for_every_case(capsys):
+    """The README's own example (a file scenario with constant-velocity leaders, μ above μ̄): no row
+    claims `0 > inf … yes`; γ and β say δ_a = 0 asks nothing of them; the CLI says at which μ the
+    theorem fails and that the certified share is at the best μ below μ̄. With accelerating leaders
+    and λ̲(μ) ≤ 0 the γ row is n/a, not a requirement of inf."""
+    from benchmark.cli import main
+    from bearing_env.certify import certify as cert
+
+    assert main(["certify", "--scenario", "examples/my_formation.toml"]) == 0
+    out = capsys.readouterr().out
+    assert "inf" not in out and "δ_a = 0 (the leaders do not accelerate)" in out
+    assert "does NOT hold (the rows marked NO) at mu = 0.93" in out
+    assert "each start at the best mu below mu_bar = " in out
+    table = cert("paper_case1", 1.9).table()  # the paper's Case 1 (accelerating leaders) far above μ̄
+    gamma_row = next(line for line in table.splitlines() if line.startswith("| γ"))
+    assert gamma_row.endswith("no bound while λ̲(μ) ≤ 0 | n/a |") and "inf" not in table

@@ -98,10 +98,16 @@ def test_the_layers_and_the_pipeline_stages_import_downwards_only():
             bad = {m for m in _imports(f.relative_to(root)) if m.split(".")[0] in above}
             assert not bad, (f, bad)
     order = ["entries", "jobs", "evaluate", "execute", "aggregate", "report", "leaderboard", "cli"]
-    allowed = {"evaluate": set(), "execute": {"evaluate", "jobs"}, "aggregate": {"evaluate"},
-               "report": {"aggregate", "evaluate", "html"}}  # html: the report stage's HTML page
-    html = {m.split(".")[1] for m in _imports("benchmark/html.py") if m.startswith("benchmark.")}
-    assert html <= {"aggregate", "evaluate"}, html
+    allowed = {"evaluate": set(), "execute": {"evaluate", "jobs"}, "aggregate": {"evaluate", "resample", "views"},
+               "report": {"aggregate", "evaluate", "html", "views"}}  # html: the report stage's HTML page
+
+    def uses(module):
+        return {m.split(".")[1] for m in _imports(f"benchmark/{module}.py") if m.startswith("benchmark.")}
+
+    # the aggregate stage's parts: the bootstrap (imports nothing) and the views (the bootstrap, the scoring)
+    assert uses("resample") == set() and uses("views") <= {"evaluate", "resample"}, (uses("resample"), uses("views"))
+    html = uses("html")
+    assert html <= {"aggregate", "evaluate", "views"}, html
     for k, stage in enumerate(order[:-1]):
         mine = {m.split(".")[1] for m in _imports(f"benchmark/{stage}.py") if m.startswith("benchmark.")}
         assert not mine & set(order[k + 1:]), (stage, mine)

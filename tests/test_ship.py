@@ -77,3 +77,18 @@ def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_bas
     assert _residual_note(r | {"base_law_runs": [1, 2]}, "nominal").startswith(" (residual on sampled+prior-tuned: ×")
     assert "training runs 1, 2 are its base's law" in _residual_note(r | {"base_law_runs": [1, 2]}, "nominal")
 
+
+
+def test_a_residual_acts_on_the_base_gains_it_was_trained_on():
+    """A residual's sidecar records its base's gains per dimension (base_gains): the loaded policy's
+    base has those, whatever baselines/tuned/ holds now (a retuned base would be another law)."""
+    from agents.checkpoint import RLPolicy
+    from bearing_env import VectorBearingEnv
+    from bearing_env.policy import spec_of
+
+    path = CHECKPOINTS / "residual-pd" / "d2_seed0.zip"
+    recorded = json.loads(path.with_suffix(".json").read_text())["base_gains"]["2"]
+    policy = RLPolicy.load(path)
+    policy.reset(spec_of(VectorBearingEnv("rand2d_f10")), 1)
+    base = policy._map.base
+    assert (base.gains.k_p, base.gains.k_v) == (recorded["k_p"], recorded["k_v"]) and base.k_w == 0.0

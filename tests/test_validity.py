@@ -89,13 +89,31 @@ def test_tuner_is_reproducible_and_reads_only_the_train_split(tiny_train_suite, 
     built = []
     real = registry.make_scenario
     monkeypatch.setattr(registry, "make_scenario", lambda name, **kw: built.append(name) or real(name, **kw))
-    a = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)
-    b = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)
+    a = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)["dimensions"]
+    b = tune_module.tune("pd", "tunetest", trials=4, seeds_per_scenario=2, workers=1, progress=False)["dimensions"]
+    assert list(a) == ["2"]  # one search per dimension the split has
+    a, b = a["2"], b["2"]
     assert a["gains"] == b["gains"] and a["best_objective"] == b["best_objective"]
     assert set(built) == set(tiny_train_suite)  # the test scenario was never built
-    assert a["trials"][0]["gains"] == {"k_p": 40.0, "k_v": 30.0}  # trial 0: the paper's gains
+    assert a["trials"][0]["gains"] == {"k_p": 40.0, "k_v": 30.0, "k_w": 1e-3}  # trial 0: the paper's (k_w at its floor)
     assert a["best_objective"] <= a["default_objective"]
     assert {n for n in a["scenarios"]} == set(tiny_train_suite)
+    assert a["budget"] == 4 and a["plateau"] == [{"trials": 4, "best_objective": a["best_objective"]}]
+
+
+def test_the_budget_doubles_until_a_doubling_gains_less_than_the_plateau(tiny_train_suite, monkeypatch):
+    """Scripted objectives: the best falls by 0.5 from 40 to 80 trials, then by 0.005 from 80 to 160:
+    the search stops at 160 trials, the record keeps the plateau and the best trial's gains; a gain
+    in the outer 10 % of its box (log scale) is reported at the edge."""
+    from benchmark import tune as tune_module
+
+    per_trial = [0.0] * 40 + [-0.5] + [0.0] * 39 + [-0.505] + [0.0] * 1000
+    values = iter(v for v in per_trial for _ in tiny_train_suite)  # one call per train scenario of a trial
+    monkeypatch.setattr(tune_module, "_evaluate", lambda job: [next(values)])
+    r = tune_module.tune("pd", "tunetest", seeds_per_scenario=1, workers=1, progress=False)["dimensions"]["2"]
+    assert r["budget"] == 160 and [p["trials"] for p in r["plateau"]] == [40, 80, 160]
+    assert r["best_objective"] == pytest.approx(-0.505) and r["gains"] == r["trials"][80]["gains"]
+    assert tune_module.at_edge({"k_p": 2.5, "k_v": 1.0}, {"k_p": (2.0, 2000.0), "k_v": (0.1, 10.0)}) == ["k_p"]
     assert [e.name for e in suite("tunetest", "test")] == ["tunetest_heldout"]
 
 

@@ -39,9 +39,10 @@ def run(args) -> int:
     print(c.table())
     print(f"\nV(0) = {c.V0:.5f}  (bearing {c.V0_bearing:.5f}, velocity {c.V0_velocity:.5f}, "
           f"eta {c.V0_eta:.5f}, parameter {c.V0_parameter:.5f});  delta_a = {c.delta_a:.5f}")
-    print(f"Theorem 1 {'holds' if c.holds else 'does NOT hold'} for this initial state and these gains.")
-    print(f"Certified share of the start distribution (some mu < mu_bar, {frac.starts} draws"
-          f"{'' if frac.distinct else '; starts are fixed'}): {frac.fraction:.1%}")
+    print(f"Theorem 1 {'holds' if c.holds else 'does NOT hold (the rows marked NO)'} at mu = {args.mu:g} for "
+          "this initial state and these gains.")
+    print(f"Certified share of the start distribution, each start at the best mu below mu_bar = {frac.mu_bar:.4f} "
+          f"({frac.starts} draws{'' if frac.distinct else '; starts are fixed'}): {frac.fraction:.1%}")
     if args.json:
         write_json(args.json, c.as_dict() | {"certified_fraction": frac.fraction, "certified_starts": frac.starts})
     return 0

@@ -177,7 +177,7 @@ def run(args) -> int:
           flush=True)
     res = train(algo, scenarios, seed=args.seed, out=args.out, progress=args.progress, **options)
     f, b = res["final"], res["best"]
-    print(f"trained {algo} for {cfg.timesteps} steps in {res['wall_time_s']:.0f} s; on validation seeds: final "
+    print(f"trained {algo} for {res['timesteps']} steps in {res['wall_time_s']:.0f} s; on validation seeds: final "
           f"model log10 RMS {f['objective']:.3f}, success {f['success_rate']:.2f}; selected (best.zip, at "
           f"{b['timesteps']} steps) {b['objective']:.3f}, success {b['success_rate']:.2f}; wrote {args.out}/")
     return 0

@@ -13,7 +13,9 @@ def add(sub) -> None:
                        help="every baseline with a tuning space, one after another, each into baselines/tuned/")
     which.add_argument("--list", action="store_true", help="list the tunable baselines and their spaces")
     tu.add_argument("--suite", default="default", help="suite whose train split is searched")
-    tu.add_argument("--trials", type=COUNT, default=40, help="budget: trials")
+    tu.add_argument("--trials", type=COUNT, default=None,
+                    help="budget: trials per dimension (default: from 40, doubled while a doubling gains >= 0.01 "
+                         "decade, at most 640)")
     tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per fixed scenario in each trial")
     tu.add_argument("--formations", type=COUNT, default=16,
                     help="formations per train distribution in each trial (one episode each)")
@@ -40,7 +42,10 @@ def run(args) -> int:
                                    seed=args.seed, seeds_per_scenario=args.seeds, formations=args.formations,
                                    workers=args.workers,
                                    progress=args.progress)
-        print(f"{entry}: objective {res['default_objective']:.3f} with its default gains -> "
-              f"{res['best_objective']:.3f} with {res['gains']} ({args.trials} trials × {res['episodes']} "
-              f"train episodes, {res['wall_time_s']:.0f} s); wrote {path}")
+        for d, r in res["dimensions"].items():
+            edge = f"; at the edge of its box: {', '.join(r['at_edge'])}" if r["at_edge"] else ""
+            print(f"{entry} {d}-D: objective {r['default_objective']:.3f} with its default gains -> "
+                  f"{r['best_objective']:.3f} with {r['gains']} ({r['budget']} trials × {r['episodes']} "
+                  f"train episodes, {r['wall_time_s']:.0f} s{edge})")
+        print(f"wrote {path}")
     return 0
