@@ -42,8 +42,8 @@ from bearing_env import RewardConfig, VectorBearingEnv, checks
 from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.registry import make_scenario
 from bearing_env.rollout import rollout
+from bearing_env.scoring import failed, log_rms_error, succeeded
 from bearing_env.scenarios import Scenario
-from benchmark.evaluate import failed, log_rms_error, succeeded
 
 from .features import GATE_EPS, integral_mode
 from .algos import ALGOS

@@ -70,8 +70,15 @@ class Certificate:
             ("γ > √n_f δ_a/√λ̲ (eq:xi_condition)", f"{self.gamma:g} > {self.gamma_required:.4f}", "gamma"),
             ("β > √n_f δ_a (eq:xi_condition)", f"{self.beta:g} > {self.beta_required:.4f}", "beta"),
         ]
+        still = "δ_a = 0 (the leaders do not accelerate): any value ≥ 0"
+        if self.delta_a == 0:  # eq:xi_condition asks nothing of γ and β
+            rows[-2:] = [(c, f"{getattr(self, k):g}; {still}", k) for c, _, k in rows[-2:]]
         lines = ["| condition | value | holds |", "|---|---|---|"]
-        lines += [f"| {c} | {v} | {'yes' if self.conditions[k] else 'NO'} |" for c, v, k in rows]
+        for c, v, k in rows:
+            if k == "gamma" and self.delta_a > 0 and self.lambda_lower <= 0:  # √λ̲ undefined: no requirement to state
+                lines.append(f"| {c} | {self.gamma:g}; no bound while λ̲(μ) ≤ 0 | n/a |")
+            else:
+                lines.append(f"| {c} | {v} | {'yes' if self.conditions[k] else 'NO'} |")
         return "\n".join(lines)
 
 

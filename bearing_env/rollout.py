@@ -15,9 +15,9 @@ from .checks import fits_in_memory, integer
 from .core.step import account_step
 from .core.types import Trace
 from .policy import PolicySpec, spec_of
+from .scoring import FAILURES, SUCCESS_THRESHOLD
 from .vector import INFO_KEYS, PER_WORLD, REASONS
 
-SUCCESS_THRESHOLD = 0.05  # m: the final worst-follower position error of a successful episode (benchmark.evaluate)
 
 
 @dataclass
@@ -49,7 +49,7 @@ class Rollout:
         """What happened to world ``world``, in words: "diverged at t = 2.1 s", "collision at t = …",
         "converged (final error 1.2e-04 m)" or "did not converge (final error 0.31 m)"."""
         reason = str(self.reason[world])
-        if reason in ("collision", "diverged"):
+        if reason in FAILURES:
             return f"{reason} at t = {self.ended_at(world):.2f} s"
         final = float(self.position_error[-1, world].max())
         return (f"converged (final error {final:.2g} m)" if final < SUCCESS_THRESHOLD

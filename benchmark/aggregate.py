@@ -22,7 +22,7 @@ from scipy import stats
 
 from bearing_env.registry import TRACKS
 
-from .evaluate import PRIMARY, log_rms
+from .evaluate import PRIMARY, log_rms, row_failed
 from .resample import CONFIDENCE, episode_draws, interval, per_episode, rng_for, run_draws, two_level_ci
 from .views import verdicts
 
@@ -94,7 +94,7 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
         refs[s] = {"zero": zero, "best_analytic": best}
     for (_, s), rs in by.items():
         err = np.array([r[PRIMARY] for r in rs])
-        failed = np.array([r["collided"] or r["diverged"] for r in rs])
+        failed = np.array([row_failed(r) for r in rs])
         for r, sc in zip(rs, normalised_score(err, refs[s]["zero"], refs[s]["best_analytic"], failed)):
             r["score"] = float(sc)
     cells = {key: Cell.of(rs, key[1] in single_episode) for key, rs in by.items()}
@@ -146,7 +146,7 @@ def step_check(results: list[dict], refined: list[dict]) -> dict:
                  if (e, *key(r)) in fine]
         if not pairs:
             continue
-        same = [(a["collided"] or a["diverged"]) == (b["collided"] or b["diverged"]) and a["success"] == b["success"]
+        same = [row_failed(a) == row_failed(b) and a["success"] == b["success"]
                 for a, b in pairs]
         change = np.array([abs(a[PRIMARY] - b[PRIMARY]) / max(b[PRIMARY], 1e-12) for a, b in pairs])
         out[e] = {"episodes": len(pairs), "outcome_kept": int(sum(same)), "median_change": float(np.median(change)),
@@ -205,7 +205,7 @@ class Cell:
             return np.array([[f(r) for r in line] for line in grid], dtype=float)
 
         return cls(field(lambda r: r["score"]), field(lambda r: r[PRIMARY]),
-                   field(lambda r: log_rms(r[PRIMARY], r["collided"] or r["diverged"])),
+                   field(lambda r: log_rms(r[PRIMARY], row_failed(r))),
                    tuple(r for line in grid for r in line))
 
 
@@ -309,7 +309,7 @@ def _summary(cells: list[Cell], key: str) -> dict:
     episodes, runs = episode_draws(rng, [c.score for c in cells]), run_draws(rng, cells[0].score.shape[1])
     rs = [r for c in cells for r in c.rows]
     succ = sum(r["success"] for r in rs)
-    fail = sum(r["collided"] or r["diverged"] for r in rs)
+    fail = sum(row_failed(r) for r in rs)
     scores, errs = [c.score for c in cells], [c.rms for c in cells]
     return {"episodes": sum(c.score.shape[0] for c in cells), "runs": cells[0].score.shape[1],
             "objective_mean": two_level_ci([c.objective for c in cells], np.mean, episodes, runs),

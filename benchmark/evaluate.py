@@ -1,15 +1,6 @@
 """Stage 3 of the pipeline, evaluate: one job (an entry on a scenario's seeds) is audited, rolled
-out and scored. The one home of what counts as success, failure and the ranking metric.
-
-Scoring (docs/spec.md §7), per episode, worst follower for errors, mean over followers for effort:
-
-- success: final position error < :data:`SUCCESS_THRESHOLD`, no collision, no divergence;
-- failure: a collided or diverged episode; in :func:`log_rms_error` it counts as :data:`FAILED_RMS`;
-- :data:`PRIMARY`: the metric every ranking, tuning and checkpoint selection uses (RMS position error;
-  tuning and selection minimise its mean log10, :func:`log_rms_error`).
-
-This module imports ``bearing_env`` only, so ``agents`` (checkpoint selection) and ``benchmark.tune``
-score episodes with the same functions as the leaderboard.
+out and scored by :mod:`bearing_env.scoring` (what counts as success, failure and the ranking
+metric, re-exported here for the later stages). Imports ``bearing_env`` only.
 """
 from __future__ import annotations
 
@@ -18,81 +9,14 @@ import numpy as np
 from bearing_env import VectorBearingEnv
 from bearing_env.audit import Shadowed, audit_decentralisation
 from bearing_env.policy import PolicyRefused
-from bearing_env.rollout import SUCCESS_THRESHOLD, Rollout, rollout
+from bearing_env.rollout import rollout
+from bearing_env.scoring import (FAILED_RMS, FAILURES, METRICS, PRIMARY, SETTLING_THRESHOLD, SUCCESS_THRESHOLD,
+                                 episode_metrics, failed, log_rms, log_rms_error, rms, row_failed, settling_time,
+                                 succeeded)
 
-SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
-FAILED_RMS = 10.0           # m: the RMS error a collided or diverged episode counts as in log_rms_error
-PRIMARY = "rms_position_error"
-FAILURES = ("collision", "diverged")
 CURVE_POINTS = 300          # samples of the mean error curve a job returns
 AUDIT_STEPS = 20            # steps of the side-episode audit of the project's own entries (foreign ones: audited
 #                             on their scored episodes)
-
-METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
-           "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
-           "min_distance", "collided", "diverged", "success")
-
-
-def rms(x: np.ndarray, axis: int = 0) -> np.ndarray:
-    return np.sqrt(np.mean(np.square(x), axis=axis))
-
-
-def settling_time(t: np.ndarray, err: np.ndarray, threshold: float = SETTLING_THRESHOLD) -> np.ndarray:
-    """First time after which err (T, ...) stays below threshold; inf if it never settles."""
-    above = err >= threshold
-    last_above = np.where(above.any(axis=0), len(t) - 1 - np.argmax(above[::-1], axis=0), -1)
-    out = np.full(err.shape[1:], np.inf)
-    settled = last_above < len(t) - 1
-    out[settled] = t[last_above[settled] + 1]
-    return out
-
-
-def failed(r: Rollout) -> np.ndarray:
-    """(B,) whether each episode collided or diverged."""
-    return np.isin(r.reason, FAILURES)
-
-
-def succeeded(r: Rollout) -> np.ndarray:
-    """(B,) final worst-follower position error below SUCCESS_THRESHOLD and no failure."""
-    return (r.position_error[-1].max(axis=1) < SUCCESS_THRESHOLD) & ~failed(r)
-
-
-def log_rms(err, failure) -> np.ndarray:
-    """log10 of an RMS position error clipped to [1e-4, FAILED_RMS] m, a failure counting as FAILED_RMS."""
-    return np.log10(np.where(failure, FAILED_RMS, np.clip(err, 1e-4, FAILED_RMS)))
-
-
-def log_rms_error(r: Rollout) -> np.ndarray:
-    """Per episode :func:`log_rms` of the worst follower's RMS position error: the objective of tuning,
-    of RL checkpoint selection and of the leaderboard's paired comparisons."""
-    return log_rms(rms(r.position_error).max(axis=1), failed(r))
-
-
-def episode_metrics(r: Rollout) -> list[dict]:
-    """One dict of :data:`METRICS` (plus steps and reason) per world of the Rollout ``r``."""
-    half = len(r.t) // 2
-    pos, vel, bear = r.position_error, r.velocity_error, r.bearing_error
-    settle = settling_time(r.t, pos).max(axis=1)
-    rows = []
-    for b in range(pos.shape[1]):
-        collided, diverged = r.reason[b] == "collision", r.reason[b] == "diverged"
-        final = float(pos[-1, b].max())
-        rows.append({
-            "rms_position_error": float(rms(pos[:, b]).max()),
-            "final_position_error": final,
-            "max_position_error_last_half": float(pos[half:, b].max()),
-            "rms_velocity_error": float(rms(vel[:, b]).max()),
-            "final_velocity_error": float(vel[-1, b].max()),
-            "rms_bearing_error": float(rms(bear[:, b]).max()),
-            "settling_time": float(settle[b]),
-            "control_effort": float(r.effort[b].mean()),
-            "chattering": float(r.chattering[b].mean()),
-            "min_distance": float(r.min_distance[:, b].min()),
-            "collided": bool(collided), "diverged": bool(diverged),
-            "success": bool(final < SUCCESS_THRESHOLD and not collided and not diverged),
-            "steps": int(r.steps[b]), "reason": str(r.reason[b]),
-        })
-    return rows
 
 
 def env_kwargs(policy, scenario) -> dict | None:
@@ -175,6 +99,6 @@ def evaluate(job) -> dict:
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
-__all__ = ["CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
-           "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error", "mean_curve", "rms",
-           "settling_time", "succeeded"]
+__all__ = ["AUDIT_STEPS", "CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD",
+           "SUCCESS_THRESHOLD", "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error",
+           "mean_curve", "rms", "row_failed", "settling_time", "succeeded"]

@@ -26,15 +26,11 @@ from typing import Callable
 
 import numpy as np
 
-from .evaluate import FAILED_RMS, PRIMARY
+from .evaluate import FAILED_RMS, PRIMARY, row_failed
 from .resample import episode_draws, interval, rng_for, run_draws
 
 STEADY = "max_position_error_last_half"
 STEADY_FLOOR = 1e-8  # m
-
-
-def _failed(r) -> bool:
-    return bool(r["collided"] or r["diverged"])
 
 
 def _log_clipped(x: float, failed: bool, low: float, failure: float) -> float:
@@ -50,14 +46,14 @@ class View:
 
 
 VIEWS: tuple[View, ...] = (
-    View("metric", lambda r: _log_clipped(r[PRIMARY], _failed(r), 1e-4, FAILED_RMS), "ratio"),
-    View("P(better)", lambda r: _log_clipped(r[PRIMARY], _failed(r), 1e-4, FAILED_RMS), "probability"),
-    View("failure rate", lambda r: float(_failed(r)), "difference"),
+    View("metric", lambda r: _log_clipped(r[PRIMARY], row_failed(r), 1e-4, FAILED_RMS), "ratio"),
+    View("P(better)", lambda r: _log_clipped(r[PRIMARY], row_failed(r), 1e-4, FAILED_RMS), "probability"),
+    View("failure rate", lambda r: float(row_failed(r)), "difference"),
     View("success rate", lambda r: float(r["success"]), "difference", higher_is_better=True),
-    View("conditional error", lambda r: np.nan if _failed(r) else float(np.log10(max(r[PRIMARY], 1e-12))), "ratio"),
-    View("steady state", lambda r: _log_clipped(r[STEADY], _failed(r), STEADY_FLOOR, FAILED_RMS), "ratio"),
-    View("failures at 1 m", lambda r: _log_clipped(r[PRIMARY], _failed(r), 1e-4, 1.0), "ratio"),
-    View("failures at 100 m", lambda r: _log_clipped(r[PRIMARY], _failed(r), 1e-4, 100.0), "ratio"),
+    View("conditional error", lambda r: np.nan if row_failed(r) else float(np.log10(max(r[PRIMARY], 1e-12))), "ratio"),
+    View("steady state", lambda r: _log_clipped(r[STEADY], row_failed(r), STEADY_FLOOR, FAILED_RMS), "ratio"),
+    View("failures at 1 m", lambda r: _log_clipped(r[PRIMARY], row_failed(r), 1e-4, 1.0), "ratio"),
+    View("failures at 100 m", lambda r: _log_clipped(r[PRIMARY], row_failed(r), 1e-4, 100.0), "ratio"),
 )
 
 

@@ -23,7 +23,7 @@ from bearing_env.core.geometry import conditioning
 from bearing_env.io import save_figure, write_text
 from bearing_env.rollout import Uncompiled, rollout
 from bearing_env.scenarios import WELL_POSED, random_formation
-from benchmark.evaluate import failed, succeeded
+from bearing_env.scoring import failed, succeeded
 
 MEASURES = ("lambda_min", "local", "gravity_compliance")
 N_F = (3, 5, 8, 10)

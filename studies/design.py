@@ -23,7 +23,7 @@ from bearing_env import VectorBearingEnv
 from bearing_env.io import write_json, write_text
 from bearing_env.registry import TEST_SEEDS
 from bearing_env.rollout import rollout
-from benchmark.evaluate import succeeded
+from bearing_env.scoring import succeeded
 
 from studies.heldout import fresh_scenarios
 

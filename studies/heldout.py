@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import write_json, write_text
+from bearing_env.scoring import row_failed
 from bearing_env.registry import TEST_SEEDS
 from bearing_env.scenarios import random_formation
 
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
         two = [r for r in rows if "_2d_" in r["scenario"]]
         three = [r for r in rows if "_3d_" in r["scenario"]]
         s2, s3 = (success_ci(sum(r["success"] for r in x), len(x)) for x in (two, three))
-        fail = np.mean([r["collided"] or r["diverged"] for r in rows])
+        fail = np.mean([row_failed(r) for r in rows])
         rms = float(np.median([r["rms_position_error"] for r in rows]))
         summary[e.name] = {"success_2d": s2, "success_3d": s3, "failure_rate": float(fail), "median_rms": rms,
                            "per_scenario": {res["scenario"]: float(np.mean([r["success"] for r in res["rows"]]))

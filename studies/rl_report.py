@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import save_figure, write_text
+from bearing_env.scoring import row_failed
 
 ROOT = Path(__file__).resolve().parent.parent
 RESIDUAL_BASES = {"rl:residual-pd": "pd-tuned", "rl:residual-sampled": "sampled-tuned",
@@ -84,7 +85,7 @@ def per_seed_table(episodes: list[dict]) -> list[str]:
                 if not rows:
                     cells.append("×")
                     continue
-                fail = np.mean([r["collided"] or r["diverged"] for r in rows])
+                fail = np.mean([row_failed(r) for r in rows])
                 cells.append(f"{np.mean([r['rms_position_error'] for r in rows]):.3g}"
                              + (f" ({fail:.0%} fail)" if fail else ""))
             out.append(f"| {name} | {k} | " + " | ".join(cells) + " |")

@@ -115,7 +115,7 @@ def test_the_layers_and_the_pipeline_stages_import_downwards_only():
             assert mine <= allowed[stage], (stage, mine)
     agents_use = {m for f in (root / "agents").rglob("*.py") for m in _imports(f.relative_to(root))
                   if m.startswith("benchmark")}
-    assert agents_use <= {"benchmark.evaluate"}, agents_use
+    assert agents_use == set(), agents_use  # scoring is at the bottom (bearing_env.scoring)
 
 
 def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
