@@ -52,10 +52,10 @@ leaderboard: $(VENV)/.dev
 leaderboard-docs: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out docs/leaderboard
 
-# the leaderboard again on a disjoint second draw of test episodes: rank stability per track -> docs/stability/
-#
+# the leaderboard again on a disjoint second draw of test episodes (the first: the committed page's): rank stability
+# per track -> docs/stability/
 stability: $(VENV)/.dev
-	$(BIN)/bearing stability --suite default --out docs/stability
+	$(BIN)/bearing stability --suite default --first docs/leaderboard --out docs/stability
 
 # ruff (rule set in pyproject.toml) on the code, mypy on the public API (bearing_env's package surface)
 lint: $(VENV)/.dev

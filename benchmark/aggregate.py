@@ -23,7 +23,7 @@ from scipy import stats
 from bearing_env.registry import TRACKS
 
 from .evaluate import PRIMARY, log_rms, row_failed
-from .resample import CONFIDENCE, episode_draws, interval, per_episode, rng_for, run_draws, two_level_ci
+from .resample import CONFIDENCE, Estimate, episode_draws, interval, per_episode, rng_for, run_draws, two_level_ci
 from .views import verdicts
 
 
@@ -33,22 +33,22 @@ def iqm(x: np.ndarray, axis=-1) -> np.ndarray:
     return stats.trim_mean(x, 0.25, axis=axis)
 
 
-def bootstrap_ci(x, statistic=np.mean, seed: int = 0) -> tuple[float, float, float]:
+def bootstrap_ci(x, statistic=np.mean, seed: int = 0) -> Estimate:
     """(estimate, low, high) with a 95 % percentile bootstrap interval over one sample (:func:`two_level_ci`
     with one scenario and one run); deterministic by ``seed``."""
     x = np.asarray(x, dtype=float)
     if len(x) >= 2 and not np.all(x == x[0]) and not np.all(np.isfinite(x)):
-        return float(statistic(x)), float("nan"), float("nan")
+        return Estimate(float(statistic(x)), float("nan"), float("nan"))
     arrays, rng = [x[:, None]], np.random.default_rng(seed)
     return two_level_ci(arrays, statistic, episode_draws(rng, arrays), run_draws(rng, 1))
 
 
-def success_ci(successes: int, n: int) -> tuple[float, float, float]:
+def success_ci(successes: int, n: int) -> Estimate:
     """(rate, low, high) with a 95 % Wilson interval."""
     if n == 0:
-        return float("nan"), float("nan"), float("nan")
+        return Estimate(float("nan"), float("nan"), float("nan"))
     ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence_level=CONFIDENCE, method="wilson")
-    return successes / n, float(ci.low), float(ci.high)
+    return Estimate(successes / n, float(ci.low), float(ci.high))
 
 
 MIN_SPAN_DECADES = 1.0  # where the best analytic entry barely beats zero, normalise by one decade
@@ -70,7 +70,7 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     centralised = centralised_entries(results)
     checks = [res for res in results if res.get("refined") and res["entry"] not in centralised]
     results = [res for res in results if res["entry"] not in centralised and not res.get("refined")]
-    rows = [r for res in results for r in res["rows"]]
+    rows = [dict(r) for res in results for r in res["rows"]]  # copies: the score is added here, not to the input
     entries = list(dict.fromkeys(res["entry"] for res in results))
     kind = {res["entry"]: res["kind"] for res in results}
     scenarios = list(dict.fromkeys(res["scenario"] for res in results))
@@ -177,7 +177,7 @@ def _shift_drop(entries, cells, track_of, per_track) -> dict:
             ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
         lo, hi = interval(boots[1] - boots[0])
         out[e] = {"score": (a["score_iqm"][0], b["score_iqm"][0]),
-                  "rms_ratio": (10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi),
+                  "rms_ratio": Estimate(10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi),
                   "success": (a["success_rate"][0], b["success_rate"][0])}
     return out
 
@@ -237,7 +237,7 @@ def paired(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict:
     wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
                            + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
                            for x, y in zip(ca, cb)])
-    return {"entry": a, "next": b, "ratio": (10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
+    return {"entry": a, "next": b, "ratio": Estimate(10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
             "p_better": float(wins.mean()), "tied": bool(lo <= 0.0 <= hi), "episodes": len(d)}
 
 
@@ -346,7 +346,7 @@ def private_draw(public: dict, private: dict, submitted) -> dict:
                                           runs).mean(axis=1))
                 ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
             lo, hi = interval(boots[1] - boots[0])
-            gaps[e] = (10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi)
+            gaps[e] = Estimate(10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi)
         out[t] = {"ranking": [{"rank": k + 1, "entry": v["entry"], "submitted": v["entry"] in submitted,
                                "objective_mean": v["objective_mean"], "episodes": v["episodes"],
                                "complete": v["complete"], "gap": gaps.get(v["entry"])}
@@ -372,5 +372,5 @@ def ranked(agg: dict, track: str) -> list[dict]:
 
 
 __all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
-           "paired", "private_draw", "ranked", "results_of", "step_check",
+           "Estimate", "paired", "private_draw", "ranked", "results_of", "step_check",
            "success_ci", "two_level_ci"]

@@ -425,6 +425,30 @@ def episodes_csv(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
+def read_page(folder) -> tuple[list[dict], dict]:
+    """A written leaderboard page as (job results :func:`benchmark.aggregate.aggregate` reads, its
+    leaderboard.json): the rows of ``episodes.json`` with each residual's base. A page of another
+    suite version (other episodes) is refused by name."""
+    import json
+
+    from bearing_env.version import SUITE_VERSION
+
+    from .aggregate import results_of
+
+    folder = Path(folder)
+    try:
+        board = json.loads((folder / "leaderboard.json").read_text())
+        rows = json.loads((folder / "episodes.json").read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{folder}: not a leaderboard page (leaderboard.json and episodes.json): {e}") from None
+    version = (board.get("meta", {}).get("versions") or {}).get("suite")
+    if version != SUITE_VERSION:
+        raise ValueError(f"{folder}: its episodes are suite version {version}, this code's are {SUITE_VERSION}: "
+                         "regenerate it (make leaderboard-docs)")
+    bases = {e: r["base"] for e, r in board.get("residuals", {}).items()}
+    return results_of(rows, bases), board
+
+
 def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: dict,
                  replays: list[dict] = ()) -> tuple[str, list[str]]:
     """Write leaderboard.md / .json / .html, episodes.csv / .json, the plots and a manifest into ``out``
@@ -453,4 +477,5 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     return md, files
 
 
-__all__ = ["episodes_csv", "fixed_episodes", "markdown", "plots", "scenario_cards", "tuning_summary", "write_report"]
+__all__ = ["episodes_csv", "fixed_episodes", "markdown", "plots", "read_page", "scenario_cards", "tuning_summary",
+           "write_report"]

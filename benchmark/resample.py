@@ -3,11 +3,21 @@ their scenario (strata), then training runs, vectorised; seeded by the names a s
 from __future__ import annotations
 
 import zlib
+from typing import NamedTuple
 
 import numpy as np
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
+
+
+class Estimate(NamedTuple):
+    """A statistic with its 95 % interval: what every CI of the benchmark hands on (a tuple, so it
+    writes to JSON as ``[value, low, high]``)."""
+
+    value: float
+    low: float
+    high: float
 
 
 def rng_for(*key: str) -> np.random.Generator:
@@ -32,14 +42,14 @@ def per_episode(arrays, episodes, runs) -> np.ndarray:
                           axis=1)
 
 
-def two_level_ci(arrays: list[np.ndarray], statistic, episodes, runs) -> tuple[float, float, float]:
+def two_level_ci(arrays: list[np.ndarray], statistic, episodes, runs) -> Estimate:
     """(estimate, low, high): ``statistic`` of the per-episode run-means (each episode once), with a
     95 % percentile interval over the given resamples of episodes (within scenario) and runs."""
     est = float(statistic(np.concatenate([a.mean(axis=1) for a in arrays]), axis=0))
     values = np.concatenate([a.ravel() for a in arrays])
     if np.all(values == values[0]):
-        return est, est, est
-    return (est, *interval(statistic(per_episode(arrays, episodes, runs), axis=1)))
+        return Estimate(est, est, est)
+    return Estimate(est, *interval(statistic(per_episode(arrays, episodes, runs), axis=1)))
 
 
 def interval(boot: np.ndarray) -> tuple[float, float]:
@@ -48,5 +58,5 @@ def interval(boot: np.ndarray) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-__all__ = ["CONFIDENCE", "N_RESAMPLES", "episode_draws", "interval", "per_episode", "rng_for", "run_draws",
+__all__ = ["CONFIDENCE", "Estimate", "N_RESAMPLES", "episode_draws", "interval", "per_episode", "rng_for", "run_draws",
            "two_level_ci"]

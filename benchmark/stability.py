@@ -23,7 +23,7 @@ from .aggregate import aggregate, ranked
 from .entries import all_entries, validate
 from .execute import run_jobs, shards_beside
 from .jobs import FORMATIONS, SECOND_DRAW, jobs_for
-from .report import fixed_episodes, scenario_cards
+from .report import fixed_episodes, read_page, scenario_cards
 
 TOP = 10
 
@@ -55,11 +55,17 @@ def compare(first: dict, second: dict, top: int = TOP) -> dict:
 
 
 def stability(suite: str = "default", out="results/stability", workers: int | None = None, progress: bool = True,
-              imports=(), command: str = "", formations: int = FORMATIONS) -> dict:
-    """Run both draws (resumable shards beside ``out``), compare them, write stability.md / .json."""
+              imports=(), command: str = "", formations: int = FORMATIONS, first=None) -> dict:
+    """Run both draws (resumable shards beside ``out``), compare them, write stability.md / .json.
+    ``first``: a leaderboard page of the same suite (``docs/leaderboard``) whose episodes are the first
+    draw, so only the second runs (its entries: the page's)."""
     out = Path(out)
     t0 = time.perf_counter()
     entries = all_entries(imports=imports)
+    page = read_page(first) if first is not None else None
+    if page is not None:
+        ranked_there = {r["entry"] for r in page[0]}
+        entries = [e for e in entries if e.name in ranked_there]
     validate(entries)
     shards = shards_beside(out)
     with staged_dir(out) as tmp:
@@ -67,13 +73,20 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
         for draw in (0, 1):
             jobs = jobs_for(entries, suite, draw=draw, formations=formations, check_steps=False)
             cards = scenario_cards(jobs)
-            results = run_jobs(jobs, workers, progress, imports, desc=f"{suite}, draw {draw + 1}", shards=shards)
+            if draw == 0 and page is not None:
+                if {j.label for j in jobs} != {r["scenario"] for r in page[0]}:
+                    raise ValueError(f"{first}: its scenarios are not the suite {suite!r}'s: give the page of "
+                                     "that suite")
+                results = page[0]
+            else:
+                results = run_jobs(jobs, workers, progress, imports, desc=f"{suite}, draw {draw + 1}", shards=shards)
             aggs.append(aggregate(results, single_episode=fixed_episodes(cards)))
         tracks = compare(*aggs)
         command = command or f"bearing stability --suite {suite} --out {out}"
         lines = [f"# Rank stability: suite `{suite}`", "",
-                 f"The leaderboard on its test seeds and on as many others (each seed + {SECOND_DRAW:,}: used nowhere "
-                 f"else), {time.perf_counter() - t0:.0f} s. Command: `{command}`. Spearman: the first draw's top "
+                 f"The leaderboard on its test seeds{f' (the episodes of {first})' if first else ''} and on as many "
+                 f"others (each seed + {SECOND_DRAW:,}: used nowhere else), {time.perf_counter() - t0:.0f} s. "
+                 f"Command: `{command}`. Spearman: the first draw's top "
                  f"{TOP} ranked in both. A flip: neighbours the first draw separated (the higher-ranked clearly "
                  "better, its paired RMS ratio CI below 1), in the other order on the second. Fixed formations draw "
                  "new starts and noise only.", "",

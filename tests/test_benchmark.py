@@ -205,6 +205,7 @@ def test_every_rl_entry_is_paired_with_the_best_analytic_entry_of_the_track():
                                     "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()}}))
     (vs,) = agg["versus_best_analytic"]["nominal"]
     assert (vs["entry"], vs["next"]) == ("rl", "best") and not vs["tied"] and vs["p_better"] == 0.0
+    assert vs["ratio"].value == vs["ratio"][0] and vs["ratio"]._fields == ("value", "low", "high")  # an Estimate
     assert vs["ratio"][0] == pytest.approx(1.2) and vs["ratio"][1] == pytest.approx(1.2)
     assert [p["next"] for p in agg["pairs"]["nominal"] if p["entry"] == "middle"] == ["rl"]
 
@@ -256,6 +257,20 @@ def test_a_verdict_carried_by_the_failure_value_is_reversed_by_the_conditional_e
     assert f"**{views.text('conditional error', cond)}**" in table  # a reversing view in bold
     assert f"| {views.text('failure rate', line['views']['failure rate'])} |" in table  # an agreeing one not
     assert "-10 pts" in table and "×1.20 [1.20, 1.20]" in table
+
+
+def test_the_aggregate_stage_does_not_change_what_it_receives():
+    """aggregate adds each episode's score to copies of the rows: the job results it was given are as
+    they were (a second aggregate of the same results gives the same numbers)."""
+    import copy
+
+    rng = np.random.default_rng(7)
+    results = _results({"zero": {"s1": np.ones((6, 1))}, "a": {"s1": 10 ** rng.uniform(-3, -1, (6, 1))},
+                        "rl": {"s1": 10 ** rng.uniform(-3, -1, (6, 3))}})
+    before = copy.deepcopy(results)
+    first = stats.aggregate(results)
+    assert results == before and all("score" not in r for res in results for r in res["rows"])
+    assert stats.aggregate(results)["per_track"] == first["per_track"]
 
 
 def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
@@ -356,6 +371,33 @@ def test_stability_runs_both_draws_and_writes_its_page(tmp_path, capsys, monkeyp
                                                                for v in data["tracks"].values())
     assert "| nominal |" in (tmp_path / "st" / "stability.md").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["st"]  # no shards left after a complete run
+
+
+@pytest.mark.slow
+def test_stability_takes_its_first_draw_from_a_page(tmp_path, monkeypatch):
+    """`bearing stability --first PAGE`: the page's episodes are the first draw (the same ranking the
+    page has), only the second draw's jobs run; a page of another suite version is refused by name."""
+    from benchmark import stability as st
+    from benchmark.cli import main
+
+    keep = ("smooth+projection", "pd", "pid", "zero")
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry(n, "analytic", n) for n in keep])
+    monkeypatch.setattr(entries, "rl_entries", lambda *a, **k: [])
+    lb = leaderboard("smoke", tmp_path / "lb", workers=1, progress=False)
+    ran = []
+    real = st.run_jobs
+    monkeypatch.setattr(st, "run_jobs", lambda jobs, *a, **k: ran.append(len(jobs)) or real(jobs, *a, **k))
+    assert main(["stability", "--suite", "smoke", "--workers", "1", "--no-progress", "--first", str(tmp_path / "lb"),
+                 "--out", str(tmp_path / "st")]) == 0
+    data = json.loads((tmp_path / "st" / "stability.json").read_text())
+    assert len(ran) == 1  # the second draw only
+    first = [v["entry"] for v in stats.ranked(lb["aggregate"], "nominal") if v["complete"]]
+    assert data["tracks"]["nominal"]["first"] == first[:10]
+    board = json.loads((tmp_path / "lb" / "leaderboard.json").read_text())
+    board["meta"]["versions"]["suite"] = 0
+    (tmp_path / "lb" / "leaderboard.json").write_text(json.dumps(board))
+    with pytest.raises(ValueError, match="its episodes are suite version 0"):
+        st.stability("smoke", tmp_path / "st2", workers=1, progress=False, first=tmp_path / "lb")
 
 
 def test_the_ranking_is_the_statistic_its_paired_comparison_tests():

@@ -15,6 +15,9 @@ def add(sub) -> None:
     s.add_argument("--out", required=True, help="output folder for stability.md / .json (replaced whole)")
     s.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
     s.add_argument("--formations", type=COUNT, default=FORMATIONS, help="formations per distribution in each draw")
+    s.add_argument("--first", default=None, metavar="PAGE",
+                   help="a leaderboard page of the same suite (e.g. docs/leaderboard) whose episodes are the first "
+                        "draw: only the second runs")
     progress_arg(s)
 
 
@@ -22,7 +25,7 @@ def run(args) -> int:
     from ..stability import stability
 
     res = stability(args.suite, args.out, workers=args.workers, progress=args.progress, imports=args.imports,
-                    command=command_line(args), formations=args.formations)
+                    command=command_line(args), formations=args.formations, first=args.first)
     print((Path(args.out) / "stability.md").read_text())
     for track, f in res["flips"]:
         print(f"FLIP on {track}: {f['entry']} was ahead of {f['next']} with its paired CI apart (x{f['ratio'][0]:.2f}) "
