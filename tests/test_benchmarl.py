@@ -27,13 +27,19 @@ def test_every_scenario_is_a_benchmarl_task_of_the_batched_env():
     assert {k[-1] for k in task.info_spec(env).keys(True, True)} == set(bearing_env.INFO_KEYS)
 
 
-def test_a_yaml_ships_for_every_scenario_and_get_from_yaml_reads_it():
-    """One YAML per built-in scenario, in the package, equal to what task_yaml writes today (so a
-    changed scenario cannot leave a stale one: `python -m bearing_env.integrations.benchmarl` rewrites them)."""
-    shipped = {p.stem for p in bm.CONF.glob("*.yaml")}
-    assert shipped == set(bearing_env.list_scenarios())
-    for name in shipped:
-        assert (bm.CONF / f"{name}.yaml").read_text() == bm.task_yaml(name), name
+def test_every_scenario_has_its_yaml_generated_and_get_from_yaml_reads_it(tmp_path):
+    """get_from_yaml() reads the YAML task_yaml generates for the scenario (none is stored, so none can
+    be stale); `python -m bearing_env.integrations.benchmarl DIR` writes one file per scenario, which
+    get_from_yaml(path) reads back to the same task."""
+    import subprocess
+    import sys
+
+    subprocess.run([sys.executable, "-m", "bearing_env.integrations.benchmarl", str(tmp_path)], check=True)
+    written = {p.stem for p in (tmp_path / "bearing_formation").glob("*.yaml")}
+    assert written == set(bearing_env.list_scenarios())
+    assert (tmp_path / "bearing_formation" / "case2.yaml").read_text() == bm.task_yaml("case2")
+    assert BearingTask.CASE2.get_from_yaml(str(tmp_path / "bearing_formation" / "case2.yaml")).config == \
+        BearingTask.CASE2.get_from_yaml().config
     task = BearingTask.GRAVITY3D_F6.get_from_yaml()
     assert task.config == {"horizon": None, "reward": "tracking", "max_cycles": None, "overrides": {},
                            "features": "all"}

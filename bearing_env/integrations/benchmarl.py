@@ -7,8 +7,9 @@ later becomes a member when it is registered). Its task class hands BenchMARL a
 (``"followers"``), the full state for centralised critics (MAPPO, MASAC) and the info
 (``bearing_env.INFO_KEYS``) for BenchMARL's logs; policies read ``("followers", "observation")``
 only. The task config is a :class:`TaskConfig` (checked when the task is built, so a typo fails
-there, not inside ``Experiment``); ``get_from_yaml()`` reads the YAML shipped for the scenario
-(``conf/task/bearing_formation/<name>.yaml`` beside this module; a scenario registered by a user
+there, not inside ``Experiment``); ``get_from_yaml()`` reads the YAML :func:`task_yaml` writes for
+the scenario (generated, never stored: ``python -m bearing_env.integrations.benchmarl DIR`` writes
+them as files for BenchMARL's hydra runner); a scenario registered by a user
 has none and gets the defaults)::
 
     from benchmarl.algorithms import MappoConfig
@@ -48,7 +49,6 @@ from ..scenarios import Scenario
 from ..vector import REWARD_KINDS
 from .torchrl import GROUP, BearingTorchEnv
 
-CONF = Path(__file__).parent / "conf" / "task" / "bearing_formation"
 _WARNED = False  # has_render's warning, once per process
 _SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name not in ("name", "horizon"))
 
@@ -203,11 +203,12 @@ class _BearingTasks(Task):
         return BearingTaskClass
 
     def get_from_yaml(self, path: str | None = None) -> BearingTaskClass:
-        """The task with the config of ``path``, or of the YAML shipped for this scenario (defaults if none)."""
-        own = CONF / f"{self.name.lower()}.yaml"
-        if path is None and not own.exists():
-            return self.get_task(config={})
-        return self.get_task(config=_read_yaml_config(str(path or own)))
+        """The task with the config of the YAML file ``path``, or of :func:`task_yaml` for this scenario."""
+        if path is None:
+            import yaml
+
+            return self.get_task(config=yaml.safe_load(task_yaml(self.name.lower())))
+        return self.get_task(config=_read_yaml_config(str(path)))
 
 
 BearingTask = _BearingTasks("BearingTask", {name.upper(): None for name in registry.list_scenarios()})
@@ -233,6 +234,12 @@ registry.SCENARIOS.listeners.append(_add_task)
 __all__ = ["BearingTask", "BearingTaskClass", "TaskConfig", "VideoCallback", "check_config", "task_yaml"]
 
 
-if __name__ == "__main__":  # rewrite the shipped YAMLs (tests/test_benchmarl.py says when they are stale)
+if __name__ == "__main__":  # the task YAMLs as files, for BenchMARL's hydra runner: DIR/bearing_formation/<name>.yaml
+    import sys
+
+    from ..io import write_text
+
+    if len(sys.argv) != 2:
+        sys.exit("usage: python -m bearing_env.integrations.benchmarl DIR   (writes DIR/bearing_formation/*.yaml)")
     for _name in registry.list_scenarios():
-        (CONF / f"{_name}.yaml").write_text(task_yaml(_name))
+        write_text(Path(sys.argv[1]) / "bearing_formation" / f"{_name}.yaml", task_yaml(_name))
