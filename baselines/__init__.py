@@ -33,10 +33,13 @@ TUNED_DIR = Path(__file__).resolve().parent / "tuned"
 def register_baseline(name: str, factory, *, tags=(), space: dict | None = None, doc: str | None = None,
                       replace: bool = False):
     """Add a controller factory (keyword arguments → a Policy) to :data:`BASELINES`; ``space``
-    (gain → (low, high)) makes it tunable by ``bearing tune``."""
+    (gain → (low, high), log-uniform, or (0, low, high): off or log-uniform) makes it tunable by
+    ``bearing tune``."""
     for gain, bounds in (space or {}).items():
-        if not (isinstance(bounds, tuple) and len(bounds) == 2 and 0 < bounds[0] < bounds[1]):
-            raise ValueError(f"baseline {name!r}: space[{gain!r}] must be (low, high) with 0 < low < high, "
+        box = bounds[1:] if isinstance(bounds, tuple) and len(bounds) == 3 and bounds[0] == 0 else bounds
+        if not (isinstance(box, tuple) and len(box) == 2 and 0 < box[0] < box[1]):
+            raise ValueError(f"baseline {name!r}: space[{gain!r}] must be (low, high) or (0, low, high) with "
+                             "0 < low < high, "
                              f"got {bounds!r}")
     return BASELINES.register(name, factory, tags=tags, doc=doc, replace=replace,
                               meta={"space": dict(space)} if space else None)
@@ -117,9 +120,10 @@ def make_with_gains(name: str, gains: dict[str, dict]):
         g = dict(g) if isinstance(g, dict) else {None: None}
         option = {"saturation_aware": g.pop("saturation_aware")} if "saturation_aware" in g else {}
         if str(d) not in ("2", "3") or not set(g) <= set(space) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < float("inf") for v in g.values()) \
+                isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v < float("inf")
+                and (v > 0 or len(space[k]) == 3) for k, v in g.items()) \
                 or not all(isinstance(v, bool) for v in option.values()):
-            raise ValueError(f"base_gains[{d!r}] for {name!r}: expected a positive finite value for each gain of "
+            raise ValueError(f"base_gains[{d!r}] for {name!r}: expected a positive finite value (or 0 where it may be off) for each gain of "
                              f"{sorted(space)} it names (and saturation_aware a bool), got {gains[d]!r}")
         by_d[int(d)] = {k: float(v) for k, v in g.items()} | option
     return _per_dimension(BASELINES.get(family).factory, by_d)

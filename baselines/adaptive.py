@@ -152,9 +152,10 @@ def adaptive_rollout(args):  # the fused rollout of adaptive_law, cached on disk
     return fused_rollout(adaptive_law, env_step, args)
 
 
-# bearing tune: gain -> (low, high), log-uniform; wide enough that no tuned gain lies in the outer 10 %
-SPACE = {"k_p": (2.0, 2000.0), "k_v": (0.1, 200.0), "adaptation_gain": (0.01, 1e4)}
-SAMPLED_SPACE = SPACE | {"k_s": (0.1, 500.0)}
+# bearing tune: gain -> (low, high), log-uniform, or (0, low, high): off or log-uniform (a term the law may
+# do without: adaptation, the velocity-error feedback); wide enough that no tuned gain lies in the outer 10 %
+SPACE = {"k_p": (2.0, 2000.0), "k_v": (0.1, 200.0), "adaptation_gain": (0.0, 1e-3, 1e4)}
+SAMPLED_SPACE = SPACE | {"k_s": (0.0, 0.01, 500.0)}
 
 
 class AdaptiveBearingLaw(CompiledPolicy):

@@ -15,7 +15,8 @@ log10(RMS position error), a collided or diverged episode counting as ``FAILED_R
 (:func:`benchmark.evaluate.log_rms_error`). The search space is the one the entry declared at its
 registration (``baselines.register_baseline(..., space=...)``), log-uniform in each gain; a tuned
 gain in the outer :data:`EDGE` of its box (log scale) is reported (``at_edge``): the box, not the
-search, chose it. The result is written as ``baselines/tuned/NAME.json`` (or ``--out``), one record
+search, chose it; a gain whose space is (0, low, high) may also be switched off (0), a choice the
+search makes like any other. The result is written as ``baselines/tuned/NAME.json`` (or ``--out``), one record
 per dimension, from which ``NAME-tuned`` is registered (its gains chosen by the scenario's dimension).
 
     bearing tune --entry pd --suite default --out baselines/tuned/pd.json
@@ -100,7 +101,7 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
     history: list[dict] = []
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=seed))
-    study.enqueue_trial({k: _default(entry, k) for k in space})  # the paper's gains are trial 0
+    study.enqueue_trial(_params({k: _default(entry, k) for k in space}, space))  # the paper's gains are trial 0
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -112,7 +113,7 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
         while True:
             while len(history) < budget:
                 trial = study.ask()
-                gains = {k: trial.suggest_float(k, lo, hi, log=True) for k, (lo, hi) in space.items()}
+                gains = {k: _suggest(trial, k, bounds) for k, bounds in space.items()}
                 jobs = [(entry, gains, s, seeds) for _, s, seeds in scenarios]
                 scores = list(pool.map(_evaluate, jobs)) if pool else [_evaluate(j) for j in jobs]
                 value = float(np.mean([x for sc in scores for x in sc]))
@@ -145,11 +146,33 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
             "trials": history}
 
 
+def _suggest(trial, gain: str, bounds: tuple) -> float:
+    """A trial's value of one gain: log-uniform in (low, high); with (0, low, high) first off or on
+    (``GAIN_on``), then log-uniform when on."""
+    if len(bounds) == 3 and not trial.suggest_categorical(f"{gain}_on", [True, False]):
+        return 0.0
+    return trial.suggest_float(gain, *bounds[-2:], log=True)
+
+
+def _params(gains: dict, space: dict) -> dict:
+    """The study parameters that give ``gains`` (an enqueued trial): a 0 is the gain switched off."""
+    out = {}
+    for k, v in gains.items():
+        if len(space[k]) == 3:
+            out[f"{k}_on"] = v != 0
+        if v != 0 or len(space[k]) == 2:
+            out[k] = v
+    return out
+
+
 def at_edge(gains: dict, space: dict) -> list[str]:
-    """The gains in the outer :data:`EDGE` of their box, on the log scale of the search."""
+    """The gains in the outer :data:`EDGE` of their box, on the log scale of the search (a gain
+    switched off, 0 where its space allows it, is a choice, not an edge)."""
     out = []
     for k, v in gains.items():
-        lo, hi = space[k]
+        if v == 0 and len(space[k]) == 3:
+            continue
+        lo, hi = space[k][-2:]
         x = np.log(v / lo) / np.log(hi / lo)
         if x < EDGE or x > 1 - EDGE:
             out.append(k)
@@ -162,8 +185,10 @@ def _default(entry: str, gain: str) -> float:
     val = getattr(policy, gain, None)
     if val is None:
         val = getattr(policy.gains, gain)
-    lo, hi = tuning_space(entry)[gain]
-    return float(min(max(val, lo), hi))
+    bounds = tuning_space(entry)[gain]
+    if val == 0 and len(bounds) == 3:
+        return 0.0  # off, as the paper's law
+    return float(min(max(val, bounds[-2]), bounds[-1]))
 
 
 def tune_and_write(entry: str, suite: str = "default", out=None, command: str = "", **options):

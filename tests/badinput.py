@@ -334,7 +334,7 @@ CASES: list[Case] = [
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'pd-tuned', "
        "'base_gains': {'2': {'k_p': -1.0}}}))", r"base_gains\['2'\] for 'pd-tuned': expected a positive finite"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'pd-tuned', "
-       "'base_gains': {'2': {'gravity': 1.0}}}))", "expected a positive finite value for each gain of"),
+       "'base_gains': {'2': {'gravity': 1.0}}}))", "expected a positive finite value"),
     RL("FollowerVecEnv", f"{VEC}(num_worlds=2.9)", "num_worlds must be an integer"),
     RL("FollowerVecEnv", f"{VEC}(action_scale=NAN)", "action_scale"),
     RL("FollowerVecEnv", f"{VEC}(features='distances')", "unknown features"),

@@ -95,7 +95,8 @@ def test_tuner_is_reproducible_and_reads_only_the_train_split(tiny_train_suite, 
     a, b = a["2"], b["2"]
     assert a["gains"] == b["gains"] and a["best_objective"] == b["best_objective"]
     assert set(built) == set(tiny_train_suite)  # the test scenario was never built
-    assert a["trials"][0]["gains"] == {"k_p": 40.0, "k_v": 30.0, "k_w": 1e-3}  # trial 0: the paper's (k_w at its floor)
+    assert a["trials"][0]["gains"] == {"k_p": 40.0, "k_v": 30.0, "k_w": 0.0}  # trial 0: the paper's (k_w off)
+    assert any(t["gains"]["k_w"] > 0 for t in a["trials"])  # the search may switch it on
     assert a["best_objective"] <= a["default_objective"]
     assert {n for n in a["scenarios"]} == set(tiny_train_suite)
     assert a["budget"] == 4 and a["plateau"] == [{"trials": 4, "best_objective": a["best_objective"]}]
@@ -114,6 +115,7 @@ def test_the_budget_doubles_until_a_doubling_gains_less_than_the_plateau(tiny_tr
     assert r["budget"] == 160 and [p["trials"] for p in r["plateau"]] == [40, 80, 160]
     assert r["best_objective"] == pytest.approx(-0.505) and r["gains"] == r["trials"][80]["gains"]
     assert tune_module.at_edge({"k_p": 2.5, "k_v": 1.0}, {"k_p": (2.0, 2000.0), "k_v": (0.1, 10.0)}) == ["k_p"]
+    assert tune_module.at_edge({"k_w": 0.0, "k_v": 9.9}, {"k_w": (0.0, 1e-3, 1.0), "k_v": (0.1, 10.0)}) == ["k_v"]
     assert [e.name for e in suite("tunetest", "test")] == ["tunetest_heldout"]
 
 

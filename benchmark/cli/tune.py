@@ -33,7 +33,8 @@ def run(args) -> int:
 
     if args.list:
         for name in tunable():
-            print(f"{name}: " + ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in tuning_space(name).items()))
+            print(f"{name}: " + ", ".join(f"{k} in {'0 or ' if len(b) == 3 else ''}[{b[-2]:g}, {b[-1]:g}]"
+                                          for k, b in tuning_space(name).items()))
         return 0
     if args.all and args.out:
         raise ValueError("--out names one gains file: use it with --entry, not --all")
