@@ -123,8 +123,9 @@ def make_with_gains(name: str, gains: dict[str, dict]):
                 isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v < float("inf")
                 and (v > 0 or len(space[k]) == 3) for k, v in g.items()) \
                 or not all(isinstance(v, bool) for v in option.values()):
-            raise ValueError(f"base_gains[{d!r}] for {name!r}: expected a positive finite value (or 0 where it may be off) for each gain of "
-                             f"{sorted(space)} it names (and saturation_aware a bool), got {gains[d]!r}")
+            raise ValueError(f"base_gains[{d!r}] for {name!r}: expected a positive finite value (or 0 where it may "
+                             f"be off) for each gain of {sorted(space)} it names (and saturation_aware a bool), "
+                             f"got {gains[d]!r}")
         by_d[int(d)] = {k: float(v) for k, v in g.items()} | option
     return _per_dimension(BASELINES.get(family).factory, by_d)
 

@@ -66,7 +66,9 @@ def normalised_score(err: np.ndarray, zero_ref: float, best_ref: float, failed: 
 def aggregate(results: list[dict], single_episode=()) -> dict:
     """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates; per track,
     the paired comparison of each entry with the next in the ranking. ``single_episode``: scenarios whose
-    seeds are one episode repeated (fixed starts, no noise): each counts as one episode."""
+    seeds are one episode repeated (fixed starts, no noise): each counts as one episode. ``per_scenario``
+    and ``per_track`` are keyed by (entry, scenario) and (entry, track) (:func:`keyed` writes them
+    as ``"entry|scenario"`` for JSON)."""
     centralised = centralised_entries(results)
     checks = [res for res in results if res.get("refined") and res["entry"] not in centralised]
     results = [res for res in results if res["entry"] not in centralised and not res.get("refined")]
@@ -103,7 +105,7 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
         for s in scenarios:
             if not applicable.get((e, s), False):
                 continue
-            per_scenario[f"{e}|{s}"] = _summary([cells[(e, s)]], f"{e}|{s}") | {"entry": e, "scenario": s,
+            per_scenario[(e, s)] = _summary([cells[(e, s)]], f"{e}|{s}") | {"entry": e, "scenario": s,
                                                                                  "track": track_of[s]}
         for t in TRACKS:
             ss = [s for s in scenarios if track_of[s] == t]
@@ -111,8 +113,8 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
                 continue
             complete = all(applicable.get((e, s), False) for s in ss)
             mine = [cells[(e, s)] for s in ss if (e, s) in cells]
-            per_track[f"{e}|{t}"] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
-                                     | (_summary(mine, f"{e}|{t}") if mine else {}))
+            per_track[(e, t)] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
+                                 | (_summary(mine, f"{e}|{t}") if mine else {}))
     agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
            "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode),
            "isolation": {e: sorted({res["audit"]["isolation"] for res in results
@@ -165,7 +167,7 @@ def _shift_drop(entries, cells, track_of, per_track) -> dict:
     normalised per distribution by its own best analytic entry, so they compare places, the ratio accuracy."""
     out = {}
     for e in entries:
-        a, b = per_track.get(f"{e}|{SHIFT_FROM}"), per_track.get(f"{e}|shift")
+        a, b = per_track.get((e, SHIFT_FROM)), per_track.get((e, "shift"))
         if not (a and b and a["complete"] and b["complete"]):
             continue
         boots, ests = [], []
@@ -271,7 +273,7 @@ def _residuals(results: list[dict], agg: dict, cells: dict, track_of: dict) -> d
     for e, r in out.items():
         r["base_law_runs"] = sorted(r["base_law_runs"])
         for t in TRACKS:
-            mine, theirs = agg["per_track"].get(f"{e}|{t}"), agg["per_track"].get(f"{r['base']}|{t}")
+            mine, theirs = agg["per_track"].get((e, t)), agg["per_track"].get((r["base"], t))
             if mine and theirs and mine["complete"] and theirs["complete"] and mine.get("episodes"):
                 r["versus_base"][t] = paired(t, e, r["base"], cells, track_of)
     return out
@@ -336,7 +338,7 @@ def private_draw(public: dict, private: dict, submitted) -> dict:
         gaps = {}
         for v in order:
             e = v["entry"]
-            if e not in submitted or f"{e}|{t}" not in public["per_track"]:
+            if e not in submitted or (e, t) not in public["per_track"]:
                 continue
             boots, ests, runs = [], [], None
             for agg in (public, private):
@@ -364,6 +366,11 @@ def _objectives(agg: dict, entry: str, track: str) -> list[np.ndarray]:
     return [Cell.of(rs, s in single).objective for s, rs in sorted(by.items())]
 
 
+def keyed(cells: dict) -> dict:
+    """(entry, scenario or track) keys as the ``"entry|scenario"`` strings of leaderboard.json."""
+    return {"|".join(k): v for k, v in cells.items()}
+
+
 def ranked(agg: dict, track: str) -> list[dict]:
     """The track's entries, best first: complete ones by their mean objective (log10 of the geometric-mean
     RMS error, failures at FAILED_RMS), then the partial ones."""
@@ -372,5 +379,5 @@ def ranked(agg: dict, track: str) -> list[dict]:
 
 
 __all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
-           "Estimate", "paired", "private_draw", "ranked", "results_of", "step_check",
+           "Estimate", "keyed", "paired", "private_draw", "ranked", "results_of", "step_check",
            "success_ci", "two_level_ci"]

@@ -193,7 +193,7 @@ def _scenario_table(agg: dict) -> list[str]:
     for e in agg["entries"]:
         cells = []
         for s in scen:
-            v = agg["per_scenario"].get(f"{e}|{s}")
+            v = agg["per_scenario"].get((e, s))
             if v is None:
                 cells.append('<td class="num" data-value="1e300">×</td>')
                 continue

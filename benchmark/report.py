@@ -11,7 +11,7 @@ import numpy as np
 from bearing_env.io import save_figure, write_json, write_manifest, write_text
 from bearing_env.registry import FAITHFUL_MAX_DT, TRACKS, track_note
 
-from .aggregate import STEP_TOLERANCE, ranked
+from .aggregate import STEP_TOLERANCE, keyed, ranked
 from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
 from .html import version_line
 from .views import VERDICT_NOTE, VIEWS, statement, text
@@ -341,7 +341,7 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     for e in agg["entries"]:
         cells = []
         for s in scen:
-            v = agg["per_scenario"].get(f"{e}|{s}")
+            v = agg["per_scenario"].get((e, s))
             cells.append("×" if v is None else f"{v['rms_position_error_iqm'][0]:.2g}"
                          + (f" ({v['failure_rate']:.0%} fail)" if v["failure_rate"] else ""))
         out.append(f"| {e} | " + " | ".join(cells) + " |")
@@ -462,7 +462,8 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
     write_json(out / "episodes.json", agg["episodes"])
     write_json(out / "leaderboard.json", {"meta": meta, "scenarios": cards, "references": agg["references"],
-                                          "per_track": agg["per_track"], "per_scenario": agg["per_scenario"],
+                                          "per_track": keyed(agg["per_track"]),
+                                          "per_scenario": keyed(agg["per_scenario"]),
                                           "pairs": agg["pairs"],
                                           "versus_best_analytic": agg.get("versus_best_analytic", {}),
                                           "shift_drop": agg.get("shift_drop", {}),

@@ -133,7 +133,7 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} == seeds  # every shipped training seed
     assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
     assert [p.name for p in tmp_path.glob(".*")] == [MARKER]  # no temporary files left behind, our marker
-    assert res["aggregate"]["per_track"]["zero|nominal"]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
+    assert res["aggregate"]["per_track"][("zero", "nominal")]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
     meta = data["meta"]  # where the time went, and on which CPU
     assert set(meta["job_seconds"]) == set(keep) | {e.name for e in entries.rl_entries()}
     assert all(v > 0 for v in meta["job_seconds"].values())
@@ -283,7 +283,7 @@ def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
     pair = next(p for p in agg["pairs"]["nominal"] if p["entry"] == "a")
     assert pair["next"] == "b" and not pair["tied"] and pair["p_better"] == 1.0
     assert pair["ratio"][0] == pytest.approx(1 / 1.1) and pair["ratio"][2] - pair["ratio"][1] < 1e-9
-    a, b = agg["per_track"]["a|nominal"]["score_iqm"], agg["per_track"]["b|nominal"]["score_iqm"]
+    a, b = agg["per_track"][("a", "nominal")]["score_iqm"], agg["per_track"][("b", "nominal")]["score_iqm"]
     assert a[1] < b[2]  # unpaired, their intervals overlap
 
 
@@ -291,13 +291,14 @@ def test_a_fixed_episode_counts_once_and_training_runs_are_a_second_level():
     errs = {"zero": {"fixed": np.ones((10, 1)), "random": np.ones((10, 1))},
             "rl": {"fixed": np.full((10, 3), 0.01), "random": np.tile([[0.001, 0.01, 0.1]], (10, 1))}}
     agg = stats.aggregate(_results(errs), single_episode={"fixed"})
-    assert agg["per_scenario"]["rl|fixed"]["episodes"] == 1 and agg["per_track"]["rl|nominal"]["episodes"] == 11
-    assert agg["per_track"]["rl|nominal"]["runs"] == 3
-    one = agg["per_scenario"]["rl|random"]["score_mean"]  # episodes identical: the spread is the runs'
+    assert agg["per_scenario"][("rl", "fixed")]["episodes"] == 1
+    assert agg["per_track"][("rl", "nominal")]["episodes"] == 11
+    assert agg["per_track"][("rl", "nominal")]["runs"] == 3
+    one = agg["per_scenario"][("rl", "random")]["score_mean"]  # episodes identical: the spread is the runs'
     assert one[1] < one[0] < one[2]
     flat = stats.aggregate(_results({"zero": errs["zero"], "rl": {"fixed": errs["rl"]["fixed"],
                                                                   "random": np.full((10, 3), 0.01)}}))
-    lo_hi = flat["per_scenario"]["rl|random"]["score_mean"]
+    lo_hi = flat["per_scenario"][("rl", "random")]["score_mean"]
     assert lo_hi[1] == lo_hi[2] == lo_hi[0]  # nothing varies: a point
 
 

@@ -114,7 +114,7 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
     cards = scenario_cards(jobs)
     assert cards["user_dist"]["formations"] == 4 and not fixed_episodes(cards)
     agg = aggregate(results, single_episode=fixed_episodes(cards))
-    assert agg["per_scenario"]["pd|user_dist"]["episodes"] == 4
+    assert agg["per_scenario"][("pd", "user_dist")]["episodes"] == 4
     drop = agg["shift_drop"]["pd"]
     def mean_log(name):
         rows = [r for r in agg["episodes"] if r["entry"] == "pd" and r["scenario"] == name]
@@ -123,8 +123,8 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
 
     assert drop["rms_ratio"][0] == pytest.approx(10 ** (mean_log("user_shift") - mean_log("user_dist")))
     assert drop["rms_ratio"][1] <= drop["rms_ratio"][0] <= drop["rms_ratio"][2]
-    assert drop["score"][0] == agg["per_track"]["pd|generalisation"]["score_iqm"][0]
+    assert drop["score"][0] == agg["per_track"][("pd", "generalisation")]["score_iqm"][0]
     md = markdown(agg, {"suite": "user_suite", "episodes": 14, "seeds": {}, "formations": 7, "wall_time_s": 1.0,
                         "workers": 1, "command": "test"}, cards)
     assert "## Shift: generalisation → shift" in md and "| user_dist | generalisation | 4 |" in md
-    assert np.isfinite(agg["per_track"]["pd|shift"]["score_iqm"][0])
+    assert np.isfinite(agg["per_track"][("pd", "shift")]["score_iqm"][0])
