@@ -15,6 +15,7 @@ stratified bootstrap (through ``arch``) has no level for training runs, so the r
 here, vectorised: :func:`two_level_ci`."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,8 +86,8 @@ def aggregate(results: list[dict], single_episode=()) -> dict:
     for r in rows:
         by.setdefault((r["entry"], r["scenario"]), []).append(r)
 
-    def mean_err(e, s):
-        return float(np.mean([r[PRIMARY] for r in by[(e, s)]]))
+    def mean_err(e, s):  # math.fsum: exact, so the scores do not depend on a CPU's SIMD summation order
+        return math.fsum(r[PRIMARY] for r in by[(e, s)]) / len(by[(e, s)])
 
     refs = {}
     for s in scenarios:

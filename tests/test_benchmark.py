@@ -273,6 +273,17 @@ def test_the_aggregate_stage_does_not_change_what_it_receives():
     assert stats.aggregate(results)["per_track"] == first["per_track"]
 
 
+def test_the_scores_do_not_depend_on_the_order_of_the_rows():
+    """The normalised score's references are exact means (math.fsum), so the same episodes in another
+    order (another CPU's summation order, in effect) give bit-identical scores in episodes.csv."""
+    rng = np.random.default_rng(8)
+    errors = {"zero": {"s1": 10 ** rng.uniform(-1, 0, (200, 1))}, "a": {"s1": 10 ** rng.uniform(-4, -1, (200, 1))}}
+    results = _results(errors)
+    shuffled = [dict(res, rows=[res["rows"][k] for k in rng.permutation(len(res["rows"]))]) for res in results]
+    scores = [{(r["entry"], r["seed"]): r["score"] for r in stats.aggregate(x)["episodes"]} for x in (results, shuffled)]
+    assert scores[0] == scores[1]
+
+
 def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
     """B is 10 % worse than A on every shared episode while episodes spread over two decades: the
     paired ratio is 1/1.1 with a tight CI, P(A better) = 1, not tied; zero is the floor entry."""
