@@ -280,17 +280,22 @@ def _residuals(results: list[dict], agg: dict, cells: dict, track_of: dict) -> d
     return out
 
 
-def results_of(rows: list[dict], residual_of: dict[str, str] | None = None) -> list[dict]:
+def results_of(rows: list[dict], residuals: dict[str, dict] | None = None) -> list[dict]:
     """Episode rows (a page's ``episodes.json``) as the job results :func:`aggregate` reads: one per
     (entry, scenario), applicable, audited clean (a page's rows are of ranked entries only);
-    ``residual_of``: entry -> base, for the residual entries."""
+    ``residuals``: a page's ``residuals`` (entry -> its base, the runs that are its base's law, ...)."""
     by: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
         by.setdefault((r["entry"], r["scenario"]), []).append(dict(r))
-    residual_of = residual_of or {}
+    residuals = residuals or {}
+
+    def residual(e):
+        r = residuals.get(e)
+        return {} if r is None else {"residual_of": r["base"], "base_law_runs": list(r.get("base_law_runs", ())),
+                                     "base_as_trained": bool(r.get("base_as_trained"))}
+
     return [{"entry": e, "kind": rs[0]["kind"], "scenario": s, "track": rs[0]["track"], "applicable": True,
-             "rows": rs, **({"residual_of": residual_of[e]} if e in residual_of else {})}
-            for (e, s), rs in by.items()]
+             "rows": rs, **residual(e)} for (e, s), rs in by.items()]
 
 
 def centralised_entries(results: list[dict]) -> dict[str, dict]:

@@ -21,16 +21,67 @@ from .entries import all_entries, conditions, submissions, validate
 from .execute import run_jobs, shards_beside
 from .html import chosen_replays
 from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, jobs_for, private_offset
-from .report import fixed_episodes, scenario_cards, tuning_summary, write_report
+from .report import fixed_episodes, read_page, scenario_cards, tuning_summary, write_report
 
 QUICK_SEEDS = 5
+
+
+SAMPLE_TRACKS = ("nominal", "stress", "generalisation", "adaptation", "shift", "faithful")
+
+
+def reproducibility_sample(page_jobs: list, board: dict, kinds: dict[str, str]) -> list:
+    """The committed jobs a submission reruns: on each track, the first scenario's job of the page's
+    first-ranked analytic entry, and the nominal track's first job of its first-ranked RL entry
+    (``kinds``: entry -> kind, from the page's rows)."""
+    from .aggregate import ranked
+
+    chosen = []
+    for t in SAMPLE_TRACKS:
+        order = [v["entry"] for v in ranked(board, t) if v["complete"]]
+        picks = [next((e for e in order if kinds.get(e, "analytic") == "analytic" and e != "zero"), None)]
+        if t == "nominal":
+            picks.append(next((e for e in order if kinds.get(e) == "rl"), None))
+        for e in filter(None, picks):
+            job = next((j for j in page_jobs if j.track == t and j.entry.name == e and not j.refined), None)
+            if job is not None:
+                chosen.append(job)
+    return chosen
+
+
+def check_reproduced(rerun: list[dict], committed: list[dict], board: dict) -> int:
+    """Every row of the ``rerun`` results equals its row in the ``committed`` results (a page's), in
+    every metric, bit for bit; else a ValueError naming the first row that differs and the versions
+    that would explain it. Returns the rows compared."""
+    from bearing_env.version import versions as now
+
+    from .evaluate import METRICS
+
+    def key(r):
+        return r["entry"], r["scenario"], r["seed"], r.get("train_seed")
+
+    page = {key(r): r for res in committed for r in res["rows"]}
+    n = 0
+    for res in rerun:
+        for r in res["rows"]:
+            old = page.get(key(r))
+            bad = "missing from the page" if old is None else next(
+                (f"{m}: page {old[m]!r}, now {r[m]!r}" for m in METRICS if old.get(m) != r[m]), None)
+            if bad:
+                meta = board.get("meta", {})
+                raise ValueError(f"not reproduced: {r['entry']} on {r['scenario']} seed {r['seed']}"
+                                 f"{'' if r.get('train_seed') is None else ' training run ' + str(r['train_seed'])}: "
+                                 f"{bad}. The page was made by code {str(meta.get('code_version'))[:12]} with "
+                                 f"{meta.get('versions')}; this is code {code_version()[:12]} with {now()}: "
+                                 "regenerate the page (make leaderboard-docs) or check out its code")
+            n += 1
+    return n
 
 
 def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
                 workers: int | None = None, progress: bool = True, command: str = "", imports=(),
                 trust: bool = False, executor: str = "local", address: str | None = None,
                 formations: int = FORMATIONS, private: bool = True, private_seed: int | None = None,
-                private_episodes: int = PRIVATE_EPISODES) -> dict:
+                private_episodes: int = PRIVATE_EPISODES, against=None) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split (``formations`` per distribution; ``quick``: the
     quick suite, 5 seeds and 5 formations);
@@ -41,13 +92,27 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     the private draw: ``private_episodes`` episodes per scenario (formations per distribution) from the
     secret ``private_seed`` (default: drawn now with :mod:`secrets`), on the scenarios whose episodes
     depend on the seed (a fixed episode is the same on every draw); the seed is written into the
-    results only after every job ran, so the run can be repeated. Private jobs write no shards."""
+    results only after every job ran, so the run can be repeated. Private jobs write no shards.
+
+    ``against``: a written page of the same suite (``docs/leaderboard``): only the entries not on it
+    run (the submission), a sample of its jobs is rerun and must match its rows bit for bit
+    (:func:`reproducibility_sample`, :func:`check_reproduced`), and the new entries are ranked among
+    the page's with the same aggregate; their private draw pairs them with each track's best entries
+    of the page."""
     out = Path(out)
     t0 = time.perf_counter()
     suite, seeds, formations = ("quick", QUICK_SEEDS, QUICK_SEEDS) if quick else (suite, None, formations)
     entries = all_entries(policies, trust=trust, imports=imports)
+    committed, board = read_page(against) if against is not None else ([], {})
+    on_page = {r["entry"] for r in committed}
+    if against is not None:
+        entries = [e for e in entries if e.name not in on_page]
+        if not entries:
+            raise ValueError(f"every entry is already on {against}: give a --policy to rank against it")
     validate(entries)
     jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations)
+    if against is not None and {j.label for j in jobs} - {r["scenario"] for r in committed}:
+        raise ValueError(f"{against}: its scenarios are not the suite {suite!r}'s: give the page of that suite")
     submitted = submissions(entries, imports)
     secret = (secrets.randbelow(1 << 40) if private_seed is None else int(private_seed)) if submitted and private \
         else None
@@ -55,15 +120,27 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     shards, kind = shards_beside(out), {e.name: e.kind for e in entries}
     seconds: dict[str, float] = {}
     with staged_dir(out) as tmp:
-        results = run_jobs(jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
+        sample, page_jobs, reproduced = [], [], None
+        if against is not None:  # the page's entries as jobs (not run: their rows are the page's), a sample rerun
+            page_entries = [e for e in all_entries(imports=imports) if e.name in on_page]
+            page_jobs = jobs_for(page_entries, suite, seeds_per_scenario=seeds, formations=formations)
+            sample = reproducibility_sample(page_jobs, board, {res["entry"]: res["kind"] for res in committed})
+            kind |= {j.entry.name: j.entry.kind for j in sample}
+        results = run_jobs(sample + jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
                            address=address, shards=shards, seconds=seconds)
-        cards = scenario_cards(jobs)
+        if against is not None:
+            reproduced = check_reproduced(results[:len(sample)], committed, board)
+            results = committed + results[len(sample):]
+        cards = scenario_cards(page_jobs + jobs)
         fixed = fixed_episodes(cards)
         agg = aggregate(results, single_episode=fixed)
+        if against is not None:
+            agg["step_check"] = board.get("step_check", {}) | agg["step_check"]
         private_meta = None
         if secret is not None:
             n = min(private_episodes, seeds or private_episodes)
-            todo = [j for j in jobs_for(entries, suite, seeds_per_scenario=n, formations=n, check_steps=False,
+            field = entries + [j.entry for j in sample if j.entry not in entries]  # with --against: the page's best
+            todo = [j for j in jobs_for(field, suite, seeds_per_scenario=n, formations=n, check_steps=False,
                                         offset=private_offset(secret)) if j.label not in fixed]
             hidden = aggregate(run_jobs(todo, workers, progress, imports, desc="private draw", executor=executor,
                                         address=address, seconds=seconds), single_episode=fixed)
@@ -82,8 +159,15 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                 "machine": machine(), "versions": versions(), "code_version": code_version(),
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries},
-                "private_draw": private_meta}
-        md, files = write_report(tmp, agg, results, meta, cards, chosen_replays(agg, jobs))
+                "private_draw": private_meta,
+                "against": None if against is None else {
+                    "page": str(against), "code_version": board["meta"].get("code_version"),
+                    "entries_run": [e.name for e in entries],
+                    "reproduced": {"jobs": [f"{j.entry.name} on {j.label}" for j in sample], "rows": reproduced}}}
+        if against is not None:
+            meta["conditions"] = board["meta"].get("conditions", {}) | meta["conditions"]
+            meta["episodes"] = len(agg["episodes"])
+        md, files = write_report(tmp, agg, results, meta, cards, chosen_replays(agg, page_jobs + jobs))
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     if secret is not None:
@@ -91,4 +175,4 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
     return {"meta": meta, "aggregate": agg, "files": files}
 
 
-__all__ = ["leaderboard"]
+__all__ = ["SAMPLE_TRACKS", "check_reproduced", "leaderboard", "reproducibility_sample"]

@@ -348,6 +348,20 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     return "\n".join(out) + "\n"
 
 
+def track_curves(results: list[dict]) -> dict[tuple[str, str], dict]:
+    """(entry, scenario) -> the mean error curve, on each track's first scenario (the one the curve
+    plots draw; a distribution's formations share one time grid: their mean), for every entry."""
+    first = {}
+    for r in results:
+        first.setdefault(r["track"], r["scenario"])
+    per: dict[tuple[str, str], list] = {}
+    for r in results:
+        if r.get("curve") and first[r["track"]] == r["scenario"]:
+            per.setdefault((r["entry"], r["scenario"]), []).append((np.asarray(r["curve"]["t"]),
+                                                                      np.asarray(r["curve"]["position_error"])))
+    return {key: mean_curve(cs) for key, cs in per.items()}
+
+
 def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     import matplotlib
 
@@ -389,12 +403,7 @@ def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
     save_figure(fig, out / "leaderboard.png")
     plt.close(fig)
     files.append("leaderboard.png")
-    per: dict[tuple[str, str], list] = {}  # a distribution's formations share one time grid: their mean
-    for r in results:
-        if r["curve"]:
-            per.setdefault((r["entry"], r["scenario"]), []).append((np.asarray(r["curve"]["t"]),
-                                                                      np.asarray(r["curve"]["position_error"])))
-    curves = {key: mean_curve(cs) for key, cs in per.items()}
+    curves = track_curves(results)
     for t in tracks:
         scen = next(r["scenario"] for r in results if r["track"] == t)
         top = [r["entry"] for r in ranked(agg, t)[:4]]
@@ -445,8 +454,11 @@ def read_page(folder) -> tuple[list[dict], dict]:
     if version != SUITE_VERSION:
         raise ValueError(f"{folder}: its episodes are suite version {version}, this code's are {SUITE_VERSION}: "
                          "regenerate it (make leaderboard-docs)")
-    bases = {e: r["base"] for e, r in board.get("residuals", {}).items()}
-    return results_of(rows, bases), board
+    results = results_of(rows, board.get("residuals", {}))
+    curves = board.get("curves", {})
+    for res in results:  # the plotted curves (each track's first scenario) come back with their results
+        res["curve"] = curves.get(f"{res['entry']}|{res['scenario']}")
+    return results, board
 
 
 def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: dict,
@@ -471,6 +483,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
                                           "single_episode": agg["single_episode"],
                                           "centralised": agg["centralised"], "isolation": agg.get("isolation", {}),
                                           "residuals": agg.get("residuals", {}),
+                                          "curves": keyed(track_curves(results)),
                                           "verdicts": agg.get("verdicts", {}),
                                           "private_draw": agg.get("private_draw")})
     write_text(out / "leaderboard.md", md + "\n" + "\n".join(f"![{f}]({f})" for f in files) + "\n")
@@ -478,5 +491,5 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     return md, files
 
 
-__all__ = ["episodes_csv", "fixed_episodes", "markdown", "plots", "read_page", "scenario_cards", "tuning_summary",
-           "write_report"]
+__all__ = ["episodes_csv", "fixed_episodes", "markdown", "plots", "read_page", "scenario_cards", "track_curves",
+           "tuning_summary", "write_report"]

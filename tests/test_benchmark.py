@@ -280,7 +280,8 @@ def test_the_scores_do_not_depend_on_the_order_of_the_rows():
     errors = {"zero": {"s1": 10 ** rng.uniform(-1, 0, (200, 1))}, "a": {"s1": 10 ** rng.uniform(-4, -1, (200, 1))}}
     results = _results(errors)
     shuffled = [dict(res, rows=[res["rows"][k] for k in rng.permutation(len(res["rows"]))]) for res in results]
-    scores = [{(r["entry"], r["seed"]): r["score"] for r in stats.aggregate(x)["episodes"]} for x in (results, shuffled)]
+    scores = [{(r["entry"], r["seed"]): r["score"] for r in stats.aggregate(x)["episodes"]}
+              for x in (results, shuffled)]
     assert scores[0] == scores[1]
 
 
@@ -410,6 +411,45 @@ def test_stability_takes_its_first_draw_from_a_page(tmp_path, monkeypatch):
     (tmp_path / "lb" / "leaderboard.json").write_text(json.dumps(board))
     with pytest.raises(ValueError, match="its episodes are suite version 0"):
         st.stability("smoke", tmp_path / "st2", workers=1, progress=False, first=tmp_path / "lb")
+
+
+def test_a_submission_is_ranked_against_a_page_without_rerunning_it(tmp_path, monkeypatch):
+    """`bearing leaderboard --policy X --against PAGE`: only X's jobs and the reproducibility sample run,
+    then X's private draw beside the sampled entries; the sample's rows equal the page's bit for bit; X
+    is ranked among the page's entries, whose rows are the page's; a page whose rows this code does not
+    reproduce is refused, naming the row and metric."""
+    from benchmark import leaderboard as lb_module
+
+    keep = ("smooth+projection", "pd", "zero")
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry(n, "analytic", n) for n in keep])
+    monkeypatch.setattr(entries, "rl_entries", lambda *a, **k: [])
+    page = leaderboard("smoke", tmp_path / "page", workers=1, progress=False)
+    ran = []
+    real = lb_module.run_jobs
+    monkeypatch.setattr(lb_module, "run_jobs", lambda jobs, *a, **k: ran.append(jobs) or real(jobs, *a, **k))
+    res = leaderboard("smoke", tmp_path / "sub", policies=["pid"], workers=1, progress=False, against=tmp_path / "page")
+    jobs, hidden = ran  # the public jobs, then the private draw: pid (here a plugin's) beside the page's best
+    sample = [j for j in jobs if j.entry.name != "pid"]
+    assert {j.entry.name for j in hidden} == {"pid"} | {j.entry.name for j in sample}
+    private = res["aggregate"]["private_draw"]
+    assert private and all("pid" in {r["entry"] for r in v["ranking"] if r["gap"]} for v in private.values()), private
+    assert sample and {j.entry.name for j in sample} <= {"smooth+projection", "pd"}  # the best analytic per track
+    assert len(jobs) - len(sample) == len([j for j in jobs_for([Entry("pid", "analytic", "pid")], "smoke")])
+    against = res["meta"]["against"]
+    assert against["entries_run"] == ["pid"] and against["reproduced"]["rows"] == sum(len(j.seeds) for j in sample)
+    assert {v["entry"] for v in stats.ranked(res["aggregate"], "nominal")} == {"pid", *keep}
+    mine = {(r["entry"], r["scenario"], r["seed"]): r[metrics.PRIMARY] for r in res["aggregate"]["episodes"]}
+    assert all(mine[(r["entry"], r["scenario"], r["seed"])] == r[metrics.PRIMARY]
+               for r in page["aggregate"]["episodes"])
+    rows = json.loads((tmp_path / "page" / "episodes.json").read_text())
+    first = sample[0]
+    hit = next(r for r in rows if r["entry"] == first.entry.name and r["scenario"] == first.label)
+    hit["rms_position_error"] *= 1 + 1e-15
+    (tmp_path / "page" / "episodes.json").write_text(json.dumps(rows))
+    with pytest.raises(ValueError, match=f"not reproduced: {first.entry.name} on {first.label} seed {hit['seed']}: "
+                                         "rms_position_error: page"):
+        leaderboard("smoke", tmp_path / "sub2", policies=["pid"], workers=1, progress=False, against=tmp_path / "page")
+    assert not (tmp_path / "sub2").exists()
 
 
 def test_the_ranking_is_the_statistic_its_paired_comparison_tests():

@@ -30,6 +30,10 @@ def add(sub) -> None:
     lb.add_argument("--private-seed", type=int, default=None,
                     help="the private draw's secret seed (default: a new one from the secrets module, printed and "
                          "recorded after the run; give it to repeat a run)")
+    lb.add_argument("--against", default=None, metavar="PAGE",
+                    help="rank the --policy entries among a written page's (e.g. docs/leaderboard) without rerunning "
+                         "it: only entries not on the page run, a sample of its jobs is rerun and must match its rows "
+                         "bit for bit")
     lb.add_argument("--no-private", dest="private", action="store_false",
                     help="no private draw for submitted entries (a run meant to be repeated seed for seed)")
     trust_arg(lb)
@@ -42,7 +46,8 @@ def run(args) -> int:
     res = leaderboard(args.suite, args.out, policies=args.policy, quick=args.quick, workers=args.workers,
                       command=command_line(args), imports=args.imports, trust=args.trust_checkpoint,
                       progress=args.progress, executor=args.executor, address=args.address,
-                      formations=args.formations, private=args.private, private_seed=args.private_seed)
+                      formations=args.formations, private=args.private, private_seed=args.private_seed,
+                      against=args.against)
     print(f"wrote leaderboard.md, leaderboard.html, leaderboard.json, episodes.csv/json and {len(res['files'])} plots "
           f"to {args.out}/ in {res['meta']['wall_time_s']:.0f} s")
     return 0
