@@ -1,4 +1,4 @@
-"""Registries with tags (dm_control's ``@SUITE.add('benchmarking')`` style), and the scenario one.
+"""Registries with tags (dm_control's suite style: a name, its factory, tags and seeds), and the scenario one.
 
 One :class:`Registry` holds named factories with tags; a suite is a query over tags. Scenario
 tags follow conventions every command understands:
@@ -132,13 +132,6 @@ class Registry:
         for listener in self.listeners:
             listener(item)
         return item
-
-    def add(self, *tags: str, name: str | None = None, seeds: Iterable[int] | None = None):
-        """Decorator form of :meth:`register`: ``@SCENARIOS.add("nominal", "test")``."""
-        def deco(factory):
-            self.register(name or factory.__name__, factory, tags=tags, seeds=seeds)
-            return factory
-        return deco
 
     def __contains__(self, name: str) -> bool:
         return name in self._items

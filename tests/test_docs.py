@@ -37,7 +37,8 @@ def _results(tmp):
 
 
 RUN = {  # command (with the .venv/bin/ prefix dropped) -> what its text says it shows
-    "bearing scenarios --tags test": lambda out, tmp: "case2 " in out and "baselines: paper," in out,
+    "bearing scenarios --tags test": lambda out, tmp: ("case2 " in out and "baselines: paper," in out
+                                                        and "the gated integral of the from-scratch RL policy" in out),
     "bearing certify --scenario paper_case1 --mu 0.93": lambda out, tmp: "Theorem 1" in out,
     "bearing certify --scenario examples/my_formation.toml": lambda out, tmp: "Theorem 1" in out,
     "bearing tune --list": lambda out, tmp: "pd" in out and "k_p" in out,

@@ -33,4 +33,7 @@ def run(args) -> int:
             print(f"  {r['name']}: " + ", ".join(f"{k}={v}" for k, v in d.items() if k not in ("name", "fields"))
                   + (f", fields={d['fields']}" if d["fields"] else ""))
     print("\nbaselines: " + ", ".join(r.name for r in BASELINES))
+    width = max(len(r.name) for r in BASELINES)
+    for r in BASELINES:  # each with what its registration says it is
+        print(f"  {r.name.ljust(width)}  {r.doc}")
     return 0
