@@ -6,12 +6,12 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from bearing_env import FollowerModel, Scenario, VectorBearingEnv
-from bearing_env.core.models import acceleration
+from bearing_env.core.models import KINDS, MODELS as REGISTERED, acceleration, gravity, mass_matrix
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
-MODELS = [(FollowerModel(), 2), (FollowerModel("double_integrator", (2.5,)), 2),
-          (FollowerModel("double_integrator", (0.7,)), 3),
-          (FollowerModel("point_mass_gravity", (1.3, 1.3 * 9.81)), 3)]
+# every registered model in every dimension it is defined for, at Θ away from its nominal (inside its box)
+MODELS = [(FollowerModel(name, tuple(lo + 0.37 * (hi - lo) for lo, hi in info.theta_bounds)), d)
+          for name, info in REGISTERED.items() for d in info.dims]
 vec = lambda d: arrays(np.float64, d, elements=st.floats(-5, 5))  # noqa: E731
 
 
@@ -123,3 +123,16 @@ def test_a_model_the_kernels_cannot_carry_is_refused_where_it_is_declared(change
     with pytest.raises(ValueError, match=match):
         ModelInfo(**(fields | change))
     assert ModelInfo(**fields) == MODELS["point_mass_gravity"]
+
+
+def test_every_model_has_kernel_branches_and_an_unknown_kind_is_refused():
+    """Every MODELS row is a kind the kernels branch on; a kind without branches raises in every kernel
+    (never silently the point-mass dynamics)."""
+    assert sorted(info.kind for info in REGISTERED.values()) == sorted(KINDS)
+    unknown = max(KINDS) + 1
+    with pytest.raises(ValueError, match="without kernel branches"):
+        acceleration(unknown, (1.0, 0.0, 0.0), 0.0, 0.0, (0.0,) * 3, (0.0,) * 3, (1.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="without kernel branches"):
+        mass_matrix(unknown, np.ones(3), np.zeros(2), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="without kernel branches"):
+        gravity(unknown, np.ones(3), np.zeros(3), np.zeros(3))

@@ -11,7 +11,9 @@ calls them in its loop, and :class:`FollowerModel` exposes the same kernels to P
 
 Everything else about a model (its parameter count, dimensions, default Θ, the prior box used by
 parameter projection) is one row of :data:`MODELS`; a new model is a row there plus its branches
-in the four kernels below.
+in the five kernels below (:func:`mass_matrix`, :func:`coriolis`, :func:`gravity`,
+:func:`regressor_rows`, :func:`acceleration`), each of which refuses a kind it has no branch for
+(:func:`check_kind`) instead of treating it as another model.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from .elementary import cos, sin, sincos
 from .vec3 import vec
 
 TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
+KINDS = (TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY)  # every kind the kernels have branches for
 PAPER_THETA = (1.301, 0.056, 0.296)
 
 
@@ -75,9 +78,17 @@ def model_info(name: str) -> ModelInfo:
     return MODELS[name]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def check_kind(kind):
+    """Refuse a model kind the kernels have no branch for (a MODELS row whose kernels were not written)."""
+    if kind != TWO_LINK and kind != DOUBLE_INTEGRATOR and kind != POINT_MASS_GRAVITY:
+        raise ValueError("follower model kind without kernel branches (bearing_env.core.models)")
+
+
 @njit(cache=True, error_model="numpy")
 def mass_matrix(kind, theta, p, M):
     """M(p) into M (d, d)."""
+    check_kind(kind)
     d = p.shape[0]
     M[:] = 0.0
     if kind == TWO_LINK:
@@ -94,6 +105,7 @@ def mass_matrix(kind, theta, p, M):
 @njit(cache=True, error_model="numpy")
 def coriolis(kind, theta, p, v, C):
     """C(p, ṗ) into C (d, d)."""
+    check_kind(kind)
     C[:] = 0.0
     if kind == TWO_LINK:
         s = sin(p[1])
@@ -105,6 +117,7 @@ def coriolis(kind, theta, p, v, C):
 @njit(cache=True, error_model="numpy")
 def gravity(kind, theta, p, G):
     """G(p) into G (d,)."""
+    check_kind(kind)
     G[:] = 0.0
     if kind == POINT_MASS_GRAVITY:
         G[2] = theta[1]
@@ -114,6 +127,7 @@ def gravity(kind, theta, p, G):
 def regressor_rows(kind, p, v, x, x_dot):
     """Y(p, ṗ, x, ẋ) with Y Θ = M ẋ + C x + G (eq:linear_para) for 3-tuples p, v, x, ẋ (zero past
     d, :mod:`bearing_env.core.vec3`): three rows of three, zero past d and n_params."""
+    check_kind(kind)
     if kind == TWO_LINK:
         s, c = sincos(p[1])
         return ((x_dot[0], 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1], x_dot[1]),
@@ -141,6 +155,7 @@ def acceleration(kind, theta, payload, friction, p, v, u):
     through rows of p and a 2×2 solve in scratch memory (docs/performance.md).
     Written out per model (M, C, G as :func:`mass_matrix`, :func:`coriolis`, :func:`gravity`;
     tests/test_models.py checks they agree)."""
+    check_kind(kind)
     if kind == TWO_LINK:
         s, c = sincos(p[1])
         m00 = theta[0] + 2.0 * theta[1] * c + payload
