@@ -212,6 +212,12 @@ def list_scenarios(*tags: str) -> list[str]:
     return SCENARIOS.names(*tags)
 
 
+def rate_of(scenario) -> str:
+    """``faithful`` (control period ≤ FAITHFUL_MAX_DT: the paper's continuous-time law) or ``sampled``:
+    the one definition, which a scenario's rate tag is checked against."""
+    return "faithful" if scenario.control_dt <= FAITHFUL_MAX_DT else "sampled"
+
+
 def make_scenario(scenario="paper_case1", **overrides):
     """A registered scenario by name (or a Scenario as is), with field overrides."""
     from .scenarios import Scenario
@@ -226,9 +232,14 @@ def make_scenario(scenario="paper_case1", **overrides):
                              f"({', '.join(r.name for r in SCENARIOS if r.distribution is not None) or 'none'})")
         base = _member(item, int(seed))
     elif isinstance(scenario, str):
-        base = SCENARIOS.get(scenario).factory()
+        item = SCENARIOS.get(scenario)
+        base = item.factory()
         if base.name != scenario:
             base = base.replace(name=scenario)
+        tagged = item._one_of(RATES)
+        if tagged is not None and tagged != rate_of(base):  # the tag must say what the control period is
+            raise ValueError(f"scenario {scenario!r} is tagged {tagged!r} but its control period "
+                             f"{base.control_dt:g} s makes it {rate_of(base)!r} (faithful: <= {FAITHFUL_MAX_DT:g} s)")
     else:
         raise ValueError(f"scenario must be a registered name or a Scenario, got {type(scenario).__name__}")
     return base.replace(**overrides) if overrides else base

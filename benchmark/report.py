@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import save_figure, write_json, write_manifest, write_text
-from bearing_env.registry import FAITHFUL_MAX_DT, TRACKS, track_note
+from bearing_env.registry import TRACKS, rate_of, track_note
 
 from .aggregate import STEP_TOLERANCE, keyed, ranked
 from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
@@ -83,8 +83,8 @@ def scenario_cards(jobs) -> dict[str, dict]:
     for label, g in groups.items():
         members = list(g["scenarios"].values())
         s, seeds = members[0]
-        rate = "faithful" if s.control_dt <= FAITHFUL_MAX_DT else "sampled"
-        card = {"track": g["track"], "d": s.d, "model": s.model.name, "control_hz": 1 / s.control_dt, "rate": rate}
+        card = {"track": g["track"], "d": s.d, "model": s.model.name, "control_hz": 1 / s.control_dt,
+                "rate": rate_of(s)}
         dist = SCENARIOS.get(label).distribution if label in SCENARIOS else None
         if dist is not None:
             lam = [lambda_min_Bff(m.p_star_array, m.edges, m.n_l) for m, _ in members]

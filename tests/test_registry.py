@@ -150,3 +150,19 @@ def test_a_baseline_is_one_file_and_one_registration():
             register_baseline("damping_bad", _Damping, space={"k": (1.0, 0.5)})
     finally:
         BASELINES._items.pop("damping_test")
+
+
+def test_a_rate_tag_must_match_the_control_period():
+    """One definition of faithful (registry.rate_of: control period <= FAITHFUL_MAX_DT): every registered
+    scenario's rate tag agrees with it, and a scenario tagged faithful at 100 Hz is refused by name."""
+    from bearing_env.registry import RATES, SCENARIOS, make_scenario, rate_of, register_scenario
+
+    for item in SCENARIOS:
+        if item.distribution is None and item._one_of(RATES):
+            assert item._one_of(RATES) == rate_of(make_scenario(item.name)), item.name
+    register_scenario("mislabelled_rate", lambda: make_scenario("paper_case1"), tags=("faithful", "test", "2d"))
+    try:
+        with pytest.raises(ValueError, match="'mislabelled_rate' is tagged 'faithful' but its control period 0.01 s"):
+            make_scenario("mislabelled_rate")
+    finally:
+        SCENARIOS._items.pop("mislabelled_rate")
