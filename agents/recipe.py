@@ -20,7 +20,7 @@ class TrainConfig:
 
     algo: str = "ppo"
     suite: str | None = None            # None: default+2d+sampled (the shipped 2-D entries' train split)
-    formations: int | None = None       # None: agents.train.TRAIN_FORMATIONS per train distribution
+    formations: int | None = None       # None: bearing_env.suite.FIT_FORMATIONS per train distribution
     timesteps: int = 3_000_000          # environment steps, per follower row
     eval_every: int = 200_000
     num_worlds: int = 1                 # one world per formation

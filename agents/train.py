@@ -43,6 +43,7 @@ from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.registry import make_scenario
 from bearing_env.rollout import rollout
 from bearing_env.scoring import failed, log_rms_error, succeeded
+from bearing_env.suite import FIT_FORMATIONS
 from bearing_env.scenarios import Scenario
 
 from .features import GATE_EPS, integral_mode
@@ -368,8 +369,8 @@ def train(algo="ppo", scenarios="paper_case1", timesteps=100_000, seed=0, out="r
     return trainer.learn(timesteps, eval_every=eval_every, progress=progress)
 
 
-TRAIN_FORMATIONS = 16  # formations of each train distribution a run trains on (one VecEnv part each); with fresh
-#                        formations: the held-out validation formations, the run trains on the others
+# bearing_env.suite.FIT_FORMATIONS: formations of each train distribution a run trains on (one VecEnv part each);
+# with fresh formations: the held-out validation formations, the run trains on the others
 PROBE_FORMATIONS = 16  # with fresh formations: trained-on formations per distribution evaluated beside validation
 
 
@@ -393,7 +394,7 @@ def fresh_streams(scenarios) -> dict:
     return out
 
 
-def training_scenarios(scenarios=None, suite: str | None = None, formations: int = TRAIN_FORMATIONS) -> list[str]:
+def training_scenarios(scenarios=None, suite: str | None = None, formations: int = FIT_FORMATIONS) -> list[str]:
     """The scenarios to train on: ``scenarios`` as given, else the train split of ``suite``
     (default ``default+2d+sampled``, the shipped 2-D entries' split), a distribution as its first
     ``formations`` members (``NAME@SEED``); a test scenario (or a member of one) is refused."""

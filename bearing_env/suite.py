@@ -130,10 +130,11 @@ for name, track, split, dim, factory in FIXED:
 
 # The distribution tracks: one fresh formation per episode. generalisation and adaptation share their
 # distributions with the train split (other seeds); shift is wider than anything trained on.
-FORMATIONS = 1000        # test formations registered per distribution (the leaderboard runs the first 50: --formations)
-TRAIN_FORMATIONS = 1000  # train formations per distribution (tuning and RL take the first 16)
-_TRAIN_SEEDS = tuple(range(TRAIN_FORMATIONS))
-_TEST_SEEDS = tuple(range(TEST_SEEDS[0], TEST_SEEDS[0] + FORMATIONS))
+REGISTERED_TEST_FORMATIONS = 1000   # test formations per distribution (a leaderboard runs the first 50: --formations)
+REGISTERED_TRAIN_FORMATIONS = 1000  # train formations per distribution
+FIT_FORMATIONS = 16                 # the train formations tuning and RL fit on: each train distribution's first 16
+_TRAIN_SEEDS = tuple(range(REGISTERED_TRAIN_FORMATIONS))
+_TEST_SEEDS = tuple(range(TEST_SEEDS[0], TEST_SEEDS[0] + REGISTERED_TEST_FORMATIONS))
 _SPACING = dict(min_separation=1.5, init_radius=(0.3, 0.6))  # targets 1.5 m apart, starts within 0.3-0.6 m
 _ADAPT = dict(n_f=(3, 6), theta_factor=((0.5, 3.0),), motions=MOTIONS, acceleration=(0.01, 0.03),
               init_radius=(0.5, 0.5), min_separation=1.5)  # unequal, unknown parameters decide

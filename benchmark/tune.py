@@ -38,6 +38,7 @@ from bearing_env.io import ensure_file_writable, write_json
 from bearing_env.registry import members, suite as suite_items
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
+from bearing_env.suite import FIT_FORMATIONS
 
 from .evaluate import FAILED_RMS, log_rms_error
 
@@ -46,7 +47,6 @@ PLATEAU = 0.01     # decade: a doubling that gains less than this ends the searc
 MAX_TRIALS = 640
 EDGE = 0.10        # the outer share of a box (log scale) where a tuned gain is reported as at its edge
 SEEDS_PER_SCENARIO = 5
-FORMATIONS_PER_DISTRIBUTION = 16  # a train distribution's first formations, one episode each
 
 
 def evaluate(entry: str, gains: dict, scenario: Scenario, seeds: tuple[int, ...]) -> list[float]:
@@ -67,7 +67,7 @@ def _init_worker():
 
 
 def tune(entry: str, suite: str = "default", trials: int | None = None, seed: int = 0,
-         seeds_per_scenario: int = SEEDS_PER_SCENARIO, formations: int = FORMATIONS_PER_DISTRIBUTION,
+         seeds_per_scenario: int = SEEDS_PER_SCENARIO, formations: int = FIT_FORMATIONS,
          workers: int | None = None, progress: bool = True) -> dict:
     """Search the entry's gains on the suite's train split, per dimension; returns the record that is
     written: ``dimensions`` maps "2"/"3" to that dimension's search (:func:`tune_dimension`)."""

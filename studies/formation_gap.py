@@ -1,6 +1,6 @@
 """Is a policy's generalisation-track shortfall about formations it never saw? ``python -m studies.formation_gap``.
 
-RL trains on the first ``agents.train.TRAIN_FORMATIONS`` formations of each train distribution
+RL trains on the first ``bearing_env.suite.FIT_FORMATIONS`` formations of each train distribution
 (``gen2d_train``, ...), one world per formation; the generalisation track ranks on fresh formations of
 the same distribution (``gen2d@1000000``, ...). This runs each policy on both kinds with the same
 episode seeds (``--episodes`` of the test seeds, which no training or tuning uses, so even a seen

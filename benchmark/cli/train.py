@@ -35,7 +35,7 @@ def add(sub) -> None:
                         "default+2d+sampled, the shipped 2-D entries' split)")
     t.add_argument("--formations", type=COUNT, default=R.formations, metavar="N",
                    help="with --suite: train on the first N formations of each train distribution (default "
-                        "agents.train.TRAIN_FORMATIONS, 16), one world each")
+                        "bearing_env.suite.FIT_FORMATIONS, 16), one world each")
     t.add_argument("--fresh-formations", dest="fresh", action="store_true", default=R.fresh,
                    help="one world per formation, a new one every episode, drawn from the train distributions' "
                         "members after the first --formations (those are held out: checkpoint selection runs on "
@@ -116,12 +116,13 @@ def recipe(args):
 
 def train_options(args) -> tuple[list[str], dict]:
     """The scenarios and ``agents.train.train`` keywords these arguments ask for."""
-    from agents.train import TRAIN_FORMATIONS, resolve_options, training_scenarios
+    from agents.train import resolve_options, training_scenarios
+    from bearing_env.suite import FIT_FORMATIONS
 
     cfg = recipe(args)
     options = resolve_options(normalize=not cfg.no_normalize, use_sde=cfg.sde,
                               **{k: getattr(cfg, k) for k in PASSED})
-    return training_scenarios(args.scenario, cfg.suite, cfg.formations or TRAIN_FORMATIONS), options
+    return training_scenarios(args.scenario, cfg.suite, cfg.formations or FIT_FORMATIONS), options
 
 
 def run(args) -> int:

@@ -1,6 +1,8 @@
 """``bearing tune``: an entry's gains chosen on a suite's train split, with a fixed budget."""
 from __future__ import annotations
 
+from bearing_env.suite import FIT_FORMATIONS
+
 from .common import COUNT, SEED, WORKERS, command, command_line, progress_arg
 
 
@@ -17,7 +19,7 @@ def add(sub) -> None:
                     help="budget: trials per dimension (default: from 40, doubled while a doubling gains >= 0.01 "
                          "decade, at most 640)")
     tu.add_argument("--seeds", type=COUNT, default=5, help="train seeds per fixed scenario in each trial")
-    tu.add_argument("--formations", type=COUNT, default=16,
+    tu.add_argument("--formations", type=COUNT, default=FIT_FORMATIONS,
                     help="formations per train distribution in each trial (one episode each)")
     tu.add_argument("--seed", type=SEED, default=0, help="sampler seed")
     tu.add_argument("--workers", type=WORKERS, default=None, help="worker processes (default: one per core)")
