@@ -6,6 +6,7 @@ import sys
 from agents.algos import ALGOS
 from agents.recipe import RECIPE as R
 from agents.recipe import ABLATIONS, RUNS, fields
+from bearing_env.vector import REWARD_KINDS
 
 from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command, progress_arg
 
@@ -72,7 +73,7 @@ def add(sub) -> None:
     t.add_argument("--action-bound", type=_bound, default=R.action_bound, metavar="A|reach",
                    help="the action space is [-A, A] per axis, so A x action-scale is the largest force; reach: "
                         "u_max / action-scale over the training scenarios, the actuator's whole range (1 with --base)")
-    t.add_argument("--reward", default=R.reward, choices=["tracking", "bearing", "log"],
+    t.add_argument("--reward", default=R.reward, choices=list(REWARD_KINDS),
                    help="reward kind: exp(-w (err + 0.1 verr)), bearing, or log (decades of error removed, "
                         "10 m to 1 mm: the leaderboard's unit)")
     t.add_argument("--reward-scale", type=NONNEGATIVE, default=R.reward_scale,
