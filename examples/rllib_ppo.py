@@ -52,6 +52,7 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
 
     import tempfile
+    from pathlib import Path
 
     import ray
 
@@ -67,7 +68,8 @@ def main(argv=None) -> dict:
             ret = res.get("env_runners", {}).get("episode_return_mean", float("nan"))
             steps = res["num_env_steps_sampled_lifetime"]
             print(f"iteration {i + 1}: {steps} env steps, episode return mean {ret:.3f}")
-        save = args.save or tempfile.mkdtemp(prefix="rllib_module_")
+        # RLlib saves to absolute paths only: a relative --save is resolved against the working folder
+        save = str(Path(args.save).resolve()) if args.save else tempfile.mkdtemp(prefix="rllib_module_")
         algo.get_module("shared").save_to_path(save)
         describe(save, name=f"rllib-ppo-{args.scenario}")
         env = bearing_env.VectorBearingEnv(args.scenario, num_worlds=4, horizon=args.horizon)

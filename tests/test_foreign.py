@@ -78,8 +78,10 @@ def test_torchrl_and_benchmarl_actors_train_save_and_rank(tmp_path, monkeypatch)
 @pytest.mark.alone
 def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch):
     pytest.importorskip("ray.rllib")
+    monkeypatch.chdir(tmp_path)  # a relative --save, as a user types it (RLlib itself takes absolute paths only)
     res = runpy.run_path(str(EXAMPLES / "rllib_ppo.py"))["main"](
-        ["--scenario", "case2", "--iterations", "1", "--horizon", "1", "--batch", "400", "--save", str(tmp_path / "m")])
+        ["--scenario", "case2", "--iterations", "1", "--horizon", "1", "--batch", "400", "--save", "results/m"])
+    assert Path(res["module"]) == tmp_path / "results" / "m"
     from ray.rllib.core.columns import Columns
     from ray.rllib.core.rl_module.rl_module import RLModule
 
