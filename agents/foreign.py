@@ -89,7 +89,7 @@ def describe(path, name: str | None = None, activation: str = "tanh", action: st
     p = Path(path)
     if not is_foreign(p):
         raise ValueError(f"{p}: not a TorchRL/BenchMARL .pt file or an RLlib module folder ({RLLIB_STATE})")
-    cfg = {"name": name or p.stem, "activation": activation, **({"action": action} if action else {}),
+    cfg = {"name": name or default_name(p), "activation": activation, **({"action": action} if action else {}),
            **({"features": features} if features != "all" else {})}
     _check_config(cfg, p)
     out = config_file(p)
@@ -98,15 +98,25 @@ def describe(path, name: str | None = None, activation: str = "tanh", action: st
     return out
 
 
+def default_name(path) -> str:
+    """An actor's name when its JSON gives none: the file's stem, or for a BenchMARL experiment
+    checkpoint (``<run>/checkpoints/checkpoint_<frames>.pt``) its run folder's name."""
+    p = Path(path)
+    if p.parent.name == "checkpoints" and p.stem.startswith("checkpoint_") and p.parent.parent.name:
+        return p.parent.parent.name
+    return p.stem
+
+
 def read_config(path) -> dict:
-    """The checkpoint's JSON (checked), with its name defaulting to the file's stem; the weights are not read."""
+    """The checkpoint's JSON (checked), with its name defaulting to :func:`default_name`; the weights are
+    not read."""
     p = Path(path)
     cfg_file = config_file(p)
     cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
     if not isinstance(cfg, dict):
         raise ValueError(f"{cfg_file}: not a JSON object")
     _check_config(cfg, p)
-    return {"name": p.stem, **cfg}
+    return {"name": default_name(p), **cfg}
 
 
 def _check_config(cfg: dict, path: Path) -> None:
@@ -437,4 +447,4 @@ class ForeignActor(CompiledPolicy):
 
 __all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "MAX_BLOCKS", "MAX_ELEMENTS", "MAX_INPUTS",
            "MAX_LAYERS", "MAX_WIDTH", "MLPNet", "check_layers", "check_tensor", "check_tensors", "config_file",
-           "describe", "files", "is_foreign", "mlp_law", "mlp_rollout", "read_config", "read_layers"]
+           "default_name", "describe", "files", "is_foreign", "mlp_law", "mlp_rollout", "read_config", "read_layers"]

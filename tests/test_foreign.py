@@ -64,6 +64,9 @@ def test_torchrl_and_benchmarl_actors_train_save_and_rank(tmp_path, monkeypatch)
         "mappo", "case2", iterations=1, envs=8, frames=800, horizon=1.0, folder=str(tmp_path / "bm"), checkpoint=True)
     exp.run()
     (ckpt,) = Path(exp.folder_name).glob("checkpoints/*.pt")
+    from agents.foreign import read_config
+
+    assert read_config(ckpt)["name"] == Path(exp.folder_name).name  # the run's name, not checkpoint_800
     describe(ckpt, name="benchmarl-mappo")
     np.testing.assert_allclose(_ours(ckpt, "case2", obs), _deterministic(exp.policy, td), atol=1e-4)
 
