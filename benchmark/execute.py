@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -90,10 +91,7 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
     # longest first (results stay in job order): a long job started last would leave the other workers idle
     todo = sorted(((i, j) for i, j in enumerate(jobs) if results[i] is None), key=lambda ij: -ij[1].cost)
     workers = workers or min(max(len(todo), 1), os.cpu_count() or 1)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit="job")
+    meter = Progress(desc, [j.cost for _, j in todo], len(jobs) - len(todo), len(jobs), bar=progress)
 
     def finished(i: int, timed: tuple[dict, float]) -> None:
         results[i], s = timed
@@ -101,8 +99,7 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
             seconds[jobs[i].entry.name] = seconds.get(jobs[i].entry.name, 0.0) + s
         if shards is not None:
             write_json(shards / f"{keys[i]}.json", results[i])
-        if bar is not None:
-            bar.update(1)
+        meter.done(jobs[i])
 
     if executor == "ray":
         _run_on_ray(todo, workers, address, imports, finished)
@@ -121,9 +118,46 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
                 except BrokenProcessPool:
                     raise RuntimeError(f"a worker process died while evaluating {j.entry.name} on {j.scenario.name} "
                                        "(or a job running beside it); finished jobs are kept in the shards") from None
-    if bar is not None:
-        bar.close()
+    meter.close()
     return results
+
+
+PROGRESS_EVERY = 60.0  # s: without a bar, a line this often (and at the end)
+
+
+class Progress:
+    """How far a run of jobs is: a bar weighted by the jobs' work (``Job.cost``: the longest run first,
+    so a count of jobs would promise too early an end), with the jobs done and the last one finished;
+    without a bar (``--no-progress``), the same as a line on stderr every PROGRESS_EVERY seconds."""
+
+    def __init__(self, desc: str, costs: list[int], done: int, total: int, bar: bool):
+        self.desc, self.work, self.count, self.total = desc, float(sum(costs)) or 1.0, done, total
+        self.t0 = self.last = time.perf_counter()
+        self.spent, self.bar = 0.0, None
+        if bar:
+            from tqdm.auto import tqdm
+            self.bar = tqdm(total=self.work, desc=desc, unit="work", bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                            "{postfix} [{elapsed}<{remaining}]")
+            self.bar.set_postfix_str(f"{done}/{total} jobs")
+
+    def done(self, job) -> None:
+        self.count += 1
+        what = f"{self.count}/{self.total} jobs, last: {job.entry.name} on {job.label}"
+        if self.bar is not None:
+            self.bar.set_postfix_str(what, refresh=False)
+            self.bar.update(job.cost)
+            return
+        self.spent += job.cost
+        now = time.perf_counter()
+        if now - self.last >= PROGRESS_EVERY or self.count == self.total:
+            self.last = now
+            eta = (now - self.t0) * (self.work - self.spent) / max(self.spent, 1.0)
+            print(f"{self.desc}: {self.spent / self.work:.0%} of the work, {what}; {now - self.t0:.0f} s, "
+                  f"about {eta:.0f} s left", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _run_on_ray(todo, workers: int, address: str | None, imports, finished) -> None:

@@ -116,3 +116,16 @@ def test_two_entries_of_one_name_are_refused_not_pooled(tmp_path):
     (tmp_path / "mine.json").write_text(json.dumps(cfg | {"name": "ppo-deepsets"}))
     with pytest.raises(ValueError, match="two entries are named 'rl:ppo-deepsets'"):
         all_entries([str(tmp_path / "mine.zip")])
+
+
+def test_a_run_without_a_bar_says_how_far_it_is(capsys, monkeypatch):
+    """--no-progress: a line on stderr (here after every job) with the share of the work done, the jobs
+    done and the last one, the time spent and an estimate of what is left; the last line says 100 %."""
+    monkeypatch.setattr(execute, "PROGRESS_EVERY", 0.0)
+    jobs = _jobs()
+    execute.run_jobs(jobs, workers=1, progress=False, desc="smoke suite")
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == len(jobs)
+    assert lines[-1].startswith("smoke suite: 100% of the work, ")
+    assert f"{len(jobs)}/{len(jobs)} jobs, last: " in lines[-1]
+    assert all(" s left" in line and " on smoke_" in line for line in lines)
