@@ -53,12 +53,14 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int =
                frames_per_batch: int = 2000, envs: int = 16, minibatch: int | None = None, minibatch_iters: int = 4,
                lr: float = 3e-4, gamma: float | None = None, lmbda: float | None = None, cells=None,
                scale: str | None = None, tanh: bool | None = None, features: str = "all", checkpoint: bool = False,
-               evaluation: bool = False, callbacks=()):
+               evaluation: bool = False, callbacks=(), model: str = "mlp"):
     """A BenchMARL ``Experiment`` of ``algorithm`` (mappo, ippo, masac) on bearing task ``scenario``;
     BenchMARL's own defaults (``base_experiment.yaml``, the algorithm's and MlpConfig's YAML) except what
     is passed. ``frames`` or ``iterations`` bound the run; ``checkpoint``: BenchMARL's checkpoint at the
     end (``<folder>/<run>/checkpoints/checkpoint_<frames>.pt``); ``evaluation``: BenchMARL's evaluation once, at
-    the end (its callbacks' ``on_evaluation_end``)."""
+    the end (its callbacks' ``on_evaluation_end``). ``model``: ``mlp`` (BenchMARL's MlpConfig for actor and
+    critic) or ``set`` (the SB3 entries' set encoder, :class:`agents.marl_model.SetEncoderConfig`, for the
+    actor and IPPO's critic; MAPPO's critic on the state stays an MLP; needs ``features="no_position"``)."""
     from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
     from benchmarl.experiment import Experiment, ExperimentConfig
     from benchmarl.models.mlp import MlpConfig
@@ -89,9 +91,17 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int =
     for key, value in (("lmbda", lmbda), ("scale_mapping", scale), ("use_tanh_normal", tanh)):
         if value is not None and hasattr(algo, key):
             setattr(algo, key, value)
+    if model not in ("mlp", "set"):
+        raise ValueError(f"unknown model {model!r}; use 'mlp' or 'set'")
     models = [MlpConfig.get_from_yaml() for _ in range(2)]
     for m in models:
         m.num_cells = list(cells or m.num_cells)
+    if model == "set":
+        from .marl_model import SetEncoderConfig
+
+        if features != "no_position":
+            raise ValueError("the set encoder reads the observation without the own position: features='no_position'")
+        models = [SetEncoderConfig(), SetEncoderConfig() if algorithm == "ippo" else models[1]]
     task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon, "reward": reward,
                                                                     "features": features})
     return Experiment(task=task, algorithm_config=algo, model_config=models[0], critic_model_config=models[1],

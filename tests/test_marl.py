@@ -56,6 +56,28 @@ def test_an_actor_without_its_position_acting_in_newtons_is_benchmarls_own_actio
         ForeignActor.load(tmp_path / "actor.pt")
 
 
+def test_the_set_encoder_is_a_benchmarl_model_that_starts_at_zero_force(tmp_path):
+    """model='set': the actor (and IPPO's critic) is the SB3 entries' BearingSetExtractor with a zero head,
+    registered as a BenchMARL ModelConfig: the untrained actor's mean action is exactly 0 on any
+    observation, IPPO's value 0; MAPPO's critic on the state stays an MLP; one iteration trains it."""
+    from agents.features import BearingSetExtractor
+    from agents.marl_model import SetEncoder, mean_action
+
+    for algorithm in ("ippo", "mappo"):
+        exp = marl.experiment(algorithm, "case2", iterations=1, frames_per_batch=200, envs=4, horizon=1.0,
+                              features="no_position", model="set", folder=str(tmp_path))
+        actor = next(m for m in exp.policy.modules() if isinstance(m, SetEncoder))
+        assert isinstance(actor.extractor, BearingSetExtractor)
+        obs = BearingTorchEnv("case2", num_worlds=3, seed=1, features="no_position").reset()[GROUP, "observation"]
+        assert torch.count_nonzero(mean_action(actor, obs)) == 0
+        critic = exp.losses[GROUP].critic_network
+        assert any(isinstance(m, SetEncoder) for m in critic.modules()) == (algorithm == "ippo")
+    exp.run()
+    assert torch.count_nonzero(mean_action(actor, obs)) > 0  # it learned something, from zero
+    with pytest.raises(ValueError, match="features='no_position'"):
+        marl.experiment("ippo", "case2", iterations=1, frames_per_batch=200, envs=4, model="set")
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, monkeypatch_module):
     """Two short runs of one seed and one of another, with the recipe's batch cut to 600 frames."""
