@@ -47,6 +47,9 @@ RUN = {  # command (with the .venv/bin/ prefix dropped) -> what its text says it
                           == "diverged" and (_results(tmp) / "case2.mp4").stat().st_size > 0),
     "python examples/torchrl_mappo.py --scenario case2 --iterations 2 --save results/mappo.pt":
         lambda out, tmp: "iteration 2" in out and (_results(tmp) / "mappo.pt").exists(),
+    shlex.join(["python", "-c", "import benchmark.results as r; print(r.tables('docs/leaderboard')['per_track']"
+                                ".objective_mean.unstack().round(2).to_string())"]):
+        lambda out, tmp: "generalisation" in out and "pd-tuned" in out,
     "bearing leaderboard --suite smoke --out results/lb_mappo --policy results/mappo.pt":
         lambda out, tmp: "rl:torchrl-mappo-case2" in (_results(tmp) / "lb_mappo" / "leaderboard.md").read_text(),
 }
@@ -109,6 +112,7 @@ def _check_command(cmd: str, tmp: Path) -> None:
 def test_every_shell_command_runs_or_parses(page, tmp_path):
     (tmp_path / ".venv").symlink_to(ROOT / ".venv")
     (tmp_path / "examples").symlink_to(ROOT / "examples")
+    (tmp_path / "docs").symlink_to(ROOT / "docs")  # the committed pages the commands read
     for cmd in shell_commands(page):
         _check_command(cmd, tmp_path)
 
