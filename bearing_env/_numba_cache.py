@@ -11,6 +11,10 @@ other's machine code, and the next process to load it crashes. Saving an entry (
 therefore holds an exclusive lock on the cache folder, and loading one a shared lock
 (:func:`serialise_cache_writes`; POSIX only, where ``fcntl`` exists).
 
+numba names a kernel's cache files by the absolute path of its source folder; :func:`relocatable_cache`
+names them by the path inside the checkout instead (numba already checks a file's contents, not its
+time), so a moved or copied checkout with the same sources loads the kernels compiled before.
+
 The folder is the first writable one of ``$XDG_CACHE_HOME`` (if absolute, as the XDG spec asks),
 ``~/.cache`` and a private folder in the system temporary folder; a read-only home or install
 therefore still imports (with one warning naming where the cache went). numba loads pickled code
@@ -120,8 +124,43 @@ def serialise_cache_writes() -> None:
         IndexDataCacheFile.load = _locked(IndexDataCacheFile.load, fcntl.LOCK_SH)
 
 
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+def relocatable_cache() -> None:
+    """Put a locator first in numba's list (once) that files the kernels of this project's packages under
+    their path inside the checkout (``bearing_env/core`` -> ``bearing_env_core``) in numba's CACHE_DIR."""
+    try:
+        from numba.core import caching, config
+    except ImportError:  # another numba layout: numba's own locators
+        return
+    if any(getattr(c, "_bearing_formation", False) for c in caching.CacheImpl._locator_classes):
+        return
+
+    class CheckoutLocator(caching.UserProvidedCacheLocator):
+        _bearing_formation = True
+
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            inside = Path(py_file).resolve().parent.relative_to(_ROOT)
+            self._cache_path = os.path.join(config.CACHE_DIR, "_".join(inside.parts))
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            try:
+                top = Path(py_file).resolve().relative_to(_ROOT).parts[0]
+            except (ValueError, IndexError):
+                return None  # not this project's file: numba's own locators
+            if not config.CACHE_DIR or top not in _PACKAGES:
+                return None
+            return super().from_function(py_func, py_file)
+
+    caching.CacheImpl._locator_classes.insert(0, CheckoutLocator)
+
+
 def configure_numba_cache() -> None:
     serialise_cache_writes()
+    relocatable_cache()
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     import numba

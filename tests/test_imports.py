@@ -25,6 +25,35 @@ def test_numba_cache_is_keyed_by_the_kernel_sources(tmp_path):
     assert run(dict(env, NUMBA_CACHE_DIR=str(tmp_path))) == str(tmp_path)
 
 
+def test_a_moved_checkout_loads_the_kernels_compiled_before(tmp_path):
+    """The kernels' cache files are named by their path inside the checkout (not its absolute path):
+    a copy of the packages elsewhere, with the same sources, loads a kernel the first copy compiled."""
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    for copy in ("a", "b"):
+        for pkg in ("bearing_env", "baselines", "agents"):
+            shutil.copytree(root / pkg, tmp_path / copy / pkg, ignore=shutil.ignore_patterns("*.zip", "*.pt",
+                                                                                         "__pycache__"))
+    code = ("import numpy as np, bearing_env; from bearing_env.core.models import regressor_batch as f; "
+            "z = np.zeros((1, 2)); f(0, 3, z, z, z, z); "
+            "print(sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()), bearing_env.__file__)")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTHONPATH")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+
+    def run(copy):
+        out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path / copy, capture_output=True, text=True,
+                             env=env, check=True).stdout.split()
+        assert out[-1] == str(tmp_path / copy / "bearing_env" / "__init__.py")  # the copy's own package
+        return Counter(hits=int(out[-3]), misses=int(out[-2]))
+
+    from collections import Counter
+
+    assert run("a")["misses"] == 1
+    assert run("b") == Counter(hits=1, misses=0)  # another folder, the same sources: loaded, not compiled
+
+
 _RACER = """
 import os, sys, time
 import numpy as np
