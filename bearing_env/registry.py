@@ -19,6 +19,7 @@ import functools
 import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "shift", "stress")
@@ -219,11 +220,16 @@ def rate_of(scenario) -> str:
 
 
 def make_scenario(scenario="paper_case1", **overrides):
-    """A registered scenario by name (or a Scenario as is), with field overrides."""
+    """A registered scenario by name, a .json / .toml scenario file (bearing_env.scenario_file) or a
+    Scenario as is, with field overrides."""
     from .scenarios import Scenario
 
     if isinstance(scenario, Scenario):
         base = scenario
+    elif isinstance(scenario, (str, Path)) and str(scenario).endswith((".json", ".toml")):
+        from .scenario_file import load_scenario_file
+
+        base = load_scenario_file(scenario)[0]
     elif isinstance(scenario, str) and "@" in scenario:  # a member of a distribution: NAME@SEED
         name, _, seed = scenario.partition("@")
         item = SCENARIOS.get(name)

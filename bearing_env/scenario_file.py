@@ -1,4 +1,5 @@
-"""Scenarios from files (JSON or TOML), for ``bearing certify --scenario my_formation.toml``.
+"""Scenarios from files (JSON or TOML): a file's path works wherever a scenario name does
+(``make_scenario``, ``parallel_env``, ``bearing certify/rollout --scenario my_formation.toml``).
 
 Keys: ``p_star`` (rows of coordinates, leaders first), ``n_l``, ``edges`` (pairs of indices), an
 optional ``[model]`` table (``name``, ``theta``), an optional ``[leader_motion]`` table with

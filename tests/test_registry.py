@@ -166,3 +166,24 @@ def test_a_rate_tag_must_match_the_control_period():
             make_scenario("mislabelled_rate")
     finally:
         SCENARIOS._items.pop("mislabelled_rate")
+
+
+def test_a_scenario_file_works_wherever_a_name_does(tmp_path, capsys):
+    """examples/my_formation.toml as a scenario name: make_scenario, the ParallelEnv and bearing rollout
+    (not only certify) take the file's path."""
+    import json
+    from pathlib import Path
+
+    import bearing_env
+    from bearing_env.registry import make_scenario
+    from benchmark.cli import main
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "my_formation.toml"
+    s = make_scenario(str(path), horizon=1.0)
+    assert (s.n_l, s.n_f, s.horizon) == (2, 1, 1.0)
+    env = bearing_env.parallel_env(str(path))
+    obs, _ = env.reset(seed=0)
+    assert list(obs) == env.possible_agents and env.scenario.n_f == 1
+    assert main(["rollout", "--scenario", str(path), "--policy", "pd", "--horizon", "1", "--out", str(tmp_path)]) == 0
+    (record,) = tmp_path.glob("*.json")
+    assert json.loads(record.read_text())["scenario"] == "my_formation"
