@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env.stacked_observations import StackedObserva
 
 from bearing_env import checks
 from bearing_env.core.sensing import FEATURES, ObservationLayout
-from bearing_env.io import LARGE_FILE, bounded_file, load_json, read_bounded
+from bearing_env.io import LARGE_FILE, atomic_path, bounded_file, load_json, read_bounded, write_json
 from bearing_env.policy import PolicySpec, check_episode_start, check_observation
 
 from .algos import algo
@@ -153,6 +153,54 @@ def check_config(config: dict, where) -> ObservationLayout:
         checks.real(rms["epsilon"], f"checkpoint config {where}: obs_rms.epsilon", positive=True)
         checks.real(rms["clip"], f"checkpoint config {where}: obs_rms.clip", positive=True)
     return lay
+
+
+def obs_rms_of(venv) -> dict | None:
+    """A VecNormalize's observation statistics as a config's ``obs_rms`` (None for anything else)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if not isinstance(venv, VecNormalize) or not venv.norm_obs:
+        return None
+    return {"mean": venv.obs_rms.mean.tolist(), "var": venv.obs_rms.var.tolist(), "epsilon": venv.epsilon,
+            "clip": venv.clip_obs}
+
+
+def describe(model, env, path, *, name: str | None = None, vec_normalize=None) -> Path:
+    """Save an SB3 ``model`` trained outside ``bearing train`` as a leaderboard entry: ``path`` (.zip) and the
+    JSON beside it that ``bearing leaderboard --policy path`` reads. ``env`` is the
+    :class:`agents.vec_env.FollowerVecEnv` it was trained on (the observation layout and features, the
+    action scale and bound, the decision period, a residual's base come from it); ``vec_normalize``: the
+    VecNormalize it was trained behind, if any (its observation statistics are what the policy reads)."""
+    from .algos import ALGOS
+    from .features import BearingSetExtractor
+
+    kind = next((a for a in ALGOS.values() if type(model) is a.load()), None)
+    if kind is None:
+        raise ValueError(f"{type(model).__name__} is not an algorithm of agents.algos.ALGOS ({', '.join(ALGOS)})")
+    if vec_normalize is not None and obs_rms_of(vec_normalize) is None:
+        raise ValueError("vec_normalize is not a VecNormalize of observations: give it only if the model read "
+                         "normalised ones")
+    fx = getattr(model.policy, "features_extractor", None)
+    deepsets = isinstance(fx, BearingSetExtractor)
+    layout, m = env.layout, env.maps[0]
+    kwargs = {k: v for k, v in model.policy_kwargs.items() if k in POLICY_KWARGS}
+    config = {"name": name or Path(path).stem, "algo": kind.name, "policy": "deepsets" if deepsets else "mlp",
+              "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
+              "features": env.features, "action_scale": m.scale, "action_bound": m.bound, "base": env.base,
+              "gate_eps": env.gate_eps, "decision_period": env.decision_period, "frame_stack": 1,
+              "integral": bool(deepsets and fx.memory), "normalize": vec_normalize is not None,
+              "obs_rms": obs_rms_of(vec_normalize), "hyperparameters": {"policy_kwargs": kwargs},
+              "trained": "outside bearing train (agents.checkpoint.describe)"}
+    if env.base is not None:
+        from baselines import tuned_gains
+
+        config["base_gains"] = tuned_gains(env.base)
+    path = Path(path).with_suffix(".zip")
+    with atomic_path(path) as tmp:
+        model.save(tmp)
+    write_json(config_path(path), config)
+    check_config(config, config_path(path))
+    return path
 
 
 def policy_name(name: str) -> str:

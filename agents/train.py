@@ -49,7 +49,7 @@ from bearing_env.scenarios import Scenario
 from .features import GATE_EPS, integral_mode
 from .algos import ALGOS
 from .algos import algo as get_algo
-from .checkpoint import RLPolicy, algo_class, config_path, policy_kwargs, policy_name
+from .checkpoint import RLPolicy, algo_class, config_path, obs_rms_of, policy_kwargs, policy_name
 from .vec_env import FollowerVecEnv
 
 VALIDATION_SEEDS = tuple(range(10_000, 10_005))  # per train scenario: never a training world (seeded below
@@ -99,14 +99,6 @@ def versions() -> dict:
     from bearing_env.version import versions as installed
 
     return installed()
-
-
-def _obs_rms(venv) -> dict | None:
-    norm = venv if isinstance(venv, VecNormalize) else None
-    if norm is None or not norm.norm_obs:
-        return None
-    return {"mean": norm.obs_rms.mean.tolist(), "var": norm.obs_rms.var.tolist(), "epsilon": norm.epsilon,
-            "clip": norm.clip_obs}
 
 
 def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
@@ -265,7 +257,7 @@ class Trainer:
         self.t0 = time.perf_counter()
 
     def policy(self) -> RLPolicy:
-        return RLPolicy(self.model, self.config, obs_rms=_obs_rms(self.venv))
+        return RLPolicy(self.model, self.config, obs_rms=obs_rms_of(self.venv))
 
     def evaluate_now(self, timesteps: int) -> dict:
         if self.trained_on:  # the generalisation gap: formations it trains on against the held-out formations
@@ -287,7 +279,7 @@ class Trainer:
         return res
 
     def save(self, path: Path, extra: dict | None = None) -> None:
-        config = dict(self.config, obs_rms=_obs_rms(self.venv), **(extra or {}))
+        config = dict(self.config, obs_rms=obs_rms_of(self.venv), **(extra or {}))
         if self.streams:  # what the fresh formations were, so far
             config["fresh_formations"] = [st.record() for st in self.streams.values()]
         with atomic_path(path) as tmp:

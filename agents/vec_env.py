@@ -124,7 +124,7 @@ class FollowerVecEnv(VecEnv):
         self.maps = [ActionMap(action_scale, make_baseline(base) if base else None, gate_eps, action_bound)
                      for _ in built]
         self.num_worlds, self.d, self.layout = num_worlds, dims[0], self.parts[0].layout
-        self.features = features
+        self.features, self.base, self.decision_period, self.gate_eps = features, base, decision_period, gate_eps
         self._keep = self.layout.features(features)
         rows = [num_worlds * v.n_f for v in self.parts]
         self._offsets = np.concatenate([[0], np.cumsum(rows)])

@@ -322,3 +322,32 @@ def test_fresh_formations_change_every_episode_and_never_train_on_the_held_out_o
     assert rec["episodes"] == 8 and rec["skipped_for_degree"] == 0
     with pytest.raises(ValueError, match="num_worlds=1"):
         FollowerVecEnv(listed, 2, fresh=fresh_streams(listed))
+
+
+def test_an_sb3_model_trained_with_your_own_script_is_described_and_ranked_as_trained(tmp_path):
+    """A user's script: SB3 PPO on FollowerVecEnv behind VecNormalize, then agents.checkpoint.describe; the
+    leaderboard's loader reads the JSON it wrote and acts as model.predict on the normalised rows, times
+    the env's action scale (the observation convention recorded, not guessed)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.checkpoint import describe
+
+    venv = FollowerVecEnv("paper_case1", num_worlds=2, horizon=0.3, action_scale=10.0)
+    norm = VecNormalize(venv, norm_obs=True, norm_reward=False)
+    model = PPO("MlpPolicy", norm, n_steps=32, batch_size=32, n_epochs=1, seed=0, policy_kwargs={"net_arch": [16]})
+    model.learn(64)
+    path = describe(model, venv, tmp_path / "mine", vec_normalize=norm)
+    config = json.loads(path.with_suffix(".json").read_text())
+    assert (config["algo"], config["action_scale"], config["normalize"]) == ("ppo", 10.0, True)
+    policy = RLPolicy.load(path)
+    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2)
+    obs, _ = env.reset(seed=4)
+    policy.reset(spec_of(env), 2)
+    forces = policy.act(obs, np.ones(2, bool))
+    norm.training = False
+    rows = norm.normalize_obs(obs.reshape(-1, obs.shape[-1])[:, venv._keep].astype(np.float32))
+    want = 10.0 * model.predict(rows, deterministic=True)[0].reshape(forces.shape)
+    np.testing.assert_allclose(forces, want, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="not a VecNormalize of observations"):
+        describe(model, venv, tmp_path / "other", vec_normalize=venv)
