@@ -37,6 +37,7 @@ from tqdm.auto import tqdm
 from bearing_env import checks
 from bearing_env.io import MANIFEST, load_json, staged_dir, write_json, write_manifest, write_text
 from bearing_env.registry import make_scenario
+from bearing_env.vector import DEFAULT_REWARD
 
 ALGORITHMS = ("mappo", "ippo")
 RECIPE = dict(scenario="case2_train",  # the nominal track's train split (case1_random_start: validation only)
@@ -48,7 +49,7 @@ EVAL_EVERY = 60_000  # frames
 
 
 def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int = 0, folder: str | None = None,
-               horizon: float | None = 5.0, reward: str = "tracking", frames: int | None = None,
+               horizon: float | None = 5.0, reward: str = DEFAULT_REWARD, frames: int | None = None,
                iterations: int | None = None,
                frames_per_batch: int = 2000, envs: int = 16, minibatch: int | None = None, minibatch_iters: int = 4,
                lr: float = 3e-4, gamma: float | None = None, lmbda: float | None = None, cells=None,

@@ -44,6 +44,7 @@ from bearing_env.registry import make_scenario
 from bearing_env.rollout import rollout
 from bearing_env.scoring import failed, log_rms_error, succeeded
 from bearing_env.suite import FIT_FORMATIONS
+from bearing_env.vector import DEFAULT_REWARD
 from bearing_env.scenarios import Scenario
 
 from .features import GATE_EPS, integral_mode
@@ -166,7 +167,7 @@ class Trainer:
 
     def __init__(self, algo: str = "ppo", scenarios="paper_case1", *, seed: int = 0, out="results/train",
                  num_worlds: int = 8, horizon: float | None = 20.0, frame_stack: int = 1, normalize: bool = True,
-                 action_scale: float = 20.0, action_bound: float | str = 1.0, reward: str = "tracking",
+                 action_scale: float = 20.0, action_bound: float | str = 1.0, reward: str = DEFAULT_REWARD,
                  reward_scale: float = 1.0,
                  obs_max_degree: int = 0, features: str = "all", name: str | None = None, policy: str = "mlp",
                  base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,

@@ -32,6 +32,7 @@ from bearing_env import VectorBearingEnv, checks
 from bearing_env.policy import spec_of
 from bearing_env.registry import make_scenario
 from bearing_env.scenarios import Scenario
+from bearing_env.vector import DEFAULT_REWARD
 
 from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral, integral_mode
 
@@ -98,7 +99,7 @@ class FollowerVecEnv(VecEnv):
     plays a new formation of its size from the stream every episode, never the one it was listed with."""
 
     def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
-                 action_bound: float = 1.0, reward="tracking", features: str = "all", obs_max_degree: int = 0,
+                 action_bound: float = 1.0, reward=DEFAULT_REWARD, features: str = "all", obs_max_degree: int = 0,
                  decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
                  integral: bool | str = False, max_cycles: int | None = None, fresh: dict | None = None,
                  **overrides):

@@ -23,7 +23,7 @@ Every agent has its own space objects (seeding one agent's action space leaves t
 alone) and the env has ``np_random`` (seeded by ``reset(seed)``) for wrappers that draw from it.
 
 Arguments: ``scenario`` (a registered name or a Scenario), ``render_mode`` (``"rgb_array"`` or
-``"human"``), ``reward`` (``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``,
+``"human"``), ``reward`` (``"log"``, the default, ``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``,
 ``normalized`` (learner-friendly spaces: float32 observations in [-1, 1], ġ and v through tanh at
 fixed scales, actions in [-1, 1] meaning ±u_max; :mod:`bearing_env.vector`; off by default and on
 the leaderboard), and any

@@ -17,9 +17,9 @@ the target paths ± divergence distance, onto [-1, 1]; v as tanh(v / NORMALIZED_
 are in [-1, 1], multiplied by u_max before the step (beyond ±1 clipped and counted as ever).
 
 Reward (per follower, per control step), :class:`RewardConfig`:
-``tracking`` (default) ``exp(-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖)) - w_effort ‖u_i‖²``;
+``tracking`` ``exp(-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖)) - w_effort ‖u_i‖²``;
 ``bearing`` ``exp(-w_position Σ_j ‖g_ij - g*_ij‖) - w_effort ‖u_i‖²``;
-``log`` ``(L(‖p_i - p*_i‖) + w_velocity L(‖v_i - v_r‖)) / (1 + w_velocity) - w_effort ‖u_i‖²`` with
+``log`` (the default of every env form and trainer, :data:`DEFAULT_REWARD`) ``(L(‖p_i - p*_i‖) + w_velocity L(‖v_i - v_r‖)) / (1 + w_velocity) - w_effort ‖u_i‖²`` with
 ``L(e) = 1 - log10(e / 1 mm) / 4`` clipped to [0, 1] (decades of error removed between 10 m and 1 mm,
 the unit the leaderboard scores in; ``w_position`` unused); all minus ``failure_penalty`` on a step
 that ends in collision or divergence. The first terms lie in [0, 1], so ending an episode early
@@ -78,6 +78,7 @@ NORMALIZED_POSITION = 10.0  # m: p_n = tanh(p / 10 m) where the scenario leaves 
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
 _NONE = np.zeros((0, 0, 0))  # reset options not given: the reset kernel draws
 REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
+DEFAULT_REWARD = "log"  # every env form's and trainer's default: the reward docs/rl.md found learners learn from
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -90,7 +91,7 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 class RewardConfig:
     """Per-step reward weights; ``kind`` is one of :data:`REWARD_KINDS` (module docstring)."""
 
-    kind: str = "tracking"
+    kind: str = DEFAULT_REWARD
     w_position: float = 1.0
     w_velocity: float = 0.1
     w_effort: float = 1e-4
@@ -119,7 +120,7 @@ class VectorBearingEnv:
     termination."""
 
     def __init__(self, scenario: str | Scenario = "paper_case1", num_worlds: int = 1, *,
-                 reward: RewardConfig | str = "tracking", max_cycles: int | None = None,
+                 reward: RewardConfig | str = DEFAULT_REWARD, max_cycles: int | None = None,
                  obs_max_degree: int = 0, normalized: bool = False, **overrides):
         self.scenario = s = make_scenario(scenario, **overrides)
         if not isinstance(normalized, bool):

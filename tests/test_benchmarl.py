@@ -41,7 +41,7 @@ def test_every_scenario_has_its_yaml_generated_and_get_from_yaml_reads_it(tmp_pa
     assert BearingTask.CASE2.get_from_yaml(str(tmp_path / "bearing_formation" / "case2.yaml")).config == \
         BearingTask.CASE2.get_from_yaml().config
     task = BearingTask.GRAVITY3D_F6.get_from_yaml()
-    assert task.config == {"horizon": None, "reward": "tracking", "max_cycles": None, "overrides": {},
+    assert task.config == {"horizon": None, "reward": "log", "max_cycles": None, "overrides": {},
                            "features": "all"}
 
 

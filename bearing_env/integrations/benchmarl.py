@@ -46,7 +46,7 @@ from torchrl.data import Composite
 from .. import registry
 from ..core.sensing import FEATURES
 from ..scenarios import Scenario
-from ..vector import REWARD_KINDS
+from ..vector import DEFAULT_REWARD, REWARD_KINDS
 from .torchrl import GROUP, BearingTorchEnv
 
 _WARNED = False  # has_render's warning, once per process
@@ -58,7 +58,7 @@ class TaskConfig:
     """A bearing-formation task's config (BenchMARL's ``TaskConfig`` convention; the YAML's keys)."""
 
     horizon: float | None = None      # episode length in s (None: the scenario's own)
-    reward: str = "tracking"          # one of bearing_env.vector.REWARD_KINDS
+    reward: str = DEFAULT_REWARD      # one of bearing_env.vector.REWARD_KINDS
     max_cycles: int | None = None     # steps per episode, instead of horizon / control_dt
     overrides: dict[str, Any] = field(default_factory=dict)  # other Scenario fields: {"u_max": 50.0}
     features: str = "all"             # all | no_position (the observation without the own absolute position)
@@ -105,7 +105,7 @@ def task_yaml(scenario: str) -> str:
             f"# {s.n_l} leaders, {s.n_f} {s.model.name} followers in {s.d}-D, control at "
             f"{1 / s.control_dt:g} Hz, u_max {s.u_max:g}\n"
             f"horizon: null        # episode length in s; null: the scenario's own ({s.horizon:g} s)\n"
-            f"reward: tracking     # {' | '.join(REWARD_KINDS)}\n"
+            f"reward: {DEFAULT_REWARD}          # {' | '.join(REWARD_KINDS)}\n"
             "max_cycles: null     # steps per episode instead of the horizon\n"
             "overrides: {}        # other Scenario fields, e.g. {u_max: 50.0, bearing_noise: 0.05}\n"
             "features: all        # all | no_position (no own absolute position in the observation)\n")
