@@ -18,7 +18,7 @@ from pathlib import Path
 
 from bearing_env.registry import Registry
 
-from .adaptive import SAMPLED_SPACE, SPACE, VARIANTS, AdaptiveBearingLaw
+from .adaptive import PRIOR_SPACE, SAMPLED_PRIOR_SPACE, SAMPLED_SPACE, SPACE, VARIANTS, AdaptiveBearingLaw
 from .pd import BearingPD, ZeroPolicy
 from .pid import PD_SPACE, PID_SPACE, BearingPID
 
@@ -51,10 +51,11 @@ for _variant in VARIANTS:
                       space={"smooth+projection": SPACE, "sampled": SAMPLED_SPACE}.get(_variant),
                       doc=f"the adaptive law, variant {_variant} (paper gains)")
 register_baseline("smooth+projection+prior", functools.partial(AdaptiveBearingLaw, "smooth+projection",
-                                                               theta_hat0="nominal"), tags=("adaptive",), space=SPACE,
+                                                               theta_hat0="nominal"), tags=("adaptive",),
+                  space=PRIOR_SPACE,
                   doc="the adaptive law, smooth+projection, started at the nominal parameters")
 register_baseline("sampled+prior", functools.partial(AdaptiveBearingLaw, "sampled", theta_hat0="nominal"),
-                  tags=("adaptive", "sampled"), space=SAMPLED_SPACE,
+                  tags=("adaptive", "sampled"), space=SAMPLED_PRIOR_SPACE,
                   doc="the sampled-time adaptive law, started at the nominal parameters")
 register_baseline("pd", BearingPD, tags=("pd",), space=PD_SPACE,
                   doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ - k_w v (paper gains, k_w = 0)")

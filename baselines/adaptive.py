@@ -156,6 +156,8 @@ def adaptive_rollout(args):  # the fused rollout of adaptive_law, cached on disk
 # do without: adaptation, the velocity-error feedback); wide enough that no tuned gain lies in the outer 10 %
 SPACE = {"k_p": (2.0, 2000.0), "k_v": (0.1, 200.0), "adaptation_gain": (0.0, 1e-3, 1e4)}
 SAMPLED_SPACE = SPACE | {"k_s": (0.0, 0.01, 500.0)}
+# started at the nominal Θ the laws take a harder push in 3-D: k_p reached 1476 of 2000 there (the outer 10 %)
+PRIOR_SPACE, SAMPLED_PRIOR_SPACE = (s | {"k_p": (2.0, 2e4)} for s in (SPACE, SAMPLED_SPACE))
 
 
 class AdaptiveBearingLaw(CompiledPolicy):

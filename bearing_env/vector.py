@@ -19,7 +19,8 @@ are in [-1, 1], multiplied by u_max before the step (beyond ±1 clipped and coun
 Reward (per follower, per control step), :class:`RewardConfig`:
 ``tracking`` ``exp(-(w_position ‖p_i - p*_i‖ + w_velocity ‖v_i - v_r‖)) - w_effort ‖u_i‖²``;
 ``bearing`` ``exp(-w_position Σ_j ‖g_ij - g*_ij‖) - w_effort ‖u_i‖²``;
-``log`` (the default of every env form and trainer, :data:`DEFAULT_REWARD`) ``(L(‖p_i - p*_i‖) + w_velocity L(‖v_i - v_r‖)) / (1 + w_velocity) - w_effort ‖u_i‖²`` with
+``log`` (the default of every env form and trainer, :data:`DEFAULT_REWARD`)
+``(L(‖p_i - p*_i‖) + w_velocity L(‖v_i - v_r‖)) / (1 + w_velocity) - w_effort ‖u_i‖²`` with
 ``L(e) = 1 - log10(e / 1 mm) / 4`` clipped to [0, 1] (decades of error removed between 10 m and 1 mm,
 the unit the leaderboard scores in; ``w_position`` unused); all minus ``failure_penalty`` on a step
 that ends in collision or divergence. The first terms lie in [0, 1], so ending an episode early

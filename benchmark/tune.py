@@ -166,13 +166,14 @@ def _params(gains: dict, space: dict) -> dict:
 
 
 def at_edge(gains: dict, space: dict) -> list[str]:
-    """The gains in the outer :data:`EDGE` of their box, on the log scale of the search (a gain
-    switched off, 0 where its space allows it, is a choice, not an edge)."""
+    """The gains in the outer :data:`EDGE` of their box, on the log scale of the search. A gain whose
+    space allows it to be off, (0, low, high), has no lower edge: 0, or a value near ``low`` (as good as
+    off: its term does next to nothing), is a choice the search made, not a limit the box set."""
     out = []
     for k, v in gains.items():
-        if v == 0 and len(space[k]) == 3:
-            continue
         lo, hi = space[k][-2:]
+        if len(space[k]) == 3 and v < lo * (hi / lo) ** EDGE:
+            continue
         x = np.log(v / lo) / np.log(hi / lo)
         if x < EDGE or x > 1 - EDGE:
             out.append(k)

@@ -116,6 +116,8 @@ def test_the_budget_doubles_until_a_doubling_gains_less_than_the_plateau(tiny_tr
     assert r["best_objective"] == pytest.approx(-0.505) and r["gains"] == r["trials"][80]["gains"]
     assert tune_module.at_edge({"k_p": 2.5, "k_v": 1.0}, {"k_p": (2.0, 2000.0), "k_v": (0.1, 10.0)}) == ["k_p"]
     assert tune_module.at_edge({"k_w": 0.0, "k_v": 9.9}, {"k_w": (0.0, 1e-3, 1.0), "k_v": (0.1, 10.0)}) == ["k_v"]
+    assert tune_module.at_edge({"k_w": 1.1e-3}, {"k_w": (0.0, 1e-3, 1.0)}) == []  # as good as off
+    assert tune_module.at_edge({"k_w": 0.9}, {"k_w": (0.0, 1e-3, 1.0)}) == ["k_w"]  # the upper edge still counts
     assert [e.name for e in suite("tunetest", "test")] == ["tunetest_heldout"]
 
 
