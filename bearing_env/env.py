@@ -1,7 +1,9 @@
 """PettingZoo ParallelEnv of bearing-only leader–follower formation tracking.
 
 One agent per follower, named ``follower_{i}`` with ``i`` the agent's index in the scenario
-(leaders are 0..n_l-1 and are not agents: they move with v_r(t) on their own).
+(leaders are 0..n_l-1 and are not agents: they move with v_r(t) on their own);
+``env.follower_index[agent]`` is its row among the followers, from 0 (the row of the batched env's
+arrays, of ``info``'s per-follower values and of ``bearing_env.Rollout``).
 
 Observation: a flat float64 ``Box`` identical for every follower, per neighbour slot
 ``[mask, g_ij, ġ_ij, g*_ij]`` padded to the largest degree, then own ``p_i, v_i``; named slices in
@@ -57,7 +59,7 @@ class BearingFormationEnv(ParallelEnv):
         self.scenario = s = self.vec.scenario
         self.layout = self.vec.layout
         self.possible_agents = [f"follower_{i}" for i in range(s.n_l, s.n)]
-        self._index = {a: f for f, a in enumerate(self.possible_agents)}
+        self.follower_index = {a: f for f, a in enumerate(self.possible_agents)}  # follower_{n_l + f} -> f
         self.agents: list[str] = []
         self.state_space = self.vec.state_space
         box = self.vec.observation_space, self.vec.action_space
@@ -85,7 +87,7 @@ class BearingFormationEnv(ParallelEnv):
         return self._spaces[agent][1]
 
     def _check_agent(self, agent):
-        if agent not in self._index:
+        if agent not in self.follower_index:
             raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
 
     def reset(self, seed=None, options=None):
@@ -122,11 +124,11 @@ class BearingFormationEnv(ParallelEnv):
                 self._per_agent_info(info, agents))
 
     def _per_agent(self, rows, agents=None):
-        return {a: rows[self._index[a]] for a in (agents or self.agents)}
+        return {a: rows[self.follower_index[a]] for a in (agents or self.agents)}
 
     def _per_agent_info(self, info, agents=None):
         """The vector env's info of world 0, one dict per agent: the same keys, Python scalars."""
-        return {a: {k: info[k][0].item() if k in PER_WORLD else info[k][0, self._index[a]].item()
+        return {a: {k: info[k][0].item() if k in PER_WORLD else info[k][0, self.follower_index[a]].item()
                     for k in INFO_KEYS} for a in agents or self.agents}
 
     def state(self) -> np.ndarray:

@@ -173,3 +173,17 @@ def test_a_follower_faster_than_max_speed_ends_the_episode_as_diverged():
     assert np.take(bearing_env.REASONS, info["reason"]).tolist() == ["running", "diverged"]
     with pytest.raises(ValueError, match="max_speed must be positive"):
         bearing_env.make_scenario("paper_case2", max_speed=0.0)
+
+
+def test_follower_index_maps_agent_names_to_the_rows_of_every_array():
+    """Agents are named by their index in the scenario (follower_{n_l}, ...); env.follower_index gives
+    their row among the followers, from 0: the row of the batched env's per-follower arrays."""
+    env = bearing_env.parallel_env("case2")
+    n_l = env.scenario.n_l
+    assert env.follower_index == {f"follower_{n_l + f}": f for f in range(env.scenario.n_f)}
+    obs, info = env.reset(seed=3)
+    rows, errors = env.vec.observe(), env.vec.diagnostics()["position_error"][0]
+    assert len(set(errors.tolist())) == env.scenario.n_f  # rows that can be told apart
+    for agent, f in env.follower_index.items():
+        np.testing.assert_array_equal(obs[agent], rows[0, f])
+        assert info[agent]["privileged_position_error"] == errors[f]
