@@ -1,0 +1,69 @@
+"""A Gymnasium single-agent form: :class:`SingleFollowerEnv`, one follower learning while the others
+are scripted (a :class:`bearing_env.policy.Policy` acting for all of them, or no force).
+
+    from baselines import make_baseline
+    from bearing_env.integrations.gymnasium import SingleFollowerEnv
+    env = SingleFollowerEnv("case2", follower=1, others=make_baseline("pd-tuned"))
+    obs, info = env.reset(seed=0)                    # follower 1's own observation row
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+The spaces, the reward, termination and info are the batched env's for that follower (one world):
+the observation is its row (``bearing_env.vector``), the reward its per-step reward, ``info`` the
+``INFO_KEYS`` of its row. Any SB3 algorithm trains on it as on any Gymnasium env.
+"""
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+
+from .. import checks
+from ..policy import spec_of
+from ..vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array
+
+
+class SingleFollowerEnv(gymnasium.Env):
+    """Follower ``follower`` (0-based among the followers) of ``scenario`` as a Gymnasium env; ``others``
+    acts for every follower each step (its row for the learner is replaced by the learner's action);
+    None: the others apply no force. Other keywords go to :class:`~bearing_env.VectorBearingEnv`."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario="paper_case1", follower: int = 0, others=None, **kwargs):
+        self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
+        self.follower = checks.integer(follower, "follower", minimum=0, maximum=self.vec.n_f - 1)
+        if others is not None and not (callable(getattr(others, "reset", None)) and callable(getattr(others, "act",
+                                                                                                     None))):
+            raise ValueError(f"others must be a Policy (reset and act) or None, got {type(others).__name__}")
+        self.others = others
+        self.observation_space, self.action_space = self.vec.observation_space, self.vec.action_space
+        self._obs: np.ndarray | None = None
+        self._start = True
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        obs, info = self.vec.reset(seed=seed, options=options)
+        if self.others is not None:
+            self.others.reset(spec_of(self.vec), 1, seed=seed)
+        self._obs, self._start = obs, True
+        return obs[0, self.follower], self._info(info)
+
+    def step(self, action):
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        a = check_array(action, (self.vec.d,), "action")
+        u = (np.zeros((1, self.vec.n_f, self.vec.d)) if self.others is None
+             else np.array(self.others.act(self._obs, np.array([self._start])), dtype=np.float64))
+        u[0, self.follower] = a
+        obs, rew, terminated, truncated, info = self.vec.step(u)
+        self._obs, self._start = obs, False
+        if terminated[0] or truncated[0]:
+            self._obs = None  # the episode has ended: reset() first
+        return obs[0, self.follower], float(rew[0, self.follower]), bool(terminated[0]), bool(truncated[0]), \
+            self._info(info)
+
+    def _info(self, info: dict) -> dict:
+        f = self.follower
+        return {k: info[k][0].item() if k in PER_WORLD else info[k][0, f].item() for k in INFO_KEYS}
+
+
+__all__ = ["SingleFollowerEnv"]

@@ -1,0 +1,50 @@
+"""bearing_env.integrations.gymnasium.SingleFollowerEnv: one follower as a Gymnasium env, as a user's
+script trains it."""
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import bearing_env
+from baselines import make_baseline
+from bearing_env.integrations.gymnasium import SingleFollowerEnv
+from bearing_env.rollout import rollout
+
+
+def test_one_follower_passes_gymnasiums_checks_and_is_its_row_of_the_batched_env():
+    env = SingleFollowerEnv("case2", follower=1, others=make_baseline("pd"))
+    check_env(env, skip_render_check=True)
+    obs, info = env.reset(seed=5)
+    vec = bearing_env.VectorBearingEnv("case2")
+    rows, _ = vec.reset(seed=5)
+    np.testing.assert_array_equal(obs, rows[0, 1])
+    assert set(info) == set(bearing_env.INFO_KEYS)
+
+
+def test_the_scripted_followers_act_as_their_policy_and_the_learner_as_its_actions():
+    """With the learner applying PD's own force, the episode is PD's on every follower (the same as
+    rolling PD out on the batched env); with no others, the other followers apply no force."""
+    env = SingleFollowerEnv("case2", follower=0, others=make_baseline("pd"), horizon=1.0)
+    pd = make_baseline("pd")
+    obs, _ = env.reset(seed=2)
+    vec = env.vec
+    pd.reset(bearing_env.policy.spec_of(vec), 1)
+    full = vec.observe()
+    done, k = False, 0
+    while not done:
+        force = pd.act(full, np.array([k == 0]))[0, 0]
+        obs, reward, terminated, truncated, info = env.step(force)
+        full, done, k = vec.observe(), terminated or truncated, k + 1
+    want = rollout(make_baseline("pd"), bearing_env.VectorBearingEnv("case2", horizon=1.0), seed=[2])
+    np.testing.assert_allclose(vec.diagnostics()["position_error"][0], want.position_error[-1, 0], rtol=1e-12)
+    alone = SingleFollowerEnv("case2", follower=2)
+    alone.reset(seed=2)
+    alone.step(np.array([3.0, -1.0]))
+    ref = bearing_env.VectorBearingEnv("case2")
+    ref.reset(seed=2)
+    u = np.zeros((1, 3, 2))
+    u[0, 2] = [3.0, -1.0]
+    np.testing.assert_array_equal(alone.vec.observe(), ref.step(u)[0])  # the others at zero force
+    with pytest.raises(ValueError, match="follower"):
+        SingleFollowerEnv("case2", follower=3)
+    with pytest.raises(ValueError, match="others must be a Policy"):
+        SingleFollowerEnv("case2", others="pd")
