@@ -48,3 +48,33 @@ def test_the_scripted_followers_act_as_their_policy_and_the_learner_as_its_actio
         SingleFollowerEnv("case2", follower=3)
     with pytest.raises(ValueError, match="others must be a Policy"):
         SingleFollowerEnv("case2", others="pd")
+
+
+def test_the_vector_form_is_a_gymnasium_vector_env_with_next_step_autoreset():
+    """FollowerVectorEnv: one row per follower of every world, single_* spaces, batched spaces of
+    num_envs rows; a world's rows end together, and the next step starts the world's next episode (the
+    batched env's reset_worlds) with reward 0 and no termination flags."""
+    from gymnasium.vector import AutoresetMode, VectorEnv
+
+    from bearing_env.integrations.gymnasium import FollowerVectorEnv
+
+    env = FollowerVectorEnv("case2", num_worlds=2, horizon=0.05)
+    n_f, steps = 3, 5
+    assert isinstance(env, VectorEnv) and env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert env.num_envs == 2 * n_f and env.observation_space.shape == (6, *env.single_observation_space.shape)
+    ref = bearing_env.VectorBearingEnv("case2", num_worlds=2, horizon=0.05)
+    obs, info = env.reset(seed=7)
+    np.testing.assert_array_equal(obs, ref.reset(seed=7)[0].reshape(6, -1))
+    assert set(info) == set(bearing_env.INFO_KEYS) and info["reason"].shape == (6,)
+    zero = np.zeros((6, 2))
+    for k in range(steps):
+        obs, rew, term, trunc, info = env.step(zero)
+        want = ref.step(zero.reshape(2, 3, 2))
+        np.testing.assert_array_equal(obs, want[0].reshape(6, -1))
+        np.testing.assert_array_equal(rew, want[1].reshape(-1))
+    assert trunc.all() and not term.any()  # the horizon: every row of both worlds
+    obs, rew, term, trunc, info = env.step(np.full((6, 2), 50.0))  # ignored: the autoreset step
+    np.testing.assert_array_equal(obs, ref.reset_worlds([0, 1])[0].reshape(6, -1))
+    assert not (term.any() or trunc.any()) and np.all(rew == 0.0)
+    with pytest.raises(ValueError, match="actions"):
+        env.step(np.zeros((5, 2)))

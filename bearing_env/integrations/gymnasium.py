@@ -1,5 +1,8 @@
-"""A Gymnasium single-agent form: :class:`SingleFollowerEnv`, one follower learning while the others
-are scripted (a :class:`bearing_env.policy.Policy` acting for all of them, or no force).
+"""Gymnasium forms of the env: :class:`SingleFollowerEnv`, one follower learning while the others are
+scripted (a :class:`bearing_env.policy.Policy` acting for all of them, or no force), and
+:class:`FollowerVectorEnv`, a ``gymnasium.vector.VectorEnv`` with one sub-environment per follower of
+every world (parameter sharing: one policy acts for all of them), autoresetting in Gymnasium's
+next-step mode.
 
     from baselines import make_baseline
     from bearing_env.integrations.gymnasium import SingleFollowerEnv
@@ -15,6 +18,8 @@ from __future__ import annotations
 
 import gymnasium
 import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
 from .. import checks
 from ..policy import spec_of
@@ -66,4 +71,48 @@ class SingleFollowerEnv(gymnasium.Env):
         return {k: info[k][0].item() if k in PER_WORLD else info[k][0, f].item() for k in INFO_KEYS}
 
 
-__all__ = ["SingleFollowerEnv"]
+class FollowerVectorEnv(VectorEnv):
+    """``num_worlds`` worlds of ``scenario`` as a Gymnasium vector env of ``num_worlds · n_f`` follower rows
+    (row ``b n_f + f``: follower f of world b): ``single_observation_space`` and ``single_action_space`` are
+    one follower's, rewards are per row, a world's rows end together. Next-step autoreset: the step after a
+    world ended resets it (its rows' actions are ignored, their reward is 0) and returns its first
+    observations; the world's next episode continues its seed's stream. ``info`` holds the INFO_KEYS per
+    row. Other keywords go to :class:`~bearing_env.VectorBearingEnv`."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, scenario="paper_case1", num_worlds: int = 1, **kwargs):
+        self.vec = VectorBearingEnv(scenario, num_worlds=num_worlds, **kwargs)
+        self.num_envs = self.vec.num_worlds * self.vec.n_f
+        self.single_observation_space, self.single_action_space = self.vec.observation_space, self.vec.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._ended = np.zeros(self.vec.num_worlds, dtype=bool)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.vec.reset(seed=seed, options=options)
+        self._ended[:] = False
+        return self._rows(obs), self._infos(info)
+
+    def step(self, actions):
+        B, n_f, d = self.vec.num_worlds, self.vec.n_f, self.vec.d
+        u = check_array(actions, (self.num_envs, d), "actions").reshape(B, n_f, d)
+        obs, rew, terminated, truncated, info = self.vec.step(u, only_running=True)  # ended worlds stay as they are
+        rew, terminated, truncated = rew.copy(), terminated.copy(), truncated.copy()
+        due = np.flatnonzero(self._ended)
+        if len(due):  # next-step autoreset: the worlds that ended last step start their next episode
+            obs, info = self.vec.reset_worlds(due)
+            rew[due], terminated[due], truncated[due] = 0.0, False, False
+        self._ended = terminated | truncated
+        return (self._rows(obs), rew.reshape(-1).astype(np.float64), np.repeat(terminated, n_f),
+                np.repeat(truncated, n_f), self._infos(info))
+
+    def _rows(self, obs: np.ndarray) -> np.ndarray:
+        return obs.reshape(self.num_envs, -1)
+
+    def _infos(self, info: dict) -> dict:
+        n_f = self.vec.n_f
+        return {k: np.repeat(info[k], n_f) if k in PER_WORLD else np.asarray(info[k]).reshape(-1) for k in INFO_KEYS}
+
+
+__all__ = ["FollowerVectorEnv", "SingleFollowerEnv"]
