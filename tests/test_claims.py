@@ -50,3 +50,45 @@ def test_no_tuned_gain_lies_at_the_edge_of_its_box(entry):
         assert r["plateau"][-1]["trials"] == r["budget"]
         if len(r["plateau"]) > 1 and r["budget"] < 640:  # the last doubling gained < 0.01 decade
             assert r["plateau"][-2]["best_objective"] - r["plateau"][-1]["best_objective"] < 0.01
+
+
+@pytest.mark.integration  # re-aggregates the committed page (about 10 s)
+def test_the_verdicts_under_every_view_quoted_in_docs_rl_are_the_committed_pages():
+    """docs/rl.md's verdict paragraph: the committed page's episodes, aggregated again (its residual
+    entries told apart by their checkpoints' base), give the quoted ratios, points and reversing views."""
+    from benchmark.aggregate import aggregate, results_of
+    from benchmark.views import text
+
+    page = ROOT / "docs" / "leaderboard"
+    rows = json.loads((page / "episodes.json").read_text())
+    board = json.loads((page / "leaderboard.json").read_text())
+    residuals = {}
+    for e in {r["entry"] for r in rows if r["kind"] == "rl"}:
+        configs = [json.loads(f.read_text()) for f in (CHECKPOINTS / e.removeprefix("rl:")).glob("d*_seed*.json")]
+        if any(c.get("base") for c in configs):
+            residuals[e] = {"base": next(c["base"] for c in configs if c.get("base"))}
+    agg = aggregate(results_of(rows, board.get("residuals") or residuals), single_episode=board["single_episode"])
+    verdicts = {(t, line["comparison"]): line for t, lines in agg["verdicts"].items() for line in lines}
+    doc = _doc("docs/rl.md")
+    def holding(comparison):
+        return {t for (t, c), line in verdicts.items() if c == comparison and line["holds"]}
+
+    assert holding("from scratch") == {"adaptation", "generalisation", "stress"}
+    assert holding("residual") == {"adaptation", "nominal", "stress"}
+    assert ("the from-scratch verdicts hold under every view on generalisation, adaptation and stress, the "
+            "residual ones on nominal, adaptation and stress") in doc
+    gen, sh = verdicts[("generalisation", "residual")], verdicts[("shift", "residual")]
+    assert (gen["ahead"], gen["reversed_by"]) == ("analytic", ["success rate", "steady state"])
+    assert f"generalisation (×{gen['views']['metric']['estimate']:.2f})" in doc
+    assert (sh["ahead"], sh["tied"], sh["views"]["failure rate"]["favours"]) == ("analytic", True, "a")
+    assert f"(×{sh['views']['metric']['estimate']:.2f}, tied) but fails less often" in doc
+    nominal, shift = verdicts[("nominal", "from scratch")], verdicts[("shift", "from scratch")]
+    assert (nominal["entry"], nominal["against"], nominal["tied"]) == ("rl:ppo-deepsets", "pd-tuned", True)
+    assert nominal["reversed_by"] == ["failure rate", "success rate"]
+    assert f"(`pd-tuned` ahead of `rl:ppo-deepsets`, ×{nominal['views']['metric']['estimate']:.2f}, tied)" in doc
+    assert shift["reversed_by"] == ["success rate", "conditional error", "steady state"]
+    m, sr = shift["views"]["metric"], shift["views"]["success rate"]
+    assert f"\"RL ahead\" (×{m['estimate']:.2f})" in doc and f"({100 * sr['estimate']:.0f} points)" in doc
+    for view in ("conditional error", "steady state"):
+        assert f"{view} (×{shift['views'][view]['estimate']:.2f})" in doc, view
+    assert text("metric", m).startswith("×0.61")

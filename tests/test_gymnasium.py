@@ -67,7 +67,7 @@ def test_the_vector_form_is_a_gymnasium_vector_env_with_next_step_autoreset():
     np.testing.assert_array_equal(obs, ref.reset(seed=7)[0].reshape(6, -1))
     assert set(info) == set(bearing_env.INFO_KEYS) and info["reason"].shape == (6,)
     zero = np.zeros((6, 2))
-    for k in range(steps):
+    for _ in range(steps):
         obs, rew, term, trunc, info = env.step(zero)
         want = ref.step(zero.reshape(2, 3, 2))
         np.testing.assert_array_equal(obs, want[0].reshape(6, -1))
