@@ -43,7 +43,7 @@ ALGORITHMS = ("mappo", "ippo")
 RECIPE = dict(scenario="case2_train",  # the nominal track's train split (case1_random_start: validation only)
               horizon=None, reward="log", frames=600_000, frames_per_batch=6_000, envs=30, minibatch=1_500,
               minibatch_iters=8, lr=3e-4, gamma=0.995, lmbda=0.95, cells=[64, 64], tanh=True,
-              scale="biased_softplus_0.1", features="all")
+              scale="biased_softplus_0.1", features="all", model="mlp")  # model set: agents.marl_model
 VALIDATION = ("case2_train", "case1_random_start")  # the nominal train split, scored on VALIDATION_SEEDS
 EVAL_EVERY = 60_000  # frames
 
@@ -146,7 +146,15 @@ class Select(Callback):
         from agents.train import evaluate
 
         state = actor_state(self.experiment)
-        actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl", actor_config(self.name))
+        if RECIPE["model"] == "set":
+            import copy
+
+            from agents.marl_model import SetActor, SetEncoder
+
+            encoder = next(m for m in self.experiment.policy.modules() if isinstance(m, SetEncoder))
+            actor = SetActor(copy.deepcopy(encoder), tanh=RECIPE["tanh"])
+        else:
+            actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl", actor_config(self.name))
         res = evaluate(actor, [make_scenario(s) for s in VALIDATION])
         res.update(frames=int(frames), episodes=round(episodes(frames), 1),
                    wall_time_s=round(time.perf_counter() - self.t0, 1))

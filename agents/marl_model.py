@@ -21,7 +21,7 @@ from benchmarl.models.common import Model, ModelConfig
 from gymnasium import spaces
 from torch import nn
 
-from .features import BearingSetExtractor
+from .features import BearingSetExtractor, plain_features
 
 _BASE = ("input_spec", "output_spec", "agent_group", "input_has_agent_dim", "n_agents", "centralised", "share_params",
          "device", "action_spec", "model_index", "is_critic")
@@ -52,7 +52,9 @@ class SetEncoder(Model):
     def _forward(self, tensordict):
         x = tensordict.get(self.in_key)
         lead = x.shape[:-1]
-        y = self.head(self.extractor(x.reshape(-1, x.shape[-1])))
+        # the encoder's formula written out (masked sums, no data-dependent indexing): TorchRL's value
+        # estimators call the critic under torch.vmap, which the faster forward's nonzero() cannot run in
+        y = self.head(plain_features(self.extractor, x.reshape(-1, x.shape[-1])))
         tensordict.set(self.out_key, y.reshape(*lead, y.shape[-1]))
         return tensordict
 
@@ -71,6 +73,34 @@ class SetEncoderConfig(ModelConfig):
         return SetEncoder
 
 
+class SetActor:
+    """A set-encoder actor's deterministic action as a :class:`bearing_env.policy.Policy` (what selection
+    scores and a rollout runs): each follower's own row without its position through the encoder and
+    the head's loc half, then BenchMARL's action map: ``u_max · tanh(loc)`` (``tanh``, a TanhNormal) or
+    ``loc`` in newtons (a Gaussian, clipped to ±u_max by the env)."""
+
+    name = "set-actor"
+
+    def __init__(self, encoder: SetEncoder, tanh: bool):
+        self.extractor, self.head, self.tanh = encoder.extractor, encoder.head, bool(tanh)
+        self.spec = None
+
+    def reset(self, spec, num_worlds: int, seed: int | None = None) -> None:
+        if spec.d != self.extractor.d:
+            raise ValueError(f"the set actor acts in {self.extractor.d}-D, the scenario is {spec.d}-D")
+        self.spec, self._keep = spec, spec.layout.features("no_position")
+
+    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+        if self.spec is None:
+            raise RuntimeError("call reset(spec, num_worlds) before act()")
+        B, n_f, _ = obs.shape
+        rows = torch.as_tensor(np.ascontiguousarray(obs[..., self._keep].reshape(B * n_f, -1)), dtype=torch.float32)
+        with torch.no_grad():
+            loc = self.head(self.extractor(rows))[:, : self.spec.d].double().numpy()
+        u = self.spec.u_max * np.tanh(loc) if self.tanh else loc
+        return u.reshape(B, n_f, self.spec.d)
+
+
 def mean_action(model: SetEncoder, observation: torch.Tensor) -> torch.Tensor:
     """The head's first half on (..., n_agents, size) observations: the actor's loc (before BenchMARL's
     action map) for followers' rows."""
@@ -81,4 +111,4 @@ def mean_action(model: SetEncoder, observation: torch.Tensor) -> torch.Tensor:
     return out[..., : out.shape[-1] // 2]
 
 
-__all__ = ["SetEncoder", "SetEncoderConfig", "mean_action"]
+__all__ = ["SetActor", "SetEncoder", "SetEncoderConfig", "mean_action"]

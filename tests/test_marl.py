@@ -167,3 +167,21 @@ def test_the_shipped_multi_agent_entries_have_five_seeds_and_decentralised_actor
                                        env_kwargs={"obs_max_degree": actor.obs_max_degree(s)})
             assert a.decentralised, (c, a)
         assert "no hyperparameter search" in entries.conditions(e)["budget"]
+
+
+def test_a_set_encoder_run_scores_its_actor_as_a_policy_and_keeps_the_best(tmp_path, monkeypatch):
+    """RECIPE model 'set': selection scores the set actor itself (agents.marl_model.SetActor) on the
+    validation episodes; at frame 0 it is the zero head, whose episodes are the zero policy's."""
+    from agents.train import evaluate
+    from baselines import make_baseline
+    from bearing_env.registry import make_scenario
+
+    for key, value in dict(frames_per_batch=600, minibatch=150, minibatch_iters=1, envs=6, horizon=2.0,
+                           model="set", features="no_position", tanh=False).items():
+        monkeypatch.setitem(marl.RECIPE, key, value)
+    record = marl.train("ippo", 0, tmp_path / "run", frames=600, eval_every=600, name="ippo-set")
+    first = record["evaluation"] if record["frames_selected"] == 0 else None
+    zero = evaluate(make_baseline("zero"), [make_scenario(s) for s in marl.VALIDATION])
+    curve = (tmp_path / "run" / "learning_curve.csv").read_text().splitlines()
+    assert len(curve) >= 3 and float(curve[1].split(",")[0]) == pytest.approx(zero["objective"])
+    assert first is None or first["objective"] == pytest.approx(zero["objective"])
