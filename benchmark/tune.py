@@ -143,7 +143,14 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
             "sampler": f"optuna {optuna.__version__} TPESampler(seed={seed}), trial 0 = the default gains",
             "gains": best["gains"], "best_objective": best["objective"], "default_objective": history[0]["objective"],
             "at_edge": at_edge(best["gains"], space), "wall_time_s": round(time.perf_counter() - t0, 1),
-            "trials": history}
+            **compact(history, best)}
+
+
+def compact(history: list[dict], best: dict) -> dict:
+    """The trials as a record keeps them: gains and objective of each, the per-scenario objectives of
+    the best and of trial 0 only (a record of hundreds of trials stays well below the files' read bound)."""
+    return {"trials": [{k: v for k, v in t.items() if k != "per_scenario"} for t in history],
+            "per_scenario": {"best": best["per_scenario"], "default": history[0]["per_scenario"]}}
 
 
 def _suggest(trial, gain: str, bounds: tuple) -> float:

@@ -528,7 +528,8 @@ def test_the_memory_probe_sees_pd_rest_below_its_targets_and_the_adaptive_law_on
     target, lower for heavier followers); the adaptive law with its estimate of Θ rests on it."""
     from studies.memory_probe import probe
 
-    pd, adaptive = (probe(make_baseline(name), formations=1) for name in ("pd-tuned", "sampled+prior-tuned"))
+    # the laws at their own gains (tuned ones move with every tuning: the tuned sampled law does not adapt)
+    pd, adaptive = (probe(make_baseline(name), formations=1) for name in ("pd", "sampled+prior"))
     assert pd["offset"] > 0.05 and pd["slope_mm_per_n"] < 0
     assert adaptive["offset"] < 0.005 < pd["offset"] / 10
 
