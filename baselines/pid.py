@@ -82,7 +82,7 @@ def pid_rollout(args):  # the fused rollout of pid_law, cached on disk (baseline
 # bearing tune: gain -> (low, high), log-uniform, or (0, low, high): off or log-uniform (the own-velocity feedback,
 # which the paper's law has not); wide enough that no tuned gain lies in the outer 10 %
 PD_SPACE = {"k_p": (2.0, 2e4), "k_v": (0.1, 200.0), "k_w": (0.0, 1e-3, 100.0)}
-PID_SPACE = PD_SPACE | {"k_i": (0.01, 200.0)}
+PID_SPACE = PD_SPACE | {"k_i": (0.0, 0.01, 2000.0)}  # the integral may be off (the PD law); 3-D wants it strong
 
 
 class BearingPID(CompiledPolicy):
