@@ -82,7 +82,9 @@ def pid_rollout(args):  # the fused rollout of pid_law, cached on disk (baseline
 # bearing tune: gain -> (low, high), log-uniform, or (0, low, high): off or log-uniform (the own-velocity feedback,
 # which the paper's law has not); wide enough that no tuned gain lies in the outer 10 %
 PD_SPACE = {"k_p": (2.0, 2e4), "k_v": (0.1, 200.0), "k_w": (0.0, 1e-3, 100.0)}
-PID_SPACE = PD_SPACE | {"k_i": (0.0, 0.01, 2000.0)}  # the integral may be off (the PD law); 3-D wants it strong
+# the integral may be off (the PD law); in 3-D the search pushed k_i and k_w to the top of 200 and 100, then of
+# 2000 and 100 (gravity wants an integral as stiff as the actuator allows): the boxes were widened twice
+PID_SPACE = PD_SPACE | {"k_w": (0.0, 1e-3, 1e3), "k_i": (0.0, 0.01, 2e4)}
 
 
 class BearingPID(CompiledPolicy):
