@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: check test test-slow lint leaderboard leaderboard-docs stability reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: check test test-slow lint leaderboard leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -56,6 +56,11 @@ leaderboard-docs: $(VENV)/.dev
 # per track -> docs/stability/
 stability: $(VENV)/.dev
 	$(BIN)/bearing stability --suite default --first docs/leaderboard --out docs/stability
+
+# every entry once on the confirmation set (registry.CONFIRMATION_SEEDS: formations nothing tunes, trains or selects
+# on), its rank there beside its test-track rank (the committed page's) -> docs/confirm/
+confirm: $(VENV)/.dev
+	$(BIN)/bearing stability --confirmation --suite default --first docs/leaderboard --out docs/confirm
 
 # ruff (rule set in pyproject.toml) on the code, mypy on the public API (bearing_env's package surface)
 lint: $(VENV)/.dev

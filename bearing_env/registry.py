@@ -48,6 +48,9 @@ FAITHFUL_MAX_DT = 1e-3   # s: the control period at or below which a scenario is
 
 TEST_SEEDS = tuple(range(1_000_000, 1_000_010))
 TRAIN_SEEDS = tuple(range(10))
+CONFIRMATION_SEEDS = tuple(range(5_000_000, 5_000_050))  # the confirmation set (`make confirm`): every test
+#   distribution's members at these seeds, run once per regeneration of the board; no command tunes, trains,
+#   selects or ranks a track on them (tests/test_distributions.py checks them against every seed the others use)
 
 
 MAX_NAME = 100  # characters in a scenario, baseline or leaderboard entry name

@@ -1,6 +1,7 @@
 """Formation distributions: declared data, drawn per seed, registered, expanded into jobs, aggregated
 as one scenario of many one-episode formations, and the shift track's drop."""
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -128,3 +129,61 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
                         "workers": 1, "command": "test"}, cards)
     assert "## Shift: generalisation → shift" in md and "| user_dist | generalisation | 4 |" in md
     assert np.isfinite(agg["per_track"][("pd", "shift")]["score_iqm"][0])
+
+
+def test_the_confirmation_seeds_are_used_by_nothing_else():
+    """registry.CONFIRMATION_SEEDS share no seed with any registered scenario or distribution, their
+    second draw, the private draws, the RL validation seeds or the held-out study's formations."""
+    import agents.train
+    from bearing_env.registry import CONFIRMATION_SEEDS
+    from benchmark.jobs import PRIVATE_BASE, SECOND_DRAW
+    from studies.heldout import BASE_SEED
+
+    locked = set(CONFIRMATION_SEEDS)
+    assert len(locked) == len(CONFIRMATION_SEEDS) >= 50
+    for name in SCENARIOS.names():
+        seeds = set(SCENARIOS.get(name).seeds)
+        assert not locked & (seeds | {s + SECOND_DRAW for s in seeds}), name
+    assert not locked & set(agents.train.VALIDATION_SEEDS)
+    assert max(locked) < PRIVATE_BASE and max(locked) < BASE_SEED
+
+
+def test_the_confirmation_set_ranks_every_entry_on_locked_formations_beside_its_test_rank(user_suite, tmp_path,
+                                                                                         monkeypatch):
+    """`bearing stability --confirmation`: the test draw, then one job per distribution member at the
+    confirmation seeds (fixed scenarios left out); the page gives both ranks of every entry and the
+    Spearman; a suite without a distribution is refused by name."""
+    from benchmark import stability as st
+    from benchmark.entries import Entry
+
+    CONFIRMATION_SEEDS = st.CONFIRMATION_SEEDS[:6]  # the first six: a short test
+    monkeypatch.setattr(st, "CONFIRMATION_SEEDS", CONFIRMATION_SEEDS)
+
+    from bearing_env.registry import register_scenario
+    from bearing_env.scenarios import random_formation
+
+    register_scenario("user_fixed", lambda: random_formation(3, 3, 2, seed=5, horizon=1.0), seeds=(70, 71),
+                      tags=("user_suite", "nominal", "test", "2d", "sampled"))
+    try:
+        keep = [Entry(n, "analytic", n) for n in ("zero", "pd", "pid", "smooth+projection")]
+        monkeypatch.setattr(st, "all_entries", lambda imports=(): keep)
+        ran = []
+        real = st.run_jobs
+        monkeypatch.setattr(st, "run_jobs", lambda jobs, *a, **k: ran.append(jobs) or real(jobs, *a, **k))
+        res = st.stability(user_suite, tmp_path / "c", workers=1, progress=False, confirmation=True)
+    finally:
+        SCENARIOS._items.pop("user_fixed")
+    first, second = ran
+    assert {s for j in first for s in j.seeds} == set(range(50, 54)) | set(range(60, 63)) | {70, 71}
+    assert sorted({s for j in second for s in j.seeds}) == list(CONFIRMATION_SEEDS)
+    assert len(second) == len(keep) * 2 * len(CONFIRMATION_SEEDS)
+    data = json.loads((tmp_path / "c" / "confirmation.json").read_text())
+    assert data["seeds"] == [CONFIRMATION_SEEDS[0], CONFIRMATION_SEEDS[-1]] and set(data["tracks"]) <= {
+        "generalisation", "shift"}
+    gen = data["tracks"]["generalisation"]
+    assert sorted(gen["ranks"]) == sorted(e.name for e in keep) and -1 <= gen["spearman_all"] <= 1
+    assert sorted(b for _, b in gen["ranks"].values()) == [1, 2, 3, 4]
+    page = (tmp_path / "c" / "confirmation.md").read_text()
+    assert "| generalisation |" in page and "| pd |" in page and res["tracks"] == data["tracks"]
+    with pytest.raises(ValueError, match="no formation distribution"):
+        st.confirmation_jobs(keep, "smoke")

@@ -18,6 +18,10 @@ def add(sub) -> None:
     s.add_argument("--first", default=None, metavar="PAGE",
                    help="a leaderboard page of the same suite (e.g. docs/leaderboard) whose episodes are the first "
                         "draw: only the second runs")
+    s.add_argument("--confirmation", action="store_true",
+                   help="rank on the confirmation set instead of a second draw: every test distribution's members "
+                        "at registry.CONFIRMATION_SEEDS, which nothing tunes, trains or selects on "
+                        "(writes confirmation.md / .json)")
     progress_arg(s)
 
 
@@ -25,9 +29,10 @@ def run(args) -> int:
     from ..stability import stability
 
     res = stability(args.suite, args.out, workers=args.workers, progress=args.progress, imports=args.imports,
-                    command=command_line(args), formations=args.formations, first=args.first)
-    print((Path(args.out) / "stability.md").read_text())
+                    command=command_line(args), formations=args.formations, first=args.first,
+                    confirmation=args.confirmation)
+    print((Path(args.out) / ("confirmation.md" if args.confirmation else "stability.md")).read_text())
     for track, f in res["flips"]:
         print(f"FLIP on {track}: {f['entry']} was ahead of {f['next']} with its paired CI apart (x{f['ratio'][0]:.2f}) "
-              "and is behind it on the second draw", file=sys.stderr)
+              f"and is behind it on the {'confirmation set' if args.confirmation else 'second draw'}", file=sys.stderr)
     return 0
