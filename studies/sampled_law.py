@@ -16,7 +16,8 @@ from bearing_env.registry import TRACKS
 from benchmark.aggregate import ranked as ranked_entries
 
 ROOT = Path(__file__).resolve().parent.parent
-ENTRIES = ("sampled-tuned", "sampled+prior-tuned", "pd-tuned", "pid-tuned", "smooth+projection-tuned", "sampled")
+ENTRIES = ("sampled-tuned", "sampled+prior-tuned", "pd-tuned", "pid-tuned", "pid-gated-tuned",
+           "smooth+projection-tuned", "sampled")
 FOCUS = "sampled-tuned"
 
 
