@@ -94,9 +94,10 @@ def per_seed_table(episodes: list[dict]) -> list[str]:
 
 def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
     """The RL issue's targets, from the leaderboard's own numbers: from-scratch success on the
-    generalisation track per dimension (≥ 95 %); per track, the best RL entry's RMS IQM within 1.2× of
-    the best analytic entry's, and its paired ratio against that entry (leaderboard.json's
-    ``versus_best_analytic``: ahead where the CI lies below 1); each residual against its base."""
+    generalisation track per dimension (≥ 95 %); per track, the best RL entry learned from scratch and the
+    best residual, each with its RMS IQM over the best analytic entry's (the target: from scratch within
+    1.2×) and its paired ratio against that entry (leaderboard.json's ``versus_best_analytic``: ahead
+    where the CI lies below 1); each residual against its base."""
     from benchmark.aggregate import ranked
     from benchmark.views import statement
 
@@ -114,38 +115,48 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
     verdict["scratch_success_2d"] = verdict["scratch_success_3d"] = met
     out += ["**From-scratch success on the generalisation track** (target ≥ 95 % in 2-D and 3-D for one "
             "entry): " + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
-            "", "| track | best RL entry | its RMS IQM (m) | best analytic entry | its RMS IQM (m) | IQM ratio (≤ 1.2) "
-            "| paired ratio of errors [95 % CI] | ahead (CI below 1) |", "|---|---|---:|---|---:|---:|---:|---|"]
-    within, ahead = [], []
+            "", "| track | best RL entry | kind | its RMS IQM (m) | best analytic entry | its RMS IQM (m) "
+            "| IQM ratio (≤ 1.2) | paired ratio of errors [95 % CI] | ahead (CI below 1) |",
+            "|---|---|---|---:|---|---:|---:|---:|---|"]
+    residuals = set(board.get("residuals") or RESIDUAL_BASES)
+    within, ahead, residual_ahead = [], [], []
     for track in dict.fromkeys(v["track"] for v in board["per_track"].values()):
         order = [v for v in ranked(board, track) if v["complete"]]
-        rl = [v for v in order if v["entry"].startswith("rl:")]
         analytic = [v for v in order if not v["entry"].startswith("rl:") and v["entry"] != "zero"]
         if not analytic or not any(v["entry"].startswith("rl:") for v in ranked(board, track)):
             continue  # a track RL entries do not run on (benchmark.jobs.TRACK_KINDS: faithful, continuous time)
-        if not rl:
-            out.append(f"| {track} | none acts on every scenario of the track | | {analytic[0]['entry']} | "
-                       f"{_ci(analytic[0]['rms_position_error_iqm'])} | | | |")
-            within.append(False)
-            continue
-        a, b = rl[0], analytic[0]
-        ratio = a["rms_position_error_iqm"][0] / b["rms_position_error_iqm"][0]
-        pair = next((p for p in board.get("versus_best_analytic", {}).get(track, []) if p["entry"] == a["entry"]),
-                    None)
-        is_ahead = pair is not None and pair["ratio"][2] < 1.0
-        within.append(ratio <= 1.2)
-        ahead.append(is_ahead)
-        out.append(f"| {track} | {a['entry']} | {_ci(a['rms_position_error_iqm'])} | {b['entry']} | "
-                   f"{_ci(b['rms_position_error_iqm'])} | {ratio:.2f} | {_ci(pair['ratio']) if pair else '–'} | "
-                   f"{'yes' if is_ahead else 'no'} |")
+        b = analytic[0]
+        for kind in ("from scratch", "residual"):
+            rl = [v for v in order
+                  if v["entry"].startswith("rl:") and (v["entry"] in residuals) == (kind == "residual")]
+            if not rl:
+                out.append(f"| {track} | none acts on every scenario of the track | {kind} | | {b['entry']} | "
+                           f"{_ci(b['rms_position_error_iqm'])} | | | |")
+                within += [False] if kind == "from scratch" else []
+                continue
+            a = rl[0]
+            ratio = a["rms_position_error_iqm"][0] / b["rms_position_error_iqm"][0]
+            pair = next((p for p in board.get("versus_best_analytic", {}).get(track, []) if p["entry"] == a["entry"]),
+                        None)
+            is_ahead = pair is not None and pair["ratio"][2] < 1.0
+            if kind == "from scratch":
+                within.append(ratio <= 1.2)
+                ahead.append(is_ahead)
+            else:
+                residual_ahead.append(is_ahead)
+            out.append(f"| {track} | {a['entry']} | {kind} | {_ci(a['rms_position_error_iqm'])} | {b['entry']} | "
+                       f"{_ci(b['rms_position_error_iqm'])} | {ratio:.2f} | {_ci(pair['ratio']) if pair else '–'} | "
+                       f"{'yes' if is_ahead else 'no'} |")
     verdict["within_1.2_every_track"], verdict["ahead_on_a_track"] = bool(within) and all(within), any(ahead)
+    verdict["residual_ahead_on_a_track"] = any(residual_ahead)
     out += ["", "**Verdicts under every view** (benchmark.views; the leaderboard's track sections give each view's "
             "paired estimate): the best RL entry learned from scratch and the best residual, each against the "
             "track's best analytic entry.", ""]
     out += [f"- {track}, {statement(line)}" for track, lines in board.get("verdicts", {}).items() for line in lines]
     said = {k: "met" if verdict[k] else "not met" for k in ("within_1.2_every_track", "ahead_on_a_track")}
-    out += ["", f"Within 1.2× on every track: **{said['within_1.2_every_track']}**; ahead with a paired CI "
-            f"excluding 1 on at least one track: **{said['ahead_on_a_track']}** "
+    out += ["", f"From scratch (no residual), within 1.2× on every track: **{said['within_1.2_every_track']}**; "
+            f"ahead with a paired CI excluding 1 on at least one track: **{said['ahead_on_a_track']}**; a residual "
+            f"ahead on at least one track: **{'met' if verdict['residual_ahead_on_a_track'] else 'not met'}** "
             "(the analytic entries were tuned on the train split, which holds every rate of the tracks: 8 kHz, "
             "100 Hz, 20 Hz).", ""]
     per_scenario = board["per_scenario"]

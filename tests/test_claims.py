@@ -52,43 +52,79 @@ def test_no_tuned_gain_lies_at_the_edge_of_its_box(entry):
             assert r["plateau"][-2]["best_objective"] - r["plateau"][-1]["best_objective"] < 0.01
 
 
-@pytest.mark.integration  # re-aggregates the committed page (about 10 s)
 def test_the_verdicts_under_every_view_quoted_in_docs_rl_are_the_committed_pages():
-    """docs/rl.md's verdict paragraph: the committed page's episodes, aggregated again (its residual
-    entries told apart by their checkpoints' base), give the quoted ratios, points and reversing views."""
-    from benchmark.aggregate import aggregate, results_of
-    from benchmark.views import text
+    """docs/rl.md's verdict list is the committed page's, sentence for sentence (`python -m
+    studies.verdicts docs/leaderboard`), and its summary names the tracks where each comparison holds
+    under every view."""
+    from studies.verdicts import page_verdicts, report
+
+    verdicts = page_verdicts(ROOT / "docs" / "leaderboard")
+    doc = _doc("docs/rl.md")
+    for line in report(verdicts).splitlines():
+        if not line.startswith("    "):
+            assert " ".join(line.split()) in doc, line
+    for comparison in ("from scratch", "residual"):
+        holding = [t for t, lines in verdicts.items() for v in lines if v["comparison"] == comparison and v["holds"]]
+        said = ", ".join(holding[:-1]) + f" and {holding[-1]}" if len(holding) > 1 else "".join(holding) or "no track"
+        assert f"{comparison}: it holds under every view on {said}" in doc.lower(), (comparison, said)
+
+
+
+
+def _ordinal(n: int) -> str:
+    return f"{n}{'th' if 10 <= n % 100 <= 20 else {1: 'st', 2: 'nd', 3: 'rd'}.get(n % 10, 'th')}"
+
+
+def test_the_ranks_ratios_and_rates_quoted_in_docs_rl_are_the_committed_pages():
+    """docs/rl.md's verdict section: ranks, ratios, IQMs and success rates from docs/leaderboard."""
+    from benchmark.aggregate import ranked
+    from studies.verdicts import page_verdicts
 
     page = ROOT / "docs" / "leaderboard"
-    rows = json.loads((page / "episodes.json").read_text())
     board = json.loads((page / "leaderboard.json").read_text())
-    residuals = {}
-    for e in {r["entry"] for r in rows if r["kind"] == "rl"}:
-        configs = [json.loads(f.read_text()) for f in (CHECKPOINTS / e.removeprefix("rl:")).glob("d*_seed*.json")]
-        if any(c.get("base") for c in configs):
-            residuals[e] = {"base": next(c["base"] for c in configs if c.get("base"))}
-    agg = aggregate(results_of(rows, board.get("residuals") or residuals), single_episode=board["single_episode"])
-    verdicts = {(t, line["comparison"]): line for t, lines in agg["verdicts"].items() for line in lines}
     doc = _doc("docs/rl.md")
-    def holding(comparison):
-        return {t for (t, c), line in verdicts.items() if c == comparison and line["holds"]}
+    tracks = ("nominal", "stress", "generalisation", "adaptation", "shift")
+    order = {t: [v["entry"] for v in ranked(board, t) if v["complete"]] for t in tracks}
 
-    assert holding("from scratch") == {"adaptation", "generalisation", "stress"}
-    assert holding("residual") == {"adaptation", "nominal", "stress"}
-    assert ("the from-scratch verdicts hold under every view on generalisation, adaptation and stress, the "
-            "residual ones on nominal, adaptation and stress") in doc
-    gen, sh = verdicts[("generalisation", "residual")], verdicts[("shift", "residual")]
-    assert (gen["ahead"], gen["reversed_by"]) == ("analytic", ["success rate", "steady state"])
-    assert f"generalisation (×{gen['views']['metric']['estimate']:.2f})" in doc
-    assert (sh["ahead"], sh["tied"], sh["views"]["failure rate"]["favours"]) == ("analytic", True, "a")
-    assert f"(×{sh['views']['metric']['estimate']:.2f}, tied) but fails less often" in doc
-    nominal, shift = verdicts[("nominal", "from scratch")], verdicts[("shift", "from scratch")]
-    assert (nominal["entry"], nominal["against"], nominal["tied"]) == ("rl:ppo-deepsets", "pd-tuned", True)
-    assert nominal["reversed_by"] == ["failure rate", "success rate"]
-    assert f"(`pd-tuned` ahead of `rl:ppo-deepsets`, ×{nominal['views']['metric']['estimate']:.2f}, tied)" in doc
-    assert shift["reversed_by"] == ["success rate", "conditional error", "steady state"]
-    m, sr = shift["views"]["metric"], shift["views"]["success rate"]
-    assert f"\"RL ahead\" (×{m['estimate']:.2f})" in doc and f"({100 * sr['estimate']:.0f} points)" in doc
-    for view in ("conditional error", "steady state"):
-        assert f"{view} (×{shift['views'][view]['estimate']:.2f})" in doc, view
-    assert text("metric", m).startswith("×0.61")
+    def rank(e, t):
+        return _ordinal(order[t].index(e) + 1)
+
+    e = "rl:ppo-integral"
+    assert (f"`{e}` ranks {rank(e, 'nominal')} of {len(order['nominal'])} on the nominal track, "
+            f"{rank(e, 'stress')} on stress, {rank(e, 'generalisation')} of {len(order['generalisation'])} on "
+            f"generalisation, {rank(e, 'adaptation')} on adaptation and {rank(e, 'shift')} on shift") in doc
+    assert all(board["per_track"][f"{e}|{t}"]["failure_rate"] == 0 for t in tracks)
+    e = "rl:ppo-deepsets"
+    assert f"`{e}` " + ", ".join(rank(e, t) for t in tracks[:-1]) + f" and {rank(e, 'shift')}." in doc
+    marl = (f"`rl:ippo` {rank('rl:ippo', 'nominal')} and `rl:mappo` {rank('rl:mappo', 'nominal')} of "
+            f"{len(order['nominal'])} on the nominal track, {rank('rl:ippo', 'stress')} and "
+            f"{rank('rl:mappo', 'stress')} of {len(order['stress'])} on the stress track")
+    assert marl in doc
+    assert all(order[t].index("zero") < order[t].index(m) for t in ("nominal", "stress")
+               for m in ("rl:ippo", "rl:mappo"))
+    verdicts = {(t, v["comparison"]): v for t, lines in page_verdicts(page).items() for v in lines}
+    held = sorted(v["views"]["metric"]["estimate"] for (t, c), v in verdicts.items()
+                  if c == "from scratch" and v["holds"])
+    assert f"ahead by ×{held[0]:.2f} to ×{held[-1]:.2f}" in doc
+    stress = verdicts[("stress", "from scratch")]["views"]
+    lo, hi = stress["steady state"]["ci"]
+    assert (f"failure rate ({100 * stress['failure rate']['estimate']:.0f} points".replace("-", "−") in doc
+            and f"steady state (×{stress['steady state']['estimate']:.2f}, CI {lo:.2f}–{hi:.2f})" in doc)
+    shift = {x: board["per_track"][f"{x}|shift"]["success_rate"][0] for x in ("pid-gated-tuned", "rl:ppo-integral")}
+    assert (f"`pid-gated-tuned` settles on {100 * shift['pid-gated-tuned']:.0f} % of shift episodes, "
+            f"`rl:ppo-integral` on {100 * shift['rl:ppo-integral']:.0f} %") in doc
+    iqm = {x: board["per_track"][f"{x}|generalisation"]["rms_position_error_iqm"][0]
+           for x in ("rl:ppo-integral", "rl:ppo-deepsets", order["generalisation"][0])}
+    assert (f"{iqm['rl:ppo-integral']:.3f} m (`rl:ppo-integral`) and {iqm['rl:ppo-deepsets']:.3f} m "
+            f"(`rl:ppo-deepsets`), against {iqm[order['generalisation'][0]]:.3f} m for "
+            f"`{order['generalisation'][0]}`") in doc
+    cards, rows = board["scenarios"], json.loads((page / "episodes.json").read_text())
+
+    def success(entry, d):
+        mine = [r["success"] for r in rows if r["entry"] == entry and r["track"] == "generalisation"
+                and cards[r["scenario"]]["d"] == d]
+        return f"{100 * sum(mine) / len(mine):.0f} %"
+
+    assert (f"succeeds on {success('rl:ppo-integral', 2)} of the 2-D and {success('rl:ppo-integral', 3)} of the "
+            f"3-D") in doc
+    assert f"on {success('rl:ppo-deepsets', 2)} and {success('rl:ppo-deepsets', 3)}." in doc
