@@ -128,3 +128,9 @@ def test_the_ranks_ratios_and_rates_quoted_in_docs_rl_are_the_committed_pages():
     assert (f"succeeds on {success('rl:ppo-integral', 2)} of the 2-D and {success('rl:ppo-integral', 3)} of the "
             f"3-D") in doc
     assert f"on {success('rl:ppo-deepsets', 2)} and {success('rl:ppo-deepsets', 3)}." in doc
+    iqm = {k: board["per_scenario"][k]["rms_position_error_iqm"][0]
+           for k in ("rl:residual-pd|noise_3deg", "pd-tuned|noise_3deg", "pd-tuned|gen3d", "rl:residual-pd|gen3d")}
+    assert (f"better than `pd-tuned` there ({iqm['rl:residual-pd|noise_3deg']:.3f} vs "
+            f"{iqm['pd-tuned|noise_3deg']:.3f} m") in doc
+    assert (f"`gen3d` {iqm['rl:residual-pd|gen3d']:.2f} m against 0.65 m for the PD gains it acts on" in doc
+            and f"leave {iqm['pd-tuned|gen3d']:.3f} m" in doc)
