@@ -8,8 +8,10 @@ import functools
 import hashlib
 from dataclasses import dataclass
 
+import numpy as np
+
 from bearing_env.io import LARGE_FILE, read_bounded
-from bearing_env.registry import members
+from bearing_env.registry import members, rate_of
 from bearing_env.registry import suite as suite_items
 from bearing_env.scenarios import Scenario
 
@@ -88,6 +90,45 @@ def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
     return jobs + [refined(j) for j in jobs if check_steps and j.track in CHECKED_TRACKS]
 
 
+def scenario_cards(jobs) -> dict[str, dict]:
+    """Per registered scenario of ``jobs``: size, rate, conditioning, the
+    certificate (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes; for a
+    distribution, the ranges over its formations (one episode each) and its declaration."""
+    from bearing_env.certify import certified_fraction
+    from bearing_env.core.geometry import lambda_min_Bff
+    from bearing_env.registry import SCENARIOS
+
+    groups: dict[str, dict] = {}
+    for job in (j for j in jobs if not j.refined):
+        groups.setdefault(job.label, {"track": job.track, "scenarios": {}})["scenarios"].setdefault(
+            job.scenario.name, (job.scenario, job.seeds))
+    cards = {}
+    for label, g in groups.items():
+        members = list(g["scenarios"].values())
+        s, seeds = members[0]
+        card = {"track": g["track"], "d": s.d, "model": s.model.name, "control_hz": 1 / s.control_dt,
+                "rate": rate_of(s)}
+        dist = SCENARIOS.get(label).distribution if label in SCENARIOS else None
+        if dist is not None:
+            lam = [lambda_min_Bff(m.p_star_array, m.edges, m.n_l) for m, _ in members]
+            cards[label] = card | {"n_f": [min(m.n_f for m, _ in members), max(m.n_f for m, _ in members)],
+                                   "lambda_min_Bff": [float(min(lam)), float(np.median(lam))],
+                                   "formations": len(members), "distinct_episodes": True, "seeds": len(members),
+                                   "distribution": dist.describe()}
+            continue
+        cert = certified_fraction(s)
+        noisy = s.bearing_noise > 0 or s.rate_noise > 0
+        cards[label] = card | {"n_f": s.n_f, "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
+                               "certified_fraction": cert.fraction, "certified_starts": cert.starts,
+                               "distinct_episodes": cert.distinct or noisy, "seeds": len(seeds)}
+    return cards
+
+
+def fixed_episodes(cards: dict) -> set[str]:
+    """The scenarios whose seeds are one episode repeated (aggregate counts each once)."""
+    return {name for name, c in cards.items() if not c["distinct_episodes"]}
+
+
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
     """Hash of the package sources and the shipped tuned gains: a shard from other code never matches."""
@@ -149,4 +190,4 @@ def job_key(job: Job) -> str:
 
 
 __all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "PRIVATE_BASE", "PRIVATE_EPISODES", "SECOND_DRAW", "TRACK_KINDS",
-           "code_version", "job_key", "jobs_for", "private_offset", "refined"]
+           "code_version", "fixed_episodes", "job_key", "jobs_for", "private_offset", "refined", "scenario_cards"]

@@ -20,8 +20,8 @@ from .aggregate import aggregate, private_draw
 from .entries import all_entries, conditions, submissions, validate
 from .execute import run_jobs, shards_beside
 from .html import chosen_replays
-from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, jobs_for, private_offset
-from .report import fixed_episodes, read_page, scenario_cards, tuning_summary, write_report
+from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, fixed_episodes, jobs_for, private_offset, scenario_cards
+from .report import read_page, tuning_summary, write_report
 
 QUICK_SEEDS = 5
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import save_figure, write_json, write_manifest, write_text
-from bearing_env.registry import TRACKS, rate_of, track_note
+from bearing_env.registry import TRACKS, track_note
 
 from .aggregate import STEP_TOLERANCE, keyed, ranked
 from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
@@ -65,45 +65,6 @@ def _residual_note(r: dict | None, track: str) -> str:
     trained = (f"; it acts on {r['base']} with the gains it was trained on, not the board's retuned ones"
                if r.get("base_as_trained") else "")
     return f" (residual on {r['base']}{vs}{law}{trained})"
-
-
-def scenario_cards(jobs) -> dict[str, dict]:
-    """Per registered scenario of ``jobs`` (benchmark.jobs.Job): size, rate, conditioning, the
-    certificate (paper gains, Θ̂(0) = 0) and whether its seeds are distinct episodes; for a
-    distribution, the ranges over its formations (one episode each) and its declaration."""
-    from bearing_env.certify import certified_fraction
-    from bearing_env.core.geometry import lambda_min_Bff
-    from bearing_env.registry import SCENARIOS
-
-    groups: dict[str, dict] = {}
-    for job in (j for j in jobs if not j.refined):
-        groups.setdefault(job.label, {"track": job.track, "scenarios": {}})["scenarios"].setdefault(
-            job.scenario.name, (job.scenario, job.seeds))
-    cards = {}
-    for label, g in groups.items():
-        members = list(g["scenarios"].values())
-        s, seeds = members[0]
-        card = {"track": g["track"], "d": s.d, "model": s.model.name, "control_hz": 1 / s.control_dt,
-                "rate": rate_of(s)}
-        dist = SCENARIOS.get(label).distribution if label in SCENARIOS else None
-        if dist is not None:
-            lam = [lambda_min_Bff(m.p_star_array, m.edges, m.n_l) for m, _ in members]
-            cards[label] = card | {"n_f": [min(m.n_f for m, _ in members), max(m.n_f for m, _ in members)],
-                                   "lambda_min_Bff": [float(min(lam)), float(np.median(lam))],
-                                   "formations": len(members), "distinct_episodes": True, "seeds": len(members),
-                                   "distribution": dist.describe()}
-            continue
-        cert = certified_fraction(s)
-        noisy = s.bearing_noise > 0 or s.rate_noise > 0
-        cards[label] = card | {"n_f": s.n_f, "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
-                               "certified_fraction": cert.fraction, "certified_starts": cert.starts,
-                               "distinct_episodes": cert.distinct or noisy, "seeds": len(seeds)}
-    return cards
-
-
-def fixed_episodes(cards: dict) -> set[str]:
-    """The scenarios whose seeds are one episode repeated (aggregate counts each once)."""
-    return {name for name, c in cards.items() if not c["distinct_episodes"]}
 
 
 def _scenario_table(cards: dict) -> list[str]:
@@ -491,5 +452,5 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
     return md, files
 
 
-__all__ = ["episodes_csv", "fixed_episodes", "markdown", "plots", "read_page", "scenario_cards", "track_curves",
+__all__ = ["episodes_csv", "markdown", "plots", "read_page", "track_curves",
            "tuning_summary", "write_report"]

@@ -27,8 +27,8 @@ from bearing_env.registry import CONFIRMATION_SEEDS, TRACKS, suite as suite_item
 from .aggregate import aggregate, ranked
 from .entries import all_entries, validate
 from .execute import run_jobs, shards_beside
-from .jobs import FORMATIONS, SECOND_DRAW, jobs_for
-from .report import fixed_episodes, read_page, scenario_cards
+from .jobs import FORMATIONS, SECOND_DRAW, fixed_episodes, jobs_for, scenario_cards
+from .report import read_page
 
 TOP = 10
 

@@ -100,7 +100,8 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
     from benchmark.entries import Entry
     from benchmark.evaluate import evaluate, log_rms
     from benchmark.jobs import jobs_for
-    from benchmark.report import fixed_episodes, markdown, scenario_cards
+    from benchmark.jobs import fixed_episodes, scenario_cards
+    from benchmark.report import markdown
 
     with pytest.raises(ValueError, match="must be a FormationDistribution"):
         register_distribution("user_bad", make_scenario("case1"), tags=("test",))
