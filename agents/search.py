@@ -8,7 +8,7 @@ steps into ``OUT/trial_K/`` and is scored by its selected checkpoint's validatio
 leaderboard's metric on ``VALIDATION_SEEDS`` of the train scenarios, never a test or training seed).
 
 ``OUT/search.json`` states the budget three ways, summed over trials: environment steps (follower
-rows × decisions), world-episodes of full length (:func:`agents.train.episodes_played`, the unit of
+rows × decisions), world-episodes of full length (:func:`agents.budget.episodes_played`, the unit of
 the analytic tuning's budget) and CPU minutes (the process's CPU time; each trial trains on one torch
 thread), beside every trial's options and numbers and the best trial.
 
@@ -47,8 +47,8 @@ def search(trials: int, out, seed: int = 0, sampler_seed: int = 0, **train_kwarg
     every trial (an interrupted search keeps the trials it finished)."""
     import optuna
 
+    from .budget import episodes_played
     from .sweep import _folder, _one
-    from .train import episodes_played
 
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ValueError(f"trials must be an integer >= 1, got {trials!r}")

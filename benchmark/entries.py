@@ -165,7 +165,7 @@ def _training(record, where) -> dict:
 def _sb3_run(config: dict, where) -> tuple[int, float, float]:
     """(steps run, wall seconds, world-episodes) of an SB3 checkpoint config, its fields checked (ValueError
     naming ``where`` and the field): what :func:`conditions` and the report read."""
-    from agents.train import episodes_played
+    from agents.budget import episodes_played
 
     key = "timesteps_run" if "timesteps_run" in config else "timesteps"
     steps = checks.integer(config.get(key, 0), f"{where}: {key}", minimum=0)

@@ -12,7 +12,7 @@ from bearing_env.io import ensure_writable, write_json
 from bearing_env.rollout import rollout
 
 from .entries import Entry, entries_from
-from .evaluate import env_kwargs
+from .evaluate import policy_and_env
 from .figures import formation_figure_panels
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
@@ -35,12 +35,10 @@ def prepare(scenario="paper_case1", policy: str = "smooth+projection", horizon: 
     entry = entries_from([policy], trust=trust)[0]
     agent = entry.load()
     if entry.kind == "rl":
-        usable = [(p, k) for p in (make() for make in entry.factories())
-                  if (k := env_kwargs(p, env.scenario)) is not None]
-        if not usable:
+        usable = next((b for make in entry.factories() if (b := policy_and_env(make, env.scenario)) is not None), None)
+        if usable is None:
             agent.obs_max_degree(env.scenario)  # raises, saying why
-        agent, kwargs = usable[0]
-        env = VectorBearingEnv(env.scenario, **kwargs)
+        agent, env = usable
     return Episode(entry, agent, env)
 
 

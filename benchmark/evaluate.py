@@ -1,6 +1,7 @@
 """Stage 3 of the pipeline, evaluate: one job (an entry on a scenario's seeds) is audited, rolled
 out and scored by :mod:`bearing_env.scoring` (what counts as success, failure and the ranking
-metric, re-exported here for the later stages). Imports ``bearing_env`` only.
+metric, re-exported here for the later stages); a replay job (``Job.replay``) is rolled out with every
+agent's position recorded, for the HTML page. Imports ``bearing_env`` only.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from bearing_env.scoring import (FAILED_RMS, FAILURES, METRICS, PRIMARY, SETTLIN
                                  succeeded)
 
 CURVE_POINTS = 300          # samples of the mean error curve a job returns
+REPLAY_FRAMES = 240         # frames of a replay job's episode
 AUDIT_STEPS = 20            # steps of the side-episode audit of the project's own entries (foreign ones: audited
 #                             on their scored episodes)
 
@@ -28,6 +30,18 @@ def env_kwargs(policy, scenario) -> dict | None:
         return {"obs_max_degree": policy.obs_max_degree(scenario)}
     except ValueError:
         return None
+
+
+def policy_and_env(make, scenario, num_worlds: int = 1, **options):
+    """(the policy ``make()`` builds, the env it acts in on ``scenario`` with ``num_worlds`` worlds and the env
+    ``options``), or None if it cannot act there: how every caller (a job, a replay, ``bearing rollout``)
+    builds an entry's policy and its env."""
+    policy = make()
+    kwargs = env_kwargs(policy, scenario)
+    if kwargs is None:
+        getattr(policy, "close", lambda: None)()
+        return None
+    return policy, VectorBearingEnv(scenario, num_worlds=num_worlds, **kwargs, **options)
 
 
 def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict:
@@ -44,6 +58,8 @@ def evaluate(job) -> dict:
     entry's rows: every training seed's checkpoint on every episode, ``train_seed`` naming it), the
     audit, and a mean error curve. Deterministic: the result depends on the job only."""
     entry, scenario, seeds = job.entry, job.scenario, list(job.seeds)
+    if job.replay:
+        return replay(job)
     if entry.kind == "rl":
         import torch
 
@@ -54,11 +70,10 @@ def evaluate(job) -> dict:
     residual_of, stale = None, False
     foreign = entry.kind == "external"  # one follower per sandboxed process (benchmark.harness), audited in play
     for make in entry.factories():
-        policy = make()
-        kwargs = env_kwargs(policy, scenario)
-        if kwargs is None:
+        built = policy_and_env(make, scenario, len(seeds))
+        if built is None:
             continue
-        env = VectorBearingEnv(scenario, num_worlds=len(seeds), **kwargs)
+        policy, env = built
         every = max(1, scenario.max_cycles // 3000)
         # checked, not trusted: follower i's actions must not move when follower j's observations do
         if foreign:  # on the scored episodes themselves: nothing to tell the audit from the score by
@@ -75,7 +90,7 @@ def evaluate(job) -> dict:
                 played.close()
             audits.append(played.audit().as_dict() | {"isolation": policy.isolation, "on": "scored episodes"})
         else:
-            audit = audit_decentralisation(make, scenario, steps=AUDIT_STEPS, env_kwargs=kwargs)
+            audit = audit_decentralisation(make, scenario, steps=AUDIT_STEPS, env_kwargs=env_kwargs(policy, scenario))
             audits.append(audit.as_dict() | {"on": f"side episode, {AUDIT_STEPS} steps"})
             r = rollout(policy, env, seed=seeds, record_every=every)
         run = {"train_seed": policy.config.get("seed")} if entry.kind == "rl" else {}
@@ -99,6 +114,37 @@ def evaluate(job) -> dict:
     return {**base, "applicable": True, "rows": rows, "curve": curve}
 
 
+def replay(job) -> dict:
+    """A replay job: the entry's first policy that can act on the job's scenario, rolled out from its first
+    seed with every agent's position recorded; ``{"replay": replay_record(...)}`` (None if none can act)."""
+    s, seed = job.scenario, job.seeds[0]
+    built = next((b for make in job.entry.factories() if (b := policy_and_env(make, s)) is not None), None)
+    if built is None:
+        return {"replay": None}
+    policy, env = built
+    try:
+        r = rollout(policy, env, seed=[seed], record_every=max(1, s.max_cycles // REPLAY_FRAMES))
+    finally:
+        getattr(policy, "close", lambda: None)()
+    return {"replay": replay_record(job.track, job.entry.name, s.name, seed, r, s.n_l, s.edges)}
+
+
+def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edges) -> dict:
+    """What the page draws of one episode (a Rollout ``r`` of one world): REPLAY_FRAMES frames of
+    every agent's position and target (x, y), the worst follower's error, the graph, the outcome."""
+    idx = np.unique(np.linspace(0, len(r.t) - 1, REPLAY_FRAMES).astype(int))
+    p, target = r.p[idx, 0, :, :2], r.target[idx, 0, :, :2]
+    both = np.concatenate([p.reshape(-1, 2), target[:, n_l:].reshape(-1, 2)])
+    lo, hi = both.min(axis=0), both.max(axis=0)
+    pad = 0.08 * max(float(np.max(hi - lo)), 1e-3)
+    return {"track": track, "entry": entry, "scenario": scenario, "seed": int(seed), "outcome": r.outcome(0),
+            "t": np.round(r.t[idx], 4).tolist(), "p": np.round(p, 4).tolist(), "target": np.round(target, 4).tolist(),
+            "error": np.round(r.position_error[idx, 0].max(axis=1), 6).tolist(), "n_l": int(n_l),
+            "edges": [[int(i), int(j)] for i, j in edges], "box": [float(lo[0] - pad), float(hi[0] + pad),
+                                                                  float(lo[1] - pad), float(hi[1] + pad)]}
+
+
 __all__ = ["AUDIT_STEPS", "CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD",
            "SUCCESS_THRESHOLD", "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error",
-           "mean_curve", "rms", "row_failed", "settling_time", "succeeded"]
+           "mean_curve", "policy_and_env", "REPLAY_FRAMES", "replay", "replay_record", "rms", "row_failed",
+           "settling_time", "succeeded"]

@@ -9,6 +9,7 @@ sorts both ways, every figure loaded, every replay drew frames) and writes the r
 ``<pre id="selftest">``: what tests/test_html.py reads from a real headless browser."""
 from __future__ import annotations
 
+import dataclasses
 import html
 import json
 
@@ -19,8 +20,6 @@ from bearing_env.registry import TRACKS, track_note
 from .aggregate import ranked
 from .evaluate import FAILED_RMS, SUCCESS_THRESHOLD
 from .views import VERDICT_NOTE, VIEWS, statement, text
-
-REPLAY_FRAMES = 240
 
 _STYLE = """
 body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1300px;padding:0 16px;color:#222}
@@ -205,7 +204,7 @@ def _scenario_table(agg: dict) -> list[str]:
 
 def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> str:
     """The page (a string): ``files`` are the figures in the same folder, ``replays`` from
-    :func:`replay_record`."""
+    :func:`benchmark.evaluate.replay_record`."""
     kinds = {r["entry"]: r["kind"] for r in agg["episodes"]}
     tracks = [t for t in TRACKS if ranked(agg, t)]
     conditions = meta.get("conditions", {})
@@ -248,48 +247,18 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
             "\n</body></html>\n")
 
 
-def chosen_replays(agg: dict, jobs) -> list[dict]:
-    """Each track's first-ranked entry on the first episode of the track's first scenario (for a
-    distribution, its first formation), rolled out again with every agent's position recorded."""
-    from bearing_env import VectorBearingEnv
-    from bearing_env.rollout import rollout
-
-    from .evaluate import env_kwargs
-
+def replay_jobs(agg: dict, jobs) -> list:
+    """The episodes the page replays, as evaluate jobs (``Job.replay``, run by the executor like any job):
+    each track's first-ranked entry on the first episode of the track's first scenario (for a
+    distribution, its first formation)."""
     out = []
     for t in TRACKS:
         top = ranked(agg, t)
         job = next((j for j in jobs if top and not j.refined and j.track == t and j.entry.name == top[0]["entry"]),
                    None)
-        if job is None:
-            continue
-        policy = job.entry.factories()[0]()
-        kwargs = env_kwargs(policy, job.scenario)
-        if kwargs is None:
-            continue
-        env = VectorBearingEnv(job.scenario, num_worlds=1, **kwargs)
-        try:
-            r = rollout(policy, env, seed=[job.seeds[0]], record_every=max(1, job.scenario.max_cycles // REPLAY_FRAMES))
-        finally:
-            getattr(policy, "close", lambda: None)()
-        out.append(replay_record(t, job.entry.name, job.scenario.name, job.seeds[0], r, job.scenario.n_l,
-                                 job.scenario.edges))
+        if job is not None:
+            out.append(dataclasses.replace(job, seeds=job.seeds[:1], replay=True))
     return out
 
 
-def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edges) -> dict:
-    """What the page draws of one episode (a Rollout ``r`` of one world): REPLAY_FRAMES frames of
-    every agent's position and target (x, y), the worst follower's error, the graph, the outcome."""
-    idx = np.unique(np.linspace(0, len(r.t) - 1, REPLAY_FRAMES).astype(int))
-    p, target = r.p[idx, 0, :, :2], r.target[idx, 0, :, :2]
-    both = np.concatenate([p.reshape(-1, 2), target[:, n_l:].reshape(-1, 2)])
-    lo, hi = both.min(axis=0), both.max(axis=0)
-    pad = 0.08 * max(float(np.max(hi - lo)), 1e-3)
-    return {"track": track, "entry": entry, "scenario": scenario, "seed": int(seed), "outcome": r.outcome(0),
-            "t": np.round(r.t[idx], 4).tolist(), "p": np.round(p, 4).tolist(), "target": np.round(target, 4).tolist(),
-            "error": np.round(r.position_error[idx, 0].max(axis=1), 6).tolist(), "n_l": int(n_l),
-            "edges": [[int(i), int(j)] for i, j in edges], "box": [float(lo[0] - pad), float(hi[0] + pad),
-                                                                  float(lo[1] - pad), float(hi[1] + pad)]}
-
-
-__all__ = ["REPLAY_FRAMES", "chosen_replays", "html_page", "replay_record", "script_json"]
+__all__ = ["html_page", "replay_jobs", "script_json"]

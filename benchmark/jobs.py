@@ -29,6 +29,7 @@ class Job:
     seeds: tuple[int, ...]
     group: str = ""
     refined: bool = False  # the step-halving check: the scenario at half its control period (not ranked)
+    replay: bool = False   # an episode the HTML page replays (every agent's position recorded; not scored)
 
     @property
     def label(self) -> str:
@@ -174,7 +175,8 @@ def job_key(job: Job) -> str:
     (a value whose repr is not stable, such as a user's leader-velocity function, only ever makes a
     shard miss, never match wrongly)."""
     fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
-    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label, job.refined)).encode())
+    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label, job.refined)
+                            + (("replay",) if job.replay else ())).encode())
     h.update(code_version().encode())
     if job.entry.kind == "rl":
         from agents import foreign

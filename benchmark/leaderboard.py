@@ -2,7 +2,8 @@
 
     entries (what competes) → jobs (every entry on every test scenario of the suite)
       → evaluate (audit, roll out, score: benchmark.evaluate; run by benchmark.execute)
-      → aggregate (scores, CIs, ranks) → report (markdown, JSON, CSV, plots)
+      → aggregate (scores, CIs, ranks) → replays (each track's winner on one episode: evaluate jobs too)
+      → report (markdown, JSON, CSV, HTML, plots)
 
 Each stage hands values forward and none calls back.
 """
@@ -19,7 +20,7 @@ from bearing_env.version import versions
 from .aggregate import aggregate, private_draw
 from .entries import all_entries, conditions, submissions, validate
 from .execute import run_jobs, shards_beside
-from .html import chosen_replays
+from .html import replay_jobs
 from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, fixed_episodes, jobs_for, private_offset, scenario_cards
 from .report import read_page, tuning_summary, write_report
 
@@ -149,6 +150,9 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                             "submitted": sorted(submitted), "scenarios": sorted({j.label for j in todo}),
                             "left_out_fixed": sorted(fixed),
                             "episodes": len({(r["scenario"], r["seed"]) for r in hidden["episodes"]})}
+        replays = [r["replay"] for r in run_jobs(replay_jobs(agg, page_jobs + jobs), workers, progress, imports,
+                                                 desc="replays", executor=executor, address=address)
+                   if r["replay"] is not None]
         meta = {"suite": suite, "episodes": len(agg["episodes"]),
                 "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
                 "formations": formations,
@@ -167,7 +171,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         if against is not None:
             meta["conditions"] = board["meta"].get("conditions", {}) | meta["conditions"]
             meta["episodes"] = len(agg["episodes"])
-        md, files = write_report(tmp, agg, results, meta, cards, chosen_replays(agg, page_jobs + jobs))
+        md, files = write_report(tmp, agg, results, meta, cards, replays)
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     if secret is not None:

@@ -426,7 +426,7 @@ def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: d
                  replays: list[dict] = ()) -> tuple[str, list[str]]:
     """Write leaderboard.md / .json / .html, episodes.csv / .json, the plots and a manifest into ``out``
     (a staged folder); returns the markdown and the plot files. ``replays``: the episodes the HTML page
-    replays (benchmark.html.chosen_replays)."""
+    replays (benchmark.evaluate.replay_record's, of benchmark.html.replay_jobs)."""
     from .html import html_page
 
     md = markdown(agg, meta, cards)

@@ -297,7 +297,7 @@ def tuning_curve(entry: str, scenarios: list[str], d: int) -> tuple[list[int], l
 
 def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Path | None:
     """From-scratch RL and the analytic tunings on one plot per dimension: validation objective
-    against episodes (agents.train.episodes_played, :func:`tuning_curve`)."""
+    against episodes (agents.budget.episodes_played, :func:`tuning_curve`)."""
     panels = [(d, _curves(training, f"ppo-deepsets-d{d}"), checkpoints / "ppo-deepsets" / f"d{d}_seed0.json",
                _curves(training, f"ppo-integral-d{d}")) for d in (2, 3)]
     panels = [p for p in panels if p[1] and p[2].exists()]
@@ -308,7 +308,8 @@ def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from agents.train import VALIDATION_SEEDS, episodes_played
+    from agents.budget import episodes_played
+    from agents.train import VALIDATION_SEEDS
 
     fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), dpi=110, squeeze=False)
     for ax, (d, curves, config_file, memory) in zip(axes[0], panels):

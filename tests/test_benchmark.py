@@ -428,7 +428,8 @@ def test_a_submission_is_ranked_against_a_page_without_rerunning_it(tmp_path, mo
     real = lb_module.run_jobs
     monkeypatch.setattr(lb_module, "run_jobs", lambda jobs, *a, **k: ran.append(jobs) or real(jobs, *a, **k))
     res = leaderboard("smoke", tmp_path / "sub", policies=["pid"], workers=1, progress=False, against=tmp_path / "page")
-    jobs, hidden = ran  # the public jobs, then the private draw: pid (here a plugin's) beside the page's best
+    jobs, hidden, replays = ran  # the public jobs, the private draw: pid (here a plugin's) beside the page's best,
+    assert all(j.replay and len(j.seeds) == 1 for j in replays)  # then each track winner's replay
     sample = [j for j in jobs if j.entry.name != "pid"]
     assert {j.entry.name for j in hidden} == {"pid"} | {j.entry.name for j in sample}
     private = res["aggregate"]["private_draw"]

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from benchmark import entries
+from benchmark.aggregate import ranked
 from benchmark.entries import Entry
 from benchmark.leaderboard import leaderboard
 
@@ -58,6 +59,18 @@ def test_the_page_is_self_contained_and_names_what_it_shows(board):
     assert all(len(r["t"]) == len(r["p"]) == len(r["error"]) > 10 and r["outcome"] for r in replays)
     assert "leaderboard.html" in json.loads((board / "manifest.json").read_text())["files"]
 
+
+def test_a_replay_is_the_scored_episode_run_again_through_the_executor(board):
+    """Each replay is an evaluate job of the executor (benchmark.html.replay_jobs): the track winner's
+    episode, whose last frame's error is the scored row's final error on that seed."""
+    page = (board / "leaderboard.html").read_text()
+    replays = json.loads(re.search(r'<script type="application/json" id="replay-data">(.*?)</script>', page, re.S)[1])
+    rows = json.loads((board / "episodes.json").read_text())
+    board_json = json.loads((board / "leaderboard.json").read_text())
+    for r in replays:
+        assert r["entry"] == ranked({"per_track": board_json["per_track"]}, r["track"])[0]["entry"]
+        row = next(x for x in rows if x["entry"] == r["entry"] and x["seed"] == r["seed"] and x["track"] == r["track"])
+        assert r["error"][-1] == pytest.approx(row["final_position_error"], rel=1e-5, abs=1e-6)
 
 def _chromium(*args, timeout=120):
     if CHROMIUM is None:

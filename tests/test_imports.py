@@ -11,6 +11,17 @@ def test_import_bearing_env_is_light():
     assert out.strip() == "[]"
 
 
+
+def test_the_budget_column_is_written_without_torch():
+    """The report stage's budget prose (benchmark.entries.conditions) is arithmetic on JSON records: every
+    shipped entry's, RL ones included, is written without importing torch or SB3."""
+    code = ("import sys; from benchmark.entries import all_entries, conditions; "
+            "rl = [conditions(e)['budget'] for e in all_entries() if e.kind == 'rl']; "
+            "print(len(rl), sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    out = out.split(maxsplit=1)
+    assert int(out[0]) >= 5 and out[1].strip() == "[]"
+
 def test_numba_cache_is_keyed_by_the_kernel_sources(tmp_path):
     """Any source edit moves the cache folder (numba alone would keep stale callees)."""
     code = "import numba, bearing_env; print(numba.config.CACHE_DIR)"

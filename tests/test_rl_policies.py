@@ -510,7 +510,7 @@ def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
 def test_rl_runs_count_world_episodes_of_full_length():
     """Every row decides once per step, so ``steps / rows`` decisions per row; each of a part's worlds
     plays one full episode per H_k / Δ of them (Δ: the decision period, else the control period)."""
-    from agents.train import episodes_played
+    from agents.budget import episodes_played
 
     names = ["case2_train", "case1_random_start"]
     built = [bearing_env.make_scenario(n) for n in names]
