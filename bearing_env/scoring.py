@@ -12,7 +12,7 @@ Per episode, worst follower for errors, mean over followers for effort:
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 
@@ -28,6 +28,27 @@ FAILURES = ("collision", "diverged")
 METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
            "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
            "min_distance", "collided", "diverged", "success")
+
+
+class EpisodeMetrics(TypedDict):
+    """One episode's :data:`METRICS` (worst follower for errors, m and m/s; mean over followers for effort and
+    chattering), with its length in steps and how it ended (``reason``)."""
+
+    rms_position_error: float
+    final_position_error: float
+    max_position_error_last_half: float
+    rms_velocity_error: float
+    final_velocity_error: float
+    rms_bearing_error: float
+    settling_time: float
+    control_effort: float
+    chattering: float
+    min_distance: float
+    collided: bool
+    diverged: bool
+    success: bool
+    steps: int
+    reason: str
 
 
 def rms(x: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -65,12 +86,12 @@ def log_rms_error(r: Rollout) -> np.ndarray:
     return log_rms(rms(r.position_error).max(axis=1), failed(r))
 
 
-def episode_metrics(r: Rollout) -> list[dict]:
-    """One dict of :data:`METRICS` (plus steps and reason) per world of the Rollout ``r``."""
+def episode_metrics(r: Rollout) -> list[EpisodeMetrics]:
+    """One :class:`EpisodeMetrics` per world of the Rollout ``r``."""
     half = len(r.t) // 2
     pos, vel, bear = r.position_error, r.velocity_error, r.bearing_error
     settle = settling_time(r.t, pos).max(axis=1)
-    rows = []
+    rows: list[EpisodeMetrics] = []
     for b in range(pos.shape[1]):
         collided, diverged = r.reason[b] == "collision", r.reason[b] == "diverged"
         final = float(pos[-1, b].max())
@@ -97,5 +118,5 @@ def row_failed(row: dict) -> bool:
     return bool(row["collided"] or row["diverged"])
 
 
-__all__ = ["FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
+__all__ = ["FAILED_RMS", "FAILURES", "METRICS", "EpisodeMetrics", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
            "episode_metrics", "failed", "log_rms", "log_rms_error", "rms", "row_failed", "settling_time", "succeeded"]

@@ -23,7 +23,7 @@ from scipy import stats
 
 from bearing_env.registry import TRACKS
 
-from .evaluate import PRIMARY, log_rms, row_failed
+from .evaluate import PRIMARY, JobResult, log_rms, row_failed
 from .resample import CONFIDENCE, Estimate, episode_draws, interval, per_episode, rng_for, run_draws, two_level_ci
 from .views import verdicts
 
@@ -64,7 +64,7 @@ def normalised_score(err: np.ndarray, zero_ref: float, best_ref: float, failed: 
     return np.where(failed, np.minimum(score, 0.0), score)
 
 
-def aggregate(results: list[dict], single_episode=()) -> dict:
+def aggregate(results: list[JobResult], single_episode=()) -> dict:
     """Per scenario and per track: normalised score (IQM, mean, CIs), errors, success rates; per track,
     the paired comparison of each entry with the next in the ranking. ``single_episode``: scenarios whose
     seeds are one episode repeated (fixed starts, no noise): each counts as one episode. ``per_scenario``

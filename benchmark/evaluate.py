@@ -5,6 +5,8 @@ agent's position recorded, for the HTML page. Imports ``bearing_env`` only.
 """
 from __future__ import annotations
 
+from typing import TypedDict, cast
+
 import numpy as np
 
 from bearing_env import VectorBearingEnv
@@ -12,13 +14,49 @@ from bearing_env.audit import Shadowed, audit_decentralisation
 from bearing_env.policy import PolicyRefused
 from bearing_env.rollout import rollout
 from bearing_env.scoring import (FAILED_RMS, FAILURES, METRICS, PRIMARY, SETTLING_THRESHOLD, SUCCESS_THRESHOLD,
-                                 episode_metrics, failed, log_rms, log_rms_error, rms, row_failed, settling_time,
-                                 succeeded)
+                                 EpisodeMetrics, episode_metrics, failed, log_rms, log_rms_error, rms, row_failed,
+                                 settling_time, succeeded)
 
 CURVE_POINTS = 300          # samples of the mean error curve a job returns
 REPLAY_FRAMES = 240         # frames of a replay job's episode
 AUDIT_STEPS = 20            # steps of the side-episode audit of the project's own entries (foreign ones: audited
 #                             on their scored episodes)
+
+
+class _Episode(EpisodeMetrics):
+    entry: str
+    kind: str
+    scenario: str
+    track: str
+    seed: int
+
+
+class EpisodeRow(_Episode, total=False):
+    """One scored episode, the unit every later stage counts once: whose (``entry``, its ``kind``), where
+    (the registered ``scenario`` it counts for, its ``track``, the episode's ``seed``), its metrics; an RL
+    entry's ``train_seed``, and ``refined`` on the step-halving check's rows (not ranked)."""
+
+    train_seed: int | None
+    refined: bool
+
+
+class JobResult(TypedDict, total=False):
+    """What :func:`evaluate` returns for one job: its rows, whether the entry could act there, the audit, the
+    mean error curve; a residual's base and base-law runs; a replay job's ``replay`` only."""
+
+    entry: str
+    kind: str
+    scenario: str
+    track: str
+    refined: bool
+    applicable: bool
+    rows: list[EpisodeRow]
+    audit: dict
+    curve: dict | None
+    residual_of: str
+    base_law_runs: list
+    base_as_trained: bool
+    replay: dict | None
 
 
 def env_kwargs(policy, scenario) -> dict | None:
@@ -53,7 +91,7 @@ def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict:
     return {"t": t.tolist(), "position_error": mean.tolist()}
 
 
-def evaluate(job) -> dict:
+def evaluate(job) -> JobResult:
     """Audit and roll out one job (``benchmark.jobs.Job``): rows of per-episode metrics (an RL
     entry's rows: every training seed's checkpoint on every episode, ``train_seed`` naming it), the
     audit, and a mean error curve. Deterministic: the result depends on the job only."""
@@ -83,9 +121,9 @@ def evaluate(job) -> dict:
             try:
                 r = rollout(played, env, seed=seeds, record_every=every)
             except PolicyRefused as e:
-                return {**base, "applicable": False, "rows": [], "curve": None,
-                        "audit": played.audit().as_dict() | {"decentralised": False, "refused": str(e),
-                                                             "isolation": policy.isolation}}
+                return _result(base, applicable=False, rows=[], curve=None,
+                               audit=played.audit().as_dict() | {"decentralised": False, "refused": str(e),
+                                                                 "isolation": policy.isolation})
             finally:
                 played.close()
             audits.append(played.audit().as_dict() | {"isolation": policy.isolation, "on": "scored episodes"})
@@ -106,15 +144,18 @@ def evaluate(job) -> dict:
         idx = np.unique(np.linspace(0, len(r.t) - 1, CURVE_POINTS).astype(int))
         curves.append((r.t[idx], r.position_error[idx].max(axis=2).mean(axis=1)))
     if not rows:
-        return {**base, "applicable": False, "rows": [], "curve": None}
+        return _result(base, applicable=False, rows=[], curve=None)
     base["audit"] = next((a for a in audits if not a["decentralised"]), audits[0])
     if residual_of:
         base |= {"residual_of": residual_of, "base_law_runs": base_law, "base_as_trained": stale}
-    curve = mean_curve(curves)
-    return {**base, "applicable": True, "rows": rows, "curve": curve}
+    return _result(base, applicable=True, rows=rows, curve=mean_curve(curves))
 
 
-def replay(job) -> dict:
+def _result(base: dict, **fields) -> JobResult:
+    return cast(JobResult, {**base, **fields})
+
+
+def replay(job) -> JobResult:
     """A replay job: the entry's first policy that can act on the job's scenario, rolled out from its first
     seed with every agent's position recorded; ``{"replay": replay_record(...)}`` (None if none can act)."""
     s, seed = job.scenario, job.seeds[0]
@@ -144,7 +185,7 @@ def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edge
                                                                   float(lo[1] - pad), float(hi[1] + pad)]}
 
 
-__all__ = ["AUDIT_STEPS", "CURVE_POINTS", "FAILED_RMS", "FAILURES", "METRICS", "PRIMARY", "SETTLING_THRESHOLD",
-           "SUCCESS_THRESHOLD", "env_kwargs", "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error",
-           "mean_curve", "policy_and_env", "REPLAY_FRAMES", "replay", "replay_record", "rms", "row_failed",
-           "settling_time", "succeeded"]
+__all__ = ["AUDIT_STEPS", "CURVE_POINTS", "EpisodeMetrics", "EpisodeRow", "JobResult", "FAILED_RMS", "FAILURES",
+           "METRICS", "PRIMARY", "REPLAY_FRAMES", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD", "env_kwargs",
+           "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error", "mean_curve", "policy_and_env",
+           "replay", "replay_record", "rms", "row_failed", "settling_time", "succeeded"]

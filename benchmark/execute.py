@@ -13,7 +13,7 @@ from pathlib import Path
 
 from bearing_env.io import private_dir, write_json
 
-from .evaluate import evaluate
+from .evaluate import JobResult, evaluate
 from .jobs import Job, job_key
 
 EXECUTORS = ("local", "ray")
@@ -69,7 +69,7 @@ def _ray_job(job: Job, imports=()) -> tuple[dict, float]:
 
 def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True, imports=(),
              desc: str = "jobs", executor: str = "local", address: str | None = None, shards=None,
-             seconds: dict | None = None) -> list[dict]:
+             seconds: dict | None = None) -> list[JobResult]:
     """:func:`benchmark.evaluate.evaluate` for every job, results in job order.
 
     ``executor="local"``: ``workers`` spawned processes (1: in this one). ``executor="ray"``: Ray

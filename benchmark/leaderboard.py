@@ -19,6 +19,7 @@ from bearing_env.version import versions
 
 from .aggregate import aggregate, private_draw
 from .entries import all_entries, conditions, submissions, validate
+from .evaluate import JobResult
 from .execute import run_jobs, shards_beside
 from .html import replay_jobs
 from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, fixed_episodes, jobs_for, private_offset, scenario_cards
@@ -49,7 +50,7 @@ def reproducibility_sample(page_jobs: list, board: dict, kinds: dict[str, str]) 
     return chosen
 
 
-def check_reproduced(rerun: list[dict], committed: list[dict], board: dict) -> int:
+def check_reproduced(rerun: list[JobResult], committed: list[JobResult], board: dict) -> int:
     """Every row of the ``rerun`` results equals its row in the ``committed`` results (a page's), in
     every metric, bit for bit; else a ValueError naming the first row that differs and the versions
     that would explain it. Returns the rows compared."""
@@ -60,10 +61,11 @@ def check_reproduced(rerun: list[dict], committed: list[dict], board: dict) -> i
     def key(r):
         return r["entry"], r["scenario"], r["seed"], r.get("train_seed")
 
-    page = {key(r): r for res in committed for r in res["rows"]}
+    page: dict[tuple, dict] = {key(r): dict(r) for res in committed for r in res["rows"]}
     n = 0
     for res in rerun:
-        for r in res["rows"]:
+        for row in res["rows"]:
+            r: dict = dict(row)
             old = page.get(key(r))
             bad = "missing from the page" if old is None else next(
                 (f"{m}: page {old[m]!r}, now {r[m]!r}" for m in METRICS if old.get(m) != r[m]), None)

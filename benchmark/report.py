@@ -12,7 +12,7 @@ from bearing_env.io import save_figure, write_json, write_manifest, write_text
 from bearing_env.registry import TRACKS, track_note
 
 from .aggregate import STEP_TOLERANCE, keyed, ranked
-from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, mean_curve
+from .evaluate import AUDIT_STEPS, FAILED_RMS, METRICS, SUCCESS_THRESHOLD, JobResult, mean_curve
 from .html import version_line
 from .views import VERDICT_NOTE, VIEWS, statement, text
 
@@ -323,7 +323,7 @@ def track_curves(results: list[dict]) -> dict[tuple[str, str], dict]:
     return {key: mean_curve(cs) for key, cs in per.items()}
 
 
-def plots(agg: dict, results: list[dict], out: Path) -> list[str]:
+def plots(agg: dict, results: list[JobResult], out: Path) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -395,7 +395,7 @@ def episodes_csv(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def read_page(folder) -> tuple[list[dict], dict]:
+def read_page(folder) -> tuple[list[JobResult], dict]:
     """A written leaderboard page as (job results :func:`benchmark.aggregate.aggregate` reads, its
     leaderboard.json): the rows of ``episodes.json`` with each residual's base. A page of another
     suite version (other episodes) is refused by name."""
@@ -422,7 +422,7 @@ def read_page(folder) -> tuple[list[dict], dict]:
     return results, board
 
 
-def write_report(out: Path, agg: dict, results: list[dict], meta: dict, cards: dict,
+def write_report(out: Path, agg: dict, results: list[JobResult], meta: dict, cards: dict,
                  replays: list[dict] = ()) -> tuple[str, list[str]]:
     """Write leaderboard.md / .json / .html, episodes.csv / .json, the plots and a manifest into ``out``
     (a staged folder); returns the markdown and the plot files. ``replays``: the episodes the HTML page

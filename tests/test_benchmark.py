@@ -108,6 +108,20 @@ def test_evaluation_is_deterministic():
     assert a["rows"] == b["rows"] and a["curve"] == b["curve"]
 
 
+
+def test_a_jobs_rows_are_episode_rows():
+    """evaluate's hand-off is typed: a row has every required key of benchmark.evaluate.EpisodeRow and no key
+    it does not declare, a job result none JobResult does not, and the metrics are scoring's METRICS."""
+    from typing import get_type_hints
+
+    job = next(j for j in jobs_for([Entry("pd", "analytic", "pd")], "smoke") if j.scenario.name == "smoke_noise")
+    res = metrics.evaluate(job)
+    declared = set(get_type_hints(metrics.EpisodeRow))
+    assert set(metrics.METRICS) <= set(get_type_hints(metrics.EpisodeMetrics)) and set(res) <= set(
+        get_type_hints(metrics.JobResult))
+    for row in res["rows"]:
+        assert metrics.EpisodeRow.__required_keys__ <= set(row) <= declared, set(row) ^ declared
+
 @pytest.mark.slow
 def test_parallel_run_equals_serial_run():
     field = [Entry("pd", "analytic", "pd"), Entry("zero", "analytic", "zero")]
