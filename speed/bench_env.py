@@ -26,10 +26,10 @@ from numba import njit
 import bearing_env
 from baselines import AdaptiveBearingLaw
 from bearing_env.core.elementary import sincos
-from bearing_env.io import machine, write_text
+from bearing_env.io import machine
 from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
-from timing import interleaved, median_time
+from timing import check_section, interleaved, marks, median_time, replace_section
 
 
 @njit(cache=True, error_model="numpy")
@@ -268,11 +268,13 @@ def first_step_times(repeats):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per row (median reported)")
-    ap.add_argument("--out", help="write docs (markdown) to this file")
+    ap.add_argument("--out", help="the page whose marked sections this run rewrites (docs/performance.md)")
     ap.add_argument("--skip-peers", action="store_true", help="skip VMAS / MPE2 / SuperSuit rows (not installed)")
     ap.add_argument("--skip-train", action="store_true", help="skip the training-throughput table")
     ap.add_argument("--train-steps", type=int, default=50_000, help="PPO steps per training run")
     args = ap.parse_args(argv)
+    for name in SECTIONS if args.out else ():  # the page holds the prose: refused before anything is timed
+        check_section(args.out, name)
     import torch
 
     torch.set_num_threads(os.cpu_count() or 1)
@@ -285,10 +287,15 @@ def main(argv=None):
     return 0
 
 
+SECTIONS = ("head", "batched", "ratios", "faithful", "pettingzoo", "train", "render", "cold", "rl_eval", "profile")
+NOT_MEASURED = "*not measured*: the run stopped before this section."
+
+
 def _write(args, sections: dict, done: bool, took: dict | None = None) -> None:
-    """docs/performance.md with the sections measured so far (written after each one, atomically: an
-    interrupted run leaves a page that says which sections it did not reach) and ``took``, the wall
-    seconds of each."""
+    """The measured sections of docs/performance.md (the page holds the prose; each section is a marked
+    block, ``speed/timing.replace_section``), written after every section: an interrupted run leaves a page
+    whose unreached sections say *not measured* and whose head says it is partial; ``took`` is the wall
+    seconds of each section."""
     if not args.out:
         return
     import numba
@@ -308,14 +315,11 @@ def _write(args, sections: dict, done: bool, took: dict | None = None) -> None:
     if took:
         head += ("\nWall time of each section in this run: "
                  + ", ".join(f"{name} {s:.0f} s" for name, s in took.items()) + f"; {sum(took.values()):.0f} s in all.")
-
-    class Missing(dict):
-        def __missing__(self, key):
-            return "*not measured*: the run stopped before this section."
-
-    body = Missing({k: "\n".join(v) for k, v in sections.items()}, head=head, cold_lb=_cold_leaderboard(args.out),
-                   repeats=max(1, args.repeats // 2))
-    write_text(args.out, DOC.format_map(body))
+    texts = {"head": head} | {k: "\n".join(v) for k, v in sections.items()}
+    for name in SECTIONS:
+        begin, end = marks(name)
+        text = texts.get(name, NOT_MEASURED)
+        replace_section(args.out, name, text if text.startswith(begin) else f"{begin}\n{text}\n{end}")
 
 
 def _measure(args, sections: dict) -> None:
@@ -418,189 +422,10 @@ def _measure(args, sections: dict) -> None:
     done("cold")
     done("profile", __import__("profile_step").table(R))
     done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2)))
-    done("render", __import__("bench_render").table(max(1, R // 2)))
+    done("render", [f"Medians of {max(1, R // 2)} runs.", "", *__import__("bench_render").table(max(1, R // 2))])
     if args.skip_train:
         sections["train"] = ["(skipped: --skip-train)"]
     done("train", None if args.skip_train else __import__("bench_train").table(args.train_steps, max(3, R // 2)))
-
-
-def _cold_leaderboard(out) -> str:
-    """The `make leaderboard` section written by speed/bench_cold.py, kept across regenerations."""
-    import re
-    from pathlib import Path
-
-    old = Path(out).read_text() if Path(out).exists() else ""
-    m = re.search(r"<!-- bench_cold -->.*?<!-- /bench_cold -->", old, re.S)
-    return m.group(0) if m else ("<!-- bench_cold -->\n(not measured yet: `python speed/bench_cold.py`)\n"
-                                 "<!-- /bench_cold -->")
-
-
-DOC = """# Performance
-
-{head}
-
-## Batched throughput against VMAS (world-steps/s)
-
-`VectorBearingEnv.step` with random actions and ended worlds reset, against VMAS's `env.step` with its own
-random actions, on the CPU, in the same run (both cycle through a bank of 16 random actions drawn before
-timing and centred so that they sum to zero; each run steps 2·10^5 worlds in at most 800 steps, 5.1·10^4
-at B = 64). A world-step is one control period of one world.
-
-{batched}
-
-{ratios}
-
-## The faithful Case 1: 10^6 control steps of the paper's law at 1e-4 s, one world
-
-{faithful}
-
-## PettingZoo and SB3 peers
-
-{pettingzoo}
-
-## Training throughput (`bearing train`'s pipeline, `speed/bench_train.py`)
-
-{train}
-
-The update is compute-bound: a deep-sets sample costs ~38 000 multiply-adds forward (φ on each real
-slot, ρ twice, the value net) and three times that with its gradient, five epochs of it per sample,
-all in float32 on one core (`bearing train --seeds` and `make train` run one per core). The encoder
-computes φ on the real slots only (about half of the train splits' slots are padding), its
-centring term φ(0, 0, g*) once per distinct g* of a minibatch (g* is fixed per formation, so
-few are distinct), and ρ's centring term's first layer on v alone (its other inputs are zero): the same
-function, at a third of the work of computing it in full (last two columns; `agents/features.py`,
-tested against the formula and for determinism). What is left of the update is matrix products and
-tanh at ~25 GFLOP/s; another 2.5× would need fewer FLOPs per sample than the
-shipped recipe has (a smaller network, fewer epochs) or more cores per run.
-
-Time to competence (`make time-to-competence`: the from-scratch recipe of the checkpoints shipped
-before the encoder skipped padded slots, retrained on their train scenarios, 3 seeds per dimension, two
-runs at once, against their curves, kept in `speed/ttc_before/`): ![time to competence](time_to_competence.png)
-
-## Rendering and video export (`speed/bench_render.py`)
-
-`render()` at 480 × 480 (rgb_array; the ParallelEnv, `VectorBearingEnv.render` and TorchRL's
-`render(mode="rgb_array")` draw with the same `bearing_env.render.Renderer`), and writing 60 of
-those frames with `bearing_env.render.save_video`; medians of {repeats} runs:
-
-{render}
-
-MP4 (the default: `bearing rollout --video FILE.mp4`) writes several times faster than GIF and is an
-order of magnitude smaller; a GIF is for pages that cannot embed a video. Drawing, not the simulator,
-bounds a rendered rollout.
-
-## Cold and warm starts
-
-{cold}
-
-{cold_lb}
-
-## Learned entries against analytic ones (`speed/bench_rl_eval.py`)
-
-{rl_eval}
-
-## Where a step's time goes
-
-Profiled with `speed/profile_step.py` (this run's table below), by ablation (the step with one
-piece removed at a time, timed in a compiled loop over 1 024 worlds or 10^6 steps of one world) and
-by timing each statement of `VectorBearingEnv.step` in turn. Every change but one leaves results
-bit for bit as they were: the committed leaderboard regenerates with identical episodes, the
-hand-fused loop reproduces the rollout's final state exactly, and every output of 150 random steps
-of every registered scenario hashes the same before and after. The exception: starts drawn in the
-reset kernel by a counter-based generator instead of numpy's, which draws other episodes
-(`CHANGELOG.md`).
-
-{profile}
-
-The profile is timed after the tables above, in minutes of its own: on this VM it can sit in a
-different phase from them (compare its `step()` with the batched rows' rate at B = 1024).
-
-How the kernels are built, and why (each choice was measured when it was made; `CHANGELOG.md` has
-the before and after numbers):
-- **No reference counting.** numba counts references to every array it binds, and the NamedTuples of
-  the kernel contract hold ~30 arrays: an inlined `step_world` would do ~90 increments and
-  decrements per world. The step kernels compile without numba's runtime (`_nrt=False`: no
-  counting, no allocation).
-- **3-tuples on registers** (`core.vec3`): a follower's p, v, u, Θ in the plant, the paper's law's
-  η̇, sgn(ġ), s and regressor rows, each neighbour's p and v in the sensor; the true errors and the
-  minimum distance too. The smooth variants' boundary layer tanh(x/ε) runs on the first d components
-  only (a 2-D vector's third is padding, and tanh(0) costs a whole evaluation): `sampled-tuned`'s
-  rollouts 0.81× as long on case2_8khz (10 worlds) and 0.85× on case2 (50 worlds),
-  `smooth+projection-tuned`'s 0.89× on rand2d_f3_8khz (medians of 6-10 paired runs, same episodes;
-  `python speed/sgn_padding.py`).
-- **Substeps outside the followers**: each follower's 10 substeps are one chain of dependent
-  operations; side by side the CPU overlaps the followers' chains.
-- **The parallel step**: one chunk of worlds per thread (numba's parallel loop counts references to
-  what it passes at every iteration, from both threads on the same counters), from 32 worlds up.
-- **The observation handed out is written by the kernel as it goes** (`Outputs.obs_out`, a fresh
-  array per step, each world's rows copied while they are in L1) instead of copied after it; what a
-  step or reset returns is still the caller's (a test scribbles over everything returned).
-- **The sensor**: the bearing errors Σ‖g_ij − g*_ij‖ come with the observation, from the bearings on
-  registers; the clip bounds are finite in the kernel's copy of the space (an infinite side is the
-  largest float), which saves one clamp per entry; no division for the components past d.
-- **Resets** recompute the observations of the worlds they reset only.
-- **Cold starts**: each compiled baseline names a cached fused-rollout driver (`rollout_driver`,
-  `baselines/base.py`), `bearing warmup` compiles every kernel once per machine and make runs it
-  after installing; one signature per kernel. A driver calls the step kernel (`env_step`) instead of
-  inlining it: numba compiles the step's body once instead of once more per driver (most of a
-  compile is numba's typing and lowering, not LLVM). `python speed/step_call.py` (30 paired runs
-  each, three runs, 2-core Xeon VM): a driver compiles in 5.3 s instead of 41.5 s (70.7 s in a slow
-  minute); the median paired time ratio, called / inlined, is 0.98–1.02 with 10 or 50 worlds (the
-  faithful track's batches, case2's seeds) and one 2-D world, 1.03–1.07 with one 3-D world and
-  1.10–1.12 with one world at 8 kHz, the shortest step, where the call (~120 ns: the kernel
-  contract's arrays passed one by one) shows (the faithful table's public rollout, one world at
-  1e-4 s, was timed before this change). One run in a noisy minute gave 1.18 (quartiles
-  1.02–1.43) for 10 worlds at 8 kHz.
-  `bearing warmup` on an empty cache, one run each on that VM type: 439 s before, 149 s after; its
-  law stage 146 → 18 s and its RL stages 159 and 193 → 62 and 69 s, while the step kernels' stage,
-  which this does not change, took 99 s then and 55–62 s now (the VM's speed moves by up to 2×).
-- **Two numba cache bugs** (both crash the *next* process that loads the entry) are guarded:
-  concurrent writers of one function's cache index (`bearing_env/_numba_cache.py` locks each cache
-  folder while saving), and a cached function that links a `parallel=True` kernel (the cached
-  drivers use the serial step).
-- **The benchmark itself**: both simulators cycle through a bank of 16 random actions that sums to
-  zero (a bank's mean is a constant force over a whole run, which drove followers away until most
-  steps reset ended worlds; VMAS's draws are halved first so that its centred bank stays in range);
-  the faithful run and its hand-fused limit are timed in turns, as the batched rows are.
-
-What is left:
-- **The two-link plant** is ten dependent substeps per follower, each a sincos (LLVM already merges
-  the cos and sin into one call) and two divisions: about 20 ns per follower-substep, 0.6 of its
-  world-step. Fewer divisions (1/det, 1/‖e‖ once) would change results in the last bits; a faster
-  sincos (a vector library) would too.
-- **The Python around the kernel** (table): argument checks, the small output copies and the info
-  dict, ~50–70 µs at B = 1024. `reset_worlds` is one compiled call (`core.starts`: starts and noise
-  keys from a counter-based generator keyed by seed and episode; the kernel advances the episode
-  numbers and clears `done` itself); with `copy=False` (read-only views, what the SB3 VecEnv uses) a
-  call is 7-10 µs, about 3 of them unboxing the kernel's ~40 arrays; the default copies every world's
-  observation it returns (~50 µs at B = 1024).
-- **Learned entries** (table above) run inside the fused loop like analytic ones (`agents/compiled.py`).
-  The shipped network is φ (6 or 9 → 64 → 64) per real neighbour slot, ρ (66 → 64 → 64) twice (the
-  centring term, its first layer on v alone) and a linear action layer: ~26 000 multiply-adds and 640
-  tanh per follower-decision at degree 3, in float64 with one summation order per output (what makes its
-  episodes the same on any CPU). The layers read a C-ordered weight table (one input's weights on every
-  output are a vector load; Fortran order cost a factor 2), four rows at a time (four followers or
-  neighbour slots: each weight row is loaded once for the four) and four inputs per pass over the
-  outputs. The fdlibm-style tanh vectorises but is latency-bound, a 13-term Horner chain per value: the
-  section's last line gives its share. 512-bit vectors sped the tanh loop alone 1.6× and slowed the
-  jobs, so the kernels keep LLVM's 256-bit default. An `rl:` job rolls out one episode per checkpoint
-  and seed, 5× the episodes of an analytic job: with a network that cost nothing it would still be about
-  5× (plant, sensing, audit), so the per-checkpoint ratio is the one the network can move.
-- **The multi-agent actors** (TorchRL, BenchMARL and RLlib MLPs, `agents.foreign`; the shipped `rl:ippo`
-  and `rl:mappo`) are a kernel law too, `mlp_law`, on the same dense kernel as the set networks
-  (`agents.compiled.dense`, four rows per weight load), with relu, elu and identity activations in
-  arithmetic only; they run inside the fused rollout with a cached driver instead of one kernel call per
-  control step from Python. Their episodes are the same bits (the default leaderboard's `episodes.csv`
-  regenerated byte for byte).
-- **The default leaderboard**'s meta records each entry's job seconds (`docs/leaderboard/leaderboard.json`,
-  `job_seconds`). At its last regeneration (2 238 s wall on the VM of the table above, one run) the `rl:`
-  entries took 53 % of the 4 243 job-seconds: each set-network entry 9.6–10.9 %, `rl:ippo` 53 s and
-  `rl:mappo` 40 s (258 s and 148 s in the run before, step by step), each analytic entry at most 3.9 %.
-  The analytic entries' jobs took 8.6 % longer than in that run before, which they did not change: the
-  VM's speed, so the wall time did not drop.
-- **This machine** is a 2-vCPU VM whose speed moves by up to 2× between minutes: the rows of a table
-  are timed in turns, and the ratios are of medians of one run.
-"""
 
 
 if __name__ == "__main__":

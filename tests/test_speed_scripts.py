@@ -1,4 +1,5 @@
 """The speed scripts run (their numbers are measured by `make bench`, never asserted here)."""
+import re
 import runpy
 from pathlib import Path
 
@@ -108,11 +109,19 @@ def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
 
     monkeypatch.setattr(bench, "_measure", measure)
     page = tmp_path / "performance.md"
+    committed = (SPEED.parent / "docs" / "performance.md").read_text()
+    page.write_text(committed)
     assert bench.main(["--out", str(page), "--skip-peers"]) == 130
     text = page.read_text()
     assert "| fused | 1.00 s | 1 |" in text and "**Partial page**" in text
     assert "section in this run: batched 98 s, faithful 13 s; 111 s in all." in text
-    assert text.count("*not measured*") >= 8 and "{" not in text.split("## Batched")[1][:400]
+    assert text.count(bench.NOT_MEASURED) == len(bench.SECTIONS) - 2  # all but the head and faithful
+    # the prose is the page's own: outside the marked sections nothing changed
+    outside = lambda t: re.sub(r"<!-- (\w+) -->.*?<!-- /\1 -->", "", t, flags=re.S)  # noqa: E731
+    assert outside(text) == outside(committed) and "bench_cold" in text
+    page.write_text("# a page without the sections\n")
+    with pytest.raises(SystemExit, match="no head section"):
+        bench.main(["--out", str(page), "--skip-peers"])
 
 
 def test_time_to_competence_reads_both_curve_layouts_and_refuses_another_split(tmp_path):
