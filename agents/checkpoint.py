@@ -36,7 +36,8 @@ from bearing_env.policy import PolicySpec, check_episode_start, check_observatio
 
 from .algos import algo
 from .compiled import RESIDUALS, set_law, set_rollout
-from .features import GATE_EPS, ActionMap, BearingIntegral, integral_mode
+from .features import ActionMap
+from .memory import GATE_EPS, BearingIntegral, integral_mode
 from .vec_env import repeats
 
 def algo_class(name: str):

@@ -33,6 +33,10 @@ from bearing_env.core.elementary import exp, tanh
 from bearing_env.core.sensing import slot_offsets
 from bearing_env.core.step import env_step, fused_rollout
 
+from .memory import GATE_EPS, INTEGRAL_LIMIT
+
+SET_ENCODER = ("phi", "rho", "rate_scale", "velocity_scale", "memory")  # what it reads of a BearingSetExtractor
+
 
 def _layers(module) -> list[tuple[np.ndarray, np.ndarray]]:
     """(W, b) of every Linear of an ``nn.Sequential`` of Linear + Tanh (ValueError for anything else)."""
@@ -108,10 +112,8 @@ class CompiledSetNetwork:
     def __init__(self, policy, d: int, bound: float = 1.0, gated: bool = False):
         from torch import nn
 
-        from .features import BearingSetExtractor
-
         fx = policy.pi_features_extractor if hasattr(policy, "pi_features_extractor") else policy.features_extractor
-        if not isinstance(fx, BearingSetExtractor):
+        if not all(hasattr(fx, a) for a in SET_ENCODER):  # duck-typed: agents.features imports this module
             raise ValueError(f"features extractor {type(fx).__name__} is not BearingSetExtractor")
         if policy.mlp_extractor.policy_net is not None and any(
                 not isinstance(m, (nn.Linear, nn.Tanh)) for m in policy.mlp_extractor.policy_net):
@@ -128,8 +130,6 @@ class CompiledSetNetwork:
         """The kernel's argument for up to ``rows`` followers at once (a world's follower f is row
         b n_f + f of the cache) whose observation entries ``keep`` are the network's input (then z_i with
         the memory, integrated over decisions ``period`` seconds apart)."""
-        from .features import GATE_EPS, INTEGRAL_LIMIT
-
         width = int(max(self.table[:, 0].max(), self.table[:, 1].max())) + 3 * self.d
         slots = rows * max(1, (len(keep) - self.d) // (1 + 3 * self.d))
 

@@ -9,7 +9,7 @@ padded slot or an unseen degree cannot produce out-of-range inputs). Its output 
     [Σ_j e_ij, c_r Σ_j ġ_ij, ρ(Σ_j φ̃_ij, c_v v_i) - ρ(0, c_v v_i)],   φ̃_ij = φ(e_ij, c_r ġ_ij, g*_ij) - φ(0, 0, g*_ij)
 
 with the sums over real neighbours only (a masked sum: permutation-invariant, any degree). With
-``integral=True`` the follower also keeps a memory, the integral of its first feature
+``integral=True`` the follower also keeps a memory (``agents.memory``), the integral of its first feature
 
     z_i ← clip(z_i + Δ Σ_j e_ij, ±Z)   after each decision (Δ: the decision period, Z: anti-windup)    (integral)
 
@@ -20,7 +20,7 @@ nothing up), in units of ε·s so that z_i is of order 1 where it matters,
 
 (s_i/ε per second near the target, at most 1/2 at ‖s_i‖ = ε, ε/‖s_i‖ far from it; ε: GATE_EPS)
 
-(:class:`BearingIntegral`, its own observation history only; a decision reads z_i of the earlier
+(:class:`agents.memory.BearingIntegral`, its own observation history only; a decision reads z_i of the earlier
 decisions, as ``baselines.pid`` reads its ξ_i), read as an input after v and passed
 to the action layer as a feature of its own, [Σ_j e_ij, c_r Σ_j ġ_ij, z_i, ρ(...)]: the bearing PID
 law is then exactly representable, and a force held at the target (a follower's own weight) can be
@@ -48,27 +48,11 @@ from torch import nn
 
 from bearing_env.core.sensing import ObservationLayout
 
-from baselines.pid import GATE_EPS, integrate
-
 from .compiled import gated
+from .memory import GATE_EPS
 
 RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
 VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
-INTEGRAL_LIMIT = 10.0  # rad·s: the integral's anti-windup bound per axis (eq. integral)
-INTEGRALS = ("plain", "gated")  # eq. (integral), eq. (gated integral)
-
-
-def integral_mode(value) -> str | None:
-    """The memory a config or option names: None (memoryless, also False), "plain" (also True) or "gated"."""
-    if value is None or value is False:
-        return None
-    if value is True:
-        return "plain"
-    if value not in INTEGRALS:
-        raise ValueError(f"unknown integral {value!r}; known: {list(INTEGRALS)} (or True / False)")
-    return value
-
-
 def own_size(d: int, position: bool) -> int:
     return 2 * d if position else d
 
@@ -89,34 +73,6 @@ def _mlp(n_in: int, widths) -> nn.Sequential:
         layers += [nn.Linear(n_in, w), nn.Tanh()]
         n_in = w
     return nn.Sequential(*layers)
-
-
-def error_sum(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
-    """Σ_j (g_ij - g*_ij) over a follower's real neighbour slots: (..., size) -> (..., d)."""
-    o = layout.unpack(obs)
-    return np.where(o.mask[..., None] != 0, o.g - o.g_star, 0.0).sum(-2)
-
-
-class BearingIntegral:
-    """Each follower's memory z_i of eq. (integral), (num_worlds, n_f, d), for one batch of worlds.
-    ``step(obs, restart, due)`` zeroes the worlds that restart and returns z as this decision reads it,
-    then integrates the worlds due for a decision from their observation (B, n_f, size). Training
-    (agents.vec_env) and evaluation (agents.checkpoint) both keep it with this class."""
-
-    def __init__(self, layout: ObservationLayout, num_worlds: int, n_f: int, period: float,
-                 limit: float = INTEGRAL_LIMIT, mode: str = "plain"):
-        self.layout, self.period, self.limit = layout, float(period), float(limit)
-        self.gated = integral_mode(mode) == "gated"
-        self.z = np.zeros((num_worlds, n_f, layout.d))
-
-    def step(self, obs: np.ndarray, restart: np.ndarray, due: np.ndarray) -> np.ndarray:
-        self.z[restart] = 0.0
-        read = self.z.copy()
-        z, d = self.z[due], self.layout.d
-        integrate(z.reshape(-1, d), error_sum(obs[due], self.layout).reshape(-1, d), self.period, GATE_EPS,
-                  self.limit, self.gated)  # the compiled loop's update (agents.compiled.decide)
-        self.z[due] = z
-        return read
 
 
 class BearingSetExtractor(BaseFeaturesExtractor):

@@ -46,7 +46,7 @@ from bearing_env.suite import FIT_FORMATIONS
 from bearing_env.vector import DEFAULT_REWARD
 from bearing_env.scenarios import Scenario
 
-from .features import GATE_EPS, integral_mode
+from .memory import GATE_EPS, integral_mode
 from .algos import ALGOS
 from .algos import algo as get_algo
 from .checkpoint import RLPolicy, algo_class, config_path, obs_rms_of, policy_kwargs, policy_name

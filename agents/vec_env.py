@@ -17,7 +17,7 @@ that long (action repeat); the base of a residual still acts every control perio
 the mean over the held steps. Observations are float32 copies of the env's; ``features=
 "no_position"`` drops the agent's own absolute position (non-stationary while the formation
 travels). ``integral=True`` (or "gated") appends each follower's memory z_i (agents.features, eq. integral),
-kept per part by :class:`agents.features.BearingIntegral` at every decision from the follower's own
+kept per part by :class:`agents.memory.BearingIntegral` at every decision from the follower's own
 observations and zeroed when its world restarts.
 """
 from __future__ import annotations
@@ -34,7 +34,8 @@ from bearing_env.registry import make_scenario
 from bearing_env.scenarios import Scenario
 from bearing_env.vector import DEFAULT_REWARD
 
-from .features import GATE_EPS, INTEGRAL_LIMIT, ActionMap, BearingIntegral, integral_mode
+from .features import ActionMap
+from .memory import GATE_EPS, INTEGRAL_LIMIT, BearingIntegral, integral_mode
 
 def repeats(decision_period: float | None, control_dt: float) -> int:
     """Control periods per decision: 1 without a decision period, else decision_period / control_dt."""

@@ -222,6 +222,16 @@ def rate_of(scenario) -> str:
     return "faithful" if scenario.control_dt <= FAITHFUL_MAX_DT else "sampled"
 
 
+def load_scenario(name: str):
+    """(scenario, gains): a registered scenario by name with None, or a .json / .toml scenario file with its
+    gains table (None if it has none)."""
+    if str(name).endswith((".json", ".toml")):
+        from .scenario_file import load_scenario_file
+
+        return load_scenario_file(name)
+    return make_scenario(name), None
+
+
 def make_scenario(scenario="paper_case1", **overrides):
     """A registered scenario by name, a .json / .toml scenario file (bearing_env.scenario_file) or a
     Scenario as is, with field overrides."""

@@ -90,12 +90,3 @@ def load_scenario_file(path) -> tuple[Scenario, Gains | None]:
         raise ValueError(f"{path}: missing required key(s) {sorted(missing)}")
     scenario = _build(Scenario, data, "scenario", path)
     return scenario, (None if gains is None else _build(Gains, gains, "gains", path))
-
-
-def load_scenario(name: str) -> tuple[Scenario, Gains | None]:
-    """A registered scenario by name, or a .json / .toml scenario file with its gains table (if any)."""
-    if str(name).endswith((".json", ".toml")):
-        return load_scenario_file(name)
-    from .registry import make_scenario
-
-    return make_scenario(name), None

@@ -58,7 +58,7 @@ def run_episode(episode: Episode, out, seed: int = 0, video: str | None = None, 
               "control_effort": r.effort[0].tolist(), "figures": files,
               "finite": bool(np.all(np.isfinite(r.position_error)))}
     if video:
-        from bearing_env.render import rollout_video
+        from bearing_env.video import rollout_video
 
         result["video"] = str(rollout_video(entry.load(), episode.env, video, seed=seed))  # resets the env
     write_json(Path(out) / f"{s.name}_{tag}.json", result)

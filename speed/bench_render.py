@@ -2,7 +2,7 @@
 
 Each row: the median over --repeats runs of the frames/s of 60 consecutive frames (one env step
 between frames, the step excluded from the time), after a warm-up frame; then the frames/s of
-writing those 60 frames as MP4 and as GIF (``bearing_env.render.save_video``, median of --repeats)
+writing those 60 frames as MP4 and as GIF (``bearing_env.video.save_video``, median of --repeats)
 and each file's size.
 
     python speed/bench_render.py            (prints a markdown table; make bench puts it in docs/performance.md)
@@ -39,7 +39,7 @@ def export(frames: np.ndarray, suffix: str) -> tuple[float, int]:
     import tempfile
     from pathlib import Path
 
-    from bearing_env.render import save_video
+    from bearing_env.video import save_video
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"v{suffix}"

@@ -243,7 +243,7 @@ CASES: list[Case] = [
     C("VectorBearingEnv.render", "reset(num_worlds=2).render(2)", r"world must be in 0\.\.1"),
     C("ParallelEnv.render", "parallel_env(render_mode='rgb_array').render('human')", "render_mode='rgb_array'"),
     C("save_video",
-      "__import__('bearing_env.render').render.save_video(np.zeros((2, 8, 8, 3), np.uint8), TMP / 'a.avi')",
+      "__import__('bearing_env.video').video.save_video(np.zeros((2, 8, 8, 3), np.uint8), TMP / 'a.avi')",
       "must end in .mp4 or .gif"),
     C("VectorBearingEnv.step", "reset().step(np.full((1, 3, 2), NAN))", "NaN or inf"),
     C("VectorBearingEnv.step", "reset().step(np.zeros((1, 3, 3)))", "expected shape"),

@@ -158,6 +158,53 @@ def test_the_layers_and_the_pipeline_stages_import_downwards_only():
     assert agents_use == set(), agents_use  # scoring is at the bottom (bearing_env.scoring)
 
 
+def _project_graph() -> dict[str, set[str]]:
+    """Each module of the four packages -> the project modules it imports anywhere in its source (inside
+    functions too; ``if TYPE_CHECKING:`` blocks aside), ``from pkg import mod`` counted as mod."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    files = {".".join(f.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): f
+             for pkg in ("bearing_env", "baselines", "agents", "benchmark") for f in (root / pkg).rglob("*.py")}
+
+    def resolve(m):
+        while m and m not in files:
+            m = m.rpartition(".")[0]
+        return m
+
+    graph = {}
+    for name, f in files.items():
+        tree, package = ast.parse(f.read_text()), name if f.name == "__init__.py" else name.rpartition(".")[0]
+        typing_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If) and "TYPE_CHECKING" in
+                       ast.dump(node.test) for b in node.body for n in ast.walk(b)}
+        out = set()
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
+            if isinstance(node, ast.Import):
+                out |= {resolve(a.name) for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                m = (f"{base}.{node.module}" if node.module else base) if node.level else node.module
+                subs = {f"{m}.{a.name}" for a in node.names} & set(files)
+                out |= subs | ({resolve(m)} if len(subs) < len(node.names) else set())
+        graph[name] = out - {None, "", name}
+    return graph
+
+
+def test_no_import_cycles_not_even_inside_functions():
+    """No module of the project imports, at any depth and however late, a module that imports it back: a
+    shared piece lives below both (agents.memory, bearing_env.video, registry.load_scenario)."""
+    from graphlib import CycleError, TopologicalSorter
+
+    graph = _project_graph()
+    assert "agents.memory" in graph["agents.compiled"] and "bearing_env.rollout" in graph["bearing_env.video"]
+    try:
+        tuple(TopologicalSorter(graph).static_order())
+    except CycleError as e:
+        raise AssertionError(f"import cycle: {' -> '.join(e.args[1])}") from None
+
 def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
     code = ("import sys, benchmark.evaluate; "
             "print(sorted(m for m in ('torch', 'baselines', 'agents', 'benchmark.entries', 'matplotlib') "

@@ -52,12 +52,12 @@ def test_human_mode_under_a_headless_backend_warns():
 def test_video_round_trip(tmp_path, suffix):
     iio = pytest.importorskip("imageio.v3")
     from baselines import make_baseline
-    from bearing_env.render import rollout_video
+    from bearing_env.video import rollout_video
 
     vec = bearing_env.VectorBearingEnv("paper_case2", horizon=1.0)
     path = rollout_video(make_baseline("pd"), vec, tmp_path / f"run{suffix}", fps=20)
     frames = iio.imread(path, index=None)
-    from bearing_env.render import OUTCOME_SECONDS
+    from bearing_env.video import OUTCOME_SECONDS
 
     # 21 records at 20 fps over 1 s, the last one (titled with the outcome) held OUTCOME_SECONDS: an MP4 repeats
     # it, a GIF stores it once with that duration

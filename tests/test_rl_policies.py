@@ -183,7 +183,7 @@ def test_the_integral_memory_makes_the_set_policy_the_bearing_pid_law(tmp_path):
 @pytest.mark.parametrize("mode", [True, "gated"])
 def test_the_compiled_memory_is_the_torch_memory_and_restarts_with_its_world(tmp_path, mode):
     """A set policy with the memory (eq. integral / gated integral) in the compiled kernel acts as on torch
-    (agents.features.BearingIntegral): with a strong weight on z_i, the forces agree step by step, and a
+    (agents.memory.BearingIntegral): with a strong weight on z_i, the forces agree step by step, and a
     world that restarts mid-way starts with an empty memory in both while the others keep theirs."""
     from bearing_env.policy import spec_of
 
@@ -215,7 +215,7 @@ def test_the_training_env_keeps_each_followers_integral_across_episode_ends(mode
     """The VecEnv's last d entries are z: the decision period times the summed bearing errors of the
     follower's earlier decisions in this episode (eq. integral; gated: ε s/(ε² + ‖s‖²), eq. gated integral),
     terminal observation included; 0 after a restart."""
-    from agents.features import GATE_EPS, error_sum
+    from agents.memory import GATE_EPS, error_sum
 
     venv = FollowerVecEnv("paper_case2", num_worlds=2, decision_period=0.05, features="no_position", integral=mode)
     venv.parts[0].set_max_cycles(12)  # the episode ends inside the third decision

@@ -178,7 +178,8 @@ class VideoCallback(Callback):
     rollout's full state: what ``render`` gives where BenchMARL's own video path (torchvision) is missing."""
 
     def on_evaluation_end(self, rollouts) -> None:
-        from ..render import Renderer, save_video
+        from ..render import Renderer
+        from ..video import save_video
 
         exp = self.experiment
         env = exp.test_env.base_env if hasattr(exp.test_env, "base_env") else exp.test_env

@@ -29,7 +29,7 @@ def add(sub) -> None:
 def run(args) -> int:
     from bearing_env.certify import certified_fraction, certify
     from bearing_env.io import write_json
-    from bearing_env.scenario_file import load_scenario
+    from bearing_env.registry import load_scenario
 
     scenario, file_gains = load_scenario(args.scenario)
     gains = (file_gains or PAPER_GAINS).replace(**{k: getattr(args, k) for k in GAINS if getattr(args, k) is not None})
