@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: check test test-slow lint leaderboard leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: check test test-slow lint leaderboard smoke leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -22,8 +22,8 @@ $(VENV)/.dev: pyproject.toml constraints.txt | $(BIN)/python
 	touch $@
 
 # two processes at a time on the 2 cores (make -j2 below): each keeps to one torch thread, and OpenMP threads wait
-# passively instead of spinning for the core the other process needs. Two 60 000-step `bearing train` runs side by side
-# ran about four times faster with these (docs/rl.md); the checkpoints are the same either way
+# passively instead of spinning for the core the other process needs (docs/rl.md measures it); the checkpoints are
+# the same either way
 ONE_CORE := OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE
 
 # the edit loop: lint and the unit tier (no subprocesses, browser or other libraries' runners; the PettingZoo suite on
@@ -47,6 +47,10 @@ test-slow: $(VENV)/.dev
 
 leaderboard: $(VENV)/.dev
 	$(BIN)/bearing leaderboard --suite default --out $(OUT)/leaderboard
+
+# a first result: every entry on the smoke suite (two short scenarios) -> results/smoke/
+smoke: $(VENV)/.dev
+	$(BIN)/bearing leaderboard --suite smoke --out $(OUT)/smoke
 
 # refresh the committed copy of the default leaderboard
 leaderboard-docs: $(VENV)/.dev

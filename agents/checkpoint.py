@@ -40,6 +40,7 @@ from .features import ActionMap
 from .memory import GATE_EPS, BearingIntegral, integral_mode
 from .vec_env import repeats
 
+
 def algo_class(name: str):
     """The SB3 class of the registered algorithm ``name`` (agents.algos)."""
     return algo(name).load()

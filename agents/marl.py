@@ -224,9 +224,7 @@ def _run(algorithm: str, seed: int, out: Path, frames: int, eval_every: int, nam
 def ship(runs: list[Path], checkpoints: Path | None = None, docs: Path | None = None) -> list[Path]:
     """Each run folder ``.../NAME`` (its ``seed_K/``) -> ``checkpoints/NAME/d2_seedK.pt`` + ``.json`` (the folder
     replaced whole) and ``docs/NAME-d2_seed_K_learning_curve.csv``."""
-    from agents.ship import CHECKPOINTS, DOCS
-
-    from agents.ship import gate
+    from agents.ship import CHECKPOINTS, DOCS, gate
 
     checkpoints, docs = checkpoints or CHECKPOINTS, docs or DOCS
     actors = [a for run in map(Path, runs) for a in sorted(run.glob("seed_*/actor.pt"))]

@@ -15,9 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from bearing_env.core.sensing import ObservationLayout
-
 from baselines.pid import GATE_EPS, integrate
+from bearing_env.core.sensing import ObservationLayout
 
 INTEGRAL_LIMIT = 10.0  # rad·s: the integral's anti-windup bound per axis (eq. integral)
 INTEGRALS = ("plain", "gated")  # eq. (integral), eq. (gated integral)

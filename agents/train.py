@@ -41,15 +41,15 @@ from bearing_env import RewardConfig, VectorBearingEnv, checks
 from bearing_env.io import atomic_path, write_json, write_text
 from bearing_env.registry import make_scenario
 from bearing_env.rollout import rollout
+from bearing_env.scenarios import Scenario
 from bearing_env.scoring import failed, log_rms_error, succeeded
 from bearing_env.suite import FIT_FORMATIONS
 from bearing_env.vector import DEFAULT_REWARD
-from bearing_env.scenarios import Scenario
 
-from .memory import GATE_EPS, integral_mode
 from .algos import ALGOS
 from .algos import algo as get_algo
 from .checkpoint import RLPolicy, algo_class, config_path, obs_rms_of, policy_kwargs, policy_name
+from .memory import GATE_EPS, integral_mode
 from .vec_env import FollowerVecEnv
 
 VALIDATION_SEEDS = tuple(range(10_000, 10_005))  # per train scenario: never a training world (seeded below

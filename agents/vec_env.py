@@ -37,6 +37,7 @@ from bearing_env.vector import DEFAULT_REWARD
 from .features import ActionMap
 from .memory import GATE_EPS, INTEGRAL_LIMIT, BearingIntegral, integral_mode
 
+
 def repeats(decision_period: float | None, control_dt: float) -> int:
     """Control periods per decision: 1 without a decision period, else decision_period / control_dt."""
     if decision_period is None:

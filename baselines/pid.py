@@ -23,7 +23,6 @@ from bearing_env.policy import PolicySpec
 
 from .base import CompiledPolicy
 
-
 GATE_EPS = 0.02  # rad-ish: the gated integral's ε (its weight is 1/(2ε) at ‖s‖ = ε), the RL memory's too
 
 

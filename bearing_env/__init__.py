@@ -13,17 +13,17 @@ from ._numba_cache import configure_numba_cache
 
 configure_numba_cache()  # before any kernel is compiled
 
+from . import suite as _suite  # noqa: E402,F401  (registers the named scenarios)
 from .core.leaders import CallableMotion, ConstantVelocity, LeaderMotion, PiecewiseAcceleration, TanhSine
 from .core.models import MODELS, FollowerModel
 from .core.sensing import Observation, ObservationLayout
+from .distributions import FormationDistribution
 from .env import BearingFormationEnv, env, parallel_env, raw_env
 from .paper import PAPER_GAINS, Gains
-from .distributions import FormationDistribution
 from .registry import SCENARIOS, list_scenarios, make_scenario, register_distribution, register_scenario
 from .rollout import Rollout, rollout
 from .scenarios import Scenario, random_formation
 from .vector import INFO_KEYS, PRIVILEGED, REASONS, RewardConfig, VectorBearingEnv
-from . import suite as _suite  # noqa: E402,F401  (registers the named scenarios)
 
 __version__ = "0.1.0"
 

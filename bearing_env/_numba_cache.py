@@ -114,6 +114,7 @@ def serialise_cache_writes() -> None:
     """Make numba's IndexDataCacheFile.save exclusive and .load shared, per cache folder (once)."""
     try:
         import fcntl
+
         from numba.core.caching import IndexDataCacheFile
     except ImportError:  # no fcntl (Windows) or another numba layout: numba's own behaviour
         return

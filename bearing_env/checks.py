@@ -7,7 +7,6 @@ import os
 
 import numpy as np
 
-
 # Counts a run may ask for: past these the arrays alone exceed any machine this project targets,
 # so the request is refused by name instead of failing in an allocation.
 MAX_AGENTS = 1024        # agents per scenario (leaders and followers)

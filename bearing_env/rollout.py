@@ -19,7 +19,6 @@ from .scoring import FAILURES, SUCCESS_THRESHOLD
 from .vector import INFO_KEYS, PER_WORLD, REASONS
 
 
-
 @dataclass
 class Rollout:
     """One episode per world, the one record of an episode: per-step series sampled every

@@ -22,9 +22,9 @@ import dataclasses
 import json
 from pathlib import Path
 
-from .io import read_bounded
 from .core.leaders import ConstantVelocity, PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel
+from .io import read_bounded
 from .paper import Gains
 from .scenarios import Scenario
 

@@ -25,7 +25,6 @@ from .core.sensing import mix64
 from .core.simulator import INTEGRATORS
 from .core.starts import MAX_ATTEMPTS, START, Start, draw_start
 
-
 NO_SATURATION = float(np.finfo(np.float32).max)  # u_max that never clips a finite force (the paper's setting)
 
 

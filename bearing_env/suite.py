@@ -29,8 +29,8 @@ import numpy as np
 
 from .core.leaders import PiecewiseAcceleration, TanhSine
 from .core.models import FollowerModel
-from .paper import paper_case1, paper_case2
 from .distributions import MOTIONS, FormationDistribution
+from .paper import paper_case1, paper_case2
 from .registry import TEST_SEEDS, register_distribution, register_scenario
 from .scenarios import random_formation
 

@@ -52,13 +52,12 @@ import numpy as np
 from gymnasium import spaces
 
 from . import checks
+from .core.reward import BEARING, LOG, TRACKING
 from .core.sensing import ObservationLayout, slot_offsets
 from .core.simulator import Simulator
 from .core.starts import MAX_ATTEMPTS
 from .core.starts import reset_worlds as reset_kernel
-from .core.reward import BEARING, LOG, TRACKING
-from .core.step import (COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, driver, refresh, resolve,
-                        step_kernel)
+from .core.step import COLLISION, DIVERGED, HORIZON, PARALLEL_MIN_WORLDS_FUSED, driver, refresh, resolve, step_kernel
 from .core.types import Outputs, Sensing, Task, Trace, Work
 from .registry import make_scenario
 from .scenarios import Scenario

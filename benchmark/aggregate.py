@@ -28,7 +28,6 @@ from .resample import CONFIDENCE, Estimate, episode_draws, interval, per_episode
 from .views import verdicts
 
 
-
 def iqm(x: np.ndarray, axis=-1) -> np.ndarray:
     """Interquartile mean: the mean of the middle 50 % (scipy's 25 % trimmed mean)."""
     return stats.trim_mean(x, 0.25, axis=axis)

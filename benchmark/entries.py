@@ -75,6 +75,23 @@ def analytic_entries(imports=()) -> list[Entry]:
     return [_baseline(r.name, imports) for r in BASELINES]
 
 
+def _findable(module: str, policy: str) -> None:
+    """A ``module:factory``'s top-level module must lie on the import path (the followers get this process's),
+    found without running any of its code: else a ValueError now, before any process starts."""
+    import sys
+
+    top = module.partition(".")[0]
+    try:
+        found = importlib.util.find_spec(top) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        folders = [p or "." for p in sys.path if p]
+        raise ValueError(f"policy {policy!r}: no module {top!r} in the working folder or on the import path "
+                         f"({len(folders)} folders: {', '.join(folders[:3])}, ...): run from the folder that "
+                         "holds it, or add its folder to PYTHONPATH")
+
+
 def entries_from(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     """Entries for ``--policy`` values: registered names, ``module:factory`` or checkpoint paths
     (``trust``: user checkpoints may be unpickled). A ``module:factory`` is not imported here: its
@@ -85,6 +102,7 @@ def entries_from(policies=(), trust: bool = False, imports=()) -> list[Entry]:
             module, _, attr = p.partition(":")
             if not module or not attr:
                 raise ValueError(f"policy {p!r}: expected module:factory (e.g. mypkg.control:make_lqr)")
+            _findable(module, p)
             out.append(Entry(p, "external", p, imports=tuple(imports)))
         elif p in BASELINES:
             out.append(_baseline(p, imports))

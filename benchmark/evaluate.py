@@ -13,9 +13,23 @@ from bearing_env import VectorBearingEnv
 from bearing_env.audit import Shadowed, audit_decentralisation
 from bearing_env.policy import PolicyRefused
 from bearing_env.rollout import rollout
-from bearing_env.scoring import (FAILED_RMS, FAILURES, METRICS, PRIMARY, SETTLING_THRESHOLD, SUCCESS_THRESHOLD,
-                                 EpisodeMetrics, episode_metrics, failed, log_rms, log_rms_error, rms, row_failed,
-                                 settling_time, succeeded)
+from bearing_env.scoring import (
+    FAILED_RMS,
+    FAILURES,
+    METRICS,
+    PRIMARY,
+    SETTLING_THRESHOLD,
+    SUCCESS_THRESHOLD,
+    EpisodeMetrics,
+    episode_metrics,
+    failed,
+    log_rms,
+    log_rms_error,
+    rms,
+    row_failed,
+    settling_time,
+    succeeded,
+)
 
 CURVE_POINTS = 300          # samples of the mean error curve a job returns
 REPLAY_FRAMES = 240         # frames of a replay job's episode

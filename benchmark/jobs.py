@@ -133,9 +133,8 @@ def fixed_episodes(cards: dict) -> set[str]:
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
     """Hash of the package sources and the shipped tuned gains: a shard from other code never matches."""
-    from bearing_env._numba_cache import _source_hash
-
     from baselines import TUNED_DIR
+    from bearing_env._numba_cache import _source_hash
 
     h = hashlib.sha256(_source_hash(("bearing_env", "baselines", "agents", "benchmark"), kernels_only=False).encode())
     for f in sorted(TUNED_DIR.glob("*.json")):

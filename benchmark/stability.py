@@ -22,7 +22,8 @@ import numpy as np
 from scipy import stats
 
 from bearing_env.io import staged_dir, write_json, write_text
-from bearing_env.registry import CONFIRMATION_SEEDS, TRACKS, suite as suite_items
+from bearing_env.registry import CONFIRMATION_SEEDS, TRACKS
+from bearing_env.registry import suite as suite_items
 
 from .aggregate import aggregate, ranked
 from .entries import all_entries, validate

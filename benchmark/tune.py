@@ -35,7 +35,8 @@ import numpy as np
 from baselines import make_baseline, tuned_path, tuning_space
 from bearing_env import VectorBearingEnv
 from bearing_env.io import ensure_file_writable, write_json
-from bearing_env.registry import members, suite as suite_items
+from bearing_env.registry import members
+from bearing_env.registry import suite as suite_items
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import Scenario
 from bearing_env.suite import FIT_FORMATIONS

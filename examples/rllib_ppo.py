@@ -18,8 +18,9 @@ import argparse
 
 
 def make_env(config: dict):
-    import bearing_env
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+
+    import bearing_env
 
     return ParallelPettingZooEnv(bearing_env.parallel_env(config["scenario"], horizon=config["horizon"]))
 

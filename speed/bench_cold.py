@@ -16,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 import time
+
 from timing import check_section, replace_section
 
 from bearing_env.io import machine

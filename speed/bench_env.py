@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 from numba import njit
+from timing import check_section, interleaved, marks, median_time, replace_section
 
 import bearing_env
 from baselines import AdaptiveBearingLaw
@@ -29,7 +30,6 @@ from bearing_env.core.elementary import sincos
 from bearing_env.io import machine
 from bearing_env.policy import spec_of
 from bearing_env.rollout import Uncompiled, rollout
-from timing import check_section, interleaved, marks, median_time, replace_section
 
 
 @njit(cache=True, error_model="numpy")

@@ -62,7 +62,6 @@ def job_seconds(scenario: str, repeats: int, names=None, slow=None) -> dict:
     """Seconds of one evaluate(job) per entry of ``names`` (default: ENTRIES) on ``scenario``, and with
     ``slow = (label, change)`` per RL entry whose checkpoints pass through ``change`` ("NAME (label)")."""
     from bearing_env import make_scenario
-
     from benchmark.entries import entries_from, rl_entries
     from benchmark.evaluate import evaluate
     from benchmark.jobs import Job
@@ -146,7 +145,6 @@ def table(repeats: int) -> list[str]:
     """The markdown section (between the MARK comments), printed as it goes."""
     from bearing_env import make_scenario
     from bearing_env.io import machine
-
     from benchmark.entries import rl_entries
 
     rl = {e.name: e for e in rl_entries() if e.name in ENTRIES}

@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from timing import interleaved, per_call
 
 import bearing_env
 from baselines import AdaptiveBearingLaw, ZeroPolicy
 from bearing_env.core import sensing
 from bearing_env.core.step import env_step, env_step_parallel, resolve
 from bearing_env.rollout import rollout
-from timing import interleaved, per_call
 
 B = 1024
 CASES = {"two-link, 10 substeps": dict(),

@@ -14,13 +14,13 @@ import time
 
 import numpy as np
 from numba import njit
+from timing import paired_args, paired_ratio
 
 import baselines.adaptive as adaptive
 import bearing_env
 from baselines import make_baseline
 from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.rollout import rollout
-from timing import paired_args, paired_ratio
 
 CASES = (("sampled-tuned", "case2_8khz", 10, None), ("sampled-tuned", "case2", 50, None),
          ("smooth+projection-tuned", "rand2d_f3_8khz", 10, None))  # (entry, scenario, worlds, control steps

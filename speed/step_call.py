@@ -12,13 +12,13 @@ import functools
 import time
 
 from numba import njit
+from timing import paired_args, paired_ratio
 
 import bearing_env
 from baselines import make_baseline
 from baselines.pid import pid_law
 from bearing_env.core.step import env_step, fused_rollout, step_world
 from bearing_env.rollout import rollout
-from timing import paired_args, paired_ratio
 
 CASES = (("case2_8khz", 10, 3000), ("case2_8khz", 1, 20000), ("gen2d@1000000", 1, 3000), ("gen3d@1000000", 1, 3000),
          ("case2", 50, 600))  # (scenario, worlds, control steps): the faithful track's batches and one world, the

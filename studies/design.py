@@ -24,7 +24,6 @@ from bearing_env.io import write_json, write_text
 from bearing_env.registry import TEST_SEEDS
 from bearing_env.rollout import rollout
 from bearing_env.scoring import succeeded
-
 from studies.heldout import fresh_scenarios
 
 VALIDATION_SEED = 5_000_000

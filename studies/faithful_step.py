@@ -16,7 +16,6 @@ from pathlib import Path
 
 from bearing_env.io import write_json, write_text
 from bearing_env.registry import make_scenario, suite
-
 from benchmark.aggregate import STEP_TOLERANCE, step_check
 from benchmark.entries import entries_from
 from benchmark.execute import run_jobs

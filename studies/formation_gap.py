@@ -53,8 +53,8 @@ def run_set(entry: str, dist: str, seen: bool, formations: int, episodes: int, o
     from bearing_env import VectorBearingEnv, make_scenario
     from bearing_env.registry import TEST_SEEDS
     from bearing_env.rollout import rollout
-    from benchmark.evaluate import env_kwargs
     from bearing_env.scoring import failed, succeeded
+    from benchmark.evaluate import env_kwargs
 
     seeds = list(TEST_SEEDS[:episodes])
     ks = range(offset, offset + formations)

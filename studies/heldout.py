@@ -15,10 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from bearing_env.io import write_json, write_text
-from bearing_env.scoring import row_failed
 from bearing_env.registry import TEST_SEEDS
 from bearing_env.scenarios import random_formation
-
+from bearing_env.scoring import row_failed
 from benchmark.aggregate import success_ci
 from benchmark.entries import entries_from
 from benchmark.execute import run_jobs

@@ -17,7 +17,6 @@ from bearing_env.certify import certify
 from bearing_env.io import write_json, write_text
 from bearing_env.rollout import rollout
 from bearing_env.scenarios import NO_SATURATION
-
 from benchmark.figures import formation_figure_panels
 
 RUNS = [  # (figure, scenario, horizon, variant, timing)

@@ -1,9 +1,9 @@
 """Bad input gets a ValueError that names the problem; the env never emits NaN or inf."""
+import badinput
 import numpy as np
 import pytest
 
 import bearing_env
-import badinput
 from bearing_env.paper import PAPER_TARGET
 
 

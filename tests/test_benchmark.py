@@ -4,13 +4,15 @@ import json
 import numpy as np
 import pytest
 
+from bearing_env.io import MARKER
+from bearing_env.registry import SCENARIOS, TRACKS, make_scenario, suite
 from bearing_env.rollout import Rollout
-from benchmark import aggregate as stats, entries, evaluate as metrics, execute, views
+from benchmark import aggregate as stats
+from benchmark import entries, execute, views
+from benchmark import evaluate as metrics
 from benchmark.entries import Entry
 from benchmark.jobs import jobs_for
-from bearing_env.io import MARKER
 from benchmark.leaderboard import leaderboard
-from bearing_env.registry import SCENARIOS, TRACKS, make_scenario, suite
 
 
 def test_settling_time_and_rms_on_known_signals():

@@ -67,8 +67,8 @@ def test_the_certificate_reads_true_for_every_case(capsys):
     claims `0 > inf … yes`; γ and β say δ_a = 0 asks nothing of them; the CLI says at which μ the
     theorem fails and that the certified share is at the best μ below μ̄. With accelerating leaders
     and λ̲(μ) ≤ 0 the γ row is n/a, not a requirement of inf."""
-    from benchmark.cli import main
     from bearing_env.certify import certify as cert
+    from benchmark.cli import main
 
     assert main(["certify", "--scenario", "examples/my_formation.toml"]) == 0
     out = capsys.readouterr().out

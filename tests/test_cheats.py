@@ -8,6 +8,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from cheats import CHEATS
 
 import bearing_env
 from bearing_env.audit import Shadowed
@@ -16,7 +17,6 @@ from bearing_env.rollout import rollout
 from benchmark.harness import OUTPUT_CAP, IsolatedPolicy, Refused, isolation, opaque_seed
 from benchmark.jobs import private_offset
 from benchmark.sandbox import UID_BASE
-from cheats import CHEATS
 
 SANDBOXED = isolation() == "sandbox"
 needs_sandbox = pytest.mark.skipif(not SANDBOXED, reason=f"the sandbox is unavailable here ({isolation()})")

@@ -10,8 +10,8 @@ compiling for a generic x86-64 instead of this host."""
 import json
 import os
 import subprocess
-from pathlib import Path
 import sys
+from pathlib import Path
 
 import pytest
 

@@ -1,11 +1,11 @@
 """Same seed, same episode: a full episode, batched and unbatched."""
 import numpy as np
 import pytest
+from helpers import bearing_pd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bearing_env
-from helpers import bearing_pd
 
 
 def rollout(scenario, seed, num_worlds=3, **kw):

@@ -99,8 +99,7 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
     from benchmark.aggregate import aggregate
     from benchmark.entries import Entry
     from benchmark.evaluate import evaluate, log_rms
-    from benchmark.jobs import jobs_for
-    from benchmark.jobs import fixed_episodes, scenario_cards
+    from benchmark.jobs import fixed_episodes, jobs_for, scenario_cards
     from benchmark.report import markdown
 
     with pytest.raises(ValueError, match="must be a FormationDistribution"):

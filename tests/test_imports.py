@@ -211,8 +211,9 @@ def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
-    import tomllib
     from pathlib import Path
+
+    import tomllib
 
     meta = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
     shipped = meta["tool"]["setuptools"]["packages"]["find"]["include"]
@@ -222,8 +223,9 @@ def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
 def test_torch_is_pinned_where_the_project_installs_itself_not_for_users():
     """make (and so CI) installs with constraints.txt, which pins the CPU wheel; the extras accept a range."""
     import re
-    import tomllib
     from pathlib import Path
+
+    import tomllib
 
     root = Path(__file__).resolve().parent.parent
     assert re.search(r"^torch==2\.13\.0$", (root / "constraints.txt").read_text(), re.M)

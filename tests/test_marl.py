@@ -10,8 +10,8 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("benchmarl")
 
-from agents import marl  # noqa: E402
 import bearing_env  # noqa: E402
+from agents import marl  # noqa: E402
 from agents.foreign import ForeignActor, describe  # noqa: E402
 from bearing_env.integrations.torchrl import GROUP, BearingTorchEnv  # noqa: E402
 from benchmark import entries  # noqa: E402

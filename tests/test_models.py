@@ -6,7 +6,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from bearing_env import FollowerModel, Scenario, VectorBearingEnv
-from bearing_env.core.models import KINDS, MODELS as REGISTERED, acceleration, gravity, mass_matrix
+from bearing_env.core.models import KINDS, acceleration, gravity, mass_matrix
+from bearing_env.core.models import MODELS as REGISTERED
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 # every registered model in every dimension it is defined for, at Θ away from its nominal (inside its box)

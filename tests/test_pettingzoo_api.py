@@ -5,8 +5,7 @@ import types
 
 import numpy as np
 import pytest
-from pettingzoo.test import (api_test, max_cycles_test, parallel_api_test, parallel_seed_test,
-                             render_test, state_test)
+from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test, state_test
 
 import bearing_env
 

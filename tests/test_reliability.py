@@ -347,3 +347,23 @@ def test_ctrl_c_ends_a_leaderboard_with_one_line_exit_130_and_the_old_output_int
     assert err.strip().splitlines() == ["bearing leaderboard: interrupted; earlier output is unchanged"], err
     assert (out / "leaderboard.md").read_text() == "the previous run"
     assert sorted(q.name for q in tmp_path.iterdir()) == [".lb.shards", "lb"]
+
+
+@pytest.mark.slow  # one sandboxed episode (~30 s)
+def test_a_module_factory_from_the_working_folder_runs_and_a_missing_one_is_refused_at_once(tmp_path, monkeypatch):
+    """`bearing ... --policy mymod:factory` finds mymod.py in the working folder (the followers, sandboxed, are
+    handed that folder read-only); a module on no path is refused in the parent, before any process starts,
+    naming the module."""
+    from benchmark import cli
+    from benchmark.entries import entries_from
+
+    (tmp_path / "mymod.py").write_text("from baselines import make_baseline\n\n\ndef factory():\n"
+                                       "    return make_baseline('pd')\n")
+    os.chmod(tmp_path, 0o755)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p and os.path.realpath(p) != str(tmp_path.resolve())])
+    with pytest.raises(ValueError, match="no module 'mymod' in the working folder or on the import path"):
+        entries_from(["mymod:factory"])  # not on this process's path: refused without starting anything
+    assert cli.main(["rollout", "--policy", "nosuchmod:factory", "--scenario", "smoke_noise", "--out", "o"]) == 2
+    assert cli.main(["rollout", "--policy", "mymod:factory", "--scenario", "smoke_noise", "--out", "o"]) == 0
+    assert json.loads((tmp_path / "o" / "smoke_noise_mymod-factory.json").read_text())["finite"]

@@ -537,9 +537,8 @@ def test_the_memory_probe_sees_pd_rest_below_its_targets_and_the_adaptive_law_on
 def test_warmup_compiles_every_shipped_rl_entry_once_and_the_residuals_after_their_base_laws():
     """bearing warmup's RL groups: each shipped entry's first checkpoint in exactly one group, the
     residuals (whose drivers link their base's law) in the group that starts after the laws."""
-    from benchmark.warmup import rl_groups
-
     from agents.ship import CHECKPOINTS
+    from benchmark.warmup import rl_groups
 
     alone, residual = rl_groups()
     names = [Path(p).parent.name for p in alone + residual]

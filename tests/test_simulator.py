@@ -1,10 +1,10 @@
 """Simulator settings: paper-faithful and 100 Hz timing, integrators, exact leader motion."""
 import numpy as np
 import pytest
+from helpers import bearing_pd
 
 import bearing_env
 from bearing_env.core.leaders import CallableMotion, TanhSine
-from helpers import bearing_pd
 
 
 def run(env, seconds):

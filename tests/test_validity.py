@@ -30,8 +30,7 @@ def test_prior_enters_the_parameter_term_of_V0():
 
 def test_every_default_scenario_but_case1_has_distinct_episodes():
     from benchmark.entries import Entry
-    from benchmark.jobs import jobs_for
-    from benchmark.jobs import scenario_cards
+    from benchmark.jobs import jobs_for, scenario_cards
 
     cards = scenario_cards(jobs_for([Entry("zero", "analytic", "zero")], "default"))
     assert [n for n, c in cards.items() if not c["distinct_episodes"]] == ["case1"]

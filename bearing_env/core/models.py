@@ -23,7 +23,6 @@ import numpy as np
 from numba import njit
 
 from .elementary import cos, sin, sincos
-
 from .vec3 import vec
 
 TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2

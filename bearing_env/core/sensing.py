@@ -13,7 +13,6 @@ import numpy as np
 from numba import njit
 
 from .elementary import cos, log
-
 from .vec3 import dot, load, nan_to_zero, sub
 
 

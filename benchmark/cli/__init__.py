@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from . import certify, leaderboard, rollout, scenarios, stability, train, tune, warmup
@@ -37,6 +38,8 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
+    if "" not in sys.path and os.getcwd() not in sys.path:  # a module:factory from the working folder, as with
+        sys.path.append(os.getcwd())                         # `python -m`, after the installed packages
     try:
         for m in args.imports:
             try:

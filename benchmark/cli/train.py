@@ -4,8 +4,8 @@ from __future__ import annotations
 import sys
 
 from agents.algos import ALGOS
-from agents.recipe import RECIPE as R
 from agents.recipe import ABLATIONS, RUNS, fields
+from agents.recipe import RECIPE as R
 from bearing_env.vector import REWARD_KINDS
 
 from .common import COUNT, DEGREE, FINITE, NONNEGATIVE, POSITIVE, SEED, command, progress_arg
