@@ -23,8 +23,8 @@ from benchmark.entries import entries_from
 from benchmark.execute import run_jobs
 from benchmark.jobs import Job
 
-ENTRIES = ("pd-tuned", "pid-tuned", "pid-gated-tuned", "smooth+projection-tuned", "sampled-tuned",
-           "sampled+prior-tuned")
+ENTRIES = ("pd-tuned", "pid-tuned", "pid-gated-tuned", "smooth+projection-tuned", "smooth+projection+prior-tuned",
+           "sampled-tuned", "sampled+prior-tuned")
 BASE_SEED = 7_000_000
 
 
