@@ -102,8 +102,8 @@ def entries_from(policies=(), trust: bool = False, imports=()) -> list[Entry]:
             module, _, attr = p.partition(":")
             if not module or not attr:
                 raise ValueError(f"policy {p!r}: expected module:factory (e.g. mypkg.control:make_lqr)")
+            out.append(Entry(p, "external", p, imports=tuple(imports)))  # its name checked first
             _findable(module, p)
-            out.append(Entry(p, "external", p, imports=tuple(imports)))
         elif p in BASELINES:
             out.append(_baseline(p, imports))
         else:

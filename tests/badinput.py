@@ -422,6 +422,9 @@ CASES: list[Case] = [
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['=HYPERLINK(1):x'])",
       "starting with a letter, a digit or '_'"),
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:' + 'x' * 200])", "1 to 100"),
+    # issue 48, item 3: a module:factory whose module is on no path is refused in the parent, naming it
+    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['no_such_module_here:factory'])",
+      "no module 'no_such_module_here' in the working folder or on the import path"),
     C("register_scenario", "bearing_env.register_scenario('a|b', lambda: make_scenario('paper_case1'), "
       "tags=('test',))", "scenario name 'a|b' is not a safe name"),
     C("register_scenario", "bearing_env.register_scenario('<script>', lambda: make_scenario('paper_case1'))",
