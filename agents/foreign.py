@@ -29,10 +29,12 @@ weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identit
 library's action map: TorchRL/BenchMARL ``tanh_normal``, u = u_max tanh(loc); RLlib ``unsquash``,
 u = u_max clip(mean, -1, 1); ``identity``: loc in newtons, clipped to ±u_max by the env; features: all, or
 ``no_position``, an actor trained without its own absolute position, e.g. on a ``BearingTask`` with
-``features: no_position``). :func:`describe` writes it. ``training`` is the run's record (its ``seed``
-names the training seed of the leaderboard's rows; :mod:`agents.marl` writes it, with the budget the
-leaderboard shows). A folder of ``.pt`` files, one per training seed, is one entry. The observation is the env's own
-(``bearing_env`` default spaces, not ``normalized``); the layout is read from the first layer's width.
+``features: no_position``; ``"observation": "raw" | "normalized"``, the spaces it was trained on: the
+leaderboard feeds raw observations, so a ``normalized`` actor is refused by name, and a checkpoint with no
+JSON is assumed raw with a warning). :func:`describe` writes it, the observation always. ``training`` is
+the run's record (its ``seed`` names the training seed of the leaderboard's rows; :mod:`agents.marl`
+writes it, with the budget the leaderboard shows). A folder of ``.pt`` files, one per training seed, is
+one entry. The layout is read from the first layer's width.
 """
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ import json
 import math
 import pickle
 import re
+import warnings
 from pathlib import Path
 from typing import NamedTuple
 
@@ -59,6 +62,7 @@ from .compiled import dense, pack
 LIBRARIES = ("torchrl", "benchmarl", "rllib")
 ACTIVATIONS = ("tanh", "relu", "elu", "identity")  # between layers (mlp_law's codes: their index)
 ACTIONS = ("tanh_normal", "unsquash", "identity")
+OBSERVATIONS = ("raw", "normalized")  # what the actor was trained on: bearing_env's default spaces, or normalized=True
 DEFAULT_ACTION = {"torchrl": "tanh_normal", "benchmarl": "tanh_normal", "rllib": "unsquash"}
 RLLIB_STATE = "module_state.pkl"
 _PARAM = re.compile(r"^(?P<prefix>.*)\.(?P<k>\d+)\.(?P<kind>weight|bias)$")
@@ -84,13 +88,14 @@ def files(path) -> list[Path]:
 
 
 def describe(path, name: str | None = None, activation: str = "tanh", action: str | None = None,
-             features: str = "all") -> Path:
-    """Write the JSON beside checkpoint ``path`` (see the module docstring); returns its path."""
+             features: str = "all", observation: str = "raw") -> Path:
+    """Write the JSON beside checkpoint ``path`` (see the module docstring), its observation convention
+    always stated; returns its path."""
     p = Path(path)
     if not is_foreign(p):
         raise ValueError(f"{p}: not a TorchRL/BenchMARL .pt file or an RLlib module folder ({RLLIB_STATE})")
     cfg = {"name": name or default_name(p), "activation": activation, **({"action": action} if action else {}),
-           **({"features": features} if features != "all" else {})}
+           **({"features": features} if features != "all" else {}), "observation": observation}
     _check_config(cfg, p)
     out = config_file(p)
     with atomic_path(out) as tmp:
@@ -112,18 +117,28 @@ def read_config(path) -> dict:
     not read."""
     p = Path(path)
     cfg_file = config_file(p)
+    if not cfg_file.exists():
+        warnings.warn(f"{p}: no {cfg_file.name} beside it, so its observation convention is assumed: raw "
+                      "(bearing_env's default spaces); agents.foreign.describe(path, observation=...) records it",
+                      UserWarning, stacklevel=2)
     cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
     if not isinstance(cfg, dict):
         raise ValueError(f"{cfg_file}: not a JSON object")
     _check_config(cfg, p)
+    if cfg.get("observation", "raw") == "normalized":
+        raise ValueError(f"{cfg_file}: the actor was trained on normalized observations (normalized=True), and the "
+                         "leaderboard feeds foreign actors bearing_env's raw observations: it would be ranked on "
+                         "inputs it never saw. Train it on the default spaces (normalized=False) to rank it")
     return {"name": default_name(p), **cfg}
 
 
 def _check_config(cfg: dict, path: Path) -> None:
-    unknown = sorted(set(cfg) - {"name", "activation", "action", "features", "training"})
+    unknown = sorted(set(cfg) - {"name", "activation", "action", "features", "observation", "training"})
     if unknown:
         raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action, features, "
-                         "training")
+                         "observation, training")
+    if cfg.get("observation", "raw") not in OBSERVATIONS:
+        raise ValueError(f"{config_file(path)}: observation {cfg['observation']!r} is not one of {list(OBSERVATIONS)}")
     if cfg.get("features", "all") not in FEATURES:
         raise ValueError(f"{config_file(path)}: features {cfg['features']!r} is not one of {list(FEATURES)}")
     if not isinstance(cfg.get("training", {}), dict):

@@ -127,7 +127,7 @@ def actor_config(name: str) -> dict:
     """What the recipe's actor's weights cannot say (agents.foreign's JSON): its activation, its action map
     (TanhNormal's u_max tanh(loc), or the Gaussian's loc in newtons, clipped to ±u_max by the env) and features."""
     return {"name": name, "activation": "tanh", "action": "tanh_normal" if RECIPE["tanh"] else "identity",
-            "features": RECIPE["features"]}
+            "features": RECIPE["features"], "observation": "raw"}
 
 
 class Select(Callback):

@@ -422,6 +422,11 @@ CASES: list[Case] = [
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['=HYPERLINK(1):x'])",
       "starting with a letter, a digit or '_'"),
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:' + 'x' * 200])", "1 to 100"),
+    # issue 48, item 1: an actor trained on normalized observations would be fed raw ones: refused, naming the file
+    C("entries_from", "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'normalized'}))",
+      r"actor\.json: the actor was trained on normalized observations", "torch"),
+    C("entries_from", "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'float32'}))",
+      r"observation 'float32' is not one of \['raw', 'normalized'\]", "torch"),
     # issue 48, item 3: a module:factory whose module is on no path is refused in the parent, naming it
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['no_such_module_here:factory'])",
       "no module 'no_such_module_here' in the working folder or on the import path"),

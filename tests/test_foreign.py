@@ -153,6 +153,20 @@ def test_every_activation_and_action_map_is_the_dense_chain_on_each_followers_ow
     np.testing.assert_allclose(_ours(path, "case2", obs), want, rtol=1e-12, atol=1e-12)
 
 
+def test_an_actor_states_the_observations_it_was_trained_on(tmp_path):
+    """describe() always records the observation convention; an actor without a JSON is assumed raw, and says
+    so; one trained on normalized observations is refused by name, not ranked on raw ones."""
+    from agents.foreign import read_config
+    from benchmark.entries import entries_from, validate
+
+    path = _tiny_pt(tmp_path / "a.pt")
+    with pytest.warns(UserWarning, match="observation convention is assumed: raw"):
+        read_config(path)
+    assert json.loads(describe(path).read_text())["observation"] == "raw"
+    describe(path, observation="normalized")
+    with pytest.raises(ValueError, match="a.json: the actor was trained on normalized observations"):
+        validate(entries_from([str(path)]))
+
 def test_an_actor_runs_in_the_compiled_loop_with_the_episodes_of_the_step_by_step_loop(tmp_path):
     from bearing_env.rollout import Uncompiled, rollout
 
