@@ -134,3 +134,19 @@ def test_the_ranks_ratios_and_rates_quoted_in_docs_rl_are_the_committed_pages():
             f"{iqm['pd-tuned|noise_3deg']:.3f} m") in doc
     assert (f"`gen3d` {iqm['rl:residual-pd|gen3d']:.2f} m against 0.65 m for the PD gains it acts on" in doc
             and f"leave {iqm['pd-tuned|gen3d']:.3f} m" in doc)
+
+
+def test_the_rank_stability_quoted_in_docs_rl_is_the_committed_pages():
+    """docs/rl.md's stability paragraph: the second draw's and the confirmation set's Spearman per track, the
+    second draw's nominal leaders and its flips, from docs/stability and docs/confirm."""
+    doc = _doc("docs/rl.md")
+    st = json.loads((ROOT / "docs" / "stability" / "stability.json").read_text())["tracks"]
+    cf = json.loads((ROOT / "docs" / "confirm" / "confirmation.json").read_text())["tracks"]
+    top = {t: f"{st[t]['spearman_top']:.2f}" for t in st}
+    assert top["shift"] == top["stress"] and (f"Spearman of {top['generalisation']} on generalisation, "
+                                              f"{top['adaptation']} on adaptation and {top['shift']} on shift "
+                                              f"and stress, but {top['nominal']} on nominal") in doc
+    assert not st["nominal"]["flips"] and (f"(`{st['nominal']['second'][0]}` first there, "
+                                           f"`{st['nominal']['second'][1]}` second)") in doc
+    assert (f"(Spearman {cf['generalisation']['spearman_all']:.2f} on generalisation, "
+            f"{cf['adaptation']['spearman_all']:.2f} on adaptation, {cf['shift']['spearman_all']:.2f} on shift)") in doc
