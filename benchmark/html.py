@@ -229,7 +229,9 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
             body.append(f'<p><img src="curves_{t}.png" alt="{t}: error curves of the top entries"></p>')
     body += _private_section(agg, meta)
     body += ['<h2 id="replays">Replays</h2>',
-             '<p class="small">Each track\'s first-ranked entry on the first episode of its first scenario: leaders '
+             '<p class="small">Each track\'s first-ranked entry'
+             + (f' and {_e(", ".join(meta["show"]))} (<code>--show</code>)' if meta.get("show") else "")
+             + ' on the first episode of its first scenario: leaders '
              "red, followers blue, targets p*(t) as rings, graph edges grey (3-D formations drawn in x–y).</p>"]
     for k, r in enumerate(replays):
         body.append(f'<div class="replay"><div><b>{_e(r["track"])}</b>: {_e(r["entry"])} on {_e(r["scenario"])} '
@@ -247,17 +249,21 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
             "\n</body></html>\n")
 
 
-def replay_jobs(agg: dict, jobs) -> list:
+def replay_jobs(agg: dict, jobs, show=()) -> list:
     """The episodes the page replays, as evaluate jobs (``Job.replay``, run by the executor like any job):
-    each track's first-ranked entry on the first episode of the track's first scenario (for a
-    distribution, its first formation)."""
+    each track's first-ranked entry, then each entry named in ``show``, on the first episode of the track's
+    first scenario (for a distribution, its first formation)."""
     out = []
     for t in TRACKS:
         top = ranked(agg, t)
-        job = next((j for j in jobs if top and not j.refined and j.track == t and j.entry.name == top[0]["entry"]),
-                   None)
-        if job is not None:
-            out.append(dataclasses.replace(job, seeds=job.seeds[:1], replay=True))
+        if not top:
+            continue
+        first = next(j for j in jobs if not j.refined and j.track == t and j.entry.name == top[0]["entry"])
+        for name in dict.fromkeys([top[0]["entry"], *show]):
+            job = next((j for j in jobs if not j.refined and j.track == t and j.entry.name == name
+                        and j.scenario.name == first.scenario.name), None)
+            if job is not None:
+                out.append(dataclasses.replace(job, seeds=first.seeds[:1], replay=True))
     return out
 
 

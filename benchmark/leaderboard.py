@@ -84,12 +84,13 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                 workers: int | None = None, progress: bool = True, command: str = "", imports=(),
                 trust: bool = False, executor: str = "local", address: str | None = None,
                 formations: int = FORMATIONS, private: bool = True, private_seed: int | None = None,
-                private_episodes: int = PRIVATE_EPISODES, against=None) -> dict:
+                private_episodes: int = PRIVATE_EPISODES, against=None, show=()) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split (``formations`` per distribution; ``quick``: the
     quick suite, 5 seeds and 5 formations);
     writes the report (markdown, a static HTML page, JSON, CSV, plots) into ``out`` whole or not at all,
-    prints the table, returns the aggregate.
+    prints the table, returns the aggregate. Entries named in ``show`` are drawn in every track's error
+    curves and replayed beside each track's winner.
 
     With submitted entries (``policies`` that are not shipped) and ``private``, every entry also runs on
     the private draw: ``private_episodes`` episodes per scenario (formations per distribution) from the
@@ -112,6 +113,10 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         entries = [e for e in entries if e.name not in on_page]
         if not entries:
             raise ValueError(f"every entry is already on {against}: give a --policy to rank against it")
+    unknown = sorted(set(show) - {e.name for e in entries} - on_page)
+    if unknown:
+        raise ValueError(f"--show {', '.join(unknown)}: not an entry of this board (entry names as the table gives "
+                         "them, e.g. pd-tuned, rl:ppo-integral)")
     validate(entries)
     jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations)
     if against is not None and {j.label for j in jobs} - {r["scenario"] for r in committed}:
@@ -152,7 +157,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                             "submitted": sorted(submitted), "scenarios": sorted({j.label for j in todo}),
                             "left_out_fixed": sorted(fixed),
                             "episodes": len({(r["scenario"], r["seed"]) for r in hidden["episodes"]})}
-        replays = [r["replay"] for r in run_jobs(replay_jobs(agg, page_jobs + jobs), workers, progress, imports,
+        replays = [r["replay"] for r in run_jobs(replay_jobs(agg, page_jobs + jobs, show), workers, progress, imports,
                                                  desc="replays", executor=executor, address=address)
                    if r["replay"] is not None]
         meta = {"suite": suite, "episodes": len(agg["episodes"]),
@@ -165,7 +170,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
                 "machine": machine(), "versions": versions(), "code_version": code_version(),
                 "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
                 "conditions": {e.name: conditions(e) for e in entries},
-                "private_draw": private_meta,
+                "private_draw": private_meta, **({"show": list(show)} if show else {}),
                 "against": None if against is None else {
                     "page": str(against), "code_version": board["meta"].get("code_version"),
                     "entries_run": [e.name for e in entries],
@@ -173,7 +178,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         if against is not None:
             meta["conditions"] = board["meta"].get("conditions", {}) | meta["conditions"]
             meta["episodes"] = len(agg["episodes"])
-        md, files = write_report(tmp, agg, results, meta, cards, replays)
+        md, files = write_report(tmp, agg, results, meta, cards, replays, show)
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     if secret is not None:

@@ -323,7 +323,7 @@ def track_curves(results: list[dict]) -> dict[tuple[str, str], dict]:
     return {key: mean_curve(cs) for key, cs in per.items()}
 
 
-def plots(agg: dict, results: list[JobResult], out: Path) -> list[str]:
+def plots(agg: dict, results: list[JobResult], out: Path, show=()) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -367,7 +367,7 @@ def plots(agg: dict, results: list[JobResult], out: Path) -> list[str]:
     curves = track_curves(results)
     for t in tracks:
         scen = next(r["scenario"] for r in results if r["track"] == t)
-        top = [r["entry"] for r in ranked(agg, t)[:4]]
+        top = list(dict.fromkeys([r["entry"] for r in ranked(agg, t)[:4]] + list(show)))  # + the --show entries
         fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=110)
         for e in top:
             c = curves.get((e, scen))
@@ -423,14 +423,14 @@ def read_page(folder) -> tuple[list[JobResult], dict]:
 
 
 def write_report(out: Path, agg: dict, results: list[JobResult], meta: dict, cards: dict,
-                 replays: list[dict] = ()) -> tuple[str, list[str]]:
+                 replays: list[dict] = (), show=()) -> tuple[str, list[str]]:
     """Write leaderboard.md / .json / .html, episodes.csv / .json, the plots and a manifest into ``out``
     (a staged folder); returns the markdown and the plot files. ``replays``: the episodes the HTML page
     replays (benchmark.evaluate.replay_record's, of benchmark.html.replay_jobs)."""
     from .html import html_page
 
     md = markdown(agg, meta, cards)
-    files = plots(agg, results, out)
+    files = plots(agg, results, out, show)
     write_text(out / "leaderboard.html", html_page(agg, meta, files, list(replays)))
     write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
     write_json(out / "episodes.json", agg["episodes"])

@@ -124,6 +124,26 @@ def test_a_jobs_rows_are_episode_rows():
     for row in res["rows"]:
         assert metrics.EpisodeRow.__required_keys__ <= set(row) <= declared, set(row) ^ declared
 
+def test_show_draws_and_replays_a_named_entry_on_every_track(tmp_path, monkeypatch):
+    """--show ENTRY: the entry's curve on every track's figure and its replay beside each track's winner, on the
+    winner's episode; a name that is no entry of the board is refused before any job runs."""
+    import re
+
+    keep = ("pd", "smooth", "zero")
+    monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry(n, "analytic", n) for n in keep])
+    monkeypatch.setattr(entries, "rl_entries", lambda *a, **k: [])
+    with pytest.raises(ValueError, match="--show nope: not an entry of this board"):
+        leaderboard("smoke", tmp_path / "bad", workers=1, progress=False, show=["nope"])
+    assert not (tmp_path / "bad").exists()
+    res = leaderboard("smoke", tmp_path / "lb", workers=1, progress=False, show=["zero"])
+    page = (tmp_path / "lb" / "leaderboard.html").read_text()
+    replays = json.loads(re.search(r'<script type="application/json" id="replay-data">(.*?)</script>', page, re.S)[1])
+    for t in ("nominal", "stress"):
+        mine = [r for r in replays if r["track"] == t]
+        assert [r["entry"] for r in mine] == [stats.ranked(res["aggregate"], t)[0]["entry"], "zero"]
+        assert mine[0]["seed"] == mine[1]["seed"] and mine[0]["scenario"] == mine[1]["scenario"]
+    assert res["meta"]["show"] == ["zero"] and "and zero (<code>--show</code>)" in page
+
 @pytest.mark.slow
 def test_parallel_run_equals_serial_run():
     field = [Entry("pd", "analytic", "pd"), Entry("zero", "analytic", "zero")]

@@ -34,6 +34,9 @@ def add(sub) -> None:
                     help="rank the --policy entries among a written page's (e.g. docs/leaderboard) without rerunning "
                          "it: only entries not on the page run, a sample of its jobs is rerun and must match its rows "
                          "bit for bit")
+    lb.add_argument("--show", action="append", default=[], metavar="ENTRY",
+                    help="also draw this entry's error curves on every track and replay it beside each track's winner "
+                         "(repeatable; an entry name as the table gives it)")
     lb.add_argument("--no-private", dest="private", action="store_false",
                     help="no private draw for submitted entries (a run meant to be repeated seed for seed)")
     trust_arg(lb)
@@ -47,7 +50,7 @@ def run(args) -> int:
                       command=command_line(args), imports=args.imports, trust=args.trust_checkpoint,
                       progress=args.progress, executor=args.executor, address=args.address,
                       formations=args.formations, private=args.private, private_seed=args.private_seed,
-                      against=args.against)
+                      against=args.against, show=args.show)
     print(f"wrote leaderboard.md, leaderboard.html, leaderboard.json, episodes.csv/json and {len(res['files'])} plots "
           f"to {args.out}/ in {res['meta']['wall_time_s']:.0f} s")
     return 0
