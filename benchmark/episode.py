@@ -12,7 +12,7 @@ from bearing_env.io import ensure_writable, write_json
 from bearing_env.rollout import rollout
 
 from .entries import Entry, entries_from
-from .evaluate import policy_and_env
+from .evaluate import first_policy_and_env
 from .figures import formation_figure_panels
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
@@ -35,7 +35,7 @@ def prepare(scenario="paper_case1", policy: str = "smooth+projection", horizon: 
     entry = entries_from([policy], trust=trust)[0]
     agent = entry.load()
     if entry.kind == "rl":
-        usable = next((b for make in entry.factories() if (b := policy_and_env(make, env.scenario)) is not None), None)
+        usable = first_policy_and_env(entry, env.scenario)
         if usable is None:
             agent.obs_max_degree(env.scenario)  # raises, saying why
         agent, env = usable

@@ -96,6 +96,13 @@ def policy_and_env(make, scenario, num_worlds: int = 1, **options):
     return policy, VectorBearingEnv(scenario, num_worlds=num_worlds, **kwargs, **options)
 
 
+def first_policy_and_env(entry, scenario, **options):
+    """:func:`policy_and_env` of the entry's first factory (an RL entry: the lowest training seed) whose policy
+    can act on ``scenario``, or None if none can."""
+    return next((b for make in entry.factories() if (b := policy_and_env(make, scenario, **options)) is not None),
+                None)
+
+
 def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict:
     """The mean of (t, error) curves, one per training run: on the longest run's times, each curve
     holding its last value after its episodes ended (their worlds stay frozen)."""
@@ -173,7 +180,7 @@ def replay(job) -> JobResult:
     """A replay job: the entry's first policy that can act on the job's scenario, rolled out from its first
     seed with every agent's position recorded; ``{"replay": replay_record(...)}`` (None if none can act)."""
     s, seed = job.scenario, job.seeds[0]
-    built = next((b for make in job.entry.factories() if (b := policy_and_env(make, s)) is not None), None)
+    built = first_policy_and_env(job.entry, s)
     if built is None:
         return {"replay": None}
     policy, env = built
@@ -201,5 +208,5 @@ def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edge
 
 __all__ = ["AUDIT_STEPS", "CURVE_POINTS", "EpisodeMetrics", "EpisodeRow", "JobResult", "FAILED_RMS", "FAILURES",
            "METRICS", "PRIMARY", "REPLAY_FRAMES", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD", "env_kwargs",
-           "episode_metrics", "evaluate", "failed", "log_rms", "log_rms_error", "mean_curve", "policy_and_env",
-           "replay", "replay_record", "rms", "row_failed", "settling_time", "succeeded"]
+           "episode_metrics", "evaluate", "failed", "first_policy_and_env", "log_rms", "log_rms_error", "mean_curve",
+           "policy_and_env", "replay", "replay_record", "rms", "row_failed", "settling_time", "succeeded"]

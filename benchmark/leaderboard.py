@@ -178,7 +178,7 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         if against is not None:
             meta["conditions"] = board["meta"].get("conditions", {}) | meta["conditions"]
             meta["episodes"] = len(agg["episodes"])
-        md, files = write_report(tmp, agg, results, meta, cards, replays, show)
+        md, files = write_report(tmp, agg, results, meta, cards, replays)
     shutil.rmtree(shards, ignore_errors=True)  # the run is complete: nothing left to resume
     print(md)
     if secret is not None:

@@ -423,14 +423,15 @@ def read_page(folder) -> tuple[list[JobResult], dict]:
 
 
 def write_report(out: Path, agg: dict, results: list[JobResult], meta: dict, cards: dict,
-                 replays: list[dict] = (), show=()) -> tuple[str, list[str]]:
+                 replays: list[dict] = ()) -> tuple[str, list[str]]:
     """Write leaderboard.md / .json / .html, episodes.csv / .json, the plots and a manifest into ``out``
     (a staged folder); returns the markdown and the plot files. ``replays``: the episodes the HTML page
-    replays (benchmark.evaluate.replay_record's, of benchmark.html.replay_jobs)."""
+    replays (benchmark.evaluate.replay_record's, of benchmark.html.replay_jobs); the entries of ``meta["show"]``
+    are drawn in every track's curves too."""
     from .html import html_page
 
     md = markdown(agg, meta, cards)
-    files = plots(agg, results, out, show)
+    files = plots(agg, results, out, meta.get("show", ()))
     write_text(out / "leaderboard.html", html_page(agg, meta, files, list(replays)))
     write_text(out / "episodes.csv", episodes_csv(agg["episodes"]))
     write_json(out / "episodes.json", agg["episodes"])
