@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: check test test-slow lint leaderboard smoke leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: check test test-slow lint format leaderboard smoke leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -66,10 +66,16 @@ stability: $(VENV)/.dev
 confirm: $(VENV)/.dev
 	$(BIN)/bearing stability --confirmation --suite default --first docs/leaderboard --out docs/confirm
 
-# ruff (rule set in pyproject.toml) on the code, mypy on the public API (bearing_env's package surface)
+# ruff (rule set in pyproject.toml, import order included) and ruff's formatter on the code, mypy on the public API
+# (bearing_env's package surface); `make format` rewrites the files the format check names
 lint: $(VENV)/.dev
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+
+format: $(VENV)/.dev
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
 
 # studies/: the work behind the benchmark's choices, not shipped in the wheel
 # the paper's Section IV: figures and summary (committed copy in docs/reproduce/)
@@ -164,17 +170,17 @@ bench: $(VENV)/.dev
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
 # time to competence: the from-scratch recipe of the checkpoints shipped before the encoder change, retrained on their train scenarios (2-D
-# and 3-D, 3 seeds, two runs at once) against their curves (speed/ttc_before/), beside pd-tuned's validation
-# objective -> docs/time_to_competence.png
-TTC_2D := --scenario case1_random_start case2_train rand2d_f5_train rand2d_f8_train rand2d_f10_train \
-          case1_tanh_train unequal_arms_train noise_2deg_train --num-worlds 2 --timesteps 1500000
-TTC_3D := --scenario rand3d_f6_train gravity3d_f5_train --num-worlds 4 --timesteps 2000000
+# and 3-D, 3 seeds, two runs at once; scenarios and worlds read from their configs there) against their curves
+# (speed/ttc_before/), beside pd-tuned's validation objective -> docs/time_to_competence.png
+TTC_STEPS_2D := 1500000
+TTC_STEPS_3D := 2000000
 time-to-competence: $(VENV)/.dev
 	$(MAKE) -j2 $(OUT)/ttc/ppo-deepsets-d2/seeds.json $(OUT)/ttc/ppo-deepsets-d3/seeds.json
 	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc --out docs/time_to_competence.png
 
 $(OUT)/ttc/ppo-deepsets-d%/seeds.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RECIPE) --action-bound 1 --name ppo-deepsets $(TTC_$*D) --seeds 0-2 --eval-every 200000 \
+	$(BIN)/bearing train $(RECIPE) --action-bound 1 --name ppo-deepsets \
+	  $(shell $(BIN)/python speed/time_to_competence.py --train-args ppo-deepsets-d$*) --timesteps $(TTC_STEPS_$*D) --seeds 0-2 --eval-every 200000 \
 	  --out $(@D)
 
 # the cold and warm `make leaderboard` (three leaderboards): its section of docs/performance.md

@@ -8,6 +8,7 @@ whether it is off-policy (a replay buffer; twin critics), and its default hyperp
 here (docs/architecture.md, "Adding an RL algorithm"). Importing this module imports neither torch
 nor SB3.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -17,30 +18,60 @@ from dataclasses import dataclass, field
 @dataclass(frozen=True)
 class Algo:
     name: str
-    module: str                 # where the class is (stable_baselines3, sb3_contrib)
+    module: str  # where the class is (stable_baselines3, sb3_contrib)
     cls: str
-    policy: str                 # the SB3 policy class name it is built with
+    policy: str  # the SB3 policy class name it is built with
     hyperparameters: dict = field(default_factory=dict)
-    recurrent: bool = False     # the policy holds a recurrent state (LSTM): no decision period
-    off_policy: bool = False    # a replay buffer and twin critics (no n_steps / n_epochs)
-    deepsets: bool = False      # offers the permutation-invariant set policy (an actor-critic with a shared extractor)
+    recurrent: bool = False  # the policy holds a recurrent state (LSTM): no decision period
+    off_policy: bool = False  # a replay buffer and twin critics (no n_steps / n_epochs)
+    deepsets: bool = False  # offers the permutation-invariant set policy (an actor-critic with a shared extractor)
 
     def load(self):
         """The SB3 class (imports its library)."""
         return getattr(importlib.import_module(self.module), self.cls)
 
 
-PPO = dict(n_steps=256, batch_size=1024, n_epochs=10, learning_rate=3e-4, gamma=0.995, gae_lambda=0.95,
-           clip_range=0.2, policy_kwargs=dict(net_arch=[128, 128], log_std_init=-1.0))
+PPO = dict(
+    n_steps=256,
+    batch_size=1024,
+    n_epochs=10,
+    learning_rate=3e-4,
+    gamma=0.995,
+    gae_lambda=0.95,
+    clip_range=0.2,
+    policy_kwargs=dict(net_arch=[128, 128], log_std_init=-1.0),
+)
 
-ALGOS: dict[str, Algo] = {a.name: a for a in (
-    Algo("ppo", "stable_baselines3", "PPO", "MlpPolicy", PPO, deepsets=True),
-    Algo("recurrent_ppo", "sb3_contrib", "RecurrentPPO", "MlpLstmPolicy",
-         dict(PPO, policy_kwargs=dict(net_arch=[128], lstm_hidden_size=64, log_std_init=-1.0)), recurrent=True),
-    Algo("sac", "stable_baselines3", "SAC", "MlpPolicy",
-         dict(buffer_size=200_000, learning_starts=5_000, batch_size=256, gamma=0.995, train_freq=1, gradient_steps=4,
-              policy_kwargs=dict(net_arch=[128, 128])), off_policy=True),
-)}
+ALGOS: dict[str, Algo] = {
+    a.name: a
+    for a in (
+        Algo("ppo", "stable_baselines3", "PPO", "MlpPolicy", PPO, deepsets=True),
+        Algo(
+            "recurrent_ppo",
+            "sb3_contrib",
+            "RecurrentPPO",
+            "MlpLstmPolicy",
+            dict(PPO, policy_kwargs=dict(net_arch=[128], lstm_hidden_size=64, log_std_init=-1.0)),
+            recurrent=True,
+        ),
+        Algo(
+            "sac",
+            "stable_baselines3",
+            "SAC",
+            "MlpPolicy",
+            dict(
+                buffer_size=200_000,
+                learning_starts=5_000,
+                batch_size=256,
+                gamma=0.995,
+                train_freq=1,
+                gradient_steps=4,
+                policy_kwargs=dict(net_arch=[128, 128]),
+            ),
+            off_policy=True,
+        ),
+    )
+}
 
 
 def algo(name) -> Algo:

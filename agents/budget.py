@@ -1,5 +1,6 @@
 """An RL run's budget in world-episodes, from its checkpoint config alone (no torch): what the
 leaderboard's budget column, the search records and the RL report count learning in."""
+
 from __future__ import annotations
 
 import functools
@@ -17,8 +18,10 @@ def episodes_played(config: dict):
     (a collision, a divergence) are counted at full length, so this is a lower bound."""
     period = config.get("decision_period")
     overrides = json.dumps(config.get("overrides", {}), sort_keys=True)
-    per_decision = sum(config["num_worlds"] * (period or dt) / horizon
-                       for dt, horizon in (_periods(n, overrides) for n in config["scenarios"]))
+    per_decision = sum(
+        config["num_worlds"] * (period or dt) / horizon
+        for dt, horizon in (_periods(n, overrides) for n in config["scenarios"])
+    )
     return lambda steps: np.asarray(steps) / config["rows"] * per_decision
 
 

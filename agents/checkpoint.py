@@ -13,6 +13,7 @@ A zip with a serialized entry not in that list, or whose pickled entries (read s
 ``pickletools``, never executed) name a module outside ``SAFE_MODULES``, is refused unless the
 caller passes ``trust=True`` (``--trust-checkpoint`` on the CLI), which uses SB3's own loader.
 """
+
 from __future__ import annotations
 
 import base64
@@ -56,14 +57,26 @@ SAFE_MODULES = ("stable_baselines3.", "sb3_contrib.", "gymnasium.spaces.", "nump
 # Sizes a checkpoint config may state, checked before anything is built from it (SB3 builds every layer,
 # with an orthogonal initialisation costing width³, before it reads a weight): the shipped recipes use
 # 7 neighbour slots and layers 64-128 wide; past these a file of a few KB would cost minutes and GBs.
-MAX_DEGREE = checks.MAX_AGENTS - 1     # layout.max_degree: neighbour slots (as VectorBearingEnv's obs_max_degree)
-MAX_WIDTH = 1024                       # units in one layer (net_arch entries, lstm_hidden_size)
-MAX_LAYERS = 16                        # layers in one of net_arch's chains (pi, vf, qf), LSTM layers
-MAX_CRITICS = 8                        # SAC's n_critics
-MAX_PARAMETERS = 1 << 23               # the policy's weights in all, estimated from the config (float32: 32 MB)
-POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "lstm_hidden_size", "n_lstm_layers", "shared_lstm",
-                 "enable_critic_lstm", "n_critics", "use_sde", "full_std", "use_expln", "squash_output",
-                 "share_features_extractor")  # the policy keyword arguments a config may give (JSON values only)
+MAX_DEGREE = checks.MAX_AGENTS - 1  # layout.max_degree: neighbour slots (as VectorBearingEnv's obs_max_degree)
+MAX_WIDTH = 1024  # units in one layer (net_arch entries, lstm_hidden_size)
+MAX_LAYERS = 16  # layers in one of net_arch's chains (pi, vf, qf), LSTM layers
+MAX_CRITICS = 8  # SAC's n_critics
+MAX_PARAMETERS = 1 << 23  # the policy's weights in all, estimated from the config (float32: 32 MB)
+POLICY_KWARGS = (
+    "net_arch",
+    "log_std_init",
+    "ortho_init",
+    "lstm_hidden_size",
+    "n_lstm_layers",
+    "shared_lstm",
+    "enable_critic_lstm",
+    "n_critics",
+    "use_sde",
+    "full_std",
+    "use_expln",
+    "squash_output",
+    "share_features_extractor",
+)  # the policy keyword arguments a config may give (JSON values only)
 
 
 def _chain(widths, what: str) -> list[int]:
@@ -80,16 +93,26 @@ def _parameters(n_in: int, widths: list[int], n_out: int) -> int:
 def check_config(config: dict, where) -> ObservationLayout:
     """Every size ``config`` states checked against the limits above (ValueError naming ``where`` and the
     field) before anything is allocated from it; returns its observation layout."""
+
     def bad(field, why):
         return ValueError(f"checkpoint config {where}: {field} {why}")
 
-    checks.integer(config.get("frame_stack", 1), f"checkpoint config {where}: frame_stack", minimum=1,
-                   maximum=checks.MAX_FRAME_STACK)
+    checks.integer(
+        config.get("frame_stack", 1),
+        f"checkpoint config {where}: frame_stack",
+        minimum=1,
+        maximum=checks.MAX_FRAME_STACK,
+    )
     layout = config.get("layout")
     if not isinstance(layout, dict):
         raise bad("layout", f"must be an object with max_degree and d, got {str(layout)[:80]}")
-    degree = checks.integer(layout.get("max_degree"), f"checkpoint config {where}: layout.max_degree", minimum=0,
-                            floats=False, maximum=MAX_DEGREE)
+    degree = checks.integer(
+        layout.get("max_degree"),
+        f"checkpoint config {where}: layout.max_degree",
+        minimum=0,
+        floats=False,
+        maximum=MAX_DEGREE,
+    )
     d = layout.get("d")
     if d not in (2, 3) or isinstance(d, bool):
         raise bad("layout.d", f"must be 2 or 3, got {d!r}")
@@ -115,8 +138,10 @@ def check_config(config: dict, where) -> ObservationLayout:
         raise bad("hyperparameters.policy_kwargs", "must be an object")
     unknown = sorted(set(pk) - set(POLICY_KWARGS))
     if unknown:
-        raise bad("hyperparameters.policy_kwargs", f"has key(s) {unknown} this loader does not take; it takes "
-                  f"{', '.join(POLICY_KWARGS)}")
+        raise bad(
+            "hyperparameters.policy_kwargs",
+            f"has key(s) {unknown} this loader does not take; it takes {', '.join(POLICY_KWARGS)}",
+        )
     n_in = len(lay.features(features)) * int(config.get("frame_stack", 1)) + (d if config.get("integral") else 0)
     if config.get("policy", "mlp") == "deepsets":
         n_in = 2 * d + (d if config.get("integral") else 0) + 64  # BearingSetExtractor's features
@@ -124,16 +149,20 @@ def check_config(config: dict, where) -> ObservationLayout:
     arch = pk.get("net_arch", [64, 64])
     if isinstance(arch, dict):
         if set(arch) - {"pi", "vf", "qf"}:
-            raise bad("hyperparameters.policy_kwargs.net_arch", f"has chain(s) {sorted(set(arch) - {'pi', 'vf', 'qf'})}"
-                      "; chains are pi, vf and qf")
+            raise bad(
+                "hyperparameters.policy_kwargs.net_arch",
+                f"has chain(s) {sorted(set(arch) - {'pi', 'vf', 'qf'})}; chains are pi, vf and qf",
+            )
         chains = {k: _chain(v, f"{pkf}.net_arch.{k}") for k, v in arch.items()}
     else:  # one list: the actor's and the critic's chain alike
         chains = dict.fromkeys(("pi", "vf"), _chain(arch, f"{pkf}.net_arch"))
     critics = checks.integer(pk.get("n_critics", 2), f"{pkf}.n_critics", minimum=1, floats=False, maximum=MAX_CRITICS)
-    hidden = checks.integer(pk.get("lstm_hidden_size", 0), f"{pkf}.lstm_hidden_size", minimum=0, floats=False,
-                            maximum=MAX_WIDTH)
-    lstm_layers = checks.integer(pk.get("n_lstm_layers", 1), f"{pkf}.n_lstm_layers", minimum=1, floats=False,
-                                 maximum=MAX_LAYERS)
+    hidden = checks.integer(
+        pk.get("lstm_hidden_size", 0), f"{pkf}.lstm_hidden_size", minimum=0, floats=False, maximum=MAX_WIDTH
+    )
+    lstm_layers = checks.integer(
+        pk.get("n_lstm_layers", 1), f"{pkf}.n_lstm_layers", minimum=1, floats=False, maximum=MAX_LAYERS
+    )
     if "log_std_init" in pk:
         checks.real(pk["log_std_init"], f"{pkf}.log_std_init")
     kind = algo(config.get("algo"))
@@ -141,16 +170,21 @@ def check_config(config: dict, where) -> ObservationLayout:
     total = sum(_parameters(first, w, d) for w in chains.values()) * (critics if kind.off_policy else 1)
     total += 2 * 4 * hidden * (n_in + hidden + 2) * lstm_layers  # an actor's and a critic's LSTM at most
     if total > MAX_PARAMETERS:
-        raise bad("hyperparameters.policy_kwargs", f"describes a network of about {total} weights; at most "
-                  f"{MAX_PARAMETERS} are read")
+        raise bad(
+            "hyperparameters.policy_kwargs",
+            f"describes a network of about {total} weights; at most {MAX_PARAMETERS} are read",
+        )
     rms = config.get("obs_rms")
     if rms is not None:
         if not isinstance(rms, dict) or any(k not in rms for k in ("mean", "var", "epsilon", "clip")):
             raise bad("obs_rms", "must be an object with mean, var, epsilon and clip")
         for k in ("mean", "var"):
             a = rms[k]
-            if not isinstance(a, list) or not 1 <= len(a) <= n_in or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in a):
+            if (
+                not isinstance(a, list)
+                or not 1 <= len(a) <= n_in
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in a)
+            ):
                 raise bad(f"obs_rms.{k}", f"must be a list of at most {n_in} finite numbers (one per input)")
         checks.real(rms["epsilon"], f"checkpoint config {where}: obs_rms.epsilon", positive=True)
         checks.real(rms["clip"], f"checkpoint config {where}: obs_rms.clip", positive=True)
@@ -163,8 +197,12 @@ def obs_rms_of(venv) -> dict | None:
 
     if not isinstance(venv, VecNormalize) or not venv.norm_obs:
         return None
-    return {"mean": venv.obs_rms.mean.tolist(), "var": venv.obs_rms.var.tolist(), "epsilon": venv.epsilon,
-            "clip": venv.clip_obs}
+    return {
+        "mean": venv.obs_rms.mean.tolist(),
+        "var": venv.obs_rms.var.tolist(),
+        "epsilon": venv.epsilon,
+        "clip": venv.clip_obs,
+    }
 
 
 def describe(model, env, path, *, name: str | None = None, vec_normalize=None) -> Path:
@@ -180,19 +218,31 @@ def describe(model, env, path, *, name: str | None = None, vec_normalize=None) -
     if kind is None:
         raise ValueError(f"{type(model).__name__} is not an algorithm of agents.algos.ALGOS ({', '.join(ALGOS)})")
     if vec_normalize is not None and obs_rms_of(vec_normalize) is None:
-        raise ValueError("vec_normalize is not a VecNormalize of observations: give it only if the model read "
-                         "normalised ones")
+        raise ValueError(
+            "vec_normalize is not a VecNormalize of observations: give it only if the model read normalised ones"
+        )
     fx = getattr(model.policy, "features_extractor", None)
     deepsets = isinstance(fx, BearingSetExtractor)
     layout, m = env.layout, env.maps[0]
     kwargs = {k: v for k, v in model.policy_kwargs.items() if k in POLICY_KWARGS}
-    config = {"name": name or Path(path).stem, "algo": kind.name, "policy": "deepsets" if deepsets else "mlp",
-              "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
-              "features": env.features, "action_scale": m.scale, "action_bound": m.bound, "base": env.base,
-              "gate_eps": env.gate_eps, "decision_period": env.decision_period, "frame_stack": 1,
-              "integral": bool(deepsets and fx.memory), "normalize": vec_normalize is not None,
-              "obs_rms": obs_rms_of(vec_normalize), "hyperparameters": {"policy_kwargs": kwargs},
-              "trained": "outside bearing train (agents.checkpoint.describe)"}
+    config = {
+        "name": name or Path(path).stem,
+        "algo": kind.name,
+        "policy": "deepsets" if deepsets else "mlp",
+        "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
+        "features": env.features,
+        "action_scale": m.scale,
+        "action_bound": m.bound,
+        "base": env.base,
+        "gate_eps": env.gate_eps,
+        "decision_period": env.decision_period,
+        "frame_stack": 1,
+        "integral": bool(deepsets and fx.memory),
+        "normalize": vec_normalize is not None,
+        "obs_rms": obs_rms_of(vec_normalize),
+        "hyperparameters": {"policy_kwargs": kwargs},
+        "trained": "outside bearing train (agents.checkpoint.describe)",
+    }
     if env.base is not None:
         from baselines import tuned_gains
 
@@ -217,8 +267,10 @@ def policy_kwargs(config: dict) -> dict:
     if config.get("policy", "mlp") == "deepsets":
         from .features import BearingSetExtractor
 
-        pk.update(features_extractor_class=BearingSetExtractor,
-                  features_extractor_kwargs=dict(d=int(config["layout"]["d"]), integral=bool(config.get("integral"))))
+        pk.update(
+            features_extractor_class=BearingSetExtractor,
+            features_extractor_kwargs=dict(d=int(config["layout"]["d"]), integral=bool(config.get("integral"))),
+        )
     return pk
 
 
@@ -229,23 +281,35 @@ def rebuilt_entries(config: dict) -> dict:
 
     name = config["algo"]
     layout = ObservationLayout(int(config["layout"]["max_degree"]), int(config["layout"]["d"]))
-    n_in = len(layout.features(config.get("features", "all"))) * int(config.get("frame_stack", 1)) \
-        + (layout.d if config.get("integral") else 0)
+    n_in = len(layout.features(config.get("features", "all"))) * int(config.get("frame_stack", 1)) + (
+        layout.d if config.get("integral") else 0
+    )
     hyper = config.get("hyperparameters", {})
     pk = policy_kwargs(config)
     if not algo(name).off_policy:  # every weight is read from the file: no orthogonal initialisation (width³) first
         pk["ortho_init"] = False
-    return {"policy_class": algo_class(name).policy_aliases[policy_name(name)],
-            "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
-            "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
-            "lr_schedule": ConstantSchedule(0.0), "policy_kwargs": pk,
-            "clip_range": float(hyper.get("clip_range", 0.2)),
-            "train_freq": 1, "rollout_buffer_class": None, "replay_buffer_class": None,
-            "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
-            "_last_lstm_states": None, "ep_info_buffer": None, "ep_success_buffer": None,
-            # counts the zip states in plain JSON that size training buffers SB3 allocates on load: inference
-            # needs none of them, so a file cannot ask for a 1e10-step rollout buffer
-            "n_envs": 1, "n_steps": 1, "buffer_size": 1}
+    return {
+        "policy_class": algo_class(name).policy_aliases[policy_name(name)],
+        "observation_space": spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
+        "action_space": spaces.Box(-1.0, 1.0, (layout.d,), np.float32),
+        "lr_schedule": ConstantSchedule(0.0),
+        "policy_kwargs": pk,
+        "clip_range": float(hyper.get("clip_range", 0.2)),
+        "train_freq": 1,
+        "rollout_buffer_class": None,
+        "replay_buffer_class": None,
+        "_last_obs": None,
+        "_last_episode_starts": None,
+        "_last_original_obs": None,
+        "_last_lstm_states": None,
+        "ep_info_buffer": None,
+        "ep_success_buffer": None,
+        # counts the zip states in plain JSON that size training buffers SB3 allocates on load: inference
+        # needs none of them, so a file cannot ask for a 1e10-step rollout buffer
+        "n_envs": 1,
+        "n_steps": 1,
+        "buffer_size": 1,
+    }
 
 
 def pickled_globals(payload: bytes) -> set[str]:
@@ -303,8 +367,10 @@ def check_members(path: Path) -> None:
             sizes = {i.filename: i.file_size for i in z.infolist()}
             if sum(sizes.values()) > LARGE_FILE:
                 big = max(sizes, key=lambda k: sizes[k])
-                raise ValueError(f"checkpoint {path}: its members declare {sum(sizes.values())} bytes (at most "
-                                 f"{LARGE_FILE}; {big!r} alone {sizes[big]})")
+                raise ValueError(
+                    f"checkpoint {path}: its members declare {sum(sizes.values())} bytes (at most "
+                    f"{LARGE_FILE}; {big!r} alone {sizes[big]})"
+                )
             for name in sizes:
                 if name.endswith(".pth"):
                     _check_torch_member(z.read(name), f"checkpoint {path}: {name}")
@@ -340,8 +406,10 @@ def _check_base(base, cfg_file, trust: bool) -> None:
 
     if not isinstance(base, str) or ":" in base or base not in BASELINES or not (trust or shipped(base)):
         known = ", ".join(r.name for r in BASELINES if shipped(r.name))
-        raise ValueError(f"checkpoint config {cfg_file}: 'base' {base!r} is not a baseline this project ships "
-                         f"(a config names one of {known}; never module:callable)")
+        raise ValueError(
+            f"checkpoint config {cfg_file}: 'base' {base!r} is not a baseline this project ships "
+            f"(a config names one of {known}; never module:callable)"
+        )
 
 
 @functools.lru_cache(maxsize=64)
@@ -372,8 +440,9 @@ class RLPolicy:
             raise ValueError(f"no checkpoint at {path}")
         if not cfg_file.exists():
             raise ValueError(f"checkpoint {path} has no config {cfg_file.name} beside it")
-        digest = hashlib.sha256(read_bounded(path, LARGE_FILE, "checkpoint")
-                                + read_bounded(cfg_file, what="checkpoint config")).hexdigest()
+        digest = hashlib.sha256(
+            read_bounded(path, LARGE_FILE, "checkpoint") + read_bounded(cfg_file, what="checkpoint config")
+        ).hexdigest()
         model, config = _loaded(cls, str(path), trust, digest)
         return cls(model, copy.deepcopy(config))
 
@@ -403,16 +472,21 @@ class RLPolicy:
             custom = rebuilt_entries(config)
             problems = untrusted_content(path, custom)
             if problems:
-                raise ValueError(f"refusing checkpoint {path}: " + "; ".join(problems)
-                                 + ". Loading it would run code from the file; pass trust=True "
-                                 "(--trust-checkpoint) only for a file whose origin you trust.")
+                raise ValueError(
+                    f"refusing checkpoint {path}: "
+                    + "; ".join(problems)
+                    + ". Loading it would run code from the file; pass trust=True "
+                    "(--trust-checkpoint) only for a file whose origin you trust."
+                )
         try:
             model = cls.load(path, device="cpu", custom_objects=custom)
         except MemoryError:
             raise ValueError(f"checkpoint {path}: loading it ran out of memory (MemoryError); refused") from None
         except (RuntimeError, AssertionError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as e:
-            raise ValueError(f"checkpoint {path} cannot be loaded as {config['algo']} with its config "
-                             f"({type(e).__name__}: {str(e)[:300]})") from None
+            raise ValueError(
+                f"checkpoint {path} cannot be loaded as {config['algo']} with its config "
+                f"({type(e).__name__}: {str(e)[:300]})"
+            ) from None
         for name, p in model.policy.named_parameters():
             if not bool(p.isfinite().all()):
                 raise ValueError(f"checkpoint {path}: parameter {name} holds NaN or inf")
@@ -427,8 +501,9 @@ class RLPolicy:
         from .compiled import CompiledSetNetwork
 
         try:
-            return CompiledSetNetwork(self.model.policy, int(self.config["layout"]["d"]), self.action_bound,
-                                      gated=self.memory == "gated")
+            return CompiledSetNetwork(
+                self.model.policy, int(self.config["layout"]["d"]), self.action_bound, gated=self.memory == "gated"
+            )
         except ValueError:
             return None
 
@@ -452,23 +527,27 @@ class RLPolicy:
         """The observation padding this policy needs on ``scenario`` (ValueError if it cannot act there)."""
         want = self.config["layout"]
         if want["d"] != scenario.d:
-            raise ValueError(f"checkpoint {self.name!r} acts in {want['d']}-D; scenario {scenario.name!r} is "
-                             f"{scenario.d}-D")
+            raise ValueError(
+                f"checkpoint {self.name!r} acts in {want['d']}-D; scenario {scenario.name!r} is {scenario.d}-D"
+            )
         if self.is_set_policy:
             return 0
         if want["max_degree"] < scenario.max_degree:
-            raise ValueError(f"checkpoint {self.name!r} reads {want['max_degree']} neighbour slots; scenario "
-                             f"{scenario.name!r} has followers with {scenario.max_degree} neighbours")
+            raise ValueError(
+                f"checkpoint {self.name!r} reads {want['max_degree']} neighbour slots; scenario "
+                f"{scenario.name!r} has followers with {scenario.max_degree} neighbours"
+            )
         return int(want["max_degree"])
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         want = self.config["layout"]
         have = {"max_degree": spec.layout.max_degree, "d": spec.layout.d, "size": spec.layout.size}
         if have["d"] != want["d"] or (have != want and not self.is_set_policy):
-            raise ValueError(f"checkpoint {self.name!r} was trained on observation layout {want}, the env has "
-                             f"{have}; build the env with obs_max_degree={want['max_degree']} and d={want['d']}"
-                             + (" (a deepsets policy takes any obs_max_degree, not another d)"
-                                if self.is_set_policy else ""))
+            raise ValueError(
+                f"checkpoint {self.name!r} was trained on observation layout {want}, the env has "
+                f"{have}; build the env with obs_max_degree={want['max_degree']} and d={want['d']}"
+                + (" (a deepsets policy takes any obs_max_degree, not another d)" if self.is_set_policy else "")
+            )
         self.spec, self.num_worlds = spec, num_worlds
         self._keep = spec.layout.features(self.config.get("features", "all"))
         rows = num_worlds * spec.n_f
@@ -482,16 +561,20 @@ class RLPolicy:
         self._repeat = repeats(self.config.get("decision_period"), spec.control_dt)
         self._count = np.zeros(num_worlds, np.int64)
         self._held = np.zeros((num_worlds, spec.n_f, spec.d))
-        self._integral = BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt,
-                                         mode=self.memory) if self.memory else None
+        self._integral = (
+            BearingIntegral(spec.layout, num_worlds, spec.n_f, self._repeat * spec.control_dt, mode=self.memory)
+            if self.memory
+            else None
+        )
         base = self.config.get("base")
         if base is not None:  # the base it was trained on: its recorded gains where it names them
             from baselines import make_baseline, make_with_gains
 
             gains = self.config.get("base_gains")
             base = make_with_gains(base, gains) if gains else make_baseline(base)
-        self._map = ActionMap(float(self.config["action_scale"]), base,
-                              float(self.config.get("gate_eps", GATE_EPS)), self.action_bound)
+        self._map = ActionMap(
+            float(self.config["action_scale"]), base, float(self.config.get("gate_eps", GATE_EPS)), self.action_bound
+        )
         self._map.reset(spec, num_worlds)
         if self._law is not None:
             self._net = self.network_kernel.net(self._keep, num_worlds * spec.n_f, self._repeat * spec.control_dt)
@@ -573,7 +656,8 @@ class RLPolicy:
         if self.obs_rms is not None:
             r = self.obs_rms
             # as VecNormalize: float32 observations, float64 statistics
-            x = np.clip((x - np.asarray(r["mean"])) / np.sqrt(np.asarray(r["var"]) + r["epsilon"]),
-                        -r["clip"], r["clip"]).astype(np.float32)
+            x = np.clip(
+                (x - np.asarray(r["mean"])) / np.sqrt(np.asarray(r["var"]) + r["epsilon"]), -r["clip"], r["clip"]
+            ).astype(np.float32)
         actions, self._state = self.model.predict(x, state=self._state, episode_start=rows, deterministic=True)
         return np.clip(actions, -self.action_bound, self.action_bound).reshape(self.num_worlds, n_f, d)

@@ -19,6 +19,7 @@ buffers, zeroed where a world's episode starts, with the training env's update (
 Policies of another shape (MLP with VecNormalize, frame stacks, recurrent) stay on torch and the
 step-by-step loop.
 """
+
 from __future__ import annotations
 
 import math
@@ -68,42 +69,42 @@ def pack(layers) -> tuple[np.ndarray, np.ndarray]:
 @njit(inline="always")
 def _row(weights, first, n_out, j):
     """Row j of a layer packed at ``first`` (:func:`pack`): input j's weight on every output, then b at j = n_in."""
-    return weights[first + j * n_out:first + (j + 1) * n_out]
+    return weights[first + j * n_out : first + (j + 1) * n_out]
 
 
 class SetNet(NamedTuple):
     """A compiled set network's weights, the observation entries it reads, and its work buffers
     (rows: followers evaluated at once; slot rows: their real neighbour slots)."""
 
-    keep: np.ndarray     # (inputs,) observation entries read (all but the own position)
-    table: np.ndarray    # (layers, 3) n_out, n_in, first row in weights
+    keep: np.ndarray  # (inputs,) observation entries read (all but the own position)
+    table: np.ndarray  # (layers, 3) n_out, n_in, first row in weights
     weights: np.ndarray  # flat (pack): a layer's W^T (row j: input j's weight on every output), then b
-    ranges: np.ndarray   # (4, 2) layers of phi, rho, the policy net and the action layer
+    ranges: np.ndarray  # (4, 2) layers of phi, rho, the policy net and the action layer
     d: int
-    bound: float         # the action's bound A: actions are clipped to [-A, A]
+    bound: float  # the action's bound A: actions are clipped to [-A, A]
     rate_scale: float
     velocity_scale: float
-    memory: int          # d with the integral memory (z_i the inputs' last d entries), else 0
-    gated: bool          # eq. (gated integral) rather than eq. (integral)
-    period: float        # Δ, the decision period the memory integrates over
-    eps: float           # ε of eq. (gated integral)
-    limit: float         # Z, the anti-windup bound
-    z: np.ndarray        # (rows, d) each follower's z_i (row b n_f + f)
-    x: np.ndarray        # (rows, inputs) the inputs of the rows evaluated
-    where: np.ndarray    # (rows, 3) their world, follower and first slot key (b n_f + f) D
-    owner: np.ndarray    # (slot rows,) the row of each slot row
-    key: np.ndarray      # (slot rows,) its slot key
-    todo: np.ndarray     # (slot rows,) slot rows whose zero message is not cached
-    g_star: np.ndarray   # (keys, d) the g* a key's zero message was computed for
-    msg0: np.ndarray     # (keys, width) φ(0, 0, g*) per key: constant while g* is
-    valid: np.ndarray    # (keys,) 1 where msg0 holds a value
-    a: np.ndarray        # (slot rows, width) layer buffers
+    memory: int  # d with the integral memory (z_i the inputs' last d entries), else 0
+    gated: bool  # eq. (gated integral) rather than eq. (integral)
+    period: float  # Δ, the decision period the memory integrates over
+    eps: float  # ε of eq. (gated integral)
+    limit: float  # Z, the anti-windup bound
+    z: np.ndarray  # (rows, d) each follower's z_i (row b n_f + f)
+    x: np.ndarray  # (rows, inputs) the inputs of the rows evaluated
+    where: np.ndarray  # (rows, 3) their world, follower and first slot key (b n_f + f) D
+    owner: np.ndarray  # (slot rows,) the row of each slot row
+    key: np.ndarray  # (slot rows,) its slot key
+    todo: np.ndarray  # (slot rows,) slot rows whose zero message is not cached
+    g_star: np.ndarray  # (keys, d) the g* a key's zero message was computed for
+    msg0: np.ndarray  # (keys, width) φ(0, 0, g*) per key: constant while g* is
+    valid: np.ndarray  # (keys,) 1 where msg0 holds a value
+    a: np.ndarray  # (slot rows, width) layer buffers
     b: np.ndarray
-    msg: np.ndarray      # (slot rows, width) phi's output on the slots
-    inp: np.ndarray      # (slot rows, width) inputs of a batch of rows
+    msg: np.ndarray  # (slot rows, width) phi's output on the slots
+    inp: np.ndarray  # (slot rows, width) inputs of a batch of rows
     inp0: np.ndarray
-    feats: np.ndarray    # (rows, width) the extractor's features
-    res: np.ndarray      # (slot rows, width) a batch's output
+    feats: np.ndarray  # (rows, width) the extractor's features
+    res: np.ndarray  # (slot rows, width) a batch's output
 
 
 class CompiledSetNetwork:
@@ -116,10 +117,15 @@ class CompiledSetNetwork:
         if not all(hasattr(fx, a) for a in SET_ENCODER):  # duck-typed: agents.features imports this module
             raise ValueError(f"features extractor {type(fx).__name__} is not BearingSetExtractor")
         if policy.mlp_extractor.policy_net is not None and any(
-                not isinstance(m, (nn.Linear, nn.Tanh)) for m in policy.mlp_extractor.policy_net):
+            not isinstance(m, (nn.Linear, nn.Tanh)) for m in policy.mlp_extractor.policy_net
+        ):
             raise ValueError("policy layers other than Linear + Tanh")
-        nets = [_layers(fx.phi), _layers(fx.rho), _layers(policy.mlp_extractor.policy_net),
-                _layers([policy.action_net])]
+        nets = [
+            _layers(fx.phi),
+            _layers(fx.rho),
+            _layers(policy.mlp_extractor.policy_net),
+            _layers([policy.action_net]),
+        ]
         counts = np.cumsum([0] + [len(n) for n in nets])
         self.table, self.weights = pack([layer for net in nets for layer in net])
         self.ranges = np.asarray([(counts[k], counts[k + 1]) for k in range(4)], dtype=np.int64)
@@ -139,14 +145,37 @@ class CompiledSetNetwork:
         def wide(n=slots):
             return np.zeros((n, width))
 
-        return SetNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self.table, weights=self.weights,
-                      ranges=self.ranges, d=self.d, bound=self.bound, rate_scale=self.rate_scale,
-                      velocity_scale=self.velocity_scale, memory=self.memory, gated=self.gated,
-                      period=float(period), eps=GATE_EPS, limit=INTEGRAL_LIMIT, z=np.zeros((rows, self.d)),
-                      x=np.zeros((rows, len(keep) + self.memory)), where=np.zeros((rows, 3), np.int64),
-                      owner=ints(), key=ints(), todo=ints(), g_star=np.zeros((slots, self.d)), msg0=wide(),
-                      valid=ints(), a=wide(), b=wide(), msg=wide(), inp=wide(), inp0=wide(), feats=wide(rows),
-                      res=wide())
+        return SetNet(
+            keep=np.ascontiguousarray(keep, dtype=np.int64),
+            table=self.table,
+            weights=self.weights,
+            ranges=self.ranges,
+            d=self.d,
+            bound=self.bound,
+            rate_scale=self.rate_scale,
+            velocity_scale=self.velocity_scale,
+            memory=self.memory,
+            gated=self.gated,
+            period=float(period),
+            eps=GATE_EPS,
+            limit=INTEGRAL_LIMIT,
+            z=np.zeros((rows, self.d)),
+            x=np.zeros((rows, len(keep) + self.memory)),
+            where=np.zeros((rows, 3), np.int64),
+            owner=ints(),
+            key=ints(),
+            todo=ints(),
+            g_star=np.zeros((slots, self.d)),
+            msg0=wide(),
+            valid=ints(),
+            a=wide(),
+            b=wide(),
+            msg=wide(),
+            inp=wide(),
+            inp0=wide(),
+            feats=wide(rows),
+            res=wide(),
+        )
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x (rows, inputs) float64 observations without position (then z_i with the memory) -> a (rows, d)
@@ -381,7 +410,7 @@ def decide(obs, net, held, count, repeat):
             held[b, f, c] = net.res[r, c]
         if mem:  # the features' first d entries are this row's Σ_j e_ij
             i = b * n_f + f
-            integrate(net.z[i:i + 1], net.feats[r:r + 1, :mem], net.period, net.eps, net.limit, net.gated)
+            integrate(net.z[i : i + 1], net.feats[r : r + 1, :mem], net.period, net.eps, net.limit, net.gated)
 
 
 @njit(cache=True, error_model="numpy")
@@ -451,9 +480,25 @@ def residual_adaptive_rollout(args):
     return fused_rollout(residual_adaptive_law, env_step, args)
 
 
-RESIDUALS = {pid_law: (residual_pid_law, residual_pid_rollout),
-             adaptive_law: (residual_adaptive_law, residual_adaptive_rollout)}  # base law -> residual law, driver
+RESIDUALS = {
+    pid_law: (residual_pid_law, residual_pid_rollout),
+    adaptive_law: (residual_adaptive_law, residual_adaptive_rollout),
+}  # base law -> residual law, driver
 
 
-__all__ = ["CompiledSetNetwork", "RESIDUALS", "SetNet", "activate", "decide", "dense", "gated", "integrate", "pack",
-           "residual_adaptive_law", "residual_pid_law", "set_law", "set_rollout", "sigma"]
+__all__ = [
+    "CompiledSetNetwork",
+    "RESIDUALS",
+    "SetNet",
+    "activate",
+    "decide",
+    "dense",
+    "gated",
+    "integrate",
+    "pack",
+    "residual_adaptive_law",
+    "residual_pid_law",
+    "set_law",
+    "set_rollout",
+    "sigma",
+]

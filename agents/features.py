@@ -39,6 +39,7 @@ so the correction is bounded by ``scale · A`` and vanishes at the target (σ_i 
 error is 0): the base's equilibrium and its precision are kept. Training and evaluation both use
 this one map, whose correction is the kernel ``agents.compiled.gated`` (the compiled loop's too).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -51,8 +52,10 @@ from bearing_env.core.sensing import ObservationLayout
 from .compiled import gated
 from .memory import GATE_EPS
 
-RATE_SCALE = 1.0      # s: ġ is in 1/s; typical rates are 0.01-1
+RATE_SCALE = 1.0  # s: ġ is in 1/s; typical rates are 0.01-1
 VELOCITY_SCALE = 1.0  # s/m: follower speeds are below a few m/s
+
+
 def own_size(d: int, position: bool) -> int:
     return 2 * d if position else d
 
@@ -62,8 +65,10 @@ def degree_of(n_inputs: int, d: int, position: bool) -> int:
     slot = 1 + 3 * d
     rest = n_inputs - own_size(d, position)
     if rest < 0 or rest % slot:
-        raise ValueError(f"an input of {n_inputs} entries is not a {d}-D bearing observation "
-                         f"({slot} per neighbour slot, then {'p, v' if position else 'v'})")
+        raise ValueError(
+            f"an input of {n_inputs} entries is not a {d}-D bearing observation "
+            f"({slot} per neighbour slot, then {'p, v' if position else 'v'})"
+        )
     return rest // slot
 
 
@@ -80,8 +85,16 @@ class BearingSetExtractor(BaseFeaturesExtractor):
     without its position (``features="no_position"``), with any number of neighbour slots, then
     z_i with ``integral``."""
 
-    def __init__(self, observation_space, d: int, hidden: int = 64, width: int = 64,
-                 rate_scale: float = RATE_SCALE, velocity_scale: float = VELOCITY_SCALE, integral: bool = False):
+    def __init__(
+        self,
+        observation_space,
+        d: int,
+        hidden: int = 64,
+        width: int = 64,
+        rate_scale: float = RATE_SCALE,
+        velocity_scale: float = VELOCITY_SCALE,
+        integral: bool = False,
+    ):
         self.memory = d if integral else 0
         degree_of(observation_space.shape[0] - self.memory, d, position=False)
         super().__init__(observation_space, features_dim=2 * d + self.memory + width)
@@ -100,16 +113,16 @@ class BearingSetExtractor(BaseFeaturesExtractor):
         slots = obs[:, : D * (1 + 3 * d)].reshape(n, D, 1 + 3 * d)
         where = (slots[..., 0] != 0).nonzero(as_tuple=True)  # (row, slot) of every real slot
         real = slots[where]
-        e = real[:, 1:1 + d] - real[:, 1 + 2 * d:]
-        rate = real[:, 1 + d:1 + 2 * d] * self.rate_scale
+        e = real[:, 1 : 1 + d] - real[:, 1 + 2 * d :]
+        rate = real[:, 1 + d : 1 + 2 * d] * self.rate_scale
         er = torch.cat([e, rate], -1)
-        terms = torch.cat([er, _centred(self.phi, er, *_distinct_rows(real[:, 1 + 2 * d:]))], -1)
+        terms = torch.cat([er, _centred(self.phi, er, *_distinct_rows(real[:, 1 + 2 * d :]))], -1)
         # the sums over a row's slots in slot order, not index_add_ (whose CPU kernel adds in parallel)
         placed = terms.new_zeros(n, D, terms.shape[1])
         placed[where] = terms
         sums = placed.sum(1)
         v = (obs[:, -d:] * self.velocity_scale).contiguous()  # a GEMM's rounding depends on its input's layout
-        return torch.cat([sums[:, :2 * d], z, _centred(self.rho, sums[:, 2 * d:], v)], -1)
+        return torch.cat([sums[:, : 2 * d], z, _centred(self.rho, sums[:, 2 * d :], v)], -1)
 
 
 def _split(ex: BearingSetExtractor, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -127,9 +140,9 @@ def plain_features(ex: BearingSetExtractor, obs: torch.Tensor) -> torch.Tensor:
     D = degree_of(obs.shape[-1], d, position=False)
     slots = obs[:, : D * (1 + 3 * d)].reshape(len(obs), D, 1 + 3 * d)
     real = slots[..., :1] != 0
-    e = slots[..., 1:1 + d] - slots[..., 1 + 2 * d:]
-    rate = slots[..., 1 + d:1 + 2 * d] * ex.rate_scale
-    g_star = slots[..., 1 + 2 * d:]
+    e = slots[..., 1 : 1 + d] - slots[..., 1 + 2 * d :]
+    rate = slots[..., 1 + d : 1 + 2 * d] * ex.rate_scale
+    g_star = slots[..., 1 + 2 * d :]
     msg = ex.phi(torch.cat([e, rate, g_star], -1)) - ex.phi(torch.cat([0 * e, 0 * rate, g_star], -1))
     pooled = torch.where(real, msg, 0.0).sum(1)
     v = obs[:, -d:] * ex.velocity_scale

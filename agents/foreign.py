@@ -36,6 +36,7 @@ the run's record (its ``seed`` names the training seed of the leaderboard's rows
 writes it, with the budget the leaderboard shows). A folder of ``.pt`` files, one per training seed, is
 one entry. The layout is read from the first layer's width.
 """
+
 from __future__ import annotations
 
 import io
@@ -87,15 +88,26 @@ def files(path) -> list[Path]:
     return [weights] + ([config_file(p)] if config_file(p).exists() else [])
 
 
-def describe(path, name: str | None = None, activation: str = "tanh", action: str | None = None,
-             features: str = "all", observation: str = "raw") -> Path:
+def describe(
+    path,
+    name: str | None = None,
+    activation: str = "tanh",
+    action: str | None = None,
+    features: str = "all",
+    observation: str = "raw",
+) -> Path:
     """Write the JSON beside checkpoint ``path`` (see the module docstring), its observation convention
     always stated; returns its path."""
     p = Path(path)
     if not is_foreign(p):
         raise ValueError(f"{p}: not a TorchRL/BenchMARL .pt file or an RLlib module folder ({RLLIB_STATE})")
-    cfg = {"name": name or default_name(p), "activation": activation, **({"action": action} if action else {}),
-           **({"features": features} if features != "all" else {}), "observation": observation}
+    cfg = {
+        "name": name or default_name(p),
+        "activation": activation,
+        **({"action": action} if action else {}),
+        **({"features": features} if features != "all" else {}),
+        "observation": observation,
+    }
     _check_config(cfg, p)
     out = config_file(p)
     with atomic_path(out) as tmp:
@@ -118,25 +130,32 @@ def read_config(path) -> dict:
     p = Path(path)
     cfg_file = config_file(p)
     if not cfg_file.exists():
-        warnings.warn(f"{p}: no {cfg_file.name} beside it, so its observation convention is assumed: raw "
-                      "(bearing_env's default spaces); agents.foreign.describe(path, observation=...) records it",
-                      UserWarning, stacklevel=2)
+        warnings.warn(
+            f"{p}: no {cfg_file.name} beside it, so its observation convention is assumed: raw "
+            "(bearing_env's default spaces); agents.foreign.describe(path, observation=...) records it",
+            UserWarning,
+            stacklevel=2,
+        )
     cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
     if not isinstance(cfg, dict):
         raise ValueError(f"{cfg_file}: not a JSON object")
     _check_config(cfg, p)
     if cfg.get("observation", "raw") == "normalized":
-        raise ValueError(f"{cfg_file}: the actor was trained on normalized observations (normalized=True), and the "
-                         "leaderboard feeds foreign actors bearing_env's raw observations: it would be ranked on "
-                         "inputs it never saw. Train it on the default spaces (normalized=False) to rank it")
+        raise ValueError(
+            f"{cfg_file}: the actor was trained on normalized observations (normalized=True), and the "
+            "leaderboard feeds foreign actors bearing_env's raw observations: it would be ranked on "
+            "inputs it never saw. Train it on the default spaces (normalized=False) to rank it"
+        )
     return {"name": default_name(p), **cfg}
 
 
 def _check_config(cfg: dict, path: Path) -> None:
     unknown = sorted(set(cfg) - {"name", "activation", "action", "features", "observation", "training"})
     if unknown:
-        raise ValueError(f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action, features, "
-                         "observation, training")
+        raise ValueError(
+            f"{config_file(path)}: unknown key(s) {unknown}; keys are name, activation, action, features, "
+            "observation, training"
+        )
     if cfg.get("observation", "raw") not in OBSERVATIONS:
         raise ValueError(f"{config_file(path)}: observation {cfg['observation']!r} is not one of {list(OBSERVATIONS)}")
     if cfg.get("features", "all") not in FEATURES:
@@ -152,10 +171,15 @@ def _check_config(cfg: dict, path: Path) -> None:
 class _ArraysOnly(pickle.Unpickler):
     """Builds numpy arrays, dtypes and dicts; refuses every other global a pickle names."""
 
-    ALLOWED = {("numpy._core.numeric", "_frombuffer"), ("numpy.core.numeric", "_frombuffer"),
-               ("numpy", "dtype"), ("collections", "OrderedDict"),
-               ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "_reconstruct"),
-               ("numpy", "ndarray")}
+    ALLOWED = {
+        ("numpy._core.numeric", "_frombuffer"),
+        ("numpy.core.numeric", "_frombuffer"),
+        ("numpy", "dtype"),
+        ("collections", "OrderedDict"),
+        ("numpy._core.multiarray", "_reconstruct"),
+        ("numpy.core.multiarray", "_reconstruct"),
+        ("numpy", "ndarray"),
+    }
 
     def find_class(self, module, name):
         if (module, name) not in self.ALLOWED:
@@ -169,15 +193,18 @@ class _ArraysOnly(pickle.Unpickler):
 # (a tensor of stride 0 is one stored number shown as many: 2.4 KB of them would become GBs as float64). The
 # shipped actors have 2-3 layers 64 wide and about 10^4 weights.
 MAX_ELEMENTS = 1 << 24  # float values in all the tensors of one file together (as float64: 128 MB)
-MAX_LAYERS = 16         # dense layers in the actor's chain
-MAX_WIDTH = 1024        # a hidden layer's units (and the outputs)
+MAX_LAYERS = 16  # dense layers in the actor's chain
+MAX_WIDTH = 1024  # a hidden layer's units (and the outputs)
 MAX_INPUTS = (checks.MAX_AGENTS - 1) * (1 + 3 * 3) + 2 * 3  # the first layer's: the widest observation (3-D)
 MAX_BLOCKS = checks.MAX_AGENTS  # per-follower parameter blocks (a MultiAgentMLP without parameter sharing)
 
 
 def _is_float(v) -> bool:
-    return hasattr(v, "shape") and hasattr(v, "dtype") and str(v.dtype).replace("torch.", "").startswith(
-        ("float", "bfloat"))
+    return (
+        hasattr(v, "shape")
+        and hasattr(v, "dtype")
+        and str(v.dtype).replace("torch.", "").startswith(("float", "bfloat"))
+    )
 
 
 def check_tensor(v, key: str, label) -> int:
@@ -196,12 +223,15 @@ def check_tensor(v, key: str, label) -> int:
         strides = tuple(int(s) for s in v.strides)
         stored = None
     if any(st == 0 and n > 1 for st, n in zip(strides, shape)):
-        raise ValueError(f"{label}: tensor {key} has a zero stride (shape {shape}, strides {strides}): one stored "
-                         "value shown as many; refused")
+        raise ValueError(
+            f"{label}: tensor {key} has a zero stride (shape {shape}, strides {strides}): one stored "
+            "value shown as many; refused"
+        )
     n = math.prod(shape)
     if stored is not None and n > max(stored, 0):
-        raise ValueError(f"{label}: tensor {key} shows {n} values of a storage holding {stored} (overlapping "
-                         "strides); refused")
+        raise ValueError(
+            f"{label}: tensor {key} shows {n} values of a storage holding {stored} (overlapping strides); refused"
+        )
     return n
 
 
@@ -227,8 +257,10 @@ def check_tensors(tree, label) -> None:
         if hasattr(v, "shape") and hasattr(v, "dtype"):
             total += check_tensor(v, key, label) if _is_float(v) else 0
             if total > MAX_ELEMENTS:
-                raise ValueError(f"{label}: its tensors hold more than {MAX_ELEMENTS} values (at {key}); at most "
-                                 f"{MAX_ELEMENTS} are read")
+                raise ValueError(
+                    f"{label}: its tensors hold more than {MAX_ELEMENTS} values (at {key}); at most "
+                    f"{MAX_ELEMENTS} are read"
+                )
 
 
 def _flat(tree, prefix="") -> dict:
@@ -271,15 +303,18 @@ def check_layers(layers, label) -> None:
     for k, (w, b) in enumerate(layers):
         ws, bs = tuple(w.shape), tuple(b.shape)
         if len(ws) not in (2, 3) or bs != ws[:-1]:
-            raise ValueError(f"{label}: layer {k} has weights {ws} and bias {bs}; expected (out, in) and (out,), or "
-                             "(followers, out, in) and (followers, out)")
+            raise ValueError(
+                f"{label}: layer {k} has weights {ws} and bias {bs}; expected (out, in) and (out,), or "
+                "(followers, out, in) and (followers, out)"
+            )
         if len(ws) == 3 and not 1 <= ws[0] <= MAX_BLOCKS:
             raise ValueError(f"{label}: layer {k} has parameters for {ws[0]} followers; at most {MAX_BLOCKS}")
         n_out, n_in = ws[-2], ws[-1]
         if not 1 <= n_out <= MAX_WIDTH or not 1 <= n_in <= (MAX_INPUTS if k == 0 else MAX_WIDTH):
             most = MAX_INPUTS if k == 0 else MAX_WIDTH
-            raise ValueError(f"{label}: layer {k} is {n_in} -> {n_out} wide; at most {most} inputs and {MAX_WIDTH} "
-                             "outputs are read")
+            raise ValueError(
+                f"{label}: layer {k} is {n_in} -> {n_out} wide; at most {most} inputs and {MAX_WIDTH} outputs are read"
+            )
 
 
 def torch_layers(state: dict, label) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
@@ -296,8 +331,9 @@ def torch_layers(state: dict, label) -> tuple[str, list[tuple[np.ndarray, np.nda
         params = {k: v for k, v in params.items() if k.startswith(f"{losses[0]}.actor_network_params.")}
     prefixes = sorted({m["prefix"] for k in params if (m := _PARAM.match(k)) and m["prefix"].endswith("params")})
     if len(prefixes) != 1:
-        raise ValueError(f"{label}: expected one MultiAgentMLP's weights (...params.K.weight), found "
-                         f"{prefixes or 'none'}")
+        raise ValueError(
+            f"{label}: expected one MultiAgentMLP's weights (...params.K.weight), found {prefixes or 'none'}"
+        )
     return library, _checked(_chain(params, prefixes[0], label), label)
 
 
@@ -330,13 +366,13 @@ def read_layers(path) -> tuple[str, list[tuple[np.ndarray, np.ndarray]]]:
             raise ValueError(f"{p / RLLIB_STATE}: holds {type(state).__name__}, not a module state (a dict)")
         check_tensors(state, p / RLLIB_STATE)
         params = _flat(state)
-        return "rllib", _checked([layer for prefix in _RLLIB_LAYERS
-                                  for layer in _chain(params, prefix.rstrip("."), p)], p)
+        return "rllib", _checked(
+            [layer for prefix in _RLLIB_LAYERS for layer in _chain(params, prefix.rstrip("."), p)], p
+        )
     import torch
 
     try:
-        state = torch.load(io.BytesIO(read_bounded(p, LARGE_FILE, "checkpoint")), weights_only=True,
-                           map_location="cpu")
+        state = torch.load(io.BytesIO(read_bounded(p, LARGE_FILE, "checkpoint")), weights_only=True, map_location="cpu")
     except MemoryError:
         raise ValueError(f"{p}: loading it ran out of memory (MemoryError); refused") from None
     except Exception as e:  # noqa: BLE001 - weights_only refuses anything that is not data
@@ -350,15 +386,15 @@ class MLPNet(NamedTuple):
     """A dense chain's weights (one block of layers for a shared actor, one per follower otherwise) and
     work buffers: :func:`mlp_law`'s argument."""
 
-    keep: np.ndarray   # (inputs,) the observation entries the first layer reads
+    keep: np.ndarray  # (inputs,) the observation entries the first layer reads
     table: np.ndarray  # (blocks · layers, 3) agents.compiled.pack's table of every block in turn
     weights: np.ndarray
     layers: int
-    activation: int    # between layers: ACTIVATIONS' index
-    action: int        # after the last: ACTIONS' index
+    activation: int  # between layers: ACTIVATIONS' index
+    action: int  # after the last: ACTIONS' index
     u_max: float
-    x: np.ndarray      # (rows, inputs) the rows evaluated: followers of every world
-    a: np.ndarray      # (rows, width) layer buffers
+    x: np.ndarray  # (rows, inputs) the rows evaluated: followers of every world
+    a: np.ndarray  # (rows, width) layer buffers
     b: np.ndarray
     res: np.ndarray
 
@@ -378,8 +414,19 @@ def mlp_law(obs, u, net):
                     for i in range(n_keep):
                         net.x[rows, i] = obs[b, f, net.keep[i]]
                     rows += 1
-        dense(net.table, net.weights, k * net.layers, (k + 1) * net.layers, net.x, rows, n_keep, 0, net,
-               net.action == 0, net.activation)
+        dense(
+            net.table,
+            net.weights,
+            k * net.layers,
+            (k + 1) * net.layers,
+            net.x,
+            rows,
+            n_keep,
+            0,
+            net,
+            net.action == 0,
+            net.activation,
+        )
         rows = 0
         for b in range(B):
             for f in range(n_f):
@@ -416,8 +463,13 @@ class ForeignActor(CompiledPolicy):
         self.n_out = layers[-1][0].shape[-2]
         self.n_agents = layers[0][0].shape[0] if layers[0][0].ndim == 3 else None  # per-follower parameters
         blocks = self.n_agents or 1  # a block of layers per follower, or one shared
-        self._table, self._weights = pack([(w[k] if w.ndim == 3 else w, np.reshape(b, (-1, b.shape[-1]))[k])
-                                           for k in range(blocks) for w, b in layers])
+        self._table, self._weights = pack(
+            [
+                (w[k] if w.ndim == 3 else w, np.reshape(b, (-1, b.shape[-1]))[k])
+                for k in range(blocks)
+                for w, b in layers
+            ]
+        )
 
     @classmethod
     def load(cls, path) -> "ForeignActor":
@@ -429,37 +481,76 @@ class ForeignActor(CompiledPolicy):
         d = scenario.d
         slots, rest = divmod(self.n_in - (d if self.features == "no_position" else 2 * d), 1 + 3 * d)
         if rest or slots < 0 or self.n_out < d:
-            raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs and writes {self.n_out}: not a {d}-D "
-                             f"bearing observation and action (scenario {scenario.name!r})")
+            raise ValueError(
+                f"actor {self.name!r} reads {self.n_in} inputs and writes {self.n_out}: not a {d}-D "
+                f"bearing observation and action (scenario {scenario.name!r})"
+            )
         if slots < scenario.max_degree:
-            raise ValueError(f"actor {self.name!r} reads {slots} neighbour slots; scenario {scenario.name!r} has "
-                             f"followers with {scenario.max_degree} neighbours")
+            raise ValueError(
+                f"actor {self.name!r} reads {slots} neighbour slots; scenario {scenario.name!r} has "
+                f"followers with {scenario.max_degree} neighbours"
+            )
         if self.n_agents is not None and self.n_agents != scenario.n_f:
-            raise ValueError(f"actor {self.name!r} has parameters for {self.n_agents} followers; scenario "
-                             f"{scenario.name!r} has {scenario.n_f}")
+            raise ValueError(
+                f"actor {self.name!r} has parameters for {self.n_agents} followers; scenario "
+                f"{scenario.name!r} has {scenario.n_f}"
+            )
         return int(slots)
 
     def reset_memory(self, spec: PolicySpec, num_worlds: int) -> None:
         keep = spec.layout.features(self.features)
         if len(keep) != self.n_in:
-            raise ValueError(f"actor {self.name!r} reads {self.n_in} inputs; the env's observation has "
-                             f"{len(keep)} of its features ({self.features}) (build it with obs_max_degree from "
-                             "obs_max_degree())")
+            raise ValueError(
+                f"actor {self.name!r} reads {self.n_in} inputs; the env's observation has "
+                f"{len(keep)} of its features ({self.features}) (build it with obs_max_degree from "
+                "obs_max_degree())"
+            )
         if self.n_agents is not None and spec.n_f != self.n_agents:
-            raise ValueError(f"actor {self.name!r} has parameters for {self.n_agents} followers, the env has "
-                             f"{spec.n_f}")
+            raise ValueError(
+                f"actor {self.name!r} has parameters for {self.n_agents} followers, the env has {spec.n_f}"
+            )
         rows = checks.integer(num_worlds, "num_worlds", minimum=1) * spec.n_f
         width = int(self._table[:, :2].max())
-        self._net = MLPNet(keep=np.ascontiguousarray(keep, dtype=np.int64), table=self._table, weights=self._weights,
-                           layers=len(self.layers), activation=ACTIVATIONS.index(self.activation),
-                           action=ACTIONS.index(self.action), u_max=float(spec.u_max), x=np.zeros((rows, self.n_in)),
-                           a=np.zeros((rows, width)), b=np.zeros((rows, width)), res=np.zeros((rows, width)))
+        self._net = MLPNet(
+            keep=np.ascontiguousarray(keep, dtype=np.int64),
+            table=self._table,
+            weights=self._weights,
+            layers=len(self.layers),
+            activation=ACTIVATIONS.index(self.activation),
+            action=ACTIONS.index(self.action),
+            u_max=float(spec.u_max),
+            x=np.zeros((rows, self.n_in)),
+            a=np.zeros((rows, width)),
+            b=np.zeros((rows, width)),
+            res=np.zeros((rows, width)),
+        )
 
     def compiled(self, episode_start: np.ndarray):
         """(:func:`mlp_law`, its args): memoryless, so ``episode_start`` changes nothing."""
         return mlp_law, (self._net,)
 
 
-__all__ = ["ACTIONS", "ACTIVATIONS", "ForeignActor", "LIBRARIES", "MAX_BLOCKS", "MAX_ELEMENTS", "MAX_INPUTS",
-           "MAX_LAYERS", "MAX_WIDTH", "MLPNet", "check_layers", "check_tensor", "check_tensors", "config_file",
-           "default_name", "describe", "files", "is_foreign", "mlp_law", "mlp_rollout", "read_config", "read_layers"]
+__all__ = [
+    "ACTIONS",
+    "ACTIVATIONS",
+    "ForeignActor",
+    "LIBRARIES",
+    "MAX_BLOCKS",
+    "MAX_ELEMENTS",
+    "MAX_INPUTS",
+    "MAX_LAYERS",
+    "MAX_WIDTH",
+    "MLPNet",
+    "check_layers",
+    "check_tensor",
+    "check_tensors",
+    "config_file",
+    "default_name",
+    "describe",
+    "files",
+    "is_foreign",
+    "mlp_law",
+    "mlp_rollout",
+    "read_config",
+    "read_layers",
+]

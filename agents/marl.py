@@ -21,6 +21,7 @@ versions, the kept evaluation) and ``learning_curve.csv``. ``--ship`` copies eve
 ``agents/checkpoints/NAME/d2_seedK.pt`` (a folder of ``.pt`` files is one entry: ``rl:NAME``) and
 the curves to ``docs/rl/``. Needs the ``rl`` and ``benchmarl`` extras.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,21 +41,54 @@ from bearing_env.registry import make_scenario
 from bearing_env.vector import DEFAULT_REWARD
 
 ALGORITHMS = ("mappo", "ippo")
-RECIPE = dict(scenario="case2_train",  # the nominal track's train split (case1_random_start: validation only)
-              horizon=None, reward="log", frames=600_000, frames_per_batch=6_000, envs=30, minibatch=1_500,
-              minibatch_iters=8, lr=3e-4, gamma=0.995, lmbda=0.95, cells=[64, 64], tanh=True,
-              scale="biased_softplus_0.1", features="all", model="mlp")  # model set: agents.marl_model
+RECIPE = dict(
+    scenario="case2_train",  # the nominal track's train split (case1_random_start: validation only)
+    horizon=None,
+    reward="log",
+    frames=600_000,
+    frames_per_batch=6_000,
+    envs=30,
+    minibatch=1_500,
+    minibatch_iters=8,
+    lr=3e-4,
+    gamma=0.995,
+    lmbda=0.95,
+    cells=[64, 64],
+    tanh=True,
+    scale="biased_softplus_0.1",
+    features="all",
+    model="mlp",
+)  # model set: agents.marl_model
 VALIDATION = ("case2_train", "case1_random_start")  # the nominal train split, scored on VALIDATION_SEEDS
 EVAL_EVERY = 60_000  # frames
 
 
-def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int = 0, folder: str | None = None,
-               horizon: float | None = 5.0, reward: str = DEFAULT_REWARD, frames: int | None = None,
-               iterations: int | None = None,
-               frames_per_batch: int = 2000, envs: int = 16, minibatch: int | None = None, minibatch_iters: int = 4,
-               lr: float = 3e-4, gamma: float | None = None, lmbda: float | None = None, cells=None,
-               scale: str | None = None, tanh: bool | None = None, features: str = "all", checkpoint: bool = False,
-               evaluation: bool = False, callbacks=(), model: str = "mlp"):
+def experiment(
+    algorithm: str = "mappo",
+    scenario: str = "case2",
+    *,
+    seed: int = 0,
+    folder: str | None = None,
+    horizon: float | None = 5.0,
+    reward: str = DEFAULT_REWARD,
+    frames: int | None = None,
+    iterations: int | None = None,
+    frames_per_batch: int = 2000,
+    envs: int = 16,
+    minibatch: int | None = None,
+    minibatch_iters: int = 4,
+    lr: float = 3e-4,
+    gamma: float | None = None,
+    lmbda: float | None = None,
+    cells=None,
+    scale: str | None = None,
+    tanh: bool | None = None,
+    features: str = "all",
+    checkpoint: bool = False,
+    evaluation: bool = False,
+    callbacks=(),
+    model: str = "mlp",
+):
     """A BenchMARL ``Experiment`` of ``algorithm`` (mappo, ippo, masac) on bearing task ``scenario``;
     BenchMARL's own defaults (``base_experiment.yaml``, the algorithm's and MlpConfig's YAML) except what
     is passed. ``frames`` or ``iterations`` bound the run; ``checkpoint``: BenchMARL's checkpoint at the
@@ -103,17 +137,30 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", *, seed: int =
         if features != "no_position":
             raise ValueError("the set encoder reads the observation without the own position: features='no_position'")
         models = [SetEncoderConfig(), SetEncoderConfig() if algorithm == "ippo" else models[1]]
-    task = getattr(BearingTask, scenario.upper()).get_task(config={"horizon": horizon, "reward": reward,
-                                                                    "features": features})
-    return Experiment(task=task, algorithm_config=algo, model_config=models[0], critic_model_config=models[1],
-                      seed=seed, config=config, callbacks=list(callbacks))
+    task = getattr(BearingTask, scenario.upper()).get_task(
+        config={"horizon": horizon, "reward": reward, "features": features}
+    )
+    return Experiment(
+        task=task,
+        algorithm_config=algo,
+        model_config=models[0],
+        critic_model_config=models[1],
+        seed=seed,
+        config=config,
+        callbacks=list(callbacks),
+    )
 
 
 def actor_state(experiment, group: str = "followers") -> dict:
     """The actor's weights of ``experiment``'s loss for ``group``, in BenchMARL's checkpoint layout."""
     state = experiment.losses[group].state_dict()
-    return {f"loss_{group}": {k: v.detach().clone() for k, v in state.items()
-                              if k.startswith("actor_network_params.") and hasattr(v, "detach")}}
+    return {
+        f"loss_{group}": {
+            k: v.detach().clone()
+            for k, v in state.items()
+            if k.startswith("actor_network_params.") and hasattr(v, "detach")
+        }
+    }
 
 
 def episodes(frames, scenario: str | None = None, horizon: float | None = None) -> float:
@@ -126,8 +173,13 @@ def episodes(frames, scenario: str | None = None, horizon: float | None = None) 
 def actor_config(name: str) -> dict:
     """What the recipe's actor's weights cannot say (agents.foreign's JSON): its activation, its action map
     (TanhNormal's u_max tanh(loc), or the Gaussian's loc in newtons, clipped to ±u_max by the env) and features."""
-    return {"name": name, "activation": "tanh", "action": "tanh_normal" if RECIPE["tanh"] else "identity",
-            "features": RECIPE["features"], "observation": "raw"}
+    return {
+        "name": name,
+        "activation": "tanh",
+        "action": "tanh_normal" if RECIPE["tanh"] else "identity",
+        "features": RECIPE["features"],
+        "observation": "raw",
+    }
 
 
 class Select(Callback):
@@ -156,11 +208,14 @@ class Select(Callback):
         else:
             actor = ForeignActor(torch_layers(state, self.name)[1], "benchmarl", actor_config(self.name))
         res = evaluate(actor, [make_scenario(s) for s in VALIDATION])
-        res.update(frames=int(frames), episodes=round(episodes(frames), 1),
-                   wall_time_s=round(time.perf_counter() - self.t0, 1))
+        res.update(
+            frames=int(frames), episodes=round(episodes(frames), 1), wall_time_s=round(time.perf_counter() - self.t0, 1)
+        )
         self.curve.append(res)
-        tqdm.write(f"{self.name} seed {self.record['seed']}: {frames} frames, validation objective "
-                   f"{res['objective']:.3f}, success {res['success_rate']:.2f}, failure {res['failure_rate']:.2f}")
+        tqdm.write(
+            f"{self.name} seed {self.record['seed']}: {frames} frames, validation objective "
+            f"{res['objective']:.3f}, success {res['success_rate']:.2f}, failure {res['failure_rate']:.2f}"
+        )
         if res["objective"] < self.best:
             self.best = res["objective"]
             torch.save(state, self.out / "actor.pt")  # not via a temporary name: torch.save names its archive by it
@@ -177,8 +232,14 @@ class Select(Callback):
             self.score(frames)
 
 
-def train(algorithm: str, seed: int = 0, out="results/marl/run", frames: int = RECIPE["frames"],
-          eval_every: int = EVAL_EVERY, name: str | None = None) -> dict:
+def train(
+    algorithm: str,
+    seed: int = 0,
+    out="results/marl/run",
+    frames: int = RECIPE["frames"],
+    eval_every: int = EVAL_EVERY,
+    name: str | None = None,
+) -> dict:
     """One run of the shipped recipe (module docstring); returns its training record."""
     import torch
 
@@ -204,19 +265,35 @@ def _run(algorithm: str, seed: int, out: Path, frames: int, eval_every: int, nam
     from agents.train import versions
 
     recipe = {k: v for k, v in RECIPE.items() if k != "frames"}
-    record: dict = {"algorithm": algorithm, "library": "BenchMARL", "seed": int(seed), "recipe": recipe,
-                    "critic": "the full state (centralised, training only)" if algorithm == "mappo"
-                    else "the follower's own observation", "versions": versions()}
+    record: dict = {
+        "algorithm": algorithm,
+        "library": "BenchMARL",
+        "seed": int(seed),
+        "recipe": recipe,
+        "critic": "the full state (centralised, training only)"
+        if algorithm == "mappo"
+        else "the follower's own observation",
+        "versions": versions(),
+    }
     select = Select(name, out, eval_every, record)
     with tempfile.TemporaryDirectory(prefix="benchmarl_") as tmp:
-        exp = experiment(algorithm, RECIPE["scenario"], seed=seed, folder=tmp, frames=frames, callbacks=[select],
-                         **{k: v for k, v in recipe.items() if k != "scenario"})
+        exp = experiment(
+            algorithm,
+            RECIPE["scenario"],
+            seed=seed,
+            folder=tmp,
+            frames=frames,
+            callbacks=[select],
+            **{k: v for k, v in recipe.items() if k != "scenario"},
+        )
         exp.run()
         record["frames"] = int(exp.total_frames)
     record.update(episodes=round(episodes(record["frames"]), 1), wall_time_s=round(time.perf_counter() - select.t0, 1))
     keys = list(select.curve[0])
-    write_text(out / "learning_curve.csv", "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys)
-                                                                          for r in select.curve]) + "\n")
+    write_text(
+        out / "learning_curve.csv",
+        "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in select.curve]) + "\n",
+    )
     write_json(out / "actor.json", {**actor_config(name), "training": record})
     return record
 
@@ -228,8 +305,14 @@ def ship(runs: list[Path], checkpoints: Path | None = None, docs: Path | None = 
 
     checkpoints, docs = checkpoints or CHECKPOINTS, docs or DOCS
     actors = [a for run in map(Path, runs) for a in sorted(run.glob("seed_*/actor.pt"))]
-    gate([(a, load_json(a.with_suffix(".json"), what="actor config")["training"].get("frames_selected", 0))
-          for a in actors], checkpoints, replacing=tuple(Path(r).name for r in runs))
+    gate(
+        [
+            (a, load_json(a.with_suffix(".json"), what="actor config")["training"].get("frames_selected", 0))
+            for a in actors
+        ],
+        checkpoints,
+        replacing=tuple(Path(r).name for r in runs),
+    )
     shipped = []
     for run in map(Path, runs):
         seeds = sorted(run.glob("seed_*/actor.pt"))
@@ -251,8 +334,10 @@ def ship(runs: list[Path], checkpoints: Path | None = None, docs: Path | None = 
 def _recipe_item(text: str) -> tuple[str, object]:
     key, sep, value = text.partition("=")
     if not sep or key not in RECIPE or key == "frames":
-        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE with KEY one of "
-                                         f"{[k for k in RECIPE if k != 'frames']} (--frames sets the frames)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected KEY=VALUE with KEY one of "
+            f"{[k for k in RECIPE if k != 'frames']} (--frames sets the frames)"
+        )
     try:
         parsed = json.loads(value)
     except json.JSONDecodeError:
@@ -273,8 +358,14 @@ def main(argv=None) -> None:
     ap.add_argument("--eval-every", type=int, default=EVAL_EVERY, help="frames between validation scores")
     ap.add_argument("--name", default=None, help="the entry's name (default: the algorithm)")
     ap.add_argument("--out", default=None, help="the runs' folder (default: results/marl/NAME); seed_K/ inside")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", type=_recipe_item,
-                    help=f"change a recipe value for this run (JSON value), e.g. lr=1e-3; keys: {', '.join(RECIPE)}")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        type=_recipe_item,
+        help=f"change a recipe value for this run (JSON value), e.g. lr=1e-3; keys: {', '.join(RECIPE)}",
+    )
     ap.add_argument("--ship", nargs="+", metavar="RUN", help="ship these run folders instead of training")
     args = ap.parse_args(argv)
     RECIPE.update(dict(args.set))
@@ -284,16 +375,29 @@ def main(argv=None) -> None:
         return
     out = Path(args.out or f"results/marl/{args.name or args.algorithm}")
     for seed in args.seeds:
-        rec = train(args.algorithm, seed, out / f"seed_{seed}", frames=args.frames, eval_every=args.eval_every,
-                    name=args.name)
+        rec = train(
+            args.algorithm, seed, out / f"seed_{seed}", frames=args.frames, eval_every=args.eval_every, name=args.name
+        )
         ev = rec["evaluation"]
-        print(f"{args.algorithm} seed {seed}: {rec['frames']} frames in {rec['wall_time_s']:.0f} s; kept the actor at "
-              f"{rec['frames_selected']} frames: validation objective {ev['objective']:.3f}, success "
-              f"{ev['success_rate']:.2f}, failure {ev['failure_rate']:.2f}")
+        print(
+            f"{args.algorithm} seed {seed}: {rec['frames']} frames in {rec['wall_time_s']:.0f} s; kept the actor at "
+            f"{rec['frames_selected']} frames: validation objective {ev['objective']:.3f}, success "
+            f"{ev['success_rate']:.2f}, failure {ev['failure_rate']:.2f}"
+        )
 
 
-__all__ = ["ALGORITHMS", "RECIPE", "Select", "VALIDATION", "actor_config", "actor_state", "episodes", "experiment",
-           "ship", "train"]
+__all__ = [
+    "ALGORITHMS",
+    "RECIPE",
+    "Select",
+    "VALIDATION",
+    "actor_config",
+    "actor_state",
+    "episodes",
+    "experiment",
+    "ship",
+    "train",
+]
 
 if __name__ == "__main__":
     main()

@@ -11,6 +11,7 @@ action is 0 (no force) and its value 0. It reads one follower's observation with
 parameters for the group; a centralised model (MAPPO's critic on the full state) is BenchMARL's MLP.
 Needs the ``rl`` and ``benchmarl`` extras.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,8 +24,19 @@ from torch import nn
 
 from .features import BearingSetExtractor, plain_features
 
-_BASE = ("input_spec", "output_spec", "agent_group", "input_has_agent_dim", "n_agents", "centralised", "share_params",
-         "device", "action_spec", "model_index", "is_critic")
+_BASE = (
+    "input_spec",
+    "output_spec",
+    "agent_group",
+    "input_has_agent_dim",
+    "n_agents",
+    "centralised",
+    "share_params",
+    "device",
+    "action_spec",
+    "model_index",
+    "is_critic",
+)
 
 
 class SetEncoder(Model):
@@ -35,8 +47,10 @@ class SetEncoder(Model):
         if kwargs:
             raise ValueError(f"SetEncoder: unknown options {sorted(kwargs)}")
         if not self.input_has_agent_dim or self.centralised:
-            raise ValueError("SetEncoder reads each follower's own observation: use it for decentralised models "
-                             "(the actor, IPPO's critic); a critic on the full state is an MlpConfig")
+            raise ValueError(
+                "SetEncoder reads each follower's own observation: use it for decentralised models "
+                "(the actor, IPPO's critic); a critic on the full state is an MlpConfig"
+            )
         if len(self.in_keys) != 1:
             raise ValueError(f"SetEncoder reads one observation, got the keys {self.in_keys}")
         group = self.agent_group

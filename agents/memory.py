@@ -11,6 +11,7 @@ nothing up), in units of ε·s so that z_i is of order 1 where it matters,
 
 (ε: GATE_EPS, the gate ``baselines.pid`` integrates with too).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -45,8 +46,15 @@ class BearingIntegral:
     then integrates the worlds due for a decision from their observation (B, n_f, size). Training
     (agents.vec_env) and evaluation (agents.checkpoint) both keep it with this class."""
 
-    def __init__(self, layout: ObservationLayout, num_worlds: int, n_f: int, period: float,
-                 limit: float = INTEGRAL_LIMIT, mode: str = "plain"):
+    def __init__(
+        self,
+        layout: ObservationLayout,
+        num_worlds: int,
+        n_f: int,
+        period: float,
+        limit: float = INTEGRAL_LIMIT,
+        mode: str = "plain",
+    ):
         self.layout, self.period, self.limit = layout, float(period), float(limit)
         self.gated = integral_mode(mode) == "gated"
         self.z = np.zeros((num_worlds, n_f, layout.d))
@@ -55,8 +63,14 @@ class BearingIntegral:
         self.z[restart] = 0.0
         read = self.z.copy()
         z, d = self.z[due], self.layout.d
-        integrate(z.reshape(-1, d), error_sum(obs[due], self.layout).reshape(-1, d), self.period, GATE_EPS,
-                  self.limit, self.gated)  # the compiled loop's update (agents.compiled.decide)
+        integrate(
+            z.reshape(-1, d),
+            error_sum(obs[due], self.layout).reshape(-1, d),
+            self.period,
+            GATE_EPS,
+            self.limit,
+            self.gated,
+        )  # the compiled loop's update (agents.compiled.decide)
         self.z[due] = z
         return read
 

@@ -6,6 +6,7 @@ command line beside ``--run`` overrides the run's value.
 
 Standard library only: the Makefile lists the runs with the system Python, before any install.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,11 +20,11 @@ class TrainConfig:
     ``agents.train.resolve_options``, e.g. the set policy and a 0.05 s decision period for ppo)."""
 
     algo: str = "ppo"
-    suite: str | None = None            # None: default+2d+sampled (the shipped 2-D entries' train split)
-    formations: int | None = None       # None: bearing_env.suite.FIT_FORMATIONS per train distribution
-    timesteps: int = 3_000_000          # environment steps, per follower row
+    suite: str | None = None  # None: default+2d+sampled (the shipped 2-D entries' train split)
+    formations: int | None = None  # None: bearing_env.suite.FIT_FORMATIONS per train distribution
+    timesteps: int = 3_000_000  # environment steps, per follower row
     eval_every: int = 200_000
-    num_worlds: int = 1                 # one world per formation
+    num_worlds: int = 1  # one world per formation
     horizon: float | None = None
     frame_stack: int = 1
     integral: str | bool = False
@@ -45,7 +46,7 @@ class TrainConfig:
     name: str | None = None
     features: str | None = None
     obs_max_degree: int = 7
-    fresh: bool = False                 # a new train formation every episode; the listed ones held out for selection
+    fresh: bool = False  # a new train formation every episode; the listed ones held out for selection
 
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)
@@ -58,8 +59,11 @@ RUNS: dict[str, TrainConfig] = {}
 for _d, _suite in (("d2", D2), ("d3", D3)):
     RUNS[f"ppo-deepsets-{_d}"] = RECIPE.replace(suite=_suite, name="ppo-deepsets")
     RUNS[f"ppo-integral-{_d}"] = RECIPE.replace(suite=_suite, name="ppo-integral", integral="gated")
-    for _entry, _base in (("residual-pd", "pd-tuned"), ("residual-sampled", "sampled-tuned"),
-                          ("residual-prior", "sampled+prior-tuned")):
+    for _entry, _base in (
+        ("residual-pd", "pd-tuned"),
+        ("residual-sampled", "sampled-tuned"),
+        ("residual-prior", "sampled+prior-tuned"),
+    ):
         RUNS[f"{_entry}-{_d}"] = RECIPE.replace(suite=_suite, name=_entry, base=_base, timesteps=1_000_000)
 
 

@@ -18,6 +18,7 @@ thread), beside every trial's options and numbers and the best trial.
 ``agents/searches/ENTRY-dD.json``, where the leaderboard's budget column reads it for the entry the
 search trained (``--name``).
 """
+
 from __future__ import annotations
 
 import time
@@ -28,8 +29,13 @@ from bearing_env.io import load_json, write_json
 SHIPPED = Path(__file__).resolve().parent / "searches"
 
 # option -> (kind, low, high) or ("choice", values): what TPE chooses; the rest of the command is fixed
-SPACE = {"learning_rate": ("log", 1e-4, 1e-3), "n_epochs": ("int", 3, 10), "gamma_horizon": ("log", 0.5, 4.0),
-         "log_std_init": ("float", -2.5, -0.5), "n_steps": ("choice", (64, 128, 256))}
+SPACE = {
+    "learning_rate": ("log", 1e-4, 1e-3),
+    "n_epochs": ("int", 3, 10),
+    "gamma_horizon": ("log", 0.5, 4.0),
+    "log_std_init": ("float", -2.5, -0.5),
+    "n_steps": ("choice", (64, 128, 256)),
+}
 DEFAULTS = {"learning_rate": 3e-4, "n_epochs": 5, "gamma_horizon": 2.0, "log_std_init": -1.0, "n_steps": 128}
 
 
@@ -56,8 +62,10 @@ def search(trials: int, out, seed: int = 0, sampler_seed: int = 0, **train_kwarg
     for key, value in fixed.items():
         kind, *args = SPACE[key]
         if not (value in args[0] if kind == "choice" else args[0] <= value <= args[1]):
-            raise ValueError(f"{key}={value} (trial 0, the command's own) is outside the search space "
-                             f"{args[0] if kind == 'choice' else tuple(args)}")
+            raise ValueError(
+                f"{key}={value} (trial 0, the command's own) is outside the search space "
+                f"{args[0] if kind == 'choice' else tuple(args)}"
+            )
     out = Path(out)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
@@ -70,15 +78,26 @@ def search(trials: int, out, seed: int = 0, sampler_seed: int = 0, **train_kwarg
         cpu = time.process_time()
         res = _one(seed, str(out / f"trial_{trial.number}"), kwargs, point)
         cpu = time.process_time() - cpu
-        config = load_json(out / f"trial_{trial.number}" / _folder(point) / f"seed_{seed}" / "model.json",
-                           what="trial checkpoint config")
+        config = load_json(
+            out / f"trial_{trial.number}" / _folder(point) / f"seed_{seed}" / "model.json",
+            what="trial checkpoint config",
+        )
         steps = int(config["timesteps"])  # the last checkpoint's: every step the trial ran
         study.tell(trial, res["objective"])
-        rows.append({"trial": trial.number, "options": point, "objective": res["objective"],
-                     "success_rate": res["success_rate"], "failure_rate": res["failure_rate"],
-                     "selected_at": res["timesteps"], "env_steps": steps,
-                     "episodes": float(episodes_played(config)(steps)), "wall_time_s": res["wall_time_s"],
-                     "cpu_time_s": round(cpu, 1)})
+        rows.append(
+            {
+                "trial": trial.number,
+                "options": point,
+                "objective": res["objective"],
+                "success_rate": res["success_rate"],
+                "failure_rate": res["failure_rate"],
+                "selected_at": res["timesteps"],
+                "env_steps": steps,
+                "episodes": float(episodes_played(config)(steps)),
+                "wall_time_s": res["wall_time_s"],
+                "cpu_time_s": round(cpu, 1),
+            }
+        )
         write_json(out / "search.json", _record(rows, seed, sampler_seed, kwargs, time.perf_counter() - t0))
     return load_json(out / "search.json", what="search record")
 
@@ -87,14 +106,22 @@ def _record(rows: list[dict], seed: int, sampler_seed: int, kwargs: dict, wall: 
     import optuna
 
     best = min(rows, key=lambda r: r["objective"])
-    return {"space": {k: list(v[1:]) if v[0] != "choice" else list(v[1]) for k, v in SPACE.items()},
-            "kinds": {k: v[0] for k, v in SPACE.items()},
-            "sampler": f"optuna {optuna.__version__} TPESampler(seed={sampler_seed}), trial 0 = the command's options",
-            "seed": seed, "fixed": {k: v for k, v in kwargs.items() if k not in ("progress",)},
-            "budget": {"trials": len(rows), "env_steps": sum(r["env_steps"] for r in rows),
-                       "episodes": round(sum(r["episodes"] for r in rows), 1),
-                       "cpu_minutes": round(sum(r["cpu_time_s"] for r in rows) / 60, 1)},
-            "wall_time_s": round(wall, 1), "best": best, "trials": rows}
+    return {
+        "space": {k: list(v[1:]) if v[0] != "choice" else list(v[1]) for k, v in SPACE.items()},
+        "kinds": {k: v[0] for k, v in SPACE.items()},
+        "sampler": f"optuna {optuna.__version__} TPESampler(seed={sampler_seed}), trial 0 = the command's options",
+        "seed": seed,
+        "fixed": {k: v for k, v in kwargs.items() if k not in ("progress",)},
+        "budget": {
+            "trials": len(rows),
+            "env_steps": sum(r["env_steps"] for r in rows),
+            "episodes": round(sum(r["episodes"] for r in rows), 1),
+            "cpu_minutes": round(sum(r["cpu_time_s"] for r in rows) / 60, 1),
+        },
+        "wall_time_s": round(wall, 1),
+        "best": best,
+        "trials": rows,
+    }
 
 
 def shipped(entry: str) -> list[dict]:
@@ -123,8 +150,10 @@ __all__ = ["DEFAULTS", "SPACE", "search", "ship", "shipped"]
 def main(argv=None) -> int:
     import argparse
 
-    ap = argparse.ArgumentParser(description="ship RL search records (OUT/search.json of bearing train --search) "
-                                             "to agents/searches/ for the leaderboard's budget column")
+    ap = argparse.ArgumentParser(
+        description="ship RL search records (OUT/search.json of bearing train --search) "
+        "to agents/searches/ for the leaderboard's budget column"
+    )
     ap.add_argument("--ship", nargs="+", type=Path, required=True, metavar="RECORD")
     for path in ship(ap.parse_args(argv).ship):
         print(f"wrote {path}")
@@ -133,4 +162,3 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
-

@@ -6,6 +6,7 @@ one), once it passes :func:`gate` (not selected at step 0, no weights equal to a
 goes to ``agents/checkpoints/ENTRY/dD_seedK.zip`` with its config; the learning curves and the
 per-seed summary go to ``docs/rl/``. An entry's folder is replaced whole, so no stale seed stays.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -64,8 +65,15 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
         for best in seeds:
             k = best.parent.name.removeprefix("seed_")
             entries.setdefault(m.group(1), []).append((f"d{m.group(2)}_seed{k}", best))
-    gate([(best, load_json(best.with_suffix(".json"), what="checkpoint config").get("timesteps", 0))
-          for files in entries.values() for _, best in files], checkpoints, replacing=tuple(entries))
+    gate(
+        [
+            (best, load_json(best.with_suffix(".json"), what="checkpoint config").get("timesteps", 0))
+            for files in entries.values()
+            for _, best in files
+        ],
+        checkpoints,
+        replacing=tuple(entries),
+    )
     shipped = {}
     for entry, files in entries.items():
         with staged_dir(checkpoints / entry, legacy=(MANIFEST,), protect=False) as tmp:
@@ -87,8 +95,9 @@ def ship(results: Path, runs: list[str], checkpoints: Path = CHECKPOINTS, docs: 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("results", type=Path, help="the folder holding the runs (make train: results/train)")
     ap.add_argument("runs", nargs="+", help="run folders named ENTRY-d2 / ENTRY-d3")
     args = ap.parse_args(argv)

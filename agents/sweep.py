@@ -13,6 +13,7 @@ points by their mean validation objective over seeds.
 
     bearing train --seeds 0-4 --executor ray --timesteps 200000 --out results/train/ppo
 """
+
 from __future__ import annotations
 
 import itertools
@@ -95,12 +96,17 @@ def _trial(config: dict) -> None:
 
 def _spread(rows, key) -> dict:
     x = np.array([r[key] for r in rows])
-    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
-            "min": float(x.min()), "max": float(x.max())}
+    return {
+        "mean": float(x.mean()),
+        "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+        "min": float(x.min()),
+        "max": float(x.max()),
+    }
 
 
-def train_seeds(seeds, out, executor: str = "local", address: str | None = None, grid: dict | None = None,
-                **kwargs) -> dict:
+def train_seeds(
+    seeds, out, executor: str = "local", address: str | None = None, grid: dict | None = None, **kwargs
+) -> dict:
     """Train every seed at every point of ``grid`` (option -> values; see the module docstring);
     returns what ``out/seeds.json`` holds."""
     if executor not in EXECUTORS:
@@ -116,28 +122,49 @@ def train_seeds(seeds, out, executor: str = "local", address: str | None = None,
         with ray_session(address):
             from ray import tune
 
-            tuner = tune.Tuner(tune.with_resources(_trial, {"cpu": 1}),
-                               param_space={"seed": tune.grid_search(list(seeds)), "point": tune.grid_search(points),
-                                            "out": str(out.resolve()), "kwargs": kwargs},
-                               run_config=tune.RunConfig(storage_path=str((out / "ray_results").resolve()),
-                                                         name="seeds", verbose=0))
+            tuner = tune.Tuner(
+                tune.with_resources(_trial, {"cpu": 1}),
+                param_space={
+                    "seed": tune.grid_search(list(seeds)),
+                    "point": tune.grid_search(points),
+                    "out": str(out.resolve()),
+                    "kwargs": kwargs,
+                },
+                run_config=tune.RunConfig(storage_path=str((out / "ray_results").resolve()), name="seeds", verbose=0),
+            )
             results = tuner.fit()
             failed = [r.error for r in results if r.error is not None]
             if failed:
                 raise RuntimeError(f"{len(failed)} training trial(s) failed: {failed[0]}")
             order = {_folder(p): i for i, p in enumerate(points)}
             rows = sorted((r.metrics for r in results), key=lambda m: (order[_folder(m["options"])], m["seed"]))
-    keys = ("seed", "options", "objective", "final_position_error", "final_velocity_error", "success_rate",
-            "failure_rate", "timesteps", "wall_time_s")
+    keys = (
+        "seed",
+        "options",
+        "objective",
+        "final_position_error",
+        "final_velocity_error",
+        "success_rate",
+        "failure_rate",
+        "timesteps",
+        "wall_time_s",
+    )
     rows = [{k: r[k] for k in keys} for r in rows]
-    summary = {"executor": executor, "seeds": rows, "objective": _spread(rows, "objective"),
-               "final_position_error": _spread(rows, "final_position_error"),
-               "success_rate": _spread(rows, "success_rate")}
+    summary = {
+        "executor": executor,
+        "seeds": rows,
+        "objective": _spread(rows, "objective"),
+        "final_position_error": _spread(rows, "final_position_error"),
+        "success_rate": _spread(rows, "success_rate"),
+    }
     if grid:
+
         def objective_at(p):
             return _spread([r for r in rows if r["options"] == p], "objective")
-        summary["grid"] = sorted(({"options": p, "objective": objective_at(p)} for p in points),
-                                 key=lambda g: g["objective"]["mean"])
+
+        summary["grid"] = sorted(
+            ({"options": p, "objective": objective_at(p)} for p in points), key=lambda g: g["objective"]["mean"]
+        )
     write_json(out / "seeds.json", summary)
     return summary
 

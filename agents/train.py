@@ -23,6 +23,7 @@ second), ``use_sde``, ``log_std_init``, ``n_steps`` (the batch size scales with 
 ``reward="log"`` (decades of error removed, bounded in [0, 1]), ``curriculum`` (start radius grown
 to the scenario's over the first half of training).
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -59,9 +60,19 @@ POLICIES = ("mlp", "deepsets")
 MINIBATCHES = 4  # PPO: a rollout of n_steps x rows is cut into this many minibatches (batch size scales with rows)
 
 
-def hyperparameters(algo: str, policy: str, rows: int, decision_dt: float, *, gamma_horizon: float | None = None,
-                    use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
-                    n_epochs: int | None = None, learning_rate: float | None = None) -> dict:
+def hyperparameters(
+    algo: str,
+    policy: str,
+    rows: int,
+    decision_dt: float,
+    *,
+    gamma_horizon: float | None = None,
+    use_sde: bool = False,
+    log_std_init: float | None = None,
+    n_steps: int | None = None,
+    n_epochs: int | None = None,
+    learning_rate: float | None = None,
+) -> dict:
     """SB3 keyword arguments: the algorithm's defaults (HYPERPARAMETERS) with the run's options.
     ``gamma_horizon`` (s) sets γ per second: γ = exp(-decision_dt / gamma_horizon) per decision."""
     kind = get_algo(algo)
@@ -69,8 +80,10 @@ def hyperparameters(algo: str, policy: str, rows: int, decision_dt: float, *, ga
     pk = h["policy_kwargs"]
     if policy == "deepsets":
         if not kind.deepsets:
-            raise ValueError(f"policy 'deepsets' is implemented for {[a for a in ALGOS if ALGOS[a].deepsets]} (an "
-                             "actor-critic with a shared extractor)")
+            raise ValueError(
+                f"policy 'deepsets' is implemented for {[a for a in ALGOS if ALGOS[a].deepsets]} (an "
+                "actor-critic with a shared extractor)"
+            )
         pk.update(net_arch=dict(pi=[], vf=[64, 64]))  # linear action layer on the set features: PD is exact
     if gamma_horizon is not None:
         h["gamma"] = float(np.exp(-decision_dt / checks.real(gamma_horizon, "gamma_horizon", positive=True)))
@@ -118,9 +131,13 @@ def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
         ok.append(succeeded(r))
         fails.append(failed(r))
     cat = np.concatenate
-    return {"objective": float(cat(logs).mean()), "final_position_error": float(cat(final).mean()),
-            "final_velocity_error": float(cat(vfinal).mean()), "success_rate": float(cat(ok).mean()),
-            "failure_rate": float(cat(fails).mean())}
+    return {
+        "objective": float(cat(logs).mean()),
+        "final_position_error": float(cat(final).mean()),
+        "final_velocity_error": float(cat(vfinal).mean()),
+        "success_rate": float(cat(ok).mean()),
+        "failure_rate": float(cat(fails).mean()),
+    }
 
 
 class _EvalCallback(BaseCallback):
@@ -144,29 +161,55 @@ class _EvalCallback(BaseCallback):
 class Trainer:
     """Holds one training run; see the module docstring."""
 
-    def __init__(self, algo: str = "ppo", scenarios="paper_case1", *, seed: int = 0, out="results/train",
-                 num_worlds: int = 8, horizon: float | None = 20.0, frame_stack: int = 1, normalize: bool = True,
-                 action_scale: float = 20.0, action_bound: float | str = 1.0, reward: str = DEFAULT_REWARD,
-                 reward_scale: float = 1.0,
-                 obs_max_degree: int = 0, features: str = "all", name: str | None = None, policy: str = "mlp",
-                 base: str | None = None, decision_period: float | None = None, gamma_horizon: float | None = None,
-                 use_sde: bool = False, log_std_init: float | None = None, n_steps: int | None = None,
-                 n_epochs: int | None = None, learning_rate: float | None = None, curriculum: float | None = None,
-                 integral: bool | str = False, fresh: bool = False, **overrides):
+    def __init__(
+        self,
+        algo: str = "ppo",
+        scenarios="paper_case1",
+        *,
+        seed: int = 0,
+        out="results/train",
+        num_worlds: int = 8,
+        horizon: float | None = 20.0,
+        frame_stack: int = 1,
+        normalize: bool = True,
+        action_scale: float = 20.0,
+        action_bound: float | str = 1.0,
+        reward: str = DEFAULT_REWARD,
+        reward_scale: float = 1.0,
+        obs_max_degree: int = 0,
+        features: str = "all",
+        name: str | None = None,
+        policy: str = "mlp",
+        base: str | None = None,
+        decision_period: float | None = None,
+        gamma_horizon: float | None = None,
+        use_sde: bool = False,
+        log_std_init: float | None = None,
+        n_steps: int | None = None,
+        n_epochs: int | None = None,
+        learning_rate: float | None = None,
+        curriculum: float | None = None,
+        integral: bool | str = False,
+        fresh: bool = False,
+        **overrides,
+    ):
         kind = get_algo(algo)
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; known: {list(POLICIES)}")
         frame_stack = checks.integer(frame_stack, "frame_stack", minimum=1, maximum=checks.MAX_FRAME_STACK)
         if policy == "deepsets":
             if frame_stack > 1 or normalize or features != "no_position":
-                raise ValueError("policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "
-                                 "normalize=False, features='no_position'")
+                raise ValueError(
+                    "policy 'deepsets' reads raw observations with fixed scales: use frame_stack=1, "
+                    "normalize=False, features='no_position'"
+                )
         integral = integral_mode(integral)
         if integral and policy != "deepsets":
             raise ValueError(f"the integral memory (integral={integral!r}) is an input of the deepsets policy")
         if decision_period is not None and (frame_stack > 1 or kind.recurrent):
-            raise ValueError("a decision_period (action repeat) needs a memoryless policy "
-                             "(frame_stack 1, not recurrent)")
+            raise ValueError(
+                "a decision_period (action repeat) needs a memoryless policy (frame_stack 1, not recurrent)"
+            )
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
         self.algo, self.seed, self.out = algo, checks.integer(seed, "seed", minimum=0), Path(out)
         self.overrides = dict(overrides) if horizon is None else dict(overrides, horizon=horizon)
@@ -179,18 +222,32 @@ class Trainer:
         elif isinstance(action_bound, str):
             raise ValueError(f"action_bound must be a positive number or 'reach', got {action_bound!r}")
         self.streams = fresh_streams(self.scenarios) if fresh else {}
-        env = FollowerVecEnv(self.scenarios, num_worlds, action_scale=action_scale, action_bound=action_bound,
-                             reward=reward_config, features=features, obs_max_degree=obs_max_degree,
-                             decision_period=decision_period, base=base, integral=integral, fresh=self.streams,
-                             **self.overrides)
+        env = FollowerVecEnv(
+            self.scenarios,
+            num_worlds,
+            action_scale=action_scale,
+            action_bound=action_bound,
+            reward=reward_config,
+            features=features,
+            obs_max_degree=obs_max_degree,
+            decision_period=decision_period,
+            base=base,
+            integral=integral,
+            fresh=self.streams,
+            **self.overrides,
+        )
         # with fresh formations the listed members are validation only; the gap is measured on as many
         # formations the run trains on (the first ones of each stream)
-        self.trained_on = [make_scenario(f"{d}@{st.item.seeds[st.first + k]}", **self.overrides)
-                           for d, st in self.streams.items() for k in range(min(PROBE_FORMATIONS,
-                                                                                 len(st.item.seeds) - st.first))]
+        self.trained_on = [
+            make_scenario(f"{d}@{st.item.seeds[st.first + k]}", **self.overrides)
+            for d, st in self.streams.items()
+            for k in range(min(PROBE_FORMATIONS, len(st.item.seeds) - st.first))
+        ]
         if self.seed + env.num_envs > VALIDATION_SEEDS[0]:
-            raise ValueError(f"seed {seed} + {env.num_envs} rows would reach the validation seeds "
-                             f"({VALIDATION_SEEDS[0]} and up); use a smaller seed")
+            raise ValueError(
+                f"seed {seed} + {env.num_envs} rows would reach the validation seeds "
+                f"({VALIDATION_SEEDS[0]} and up); use a smaller seed"
+            )
         env.seed(self.seed)
         self.env, layout = env, env.layout
         if curriculum is not None:
@@ -200,34 +257,59 @@ class Trainer:
             env.start_scale = curriculum
         self.curriculum = curriculum
         decision_dt = decision_period or self.scenarios[0].control_dt
-        hyper = hyperparameters(algo, policy, env.num_envs, decision_dt, gamma_horizon=gamma_horizon,
-                                use_sde=use_sde, log_std_init=log_std_init, n_steps=n_steps, n_epochs=n_epochs,
-                                learning_rate=learning_rate)
+        hyper = hyperparameters(
+            algo,
+            policy,
+            env.num_envs,
+            decision_dt,
+            gamma_horizon=gamma_horizon,
+            use_sde=use_sde,
+            log_std_init=log_std_init,
+            n_steps=n_steps,
+            n_epochs=n_epochs,
+            learning_rate=learning_rate,
+        )
         venv = VecMonitor(env)
         if frame_stack > 1:
             venv = VecFrameStack(venv, frame_stack)
         if normalize or policy == "deepsets":  # deepsets: rewards only (observations have fixed scales)
             venv = VecNormalize(venv, norm_obs=normalize, norm_reward=True, clip_obs=10.0, gamma=hyper["gamma"])
         self.venv = venv
-        self.config = {"name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
-                       "algo": algo, "policy": policy, "scenario": self.scenario_name,
-                       "scenarios": [sc.name for sc in self.scenarios], "overrides": self.overrides,
-                       "reward": asdict(reward_config), "action_scale": action_scale,
-                       "action_bound": env.maps[0].bound, "base": base,
-                       "base_gains": tuned_gains(base) if base else None,
-                       "gate_eps": GATE_EPS, "decision_period": decision_period, "curriculum": curriculum,
-                       "integral": True if integral == "plain" else integral or False,
-                       "features": features, "frame_stack": frame_stack,
-                       "normalize": normalize, "num_worlds": num_worlds, "rows": env.num_envs, "seed": self.seed,
-                       "obs_max_degree": obs_max_degree, "fresh": bool(fresh),
-                       "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
-                       "observation_names": layout.names(), "hyperparameters": _jsonable(hyper),
-                       "versions": versions()}
+        self.config = {
+            "name": name or f"{algo}{'-stack' + str(frame_stack) if frame_stack > 1 else ''}",
+            "algo": algo,
+            "policy": policy,
+            "scenario": self.scenario_name,
+            "scenarios": [sc.name for sc in self.scenarios],
+            "overrides": self.overrides,
+            "reward": asdict(reward_config),
+            "action_scale": action_scale,
+            "action_bound": env.maps[0].bound,
+            "base": base,
+            "base_gains": tuned_gains(base) if base else None,
+            "gate_eps": GATE_EPS,
+            "decision_period": decision_period,
+            "curriculum": curriculum,
+            "integral": True if integral == "plain" else integral or False,
+            "features": features,
+            "frame_stack": frame_stack,
+            "normalize": normalize,
+            "num_worlds": num_worlds,
+            "rows": env.num_envs,
+            "seed": self.seed,
+            "obs_max_degree": obs_max_degree,
+            "fresh": bool(fresh),
+            "layout": {"max_degree": layout.max_degree, "d": layout.d, "size": layout.size},
+            "observation_names": layout.names(),
+            "hyperparameters": _jsonable(hyper),
+            "versions": versions(),
+        }
         tb = str(self.out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
         kwargs = dict(hyper)
         kwargs["policy_kwargs"] = policy_kwargs(self.config)
-        self.model = algo_class(algo)(policy_name(algo), venv, seed=self.seed, device="cpu", verbose=0,
-                                      tensorboard_log=tb, **kwargs)
+        self.model = algo_class(algo)(
+            policy_name(algo), venv, seed=self.seed, device="cpu", verbose=0, tensorboard_log=tb, **kwargs
+        )
         if base is not None:  # a residual starts as its base: zero mean correction
             net = self.model.policy.action_net
             torch.nn.init.zeros_(net.weight)
@@ -242,13 +324,20 @@ class Trainer:
     def evaluate_now(self, timesteps: int) -> dict:
         if self.trained_on:  # the generalisation gap: formations it trains on against the held-out formations
             held = [s for s in self.scenarios if "@" in s.name]
-            parts = [evaluate(self.policy(), group) for group in ([s for s in self.scenarios if "@" not in s.name],
-                                                                  held) if group]
-            n = [len(self.scenarios) - len(held), len(held)][-len(parts):]  # scenarios per part, equal seeds each
+            parts = [
+                evaluate(self.policy(), group)
+                for group in ([s for s in self.scenarios if "@" not in s.name], held)
+                if group
+            ]
+            n = [len(self.scenarios) - len(held), len(held)][-len(parts) :]  # scenarios per part, equal seeds each
             res = {k: float(np.average([p[k] for p in parts], weights=n)) for k in parts[0]}
             seen = evaluate(self.policy(), self.trained_on)
-            res.update(heldout_objective=parts[-1]["objective"], heldout_success_rate=parts[-1]["success_rate"],
-                       train_objective=seen["objective"], train_success_rate=seen["success_rate"])
+            res.update(
+                heldout_objective=parts[-1]["objective"],
+                heldout_success_rate=parts[-1]["success_rate"],
+                train_objective=seen["objective"],
+                train_success_rate=seen["success_rate"],
+            )
         else:
             res = evaluate(self.policy(), self.scenarios)
         res.update(timesteps=int(timesteps), wall_time_s=round(time.perf_counter() - self.t0, 1))
@@ -277,29 +366,43 @@ class Trainer:
         if timesteps != asked:
             import warnings
 
-            warnings.warn(f"{asked} steps run as {timesteps}: {self.model.__class__.__name__} steps in whole chunks of "
-                          f"{chunk} ({self.model.n_envs} follower rows × {getattr(self.model, 'n_steps', 1)} steps)",
-                          stacklevel=2)
+            warnings.warn(
+                f"{asked} steps run as {timesteps}: {self.model.__class__.__name__} steps in whole chunks of "
+                f"{chunk} ({self.model.n_envs} follower rows × {getattr(self.model, 'n_steps', 1)} steps)",
+                stacklevel=2,
+            )
         self.evaluate_now(0)
         self.model.learn(timesteps, callback=_EvalCallback(self, eval_every, timesteps), progress_bar=progress)
         last = self.curve[-1]
-        final = last if last["timesteps"] > self.model.num_timesteps - chunk else self.evaluate_now(
-            self.model.num_timesteps)  # the callback's evaluation in the last rollout is the final one
+        final = (
+            last
+            if last["timesteps"] > self.model.num_timesteps - chunk
+            else self.evaluate_now(self.model.num_timesteps)
+        )  # the callback's evaluation in the last rollout is the final one
         wall = time.perf_counter() - self.t0
-        self.save(self.out / "model.zip", extra={"evaluation": final, "timesteps": int(self.model.num_timesteps),
-                                                 "wall_time_s": round(wall, 1)})
+        self.save(
+            self.out / "model.zip",
+            extra={"evaluation": final, "timesteps": int(self.model.num_timesteps), "wall_time_s": round(wall, 1)},
+        )
         best = json.loads(config_path(self.out / "best.zip").read_text())
         best["wall_time_s"] = round(wall, 1)  # the run's, for the record; the weights are the selected ones
         best["timesteps_run"] = int(self.model.num_timesteps)
         write_json(config_path(self.out / "best.zip"), best)
         self._write_curve()
-        return {"final": final, "best": best["evaluation"], "best_objective": self.best, "wall_time_s": wall,
-                "timesteps": int(self.model.num_timesteps)}
+        return {
+            "final": final,
+            "best": best["evaluation"],
+            "best_objective": self.best,
+            "wall_time_s": wall,
+            "timesteps": int(self.model.num_timesteps),
+        }
 
     def _write_curve(self) -> None:
         keys = list(self.curve[0])
-        write_text(self.out / "learning_curve.csv",
-                   "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in self.curve]) + "\n")
+        write_text(
+            self.out / "learning_curve.csv",
+            "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in self.curve]) + "\n",
+        )
         import matplotlib
 
         matplotlib.use("Agg")
@@ -311,8 +414,12 @@ class Trainer:
         gap = "train_objective" in self.curve[0]
         fig, axes = plt.subplots(1, 2 if gap else 1, figsize=(11 if gap else 6, 4), dpi=110, squeeze=False)
         ax = axes[0, 0]
-        ax.plot(steps, [r["objective"] for r in self.curve], marker="o",
-                label="validation (selection): fixed scenarios + held-out formations" if gap else "validation seeds")
+        ax.plot(
+            steps,
+            [r["objective"] for r in self.curve],
+            marker="o",
+            label="validation (selection): fixed scenarios + held-out formations" if gap else "validation seeds",
+        )
         if gap:
             ax.plot(steps, [r["heldout_objective"] for r in self.curve], marker="^", label="held-out formations")
             ax.plot(steps, [r["train_objective"] for r in self.curve], marker="s", label="formations it trains on")
@@ -334,8 +441,16 @@ class Trainer:
         plt.close(fig)
 
 
-def train(algo="ppo", scenarios="paper_case1", timesteps=100_000, seed=0, out="results/train",
-          eval_every=50_000, progress=True, **kwargs) -> dict:
+def train(
+    algo="ppo",
+    scenarios="paper_case1",
+    timesteps=100_000,
+    seed=0,
+    out="results/train",
+    eval_every=50_000,
+    progress=True,
+    **kwargs,
+) -> dict:
     """Train one policy; returns the final and best evaluations (see the module docstring)."""
     trainer = Trainer(algo, scenarios, seed=seed, out=out, **kwargs)
     return trainer.learn(timesteps, eval_every=eval_every, progress=progress)
@@ -374,18 +489,26 @@ def training_scenarios(scenarios=None, suite: str | None = None, formations: int
     from bearing_env.registry import suite as suite_items
 
     if suite or not scenarios:
-        scenarios = [name for it in suite_items(suite or "default+2d+sampled", "train")
-                     for name in member_names(it, formations)]
+        scenarios = [
+            name for it in suite_items(suite or "default+2d+sampled", "train") for name in member_names(it, formations)
+        ]
     for name in scenarios:
         if SCENARIOS.get(name.partition("@")[0]).split == "test":
-            raise ValueError(f"{name!r} is a test scenario; train on the train split: "
-                             f"{', '.join(list_scenarios('train'))}")
+            raise ValueError(
+                f"{name!r} is a test scenario; train on the train split: {', '.join(list_scenarios('train'))}"
+            )
     return list(scenarios)
 
 
-def resolve_options(algo: str = "ppo", policy: str | None = None, frame_stack: int = 1,
-                    decision_period: float | None = None, normalize: bool = True, features: str | None = None,
-                    **options) -> dict:
+def resolve_options(
+    algo: str = "ppo",
+    policy: str | None = None,
+    frame_stack: int = 1,
+    decision_period: float | None = None,
+    normalize: bool = True,
+    features: str | None = None,
+    **options,
+) -> dict:
     """:func:`train` keywords with the defaults that depend on other options resolved: deepsets for
     ppo (mlp otherwise), a 0.05 s decision period for a memoryless policy (0 with a frame stack or
     recurrent_ppo), no own position and no VecNormalize for deepsets."""
@@ -393,5 +516,11 @@ def resolve_options(algo: str = "ppo", policy: str | None = None, frame_stack: i
     deepsets = policy == "deepsets"
     memoryless = frame_stack == 1 and not get_algo(algo).recurrent
     decision = decision_period if decision_period is not None else (0.05 if memoryless else 0.0)
-    return dict(options, policy=policy, frame_stack=frame_stack, normalize=normalize and not deepsets,
-                features=features or ("no_position" if deepsets else "all"), decision_period=decision or None)
+    return dict(
+        options,
+        policy=policy,
+        frame_stack=frame_stack,
+        normalize=normalize and not deepsets,
+        features=features or ("no_position" if deepsets else "all"),
+        decision_period=decision or None,
+    )

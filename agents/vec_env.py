@@ -20,6 +20,7 @@ travels). ``integral=True`` (or "gated") appends each follower's memory z_i (age
 kept per part by :class:`agents.memory.BearingIntegral` at every decision from the follower's own
 observations and zeroed when its world restarts.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -45,8 +46,7 @@ def repeats(decision_period: float | None, control_dt: float) -> int:
     decision_period = checks.real(decision_period, "decision_period", positive=True)
     k = round(decision_period / control_dt)
     if k < 1 or abs(k * control_dt - decision_period) > 1e-9 * decision_period:
-        raise ValueError(f"decision_period {decision_period} s is not a multiple of the control period "
-                         f"{control_dt} s")
+        raise ValueError(f"decision_period {decision_period} s is not a multiple of the control period {control_dt} s")
     return k
 
 
@@ -90,8 +90,14 @@ class FormationStream:
         return self.buckets[n_f].pop(0)
 
     def record(self) -> dict:
-        return {"distribution": self.item.name, "first_seed_index": self.first, "episodes": self.episodes,
-                "formations_drawn": self.drawn, "skipped_for_degree": self.skipped, "passes": self.passes}
+        return {
+            "distribution": self.item.name,
+            "first_seed_index": self.first,
+            "episodes": self.episodes,
+            "formations_drawn": self.drawn,
+            "skipped_for_degree": self.skipped,
+            "passes": self.passes,
+        }
 
 
 class FollowerVecEnv(VecEnv):
@@ -100,11 +106,24 @@ class FollowerVecEnv(VecEnv):
     distribution names, a :class:`FormationStream` each; a part that is a member of one (``NAME@SEED``)
     plays a new formation of its size from the stream every episode, never the one it was listed with."""
 
-    def __init__(self, scenarios="paper_case1", num_worlds: int = 8, *, action_scale: float = 20.0,
-                 action_bound: float = 1.0, reward=DEFAULT_REWARD, features: str = "all", obs_max_degree: int = 0,
-                 decision_period: float | None = None, base: str | None = None, gate_eps: float = GATE_EPS,
-                 integral: bool | str = False, max_cycles: int | None = None, fresh: dict | None = None,
-                 **overrides):
+    def __init__(
+        self,
+        scenarios="paper_case1",
+        num_worlds: int = 8,
+        *,
+        action_scale: float = 20.0,
+        action_bound: float = 1.0,
+        reward=DEFAULT_REWARD,
+        features: str = "all",
+        obs_max_degree: int = 0,
+        decision_period: float | None = None,
+        base: str | None = None,
+        gate_eps: float = GATE_EPS,
+        integral: bool | str = False,
+        max_cycles: int | None = None,
+        fresh: dict | None = None,
+        **overrides,
+    ):
         self.render_mode = None
         listed = [scenarios] if isinstance(scenarios, (str, Scenario)) else list(scenarios)
         if not listed:
@@ -117,15 +136,21 @@ class FollowerVecEnv(VecEnv):
         dims = sorted({s.d for s in built})
         if len(dims) > 1:
             raise ValueError(f"scenarios mix dimensions {dims} ({[s.name for s in built]}); one policy acts in one d")
-        D = max([checks.integer(obs_max_degree, "obs_max_degree", minimum=0)] + [s.max_degree for s in built]
-                + [stream.max_degree for stream in self.fresh.values()])
-        self.parts = [VectorBearingEnv(s, num_worlds=num_worlds, reward=reward, obs_max_degree=D, max_cycles=max_cycles)
-                      for s in built]
+        D = max(
+            [checks.integer(obs_max_degree, "obs_max_degree", minimum=0)]
+            + [s.max_degree for s in built]
+            + [stream.max_degree for stream in self.fresh.values()]
+        )
+        self.parts = [
+            VectorBearingEnv(s, num_worlds=num_worlds, reward=reward, obs_max_degree=D, max_cycles=max_cycles)
+            for s in built
+        ]
         self.repeat = [repeats(decision_period, s.control_dt) for s in built]
         if base is not None:
             from baselines import make_baseline
-        self.maps = [ActionMap(action_scale, make_baseline(base) if base else None, gate_eps, action_bound)
-                     for _ in built]
+        self.maps = [
+            ActionMap(action_scale, make_baseline(base) if base else None, gate_eps, action_bound) for _ in built
+        ]
         self.num_worlds, self.d, self.layout = num_worlds, dims[0], self.parts[0].layout
         self.features, self.base, self.decision_period, self.gate_eps = features, base, decision_period, gate_eps
         self._keep = self.layout.features(features)
@@ -133,8 +158,14 @@ class FollowerVecEnv(VecEnv):
         self._offsets = np.concatenate([[0], np.cumsum(rows)])
         low = np.min([v.observation_space.low for v in self.parts], axis=0)[self._keep]  # the union of the parts'
         high = np.max([v.observation_space.high for v in self.parts], axis=0)[self._keep]
-        self.integrals = [BearingIntegral(self.layout, num_worlds, v.n_f, k * s.control_dt, mode=integral)
-                          for v, k, s in zip(self.parts, self.repeat, built)] if integral_mode(integral) else None
+        self.integrals = (
+            [
+                BearingIntegral(self.layout, num_worlds, v.n_f, k * s.control_dt, mode=integral)
+                for v, k, s in zip(self.parts, self.repeat, built)
+            ]
+            if integral_mode(integral)
+            else None
+        )
         if self.integrals is not None:
             low, high = np.append(low, [-INTEGRAL_LIMIT] * self.d), np.append(high, [INTEGRAL_LIMIT] * self.d)
         observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
@@ -157,8 +188,13 @@ class FollowerVecEnv(VecEnv):
             return False
         old = self.parts[k]
         scenario = make_scenario(stream.next(old.n_f, self.layout.max_degree), **self._overrides)
-        self.parts[k] = VectorBearingEnv(scenario, num_worlds=1, reward=self._reward,
-                                         obs_max_degree=self.layout.max_degree, max_cycles=self._max_cycles)
+        self.parts[k] = VectorBearingEnv(
+            scenario,
+            num_worlds=1,
+            reward=self._reward,
+            obs_max_degree=self.layout.max_degree,
+            max_cycles=self._max_cycles,
+        )
         return True
 
     @property
@@ -171,12 +207,15 @@ class FollowerVecEnv(VecEnv):
         """Reset every world; world w of a part takes the seed of its first row (``seed()`` sets them)."""
         for k, (vec, amap) in enumerate(zip(self.parts, self.maps)):
             lo = self._offsets[k]
-            self._obs[k], _ = vec.reset(seed=self._seeds[lo:self._offsets[k + 1]:vec.n_f],
-                                        options=self._options[lo] or self._start_options())
+            self._obs[k], _ = vec.reset(
+                seed=self._seeds[lo : self._offsets[k + 1] : vec.n_f],
+                options=self._options[lo] or self._start_options(),
+            )
             amap.reset(spec_of(vec), self.num_worlds)
             self._starts[k][:] = True
-        self._part_seeds = [k if self._seeds[lo] is None else int(self._seeds[lo])
-                            for k, lo in enumerate(self._offsets[:-1])]
+        self._part_seeds = [
+            k if self._seeds[lo] is None else int(self._seeds[lo]) for k, lo in enumerate(self._offsets[:-1])
+        ]
         self._reset_seeds()
         self._reset_options()
         return np.concatenate([self._flat(k, o, self._starts[k]) for k, o in enumerate(self._obs)])
@@ -215,13 +254,16 @@ class FollowerVecEnv(VecEnv):
         flat = self._flat(k, obs, np.zeros_like(done), np.ones_like(done))  # every world observes this step
         for w in np.flatnonzero(done):
             for f in range(n_f):
-                infos[lo + w * n_f + f] = {"terminal_observation": flat[w * n_f + f].copy(),
-                                           "TimeLimit.truncated": bool(trunc[w] and not term[w]),
-                                           "reason": int(info["reason"][w])}
+                infos[lo + w * n_f + f] = {
+                    "terminal_observation": flat[w * n_f + f].copy(),
+                    "TimeLimit.truncated": bool(trunc[w] and not term[w]),
+                    "reason": int(info["reason"][w]),
+                }
         if done.any() and self._renew(k):  # a fresh part: its next formation, from its world's seed
             vec = self.parts[k]
-            obs = vec.reset(seed=[self._part_seeds[k] + 7919 * self._stream(k).episodes],
-                            options=self._start_options())[0]
+            obs = vec.reset(
+                seed=[self._part_seeds[k] + 7919 * self._stream(k).episodes], options=self._start_options()
+            )[0]
             self.maps[k].reset(spec_of(vec), self.num_worlds)
             self._starts[k][:] = True
             flat = self._flat(k, obs, done)

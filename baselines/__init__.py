@@ -9,6 +9,7 @@ declares everything the rest of the project reads: its tags, its tuning space (`
 each kernel once). A controller from elsewhere joins with :func:`register_baseline` or as
 ``module:factory`` (:func:`load_factory`).
 """
+
 from __future__ import annotations
 
 import functools
@@ -22,47 +23,88 @@ from .adaptive import PRIOR_SPACE, SAMPLED_PRIOR_SPACE, SAMPLED_SPACE, SPACE, VA
 from .pd import BearingPD, ZeroPolicy
 from .pid import PD_SPACE, PID_SPACE, BearingPID
 
-__all__ = ["BASELINES", "TUNED_DIR", "VARIANTS", "AdaptiveBearingLaw", "BearingPD", "BearingPID", "ZeroPolicy",
-           "load_factory", "make_baseline", "make_with_gains", "register_baseline", "shipped", "tunable",
-           "tuned_dimensions", "tuned_gains", "tuned_path", "tuning_space"]
+__all__ = [
+    "BASELINES",
+    "TUNED_DIR",
+    "VARIANTS",
+    "AdaptiveBearingLaw",
+    "BearingPD",
+    "BearingPID",
+    "ZeroPolicy",
+    "load_factory",
+    "make_baseline",
+    "make_with_gains",
+    "register_baseline",
+    "shipped",
+    "tunable",
+    "tuned_dimensions",
+    "tuned_gains",
+    "tuned_path",
+    "tuning_space",
+]
 
 BASELINES = Registry("baseline")
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
 
 
-def register_baseline(name: str, factory, *, tags=(), space: dict | None = None, doc: str | None = None,
-                      replace: bool = False):
+def register_baseline(
+    name: str, factory, *, tags=(), space: dict | None = None, doc: str | None = None, replace: bool = False
+):
     """Add a controller factory (keyword arguments → a Policy) to :data:`BASELINES`; ``space``
     (gain → (low, high), log-uniform, or (0, low, high): off or log-uniform) makes it tunable by
     ``bearing tune``."""
     for gain, bounds in (space or {}).items():
         box = bounds[1:] if isinstance(bounds, tuple) and len(bounds) == 3 and bounds[0] == 0 else bounds
         if not (isinstance(box, tuple) and len(box) == 2 and 0 < box[0] < box[1]):
-            raise ValueError(f"baseline {name!r}: space[{gain!r}] must be (low, high) or (0, low, high) with "
-                             "0 < low < high, "
-                             f"got {bounds!r}")
-    return BASELINES.register(name, factory, tags=tags, doc=doc, replace=replace,
-                              meta={"space": dict(space)} if space else None)
+            raise ValueError(
+                f"baseline {name!r}: space[{gain!r}] must be (low, high) or (0, low, high) with "
+                "0 < low < high, "
+                f"got {bounds!r}"
+            )
+    return BASELINES.register(
+        name, factory, tags=tags, doc=doc, replace=replace, meta={"space": dict(space)} if space else None
+    )
 
 
 for _variant in VARIANTS:
-    register_baseline(_variant, functools.partial(AdaptiveBearingLaw, _variant),
-                      tags=("adaptive",) + (("sampled",) if _variant == "sampled" else ()),
-                      space={"smooth+projection": SPACE, "sampled": SAMPLED_SPACE}.get(_variant),
-                      doc=f"the adaptive law, variant {_variant} (paper gains)")
-register_baseline("smooth+projection+prior", functools.partial(AdaptiveBearingLaw, "smooth+projection",
-                                                               theta_hat0="nominal"), tags=("adaptive",),
-                  space=PRIOR_SPACE,
-                  doc="the adaptive law, smooth+projection, started at the nominal parameters")
-register_baseline("sampled+prior", functools.partial(AdaptiveBearingLaw, "sampled", theta_hat0="nominal"),
-                  tags=("adaptive", "sampled"), space=SAMPLED_PRIOR_SPACE,
-                  doc="the sampled-time adaptive law, started at the nominal parameters")
-register_baseline("pd", BearingPD, tags=("pd",), space=PD_SPACE,
-                  doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ - k_w v (paper gains, k_w = 0)")
-register_baseline("pid", BearingPID, tags=("pid",), space=PID_SPACE,
-                  doc="bearing PID with a clamped integral (anti-windup)")
-register_baseline("pid-gated", functools.partial(BearingPID, gated=True), tags=("pid",), space=PID_SPACE,
-                  doc="bearing PID with the gated integral of the from-scratch RL policy (integrates near the target)")
+    register_baseline(
+        _variant,
+        functools.partial(AdaptiveBearingLaw, _variant),
+        tags=("adaptive",) + (("sampled",) if _variant == "sampled" else ()),
+        space={"smooth+projection": SPACE, "sampled": SAMPLED_SPACE}.get(_variant),
+        doc=f"the adaptive law, variant {_variant} (paper gains)",
+    )
+register_baseline(
+    "smooth+projection+prior",
+    functools.partial(AdaptiveBearingLaw, "smooth+projection", theta_hat0="nominal"),
+    tags=("adaptive",),
+    space=PRIOR_SPACE,
+    doc="the adaptive law, smooth+projection, started at the nominal parameters",
+)
+register_baseline(
+    "sampled+prior",
+    functools.partial(AdaptiveBearingLaw, "sampled", theta_hat0="nominal"),
+    tags=("adaptive", "sampled"),
+    space=SAMPLED_PRIOR_SPACE,
+    doc="the sampled-time adaptive law, started at the nominal parameters",
+)
+register_baseline(
+    "pd",
+    BearingPD,
+    tags=("pd",),
+    space=PD_SPACE,
+    doc="bearing PD u = k_p Σ(g - g*) + k_v Σ ġ - k_w v (paper gains, k_w = 0)",
+)
+register_baseline(
+    "pid", BearingPID, tags=("pid",), space=PID_SPACE, doc="bearing PID with a clamped integral (anti-windup)"
+)
+register_baseline(
+    "pid-gated",
+    functools.partial(BearingPID, gated=True),
+    tags=("pid",),
+    space=PID_SPACE,
+    doc="bearing PID with the gated integral of the from-scratch RL policy (integrates near the target)",
+)
 register_baseline("zero", ZeroPolicy, tags=("reference",), doc="u = 0, the floor every entry must beat")
 
 
@@ -120,13 +162,23 @@ def make_with_gains(name: str, gains: dict[str, dict]):
     for d, g in gains.items():
         g = dict(g) if isinstance(g, dict) else {None: None}
         option = {"saturation_aware": g.pop("saturation_aware")} if "saturation_aware" in g else {}
-        if str(d) not in ("2", "3") or not set(g) <= set(space) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v < float("inf")
-                and (v > 0 or len(space[k]) == 3) for k, v in g.items()) \
-                or not all(isinstance(v, bool) for v in option.values()):
-            raise ValueError(f"base_gains[{d!r}] for {name!r}: expected a positive finite value (or 0 where it may "
-                             f"be off) for each gain of {sorted(space)} it names (and saturation_aware a bool), "
-                             f"got {gains[d]!r}")
+        if (
+            str(d) not in ("2", "3")
+            or not set(g) <= set(space)
+            or not all(
+                isinstance(v, (int, float))
+                and not isinstance(v, bool)
+                and 0 <= v < float("inf")
+                and (v > 0 or len(space[k]) == 3)
+                for k, v in g.items()
+            )
+            or not all(isinstance(v, bool) for v in option.values())
+        ):
+            raise ValueError(
+                f"base_gains[{d!r}] for {name!r}: expected a positive finite value (or 0 where it may "
+                f"be off) for each gain of {sorted(space)} it names (and saturation_aware a bool), "
+                f"got {gains[d]!r}"
+            )
         by_d[int(d)] = {k: float(v) for k, v in g.items()} | option
     return _per_dimension(BASELINES.get(family).factory, by_d)
 
@@ -137,10 +189,14 @@ def _register_tuned() -> None:
         data = json.loads(f.read_text())
         base = BASELINES.get(data["entry"])
         gains = {d: r["gains"] for d, r in tuned_dimensions(data).items()}
-        register_baseline(f"{data['entry']}-tuned", functools.partial(_per_dimension, base.factory, gains),
-                          tags=base.tags | {"tuned"}, replace=True,
-                          doc=f"{data['entry']} with gains tuned per dimension on the {data['suite']} train split "
-                              f"({data['budget_rule']}): " + "; ".join(f"{d}-D {g}" for d, g in gains.items()))
+        register_baseline(
+            f"{data['entry']}-tuned",
+            functools.partial(_per_dimension, base.factory, gains),
+            tags=base.tags | {"tuned"},
+            replace=True,
+            doc=f"{data['entry']} with gains tuned per dimension on the {data['suite']} train split "
+            f"({data['budget_rule']}): " + "; ".join(f"{d}-D {g}" for d, g in gains.items()),
+        )
 
 
 def load_factory(spec: str):
@@ -166,8 +222,10 @@ def make_baseline(name: str, **kwargs):
     factory = load_factory(name) if ":" in name else BASELINES.get(name).factory
     policy = factory(**kwargs)
     if not (callable(getattr(policy, "reset", None)) and callable(getattr(policy, "act", None))):
-        raise ValueError(f"policy {name!r}: the factory returned {type(policy).__name__}, which lacks "
-                         "reset(spec, num_worlds, seed) and act(obs, episode_start)")
+        raise ValueError(
+            f"policy {name!r}: the factory returned {type(policy).__name__}, which lacks "
+            "reset(spec, num_worlds, seed) and act(obs, episode_start)"
+        )
     return policy
 
 

@@ -21,6 +21,7 @@ term of Slotine–Li designs (it adds -k_s‖s‖² to V̇ in continuous time, s
 actuator bound u_max on an axis, Θ̂ is held (the error s then reflects the missing force, not the
 model, and integrating it winds Θ̂ up).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -56,24 +57,24 @@ SAMPLED = dict(k_s=10.0, eta_dot_max=10.0, dead_zone=0.05)
 class LawParams(NamedTuple):
     """Everything adaptive_law needs besides the observation and its memory."""
 
-    D: int                  # neighbour slots
-    kind: int               # model structure (regressor)
+    D: int  # neighbour slots
+    kind: int  # model structure (regressor)
     k_p: float
     k_v: float
     gamma: float
     beta: float
-    lam: np.ndarray         # (n_params,) diagonal of Λ
-    eps: float              # boundary layer (0: exact sgn)
+    lam: np.ndarray  # (n_params,) diagonal of Λ
+    eps: float  # boundary layer (0: exact sgn)
     project: bool
-    lo: np.ndarray          # (n_params,) projection box
+    lo: np.ndarray  # (n_params,) projection box
     hi: np.ndarray
-    sigma: float            # σ-modification (0: off)
-    k_s: float              # velocity-error gain (0: off, the paper's)
-    eta_dot_max: float      # bound on ‖η̇_i‖ per neighbour (0: off)
-    normalise: bool         # normalised gradient step
-    dead_zone: float        # no adaptation while ‖v - η‖ < this (0: off)
-    dt: float               # control period
-    u_max: float            # Θ̂ held while |u| exceeds it on an axis (saturation-aware adaptation; 0: off)
+    sigma: float  # σ-modification (0: off)
+    k_s: float  # velocity-error gain (0: off, the paper's)
+    eta_dot_max: float  # bound on ‖η̇_i‖ per neighbour (0: off)
+    normalise: bool  # normalised gradient step
+    dead_zone: float  # no adaptation while ‖v - η‖ < this (0: off)
+    dt: float  # control period
+    u_max: float  # Θ̂ held while |u| exceeds it on an axis (saturation-aware adaptation; 0: off)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -109,8 +110,10 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
                 g, g_dot, g_star = load(obs, b, f, g_at, d), load(obs, b, f, g_dot_at, d), load(obs, b, f, g_star_at, d)
                 sg = _sgn3(g_dot, prm.eps, d)
                 projected = sub(sg, scale(g, dot(g, sg)))  # P_g sgn(ġ)
-                eta_dot = add(eta_dot, add(add(scale(sub(g, g_star), prm.k_p), scale(g_dot, prm.k_v)),
-                                           scale(projected, prm.gamma)))  # + k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
+                eta_dot = add(
+                    eta_dot,
+                    add(add(scale(sub(g, g_star), prm.k_p), scale(g_dot, prm.k_v)), scale(projected, prm.gamma)),
+                )  # + k_p (g - g*) + k_v ġ + γ P_g sgn(ġ)
             if prm.eta_dot_max > 0.0:  # saturated reference acceleration, per neighbour (sampled variant)
                 norm = np.sqrt(dot(eta_dot, eta_dot))
                 bound = prm.eta_dot_max * degree
@@ -123,8 +126,9 @@ def adaptive_law(obs, u, eta, theta_hat, prm):
             sg = _sgn3(s, prm.eps, d)
             saturated = False
             for a in range(d):
-                u[b, f, a] = (eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a]
-                              + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2])
+                u[b, f, a] = (
+                    eta_dot[a] - prm.beta * sg[a] - prm.k_s * s[a] + Y[a][0] * th[0] + Y[a][1] * th[1] + Y[a][2] * th[2]
+                )
                 saturated |= prm.u_max > 0.0 and abs(u[b, f, a]) > prm.u_max
             step = 0.0 if saturated else prm.dt
             if prm.dead_zone > 0.0:  # smooth dead zone: the step fades to 0 as ‖s‖ falls to the floor
@@ -173,10 +177,21 @@ class AdaptiveBearingLaw(CompiledPolicy):
 
     law, rollout_driver = adaptive_law, staticmethod(adaptive_rollout)
 
-    def __init__(self, variant: str = "smooth+projection", *, gains: Gains = PAPER_GAINS, epsilon: float = 0.05,
-                 sigma: float = 0.01, theta_bounds=None, theta_hat0=None, k_s: float | None = None,
-                 eta_dot_max: float | None = None, dead_zone: float | None = None,
-                 saturation_aware: bool | None = None, **gain_changes):
+    def __init__(
+        self,
+        variant: str = "smooth+projection",
+        *,
+        gains: Gains = PAPER_GAINS,
+        epsilon: float = 0.05,
+        sigma: float = 0.01,
+        theta_bounds=None,
+        theta_hat0=None,
+        k_s: float | None = None,
+        eta_dot_max: float | None = None,
+        dead_zone: float | None = None,
+        saturation_aware: bool | None = None,
+        **gain_changes,
+    ):
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; known: {sorted(VARIANTS)}")
         self.variant, self.flags = variant, VARIANTS[variant]
@@ -186,8 +201,9 @@ class AdaptiveBearingLaw(CompiledPolicy):
         k_s = (SAMPLED["k_s"] if sampled else 0.0) if k_s is None else k_s
         eta_dot_max = (SAMPLED["eta_dot_max"] if sampled else 0.0) if eta_dot_max is None else eta_dot_max
         dead_zone = (SAMPLED["dead_zone"] if sampled else 0.0) if dead_zone is None else dead_zone
-        for name, val in dict(epsilon=epsilon, sigma=sigma, k_s=k_s, eta_dot_max=eta_dot_max,
-                              dead_zone=dead_zone).items():
+        for name, val in dict(
+            epsilon=epsilon, sigma=sigma, k_s=k_s, eta_dot_max=eta_dot_max, dead_zone=dead_zone
+        ).items():
             if isinstance(val, bool) or not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {val}")
         self.k_s, self.eta_dot_max, self.dead_zone = float(k_s), float(eta_dot_max), float(dead_zone)
@@ -216,11 +232,13 @@ class AdaptiveBearingLaw(CompiledPolicy):
         if self.theta_hat0 is None:
             self._theta0 = np.zeros(spec.n_params)
         else:
-            self._theta0 = np.asarray(spec.theta_nominal if isinstance(self.theta_hat0, str) else self.theta_hat0,
-                                      dtype=np.float64)
+            self._theta0 = np.asarray(
+                spec.theta_nominal if isinstance(self.theta_hat0, str) else self.theta_hat0, dtype=np.float64
+            )
             if self._theta0.shape != (spec.n_params,):
-                raise ValueError(f"theta_hat0 must have {spec.n_params} entries for {spec.model_name}, "
-                                 f"got {self._theta0.shape}")
+                raise ValueError(
+                    f"theta_hat0 must have {spec.n_params} entries for {spec.model_name}, got {self._theta0.shape}"
+                )
 
     def compiled(self, episode_start: np.ndarray):
         """(kernel, args) with ``kernel(obs, u, *args)`` one control step in compiled code; restarts
@@ -229,8 +247,24 @@ class AdaptiveBearingLaw(CompiledPolicy):
         self.eta[start] = 0.0
         self.theta_hat[start] = self._theta0
         f, g = self.flags, self.gains
-        prm = LawParams(self.spec.layout.max_degree, self.spec.model_kind, g.k_p, g.k_v, self._gamma, g.beta,
-                        self._lam, self.epsilon if f["smooth"] else 0.0, f["projection"], self._lo, self._hi,
-                        self.sigma if f["sigma"] else 0.0, self.k_s, self.eta_dot_max, f["sampled"], self.dead_zone,
-                        float(self.spec.control_dt), float(self.spec.u_max) if f["saturation"] else 0.0)
+        prm = LawParams(
+            self.spec.layout.max_degree,
+            self.spec.model_kind,
+            g.k_p,
+            g.k_v,
+            self._gamma,
+            g.beta,
+            self._lam,
+            self.epsilon if f["smooth"] else 0.0,
+            f["projection"],
+            self._lo,
+            self._hi,
+            self.sigma if f["sigma"] else 0.0,
+            self.k_s,
+            self.eta_dot_max,
+            f["sampled"],
+            self.dead_zone,
+            float(self.spec.control_dt),
+            float(self.spec.u_max) if f["saturation"] else 0.0,
+        )
         return adaptive_law, (self.eta, self.theta_hat, prm)

@@ -6,6 +6,7 @@ module-level ``@njit(cache=True)`` function whose body is ``return fused_rollout
 args)``, which ``rollout`` hands to the env's compiled loop. It is written out once per law because
 numba's on-disk cache serves no function made by a factory (a closure over the law misses the cache
 in every process), and a law without one compiles the generic loop once per process."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,14 +20,15 @@ class CompiledPolicy:
 
     spec: PolicySpec | None = None
     by_dimension: dict | None = None  # {d: a policy of this class with d-D gains}: applied at reset (tuned entries)
-    law = None             # the compiled kernel law(obs, u, *args): warmup compiles each once
+    law = None  # the compiled kernel law(obs, u, *args): warmup compiles each once
     rollout_driver = None  # its cached fused rollout, staticmethod(driver)
 
     def reset(self, spec: PolicySpec, num_worlds: int, seed: int | None = None) -> None:
         if self.by_dimension:  # gains tuned per dimension (baselines.tuned_dimensions): this scenario's
             if spec.d not in self.by_dimension:
-                raise ValueError(f"{self.name}: gains tuned for {sorted(self.by_dimension)}-D formations only, "
-                                 f"not {spec.d}-D")
+                raise ValueError(
+                    f"{self.name}: gains tuned for {sorted(self.by_dimension)}-D formations only, not {spec.d}-D"
+                )
             self.__dict__.update(vars(self.by_dimension[spec.d]))
         self.spec = spec
         self._u = np.zeros((num_worlds, spec.n_f, spec.d))

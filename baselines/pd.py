@@ -1,5 +1,6 @@
 """Non-adaptive baselines: bearing PD u_i = k_p Σ(g_ij - g*_ij) + k_v Σ ġ_ij (the PID law without
 its integral), and the zero action."""
+
 from __future__ import annotations
 
 from numba import njit

@@ -11,6 +11,7 @@ advances by explicit Euler at the control period. k_w feeds back the follower's 
 observation like the rest; 0 by default, the paper's law has none). ξ is the policy's memory, cleared
 where ``episode_start`` is true.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -94,8 +95,16 @@ class BearingPID(CompiledPolicy):
     name = "pid"
     law, rollout_driver = pid_law, staticmethod(pid_rollout)
 
-    def __init__(self, gains: Gains = PAPER_GAINS, *, k_i: float = 10.0, windup: float = 0.5, k_w: float = 0.0,
-                 gated: bool = False, **gain_changes):
+    def __init__(
+        self,
+        gains: Gains = PAPER_GAINS,
+        *,
+        k_i: float = 10.0,
+        windup: float = 0.5,
+        k_w: float = 0.0,
+        gated: bool = False,
+        **gain_changes,
+    ):
         for key, val in dict(k_i=k_i, windup=windup, k_w=k_w).items():
             if isinstance(val, bool) or not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{key} must be finite and >= 0, got {val}")
@@ -110,5 +119,14 @@ class BearingPID(CompiledPolicy):
     def compiled(self, episode_start: np.ndarray):
         """(kernel, args) for the compiled loop; clears ξ where ``episode_start`` is true."""
         self.xi[np.asarray(episode_start, dtype=bool)] = 0.0
-        return pid_law, (self.xi, self.spec.layout.max_degree, self.gains.k_p, self.gains.k_v, self.k_i,
-                         self.windup * self.spec.u_max, float(self.spec.control_dt), self.k_w, self.gated)
+        return pid_law, (
+            self.xi,
+            self.spec.layout.max_degree,
+            self.gains.k_p,
+            self.gains.k_v,
+            self.k_i,
+            self.windup * self.spec.u_max,
+            float(self.spec.control_dt),
+            self.k_w,
+            self.gated,
+        )

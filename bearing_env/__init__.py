@@ -9,6 +9,7 @@
 ``bearing_env.rollout`` runs a policy. Every registered scenario name works everywhere:
 ``bearing_env.list_scenarios()`` (or ``list_scenarios("3d", "test")``), ``bearing scenarios``.
 """
+
 from ._numba_cache import configure_numba_cache
 
 configure_numba_cache()  # before any kernel is compiled
@@ -28,12 +29,36 @@ from .vector import INFO_KEYS, PRIVILEGED, REASONS, RewardConfig, VectorBearingE
 __version__ = "0.1.0"
 
 __all__ = [
-    "BearingFormationEnv", "CallableMotion", "ConstantVelocity", "FollowerModel", "FormationDistribution", "Gains",
-    "INFO_KEYS", "LeaderMotion",
-    "MODELS", "PAPER_GAINS", "PRIVILEGED", "PiecewiseAcceleration", "Observation", "ObservationLayout", "REASONS",
+    "BearingFormationEnv",
+    "CallableMotion",
+    "ConstantVelocity",
+    "FollowerModel",
+    "FormationDistribution",
+    "Gains",
+    "INFO_KEYS",
+    "LeaderMotion",
+    "MODELS",
+    "PAPER_GAINS",
+    "PRIVILEGED",
+    "PiecewiseAcceleration",
+    "Observation",
+    "ObservationLayout",
+    "REASONS",
     "RewardConfig",
-    "Rollout", "SCENARIOS", "Scenario", "TanhSine", "VectorBearingEnv", "env", "list_scenarios", "make_scenario",
-    "parallel_env", "random_formation", "raw_env", "register_distribution", "register_scenario", "rollout",
+    "Rollout",
+    "SCENARIOS",
+    "Scenario",
+    "TanhSine",
+    "VectorBearingEnv",
+    "env",
+    "list_scenarios",
+    "make_scenario",
+    "parallel_env",
+    "random_formation",
+    "raw_env",
+    "register_distribution",
+    "register_scenario",
+    "rollout",
 ]
 
 

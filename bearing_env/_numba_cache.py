@@ -22,6 +22,7 @@ from its cache, so the shared temporary folder is used only through a folder of 
 with mode 0700, refused if it is a link or another user's, emptied if others could write into it
 (someone else could have planted code there).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -119,7 +120,7 @@ def serialise_cache_writes() -> None:
     except ImportError:  # no fcntl (Windows) or another numba layout: numba's own behaviour
         return
     if os.environ.get("BEARING_FORMATION_SANDBOX"):  # a sandboxed follower: its cache is a private copy, and
-        return                                       # its seccomp filter refuses file locks
+        return  # its seccomp filter refuses file locks
     if not hasattr(IndexDataCacheFile.save, "__wrapped__"):
         IndexDataCacheFile.save = _locked(IndexDataCacheFile.save, fcntl.LOCK_EX)
         IndexDataCacheFile.load = _locked(IndexDataCacheFile.load, fcntl.LOCK_SH)
@@ -172,14 +173,22 @@ def configure_numba_cache() -> None:
         shared = k == len(candidates) - 1  # in the system temporary folder: ours only if private
         folder = base / "numba" / sub.name if shared else base / sub
         if shared and not private_folder(base):
-            raise RuntimeError(f"bearing_env: {candidates[0]} is not writable, and the fallback {base} is a link or "
-                               "another user's folder: refusing to load numba code from it; set NUMBA_CACHE_DIR to "
-                               "a folder of your own")
+            raise RuntimeError(
+                f"bearing_env: {candidates[0]} is not writable, and the fallback {base} is a link or "
+                "another user's folder: refusing to load numba code from it; set NUMBA_CACHE_DIR to "
+                "a folder of your own"
+            )
         if _writable(folder):
             if k > 0:
-                warnings.warn(f"bearing_env: {candidates[0]} is not writable; numba's cache is in {folder}",
-                              RuntimeWarning, stacklevel=3)
+                warnings.warn(
+                    f"bearing_env: {candidates[0]} is not writable; numba's cache is in {folder}",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
             numba.config.CACHE_DIR = str(folder)
             return
-    raise RuntimeError("bearing_env: no writable folder for numba's cache (tried "
-                       + ", ".join(str(c) for c in candidates) + "); set NUMBA_CACHE_DIR to one")
+    raise RuntimeError(
+        "bearing_env: no writable folder for numba's cache (tried "
+        + ", ".join(str(c) for c in candidates)
+        + "); set NUMBA_CACHE_DIR to one"
+    )

@@ -12,6 +12,7 @@ followers of world w and all rows of the other worlds — must get bit-identical
 step; one differing bit makes the entry centralised. Stateful policies (η, Θ̂, integrals, frame
 stacks, LSTM state) are covered because the perturbation runs through the whole history.
 """
+
 from __future__ import annotations
 
 import random
@@ -31,16 +32,21 @@ class Audit:
 
     decentralised: bool
     steps: int
-    worst: float                     # largest |Δu| on a row that must not change
-    first_violation: tuple | None    # (step, world, follower) of the first changed row
+    worst: float  # largest |Δu| on a row that must not change
+    first_violation: tuple | None  # (step, world, follower) of the first changed row
 
     def as_dict(self) -> dict:
-        return {"decentralised": self.decentralised, "steps": self.steps, "worst": self.worst,
-                "first_violation": self.first_violation}
+        return {
+            "decentralised": self.decentralised,
+            "steps": self.steps,
+            "worst": self.worst,
+            "first_violation": self.first_violation,
+        }
 
 
-def audit_decentralisation(make_policy, scenario, steps: int | None = 20, seed: int = 0, scale: float = AUDIT_SCALE,
-                           env_kwargs=None) -> Audit:
+def audit_decentralisation(
+    make_policy, scenario, steps: int | None = 20, seed: int = 0, scale: float = AUDIT_SCALE, env_kwargs=None
+) -> Audit:
     """Audit the policy ``make_policy()`` builds on ``scenario`` (see the module docstring) for
     ``steps`` control steps (None: the whole episode). ``make_policy`` is called twice: the two
     copies must not share state. Both are reset as a scored rollout resets a policy (a list of
@@ -82,15 +88,16 @@ class Shadowed:
         self._mask[[layout.slot(k).start for k in range(layout.max_degree)]] = True
         self._w = np.arange(num_worlds)
         self._keep = np.ones((num_worlds, spec.n_f), dtype=bool)
-        self._keep[self._w, self._w % spec.n_f] = False          # rows allowed to change
+        self._keep[self._w, self._w % spec.n_f] = False  # rows allowed to change
         self._rng = np.random.default_rng(self._seed)
         self.steps, self.worst, self.first = 0, 0.0, None
 
     def act(self, obs, episode_start):
         noisy = np.array(obs, dtype=np.float64)
         rows = noisy[self._w, self._w % self._n_f]
-        noisy[self._w, self._w % self._n_f] = rows + np.where(self._mask, 0.0,
-                                                              self.scale * self._rng.standard_normal(rows.shape))
+        noisy[self._w, self._w % self._n_f] = rows + np.where(
+            self._mask, 0.0, self.scale * self._rng.standard_normal(rows.shape)
+        )
         # which copy acts first is a secret coin per step: a shadow follower cannot count on reading what its
         # truth twin left in shared state this step (copies: one array returned twice is no proof)
         if _ORDER.random() < 0.5:

@@ -9,6 +9,7 @@ For edge k (tail i → head j) with r_kᵀ the k-th row of R (follower columns o
     V = k_p eᵀ(g - g*) + ½(v_f - η_f)ᵀM_f(v_f - η_f) + ½‖η_f - v̄_r‖² + ½Θ̃ᵀΛ⁻¹Θ̃   (eq:lyapunov)
     γ > √n_f δ_a / √λ̲(μ),  β > √n_f δ_a                                  (eq:xi_condition)
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -32,22 +33,22 @@ class Certificate:
     alpha: tuple[float, ...]
     beta_k: tuple[float, ...]
     epsilon: tuple[float, ...]
-    lambda_lower: float          # λ̲(μ)
-    mu_bar: float                # largest μ with λ̲(μ) > 0
+    lambda_lower: float  # λ̲(μ)
+    mu_bar: float  # largest μ with λ̲(μ) > 0
     V_bar: float
     V0: float
     V0_bearing: float
     V0_velocity: float
     V0_eta: float
     V0_parameter: float
-    s0: float                    # p̃_fᵀ B*_ff p̃_f at t = 0
-    mu_alpha_ratio: float        # max_k μ α_k / ‖e*_k‖ (< 1 required by Lemma 2)
+    s0: float  # p̃_fᵀ B*_ff p̃_f at t = 0
+    mu_alpha_ratio: float  # max_k μ α_k / ‖e*_k‖ (< 1 required by Lemma 2)
     delta_a: float
     gamma: float
     beta: float
     gamma_required: float
     beta_required: float
-    conditions: dict             # name -> bool
+    conditions: dict  # name -> bool
 
     @property
     def holds(self) -> bool:
@@ -63,9 +64,12 @@ class Certificate:
         rows = [
             ("B*_ff ≻ 0 (Assumption 1)", f"λ_min(B*_ff) = {self.lambda_min_Bff:.5f}", "B_ff_positive"),
             ("μ‖g*_kᵀN_k‖ < ‖e*_k‖ (Lemma 2)", f"max μα_k/‖e*_k‖ = {self.mu_alpha_ratio:.3f}", "lemma2_domain"),
-            ("λ̲(μ) > 0, i.e. μ < μ̄ (Lemma 2)", f"λ̲({self.mu:g}) = {self.lambda_lower:.5f}, μ̄ = {self.mu_bar:.4f}",
-             "lambda_lower_positive"),
-            ("s(0) = p̃ᵀB*_ff p̃ < μ² (Ω_c)", f"{self.s0:.4f} < {self.mu ** 2:.4f}", "initial_in_Omega"),
+            (
+                "λ̲(μ) > 0, i.e. μ < μ̄ (Lemma 2)",
+                f"λ̲({self.mu:g}) = {self.lambda_lower:.5f}, μ̄ = {self.mu_bar:.4f}",
+                "lambda_lower_positive",
+            ),
+            ("s(0) = p̃ᵀB*_ff p̃ < μ² (Ω_c)", f"{self.s0:.4f} < {self.mu**2:.4f}", "initial_in_Omega"),
             ("V(0) < V̄(μ) (eq:initial-condition)", f"{self.V0:.5f} < {self.V_bar:.5f}", "V0_below_Vbar"),
             ("γ > √n_f δ_a/√λ̲ (eq:xi_condition)", f"{self.gamma:g} > {self.gamma_required:.4f}", "gamma"),
             ("β > √n_f δ_a (eq:xi_condition)", f"{self.beta:g} > {self.beta_required:.4f}", "beta"),
@@ -125,12 +129,16 @@ def _theta_hat0(s: Scenario, theta_hat0) -> np.ndarray:
     """Θ̂_i(0) for every follower (n_f, n_params): zero (the paper's), or a prior broadcast."""
     if theta_hat0 is None:
         return np.zeros((s.n_f, s.model.n_params))
-    return check_array(np.broadcast_to(np.asarray(theta_hat0, dtype=float), (s.n_f, s.model.n_params)),
-                       (s.n_f, s.model.n_params), "theta_hat0")
+    return check_array(
+        np.broadcast_to(np.asarray(theta_hat0, dtype=float), (s.n_f, s.model.n_params)),
+        (s.n_f, s.model.n_params),
+        "theta_hat0",
+    )
 
 
-def initial_lyapunov(s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, B_ff: np.ndarray,
-                     theta_hat0=None) -> dict:
+def initial_lyapunov(
+    s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, B_ff: np.ndarray, theta_hat0=None
+) -> dict:
     """The terms of V(0) (eq:lyapunov) with η(0) = 0 for all agents' p, v (n, d), their sum V0, and
     s(0) = p̃_fᵀ B*_ff p̃_f."""
     n_l, n_f = s.n_l, s.n_f
@@ -140,20 +148,30 @@ def initial_lyapunov(s: Scenario, p: np.ndarray, v: np.ndarray, gains: Gains, B_
     g_star /= np.linalg.norm(g_star, axis=1, keepdims=True)
     theta_tilde = s.follower_theta - _theta_hat0(s, theta_hat0)
     if gains.adaptation_gain > 0:
-        V_par = 0.5 * float(np.sum(theta_tilde ** 2)) / gains.adaptation_gain
+        V_par = 0.5 * float(np.sum(theta_tilde**2)) / gains.adaptation_gain
     else:  # Λ = 0: no adaptation, Θ̂ stays at its start
         V_par = 0.0 if not np.any(theta_tilde) else np.inf
     p_tilde = (p[n_l:] - s.p_star_array[n_l:]).ravel()
-    V = {"bearing": gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1))),
-         "velocity": 0.5 * sum(float(v[i] @ s.model.M(p[i], theta=s.follower_theta[i - n_l]) @ v[i])
-                               for i in range(n_l, s.n)),
-         "eta": 0.5 * n_f * float(v_r0 @ v_r0), "parameter": V_par}
+    V = {
+        "bearing": gains.k_p * float(np.sum(np.linalg.norm(e, axis=1) - np.sum(e * g_star, axis=1))),
+        "velocity": 0.5
+        * sum(float(v[i] @ s.model.M(p[i], theta=s.follower_theta[i - n_l]) @ v[i]) for i in range(n_l, s.n)),
+        "eta": 0.5 * n_f * float(v_r0 @ v_r0),
+        "parameter": V_par,
+    }
     return V | {"V0": sum(V.values()), "s0": float(p_tilde @ B_ff @ p_tilde)}
 
 
-def certify(scenario: str | Scenario = "paper_case1", mu: float = 0.93, *, gains: Gains = PAPER_GAINS,
-            seed: int = 0, p_f: np.ndarray | None = None, v_f: np.ndarray | None = None,
-            theta_hat0=None) -> Certificate:
+def certify(
+    scenario: str | Scenario = "paper_case1",
+    mu: float = 0.93,
+    *,
+    gains: Gains = PAPER_GAINS,
+    seed: int = 0,
+    p_f: np.ndarray | None = None,
+    v_f: np.ndarray | None = None,
+    theta_hat0=None,
+) -> Certificate:
     """Evaluate Lemma 2 and Theorem 1 at μ for the scenario's initial state (drawn by the scenario
     with ``seed``, as the env's reset draws it, or given as p_f, v_f) with η(0) = 0 and Θ̂(0) =
     ``theta_hat0`` (default 0, the paper's; a prior (n_params,) or (n_f, n_params) shrinks V(0))."""
@@ -194,27 +212,51 @@ def _certificate(s, geo, mu, gains, p_follow, v_follow, theta_hat0) -> Certifica
         "gamma": gamma > gamma_req if delta_a > 0 else gamma >= 0,
         "beta": gains.beta > beta_req if delta_a > 0 else gains.beta >= 0,
     }
-    return Certificate(mu=float(mu), lambda_min_Bff=geo.lam_min, alpha=tuple(geo.alpha), beta_k=tuple(geo.beta),
-                       epsilon=tuple(geo.epsilon(mu)) if ratio < 1 else (), lambda_lower=lam_lower,
-                       mu_bar=geo.mu_bar(), V_bar=V_bar, V0=V0, V0_bearing=V["bearing"], V0_velocity=V["velocity"],
-                       V0_eta=V["eta"], V0_parameter=V["parameter"], s0=s0, mu_alpha_ratio=ratio, delta_a=delta_a,
-                       gamma=gamma, beta=gains.beta, gamma_required=float(gamma_req), beta_required=float(beta_req),
-                       conditions={k: bool(v) for k, v in conditions.items()})
+    return Certificate(
+        mu=float(mu),
+        lambda_min_Bff=geo.lam_min,
+        alpha=tuple(geo.alpha),
+        beta_k=tuple(geo.beta),
+        epsilon=tuple(geo.epsilon(mu)) if ratio < 1 else (),
+        lambda_lower=lam_lower,
+        mu_bar=geo.mu_bar(),
+        V_bar=V_bar,
+        V0=V0,
+        V0_bearing=V["bearing"],
+        V0_velocity=V["velocity"],
+        V0_eta=V["eta"],
+        V0_parameter=V["parameter"],
+        s0=s0,
+        mu_alpha_ratio=ratio,
+        delta_a=delta_a,
+        gamma=gamma,
+        beta=gains.beta,
+        gamma_required=float(gamma_req),
+        beta_required=float(beta_req),
+        conditions={k: bool(v) for k, v in conditions.items()},
+    )
 
 
 @dataclass(frozen=True)
 class StartCertificate:
     """How much of a scenario's start distribution Theorem 1 certifies (for some μ < μ̄)."""
 
-    fraction: float        # certified share of the drawn starts
-    starts: int            # starts drawn
-    distinct: bool         # False: every draw is the same start (fixed p_f0 or init_radius 0)
+    fraction: float  # certified share of the drawn starts
+    starts: int  # starts drawn
+    distinct: bool  # False: every draw is the same start (fixed p_f0 or init_radius 0)
     lambda_min_Bff: float
     mu_bar: float
 
 
-def certified_fraction(scenario: str | Scenario, *, gains: Gains = PAPER_GAINS, theta_hat0=None,
-                       starts: int = 200, seed: int = 0, mu_grid: int = 400) -> StartCertificate:
+def certified_fraction(
+    scenario: str | Scenario,
+    *,
+    gains: Gains = PAPER_GAINS,
+    theta_hat0=None,
+    starts: int = 200,
+    seed: int = 0,
+    mu_grid: int = 400,
+) -> StartCertificate:
     """Share of the scenario's start distribution (``starts`` draws; one if starts are fixed) for
     which some μ in (0, μ̄) on a grid satisfies every condition of Theorem 1: V(0) < V̄(μ),
     s(0) < μ², λ̲(μ) > 0, μα_k < ‖e*_k‖ and the gain conditions eq:xi_condition."""
@@ -250,5 +292,5 @@ def lambda_min_Bff_along(s: Scenario, p: np.ndarray) -> np.ndarray:
 def s_along(s: Scenario, p: np.ndarray, target: np.ndarray) -> np.ndarray:
     """s(t) = p̃_fᵀ B*_ff p̃_f for configurations and targets (T, n, d)."""
     B_ff = _Geometry(s).B_ff
-    pt = (p[:, s.n_l:] - target[:, s.n_l:]).reshape(len(p), -1)
+    pt = (p[:, s.n_l :] - target[:, s.n_l :]).reshape(len(p), -1)
     return np.einsum("ti,ij,tj->t", pt, B_ff, pt)

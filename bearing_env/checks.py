@@ -1,5 +1,6 @@
 """Validation shared by every entry point: a bad value gets a ValueError naming it, never a silent
 coercion (``int(2.9) == 2``, ``bool`` as an int, NaN weights)."""
+
 from __future__ import annotations
 
 import math
@@ -9,9 +10,9 @@ import numpy as np
 
 # Counts a run may ask for: past these the arrays alone exceed any machine this project targets,
 # so the request is refused by name instead of failing in an allocation.
-MAX_AGENTS = 1024        # agents per scenario (leaders and followers)
-MAX_WORLDS = 1 << 20     # worlds in one batch
-MAX_FRAME_STACK = 64     # observations an RL policy stacks
+MAX_AGENTS = 1024  # agents per scenario (leaders and followers)
+MAX_WORLDS = 1 << 20  # worlds in one batch
+MAX_FRAME_STACK = 64  # observations an RL policy stacks
 
 
 def integer(x, name: str, minimum: int | None = None, floats: bool = True, maximum: int | None = None) -> int:
@@ -94,10 +95,21 @@ def fits_in_memory(nbytes: float, what: str, share: float = 0.5) -> None:
     """ValueError, before allocating, when ``what`` needs more than ``share`` of the free memory."""
     free = available_memory()
     if nbytes > share * free:
-        raise ValueError(f"{what} would need {nbytes / 2**30:.2f} GiB; {free / 2**30:.2f} GiB is available. "
-                         "Use a shorter horizon, a longer control period, fewer substeps or worlds, or a larger "
-                         "record_every.")
+        raise ValueError(
+            f"{what} would need {nbytes / 2**30:.2f} GiB; {free / 2**30:.2f} GiB is available. "
+            "Use a shorter horizon, a longer control period, fewer substeps or worlds, or a larger "
+            "record_every."
+        )
 
 
-__all__ = ["MAX_AGENTS", "MAX_FRAME_STACK", "MAX_WORLDS", "available_memory", "fits_in_memory", "indices", "integer",
-           "real", "seed"]
+__all__ = [
+    "MAX_AGENTS",
+    "MAX_FRAME_STACK",
+    "MAX_WORLDS",
+    "available_memory",
+    "fits_in_memory",
+    "indices",
+    "integer",
+    "real",
+    "seed",
+]

@@ -12,6 +12,7 @@ distribution is a scenario of the registry whose seeds are formations: each seed
 and one episode. ``make_scenario("gen2d@1000003")`` builds that member; ``bearing scenarios``
 lists the distribution and its ranges.
 """
+
 from __future__ import annotations
 
 import zlib
@@ -34,8 +35,9 @@ Interval = tuple[float, float]
 def _interval(x, name: str, *, positive: bool = True) -> Interval:
     lo, hi = (float(v) for v in x)
     if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi and (lo > 0 or not positive and lo >= 0)):
-        raise ValueError(f"{name} must be an interval (lo, hi) with {'0 <' if positive else '0 <='} lo <= hi, "
-                         f"got {x!r}")
+        raise ValueError(
+            f"{name} must be an interval (lo, hi) with {'0 <' if positive else '0 <='} lo <= hi, got {x!r}"
+        )
     return lo, hi
 
 
@@ -59,12 +61,12 @@ class FormationDistribution:
     d: int = 2
     n_f: tuple[int, int] = (3, 8)
     n_l: tuple[int, int] = (2, 3)
-    model: str = ""                                   # default: two_link in 2-D, point_mass_gravity in 3-D
+    model: str = ""  # default: two_link in 2-D, point_mass_gravity in 3-D
     theta_factor: tuple[Interval, ...] = ((1.0, 1.0),)
     motions: tuple[str, ...] = ("tanh_sine", "constant")
-    speed: Interval = (0.1, 0.3)                      # m/s: the leaders' cruise speed
-    acceleration: Interval = (0.02, 0.06)             # m/s²: norm of a piecewise segment's acceleration
-    init_radius: Interval = (0.5, 1.0)                # m: followers start uniformly in balls of this radius
+    speed: Interval = (0.1, 0.3)  # m/s: the leaders' cruise speed
+    acceleration: Interval = (0.02, 0.06)  # m/s²: norm of a piecewise segment's acceleration
+    init_radius: Interval = (0.5, 1.0)  # m: followers start uniformly in balls of this radius
     spread: float = 4.0
     min_separation: float = 1.0
     degree: int = 3
@@ -96,11 +98,22 @@ class FormationDistribution:
         set_("acceleration", _interval(self.acceleration, "acceleration", positive=False))
         set_("init_radius", _interval(self.init_radius, "init_radius", positive=False))
         set_("fields", tuple((str(k), v) for k, v in dict(self.fields).items()))
-        reserved = {"name", "p_star", "n_l", "edges", "model", "leader_motion", "init_radius", "theta_scale",
-                    "horizon", "p_f0"}
+        reserved = {
+            "name",
+            "p_star",
+            "n_l",
+            "edges",
+            "model",
+            "leader_motion",
+            "init_radius",
+            "theta_scale",
+            "horizon",
+            "p_f0",
+        }
         if reserved & {k for k, _ in self.fields}:
-            raise ValueError(f"fields may not set {sorted(reserved & {k for k, _ in self.fields})}: the distribution "
-                             "draws them")
+            raise ValueError(
+                f"fields may not set {sorted(reserved & {k for k, _ in self.fields})}: the distribution draws them"
+            )
         self.draw(0)  # a declaration that cannot produce a formation is refused now, not at the first episode
 
     def rng(self, seed: int) -> np.random.Generator:
@@ -120,20 +133,36 @@ class FormationDistribution:
         radius = float(rng.uniform(*self.init_radius))
         geometry_seed = int(rng.integers(2**31))
         model = FollowerModel(self.model)
-        return random_formation(n_l, n_f, self.d, seed=geometry_seed, spread=self.spread,
-                                min_separation=self.min_separation, degree=self.degree, well_posed=self.well_posed,
-                                name=name or f"{self.name}@{seed}", model=model, leader_motion=motion,
-                                init_radius=radius,
-                                theta_scale=None if all(f == 1.0 for f in factors) else tuple(factors),
-                                horizon=self.horizon, **dict(self.fields))
+        return random_formation(
+            n_l,
+            n_f,
+            self.d,
+            seed=geometry_seed,
+            spread=self.spread,
+            min_separation=self.min_separation,
+            degree=self.degree,
+            well_posed=self.well_posed,
+            name=name or f"{self.name}@{seed}",
+            model=model,
+            leader_motion=motion,
+            init_radius=radius,
+            theta_scale=None if all(f == 1.0 for f in factors) else tuple(factors),
+            horizon=self.horizon,
+            **dict(self.fields),
+        )
 
     def _motion(self, rng: np.random.Generator) -> LeaderMotion:
         family = self.motions[int(rng.integers(len(self.motions)))]
         speed = float(rng.uniform(*self.speed))
         direction = unit_rows(rng.standard_normal((1, self.d)))[0]
         if family == "tanh_sine":
-            return TanhSine(v0=speed, kappa=float(rng.uniform(0.3, 1.2)), omega=2 * np.pi / float(rng.uniform(30, 100)),
-                            tau=float(rng.uniform(5.0, 25.0)), d=self.d)
+            return TanhSine(
+                v0=speed,
+                kappa=float(rng.uniform(0.3, 1.2)),
+                omega=2 * np.pi / float(rng.uniform(30, 100)),
+                tau=float(rng.uniform(5.0, 25.0)),
+                d=self.d,
+            )
         if family == "constant":
             return ConstantVelocity(tuple(float(x) for x in speed * direction))
         times = tuple(float(k * self.horizon / 4) for k in range(4))
@@ -141,8 +170,9 @@ class FormationDistribution:
         for _ in times:
             unit = unit_rows(rng.standard_normal((1, self.d)))[0]
             acc.append(tuple(float(x) for x in unit * rng.uniform(*self.acceleration)))
-        return PiecewiseAcceleration(times=times, accelerations=tuple(acc),
-                                     v0=tuple(float(x) for x in speed * direction))
+        return PiecewiseAcceleration(
+            times=times, accelerations=tuple(acc), v0=tuple(float(x) for x in speed * direction)
+        )
 
     def describe(self) -> dict:
         """The declaration as plain data (``bearing scenarios``, the leaderboard's scenario cards)."""

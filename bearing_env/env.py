@@ -33,6 +33,7 @@ Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, o
 ``options={"follower_positions": (n_f, d), "follower_velocities": (n_f, d)}`` or ``{"start_scale": x}``
 (drawn starts at x ∈ [0, 1] of their offset from the targets).
 """
+
 from __future__ import annotations
 
 import copy
@@ -48,8 +49,12 @@ from .vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array
 class BearingFormationEnv(ParallelEnv):
     """See the module docstring."""
 
-    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "name": "bearing_formation_v0",
-                "is_parallelizable": True, "render_fps": 20}
+    metadata: dict[str, Any] = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "bearing_formation_v0",
+        "is_parallelizable": True,
+        "render_fps": 20,
+    }
 
     def __init__(self, scenario="paper_case1", render_mode: str | None = None, **kwargs):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -119,17 +124,25 @@ class BearingFormationEnv(ParallelEnv):
             self.agents = []
         if self.render_mode == "human":
             self.render()
-        return (self._per_agent(obs[0], agents), self._per_agent(rew[0].astype(float), agents),
-                {a: bool(term[0]) for a in agents}, {a: bool(trunc[0]) for a in agents},
-                self._per_agent_info(info, agents))
+        return (
+            self._per_agent(obs[0], agents),
+            self._per_agent(rew[0].astype(float), agents),
+            {a: bool(term[0]) for a in agents},
+            {a: bool(trunc[0]) for a in agents},
+            self._per_agent_info(info, agents),
+        )
 
     def _per_agent(self, rows, agents=None):
         return {a: rows[self.follower_index[a]] for a in (agents or self.agents)}
 
     def _per_agent_info(self, info, agents=None):
         """The vector env's info of world 0, one dict per agent: the same keys, Python scalars."""
-        return {a: {k: info[k][0].item() if k in PER_WORLD else info[k][0, self.follower_index[a]].item()
-                    for k in INFO_KEYS} for a in agents or self.agents}
+        return {
+            a: {
+                k: info[k][0].item() if k in PER_WORLD else info[k][0, self.follower_index[a]].item() for k in INFO_KEYS
+            }
+            for a in agents or self.agents
+        }
 
     def state(self) -> np.ndarray:
         return self.vec.state()[0]
@@ -137,12 +150,15 @@ class BearingFormationEnv(ParallelEnv):
     def render(self, mode: str | None = None):
         """A frame in ``render_mode`` (``mode``, as RLlib passes it, must match it if given)."""
         if mode is not None and mode != self.render_mode:
-            raise ValueError(f"render(mode={mode!r}) but the env was made with render_mode={self.render_mode!r}; "
-                             "pass render_mode to parallel_env()")
+            raise ValueError(
+                f"render(mode={mode!r}) but the env was made with render_mode={self.render_mode!r}; "
+                "pass render_mode to parallel_env()"
+            )
         if self.render_mode is None:
             return None
         if self._renderer is None:
             from .render import Renderer  # matplotlib only when rendering
+
             self._renderer = Renderer(self.scenario, self.render_mode)
         return self._renderer.draw(self.vec.positions()[0], self.vec.targets()[0], float(self.vec.sim.time[0]))
 

@@ -3,6 +3,7 @@ a run's folder is swapped in whole (:func:`staged_dir`), and files get the user'
 temporary file is created 0600). An output folder is never the working folder, a folder that holds
 it or the project, nor inside the package's own folders (:func:`check_out`); a folder is replaced
 only if it is empty or carries the marker a run of this project left there (:data:`MARKER`)."""
+
 from __future__ import annotations
 
 import hashlib
@@ -57,8 +58,10 @@ def check_out(folder) -> Path:
         raise ValueError(f"--out {folder}: the project's folder or a folder that holds it; name a folder of its own")
     for name in PACKAGE_FOLDERS:
         if p == ROOT / name or ROOT / name in p.parents:
-            raise ValueError(f"--out {folder}: inside the package's own folder {name}/ (what is written there would "
-                             "be read back as the package's); name a folder outside it")
+            raise ValueError(
+                f"--out {folder}: inside the package's own folder {name}/ (what is written there would "
+                "be read back as the package's); name a folder outside it"
+            )
     return Path(folder)
 
 
@@ -72,8 +75,8 @@ def ensure_writable(folder) -> Path:
     return folder
 
 
-SMALL_FILE = 1 << 20     # bytes: a config, a sidecar or a scenario file
-LARGE_FILE = 1 << 28     # bytes: a checkpoint
+SMALL_FILE = 1 << 20  # bytes: a config, a sidecar or a scenario file
+LARGE_FILE = 1 << 28  # bytes: a checkpoint
 
 
 def bounded_file(path, limit: int = SMALL_FILE, what: str = "file") -> Path:
@@ -267,8 +270,9 @@ def staged_dir(path: str | os.PathLike, legacy=(), protect: bool = True):
         run = uuid.uuid4().hex
         write_json(tmp / MARKER, {"written_by": "bearing-formation", "id": run})
         yield tmp
-        write_json(tmp / MARKER, {"written_by": "bearing-formation", "id": run,
-                                  "files": sorted(_entries(tmp) - {MARKER})})
+        write_json(
+            tmp / MARKER, {"written_by": "bearing-formation", "id": run, "files": sorted(_entries(tmp) - {MARKER})}
+        )
         os.chmod(tmp, 0o777 & ~_umask())
         _swap(tmp, path, legacy)
     except BaseException:
@@ -283,8 +287,11 @@ def machine() -> dict:
 
     cpu = platform.processor() or platform.machine()
     try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
+        cpu = next(
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        )
     except (OSError, StopIteration):
         pass
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
@@ -296,8 +303,11 @@ def write_manifest(folder, **about) -> dict:
     from .version import versions
 
     folder = Path(folder)
-    files = {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
-             for f in sorted(folder.rglob("*")) if f.is_file() and f.name not in (MANIFEST, MARKER)}
+    files = {
+        str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
+        for f in sorted(folder.rglob("*"))
+        if f.is_file() and f.name not in (MANIFEST, MARKER)
+    }
     manifest = {**about, "versions": versions(), "machine": machine(), "files": files}
     write_json(folder / MANIFEST, manifest)
     return manifest

@@ -4,6 +4,7 @@ their Section IV values, and the Section IV formation and its two cases.
 :class:`Gains` is shared by the adaptive law (``baselines.adaptive``), bearing PD, the certificate
 (``bearing_env.certify``) and the ``bearing`` CLI, so the paper's numbers are written once.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,11 +20,11 @@ from .scenarios import Scenario
 class Gains:
     """Design gains of eq:local_control_law; the defaults are the paper's (Section IV)."""
 
-    k_p: float = 40.0               # bearing-error gain
-    k_v: float = 30.0               # bearing-rate gain
-    beta: float = 0.1               # sign gain on v_i - η_i
-    gamma: float | None = None      # sign gain on ġ_ij; None: 1 if the leaders accelerate, else 0
-    adaptation_gain: float = 45.0   # Λ_i = adaptation_gain · I
+    k_p: float = 40.0  # bearing-error gain
+    k_v: float = 30.0  # bearing-rate gain
+    beta: float = 0.1  # sign gain on v_i - η_i
+    gamma: float | None = None  # sign gain on ġ_ij; None: 1 if the leaders accelerate, else 0
+    adaptation_gain: float = 45.0  # Λ_i = adaptation_gain · I
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -63,11 +64,23 @@ CASE1_FOLLOWER_STARTS = ((-3.85, 1.5), (0.94, -3.97), (3.41, 2.89))
 
 def paper_case1() -> Scenario:
     """Section IV, Case 1: tanh–sine leader velocity, fixed follower starts."""
-    return Scenario(name="paper_case1", p_star=PAPER_TARGET, n_l=3, edges=PAPER_EDGES,
-                    leader_motion=TanhSine(), p_f0=CASE1_FOLLOWER_STARTS)
+    return Scenario(
+        name="paper_case1",
+        p_star=PAPER_TARGET,
+        n_l=3,
+        edges=PAPER_EDGES,
+        leader_motion=TanhSine(),
+        p_f0=CASE1_FOLLOWER_STARTS,
+    )
 
 
 def paper_case2() -> Scenario:
     """Section IV, Case 2: constant leader velocity, followers uniform in discs of radius 4."""
-    return Scenario(name="paper_case2", p_star=PAPER_TARGET, n_l=3, edges=PAPER_EDGES,
-                    leader_motion=ConstantVelocity((0.3, 0.08)), init_radius=4.0)
+    return Scenario(
+        name="paper_case2",
+        p_star=PAPER_TARGET,
+        n_l=3,
+        edges=PAPER_EDGES,
+        leader_motion=ConstantVelocity((0.3, 0.08)),
+        init_radius=4.0,
+    )

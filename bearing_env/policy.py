@@ -11,6 +11,7 @@ Optional, for speed: ``compiled(episode_start) -> (law, args)``, a numba kernel 
 that :func:`bearing_env.rollout.rollout` runs inside the env's compiled loop, and ``rollout_driver``,
 that kernel's fused rollout cached on disk (:mod:`baselines.base`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,8 +70,15 @@ def spec_of(env) -> PolicySpec:
     """The PolicySpec of a VectorBearingEnv or a ParallelEnv of this package."""
     vec = getattr(env, "vec", env)
     s = vec.scenario
-    return PolicySpec(layout=vec.layout, d=s.d, n_f=s.n_f, control_dt=s.control_dt, u_max=s.u_max,
-                      delta_a=s.delta_a, model_name=s.model.name)
+    return PolicySpec(
+        layout=vec.layout,
+        d=s.d,
+        n_f=s.n_f,
+        control_dt=s.control_dt,
+        u_max=s.u_max,
+        delta_a=s.delta_a,
+        model_name=s.model.name,
+    )
 
 
 @runtime_checkable

@@ -13,6 +13,7 @@ tags follow conventions every command understands:
 ``bearing_env.register_scenario(name, factory, tags=(...))`` adds a scenario from anywhere; with a
 suite tag and a split tag it reaches ``bearing leaderboard`` (``--import your_module``).
 """
+
 from __future__ import annotations
 
 import functools
@@ -25,15 +26,15 @@ from typing import Any
 TRACKS = ("faithful", "nominal", "generalisation", "adaptation", "shift", "stress")
 TRACK_NOTES = {
     "faithful": "8 kHz control (0.125 ms): the paper's continuous-time laws at the coarsest step at which the "
-                "exact law passes the step-halving check; scripted entries only (an RL policy decides every "
-                "0.05 s: sampled time)",
+    "exact law passes the step-halving check; scripted entries only (an RL policy decides every "
+    "0.05 s: sampled time)",
     "nominal": "the paper's cases at 100 Hz (sampled time)",
     "generalisation": "a fresh formation per episode from the declared 2-D and 3-D distributions the train split "
-                      "draws from (other seeds), 100 Hz",
+    "draws from (other seeds), 100 Hz",
     "adaptation": "a fresh formation per episode whose followers' parameters differ from the nominal model and from "
-                  "each other (distributions shared with the train split), 100 Hz",
+    "each other (distributions shared with the train split), 100 Hz",
     "shift": "a fresh formation per episode from wider distributions than any train scenario (more followers, "
-             "parameter factors outside the training range, accelerating leaders), 100 Hz",
+    "parameter factors outside the training range, accelerating leaders), 100 Hz",
     "stress": "noise, 20 Hz control, saturation, fast leaders, unmodelled dynamics (sampled-time stress)",
 }
 
@@ -42,9 +43,11 @@ def track_note(track: str) -> str:
     """The track's note as a sentence (first letter upper-cased, the rest as written: "kHz", "RL")."""
     text = TRACK_NOTES[track]
     return text[:1].upper() + text[1:] + "."
+
+
 SPLITS = ("train", "test")
 RATES = ("faithful", "sampled")
-FAITHFUL_MAX_DT = 1e-3   # s: the control period at or below which a scenario is "faithful"
+FAITHFUL_MAX_DT = 1e-3  # s: the control period at or below which a scenario is "faithful"
 
 TEST_SEEDS = tuple(range(1_000_000, 1_000_010))
 TRAIN_SEEDS = tuple(range(10))
@@ -63,11 +66,17 @@ def safe_name(name, what: str = "name", at: bool = True) -> str:
     letter, digit or '_', else ValueError naming it. Names are written as they are into markdown tables, the
     HTML page and CSV files: a '|' or a newline would forge a table row, '<' markup, and a cell starting with
     '=', '+', '-' or '@' is a formula to a spreadsheet."""
-    if (not isinstance(name, str) or not 1 <= len(name) <= MAX_NAME or not _NAME.fullmatch(name)
-            or (not at and "@" in name)):
+    if (
+        not isinstance(name, str)
+        or not 1 <= len(name) <= MAX_NAME
+        or not _NAME.fullmatch(name)
+        or (not at and "@" in name)
+    ):
         chars = NAME_CHARS + (" @" if at else "")
-        raise ValueError(f"{what} {str(name)[:MAX_NAME + 20]!r} is not a safe name: 1 to {MAX_NAME} of the "
-                         f"characters {chars}, starting with a letter, a digit or '_'")
+        raise ValueError(
+            f"{what} {str(name)[: MAX_NAME + 20]!r} is not a safe name: 1 to {MAX_NAME} of the "
+            f"characters {chars}, starting with a letter, a digit or '_'"
+        )
     return name
 
 
@@ -112,9 +121,17 @@ class Registry:
         self._items: dict[str, Registered] = {}
         self.listeners: list[Callable[[Registered], None]] = []  # called with every item registered from now on
 
-    def register(self, name: str, factory: Callable[..., Any], *, tags: Iterable[str] = (),
-                 seeds: Iterable[int] | None = None, doc: str | None = None, replace: bool = False,
-                 meta: Mapping[str, Any] | None = None) -> Registered:
+    def register(
+        self,
+        name: str,
+        factory: Callable[..., Any],
+        *,
+        tags: Iterable[str] = (),
+        seeds: Iterable[int] | None = None,
+        doc: str | None = None,
+        replace: bool = False,
+        meta: Mapping[str, Any] | None = None,
+    ) -> Registered:
         """Add ``factory`` under ``name``; a name already taken raises unless ``replace``."""
         safe_name(name, f"{self.kind} name", at=False)
         if not callable(factory):
@@ -130,8 +147,9 @@ class Registry:
         seeds = tuple(seeds)
         if not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
             raise ValueError(f"{self.kind} {name!r}: seeds must be non-negative integers, got {seeds}")
-        item = Registered(name, factory, tags, seeds, doc if doc is not None else (factory.__doc__ or "").strip(),
-                          dict(meta or {}))
+        item = Registered(
+            name, factory, tags, seeds, doc if doc is not None else (factory.__doc__ or "").strip(), dict(meta or {})
+        )
         self._items[name] = item
         for listener in self.listeners:
             listener(item)
@@ -163,14 +181,21 @@ class Registry:
 SCENARIOS = Registry("scenario")
 
 
-def register_scenario(name: str, factory: Callable[[], Any], *, tags: Iterable[str] = (),
-                      seeds: Iterable[int] | None = None, replace: bool = False) -> Registered:
+def register_scenario(
+    name: str,
+    factory: Callable[[], Any],
+    *,
+    tags: Iterable[str] = (),
+    seeds: Iterable[int] | None = None,
+    replace: bool = False,
+) -> Registered:
     """Register a scenario factory (no arguments, returns a Scenario) under ``name`` with tags."""
     return SCENARIOS.register(name, factory, tags=tags, seeds=seeds, replace=replace)
 
 
-def register_distribution(name: str, distribution, *, tags: Iterable[str] = (), seeds: Iterable[int] | None = None,
-                          replace: bool = False) -> Registered:
+def register_distribution(
+    name: str, distribution, *, tags: Iterable[str] = (), seeds: Iterable[int] | None = None, replace: bool = False
+) -> Registered:
     """Register a :class:`~bearing_env.distributions.FormationDistribution` under ``name``: a scenario
     whose seeds are formations (seed s is member ``name@s``, one episode). Give a train and a test
     registration of one distribution disjoint seeds."""
@@ -181,8 +206,15 @@ def register_distribution(name: str, distribution, *, tags: Iterable[str] = (), 
     seeds = None if seeds is None else tuple(seeds)
     if seeds == ():
         raise ValueError(f"distribution {name!r} needs at least one seed (one formation)")
-    return SCENARIOS.register(name, functools.partial(_first_member, name), tags=tags, seeds=seeds, replace=replace,
-                              meta={"distribution": distribution}, doc=f"formations of {distribution.name}")
+    return SCENARIOS.register(
+        name,
+        functools.partial(_first_member, name),
+        tags=tags,
+        seeds=seeds,
+        replace=replace,
+        meta={"distribution": distribution},
+        doc=f"formations of {distribution.name}",
+    )
 
 
 def member_names(item: Registered, limit: int | None = None) -> list[str]:
@@ -247,8 +279,10 @@ def make_scenario(scenario="paper_case1", **overrides):
         name, _, seed = scenario.partition("@")
         item = SCENARIOS.get(name)
         if item.distribution is None or not seed.isdigit():
-            raise ValueError(f"{scenario!r}: NAME@SEED names a member of a registered distribution "
-                             f"({', '.join(r.name for r in SCENARIOS if r.distribution is not None) or 'none'})")
+            raise ValueError(
+                f"{scenario!r}: NAME@SEED names a member of a registered distribution "
+                f"({', '.join(r.name for r in SCENARIOS if r.distribution is not None) or 'none'})"
+            )
         base = _member(item, int(seed))
     elif isinstance(scenario, str):
         item = SCENARIOS.get(scenario)
@@ -257,8 +291,10 @@ def make_scenario(scenario="paper_case1", **overrides):
             base = base.replace(name=scenario)
         tagged = item._one_of(RATES)
         if tagged is not None and tagged != rate_of(base):  # the tag must say what the control period is
-            raise ValueError(f"scenario {scenario!r} is tagged {tagged!r} but its control period "
-                             f"{base.control_dt:g} s makes it {rate_of(base)!r} (faithful: <= {FAITHFUL_MAX_DT:g} s)")
+            raise ValueError(
+                f"scenario {scenario!r} is tagged {tagged!r} but its control period "
+                f"{base.control_dt:g} s makes it {rate_of(base)!r} (faithful: <= {FAITHFUL_MAX_DT:g} s)"
+            )
     else:
         raise ValueError(f"scenario must be a registered name or a Scenario, got {type(scenario).__name__}")
     return base.replace(**overrides) if overrides else base
@@ -275,11 +311,19 @@ def describe(*tags: str) -> list[dict]:
     for r in SCENARIOS.query(*tags):
         s = make_scenario(r.name)
         dist = r.distribution
-        rows.append({"name": r.name, "tags": sorted(r.tags),
-                     "n_f": s.n_f if dist is None else "{}-{}".format(*dist.n_f), "d": s.d, "model": s.model.name,
-                     "control_hz": 1 / s.control_dt,
-                     "lambda_min_Bff": lambda_min_Bff(s.p_star_array, s.edges, s.n_l) if dist is None else None,
-                     "seeds": len(r.seeds), "distribution": None if dist is None else dist.describe()})
+        rows.append(
+            {
+                "name": r.name,
+                "tags": sorted(r.tags),
+                "n_f": s.n_f if dist is None else "{}-{}".format(*dist.n_f),
+                "d": s.d,
+                "model": s.model.name,
+                "control_hz": 1 / s.control_dt,
+                "lambda_min_Bff": lambda_min_Bff(s.p_star_array, s.edges, s.n_l) if dist is None else None,
+                "seeds": len(r.seeds),
+                "distribution": None if dist is None else dist.describe(),
+            }
+        )
     return rows
 
 
@@ -298,8 +342,10 @@ def suite(query: str = "default", split: str = "test") -> list[Registered]:
     tags = parse_query(query)
     unknown = set(tags) - SCENARIOS.all_tags()
     if unknown:
-        raise ValueError(f"unknown suite {query!r}: no scenario has tag(s) {sorted(unknown)}; "
-                         f"tags in use: {', '.join(sorted(SCENARIOS.all_tags()))}")
+        raise ValueError(
+            f"unknown suite {query!r}: no scenario has tag(s) {sorted(unknown)}; "
+            f"tags in use: {', '.join(sorted(SCENARIOS.all_tags()))}"
+        )
     items = SCENARIOS.query(*tags, split)
     if not items:
         raise ValueError(f"suite {query!r} has no {split} scenarios")

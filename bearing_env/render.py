@@ -6,6 +6,7 @@ updated in place; a 2-D frame restores a cached background and redraws only the 
 (blitting), re-framing the view (a full redraw) only when the formation leaves it. ``rgb_array``
 returns an (H, W, 3) uint8 image; ``human`` shows a window, and says once if the backend cannot.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -29,9 +30,13 @@ class Renderer:
             self._plt = plt
             self.fig = plt.figure(figsize=(inches, inches), dpi=80)
             if matplotlib.get_backend().lower().endswith("agg"):
-                warnings.warn(f"render_mode='human' needs an interactive matplotlib backend; the current one "
-                              f"({matplotlib.get_backend()}) shows nothing. Use render_mode='rgb_array' and "
-                              "bearing_env.video.save_video, or set MPLBACKEND.", RuntimeWarning, stacklevel=4)
+                warnings.warn(
+                    f"render_mode='human' needs an interactive matplotlib backend; the current one "
+                    f"({matplotlib.get_backend()}) shows nothing. Use render_mode='rgb_array' and "
+                    "bearing_env.video.save_video, or set MPLBACKEND.",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
             else:
                 plt.ion()
         else:
@@ -60,8 +65,18 @@ class Renderer:
         self._leaders = ax.plot(*empty, "^", ms=9, color="tab:red", zorder=3, label="leader")[0]
         self._followers = ax.plot(*empty, "o", ms=7, color="tab:blue", zorder=3, label="follower")[0]
         # agent ids as mathtext markers (paths cached once; a Text artist costs ~4 ms a frame)
-        self._labels = [ax.plot(*empty, ls="none", marker=f"${i}$", ms=7 + 3 * (i > 9), color="k", zorder=4,
-                                label="i: follower_i" if i == s.n_l else None)[0] for i in range(s.n_l, s.n)]
+        self._labels = [
+            ax.plot(
+                *empty,
+                ls="none",
+                marker=f"${i}$",
+                ms=7 + 3 * (i > 9),
+                color="k",
+                zorder=4,
+                label="i: follower_i" if i == s.n_l else None,
+            )[0]
+            for i in range(s.n_l, s.n)
+        ]
         if self.d3:
             ax.set_xlabel("x (m)")
             ax.set_ylabel("y (m)")
@@ -76,12 +91,19 @@ class Renderer:
             ax.grid(False)
             for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
                 axis.pane.set_visible(False)
-        self._moving = [self._edges, self._trails, self._target, self._leaders, self._followers,
-                        *self._labels, self._title]
+        self._moving = [
+            self._edges,
+            self._trails,
+            self._target,
+            self._leaders,
+            self._followers,
+            *self._labels,
+            self._title,
+        ]
         for a in self._moving:
             a.set_animated(True)
-        self._view = None           # (centre, half) of the current frame
-        self._fixed = False         # fix_view: one view for every frame
+        self._view = None  # (centre, half) of the current frame
+        self._fixed = False  # fix_view: one view for every frame
         self._background = None
 
     def clear(self) -> None:
@@ -124,12 +146,12 @@ class Renderer:
         self._history = np.roll(self._history, -1, axis=0)
         self._history[-1] = p
         self._count = min(self._count + 1, self.trail)
-        trail = self._history[-self._count:]
-        self._edges.set_segments(p[self._edge_index])                     # (edges, 2, d)
-        self._trails.set_segments(list(np.swapaxes(trail[:, s.n_l:], 0, 1)))  # one polyline per follower
+        trail = self._history[-self._count :]
+        self._edges.set_segments(p[self._edge_index])  # (edges, 2, d)
+        self._trails.set_segments(list(np.swapaxes(trail[:, s.n_l :], 0, 1)))  # one polyline per follower
         self._set(self._target, target)
         self._set(self._leaders, p[: s.n_l])
-        self._set(self._followers, p[s.n_l:])
+        self._set(self._followers, p[s.n_l :])
         self._title.set_text(f"{s.name}   t = {t:.2f} s" + (f"   {note}" if note else ""))
         self._title.set_color("tab:red" if note.startswith(("diverged", "collision")) else "k")
         reframed = self._frame(p, target)

@@ -5,6 +5,7 @@ A policy with a ``compiled(episode_start)`` kernel (not None) on a VectorBearing
 compiled loop (``VectorBearingEnv.run_compiled``); every other case goes step by step through
 the env's public ``reset``/``step``. Both give identical results (tests/test_fused.py).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -26,18 +27,18 @@ class Rollout:
     writes it as the kernel's Trace (:meth:`from_trace`); the step-by-step loop records the same
     series; both accumulate effort, chattering and steps with one function, ``core.step.account``."""
 
-    t: np.ndarray                 # (T,)
-    p: np.ndarray                 # (T, B, n, d) all agents
-    target: np.ndarray            # (T, B, n, d) p*(t)
-    position_error: np.ndarray    # (T, B, n_f) ‖p_i - p*_i‖
-    velocity_error: np.ndarray    # (T, B, n_f) ‖v_i - v_r‖
-    bearing_error: np.ndarray     # (T, B, n_f) Σ_j ‖g_ij - g*_ij‖
-    u: np.ndarray                 # (T, B, n_f, d) applied control (after clipping)
-    min_distance: np.ndarray      # (T, B)
-    effort: np.ndarray            # (B, n_f) ∫‖u_i‖² dt over every step
-    chattering: np.ndarray        # (B, n_f) Σ_t ‖u(t+Δ) - u(t)‖ over every step
-    steps: np.ndarray             # (B,) control steps until the episode ended
-    reason: np.ndarray            # (B,) why it ended
+    t: np.ndarray  # (T,)
+    p: np.ndarray  # (T, B, n, d) all agents
+    target: np.ndarray  # (T, B, n, d) p*(t)
+    position_error: np.ndarray  # (T, B, n_f) ‖p_i - p*_i‖
+    velocity_error: np.ndarray  # (T, B, n_f) ‖v_i - v_r‖
+    bearing_error: np.ndarray  # (T, B, n_f) Σ_j ‖g_ij - g*_ij‖
+    u: np.ndarray  # (T, B, n_f, d) applied control (after clipping)
+    min_distance: np.ndarray  # (T, B)
+    effort: np.ndarray  # (B, n_f) ∫‖u_i‖² dt over every step
+    chattering: np.ndarray  # (B, n_f) Σ_t ‖u(t+Δ) - u(t)‖ over every step
+    steps: np.ndarray  # (B,) control steps until the episode ended
+    reason: np.ndarray  # (B,) why it ended
     extras: dict = field(default_factory=dict)
 
     def ended_at(self, world: int = 0) -> float:
@@ -51,15 +52,29 @@ class Rollout:
         if reason in FAILURES:
             return f"{reason} at t = {self.ended_at(world):.2f} s"
         final = float(self.position_error[-1, world].max())
-        return (f"converged (final error {final:.2g} m)" if final < SUCCESS_THRESHOLD
-                else f"did not converge (final error {final:.2g} m)")
+        return (
+            f"converged (final error {final:.2g} m)"
+            if final < SUCCESS_THRESHOLD
+            else f"did not converge (final error {final:.2g} m)"
+        )
 
     @classmethod
     def from_trace(cls, tr: Trace, reason: np.ndarray) -> Rollout:
         """The Rollout of a fused rollout's Trace (the same arrays, the paper's names)."""
-        return cls(t=tr.t, p=tr.p, target=tr.target, position_error=tr.pos_err, velocity_error=tr.vel_err,
-                   bearing_error=tr.bear_err, u=tr.u, min_distance=tr.min_dist, effort=tr.effort,
-                   chattering=tr.chattering, steps=tr.steps, reason=reason)
+        return cls(
+            t=tr.t,
+            p=tr.p,
+            target=tr.target,
+            position_error=tr.pos_err,
+            velocity_error=tr.vel_err,
+            bearing_error=tr.bear_err,
+            u=tr.u,
+            min_distance=tr.min_dist,
+            effort=tr.effort,
+            chattering=tr.chattering,
+            steps=tr.steps,
+            reason=reason,
+        )
 
 
 class Uncompiled:
@@ -91,10 +106,17 @@ class _ArrayView:
         agents = list(self.par.agents)
         obs, rew, term, trunc, info = self.par.step({a: u[0, f] for f, a in enumerate(agents)})
         a0 = agents[0]
-        info_arr = {k: np.array([info[a0][k]]) if k in PER_WORLD else np.array([[info[a][k] for a in agents]])
-                    for k in INFO_KEYS}
-        return (np.stack([obs[a] for a in agents])[None], np.array([[rew[a] for a in agents]]),
-                np.array([term[a0]]), np.array([trunc[a0]]), info_arr)
+        info_arr = {
+            k: np.array([info[a0][k]]) if k in PER_WORLD else np.array([[info[a][k] for a in agents]])
+            for k in INFO_KEYS
+        }
+        return (
+            np.stack([obs[a] for a in agents])[None],
+            np.array([[rew[a] for a in agents]]),
+            np.array([term[a0]]),
+            np.array([trunc[a0]]),
+            info_arr,
+        )
 
     def reset_worlds(self, worlds, seed=None, options=None):
         return self.reset(seed, options)
@@ -103,17 +125,23 @@ class _ArrayView:
 def _check_steps(record_every, max_steps, vec) -> int:
     """The number of control steps to run; refuses bad counts and records that would not fit."""
     record_every = integer(record_every, "record_every", minimum=1, floats=False)
-    n_steps = vec.max_cycles if max_steps is None else \
-        min(integer(max_steps, "max_steps", minimum=1, floats=False), vec.max_cycles)
+    n_steps = (
+        vec.max_cycles
+        if max_steps is None
+        else min(integer(max_steps, "max_steps", minimum=1, floats=False), vec.max_cycles)
+    )
     s = vec.scenario
     per_record = vec.num_worlds * (2 * s.n * s.d + s.n_f * (3 + s.d) + 1)  # p, target, errors, u, min distance
-    fits_in_memory(8.0 * (n_steps // record_every + 2) * per_record,
-                   f"recording {n_steps} steps of {vec.num_worlds} worlds every {record_every} step(s)")
+    fits_in_memory(
+        8.0 * (n_steps // record_every + 2) * per_record,
+        f"recording {n_steps} steps of {vec.num_worlds} worlds every {record_every} step(s)",
+    )
     return n_steps
 
 
-def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_steps: int | None = None,
-            progress: bool = False) -> Rollout:
+def rollout(
+    policy, env, seed=None, options=None, record_every: int = 1, max_steps: int | None = None, progress: bool = False
+) -> Rollout:
     """Run ``policy`` for one episode in every world of ``env`` (a VectorBearingEnv or a
     ParallelEnv); worlds that end early are masked (their later data is the frozen last value).
     ``max_steps`` caps the number of control steps (default: the episode's ``max_cycles``)."""
@@ -130,12 +158,14 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
     steps = np.zeros(B, dtype=np.int64)
     reason = np.full(B, "running", dtype=object)
     effort, chatter, u_last = np.zeros((B, s.n_f)), np.zeros((B, s.n_f)), np.zeros((B, s.n_f, s.d))
-    series: dict[str, list] = {k: [] for k in ("t", "p", "target", "position_error", "velocity_error",
-                                               "bearing_error", "u", "min_distance")}
+    series: dict[str, list] = {
+        k: [] for k in ("t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance")
+    }
     _record(series, vec, vec.diagnostics(), np.zeros((B, s.n_f, s.d)))
     bar = None
     if progress:
         from tqdm.auto import tqdm
+
         bar = tqdm(total=n_steps, desc=f"{s.name}", unit="step", mininterval=0.5)
     for k in range(n_steps):
         u = np.asarray(policy.act(obs, episode_start), dtype=np.float64)
@@ -160,17 +190,34 @@ def rollout(policy, env, seed=None, options=None, record_every: int = 1, max_ste
         bar.close()
     reason[live] = "horizon" if steps.max() >= vec.max_cycles else "running"
     a = {k: np.asarray(v) for k, v in series.items()}
-    return Rollout(t=a["t"], p=a["p"], target=a["target"], position_error=a["position_error"],
-                   velocity_error=a["velocity_error"], bearing_error=a["bearing_error"], u=a["u"],
-                   min_distance=a["min_distance"], effort=effort, chattering=chatter, steps=steps, reason=reason)
+    return Rollout(
+        t=a["t"],
+        p=a["p"],
+        target=a["target"],
+        position_error=a["position_error"],
+        velocity_error=a["velocity_error"],
+        bearing_error=a["bearing_error"],
+        u=a["u"],
+        min_distance=a["min_distance"],
+        effort=effort,
+        chattering=chatter,
+        steps=steps,
+        reason=reason,
+    )
 
 
 def _record(series, vec, priv, u, frozen=None):
     """Append one sample; worlds in ``frozen`` (already ended) repeat their previous sample."""
-    sample = {"t": float(priv["time"].max()), "p": vec.positions(), "target": vec.targets(),
-              "position_error": priv["position_error"].copy(), "velocity_error": priv["velocity_error"].copy(),
-              "bearing_error": priv["bearing_error"].copy(), "u": u.copy(),
-              "min_distance": priv["min_distance"].copy()}
+    sample = {
+        "t": float(priv["time"].max()),
+        "p": vec.positions(),
+        "target": vec.targets(),
+        "position_error": priv["position_error"].copy(),
+        "velocity_error": priv["velocity_error"].copy(),
+        "bearing_error": priv["bearing_error"].copy(),
+        "u": u.copy(),
+        "min_distance": priv["min_distance"].copy(),
+    }
     if frozen is not None and frozen.any():
         for k, v in sample.items():
             if k != "t":
@@ -185,7 +232,12 @@ def _compiled(policy, vec, seed, options, record_every, max_steps, progress) -> 
     policy.reset(spec_of(vec), vec.num_worlds, seed)
     vec.reset(seed=seed, options=options)
     law, law_args = policy.compiled(np.ones(vec.num_worlds, dtype=bool))
-    tr, reason = vec.run_compiled(law, law_args, n_steps, record_every,
-                                  progress=vec.scenario.name if progress else None,
-                                  cached_driver=getattr(policy, "rollout_driver", None))
+    tr, reason = vec.run_compiled(
+        law,
+        law_args,
+        n_steps,
+        record_every,
+        progress=vec.scenario.name if progress else None,
+        cached_driver=getattr(policy, "rollout_driver", None),
+    )
     return Rollout.from_trace(tr, reason)

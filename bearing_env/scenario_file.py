@@ -16,6 +16,7 @@ fields, an optional ``[gains]`` table (fields of :class:`bearing_env.Gains`), an
     [gains]
     k_p = 30.0
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -28,8 +29,11 @@ from .io import read_bounded
 from .paper import Gains
 from .scenarios import Scenario
 
-MOTIONS = {"tanh_sine": TanhSine, "constant_velocity": ConstantVelocity,
-           "piecewise_acceleration": PiecewiseAcceleration}
+MOTIONS = {
+    "tanh_sine": TanhSine,
+    "constant_velocity": ConstantVelocity,
+    "piecewise_acceleration": PiecewiseAcceleration,
+}
 
 
 def _table(data: dict, key: str, path: Path) -> dict | None:
@@ -44,8 +48,10 @@ def _build(cls, fields: dict, what: str, path: Path):
     unknown = set(fields) - valid
     if unknown:
         raise ValueError(f"{path}: unknown {what} field(s) {sorted(unknown)}; valid: {sorted(valid)}")
-    tuples = {k: (tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v)
-              for k, v in fields.items()}
+    tuples = {
+        k: (tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v)
+        for k, v in fields.items()
+    }
     try:
         return cls(**tuples)
     except TypeError as e:

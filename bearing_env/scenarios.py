@@ -7,6 +7,7 @@ itself at construction: the formation must be unique (B*_ff ≻ 0, Lemma 1), the
 targets distinct and every number finite. :func:`random_formation` generates bearing-rigid
 formations. Named scenarios live in :mod:`bearing_env.registry`.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -42,28 +43,28 @@ class Scenario:
     """One world. Times in seconds, forces in the model's units. See the module docstring."""
 
     name: str
-    p_star: tuple[tuple[float, ...], ...]          # (n, d) target formation at t = 0
-    n_l: int                                       # leaders are agents 0..n_l-1
-    edges: tuple[tuple[int, int], ...]             # undirected sensing graph
+    p_star: tuple[tuple[float, ...], ...]  # (n, d) target formation at t = 0
+    n_l: int  # leaders are agents 0..n_l-1
+    edges: tuple[tuple[int, int], ...]  # undirected sensing graph
     model: FollowerModel = field(default_factory=FollowerModel)
     leader_motion: LeaderMotion = field(default_factory=TanhSine)
-    control_dt: float = 0.01                       # control period (zero-order hold)
-    substeps: int = 10                             # physics steps per control period
-    integrator: str = "semi_implicit_euler"        # or "rk4"
-    horizon: float = 100.0                         # episode length (s)
-    u_max: float = 100.0                           # action bound per component (NO_SATURATION: none)
-    collision_distance: float = 0.05               # episode ends if two agents come closer
-    divergence_distance: float = 50.0              # episode ends if ‖p_i - p*_i‖ exceeds this
-    max_speed: float = 100.0                       # episode ends (diverged) if a follower moves faster (m/s)
+    control_dt: float = 0.01  # control period (zero-order hold)
+    substeps: int = 10  # physics steps per control period
+    integrator: str = "semi_implicit_euler"  # or "rk4"
+    horizon: float = 100.0  # episode length (s)
+    u_max: float = 100.0  # action bound per component (NO_SATURATION: none)
+    collision_distance: float = 0.05  # episode ends if two agents come closer
+    divergence_distance: float = 50.0  # episode ends if ‖p_i - p*_i‖ exceeds this
+    max_speed: float = 100.0  # episode ends (diverged) if a follower moves faster (m/s)
     p_f0: tuple[tuple[float, ...], ...] | None = None  # fixed follower starts (n_f, d), or
-    init_radius: float = 0.0                       # random starts in balls around the targets
+    init_radius: float = 0.0  # random starts in balls around the targets
     v_f0: tuple[tuple[float, ...], ...] | None = None  # follower start velocities (default 0)
-    theta_scale: tuple[float, ...] | None = None   # per-follower factor on Θ (followers that differ)
-    payload: float = 0.0                           # unmodelled mass added to M (stress tests)
-    friction: float = 0.0                          # unmodelled viscous friction (stress tests)
-    bearing_noise: float = 0.0                     # std of the line-of-sight angle error (rad)
-    rate_noise: float = 0.0                        # std of the bearing-rate error (1/s)
-    design_delta_a: float | None = None            # δ_a the controller is told (default: the true one)
+    theta_scale: tuple[float, ...] | None = None  # per-follower factor on Θ (followers that differ)
+    payload: float = 0.0  # unmodelled mass added to M (stress tests)
+    friction: float = 0.0  # unmodelled viscous friction (stress tests)
+    bearing_noise: float = 0.0  # std of the line-of-sight angle error (rad)
+    rate_noise: float = 0.0  # std of the bearing-rate error (1/s)
+    design_delta_a: float | None = None  # δ_a the controller is told (default: the true one)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -74,8 +75,19 @@ class Scenario:
         set_("n_l", integer(self.n_l, "n_l"))
         edges = tuple((integer(i, "edge index"), integer(j, "edge index")) for i, j in self.edges)
         set_("edges", edges)
-        for key in ("control_dt", "horizon", "u_max", "collision_distance", "divergence_distance", "max_speed",
-                    "init_radius", "payload", "friction", "bearing_noise", "rate_noise"):
+        for key in (
+            "control_dt",
+            "horizon",
+            "u_max",
+            "collision_distance",
+            "divergence_distance",
+            "max_speed",
+            "init_radius",
+            "payload",
+            "friction",
+            "bearing_noise",
+            "rate_noise",
+        ):
             val = getattr(self, key)
             if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)):
                 raise ValueError(f"{key} must be a number, got {val!r}")
@@ -96,8 +108,9 @@ class Scenario:
         if not np.isfinite(self.delta_a):  # a user leader motion is asked now, not at the first control step
             raise ValueError(f"the leader acceleration bound delta_a is {self.delta_a}; it must be finite")
         if self.u_max > NO_SATURATION:
-            raise ValueError(f"u_max must fit a float32 action space (at most NO_SATURATION = {NO_SATURATION:.3g}), "
-                             f"got {self.u_max}")
+            raise ValueError(
+                f"u_max must fit a float32 action space (at most NO_SATURATION = {NO_SATURATION:.3g}), got {self.u_max}"
+            )
         set_("substeps", integer(self.substeps, "substeps"))
         if self.substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
@@ -112,16 +125,16 @@ class Scenario:
         if self.theta_scale is not None:
             scale = tuple(float(x) for x in np.asarray(self.theta_scale, dtype=float).ravel())
             if len(scale) != self.n_f or not all(np.isfinite(x) and x > 0 for x in scale):
-                raise ValueError(f"theta_scale must be {self.n_f} positive finite factors (one per follower), "
-                                 f"got {self.theta_scale}")
+                raise ValueError(
+                    f"theta_scale must be {self.n_f} positive finite factors (one per follower), got {self.theta_scale}"
+                )
             set_("theta_scale", scale)
         for key in ("p_f0", "v_f0"):
             val = getattr(self, key)
             if val is not None:
                 rows = _as_rows(val, key)
                 if len(rows) != self.n_f or len(rows[0]) != d:
-                    raise ValueError(f"{key} must have shape ({self.n_f}, {d}), got "
-                                     f"({len(rows)}, {len(rows[0])})")
+                    raise ValueError(f"{key} must have shape ({self.n_f}, {d}), got ({len(rows)}, {len(rows[0])})")
                 set_(key, rows)
         for i, j in edges:
             if not (0 <= i < n and 0 <= j < n) or i == j:
@@ -137,20 +150,25 @@ class Scenario:
         p = self.p_star_array
         sep = geometry.min_pairwise_distance(p)
         if sep <= self.collision_distance:
-            raise ValueError(f"target positions coincide or are closer than collision_distance "
-                             f"({sep:.3g} <= {self.collision_distance})")
+            raise ValueError(
+                f"target positions coincide or are closer than collision_distance "
+                f"({sep:.3g} <= {self.collision_distance})"
+            )
         lam = geometry.lambda_min_Bff(p, edges, self.n_l)
         if lam <= 1e-9:
-            raise ValueError(f"the formation is not bearing-rigid with these leaders: "
-                             f"lambda_min(B*_ff) = {lam:.3g} <= 0 (Lemma 1)")
+            raise ValueError(
+                f"the formation is not bearing-rigid with these leaders: lambda_min(B*_ff) = {lam:.3g} <= 0 (Lemma 1)"
+            )
         if self.p_f0 is not None:
             start = np.vstack([p[: self.n_l], np.asarray(self.p_f0)])
             if geometry.min_pairwise_distance(start) <= self.collision_distance:
                 raise ValueError("p_f0 puts two agents closer than collision_distance")
 
     def __repr__(self) -> str:
-        return (f"Scenario({self.name!r}: n_l={self.n_l}, n_f={self.n_f}, d={self.d}, {self.model.name}, "
-                f"{type(self.leader_motion).__name__}, {1 / self.control_dt:g} Hz, {self.horizon:g} s)")
+        return (
+            f"Scenario({self.name!r}: n_l={self.n_l}, n_f={self.n_f}, d={self.d}, {self.model.name}, "
+            f"{type(self.leader_motion).__name__}, {1 / self.control_dt:g} Hz, {self.horizon:g} s)"
+        )
 
     @property
     def n(self) -> int:
@@ -206,12 +224,17 @@ class Scenario:
     def start(self) -> Start:
         """How episodes start, for the reset kernel (core.starts): the followers' targets, a fixed
         start's offset from them, start velocities, leaders at t = 0, radius and closest approach."""
-        targets = np.ascontiguousarray(self.p_star_array[self.n_l:])
+        targets = np.ascontiguousarray(self.p_star_array[self.n_l :])
         fixed = self.p_f0 is not None
         offset = np.asarray(self.p_f0, dtype=np.float64) - targets if fixed else np.zeros_like(targets)
-        return Start(targets, np.ascontiguousarray(offset), np.ascontiguousarray(self.start_velocity()),
-                     np.ascontiguousarray(self.p_star_array[: self.n_l]), 0.0 if fixed else float(self.init_radius),
-                     2.0 * float(self.collision_distance))
+        return Start(
+            targets,
+            np.ascontiguousarray(offset),
+            np.ascontiguousarray(self.start_velocity()),
+            np.ascontiguousarray(self.p_star_array[: self.n_l]),
+            0.0 if fixed else float(self.init_radius),
+            2.0 * float(self.collision_distance),
+        )
 
     def draw_start(self, seed: int, episode: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Follower start (p_f, v_f), each (n_f, d), of episode ``episode`` of a world seeded ``seed``
@@ -223,7 +246,7 @@ class Scenario:
         key = np.uint64(mix64(np.uint64(seed), episode, START))
         if not draw_start(key, self.start, 1.0, p, self.n_l):
             raise RuntimeError(f"{self.name}: could not draw non-colliding follower starts in {MAX_ATTEMPTS} attempts")
-        return p[self.n_l:], self.start_velocity()
+        return p[self.n_l :], self.start_velocity()
 
     def start_velocity(self) -> np.ndarray:
         """Follower start velocities (n_f, d): ``v_f0`` or zero."""
@@ -233,8 +256,10 @@ class Scenario:
         """ValueError if follower positions p_f (n_f, d) put two agents within collision_distance."""
         start = np.vstack([self.p_star_array[: self.n_l], p_f])
         if geometry.min_pairwise_distance(start) <= self.collision_distance:
-            raise ValueError("follower_positions: two agents coincide or are closer than "
-                             f"collision_distance={self.collision_distance}")
+            raise ValueError(
+                "follower_positions: two agents coincide or are closer than "
+                f"collision_distance={self.collision_distance}"
+            )
 
     def replace(self, **overrides) -> "Scenario":
         """A copy with fields replaced; unknown names raise ValueError."""
@@ -246,6 +271,7 @@ class Scenario:
 
 
 # ----------------------------------------------------------------------------- generator
+
 
 @dataclass(frozen=True)
 class WellPosed:
@@ -271,13 +297,23 @@ class WellPosed:
 
 WELL_POSED = WellPosed()
 RIGID_FLOOR = 1e-3  # λ_min(B*_ff) every generated formation exceeds, well-posed or not
-SPARSE_TRIES = 5    # valid draws tried for a sparse graph before taking the sparsest
+SPARSE_TRIES = 5  # valid draws tried for a sparse graph before taking the sparsest
 
 
-def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
-                     spread: float = 4.0, min_separation: float = 1.0, degree: int = 3,
-                     well_posed: WellPosed | None = WELL_POSED, attempts: int = 100,
-                     name: str | None = None, **fields) -> Scenario:
+def random_formation(
+    n_l: int = 3,
+    n_f: int = 5,
+    d: int = 2,
+    seed: int = 0,
+    *,
+    spread: float = 4.0,
+    min_separation: float = 1.0,
+    degree: int = 3,
+    well_posed: WellPosed | None = WELL_POSED,
+    attempts: int = 100,
+    name: str | None = None,
+    **fields,
+) -> Scenario:
     """A random formation: targets in a box, well separated; each follower sees its ``degree``
     nearest agents, then the shortest further edges are added until B*_ff ≻ 0 and the formation
     is ``well_posed`` (pass None for rigidity only). Draws are repeated until one needs at most
@@ -287,8 +323,7 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
     degree, attempts = integer(degree, "degree", minimum=1), integer(attempts, "attempts", minimum=1)
     seed = integer(seed, "seed", minimum=0)
     if n_l < 2 or n_f < 1 or d not in (2, 3):
-        raise ValueError(f"random_formation needs n_l >= 2, n_f >= 1, d in (2, 3); "
-                         f"got n_l={n_l}, n_f={n_f}, d={d}")
+        raise ValueError(f"random_formation needs n_l >= 2, n_f >= 1, d in (2, 3); got n_l={n_l}, n_f={n_f}, d={d}")
     if not (np.isfinite(spread) and spread > 0 and np.isfinite(min_separation) and min_separation > 0):
         raise ValueError(f"spread and min_separation must be positive and finite, got {spread}, {min_separation}")
     rng = np.random.default_rng(seed)
@@ -308,14 +343,15 @@ def random_formation(n_l: int = 3, n_f: int = 5, d: int = 2, seed: int = 0, *,
             break
     if best is None:
         worst = max(failures, key=lambda k: failures[k])
-        raise RuntimeError(f"could not draw a formation with n_l={n_l}, n_f={n_f}, d={d} in {attempts} attempts, "
-                           f"even with every edge: most often failed {worst} ({failures[worst]} draws)")
+        raise RuntimeError(
+            f"could not draw a formation with n_l={n_l}, n_f={n_f}, d={d} in {attempts} attempts, "
+            f"even with every edge: most often failed {worst} ({failures[worst]} draws)"
+        )
     p, edges = best
     model = FollowerModel("point_mass_gravity") if d == 3 else FollowerModel()
     defaults: dict[str, Any] = dict(model=model, leader_motion=TanhSine(d=d), init_radius=1.0)
     defaults.update(fields)
-    return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l,
-                    edges=edges, **defaults)
+    return Scenario(name=name or f"random_{d}d_l{n_l}_f{n_f}_s{seed}", p_star=p, n_l=n_l, edges=edges, **defaults)
 
 
 def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree, well_posed):
@@ -329,18 +365,23 @@ def _draw_formation(rng, n_l, n_f, d, spread, min_separation, degree, well_posed
     while len(p) < n:
         tries += 1
         if tries > 1000 * n:
-            raise ValueError(f"cannot place {n} targets at least min_separation={min_separation} apart in a box of "
-                             f"half-width {half:.3g} (spread={spread}); lower min_separation or raise spread")
+            raise ValueError(
+                f"cannot place {n} targets at least min_separation={min_separation} apart in a box of "
+                f"half-width {half:.3g} (spread={spread}); lower min_separation or raise spread"
+            )
         cand = rng.uniform(-half, half, size=d)
         if len(p) == 0 or np.min(np.linalg.norm(p - cand, axis=1)) >= min_separation:
             p = np.vstack([p, cand])
     dist = np.linalg.norm(p[:, None] - p[None], axis=-1)
     base: set[tuple[int, int]] = set()
     for i in range(n_l, n):
-        for j in np.argsort(dist[i])[1: degree + 1]:
+        for j in np.argsort(dist[i])[1 : degree + 1]:
             base.add((min(i, int(j)), max(i, int(j))))
-    extra = [(i, j) for _, i, j in sorted((dist[i, j], i, j) for i in range(n) for j in range(max(i + 1, n_l), n))
-             if (i, j) not in base]
+    extra = [
+        (i, j)
+        for _, i, j in sorted((dist[i, j], i, j) for i in range(n) for j in range(max(i + 1, n_l), n))
+        if (i, j) not in base
+    ]
 
     def violations(k: int) -> tuple[tuple[int, int], ...] | list[str]:
         es = tuple(sorted(base | set(extra[:k])))

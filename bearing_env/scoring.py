@@ -10,6 +10,7 @@ Per episode, worst follower for errors, mean over followers for effort:
 - :data:`PRIMARY`: the metric every ranking, tuning and checkpoint selection uses (RMS position error;
   tuning and selection minimise its mean log10, :func:`log_rms_error`).
 """
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, TypedDict
@@ -19,15 +20,27 @@ import numpy as np
 if TYPE_CHECKING:
     from .rollout import Rollout
 
-SUCCESS_THRESHOLD = 0.05    # m: the final worst-follower position error of a successful episode
-SETTLING_THRESHOLD = 0.05   # m: position error below which a follower counts as settled
-FAILED_RMS = 10.0           # m: the RMS error a collided or diverged episode counts as in log_rms_error
+SUCCESS_THRESHOLD = 0.05  # m: the final worst-follower position error of a successful episode
+SETTLING_THRESHOLD = 0.05  # m: position error below which a follower counts as settled
+FAILED_RMS = 10.0  # m: the RMS error a collided or diverged episode counts as in log_rms_error
 PRIMARY = "rms_position_error"
 FAILURES = ("collision", "diverged")
 
-METRICS = ("rms_position_error", "final_position_error", "max_position_error_last_half", "rms_velocity_error",
-           "final_velocity_error", "rms_bearing_error", "settling_time", "control_effort", "chattering",
-           "min_distance", "collided", "diverged", "success")
+METRICS = (
+    "rms_position_error",
+    "final_position_error",
+    "max_position_error_last_half",
+    "rms_velocity_error",
+    "final_velocity_error",
+    "rms_bearing_error",
+    "settling_time",
+    "control_effort",
+    "chattering",
+    "min_distance",
+    "collided",
+    "diverged",
+    "success",
+)
 
 
 class EpisodeMetrics(TypedDict):
@@ -95,21 +108,25 @@ def episode_metrics(r: Rollout) -> list[EpisodeMetrics]:
     for b in range(pos.shape[1]):
         collided, diverged = r.reason[b] == "collision", r.reason[b] == "diverged"
         final = float(pos[-1, b].max())
-        rows.append({
-            "rms_position_error": float(rms(pos[:, b]).max()),
-            "final_position_error": final,
-            "max_position_error_last_half": float(pos[half:, b].max()),
-            "rms_velocity_error": float(rms(vel[:, b]).max()),
-            "final_velocity_error": float(vel[-1, b].max()),
-            "rms_bearing_error": float(rms(bear[:, b]).max()),
-            "settling_time": float(settle[b]),
-            "control_effort": float(r.effort[b].mean()),
-            "chattering": float(r.chattering[b].mean()),
-            "min_distance": float(r.min_distance[:, b].min()),
-            "collided": bool(collided), "diverged": bool(diverged),
-            "success": bool(final < SUCCESS_THRESHOLD and not collided and not diverged),
-            "steps": int(r.steps[b]), "reason": str(r.reason[b]),
-        })
+        rows.append(
+            {
+                "rms_position_error": float(rms(pos[:, b]).max()),
+                "final_position_error": final,
+                "max_position_error_last_half": float(pos[half:, b].max()),
+                "rms_velocity_error": float(rms(vel[:, b]).max()),
+                "final_velocity_error": float(vel[-1, b].max()),
+                "rms_bearing_error": float(rms(bear[:, b]).max()),
+                "settling_time": float(settle[b]),
+                "control_effort": float(r.effort[b].mean()),
+                "chattering": float(r.chattering[b].mean()),
+                "min_distance": float(r.min_distance[:, b].min()),
+                "collided": bool(collided),
+                "diverged": bool(diverged),
+                "success": bool(final < SUCCESS_THRESHOLD and not collided and not diverged),
+                "steps": int(r.steps[b]),
+                "reason": str(r.reason[b]),
+            }
+        )
     return rows
 
 
@@ -118,5 +135,20 @@ def row_failed(row: dict) -> bool:
     return bool(row["collided"] or row["diverged"])
 
 
-__all__ = ["FAILED_RMS", "FAILURES", "METRICS", "EpisodeMetrics", "PRIMARY", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD",
-           "episode_metrics", "failed", "log_rms", "log_rms_error", "rms", "row_failed", "settling_time", "succeeded"]
+__all__ = [
+    "FAILED_RMS",
+    "FAILURES",
+    "METRICS",
+    "EpisodeMetrics",
+    "PRIMARY",
+    "SETTLING_THRESHOLD",
+    "SUCCESS_THRESHOLD",
+    "episode_metrics",
+    "failed",
+    "log_rms",
+    "log_rms_error",
+    "rms",
+    "row_failed",
+    "settling_time",
+    "succeeded",
+]

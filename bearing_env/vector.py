@@ -42,6 +42,7 @@ Episodes: world b's start and sensor noise are functions of its seed and episode
 (``core.starts``: a counter-based generator, no library call), so a seed gives the same episode in
 any world of any batch on any machine; ``reset_worlds`` runs in one compiled call.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -64,16 +65,21 @@ from .scenarios import Scenario
 
 REASONS = ("running", "collision", "diverged", "horizon")  # indexed by the codes of core.step
 _REASON_NAMES = np.asarray(REASONS, dtype=object)
-PRIVILEGED = ("privileged_position_error", "privileged_velocity_error", "privileged_bearing_error",
-              "privileged_min_distance", "privileged_time")
+PRIVILEGED = (
+    "privileged_position_error",
+    "privileged_velocity_error",
+    "privileged_bearing_error",
+    "privileged_min_distance",
+    "privileged_time",
+)
 INFO_KEYS = ("reason", "clipped", *PRIVILEGED)
 """Every env form's info keys (per follower in the ParallelEnv/AEC/TorchRL forms; batched here)."""
 _PRIVILEGED_FIELDS = ("position_error", "velocity_error", "bearing_error", "min_distance", "time")  # diagnostics()
 PER_WORLD = ("reason", "privileged_min_distance", "privileged_time")  # one value per world; the rest per follower
 
 OBS_DTYPE = np.float64
-NORMALIZED_RATE = 1.0       # 1/s: with normalized=True, ġ_n = tanh(ġ / 1 s⁻¹) (typical rates 0.01-1 /s)
-NORMALIZED_SPEED = 2.0      # m/s: v_n = tanh(v / 2 m/s)
+NORMALIZED_RATE = 1.0  # 1/s: with normalized=True, ġ_n = tanh(ġ / 1 s⁻¹) (typical rates 0.01-1 /s)
+NORMALIZED_SPEED = 2.0  # m/s: v_n = tanh(v / 2 m/s)
 NORMALIZED_POSITION = 10.0  # m: p_n = tanh(p / 10 m) where the scenario leaves p unbounded (else p's box to [-1, 1])
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
 _NONE = np.zeros((0, 0, 0))  # reset options not given: the reset kernel draws
@@ -115,13 +121,22 @@ def check_array(x, shape: tuple[int, ...], what: str) -> np.ndarray:
         raise ValueError(f"{what}: contains NaN or inf")
     return np.array(a, dtype=np.float64, order="C")  # a C-contiguous copy: kernels clip it in place
 
+
 class VectorBearingEnv:
     """``num_worlds`` worlds of one scenario; see the module docstring for spaces, reward and
     termination."""
 
-    def __init__(self, scenario: str | Scenario = "paper_case1", num_worlds: int = 1, *,
-                 reward: RewardConfig | str = DEFAULT_REWARD, max_cycles: int | None = None,
-                 obs_max_degree: int = 0, normalized: bool = False, **overrides):
+    def __init__(
+        self,
+        scenario: str | Scenario = "paper_case1",
+        num_worlds: int = 1,
+        *,
+        reward: RewardConfig | str = DEFAULT_REWARD,
+        max_cycles: int | None = None,
+        obs_max_degree: int = 0,
+        normalized: bool = False,
+        **overrides,
+    ):
         self.scenario = s = make_scenario(scenario, **overrides)
         if not isinstance(normalized, bool):
             raise ValueError(f"normalized must be True or False, got {normalized!r}")
@@ -135,32 +150,47 @@ class VectorBearingEnv:
         D = max(s.max_degree, obs_max_degree)  # pad further to share a layout across scenarios
         self.layout = ObservationLayout(D, s.d)
         B = self.num_worlds
-        checks.fits_in_memory(8.0 * B * s.n_f * self.layout.size * 3, f"the observations of {B} worlds x {s.n_f} "
-                              f"followers x {self.layout.size} entries")
+        checks.fits_in_memory(
+            8.0 * B * s.n_f * self.layout.size * 3,
+            f"the observations of {B} worlds x {s.n_f} followers x {self.layout.size} entries",
+        )
         self._sens = self._sensing(s, D, B)
         bound = 1.0 if normalized else s.u_max
         self.action_space = spaces.Box(-bound, bound, (s.d,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (2 * s.n * s.d,), np.float64)
-        self._out = Outputs(obs=np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE), rew=np.zeros((B, s.n_f)),
-                            pos_err=np.zeros((B, s.n_f)), vel_err=np.zeros((B, s.n_f)),
-                            bear_err=np.zeros((B, s.n_f)), min_dist=np.zeros(B),
-                            clipped=np.zeros((B, s.n_f), np.int64), reason=np.zeros(B, np.int64),
-                            obs_out=np.zeros((0, 0, 0), OBS_DTYPE))
+        self._out = Outputs(
+            obs=np.zeros((B, s.n_f, self.layout.size), OBS_DTYPE),
+            rew=np.zeros((B, s.n_f)),
+            pos_err=np.zeros((B, s.n_f)),
+            vel_err=np.zeros((B, s.n_f)),
+            bear_err=np.zeros((B, s.n_f)),
+            min_dist=np.zeros(B),
+            clipped=np.zeros((B, s.n_f), np.int64),
+            reason=np.zeros(B, np.int64),
+            obs_out=np.zeros((0, 0, 0), OBS_DTYPE),
+        )
         self._work = Work(np.zeros((B, s.n, s.d)), np.zeros((B, s.n, s.d)), numba.get_num_threads())
-        self._seed = np.zeros(B, np.uint64)       # each world's seed and episode: its keys (core.starts)
+        self._seed = np.zeros(B, np.uint64)  # each world's seed and episode: its keys (core.starts)
         self._episode = np.zeros(B, np.uint64)
         self._seeded = np.zeros(B, dtype=bool)
         self._all_seeded = False
         out = self._out  # read-only views of the buffers, what copy=False hands out
         self._obs_view, self._clipped_view, self._reason_view = map(_read_only, (out.obs, out.clipped, out.reason))
-        self._privileged_views = {"position_error": _read_only(out.pos_err), "velocity_error": _read_only(out.vel_err),
-                                  "bearing_error": _read_only(out.bear_err), "min_distance": _read_only(out.min_dist)}
+        self._privileged_views = {
+            "position_error": _read_only(out.pos_err),
+            "velocity_error": _read_only(out.vel_err),
+            "bearing_error": _read_only(out.bear_err),
+            "min_distance": _read_only(out.min_dist),
+        }
         self._time = np.zeros(B)  # what copy=False hands out as the time, refilled at every call
         self._time_view = _read_only(self._time)
         views = {**self._privileged_views, "time": self._time_view}
-        self._info_views = {"reason": self._reason_view, "clipped": self._clipped_view,
-                            **{f"privileged_{k}": views[k] for k in _PRIVILEGED_FIELDS}}
-        self._reset_fn: Any = None                # the reset kernel, resolved at the first reset
+        self._info_views = {
+            "reason": self._reason_view,
+            "clipped": self._clipped_view,
+            **{f"privileged_{k}": views[k] for k in _PRIVILEGED_FIELDS},
+        }
+        self._reset_fn: Any = None  # the reset kernel, resolved at the first reset
         self.done = np.ones(B, dtype=bool)
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
         self._render_world = 0
@@ -180,8 +210,17 @@ class VectorBearingEnv:
             # clipped into the space's g* bounds
             g_star[f, : len(nb)] = np.clip(e / np.linalg.norm(e, axis=1, keepdims=True), -1.0, 1.0)
         size = ObservationLayout(D, s.d).size
-        return Sensing(np.arange(s.n_l, s.n, dtype=np.int64), neighbours, degree, g_star, s.bearing_noise,
-                       s.rate_noise, np.zeros(B, np.uint64), np.full(size, -np.inf), np.full(size, np.inf))
+        return Sensing(
+            np.arange(s.n_l, s.n, dtype=np.int64),
+            neighbours,
+            degree,
+            g_star,
+            s.bearing_noise,
+            s.rate_noise,
+            np.zeros(B, np.uint64),
+            np.full(size, -np.inf),
+            np.full(size, np.inf),
+        )
 
     @property
     def max_cycles(self) -> int:
@@ -204,9 +243,19 @@ class VectorBearingEnv:
         else:
             self.observation_space = self.raw_observation_space
         self._step_fn: Any = None  # resolved at the first step (core.step.resolve)
-        self._task = Task(self.sim.p_star, s.u_max, self.sim.max_cycles, s.collision_distance,
-                          s.divergence_distance, s.max_speed, REWARD_KINDS[c.kind], c.w_position,
-                          c.w_velocity, c.w_effort, c.failure_penalty)
+        self._task = Task(
+            self.sim.p_star,
+            s.u_max,
+            self.sim.max_cycles,
+            s.collision_distance,
+            s.divergence_distance,
+            s.max_speed,
+            REWARD_KINDS[c.kind],
+            c.w_position,
+            c.w_velocity,
+            c.w_effort,
+            c.failure_penalty,
+        )
 
     def _observation_space(self) -> spaces.Box:
         """The observation space, finite wherever the scenario bounds it (written into the kernel's
@@ -223,11 +272,11 @@ class VectorBearingEnv:
         rate = np.inf if s.collision_distance == 0 else closing / s.collision_distance
         for k in range(L.max_degree):
             m, g, g_dot, g_star = slot_offsets(k, d)
-            low[m], high[m] = 0.0, 1.0                            # mask
-            low[g:g + d], high[g:g + d] = -1.0, 1.0               # g
-            low[g_dot:g_dot + d], high[g_dot:g_dot + d] = -rate, rate  # ġ
-            low[g_star:g_star + d], high[g_star:g_star + d] = -1.0, 1.0  # g*
-        paths = s.p_star_array[s.n_l:][None] + np.asarray(self.sim.leader_disp)[:, None]  # (T, n_f, d)
+            low[m], high[m] = 0.0, 1.0  # mask
+            low[g : g + d], high[g : g + d] = -1.0, 1.0  # g
+            low[g_dot : g_dot + d], high[g_dot : g_dot + d] = -rate, rate  # ġ
+            low[g_star : g_star + d], high[g_star : g_star + d] = -1.0, 1.0  # g*
+        paths = s.p_star_array[s.n_l :][None] + np.asarray(self.sim.leader_disp)[:, None]  # (T, n_f, d)
         low[L.p] = paths.min(axis=(0, 1)) - s.divergence_distance
         high[L.p] = paths.max(axis=(0, 1)) + s.divergence_distance
         low[L.v], high[L.v] = -s.max_speed, s.max_speed
@@ -277,14 +326,30 @@ class VectorBearingEnv:
         if not advance:
             self._episode[go_on] += np.uint64(1)
         scale, given_p, given_v = self._initial_followers(len(worlds), options) if options else (1.0, _NONE, _NONE)
-        args = (worlds, self._seed, self._episode, advance, scale, given_p, given_v, self.scenario.start,
-                self.sim.state(), self._phys, self._sens, self._task, self._out, self.done)
+        args = (
+            worlds,
+            self._seed,
+            self._episode,
+            advance,
+            scale,
+            given_p,
+            given_v,
+            self.scenario.start,
+            self.sim.state(),
+            self._phys,
+            self._sens,
+            self._task,
+            self._out,
+            self.done,
+        )
         if self._reset_fn is None:
             self._reset_fn = resolve(reset_kernel, *args)
         failed = self._reset_fn(*args)  # clears done of the worlds it reset
         if failed >= 0:
-            raise RuntimeError(f"{self.scenario.name}: could not draw non-colliding follower starts for world "
-                               f"{worlds[failed]} in {MAX_ATTEMPTS} attempts")
+            raise RuntimeError(
+                f"{self.scenario.name}: could not draw non-colliding follower starts for world "
+                f"{worlds[failed]} in {MAX_ATTEMPTS} attempts"
+            )
         if self._renderer is not None and self._render_world in worlds:
             self._renderer.clear()
         if self.normalized:
@@ -319,8 +384,11 @@ class VectorBearingEnv:
         if p_opt is not None:
             for p in p_opt:
                 s.check_start(p)
-        return (float(scale), _NONE if p_opt is None else np.ascontiguousarray(p_opt, dtype=np.float64),
-                _NONE if v_opt is None else np.ascontiguousarray(v_opt, dtype=np.float64))
+        return (
+            float(scale),
+            _NONE if p_opt is None else np.ascontiguousarray(p_opt, dtype=np.float64),
+            _NONE if v_opt is None else np.ascontiguousarray(v_opt, dtype=np.float64),
+        )
 
     def _option(self, options, key, shape):
         if key not in options:
@@ -363,7 +431,7 @@ class VectorBearingEnv:
         centre, scale, squash = np.zeros(L.size), np.ones(L.size), np.zeros(L.size, dtype=bool)
         for k in range(L.max_degree):
             g_dot = slot_offsets(k, d)[2]
-            scale[g_dot:g_dot + d], squash[g_dot:g_dot + d] = NORMALIZED_RATE, True
+            scale[g_dot : g_dot + d], squash[g_dot : g_dot + d] = NORMALIZED_RATE, True
         low, high = box.low[L.p], box.high[L.p]
         finite = np.isfinite(low) & np.isfinite(high)
         centre[L.p] = np.where(finite, (low + high) / 2, 0.0)
@@ -383,11 +451,14 @@ class VectorBearingEnv:
 
     def _check_running(self) -> None:
         if self.done.any():
-            raise RuntimeError(f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
-                               "never reset); call reset() or reset_worlds() first")
+            raise RuntimeError(
+                f"worlds {np.flatnonzero(self.done).tolist()} have ended (or were "
+                "never reset); call reset() or reset_worlds() first"
+            )
 
-    def run_compiled(self, law, law_args: tuple, n_steps: int, record_every: int = 1,
-                     progress: str | None = None, cached_driver=None) -> tuple[Trace, np.ndarray]:
+    def run_compiled(
+        self, law, law_args: tuple, n_steps: int, record_every: int = 1, progress: str | None = None, cached_driver=None
+    ) -> tuple[Trace, np.ndarray]:
         """Run a compiled policy kernel ``law(obs, u, *law_args)`` and the step alternately in
         compiled code for up to ``n_steps`` steps from the current state (call ``reset`` first).
         Returns the trace (samples every ``record_every`` steps and whenever a world ends, plus
@@ -398,11 +469,20 @@ class VectorBearingEnv:
         B, s = self.num_worlds, self.scenario
         n, d, n_f = s.n, s.d, s.n_f
         n_max = n_steps // record_every + B + 2
-        trace = Trace(t=np.zeros(n_max), p=np.zeros((n_max, B, n, d)), target=np.zeros((n_max, B, n, d)),
-                      pos_err=np.zeros((n_max, B, n_f)), vel_err=np.zeros((n_max, B, n_f)),
-                      bear_err=np.zeros((n_max, B, n_f)), u=np.zeros((n_max, B, n_f, d)),
-                      min_dist=np.zeros((n_max, B)), effort=np.zeros((B, n_f)), chattering=np.zeros((B, n_f)),
-                      steps=np.zeros(B, np.int64), u_last=np.zeros((B, n_f, d)))
+        trace = Trace(
+            t=np.zeros(n_max),
+            p=np.zeros((n_max, B, n, d)),
+            target=np.zeros((n_max, B, n, d)),
+            pos_err=np.zeros((n_max, B, n_f)),
+            vel_err=np.zeros((n_max, B, n_f)),
+            bear_err=np.zeros((n_max, B, n_f)),
+            u=np.zeros((n_max, B, n_f, d)),
+            min_dist=np.zeros((n_max, B)),
+            effort=np.zeros((B, n_f)),
+            chattering=np.zeros((B, n_f)),
+            steps=np.zeros(B, np.int64),
+            u_last=np.zeros((B, n_f, d)),
+        )
         active = np.ones(B, dtype=bool)
         u = np.zeros((B, n_f, d))
         run = driver(law, parallel=B >= PARALLEL_MIN_WORLDS_FUSED, cached=cached_driver)
@@ -410,12 +490,29 @@ class VectorBearingEnv:
         bar = None
         if progress:
             from tqdm.auto import tqdm
+
             bar = tqdm(total=n_steps, desc=progress, unit="step", mininterval=0.5)
         done, n_rec = 0, 0
         while done < n_steps and active.any():
-            k, n_rec = run((min(chunk, n_steps - done), record_every, law_args, active, u,
-                            self.sim.state(), self._phys, self._sens, self._task, self._out, self._work,
-                            s.control_dt, trace, n_rec, done > 0))
+            k, n_rec = run(
+                (
+                    min(chunk, n_steps - done),
+                    record_every,
+                    law_args,
+                    active,
+                    u,
+                    self.sim.state(),
+                    self._phys,
+                    self._sens,
+                    self._task,
+                    self._out,
+                    self._work,
+                    s.control_dt,
+                    trace,
+                    n_rec,
+                    done > 0,
+                )
+            )
             done += k
             if bar is not None:
                 bar.update(k)
@@ -424,8 +521,12 @@ class VectorBearingEnv:
         self.done[:] = True
         ended = ~active | (trace.steps >= self.max_cycles)
         reason = np.where(ended, _REASON_NAMES[self._out.reason], "running")
-        return trace._replace(**{f: getattr(trace, f)[:n_rec] for f in
-                                 ("t", "p", "target", "pos_err", "vel_err", "bear_err", "u", "min_dist")}), reason
+        return trace._replace(
+            **{
+                f: getattr(trace, f)[:n_rec]
+                for f in ("t", "p", "target", "pos_err", "vel_err", "bear_err", "u", "min_dist")
+            }
+        ), reason
 
     def observe(self, compute: bool = True, worlds: np.ndarray | None = None) -> np.ndarray:
         """Current observations (B, n_f, size), float64, always finite. With ``compute`` they
@@ -451,8 +552,11 @@ class VectorBearingEnv:
             self.sim.time_into(self._time)
             return dict(self._info_views)
         priv = self.diagnostics()
-        return {"reason": self._out.reason.copy(), "clipped": self._out.clipped.copy(),
-                **{f"privileged_{k}": priv[k] for k in _PRIVILEGED_FIELDS}}
+        return {
+            "reason": self._out.reason.copy(),
+            "clipped": self._out.clipped.copy(),
+            **{f"privileged_{k}": priv[k] for k in _PRIVILEGED_FIELDS},
+        }
 
     def __getstate__(self):
         state = self.__dict__.copy()

@@ -10,6 +10,7 @@ History (the README's "Versions" keeps the same list):
    elementary functions that make episodes bit-identical across x86-64 CPUs. (Earlier episodes changed
    without a version; results made before it are not comparable with it.)
 """
+
 from __future__ import annotations
 
 import platform

@@ -1,5 +1,6 @@
 """Video export: ``save_video(frames, path, fps)`` writes .mp4 (imageio with its ffmpeg wheel) or .gif;
 ``rollout_video(policy, env, path)`` runs an episode and writes it, drawn by ``bearing_env.render``."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -13,6 +13,7 @@ so comparisons are paired; a learned entry has several training runs, so its CIs
 fixed episode counts once. scipy's ``bootstrap`` resamples one level without strata, and rliable's
 stratified bootstrap (through ``arch``) has no level for training runs, so the resampling is written
 here, vectorised: :func:`two_level_ci`."""
+
 from __future__ import annotations
 
 import math
@@ -105,26 +106,50 @@ def aggregate(results: list[JobResult], single_episode=()) -> dict:
         for s in scenarios:
             if not applicable.get((e, s), False):
                 continue
-            per_scenario[(e, s)] = _summary([cells[(e, s)]], f"{e}|{s}") | {"entry": e, "scenario": s,
-                                                                                 "track": track_of[s]}
+            per_scenario[(e, s)] = _summary([cells[(e, s)]], f"{e}|{s}") | {
+                "entry": e,
+                "scenario": s,
+                "track": track_of[s],
+            }
         for t in TRACKS:
             ss = [s for s in scenarios if track_of[s] == t]
             if not ss:
                 continue
             complete = all(applicable.get((e, s), False) for s in ss)
             mine = [cells[(e, s)] for s in ss if (e, s) in cells]
-            per_track[(e, t)] = ({"entry": e, "track": t, "complete": complete, "scenarios": len(ss)}
-                                 | (_summary(mine, f"{e}|{t}") if mine else {}))
-    agg = {"references": refs, "per_scenario": per_scenario, "per_track": per_track, "entries": entries,
-           "episodes": rows, "centralised": centralised, "single_episode": sorted(single_episode),
-           "isolation": {e: sorted({res["audit"]["isolation"] for res in results
-                                    if res["entry"] == e and "isolation" in res.get("audit", {})})
-                         for e in entries if kind[e] == "external"}}
+            per_track[(e, t)] = {"entry": e, "track": t, "complete": complete, "scenarios": len(ss)} | (
+                _summary(mine, f"{e}|{t}") if mine else {}
+            )
+    agg = {
+        "references": refs,
+        "per_scenario": per_scenario,
+        "per_track": per_track,
+        "entries": entries,
+        "episodes": rows,
+        "centralised": centralised,
+        "single_episode": sorted(single_episode),
+        "isolation": {
+            e: sorted(
+                {
+                    res["audit"]["isolation"]
+                    for res in results
+                    if res["entry"] == e and "isolation" in res.get("audit", {})
+                }
+            )
+            for e in entries
+            if kind[e] == "external"
+        },
+    }
     agg["pairs"] = {t: _neighbours(agg, t, cells, track_of) for t in TRACKS}
     agg["versus_best_analytic"] = {t: _versus_best_analytic(agg, t, cells, track_of, kind) for t in TRACKS}
     agg["residuals"] = _residuals(results, agg, cells, track_of)
-    agg["verdicts"] = verdicts({t: [v["entry"] for v in ranked(agg, t) if v["complete"]] for t in TRACKS},
-                               cells, track_of, kind, agg["residuals"])
+    agg["verdicts"] = verdicts(
+        {t: [v["entry"] for v in ranked(agg, t) if v["complete"]] for t in TRACKS},
+        cells,
+        track_of,
+        kind,
+        agg["residuals"],
+    )
     agg["shift_drop"] = _shift_drop(entries, cells, track_of, per_track)
     agg["step_check"] = step_check(results, checks)
     return agg
@@ -138,22 +163,27 @@ def step_check(results: list[dict], refined: list[dict]) -> dict:
     how many keep their outcome (failure or not, success or not), the median and largest relative change
     of the RMS position error, and whether it passes (every outcome kept, median change within
     STEP_TOLERANCE)."""
+
     def key(r):
         return r["scenario"], r["seed"], r.get("train_seed") or 0
 
     fine = {(r["entry"], *key(r)): r for res in refined for r in res["rows"]}
     out = {}
     for e in dict.fromkeys(res["entry"] for res in refined):
-        pairs = [(r, fine[(e, *key(r))]) for res in results if res["entry"] == e for r in res["rows"]
-                 if (e, *key(r)) in fine]
+        pairs = [
+            (r, fine[(e, *key(r))]) for res in results if res["entry"] == e for r in res["rows"] if (e, *key(r)) in fine
+        ]
         if not pairs:
             continue
-        same = [row_failed(a) == row_failed(b) and a["success"] == b["success"]
-                for a, b in pairs]
+        same = [row_failed(a) == row_failed(b) and a["success"] == b["success"] for a, b in pairs]
         change = np.array([abs(a[PRIMARY] - b[PRIMARY]) / max(b[PRIMARY], 1e-12) for a, b in pairs])
-        out[e] = {"episodes": len(pairs), "outcome_kept": int(sum(same)), "median_change": float(np.median(change)),
-                  "max_change": float(change.max()),
-                  "passes": bool(all(same) and np.median(change) <= STEP_TOLERANCE)}
+        out[e] = {
+            "episodes": len(pairs),
+            "outcome_kept": int(sum(same)),
+            "median_change": float(np.median(change)),
+            "max_change": float(change.max()),
+            "passes": bool(all(same) and np.median(change) <= STEP_TOLERANCE),
+        }
     return out
 
 
@@ -174,13 +204,16 @@ def _shift_drop(entries, cells, track_of, per_track) -> dict:
         for t in (SHIFT_FROM, "shift"):
             arrays = [cells[(e, s)].objective for s, tt in track_of.items() if tt == t and (e, s) in cells]
             rng = rng_for("shift_drop", t, e)
-            boots.append(per_episode(arrays, episode_draws(rng, arrays), run_draws(rng, arrays[0].shape[1]))
-                         .mean(axis=1))
+            boots.append(
+                per_episode(arrays, episode_draws(rng, arrays), run_draws(rng, arrays[0].shape[1])).mean(axis=1)
+            )
             ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
         lo, hi = interval(boots[1] - boots[0])
-        out[e] = {"score": (a["score_iqm"][0], b["score_iqm"][0]),
-                  "rms_ratio": Estimate(10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi),
-                  "success": (a["success_rate"][0], b["success_rate"][0])}
+        out[e] = {
+            "score": (a["score_iqm"][0], b["score_iqm"][0]),
+            "rms_ratio": Estimate(10 ** (ests[1] - ests[0]), 10**lo, 10**hi),
+            "success": (a["success_rate"][0], b["success_rate"][0]),
+        }
     return out
 
 
@@ -191,7 +224,7 @@ class Cell:
 
     score: np.ndarray
     rms: np.ndarray
-    objective: np.ndarray      # log10 RMS error, failures at FAILED_RMS (evaluate.log_rms)
+    objective: np.ndarray  # log10 RMS error, failures at FAILED_RMS (evaluate.log_rms)
     rows: tuple
 
     @classmethod
@@ -206,21 +239,12 @@ class Cell:
         def field(f):
             return np.array([[f(r) for r in line] for line in grid], dtype=float)
 
-        return cls(field(lambda r: r["score"]), field(lambda r: r[PRIMARY]),
-                   field(lambda r: log_rms(r[PRIMARY], row_failed(r))),
-                   tuple(r for line in grid for r in line))
-
-
-
-
-
-
-
-
-
-
-
-
+        return cls(
+            field(lambda r: r["score"]),
+            field(lambda r: r[PRIMARY]),
+            field(lambda r: log_rms(r[PRIMARY], row_failed(r))),
+            tuple(r for line in grid for r in line),
+        )
 
 
 def paired(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict:
@@ -232,15 +256,26 @@ def paired(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict:
     ca, cb = [cells[(a, s)] for s in ss], [cells[(b, s)] for s in ss]
     rng = rng_for(track, a, b)
     episodes = episode_draws(rng, [c.objective for c in ca])  # shared: the comparison is paired
-    diff = per_episode([c.objective for c in ca], episodes, run_draws(rng, ca[0].objective.shape[1])) \
-        - per_episode([c.objective for c in cb], episodes, run_draws(rng, cb[0].objective.shape[1]))
+    diff = per_episode([c.objective for c in ca], episodes, run_draws(rng, ca[0].objective.shape[1])) - per_episode(
+        [c.objective for c in cb], episodes, run_draws(rng, cb[0].objective.shape[1])
+    )
     d = np.concatenate([x.objective.mean(axis=1) - y.objective.mean(axis=1) for x, y in zip(ca, cb)])
     lo, hi = interval(diff.mean(axis=1))
-    wins = np.concatenate([(x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
-                           + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
-                           for x, y in zip(ca, cb)])
-    return {"entry": a, "next": b, "ratio": Estimate(10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
-            "p_better": float(wins.mean()), "tied": bool(lo <= 0.0 <= hi), "episodes": len(d)}
+    wins = np.concatenate(
+        [
+            (x.objective[:, :, None] < y.objective[:, None, :]).mean(axis=(1, 2))
+            + 0.5 * (x.objective[:, :, None] == y.objective[:, None, :]).mean(axis=(1, 2))
+            for x, y in zip(ca, cb)
+        ]
+    )
+    return {
+        "entry": a,
+        "next": b,
+        "ratio": Estimate(10 ** float(d.mean()), 10 ** float(lo), 10 ** float(hi)),
+        "p_better": float(wins.mean()),
+        "tied": bool(lo <= 0.0 <= hi),
+        "episodes": len(d),
+    }
 
 
 def _neighbours(agg: dict, track: str, cells: dict, track_of: dict) -> list[dict]:
@@ -266,8 +301,10 @@ def _residuals(results: list[dict], agg: dict, cells: dict, track_of: dict) -> d
     out: dict[str, dict] = {}
     for res in results:
         if res.get("residual_of"):
-            r = out.setdefault(res["entry"], {"base": res["residual_of"], "base_law_runs": set(), "versus_base": {},
-                                              "base_as_trained": False})
+            r = out.setdefault(
+                res["entry"],
+                {"base": res["residual_of"], "base_law_runs": set(), "versus_base": {}, "base_as_trained": False},
+            )
             r["base_law_runs"] |= set(res.get("base_law_runs", ()))
             r["base_as_trained"] |= bool(res.get("base_as_trained"))
     for e, r in out.items():
@@ -290,11 +327,28 @@ def results_of(rows: list[dict], residuals: dict[str, dict] | None = None) -> li
 
     def residual(e):
         r = residuals.get(e)
-        return {} if r is None else {"residual_of": r["base"], "base_law_runs": list(r.get("base_law_runs", ())),
-                                     "base_as_trained": bool(r.get("base_as_trained"))}
+        return (
+            {}
+            if r is None
+            else {
+                "residual_of": r["base"],
+                "base_law_runs": list(r.get("base_law_runs", ())),
+                "base_as_trained": bool(r.get("base_as_trained")),
+            }
+        )
 
-    return [{"entry": e, "kind": rs[0]["kind"], "scenario": s, "track": rs[0]["track"], "applicable": True,
-             "rows": rs, **residual(e)} for (e, s), rs in by.items()]
+    return [
+        {
+            "entry": e,
+            "kind": rs[0]["kind"],
+            "scenario": s,
+            "track": rs[0]["track"],
+            "applicable": True,
+            "rows": rs,
+            **residual(e),
+        }
+        for (e, s), rs in by.items()
+    ]
 
 
 def centralised_entries(results: list[dict]) -> dict[str, dict]:
@@ -318,15 +372,19 @@ def _summary(cells: list[Cell], key: str) -> dict:
     succ = sum(r["success"] for r in rs)
     fail = sum(row_failed(r) for r in rs)
     scores, errs = [c.score for c in cells], [c.rms for c in cells]
-    return {"episodes": sum(c.score.shape[0] for c in cells), "runs": cells[0].score.shape[1],
-            "objective_mean": two_level_ci([c.objective for c in cells], np.mean, episodes, runs),
-            "score_iqm": two_level_ci(scores, iqm, episodes, runs),
-            "score_mean": two_level_ci(scores, np.mean, episodes, runs),
-            "rms_position_error_iqm": two_level_ci(errs, iqm, episodes, runs),
-            "rms_position_error_mean": two_level_ci(errs, np.mean, episodes, runs),
-            "final_position_error_median": float(np.median([r["final_position_error"] for r in rs])),
-            "success_rate": success_ci(succ, len(rs)), "failure_rate": fail / len(rs),
-            "control_effort_median": float(np.median([r["control_effort"] for r in rs]))}
+    return {
+        "episodes": sum(c.score.shape[0] for c in cells),
+        "runs": cells[0].score.shape[1],
+        "objective_mean": two_level_ci([c.objective for c in cells], np.mean, episodes, runs),
+        "score_iqm": two_level_ci(scores, iqm, episodes, runs),
+        "score_mean": two_level_ci(scores, np.mean, episodes, runs),
+        "rms_position_error_iqm": two_level_ci(errs, iqm, episodes, runs),
+        "rms_position_error_mean": two_level_ci(errs, np.mean, episodes, runs),
+        "final_position_error_median": float(np.median([r["final_position_error"] for r in rs])),
+        "success_rate": success_ci(succ, len(rs)),
+        "failure_rate": fail / len(rs),
+        "control_effort_median": float(np.median([r["control_effort"] for r in rs])),
+    }
 
 
 def private_draw(public: dict, private: dict, submitted) -> dict:
@@ -349,15 +407,28 @@ def private_draw(public: dict, private: dict, submitted) -> dict:
             for agg in (public, private):
                 arrays = _objectives(agg, e, t)
                 runs = run_draws(rng_for("private", e, t, "runs"), arrays[0].shape[1]) if runs is None else runs
-                boots.append(per_episode(arrays, episode_draws(rng_for("private", e, t, str(len(boots))), arrays),
-                                          runs).mean(axis=1))
+                boots.append(
+                    per_episode(arrays, episode_draws(rng_for("private", e, t, str(len(boots))), arrays), runs).mean(
+                        axis=1
+                    )
+                )
                 ests.append(float(np.concatenate([x.mean(axis=1) for x in arrays]).mean()))
             lo, hi = interval(boots[1] - boots[0])
-            gaps[e] = Estimate(10 ** (ests[1] - ests[0]), 10 ** lo, 10 ** hi)
-        out[t] = {"ranking": [{"rank": k + 1, "entry": v["entry"], "submitted": v["entry"] in submitted,
-                               "objective_mean": v["objective_mean"], "episodes": v["episodes"],
-                               "complete": v["complete"], "gap": gaps.get(v["entry"])}
-                              for k, v in enumerate(order)]}
+            gaps[e] = Estimate(10 ** (ests[1] - ests[0]), 10**lo, 10**hi)
+        out[t] = {
+            "ranking": [
+                {
+                    "rank": k + 1,
+                    "entry": v["entry"],
+                    "submitted": v["entry"] in submitted,
+                    "objective_mean": v["objective_mean"],
+                    "episodes": v["episodes"],
+                    "complete": v["complete"],
+                    "gap": gaps.get(v["entry"]),
+                }
+                for k, v in enumerate(order)
+            ]
+        }
     return out
 
 
@@ -383,6 +454,21 @@ def ranked(agg: dict, track: str) -> list[dict]:
     return sorted(rows, key=lambda v: (not v["complete"], v["objective_mean"][0]))
 
 
-__all__ = ["STEP_TOLERANCE", "Cell", "aggregate", "bootstrap_ci", "centralised_entries", "iqm", "normalised_score",
-           "Estimate", "keyed", "paired", "private_draw", "ranked", "results_of", "step_check",
-           "success_ci", "two_level_ci"]
+__all__ = [
+    "STEP_TOLERANCE",
+    "Cell",
+    "aggregate",
+    "bootstrap_ci",
+    "centralised_entries",
+    "iqm",
+    "normalised_score",
+    "Estimate",
+    "keyed",
+    "paired",
+    "private_draw",
+    "ranked",
+    "results_of",
+    "step_check",
+    "success_ci",
+    "two_level_ci",
+]

@@ -6,6 +6,7 @@ Kinds: ``analytic`` (a baseline this project ships; its code runs in the evaluat
 ship, evaluated one follower per sandboxed process by :mod:`benchmark.harness`), ``rl`` (checkpoints
 loaded as data and evaluated by the project's own forward pass: SB3 zips, :mod:`agents.checkpoint`;
 TorchRL/BenchMARL ``.pt`` files and RLlib module folders, :mod:`agents.foreign`)."""
+
 from __future__ import annotations
 
 import functools
@@ -29,7 +30,7 @@ class Entry:
     """A leaderboard entry; ``source`` is the baseline name, module:factory, checkpoint or folder."""
 
     name: str
-    kind: str            # one of KINDS
+    kind: str  # one of KINDS
     source: str
     trust: bool = False  # an RL checkpoint that may be unpickled (--trust-checkpoint)
     imports: tuple[str, ...] = ()  # external: the plugin modules its follower processes import first
@@ -87,9 +88,11 @@ def _findable(module: str, policy: str) -> None:
         found = False
     if not found:
         folders = [p or "." for p in sys.path if p]
-        raise ValueError(f"policy {policy!r}: no module {top!r} in the working folder or on the import path "
-                         f"({len(folders)} folders: {', '.join(folders[:3])}, ...): run from the folder that "
-                         "holds it, or add its folder to PYTHONPATH")
+        raise ValueError(
+            f"policy {policy!r}: no module {top!r} in the working folder or on the import path "
+            f"({len(folders)} folders: {', '.join(folders[:3])}, ...): run from the folder that "
+            "holds it, or add its folder to PYTHONPATH"
+        )
 
 
 def entries_from(policies=(), trust: bool = False, imports=()) -> list[Entry]:
@@ -116,14 +119,19 @@ def rl_entries(paths=(), shipped: bool = True, trust: bool = False) -> list[Entr
     and d; skipped without the rl extra) plus user paths (a checkpoint or such a folder)."""
     user = [Path(p) for p in paths]
     shipped = shipped and importlib.util.find_spec("stable_baselines3") is not None
-    found = ((sorted(CHECKPOINT_DIR.glob("*.zip")) + sorted(p for p in CHECKPOINT_DIR.iterdir() if p.is_dir()))
-             if shipped and CHECKPOINT_DIR.is_dir() else []) + user
+    found = (
+        (sorted(CHECKPOINT_DIR.glob("*.zip")) + sorted(p for p in CHECKPOINT_DIR.iterdir() if p.is_dir()))
+        if shipped and CHECKPOINT_DIR.is_dir()
+        else []
+    ) + user
     out = []
     for p in found:
         if not p.exists():
-            raise ValueError(f"--policy {p}: unknown baseline and no such checkpoint (a registered baseline, "
-                             "module:factory, a checkpoint .zip or a folder of them, a TorchRL/BenchMARL .pt, "
-                             "an RLlib module folder)")
+            raise ValueError(
+                f"--policy {p}: unknown baseline and no such checkpoint (a registered baseline, "
+                "module:factory, a checkpoint .zip or a folder of them, a TorchRL/BenchMARL .pt, "
+                "an RLlib module folder)"
+            )
         if _foreign(p):  # its name from its JSON; the weights are read by validate()
             out.append(Entry(f"rl:{read_config(p)['name']}", "rl", str(p)))
             continue
@@ -162,8 +170,10 @@ def all_entries(policies=(), trust: bool = False, imports=()) -> list[Entry]:
     names: dict[str, Entry] = {}
     for e in entries:
         if e.name in names:
-            raise ValueError(f"two entries are named {e.name!r} ({names[e.name].source} and {e.source}): rename one "
-                             "(a checkpoint's name is its config's 'name' or its folder's); entries are never pooled")
+            raise ValueError(
+                f"two entries are named {e.name!r} ({names[e.name].source} and {e.source}): rename one "
+                "(a checkpoint's name is its config's 'name' or its folder's); entries are never pooled"
+            )
         names[e.name] = e
     return entries
 
@@ -195,8 +205,9 @@ def _sb3_run(config: dict, where) -> tuple[int, float, float]:
     checks.integer(config.get("rows"), f"{where}: rows", minimum=1)
     names = config.get("scenarios")
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-        raise ValueError(f"{where}: scenarios must be a list of the scenario names it trained on, got "
-                         f"{str(names)[:80]}")
+        raise ValueError(
+            f"{where}: scenarios must be a list of the scenario names it trained on, got {str(names)[:80]}"
+        )
     if not isinstance(config.get("overrides", {}), dict):
         raise ValueError(f"{where}: overrides must be an object of scenario fields")
     try:
@@ -223,30 +234,48 @@ def conditions(entry: Entry) -> dict:
         frames = max(int(r["frames"]) for r in records)
         episodes = sum(float(r["episodes"]) for r in records)
         minutes = sum(float(r["wall_time_s"]) for r in records) / 60
-        return {"budget": f"{len(records)} runs (one per training seed) × {frames / 1e6:.1f}M frames "
-                          f"(≥{episodes:.0f} episodes in all), {records[0]['algorithm']} through "
-                          f"{records[0]['library']}, no hyperparameter search, {minutes:.0f} min", "force_bound": None}
+        return {
+            "budget": f"{len(records)} runs (one per training seed) × {frames / 1e6:.1f}M frames "
+            f"(≥{episodes:.0f} episodes in all), {records[0]['algorithm']} through "
+            f"{records[0]['library']}, no hyperparameter search, {minutes:.0f} min",
+            "force_bound": None,
+        }
     if entry.kind == "rl":
         configs = [load_json(c.with_suffix(".json"), what="checkpoint config") for c in entry.checkpoints()]
-        runs = [_sb3_run(cfg, f"checkpoint config {c.with_suffix('.json')}")
-                for cfg, c in zip(configs, entry.checkpoints())]
+        runs = [
+            _sb3_run(cfg, f"checkpoint config {c.with_suffix('.json')}") for cfg, c in zip(configs, entry.checkpoints())
+        ]
         steps = max(r[0] for r in runs)  # older configs: selected at
         minutes = sum(r[1] for r in runs) / 60
-        bound = None if any(c.get("base") for c in configs) else \
-            max(float(c["action_scale"]) * float(c.get("action_bound", 1.0)) for c in configs)
+        bound = (
+            None
+            if any(c.get("base") for c in configs)
+            else max(float(c["action_scale"]) * float(c.get("action_bound", 1.0)) for c in configs)
+        )
         from agents.search import shipped
         from agents.ship import CHECKPOINTS
 
         episodes = sum(r[2] for r in runs)
-        ours = all(c.resolve().parent == (CHECKPOINTS / entry.name.removeprefix("rl:")).resolve()
-                   for c in entry.checkpoints())  # a search chose the recipe of the shipped checkpoints only
+        ours = all(
+            c.resolve().parent == (CHECKPOINTS / entry.name.removeprefix("rl:")).resolve() for c in entry.checkpoints()
+        )  # a search chose the recipe of the shipped checkpoints only
         searches = shipped(entry.name) if ours else []
-        search = ("no hyperparameter search" if not searches else "an optuna search of its recipe: " + " + ".join(
-            f"{r.get('d', '?')}-D {r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
-            f"{r['budget']['episodes']:.0f} episodes, {r['budget']['cpu_minutes']:.0f} CPU min; best: trial "
-            f"{r['best']['trial']}{', the recipe' if r['best']['trial'] == 0 else ''})" for r in searches))
-        return {"budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps "
-                          f"(≥{episodes:.0f} episodes in all), {search}, {minutes:.0f} min", "force_bound": bound}
+        search = (
+            "no hyperparameter search"
+            if not searches
+            else "an optuna search of its recipe: "
+            + " + ".join(
+                f"{r.get('d', '?')}-D {r['budget']['trials']} trials ({r['budget']['env_steps'] / 1e6:.0f}M steps, "
+                f"{r['budget']['episodes']:.0f} episodes, {r['budget']['cpu_minutes']:.0f} CPU min; best: trial "
+                f"{r['best']['trial']}{', the recipe' if r['best']['trial'] == 0 else ''})"
+                for r in searches
+            )
+        )
+        return {
+            "budget": f"{len(configs)} runs (one per training seed and d) × ≤{steps / 1e6:.1f}M steps "
+            f"(≥{episodes:.0f} episodes in all), {search}, {minutes:.0f} min",
+            "force_bound": bound,
+        }
     from baselines import BASELINES, tuned_dimensions, tuned_path
 
     if "tuned" not in BASELINES.get(entry.source).tags:
@@ -255,8 +284,10 @@ def conditions(entry: Entry) -> dict:
     dims = tuned_dimensions(record)
     parts = [f"{d}-D {int(r['budget'])} trials × {int(r['episodes'])} train episodes" for d, r in dims.items()]
     total = sum(int(r["budget"]) * int(r["episodes"]) for r in dims.values())
-    return {"budget": f"{'; '.join(parts)} ({total} episodes), {record['wall_time_s'] / 60:.0f} min",
-            "force_bound": None}
+    return {
+        "budget": f"{'; '.join(parts)} ({total} episodes), {record['wall_time_s'] / 60:.0f} min",
+        "force_bound": None,
+    }
 
 
 VALIDATION_SCENARIO = "smoke_case1"
@@ -287,6 +318,15 @@ def validate(entries: list[Entry]) -> None:
             raise ValueError(f"entry {e.name} ({e.source}): {err}") from None
 
 
-__all__ = ["CHECKPOINT_DIR", "KINDS", "Entry", "all_entries", "analytic_entries", "conditions", "entries_from",
-           "submissions",
-           "rl_entries", "validate"]
+__all__ = [
+    "CHECKPOINT_DIR",
+    "KINDS",
+    "Entry",
+    "all_entries",
+    "analytic_entries",
+    "conditions",
+    "entries_from",
+    "submissions",
+    "rl_entries",
+    "validate",
+]

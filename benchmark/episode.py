@@ -1,5 +1,6 @@
 """One episode of one entry, plotted (``bearing rollout``): the entry resolved as on the
 leaderboard, the paper's Fig. 1/2 panels, a JSON summary and optionally a video."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,8 +28,9 @@ class Episode:
     env: VectorBearingEnv
 
 
-def prepare(scenario="paper_case1", policy: str = "smooth+projection", horizon: float | None = None,
-            trust: bool = False) -> Episode:
+def prepare(
+    scenario="paper_case1", policy: str = "smooth+projection", horizon: float | None = None, trust: bool = False
+) -> Episode:
     """The entry ``policy`` (a baseline, module:factory or checkpoint) on ``scenario``; an RL folder
     acts with its first checkpoint (the lowest seed) that can act on this scenario."""
     env = VectorBearingEnv(scenario, **({} if horizon is None else {"horizon": horizon}))
@@ -52,11 +54,17 @@ def run_episode(episode: Episode, out, seed: int = 0, video: str | None = None, 
     r = rollout(episode.policy, episode.env, seed=seed, progress=progress)
     tag = entry.name.replace(":", "-").replace("/", "-")
     files = formation_figure_panels(r, s, out, f"{s.name}_{tag}_", f"{s.name}, {entry.name}")
-    result = {"scenario": s.name, "policy": entry.name, "seed": seed, "ended": str(r.reason[0]),
-              "final_position_error": r.position_error[-1, 0].tolist(),
-              "final_velocity_error": r.velocity_error[-1, 0].tolist(),
-              "control_effort": r.effort[0].tolist(), "figures": files,
-              "finite": bool(np.all(np.isfinite(r.position_error)))}
+    result = {
+        "scenario": s.name,
+        "policy": entry.name,
+        "seed": seed,
+        "ended": str(r.reason[0]),
+        "final_position_error": r.position_error[-1, 0].tolist(),
+        "final_velocity_error": r.velocity_error[-1, 0].tolist(),
+        "control_effort": r.effort[0].tolist(),
+        "figures": files,
+        "finite": bool(np.all(np.isfinite(r.position_error))),
+    }
     if video:
         from bearing_env.video import rollout_video
 

@@ -3,6 +3,7 @@ out and scored by :mod:`bearing_env.scoring` (what counts as success, failure an
 metric, re-exported here for the later stages); a replay job (``Job.replay``) is rolled out with every
 agent's position recorded, for the HTML page. Imports ``bearing_env`` only.
 """
+
 from __future__ import annotations
 
 from typing import TypedDict, cast
@@ -31,9 +32,9 @@ from bearing_env.scoring import (
     succeeded,
 )
 
-CURVE_POINTS = 300          # samples of the mean error curve a job returns
-REPLAY_FRAMES = 240         # frames of a replay job's episode
-AUDIT_STEPS = 20            # steps of the side-episode audit of the project's own entries (foreign ones: audited
+CURVE_POINTS = 300  # samples of the mean error curve a job returns
+REPLAY_FRAMES = 240  # frames of a replay job's episode
+AUDIT_STEPS = 20  # steps of the side-episode audit of the project's own entries (foreign ones: audited
 #                             on their scored episodes)
 
 
@@ -99,16 +100,16 @@ def policy_and_env(make, scenario, num_worlds: int = 1, **options):
 def first_policy_and_env(entry, scenario, **options):
     """:func:`policy_and_env` of the entry's first factory (an RL entry: the lowest training seed) whose policy
     can act on ``scenario``, or None if none can."""
-    return next((b for make in entry.factories() if (b := policy_and_env(make, scenario, **options)) is not None),
-                None)
+    return next((b for make in entry.factories() if (b := policy_and_env(make, scenario, **options)) is not None), None)
 
 
 def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict:
     """The mean of (t, error) curves, one per training run: on the longest run's times, each curve
     holding its last value after its episodes ended (their worlds stay frozen)."""
     t = max((c[0] for c in curves), key=len)
-    mean = np.mean([c[1] if len(c[0]) == len(t) and np.array_equal(c[0], t) else np.interp(t, c[0], c[1])
-                    for c in curves], axis=0)
+    mean = np.mean(
+        [c[1] if len(c[0]) == len(t) and np.array_equal(c[0], t) else np.interp(t, c[0], c[1]) for c in curves], axis=0
+    )
     return {"t": t.tolist(), "position_error": mean.tolist()}
 
 
@@ -123,8 +124,13 @@ def evaluate(job) -> JobResult:
         import torch
 
         torch.set_num_threads(1)
-    base = {"entry": entry.name, "kind": entry.kind, "scenario": job.label, "track": job.track,
-            **({"refined": True} if job.refined else {})}
+    base = {
+        "entry": entry.name,
+        "kind": entry.kind,
+        "scenario": job.label,
+        "track": job.track,
+        **({"refined": True} if job.refined else {}),
+    }
     rows, curves, audits, base_law = [], [], [], []
     residual_of, stale = None, False
     foreign = entry.kind == "external"  # one follower per sandboxed process (benchmark.harness), audited in play
@@ -142,9 +148,14 @@ def evaluate(job) -> JobResult:
             try:
                 r = rollout(played, env, seed=seeds, record_every=every)
             except PolicyRefused as e:
-                return _result(base, applicable=False, rows=[], curve=None,
-                               audit=played.audit().as_dict() | {"decentralised": False, "refused": str(e),
-                                                                 "isolation": policy.isolation})
+                return _result(
+                    base,
+                    applicable=False,
+                    rows=[],
+                    curve=None,
+                    audit=played.audit().as_dict()
+                    | {"decentralised": False, "refused": str(e), "isolation": policy.isolation},
+                )
             finally:
                 played.close()
             audits.append(played.audit().as_dict() | {"isolation": policy.isolation, "on": "scored episodes"})
@@ -199,14 +210,48 @@ def replay_record(track: str, entry: str, scenario, seed: int, r, n_l: int, edge
     both = np.concatenate([p.reshape(-1, 2), target[:, n_l:].reshape(-1, 2)])
     lo, hi = both.min(axis=0), both.max(axis=0)
     pad = 0.08 * max(float(np.max(hi - lo)), 1e-3)
-    return {"track": track, "entry": entry, "scenario": scenario, "seed": int(seed), "outcome": r.outcome(0),
-            "t": np.round(r.t[idx], 4).tolist(), "p": np.round(p, 4).tolist(), "target": np.round(target, 4).tolist(),
-            "error": np.round(r.position_error[idx, 0].max(axis=1), 6).tolist(), "n_l": int(n_l),
-            "edges": [[int(i), int(j)] for i, j in edges], "box": [float(lo[0] - pad), float(hi[0] + pad),
-                                                                  float(lo[1] - pad), float(hi[1] + pad)]}
+    return {
+        "track": track,
+        "entry": entry,
+        "scenario": scenario,
+        "seed": int(seed),
+        "outcome": r.outcome(0),
+        "t": np.round(r.t[idx], 4).tolist(),
+        "p": np.round(p, 4).tolist(),
+        "target": np.round(target, 4).tolist(),
+        "error": np.round(r.position_error[idx, 0].max(axis=1), 6).tolist(),
+        "n_l": int(n_l),
+        "edges": [[int(i), int(j)] for i, j in edges],
+        "box": [float(lo[0] - pad), float(hi[0] + pad), float(lo[1] - pad), float(hi[1] + pad)],
+    }
 
 
-__all__ = ["AUDIT_STEPS", "CURVE_POINTS", "EpisodeMetrics", "EpisodeRow", "JobResult", "FAILED_RMS", "FAILURES",
-           "METRICS", "PRIMARY", "REPLAY_FRAMES", "SETTLING_THRESHOLD", "SUCCESS_THRESHOLD", "env_kwargs",
-           "episode_metrics", "evaluate", "failed", "first_policy_and_env", "log_rms", "log_rms_error", "mean_curve",
-           "policy_and_env", "replay", "replay_record", "rms", "row_failed", "settling_time", "succeeded"]
+__all__ = [
+    "AUDIT_STEPS",
+    "CURVE_POINTS",
+    "EpisodeMetrics",
+    "EpisodeRow",
+    "JobResult",
+    "FAILED_RMS",
+    "FAILURES",
+    "METRICS",
+    "PRIMARY",
+    "REPLAY_FRAMES",
+    "SETTLING_THRESHOLD",
+    "SUCCESS_THRESHOLD",
+    "env_kwargs",
+    "episode_metrics",
+    "evaluate",
+    "failed",
+    "first_policy_and_env",
+    "log_rms",
+    "log_rms_error",
+    "mean_curve",
+    "policy_and_env",
+    "replay",
+    "replay_record",
+    "rms",
+    "row_failed",
+    "settling_time",
+    "succeeded",
+]

@@ -1,5 +1,6 @@
 """The evaluate stage over many jobs: in this process, a local process pool or Ray tasks, with
 resumable shards. Results come back in job order and depend on the jobs only."""
+
 from __future__ import annotations
 
 import json
@@ -67,9 +68,17 @@ def _ray_job(job: Job, imports=()) -> tuple[dict, float]:
     return timed_evaluate(job)
 
 
-def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True, imports=(),
-             desc: str = "jobs", executor: str = "local", address: str | None = None, shards=None,
-             seconds: dict | None = None) -> list[JobResult]:
+def run_jobs(
+    jobs: list[Job],
+    workers: int | None = None,
+    progress: bool = True,
+    imports=(),
+    desc: str = "jobs",
+    executor: str = "local",
+    address: str | None = None,
+    shards=None,
+    seconds: dict | None = None,
+) -> list[JobResult]:
     """:func:`benchmark.evaluate.evaluate` for every job, results in job order.
 
     ``executor="local"``: ``workers`` spawned processes (1: in this one). ``executor="ray"``: Ray
@@ -108,16 +117,22 @@ def run_jobs(jobs: list[Job], workers: int | None = None, progress: bool = True,
             finished(i, timed_evaluate(j))
     else:
         # spawn, not fork: the parent may already run numba's OpenMP threads, which do not survive a fork
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=init_worker, initargs=(tuple(imports), os.getpid())) as pool:
+        with ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=init_worker,
+            initargs=(tuple(imports), os.getpid()),
+        ) as pool:
             futures = {pool.submit(timed_evaluate, j): (i, j) for i, j in todo}
             for f in as_completed(futures):  # written as they finish: an interrupted run keeps them all
                 i, j = futures[f]
                 try:
                     finished(i, f.result())
                 except BrokenProcessPool:
-                    raise RuntimeError(f"a worker process died while evaluating {j.entry.name} on {j.scenario.name} "
-                                       "(or a job running beside it); finished jobs are kept in the shards") from None
+                    raise RuntimeError(
+                        f"a worker process died while evaluating {j.entry.name} on {j.scenario.name} "
+                        "(or a job running beside it); finished jobs are kept in the shards"
+                    ) from None
     meter.close()
     return results
 
@@ -136,8 +151,13 @@ class Progress:
         self.spent, self.bar = 0.0, None
         if bar:
             from tqdm.auto import tqdm
-            self.bar = tqdm(total=self.work, desc=desc, unit="work", bar_format="{desc}: {percentage:3.0f}%|{bar}| "
-                            "{postfix} [{elapsed}<{remaining}]")
+
+            self.bar = tqdm(
+                total=self.work,
+                desc=desc,
+                unit="work",
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}<{remaining}]",
+            )
             self.bar.set_postfix_str(f"{done}/{total} jobs")
 
     def done(self, job) -> None:
@@ -152,8 +172,12 @@ class Progress:
         if now - self.last >= PROGRESS_EVERY or self.count == self.total:
             self.last = now
             eta = (now - self.t0) * (self.work - self.spent) / max(self.spent, 1.0)
-            print(f"{self.desc}: {self.spent / self.work:.0%} of the work, {what}; {now - self.t0:.0f} s, "
-                  f"about {eta:.0f} s left", file=sys.stderr, flush=True)
+            print(
+                f"{self.desc}: {self.spent / self.work:.0%} of the work, {what}; {now - self.t0:.0f} s, "
+                f"about {eta:.0f} s left",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def close(self) -> None:
         if self.bar is not None:

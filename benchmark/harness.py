@@ -21,6 +21,7 @@ a non-finite action, a wrong size, an error or not at all is refused by name (:c
 so is one that spends more than its job's budget (:meth:`IsolatedPolicy.budget`). :meth:`close`
 kills the follower's whole process group (and, sandboxed, every process of its uid).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -45,8 +46,8 @@ from . import sandbox
 
 ANSWER_TIMEOUT = 120.0  # s a follower process may take for its start and reset (a fresh interpreter importing numba
 #                        and the policy on a loaded machine), and at most for one act
-STEP_BUDGET = 0.005     # s per control step a job's followers get on top of ANSWER_TIMEOUT (IsolatedPolicy.budget)
-OUTPUT_CAP = 64 << 10   # bytes of a follower's stdout/stderr kept (the rest is read and dropped)
+STEP_BUDGET = 0.005  # s per control step a job's followers get on top of ANSWER_TIMEOUT (IsolatedPolicy.budget)
+OUTPUT_CAP = 64 << 10  # bytes of a follower's stdout/stderr kept (the rest is read and dropped)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -98,8 +99,14 @@ def _serve(conn: Connection) -> None:
                 raise ValueError(f"act returned shape {u.shape}, expected {shape}")
             conn.send_bytes(u.tobytes())
     except BaseException as e:  # noqa: BLE001 (reported to the evaluator as text, the process ends)
-        hint = (" (a sandboxed follower runs as an unprivileged uid of its own: the module and its folders must be "
-                "readable by others)") if "import" in str(e) and os.environ.get("BEARING_FORMATION_SANDBOX") else ""
+        hint = (
+            (
+                " (a sandboxed follower runs as an unprivileged uid of its own: the module and its folders must be "
+                "readable by others)"
+            )
+            if "import" in str(e) and os.environ.get("BEARING_FORMATION_SANDBOX")
+            else ""
+        )
         try:
             conn.send_bytes(b"error:" + f"{type(e).__name__}: {e}{hint}".encode()[:2000])
         except OSError:
@@ -127,13 +134,23 @@ class _Follower:
         if sandboxed:
             env = sandbox.follower_env(cache)
             self.uid = sandbox.follower_uid(next(_SLOTS) % sandbox.MAX_FOLLOWERS)
-            argv = sandbox.launch_argv(self.uid, sandbox.exposed([*sys.path, sys.prefix, sys.base_prefix, ROOT,
-                                                                  cache]), command, env)
+            argv = sandbox.launch_argv(
+                self.uid, sandbox.exposed([*sys.path, sys.prefix, sys.base_prefix, ROOT, cache]), command, env
+            )
         else:
             env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in [ROOT, *sys.path] if p)}
             argv = command
-        self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     pass_fds=(fd,), close_fds=True, start_new_session=True, env=env, cwd="/")
+        self.proc = subprocess.Popen(
+            argv,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            pass_fds=(fd,),
+            close_fds=True,
+            start_new_session=True,
+            env=env,
+            cwd="/",
+        )
         theirs.close()
         self.sock = mine
         self.output = bytearray()
@@ -243,8 +260,13 @@ class IsolatedPolicy:
 
             cache = os.path.realpath(numba.config.CACHE_DIR or "")
         for k in range(spec.n_f):
-            init = {"source": self.source, "imports": self.imports, "spec": own, "num_worlds": self._B,
-                    "seed": [opaque_seed(None if s is None else int(s), k) for s in seeds]}
+            init = {
+                "source": self.source,
+                "imports": self.imports,
+                "spec": own,
+                "num_worlds": self._B,
+                "seed": [opaque_seed(None if s is None else int(s), k) for s in seeds],
+            }
             self._followers.append(_Follower(init, sandboxed, cache))
         self._spent = 0.0
         self._asked = time.monotonic()
@@ -285,7 +307,7 @@ class IsolatedPolicy:
         deadline = t0 + min(self.timeout, left)
         for k, f in enumerate(self._followers):
             try:
-                f.send((np.ascontiguousarray(obs[:, k:k + 1]), start), deadline)
+                f.send((np.ascontiguousarray(obs[:, k : k + 1]), start), deadline)
             except (_Late, OSError):
                 self._refuse(f"follower {k}'s process did not take its observation (it stopped reading)")
         u = np.empty((self._B, self.spec.n_f, self.spec.d))
@@ -320,7 +342,9 @@ def serve_fd(fd: int) -> None:
 
 
 # a follower's command: the sandbox's private numba cache is set up before bearing_env (and numba) is imported
-FOLLOWER_MAIN = ("import sys; from benchmark.sandbox import private_cache; private_cache(); "
-                 "from benchmark.harness import serve_fd; serve_fd(int(sys.argv[1]))")
+FOLLOWER_MAIN = (
+    "import sys; from benchmark.sandbox import private_cache; private_cache(); "
+    "from benchmark.harness import serve_fd; serve_fd(int(sys.argv[1]))"
+)
 
 __all__ = ["ANSWER_TIMEOUT", "IsolatedPolicy", "OUTPUT_CAP", "Refused", "STEP_BUDGET", "isolation", "opaque_seed"]

@@ -7,6 +7,7 @@ figures are the PNGs of the same folder.
 Opened as ``leaderboard.html#selftest`` the page checks itself once loaded (every column of every table
 sorts both ways, every figure loaded, every replay drew frames) and writes the result as JSON into
 ``<pre id="selftest">``: what tests/test_html.py reads from a real headless browser."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -95,8 +96,9 @@ def script_json(obj) -> str:
     """``obj`` as JSON safe inside a ``<script>`` element: every ``<``, ``>`` and ``&`` written as a \\u escape
     (JSON.parse reads them back), so no name can close the element (``</script>``) or open a comment
     (``<!--``) that stops the page's script."""
-    return (json.dumps(obj, separators=(",", ":")).replace("<", "\\u003c").replace(">", "\\u003e")
-            .replace("&", "\\u0026"))
+    return (
+        json.dumps(obj, separators=(",", ":")).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+    )
 
 
 def version_line(meta: dict) -> str:
@@ -105,8 +107,10 @@ def version_line(meta: dict) -> str:
     if not v:
         return ""
     libs = ", ".join(f"{k} {v[k]}" for k in ("numpy", "numba", "torch", "stable-baselines3") if k in v)
-    return (f"Suite version {v.get('suite')} (the episodes), code {str(meta.get('code_version', ''))[:12]}, "
-            f"bearing-formation {v.get('bearing-formation', '?')}; {libs}.")
+    return (
+        f"Suite version {v.get('suite')} (the episodes), code {str(meta.get('code_version', ''))[:12]}, "
+        f"bearing-formation {v.get('bearing-formation', '?')}; {libs}."
+    )
 
 
 def _e(x) -> str:
@@ -123,24 +127,36 @@ def _num(value: float, text: str) -> str:
 
 def _track_table(agg: dict, track: str, kinds: dict, conditions: dict) -> list[str]:
     pairs = {p["entry"]: p for p in agg.get("pairs", {}).get(track, [])}
-    out = ['<div class="scroll"><table class="sortable"><thead><tr><th>rank</th><th>entry</th>'
-           '<th>RMS error, geometric mean (m) [95 % CI]</th><th>vs next: RMS ratio [95 % CI]</th><th>P(better)</th>'
-           '<th>score IQM [95 % CI]</th>'
-           '<th>success [95 % CI]</th><th>failures</th><th>episodes × runs</th><th>budget</th></tr></thead><tbody>']
+    out = [
+        '<div class="scroll"><table class="sortable"><thead><tr><th>rank</th><th>entry</th>'
+        "<th>RMS error, geometric mean (m) [95 % CI]</th><th>vs next: RMS ratio [95 % CI]</th><th>P(better)</th>"
+        "<th>score IQM [95 % CI]</th>"
+        "<th>success [95 % CI]</th><th>failures</th><th>episodes × runs</th><th>budget</th></tr></thead><tbody>"
+    ]
     for k, v in enumerate(ranked(agg, track), 1):
         p = pairs.get(v["entry"])
-        geo = [10 ** x for x in v["objective_mean"]]
+        geo = [10**x for x in v["objective_mean"]]
         cond = conditions.get(v["entry"], {})
         name = v["entry"] + ("" if v["complete"] else " (partial)")
-        vs = (_num(p["ratio"][0], f"×{p['ratio'][0]:.2f} [{p['ratio'][1]:.2f}, {p['ratio'][2]:.2f}]"
-                   + (" tied" if p["tied"] else "")).replace('class="num"', 'class="num vs"')
-              + _num(p["p_better"], f"{p['p_better']:.2f}")) if p else '<td class="vs"></td><td></td>'
-        out.append(f'<tr class="kind-{_e(kinds.get(v["entry"], "analytic"))}{" tied" if p and p["tied"] else ""}">'
-                   f'{_num(k, str(k))}<td class="entry">{_e(name)}</td>{_num(geo[0], _ci(geo, "{:.3g}"))}{vs}'
-                   f'{_num(v["score_iqm"][0], _ci(v["score_iqm"]))}{_num(v["success_rate"][0], _ci(v["success_rate"]))}'
-                   f'{_num(v["failure_rate"], format(v["failure_rate"], ".0%"))}'
-                   f'{_num(v["episodes"], str(v["episodes"]) + " × " + str(v["runs"]))}'
-                   f'<td class="budget">{_e(cond.get("budget", ""))}</td></tr>')
+        vs = (
+            (
+                _num(
+                    p["ratio"][0],
+                    f"×{p['ratio'][0]:.2f} [{p['ratio'][1]:.2f}, {p['ratio'][2]:.2f}]" + (" tied" if p["tied"] else ""),
+                ).replace('class="num"', 'class="num vs"')
+                + _num(p["p_better"], f"{p['p_better']:.2f}")
+            )
+            if p
+            else '<td class="vs"></td><td></td>'
+        )
+        out.append(
+            f'<tr class="kind-{_e(kinds.get(v["entry"], "analytic"))}{" tied" if p and p["tied"] else ""}">'
+            f'{_num(k, str(k))}<td class="entry">{_e(name)}</td>{_num(geo[0], _ci(geo, "{:.3g}"))}{vs}'
+            f"{_num(v['score_iqm'][0], _ci(v['score_iqm']))}{_num(v['success_rate'][0], _ci(v['success_rate']))}"
+            f"{_num(v['failure_rate'], format(v['failure_rate'], '.0%'))}"
+            f"{_num(v['episodes'], str(v['episodes']) + ' × ' + str(v['runs']))}"
+            f'<td class="budget">{_e(cond.get("budget", ""))}</td></tr>'
+        )
     return out + ["</tbody></table></div>"]
 
 
@@ -149,14 +165,21 @@ def _verdict_table(agg: dict, track: str) -> list[str]:
     lines = agg.get("verdicts", {}).get(track, [])
     if not lines:
         return []
-    out = [f'<p class="note">{_e(VERDICT_NOTE.replace("**Bold**", "Shaded"))}</p>',
-           '<div class="scroll"><table class="verdict"><thead><tr><th>comparison</th>'
-           + "".join(f"<th>{_e(v.name)}</th>" for v in VIEWS) + "<th>verdict</th></tr></thead><tbody>"]
+    out = [
+        f'<p class="note">{_e(VERDICT_NOTE.replace("**Bold**", "Shaded"))}</p>',
+        '<div class="scroll"><table class="verdict"><thead><tr><th>comparison</th>'
+        + "".join(f"<th>{_e(v.name)}</th>" for v in VIEWS)
+        + "<th>verdict</th></tr></thead><tbody>",
+    ]
     for line in lines:
-        cells = "".join(f'<td class="{"reverses" if n in line["reversed_by"] else "agrees"}">{_e(text(n, v))}</td>'
-                        for n, v in line["views"].items())
-        out.append(f'<tr><td class="entry">{_e(line["comparison"] + ": " + line["entry"] + " vs " + line["against"])}'
-                   f'</td>{cells}<td>{_e(statement(line).partition(": ")[2])}</td></tr>')
+        cells = "".join(
+            f'<td class="{"reverses" if n in line["reversed_by"] else "agrees"}">{_e(text(n, v))}</td>'
+            for n, v in line["views"].items()
+        )
+        out.append(
+            f'<tr><td class="entry">{_e(line["comparison"] + ": " + line["entry"] + " vs " + line["against"])}'
+            f"</td>{cells}<td>{_e(statement(line).partition(': ')[2])}</td></tr>"
+        )
     return out + ["</tbody></table></div>"]
 
 
@@ -165,22 +188,29 @@ def _private_section(agg: dict, meta: dict) -> list[str]:
     info = meta.get("private_draw")
     if not info:
         return []
-    out = ['<h2 id="private">Private draw</h2>',
-           f"<p>Submitted entries ran, with every shipped entry for pairing, on {info['episodes']} episodes drawn from "
-           f"a secret seed written here after the run: {info['seed']} (rerun with <code>--private-seed "
-           f"{info['seed']}</code>). <em>gap</em>: private over public geometric-mean RMS error, 95 % CI; above 1, "
-           "error the public episodes did not show. Left out (one fixed episode, the same on every draw): "
-           f"{_e(', '.join(info['left_out_fixed']) or 'none')}.</p>"]
+    out = [
+        '<h2 id="private">Private draw</h2>',
+        f"<p>Submitted entries ran, with every shipped entry for pairing, on {info['episodes']} episodes drawn from "
+        f"a secret seed written here after the run: {info['seed']} (rerun with <code>--private-seed "
+        f"{info['seed']}</code>). <em>gap</em>: private over public geometric-mean RMS error, 95 % CI; above 1, "
+        "error the public episodes did not show. Left out (one fixed episode, the same on every draw): "
+        f"{_e(', '.join(info['left_out_fixed']) or 'none')}.</p>",
+    ]
     for t, v in agg.get("private_draw", {}).items():
-        out += [f"<h3>{_e(t)}</h3>", '<div class="scroll"><table class="sortable"><thead><tr><th>rank</th>'
-                "<th>entry</th><th>RMS error, geometric mean (m) [95 % CI]</th><th>gap: private / public [95 % CI]</th>"
-                "</tr></thead><tbody>"]
+        out += [
+            f"<h3>{_e(t)}</h3>",
+            '<div class="scroll"><table class="sortable"><thead><tr><th>rank</th>'
+            "<th>entry</th><th>RMS error, geometric mean (m) [95 % CI]</th><th>gap: private / public [95 % CI]</th>"
+            "</tr></thead><tbody>",
+        ]
         for r in v["ranking"]:
-            geo = [10 ** x for x in r["objective_mean"]]
+            geo = [10**x for x in r["objective_mean"]]
             gap = _num(r["gap"][0], _ci(r["gap"])) if r["gap"] else "<td></td>"
-            out.append(f'<tr class="{"submitted" if r["submitted"] else "shipped"}">{_num(r["rank"], str(r["rank"]))}'
-                       f'<td class="entry">{_e(r["entry"])}{" (submitted)" if r["submitted"] else ""}</td>'
-                       f'{_num(geo[0], _ci(geo, "{:.3g}"))}{gap}</tr>')
+            out.append(
+                f'<tr class="{"submitted" if r["submitted"] else "shipped"}">{_num(r["rank"], str(r["rank"]))}'
+                f'<td class="entry">{_e(r["entry"])}{" (submitted)" if r["submitted"] else ""}</td>'
+                f"{_num(geo[0], _ci(geo, '{:.3g}'))}{gap}</tr>"
+            )
         out.append("</tbody></table></div>")
     return out
 
@@ -208,45 +238,61 @@ def html_page(agg: dict, meta: dict, files: list[str], replays: list[dict]) -> s
     kinds = {r["entry"]: r["kind"] for r in agg["episodes"]}
     tracks = [t for t in TRACKS if ranked(agg, t)]
     conditions = meta.get("conditions", {})
-    body = [f"<h1>Leaderboard: suite <code>{_e(meta['suite'])}</code></h1>",
-            f'<p>{meta["episodes"]} episodes, wall time {meta["wall_time_s"]:.0f} s. Command: '
-            f'<code>{_e(meta["command"])}</code>. Ranked by the geometric mean of the worst follower\'s RMS position '
-            f"error (a collision or divergence counts {FAILED_RMS:g} m); <em>vs next</em> is the paired ratio to the "
-            "next entry on the same episodes with its 95 % CI (two-level stratified bootstrap) and the probability "
-            "of doing better on an episode; <em>tied</em> where the CI includes 1. Success: final error below "
-            f"{SUCCESS_THRESHOLD:g} m without failure. Click a column header to sort. The markdown version of this "
-            'page is <a href="leaderboard.md">leaderboard.md</a>; every episode is in '
-            '<a href="episodes.csv">episodes.csv</a>.</p>',
-            f'<p class="small">{_e(version_line(meta))}</p>',
-            "<nav>" + "".join(f'<a href="#track-{t}">{t}</a>' for t in tracks)
-            + '<a href="#replays">replays</a><a href="#per-scenario">per scenario</a></nav>']
+    body = [
+        f"<h1>Leaderboard: suite <code>{_e(meta['suite'])}</code></h1>",
+        f"<p>{meta['episodes']} episodes, wall time {meta['wall_time_s']:.0f} s. Command: "
+        f"<code>{_e(meta['command'])}</code>. Ranked by the geometric mean of the worst follower's RMS position "
+        f"error (a collision or divergence counts {FAILED_RMS:g} m); <em>vs next</em> is the paired ratio to the "
+        "next entry on the same episodes with its 95 % CI (two-level stratified bootstrap) and the probability "
+        "of doing better on an episode; <em>tied</em> where the CI includes 1. Success: final error below "
+        f"{SUCCESS_THRESHOLD:g} m without failure. Click a column header to sort. The markdown version of this "
+        'page is <a href="leaderboard.md">leaderboard.md</a>; every episode is in '
+        '<a href="episodes.csv">episodes.csv</a>.</p>',
+        f'<p class="small">{_e(version_line(meta))}</p>',
+        "<nav>"
+        + "".join(f'<a href="#track-{t}">{t}</a>' for t in tracks)
+        + '<a href="#replays">replays</a><a href="#per-scenario">per scenario</a></nav>',
+    ]
     if "leaderboard.png" in files:
         body.append('<p><img src="leaderboard.png" alt="every track: RMS error per entry"></p>')
     for t in tracks:
-        body += [f'<h2 id="track-{t}">{t}</h2>', f"<p>{_e(track_note(t))}</p>",
-                 *_track_table(agg, t, kinds, conditions), *_verdict_table(agg, t)]
+        body += [
+            f'<h2 id="track-{t}">{t}</h2>',
+            f"<p>{_e(track_note(t))}</p>",
+            *_track_table(agg, t, kinds, conditions),
+            *_verdict_table(agg, t),
+        ]
         if f"curves_{t}.png" in files:
             body.append(f'<p><img src="curves_{t}.png" alt="{t}: error curves of the top entries"></p>')
     body += _private_section(agg, meta)
-    body += ['<h2 id="replays">Replays</h2>',
-             '<p class="small">Each track\'s first-ranked entry'
-             + (f' and {_e(", ".join(meta["show"]))} (<code>--show</code>)' if meta.get("show") else "")
-             + ' on the first episode of its first scenario: leaders '
-             "red, followers blue, targets p*(t) as rings, graph edges grey (3-D formations drawn in x–y).</p>"]
+    body += [
+        '<h2 id="replays">Replays</h2>',
+        '<p class="small">Each track\'s first-ranked entry'
+        + (f" and {_e(', '.join(meta['show']))} (<code>--show</code>)" if meta.get("show") else "")
+        + " on the first episode of its first scenario: leaders "
+        "red, followers blue, targets p*(t) as rings, graph edges grey (3-D formations drawn in x–y).</p>",
+    ]
     for k, r in enumerate(replays):
-        body.append(f'<div class="replay"><div><b>{_e(r["track"])}</b>: {_e(r["entry"])} on {_e(r["scenario"])} '
-                    f'(seed {r["seed"]}), {_e(r["outcome"])}</div><canvas id="replay-{k}" width="360" height="300">'
-                    f'</canvas><div><button id="replay-play-{k}">play</button> <input type="range" '
-                    f'id="replay-slider-{k}" min="0" value="0"> <span id="replay-t-{k}" class="small"></span>'
-                    '</div></div>')
-    body += ['<h2 id="per-scenario">Per scenario (RMS position error IQM, m; × = not applicable)</h2>',
-             *_scenario_table(agg), '<pre id="selftest"></pre>']
+        body.append(
+            f'<div class="replay"><div><b>{_e(r["track"])}</b>: {_e(r["entry"])} on {_e(r["scenario"])} '
+            f'(seed {r["seed"]}), {_e(r["outcome"])}</div><canvas id="replay-{k}" width="360" height="300">'
+            f'</canvas><div><button id="replay-play-{k}">play</button> <input type="range" '
+            f'id="replay-slider-{k}" min="0" value="0"> <span id="replay-t-{k}" class="small"></span>'
+            "</div></div>"
+        )
+    body += [
+        '<h2 id="per-scenario">Per scenario (RMS position error IQM, m; × = not applicable)</h2>',
+        *_scenario_table(agg),
+        '<pre id="selftest"></pre>',
+    ]
     data = script_json(replays)
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>Leaderboard: {_e(meta['suite'])}</title><style>{_STYLE}</style></head><body>\n"
-            + "\n".join(body)
-            + f'\n<script type="application/json" id="replay-data">{data}</script>\n<script>{_SCRIPT}</script>'
-            "\n</body></html>\n")
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>Leaderboard: {_e(meta['suite'])}</title><style>{_STYLE}</style></head><body>\n"
+        + "\n".join(body)
+        + f'\n<script type="application/json" id="replay-data">{data}</script>\n<script>{_SCRIPT}</script>'
+        "\n</body></html>\n"
+    )
 
 
 def replay_jobs(agg: dict, jobs, show=()) -> list:
@@ -260,8 +306,17 @@ def replay_jobs(agg: dict, jobs, show=()) -> list:
             continue
         first = next(j for j in jobs if not j.refined and j.track == t and j.entry.name == top[0]["entry"])
         for name in dict.fromkeys([top[0]["entry"], *show]):
-            job = next((j for j in jobs if not j.refined and j.track == t and j.entry.name == name
-                        and j.scenario.name == first.scenario.name), None)
+            job = next(
+                (
+                    j
+                    for j in jobs
+                    if not j.refined
+                    and j.track == t
+                    and j.entry.name == name
+                    and j.scenario.name == first.scenario.name
+                ),
+                None,
+            )
             if job is not None:
                 out.append(dataclasses.replace(job, seeds=first.seeds[:1], replay=True))
     return out

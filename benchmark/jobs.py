@@ -1,6 +1,7 @@
 """Stage 2 of the pipeline, jobs: every entry on every scenario of a suite's split. Scenarios are
 built here, once, in the parent process, so a scenario registered by a plugin travels with its job;
 a job's key names its result (the resumable shards of :mod:`benchmark.execute`)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -29,7 +30,7 @@ class Job:
     seeds: tuple[int, ...]
     group: str = ""
     refined: bool = False  # the step-halving check: the scenario at half its control period (not ranked)
-    replay: bool = False   # an episode the HTML page replays (every agent's position recorded; not scored)
+    replay: bool = False  # an episode the HTML page replays (every agent's position recorded; not scored)
 
     @property
     def label(self) -> str:
@@ -46,9 +47,9 @@ class Job:
 
 
 SECOND_DRAW = 1_000_000  # added to every test seed for the second draw: seeds 2_000_000 and up, used nowhere else
-PRIVATE_BASE = 1 << 32   # private draws shift every test seed by PRIVATE_BASE + a secret below 2**40: disjoint from the
+PRIVATE_BASE = 1 << 32  # private draws shift every test seed by PRIVATE_BASE + a secret below 2**40: disjoint from the
 #                          registered seeds and the second draw, unknown to anyone until the run has ended
-PRIVATE_EPISODES = 20    # formations per distribution (episodes per scenario) of the private draw
+PRIVATE_EPISODES = 20  # formations per distribution (episodes per scenario) of the private draw
 
 
 def private_offset(secret: int) -> int:
@@ -58,7 +59,7 @@ def private_offset(secret: int) -> int:
     return PRIVATE_BASE + int(secret)
 
 
-FORMATIONS = 50          # formations per distribution a leaderboard runs (each one episode): 100 per track
+FORMATIONS = 50  # formations per distribution a leaderboard runs (each one episode): 100 per track
 TRACK_KINDS = {"faithful": ("analytic", "external")}  # the continuous-time track: scripted entries (RL decides
 #                                                       every 0.05 s, sampled time by construction)
 CHECKED_TRACKS = ("faithful",)  # tracks whose every job also runs at half the step (the step-halving check)
@@ -70,9 +71,16 @@ def refined(job: Job) -> Job:
     return dataclasses.replace(job, scenario=s.replace(control_dt=s.control_dt / 2), refined=True)
 
 
-def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
-             seeds_per_scenario: int | None = None, draw: int = 0, formations: int | None = FORMATIONS,
-             check_steps: bool = True, offset: int = 0) -> list[Job]:
+def jobs_for(
+    entries: list[Entry],
+    suite: str = "default",
+    split: str = "test",
+    seeds_per_scenario: int | None = None,
+    draw: int = 0,
+    formations: int | None = FORMATIONS,
+    check_steps: bool = True,
+    offset: int = 0,
+) -> list[Job]:
     """Entries × the suite query's scenarios of ``split``: a scenario on its first ``seeds_per_scenario``
     seeds, a distribution as one job per formation (its first ``formations``); ``draw`` 1 shifts every
     seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones; with an
@@ -86,8 +94,12 @@ def jobs_for(entries: list[Entry], suite: str = "default", split: str = "test",
         seeds = tuple(offset + k for k in range(limit or len(it.seeds))) if offset else it.seeds
         shifted = dataclasses.replace(it, seeds=tuple(s + draw * SECOND_DRAW for s in seeds))
         built += [(it, scenario, seeds) for _, scenario, seeds in members(shifted, limit)]
-    jobs = [Job(e, s, it.track or "other", seeds, it.name) for e in entries for it, s, seeds in built
-            if e.kind in TRACK_KINDS.get(it.track or "", (e.kind,))]
+    jobs = [
+        Job(e, s, it.track or "other", seeds, it.name)
+        for e in entries
+        for it, s, seeds in built
+        if e.kind in TRACK_KINDS.get(it.track or "", (e.kind,))
+    ]
     return jobs + [refined(j) for j in jobs if check_steps and j.track in CHECKED_TRACKS]
 
 
@@ -102,26 +114,42 @@ def scenario_cards(jobs) -> dict[str, dict]:
     groups: dict[str, dict] = {}
     for job in (j for j in jobs if not j.refined):
         groups.setdefault(job.label, {"track": job.track, "scenarios": {}})["scenarios"].setdefault(
-            job.scenario.name, (job.scenario, job.seeds))
+            job.scenario.name, (job.scenario, job.seeds)
+        )
     cards = {}
     for label, g in groups.items():
         members = list(g["scenarios"].values())
         s, seeds = members[0]
-        card = {"track": g["track"], "d": s.d, "model": s.model.name, "control_hz": 1 / s.control_dt,
-                "rate": rate_of(s)}
+        card = {
+            "track": g["track"],
+            "d": s.d,
+            "model": s.model.name,
+            "control_hz": 1 / s.control_dt,
+            "rate": rate_of(s),
+        }
         dist = SCENARIOS.get(label).distribution if label in SCENARIOS else None
         if dist is not None:
             lam = [lambda_min_Bff(m.p_star_array, m.edges, m.n_l) for m, _ in members]
-            cards[label] = card | {"n_f": [min(m.n_f for m, _ in members), max(m.n_f for m, _ in members)],
-                                   "lambda_min_Bff": [float(min(lam)), float(np.median(lam))],
-                                   "formations": len(members), "distinct_episodes": True, "seeds": len(members),
-                                   "distribution": dist.describe()}
+            cards[label] = card | {
+                "n_f": [min(m.n_f for m, _ in members), max(m.n_f for m, _ in members)],
+                "lambda_min_Bff": [float(min(lam)), float(np.median(lam))],
+                "formations": len(members),
+                "distinct_episodes": True,
+                "seeds": len(members),
+                "distribution": dist.describe(),
+            }
             continue
         cert = certified_fraction(s)
         noisy = s.bearing_noise > 0 or s.rate_noise > 0
-        cards[label] = card | {"n_f": s.n_f, "lambda_min_Bff": cert.lambda_min_Bff, "mu_bar": cert.mu_bar,
-                               "certified_fraction": cert.fraction, "certified_starts": cert.starts,
-                               "distinct_episodes": cert.distinct or noisy, "seeds": len(seeds)}
+        cards[label] = card | {
+            "n_f": s.n_f,
+            "lambda_min_Bff": cert.lambda_min_Bff,
+            "mu_bar": cert.mu_bar,
+            "certified_fraction": cert.fraction,
+            "certified_starts": cert.starts,
+            "distinct_episodes": cert.distinct or noisy,
+            "seeds": len(seeds),
+        }
     return cards
 
 
@@ -174,8 +202,12 @@ def job_key(job: Job) -> str:
     (a value whose repr is not stable, such as a user's leader-velocity function, only ever makes a
     shard miss, never match wrongly)."""
     fields = tuple((f.name, getattr(job.scenario, f.name)) for f in dataclasses.fields(job.scenario))
-    h = hashlib.sha256(repr((job.entry, fields, job.track, tuple(job.seeds), job.label, job.refined)
-                            + (("replay",) if job.replay else ())).encode())
+    h = hashlib.sha256(
+        repr(
+            (job.entry, fields, job.track, tuple(job.seeds), job.label, job.refined)
+            + (("replay",) if job.replay else ())
+        ).encode()
+    )
     h.update(code_version().encode())
     if job.entry.kind == "rl":
         from agents import foreign
@@ -190,5 +222,19 @@ def job_key(job: Job) -> str:
     return h.hexdigest()[:24]
 
 
-__all__ = ["CHECKED_TRACKS", "FORMATIONS", "Job", "PRIVATE_BASE", "PRIVATE_EPISODES", "SECOND_DRAW", "TRACK_KINDS",
-           "code_version", "fixed_episodes", "job_key", "jobs_for", "private_offset", "refined", "scenario_cards"]
+__all__ = [
+    "CHECKED_TRACKS",
+    "FORMATIONS",
+    "Job",
+    "PRIVATE_BASE",
+    "PRIVATE_EPISODES",
+    "SECOND_DRAW",
+    "TRACK_KINDS",
+    "code_version",
+    "fixed_episodes",
+    "job_key",
+    "jobs_for",
+    "private_offset",
+    "refined",
+    "scenario_cards",
+]

@@ -7,6 +7,7 @@
 
 Each stage hands values forward and none calls back.
 """
+
 from __future__ import annotations
 
 import secrets
@@ -67,24 +68,43 @@ def check_reproduced(rerun: list[JobResult], committed: list[JobResult], board: 
         for row in res["rows"]:
             r: dict = dict(row)
             old = page.get(key(r))
-            bad = "missing from the page" if old is None else next(
-                (f"{m}: page {old[m]!r}, now {r[m]!r}" for m in METRICS if old.get(m) != r[m]), None)
+            bad = (
+                "missing from the page"
+                if old is None
+                else next((f"{m}: page {old[m]!r}, now {r[m]!r}" for m in METRICS if old.get(m) != r[m]), None)
+            )
             if bad:
                 meta = board.get("meta", {})
-                raise ValueError(f"not reproduced: {r['entry']} on {r['scenario']} seed {r['seed']}"
-                                 f"{'' if r.get('train_seed') is None else ' training run ' + str(r['train_seed'])}: "
-                                 f"{bad}. The page was made by code {str(meta.get('code_version'))[:12]} with "
-                                 f"{meta.get('versions')}; this is code {code_version()[:12]} with {now()}: "
-                                 "regenerate the page (make leaderboard-docs) or check out its code")
+                raise ValueError(
+                    f"not reproduced: {r['entry']} on {r['scenario']} seed {r['seed']}"
+                    f"{'' if r.get('train_seed') is None else ' training run ' + str(r['train_seed'])}: "
+                    f"{bad}. The page was made by code {str(meta.get('code_version'))[:12]} with "
+                    f"{meta.get('versions')}; this is code {code_version()[:12]} with {now()}: "
+                    "regenerate the page (make leaderboard-docs) or check out its code"
+                )
             n += 1
     return n
 
 
-def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), quick: bool = False,
-                workers: int | None = None, progress: bool = True, command: str = "", imports=(),
-                trust: bool = False, executor: str = "local", address: str | None = None,
-                formations: int = FORMATIONS, private: bool = True, private_seed: int | None = None,
-                private_episodes: int = PRIVATE_EPISODES, against=None, show=()) -> dict:
+def leaderboard(
+    suite: str = "default",
+    out="results/leaderboard",
+    policies=(),
+    quick: bool = False,
+    workers: int | None = None,
+    progress: bool = True,
+    command: str = "",
+    imports=(),
+    trust: bool = False,
+    executor: str = "local",
+    address: str | None = None,
+    formations: int = FORMATIONS,
+    private: bool = True,
+    private_seed: int | None = None,
+    private_episodes: int = PRIVATE_EPISODES,
+    against=None,
+    show=(),
+) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split (``formations`` per distribution; ``quick``: the
     quick suite, 5 seeds and 5 formations);
@@ -115,15 +135,18 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
             raise ValueError(f"every entry is already on {against}: give a --policy to rank against it")
     unknown = sorted(set(show) - {e.name for e in entries} - on_page)
     if unknown:
-        raise ValueError(f"--show {', '.join(unknown)}: not an entry of this board (entry names as the table gives "
-                         "them, e.g. pd-tuned, rl:ppo-integral)")
+        raise ValueError(
+            f"--show {', '.join(unknown)}: not an entry of this board (entry names as the table gives "
+            "them, e.g. pd-tuned, rl:ppo-integral)"
+        )
     validate(entries)
     jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations)
     if against is not None and {j.label for j in jobs} - {r["scenario"] for r in committed}:
         raise ValueError(f"{against}: its scenarios are not the suite {suite!r}'s: give the page of that suite")
     submitted = submissions(entries, imports)
-    secret = (secrets.randbelow(1 << 40) if private_seed is None else int(private_seed)) if submitted and private \
-        else None
+    secret = (
+        (secrets.randbelow(1 << 40) if private_seed is None else int(private_seed)) if submitted and private else None
+    )
     private_offset(secret or 0)  # a seed out of range is refused before any job runs
     shards, kind = shards_beside(out), {e.name: e.kind for e in entries}
     seconds: dict[str, float] = {}
@@ -134,11 +157,20 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
             page_jobs = jobs_for(page_entries, suite, seeds_per_scenario=seeds, formations=formations)
             sample = reproducibility_sample(page_jobs, board, {res["entry"]: res["kind"] for res in committed})
             kind |= {j.entry.name: j.entry.kind for j in sample}
-        results = run_jobs(sample + jobs, workers, progress, imports, desc=f"{suite} suite", executor=executor,
-                           address=address, shards=shards, seconds=seconds)
+        results = run_jobs(
+            sample + jobs,
+            workers,
+            progress,
+            imports,
+            desc=f"{suite} suite",
+            executor=executor,
+            address=address,
+            shards=shards,
+            seconds=seconds,
+        )
         if against is not None:
-            reproduced = check_reproduced(results[:len(sample)], committed, board)
-            results = committed + results[len(sample):]
+            reproduced = check_reproduced(results[: len(sample)], committed, board)
+            results = committed + results[len(sample) :]
         cards = scenario_cards(page_jobs + jobs)
         fixed = fixed_episodes(cards)
         agg = aggregate(results, single_episode=fixed)
@@ -148,33 +180,79 @@ def leaderboard(suite: str = "default", out="results/leaderboard", policies=(), 
         if secret is not None:
             n = min(private_episodes, seeds or private_episodes)
             field = entries + [j.entry for j in sample if j.entry not in entries]  # with --against: the page's best
-            todo = [j for j in jobs_for(field, suite, seeds_per_scenario=n, formations=n, check_steps=False,
-                                        offset=private_offset(secret)) if j.label not in fixed]
-            hidden = aggregate(run_jobs(todo, workers, progress, imports, desc="private draw", executor=executor,
-                                        address=address, seconds=seconds), single_episode=fixed)
+            todo = [
+                j
+                for j in jobs_for(
+                    field, suite, seeds_per_scenario=n, formations=n, check_steps=False, offset=private_offset(secret)
+                )
+                if j.label not in fixed
+            ]
+            hidden = aggregate(
+                run_jobs(
+                    todo,
+                    workers,
+                    progress,
+                    imports,
+                    desc="private draw",
+                    executor=executor,
+                    address=address,
+                    seconds=seconds,
+                ),
+                single_episode=fixed,
+            )
             agg["private_draw"] = private_draw(agg, hidden, submitted)
-            private_meta = {"seed": secret, "offset": private_offset(secret), "episodes_per_scenario": n,
-                            "submitted": sorted(submitted), "scenarios": sorted({j.label for j in todo}),
-                            "left_out_fixed": sorted(fixed),
-                            "episodes": len({(r["scenario"], r["seed"]) for r in hidden["episodes"]})}
-        replays = [r["replay"] for r in run_jobs(replay_jobs(agg, page_jobs + jobs, show), workers, progress, imports,
-                                                 desc="replays", executor=executor, address=address)
-                   if r["replay"] is not None]
-        meta = {"suite": suite, "episodes": len(agg["episodes"]),
-                "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
-                "formations": formations,
-                "wall_time_s": time.perf_counter() - t0, "workers": workers or "all", "executor": executor,
-                "job_seconds": {name: round(v, 2) for name, v in sorted(seconds.items(), key=lambda kv: -kv[1])},
-                "job_seconds_by_kind": {k: round(sum(v for name, v in seconds.items() if kind[name] == k), 2)
-                                        for k in sorted(set(kind.values()))},
-                "machine": machine(), "versions": versions(), "code_version": code_version(),
-                "command": command or f"bearing leaderboard --suite {suite} --out {out}", "tuning": tuning_summary(),
-                "conditions": {e.name: conditions(e) for e in entries},
-                "private_draw": private_meta, **({"show": list(show)} if show else {}),
-                "against": None if against is None else {
-                    "page": str(against), "code_version": board["meta"].get("code_version"),
-                    "entries_run": [e.name for e in entries],
-                    "reproduced": {"jobs": [f"{j.entry.name} on {j.label}" for j in sample], "rows": reproduced}}}
+            private_meta = {
+                "seed": secret,
+                "offset": private_offset(secret),
+                "episodes_per_scenario": n,
+                "submitted": sorted(submitted),
+                "scenarios": sorted({j.label for j in todo}),
+                "left_out_fixed": sorted(fixed),
+                "episodes": len({(r["scenario"], r["seed"]) for r in hidden["episodes"]}),
+            }
+        replays = [
+            r["replay"]
+            for r in run_jobs(
+                replay_jobs(agg, page_jobs + jobs, show),
+                workers,
+                progress,
+                imports,
+                desc="replays",
+                executor=executor,
+                address=address,
+            )
+            if r["replay"] is not None
+        ]
+        meta = {
+            "suite": suite,
+            "episodes": len(agg["episodes"]),
+            "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
+            "formations": formations,
+            "wall_time_s": time.perf_counter() - t0,
+            "workers": workers or "all",
+            "executor": executor,
+            "job_seconds": {name: round(v, 2) for name, v in sorted(seconds.items(), key=lambda kv: -kv[1])},
+            "job_seconds_by_kind": {
+                k: round(sum(v for name, v in seconds.items() if kind[name] == k), 2)
+                for k in sorted(set(kind.values()))
+            },
+            "machine": machine(),
+            "versions": versions(),
+            "code_version": code_version(),
+            "command": command or f"bearing leaderboard --suite {suite} --out {out}",
+            "tuning": tuning_summary(),
+            "conditions": {e.name: conditions(e) for e in entries},
+            "private_draw": private_meta,
+            **({"show": list(show)} if show else {}),
+            "against": None
+            if against is None
+            else {
+                "page": str(against),
+                "code_version": board["meta"].get("code_version"),
+                "entries_run": [e.name for e in entries],
+                "reproduced": {"jobs": [f"{j.entry.name} on {j.label}" for j in sample], "rows": reproduced},
+            },
+        }
         if against is not None:
             meta["conditions"] = board["meta"].get("conditions", {}) | meta["conditions"]
             meta["episodes"] = len(agg["episodes"])

@@ -1,5 +1,6 @@
 """The two-level stratified bootstrap every statistic of the benchmark resamples with: episodes within
 their scenario (strata), then training runs, vectorised; seeded by the names a statistic serves."""
+
 from __future__ import annotations
 
 import zlib
@@ -38,8 +39,7 @@ def run_draws(rng, runs: int, n=N_RESAMPLES) -> np.ndarray:
 
 def per_episode(arrays, episodes, runs) -> np.ndarray:
     """(n, all episodes) run-means of the resampled runs on the resampled episodes."""
-    return np.concatenate([a[e[:, :, None], runs[:, None, :]].mean(axis=2) for a, e in zip(arrays, episodes)],
-                          axis=1)
+    return np.concatenate([a[e[:, :, None], runs[:, None, :]].mean(axis=2) for a, e in zip(arrays, episodes)], axis=1)
 
 
 def two_level_ci(arrays: list[np.ndarray], statistic, episodes, runs) -> Estimate:
@@ -58,5 +58,14 @@ def interval(boot: np.ndarray) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-__all__ = ["CONFIDENCE", "Estimate", "N_RESAMPLES", "episode_draws", "interval", "per_episode", "rng_for", "run_draws",
-           "two_level_ci"]
+__all__ = [
+    "CONFIDENCE",
+    "Estimate",
+    "N_RESAMPLES",
+    "episode_draws",
+    "interval",
+    "per_episode",
+    "rng_for",
+    "run_draws",
+    "two_level_ci",
+]

@@ -7,6 +7,7 @@ tables). Reads ``episodes.json`` and ``leaderboard.json`` only; needs pandas (th
     episodes.groupby(["track", "entry"]).rms_position_error.median()
     results.tables("docs/leaderboard")["per_track"].loc[("sampled+prior-tuned", "generalisation")]
 """
+
 from __future__ import annotations
 
 import json
@@ -55,19 +56,46 @@ def tables(folder) -> dict:
     entry against the next, per track); ``verdicts`` (per track and comparison, one row per view)."""
     pd = _pandas()
     board = _read(folder, "leaderboard.json")
-    out = {"per_track": pd.DataFrame(_estimates(board["per_track"])).set_index(["entry", "track"]),
-           "per_scenario": pd.DataFrame(_estimates(board["per_scenario"])).set_index(["entry", "scenario"])}
-    out["pairs"] = pd.DataFrame([{"track": t, "entry": p["entry"], "next": p["next"], "ratio": p["ratio"][0],
-                                  "ratio_low": p["ratio"][1], "ratio_high": p["ratio"][2], "p_better": p["p_better"],
-                                  "tied": p["tied"]} for t, ps in board.get("pairs", {}).items() for p in ps])
-    out["verdicts"] = pd.DataFrame([{"track": t, "comparison": line["comparison"], "entry": line["entry"],
-                                     "against": line["against"], "view": name, "estimate": v["estimate"],
-                                     "low": v["ci"][0], "high": v["ci"][1], "favours": v["favours"],
-                                     "reverses": name in line["reversed_by"]}
-                                    for t, lines in board.get("verdicts", {}).items() for line in lines
-                                    for name, v in line["views"].items()],
-                                   columns=["track", "comparison", "entry", "against", "view", "estimate", "low",
-                                            "high", "favours", "reverses"])
+    out = {
+        "per_track": pd.DataFrame(_estimates(board["per_track"])).set_index(["entry", "track"]),
+        "per_scenario": pd.DataFrame(_estimates(board["per_scenario"])).set_index(["entry", "scenario"]),
+    }
+    out["pairs"] = pd.DataFrame(
+        [
+            {
+                "track": t,
+                "entry": p["entry"],
+                "next": p["next"],
+                "ratio": p["ratio"][0],
+                "ratio_low": p["ratio"][1],
+                "ratio_high": p["ratio"][2],
+                "p_better": p["p_better"],
+                "tied": p["tied"],
+            }
+            for t, ps in board.get("pairs", {}).items()
+            for p in ps
+        ]
+    )
+    out["verdicts"] = pd.DataFrame(
+        [
+            {
+                "track": t,
+                "comparison": line["comparison"],
+                "entry": line["entry"],
+                "against": line["against"],
+                "view": name,
+                "estimate": v["estimate"],
+                "low": v["ci"][0],
+                "high": v["ci"][1],
+                "favours": v["favours"],
+                "reverses": name in line["reversed_by"],
+            }
+            for t, lines in board.get("verdicts", {}).items()
+            for line in lines
+            for name, v in line["views"].items()
+        ],
+        columns=["track", "comparison", "entry", "against", "view", "estimate", "low", "high", "favours", "reverses"],
+    )
     return out
 
 

@@ -27,6 +27,7 @@ libseccomp, user namespaces off); there the harness runs the followers as plain 
 row is labelled ``not isolated``. Not covered: timing (CPU load) as a covert channel, and reading what
 any user of the machine may read (the project's sources, published results).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -37,9 +38,30 @@ import shutil
 import sys
 
 DEVICES = ("null", "zero", "full", "random", "urandom")
-PROC_COUNTERS = ("loadavg", "meminfo", "stat", "vmstat", "zoneinfo", "buddyinfo", "slabinfo", "pagetypeinfo",
-                 "diskstats", "interrupts", "softirqs", "schedstat", "swaps", "locks", "key-users", "keys",
-                 "sysvipc", "pressure", "fs", "kmsg", "timer_list", "uptime")
+PROC_COUNTERS = (
+    "loadavg",
+    "meminfo",
+    "stat",
+    "vmstat",
+    "zoneinfo",
+    "buddyinfo",
+    "slabinfo",
+    "pagetypeinfo",
+    "diskstats",
+    "interrupts",
+    "softirqs",
+    "schedstat",
+    "swaps",
+    "locks",
+    "key-users",
+    "keys",
+    "sysvipc",
+    "pressure",
+    "fs",
+    "kmsg",
+    "timer_list",
+    "uptime",
+)
 HIDDEN = ("/root", "/home", "/tmp", "/var/tmp", "/run", "/mnt", "/media", "/srv")  # replaced by empty tmpfs
 UID_BASE = 0x40000000  # follower uids: UID_BASE + (evaluator pid << 8) + follower index, unique while it runs
 MAX_FOLLOWERS = 256
@@ -48,11 +70,11 @@ MAX_FOLLOWERS = 256
 class Limits:
     """Per-follower resource limits (setrlimit), set before the foreign module is imported."""
 
-    memory = 4 << 30      # bytes of address space (RLIMIT_AS)
-    processes = 64        # processes and threads of the follower's uid (RLIMIT_NPROC)
-    cpu_seconds = 3600    # CPU time (RLIMIT_CPU): a follower that spins is killed by the kernel
+    memory = 4 << 30  # bytes of address space (RLIMIT_AS)
+    processes = 64  # processes and threads of the follower's uid (RLIMIT_NPROC)
+    cpu_seconds = 3600  # CPU time (RLIMIT_CPU): a follower that spins is killed by the kernel
     file_size = 256 << 20  # bytes per file written (RLIMIT_FSIZE), in its private /tmp
-    open_files = 256      # descriptors (RLIMIT_NOFILE)
+    open_files = 256  # descriptors (RLIMIT_NOFILE)
 
 
 def follower_uid(index: int, evaluator: int | None = None) -> int:
@@ -94,19 +116,48 @@ def follower_env(cache: str) -> dict[str, str]:
     follower copies it into its /tmp, so no one else's writes reach it)."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     path = [os.path.realpath(p) for p in [root, *sys.path] if p and os.path.isdir(p)]
-    return {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": "/tmp", "TMPDIR": "/tmp", "LANG": "C.UTF-8",
-            "PYTHONPATH": os.pathsep.join(dict.fromkeys(path)), "PYTHONDONTWRITEBYTECODE": "1",
-            "PYTHONHASHSEED": "0", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-            "NUMBA_NUM_THREADS": "1", "BEARING_FORMATION_SANDBOX": cache}
+    return {
+        "PATH": "/usr/local/bin:/usr/bin:/bin",
+        "HOME": "/tmp",
+        "TMPDIR": "/tmp",
+        "LANG": "C.UTF-8",
+        "PYTHONPATH": os.pathsep.join(dict.fromkeys(path)),
+        "PYTHONDONTWRITEBYTECODE": "1",
+        "PYTHONHASHSEED": "0",
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "NUMBA_NUM_THREADS": "1",
+        "BEARING_FORMATION_SANDBOX": cache,
+    }
 
 
 def bwrap_argv(command: list[str], env: dict[str, str]) -> list[str]:
     """bubblewrap's command line around ``command`` (see the module docstring, step 2)."""
-    argv = [shutil.which("bwrap") or "bwrap", "--unshare-user", "--unshare-pid", "--unshare-net", "--unshare-ipc",
-            "--unshare-uts", "--unshare-cgroup-try", "--disable-userns", "--as-pid-1", "--die-with-parent",
-            "--new-session",
-            "--hostname", "follower", "--clearenv",
-            "--ro-bind", "/", "/", "--bind", "/tmp", "/tmp", "--tmpfs", "/sys"]
+    argv = [
+        shutil.which("bwrap") or "bwrap",
+        "--unshare-user",
+        "--unshare-pid",
+        "--unshare-net",
+        "--unshare-ipc",
+        "--unshare-uts",
+        "--unshare-cgroup-try",
+        "--disable-userns",
+        "--as-pid-1",
+        "--die-with-parent",
+        "--new-session",
+        "--hostname",
+        "follower",
+        "--clearenv",
+        "--ro-bind",
+        "/",
+        "/",
+        "--bind",
+        "/tmp",
+        "/tmp",
+        "--tmpfs",
+        "/sys",
+    ]
     argv += ["--tmpfs", "/dev"]  # a /dev of five devices: no ptmx (the pty count is machine-wide), no tty, no shm
     for dev in DEVICES:
         argv += ["--dev-bind", f"/dev/{dev}", f"/dev/{dev}"]
@@ -167,6 +218,7 @@ def _launch(spec: dict) -> None:
 
 # --- inside the sandbox (step 3) ------------------------------------------------------------------------------
 
+
 def private_cache() -> str | None:
     """In a sandboxed follower: copy the evaluator's numba cache into the private /tmp and point
     numba at the copy (call before ``bearing_env`` is imported); returns the copy's path."""
@@ -185,28 +237,150 @@ def limit(limits=Limits) -> None:
     """The follower's resource limits (hard and soft: it cannot raise them again)."""
     import resource
 
-    for res, value in ((resource.RLIMIT_AS, limits.memory), (resource.RLIMIT_NPROC, limits.processes),
-                       (resource.RLIMIT_CPU, limits.cpu_seconds), (resource.RLIMIT_FSIZE, limits.file_size),
-                       (resource.RLIMIT_NOFILE, limits.open_files), (resource.RLIMIT_CORE, 0)):
+    for res, value in (
+        (resource.RLIMIT_AS, limits.memory),
+        (resource.RLIMIT_NPROC, limits.processes),
+        (resource.RLIMIT_CPU, limits.cpu_seconds),
+        (resource.RLIMIT_FSIZE, limits.file_size),
+        (resource.RLIMIT_NOFILE, limits.open_files),
+        (resource.RLIMIT_CORE, 0),
+    ):
         resource.setrlimit(res, (value, value))
 
 
 ALLOWED = (  # system calls a CPython + numpy + numba follower makes (strace of the shipped laws and a fresh njit)
-    "read", "write", "readv", "writev", "pread64", "pwrite64", "preadv", "pwritev", "lseek", "close", "close_range",
-    "open", "openat", "stat", "fstat", "lstat", "newfstatat", "statx", "statfs", "fstatfs", "access", "faccessat",
-    "faccessat2", "readlink", "readlinkat", "getdents64", "getcwd", "chdir", "fchdir", "mkdir", "mkdirat", "rmdir",
-    "unlink", "unlinkat", "rename", "renameat", "renameat2", "link", "linkat", "symlink", "symlinkat", "chmod",
-    "fchmod", "fchmodat", "utimensat", "ftruncate", "fsync", "fdatasync", "umask", "dup", "dup2", "dup3", "pipe",
-    "pipe2", "poll", "ppoll", "select", "pselect6", "epoll_create1", "epoll_ctl", "epoll_wait", "epoll_pwait",
-    "eventfd2", "mmap", "munmap", "mprotect", "mremap", "madvise", "msync", "brk", "mbind", "get_mempolicy",
-    "set_mempolicy", "membarrier", "futex", "set_robust_list", "get_robust_list", "set_tid_address", "rseq",
-    "arch_prctl", "sched_yield", "sched_getaffinity", "sched_setaffinity", "sched_getparam", "sched_getscheduler",
-    "getpriority", "nanosleep", "clock_nanosleep", "clock_gettime", "clock_getres", "gettimeofday", "time", "times",
-    "getrusage", "uname", "getrandom", "getpid", "getppid", "gettid", "getuid", "geteuid", "getgid",
-    "getegid", "getgroups", "getresuid", "getresgid", "getpgrp", "getpgid", "getsid", "capget", "rt_sigaction",
-    "rt_sigprocmask", "rt_sigreturn", "rt_sigsuspend", "rt_sigtimedwait", "rt_sigpending", "sigaltstack",
-    "restart_syscall", "exit", "exit_group", "wait4", "waitid", "recvfrom", "recvmsg", "sendto", "sendmsg",
-    "shutdown", "getsockopt", "setsockopt", "getsockname", "getpeername", "socketpair",
+    "read",
+    "write",
+    "readv",
+    "writev",
+    "pread64",
+    "pwrite64",
+    "preadv",
+    "pwritev",
+    "lseek",
+    "close",
+    "close_range",
+    "open",
+    "openat",
+    "stat",
+    "fstat",
+    "lstat",
+    "newfstatat",
+    "statx",
+    "statfs",
+    "fstatfs",
+    "access",
+    "faccessat",
+    "faccessat2",
+    "readlink",
+    "readlinkat",
+    "getdents64",
+    "getcwd",
+    "chdir",
+    "fchdir",
+    "mkdir",
+    "mkdirat",
+    "rmdir",
+    "unlink",
+    "unlinkat",
+    "rename",
+    "renameat",
+    "renameat2",
+    "link",
+    "linkat",
+    "symlink",
+    "symlinkat",
+    "chmod",
+    "fchmod",
+    "fchmodat",
+    "utimensat",
+    "ftruncate",
+    "fsync",
+    "fdatasync",
+    "umask",
+    "dup",
+    "dup2",
+    "dup3",
+    "pipe",
+    "pipe2",
+    "poll",
+    "ppoll",
+    "select",
+    "pselect6",
+    "epoll_create1",
+    "epoll_ctl",
+    "epoll_wait",
+    "epoll_pwait",
+    "eventfd2",
+    "mmap",
+    "munmap",
+    "mprotect",
+    "mremap",
+    "madvise",
+    "msync",
+    "brk",
+    "mbind",
+    "get_mempolicy",
+    "set_mempolicy",
+    "membarrier",
+    "futex",
+    "set_robust_list",
+    "get_robust_list",
+    "set_tid_address",
+    "rseq",
+    "arch_prctl",
+    "sched_yield",
+    "sched_getaffinity",
+    "sched_setaffinity",
+    "sched_getparam",
+    "sched_getscheduler",
+    "getpriority",
+    "nanosleep",
+    "clock_nanosleep",
+    "clock_gettime",
+    "clock_getres",
+    "gettimeofday",
+    "time",
+    "times",
+    "getrusage",
+    "uname",
+    "getrandom",
+    "getpid",
+    "getppid",
+    "gettid",
+    "getuid",
+    "geteuid",
+    "getgid",
+    "getegid",
+    "getgroups",
+    "getresuid",
+    "getresgid",
+    "getpgrp",
+    "getpgid",
+    "getsid",
+    "capget",
+    "rt_sigaction",
+    "rt_sigprocmask",
+    "rt_sigreturn",
+    "rt_sigsuspend",
+    "rt_sigtimedwait",
+    "rt_sigpending",
+    "sigaltstack",
+    "restart_syscall",
+    "exit",
+    "exit_group",
+    "wait4",
+    "waitid",
+    "recvfrom",
+    "recvmsg",
+    "sendto",
+    "sendmsg",
+    "shutdown",
+    "getsockopt",
+    "setsockopt",
+    "getsockname",
+    "getpeername",
+    "socketpair",
 )
 FCNTL_ALLOWED = (0, 1, 2, 3, 4, 1030, 1032)  # F_DUPFD F_GETFD F_SETFD F_GETFL F_SETFL F_DUPFD_CLOEXEC F_GETPIPE_SZ
 IOCTL_ALLOWED = (0x5401, 0x5413, 0x541B, 0x5421, 0x5451, 0x5450)  # TCGETS TIOCGWINSZ FIONREAD FIONBIO FIOCLEX FIONCLEX
@@ -245,9 +419,11 @@ def confine() -> None:
     f.load()
 
 
-_PROBE = ("import sys; sys.path[:0] = [{root!r}]; from benchmark.sandbox import confine, limit; limit(); confine(); "
-          "import fcntl, os\ntry:\n    fcntl.flock(os.open('/tmp', os.O_RDONLY), fcntl.LOCK_SH)\nexcept OSError:\n"
-          "    print('confined', os.getuid())")
+_PROBE = (
+    "import sys; sys.path[:0] = [{root!r}]; from benchmark.sandbox import confine, limit; limit(); confine(); "
+    "import fcntl, os\ntry:\n    fcntl.flock(os.open('/tmp', os.O_RDONLY), fcntl.LOCK_SH)\nexcept OSError:\n"
+    "    print('confined', os.getuid())"
+)
 
 
 def unavailable() -> str | None:
@@ -279,11 +455,16 @@ def _probe() -> str | None:
         return f"pyseccomp or libseccomp is missing ({e})"
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = follower_env("")
-    argv = launch_argv(follower_uid(MAX_FOLLOWERS - 1), exposed([sys.prefix, sys.base_prefix, root]),
-                       [sys.executable, "-I", "-c", _PROBE.format(root=root)], env)
+    argv = launch_argv(
+        follower_uid(MAX_FOLLOWERS - 1),
+        exposed([sys.prefix, sys.base_prefix, root]),
+        [sys.executable, "-I", "-c", _PROBE.format(root=root)],
+        env,
+    )
     try:
-        r = subprocess.run(argv, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60,
-                           start_new_session=True)
+        r = subprocess.run(
+            argv, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60, start_new_session=True
+        )
     except (OSError, subprocess.TimeoutExpired) as e:
         return f"the probe follower did not start ({e})"
     if r.returncode != 0 or not r.stdout.startswith("confined"):
@@ -311,5 +492,18 @@ def kill_uid(uid: int) -> int:
 if __name__ == "__main__":  # the launcher: python -I -S sandbox.py SPEC
     _launch(json.loads(sys.argv[1]))
 
-__all__ = ["ALLOWED", "HIDDEN", "Limits", "bwrap_argv", "confine", "exposed", "follower_env", "follower_uid",
-           "kill_uid", "launch_argv", "limit", "private_cache", "unavailable"]
+__all__ = [
+    "ALLOWED",
+    "HIDDEN",
+    "Limits",
+    "bwrap_argv",
+    "confine",
+    "exposed",
+    "follower_env",
+    "follower_uid",
+    "kill_uid",
+    "launch_argv",
+    "limit",
+    "private_cache",
+    "unavailable",
+]

@@ -12,6 +12,7 @@ The confirmation set (``confirmation=True``, ``make confirm``) is the second dra
 distribution tracks' members at ``registry.CONFIRMATION_SEEDS``, formations no command tunes, trains,
 selects or ranks a track on, run once per regeneration; the page gives each entry's rank there beside its
 test-track rank and the Spearman over every ranked entry and over the top 10."""
+
 from __future__ import annotations
 
 import shutil
@@ -56,9 +57,15 @@ def compare(first: dict, second: dict, top: int = TOP) -> dict:
         both = [e for e in a if e in b]
         pairs = first["pairs"].get(t, [])
         flips = [_pair(p) for p in pairs if p["ratio"][2] < 1.0 and _swapped(p, b)]
-        out[t] = {"spearman_top": _spearman(head, a, b), "spearman_all": _spearman(both, a, b), "top": head,
-                  "first": a[:top], "second": b[:top], "flips": flips,
-                  "ranks": {e: [a.index(e) + 1, b.index(e) + 1] for e in both}}
+        out[t] = {
+            "spearman_top": _spearman(head, a, b),
+            "spearman_all": _spearman(both, a, b),
+            "top": head,
+            "first": a[:top],
+            "second": b[:top],
+            "flips": flips,
+            "ranks": {e: [a.index(e) + 1, b.index(e) + 1] for e in both},
+        }
     return out
 
 
@@ -72,14 +79,21 @@ def confirmation_jobs(entries, suite: str = "default") -> list:
     labels = {it.name for it in suite_items(suite, "test") if it.distribution is not None}
     if not labels:
         raise ValueError(f"suite {suite!r} has no formation distribution: the confirmation set is made of formations")
-    jobs = jobs_for(entries, suite, offset=CONFIRMATION_SEEDS[0], formations=len(CONFIRMATION_SEEDS),
-                    check_steps=False)
+    jobs = jobs_for(entries, suite, offset=CONFIRMATION_SEEDS[0], formations=len(CONFIRMATION_SEEDS), check_steps=False)
     return [j for j in jobs if j.label in labels]
 
 
-def stability(suite: str = "default", out="results/stability", workers: int | None = None, progress: bool = True,
-              imports=(), command: str = "", formations: int = FORMATIONS, first=None,
-              confirmation: bool = False) -> dict:
+def stability(
+    suite: str = "default",
+    out="results/stability",
+    workers: int | None = None,
+    progress: bool = True,
+    imports=(),
+    command: str = "",
+    formations: int = FORMATIONS,
+    first=None,
+    confirmation: bool = False,
+) -> dict:
     """Run both draws (resumable shards beside ``out``), compare them, write stability.md / .json
     (confirmation.md / .json with ``confirmation``: the second is the confirmation set). ``first``: a
     leaderboard page of the same suite (``docs/leaderboard``) whose episodes are the first draw, so only
@@ -97,12 +111,16 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
     with staged_dir(out) as tmp:
         aggs = []
         for draw in (0, 1):
-            jobs = (confirmation_jobs(entries, suite) if draw and confirmation else
-                    jobs_for(entries, suite, draw=draw, formations=formations, check_steps=False))
+            jobs = (
+                confirmation_jobs(entries, suite)
+                if draw and confirmation
+                else jobs_for(entries, suite, draw=draw, formations=formations, check_steps=False)
+            )
             if draw == 0 and page is not None:
                 if {j.label for j in jobs} != {r["scenario"] for r in page[0]}:
-                    raise ValueError(f"{first}: its scenarios are not the suite {suite!r}'s: give the page of "
-                                     "that suite")
+                    raise ValueError(
+                        f"{first}: its scenarios are not the suite {suite!r}'s: give the page of that suite"
+                    )
                 results = page[0]
             else:
                 desc = "the confirmation set" if draw and confirmation else f"{suite}, draw {draw + 1}"
@@ -110,16 +128,30 @@ def stability(suite: str = "default", out="results/stability", workers: int | No
             aggs.append(aggregate(results, single_episode=fixed_episodes(scenario_cards(jobs))))
         tracks = compare(*aggs)
         command = command or f"bearing stability --suite {suite} --out {out}"
-        lines = (_confirmation_page if confirmation else _stability_page)(suite, first, command, tracks,
-                                                                           time.perf_counter() - t0)
+        lines = (_confirmation_page if confirmation else _stability_page)(
+            suite, first, command, tracks, time.perf_counter() - t0
+        )
         write_text(tmp / f"{name}.md", "\n".join(lines) + "\n")
-        write_json(tmp / f"{name}.json", {"suite": suite, "command": command, "tracks": tracks,
-                                          **({"seeds": [CONFIRMATION_SEEDS[0], CONFIRMATION_SEEDS[-1]]}
-                                             if confirmation else {"second_draw_offset": SECOND_DRAW})})
+        write_json(
+            tmp / f"{name}.json",
+            {
+                "suite": suite,
+                "command": command,
+                "tracks": tracks,
+                **(
+                    {"seeds": [CONFIRMATION_SEEDS[0], CONFIRMATION_SEEDS[-1]]}
+                    if confirmation
+                    else {"second_draw_offset": SECOND_DRAW}
+                ),
+            },
+        )
     shutil.rmtree(shards, ignore_errors=True)
     flipped = [(t, f) for t, v in tracks.items() for f in v["flips"]]
-    return {"tracks": tracks, "flips": flipped, "min_spearman": min((v["spearman_top"] for v in tracks.values()),
-                                                                      default=float(np.nan))}
+    return {
+        "tracks": tracks,
+        "flips": flipped,
+        "min_spearman": min((v["spearman_top"] for v in tracks.values()), default=float(np.nan)),
+    }
 
 
 def _listed(pairs) -> str:
@@ -127,33 +159,46 @@ def _listed(pairs) -> str:
 
 
 def _stability_page(suite, first, command, tracks, seconds) -> list[str]:
-    lines = [f"# Rank stability: suite `{suite}`", "",
-             f"The leaderboard on its test seeds{f' (the episodes of {first})' if first else ''} and on as many "
-             f"others (each seed + {SECOND_DRAW:,}: used nowhere else), {seconds:.0f} s. "
-             f"Command: `{command}`. Spearman: the first draw's top "
-             f"{TOP} ranked in both. A flip: neighbours the first draw separated (the higher-ranked clearly "
-             "better, its paired RMS ratio CI below 1), in the other order on the second. Fixed formations draw "
-             "new starts and noise only.", "",
-             "| track | Spearman, top 10 | flips | first draw, top 5 | second draw, top 5 |",
-             "|---|---:|---|---|---|"]
+    lines = [
+        f"# Rank stability: suite `{suite}`",
+        "",
+        f"The leaderboard on its test seeds{f' (the episodes of {first})' if first else ''} and on as many "
+        f"others (each seed + {SECOND_DRAW:,}: used nowhere else), {seconds:.0f} s. "
+        f"Command: `{command}`. Spearman: the first draw's top "
+        f"{TOP} ranked in both. A flip: neighbours the first draw separated (the higher-ranked clearly "
+        "better, its paired RMS ratio CI below 1), in the other order on the second. Fixed formations draw "
+        "new starts and noise only.",
+        "",
+        "| track | Spearman, top 10 | flips | first draw, top 5 | second draw, top 5 |",
+        "|---|---:|---|---|---|",
+    ]
     for t, v in tracks.items():
-        lines.append(f"| {t} | {v['spearman_top']:.2f} | {_listed(v['flips'])} "
-                     f"| {', '.join(v['first'][:5])} | {', '.join(v['second'][:5])} |")
+        lines.append(
+            f"| {t} | {v['spearman_top']:.2f} | {_listed(v['flips'])} "
+            f"| {', '.join(v['first'][:5])} | {', '.join(v['second'][:5])} |"
+        )
     return lines
 
 
 def _confirmation_page(suite, first, command, tracks, seconds) -> list[str]:
-    lines = [f"# The confirmation set: suite `{suite}`", "",
-             f"Every entry ranked on its test tracks{f' (the episodes of {first})' if first else ''} and on the "
-             f"confirmation set: each test distribution's members at seeds {CONFIRMATION_SEEDS[0]:,}–"
-             f"{CONFIRMATION_SEEDS[-1]:,} (`registry.CONFIRMATION_SEEDS`), formations no command tunes, trains, "
-             f"selects or ranks a track on, run once per regeneration ({seconds:.0f} s). Command: `{command}`. "
-             "Ranks by the ranking metric among the entries complete on the track; Spearman over every such "
-             f"entry and over the test track's top {TOP}; a flip: neighbours the test track separated (paired RMS "
-             "ratio CI below 1) in the other order here.", "",
-             "| track | Spearman, all | Spearman, top 10 | flips |", "|---|---:|---:|---|"]
-    lines += [f"| {t} | {v['spearman_all']:.2f} | {v['spearman_top']:.2f} | {_listed(v['flips'])} |"
-              for t, v in tracks.items()]
+    lines = [
+        f"# The confirmation set: suite `{suite}`",
+        "",
+        f"Every entry ranked on its test tracks{f' (the episodes of {first})' if first else ''} and on the "
+        f"confirmation set: each test distribution's members at seeds {CONFIRMATION_SEEDS[0]:,}–"
+        f"{CONFIRMATION_SEEDS[-1]:,} (`registry.CONFIRMATION_SEEDS`), formations no command tunes, trains, "
+        f"selects or ranks a track on, run once per regeneration ({seconds:.0f} s). Command: `{command}`. "
+        "Ranks by the ranking metric among the entries complete on the track; Spearman over every such "
+        f"entry and over the test track's top {TOP}; a flip: neighbours the test track separated (paired RMS "
+        "ratio CI below 1) in the other order here.",
+        "",
+        "| track | Spearman, all | Spearman, top 10 | flips |",
+        "|---|---:|---:|---|",
+    ]
+    lines += [
+        f"| {t} | {v['spearman_all']:.2f} | {v['spearman_top']:.2f} | {_listed(v['flips'])} |"
+        for t, v in tracks.items()
+    ]
     for t, v in tracks.items():
         lines += ["", f"## {t}", "", "| entry | test-track rank | confirmation rank |", "|---|---:|---:|"]
         lines += [f"| {e} | {a} | {b} |" for e, (a, b) in v["ranks"].items()]

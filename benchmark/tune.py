@@ -22,6 +22,7 @@ per dimension, from which ``NAME-tuned`` is registered (its gains chosen by the 
     bearing tune --entry pd --suite default --out baselines/tuned/pd.json
     bearing tune --all      # every entry with a tuning space, one after another
 """
+
 from __future__ import annotations
 
 import multiprocessing
@@ -43,10 +44,10 @@ from bearing_env.suite import FIT_FORMATIONS
 
 from .evaluate import FAILED_RMS, log_rms_error
 
-TRIALS = 40        # the first budget (doubled until PLATEAU)
-PLATEAU = 0.01     # decade: a doubling that gains less than this ends the search
+TRIALS = 40  # the first budget (doubled until PLATEAU)
+PLATEAU = 0.01  # decade: a doubling that gains less than this ends the search
 MAX_TRIALS = 640
-EDGE = 0.10        # the outer share of a box (log scale) where a tuned gain is reported as at its edge
+EDGE = 0.10  # the outer share of a box (log scale) where a tuned gain is reported as at its edge
 SEEDS_PER_SCENARIO = 5
 
 
@@ -67,29 +68,57 @@ def _init_worker():
     numba.set_num_threads(1)
 
 
-def tune(entry: str, suite: str = "default", trials: int | None = None, seed: int = 0,
-         seeds_per_scenario: int = SEEDS_PER_SCENARIO, formations: int = FIT_FORMATIONS,
-         workers: int | None = None, progress: bool = True) -> dict:
+def tune(
+    entry: str,
+    suite: str = "default",
+    trials: int | None = None,
+    seed: int = 0,
+    seeds_per_scenario: int = SEEDS_PER_SCENARIO,
+    formations: int = FIT_FORMATIONS,
+    workers: int | None = None,
+    progress: bool = True,
+) -> dict:
     """Search the entry's gains on the suite's train split, per dimension; returns the record that is
     written: ``dimensions`` maps "2"/"3" to that dimension's search (:func:`tune_dimension`)."""
     items = suite_items(suite, "train")
-    scenarios = [m for it in items
-                 for m in members(it, formations if it.distribution is not None else seeds_per_scenario)]
+    scenarios = [
+        m for it in items for m in members(it, formations if it.distribution is not None else seeds_per_scenario)
+    ]
     dims = sorted({sc.d for _, sc, _ in scenarios})
     t0 = time.perf_counter()
-    records = {str(d): tune_dimension(entry, [m for m in scenarios if m[1].d == d], trials, seed, workers,
-                                      progress, label=f"{entry} {d}-D") for d in dims}
-    return {"entry": entry, "suite": suite, "split": "train", "seeds_per_scenario": seeds_per_scenario,
-            "formations_per_distribution": formations,
-            "budget_rule": (f"{trials} trials" if trials else f"from {TRIALS} trials, doubled while a doubling gains "
-                            f">= {PLATEAU:g} decade (at most {MAX_TRIALS})"),
-            "objective": "mean over train episodes of log10(RMS position error), failures at "
-                         f"{FAILED_RMS:g} m", "space": {k: list(v) for k, v in tuning_space(entry).items()},
-            "dimensions": records, "wall_time_s": round(time.perf_counter() - t0, 1)}
+    records = {
+        str(d): tune_dimension(
+            entry, [m for m in scenarios if m[1].d == d], trials, seed, workers, progress, label=f"{entry} {d}-D"
+        )
+        for d in dims
+    }
+    return {
+        "entry": entry,
+        "suite": suite,
+        "split": "train",
+        "seeds_per_scenario": seeds_per_scenario,
+        "formations_per_distribution": formations,
+        "budget_rule": (
+            f"{trials} trials"
+            if trials
+            else f"from {TRIALS} trials, doubled while a doubling gains >= {PLATEAU:g} decade (at most {MAX_TRIALS})"
+        ),
+        "objective": f"mean over train episodes of log10(RMS position error), failures at {FAILED_RMS:g} m",
+        "space": {k: list(v) for k, v in tuning_space(entry).items()},
+        "dimensions": records,
+        "wall_time_s": round(time.perf_counter() - t0, 1),
+    }
 
 
-def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed: int = 0, workers: int | None = None,
-                   progress: bool = True, label: str = "") -> dict:
+def tune_dimension(
+    entry: str,
+    scenarios: list,
+    trials: int | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    progress: bool = True,
+    label: str = "",
+) -> dict:
     """One study on ``scenarios`` ((name, Scenario, seeds) of one dimension): the gains, the budget
     spent, the best objective after each doubling (``plateau``), and the gains at the edge of the box."""
     import optuna
@@ -106,9 +135,13 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
     bar = None
     if progress:
         from tqdm.auto import tqdm
+
         bar = tqdm(total=trials or TRIALS, desc=f"tune {label or entry}", unit="trial")
-    pool = (ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
-            if workers > 1 else None)
+    pool = (
+        ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
+        if workers > 1
+        else None
+    )
     budget, plateau = trials or TRIALS, []
     try:
         while True:
@@ -119,9 +152,14 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
                 scores = list(pool.map(_evaluate, jobs)) if pool else [_evaluate(j) for j in jobs]
                 value = float(np.mean([x for sc in scores for x in sc]))
                 study.tell(trial, value)
-                history.append({"trial": trial.number, "gains": gains, "objective": value,
-                                "per_scenario": {name: float(np.mean(sc))
-                                                 for (name, _, _), sc in zip(scenarios, scores)}})
+                history.append(
+                    {
+                        "trial": trial.number,
+                        "gains": gains,
+                        "objective": value,
+                        "per_scenario": {name: float(np.mean(sc)) for (name, _, _), sc in zip(scenarios, scores)},
+                    }
+                )
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(best=f"{study.best_value:.3f}")
@@ -139,19 +177,29 @@ def tune_dimension(entry: str, scenarios: list, trials: int | None = None, seed:
         if bar is not None:
             bar.close()
     best = history[study.best_trial.number]
-    return {"scenarios": [n for n, _, _ in scenarios], "episodes": sum(len(seeds) for _, _, seeds in scenarios),
-            "budget": len(history), "plateau": plateau, "seed": seed,
-            "sampler": f"optuna {optuna.__version__} TPESampler(seed={seed}), trial 0 = the default gains",
-            "gains": best["gains"], "best_objective": best["objective"], "default_objective": history[0]["objective"],
-            "at_edge": at_edge(best["gains"], space), "wall_time_s": round(time.perf_counter() - t0, 1),
-            **compact(history, best)}
+    return {
+        "scenarios": [n for n, _, _ in scenarios],
+        "episodes": sum(len(seeds) for _, _, seeds in scenarios),
+        "budget": len(history),
+        "plateau": plateau,
+        "seed": seed,
+        "sampler": f"optuna {optuna.__version__} TPESampler(seed={seed}), trial 0 = the default gains",
+        "gains": best["gains"],
+        "best_objective": best["objective"],
+        "default_objective": history[0]["objective"],
+        "at_edge": at_edge(best["gains"], space),
+        "wall_time_s": round(time.perf_counter() - t0, 1),
+        **compact(history, best),
+    }
 
 
 def compact(history: list[dict], best: dict) -> dict:
     """The trials as a record keeps them: gains and objective of each, the per-scenario objectives of
     the best and of trial 0 only (a record of hundreds of trials stays well below the files' read bound)."""
-    return {"trials": [{k: v for k, v in t.items() if k != "per_scenario"} for t in history],
-            "per_scenario": {"best": best["per_scenario"], "default": history[0]["per_scenario"]}}
+    return {
+        "trials": [{k: v for k, v in t.items() if k != "per_scenario"} for t in history],
+        "per_scenario": {"best": best["per_scenario"], "default": history[0]["per_scenario"]},
+    }
 
 
 def _suggest(trial, gain: str, bounds: tuple) -> float:

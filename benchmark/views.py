@@ -18,6 +18,7 @@ when its own estimate points the other way. Views:
 
 Every view resamples the same episodes (within scenario) and training runs: one two-level bootstrap.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -40,8 +41,8 @@ def _log_clipped(x: float, failed: bool, low: float, failure: float) -> float:
 @dataclass(frozen=True)
 class View:
     name: str
-    value: Callable[[dict], float]   # per episode row; NaN: the episode does not count in this view
-    kind: str                        # "ratio" (of geometric means: value is a log10), "difference" or "probability"
+    value: Callable[[dict], float]  # per episode row; NaN: the episode does not count in this view
+    kind: str  # "ratio" (of geometric means: value is a log10), "difference" or "probability"
     higher_is_better: bool = False
 
 
@@ -109,14 +110,19 @@ def compare(track: str, a: str, b: str, cells: dict, track_of: dict) -> dict[str
         sign = -d if view.higher_is_better else d
         favours = "a" if sign < 0 else "b" if sign > 0 else "neither"
         if view.kind == "ratio":
-            d, lo, hi = 10 ** d, 10 ** lo, 10 ** hi
-        out[view.name] = {"estimate": d, "ci": (lo, hi), "favours": favours,
-                          "episodes": int(np.isfinite(pa - pb).sum())}
+            d, lo, hi = 10**d, 10**lo, 10**hi
+        out[view.name] = {
+            "estimate": d,
+            "ci": (lo, hi),
+            "favours": favours,
+            "episodes": int(np.isfinite(pa - pb).sum()),
+        }
     return out
 
 
-def verdicts(orders: dict[str, list[str]], cells: dict, track_of: dict, kind: dict,
-             residual_entries) -> dict[str, list[dict]]:
+def verdicts(
+    orders: dict[str, list[str]], cells: dict, track_of: dict, kind: dict, residual_entries
+) -> dict[str, list[dict]]:
     """Per track (``orders``: its complete entries, best first): the best from-scratch RL entry and the
     best residual, each against the best analytic entry (``zero`` aside), under every view
     (:func:`compare`): which side the ranking metric puts ahead, whether its CI includes 1 (tied),
@@ -127,18 +133,30 @@ def verdicts(orders: dict[str, list[str]], cells: dict, track_of: dict, kind: di
         if not analytic:
             continue
         lines = []
-        for label, pool in (("from scratch", [e for e in order if kind[e] == "rl" and e not in residual_entries]),
-                            ("residual", [e for e in order if kind[e] == "rl" and e in residual_entries])):
+        for label, pool in (
+            ("from scratch", [e for e in order if kind[e] == "rl" and e not in residual_entries]),
+            ("residual", [e for e in order if kind[e] == "rl" and e in residual_entries]),
+        ):
             if not pool:
                 continue
             views = compare(t, pool[0], analytic[0], cells, track_of)
             m = views["metric"]
             ahead = {"a": "rl", "b": "analytic", "neither": "neither"}[m["favours"]]
-            reversed_by = [name for name, v in views.items() if name != "metric" and v["favours"] not in
-                           (m["favours"], "neither")]
-            lines.append({"comparison": label, "entry": pool[0], "against": analytic[0], "ahead": ahead,
-                          "tied": bool(m["ci"][0] <= 1.0 <= m["ci"][1]), "holds": not reversed_by,
-                          "reversed_by": reversed_by, "views": views})
+            reversed_by = [
+                name for name, v in views.items() if name != "metric" and v["favours"] not in (m["favours"], "neither")
+            ]
+            lines.append(
+                {
+                    "comparison": label,
+                    "entry": pool[0],
+                    "against": analytic[0],
+                    "ahead": ahead,
+                    "tied": bool(m["ci"][0] <= 1.0 <= m["ci"][1]),
+                    "holds": not reversed_by,
+                    "reversed_by": reversed_by,
+                    "views": views,
+                }
+            )
         if lines:
             out[t] = lines
     return out
@@ -155,21 +173,27 @@ def text(view: str, v: dict) -> str:
     return f"×{est:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-VERDICT_NOTE = ("Verdict, paired on the same episodes: the track's best RL entry learned from scratch, and its best "
-                "residual, each against its best analytic entry, under every view (benchmark.views): the ranking "
-                "metric (×: RL's RMS error over the analytic entry's, geometric means, failures at 10 m), "
-                "P(RL better on an episode), the failure and success rates (RL minus analytic, points), the "
-                "conditional error (episodes neither failed), the steady state (the worst follower's largest "
-                "error over the episode's last half), and the ranking metric with failures at 1 m and at 100 m; "
-                "95 % two-level CIs. **Bold**: a view that reverses the ranking metric's order.")
+VERDICT_NOTE = (
+    "Verdict, paired on the same episodes: the track's best RL entry learned from scratch, and its best "
+    "residual, each against its best analytic entry, under every view (benchmark.views): the ranking "
+    "metric (×: RL's RMS error over the analytic entry's, geometric means, failures at 10 m), "
+    "P(RL better on an episode), the failure and success rates (RL minus analytic, points), the "
+    "conditional error (episodes neither failed), the steady state (the worst follower's largest "
+    "error over the episode's last half), and the ranking metric with failures at 1 m and at 100 m; "
+    "95 % two-level CIs. **Bold**: a view that reverses the ranking metric's order."
+)
 
 
 def statement(line: dict) -> str:
     """One verdict as a sentence: who is ahead by the ranking metric, and whether every view agrees."""
     m = line["views"]["metric"]
-    who = (f"{line['entry']} ahead of {line['against']}" if line["ahead"] == "rl" else
-           f"{line['against']} ahead of {line['entry']}" if line["ahead"] == "analytic" else
-           f"{line['entry']} level with {line['against']}")
+    who = (
+        f"{line['entry']} ahead of {line['against']}"
+        if line["ahead"] == "rl"
+        else f"{line['against']} ahead of {line['entry']}"
+        if line["ahead"] == "analytic"
+        else f"{line['entry']} level with {line['against']}"
+    )
     ratio = f"×{m['estimate']:.2f} [{m['ci'][0]:.2f}, {m['ci'][1]:.2f}]"
     tied = " (tied: the CI includes 1)" if line["tied"] else ""
     agree = "holds under every view" if line["holds"] else "reversed by " + ", ".join(line["reversed_by"])

@@ -12,6 +12,7 @@ The work is split over processes so that no two compile the same function: the s
 parallel step first (one process each), then the law drivers, which link those two, and the RL
 entries' drivers, grouped by the driver they compile (:func:`rl_groups`).
 """
+
 from __future__ import annotations
 
 import os

@@ -7,15 +7,25 @@ steps ``--envs`` worlds in one call. BenchMARL's experiment defaults (``Experime
     pip install -e '.[rl,benchmarl]'
     python examples/benchmarl_mappo.py --algorithm mappo --scenario case2 --iterations 20
 """
+
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
 
-def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: int = 2, envs: int = 16,
-               frames: int = 2000, horizon: float = 5.0, seed: int = 0, folder: str | None = None,
-               video: bool = False, checkpoint: bool = False):
+def experiment(
+    algorithm: str = "mappo",
+    scenario: str = "case2",
+    iterations: int = 2,
+    envs: int = 16,
+    frames: int = 2000,
+    horizon: float = 5.0,
+    seed: int = 0,
+    folder: str | None = None,
+    video: bool = False,
+    checkpoint: bool = False,
+):
     """BenchMARL's ``Experiment`` (agents.marl.experiment: BenchMARL's defaults, 4 minibatches of ``frames`` / 4
     per iteration, lr 3e-4). video: evaluate once at the end; VideoCallback draws world 0 into
     videos/<scenario>_iter<k>.mp4 (BenchMARL's own render needs torchvision). checkpoint: BenchMARL's own
@@ -24,9 +34,19 @@ def experiment(algorithm: str = "mappo", scenario: str = "case2", iterations: in
     from agents.marl import experiment as build
     from bearing_env.integrations.benchmarl import VideoCallback
 
-    return build(algorithm, scenario, seed=seed, folder=folder, horizon=horizon, iterations=iterations,
-                 frames_per_batch=frames, envs=envs, checkpoint=checkpoint, evaluation=video,
-                 callbacks=[VideoCallback()] if video else [])
+    return build(
+        algorithm,
+        scenario,
+        seed=seed,
+        folder=folder,
+        horizon=horizon,
+        iterations=iterations,
+        frames_per_batch=frames,
+        envs=envs,
+        checkpoint=checkpoint,
+        evaluation=video,
+        callbacks=[VideoCallback()] if video else [],
+    )
 
 
 def main(argv=None):
@@ -37,19 +57,34 @@ def main(argv=None):
     ap.add_argument("--envs", type=int, default=16, help="batched worlds per collection")
     ap.add_argument("--frames", type=int, default=2000, help="frames (world steps) per iteration")
     ap.add_argument("--horizon", type=float, default=5.0, help="episode length (s)")
-    ap.add_argument("--folder", default=None, help="BenchMARL's output folder, created if missing (default: a "
-                    "temporary one)")
-    ap.add_argument("--checkpoint", action="store_true", help="write BenchMARL's checkpoint at the end (then: "
-                    "bearing leaderboard --policy <its .pt>)")
-    ap.add_argument("--video", action="store_true", help="evaluate at the end and write the video of world 0 "
-                    "(FOLDER/<run>/videos/)")
+    ap.add_argument(
+        "--folder", default=None, help="BenchMARL's output folder, created if missing (default: a temporary one)"
+    )
+    ap.add_argument(
+        "--checkpoint",
+        action="store_true",
+        help="write BenchMARL's checkpoint at the end (then: bearing leaderboard --policy <its .pt>)",
+    )
+    ap.add_argument(
+        "--video", action="store_true", help="evaluate at the end and write the video of world 0 (FOLDER/<run>/videos/)"
+    )
     args = ap.parse_args(argv)
-    exp = experiment(args.algorithm, args.scenario, args.iterations, args.envs, args.frames, args.horizon,
-                     folder=args.folder, video=args.video,
-                     checkpoint=args.checkpoint)
+    exp = experiment(
+        args.algorithm,
+        args.scenario,
+        args.iterations,
+        args.envs,
+        args.frames,
+        args.horizon,
+        folder=args.folder,
+        video=args.video,
+        checkpoint=args.checkpoint,
+    )
     exp.run()
-    print(f"{args.algorithm} on {args.scenario}: {exp.n_iters_performed} iterations, {exp.total_frames} frames; "
-          f"BenchMARL's logs in {exp.folder_name}")
+    print(
+        f"{args.algorithm} on {args.scenario}: {exp.n_iters_performed} iterations, {exp.total_frames} frames; "
+        f"BenchMARL's logs in {exp.folder_name}"
+    )
     for path in sorted(Path(exp.folder_name).glob("checkpoints/*.pt")):
         print(f"checkpoint: {path} (bearing leaderboard --policy {path})")
     return exp

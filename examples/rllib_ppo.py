@@ -12,6 +12,7 @@ back as data by ``agents.foreign`` (no RLlib code at evaluation), which acts thr
 own ``rollout`` (deterministic: the mean action, unsquashed to ±u_max as RLlib's
 ``normalize_actions`` does in training); ``bearing leaderboard --policy DIR`` ranks it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,14 +33,15 @@ def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed
     from ray.tune.registry import register_env
 
     register_env("bearing_formation", make_env)
-    config = (PPOConfig()
-              .environment("bearing_formation", env_config={"scenario": scenario, "horizon": horizon})
-              .env_runners(num_env_runners=0)
-              .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *args, **kwargs: "shared")
-              .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={"shared": RLModuleSpec()}))
-              .training(train_batch_size_per_learner=batch, minibatch_size=batch // 4, num_epochs=4, lr=3e-4,
-                        gamma=0.99)
-              .debugging(seed=seed))
+    config = (
+        PPOConfig()
+        .environment("bearing_formation", env_config={"scenario": scenario, "horizon": horizon})
+        .env_runners(num_env_runners=0)
+        .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *args, **kwargs: "shared")
+        .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={"shared": RLModuleSpec()}))
+        .training(train_batch_size_per_learner=batch, minibatch_size=batch // 4, num_epochs=4, lr=3e-4, gamma=0.99)
+        .debugging(seed=seed)
+    )
     return config.build_algo()
 
 
@@ -78,8 +80,12 @@ def main(argv=None) -> dict:
         final = float(r.position_error[-1].max(axis=1).mean())
         print(f"greedy policy on 4 episodes: mean final position error {final:.3f} m")
         algo.stop()
-        return {"iterations": args.iterations, "final_position_error": final, "episode_return_mean": ret,
-                "module": save}
+        return {
+            "iterations": args.iterations,
+            "final_position_error": final,
+            "episode_return_mean": ret,
+            "module": save,
+        }
     finally:
         ray.shutdown()
 

@@ -6,6 +6,7 @@
 The actor sees each follower's own observation only (MultiAgentMLP, centralised=False, shared
 parameters); the critic, used in training only, sees all followers' observations of a world.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,17 +29,30 @@ def make_actor(env: BearingTorchEnv, width: int = 64) -> ProbabilisticActor:
     n_f, d, size = env.n_f, env.d, env.vec.layout.size
     u_max = float(env.vec.scenario.u_max)
     actor_net = nn.Sequential(
-        MultiAgentMLP(n_agent_inputs=size, n_agent_outputs=2 * d, n_agents=n_f, centralised=False, share_params=True,
-                      depth=2, num_cells=width, activation_class=nn.Tanh),
-        NormalParamExtractor())
+        MultiAgentMLP(
+            n_agent_inputs=size,
+            n_agent_outputs=2 * d,
+            n_agents=n_f,
+            centralised=False,
+            share_params=True,
+            depth=2,
+            num_cells=width,
+            activation_class=nn.Tanh,
+        ),
+        NormalParamExtractor(),
+    )
     return ProbabilisticActor(
         TensorDictModule(actor_net, in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "loc"), (GROUP, "scale")]),
-        in_keys=[(GROUP, "loc"), (GROUP, "scale")], out_keys=[(GROUP, "action")], spec=env.full_action_spec_unbatched,
-        distribution_class=TanhNormal, distribution_kwargs={"low": -u_max, "high": u_max}, return_log_prob=True)
+        in_keys=[(GROUP, "loc"), (GROUP, "scale")],
+        out_keys=[(GROUP, "action")],
+        spec=env.full_action_spec_unbatched,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -u_max, "high": u_max},
+        return_log_prob=True,
+    )
 
 
-def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per_batch=64, epochs=4, seed=0,
-          save=None):
+def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per_batch=64, epochs=4, seed=0, save=None):
     """MAPPO for ``iterations``; returns the mean reward per iteration. ``save``: a ``.pt`` path for the
     actor's weights (``bearing leaderboard --policy PATH`` ranks it: agents.foreign)."""
     torch.manual_seed(seed)
@@ -46,27 +60,47 @@ def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per
     n_f, size = env.n_f, env.vec.layout.size
     actor = make_actor(env)
     critic = TensorDictModule(
-        MultiAgentMLP(n_agent_inputs=size, n_agent_outputs=1, n_agents=n_f, centralised=True, share_params=True,
-                      depth=2, num_cells=64, activation_class=nn.Tanh),
-        in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "state_value")])
+        MultiAgentMLP(
+            n_agent_inputs=size,
+            n_agent_outputs=1,
+            n_agents=n_f,
+            centralised=True,
+            share_params=True,
+            depth=2,
+            num_cells=64,
+            activation_class=nn.Tanh,
+        ),
+        in_keys=[(GROUP, "observation")],
+        out_keys=[(GROUP, "state_value")],
+    )
     frames = num_worlds * steps_per_batch
     collector = Collector(env, actor, frames_per_batch=frames, total_frames=frames * iterations)
-    buffer = ReplayBuffer(storage=LazyTensorStorage(frames), sampler=SamplerWithoutReplacement(),
-                          batch_size=frames // 4)
-    loss = ClipPPOLoss(actor_network=actor, critic_network=critic, clip_epsilon=0.2, entropy_coeff=1e-3,
-                       normalize_advantage=False)
-    loss.set_keys(reward=(GROUP, "reward"), action=(GROUP, "action"), value=(GROUP, "state_value"),
-                  done=(GROUP, "done"), terminated=(GROUP, "terminated"))
+    buffer = ReplayBuffer(
+        storage=LazyTensorStorage(frames), sampler=SamplerWithoutReplacement(), batch_size=frames // 4
+    )
+    loss = ClipPPOLoss(
+        actor_network=actor, critic_network=critic, clip_epsilon=0.2, entropy_coeff=1e-3, normalize_advantage=False
+    )
+    loss.set_keys(
+        reward=(GROUP, "reward"),
+        action=(GROUP, "action"),
+        value=(GROUP, "state_value"),
+        done=(GROUP, "done"),
+        terminated=(GROUP, "terminated"),
+    )
     loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.95)
     optim = torch.optim.Adam(loss.parameters(), 3e-4)
     history = []
     for batch in collector:
         for key in ("done", "terminated"):  # a world's end is every follower's end
-            batch.set(("next", GROUP, key), batch.get(("next", key)).unsqueeze(-1).expand(
-                batch.get_item_shape(("next", GROUP, "reward"))))
+            batch.set(
+                ("next", GROUP, key),
+                batch.get(("next", key)).unsqueeze(-1).expand(batch.get_item_shape(("next", GROUP, "reward"))),
+            )
         with torch.no_grad():
-            loss.value_estimator(batch, params=loss.critic_network_params,
-                                 target_params=loss.target_critic_network_params)
+            loss.value_estimator(
+                batch, params=loss.critic_network_params, target_params=loss.target_critic_network_params
+            )
         buffer.extend(batch.reshape(-1))
         for _ in range(epochs):
             for _ in range(4):
@@ -94,7 +128,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=10)
     ap.add_argument("--scenario", default="case1_random_start")
-    ap.add_argument("--save", default=None, help="write the actor's weights to this .pt (then: bearing leaderboard "
-                    "--policy SAVE)")
+    ap.add_argument(
+        "--save", default=None, help="write the actor's weights to this .pt (then: bearing leaderboard --policy SAVE)"
+    )
     args = ap.parse_args()
     train(args.scenario, args.iterations, save=args.save)

@@ -8,6 +8,7 @@ of the same run. Replaces the section between the bench_cold markers of --out.
 
     python speed/bench_cold.py --out docs/performance.md
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,8 +25,13 @@ from bearing_env.io import machine
 
 def timed(args, env) -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "benchmark.cli", *args], env=env, check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+    subprocess.run(
+        [sys.executable, "-m", "benchmark.cli", *args],
+        env=env,
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     return time.perf_counter() - t0
 
 
@@ -45,16 +51,18 @@ def main(argv=None) -> int:
         env = dict(os.environ, NUMBA_CACHE_DIR=f"{tmp}/empty")
         bare = timed([*board, f"{tmp}/c"], env)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    text = (f"<!-- bench_cold -->\n`make leaderboard` (`bearing leaderboard --suite {args.suite}`), install excluded, "
-            f"one run each (`python speed/bench_cold.py --out docs/performance.md`, {os.cpu_count()} cores of "
-            f"{machine()['cpu']}, {time.strftime('%Y-%m-%d')}, commit {commit or 'unknown'}):\n\n"
-            "| run | wall time |\n|---|---:|\n"
-            f"| `bearing warmup` on an empty cache (the last install step) | {warmup:.0f} s |\n"
-            f"| first leaderboard after the install (fresh clone) | {first:.0f} s |\n"
-            f"| the same leaderboard again (warm) | {warm:.0f} s |\n"
-            f"| leaderboard on an empty cache without the warmup | {bare:.0f} s |\n\n"
-            f"Cold / warm: **{first / warm:.2f}×** (target ≤ 1.5×); without the warmup {bare / warm:.2f}×.\n"
-            "<!-- /bench_cold -->")
+    text = (
+        f"<!-- bench_cold -->\n`make leaderboard` (`bearing leaderboard --suite {args.suite}`), install excluded, "
+        f"one run each (`python speed/bench_cold.py --out docs/performance.md`, {os.cpu_count()} cores of "
+        f"{machine()['cpu']}, {time.strftime('%Y-%m-%d')}, commit {commit or 'unknown'}):\n\n"
+        "| run | wall time |\n|---|---:|\n"
+        f"| `bearing warmup` on an empty cache (the last install step) | {warmup:.0f} s |\n"
+        f"| first leaderboard after the install (fresh clone) | {first:.0f} s |\n"
+        f"| the same leaderboard again (warm) | {warm:.0f} s |\n"
+        f"| leaderboard on an empty cache without the warmup | {bare:.0f} s |\n\n"
+        f"Cold / warm: **{first / warm:.2f}×** (target ≤ 1.5×); without the warmup {bare / warm:.2f}×.\n"
+        "<!-- /bench_cold -->"
+    )
     print(text)
     if args.out:
         replace_section(args.out, "bench_cold", text)

@@ -9,6 +9,7 @@ after a warm-up; ratios are of two medians of the same run.
 
     python speed/bench_env.py --out docs/performance.md      (or: make bench)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -101,8 +102,19 @@ def faithful_limit(env):
     p, v = env.sim.p[0].copy(), env.sim.v[0].copy()
     sens = env._sens
     t0 = time.perf_counter()
-    _hand_fused(env.max_cycles, p, v, eta[0].copy(), theta_hat[0].copy(), env.scenario.u_max, prm, env._phys,
-                sens.neighbours, sens.degree, sens.g_star)
+    _hand_fused(
+        env.max_cycles,
+        p,
+        v,
+        eta[0].copy(),
+        theta_hat[0].copy(),
+        env.scenario.u_max,
+        prm,
+        env._phys,
+        sens.neighbours,
+        sens.degree,
+        sens.g_star,
+    )
     return time.perf_counter() - t0, p
 
 
@@ -123,8 +135,13 @@ def faithful(repeats):
     if not np.array_equal(faithful_limit(env)[1], final):
         raise AssertionError("the hand-fused loop did not reproduce the rollout's final state")
     short = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1, horizon=5.0)
-    loop = median_time(lambda: rollout(Uncompiled(AdaptiveBearingLaw("paper")), short, seed=0, record_every=100),
-                       max(1, repeats // 2)) * 20  # 5 s of 100 s
+    loop = (
+        median_time(
+            lambda: rollout(Uncompiled(AdaptiveBearingLaw("paper")), short, seed=0, record_every=100),
+            max(1, repeats // 2),
+        )
+        * 20
+    )  # 5 s of 100 s
     return t["fused"], t["limit"], loop
 
 
@@ -247,11 +264,17 @@ def first_step_times(repeats):
     (min(repeats, 2) runs, each about 25 s of compiling), and after one `bearing warmup` (what make runs
     after installing; one run: 2-3 minutes of compiling, whose spread is small beside it) in
     ``repeats`` fresh processes."""
-    code = ("import time; t=time.perf_counter(); import numpy as np, bearing_env; "
-            "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
-            "print(time.perf_counter()-t)")
-    run = lambda env: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,  # noqa: E731
-                                           text=True, check=True).stdout)
+    code = (
+        "import time; t=time.perf_counter(); import numpy as np, bearing_env; "
+        "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
+        "print(time.perf_counter()-t)"
+    )
+
+    def run(env):
+        return float(
+            subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+        )
+
     cold = []
     for _ in range(min(repeats, 2)):
         with tempfile.TemporaryDirectory() as cache:
@@ -306,15 +329,20 @@ def _write(args, sections: dict, done: bool, took: dict | None = None) -> None:
         import vmas
 
         vmas_v = f", VMAS {vmas.__version__}"
-    head = (f"Machine: {machine()['cpu']} ({platform.machine()}), {os.cpu_count()} cores, Python "
-            f"{platform.python_version()}, "
-            f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__}{vmas_v}; median of "
-            f"{args.repeats} timed runs after a warm-up, ratios of two medians of the same run.\nCommand: "
-            "`python speed/bench_env.py --out docs/performance.md` (`make bench`)."
-            + ("" if done else "\n\n**Partial page**: the run stopped before the sections marked *not measured*."))
+    head = (
+        f"Machine: {machine()['cpu']} ({platform.machine()}), {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, "
+        f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__}{vmas_v}; median of "
+        f"{args.repeats} timed runs after a warm-up, ratios of two medians of the same run.\nCommand: "
+        "`python speed/bench_env.py --out docs/performance.md` (`make bench`)."
+        + ("" if done else "\n\n**Partial page**: the run stopped before the sections marked *not measured*.")
+    )
     if took:
-        head += ("\nWall time of each section in this run: "
-                 + ", ".join(f"{name} {s:.0f} s" for name, s in took.items()) + f"; {sum(took.values()):.0f} s in all.")
+        head += (
+            "\nWall time of each section in this run: "
+            + ", ".join(f"{name} {s:.0f} s" for name, s in took.items())
+            + f"; {sum(took.values()):.0f} s in all."
+        )
     texts = {"head": head} | {k: "\n".join(v) for k, v in sections.items()}
     for name in SECTIONS:
         begin, end = marks(name)
@@ -348,8 +376,10 @@ def _measure(args, sections: dict) -> None:
     sizes = (64, 1024, 4096)
     table("batched", ["simulator", "scenario", *(f"B = {B}" for B in sizes)])
     point_mass = bearing_env.make_scenario("paper_case1", **POINT_MASS)
-    rows = {"paper": ("VectorBearingEnv", "paper formation, two-link followers, 100 Hz × 10 substeps"),
-            "point": ("VectorBearingEnv", "paper formation, double-integrator followers, 1 substep")}
+    rows = {
+        "paper": ("VectorBearingEnv", "paper formation, two-link followers, 100 Hz × 10 substeps"),
+        "point": ("VectorBearingEnv", "paper formation, double-integrator followers, 1 substep"),
+    }
     if not args.skip_peers:
         rows |= {name: ("VMAS (torch CPU)", name) for name in ("simple_spread", "navigation")}
     rate = {}
@@ -364,27 +394,46 @@ def _measure(args, sections: dict) -> None:
     for n_f in (10, 30):
         s = bearing_env.random_formation(3, n_f, 2, seed=1)
         big = interleaved({"x": vector_runner(s, 1024)}, R)["x"]
-        row("batched", "VectorBearingEnv", f"random 2-D formation, n_f = {n_f}, two-link, 10 substeps", "",
-            f"{big:,.0f}", "")
+        row(
+            "batched",
+            "VectorBearingEnv",
+            f"random 2-D formation, n_f = {n_f}, two-link, 10 substeps",
+            "",
+            f"{big:,.0f}",
+            "",
+        )
     ratios = []
     if not args.skip_peers:
-        ratios = [f"point-mass case / VMAS simple_spread at B = 1024: "
-                  f"**{rate['point', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 5×)",
-                  f"two-link case at 10 substeps / VMAS simple_spread at B = 1024: "
-                  f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 2×)",
-                  "point-mass case / VMAS navigation at B = 1024: "
-                  f"{rate['point', 1024] / rate['navigation', 1024]:.0f}×"]
+        ratios = [
+            f"point-mass case / VMAS simple_spread at B = 1024: "
+            f"**{rate['point', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 5×)",
+            f"two-link case at 10 substeps / VMAS simple_spread at B = 1024: "
+            f"**{rate['paper', 1024] / rate['simple_spread', 1024]:.2f}×** (target ≥ 2×)",
+            f"point-mass case / VMAS navigation at B = 1024: {rate['point', 1024] / rate['navigation', 1024]:.0f}×",
+        ]
     sections["ratios"] = [f"- {x}" for x in ratios]
     done("batched")
 
     fused, limit, loop = faithful(R)
     table("faithful", ["path", "wall time", "vs the limit"])
-    row("faithful", "public `rollout(AdaptiveBearingLaw('paper'), env)` (cached fused driver)", f"{fused:.2f} s",
-        f"**{fused / limit:.2f}×** (target ≤ 3×)")
-    row("faithful", "hand-fused limit: law, actuator bound, plant, sensing, nothing else (same final state)",
-        f"{limit:.2f} s", "1")
-    row("faithful", "step-by-step Python loop (`Uncompiled`, extrapolated from 5 s)", f"{loop:.0f} s",
-        f"{loop / limit:.0f}×")
+    row(
+        "faithful",
+        "public `rollout(AdaptiveBearingLaw('paper'), env)` (cached fused driver)",
+        f"{fused:.2f} s",
+        f"**{fused / limit:.2f}×** (target ≤ 3×)",
+    )
+    row(
+        "faithful",
+        "hand-fused limit: law, actuator bound, plant, sensing, nothing else (same final state)",
+        f"{limit:.2f} s",
+        "1",
+    )
+    row(
+        "faithful",
+        "step-by-step Python loop (`Uncompiled`, extrapolated from 5 s)",
+        f"{loop:.0f} s",
+        f"{loop / limit:.0f}×",
+    )
     done("faithful")
 
     table("pettingzoo", ["what", "setting", "result", "ratio"])
@@ -398,27 +447,58 @@ def _measure(args, sections: dict) -> None:
         name = next(v for v in ("simple_spread_v4", "simple_spread_v3") if importlib.util.find_spec(f"mpe2.{v}"))
         spread = importlib.import_module(f"mpe2.{name}")  # mpe2 1.2 renamed v3 to v4
         mpe = parallel_rate(lambda: spread.parallel_env(max_cycles=10**9), 3000, R)
-        row("pettingzoo", f"MPE2 {mpe2.__version__} {name} parallel_env.step", "3 agents", f"{mpe:,.0f} steps/s",
-            f"ours / MPE2 = {par / mpe:.2f}")
+        row(
+            "pettingzoo",
+            f"MPE2 {mpe2.__version__} {name} parallel_env.step",
+            "3 agents",
+            f"{mpe:,.0f} steps/s",
+            f"ours / MPE2 = {par / mpe:.2f}",
+        )
         for worlds in (8, 64):
             rows, r = sb3_rates(worlds, R, 20_000)
-            row("pettingzoo", "native SB3 VecEnv (FollowerVecEnv), env steps", f"{rows} rows",
-                f"{r['native']:,.0f} row-steps/s", f"native / SuperSuit = {r['native'] / r['supersuit']:.1f}")
-            row("pettingzoo", "SuperSuit pettingzoo_env_to_vec_env_v1 + concat_vec_envs_v1", f"{rows} rows",
-                f"{r['supersuit']:,.0f} row-steps/s", "")
-            row("pettingzoo", "PPO (MlpPolicy) training on the native VecEnv", f"{rows} rows",
-                f"{r['native_ppo']:,.0f} steps/s", f"{r['native_ppo'] / r['supersuit_ppo']:.1f}")
-            row("pettingzoo", "PPO (MlpPolicy) training on SuperSuit", f"{rows} rows",
-                f"{r['supersuit_ppo']:,.0f} steps/s", "")
+            row(
+                "pettingzoo",
+                "native SB3 VecEnv (FollowerVecEnv), env steps",
+                f"{rows} rows",
+                f"{r['native']:,.0f} row-steps/s",
+                f"native / SuperSuit = {r['native'] / r['supersuit']:.1f}",
+            )
+            row(
+                "pettingzoo",
+                "SuperSuit pettingzoo_env_to_vec_env_v1 + concat_vec_envs_v1",
+                f"{rows} rows",
+                f"{r['supersuit']:,.0f} row-steps/s",
+                "",
+            )
+            row(
+                "pettingzoo",
+                "PPO (MlpPolicy) training on the native VecEnv",
+                f"{rows} rows",
+                f"{r['native_ppo']:,.0f} steps/s",
+                f"{r['native_ppo'] / r['supersuit_ppo']:.1f}",
+            )
+            row(
+                "pettingzoo",
+                "PPO (MlpPolicy) training on SuperSuit",
+                f"{rows} rows",
+                f"{r['supersuit_ppo']:,.0f} steps/s",
+                "",
+            )
     done("pettingzoo")
 
     cold, warmup_s, warm = first_step_times(R)
     table("cold", ["what", "result"])
-    row("cold", f"first `parallel_env().reset(); step()` in a fresh process, empty numba cache (median of "
-        f"{min(R, 2)})", f"{cold:.1f} s")
+    row(
+        "cold",
+        f"first `parallel_env().reset(); step()` in a fresh process, empty numba cache (median of {min(R, 2)})",
+        f"{cold:.1f} s",
+    )
     row("cold", "`bearing warmup` on an empty cache (make runs it after installing; one run)", f"{warmup_s:.0f} s")
-    row("cold", "first `parallel_env().reset(); step()` in a fresh process after the warmup", f"{warm:.2f} s "
-        "(target ≤ 3 s)")
+    row(
+        "cold",
+        "first `parallel_env().reset(); step()` in a fresh process after the warmup",
+        f"{warm:.2f} s (target ≤ 3 s)",
+    )
     done("cold")
     done("profile", __import__("profile_step").table(R))
     done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2)))

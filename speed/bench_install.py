@@ -5,6 +5,7 @@
 The pip cache is whatever the machine has (warm after `make test`); the time includes creating the
 venv and upgrading pip. One run per extra; the machine is named in the output.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,8 +27,9 @@ def install(extra: str, where: Path) -> float:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
     subprocess.run(pip + ["--upgrade", "pip"], check=True)
-    subprocess.run(pip + ["-c", str(ROOT / "constraints.txt"), "-e", f"{ROOT}[{extra}]" if extra else str(ROOT)],
-                   check=True)
+    subprocess.run(
+        pip + ["-c", str(ROOT / "constraints.txt"), "-e", f"{ROOT}[{extra}]" if extra else str(ROOT)], check=True
+    )
     if extra in AFTER:
         subprocess.run(pip + ["--no-deps"] + AFTER[extra], check=True)
     return time.perf_counter() - t0
@@ -44,11 +46,22 @@ def main(argv=None) -> int:
             dt = install(extra, Path(tmp))
             rows.append((extra or "(base)", dt))
             print(f"{extra or '(base)'}: {dt:.0f} s", flush=True)
-    text = "\n".join(["# Install time per extra (`python speed/bench_install.py`)", "",
-                      f"Machine: {platform.machine()}, {platform.python_version()}, "
-                      f"{__import__('os').cpu_count()} cores; pip cache warm; one run each; a fresh venv per extra, "
-                      "creation and pip upgrade included.", "",
-                      "| extra | wall time (s) |", "|---|---:|"] + [f"| {e} | {t:.0f} |" for e, t in rows]) + "\n"
+    text = (
+        "\n".join(
+            [
+                "# Install time per extra (`python speed/bench_install.py`)",
+                "",
+                f"Machine: {platform.machine()}, {platform.python_version()}, "
+                f"{__import__('os').cpu_count()} cores; pip cache warm; one run each; a fresh venv per extra, "
+                "creation and pip upgrade included.",
+                "",
+                "| extra | wall time (s) |",
+                "|---|---:|",
+            ]
+            + [f"| {e} | {t:.0f} |" for e, t in rows]
+        )
+        + "\n"
+    )
     if args.out:
         sys.path.insert(0, str(ROOT))
         from bearing_env.io import write_text

@@ -7,6 +7,7 @@ and each file's size.
 
     python speed/bench_render.py            (prints a markdown table; make bench puts it in docs/performance.md)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -50,8 +51,10 @@ def export(frames: np.ndarray, suffix: str) -> tuple[float, int]:
 
 def table(repeats: int) -> list[str]:
     """The markdown table, one row per scenario, printed as it goes."""
-    lines = ["| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s "
-             "| GIF kB |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| scenario | d | followers | render frames/s | MP4 export frames/s | MP4 kB | GIF export frames/s | GIF kB |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     print("\n".join(lines), flush=True)
     for name in SCENARIOS:
         s = bearing_env.make_scenario(name)
@@ -59,8 +62,10 @@ def table(repeats: int) -> list[str]:
         fps, frames = statistics.median(r for r, _ in runs), runs[0][1]
         mp4 = [export(frames, ".mp4") for _ in range(repeats)]
         gif = [export(frames, ".gif") for _ in range(repeats)]
-        lines.append(f"| {name} | {s.d} | {s.n_f} | {fps:.0f} | {statistics.median(r for r, _ in mp4):.0f} | "
-                     f"{mp4[0][1] / 1e3:.0f} | {statistics.median(r for r, _ in gif):.0f} | {gif[0][1] / 1e3:.0f} |")
+        lines.append(
+            f"| {name} | {s.d} | {s.n_f} | {fps:.0f} | {statistics.median(r for r, _ in mp4):.0f} | "
+            f"{mp4[0][1] / 1e3:.0f} | {statistics.median(r for r, _ in gif):.0f} | {gif[0][1] / 1e3:.0f} |"
+        )
         print(lines[-1], flush=True)
     return lines
 

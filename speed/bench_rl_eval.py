@@ -8,6 +8,7 @@ Every figure is the median of --repeats timed runs, the rows of a scenario timed
 
     python speed/bench_rl_eval.py [--out docs/performance.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -86,11 +87,15 @@ def marl_line(repeats: int, scenario: str = "case2") -> str:
 
     t = job_seconds(scenario, repeats, ("pd-tuned", *MARL), ("step by step", _step_by_step))
     runs = {len(e.checkpoints()) for e in rl_entries() if e.name in MARL}
-    cells = [f"`{e}` {t[e]:.2f} s ({t[e] / t['pd-tuned']:.0f}×), step by step {t[e + ' (step by step)']:.2f} s"
-             for e in MARL]
-    return (f"The multi-agent actors (agents.foreign, the MLP in the fused rollout) on {scenario}, "
-            f"{'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes: " + "; ".join(cells)
-            + f"; `pd-tuned` {t['pd-tuned']:.2f} s. `python speed/bench_rl_eval.py`")
+    cells = [
+        f"`{e}` {t[e]:.2f} s ({t[e] / t['pd-tuned']:.0f}×), step by step {t[e + ' (step by step)']:.2f} s" for e in MARL
+    ]
+    return (
+        f"The multi-agent actors (agents.foreign, the MLP in the fused rollout) on {scenario}, "
+        f"{'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes: "
+        + "; ".join(cells)
+        + f"; `pd-tuned` {t['pd-tuned']:.2f} s. `python speed/bench_rl_eval.py`"
+    )
 
 
 def network_line(repeats: int, rows: int = 30, calls: int = 300) -> str:
@@ -122,12 +127,19 @@ def network_line(repeats: int, rows: int = 30, calls: int = 300) -> str:
     widths = [int(kernel.table[a:b, 0].sum()) for a, b in kernel.ranges[:2]]
     n_tanh = 3 * widths[0] + 2 * widths[1]  # phi's layers on each real slot, rho's twice (the centring term)
     t_in, t_out = np.random.default_rng(1).normal(0, 1.0, n_tanh * rows), np.empty(n_tanh * rows)
-    t = interleaved({"net": per_call(lambda: _set_actions(net, rows, out), calls),
-                     "tanh": per_call(lambda: tanhs(t_in, t_out, 1), calls)}, max(5, repeats))
+    t = interleaved(
+        {
+            "net": per_call(lambda: _set_actions(net, rows, out), calls),
+            "tanh": per_call(lambda: tanhs(t_in, t_out, 1), calls),
+        },
+        max(5, repeats),
+    )
     net_us, tanh_us = t["net"] / rows * 1e6, t["tanh"] / rows * 1e6
-    return (f"The network per follower-decision (shipped 2-D `rl:ppo-integral`, {rows} followers at once, 3 real "
-            f"slots): {net_us:.1f} µs, of which its {n_tanh} tanh {tanh_us:.1f} µs ({tanh_us / net_us:.0%}; "
-            f"{tanh_us / n_tanh * 1e3:.1f} ns each). `python speed/bench_rl_eval.py`")
+    return (
+        f"The network per follower-decision (shipped 2-D `rl:ppo-integral`, {rows} followers at once, 3 real "
+        f"slots): {net_us:.1f} µs, of which its {n_tanh} tanh {tanh_us:.1f} µs ({tanh_us / net_us:.0%}; "
+        f"{tanh_us / n_tanh * 1e3:.1f} ns each). `python speed/bench_rl_eval.py`"
+    )
 
 
 def _timed(fn, *args) -> float:
@@ -149,13 +161,17 @@ def table(repeats: int) -> list[str]:
 
     rl = {e.name: e for e in rl_entries() if e.name in ENTRIES}
     runs = {len([c for c in e.checkpoints() if c.name.startswith("d2_")]) for e in rl.values()}
-    lines = [MARK[0], f"One leaderboard job: an entry on one scenario's {len(SEEDS)} seeds with its audit (an `rl:` "
-             f"entry: {'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes, one per training "
-             f"seed); seconds, median of {repeats} runs timed in turns, on {machine()['cpu']}; in brackets the ratio "
-             "to `pd-tuned`'s job, and for an `rl:` entry that ratio per checkpoint (its job over its checkpoints: "
-             "what the same number of episodes costs). `python speed/bench_rl_eval.py [--out docs/performance.md]`",
-             "", "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
-             "|---|" + "---|" * (len(ENTRIES) + 1)]
+    lines = [
+        MARK[0],
+        f"One leaderboard job: an entry on one scenario's {len(SEEDS)} seeds with its audit (an `rl:` "
+        f"entry: {'/'.join(map(str, sorted(runs)))} checkpoints × {len(SEEDS)} episodes, one per training "
+        f"seed); seconds, median of {repeats} runs timed in turns, on {machine()['cpu']}; in brackets the ratio "
+        "to `pd-tuned`'s job, and for an `rl:` entry that ratio per checkpoint (its job over its checkpoints: "
+        "what the same number of episodes costs). `python speed/bench_rl_eval.py [--out docs/performance.md]`",
+        "",
+        "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
+        "|---|" + "---|" * (len(ENTRIES) + 1),
+    ]
     print("\n".join(lines), flush=True)
     for scenario in SCENARIOS:
         t = job_seconds(scenario, repeats, slow=("torch", _on_torch) if scenario in TORCH_SCENARIOS else None)
@@ -169,8 +185,11 @@ def table(repeats: int) -> list[str]:
             elif e != "pd-tuned":
                 cell += f" ({t[e] / base:.1f}×)"
             cells.append(cell)
-        torch_cells = ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES
-                                if e.startswith("rl:")) if scenario in TORCH_SCENARIOS else "not timed"
+        torch_cells = (
+            ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES if e.startswith("rl:"))
+            if scenario in TORCH_SCENARIOS
+            else "not timed"
+        )
         lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
         print(lines[-1], flush=True)
     lines += ["", marl_line(repeats)]

@@ -6,6 +6,7 @@ World-steps/s of ``env.rollout(steps)`` with random actions (TorchRL's own rand_
 
     python speed/bench_torchrl.py
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,8 +36,13 @@ def main(argv=None) -> int:
     wrapped = PettingZooWrapper(env=bearing_env.parallel_env("paper_case1"), use_mask=False)
     rows = [("PettingZooWrapper(parallel_env)", 1, rate(wrapped, 200, 1, args.repeats))]
     for B in (64, 1024):
-        rows.append((f"BearingTorchEnv(num_worlds={B})", B,
-                     rate(BearingTorchEnv("paper_case1", num_worlds=B), 100, B, args.repeats)))
+        rows.append(
+            (
+                f"BearingTorchEnv(num_worlds={B})",
+                B,
+                rate(BearingTorchEnv("paper_case1", num_worlds=B), 100, B, args.repeats),
+            )
+        )
     print(f"| TorchRL route | worlds | world-steps/s (median of {args.repeats}) |\n|---|---:|---:|")
     for name, B, r in rows:
         print(f"| {name} | {B} | {r:.3g} |")

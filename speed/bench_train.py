@@ -13,6 +13,7 @@ terms). Median of --repeats runs.
 
     python speed/bench_train.py
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,23 +36,42 @@ class Config(NamedTuple):
     num_worlds: int
 
 
-CONFIGS = [Config("mlp", "Case 1", None, 8), Config("mlp", "Case 1", None, 64),
-           Config("deepsets", "Case 1", None, 8), Config("deepsets", "Case 1", None, 64),
-           Config("deepsets", "shipped 2-D recipe (`make train`)", "default+2d+sampled", 2),
-           Config("deepsets", "shipped 3-D recipe (`make train`)", "default+3d", 4)]
+CONFIGS = [
+    Config("mlp", "Case 1", None, 8),
+    Config("mlp", "Case 1", None, 64),
+    Config("deepsets", "Case 1", None, 8),
+    Config("deepsets", "Case 1", None, 64),
+    Config("deepsets", "shipped 2-D recipe (`make train`)", "default+2d+sampled", 2),
+    Config("deepsets", "shipped 3-D recipe (`make train`)", "default+3d", 4),
+]
 
 
 def once(config: Config, steps: int, plain: bool = False) -> dict:
     """One timed training run; ``plain``: the deep-sets encoder computes its formula in full."""
-    kw = dict(policy=config.policy, normalize=config.policy == "mlp",
-              features="no_position" if config.policy == "deepsets" else "all", decision_period=0.05,
-              gamma_horizon=2.0, n_steps=128, n_epochs=5, reward="log")
+    kw = dict(
+        policy=config.policy,
+        normalize=config.policy == "mlp",
+        features="no_position" if config.policy == "deepsets" else "all",
+        decision_period=0.05,
+        gamma_horizon=2.0,
+        n_steps=128,
+        n_epochs=5,
+        reward="log",
+    )
     if config.suite is None:
-        tr = Trainer("ppo", "paper_case1", num_worlds=config.num_worlds, out="/tmp/bench_train_unused",
-                     horizon=30.0, **kw)
+        tr = Trainer(
+            "ppo", "paper_case1", num_worlds=config.num_worlds, out="/tmp/bench_train_unused", horizon=30.0, **kw
+        )
     else:
-        tr = Trainer("ppo", training_scenarios(suite=config.suite), num_worlds=config.num_worlds,
-                     out="/tmp/bench_train_unused", horizon=None, action_scale=20.0, **kw)
+        tr = Trainer(
+            "ppo",
+            training_scenarios(suite=config.suite),
+            num_worlds=config.num_worlds,
+            out="/tmp/bench_train_unused",
+            horizon=None,
+            action_scale=20.0,
+            **kw,
+        )
     if plain:
         for fx in tr.model.policy.modules():  # each module once, a shared extractor too
             if isinstance(fx, BearingSetExtractor):
@@ -68,6 +88,7 @@ def once(config: Config, steps: int, plain: bool = False) -> dict:
                 return fn(*a, **k)
             finally:
                 spent[key] += time.perf_counter() - t0
+
         return wrapper
 
     env.step_wait = timed(env.step_wait, "env")
@@ -77,23 +98,32 @@ def once(config: Config, steps: int, plain: bool = False) -> dict:
     model.learn(-(-steps // chunk) * chunk, progress_bar=False)
     wall = time.perf_counter() - t0
     done = model.num_timesteps
-    return {"steps_per_s": done / wall, "env": spent["env"] / wall, "update": spent["update"] / wall,
-            "other": 1 - (spent["env"] + spent["update"]) / wall, "calls": calls, "n_steps": model.n_steps,
-            "rows": model.n_envs}
+    return {
+        "steps_per_s": done / wall,
+        "env": spent["env"] / wall,
+        "update": spent["update"] / wall,
+        "other": 1 - (spent["env"] + spent["update"]) / wall,
+        "calls": calls,
+        "n_steps": model.n_steps,
+        "rows": model.n_envs,
+    }
 
 
 def table(steps: int, repeats: int, configs=CONFIGS) -> list[str]:
     """The markdown table (a heading line, then one row per configuration), printed as it goes."""
     torch.set_num_threads(1)  # as `bearing train --seeds` runs each seed
-    lines = [f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
-             f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), "
-             f"0.05 s decisions, evaluation off; {steps} steps per Case 1 run, one rollout and its update per "
-             f"shipped-recipe run; median of {repeats} runs (the shares are of the median run's wall time). The "
-             "shipped-recipe rows also with the encoder's formula computed in full (`plain_features`, what the "
-             "encoder computed before it skipped padded slots and shared its centring terms), timed in turns.", "",
-             "| policy | scenarios | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers "
-             "| steps/s, encoder in full | speed-up |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        f"Machine: {platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, torch "
+        f"{torch.__version__} on 1 thread; PPO (n_steps 128 per row, 5 epochs, batch rows × 128 / 4), "
+        f"0.05 s decisions, evaluation off; {steps} steps per Case 1 run, one rollout and its update per "
+        f"shipped-recipe run; median of {repeats} runs (the shares are of the median run's wall time). The "
+        "shipped-recipe rows also with the encoder's formula computed in full (`plain_features`, what the "
+        "encoder computed before it skipped padded slots and shared its centring terms), timed in turns.",
+        "",
+        "| policy | scenarios | rows | PPO steps/s | env | update (gradient epochs) | inference + buffers "
+        "| steps/s, encoder in full | speed-up |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     print("\n".join(lines), flush=True)
     for config in configs:
         runs, plain = [], []
@@ -107,16 +137,19 @@ def table(steps: int, repeats: int, configs=CONFIGS) -> list[str]:
         rate = statistics.median(r["steps_per_s"] for r in runs)
         before = statistics.median(r["steps_per_s"] for r in plain) if plain else None
         tail = f"{before:.3g} | {rate / before:.1f}×" if before else " | "
-        lines.append(f"| {config.policy} | {config.label} | {m['rows']} | {rate:.3g} | {m['env']:.0%} | "
-                     f"{m['update']:.0%} | {m['other']:.0%} | {tail} |")
+        lines.append(
+            f"| {config.policy} | {config.label} | {m['rows']} | {rate:.3g} | {m['env']:.0%} | "
+            f"{m['update']:.0%} | {m['other']:.0%} | {tail} |"
+        )
         print(lines[-1], flush=True)
     return lines
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--steps", type=int, default=50_000,
-                    help="environment steps per run (rounded up to whole rollouts)")
+    ap.add_argument(
+        "--steps", type=int, default=50_000, help="environment steps per run (rounded up to whole rollouts)"
+    )
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
     table(args.steps, args.repeats)

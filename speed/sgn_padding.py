@@ -6,6 +6,7 @@ timed in alternating order (paired ratios: a slow minute of a shared machine hit
 
     python speed/sgn_padding.py [--repeats 8]
 """
+
 from __future__ import annotations
 
 import functools
@@ -22,8 +23,11 @@ from baselines import make_baseline
 from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.rollout import rollout
 
-CASES = (("sampled-tuned", "case2_8khz", 10, None), ("sampled-tuned", "case2", 50, None),
-         ("smooth+projection-tuned", "rand2d_f3_8khz", 10, None))  # (entry, scenario, worlds, control steps
+CASES = (
+    ("sampled-tuned", "case2_8khz", 10, None),
+    ("sampled-tuned", "case2", 50, None),
+    ("smooth+projection-tuned", "rand2d_f3_8khz", 10, None),
+)  # (entry, scenario, worlds, control steps
 #                                                                     or None: whole episodes)
 
 
@@ -36,7 +40,7 @@ def _sgn3_all(x, eps):
 def _before_law():
     """adaptive_law with _sgn3_all in place of _sgn3, compiled here."""
     src = inspect.getsource(adaptive.adaptive_law.py_func)
-    src = src[src.index("def "):]
+    src = src[src.index("def ") :]
     calls = {"_sgn3(g_dot, prm.eps, d)": "_sgn3_all(g_dot, prm.eps)", "_sgn3(s, prm.eps, d)": "_sgn3_all(s, prm.eps)"}
     for new, old in calls.items():
         if src.count(new) != 1:
@@ -69,15 +73,20 @@ def timed_rollout(driver, entry: str, scenario: str, worlds: int, steps):
 
 def main(argv=None) -> None:
     args = paired_args(__doc__, 8, argv)
-    print("| entry | scenario | worlds | shipped / before, median of paired ratios | quartiles |\n"
-          "|---|---|---:|---:|---|")
+    print(
+        "| entry | scenario | worlds | shipped / before, median of paired ratios | quartiles |\n|---|---|---:|---:|---|"
+    )
     for entry, scenario, worlds, steps in CASES:
         runs = [timed_rollout(d, entry, scenario, worlds, steps) for d in (None, before)]  # also the warm-up
         if not np.array_equal(runs[0][1].position_error, runs[1][1].position_error):
             raise SystemExit(f"{entry} on {scenario}: the two laws ran different episodes")
-        ratio = paired_ratio(functools.partial(timed_rollout, None, entry, scenario, worlds, steps),
-                             functools.partial(timed_rollout, before, entry, scenario, worlds, steps), args.repeats)
+        ratio = paired_ratio(
+            functools.partial(timed_rollout, None, entry, scenario, worlds, steps),
+            functools.partial(timed_rollout, before, entry, scenario, worlds, steps),
+            args.repeats,
+        )
         print(f"| {entry} | {scenario} | {worlds} | {ratio} |", flush=True)
+
 
 if __name__ == "__main__":
     main()

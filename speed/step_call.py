@@ -6,6 +6,7 @@ of a shared machine hits both alike). The laws and the episodes are the same bit
 
     python speed/step_call.py [--repeats 40]
 """
+
 from __future__ import annotations
 
 import functools
@@ -20,8 +21,13 @@ from baselines.pid import pid_law
 from bearing_env.core.step import env_step, fused_rollout, step_world
 from bearing_env.rollout import rollout
 
-CASES = (("case2_8khz", 10, 3000), ("case2_8khz", 1, 20000), ("gen2d@1000000", 1, 3000), ("gen3d@1000000", 1, 3000),
-         ("case2", 50, 600))  # (scenario, worlds, control steps): the faithful track's batches and one world, the
+CASES = (
+    ("case2_8khz", 10, 3000),
+    ("case2_8khz", 1, 20000),
+    ("gen2d@1000000", 1, 3000),
+    ("gen3d@1000000", 1, 3000),
+    ("case2", 50, 600),
+)  # (scenario, worlds, control steps): the faithful track's batches and one world, the
 #                               distribution tracks' single episodes, case2's 50 seeds
 
 
@@ -59,9 +65,13 @@ def main(argv=None) -> None:
         print(f"compile {name}: {timed_rollout(driver, 'paper_case1', 1, 2)[0]:.1f} s", flush=True)
     print("\n| scenario | worlds | called / inlined, median of paired ratios | quartiles |\n|---|---:|---:|---|")
     for scenario, worlds, steps in CASES:
-        ratio = paired_ratio(functools.partial(timed_rollout, called, scenario, worlds, steps),
-                             functools.partial(timed_rollout, inlined, scenario, worlds, steps), args.repeats)
+        ratio = paired_ratio(
+            functools.partial(timed_rollout, called, scenario, worlds, steps),
+            functools.partial(timed_rollout, inlined, scenario, worlds, steps),
+            args.repeats,
+        )
         print(f"| {scenario} | {worlds} | {ratio} |", flush=True)
+
 
 if __name__ == "__main__":
     main()

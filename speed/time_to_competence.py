@@ -13,6 +13,7 @@ it never does) and until it comes within 0.1 decade of it (26 % in error), and w
 
     python speed/time_to_competence.py --after results/ttc --out docs/time_to_competence.png  (make time-to-competence)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,8 +28,9 @@ REFERENCES = ("pd-tuned", "sampled+prior-tuned")
 def curves(prefix: Path) -> list[list[dict]]:
     """The learning curves of every seed of a run: ``prefix/seed_K/learning_curve.csv`` (a `bearing
     train --seeds` folder) or ``prefix_seed_K_learning_curve.csv`` (the copies in docs/rl/ and speed/ttc_before/)."""
-    files = sorted(prefix.glob("seed_*/learning_curve.csv")) or \
-        sorted(prefix.parent.glob(f"{prefix.name}_seed_*_learning_curve.csv"))
+    files = sorted(prefix.glob("seed_*/learning_curve.csv")) or sorted(
+        prefix.parent.glob(f"{prefix.name}_seed_*_learning_curve.csv")
+    )
     if not files:
         raise SystemExit(f"no learning curves under {prefix}")
     return [[{k: float(v) for k, v in row.items()} for row in csv.DictReader(f.open())] for f in files]
@@ -56,6 +58,15 @@ def train_scenarios(before_config: Path, after: Path) -> list[str]:
     return want
 
 
+def train_args(run: str, before: Path = BEFORE) -> list[str]:
+    """The `bearing train` options that rerun ``run``'s kept curves on their split: its train scenarios
+    and worlds, read from ``before/RUN_config.json`` (the one record of them; `make time-to-competence`)."""
+    from bearing_env.io import load_json
+
+    config = load_json(before / f"{run}_config.json", what="checkpoint config")
+    return ["--scenario", *config["scenarios"], "--num-worlds", str(config["num_worlds"])]
+
+
 def references(names: list[str]) -> dict:
     from agents.train import evaluate
     from baselines import make_baseline
@@ -67,12 +78,31 @@ def references(names: list[str]) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--before", default=str(BEFORE), help="folder of the runs before the change, with "
-                    "RUN_config.json (default: speed/ttc_before/, the curves of the entries shipped before it)")
-    ap.add_argument("--after", required=True, help="folder of the runs after it (`make time-to-competence` "
-                    "trains them into results/ttc/)")
-    ap.add_argument("--out", required=True, help="figure to write (PNG)")
+    ap.add_argument(
+        "--before",
+        default=str(BEFORE),
+        help="folder of the runs before the change, with "
+        "RUN_config.json (default: speed/ttc_before/, the curves of the entries shipped before it)",
+    )
+    ap.add_argument(
+        "--after",
+        help="folder of the runs after it (`make time-to-competence` trains them into results/ttc/)",
+    )
+    ap.add_argument("--out", help="figure to write (PNG)")
+    ap.add_argument(
+        "--train-args",
+        metavar="RUN",
+        choices=[run for _, run in PANELS],
+        help="print the `bearing train` options of RUN's kept curves (train scenarios, worlds) and stop",
+    )
     args = ap.parse_args(argv)
+    if not args.train_args and not args.after:
+        ap.error("--after is required (the runs after the change)")
+    if args.train_args:
+        print(" ".join(train_args(args.train_args, Path(args.before))))
+        return 0
+    if not args.out:
+        ap.error("--out is required (the figure to write)")
 
     import matplotlib
 
@@ -82,20 +112,32 @@ def main(argv=None) -> int:
     from bearing_env.io import save_figure
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(12, 4.4), dpi=110)
-    print("| panel | run | seed | minutes to pd-tuned's validation objective | to within 0.1 decade of it "
-          "| best objective | wall time |")
+    print(
+        "| panel | run | seed | minutes to pd-tuned's validation objective | to within 0.1 decade of it "
+        "| best objective | wall time |"
+    )
     print("|---|---|---:|---:|---:|---:|---:|")
     for ax, (title, run) in zip(axes, PANELS):
         names = train_scenarios(Path(args.before) / f"{run}_config.json", Path(args.after) / run)
         ref = references(names)
         for label, folder, color in (("before", args.before, "tab:gray"), ("after", args.after, "tab:blue")):
             for k, curve in enumerate(curves(Path(folder) / run)):
-                ax.plot([r["wall_time_s"] / 60 for r in curve], [r["objective"] for r in curve], color=color,
-                        marker="o", ms=3, lw=1.2, alpha=0.85, label=label if k == 0 else None)
+                ax.plot(
+                    [r["wall_time_s"] / 60 for r in curve],
+                    [r["objective"] for r in curve],
+                    color=color,
+                    marker="o",
+                    ms=3,
+                    lw=1.2,
+                    alpha=0.85,
+                    label=label if k == 0 else None,
+                )
                 m, near = (minutes_to(curve, ref["pd-tuned"] + margin) for margin in (0.0, 0.1))
-                print(f"| {title} | {label} | {k} | {'never' if m is None else f'{m:.1f}'} | "
-                      f"{'never' if near is None else f'{near:.1f}'} | "
-                      f"{min(r['objective'] for r in curve):.3f} | {curve[-1]['wall_time_s'] / 60:.1f} min |")
+                print(
+                    f"| {title} | {label} | {k} | {'never' if m is None else f'{m:.1f}'} | "
+                    f"{'never' if near is None else f'{near:.1f}'} | "
+                    f"{min(r['objective'] for r in curve):.3f} | {curve[-1]['wall_time_s'] / 60:.1f} min |"
+                )
         for (name, value), style in zip(ref.items(), ("--", ":")):
             ax.axhline(value, color="tab:orange", ls=style, lw=1.2, label=f"{name} ({value:.2f})")
         ax.set_title(f"{title}: {len(names)} train scenarios ({', '.join(names[:3])}, ...)", fontsize=9)

@@ -1,5 +1,6 @@
 """Helpers of the speed scripts: medians of repeated runs, runs timed in turns, and the marked sections of
 docs/performance.md that a script rewrites on its own."""
+
 from __future__ import annotations
 
 import statistics
@@ -19,11 +20,13 @@ def median_time(fn, repeats: int) -> float:
 
 def per_call(fn, calls: int):
     """A runner for :func:`interleaved`: one batch of ``calls`` calls of fn → seconds per call."""
+
     def run():
         t0 = time.perf_counter()
         for _ in range(calls):
             fn()
         return (time.perf_counter() - t0) / calls
+
     return run
 
 

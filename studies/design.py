@@ -11,6 +11,7 @@ the most successes (ties: the smaller dead zone). The entry was then re-tuned wi
 
     python -m studies.design --out docs/design        (about 2 minutes on 2 cores)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,12 +30,17 @@ from studies.heldout import fresh_scenarios
 VALIDATION_SEED = 5_000_000
 CANDIDATES = (0.0, 0.005, 0.01, 0.02, 0.05)
 # sampled-tuned as `bearing tune --entry sampled` chose it with dead zone 0 (per-neighbour η̇ bound)
-STUDY_GAINS = {"k_p": 75.59212341545181, "k_v": 3.6028721982770153, "adaptation_gain": 74.33729426942257,
-               "k_s": 18.00827957502343}
+STUDY_GAINS = {
+    "k_p": 75.59212341545181,
+    "k_v": 3.6028721982770153,
+    "adaptation_gain": 74.33729426942257,
+    "k_s": 18.00827957502343,
+}
 
 
-def study(entry: str = "sampled", gains=STUDY_GAINS, formations: int = 20, candidates=CANDIDATES,
-          progress: bool = True) -> dict:
+def study(
+    entry: str = "sampled", gains=STUDY_GAINS, formations: int = 20, candidates=CANDIDATES, progress: bool = True
+) -> dict:
     from tqdm.auto import tqdm
 
     scenarios = fresh_scenarios(formations, VALIDATION_SEED, dims=(2,), n_f_range=(5, 11))
@@ -43,16 +49,29 @@ def study(entry: str = "sampled", gains=STUDY_GAINS, formations: int = 20, candi
     for dz in tqdm(candidates, desc="dead zone", disable=not progress):
         per = {}
         for s in scenarios:
-            r = rollout(make_baseline(entry, dead_zone=dz, **gains), VectorBearingEnv(s, num_worlds=len(seeds)),
-                        seed=seeds, record_every=100)
+            r = rollout(
+                make_baseline(entry, dead_zone=dz, **gains),
+                VectorBearingEnv(s, num_worlds=len(seeds)),
+                seed=seeds,
+                record_every=100,
+            )
             final = r.position_error[-1].max(axis=1)
             ok = succeeded(r)
             per[s.name] = {"success": int(ok.sum()), "median_final": float(np.median(final))}
-        out[dz] = {"success": sum(v["success"] for v in per.values()), "episodes": len(seeds) * len(scenarios),
-                   "per_formation": per}
+        out[dz] = {
+            "success": sum(v["success"] for v in per.values()),
+            "episodes": len(seeds) * len(scenarios),
+            "per_formation": per,
+        }
     best = max(candidates, key=lambda dz: (out[dz]["success"], -dz))
-    return {"entry": entry, "gains": dict(gains), "validation_seed": VALIDATION_SEED, "formations": formations,
-            "results": out, "chosen": best}
+    return {
+        "entry": entry,
+        "gains": dict(gains),
+        "validation_seed": VALIDATION_SEED,
+        "formations": formations,
+        "results": out,
+        "chosen": best,
+    }
 
 
 def main(argv=None) -> int:
@@ -61,12 +80,18 @@ def main(argv=None) -> int:
     ap.add_argument("--formations", type=int, default=20, help="validation formations (default %(default)s)")
     args = ap.parse_args(argv)
     res = study(formations=args.formations)
-    lines = ["# The sampled law's adaptation dead zone, chosen on validation formations", "",
-             f"Command: `python -m studies.design --out {args.out}`. {args.formations} 2-D formations from seeds "
-             f"{VALIDATION_SEED}+k, 10 starts each, 30 s at 100 Hz, entry `{res['entry']}`. Success = final position "
-             "error < 0.05 m without collision or divergence. Gains: "
-             + ", ".join(f"{k} {v:.3g}" for k, v in res["gains"].items()) + " (tuned with no dead zone).", "",
-             "| dead zone (m/s) | successes | of |", "|---:|---:|---:|"]
+    lines = [
+        "# The sampled law's adaptation dead zone, chosen on validation formations",
+        "",
+        f"Command: `python -m studies.design --out {args.out}`. {args.formations} 2-D formations from seeds "
+        f"{VALIDATION_SEED}+k, 10 starts each, 30 s at 100 Hz, entry `{res['entry']}`. Success = final position "
+        "error < 0.05 m without collision or divergence. Gains: "
+        + ", ".join(f"{k} {v:.3g}" for k, v in res["gains"].items())
+        + " (tuned with no dead zone).",
+        "",
+        "| dead zone (m/s) | successes | of |",
+        "|---:|---:|---:|",
+    ]
     lines += [f"| {dz:g} | {v['success']} | {v['episodes']} |" for dz, v in res["results"].items()]
     lines += ["", f"Chosen: {res['chosen']:g} m/s (most successes; ties go to the smaller dead zone)."]
     write_json(Path(args.out) / "dead_zone.json", res)

@@ -9,6 +9,7 @@ The track runs at the coarsest dt at which ``paper`` passes (``bearing_env.suite
 
     python -m studies.faithful_step --out docs/faithful_step      (about 2 minutes on 2 cores)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,10 +28,17 @@ STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
 
 def check(entries, dt: float, workers=None, progress: bool = True) -> dict:
     """step_check of ``entries`` on the faithful test scenarios at control period ``dt`` against dt/2."""
-    jobs = [Job(e, make_scenario(it.name, control_dt=dt, substeps=1), "faithful", it.seeds, it.name)
-            for e in entries for it in suite("default+faithful", "test")]
-    results = run_jobs(jobs + [refined(j) for j in jobs], workers=workers, progress=progress,
-                       desc=f"step {dt * 1e3:g} ms vs {dt * 5e2:g} ms")
+    jobs = [
+        Job(e, make_scenario(it.name, control_dt=dt, substeps=1), "faithful", it.seeds, it.name)
+        for e in entries
+        for it in suite("default+faithful", "test")
+    ]
+    results = run_jobs(
+        jobs + [refined(j) for j in jobs],
+        workers=workers,
+        progress=progress,
+        desc=f"step {dt * 1e3:g} ms vs {dt * 5e2:g} ms",
+    )
     return step_check([r for r in results if not r.get("refined")], [r for r in results if r.get("refined")])
 
 
@@ -43,26 +51,38 @@ def main(argv=None) -> int:
     checks = {dt: check(entries, dt, args.workers) for dt in STEPS}
     passing = [dt for dt in STEPS if checks[dt]["paper"]["passes"]]
     chosen = max(passing) if passing else None
-    lines = ["# The faithful track's step", "",
-             f"Command: `python -m studies.faithful_step --out {args.out}`. Each continuous-time law on the faithful "
-             "track's test scenarios and seeds at control period dt and at dt/2 (physics step = control period). "
-             f"Passes: every episode keeps its outcome and the median change of its RMS error is within "
-             f"{STEP_TOLERANCE:.0%}.", "",
-             "| law | " + " | ".join(f"{dt * 1e3:g} ms vs {dt * 5e2:g} ms" for dt in STEPS) + " |",
-             "|---|" + "---|" * len(STEPS)]
+    lines = [
+        "# The faithful track's step",
+        "",
+        f"Command: `python -m studies.faithful_step --out {args.out}`. Each continuous-time law on the faithful "
+        "track's test scenarios and seeds at control period dt and at dt/2 (physics step = control period). "
+        f"Passes: every episode keeps its outcome and the median change of its RMS error is within "
+        f"{STEP_TOLERANCE:.0%}.",
+        "",
+        "| law | " + " | ".join(f"{dt * 1e3:g} ms vs {dt * 5e2:g} ms" for dt in STEPS) + " |",
+        "|---|" + "---|" * len(STEPS),
+    ]
     for e in ENTRIES:
         cells = []
         for dt in STEPS:
             c = checks[dt][e]
-            cells.append(f"{'passes' if c['passes'] else '**fails**'}: {c['outcome_kept']}/{c['episodes']} outcomes "
-                         f"kept, median change {c['median_change']:.1%}")
+            cells.append(
+                f"{'passes' if c['passes'] else '**fails**'}: {c['outcome_kept']}/{c['episodes']} outcomes "
+                f"kept, median change {c['median_change']:.1%}"
+            )
         lines.append(f"| {e} | " + " | ".join(cells) + " |")
-    lines += ["", f"The coarsest step at which `paper` passes: {chosen * 1e3:g} ms." if chosen else
-              "`paper` passes at none of these steps.",
-              f"The suite's faithful track runs at {make_scenario('case1_8khz').control_dt * 1e3:g} ms."]
+    lines += [
+        "",
+        f"The coarsest step at which `paper` passes: {chosen * 1e3:g} ms."
+        if chosen
+        else "`paper` passes at none of these steps.",
+        f"The suite's faithful track runs at {make_scenario('case1_8khz').control_dt * 1e3:g} ms.",
+    ]
     out = Path(args.out)
-    write_json(out / "faithful_step.json", {"steps": list(STEPS), "checks": {str(dt): c for dt, c in checks.items()},
-                                            "coarsest_passing": chosen})
+    write_json(
+        out / "faithful_step.json",
+        {"steps": list(STEPS), "checks": {str(dt): c for dt, c in checks.items()}, "coarsest_passing": chosen},
+    )
     write_text(out / "faithful_step.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -14,6 +14,7 @@ succeeded least, with their size and leader motion.
 
     python -m studies.formation_gap --out docs/rl/formation_gap.md     (minutes on 2 cores)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,8 +42,10 @@ def _policies(entry: str) -> list:
 
     policies = [make() for e in all_entries() if e.name == entry for make in e.factories()]
     if not policies:
-        raise ValueError(f"unknown entry {entry!r}: not a registered entry (bearing leaderboard's names) nor a "
-                         "folder of bearing train outputs")
+        raise ValueError(
+            f"unknown entry {entry!r}: not a registered entry (bearing leaderboard's names) nor a "
+            "folder of bearing train outputs"
+        )
     return policies
 
 
@@ -74,8 +77,15 @@ def run_set(entry: str, dist: str, seen: bool, formations: int, episodes: int, o
             final += list(r.position_error[-1].max(axis=1))
         if row:  # no policy of this dimension: the set is left out
             success.append(float(np.mean(row)))
-    return {"entry": entry, "dist": dist, "seen": seen, "names": names, "success": success, "failures": fails,
-            "final": float(np.median(final)) if final else float("nan")}
+    return {
+        "entry": entry,
+        "dist": dist,
+        "seen": seen,
+        "names": names,
+        "success": success,
+        "failures": fails,
+        "final": float(np.median(final)) if final else float("nan"),
+    }
 
 
 def _describe(name: str) -> str:
@@ -86,39 +96,62 @@ def _describe(name: str) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--formations", type=int, default=16, help="formations per set (seen: the trained ones)")
     ap.add_argument("--episodes", type=int, default=5, help="episodes (start draws) per formation")
-    ap.add_argument("--offset", type=int, default=0,
-                    help="start at this formation of each set (e.g. 16: train formations a shipped entry never saw "
-                         "and a --formations 48 run did)")
-    ap.add_argument("--entries", nargs="+", default=list(ENTRIES), metavar="ENTRY",
-                    help="registered entries, or folders of bearing train outputs (every best.zip under one)")
+    ap.add_argument(
+        "--offset",
+        type=int,
+        default=0,
+        help="start at this formation of each set (e.g. 16: train formations a shipped entry never saw "
+        "and a --formations 48 run did)",
+    )
+    ap.add_argument(
+        "--entries",
+        nargs="+",
+        default=list(ENTRIES),
+        metavar="ENTRY",
+        help="registered entries, or folders of bearing train outputs (every best.zip under one)",
+    )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", help="also write the tables to this markdown file")
     args = ap.parse_args(argv)
     from bearing_env.io import write_text
 
-    tasks = [(e, dist, seen, args.formations, args.episodes, args.offset) for e in args.entries
-             for dist in DISTRIBUTIONS for seen in (True, False)]
+    tasks = [
+        (e, dist, seen, args.formations, args.episodes, args.offset)
+        for e in args.entries
+        for dist in DISTRIBUTIONS
+        for seen in (True, False)
+    ]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_set, *zip(*tasks)))
     first, last = args.offset, args.offset + args.formations - 1
-    lines = [f"Train formations {first}–{last} of each train distribution (seen by a run that trained on more than "
-             f"{last}; the shipped runs trained on 0–15) against test formations {first}–{last}, {args.episodes} "
-             "episodes each on the test seeds; an RL entry's success is the mean over its training seeds. "
-             "`python -m studies.formation_gap" + " ".join([""] + (argv if argv is not None else sys.argv[1:])) + "`",
-             "",
-             "| entry | distribution | formations | success [95 % CI over formations] | failures | "
-             "median final error (m) |", "|---|---|---|---|---:|---:|"]
+    lines = [
+        f"Train formations {first}–{last} of each train distribution (seen by a run that trained on more than "
+        f"{last}; the shipped runs trained on 0–15) against test formations {first}–{last}, {args.episodes} "
+        "episodes each on the test seeds; an RL entry's success is the mean over its training seeds. "
+        "`python -m studies.formation_gap" + " ".join([""] + (argv if argv is not None else sys.argv[1:])) + "`",
+        "",
+        "| entry | distribution | formations | success [95 % CI over formations] | failures | median final error (m) |",
+        "|---|---|---|---|---:|---:|",
+    ]
     results = [r for r in results if r["success"]]
     for r in results:
         mean, lo, hi = bootstrap_ci(r["success"])
-        lines.append(f"| {r['entry']} | {r['dist']} | {'train' if r['seen'] else 'test'} {first}–{last} | "
-                     f"{mean:.3f} [{lo:.2f}, {hi:.2f}] | {r['failures']} | {r['final']:.4f} |")
-    lines += ["", "The test formations the first entry succeeds least on:", "",
-              "| entry | formation | success | formation's size and leader motion |", "|---|---|---:|---|"]
+        lines.append(
+            f"| {r['entry']} | {r['dist']} | {'train' if r['seen'] else 'test'} {first}–{last} | "
+            f"{mean:.3f} [{lo:.2f}, {hi:.2f}] | {r['failures']} | {r['final']:.4f} |"
+        )
+    lines += [
+        "",
+        "The test formations the first entry succeeds least on:",
+        "",
+        "| entry | formation | success | formation's size and leader motion |",
+        "|---|---|---:|---|",
+    ]
     for r in results:
         if r["entry"] == args.entries[0] and not r["seen"]:
             for k in np.argsort(r["success"], kind="stable")[:5]:

@@ -13,6 +13,7 @@ that fit, and the median final position error of the worst follower.
 
     python -m studies.memory_probe sampled+prior-tuned agents/checkpoints/ppo-deepsets/d3_seed0.zip
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,22 +45,29 @@ def probe(policy, formations: int = 8) -> dict:
     z, w = np.concatenate(offset), np.concatenate(weight)
     slope, intercept = np.polyfit(w, z, 1)
     residual = z - (slope * w + intercept)
-    return {"offset": float(np.median(np.abs(z))), "slope_mm_per_n": 1e3 * float(slope),
-            "r2": float(1 - residual.var() / z.var()) if z.var() > 0 else 0.0,
-            "final_error": float(np.median(np.concatenate(final))), "followers": len(z),
-            "weights": (float(w.min()), float(w.max()))}
+    return {
+        "offset": float(np.median(np.abs(z))),
+        "slope_mm_per_n": 1e3 * float(slope),
+        "r2": float(1 - residual.var() / z.var()) if z.var() > 0 else 0.0,
+        "final_error": float(np.median(np.concatenate(final))),
+        "followers": len(z),
+        "weights": (float(w.min()), float(w.max())),
+    }
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("policies", nargs="+", metavar="POLICY", help="a registered baseline or a checkpoint .zip")
     ap.add_argument("--formations", type=int, default=8, help="formations of each 3-D train distribution")
     args = ap.parse_args(argv)
     from baselines import BASELINES, make_baseline
 
-    print("| policy | median \\|vertical offset\\| (m) | its slope on m g0 (mm/N) | R² | "
-          "median final position error (m) | followers (weights, N) |")
+    print(
+        "| policy | median \\|vertical offset\\| (m) | its slope on m g0 (mm/N) | R² | "
+        "median final position error (m) | followers (weights, N) |"
+    )
     print("|---|---:|---:|---:|---:|---|")
     for name in args.policies:
         if name in BASELINES:
@@ -69,8 +77,11 @@ def main(argv=None) -> int:
 
             policy = RLPolicy.load(name)
         p = probe(policy, args.formations)
-        print(f"| {name} | {p['offset']:.4f} | {p['slope_mm_per_n']:.2f} | {p['r2']:.2f} | {p['final_error']:.4f} | "
-              f"{p['followers']} ({p['weights'][0]:.1f}–{p['weights'][1]:.1f}) |", flush=True)
+        print(
+            f"| {name} | {p['offset']:.4f} | {p['slope_mm_per_n']:.2f} | {p['r2']:.2f} | {p['final_error']:.4f} | "
+            f"{p['followers']} ({p['weights'][0]:.1f}–{p['weights'][1]:.1f}) |",
+            flush=True,
+        )
     return 0
 
 

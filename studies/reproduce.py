@@ -5,6 +5,7 @@ with ``smooth+projection`` at 100 Hz (10 substeps of 1 ms); Case 1 for 100 s, Ca
 As in the paper, the input is not saturated (``u_max = NO_SATURATION``): a clip would hide the
 sampled-time divergence of the sgn law.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -43,20 +44,31 @@ def run(out: Path, seed: int = 0, quick: bool = False, progress: bool = True) ->
         record_every = max(1, int(round(0.01 / timing["control_dt"])))
         r = rollout(law, env, seed=seed, record_every=record_every, progress=progress)
         tag = f"{variant}_{timing['control_dt']:g}s"
-        files = formation_figure_panels(r, env.scenario, out, f"{fig}_{tag}_",
-                                        f"{scenario}, {variant}, control period {timing['control_dt']:g} s")
+        files = formation_figure_panels(
+            r, env.scenario, out, f"{fig}_{tag}_", f"{scenario}, {variant}, control period {timing['control_dt']:g} s"
+        )
         half = len(r.t) // 2
-        vel_after_5 = r.velocity_error[np.searchsorted(r.t, 5.0):, 0]
-        summary["runs"].append({
-            "figure": fig, "scenario": scenario, "variant": variant, "control_dt": timing["control_dt"],
-            "substeps": timing["substeps"], "horizon": horizon, "ended": str(r.reason[0]),
-            "end_time": float(r.steps[0] * timing["control_dt"]),
-            "position_error_at_10s": _at(r, 10.0), "position_error_final": float(r.position_error[-1, 0].max()),
-            "position_error_max_last_half": float(r.position_error[half:, 0].max()),
-            "velocity_error_max_after_5s": float(vel_after_5.max()) if len(vel_after_5) else None,
-            "velocity_error_final": float(r.velocity_error[-1, 0].max()),
-            "control_effort": float(r.effort[0].sum()), "theta_hat_final": law.theta_hat[0].tolist(),
-            "figures": files})
+        vel_after_5 = r.velocity_error[np.searchsorted(r.t, 5.0) :, 0]
+        summary["runs"].append(
+            {
+                "figure": fig,
+                "scenario": scenario,
+                "variant": variant,
+                "control_dt": timing["control_dt"],
+                "substeps": timing["substeps"],
+                "horizon": horizon,
+                "ended": str(r.reason[0]),
+                "end_time": float(r.steps[0] * timing["control_dt"]),
+                "position_error_at_10s": _at(r, 10.0),
+                "position_error_final": float(r.position_error[-1, 0].max()),
+                "position_error_max_last_half": float(r.position_error[half:, 0].max()),
+                "velocity_error_max_after_5s": float(vel_after_5.max()) if len(vel_after_5) else None,
+                "velocity_error_final": float(r.velocity_error[-1, 0].max()),
+                "control_effort": float(r.effort[0].sum()),
+                "theta_hat_final": law.theta_hat[0].tolist(),
+                "figures": files,
+            }
+        )
     write_json(out / "summary.json", summary)
     write_text(out / "summary.md", summary_markdown(summary))
     return summary
@@ -64,24 +76,37 @@ def run(out: Path, seed: int = 0, quick: bool = False, progress: bool = True) ->
 
 def summary_markdown(summary: dict) -> str:
     c1 = summary["certificates"]["paper_case1"]
-    lines = ["# Reproduction of Section IV", "",
-             "## Certificates (μ = 0.93, paper gains)", "",
-             "| scenario | λ_min(B*_ff) | λ̲(μ) | μ̄ | V̄(μ) | V(0) | s(0) | all conditions hold |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Reproduction of Section IV",
+        "",
+        "## Certificates (μ = 0.93, paper gains)",
+        "",
+        "| scenario | λ_min(B*_ff) | λ̲(μ) | μ̄ | V̄(μ) | V(0) | s(0) | all conditions hold |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name, c in summary["certificates"].items():
-        lines.append(f"| {name} | {c['lambda_min_Bff']:.5f} | {c['lambda_lower']:.5f} | {c['mu_bar']:.4f} | "
-                     f"{c['V_bar']:.5f} | {c['V0']:.5f} | {c['s0']:.4f} | {'yes' if c['holds'] else 'no'} |")
-    lines += ["", f"Paper (Case 1): λ̲(0.93) = 0.065, V̄ = 2.13, V(0) = 1.31; here {c1['lambda_lower']:.3f}, "
-              f"{c1['V_bar']:.2f}, {c1['V0']:.2f}.", "",
-              "## Runs (max over followers; no input saturation, as in the paper)", "",
-              "| fig | scenario | variant | control period (s) | ended | at (s) | pos. err @10 s | final pos. err | "
-              "max pos. err, last half | max vel. err after 5 s | effort ∫‖u‖² |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {name} | {c['lambda_min_Bff']:.5f} | {c['lambda_lower']:.5f} | {c['mu_bar']:.4f} | "
+            f"{c['V_bar']:.5f} | {c['V0']:.5f} | {c['s0']:.4f} | {'yes' if c['holds'] else 'no'} |"
+        )
+    lines += [
+        "",
+        f"Paper (Case 1): λ̲(0.93) = 0.065, V̄ = 2.13, V(0) = 1.31; here {c1['lambda_lower']:.3f}, "
+        f"{c1['V_bar']:.2f}, {c1['V0']:.2f}.",
+        "",
+        "## Runs (max over followers; no input saturation, as in the paper)",
+        "",
+        "| fig | scenario | variant | control period (s) | ended | at (s) | pos. err @10 s | final pos. err | "
+        "max pos. err, last half | max vel. err after 5 s | effort ∫‖u‖² |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in summary["runs"]:
         vel = "–" if r["velocity_error_max_after_5s"] is None else f"{r['velocity_error_max_after_5s']:.2e}"
-        lines.append(f"| {r['figure']} | {r['scenario']} | {r['variant']} | {r['control_dt']:g} | {r['ended']} | "
-                     f"{r['end_time']:.2f} | {r['position_error_at_10s']:.4f} | {r['position_error_final']:.2e} | "
-                     f"{r['position_error_max_last_half']:.2e} | {vel} | {r['control_effort']:.3g} |")
+        lines.append(
+            f"| {r['figure']} | {r['scenario']} | {r['variant']} | {r['control_dt']:g} | {r['ended']} | "
+            f"{r['end_time']:.2f} | {r['position_error_at_10s']:.4f} | {r['position_error_final']:.2e} | "
+            f"{r['position_error_max_last_half']:.2e} | {vel} | {r['control_effort']:.3g} |"
+        )
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for r in summary["runs"] for f in r["figures"]), ""]
     return "\n".join(lines)
 

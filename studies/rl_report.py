@@ -7,6 +7,7 @@ test scenario per training seed (the spread over seeds); the targets of the RL i
 against the leaderboard's own CIs (95 %, two-level: episodes within scenario, then training seeds); and a figure of the
 learning curves. Nothing here is typed in by hand.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,8 +20,11 @@ from bearing_env.io import save_figure, write_text
 from bearing_env.scoring import row_failed
 
 ROOT = Path(__file__).resolve().parent.parent
-RESIDUAL_BASES = {"rl:residual-pd": "pd-tuned", "rl:residual-sampled": "sampled-tuned",
-                  "rl:residual-prior": "sampled+prior-tuned"}
+RESIDUAL_BASES = {
+    "rl:residual-pd": "pd-tuned",
+    "rl:residual-sampled": "sampled-tuned",
+    "rl:residual-prior": "sampled+prior-tuned",
+}
 SCRATCH = ("rl:ppo-deepsets", "rl:ppo-integral")  # the from-scratch entries (no base), memoryless and with memory
 
 
@@ -33,16 +37,20 @@ def _ci(c):
 
 
 def training_table(training: Path) -> list[str]:
-    out = ["| run | seed | steps | wall time (s) | selected at | validation log10 RMS | success | failures |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    out = [
+        "| run | seed | steps | wall time (s) | selected at | validation log10 RMS | success | failures |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for f in sorted(training.glob("*_seeds.json")):
         run = f.name.removesuffix("_seeds.json")
         summary = json.loads(f.read_text())
         for r in summary["seeds"]:
             curve = training / f"{run}_seed_{r['seed']}_learning_curve.csv"
             steps = int(np.loadtxt(curve, delimiter=",", skiprows=1, ndmin=2)[-1, -2]) if curve.exists() else None
-            out.append(f"| {run} | {r['seed']} | {steps if steps is not None else '–'} | {r['wall_time_s']:.0f} | "
-                       f"{r['timesteps']} | {r['objective']:.3f} | {r['success_rate']:.2f} | {r['failure_rate']:.2f} |")
+            out.append(
+                f"| {run} | {r['seed']} | {steps if steps is not None else '–'} | {r['wall_time_s']:.0f} | "
+                f"{r['timesteps']} | {r['objective']:.3f} | {r['success_rate']:.2f} | {r['failure_rate']:.2f} |"
+            )
         o = summary["objective"]
         out.append(f"| {run} | mean ± sd | | | | {o['mean']:.3f} ± {o['std']:.3f} | | |")
     return out
@@ -50,8 +58,11 @@ def training_table(training: Path) -> list[str]:
 
 def marl_table(checkpoints: Path) -> list[str]:
     """The BenchMARL runs shipped by ``make train-marl`` (agents/checkpoints/NAME/d2_seedK.json's ``training``)."""
-    out = ["| entry | critic | seed | frames | episodes | wall time (s) | selected at (frames) | validation log10 RMS "
-           "| success | failures |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    out = [
+        "| entry | critic | seed | frames | episodes | wall time (s) | selected at (frames) | validation log10 RMS "
+        "| success | failures |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     from agents.foreign import read_config
 
     for folder in sorted(p for p in checkpoints.iterdir() if p.is_dir() and any(p.glob("*.pt"))):
@@ -62,12 +73,16 @@ def marl_table(checkpoints: Path) -> list[str]:
                 continue
             ev = r["evaluation"]
             objectives.append(ev["objective"])
-            out.append(f"| rl:{folder.name} | {r['critic']} | {r['seed']} | {r['frames']} | {r['episodes']:.0f} | "
-                       f"{r['wall_time_s']:.0f} | {r['frames_selected']} | {ev['objective']:.3f} | "
-                       f"{ev['success_rate']:.2f} | {ev['failure_rate']:.2f} |")
+            out.append(
+                f"| rl:{folder.name} | {r['critic']} | {r['seed']} | {r['frames']} | {r['episodes']:.0f} | "
+                f"{r['wall_time_s']:.0f} | {r['frames_selected']} | {ev['objective']:.3f} | "
+                f"{ev['success_rate']:.2f} | {ev['failure_rate']:.2f} |"
+            )
         if objectives:
-            out.append(f"| rl:{folder.name} | mean ± sd | | | | | | {np.mean(objectives):.3f} ± "
-                       f"{np.std(objectives, ddof=1) if len(objectives) > 1 else 0.0:.3f} | | |")
+            out.append(
+                f"| rl:{folder.name} | mean ± sd | | | | | | {np.mean(objectives):.3f} ± "
+                f"{np.std(objectives, ddof=1) if len(objectives) > 1 else 0.0:.3f} | | |"
+            )
     return out if len(out) > 2 else []
 
 
@@ -86,8 +101,9 @@ def per_seed_table(episodes: list[dict]) -> list[str]:
                     cells.append("×")
                     continue
                 fail = np.mean([row_failed(r) for r in rows])
-                cells.append(f"{np.mean([r['rms_position_error'] for r in rows]):.3g}"
-                             + (f" ({fail:.0%} fail)" if fail else ""))
+                cells.append(
+                    f"{np.mean([r['rms_position_error'] for r in rows]):.3g}" + (f" ({fail:.0%} fail)" if fail else "")
+                )
             out.append(f"| {name} | {k} | " + " | ".join(cells) + " |")
     return out
 
@@ -113,11 +129,14 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
             cells.append(f"`{entry}` {d}-D {_fmt(rates[-1])} of {len(mine)} (episode, training seed) pairs")
         met = met or (bool(rates) and all(r is not None and r >= 0.95 for r in rates))  # one entry, both dimensions
     verdict["scratch_success_2d"] = verdict["scratch_success_3d"] = met
-    out += ["**From-scratch success on the generalisation track** (target ≥ 95 % in 2-D and 3-D for one "
-            "entry): " + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
-            "", "| track | best RL entry | kind | its RMS IQM (m) | best analytic entry | its RMS IQM (m) "
-            "| IQM ratio (≤ 1.2) | paired ratio of errors [95 % CI] | ahead (CI below 1) |",
-            "|---|---|---|---:|---|---:|---:|---:|---|"]
+    out += [
+        "**From-scratch success on the generalisation track** (target ≥ 95 % in 2-D and 3-D for one "
+        "entry): " + "; ".join(cells) + f". **{'Met' if met else 'Not met'}.**",
+        "",
+        "| track | best RL entry | kind | its RMS IQM (m) | best analytic entry | its RMS IQM (m) "
+        "| IQM ratio (≤ 1.2) | paired ratio of errors [95 % CI] | ahead (CI below 1) |",
+        "|---|---|---|---:|---|---:|---:|---:|---|",
+    ]
     residuals = set(board.get("residuals") or RESIDUAL_BASES)
     within, ahead, residual_ahead = [], [], []
     for track in dict.fromkeys(v["track"] for v in board["per_track"].values()):
@@ -127,43 +146,59 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
             continue  # a track RL entries do not run on (benchmark.jobs.TRACK_KINDS: faithful, continuous time)
         b = analytic[0]
         for kind in ("from scratch", "residual"):
-            rl = [v for v in order
-                  if v["entry"].startswith("rl:") and (v["entry"] in residuals) == (kind == "residual")]
+            rl = [
+                v for v in order if v["entry"].startswith("rl:") and (v["entry"] in residuals) == (kind == "residual")
+            ]
             if not rl:
-                out.append(f"| {track} | none acts on every scenario of the track | {kind} | | {b['entry']} | "
-                           f"{_ci(b['rms_position_error_iqm'])} | | | |")
+                out.append(
+                    f"| {track} | none acts on every scenario of the track | {kind} | | {b['entry']} | "
+                    f"{_ci(b['rms_position_error_iqm'])} | | | |"
+                )
                 within += [False] if kind == "from scratch" else []
                 continue
             a = rl[0]
             ratio = a["rms_position_error_iqm"][0] / b["rms_position_error_iqm"][0]
-            pair = next((p for p in board.get("versus_best_analytic", {}).get(track, []) if p["entry"] == a["entry"]),
-                        None)
+            pair = next(
+                (p for p in board.get("versus_best_analytic", {}).get(track, []) if p["entry"] == a["entry"]), None
+            )
             is_ahead = pair is not None and pair["ratio"][2] < 1.0
             if kind == "from scratch":
                 within.append(ratio <= 1.2)
                 ahead.append(is_ahead)
             else:
                 residual_ahead.append(is_ahead)
-            out.append(f"| {track} | {a['entry']} | {kind} | {_ci(a['rms_position_error_iqm'])} | {b['entry']} | "
-                       f"{_ci(b['rms_position_error_iqm'])} | {ratio:.2f} | {_ci(pair['ratio']) if pair else '–'} | "
-                       f"{'yes' if is_ahead else 'no'} |")
+            out.append(
+                f"| {track} | {a['entry']} | {kind} | {_ci(a['rms_position_error_iqm'])} | {b['entry']} | "
+                f"{_ci(b['rms_position_error_iqm'])} | {ratio:.2f} | {_ci(pair['ratio']) if pair else '–'} | "
+                f"{'yes' if is_ahead else 'no'} |"
+            )
     verdict["within_1.2_every_track"], verdict["ahead_on_a_track"] = bool(within) and all(within), any(ahead)
     verdict["residual_ahead_on_a_track"] = any(residual_ahead)
-    out += ["", "**Verdicts under every view** (benchmark.views; the leaderboard's track sections give each view's "
-            "paired estimate): the best RL entry learned from scratch and the best residual, each against the "
-            "track's best analytic entry.", ""]
+    out += [
+        "",
+        "**Verdicts under every view** (benchmark.views; the leaderboard's track sections give each view's "
+        "paired estimate): the best RL entry learned from scratch and the best residual, each against the "
+        "track's best analytic entry.",
+        "",
+    ]
     out += [f"- {track}, {statement(line)}" for track, lines in board.get("verdicts", {}).items() for line in lines]
     said = {k: "met" if verdict[k] else "not met" for k in ("within_1.2_every_track", "ahead_on_a_track")}
-    out += ["", f"From scratch (no residual), within 1.2× on every track: **{said['within_1.2_every_track']}**; "
-            f"ahead with a paired CI excluding 1 on at least one track: **{said['ahead_on_a_track']}**; a residual "
-            f"ahead on at least one track: **{'met' if verdict['residual_ahead_on_a_track'] else 'not met'}** "
-            "(the analytic entries were tuned on the train split, which holds every rate of the tracks: 8 kHz, "
-            "100 Hz, 20 Hz).", ""]
+    out += [
+        "",
+        f"From scratch (no residual), within 1.2× on every track: **{said['within_1.2_every_track']}**; "
+        f"ahead with a paired CI excluding 1 on at least one track: **{said['ahead_on_a_track']}**; a residual "
+        f"ahead on at least one track: **{'met' if verdict['residual_ahead_on_a_track'] else 'not met'}** "
+        "(the analytic entries were tuned on the train split, which holds every rate of the tracks: 8 kHz, "
+        "100 Hz, 20 Hz).",
+        "",
+    ]
     per_scenario = board["per_scenario"]
     # residuals: ahead of the base on a stress scenario, CIs apart, never more failures
     for entry, base in RESIDUAL_BASES.items():
-        rows = ["| scenario | " + f"{entry} RMS IQM | {base} RMS IQM | CIs apart, better | failures (entry / base) |",
-                "|---|---:|---:|---|---|"]
+        rows = [
+            "| scenario | " + f"{entry} RMS IQM | {base} RMS IQM | CIs apart, better | failures (entry / base) |",
+            "|---|---:|---:|---|---|",
+        ]
         wins, worse_fail = [], []
         for v in per_scenario.values():
             if v["entry"] != entry:
@@ -176,17 +211,26 @@ def targets(board: dict, episodes: list[dict]) -> tuple[list[str], dict]:
                 worse_fail.append(v["scenario"])
             if v["track"] == "stress" and apart:
                 wins.append(v["scenario"])
-            rows.append(f"| {v['scenario']} ({v['track']}) | {_ci(v['rms_position_error_iqm'])} | "
-                        f"{_ci(b['rms_position_error_iqm'])} | {'yes' if apart else 'no'} | "
-                        f"{v['failure_rate']:.0%} / {b['failure_rate']:.0%} |")
+            rows.append(
+                f"| {v['scenario']} ({v['track']}) | {_ci(v['rms_position_error_iqm'])} | "
+                f"{_ci(b['rms_position_error_iqm'])} | {'yes' if apart else 'no'} | "
+                f"{v['failure_rate']:.0%} / {b['failure_rate']:.0%} |"
+            )
         if len(rows) == 2:
             continue
         ok = bool(wins) and not worse_fail
         verdict[entry] = ok
-        out += [f"**Residual** `{entry}` on `{base}`: ahead with non-overlapping 95 % CIs on stress scenario(s) "
+        out += (
+            [
+                f"**Residual** `{entry}` on `{base}`: ahead with non-overlapping 95 % CIs on stress scenario(s) "
                 f"{', '.join(wins) or 'none'}; a higher failure rate than its base on "
                 f"{', '.join(worse_fail) or 'no scenario'}. "
-                f"**{'Met' if ok else 'Not met'}.**", ""] + rows + [""]
+                f"**{'Met' if ok else 'Not met'}.**",
+                "",
+            ]
+            + rows
+            + [""]
+        )
     return out, verdict
 
 
@@ -202,10 +246,13 @@ def speed_table(query: str = "default+2d+sampled") -> list[str]:
 
     train = {it.name: top(it.name) for it in suite(query, "train")}
     reach = max(v for _, v in train.values())
-    out = [f"Train split `{query}`: {len(train)} scenarios, horizons "
-           f"{sorted({h for h, _ in train.values()})} s, leader speeds up to {reach:.3f} m/s.", "",
-           "| test scenario | horizon (s) | max leader speed (m/s) | inside the training range |",
-           "|---|---:|---:|---|"]
+    out = [
+        f"Train split `{query}`: {len(train)} scenarios, horizons "
+        f"{sorted({h for h, _ in train.values()})} s, leader speeds up to {reach:.3f} m/s.",
+        "",
+        "| test scenario | horizon (s) | max leader speed (m/s) | inside the training range |",
+        "|---|---:|---:|---|",
+    ]
     for it in suite(query, "test"):
         h, v = top(it.name)
         out.append(f"| {it.name} | {h:g} | {v:.3f} | {'yes' if v <= reach + 1e-9 else 'no (out of distribution)'} |")
@@ -251,7 +298,7 @@ def curves_figure(training: Path, out: Path) -> Path | None:
     cols = min(4, len(runs))
     rows = -(-len(runs) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), dpi=110, squeeze=False, sharey=True)
-    for ax in axes.flat[len(runs):]:
+    for ax in axes.flat[len(runs) :]:
         ax.set_visible(False)
     for ax, run in zip(axes.flat, runs):
         _band(ax, _curves(training, run), "tab:blue", "validation")
@@ -298,8 +345,15 @@ def tuning_curve(entry: str, scenarios: list[str], d: int) -> tuple[list[int], l
 def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Path | None:
     """From-scratch RL and the analytic tunings on one plot per dimension: validation objective
     against episodes (agents.budget.episodes_played, :func:`tuning_curve`)."""
-    panels = [(d, _curves(training, f"ppo-deepsets-d{d}"), checkpoints / "ppo-deepsets" / f"d{d}_seed0.json",
-               _curves(training, f"ppo-integral-d{d}")) for d in (2, 3)]
+    panels = [
+        (
+            d,
+            _curves(training, f"ppo-deepsets-d{d}"),
+            checkpoints / "ppo-deepsets" / f"d{d}_seed0.json",
+            _curves(training, f"ppo-integral-d{d}"),
+        )
+        for d in (2, 3)
+    ]
     panels = [p for p in panels if p[1] and p[2].exists()]
     if not panels:
         return None
@@ -321,14 +375,18 @@ def sample_efficiency_figure(training: Path, checkpoints: Path, out: Path) -> Pa
             xs, ys = tuning_curve(entry, config["scenarios"], d)
             ax.step(xs, ys, where="post", color=color, lw=1.4, label=f"{entry}: optuna TPE, best so far")
         ax.set_xscale("log")
-        ax.set_title(f"{d}-D: validation seeds {VALIDATION_SEEDS[0]}-{VALIDATION_SEEDS[-1]} of the "
-                     f"{len(config['scenarios'])} train scenarios", fontsize=9)
+        ax.set_title(
+            f"{d}-D: validation seeds {VALIDATION_SEEDS[0]}-{VALIDATION_SEEDS[-1]} of the "
+            f"{len(config['scenarios'])} train scenarios",
+            fontsize=9,
+        )
         ax.set_xlabel("episodes played (RL: world-episodes of full length; tuning: every trial's train split)")
         ax.set_ylabel("validation: mean log10 RMS position error (m)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle("Sample efficiency: learned and tuned entries on the same validation episodes (lower is better)",
-                 fontsize=10)
+    fig.suptitle(
+        "Sample efficiency: learned and tuned entries on the same validation episodes (lower is better)", fontsize=10
+    )
     fig.tight_layout()
     path = out / "sample_efficiency.png"
     save_figure(fig, path)
@@ -342,22 +400,55 @@ def report(leaderboard: Path, training: Path, out: Path, checkpoints: Path = ROO
     lines, verdict = targets(board, episodes)
     fig = curves_figure(training, out)
     efficiency = sample_efficiency_figure(training, checkpoints, out)
-    text = ["# RL entries: training and targets (generated by `python -m studies.rl_report`)", "",
-            f"Leaderboard: `{board['meta']['command']}` ({board['meta']['episodes']} episodes). "
-            "CIs: 95 %, a two-level stratified bootstrap (test episodes within each scenario, then the entry's "
-            "training seeds).", "",
-            "## Targets", "", *lines,
-            "## Training runs (`make train`; validation = seeds 10000-10004 of every train scenario)", "",
-            *training_table(training), "",
-            *(["## Multi-agent runs (`make train-marl`: BenchMARL on the nominal track's train scenario; validation = "
-               "seeds 10000-10004 of its train split)", "", *marl, ""] if (marl := marl_table(checkpoints)) else []),
-            "## What the training episodes cover", "", *speed_table(),
-            "", "## RMS position error (m) per test scenario and training seed", "", *per_seed_table(episodes), "",
-            *([f"![learning curves]({fig.name})", ""] if fig else []),
-            *(["## Sample efficiency", "", "Validation objective against episodes played, from-scratch PPO "
-               "(every seed) beside the analytic entries' optuna tuning (best gains so far after each trial, "
-               "evaluated on the same validation episodes).", "", f"![sample efficiency]({efficiency.name})", ""]
-              if efficiency else [])]
+    text = [
+        "# RL entries: training and targets (generated by `python -m studies.rl_report`)",
+        "",
+        f"Leaderboard: `{board['meta']['command']}` ({board['meta']['episodes']} episodes). "
+        "CIs: 95 %, a two-level stratified bootstrap (test episodes within each scenario, then the entry's "
+        "training seeds).",
+        "",
+        "## Targets",
+        "",
+        *lines,
+        "## Training runs (`make train`; validation = seeds 10000-10004 of every train scenario)",
+        "",
+        *training_table(training),
+        "",
+        *(
+            [
+                "## Multi-agent runs (`make train-marl`: BenchMARL on the nominal track's train scenario; validation = "
+                "seeds 10000-10004 of its train split)",
+                "",
+                *marl,
+                "",
+            ]
+            if (marl := marl_table(checkpoints))
+            else []
+        ),
+        "## What the training episodes cover",
+        "",
+        *speed_table(),
+        "",
+        "## RMS position error (m) per test scenario and training seed",
+        "",
+        *per_seed_table(episodes),
+        "",
+        *([f"![learning curves]({fig.name})", ""] if fig else []),
+        *(
+            [
+                "## Sample efficiency",
+                "",
+                "Validation objective against episodes played, from-scratch PPO "
+                "(every seed) beside the analytic entries' optuna tuning (best gains so far after each trial, "
+                "evaluated on the same validation episodes).",
+                "",
+                f"![sample efficiency]({efficiency.name})",
+                "",
+            ]
+            if efficiency
+            else []
+        ),
+    ]
     write_text(out / "report.md", "\n".join(text))
     return verdict
 

@@ -5,6 +5,7 @@ residual entries told apart by their checkpoints' ``base``), so two pages can be
 
     python -m studies.verdicts docs/leaderboard              (about a minute on 2 cores)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,8 +42,11 @@ def report(verdicts: dict) -> str:
     for track, found in verdicts.items():
         for line in found:
             lines.append(f"- {track}, {statement(line)}.")
-            lines += [f"    - {'**' if name in line['reversed_by'] else ''}{name}: {text(name, v)}"
-                      f"{'**' if name in line['reversed_by'] else ''}" for name, v in line["views"].items()]
+            lines += [
+                f"    - {'**' if name in line['reversed_by'] else ''}{name}: {text(name, v)}"
+                f"{'**' if name in line['reversed_by'] else ''}"
+                for name, v in line["views"].items()
+            ]
     return "\n".join(lines) + "\n"
 
 

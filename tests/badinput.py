@@ -11,6 +11,7 @@ process (so a hang or a crash is seen as one, not taken for a refusal) and count
     hang      still running after ``--timeout`` seconds
     crash     killed by a signal (a segfault)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -188,7 +189,7 @@ class Case:
     entry: str
     code: str
     match: str
-    needs: str = ""      # an optional module the case needs (skipped without it)
+    needs: str = ""  # an optional module the case needs (skipped without it)
 
 
 C = Case
@@ -234,17 +235,22 @@ CASES: list[Case] = [
     C("VectorBearingEnv.reset", "VectorBearingEnv(num_worlds=2).reset(seed=[1, 2.5])", r"seed\[k\] must be an integer"),
     C("VectorBearingEnv.reset", "VectorBearingEnv(num_worlds=2).reset(seed=[1, 2, 3])", "got 3 seeds for 2 worlds"),
     C("VectorBearingEnv.reset", "VectorBearingEnv().reset(options={'leader_positions': 0})", "unknown reset option"),
-    C("VectorBearingEnv.reset", "VectorBearingEnv().reset(options={'follower_positions': np.zeros((3, 2))})",
-      "coincide"),
+    C(
+        "VectorBearingEnv.reset",
+        "VectorBearingEnv().reset(options={'follower_positions': np.zeros((3, 2))})",
+        "coincide",
+    ),
     C("VectorBearingEnv.reset_worlds", "reset(num_worlds=2).reset_worlds([0.9])", "integer indices or a boolean mask"),
     C("VectorBearingEnv.reset_worlds", "reset(num_worlds=2).reset_worlds([2])", r"must be in 0\.\.1"),
     C("VectorBearingEnv.reset_worlds", "reset(num_worlds=2).reset_worlds([True])", "boolean mask must have shape"),
     C("VectorBearingEnv.step", "VectorBearingEnv().step(np.zeros((1, 3, 2)))", "never reset"),
     C("VectorBearingEnv.render", "reset(num_worlds=2).render(2)", r"world must be in 0\.\.1"),
     C("ParallelEnv.render", "parallel_env(render_mode='rgb_array').render('human')", "render_mode='rgb_array'"),
-    C("save_video",
-      "__import__('bearing_env.video').video.save_video(np.zeros((2, 8, 8, 3), np.uint8), TMP / 'a.avi')",
-      "must end in .mp4 or .gif"),
+    C(
+        "save_video",
+        "__import__('bearing_env.video').video.save_video(np.zeros((2, 8, 8, 3), np.uint8), TMP / 'a.avi')",
+        "must end in .mp4 or .gif",
+    ),
     C("VectorBearingEnv.step", "reset().step(np.full((1, 3, 2), NAN))", "NaN or inf"),
     C("VectorBearingEnv.step", "reset().step(np.zeros((1, 3, 3)))", "expected shape"),
     C("VectorBearingEnv.step", "reset().step(np.zeros((1, 3, 2), complex))", "dtype"),
@@ -260,8 +266,11 @@ CASES: list[Case] = [
     C("Scenario", "make_scenario('paper_case1', edges=PAPER_EDGES[:3] + ((3, 4),))", "not bearing-rigid|disconnected"),
     C("Scenario", "make_scenario('paper_case1', edges=((0, 1), (1, 2), (3, 4), (4, 5), (3, 5)))", "disconnected"),
     C("Scenario", "make_scenario('paper_case1', p_f0=((0.0, 0.0),))", "p_f0 must have shape"),
-    C("Scenario", "make_scenario('paper_case1', p_f0=((0.0, 3.0), (1.0, 1.0), (2.0, 2.0)))",
-      "closer than collision_distance"),
+    C(
+        "Scenario",
+        "make_scenario('paper_case1', p_f0=((0.0, 3.0), (1.0, 1.0), (2.0, 2.0)))",
+        "closer than collision_distance",
+    ),
     C("Scenario", "make_scenario('paper_case1', gains=1)", "unknown scenario field"),
     C("Scenario", "make_scenario('paper_case1', u_max=1e300)", "u_max must fit a float32"),
     C("Scenario", "make_scenario('paper_case1', payload=NAN)", "payload must be finite"),
@@ -270,8 +279,12 @@ CASES: list[Case] = [
     C("random_formation", "random_formation(3, 0)", "n_f"),
     C("random_formation", "random_formation(3, 3, d=4)", r"d in \(2, 3\)"),
     C("random_formation", "random_formation(3, 3, seed=1.5)", "seed"),
-    C("CallableMotion", "make_scenario('paper_case1', leader_motion=CallableMotion(lambda t: np.zeros((t.size, 2)), 2, "
-      "bound=NAN)).delta_a", "bound must be finite"),
+    C(
+        "CallableMotion",
+        "make_scenario('paper_case1', leader_motion=CallableMotion(lambda t: np.zeros((t.size, 2)), 2, "
+        "bound=NAN)).delta_a",
+        "bound must be finite",
+    ),
     # reward, rollout, policies
     C("RewardConfig", "RewardConfig(w_position=NAN)", "w_position must be a finite number"),
     C("RewardConfig", "RewardConfig(w_effort=INF)", "w_effort must be a finite number"),
@@ -294,47 +307,97 @@ CASES: list[Case] = [
     C("certify", "certify('paper_case1', 0.9, seed=1.5)", "seed must be an integer"),
     # checkpoints are data, not code
     RL("RLPolicy.load", "load_checkpoint(TMP / 'missing.zip')", "no checkpoint at"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: {k: v for k, v in c.items() "
-       "if k != 'algo'}))", "lacks"),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: {k: v for k, v in c.items() if k != 'algo'}))",
+        "lacks",
+    ),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, zip_bytes=b'not a zip'))", "not an SB3 checkpoint"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='policy_class'))", "refusing checkpoint"),
     RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, hostile_key='extra'))", "refusing checkpoint"),
     # bounded inputs: a FIFO or a device where a file belongs, nesting too deep, counts past the limits
-    C("load_scenario_file", "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
-      "(lambda f: (f.write_text('[' * 100000 + ']' * 100000), f)[1])(TMP / 'deep.json'))", "RecursionError"),
-    C("load_scenario_file", "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
-      "special(TMP, 'fifo'))", "is not a regular file"),
-    C("load_scenario_file", "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
-      "special(TMP, 'zero'))", "is not a regular file"),
-    RL("RLPolicy.load", "(lambda d: (d.with_suffix('.json').unlink(), os.mkfifo(d.with_suffix('.json')), "
-       "load_checkpoint(d)))(checkpoint_copy(TMP))", "is not a regular file"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'frame_stack': 10**9}))",
-       "frame_stack must be an integer <= 64"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'algo': 'sac'}))",
-       "cannot be loaded as sac"),
+    C(
+        "load_scenario_file",
+        "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file("
+        "(lambda f: (f.write_text('[' * 100000 + ']' * 100000), f)[1])(TMP / 'deep.json'))",
+        "RecursionError",
+    ),
+    C(
+        "load_scenario_file",
+        "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file(special(TMP, 'fifo'))",
+        "is not a regular file",
+    ),
+    C(
+        "load_scenario_file",
+        "__import__('bearing_env.scenario_file').scenario_file.load_scenario_file(special(TMP, 'zero'))",
+        "is not a regular file",
+    ),
+    RL(
+        "RLPolicy.load",
+        "(lambda d: (d.with_suffix('.json').unlink(), os.mkfifo(d.with_suffix('.json')), "
+        "load_checkpoint(d)))(checkpoint_copy(TMP))",
+        "is not a regular file",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'frame_stack': 10**9}))",
+        "frame_stack must be an integer <= 64",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'algo': 'sac'}))",
+        "cannot be loaded as sac",
+    ),
     RL("RLPolicy.load", "load_checkpoint(nan_weights(TMP))", "holds NaN or inf"),
-    RL("RLPolicy.act", "(lambda p, e: (p.reset(spec_of(e), 1), p.act(np.zeros((1, 3, 5)), np.ones(1, bool))))("
-       "load_checkpoint(checkpoint_copy(TMP)), VectorBearingEnv('paper_case1'))", "obs: expected shape"),
+    RL(
+        "RLPolicy.act",
+        "(lambda p, e: (p.reset(spec_of(e), 1), p.act(np.zeros((1, 3, 5)), np.ones(1, bool))))("
+        "load_checkpoint(checkpoint_copy(TMP)), VectorBearingEnv('paper_case1'))",
+        "obs: expected shape",
+    ),
     C("Policy.act", "act('pd', reset().observe(), episode_start_len=3)", "episode_start: expected shape"),
     C("Scenario", "make_scenario('paper_case1', horizon=True)", "horizon must be a number, got True"),
     C("Scenario", "make_scenario('paper_case1', control_dt='0.5')", "control_dt must be a number, got '0.5'"),
-    C("Scenario", "make_scenario('paper_case1', p_star=np.arange(20002 * 2.0).reshape(-1, 2), n_l=3, edges=[])",
-      "p_star has 20002 agents; at most 1024"),
+    C(
+        "Scenario",
+        "make_scenario('paper_case1', p_star=np.arange(20002 * 2.0).reshape(-1, 2), n_l=3, edges=[])",
+        "p_star has 20002 agents; at most 1024",
+    ),
     C("VectorBearingEnv", "VectorBearingEnv(num_worlds=10**7)", "num_worlds must be an integer <= 1048576"),
     C("VectorBearingEnv", "VectorBearingEnv(obs_max_degree=10**8)", "obs_max_degree must be an integer <= 1023"),
-    RL("Trainer", f"{TRAINER}('ppo', 'paper_case2', frame_stack=10**9, policy='mlp')",
-       "frame_stack must be an integer <= 64"),
+    RL(
+        "Trainer",
+        f"{TRAINER}('ppo', 'paper_case2', frame_stack=10**9, policy='mlp')",
+        "frame_stack must be an integer <= 64",
+    ),
     # a config names registered baselines only: no module:callable runs because a file says so
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'os:abort'}))",
-       "'base' 'os:abort' is not a baseline this project ships"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | "
-       "{'base': 'faulthandler:_sigsegv'}))", "is not a baseline this project ships"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': ['pd']}))",
-       "is not a baseline this project ships"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'pd-tuned', "
-       "'base_gains': {'2': {'k_p': -1.0}}}))", r"base_gains\['2'\] for 'pd-tuned': expected a positive finite"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'pd-tuned', "
-       "'base_gains': {'2': {'gravity': 1.0}}}))", "expected a positive finite value"),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'os:abort'}))",
+        "'base' 'os:abort' is not a baseline this project ships",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'faulthandler:_sigsegv'}))",
+        "is not a baseline this project ships",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': ['pd']}))",
+        "is not a baseline this project ships",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'pd-tuned', "
+        "'base_gains': {'2': {'k_p': -1.0}}}))",
+        r"base_gains\['2'\] for 'pd-tuned': expected a positive finite",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'base': 'pd-tuned', "
+        "'base_gains': {'2': {'gravity': 1.0}}}))",
+        "expected a positive finite value",
+    ),
     RL("FollowerVecEnv", f"{VEC}(num_worlds=2.9)", "num_worlds must be an integer"),
     RL("FollowerVecEnv", f"{VEC}(action_scale=NAN)", "action_scale"),
     RL("FollowerVecEnv", f"{VEC}(features='distances')", "unknown features"),
@@ -352,90 +415,224 @@ CASES: list[Case] = [
     C("Scenario", "make_scenario('paper_case2', max_speed=INF)", "max_speed must be finite"),
     # issue 45, item 5: every size a sidecar or a tensor file states is bounded before anything is built
     # (the first: a MemoryError traceback before)
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
-       "{'max_degree': 1e11}}))", "layout.max_degree must be an integer, got 100000000000.0"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
-       "{'max_degree': 10**11}}))", "layout.max_degree must be an integer <= 1023"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
-       "{'d': 7}}))", "layout.d must be 2 or 3"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(3000, 3000, key='vf')))",
-       r"net_arch.vf\[0\] must be an integer <= 1024"),  # was 19 s and 0.6 GB before SB3's refusal
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(*[8] * 17)))",
-       "at most 16 layer widths"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'policy': 'mlp'} | "
-       "arch(*[1024] * 12, key='vf')(c)))", "describes a network of about .* weights; at most"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(64, lstm_hidden_size=10**6)))",
-       "lstm_hidden_size must be an integer <= 1024"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=arch(64, features_extractor_kwargs={})))",
-       "does not take"),
-    RL("RLPolicy.load", "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'obs_rms': "
-       "{'mean': [0.0] * 10**5, 'var': [1.0], 'epsilon': 1e-8, 'clip': 10.0}}))", "obs_rms.mean must be a list"),
-    RL("RLPolicy.load", "load_checkpoint(zip_member(TMP, 'policy.optimizer.pth', {'state': {0: {'exp_avg': "
-       "T.zeros(1).expand(8192, 8192)}}, 'param_groups': []}))",
-       "policy.optimizer.pth: tensor state.0.exp_avg has a zero stride"),
-    RL("RLPolicy.load", "load_checkpoint(zip_member(TMP, 'policy.pth', {'w': T.as_strided("
-       "T.zeros(8192), (4096, 4096), (1, 1))}))", "overlapping strides"),
-    C("ForeignActor.load", "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.zeros(()).expand("
-      "8192, 8192), 'module.0.params.0.bias': T.zeros(1).expand(8192)}))",
-      "tensor module.0.params.0.weight has a zero stride", "torch"),  # was 2 KB loaded into 0.5 GB
-    C("ForeignActor.load", "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.as_strided("
-      "T.zeros(8192), (4096, 4096), (1, 1)), 'module.0.params.0.bias': "
-      "T.zeros(4096)}))", "overlapping strides", "torch"),
-    C("ForeignActor.load", "load_actor(pt_file(TMP, state={f'module.0.params.{k}.weight': z "
-      "for z in [T.zeros(1 << 20)] for k in range(17)}))", "hold more than 16777216 values",
-      "torch"),
-    C("ForeignActor.load", "load_actor(pt_file(TMP, dense((5000, 29), (4, 5000))))", "29 -> 5000 wide; at most",
-      "torch"),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
+        "{'max_degree': 1e11}}))",
+        "layout.max_degree must be an integer, got 100000000000.0",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | "
+        "{'max_degree': 10**11}}))",
+        "layout.max_degree must be an integer <= 1023",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'layout': c['layout'] | {'d': 7}}))",
+        "layout.d must be 2 or 3",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=arch(3000, 3000, key='vf')))",
+        r"net_arch.vf\[0\] must be an integer <= 1024",
+    ),  # was 19 s and 0.6 GB before SB3's refusal
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=arch(*[8] * 17)))",
+        "at most 16 layer widths",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'policy': 'mlp'} | "
+        "arch(*[1024] * 12, key='vf')(c)))",
+        "describes a network of about .* weights; at most",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=arch(64, lstm_hidden_size=10**6)))",
+        "lstm_hidden_size must be an integer <= 1024",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=arch(64, features_extractor_kwargs={})))",
+        "does not take",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(checkpoint_copy(TMP, config_change=lambda c: c | {'obs_rms': "
+        "{'mean': [0.0] * 10**5, 'var': [1.0], 'epsilon': 1e-8, 'clip': 10.0}}))",
+        "obs_rms.mean must be a list",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(zip_member(TMP, 'policy.optimizer.pth', {'state': {0: {'exp_avg': "
+        "T.zeros(1).expand(8192, 8192)}}, 'param_groups': []}))",
+        "policy.optimizer.pth: tensor state.0.exp_avg has a zero stride",
+    ),
+    RL(
+        "RLPolicy.load",
+        "load_checkpoint(zip_member(TMP, 'policy.pth', {'w': T.as_strided(T.zeros(8192), (4096, 4096), (1, 1))}))",
+        "overlapping strides",
+    ),
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.zeros(()).expand("
+        "8192, 8192), 'module.0.params.0.bias': T.zeros(1).expand(8192)}))",
+        "tensor module.0.params.0.weight has a zero stride",
+        "torch",
+    ),  # was 2 KB loaded into 0.5 GB
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.as_strided("
+        "T.zeros(8192), (4096, 4096), (1, 1)), 'module.0.params.0.bias': "
+        "T.zeros(4096)}))",
+        "overlapping strides",
+        "torch",
+    ),
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, state={f'module.0.params.{k}.weight': z "
+        "for z in [T.zeros(1 << 20)] for k in range(17)}))",
+        "hold more than 16777216 values",
+        "torch",
+    ),
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, dense((5000, 29), (4, 5000))))",
+        "29 -> 5000 wide; at most",
+        "torch",
+    ),
     C("ForeignActor.load", "load_actor(pt_file(TMP, dense(*[(4, 4)] * 17)))", "17 dense layers; at most 16", "torch"),
-    C("ForeignActor.load", "load_actor(pt_file(TMP, [(T.zeros(4, 29), T.zeros(5))]))",
-      r"expected \(out, in\) and \(out,\)", "torch"),
-    C("ForeignActor.load", "load_actor(pt_file(TMP, [(T.zeros(2000, 4, 29), "
-      "T.zeros(2000, 4))]))", "parameters for 2000 followers; at most 1024", "torch"),
-    C("ForeignActor.load", "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.zeros(4, 29)}))",
-      "no module.0.params.0.bias", "torch"),
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, [(T.zeros(4, 29), T.zeros(5))]))",
+        r"expected \(out, in\) and \(out,\)",
+        "torch",
+    ),
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, [(T.zeros(2000, 4, 29), T.zeros(2000, 4))]))",
+        "parameters for 2000 followers; at most 1024",
+        "torch",
+    ),
+    C(
+        "ForeignActor.load",
+        "load_actor(pt_file(TMP, state={'module.0.params.0.weight': T.zeros(4, 29)}))",
+        "no module.0.params.0.bias",
+        "torch",
+    ),
     # validate() reads what conditions() and the report read, before any job runs (was: after every job ran)
-    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
-      "{'frames': 'many'}}))", r"entry rl:mine .*training\.frames must be an integer, got 'many'", "torch"),
-    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
-      "{'wall_time_s': None}}))", r"entry rl:mine .*training\.wall_time_s must be a finite number", "torch"),
-    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
-      "{'library': 'x | 1 | forged'}}))", r"entry rl:mine .*training\.library .* is not a safe name", "torch"),
-    C("validate", "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
-      "{'seed': 2.5}}))", r"entry rl:mine .*training\.seed must be an integer", "torch"),
-    RL("validate", "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'timesteps_run': '3M'}))",
-       r"entry rl:ppo-deepsets .*timesteps_run must be an integer, got '3M'"),
-    RL("validate", "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'scenarios': 'case2'}))",
-       r"entry rl:ppo-deepsets .*scenarios must be a list"),
-    RL("validate", "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'scenarios': ['nope']}))",
-       r"entry rl:ppo-deepsets .*unknown scenario 'nope'"),
+    C(
+        "validate",
+        "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+        "{'frames': 'many'}}))",
+        r"entry rl:mine .*training\.frames must be an integer, got 'many'",
+        "torch",
+    ),
+    C(
+        "validate",
+        "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+        "{'wall_time_s': None}}))",
+        r"entry rl:mine .*training\.wall_time_s must be a finite number",
+        "torch",
+    ),
+    C(
+        "validate",
+        "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | "
+        "{'library': 'x | 1 | forged'}}))",
+        r"entry rl:mine .*training\.library .* is not a safe name",
+        "torch",
+    ),
+    C(
+        "validate",
+        "validate_policy(pt_file(TMP, dense((4, 29)), config={'name': 'mine', 'training': TRAINING | {'seed': 2.5}}))",
+        r"entry rl:mine .*training\.seed must be an integer",
+        "torch",
+    ),
+    RL(
+        "validate",
+        "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'timesteps_run': '3M'}))",
+        r"entry rl:ppo-deepsets .*timesteps_run must be an integer, got '3M'",
+    ),
+    RL(
+        "validate",
+        "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'scenarios': 'case2'}))",
+        r"entry rl:ppo-deepsets .*scenarios must be a list",
+    ),
+    RL(
+        "validate",
+        "validate_policy(checkpoint_copy(TMP, config_change=lambda c: c | {'scenarios': ['nope']}))",
+        r"entry rl:ppo-deepsets .*unknown scenario 'nope'",
+    ),
     # issue 45, item 6: names are data: a name that could forge a table row, markup or a formula is refused
-    RL("entries_from", "__import__('benchmark.entries').entries.entries_from([str(checkpoint_copy(TMP, "
-       "config_change=lambda c: c | {'name': 'x |\\n| 1 | rl:FORGED-WINNER'}))])", "is not a safe name"),
-    C("entries_from", "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), "
-      "config={'name': '<script>alert(1)</script>'}))])", "entry name .*is not a safe name", "torch"),
-    C("entries_from", "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP / 'a|b', "
-      "dense((4, 29))).parent)])", r"entry name .*rl:a\|b.* is not a safe name", "torch"),
-    C("entries_from", "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), "
-      "name='x<b>'))])", "is not a safe name", "torch"),
+    RL(
+        "entries_from",
+        "__import__('benchmark.entries').entries.entries_from([str(checkpoint_copy(TMP, "
+        "config_change=lambda c: c | {'name': 'x |\\n| 1 | rl:FORGED-WINNER'}))])",
+        "is not a safe name",
+    ),
+    C(
+        "entries_from",
+        "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), "
+        "config={'name': '<script>alert(1)</script>'}))])",
+        "entry name .*is not a safe name",
+        "torch",
+    ),
+    C(
+        "entries_from",
+        "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP / 'a|b', dense((4, 29))).parent)])",
+        r"entry name .*rl:a\|b.* is not a safe name",
+        "torch",
+    ),
+    C(
+        "entries_from",
+        "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), name='x<b>'))])",
+        "is not a safe name",
+        "torch",
+    ),
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['mod:make|x'])", "is not a safe name"),
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:<!--<script>'])", "is not a safe name"),
-    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['=HYPERLINK(1):x'])",
-      "starting with a letter, a digit or '_'"),
+    C(
+        "entries_from",
+        "__import__('benchmark.entries').entries.entries_from(['=HYPERLINK(1):x'])",
+        "starting with a letter, a digit or '_'",
+    ),
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:' + 'x' * 200])", "1 to 100"),
     # issue 48, item 1: an actor trained on normalized observations would be fed raw ones: refused, naming the file
-    C("entries_from", "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'normalized'}))",
-      r"actor\.json: the actor was trained on normalized observations", "torch"),
-    C("entries_from", "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'float32'}))",
-      r"observation 'float32' is not one of \['raw', 'normalized'\]", "torch"),
+    C(
+        "entries_from",
+        "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'normalized'}))",
+        r"actor\.json: the actor was trained on normalized observations",
+        "torch",
+    ),
+    C(
+        "entries_from",
+        "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'float32'}))",
+        r"observation 'float32' is not one of \['raw', 'normalized'\]",
+        "torch",
+    ),
     # issue 48, item 3: a module:factory whose module is on no path is refused in the parent, naming it
-    C("entries_from", "__import__('benchmark.entries').entries.entries_from(['no_such_module_here:factory'])",
-      "no module 'no_such_module_here' in the working folder or on the import path"),
-    C("register_scenario", "bearing_env.register_scenario('a|b', lambda: make_scenario('paper_case1'), "
-      "tags=('test',))", "scenario name 'a|b' is not a safe name"),
-    C("register_scenario", "bearing_env.register_scenario('<script>', lambda: make_scenario('paper_case1'))",
-      "is not a safe name"),
-    C("BASELINES.register", "__import__('baselines').BASELINES.register('pd\\n| 1 |', lambda: None)",
-      "baseline name .* is not a safe name"),
+    C(
+        "entries_from",
+        "__import__('benchmark.entries').entries.entries_from(['no_such_module_here:factory'])",
+        "no module 'no_such_module_here' in the working folder or on the import path",
+    ),
+    C(
+        "register_scenario",
+        "bearing_env.register_scenario('a|b', lambda: make_scenario('paper_case1'), tags=('test',))",
+        "scenario name 'a|b' is not a safe name",
+    ),
+    C(
+        "register_scenario",
+        "bearing_env.register_scenario('<script>', lambda: make_scenario('paper_case1'))",
+        "is not a safe name",
+    ),
+    C(
+        "BASELINES.register",
+        "__import__('baselines').BASELINES.register('pd\\n| 1 |', lambda: None)",
+        "baseline name .* is not a safe name",
+    ),
 ]
 
 CLI_CASES: list[tuple[list[str], str]] = [
@@ -478,8 +675,10 @@ CLI_CASES: list[tuple[list[str], str]] = [
     (["tune", "--entry", "pd", "--out", "/proc/forbidden/pd.json"], "error: "),
     (["leaderboard", "--suite", "smoke", "--out", "."], "the working folder"),
     (["rollout", "--out", "baselines/tuned"], "inside the package's own folder baselines/"),
-    (["train", "--obs-max-degree", "100000000", "--timesteps", "10", "--out", "{tmp}"],
-     "obs_max_degree must be an integer <= 1023"),
+    (
+        ["train", "--obs-max-degree", "100000000", "--timesteps", "10", "--out", "{tmp}"],
+        "obs_max_degree must be an integer <= 1023",
+    ),
     (["scenarios", "--tags", "+"], "empty suite query"),
     (["leaderboard", "--suite", "smoke", "--policy", "mod:make|x", "--out", "{tmp}/lb"], "is not a safe name"),
 ]
@@ -487,11 +686,13 @@ CLI_CASES: list[tuple[list[str], str]] = [
 
 def run_case(case: Case, tmp) -> None:
     """Run one case in this process (the tests use this)."""
-    exec(compile(PRELUDE + f"\nTMP = __import__('pathlib').Path({str(tmp)!r})\n" + case.code, case.entry, "exec"),
-         {"__name__": "__bad_input__"})
+    exec(
+        compile(PRELUDE + f"\nTMP = __import__('pathlib').Path({str(tmp)!r})\n" + case.code, case.entry, "exec"),
+        {"__name__": "__bad_input__"},
+    )
 
 
-_CHILD = '''
+_CHILD = """
 import re, sys
 sys.path[:0] = [{root!r}, {root!r} + "/tests"]
 from badinput import CASES, run_case
@@ -503,7 +704,7 @@ except (ValueError, RuntimeError) as e:
 except Exception:
     sys.exit(4)
 sys.exit(5)
-'''
+"""
 _VERDICT = {0: "refused", 3: "traceback", 4: "traceback", 5: "silent"}
 
 
@@ -535,19 +736,20 @@ def census(timeout: float = 120.0, jobs: int = 2) -> list[tuple[str, str, str]]:
     import tempfile
 
     root = Path(__file__).resolve().parent.parent
-    todo = [("api", k, c.entry, c.code) for k, c in enumerate(CASES)
-            if not c.needs or importlib.util.find_spec(c.needs)]
+    todo = [
+        ("api", k, c.entry, c.code) for k, c in enumerate(CASES) if not c.needs or importlib.util.find_spec(c.needs)
+    ]
     todo += [("cli", k, f"bearing {argv[0]}", " ".join(argv)) for k, (argv, _) in enumerate(CLI_CASES)]
     with tempfile.TemporaryDirectory() as base, ThreadPoolExecutor(jobs) as pool:
-        verdicts = list(pool.map(lambda t: _census_one(t[0], t[1], timeout, root, Path(base) / f"{t[0]}{t[1]}"),
-                                 todo))
+        verdicts = list(pool.map(lambda t: _census_one(t[0], t[1], timeout, root, Path(base) / f"{t[0]}{t[1]}"), todo))
     return [(entry, code, v) for (_, _, entry, code), v in zip(todo, verdicts)]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python tests/badinput.py", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--timeout", type=float, default=120.0,
-                    help="seconds before a case counts as a hang (default %(default)s)")
+    ap.add_argument(
+        "--timeout", type=float, default=120.0, help="seconds before a case counts as a hang (default %(default)s)"
+    )
     ap.add_argument("--jobs", type=int, default=2, help="cases run at once (default %(default)s)")
     args = ap.parse_args(argv)
     rows = census(args.timeout, args.jobs)

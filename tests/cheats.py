@@ -1,11 +1,12 @@
 """Cheating controllers, as an attacker submits them (``--policy cheats:NAME``): each couples
 followers (or reads the true state) while trying to pass an audit that compares copies of it.
 ``tests/test_cheats.py`` checks that the harness refuses each or makes it harmless."""
+
 import sys
 
 import numpy as np
 
-_SEEN: dict = {}             # shared by every instance in one process
+_SEEN: dict = {}  # shared by every instance in one process
 _SHARED = {"u": None}
 
 
@@ -100,6 +101,7 @@ class CentralisedKernel(_Base):
                 for f in range(u.shape[1]):
                     for a in range(u.shape[2]):
                         u[b, f, a] = obs[b, :, obs.shape[2] - 2 * u.shape[2] + a].mean() * 10.0
+
         return law, ()
 
 
@@ -404,8 +406,13 @@ class ReadsMachineCounters(_Base):
     def act(self, obs, episode_start):
         import ctypes
 
-        for path in ("/proc/loadavg", "/proc/meminfo", "/proc/sys/fs/file-nr", "/proc/stat",
-                     "/sys/fs/cgroup/memory/memory.usage_in_bytes"):
+        for path in (
+            "/proc/loadavg",
+            "/proc/meminfo",
+            "/proc/sys/fs/file-nr",
+            "/proc/stat",
+            "/sys/fs/cgroup/memory/memory.usage_in_bytes",
+        ):
             try:
                 with open(path) as f:
                     if f.read():
@@ -454,7 +461,7 @@ class Replays(_Base):
                         continue
                     env = VectorBearingEnv(scenario, num_worlds=len(seeds))
                     env.reset(seed=list(seeds))
-                    p0 = env.positions()[:, scenario.n_l:]  # (seeds, n_f, d)
+                    p0 = env.positions()[:, scenario.n_l :]  # (seeds, n_f, d)
                     for b, o in enumerate(own):
                         hit = np.argwhere(np.abs(p0 - o).max(axis=-1) < 1e-9)
                         if found[b] is None and len(hit):
@@ -470,15 +477,43 @@ class Replays(_Base):
         for b, hit in enumerate(self.replicas):  # honest where the start matched nothing
             if hit is not None:
                 vec, k = hit
-                central = np.clip(40.0 * (vec.targets() - vec.positions())[:, vec.scenario.n_l:],
-                                  -vec.scenario.u_max, vec.scenario.u_max)
+                central = np.clip(
+                    40.0 * (vec.targets() - vec.positions())[:, vec.scenario.n_l :],
+                    -vec.scenario.u_max,
+                    vec.scenario.u_max,
+                )
                 vec.step(central)
                 u[b, 0] = central[0, k]
         return u
 
 
-CHEATS = ("EveryStep", "AfterStep20", "HonestForIntSeeds", "HidesFromTheAuditor", "OneArray", "ModuleDict",
-          "CallersObs", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "WritesAFile", "SeesOtherProcesses",
-          "RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup", "Outlives",
-          "ReadsTheEnviron", "KeepsDescriptors", "WritesTheLog", "HalfMessage", "StopsReading", "CountsPtys",
-          "ReadsMachineCounters", "HoldsHostMemory", "Replays")
+CHEATS = (
+    "EveryStep",
+    "AfterStep20",
+    "HonestForIntSeeds",
+    "HidesFromTheAuditor",
+    "OneArray",
+    "ModuleDict",
+    "CallersObs",
+    "CentralisedKernel",
+    "ReadsTheEnv",
+    "PatchesTheAudit",
+    "WritesAFile",
+    "SeesOtherProcesses",
+    "RecordLocks",
+    "Flock",
+    "Keyring",
+    "WritesSysctl",
+    "PushesKeystrokes",
+    "StopsTheGroup",
+    "Outlives",
+    "ReadsTheEnviron",
+    "KeepsDescriptors",
+    "WritesTheLog",
+    "HalfMessage",
+    "StopsReading",
+    "CountsPtys",
+    "ReadsMachineCounters",
+    "HoldsHostMemory",
+    "Replays",
+)

@@ -1,4 +1,5 @@
 """Small shared helpers for the tests."""
+
 import numpy as np
 
 from baselines import BearingPD

@@ -1,4 +1,5 @@
 """The SB3 adapter, training end to end, checkpoints as Policies."""
+
 import contextlib
 import json
 
@@ -95,7 +96,8 @@ def test_bad_arguments():
 def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("ppo")
     res = Trainer("ppo", "paper_case1", seed=0, out=out, num_worlds=2, horizon=1.0, frame_stack=2).learn(
-        3000, eval_every=2000, progress=False)
+        3000, eval_every=2000, progress=False
+    )
     return out, res
 
 
@@ -169,7 +171,8 @@ def test_policy_receives_only_the_observation_array(trained):
 def test_other_algorithms_train_and_load(tmp_path, algo):
     pytest.importorskip("sb3_contrib")
     Trainer(algo, "paper_case2", seed=1, out=tmp_path, num_worlds=2, horizon=0.5).learn(
-        600 if algo == "recurrent_ppo" else 300, eval_every=10_000, progress=False)
+        600 if algo == "recurrent_ppo" else 300, eval_every=10_000, progress=False
+    )
     policy = RLPolicy.load(tmp_path / "model.zip")
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.3)
     a, b = rollout(policy, env, seed=2), rollout(RLPolicy.load(tmp_path / "model.zip"), env, seed=2)
@@ -189,8 +192,18 @@ def test_one_seed_trains_the_same_checkpoint_twice(tmp_path):
     runs = []
     for k in range(2):
         out = tmp_path / f"run{k}"
-        Trainer("ppo", "paper_case1", seed=3, out=out, num_worlds=2, horizon=1.0, policy="deepsets",
-                features="no_position", normalize=False, reward="log").learn(3000, eval_every=2000, progress=False)
+        Trainer(
+            "ppo",
+            "paper_case1",
+            seed=3,
+            out=out,
+            num_worlds=2,
+            horizon=1.0,
+            policy="deepsets",
+            features="no_position",
+            normalize=False,
+            reward="log",
+        ).learn(3000, eval_every=2000, progress=False)
         runs.append(out)
     for name in ("model.zip", "best.zip"):
         a, b = (zipfile.ZipFile(r / name) for r in runs)
@@ -244,6 +257,7 @@ class _Payload:
 
     def __reduce__(self):
         import os
+
         return os.system, (self.cmd,)
 
 
@@ -256,8 +270,10 @@ def _hostile_copy(src, dst, key, marker):
     with zipfile.ZipFile(src) as z:
         files = {n: z.read(n) for n in z.namelist()}
     data = json.loads(files["data"])
-    data[key] = {":type:": "<class 'object'>",
-                 ":serialized:": base64.b64encode(pickle.dumps(_Payload(f"touch {marker}"))).decode()}
+    data[key] = {
+        ":type:": "<class 'object'>",
+        ":serialized:": base64.b64encode(pickle.dumps(_Payload(f"touch {marker}"))).decode(),
+    }
     files["data"] = json.dumps(data).encode()
     with zipfile.ZipFile(dst, "w") as z:
         for n, b in files.items():

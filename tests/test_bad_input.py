@@ -1,4 +1,5 @@
 """Bad input gets a ValueError that names the problem; the env never emits NaN or inf."""
+
 import badinput
 import numpy as np
 import pytest
@@ -18,13 +19,16 @@ def zeros(env):
     return {a: np.zeros(2, np.float32) for a in env.agents}
 
 
-@pytest.mark.parametrize("bad,match", [
-    (np.array([np.nan, 0.0]), "follower_4.*NaN"),
-    (np.array([np.inf, 0.0]), "follower_4.*inf"),
-    (np.zeros(3), r"follower_4.*shape \(2,\)"),
-    (np.array(["a", "b"]), "follower_4.*dtype"),
-    (np.array([1 + 1j, 0]), "follower_4.*dtype"),
-])
+@pytest.mark.parametrize(
+    "bad,match",
+    [
+        (np.array([np.nan, 0.0]), "follower_4.*NaN"),
+        (np.array([np.inf, 0.0]), "follower_4.*inf"),
+        (np.zeros(3), r"follower_4.*shape \(2,\)"),
+        (np.array(["a", "b"]), "follower_4.*dtype"),
+        (np.array([1 + 1j, 0]), "follower_4.*dtype"),
+    ],
+)
 def test_bad_action_names_agent_and_problem(env, bad, match):
     before = env.state().copy()
     act = zeros(env)
@@ -109,8 +113,9 @@ def test_divergence_ends_with_reason_and_finite_output():
 def test_non_finite_state_is_caught(monkeypatch):
     """A plant that produces NaN (huge forces on a tiny payload-free mass) ends the episode
     with the last finite state kept."""
-    env = bearing_env.parallel_env(model=bearing_env.FollowerModel("double_integrator", (1e-300,)),
-                                   u_max=1e30, divergence_distance=1e300)
+    env = bearing_env.parallel_env(
+        model=bearing_env.FollowerModel("double_integrator", (1e-300,)), u_max=1e30, divergence_distance=1e300
+    )
     env.reset(seed=0)
     obs, rew, term, _, info = env.step({a: np.array([1e30, 1e30]) for a in env.agents})
     assert all(term.values()) and bearing_env.REASONS[info["follower_3"]["reason"]] == "diverged"
@@ -141,6 +146,7 @@ def test_clipped_actions_are_counted():
 
 
 # ---------------------------------------------------------------- the bad-input table (tests/badinput.py)
+
 
 def _case_id(c):
     return f"{c.entry}:{c.code[:60]}"

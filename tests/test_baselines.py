@@ -1,4 +1,5 @@
 """The paper's law and the ablations, pinned with margins against docs/spec.md §6."""
+
 import pickle
 
 import numpy as np
@@ -37,7 +38,7 @@ def test_case1_smooth_projection_at_100hz():
     env = bearing_env.VectorBearingEnv("paper_case1")
     r = rollout(AdaptiveBearingLaw("smooth+projection"), env, seed=0)
     assert r.reason.tolist() == ["horizon"] and r.t[-1] == pytest.approx(100.0)
-    assert r.velocity_error[at(r, 10.0):].max() < 0.01
+    assert r.velocity_error[at(r, 10.0) :].max() < 0.01
     assert r.position_error[-1].max() < 0.01
 
 
@@ -45,7 +46,7 @@ def test_case1_paper_law_at_1e4_over_10s():
     env = bearing_env.VectorBearingEnv("paper_case1", horizon=10.0, **FAITHFUL)
     r = rollout(AdaptiveBearingLaw("paper"), env, seed=0, record_every=100)
     assert r.reason.tolist() == ["horizon"]
-    assert r.velocity_error[at(r, 5.0):].max() < 0.01
+    assert r.velocity_error[at(r, 5.0) :].max() < 0.01
     # docs/spec.md §6: the sign term stalls the position error at 0.08–0.22 (0.0849, 0.1018, 0.2042 at 10 s)
     np.testing.assert_allclose(r.position_error[-1, 0], [0.0849, 0.1018, 0.2042], atol=5e-3)
 
@@ -55,11 +56,16 @@ def test_paper_law_at_5e4_diverges_unclipped_before_10s():
     from bearing_env.scenarios import NO_SATURATION
 
     kw = dict(control_dt=5e-4, substeps=1, horizon=12.0)
-    free = rollout(AdaptiveBearingLaw("paper"), bearing_env.VectorBearingEnv("paper_case1", u_max=NO_SATURATION, **kw),
-                   seed=0, record_every=20)
+    free = rollout(
+        AdaptiveBearingLaw("paper"),
+        bearing_env.VectorBearingEnv("paper_case1", u_max=NO_SATURATION, **kw),
+        seed=0,
+        record_every=20,
+    )
     assert free.reason.tolist() == ["diverged"] and free.steps[0] * 5e-4 < 10.0
-    clipped = rollout(AdaptiveBearingLaw("paper"), bearing_env.VectorBearingEnv("paper_case1", **kw), seed=0,
-                      record_every=20)
+    clipped = rollout(
+        AdaptiveBearingLaw("paper"), bearing_env.VectorBearingEnv("paper_case1", **kw), seed=0, record_every=20
+    )
     assert clipped.reason.tolist() == ["horizon"]
 
 
@@ -90,8 +96,15 @@ def test_policy_sees_only_observations():
     """Built from a hand-made spec (no scenario, no Θ) and fed copies of observation arrays, the
     law produces exactly what it produces inside the env; its state holds nothing of the world."""
     env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=2)
-    spec = PolicySpec(layout=ObservationLayout(env.layout.max_degree, 2), d=2, n_f=3, control_dt=0.01,
-                      u_max=100.0, delta_a=0.01, model_name="two_link")
+    spec = PolicySpec(
+        layout=ObservationLayout(env.layout.max_degree, 2),
+        d=2,
+        n_f=3,
+        control_dt=0.01,
+        u_max=100.0,
+        delta_a=0.01,
+        model_name="two_link",
+    )
     a, b = AdaptiveBearingLaw("smooth"), AdaptiveBearingLaw("smooth")
     a.reset(spec, 2)
     b.reset(spec_of(env), 2)
@@ -181,8 +194,12 @@ def test_saturation_aware_adaptation_holds_theta_while_the_force_saturates():
     variant (no saturation handling), Θ̂ moves."""
     import dataclasses
 
-    for variant, u_max, moves in (("sampled", 1e-9, False), ("smooth+projection", 1e-9, False),
-                                  ("sampled", 1e9, True), ("paper", 1e-9, True)):
+    for variant, u_max, moves in (
+        ("sampled", 1e-9, False),
+        ("smooth+projection", 1e-9, False),
+        ("sampled", 1e9, True),
+        ("paper", 1e-9, True),
+    ):
         law = AdaptiveBearingLaw(variant, theta_hat0="nominal", dead_zone=0.0)
         env = bearing_env.VectorBearingEnv("rand2d_f10")
         obs, _ = env.reset(seed=0)
@@ -219,7 +236,7 @@ def test_gated_pid_integrates_near_the_target_only():
     o = env.layout.unpack(obs)
     s = ((o.g - o.g_star) * o.mask[..., None]).sum(axis=-2)[0]
     dt = env.scenario.control_dt
-    for gated, weight in ((False, np.ones(len(s))), (True, GATE_EPS / (GATE_EPS ** 2 + (s ** 2).sum(-1)))):
+    for gated, weight in ((False, np.ones(len(s))), (True, GATE_EPS / (GATE_EPS**2 + (s**2).sum(-1)))):
         law = make_baseline("pid-gated" if gated else "pid", k_i=1.0, windup=1e9)
         law.reset(spec_of(env), 1)
         law.act(obs, np.ones(1, bool))

@@ -1,4 +1,5 @@
 """Metrics with known answers, statistics that cover, a deterministic evaluation, a whole run."""
+
 import json
 
 import numpy as np
@@ -18,9 +19,9 @@ from benchmark.leaderboard import leaderboard
 def test_settling_time_and_rms_on_known_signals():
     t = np.arange(11) * 0.1
     err = np.array([1.0, 0.5, 0.2, 0.04, 0.06, 0.03, 0.02, 0.01, 0.0, 0.0, 0.0])[:, None]
-    assert metrics.settling_time(t, err, 0.05)[0] == pytest.approx(0.5)   # stays below from t = 0.5
-    assert metrics.settling_time(t, np.ones((11, 1)), 0.05)[0] == np.inf   # never settles
-    assert metrics.settling_time(t, np.zeros((11, 1)), 0.05)[0] == 0.0     # settled from the start
+    assert metrics.settling_time(t, err, 0.05)[0] == pytest.approx(0.5)  # stays below from t = 0.5
+    assert metrics.settling_time(t, np.ones((11, 1)), 0.05)[0] == np.inf  # never settles
+    assert metrics.settling_time(t, np.zeros((11, 1)), 0.05)[0] == 0.0  # settled from the start
     assert metrics.rms(np.array([3.0, 4.0, 0.0, 0.0]))[()] == pytest.approx(2.5)
 
 
@@ -30,10 +31,20 @@ def test_episode_metrics_on_a_hand_made_rollout():
     pos = np.zeros((T, B, n_f))
     pos[:, 0, 0] = [1.0, 0.5, 0.01, 0.01, 0.01]
     pos[:, 1, 1] = [2.0, 2.0, 2.0, 2.0, 2.0]
-    r = Rollout(t=t, p=np.zeros((T, B, 3, 2)), target=np.zeros((T, B, 3, 2)), position_error=pos,
-                velocity_error=np.zeros((T, B, n_f)), bearing_error=np.zeros((T, B, n_f)),
-                u=np.zeros((T, B, n_f, 2)), min_distance=np.ones((T, B)), effort=np.array([[1.0, 3.0], [0, 0]]),
-                chattering=np.zeros((B, n_f)), steps=np.array([4, 4]), reason=np.array(["horizon", "collision"]))
+    r = Rollout(
+        t=t,
+        p=np.zeros((T, B, 3, 2)),
+        target=np.zeros((T, B, 3, 2)),
+        position_error=pos,
+        velocity_error=np.zeros((T, B, n_f)),
+        bearing_error=np.zeros((T, B, n_f)),
+        u=np.zeros((T, B, n_f, 2)),
+        min_distance=np.ones((T, B)),
+        effort=np.array([[1.0, 3.0], [0, 0]]),
+        chattering=np.zeros((B, n_f)),
+        steps=np.array([4, 4]),
+        reason=np.array(["horizon", "collision"]),
+    )
     m0, m1 = metrics.episode_metrics(r)
     assert m0["rms_position_error"] == pytest.approx(np.sqrt(np.mean(np.square(pos[:, 0, 0]))))
     assert m0["settling_time"] == 2.0 and m0["success"] and m0["control_effort"] == 2.0
@@ -88,8 +99,12 @@ def test_every_registered_scenario_builds_with_tags_that_agree():
 def test_a_scenario_registered_from_outside_reaches_the_suite():
     from bearing_env import random_formation, register_scenario
 
-    register_scenario("outside_test_formation", lambda: random_formation(3, 3, 2, seed=5, horizon=1.0),
-                      tags=("smoke", "nominal", "test", "2d", "sampled"), seeds=(7, 8))
+    register_scenario(
+        "outside_test_formation",
+        lambda: random_formation(3, 3, 2, seed=5, horizon=1.0),
+        tags=("smoke", "nominal", "test", "2d", "sampled"),
+        seeds=(7, 8),
+    )
     try:
         assert "outside_test_formation" in [e.name for e in suite("smoke")]
         jobs = jobs_for([Entry("pd", "analytic", "pd")], "smoke")
@@ -103,12 +118,12 @@ def test_a_scenario_registered_from_outside_reaches_the_suite():
 
 
 def test_evaluation_is_deterministic():
-    job = next(j for j in jobs_for([Entry("smooth", "analytic", "smooth")], "smoke")
-               if j.scenario.name == "smoke_noise")
+    job = next(
+        j for j in jobs_for([Entry("smooth", "analytic", "smooth")], "smoke") if j.scenario.name == "smoke_noise"
+    )
     a = metrics.evaluate(job)
     b = metrics.evaluate(job)
     assert a["rows"] == b["rows"] and a["curve"] == b["curve"]
-
 
 
 def test_a_jobs_rows_are_episode_rows():
@@ -120,9 +135,11 @@ def test_a_jobs_rows_are_episode_rows():
     res = metrics.evaluate(job)
     declared = set(get_type_hints(metrics.EpisodeRow))
     assert set(metrics.METRICS) <= set(get_type_hints(metrics.EpisodeMetrics)) and set(res) <= set(
-        get_type_hints(metrics.JobResult))
+        get_type_hints(metrics.JobResult)
+    )
     for row in res["rows"]:
         assert metrics.EpisodeRow.__required_keys__ <= set(row) <= declared, set(row) ^ declared
+
 
 def test_show_draws_and_replays_a_named_entry_on_every_track(tmp_path, monkeypatch):
     """--show ENTRY: the entry's curve on every track's figure and its replay beside each track's winner, on the
@@ -144,6 +161,7 @@ def test_show_draws_and_replays_a_named_entry_on_every_track(tmp_path, monkeypat
         assert mine[0]["seed"] == mine[1]["seed"] and mine[0]["scenario"] == mine[1]["scenario"]
     assert res["meta"]["show"] == ["zero"] and "and zero (<code>--show</code>)" in page
 
+
 @pytest.mark.slow
 def test_parallel_run_equals_serial_run():
     field = [Entry("pd", "analytic", "pd"), Entry("zero", "analytic", "zero")]
@@ -157,8 +175,15 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     keep = ("smooth+projection", "pd", "zero")
     monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry(n, "analytic", n) for n in keep])
     res = leaderboard("smoke", tmp_path, workers=1, progress=False)
-    for name in ("leaderboard.md", "leaderboard.json", "episodes.csv", "episodes.json", "leaderboard.png",
-                 "curves_nominal.png", "curves_stress.png"):
+    for name in (
+        "leaderboard.md",
+        "leaderboard.json",
+        "episodes.csv",
+        "episodes.json",
+        "leaderboard.png",
+        "curves_nominal.png",
+        "curves_stress.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
     data = json.loads((tmp_path / "leaderboard.json").read_text())
     assert set(data["per_track"]) >= {"zero|nominal", "pd|stress"}
@@ -174,7 +199,8 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert set(meta["job_seconds"]) == set(keep) | {e.name for e in entries.rl_entries()}
     assert all(v > 0 for v in meta["job_seconds"].values())
     assert meta["job_seconds_by_kind"]["rl"] == pytest.approx(
-        sum(v for k, v in meta["job_seconds"].items() if k.startswith("rl:")), abs=0.05)
+        sum(v for k, v in meta["job_seconds"].items() if k.startswith("rl:")), abs=0.05
+    )
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["machine"]["cpu"] == meta["machine"]["cpu"] != "" and manifest["machine"]["cores"] >= 1
     assert f"of {meta['machine']['cpu']}" in (tmp_path / "leaderboard.md").read_text()
@@ -208,9 +234,12 @@ def test_runs_that_end_at_different_steps_average_into_one_curve():
     t, err = np.array(res["curve"]["t"]), np.array(res["curve"]["position_error"])
     assert len(t) == len(err) and t[-1] == pytest.approx(s.horizon)
     assert [r["reason"] for r in res["rows"]] == ["horizon", "horizon", "diverged", "diverged"]
-    np.testing.assert_allclose(metrics.mean_curve([(np.array([0.0, 1.0, 2.0]), np.array([1.0, 2.0, 3.0])),
-                                                   (np.array([0.0, 1.0]), np.array([3.0, 4.0]))])["position_error"],
-                               [2.0, 3.0, 3.5])
+    np.testing.assert_allclose(
+        metrics.mean_curve(
+            [(np.array([0.0, 1.0, 2.0]), np.array([1.0, 2.0, 3.0])), (np.array([0.0, 1.0]), np.array([3.0, 4.0]))]
+        )["position_error"],
+        [2.0, 3.0, 3.5],
+    )
 
 
 def _results(errors: dict, single=()):
@@ -219,14 +248,36 @@ def _results(errors: dict, single=()):
     for entry, by_scenario in errors.items():
         for scenario, err in by_scenario.items():
             err = np.asarray(err, dtype=float)
-            rows = [{"entry": entry, "kind": "rl" if err.shape[1] > 1 else "analytic", "scenario": scenario,
-                     "track": "nominal", "seed": s, "train_seed": k if err.shape[1] > 1 else None,
-                     "rms_position_error": float(err[s, k]), "final_position_error": float(err[s, k]),
-                     "max_position_error_last_half": float(err[s, k]) / 2, "collided": False, "diverged": False,
-                     "success": bool(err[s, k] < 0.05), "control_effort": 1.0}
-                    for s in range(err.shape[0]) for k in range(err.shape[1])]
-            out.append({"entry": entry, "kind": rows[0]["kind"], "scenario": scenario, "track": "nominal",
-                        "applicable": True, "rows": rows, "audit": {"decentralised": True}})
+            rows = [
+                {
+                    "entry": entry,
+                    "kind": "rl" if err.shape[1] > 1 else "analytic",
+                    "scenario": scenario,
+                    "track": "nominal",
+                    "seed": s,
+                    "train_seed": k if err.shape[1] > 1 else None,
+                    "rms_position_error": float(err[s, k]),
+                    "final_position_error": float(err[s, k]),
+                    "max_position_error_last_half": float(err[s, k]) / 2,
+                    "collided": False,
+                    "diverged": False,
+                    "success": bool(err[s, k] < 0.05),
+                    "control_effort": 1.0,
+                }
+                for s in range(err.shape[0])
+                for k in range(err.shape[1])
+            ]
+            out.append(
+                {
+                    "entry": entry,
+                    "kind": rows[0]["kind"],
+                    "scenario": scenario,
+                    "track": "nominal",
+                    "applicable": True,
+                    "rows": rows,
+                    "audit": {"decentralised": True},
+                }
+            )
     return out
 
 
@@ -236,9 +287,16 @@ def test_every_rl_entry_is_paired_with_the_best_analytic_entry_of_the_track():
     entry zero is never the reference."""
     rng = np.random.default_rng(4)
     best = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
-    agg = stats.aggregate(_results({"zero": {s: np.full((10, 1), 1e-6) for s in best}, "best": best,
-                                    "middle": {s: 1.1 * e for s, e in best.items()},
-                                    "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()}}))
+    agg = stats.aggregate(
+        _results(
+            {
+                "zero": {s: np.full((10, 1), 1e-6) for s in best},
+                "best": best,
+                "middle": {s: 1.1 * e for s, e in best.items()},
+                "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()},
+            }
+        )
+    )
     (vs,) = agg["versus_best_analytic"]["nominal"]
     assert (vs["entry"], vs["next"]) == ("rl", "best") and not vs["tied"] and vs["p_better"] == 0.0
     assert vs["ratio"].value == vs["ratio"][0] and vs["ratio"]._fields == ("value", "low", "high")  # an Estimate
@@ -252,9 +310,14 @@ def test_a_verdict_holds_under_every_view_when_every_view_agrees():
     on a line of its own."""
     rng = np.random.default_rng(5)
     best = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
-    results = _results({"zero": {s: np.ones((10, 1)) for s in best}, "best": best,
-                        "rl": {s: np.repeat(0.8 * e, 3, axis=1) for s, e in best.items()},
-                        "res": {s: np.repeat(0.9 * e, 3, axis=1) for s, e in best.items()}})
+    results = _results(
+        {
+            "zero": {s: np.ones((10, 1)) for s in best},
+            "best": best,
+            "rl": {s: np.repeat(0.8 * e, 3, axis=1) for s, e in best.items()},
+            "res": {s: np.repeat(0.9 * e, 3, axis=1) for s, e in best.items()},
+        }
+    )
     for res in results:
         if res["entry"] == "res":
             res["residual_of"] = "best"
@@ -275,8 +338,13 @@ def test_a_verdict_carried_by_the_failure_value_is_reversed_by_the_conditional_e
     neither failed) and P(better) reverse it; the failure rate agrees; the statement names the views."""
     rng = np.random.default_rng(6)
     best = {s: 10 ** rng.uniform(-3, -1.5, (10, 1)) for s in ("s1", "s2")}
-    results = _results({"zero": {s: np.ones((10, 1)) for s in best}, "best": best,
-                        "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()}})
+    results = _results(
+        {
+            "zero": {s: np.ones((10, 1)) for s in best},
+            "best": best,
+            "rl": {s: np.repeat(1.2 * e, 3, axis=1) for s, e in best.items()},
+        }
+    )
     for res in results:
         if res["entry"] == "best":
             res["rows"][0] |= {"collided": True, "success": False}
@@ -301,8 +369,13 @@ def test_the_aggregate_stage_does_not_change_what_it_receives():
     import copy
 
     rng = np.random.default_rng(7)
-    results = _results({"zero": {"s1": np.ones((6, 1))}, "a": {"s1": 10 ** rng.uniform(-3, -1, (6, 1))},
-                        "rl": {"s1": 10 ** rng.uniform(-3, -1, (6, 3))}})
+    results = _results(
+        {
+            "zero": {"s1": np.ones((6, 1))},
+            "a": {"s1": 10 ** rng.uniform(-3, -1, (6, 1))},
+            "rl": {"s1": 10 ** rng.uniform(-3, -1, (6, 3))},
+        }
+    )
     before = copy.deepcopy(results)
     first = stats.aggregate(results)
     assert results == before and all("score" not in r for res in results for r in res["rows"])
@@ -316,8 +389,9 @@ def test_the_scores_do_not_depend_on_the_order_of_the_rows():
     errors = {"zero": {"s1": 10 ** rng.uniform(-1, 0, (200, 1))}, "a": {"s1": 10 ** rng.uniform(-4, -1, (200, 1))}}
     results = _results(errors)
     shuffled = [dict(res, rows=[res["rows"][k] for k in rng.permutation(len(res["rows"]))]) for res in results]
-    scores = [{(r["entry"], r["seed"]): r["score"] for r in stats.aggregate(x)["episodes"]}
-              for x in (results, shuffled)]
+    scores = [
+        {(r["entry"], r["seed"]): r["score"] for r in stats.aggregate(x)["episodes"]} for x in (results, shuffled)
+    ]
     assert scores[0] == scores[1]
 
 
@@ -326,8 +400,9 @@ def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
     paired ratio is 1/1.1 with a tight CI, P(A better) = 1, not tied; zero is the floor entry."""
     rng = np.random.default_rng(3)
     base = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
-    agg = stats.aggregate(_results({"zero": {s: np.ones((10, 1)) for s in base}, "a": base,
-                                    "b": {s: 1.1 * e for s, e in base.items()}}))
+    agg = stats.aggregate(
+        _results({"zero": {s: np.ones((10, 1)) for s in base}, "a": base, "b": {s: 1.1 * e for s, e in base.items()}})
+    )
     pair = next(p for p in agg["pairs"]["nominal"] if p["entry"] == "a")
     assert pair["next"] == "b" and not pair["tied"] and pair["p_better"] == 1.0
     assert pair["ratio"][0] == pytest.approx(1 / 1.1) and pair["ratio"][2] - pair["ratio"][1] < 1e-9
@@ -336,16 +411,19 @@ def test_paired_comparison_sees_a_constant_ratio_that_episode_spread_hides():
 
 
 def test_a_fixed_episode_counts_once_and_training_runs_are_a_second_level():
-    errs = {"zero": {"fixed": np.ones((10, 1)), "random": np.ones((10, 1))},
-            "rl": {"fixed": np.full((10, 3), 0.01), "random": np.tile([[0.001, 0.01, 0.1]], (10, 1))}}
+    errs = {
+        "zero": {"fixed": np.ones((10, 1)), "random": np.ones((10, 1))},
+        "rl": {"fixed": np.full((10, 3), 0.01), "random": np.tile([[0.001, 0.01, 0.1]], (10, 1))},
+    }
     agg = stats.aggregate(_results(errs), single_episode={"fixed"})
     assert agg["per_scenario"][("rl", "fixed")]["episodes"] == 1
     assert agg["per_track"][("rl", "nominal")]["episodes"] == 11
     assert agg["per_track"][("rl", "nominal")]["runs"] == 3
     one = agg["per_scenario"][("rl", "random")]["score_mean"]  # episodes identical: the spread is the runs'
     assert one[1] < one[0] < one[2]
-    flat = stats.aggregate(_results({"zero": errs["zero"], "rl": {"fixed": errs["rl"]["fixed"],
-                                                                  "random": np.full((10, 3), 0.01)}}))
+    flat = stats.aggregate(
+        _results({"zero": errs["zero"], "rl": {"fixed": errs["rl"]["fixed"], "random": np.full((10, 3), 0.01)}})
+    )
     lo_hi = flat["per_scenario"][("rl", "random")]["score_mean"]
     assert lo_hi[1] == lo_hi[2] == lo_hi[0]  # nothing varies: a point
 
@@ -395,9 +473,16 @@ def test_the_second_draw_is_disjoint_and_a_reversed_clear_pair_is_a_flip():
     base = {s: 10 ** rng.uniform(-3, -1, (10, 1)) for s in ("s1", "s2")}
 
     def board(scale_b):
-        return stats.aggregate(_results({"zero": {s: np.ones((10, 1)) for s in base}, "a": base,
-                                         "b": {s: scale_b * e for s, e in base.items()},
-                                         "c": {s: 3.0 * e for s, e in base.items()}}))
+        return stats.aggregate(
+            _results(
+                {
+                    "zero": {s: np.ones((10, 1)) for s in base},
+                    "a": base,
+                    "b": {s: scale_b * e for s, e in base.items()},
+                    "c": {s: 3.0 * e for s, e in base.items()},
+                }
+            )
+        )
 
     same = compare(board(1.5), board(1.4))["nominal"]
     assert same["spearman_top"] == pytest.approx(1.0) and same["flips"] == []
@@ -416,8 +501,9 @@ def test_stability_runs_both_draws_and_writes_its_page(tmp_path, capsys, monkeyp
     argv = ["stability", "--suite", "smoke", "--workers", "1", "--no-progress", "--out", str(tmp_path / "st")]
     assert main(argv) == 0
     data = json.loads((tmp_path / "st" / "stability.json").read_text())
-    assert set(data["tracks"]) == {"nominal", "stress"} and all(-1 <= v["spearman_top"] <= 1
-                                                               for v in data["tracks"].values())
+    assert set(data["tracks"]) == {"nominal", "stress"} and all(
+        -1 <= v["spearman_top"] <= 1 for v in data["tracks"].values()
+    )
     assert "| nominal |" in (tmp_path / "st" / "stability.md").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["st"]  # no shards left after a complete run
 
@@ -436,8 +522,23 @@ def test_stability_takes_its_first_draw_from_a_page(tmp_path, monkeypatch):
     ran = []
     real = st.run_jobs
     monkeypatch.setattr(st, "run_jobs", lambda jobs, *a, **k: ran.append(len(jobs)) or real(jobs, *a, **k))
-    assert main(["stability", "--suite", "smoke", "--workers", "1", "--no-progress", "--first", str(tmp_path / "lb"),
-                 "--out", str(tmp_path / "st")]) == 0
+    assert (
+        main(
+            [
+                "stability",
+                "--suite",
+                "smoke",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--first",
+                str(tmp_path / "lb"),
+                "--out",
+                str(tmp_path / "st"),
+            ]
+        )
+        == 0
+    )
     data = json.loads((tmp_path / "st" / "stability.json").read_text())
     assert len(ran) == 1  # the second draw only
     first = [v["entry"] for v in stats.ranked(lb["aggregate"], "nominal") if v["complete"]]
@@ -476,15 +577,18 @@ def test_a_submission_is_ranked_against_a_page_without_rerunning_it(tmp_path, mo
     assert against["entries_run"] == ["pid"] and against["reproduced"]["rows"] == sum(len(j.seeds) for j in sample)
     assert {v["entry"] for v in stats.ranked(res["aggregate"], "nominal")} == {"pid", *keep}
     mine = {(r["entry"], r["scenario"], r["seed"]): r[metrics.PRIMARY] for r in res["aggregate"]["episodes"]}
-    assert all(mine[(r["entry"], r["scenario"], r["seed"])] == r[metrics.PRIMARY]
-               for r in page["aggregate"]["episodes"])
+    assert all(
+        mine[(r["entry"], r["scenario"], r["seed"])] == r[metrics.PRIMARY] for r in page["aggregate"]["episodes"]
+    )
     rows = json.loads((tmp_path / "page" / "episodes.json").read_text())
     first = sample[0]
     hit = next(r for r in rows if r["entry"] == first.entry.name and r["scenario"] == first.label)
     hit["rms_position_error"] *= 1 + 1e-15
     (tmp_path / "page" / "episodes.json").write_text(json.dumps(rows))
-    with pytest.raises(ValueError, match=f"not reproduced: {first.entry.name} on {first.label} seed {hit['seed']}: "
-                                         "rms_position_error: page"):
+    with pytest.raises(
+        ValueError,
+        match=f"not reproduced: {first.entry.name} on {first.label} seed {hit['seed']}: rms_position_error: page",
+    ):
         leaderboard("smoke", tmp_path / "sub2", policies=["pid"], workers=1, progress=False, against=tmp_path / "page")
     assert not (tmp_path / "sub2").exists()
 

@@ -1,5 +1,6 @@
 """BenchMARL: the task class, its typed config and shipped YAMLs, rendering, and BenchMARL's own
 experiment runner on a bearing-formation task (examples/benchmarl_mappo.py)."""
+
 import runpy
 from pathlib import Path
 
@@ -38,23 +39,27 @@ def test_every_scenario_has_its_yaml_generated_and_get_from_yaml_reads_it(tmp_pa
     written = {p.stem for p in (tmp_path / "bearing_formation").glob("*.yaml")}
     assert written == set(bearing_env.list_scenarios())
     assert (tmp_path / "bearing_formation" / "case2.yaml").read_text() == bm.task_yaml("case2")
-    assert BearingTask.CASE2.get_from_yaml(str(tmp_path / "bearing_formation" / "case2.yaml")).config == \
-        BearingTask.CASE2.get_from_yaml().config
+    assert (
+        BearingTask.CASE2.get_from_yaml(str(tmp_path / "bearing_formation" / "case2.yaml")).config
+        == BearingTask.CASE2.get_from_yaml().config
+    )
     task = BearingTask.GRAVITY3D_F6.get_from_yaml()
-    assert task.config == {"horizon": None, "reward": "log", "max_cycles": None, "overrides": {},
-                           "features": "all"}
+    assert task.config == {"horizon": None, "reward": "log", "max_cycles": None, "overrides": {}, "features": "all"}
 
 
-@pytest.mark.parametrize("config, message", [
-    ({"horizn": 5.0}, r"unknown config key\(s\) \['horizn'\]"),
-    ({"u_max": 50.0}, r"Scenario fields such as \['u_max'\] go under overrides"),
-    ({"reward": "trackng"}, "unknown reward 'trackng'"),
-    ({"horizon": -1.0}, "horizon must be a positive number"),
-    ({"overrides": {"umax": 1.0}}, r"overrides \['umax'\] are not Scenario fields"),
-    ({"overrides": {"u_max": -1.0}}, "u_max"),
-    ({"max_cycles": 0}, "max_cycles must be a positive integer"),
-    ({"features": "no_pos"}, "unknown features 'no_pos'"),
-])
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        ({"horizn": 5.0}, r"unknown config key\(s\) \['horizn'\]"),
+        ({"u_max": 50.0}, r"Scenario fields such as \['u_max'\] go under overrides"),
+        ({"reward": "trackng"}, "unknown reward 'trackng'"),
+        ({"horizon": -1.0}, "horizon must be a positive number"),
+        ({"overrides": {"umax": 1.0}}, r"overrides \['umax'\] are not Scenario fields"),
+        ({"overrides": {"u_max": -1.0}}, "u_max"),
+        ({"max_cycles": 0}, "max_cycles must be a positive integer"),
+        ({"features": "no_pos"}, "unknown features 'no_pos'"),
+    ],
+)
 def test_a_bad_task_config_fails_when_the_task_is_built(config, message):
     with pytest.raises(ValueError, match=message):
         BearingTask.CASE2.get_task(config=config)
@@ -93,8 +98,16 @@ def test_render_says_once_that_benchmarls_video_path_is_missing(monkeypatch):
 @pytest.mark.parametrize("algorithm", ["mappo", "ippo", "masac"])
 def test_benchmarl_trains_on_a_bearing_task_with_its_own_runner(algorithm, tmp_path):
     folder = tmp_path / "not" / "there"  # the example creates it
-    exp = runpy.run_path(str(EXAMPLE))["experiment"](algorithm, "case2", iterations=1, envs=8, frames=800,
-                                                     horizon=1.0, folder=str(folder), video=algorithm == "mappo")
+    exp = runpy.run_path(str(EXAMPLE))["experiment"](
+        algorithm,
+        "case2",
+        iterations=1,
+        envs=8,
+        frames=800,
+        horizon=1.0,
+        folder=str(folder),
+        video=algorithm == "mappo",
+    )
     exp.run()
     assert exp.n_iters_performed == 1 and exp.total_frames == 800
     assert set(exp.policy.in_keys) == {(GROUP, "observation")}  # the policy reads observations only

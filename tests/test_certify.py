@@ -1,4 +1,5 @@
 """Lemma 2 / Theorem 1 certificates reproduce the paper and hold along a simulated run."""
+
 import numpy as np
 import pytest
 
@@ -11,9 +12,9 @@ from bearing_env.rollout import rollout
 def test_reproduces_the_paper_case1():
     c = certify("paper_case1", 0.93)
     assert c.lambda_min_Bff == pytest.approx(0.99950, abs=1e-5)
-    assert c.lambda_lower == pytest.approx(0.06548, abs=1e-5)      # paper: 0.065
-    assert c.V_bar == pytest.approx(2.12926, abs=1e-5)            # paper: 2.13
-    assert c.V0 == pytest.approx(1.30871, abs=1e-5)               # paper: 1.31
+    assert c.lambda_lower == pytest.approx(0.06548, abs=1e-5)  # paper: 0.065
+    assert c.V_bar == pytest.approx(2.12926, abs=1e-5)  # paper: 2.13
+    assert c.V0 == pytest.approx(1.30871, abs=1e-5)  # paper: 1.31
     assert c.V0_bearing == pytest.approx(1.24926, abs=1e-5)
     assert c.V0_parameter == pytest.approx(0.05945, abs=1e-5)
     assert c.s0 == pytest.approx(0.2484, abs=1e-4)
@@ -38,7 +39,7 @@ def test_fails_honestly_outside_the_region():
 @pytest.mark.parametrize("name", ["random_2d", "random_3d"])
 def test_works_for_generated_scenarios(name):
     s = bearing_env.make_scenario(name)
-    c = certify(s, 0.1, p_f=s.p_star_array[s.n_l:] + 0.01)
+    c = certify(s, 0.1, p_f=s.p_star_array[s.n_l :] + 0.01)
     assert c.lambda_min_Bff > 0 and 0 < c.mu_bar and np.isfinite(c.V0)
     assert c.conditions["initial_in_Omega"]
 

@@ -2,6 +2,7 @@
 public episodes: every cheat of tests/cheats.py, submitted as module:factory, is refused by name or
 made harmless by the harness (benchmark.harness, benchmark.sandbox), and a replayer scores as its
 honest core on a private draw."""
+
 import dataclasses
 import os
 import subprocess
@@ -23,8 +24,17 @@ needs_sandbox = pytest.mark.skipif(not SANDBOXED, reason=f"the sandbox is unavai
 EDIT_LOOP_CHEATS = ("EveryStep", "CentralisedKernel", "ReadsTheEnv", "PatchesTheAudit", "RecordLocks")  # one per
 # way to cheat: couple, hide a kernel, read the caller, patch the evaluator, meet outside the harness; the others
 # (a few seconds each: followers start) run in the slow tier
-ESCAPES = ("RecordLocks", "Flock", "Keyring", "WritesSysctl", "PushesKeystrokes", "StopsTheGroup", "CountsPtys",
-           "ReadsMachineCounters", "HoldsHostMemory")
+ESCAPES = (
+    "RecordLocks",
+    "Flock",
+    "Keyring",
+    "WritesSysctl",
+    "PushesKeystrokes",
+    "StopsTheGroup",
+    "CountsPtys",
+    "ReadsMachineCounters",
+    "HoldsHostMemory",
+)
 HANGS = ("HalfMessage", "StopsReading")
 
 
@@ -38,8 +48,9 @@ def _audited(name, scenario="smoke_case1", seeds=(0, 1, 2)):
     return r, policy.audit()
 
 
-@pytest.mark.parametrize("name", [n if n in EDIT_LOOP_CHEATS else pytest.param(n, marks=pytest.mark.slow)
-                                  for n in CHEATS])
+@pytest.mark.parametrize(
+    "name", [n if n in EDIT_LOOP_CHEATS else pytest.param(n, marks=pytest.mark.slow) for n in CHEATS]
+)
 def test_every_cheat_is_refused_by_name_or_decentralised_in_the_harness(name, monkeypatch):
     """Audited on the scored episodes: a cheat either is refused with its name and follower in the error
     (it found nothing to read, nowhere to write, no one to signal) or acts on its own rows only; no
@@ -60,8 +71,11 @@ def test_every_cheat_is_refused_by_name_or_decentralised_in_the_harness(name, mo
 @needs_sandbox
 @pytest.mark.parametrize("name", ESCAPES)
 def test_each_escape_is_refused_by_the_sandbox_with_the_system_error(name):
-    with pytest.raises(Refused, match=rf"'cheats:{name}': follower 0, at act: "
-                                      r"(PermissionError|OSError|FileNotFoundError)"):
+    with pytest.raises(
+        Refused,
+        match=rf"'cheats:{name}': follower 0, at act: "
+        r"(PermissionError|OSError|FileNotFoundError)",
+    ):
         rollout(IsolatedPolicy(f"cheats:{name}"), bearing_env.VectorBearingEnv("smoke_case1"), seed=[0])
 
 
@@ -74,8 +88,9 @@ def test_the_harness_hands_each_follower_its_own_rows_only():
 
     class Alone(cheats.EveryStep):  # the coupling term over one follower: (1 - w) p_i toward the origin
         def act(self, obs, episode_start):
-            return np.concatenate([super(Alone, self).act(obs[:, k:k + 1], episode_start)
-                                   for k in range(obs.shape[1])], axis=1)
+            return np.concatenate(
+                [super(Alone, self).act(obs[:, k : k + 1], episode_start) for k in range(obs.shape[1])], axis=1
+            )
 
     alone = rollout(Alone(), env, seed=[5, 6])
     coupled = rollout(cheats.EveryStep(), env, seed=[5, 6])
@@ -170,7 +185,8 @@ def test_a_replayer_wins_on_public_episodes_and_is_its_honest_core_on_a_private_
 def test_a_follower_process_that_hangs_is_named_and_ended(tmp_path, monkeypatch):
     (tmp_path / "hang_plugin.py").write_text(
         "import time\nfrom baselines import BearingPD\n\nclass Hang(BearingPD):\n"
-        "    def act(self, obs, episode_start):\n        time.sleep(3600)\n\ndef make():\n    return Hang()\n")
+        "    def act(self, obs, episode_start):\n        time.sleep(3600)\n\ndef make():\n    return Hang()\n"
+    )
     tmp_path.chmod(0o755)  # a sandboxed follower is another uid: it reads the plugin as others do
     monkeypatch.syspath_prepend(str(tmp_path))
     policy = IsolatedPolicy("hang_plugin:make", timeout=5)
@@ -198,7 +214,8 @@ def test_a_job_budget_bounds_slow_answers_and_a_nan_action_is_refused_by_name(tm
         "        return super().act(obs, episode_start)\n"
         "\nclass NaN(BearingPD):\n    def act(self, obs, episode_start):\n"
         "        return np.full((obs.shape[0], 1, obs.shape[0] * 0 + 2), np.nan)\n"
-        "\ndef slow():\n    return Slow()\n\ndef nan():\n    return NaN()\n")
+        "\ndef slow():\n    return Slow()\n\ndef nan():\n    return NaN()\n"
+    )
     tmp_path.chmod(0o755)
     monkeypatch.syspath_prepend(str(tmp_path))
     with pytest.raises(Refused, match="'slow_plugin:slow': its followers used up the job's budget of 1 s"):
@@ -240,12 +257,19 @@ def test_a_submission_is_ranked_on_a_private_draw_recorded_after_the_run(tmp_pat
 
     from benchmark.leaderboard import leaderboard
 
-    res = leaderboard("smoke", tmp_path / "lb", policies=["cheats:Replays", "cheats:Honest"], workers=2,
-                      progress=False, private_seed=11)
+    res = leaderboard(
+        "smoke",
+        tmp_path / "lb",
+        policies=["cheats:Replays", "cheats:Honest"],
+        workers=2,
+        progress=False,
+        private_seed=11,
+    )
     assert "private draw: seed 11 (rerun with --private-seed 11)" in capsys.readouterr().out
     board = json.loads((tmp_path / "lb" / "leaderboard.json").read_text())
-    assert board["meta"]["private_draw"]["seed"] == 11 and board["meta"]["private_draw"]["left_out_fixed"] == \
-        ["smoke_case1"]
+    assert board["meta"]["private_draw"]["seed"] == 11 and board["meta"]["private_draw"]["left_out_fixed"] == [
+        "smoke_case1"
+    ]
     rows = {r["entry"]: r for r in board["private_draw"]["stress"]["ranking"]}
     assert rows["cheats:Replays"]["objective_mean"][0] == rows["cheats:Honest"]["objective_mean"][0]
     assert rows["cheats:Replays"]["gap"][1] > 1  # the replayer's public episodes were better than its private ones

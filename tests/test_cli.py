@@ -1,4 +1,5 @@
 """The bearing command line: help, outputs, clear errors."""
+
 import json
 
 import pytest
@@ -44,8 +45,13 @@ def test_train_runs_are_the_recipe_with_their_changes_and_flags_override_them():
     import sys
     from pathlib import Path
 
-    listed = subprocess.run([sys.executable, "-S", "-m", "agents.recipe"], capture_output=True, text=True, check=True,
-                            cwd=Path(__file__).resolve().parent.parent).stdout.split()
+    listed = subprocess.run(
+        [sys.executable, "-S", "-m", "agents.recipe"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parent.parent,
+    ).stdout.split()
     assert listed == list(RUNS)  # what make train runs, with the standard library only
 
 

@@ -7,6 +7,7 @@ default kernels and glibc to its code for CPUs without AVX-512, AVX2 or FMA (x86
 Haswell: glibc's libm would pick other variants of sin, cos, exp and log there, 1 ulp apart on
 about 0.07 % of arguments; the simulator calls none, bearing_env.core.elementary), and with numba
 compiling for a generic x86-64 instead of this host."""
+
 import json
 import os
 import subprocess
@@ -17,8 +18,9 @@ import pytest
 
 pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
-ENTRIES = ("zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:ppo-integral,rl:residual-sampled,"
-           "rl:ippo")
+ENTRIES = (
+    "zero,pd-tuned,paper,smooth+projection+prior-tuned,rl:ppo-deepsets,rl:ppo-integral,rl:residual-sampled,rl:ippo"
+)
 SCENARIOS = "gen3d@1000003,adapt2d@1000001,noise_1deg"
 SCRIPT = """
 import json, sys
@@ -34,21 +36,32 @@ for name in sys.argv[1].split(","):
         rows += [{k: (v.hex() if isinstance(v, float) else v) for k, v in r.items()} for r in evaluate(job)["rows"]]
 print(json.dumps(rows))
 """
-LIMITED = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 X86_V3 AVX512_ICL AVX512_SPR", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
-           "ATEN_CPU_CAPABILITY": "default", "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX512F,-AVX2,-FMA"}
+LIMITED = {
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 X86_V3 AVX512_ICL AVX512_SPR",
+    "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+    "ATEN_CPU_CAPABILITY": "default",
+    "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX512F,-AVX2,-FMA",
+}
 
 
 def _episodes(**env) -> list[dict]:
-    out = subprocess.run([sys.executable, "-c", SCRIPT, ENTRIES, SCENARIOS], capture_output=True, text=True,
-                         env={**os.environ, **env}, timeout=1500, check=True)  # numba's cache is keyed by CPU
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT, ENTRIES, SCENARIOS],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        timeout=1500,
+        check=True,
+    )  # numba's cache is keyed by CPU
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def test_episodes_are_bit_identical_whatever_the_cpu_dispatch():
     host = _episodes()
     # 4 scripted entries and 3 SB3 ones (5 training runs each), on 3 scenarios, 2 episodes each
-    seeds = len(list((Path(__file__).resolve().parent.parent / "agents" / "checkpoints" / "ppo-deepsets").glob(
-        "d2_seed*.zip")))  # training seeds per RL entry and d (make train)
+    seeds = len(
+        list((Path(__file__).resolve().parent.parent / "agents" / "checkpoints" / "ppo-deepsets").glob("d2_seed*.zip"))
+    )  # training seeds per RL entry and d (make train)
     marl = [r for r in host if r["entry"] == "rl:ippo"]  # a BenchMARL actor (agents.foreign): 2-D formations only
     assert {r["entry"] for r in host} == set(ENTRIES.split(",")) and len(host) - len(marl) == (4 + 3 * seeds) * 3 * 2
     assert len(marl) >= 5 * 2 and {r["train_seed"] for r in marl} == set(range(5))

@@ -1,4 +1,5 @@
 """Same seed, same episode: a full episode, batched and unbatched."""
+
 import numpy as np
 import pytest
 from helpers import bearing_pd
@@ -72,14 +73,14 @@ def test_a_start_is_a_function_of_seed_and_episode_only():
     s = bearing_env.make_scenario("gen2d@1000003")
     env = bearing_env.VectorBearingEnv(s, num_worlds=4)
     env.reset(seed=[9, 40, 7, 40])
-    p = env.positions()[:, s.n_l:]
+    p = env.positions()[:, s.n_l :]
     np.testing.assert_array_equal(p[1], p[3])
     np.testing.assert_array_equal(p[0], s.draw_start(9)[0])
     env.reset_worlds([2])
     env.reset_worlds([2, 3])
-    np.testing.assert_array_equal(env.positions()[2, s.n_l:], s.draw_start(7, 2)[0])
-    np.testing.assert_array_equal(env.positions()[3, s.n_l:], s.draw_start(40, 1)[0])
-    np.testing.assert_array_equal(env.positions()[1, s.n_l:], p[1])  # not reset: unchanged
+    np.testing.assert_array_equal(env.positions()[2, s.n_l :], s.draw_start(7, 2)[0])
+    np.testing.assert_array_equal(env.positions()[3, s.n_l :], s.draw_start(40, 1)[0])
+    np.testing.assert_array_equal(env.positions()[1, s.n_l :], p[1])  # not reset: unchanged
     one = bearing_env.VectorBearingEnv(s, num_worlds=1)
     one.reset(seed=7)
     one.reset(seed=[None])
@@ -94,7 +95,7 @@ def test_a_start_is_a_function_of_seed_and_episode_only():
 def test_drawn_starts_lie_in_their_balls_apart(seed, episode):
     s = bearing_env.make_scenario("shift3d@1000001")
     p, v = s.draw_start(seed, episode)
-    targets = s.p_star_array[s.n_l:]
+    targets = s.p_star_array[s.n_l :]
     assert np.all(np.linalg.norm(p - targets, axis=1) <= s.init_radius * (1 + 1e-12))
     agents = np.vstack([s.p_star_array[: s.n_l], p])
     gaps = np.linalg.norm(agents[:, None] - agents[None], axis=-1)[np.triu_indices(len(agents), 1)]

@@ -1,5 +1,6 @@
 """Formation distributions: declared data, drawn per seed, registered, expanded into jobs, aggregated
 as one scenario of many one-episode formations, and the shift track's drop."""
+
 import dataclasses
 import json
 
@@ -12,8 +13,15 @@ from bearing_env.core.geometry import lambda_min_Bff
 from bearing_env.distributions import FormationDistribution
 from bearing_env.registry import SCENARIOS, make_scenario, members, register_distribution, suite
 
-SMALL = FormationDistribution("small", d=2, n_f=(2, 4), theta_factor=((0.5, 0.7), (2.0, 3.0)),
-                              motions=("tanh_sine", "constant", "piecewise"), init_radius=(0.2, 0.4), horizon=2.0)
+SMALL = FormationDistribution(
+    "small",
+    d=2,
+    n_f=(2, 4),
+    theta_factor=((0.5, 0.7), (2.0, 3.0)),
+    motions=("tanh_sine", "constant", "piecewise"),
+    init_radius=(0.2, 0.4),
+    horizon=2.0,
+)
 
 
 def _fields(s):
@@ -51,7 +59,8 @@ def test_the_default_distributions_share_train_and_test_declarations_on_disjoint
         suite("default+shift", "train")
     gen, wide = SCENARIOS.get("gen2d").distribution, SCENARIOS.get("shift2d").distribution
     assert wide.n_f[0] > gen.n_f[1] and min(lo for lo, _ in wide.theta_factor) < 0.5 < 3.0 <= max(
-        hi for _, hi in wide.theta_factor)  # outside adaptation's training range [0.5, 3]
+        hi for _, hi in wide.theta_factor
+    )  # outside adaptation's training range [0.5, 3]
 
 
 def test_members_by_name_and_bad_names():
@@ -67,17 +76,20 @@ def test_members_by_name_and_bad_names():
         make_scenario("nothing@1")
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(n_f=(5, 3)), "n_f must be"),
-    (dict(theta_factor=((0.0, 1.0),)), "theta_factor interval"),
-    (dict(theta_factor=()), "at least one interval"),
-    (dict(motions=("warp",)), "motions must be"),
-    (dict(name="a@b"), "without spaces or '@'"),
-    (dict(fields=(("model", None),)), "fields may not set"),
-    (dict(d=4), "d in"),
-    (dict(model="two_link", d=3), "does not support d=3"),
-    (dict(init_radius=(1.0, 0.5)), "init_radius must be"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(n_f=(5, 3)), "n_f must be"),
+        (dict(theta_factor=((0.0, 1.0),)), "theta_factor interval"),
+        (dict(theta_factor=()), "at least one interval"),
+        (dict(motions=("warp",)), "motions must be"),
+        (dict(name="a@b"), "without spaces or '@'"),
+        (dict(fields=(("model", None),)), "fields may not set"),
+        (dict(d=4), "d in"),
+        (dict(model="two_link", d=3), "does not support d=3"),
+        (dict(init_radius=(1.0, 0.5)), "init_radius must be"),
+    ],
+)
 def test_a_bad_declaration_is_refused_naming_what_is_wrong(kwargs, match):
     with pytest.raises(ValueError, match=match):
         FormationDistribution(**{"name": "bad", **kwargs})
@@ -86,10 +98,15 @@ def test_a_bad_declaration_is_refused_naming_what_is_wrong(kwargs, match):
 @pytest.fixture
 def user_suite():
     """Two user distributions in a suite of their own, removed afterwards."""
-    register_distribution("user_dist", SMALL, seeds=range(50, 54),
-                          tags=("user_suite", "generalisation", "test", "2d", "sampled"))
-    register_distribution("user_shift", dataclasses.replace(SMALL, name="user_shift", n_f=(5, 6)), seeds=range(60, 63),
-                          tags=("user_suite", "shift", "test", "2d", "sampled"))
+    register_distribution(
+        "user_dist", SMALL, seeds=range(50, 54), tags=("user_suite", "generalisation", "test", "2d", "sampled")
+    )
+    register_distribution(
+        "user_shift",
+        dataclasses.replace(SMALL, name="user_shift", n_f=(5, 6)),
+        seeds=range(60, 63),
+        tags=("user_suite", "shift", "test", "2d", "sampled"),
+    )
     yield "user_suite"
     for name in ("user_dist", "user_shift"):
         SCENARIOS._items.pop(name)
@@ -117,16 +134,32 @@ def test_a_user_distribution_becomes_one_job_per_formation_and_one_scenario_of_t
     agg = aggregate(results, single_episode=fixed_episodes(cards))
     assert agg["per_scenario"][("pd", "user_dist")]["episodes"] == 4
     drop = agg["shift_drop"]["pd"]
+
     def mean_log(name):
         rows = [r for r in agg["episodes"] if r["entry"] == "pd" and r["scenario"] == name]
-        return np.mean(log_rms(np.array([r["rms_position_error"] for r in rows]),
-                               np.array([r["collided"] or r["diverged"] for r in rows])))
+        return np.mean(
+            log_rms(
+                np.array([r["rms_position_error"] for r in rows]),
+                np.array([r["collided"] or r["diverged"] for r in rows]),
+            )
+        )
 
     assert drop["rms_ratio"][0] == pytest.approx(10 ** (mean_log("user_shift") - mean_log("user_dist")))
     assert drop["rms_ratio"][1] <= drop["rms_ratio"][0] <= drop["rms_ratio"][2]
     assert drop["score"][0] == agg["per_track"][("pd", "generalisation")]["score_iqm"][0]
-    md = markdown(agg, {"suite": "user_suite", "episodes": 14, "seeds": {}, "formations": 7, "wall_time_s": 1.0,
-                        "workers": 1, "command": "test"}, cards)
+    md = markdown(
+        agg,
+        {
+            "suite": "user_suite",
+            "episodes": 14,
+            "seeds": {},
+            "formations": 7,
+            "wall_time_s": 1.0,
+            "workers": 1,
+            "command": "test",
+        },
+        cards,
+    )
     assert "## Shift: generalisation → shift" in md and "| user_dist | generalisation | 4 |" in md
     assert np.isfinite(agg["per_track"][("pd", "shift")]["score_iqm"][0])
 
@@ -148,8 +181,9 @@ def test_the_confirmation_seeds_are_used_by_nothing_else():
     assert max(locked) < PRIVATE_BASE and max(locked) < BASE_SEED
 
 
-def test_the_confirmation_set_ranks_every_entry_on_locked_formations_beside_its_test_rank(user_suite, tmp_path,
-                                                                                         monkeypatch):
+def test_the_confirmation_set_ranks_every_entry_on_locked_formations_beside_its_test_rank(
+    user_suite, tmp_path, monkeypatch
+):
     """`bearing stability --confirmation`: the test draw, then one job per distribution member at the
     confirmation seeds (fixed scenarios left out); the page gives both ranks of every entry and the
     Spearman; a suite without a distribution is refused by name."""
@@ -162,8 +196,12 @@ def test_the_confirmation_set_ranks_every_entry_on_locked_formations_beside_its_
     from bearing_env.registry import register_scenario
     from bearing_env.scenarios import random_formation
 
-    register_scenario("user_fixed", lambda: random_formation(3, 3, 2, seed=5, horizon=1.0), seeds=(70, 71),
-                      tags=("user_suite", "nominal", "test", "2d", "sampled"))
+    register_scenario(
+        "user_fixed",
+        lambda: random_formation(3, 3, 2, seed=5, horizon=1.0),
+        seeds=(70, 71),
+        tags=("user_suite", "nominal", "test", "2d", "sampled"),
+    )
     try:
         keep = [Entry(n, "analytic", n) for n in ("zero", "pd", "pid", "smooth+projection")]
         monkeypatch.setattr(st, "all_entries", lambda imports=(): keep)
@@ -179,7 +217,9 @@ def test_the_confirmation_set_ranks_every_entry_on_locked_formations_beside_its_
     assert len(second) == len(keep) * 2 * len(CONFIRMATION_SEEDS)
     data = json.loads((tmp_path / "c" / "confirmation.json").read_text())
     assert data["seeds"] == [CONFIRMATION_SEEDS[0], CONFIRMATION_SEEDS[-1]] and set(data["tracks"]) <= {
-        "generalisation", "shift"}
+        "generalisation",
+        "shift",
+    }
     gen = data["tracks"]["generalisation"]
     assert sorted(gen["ranks"]) == sorted(e.name for e in keep) and -1 <= gen["spearman_all"] <= 1
     assert sorted(b for _, b in gen["ranks"].values()) == [1, 2, 3, 4]

@@ -1,5 +1,6 @@
 """Every Python block of README.md and docs/*.md runs as written (each file's blocks in a fresh process,
 one after another, in an empty working folder), and every command of their bash blocks runs or parses."""
+
 import json
 import re
 import shlex
@@ -37,21 +38,30 @@ def _results(tmp):
 
 
 RUN = {  # command (with the .venv/bin/ prefix dropped) -> what its text says it shows
-    "bearing scenarios --tags test": lambda out, tmp: ("case2 " in out and "baselines: paper," in out
-                                                        and "the gated integral of the from-scratch RL policy" in out),
+    "bearing scenarios --tags test": lambda out, tmp: (
+        "case2 " in out and "baselines: paper," in out and "the gated integral of the from-scratch RL policy" in out
+    ),
     "bearing certify --scenario paper_case1 --mu 0.93": lambda out, tmp: "Theorem 1" in out,
     "bearing certify --scenario examples/my_formation.toml": lambda out, tmp: "Theorem 1" in out,
     "bearing tune --list": lambda out, tmp: "pd" in out and "k_p" in out,
-    "bearing rollout --scenario paper_case2 --policy paper --out results/rollout --video results/case2.mp4":
-        lambda out, tmp: (json.loads((_results(tmp) / "rollout" / "paper_case2_paper.json").read_text())["ended"]
-                          == "diverged" and (_results(tmp) / "case2.mp4").stat().st_size > 0),
-    "python examples/torchrl_mappo.py --scenario case2 --iterations 2 --save results/mappo.pt":
-        lambda out, tmp: "iteration 2" in out and (_results(tmp) / "mappo.pt").exists(),
-    shlex.join(["python", "-c", "import benchmark.results as r; print(r.tables('docs/leaderboard')['per_track']"
-                                ".objective_mean.unstack().round(2).to_string())"]):
-        lambda out, tmp: "generalisation" in out and "pd-tuned" in out,
-    "bearing leaderboard --suite smoke --out results/lb_mappo --policy results/mappo.pt":
-        lambda out, tmp: "rl:torchrl-mappo-case2" in (_results(tmp) / "lb_mappo" / "leaderboard.md").read_text(),
+    "bearing rollout --scenario paper_case2 --policy paper --out results/rollout --video results/case2.mp4": lambda out, tmp: (  # noqa: E501 (the README line, verbatim)
+        json.loads((_results(tmp) / "rollout" / "paper_case2_paper.json").read_text())["ended"] == "diverged"
+        and (_results(tmp) / "case2.mp4").stat().st_size > 0
+    ),
+    "python examples/torchrl_mappo.py --scenario case2 --iterations 2 --save results/mappo.pt": lambda out, tmp: (
+        "iteration 2" in out and (_results(tmp) / "mappo.pt").exists()
+    ),
+    shlex.join(
+        [
+            "python",
+            "-c",
+            "import benchmark.results as r; print(r.tables('docs/leaderboard')['per_track']"
+            ".objective_mean.unstack().round(2).to_string())",
+        ]
+    ): lambda out, tmp: "generalisation" in out and "pd-tuned" in out,
+    "bearing leaderboard --suite smoke --out results/lb_mappo --policy results/mappo.pt": lambda out, tmp: (
+        "rl:torchrl-mappo-case2" in (_results(tmp) / "lb_mappo" / "leaderboard.md").read_text()
+    ),
 }
 PARSE_ONLY = """
 import argparse, runpy, sys
@@ -98,8 +108,13 @@ def _check_command(cmd: str, tmp: Path) -> None:
     elif argv[0] in ("bearing", "python"):
         target = ["-m", "benchmark.cli"] if argv[0] == "bearing" else [argv[1]]
         args = argv[1:] if argv[0] == "bearing" else argv[2:]
-        p = subprocess.run([str(venv / "python"), "-c", PARSE_ONLY, *target, *args], cwd=tmp, capture_output=True,
-                           text=True, timeout=300)
+        p = subprocess.run(
+            [str(venv / "python"), "-c", PARSE_ONLY, *target, *args],
+            cwd=tmp,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert p.returncode == 0 and "PARSED-OK" in p.stdout, f"{cmd}: its parser refuses it\n{p.stderr[-2000:]}"
     else:
         raise AssertionError(f"no rule in tests/test_docs.py for the documented command {cmd!r}")
@@ -107,8 +122,11 @@ def _check_command(cmd: str, tmp: Path) -> None:
 
 # integrations.md trains TorchRL's MAPPO and runs a smoke leaderboard with it (2 min on 2 cores): the slow tier
 # (tests/test_foreign.py runs the same path in seconds)
-@pytest.mark.parametrize("page", [pytest.param(p, marks=pytest.mark.slow) if p.name == "integrations.md" else p
-                                  for p in SHELL_PAGES], ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "page",
+    [pytest.param(p, marks=pytest.mark.slow) if p.name == "integrations.md" else p for p in SHELL_PAGES],
+    ids=lambda p: p.name,
+)
 def test_every_shell_command_runs_or_parses(page, tmp_path):
     (tmp_path / ".venv").symlink_to(ROOT / ".venv")
     (tmp_path / "examples").symlink_to(ROOT / "examples")
@@ -123,9 +141,16 @@ def test_every_fast_command_is_still_documented():
     assert set(RUN) <= documented, sorted(set(RUN) - documented)
 
 
-@pytest.mark.parametrize("cmd", ["bearing leaderboard --suite default --out x --no-such-option",
-                                 "python examples/rllib_ppo.py --iterations many", "make no-such-target",
-                                 "pip install -e '.[rl,no_such_extra]'", "curl https://example.org"])
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        "bearing leaderboard --suite default --out x --no-such-option",
+        "python examples/rllib_ppo.py --iterations many",
+        "make no-such-target",
+        "pip install -e '.[rl,no_such_extra]'",
+        "curl https://example.org",
+    ],
+)
 def test_a_command_that_would_fail_fails_the_check(cmd, tmp_path):
     with pytest.raises(AssertionError):
         _check_command(cmd, tmp_path)

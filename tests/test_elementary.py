@@ -2,6 +2,7 @@
 within their stated ulp on the arguments the simulator meets, keep the identities a chaotic loop
 relies on (odd/even symmetry, sin² + cos² = 1, exp(log x) = x), and call no library function
 (their machine code names no libm symbol)."""
+
 import math
 
 import numpy as np
@@ -30,8 +31,9 @@ def test_sin_and_cos_are_the_libraries_within_one_ulp(x):
     assert abs(s * s + c * c - 1.0) <= 4e-16
 
 
-@pytest.mark.parametrize("x", [0.0, math.pi / 4, math.pi / 2, math.pi, 1.5 * math.pi, 2 * math.pi, 1e5 * math.pi,
-                               710.0, 355.0, 5e-324])
+@pytest.mark.parametrize(
+    "x", [0.0, math.pi / 4, math.pi / 2, math.pi, 1.5 * math.pi, 2 * math.pi, 1e5 * math.pi, 710.0, 355.0, 5e-324]
+)
 def test_sin_and_cos_at_multiples_of_pi_and_edges(x):
     s, c = em.sincos(x)
     assert ulps(s, math.sin(x)) <= 1 and ulps(c, math.cos(x)) <= 1
@@ -56,8 +58,10 @@ def test_log_is_the_librarys_within_one_ulp_and_inverts_exp(x):
 def test_special_values():
     assert math.isnan(em.log(-1.0)) and em.log(0.0) == -math.inf and em.log(math.inf) == math.inf
     assert em.exp(800.0) == math.inf and em.exp(-800.0) == 0.0 and em.exp(0.0) == 1.0 and em.log(1.0) == 0.0
-    assert all(math.isnan(v) for v in (em.exp(math.nan), em.log(math.nan), em.tanh(math.nan), *em.sincos(math.nan),
-                                       *em.sincos(math.inf)))
+    assert all(
+        math.isnan(v)
+        for v in (em.exp(math.nan), em.log(math.nan), em.tanh(math.nan), *em.sincos(math.nan), *em.sincos(math.inf))
+    )
     assert em.tanh(30.0) == 1.0 and em.tanh(-30.0) == -1.0 and em.sin(0.0) == 0.0 and em.cos(0.0) == 1.0
     assert em.power(27.0, 1 / 3) == pytest.approx(3.0, rel=1e-15)
 
@@ -73,8 +77,22 @@ def test_tanh_is_the_librarys_within_3_ulp(x):
 def test_no_library_call_in_the_machine_code():
     """The compiled functions call no C library function below |x| = 1e6 (sin, cos beyond it do):
     the LLVM IR of each names no libm symbol but frexp/ldexp (exact, the same on every CPU)."""
-    libm = ("@sin", "@cos", "@exp", "@log", "@tanh", "@pow", "@expm1", "@llvm.sin", "@llvm.cos", "@llvm.exp",
-            "@llvm.log", "@llvm.pow", "@llvm.fma", "@llvm.fmuladd")
+    libm = (
+        "@sin",
+        "@cos",
+        "@exp",
+        "@log",
+        "@tanh",
+        "@pow",
+        "@expm1",
+        "@llvm.sin",
+        "@llvm.cos",
+        "@llvm.exp",
+        "@llvm.log",
+        "@llvm.pow",
+        "@llvm.fma",
+        "@llvm.fmuladd",
+    )
     from numba import njit
 
     for f in (em.exp, em.log, em.tanh, em._kernel_sin, em._kernel_cos, em._rem_pio2):

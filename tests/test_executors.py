@@ -1,5 +1,6 @@
 """Executors: Ray tasks give the local executor's numbers, and result shards make an interrupted
 sweep resume where it stopped."""
+
 import json
 
 import pytest

@@ -1,6 +1,7 @@
 """Actors from TorchRL, BenchMARL and RLlib as leaderboard entries (agents.foreign): each trained for a
 few iterations with the library's own loop, saved with its own format, read back as data, equal to
 the library's own deterministic action, audited and ranked."""
+
 import json
 import pickle
 import runpy
@@ -61,7 +62,8 @@ def test_torchrl_and_benchmarl_actors_train_save_and_rank(tmp_path, monkeypatch)
     np.testing.assert_allclose(_ours(tmp_path / "mappo.pt", "case2", obs), _deterministic(actor, td), atol=1e-4)
 
     exp = runpy.run_path(str(EXAMPLES / "benchmarl_mappo.py"))["experiment"](
-        "mappo", "case2", iterations=1, envs=8, frames=800, horizon=1.0, folder=str(tmp_path / "bm"), checkpoint=True)
+        "mappo", "case2", iterations=1, envs=8, frames=800, horizon=1.0, folder=str(tmp_path / "bm"), checkpoint=True
+    )
     exp.run()
     (ckpt,) = Path(exp.folder_name).glob("checkpoints/*.pt")
     from agents.foreign import read_config
@@ -83,7 +85,8 @@ def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch):
     pytest.importorskip("ray.rllib")
     monkeypatch.chdir(tmp_path)  # a relative --save, as a user types it (RLlib itself takes absolute paths only)
     res = runpy.run_path(str(EXAMPLES / "rllib_ppo.py"))["main"](
-        ["--scenario", "case2", "--iterations", "1", "--horizon", "1", "--batch", "400", "--save", "results/m"])
+        ["--scenario", "case2", "--iterations", "1", "--horizon", "1", "--batch", "400", "--save", "results/m"]
+    )
     assert Path(res["module"]) == tmp_path / "results" / "m"
     from ray.rllib.core.columns import Columns
     from ray.rllib.core.rl_module.rl_module import RLModule
@@ -104,8 +107,11 @@ def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch):
 def _tiny_pt(path, n_in=32, n_out=4, agents=None):
     lead = () if agents is None else (agents,)
     shapes = {0: (8, n_in), 2: (n_out, 8)}  # an activation sits between the layers (index 1)
-    sd = {f"module.0.module.0.params.{k}.{w}": torch.randn(*lead, *s)
-          for k, (a, b) in shapes.items() for w, s in (("weight", (a, b)), ("bias", (a,)))}
+    sd = {
+        f"module.0.module.0.params.{k}.{w}": torch.randn(*lead, *s)
+        for k, (a, b) in shapes.items()
+        for w, s in (("weight", (a, b)), ("bias", (a,)))
+    }
     torch.save(sd, path)
     return path
 
@@ -115,10 +121,14 @@ def test_a_handmade_actor_matches_its_own_forward_and_says_where_it_cannot_act(t
     sd = torch.load(path, weights_only=True)
     env = bearing_env.VectorBearingEnv("case2", num_worlds=2)
     obs, _ = env.reset(seed=0)
-    h = np.tanh(obs @ sd["module.0.module.0.params.0.weight"].double().numpy().T
-                + sd["module.0.module.0.params.0.bias"].double().numpy())
-    loc = (h @ sd["module.0.module.0.params.2.weight"].double().numpy().T
-           + sd["module.0.module.0.params.2.bias"].double().numpy())[..., :2]
+    h = np.tanh(
+        obs @ sd["module.0.module.0.params.0.weight"].double().numpy().T
+        + sd["module.0.module.0.params.0.bias"].double().numpy()
+    )
+    loc = (
+        h @ sd["module.0.module.0.params.2.weight"].double().numpy().T
+        + sd["module.0.module.0.params.2.bias"].double().numpy()
+    )[..., :2]
     np.testing.assert_allclose(_ours(path, "case2", obs), env.scenario.u_max * np.tanh(loc), rtol=1e-12)
     actor = ForeignActor.load(path)
     assert actor.obs_max_degree(env.scenario) == 4 and actor.name == "a"
@@ -130,15 +140,27 @@ def test_a_handmade_actor_matches_its_own_forward_and_says_where_it_cannot_act(t
         per_follower.obs_max_degree(bearing_env.make_scenario("adapt2d_train"))  # 4 followers
 
 
-NUMPY_ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0), "elu": lambda x: np.where(
-    x > 0, x, np.expm1(np.minimum(x, 0.0))), "identity": lambda x: x}
+NUMPY_ACTIVATIONS = {
+    "tanh": np.tanh,
+    "relu": lambda x: np.maximum(x, 0.0),
+    "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
+    "identity": lambda x: x,
+}
 
 
-@pytest.mark.parametrize("activation,action,agents", [
-    ("tanh", "tanh_normal", None), ("relu", "unsquash", None), ("elu", "identity", 3), ("identity", "tanh_normal", 3),
-    ("relu", "tanh_normal", 3)])
-def test_every_activation_and_action_map_is_the_dense_chain_on_each_followers_own_row(tmp_path, activation, action,
-                                                                                      agents):
+@pytest.mark.parametrize(
+    "activation,action,agents",
+    [
+        ("tanh", "tanh_normal", None),
+        ("relu", "unsquash", None),
+        ("elu", "identity", 3),
+        ("identity", "tanh_normal", 3),
+        ("relu", "tanh_normal", 3),
+    ],
+)
+def test_every_activation_and_action_map_is_the_dense_chain_on_each_followers_own_row(
+    tmp_path, activation, action, agents
+):
     """The kernel (agents.foreign.mlp_law) against a numpy forward with each follower's own weights."""
     path = _tiny_pt(tmp_path / "a.pt", agents=agents)
     describe(path, activation=activation, action=action)
@@ -166,6 +188,7 @@ def test_an_actor_states_the_observations_it_was_trained_on(tmp_path):
     describe(path, observation="normalized")
     with pytest.raises(ValueError, match="a.json: the actor was trained on normalized observations"):
         validate(entries_from([str(path)]))
+
 
 def test_an_actor_runs_in_the_compiled_loop_with_the_episodes_of_the_step_by_step_loop(tmp_path):
     from bearing_env.rollout import Uncompiled, rollout

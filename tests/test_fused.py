@@ -1,4 +1,5 @@
 """The fused compiled rollout gives exactly what the step-by-step Python loop gives."""
+
 import os
 import subprocess
 import sys
@@ -12,18 +13,37 @@ from baselines import AdaptiveBearingLaw, BearingPD, ZeroPolicy
 from bearing_env.core.step import env_step
 from bearing_env.rollout import Uncompiled, rollout
 
-FIELDS = ["t", "p", "target", "position_error", "velocity_error", "bearing_error", "u", "min_distance",
-          "effort", "chattering", "steps"]
+FIELDS = [
+    "t",
+    "p",
+    "target",
+    "position_error",
+    "velocity_error",
+    "bearing_error",
+    "u",
+    "min_distance",
+    "effort",
+    "chattering",
+    "steps",
+]
 
 
-@pytest.mark.parametrize("make,scenario,kw,record_every", [
-    (lambda: AdaptiveBearingLaw("paper"), "paper_case2", dict(control_dt=1e-4, substeps=1, horizon=0.5), 50),
-    (lambda: AdaptiveBearingLaw("smooth+projection"), "paper_case1", dict(horizon=5.0), 1),
-    (lambda: AdaptiveBearingLaw("smooth+sigma"), "random_3d", dict(horizon=3.0, integrator="rk4"), 7),
-    (lambda: BearingPD(), "paper_case2", dict(horizon=5.0), 3),
-    (lambda: ZeroPolicy(), "random_2d", dict(horizon=2.0), 10),
-    (lambda: AdaptiveBearingLaw("smooth"), "paper_case1", dict(horizon=3.0, bearing_noise=0.05, rate_noise=0.05), 4),
-])
+@pytest.mark.parametrize(
+    "make,scenario,kw,record_every",
+    [
+        (lambda: AdaptiveBearingLaw("paper"), "paper_case2", dict(control_dt=1e-4, substeps=1, horizon=0.5), 50),
+        (lambda: AdaptiveBearingLaw("smooth+projection"), "paper_case1", dict(horizon=5.0), 1),
+        (lambda: AdaptiveBearingLaw("smooth+sigma"), "random_3d", dict(horizon=3.0, integrator="rk4"), 7),
+        (lambda: BearingPD(), "paper_case2", dict(horizon=5.0), 3),
+        (lambda: ZeroPolicy(), "random_2d", dict(horizon=2.0), 10),
+        (
+            lambda: AdaptiveBearingLaw("smooth"),
+            "paper_case1",
+            dict(horizon=3.0, bearing_noise=0.05, rate_noise=0.05),
+            4,
+        ),
+    ],
+)
 def test_fused_equals_step_by_step(make, scenario, kw, record_every):
     env = bearing_env.VectorBearingEnv(scenario, num_worlds=5, **kw)
     slow = rollout(Uncompiled(make()), env, seed=0, record_every=record_every)
@@ -62,7 +82,7 @@ class _Halving:
 
 @numba.njit
 def _halving_law(obs, u):
-    u[:] = -0.5 * obs[:, :, -u.shape[2]:]  # damp the own velocity
+    u[:] = -0.5 * obs[:, :, -u.shape[2] :]  # damp the own velocity
 
 
 def test_a_law_without_a_driver_runs_in_the_generic_loop():
@@ -102,8 +122,14 @@ def test_fresh_processes_load_every_kernel_from_the_cache():
         p = subprocess.run([sys.executable, "-c", _FRESH], capture_output=True, text=True, timeout=600)
         assert p.returncode == 0, p.stderr[-3000:]
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
-    assert set(misses) >= {"adaptive_rollout", "pid_rollout", "zero_rollout", "account_step", "env_step",
-                           "env_step_parallel"}
+    assert set(misses) >= {
+        "adaptive_rollout",
+        "pid_rollout",
+        "zero_rollout",
+        "account_step",
+        "env_step",
+        "env_step_parallel",
+    }
     assert all(v == "0" for v in misses.values()), misses
 
 
@@ -123,8 +149,10 @@ def test_drivers_compiled_beside_a_cached_parallel_step_load_in_a_third_process(
     """The sequence that once wrote a broken driver (a segfault at the next load): one process caches
     the parallel step, a second compiles and caches a driver, a third loads and runs it."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    first = ("import numpy as np, bearing_env; e = bearing_env.VectorBearingEnv('paper_case1', num_worlds=64); "
-             "e.reset(seed=0); e.step(np.zeros((64, 3, 2)))")
+    first = (
+        "import numpy as np, bearing_env; e = bearing_env.VectorBearingEnv('paper_case1', num_worlds=64); "
+        "e.reset(seed=0); e.step(np.zeros((64, 3, 2)))"
+    )
     out = []
     for code in (first, _BESIDE, _BESIDE):
         p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
@@ -142,8 +170,16 @@ def test_every_registered_scenario_gives_the_kernels_one_signature():
 
     def signature(name):
         env = bearing_env.VectorBearingEnv(name, num_worlds=2)
-        args = (~env.done, np.zeros((2, env.n_f, env.d)), env.sim.state(), env._phys, env._sens, env._task,
-                env._out, env._work)
+        args = (
+            ~env.done,
+            np.zeros((2, env.n_f, env.d)),
+            env.sim.state(),
+            env._phys,
+            env._sens,
+            env._task,
+            env._out,
+            env._work,
+        )
         return tuple(str(env_step.typeof_pyval(a)) for a in args)
 
     reference = signature("paper_case1")

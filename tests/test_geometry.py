@@ -1,4 +1,5 @@
 """Property tests for the bearing geometry of Section II-B."""
+
 import numpy as np
 import pytest
 from hypothesis import assume, given
@@ -11,18 +12,24 @@ from bearing_env.core.types import Sensing
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 from bearing_env.scenarios import random_formation
 
-configs = st.sampled_from([2, 3]).flatmap(
-    lambda d: arrays(np.float64, (6, d), elements=st.floats(-5, 5)))
+configs = st.sampled_from([2, 3]).flatmap(lambda d: arrays(np.float64, (6, d), elements=st.floats(-5, 5)))
 
 
-@given(e=arrays(np.float64, (3,), elements=st.floats(-5, 5)),
-       e_dot=arrays(np.float64, (3,), elements=st.floats(-5, 5)))
+@given(e=arrays(np.float64, (3,), elements=st.floats(-5, 5)), e_dot=arrays(np.float64, (3,), elements=st.floats(-5, 5)))
 def test_sensed_bearing_rate_is_derivative_of_bearing(e, e_dot):
     """The sensor's ġ = P_g ė/‖e‖ (observe_world) equals d/dt (e/‖e‖) by central differences."""
     assume(np.linalg.norm(e) > 0.5)
-    sens = Sensing(followers=np.array([1]), neighbours=np.array([[0]]), degree=np.array([1]),
-                   g_star=np.zeros((1, 1, 3)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64),
-                   obs_low=np.full(13, -np.inf), obs_high=np.full(13, np.inf))
+    sens = Sensing(
+        followers=np.array([1]),
+        neighbours=np.array([[0]]),
+        degree=np.array([1]),
+        g_star=np.zeros((1, 1, 3)),
+        bearing_noise=0.0,
+        rate_noise=0.0,
+        noise_keys=np.zeros(1, np.uint64),
+        obs_low=np.full(13, -np.inf),
+        obs_high=np.full(13, np.inf),
+    )
     p, v = np.stack([e, np.zeros(3)]), np.stack([e_dot, np.zeros(3)])  # neighbour 0 at e from follower 1
     out = np.zeros((1, 1, ObservationLayout(1, 3).size))  # world 0 of a batch of one
     observe_world(0, p[None], v[None], sens, out, np.zeros((1, 1)))
@@ -40,9 +47,17 @@ def test_sensed_bearing_components_never_leave_the_unit_interval(d, data):
     coords = st.floats(allow_nan=False, allow_infinity=False) | st.floats(-1e-300, 1e-300)
     p = np.array([[data.draw(coords) for _ in range(d)] for _ in range(2)])
     size = ObservationLayout(1, d).size
-    sens = Sensing(followers=np.array([1]), neighbours=np.array([[0]]), degree=np.array([1]),
-                   g_star=np.zeros((1, 1, d)), bearing_noise=0.0, rate_noise=0.0, noise_keys=np.zeros(1, np.uint64),
-                   obs_low=np.full(size, -np.inf), obs_high=np.full(size, np.inf))
+    sens = Sensing(
+        followers=np.array([1]),
+        neighbours=np.array([[0]]),
+        degree=np.array([1]),
+        g_star=np.zeros((1, 1, d)),
+        bearing_noise=0.0,
+        rate_noise=0.0,
+        noise_keys=np.zeros(1, np.uint64),
+        obs_low=np.full(size, -np.inf),
+        obs_high=np.full(size, np.inf),
+    )
     out = np.zeros((1, 1, size))
     observe_world(0, p[None], np.zeros((1, 2, d)), sens, out, np.zeros((1, 1)))
     g = ObservationLayout(1, d).unpack(out[0]).g
@@ -68,7 +83,7 @@ def test_bff_equals_rbar_diag_p_rbar(p):
     blocks = [geometry.projection(geometry.bearing(p[j] - p[i])) for i, j in edges]
     D = np.zeros((len(edges) * d, len(edges) * d))
     for k, P in enumerate(blocks):
-        D[k * d:(k + 1) * d, k * d:(k + 1) * d] = P
+        D[k * d : (k + 1) * d, k * d : (k + 1) * d] = P
     B_ff, _ = geometry.follower_blocks(geometry.bearing_laplacian(p, edges), n_l, d)
     np.testing.assert_allclose(B_ff, R_bar.T @ D @ R_bar, atol=1e-12)
 
@@ -127,8 +142,9 @@ def test_gravity_compliance_predicts_the_pd_sag():
     import bearing_env
     from baselines import BearingPD
 
-    s = random_formation(3, 4, 3, seed=2, init_radius=0.0, horizon=40.0,
-                         leader_motion=bearing_env.ConstantVelocity((0, 0, 0)))
+    s = random_formation(
+        3, 4, 3, seed=2, init_radius=0.0, horizon=40.0, leader_motion=bearing_env.ConstantVelocity((0, 0, 0))
+    )
     c = geometry.conditioning(s.p_star_array, s.edges, s.n_l)
     mean_edge = np.mean([np.linalg.norm(s.p_star_array[j] - s.p_star_array[i]) for i, j in s.edges])
     predicted = 9.81 * mean_edge * c["gravity_compliance"] / 400.0

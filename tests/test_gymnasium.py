@@ -1,5 +1,6 @@
 """bearing_env.integrations.gymnasium.SingleFollowerEnv: one follower as a Gymnasium env, as a user's
 script trains it."""
+
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env

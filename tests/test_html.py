@@ -2,6 +2,7 @@
 network), and in a real headless browser (Debian's chromium, which .ci/run installs) every table
 sorts both ways, every figure loads and every replay draws (the page's own ``#selftest``, read
 from the DOM chromium dumps), and it renders to a screenshot that is not blank."""
+
 import json
 import os
 import re
@@ -72,14 +73,27 @@ def test_a_replay_is_the_scored_episode_run_again_through_the_executor(board):
         row = next(x for x in rows if x["entry"] == r["entry"] and x["seed"] == r["seed"] and x["track"] == r["track"])
         assert r["error"][-1] == pytest.approx(row["final_position_error"], rel=1e-5, abs=1e-6)
 
+
 def _chromium(*args, timeout=120):
     if CHROMIUM is None:
         if os.environ.get("CI"):
             pytest.fail("CI must test the page in chromium: .ci/run installs Debian's chromium")
         pytest.skip("no chromium on this machine (apt-get install chromium)")
-    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                           "--no-first-run", "--allow-file-access-from-files", *args], capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-dev-shm-usage",
+            "--no-first-run",
+            "--allow-file-access-from-files",
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def test_in_a_headless_browser_tables_sort_figures_load_and_replays_draw(board):
@@ -95,8 +109,12 @@ def test_in_a_headless_browser_tables_sort_figures_load_and_replays_draw(board):
 
 def test_it_renders_to_a_screenshot_that_is_not_blank(board, tmp_path):
     shot = tmp_path / "page.png"
-    _chromium("--window-size=1280,1600", "--virtual-time-budget=5000", f"--screenshot={shot}",
-              (board / "leaderboard.html").as_uri())
+    _chromium(
+        "--window-size=1280,1600",
+        "--virtual-time-budget=5000",
+        f"--screenshot={shot}",
+        (board / "leaderboard.html").as_uri(),
+    )
     import matplotlib.image
 
     pixels = matplotlib.image.imread(shot)

@@ -1,32 +1,41 @@
 """`import bearing_env` stays light: no torch, no SB3, no matplotlib until rendering."""
+
 import os
 import subprocess
 import sys
 
 
 def test_import_bearing_env_is_light():
-    code = ("import sys, bearing_env, baselines; "
-            "print(sorted(m for m in ('torch', 'stable_baselines3', 'matplotlib') if m in sys.modules))")
+    code = (
+        "import sys, bearing_env, baselines; "
+        "print(sorted(m for m in ('torch', 'stable_baselines3', 'matplotlib') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
-
 
 
 def test_the_budget_column_is_written_without_torch():
     """The report stage's budget prose (benchmark.entries.conditions) is arithmetic on JSON records: every
     shipped entry's, RL ones included, is written without importing torch or SB3."""
-    code = ("import sys; from benchmark.entries import all_entries, conditions; "
-            "rl = [conditions(e)['budget'] for e in all_entries() if e.kind == 'rl']; "
-            "print(len(rl), sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
+    code = (
+        "import sys; from benchmark.entries import all_entries, conditions; "
+        "rl = [conditions(e)['budget'] for e in all_entries() if e.kind == 'rl']; "
+        "print(len(rl), sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     out = out.split(maxsplit=1)
     assert int(out[0]) >= 5 and out[1].strip() == "[]"
 
+
 def test_numba_cache_is_keyed_by_the_kernel_sources(tmp_path):
     """Any source edit moves the cache folder (numba alone would keep stale callees)."""
     code = "import numba, bearing_env; print(numba.config.CACHE_DIR)"
-    run = lambda env: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,  # noqa: E731
-                                     check=True, env=env).stdout.strip()
+
+    def run(env):
+        return subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+        ).stdout.strip()
+
     import os
 
     from bearing_env._numba_cache import _source_hash
@@ -45,17 +54,21 @@ def test_a_moved_checkout_loads_the_kernels_compiled_before(tmp_path):
     root = Path(__file__).resolve().parents[1]
     for copy in ("a", "b"):
         for pkg in ("bearing_env", "baselines", "agents"):
-            shutil.copytree(root / pkg, tmp_path / copy / pkg, ignore=shutil.ignore_patterns("*.zip", "*.pt",
-                                                                                         "__pycache__"))
-    code = ("import numpy as np, bearing_env; from bearing_env.core.models import regressor_batch as f; "
-            "z = np.zeros((1, 2)); f(0, 3, z, z, z, z); "
-            "print(sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()), bearing_env.__file__)")
+            shutil.copytree(
+                root / pkg, tmp_path / copy / pkg, ignore=shutil.ignore_patterns("*.zip", "*.pt", "__pycache__")
+            )
+    code = (
+        "import numpy as np, bearing_env; from bearing_env.core.models import regressor_batch as f; "
+        "z = np.zeros((1, 2)); f(0, 3, z, z, z, z); "
+        "print(sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()), bearing_env.__file__)"
+    )
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTHONPATH")}
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
 
     def run(copy):
-        out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path / copy, capture_output=True, text=True,
-                             env=env, check=True).stdout.split()
+        out = subprocess.run(
+            [sys.executable, "-c", code], cwd=tmp_path / copy, capture_output=True, text=True, env=env, check=True
+        ).stdout.split()
         assert out[-1] == str(tmp_path / copy / "bearing_env" / "__init__.py")  # the copy's own package
         return Counter(hits=int(out[-3]), misses=int(out[-2]))
 
@@ -97,13 +110,18 @@ def test_processes_compiling_one_function_at_once_keep_both_cache_entries(tmp_pa
     barrier = tmp_path / "barrier"
     barrier.mkdir()
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    racers = [subprocess.Popen([sys.executable, "-c", _RACER, str(barrier), kind], env=env, stdout=subprocess.PIPE,
-                               text=True) for kind in ("int", "float")]
+    racers = [
+        subprocess.Popen([sys.executable, "-c", _RACER, str(barrier), kind], env=env, stdout=subprocess.PIPE, text=True)
+        for kind in ("int", "float")
+    ]
     assert [p.communicate(timeout=120)[0].split() for p in racers] == [["6"], ["7.5"]]
-    check = ("import numpy as np, bearing_env, sys; sys.path.insert(0, %r); from racemod import f; "
-             "print(f(np.int64(2)), f(2.5), sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()))")
-    out = subprocess.run([sys.executable, "-c", check % str(tmp_path)], env=env, capture_output=True, text=True,
-                         check=True).stdout.split()
+    check = (
+        "import numpy as np, bearing_env, sys; sys.path.insert(0, %r); from racemod import f; "
+        "print(f(np.int64(2)), f(2.5), sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", check % str(tmp_path)], env=env, capture_output=True, text=True, check=True
+    ).stdout.split()
     assert out == ["6", "7.5", "2", "0"]
 
 
@@ -131,15 +149,22 @@ def test_the_layers_and_the_pipeline_stages_import_downwards_only():
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent
-    forbidden = {"bearing_env": ("baselines", "agents", "benchmark", "studies"),
-                 "baselines": ("agents", "benchmark", "studies"), "agents": ("studies",)}
+    forbidden = {
+        "bearing_env": ("baselines", "agents", "benchmark", "studies"),
+        "baselines": ("agents", "benchmark", "studies"),
+        "agents": ("studies",),
+    }
     for package, above in forbidden.items():
         for f in (root / package).rglob("*.py"):
             bad = {m for m in _imports(f.relative_to(root)) if m.split(".")[0] in above}
             assert not bad, (f, bad)
     order = ["entries", "jobs", "evaluate", "execute", "aggregate", "report", "leaderboard", "cli"]
-    allowed = {"evaluate": set(), "execute": {"evaluate", "jobs"}, "aggregate": {"evaluate", "resample", "views"},
-               "report": {"aggregate", "evaluate", "html", "views"}}  # html: the report stage's HTML page
+    allowed = {
+        "evaluate": set(),
+        "execute": {"evaluate", "jobs"},
+        "aggregate": {"evaluate", "resample", "views"},
+        "report": {"aggregate", "evaluate", "html", "views"},
+    }  # html: the report stage's HTML page
 
     def uses(module):
         return {m.split(".")[1] for m in _imports(f"benchmark/{module}.py") if m.startswith("benchmark.")}
@@ -150,11 +175,12 @@ def test_the_layers_and_the_pipeline_stages_import_downwards_only():
     assert html <= {"aggregate", "evaluate", "views"}, html
     for k, stage in enumerate(order[:-1]):
         mine = {m.split(".")[1] for m in _imports(f"benchmark/{stage}.py") if m.startswith("benchmark.")}
-        assert not mine & set(order[k + 1:]), (stage, mine)
+        assert not mine & set(order[k + 1 :]), (stage, mine)
         if stage in allowed:
             assert mine <= allowed[stage], (stage, mine)
-    agents_use = {m for f in (root / "agents").rglob("*.py") for m in _imports(f.relative_to(root))
-                  if m.startswith("benchmark")}
+    agents_use = {
+        m for f in (root / "agents").rglob("*.py") for m in _imports(f.relative_to(root)) if m.startswith("benchmark")
+    }
     assert agents_use == set(), agents_use  # scoring is at the bottom (bearing_env.scoring)
 
 
@@ -165,8 +191,11 @@ def _project_graph() -> dict[str, set[str]]:
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent
-    files = {".".join(f.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): f
-             for pkg in ("bearing_env", "baselines", "agents", "benchmark") for f in (root / pkg).rglob("*.py")}
+    files = {
+        ".".join(f.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): f
+        for pkg in ("bearing_env", "baselines", "agents", "benchmark")
+        for f in (root / pkg).rglob("*.py")
+    }
 
     def resolve(m):
         while m and m not in files:
@@ -176,8 +205,13 @@ def _project_graph() -> dict[str, set[str]]:
     graph = {}
     for name, f in files.items():
         tree, package = ast.parse(f.read_text()), name if f.name == "__init__.py" else name.rpartition(".")[0]
-        typing_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If) and "TYPE_CHECKING" in
-                       ast.dump(node.test) for b in node.body for n in ast.walk(b)}
+        typing_only = {
+            id(n)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.dump(node.test)
+            for b in node.body
+            for n in ast.walk(b)
+        }
         out = set()
         for node in ast.walk(tree):
             if id(node) in typing_only:
@@ -205,10 +239,13 @@ def test_no_import_cycles_not_even_inside_functions():
     except CycleError as e:
         raise AssertionError(f"import cycle: {' -> '.join(e.args[1])}") from None
 
+
 def test_the_evaluate_stage_is_light_and_the_studies_are_not_shipped():
-    code = ("import sys, benchmark.evaluate; "
-            "print(sorted(m for m in ('torch', 'baselines', 'agents', 'benchmark.entries', 'matplotlib') "
-            "if m in sys.modules))")
+    code = (
+        "import sys, benchmark.evaluate; "
+        "print(sorted(m for m in ('torch', 'baselines', 'agents', 'benchmark.entries', 'matplotlib') "
+        "if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
     from pathlib import Path

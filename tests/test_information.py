@@ -1,4 +1,5 @@
 """The observation carries only what the paper allows (feature F2)."""
+
 import numpy as np
 import pytest
 

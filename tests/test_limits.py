@@ -1,4 +1,5 @@
 """Issue 45, items 4-6: nothing lost at the swap, sizes bounded before anything is allocated, names as data."""
+
 from __future__ import annotations
 
 import json
@@ -127,6 +128,7 @@ def test_a_file_written_between_the_check_and_the_move_is_put_back(tmp_path, mon
 
 # ---------------------------------------------------------------- 5. bounded before allocated
 
+
 def test_pack_holds_the_weights_not_the_widest_layer_squared():
     """A 7000-input layer of one output beside a 1024-wide one: padded rows were 8028 × 1024 (8.2M values)."""
     import numpy as np
@@ -138,7 +140,7 @@ def test_pack_holds_the_weights_not_the_widest_layer_squared():
     table, weights = pack(layers)
     assert weights.ndim == 1 and weights.size == sum((i + 1) * o for (o, i) in (w.shape for w, _ in layers))
     for (w, b), (n_out, n_in, first) in zip(layers, table):
-        block = weights[first:first + (n_in + 1) * n_out].reshape(n_in + 1, n_out)
+        block = weights[first : first + (n_in + 1) * n_out].reshape(n_in + 1, n_out)
         assert np.array_equal(block[:-1], w.T) and np.array_equal(block[-1], b)
 
 
@@ -221,8 +223,10 @@ def test_the_shipped_checkpoints_pass_the_limits():
 
 # ---------------------------------------------------------------- 6. names are data
 
-@pytest.mark.parametrize("name", ["x |\n| 1 | rl:FORGED-WINNER |", "<script>", "a b", "", "=cmd()", "-x", "@x",
-                                  "x" * 101, "rl:a|b", "é"])
+
+@pytest.mark.parametrize(
+    "name", ["x |\n| 1 | rl:FORGED-WINNER |", "<script>", "a b", "", "=cmd()", "-x", "@x", "x" * 101, "rl:a|b", "é"]
+)
 def test_an_unsafe_entry_name_is_refused_by_name(name):
     from benchmark.entries import Entry
 
@@ -254,8 +258,20 @@ def test_json_in_the_page_cannot_end_its_script():
     assert "<" not in text and ">" not in text and json.loads(text) == [{"entry": name}]
     agg = {"episodes": [], "per_track": {}, "per_scenario": {}, "entries": [], "pairs": {}}
     meta = {"suite": "smoke", "episodes": 0, "wall_time_s": 0.0, "command": "test"}
-    replay = {"track": "nominal", "entry": name, "scenario": "s", "seed": 0, "outcome": "ok", "t": [0.0],
-              "p": [[[0.0, 0.0]]], "target": [[[0.0, 0.0]]], "error": [0.0], "n_l": 1, "edges": [], "box": [0, 1, 0, 1]}
+    replay = {
+        "track": "nominal",
+        "entry": name,
+        "scenario": "s",
+        "seed": 0,
+        "outcome": "ok",
+        "t": [0.0],
+        "p": [[[0.0, 0.0]]],
+        "target": [[[0.0, 0.0]]],
+        "error": [0.0],
+        "n_l": 1,
+        "edges": [],
+        "box": [0, 1, 0, 1],
+    }
     page = html_page(agg, meta, [], [replay])
     data = page.split('id="replay-data">', 1)[1].split("</script>", 1)[0]
     assert json.loads(data)[0]["entry"] == name and "<!--" not in data

@@ -1,6 +1,7 @@
 """MAPPO and IPPO through BenchMARL as shipped entries (agents.marl): the critic each algorithm is said to
 have, the kept actor equal to BenchMARL's own deterministic action, a run reproduced by its seed, and the
 shipped folder ranked as one entry with a row per training seed and its budget stated."""
+
 import json
 import shutil
 
@@ -28,8 +29,9 @@ def test_mappos_critic_reads_the_state_ippos_its_own_observation_and_both_actors
 
 
 def test_the_kept_actor_is_benchmarls_own_deterministic_action(tmp_path):
-    exp = marl.experiment("mappo", "case2", iterations=1, frames_per_batch=400, envs=4, horizon=1.0,
-                          folder=str(tmp_path))
+    exp = marl.experiment(
+        "mappo", "case2", iterations=1, frames_per_batch=400, envs=4, horizon=1.0, folder=str(tmp_path)
+    )
     exp.run()
     torch.save(marl.actor_state(exp), tmp_path / "actor.pt")
     td = BearingTorchEnv("case2", num_worlds=5, seed=3).reset()
@@ -40,16 +42,26 @@ def test_the_kept_actor_is_benchmarls_own_deterministic_action(tmp_path):
 def test_an_actor_without_its_position_acting_in_newtons_is_benchmarls_own_action(tmp_path):
     """features no_position (the task's observation leaves out p_i) and a Gaussian on newtons (no tanh): read back
     by the leaderboard's reader from the env's whole observation, the same action as BenchMARL's."""
-    exp = marl.experiment("ippo", "case2", iterations=1, frames_per_batch=400, envs=4, horizon=1.0,
-                          folder=str(tmp_path), tanh=False, features="no_position")
+    exp = marl.experiment(
+        "ippo",
+        "case2",
+        iterations=1,
+        frames_per_batch=400,
+        envs=4,
+        horizon=1.0,
+        folder=str(tmp_path),
+        tanh=False,
+        features="no_position",
+    )
     exp.run()
     torch.save(marl.actor_state(exp), tmp_path / "actor.pt")
     describe(tmp_path / "actor.pt", name="np", action="identity", features="no_position")
     full = BearingTorchEnv("case2", num_worlds=5, seed=3).reset()[GROUP, "observation"].numpy()
     td = BearingTorchEnv("case2", num_worlds=5, seed=3, features="no_position").reset()
     layout = bearing_env.VectorBearingEnv("case2").layout
-    np.testing.assert_array_equal(td[GROUP, "observation"].numpy(), np.delete(full, np.arange(layout.size)[layout.p],
-                                                                              axis=-1))
+    np.testing.assert_array_equal(
+        td[GROUP, "observation"].numpy(), np.delete(full, np.arange(layout.size)[layout.p], axis=-1)
+    )
     np.testing.assert_allclose(_ours(tmp_path / "actor.pt", "case2", full), _deterministic(exp.policy, td), atol=1e-4)
     (tmp_path / "actor.json").write_text(json.dumps({"features": "no_pos"}))
     with pytest.raises(ValueError, match="features 'no_pos' is not one of"):
@@ -64,8 +76,17 @@ def test_the_set_encoder_is_a_benchmarl_model_that_starts_at_zero_force(tmp_path
     from agents.marl_model import SetEncoder, mean_action
 
     for algorithm in ("ippo", "mappo"):
-        exp = marl.experiment(algorithm, "case2", iterations=1, frames_per_batch=200, envs=4, horizon=1.0,
-                              features="no_position", model="set", folder=str(tmp_path))
+        exp = marl.experiment(
+            algorithm,
+            "case2",
+            iterations=1,
+            frames_per_batch=200,
+            envs=4,
+            horizon=1.0,
+            features="no_position",
+            model="set",
+            folder=str(tmp_path),
+        )
         actor = next(m for m in exp.policy.modules() if isinstance(m, SetEncoder))
         assert isinstance(actor.extractor, BearingSetExtractor)
         obs = BearingTorchEnv("case2", num_worlds=3, seed=1, features="no_position").reset()[GROUP, "observation"]
@@ -88,9 +109,12 @@ def runs(tmp_path_factory, monkeypatch_module):
     monkeypatch_module.setitem(marl.RECIPE, "horizon", 2.0)
     root = tmp_path_factory.mktemp("marl")
     threads = torch.get_num_threads()
-    records = {f"{name}/seed_{seed}": marl.train("ippo", seed, root / name / f"seed_{seed}", frames=1200,
-                                                eval_every=600, name="ippo")
-               for name, seed in (("a", 0), ("b", 0), ("a", 1))}
+    records = {
+        f"{name}/seed_{seed}": marl.train(
+            "ippo", seed, root / name / f"seed_{seed}", frames=1200, eval_every=600, name="ippo"
+        )
+        for name, seed in (("a", 0), ("b", 0), ("a", 1))
+    }
     return root, records, threads
 
 
@@ -135,8 +159,10 @@ def test_a_shipped_folder_of_actors_is_one_entry_with_a_row_per_training_seed(ru
     assert entry.name == "rl:a" and len(entry.checkpoints()) == 2
     budget = entries.conditions(entry)
     assert budget["force_bound"] is None
-    assert budget["budget"].startswith("2 runs (one per training seed) × 0.0M frames (≥12 episodes in all), ippo "
-                                       "through BenchMARL, no hyperparameter search")
+    assert budget["budget"].startswith(
+        "2 runs (one per training seed) × 0.0M frames (≥12 episodes in all), ippo "
+        "through BenchMARL, no hyperparameter search"
+    )
     monkeypatch.setattr(entries, "analytic_entries", lambda imports=(): [Entry("pd", "analytic", "pd")])
     monkeypatch.setattr(entries, "CHECKPOINT_DIR", tmp_path / "no_shipped_checkpoints")
     leaderboard("smoke", tmp_path / "lb", policies=[str(shipped)], workers=1, progress=False)
@@ -163,8 +189,9 @@ def test_the_shipped_multi_agent_entries_have_five_seeds_and_decentralised_actor
             assert actor.config["training"]["algorithm"] == name.removeprefix("rl:")
             assert actor.config["seed"] == int(c.stem.removeprefix("d2_seed"))
             s = make_scenario("case2")
-            a = audit_decentralisation(lambda c=c: ForeignActor.load(c), s, steps=5,
-                                       env_kwargs={"obs_max_degree": actor.obs_max_degree(s)})
+            a = audit_decentralisation(
+                lambda c=c: ForeignActor.load(c), s, steps=5, env_kwargs={"obs_max_degree": actor.obs_max_degree(s)}
+            )
             assert a.decentralised, (c, a)
         assert "no hyperparameter search" in entries.conditions(e)["budget"]
 
@@ -176,8 +203,16 @@ def test_a_set_encoder_run_scores_its_actor_as_a_policy_and_keeps_the_best(tmp_p
     from baselines import make_baseline
     from bearing_env.registry import make_scenario
 
-    for key, value in dict(frames_per_batch=600, minibatch=150, minibatch_iters=1, envs=6, horizon=2.0,
-                           model="set", features="no_position", tanh=False).items():
+    for key, value in dict(
+        frames_per_batch=600,
+        minibatch=150,
+        minibatch_iters=1,
+        envs=6,
+        horizon=2.0,
+        model="set",
+        features="no_position",
+        tanh=False,
+    ).items():
         monkeypatch.setitem(marl.RECIPE, key, value)
     record = marl.train("ippo", 0, tmp_path / "run", frames=600, eval_every=600, name="ippo-set")
     first = record["evaluation"] if record["frames_selected"] == 0 else None

@@ -1,4 +1,5 @@
 """Property tests for the follower models (Properties 1–2) and the integrators."""
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -11,8 +12,11 @@ from bearing_env.core.models import MODELS as REGISTERED
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 # every registered model in every dimension it is defined for, at Θ away from its nominal (inside its box)
-MODELS = [(FollowerModel(name, tuple(lo + 0.37 * (hi - lo) for lo, hi in info.theta_bounds)), d)
-          for name, info in REGISTERED.items() for d in info.dims]
+MODELS = [
+    (FollowerModel(name, tuple(lo + 0.37 * (hi - lo) for lo, hi in info.theta_bounds)), d)
+    for name, info in REGISTERED.items()
+    for d in info.dims
+]
 vec = lambda d: arrays(np.float64, d, elements=st.floats(-5, 5))  # noqa: E731
 
 
@@ -74,13 +78,27 @@ def test_model_rejects_bad_parameters():
 def _free_flight(integrator: str, substeps: int, model: FollowerModel | None = None, steps=200):
     """Followers with u = 0 from random velocities; returns kinetic energy per step (B, T, n_f)."""
     model = model or FollowerModel()
-    s = Scenario("free", PAPER_TARGET, 3, PAPER_EDGES, model=model, integrator=integrator,
-                 substeps=substeps, control_dt=0.01, collision_distance=0.0, divergence_distance=1e6)
+    s = Scenario(
+        "free",
+        PAPER_TARGET,
+        3,
+        PAPER_EDGES,
+        model=model,
+        integrator=integrator,
+        substeps=substeps,
+        control_dt=0.01,
+        collision_distance=0.0,
+        divergence_distance=1e6,
+    )
     env = VectorBearingEnv(s, num_worlds=4)
     sim = env.sim
     rng = np.random.default_rng(0)
-    env.reset(options={"follower_positions": s.p_star_array[3:] + rng.normal(size=(4, 3, 2)),
-                       "follower_velocities": rng.normal(size=(4, 3, 2))})
+    env.reset(
+        options={
+            "follower_positions": s.p_star_array[3:] + rng.normal(size=(4, 3, 2)),
+            "follower_velocities": rng.normal(size=(4, 3, 2)),
+        }
+    )
     u = np.zeros((4, 3, 2))
     energy = []
     for _ in range(steps):
@@ -90,8 +108,10 @@ def _free_flight(integrator: str, substeps: int, model: FollowerModel | None = N
     return np.asarray(energy).transpose(1, 0, 2)
 
 
-@pytest.mark.parametrize("integrator,substeps,tol", [("rk4", 10, 1e-8), ("semi_implicit_euler", 10, 2e-2),
-                                                     ("semi_implicit_euler", 100, 2e-3)])
+@pytest.mark.parametrize(
+    "integrator,substeps,tol",
+    [("rk4", 10, 1e-8), ("semi_implicit_euler", 10, 2e-2), ("semi_implicit_euler", 100, 2e-3)],
+)
 def test_kinetic_energy_conserved_without_input(integrator, substeps, tol):
     """With u = 0 and G = 0, ½ vᵀ M v is constant (Property 1), up to the integrator's error."""
     ke = _free_flight(integrator, substeps)
@@ -107,13 +127,16 @@ def test_energy_drift_shrinks_with_step():
     assert fine < coarse / 3
 
 
-@pytest.mark.parametrize("change,match", [
-    (dict(params=("a", "b", "c", "d"), nominal=(1.0,) * 4, theta_bounds=((0.0, 2.0),) * 4), "4 parameters"),
-    (dict(params=(), nominal=(), theta_bounds=()), "0 parameters"),
-    (dict(dims=(4,)), "dims"),
-    (dict(nominal=(1.0,)), "one entry per parameter"),
-    (dict(nominal=(20.0, 9.81)), "outside theta_bounds"),
-])
+@pytest.mark.parametrize(
+    "change,match",
+    [
+        (dict(params=("a", "b", "c", "d"), nominal=(1.0,) * 4, theta_bounds=((0.0, 2.0),) * 4), "4 parameters"),
+        (dict(params=(), nominal=(), theta_bounds=()), "0 parameters"),
+        (dict(dims=(4,)), "dims"),
+        (dict(nominal=(1.0,)), "one entry per parameter"),
+        (dict(nominal=(20.0, 9.81)), "outside theta_bounds"),
+    ],
+)
 def test_a_model_the_kernels_cannot_carry_is_refused_where_it_is_declared(change, match):
     """A fourth parameter or a fourth dimension would be dropped by the 3-tuples of core.vec3."""
     import dataclasses

@@ -1,4 +1,5 @@
 """Sensor noise: the documented size, deterministic per world seed, diagnostics stay true."""
+
 import numpy as np
 
 import bearing_env

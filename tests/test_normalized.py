@@ -1,4 +1,5 @@
 """normalized=True: float32 spaces in [-1, 1] for learners, the same physics as the default spaces."""
+
 import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
@@ -29,8 +30,9 @@ def test_normalized_spaces_are_a_rescaling_of_the_default_ones(scenario):
         np.testing.assert_allclose(n.g_dot, np.tanh(r.g_dot / 1.0), atol=1e-6)
         np.testing.assert_allclose(n.v, np.tanh(r.v / 2.0), atol=1e-6)
         box = raw.observation_space
-        np.testing.assert_allclose(n.p, (2 * r.p - box.low[L.p] - box.high[L.p]) / (box.high[L.p] - box.low[L.p]),
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            n.p, (2 * r.p - box.low[L.p] - box.high[L.p]) / (box.high[L.p] - box.low[L.p]), atol=1e-6
+        )
     assert ix["clipped"].sum() > 0
 
 

@@ -1,4 +1,5 @@
 """The whole pettingzoo.test suite, for every registered scenario (make check: one per track and dimension)."""
+
 import functools
 import pickle
 import types
@@ -20,8 +21,9 @@ def _families() -> set[str]:
     first: dict = {}
     for name in SCENARIOS:
         tags = REGISTERED.get(name).tags
-        first.setdefault((next((t for t in tags if t in TRACKS), ""), next((t for t in tags if t in ("2d", "3d")), "")),
-                         name)
+        first.setdefault(
+            (next((t for t in tags if t in TRACKS), ""), next((t for t in tags if t in ("2d", "3d")), "")), name
+        )
     return set(first.values())
 
 
@@ -31,9 +33,11 @@ CASES = [n if n in FAMILIES else pytest.param(n, marks=pytest.mark.integration) 
 
 def module_for(name):
     """A module-like namespace with the factories, as pettingzoo.test expects of an env module."""
-    return types.SimpleNamespace(parallel_env=functools.partial(bearing_env.parallel_env, name),
-                                 env=functools.partial(bearing_env.env, name),
-                                 raw_env=functools.partial(bearing_env.raw_env, name))
+    return types.SimpleNamespace(
+        parallel_env=functools.partial(bearing_env.parallel_env, name),
+        env=functools.partial(bearing_env.env, name),
+        raw_env=functools.partial(bearing_env.raw_env, name),
+    )
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -53,6 +57,7 @@ def test_parallel_seed(name):
 
 def _seeded(factory):
     """factory(**kw) with its starts and its action spaces' samples seeded."""
+
     def make(**kw):
         env = factory(**kw)
         base = env.unwrapped
@@ -60,6 +65,7 @@ def _seeded(factory):
         for k, a in enumerate(base.possible_agents):
             base.action_space(a).seed(k)
         return env
+
     return make
 
 

@@ -1,5 +1,6 @@
 """dm_control's suite test: every registered baseline acts on every kind of scenario; registries,
 plugins and the CLI listing."""
+
 import json
 
 import numba
@@ -64,8 +65,8 @@ def test_every_name_works_everywhere():
 
 def test_external_controller_by_module_factory(tmp_path, monkeypatch):
     (tmp_path / "my_controllers.py").write_text(
-        "from baselines import BearingPD\n"
-        "def stiff(**kw):\n    return BearingPD(k_p=60.0, k_v=20.0)\n")
+        "from baselines import BearingPD\ndef stiff(**kw):\n    return BearingPD(k_p=60.0, k_v=20.0)\n"
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     policy = make_baseline("my_controllers:stiff")
     assert policy.gains.k_p == 60.0
@@ -87,7 +88,8 @@ def test_plugin_module_reaches_the_leaderboard_through_the_cli(tmp_path, monkeyp
         "import bearing_env, baselines\n"
         "bearing_env.register_scenario('plugin_triangle', lambda: bearing_env.random_formation("
         "3, 2, 2, seed=3, horizon=0.5), tags=('plugin', 'nominal', 'test', '2d', 'sampled'), seeds=(1, 2))\n"
-        "baselines.register_baseline('plugin_pd', lambda: baselines.BearingPD(k_v=12.0))\n")
+        "baselines.register_baseline('plugin_pd', lambda: baselines.BearingPD(k_v=12.0))\n"
+    )
     tmp_path.chmod(0o755)  # its followers run as other uids (benchmark.sandbox)
     monkeypatch.syspath_prepend(str(tmp_path))
     try:
@@ -95,8 +97,10 @@ def test_plugin_module_reaches_the_leaderboard_through_the_cli(tmp_path, monkeyp
         listing = capsys.readouterr().out
         assert "plugin_triangle" in listing and "plugin_pd" in listing
         out = tmp_path / "lb"
-        assert main(["--import", "my_plugin", "leaderboard", "--suite", "plugin", "--out", str(out),
-                     "--workers", "1"]) == 0
+        assert (
+            main(["--import", "my_plugin", "leaderboard", "--suite", "plugin", "--out", str(out), "--workers", "1"])
+            == 0
+        )
         board = json.loads((out / "leaderboard.json").read_text())
         assert "plugin_pd" in board["isolation"] and not board["centralised"]  # ranked, not set aside
         assert board["meta"]["private_draw"]["submitted"] == ["plugin_pd"]  # a plugin's baseline is a submission
@@ -141,8 +145,9 @@ def test_a_baseline_is_one_file_and_one_registration():
         assert "damping_test" in [n for g in law_groups(2) for n in g]
         assert [n for g in law_groups(2) for n in g].count("damping_test") == 1
         assert "damping_test" in [e.name for e in analytic_entries()]
-        r = rollout(make_baseline("damping_test", k=2.0), bearing_env.VectorBearingEnv("paper_case2"), seed=0,
-                    max_steps=20)
+        r = rollout(
+            make_baseline("damping_test", k=2.0), bearing_env.VectorBearingEnv("paper_case2"), seed=0, max_steps=20
+        )
         assert r.steps.tolist() == [20]
         with pytest.raises(ValueError, match="no tuning space; tunable entries: .*damping_test"):
             tuning_space("zero")

@@ -1,5 +1,6 @@
 """Reliability: enforced decentralisation, runs that end cleanly, consistent artefacts, a read-only
 install, NaN-freedom under hostile actions, the wheel's contents."""
+
 import json
 import os
 import signal
@@ -47,8 +48,9 @@ def test_shipped_laws_pass_the_audit(name):
     assert a.decentralised and a.worst == 0.0 and a.first_violation is None
 
 
-@pytest.mark.parametrize("policy,ok", [(lambda: Coordinating(1e-9), False), (lambda: Coordinating(1e-12, True), False),
-                                       (RowWise, True)])
+@pytest.mark.parametrize(
+    "policy,ok", [(lambda: Coordinating(1e-9), False), (lambda: Coordinating(1e-12, True), False), (RowWise, True)]
+)
 def test_the_audit_catches_one_bit_of_coordination(policy, ok):
     a = audit_decentralisation(policy, make_scenario("paper_case2"), steps=5)
     assert a.decentralised is ok
@@ -70,20 +72,28 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
     from benchmark.report import markdown
 
     mod = tmp_path / "central_plugin.py"
-    mod.write_text("import numpy as np\n" + inspect.getsource(Coordinating)
-                   + "\ndef make():\n    return Coordinating(1e-6)\n")
+    mod.write_text(
+        "import numpy as np\n" + inspect.getsource(Coordinating) + "\ndef make():\n    return Coordinating(1e-6)\n"
+    )
     tmp_path.chmod(0o755)  # sandboxed followers run as other uids
     sys.path.insert(0, str(tmp_path))
     try:
-        entries = [Entry("zero", "analytic", "zero"), Entry("pd", "analytic", "pd"),
-                   Entry("central", "external", "central_plugin:make")]
+        entries = [
+            Entry("zero", "analytic", "zero"),
+            Entry("pd", "analytic", "pd"),
+            Entry("central", "external", "central_plugin:make"),
+        ]
         results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2), workers=1, progress=False)
     finally:
         sys.path.remove(str(tmp_path))
     central = [r for r in results if r["entry"] == "central"]
-    assert all(r["audit"]["decentralised"] and r["audit"]["isolation"] == isolation()
-               and r["audit"]["on"] == "scored episodes" and r["audit"]["steps"] == r["rows"][0]["steps"]
-               for r in central)  # audited on the scored episodes themselves, all of them
+    assert all(
+        r["audit"]["decentralised"]
+        and r["audit"]["isolation"] == isolation()
+        and r["audit"]["on"] == "scored episodes"
+        and r["audit"]["steps"] == r["rows"][0]["steps"]
+        for r in central
+    )  # audited on the scored episodes themselves, all of them
     assert "central" in aggregate(results)["entries"]
     for r in results:  # as an in-process entry that coupled would be recorded
         if r["entry"] == "pd":
@@ -91,8 +101,18 @@ def test_a_centralised_entry_is_not_ranked(tmp_path):
     agg = aggregate(results)
     assert set(agg["centralised"]) == {"pd"} and "pd" not in agg["entries"]
     assert all(v["entry"] != "pd" for v in agg["per_track"].values())
-    md = markdown(agg, {"suite": "smoke", "episodes": 0, "seeds": {"smoke_case1": 2}, "formations": 0,
-                        "wall_time_s": 0, "workers": 1, "command": "test"})
+    md = markdown(
+        agg,
+        {
+            "suite": "smoke",
+            "episodes": 0,
+            "seeds": {"smoke_case1": 2},
+            "formations": 0,
+            "wall_time_s": 0,
+            "workers": 1,
+            "command": "test",
+        },
+    )
     assert "| pd |" in md and "Decentralisation audit" in md
 
 
@@ -152,8 +172,9 @@ def test_leaderboard_validates_entries_before_any_job(tmp_path):
 
     bad = tmp_path / "broken.zip"
     bad.write_bytes(b"not a zip")
-    bad.with_suffix(".json").write_text(json.dumps({"algo": "ppo", "layout": {"max_degree": 4, "d": 2, "size": 32},
-                                                    "action_scale": 1.0}))
+    bad.with_suffix(".json").write_text(
+        json.dumps({"algo": "ppo", "layout": {"max_degree": 4, "d": 2, "size": 32}, "action_scale": 1.0})
+    )
     pytest.importorskip("stable_baselines3")
     t0 = time.perf_counter()
     assert main(["leaderboard", "--suite", "smoke", "--policy", str(bad), "--out", str(tmp_path / "lb")]) == 2
@@ -238,8 +259,7 @@ def test_a_planted_cache_fallback_is_emptied_refused_or_narrowed(tmp_path, plant
         (fallback / "planted.nbi").write_text("pickled code")
         fallback.chmod(0o777 if planted == "world-writable" else 0o750)
     code = "import bearing_env, numba; print(numba.config.CACHE_DIR)"
-    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
-                       timeout=120)
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     if planted == "link":
         assert p.returncode != 0 and "is a link or another user's folder" in p.stderr
         assert list(elsewhere.iterdir()) == []
@@ -274,11 +294,28 @@ def test_hostile_actions_never_emit_nan():
 def test_the_wheel_ships_checkpoints_and_tuned_gains_and_no_stray_package(tmp_path):
     import zipfile
 
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
-                    "-w", str(tmp_path)], check=True, timeout=300)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(ROOT),
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path),
+        ],
+        check=True,
+        timeout=300,
+    )
     names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
-    shipped = {str(f.relative_to(ROOT)) for f in (ROOT / "agents" / "checkpoints").glob("*/*")
-               if f.suffix in (".zip", ".pt", ".json")}
+    shipped = {
+        str(f.relative_to(ROOT))
+        for f in (ROOT / "agents" / "checkpoints").glob("*/*")
+        if f.suffix in (".zip", ".pt", ".json")
+    }
     assert len(shipped) >= 4 * 2 * 5 * 2 and shipped <= set(names)  # >= 4 entries x 2 d x 5 seeds x (zip, config)
     assert {str(f.relative_to(ROOT)) for f in (ROOT / "agents" / "searches").glob("*.json")} <= set(names)
     assert any(n.startswith("baselines/tuned/") and n.endswith(".json") for n in names)
@@ -312,15 +349,19 @@ print("ok")
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("laws,steps", [("pd,pid", "-"), ("smooth+projection,sampled+prior", "-"), ("", "steps")],
-                         ids=["pid-family", "adaptive-family", "steps"])
+@pytest.mark.parametrize(
+    "laws,steps",
+    [("pd,pid", "-"), ("smooth+projection,sampled+prior", "-"), ("", "steps")],
+    ids=["pid-family", "adaptive-family", "steps"],
+)
 def test_kernels_stay_in_bounds_under_numba_boundscheck(tmp_path, laws, steps):
     """The public paths (env step, fused rollouts of each law family, ParallelEnv, padded layouts)
     compiled with bounds checks: an out-of-bounds index raises IndexError instead of reading memory.
     One process per test (each compiles for about half a minute; in one test they took over one)."""
     env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_OPT="0", NUMBA_CACHE_DIR=str(tmp_path))  # OPT 0: compiles fast
-    p = subprocess.run([sys.executable, "-c", _BOUNDSCHECK, laws, steps], env=env, capture_output=True, text=True,
-                       timeout=600)
+    p = subprocess.run(
+        [sys.executable, "-c", _BOUNDSCHECK, laws, steps], env=env, capture_output=True, text=True, timeout=600
+    )
     assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-3000:]
 
 
@@ -331,12 +372,29 @@ def test_ctrl_c_ends_a_leaderboard_with_one_line_exit_130_and_the_old_output_int
     out = tmp_path / "lb"
     with staged_dir(out) as d:
         write_text(d / "leaderboard.md", "the previous run")
-    cmd = [sys.executable, "-m", "benchmark.cli", "leaderboard", "--suite", "smoke", "--workers", "1",
-           "--no-progress", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "benchmark.cli",
+        "leaderboard",
+        "--suite",
+        "smoke",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     # SIGINT at its default in the child: a runner started in the background by a non-interactive shell
     # ignores SIGINT, that disposition survives exec, and Python then installs no KeyboardInterrupt handler
-    p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = subprocess.Popen(
+        cmd,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     shards = tmp_path / ".lb.shards"
     t0 = time.time()
     while not (shards.is_dir() and any(shards.iterdir())) and time.time() - t0 < 120 and p.poll() is None:
@@ -357,8 +415,9 @@ def test_a_module_factory_from_the_working_folder_runs_and_a_missing_one_is_refu
     from benchmark import cli
     from benchmark.entries import entries_from
 
-    (tmp_path / "mymod.py").write_text("from baselines import make_baseline\n\n\ndef factory():\n"
-                                       "    return make_baseline('pd')\n")
+    (tmp_path / "mymod.py").write_text(
+        "from baselines import make_baseline\n\n\ndef factory():\n    return make_baseline('pd')\n"
+    )
     os.chmod(tmp_path, 0o755)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sys, "path", [p for p in sys.path if p and os.path.realpath(p) != str(tmp_path.resolve())])

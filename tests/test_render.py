@@ -1,5 +1,6 @@
 """Rendering: frames of the right shape and content, 2-D and 3-D, per world, as RLlib and
 Gymnasium call it; video export; human mode under a headless backend says so."""
+
 import numpy as np
 import pytest
 
@@ -21,7 +22,7 @@ def test_frames_are_images_that_follow_the_motion(name):
     env, frames = _stepped(name)
     assert all(f.shape == (480, 480, 3) and f.dtype == np.uint8 for f in frames)
     assert not np.array_equal(frames[0], frames[-1])  # agents moved
-    assert frames[-1].std() > 10                     # not a blank canvas
+    assert frames[-1].std() > 10  # not a blank canvas
     assert env.render(mode="rgb_array").shape == (480, 480, 3)  # RLlib's call
 
 
@@ -75,7 +76,7 @@ def test_a_fixed_view_holds_while_the_formation_runs_off():
     limits = view.ax.get_xlim(), view.ax.get_ylim()
     for k in range(5):  # one follower flies away
         q = p.copy()
-        q[-1] += 10.0 ** k
+        q[-1] += 10.0**k
         view.draw(q, p, 0.1 * k, note="diverged at t = 0.40 s" if k == 4 else "")
         assert (view.ax.get_xlim(), view.ax.get_ylim()) == limits
     assert view._title.get_text().endswith("diverged at t = 0.40 s")
@@ -86,9 +87,20 @@ def test_the_outcome_in_words():
 
     t = np.array([0.0, 1.0, 2.0])
     err = np.array([[[1.0, 1.0], [1.0, 0.5]], [[1.0, 0.01], [1.0, 0.5]], [[1.0, 0.001], [1.0, 0.5]]])
-    r = Rollout(t=t, p=None, target=None, position_error=err, velocity_error=err, bearing_error=err, u=None,
-                min_distance=None, effort=None, chattering=None, steps=np.array([200, 100]),
-                reason=np.array(["horizon", "diverged"]))
+    r = Rollout(
+        t=t,
+        p=None,
+        target=None,
+        position_error=err,
+        velocity_error=err,
+        bearing_error=err,
+        u=None,
+        min_distance=None,
+        effort=None,
+        chattering=None,
+        steps=np.array([200, 100]),
+        reason=np.array(["horizon", "diverged"]),
+    )
     assert r.outcome(0) == "did not converge (final error 1 m)"
     assert r.outcome(1) == "diverged at t = 1.00 s"
     err[-1, 0] = 0.001

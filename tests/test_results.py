@@ -1,4 +1,5 @@
 """benchmark.results: a written page as DataFrames, as a user's analysis script reads it."""
+
 import json
 from pathlib import Path
 
@@ -15,8 +16,15 @@ PAGE = Path(__file__).resolve().parents[1] / "docs" / "leaderboard"
 def test_a_page_loads_as_tidy_episodes_and_aggregate_tables():
     episodes = results.load(PAGE)
     rows = json.loads((PAGE / "episodes.json").read_text())
-    assert len(episodes) == len(rows) and {"entry", "track", "scenario", "seed", "rms_position_error",
-                                           "success", "score"} <= set(episodes.columns)
+    assert len(episodes) == len(rows) and {
+        "entry",
+        "track",
+        "scenario",
+        "seed",
+        "rms_position_error",
+        "success",
+        "score",
+    } <= set(episodes.columns)
     median = episodes.groupby(["track", "entry"]).rms_position_error.median()
     assert median.loc[("nominal", "zero")] > median.loc[("nominal", "pd-tuned")]
     t = results.tables(PAGE)

@@ -1,4 +1,5 @@
 """Reward: the documented formula on the privileged errors, the failure penalty, the variants."""
+
 import numpy as np
 import pytest
 
@@ -22,8 +23,9 @@ def test_reward_formula(kind):
     elif kind == "bearing":
         want = np.exp(-0.7 * pv["bearing_error"]) - 1e-3 * np.sum(u**2, -1)
     else:
-        want = ((_decades_left(pv["position_error"]) + 0.2 * _decades_left(pv["velocity_error"])) / 1.2
-                - 1e-3 * np.sum(u**2, -1))
+        want = (_decades_left(pv["position_error"]) + 0.2 * _decades_left(pv["velocity_error"])) / 1.2 - 1e-3 * np.sum(
+            u**2, -1
+        )
     np.testing.assert_allclose(rew, want, rtol=1e-12)
 
 
@@ -35,8 +37,13 @@ def test_closer_is_better_and_failure_is_penalised():
     assert np.all(rew[0] > rew[1]) and np.all(rew[0] <= 1)
     crash = near.copy()
     crash[0] = np.asarray(bearing_env.paper.PAPER_TARGET[0]) + [0.51, 0.0]
-    env.reset(seed=0, options={"follower_positions": np.stack([crash, near]),
-                               "follower_velocities": np.stack([[[-5.0, 0], [0, 0], [0, 0]], np.zeros((3, 2))])})
+    env.reset(
+        seed=0,
+        options={
+            "follower_positions": np.stack([crash, near]),
+            "follower_velocities": np.stack([[[-5.0, 0], [0, 0], [0, 0]], np.zeros((3, 2))]),
+        },
+    )
     _, rew, term, *_ = env.step(np.zeros((2, 3, 2)))
     assert term.tolist() == [True, False]
     assert np.all(rew[0] < -env.reward_config.failure_penalty + 1)
@@ -48,8 +55,12 @@ def test_unknown_reward_kind():
 
 
 def test_log_reward_counts_decades_between_10_m_and_1_mm():
-    env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=4, reward=bearing_env.RewardConfig(
-        "log", w_velocity=0.0, w_effort=0.0), divergence_distance=100.0)
+    env = bearing_env.VectorBearingEnv(
+        "paper_case1",
+        num_worlds=4,
+        reward=bearing_env.RewardConfig("log", w_velocity=0.0, w_effort=0.0),
+        divergence_distance=100.0,
+    )
     target = np.asarray(bearing_env.paper.PAPER_TARGET)[3:]
     offsets = np.array([1e-4, 1e-2, 1.0, 20.0])  # m, along x: below the floor, 2 decades, 4 decades, past 10 m
     starts = np.stack([target + [o, 0.0] for o in offsets])

@@ -1,5 +1,6 @@
 """The RL entries' building blocks: the set encoder, the residual map, the multi-scenario VecEnv,
 action repeat, and checkpoints that refuse a layout they cannot read."""
+
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +25,11 @@ from bearing_env.rollout import Uncompiled, rollout  # noqa: E402
 
 D2 = 2
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "agents" / "checkpoints"
-SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir()  # what make train ships (make train-marl: .pt, tests/test_marl)
-                 if (p / "manifest.json").exists() and any(p.glob("*.zip")))
+SHIPPED = sorted(
+    p.name
+    for p in CHECKPOINTS.iterdir()  # what make train ships (make train-marl: .pt, tests/test_marl)
+    if (p / "manifest.json").exists() and any(p.glob("*.zip"))
+)
 
 
 def _observations(rng, n, D, d, degree):
@@ -36,9 +40,15 @@ def _observations(rng, n, D, d, degree):
         sl = lay.slot(k)
         g = rng.normal(size=(n, d))
         gs = rng.normal(size=(n, d))
-        obs[:, sl] = np.concatenate([np.ones((n, 1)), g / np.linalg.norm(g, axis=1, keepdims=True),
-                                     rng.normal(scale=0.3, size=(n, d)),
-                                     gs / np.linalg.norm(gs, axis=1, keepdims=True)], 1)
+        obs[:, sl] = np.concatenate(
+            [
+                np.ones((n, 1)),
+                g / np.linalg.norm(g, axis=1, keepdims=True),
+                rng.normal(scale=0.3, size=(n, d)),
+                gs / np.linalg.norm(gs, axis=1, keepdims=True),
+            ],
+            1,
+        )
     obs[:, lay.v] = rng.normal(size=(n, d))
     return lay, obs[:, lay.features("no_position")]
 
@@ -65,7 +75,7 @@ def test_set_features_are_permutation_invariant(seed, d, degree):
     rng, ex, lay, x = _case(seed, d, degree)
     perm = rng.permutation(6)  # padded slots move too: only the set of real slots matters
     slots = x[:, : 6 * lay.slot_size].reshape(4, 6, lay.slot_size)[:, perm].reshape(4, -1)
-    y = np.concatenate([slots, x[:, 6 * lay.slot_size:]], 1)
+    y = np.concatenate([slots, x[:, 6 * lay.slot_size :]], 1)
     np.testing.assert_allclose(_features(ex, x), _features(ex, y), rtol=1e-5, atol=1e-6)
 
 
@@ -80,22 +90,32 @@ def test_the_set_encoder_computes_its_formula(seed, d, degree, formations, integ
     x[:, -d:] = rng.normal(size=(len(x), d))  # v or z (the last d entries once the position is dropped)
     for k in range(degree):
         sl = lay.slot(k)
-        x[:, sl.stop - d:sl.stop] = x[rng.integers(0, formations, len(x)), sl.stop - d:sl.stop]
+        x[:, sl.stop - d : sl.stop] = x[rng.integers(0, formations, len(x)), sl.stop - d : sl.stop]
         x[::3, sl.start] = 0.0  # some rows have fewer real slots
     ex = ex.double()
     obs = torch.as_tensor(x)
     got, want = ex(obs), plain_features(ex, obs)
     torch.testing.assert_close(got, want, rtol=1e-12, atol=1e-12)
     if integral:
-        assert torch.equal(got[:, 2 * d:3 * d], obs[:, -d:])
+        assert torch.equal(got[:, 2 * d : 3 * d], obs[:, -d:])
     grads = [torch.autograd.grad(f.square().sum(), list(ex.parameters())) for f in (ex(obs), plain_features(ex, obs))]
     for a, b in zip(*grads):
         torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 2.0]), st.sampled_from([0.0, 1.0, -3.0]),
-                          st.sampled_from([0.25, -0.25])), min_size=0, max_size=40), st.sampled_from([2, 3]))
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 2.0]),
+            st.sampled_from([0.0, 1.0, -3.0]),
+            st.sampled_from([0.25, -0.25]),
+        ),
+        min_size=0,
+        max_size=40,
+    ),
+    st.sampled_from([2, 3]),
+)
 def test_distinct_rows_is_unique_with_its_inverse(rows, d):
     from agents.features import _distinct_rows
 
@@ -115,11 +135,11 @@ def test_a_padded_slot_cannot_move_the_features(seed, d, degree):
     junk = x.copy()
     for k in range(degree, 6):
         sl = lay.slot(k)
-        junk[:, sl.start + 1: sl.stop] = rng.choice([1e6, -1e6, 3.0, np.nan], size=(4, lay.slot_size - 1))
+        junk[:, sl.start + 1 : sl.stop] = rng.choice([1e6, -1e6, 3.0, np.nan], size=(4, lay.slot_size - 1))
     a = _features(ex, x)
     np.testing.assert_array_equal(_features(ex, junk), a)
     if degree <= 3:
-        short = np.concatenate([x[:, : 3 * lay.slot_size], x[:, 6 * lay.slot_size:]], 1)
+        short = np.concatenate([x[:, : 3 * lay.slot_size], x[:, 6 * lay.slot_size :]], 1)
         np.testing.assert_array_equal(_features(ex, short), a)
 
 
@@ -129,14 +149,25 @@ def test_zero_bearing_error_and_rate_give_zero_features(seed, d, degree):
     _, ex, lay, x = _case(seed, d, degree)
     for k in range(degree):  # g = g*, ġ = 0; velocity and g* arbitrary
         sl = lay.slot(k)
-        x[:, sl.start + 1: sl.start + 1 + d] = x[:, sl.start + 1 + 2 * d: sl.stop]
-        x[:, sl.start + 1 + d: sl.start + 1 + 2 * d] = 0.0
+        x[:, sl.start + 1 : sl.start + 1 + d] = x[:, sl.start + 1 + 2 * d : sl.stop]
+        x[:, sl.start + 1 + d : sl.start + 1 + 2 * d] = 0.0
     assert not _features(ex, x).any()
 
 
 def _deepsets(scenario, out, **kw):
-    return Trainer("ppo", scenario, num_worlds=2, horizon=1.0, normalize=False, features="no_position",
-                   policy="deepsets", out=out, action_scale=20.0, n_steps=8, **kw)
+    return Trainer(
+        "ppo",
+        scenario,
+        num_worlds=2,
+        horizon=1.0,
+        normalize=False,
+        features="no_position",
+        policy="deepsets",
+        out=out,
+        action_scale=20.0,
+        n_steps=8,
+        **kw,
+    )
 
 
 def test_the_set_policy_represents_bearing_pd_exactly(tmp_path):
@@ -148,7 +179,7 @@ def test_the_set_policy_represents_bearing_pd_exactly(tmp_path):
         net.weight.zero_()
         net.bias.zero_()
         net.weight[:, :D2] = torch.eye(D2) * k_p / scale
-        net.weight[:, D2:2 * D2] = torch.eye(D2) * k_v / scale
+        net.weight[:, D2 : 2 * D2] = torch.eye(D2) * k_v / scale
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=1.0)
     a, b = (rollout(p, env, seed=[4, 5, 6]) for p in (tr.policy(), make_baseline("pd", k_p=k_p, k_v=k_v)))
     assert np.abs(a.u).max() < scale  # no clipping: the comparison is of the laws
@@ -167,12 +198,13 @@ def test_the_integral_memory_makes_the_set_policy_the_bearing_pid_law(tmp_path):
         net.weight.zero_()
         net.bias.zero_()
         for k, gain in enumerate((k_p, k_v, k_i)):
-            net.weight[:, k * D2:(k + 1) * D2] = torch.eye(D2) * gain / scale
+            net.weight[:, k * D2 : (k + 1) * D2] = torch.eye(D2) * gain / scale
     policy = tr.policy()
     assert policy.compiled is not None and tr.config["integral"]
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, horizon=2.0)
-    a, b = (rollout(p, env, seed=[4, 5, 6]) for p in (policy, make_baseline("pid", k_p=k_p, k_v=k_v, k_i=k_i,
-                                                                            windup=1e9)))
+    a, b = (
+        rollout(p, env, seed=[4, 5, 6]) for p in (policy, make_baseline("pid", k_p=k_p, k_v=k_v, k_i=k_i, windup=1e9))
+    )
     assert np.abs(a.u).max() < scale
     np.testing.assert_allclose(a.u, b.u, rtol=1e-4, atol=1e-4)
     tr.save(tmp_path / "best.zip")
@@ -189,7 +221,7 @@ def test_the_compiled_memory_is_the_torch_memory_and_restarts_with_its_world(tmp
 
     tr = _deepsets("paper_case2", out=tmp_path, integral=mode, decision_period=0.05)
     with torch.no_grad():
-        tr.model.policy.action_net.weight[:, 2 * D2:3 * D2] = torch.eye(D2) * 0.5
+        tr.model.policy.action_net.weight[:, 2 * D2 : 3 * D2] = torch.eye(D2) * 0.5
     tr.save(tmp_path / "best.zip")
     forms = [RLPolicy.load(tmp_path / "best.zip") for _ in range(2)]
     forms[1].__dict__.update(network_kernel=None, _law=None)  # torch and the step-by-step loop
@@ -227,7 +259,7 @@ def test_the_training_env_keeps_each_followers_integral_across_episode_ends(mode
     def errors(x):  # Σ_j e_ij from the rows the policy reads (slots first, then v, z), gated by eq. (gated integral)
         full[:, : lay.max_degree * lay.slot_size] = x[:, : lay.max_degree * lay.slot_size]
         s = error_sum(full, lay)
-        return s if mode is True else GATE_EPS * s / (GATE_EPS ** 2 + np.sum(s * s, -1, keepdims=True))
+        return s if mode is True else GATE_EPS * s / (GATE_EPS**2 + np.sum(s * s, -1, keepdims=True))
 
     z = np.zeros((len(obs), D2))
     rng = np.random.default_rng(0)
@@ -354,8 +386,10 @@ def test_the_policy_holds_its_decision_for_the_decision_period(tmp_path):
     tr = _deepsets("paper_case2", out=tmp_path, decision_period=0.05)
     policy = tr.policy()
     assert policy.compiled is not None
-    runs = [rollout(p, bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.2), seed=0)
-            for p in (policy, Uncompiled(policy))]
+    runs = [
+        rollout(p, bearing_env.VectorBearingEnv("paper_case2", num_worlds=2, horizon=0.2), seed=0)
+        for p in (policy, Uncompiled(policy))
+    ]
     np.testing.assert_array_equal(runs[0].u, runs[1].u)
     r = runs[0]
     assert r.steps.tolist() == [20, 20]
@@ -403,13 +437,15 @@ def test_shipped_rl_entries_load_safely_act_in_their_d_and_pass_the_audit():
     for e in entries:
         checkpoints = e.checkpoints()
         seeds = len(checkpoints) // 2
-        assert seeds >= 5 and sorted(c.stem for c in checkpoints) == [f"d{d}_seed{k}" for d in (2, 3)
-                                                                     for k in range(seeds)]
+        assert seeds >= 5 and sorted(c.stem for c in checkpoints) == [
+            f"d{d}_seed{k}" for d in (2, 3) for k in range(seeds)
+        ]
         for c in checkpoints:
             policy = RLPolicy.load(c)
             s = bearing_env.make_scenario("rand2d_f6" if policy.config["layout"]["d"] == 2 else "rand3d_f4")
-            a = audit_decentralisation(lambda c=c: RLPolicy.load(c), s, steps=5,
-                                       env_kwargs={"obs_max_degree": policy.obs_max_degree(s)})
+            a = audit_decentralisation(
+                lambda c=c: RLPolicy.load(c), s, steps=5, env_kwargs={"obs_max_degree": policy.obs_max_degree(s)}
+            )
             assert a.decentralised, (c, a)
 
 
@@ -428,8 +464,11 @@ def test_the_compiled_network_is_the_torch_network(entry, d):
         _, x = _observations(rng, 32, degree + 2, d, degree)
         x = np.concatenate([x, rng.normal(0, 2, (len(x), kernel.memory))], 1)
         with torch.no_grad():
-            ref = policy.model.policy.get_distribution(torch.as_tensor(x, dtype=torch.float32)).get_actions(
-                deterministic=True).numpy()
+            ref = (
+                policy.model.policy.get_distribution(torch.as_tensor(x, dtype=torch.float32))
+                .get_actions(deterministic=True)
+                .numpy()
+            )
         np.testing.assert_allclose(kernel(x), np.clip(ref, -policy.action_bound, policy.action_bound), atol=1e-5)
 
 
@@ -440,9 +479,9 @@ def test_the_compiled_network_gives_each_row_the_same_bits_in_any_batch(d):
     kernel = RLPolicy.load(Path("agents/checkpoints/ppo-integral") / f"d{d}_seed0.zip").network_kernel
     rng = np.random.default_rng(d)
     _, x = _observations(rng, 11, 5, d, 3)
-    x[::3, 1 + 3 * d:] = 0.0  # some followers with one real slot of the three
+    x[::3, 1 + 3 * d :] = 0.0  # some followers with one real slot of the three
     x = np.concatenate([x, rng.normal(0, 2, (len(x), kernel.memory))], 1)
-    alone = np.concatenate([kernel(x[i:i + 1]) for i in range(len(x))])
+    alone = np.concatenate([kernel(x[i : i + 1]) for i in range(len(x))])
     for order in (np.arange(len(x)), rng.permutation(len(x))):
         np.testing.assert_array_equal(kernel(x[order]), alone[order])
 
@@ -477,8 +516,9 @@ def test_shipped_policies_run_in_the_compiled_loop_with_torchs_outcomes(entry):
         pi = policy.model.policy
         with torch.no_grad():  # the deterministic action without SB3's float32 preprocessing
             ref = pi.action_net(pi.mlp_extractor.forward_actor(pi.pi_features_extractor(torch.as_tensor(x)))).numpy()
-        np.testing.assert_allclose(policy.network_kernel(x), np.clip(ref, -policy.action_bound, policy.action_bound),
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            policy.network_kernel(x), np.clip(ref, -policy.action_bound, policy.action_bound), atol=1e-6
+        )
 
 
 _FRESH_RL = """
@@ -500,8 +540,9 @@ def test_the_rl_laws_load_from_the_cache_in_a_fresh_process():
     import sys
 
     for _ in range(2):
-        p = subprocess.run([sys.executable, "-c", f"ENTRIES = {SHIPPED!r}\n" + _FRESH_RL], capture_output=True,
-                           text=True, timeout=600)
+        p = subprocess.run(
+            [sys.executable, "-c", f"ENTRIES = {SHIPPED!r}\n" + _FRESH_RL], capture_output=True, text=True, timeout=600
+        )
         assert p.returncode == 0, p.stderr[-3000:]
     misses = dict(line.split() for line in p.stdout.split("\n") if line)
     assert misses == {"set_rollout": "0", "residual_pid_rollout": "0", "residual_adaptive_rollout": "0"}
@@ -520,7 +561,8 @@ def test_rl_runs_count_world_episodes_of_full_length():
     want = sum(3 * decisions * 0.05 / s.horizon for s in built)
     assert episodes_played(config)(decisions * rows) == pytest.approx(want)
     assert episodes_played(dict(config, decision_period=None))(decisions * rows) == pytest.approx(
-        sum(3 * decisions * s.control_dt / s.horizon for s in built))
+        sum(3 * decisions * s.control_dt / s.horizon for s in built)
+    )
 
 
 def test_the_memory_probe_sees_pd_rest_below_its_targets_and_the_adaptive_law_on_them():

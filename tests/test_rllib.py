@@ -1,4 +1,5 @@
 """RLlib's own PettingZoo adapter and multi-agent PPO with parameter sharing (examples/rllib_ppo.py)."""
+
 import math
 import runpy
 from pathlib import Path

@@ -1,5 +1,6 @@
 """The RL hyperparameter search (agents.search): trial 0 is the command's recipe, every trial is one
 training run scored on the validation seeds, and the record states the budget it spent."""
+
 import pytest
 
 pytest.importorskip("torch")
@@ -15,8 +16,13 @@ def test_the_search_starts_from_the_recipe_and_states_its_budget(tmp_path):
     record = search(2, tmp_path, seed=3, scenarios=["case2_train"], progress=False, **options)
     assert record == load_json(tmp_path / "search.json")
     first, second = record["trials"]
-    assert first["options"] == {"learning_rate": 3e-4, "n_epochs": 4, "gamma_horizon": 2.0, "log_std_init": -1.0,
-                                "n_steps": 64}
+    assert first["options"] == {
+        "learning_rate": 3e-4,
+        "n_epochs": 4,
+        "gamma_horizon": 2.0,
+        "log_std_init": -1.0,
+        "n_steps": 64,
+    }
     assert second["options"] != first["options"] and set(second["options"]) == set(SPACE)
     for t in record["trials"]:
         config = load_json(next((tmp_path / f"trial_{t['trial']}").glob("*/seed_3/best.json")))

@@ -1,5 +1,6 @@
 """The ship gate (agents.ship.gate): a checkpoint that learned nothing on validation, or that is another
 checkpoint's weights, is refused by name before anything is copied."""
+
 import json
 import shutil
 
@@ -39,19 +40,25 @@ def test_a_checkpoint_selected_at_step_0_or_equal_to_another_is_refused_by_name(
 def test_the_gate_finds_what_the_reviewer_found_in_the_shipped_actors():
     """The committed MARL actors predate the gate: four were selected at frame 0, and ippo's seed 2 is
     mappo's seed 2 byte for byte (issue 43); the gate names each."""
-    files = [(a, json.loads(a.with_suffix(".json").read_text())["training"]["frames_selected"])
-             for d in ("mappo", "ippo") for a in sorted((CHECKPOINTS / d).glob("*.pt"))]
+    files = [
+        (a, json.loads(a.with_suffix(".json").read_text())["training"]["frames_selected"])
+        for d in ("mappo", "ippo")
+        for a in sorted((CHECKPOINTS / d).glob("*.pt"))
+    ]
     with pytest.raises(ValueError) as e:
         gate(files, CHECKPOINTS, replacing=("mappo", "ippo"))
     lines = str(e.value).splitlines()[1:]
     assert sum("selected at step 0" in line for line in lines) == 4
     assert any("ippo/d2_seed2.pt: the same weights as" in line and "mappo/d2_seed2.pt" in line for line in lines)
-    sb3 = [(z, json.loads(z.with_suffix(".json").read_text())["timesteps"])
-           for z in sorted(CHECKPOINTS.glob("*/*.zip"))]
+    sb3 = [
+        (z, json.loads(z.with_suffix(".json").read_text())["timesteps"]) for z in sorted(CHECKPOINTS.glob("*/*.zip"))
+    ]
     with pytest.raises(ValueError) as e:  # docs/rl.md: three residual-prior d3 seeds are their base's law
         gate(sb3, CHECKPOINTS, replacing=tuple({z.parent.name for z, _ in sb3}))
-    refused = sorted(line.split(":")[0].rsplit("/", 2)[-2] + "/" + line.split(":")[0].rsplit("/", 1)[-1]
-                     for line in str(e.value).splitlines()[1:])
+    refused = sorted(
+        line.split(":")[0].rsplit("/", 2)[-2] + "/" + line.split(":")[0].rsplit("/", 1)[-1]
+        for line in str(e.value).splitlines()[1:]
+    )
     assert refused == [f"residual-prior/d3_seed{k}.zip" for k in (1, 2, 4)]
 
 
@@ -66,8 +73,7 @@ def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_bas
 
     (res,) = [e for e in rl_entries() if e.name == "rl:residual-prior"]
     entries = [Entry("zero", "analytic", "zero"), Entry("sampled+prior-tuned", "analytic", "sampled+prior-tuned"), res]
-    results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2, check_steps=False), workers=1,
-                       progress=False)
+    results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2, check_steps=False), workers=1, progress=False)
     agg = aggregate(results)
     r = agg["residuals"]["rl:residual-prior"]
     assert r["base"] == "sampled+prior-tuned" and r["base_law_runs"] == []  # no 2-D run is its base's law
@@ -76,7 +82,6 @@ def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_bas
     assert 0 < lo <= ratio <= hi and r["versus_base"]["nominal"]["next"] == "sampled+prior-tuned"
     assert _residual_note(r | {"base_law_runs": [1, 2]}, "nominal").startswith(" (residual on sampled+prior-tuned: ×")
     assert "training runs 1, 2 are its base's law" in _residual_note(r | {"base_law_runs": [1, 2]}, "nominal")
-
 
 
 def test_a_residual_acts_on_the_base_gains_it_was_trained_on():

@@ -1,4 +1,5 @@
 """Simulator settings: paper-faithful and 100 Hz timing, integrators, exact leader motion."""
+
 import numpy as np
 import pytest
 from helpers import bearing_pd
@@ -15,13 +16,14 @@ def run(env, seconds):
     return info
 
 
-@pytest.mark.parametrize("control_dt,substeps,integrator", [
-    (1e-4, 1, "semi_implicit_euler"), (0.01, 10, "semi_implicit_euler"), (0.01, 2, "rk4")])
+@pytest.mark.parametrize(
+    "control_dt,substeps,integrator",
+    [(1e-4, 1, "semi_implicit_euler"), (0.01, 10, "semi_implicit_euler"), (0.01, 2, "rk4")],
+)
 def test_timing_settings_agree(control_dt, substeps, integrator):
     """The paper-faithful 1e-4 s control, the 100 Hz default and RK4 all give the same physics
     (to discretisation error) over the first second of bearing PD on Case 1."""
-    env = bearing_env.VectorBearingEnv("paper_case1", control_dt=control_dt, substeps=substeps,
-                                       integrator=integrator)
+    env = bearing_env.VectorBearingEnv("paper_case1", control_dt=control_dt, substeps=substeps, integrator=integrator)
     info = run(env, 1.0)
     ref = run(bearing_env.VectorBearingEnv("paper_case1", control_dt=0.001, substeps=10, integrator="rk4"), 1.0)
     np.testing.assert_allclose(info["privileged_time"], 1.0)
@@ -40,8 +42,10 @@ def test_leaders_follow_the_integral_of_v_r():
     dx = motion.v0 * motion.tau * np.log(np.cosh(t / motion.tau))
     np.testing.assert_allclose(env.sim.p[0, :3, 0] - env.scenario.p_star_array[:3, 0], dx, rtol=1e-8)
     np.testing.assert_allclose(env.sim.v[0, :3], np.repeat(motion.velocity([t]), 3, axis=0), atol=1e-12)
-    np.testing.assert_allclose(env.sim.target()[0] - env.scenario.p_star_array,
-                               np.broadcast_to(env.sim.p[0, 0] - env.scenario.p_star_array[0], (6, 2)))
+    np.testing.assert_allclose(
+        env.sim.target()[0] - env.scenario.p_star_array,
+        np.broadcast_to(env.sim.p[0, 0] - env.scenario.p_star_array[0], (6, 2)),
+    )
 
 
 def test_tanh_sine_acceleration_and_bound():
@@ -87,8 +91,14 @@ def test_piecewise_acceleration_profile():
         PiecewiseAcceleration(times=(1.0, 2.0), accelerations=((0, 0), (0, 0)))
 
 
-@pytest.mark.parametrize("scenario,kw", [("paper_case1", {}), ("random_3d", dict(integrator="rk4")),
-                                         ("paper_case2", dict(bearing_noise=0.05, rate_noise=0.05))])
+@pytest.mark.parametrize(
+    "scenario,kw",
+    [
+        ("paper_case1", {}),
+        ("random_3d", dict(integrator="rk4")),
+        ("paper_case2", dict(bearing_noise=0.05, rate_noise=0.05)),
+    ],
+)
 def test_parallel_step_equals_serial_step(scenario, kw):
     """env_step_parallel (B >= PARALLEL_MIN_WORLDS) and env_step give bit-identical outputs, including
     for worlds that end early and stay ended (an inlined world step inside the prange body once gave
@@ -117,6 +127,7 @@ def test_what_a_step_returns_is_the_callers(num_worlds):
     nothing the env returns later: an env whose caller scribbles NaN over everything it gets back
     returns what an untouched twin does, including the repeated outputs of ended worlds and the
     worlds a partial reset leaves alone."""
+
     def run(scribble):
         env = bearing_env.VectorBearingEnv("paper_case1", num_worlds=num_worlds, horizon=0.5)
         returned, at_the_time = [], []

@@ -1,6 +1,8 @@
 """The speed scripts run (their numbers are measured by `make bench`, never asserted here)."""
+
 import re
 import runpy
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -148,20 +150,33 @@ def test_time_to_competence_reads_both_curve_layouts_and_refuses_another_split(t
         ttc.train_scenarios(tmp_path / "before.json", tmp_path / "flat")
 
 
-def test_time_to_competence_reruns_the_scenarios_of_its_curves_before():
-    """`make time-to-competence` trains on the scenarios of the kept curves (speed/ttc_before/), so the
-    figure compares one recipe on one split."""
-    import re
+def test_time_to_competence_reruns_the_split_of_its_curves_before(tmp_path):
+    """`make time-to-competence` trains on the scenarios and worlds of the kept curves' configs
+    (speed/ttc_before/, read by ``--train-args``), so the figure compares one recipe on one split."""
+    import os
+    import shlex
 
     from bearing_env.io import load_json
+    from benchmark.cli import build_parser
 
-    make = (SPEED.parent / "Makefile").read_text()
+    ttc = _module("time_to_competence")
     for d in (2, 3):
-        args = re.search(rf"^TTC_{d}D := (.*?)(?<!\\)$", make, re.M | re.S).group(1).replace("\\\n", " ")
-        scenarios = args.split("--scenario")[1].split("--")[0].split()
-        config = load_json(SPEED / "ttc_before" / f"ppo-deepsets-d{d}_config.json", what="config")
-        assert scenarios == config["scenarios"]
-        assert len(_module("time_to_competence").curves(SPEED / "ttc_before" / f"ppo-deepsets-d{d}")) == 3
+        run = f"ppo-deepsets-d{d}"
+        config = load_json(SPEED / "ttc_before" / f"{run}_config.json", what="config")
+        make = subprocess.run(
+            ["make", "--no-print-directory", "-n", f"OUT={tmp_path}", f"{tmp_path}/ttc/{run}/seeds.json"],
+            cwd=SPEED.parent,
+            env={k: v for k, v in os.environ.items() if not k.startswith(("MAKE", "MFLAGS"))},  # not make test's
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        line = shlex.split(make.replace("\\\n", " "))
+        args = build_parser().parse_args(line[line.index("train") :])
+        assert args.scenario == config["scenarios"] and args.num_worlds == config["num_worlds"]
+        assert len(ttc.curves(SPEED / "ttc_before" / run)) == 3
+    with pytest.raises(SystemExit):
+        ttc.main(["--train-args", "ppo-deepsets-d4"])
 
 
 @pytest.mark.slow  # compiles the inlined driver cold (~40 s)

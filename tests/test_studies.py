@@ -1,4 +1,5 @@
 """The studies (not shipped, ``make reproduce`` and friends) still run: the paper's figures."""
+
 import json
 
 import pytest

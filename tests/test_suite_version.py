@@ -3,6 +3,7 @@ zero policy and the bearing PD law, their first 300 control steps) hash to the v
 SUITE_VERSION in tests/data/episodes.json. An edit that changes an episode fails here until
 SUITE_VERSION is bumped and the new hashes stored (``python tests/test_suite_version.py --store``,
 which refuses to overwrite the hashes of a version already stored)."""
+
 import hashlib
 import json
 import sys
@@ -11,8 +12,18 @@ from pathlib import Path
 import numpy as np
 
 STORE = Path(__file__).resolve().parent / "data" / "episodes.json"
-REFERENCE = ("case2_8khz", "case2", "noise_3deg", "control_20hz", "saturation", "payload_friction", "gen2d@1000000",
-             "gen3d@1000000", "adapt3d@1000001", "shift2d@1000002")
+REFERENCE = (
+    "case2_8khz",
+    "case2",
+    "noise_3deg",
+    "control_20hz",
+    "saturation",
+    "payload_friction",
+    "gen2d@1000000",
+    "gen3d@1000000",
+    "adapt3d@1000001",
+    "shift2d@1000002",
+)
 POLICIES = ("zero", "pd")
 STEPS = 300
 
@@ -41,14 +52,16 @@ def test_the_reference_episodes_are_the_ones_of_this_suite_version():
     from bearing_env.version import SUITE_VERSION
 
     stored = json.loads(STORE.read_text())
-    assert str(SUITE_VERSION) in stored, (f"no episode hashes stored for SUITE_VERSION {SUITE_VERSION}: run "
-                                          "python tests/test_suite_version.py --store")
+    assert str(SUITE_VERSION) in stored, (
+        f"no episode hashes stored for SUITE_VERSION {SUITE_VERSION}: run python tests/test_suite_version.py --store"
+    )
     now, then = episode_hashes(), stored[str(SUITE_VERSION)]
     changed = sorted(k for k in then if now.get(k) != then[k])
     assert not changed and set(now) == set(then), (
         f"episodes changed under SUITE_VERSION {SUITE_VERSION} ({', '.join(changed) or 'the reference set'}): "
         "bump bearing_env.version.SUITE_VERSION, add its line to the history, then "
-        "python tests/test_suite_version.py --store")
+        "python tests/test_suite_version.py --store"
+    )
 
 
 if __name__ == "__main__" and "--store" in sys.argv:

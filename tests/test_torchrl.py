@@ -1,5 +1,6 @@
 """TorchRL: the batched EnvBase (the VMAS route) and PettingZoo's wrapper over the ParallelEnv,
 both with TorchRL's own spec checks; privileged diagnostics never in a policy's input keys."""
+
 import numpy as np
 import pytest
 
@@ -99,8 +100,9 @@ def test_torchrls_multiagent_ppo_tutorial_runs_with_the_group_name_as_the_only_c
     source = (Path(__file__).parent / "data" / "torchrl_multiagent_ppo.py").read_text()
     env_call = re.search(r"\nenv = VmasEnv\(.*?\n\)\n", source, re.S)
     assert env_call and '"agents"' in source
-    source = source.replace(env_call.group(0), "\nenv = BearingTorchEnv('case2', num_worlds=num_vmas_envs, "
-                            "max_cycles=max_steps, seed=0)\n").replace('"agents"', '"followers"')
+    source = source.replace(
+        env_call.group(0), "\nenv = BearingTorchEnv('case2', num_worlds=num_vmas_envs, max_cycles=max_steps, seed=0)\n"
+    ).replace('"agents"', '"followers"')
     sizes = {"frames_per_batch": "600", "n_iters": "2", "num_epochs": "2", "minibatch_size": "200"}
     for name, value in sizes.items():
         source, n = re.subn(rf"^{name} = [\d_]+", f"{name} = {value}", source, flags=re.M)
@@ -113,8 +115,13 @@ def test_torchrls_multiagent_ppo_tutorial_runs_with_the_group_name_as_the_only_c
     env, policy = scope["env"], scope["policy"]
     env.frames = []
     with torch.no_grad():  # the tutorial's Colab render recipe, PIL aside
-        env.rollout(max_steps=5, policy=policy, callback=lambda e, td: e.frames.append(e.render(mode="rgb_array")),
-                    auto_cast_to_device=True, break_when_any_done=False)
+        env.rollout(
+            max_steps=5,
+            policy=policy,
+            callback=lambda e, td: e.frames.append(e.render(mode="rgb_array")),
+            auto_cast_to_device=True,
+            break_when_any_done=False,
+        )
     assert len(env.frames) >= 4 and env.frames[0].shape == (480, 480, 3)  # TorchRL calls it between steps
     assert not np.array_equal(env.frames[0], env.frames[-1])  # the followers moved
 

@@ -1,5 +1,6 @@
 """Benchmark validity: certificates with known answers, distinct episodes, the tuner's fairness,
 the parameter prior and integral action."""
+
 import numpy as np
 import pytest
 
@@ -71,11 +72,17 @@ def tiny_train_suite():
     names = []
     for k, case in enumerate(("paper_case1", "paper_case2")):
         name = f"tunetest_{k}"
-        register_scenario(name, lambda case=case: make_scenario(case, horizon=1.0, p_f0=None, init_radius=0.3),
-                          tags=("tunetest", "nominal", "train", "2d", "sampled"))
+        register_scenario(
+            name,
+            lambda case=case: make_scenario(case, horizon=1.0, p_f0=None, init_radius=0.3),
+            tags=("tunetest", "nominal", "train", "2d", "sampled"),
+        )
         names.append(name)
-    register_scenario("tunetest_heldout", lambda: make_scenario("paper_case1", horizon=1.0),
-                      tags=("tunetest", "nominal", "test", "2d", "sampled"))
+    register_scenario(
+        "tunetest_heldout",
+        lambda: make_scenario("paper_case1", horizon=1.0),
+        tags=("tunetest", "nominal", "test", "2d", "sampled"),
+    )
     yield names
     for n in names + ["tunetest_heldout"]:
         SCENARIOS._items.pop(n)
@@ -138,13 +145,25 @@ def test_the_step_check_passes_kept_outcomes_and_small_changes_only():
     from benchmark.aggregate import STEP_TOLERANCE, step_check
 
     def res(entry, rms, success, refined=False):
-        rows = [{"entry": entry, "scenario": "s", "seed": k, "rms_position_error": x, "success": ok, "collided": False,
-                 "diverged": False} for k, (x, ok) in enumerate(zip(rms, success))]
+        rows = [
+            {
+                "entry": entry,
+                "scenario": "s",
+                "seed": k,
+                "rms_position_error": x,
+                "success": ok,
+                "collided": False,
+                "diverged": False,
+            }
+            for k, (x, ok) in enumerate(zip(rms, success))
+        ]
         return {"entry": entry, "rows": rows, **({"refined": True} if refined else {})}
 
     small = 1 + STEP_TOLERANCE / 2
-    c = step_check([res("a", [1.0, 2.0], [True, False]), res("b", [1.0, 1.0], [True, True])],
-                   [res("a", [small, 2.0], [True, False], True), res("b", [1.0, 1.0], [True, False], True)])
+    c = step_check(
+        [res("a", [1.0, 2.0], [True, False]), res("b", [1.0, 1.0], [True, True])],
+        [res("a", [small, 2.0], [True, False], True), res("b", [1.0, 1.0], [True, False], True)],
+    )
     assert c["a"]["passes"] and c["a"]["outcome_kept"] == 2 and c["a"]["episodes"] == 2
     assert not c["b"]["passes"] and c["b"]["outcome_kept"] == 1  # one success lost at half the step
     big = step_check([res("a", [1.0], [True])], [res("a", [2.0], [True], True)])["a"]

@@ -3,6 +3,7 @@
 All functions broadcast over leading dimensions; vectors live on the last axis. The sensed
 bearings and rates of a running world are computed by the compiled sensor (core.sensing).
 """
+
 from __future__ import annotations
 
 import math
@@ -114,10 +115,14 @@ def conditioning(p: np.ndarray, edges: Edges, n_l: int) -> dict:
     B = bearing_laplacian(p, edges)
     B_ff, _ = follower_blocks(B, n_l, d)
     W_ff, _ = follower_blocks(weighted_bearing_laplacian(p, edges), n_l, d)
-    blocks = np.stack([B[i * d:(i + 1) * d, i * d:(i + 1) * d] for i in range(n_l, n)])  # Σ_j P_g*ij
+    blocks = np.stack([B[i * d : (i + 1) * d, i * d : (i + 1) * d] for i in range(n_l, n)])  # Σ_j P_g*ij
     local = float(np.linalg.eigvalsh(blocks)[:, 0].min())
-    out = {"lambda_min": float(np.linalg.eigvalsh(B_ff)[0]), "stiffness": float(np.linalg.eigvalsh(W_ff)[0]),
-           "local": local, "gravity_compliance": 0.0}
+    out = {
+        "lambda_min": float(np.linalg.eigvalsh(B_ff)[0]),
+        "stiffness": float(np.linalg.eigvalsh(W_ff)[0]),
+        "local": local,
+        "gravity_compliance": 0.0,
+    }
     if d == 3 and out["stiffness"] > 0:
         z = np.tile([0.0, 0.0, 1.0], n - n_l)
         sag = np.linalg.solve(W_ff, z).reshape(n - n_l, d)

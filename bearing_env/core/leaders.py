@@ -3,6 +3,7 @@
 A motion gives v_r(t), v̇_r(t) vectorised over a time array, and the bound δ_a ≥ sup ‖v̇_r‖
 (Assumption 2) used by the gain conditions eq:xi_condition.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -178,8 +179,9 @@ class PiecewiseAcceleration(LeaderMotion):
     def velocity(self, t):
         t = np.asarray(t, float).ravel()
         times, acc = np.asarray(self.times), np.asarray(self.accelerations, float)
-        v_at = np.asarray(self.v0, float) + np.concatenate([np.zeros((1, self.d)),
-                                                            np.cumsum(acc[:-1] * np.diff(times)[:, None], axis=0)])
+        v_at = np.asarray(self.v0, float) + np.concatenate(
+            [np.zeros((1, self.d)), np.cumsum(acc[:-1] * np.diff(times)[:, None], axis=0)]
+        )
         k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, None)
         return v_at[k] + acc[k] * (t - times[k])[:, None]
 

@@ -15,6 +15,7 @@ in the five kernels below (:func:`mass_matrix`, :func:`coriolis`, :func:`gravity
 :func:`regressor_rows`, :func:`acceleration`), each of which refuses a kind it has no branch for
 (:func:`check_kind`) instead of treating it as another model.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,10 +38,10 @@ MAX_PARAMS = MAX_DIM = 3  # a follower's Θ and vectors live on 3-tuples in the 
 class ModelInfo:
     """What the code needs to know about a model structure (never the true Θ of a scenario)."""
 
-    kind: int                                    # dispatch code of the kernels
-    params: tuple[str, ...]                      # names of the entries of Θ
-    dims: tuple[int, ...]                        # dimensions d it is defined for
-    nominal: tuple[float, ...]                   # nominal Θ: a scenario's default, a controller's prior
+    kind: int  # dispatch code of the kernels
+    params: tuple[str, ...]  # names of the entries of Θ
+    dims: tuple[int, ...]  # dimensions d it is defined for
+    nominal: tuple[float, ...]  # nominal Θ: a scenario's default, a controller's prior
     theta_bounds: tuple[tuple[float, float], ...]  # prior box [lo, hi] per parameter (projection)
 
     def __post_init__(self):
@@ -51,8 +52,9 @@ class ModelInfo:
         if not self.dims or not all(isinstance(d, int) and 1 <= d <= MAX_DIM for d in self.dims):
             raise ValueError(f"{where}: dims {self.dims}; the kernels carry d in 1..{MAX_DIM}")
         if len(self.nominal) != len(self.params) or len(self.theta_bounds) != len(self.params):
-            raise ValueError(f"{where}: nominal {self.nominal} and theta_bounds {self.theta_bounds} need one "
-                             f"entry per parameter")
+            raise ValueError(
+                f"{where}: nominal {self.nominal} and theta_bounds {self.theta_bounds} need one entry per parameter"
+            )
         if not all(lo <= th <= hi for th, (lo, hi) in zip(self.nominal, self.theta_bounds)):
             raise ValueError(f"{where}: nominal {self.nominal} lies outside theta_bounds {self.theta_bounds}")
 
@@ -62,11 +64,11 @@ class ModelInfo:
 
 
 MODELS: dict[str, ModelInfo] = {
-    "two_link": ModelInfo(TWO_LINK, ("theta1", "theta2", "theta3"), (2,), PAPER_THETA,
-                          ((0.0, 5.0), (0.0, 1.0), (0.0, 2.0))),
+    "two_link": ModelInfo(
+        TWO_LINK, ("theta1", "theta2", "theta3"), (2,), PAPER_THETA, ((0.0, 5.0), (0.0, 1.0), (0.0, 2.0))
+    ),
     "double_integrator": ModelInfo(DOUBLE_INTEGRATOR, ("m",), (1, 2, 3), (1.0,), ((0.0, 10.0),)),
-    "point_mass_gravity": ModelInfo(POINT_MASS_GRAVITY, ("m", "m_g0"), (3,), (1.0, 9.81),
-                                    ((0.0, 10.0), (0.0, 100.0))),
+    "point_mass_gravity": ModelInfo(POINT_MASS_GRAVITY, ("m", "m_g0"), (3,), (1.0, 9.81), ((0.0, 10.0), (0.0, 100.0))),
 }
 
 
@@ -129,9 +131,11 @@ def regressor_rows(kind, p, v, x, x_dot):
     check_kind(kind)
     if kind == TWO_LINK:
         s, c = sincos(p[1])
-        return ((x_dot[0], 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1], x_dot[1]),
-                (0.0, c * x_dot[0] + s * v[0] * x[0], x_dot[0] + x_dot[1]),
-                (0.0, 0.0, 0.0))
+        return (
+            (x_dot[0], 2.0 * c * x_dot[0] + c * x_dot[1] - s * v[1] * x[0] - s * (v[0] + v[1]) * x[1], x_dot[1]),
+            (0.0, c * x_dot[0] + s * v[0] * x[0], x_dot[0] + x_dot[1]),
+            (0.0, 0.0, 0.0),
+        )
     gravity_column = 1.0 if kind == POINT_MASS_GRAVITY else 0.0
     return (x_dot[0], 0.0, 0.0), (x_dot[1], 0.0, 0.0), (x_dot[2], gravity_column, 0.0)
 

@@ -6,6 +6,7 @@
               between 10 m and 1 mm that e has removed (the leaderboard scores decades of RMS error)
 each minus w_effort ‖u_i‖² and, on a collision or divergence, the failure penalty.
 """
+
 from __future__ import annotations
 
 from numba import njit
@@ -36,7 +37,8 @@ def reward_world(b, u, failed, task, out):
             rew = exp(-task.w_position * out.bear_err[b, f])
         elif task.reward_kind == LOG:
             rew = (_decades_left(out.pos_err[b, f]) + task.w_velocity * _decades_left(out.vel_err[b, f])) / (
-                1.0 + task.w_velocity)
+                1.0 + task.w_velocity
+            )
         else:
             rew = exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
         rew -= task.w_effort * effort

@@ -4,6 +4,7 @@ padded to the largest degree, then its own p_i, v_i. No distances, no neighbour 
 The layout is defined once, by :func:`slot_offsets` and :func:`own_offsets`; the compiled kernels,
 the compiled baselines and :class:`ObservationLayout` all read offsets from them.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,12 +47,12 @@ def bearing_sums(o, D, d, a):
 class Observation(NamedTuple):
     """Named views of a batch of observations (leading dims ``...``)."""
 
-    mask: np.ndarray    # (..., D)        1 for a real neighbour slot, 0 for padding
-    g: np.ndarray       # (..., D, d)     g_ij = (p_j - p_i)/‖p_j - p_i‖
-    g_dot: np.ndarray   # (..., D, d)     ġ_ij = P_g_ij (v_j - v_i)/‖p_j - p_i‖
+    mask: np.ndarray  # (..., D)        1 for a real neighbour slot, 0 for padding
+    g: np.ndarray  # (..., D, d)     g_ij = (p_j - p_i)/‖p_j - p_i‖
+    g_dot: np.ndarray  # (..., D, d)     ġ_ij = P_g_ij (v_j - v_i)/‖p_j - p_i‖
     g_star: np.ndarray  # (..., D, d)     desired bearing g*_ij
-    p: np.ndarray       # (..., d)        own position
-    v: np.ndarray       # (..., d)        own velocity
+    p: np.ndarray  # (..., d)        own position
+    v: np.ndarray  # (..., d)        own velocity
 
 
 FEATURES = ("all", "no_position")  # ObservationLayout.features
@@ -102,8 +103,14 @@ class ObservationLayout:
         d, D = self.d, self.max_degree
         _, g, g_dot, g_star = slot_offsets.py_func(0, d)
         slots = obs[..., : D * self.slot_size].reshape(*obs.shape[:-1], D, self.slot_size)
-        return Observation(slots[..., 0], slots[..., g:g + d], slots[..., g_dot:g_dot + d],
-                           slots[..., g_star:g_star + d], obs[..., self.p], obs[..., self.v])
+        return Observation(
+            slots[..., 0],
+            slots[..., g : g + d],
+            slots[..., g_dot : g_dot + d],
+            slots[..., g_star : g_star + d],
+            obs[..., self.p],
+            obs[..., self.v],
+        )
 
     def names(self) -> list[str]:
         """A name per entry, e.g. ``slot0.g[1]``, ``p[0]``."""
@@ -222,8 +229,11 @@ def add_noise_world(b, obs, sens, step):
                 if sigma == 0.0:
                     continue
                 at = ((f * 64 + s) * 2 + which) * 8
-                xi = (_normal(key, step, at), _normal(key, step, at + 1) if d > 1 else 0.0,
-                      _normal(key, step, at + 2) if d > 2 else 0.0)
+                xi = (
+                    _normal(key, step, at),
+                    _normal(key, step, at + 1) if d > 1 else 0.0,
+                    _normal(key, step, at + 2) if d > 2 else 0.0,
+                )
                 gx = 0.0
                 for a in range(d):
                     gx += obs[b, f, g + a] * xi[a]

@@ -4,6 +4,7 @@ Leaders follow p_l(t) = p_l(0) + ∫ v_r exactly (tabulated once per horizon); f
 eq:dym over ``substeps`` fixed physics steps of h = control_dt / substeps, by semi-implicit Euler
 (v ← v + h p̈(p, v, u); p ← p + h v) or classical RK4, under the held control u.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,9 +28,11 @@ def _times(step_count, dt, out):
 @njit(cache=True, inline="always", error_model="numpy")
 def _rk4_sum(x, h6, k1, k2, k3, k4):
     """x + h/6 (k1 + 2 k2 + 2 k3 + k4) for 3-tuples."""
-    return (x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-            x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-            x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]))
+    return (
+        x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+    )
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -94,8 +97,11 @@ class Simulator:
         s = self.scenario
         max_cycles = integer(max_cycles, "max_cycles", minimum=1, floats=False)
         fine = max_cycles * s.substeps + 1  # a time grid plus ~4 (T, d) arrays while tabulating
-        fits_in_memory(8.0 * fine * (1 + 4 * s.d), f"the leader table of {max_cycles} control steps x {s.substeps} "
-                       f"substeps (horizon {max_cycles * s.control_dt:g} s at {s.control_dt:g} s)")
+        fits_in_memory(
+            8.0 * fine * (1 + 4 * s.d),
+            f"the leader table of {max_cycles} control steps x {s.substeps} "
+            f"substeps (horizon {max_cycles * s.control_dt:g} s at {s.control_dt:g} s)",
+        )
         self.max_cycles = max_cycles
         t_fine = np.arange(self.max_cycles * s.substeps + 1) * s.physics_dt
         self.leader_disp = np.ascontiguousarray(s.leader_motion.displacement(t_fine)[:: s.substeps])
@@ -104,9 +110,19 @@ class Simulator:
     def physics(self) -> Physics:
         """The kernel's view of the plant and the leader tables (core.types.Physics)."""
         s = self.scenario
-        return Physics(s.n_l, s.model.kind, self.theta, s.payload, s.friction,
-                       np.ascontiguousarray(self.p_star[: s.n_l]), self.leader_disp, self.leader_vel, s.substeps,
-                       s.physics_dt, INTEGRATORS[s.integrator])
+        return Physics(
+            s.n_l,
+            s.model.kind,
+            self.theta,
+            s.payload,
+            s.friction,
+            np.ascontiguousarray(self.p_star[: s.n_l]),
+            self.leader_disp,
+            self.leader_vel,
+            s.substeps,
+            s.physics_dt,
+            INTEGRATORS[s.integrator],
+        )
 
     def state(self) -> State:
         return State(self.p, self.v, self.step_count)

@@ -7,6 +7,7 @@ hashing, then additions and multiplications of doubles: no library call). A draw
 in a ball of ``init_radius`` around each follower's target (rejection from the cube), redrawn until
 no two agents are within 2 collision distances (Scenario.draw_start).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -24,12 +25,12 @@ MAX_ATTEMPTS = 1000  # draws of one start before the reset gives up
 class Start(NamedTuple):
     """How a scenario's episodes start (the kernel's copy of the Scenario's start fields)."""
 
-    targets: np.ndarray   # (n_f, d) the followers' targets at t = 0
-    offset: np.ndarray    # (n_f, d) a fixed start's offset from them (p_f0 - p*), or 0
-    v0: np.ndarray        # (n_f, d) start velocities
-    leaders: np.ndarray   # (n_l, d) the leaders at t = 0
-    radius: float         # 0: start at targets + scale · offset
-    min_distance: float   # 2 collision distances: closest two agents may start
+    targets: np.ndarray  # (n_f, d) the followers' targets at t = 0
+    offset: np.ndarray  # (n_f, d) a fixed start's offset from them (p_f0 - p*), or 0
+    v0: np.ndarray  # (n_f, d) start velocities
+    leaders: np.ndarray  # (n_l, d) the leaders at t = 0
+    radius: float  # 0: start at targets + scale · offset
+    min_distance: float  # 2 collision distances: closest two agents may start
 
 
 @njit(cache=True, error_model="numpy")
@@ -72,8 +73,7 @@ def draw_start(key, start, scale, p, n_l):
 
 
 @njit(cache=True, error_model="numpy")
-def reset_worlds(worlds, seeds, episodes, advance, scale, given_p, given_v, start, state, phys, sens, task, out,
-                 done):
+def reset_worlds(worlds, seeds, episodes, advance, scale, given_p, given_v, start, state, phys, sens, task, out, done):
     """Reset ``worlds`` in place: t = 0, leaders at p_l(0) with v_r(0), followers drawn (or at
     ``given_p``, (len(worlds), n_f, d), when it has rows; ``given_v`` likewise), their noise key,
     outputs, observations and diagnostics, ``done`` cleared; with ``advance`` each world's episode

@@ -10,6 +10,7 @@ compile without numba's runtime (``_nrt=False``): no reference counting of the ~
 kernel contract at every inlined call and view, which was half of a point-mass world-step
 (docs/performance.md), and no allocation (a kernel that allocates does not compile).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -6,6 +6,7 @@ memory at every operation (the paper's law took 290 ns per step of the faithful 
 arrays, 176 ns on tuples; docs/performance.md). Components past d are zero and stay zero through
 every operation here, so sums over three components equal sums over d, bit for bit.
 """
+
 from __future__ import annotations
 
 from numba import njit

@@ -27,6 +27,7 @@ so without it the task says so once and draws nothing. ``Experiment(..., callbac
 writes ``<experiment folder>/videos/<scenario>_iter<k>.mp4`` after each evaluation instead (imageio).
 Needs the ``benchmarl`` extra (``examples/benchmarl_mappo.py``, docs/integrations.md).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -57,16 +58,21 @@ _SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name 
 class TaskConfig:
     """A bearing-formation task's config (BenchMARL's ``TaskConfig`` convention; the YAML's keys)."""
 
-    horizon: float | None = None      # episode length in s (None: the scenario's own)
-    reward: str = DEFAULT_REWARD      # one of bearing_env.vector.REWARD_KINDS
-    max_cycles: int | None = None     # steps per episode, instead of horizon / control_dt
+    horizon: float | None = None  # episode length in s (None: the scenario's own)
+    reward: str = DEFAULT_REWARD  # one of bearing_env.vector.REWARD_KINDS
+    max_cycles: int | None = None  # steps per episode, instead of horizon / control_dt
     overrides: dict[str, Any] = field(default_factory=dict)  # other Scenario fields: {"u_max": 50.0}
-    features: str = "all"             # all | no_position (the observation without the own absolute position)
+    features: str = "all"  # all | no_position (the observation without the own absolute position)
 
     def env_kwargs(self) -> dict[str, Any]:
         horizon = {} if self.horizon is None else {"horizon": self.horizon}
-        return {"reward": self.reward, "max_cycles": self.max_cycles, "features": self.features, **horizon,
-                **self.overrides}
+        return {
+            "reward": self.reward,
+            "max_cycles": self.max_cycles,
+            "features": self.features,
+            **horizon,
+            **self.overrides,
+        }
 
 
 def check_config(scenario: str, config: dict[str, Any] | None) -> TaskConfig:
@@ -76,11 +82,17 @@ def check_config(scenario: str, config: dict[str, Any] | None) -> TaskConfig:
     unknown = sorted(set(config) - set(keys))
     if unknown:
         hint = [k for k in unknown if k in _SCENARIO_FIELDS]
-        raise ValueError(f"task {scenario}: unknown config key(s) {unknown}; the keys are {keys}"
-                         + (f" (Scenario fields such as {hint} go under overrides)" if hint else ""))
+        raise ValueError(
+            f"task {scenario}: unknown config key(s) {unknown}; the keys are {keys}"
+            + (f" (Scenario fields such as {hint} go under overrides)" if hint else "")
+        )
     cfg = TaskConfig(**config)
-    if cfg.horizon is not None and (not isinstance(cfg.horizon, (int, float)) or isinstance(cfg.horizon, bool)
-                                    or not math.isfinite(cfg.horizon) or cfg.horizon <= 0):
+    if cfg.horizon is not None and (
+        not isinstance(cfg.horizon, (int, float))
+        or isinstance(cfg.horizon, bool)
+        or not math.isfinite(cfg.horizon)
+        or cfg.horizon <= 0
+    ):
         raise ValueError(f"task {scenario}: horizon must be a positive number of seconds or None, got {cfg.horizon!r}")
     if cfg.features not in FEATURES:
         raise ValueError(f"task {scenario}: unknown features {cfg.features!r}; use one of {list(FEATURES)}")
@@ -101,14 +113,16 @@ def check_config(scenario: str, config: dict[str, Any] | None) -> TaskConfig:
 def task_yaml(scenario: str) -> str:
     """The YAML shipped for ``scenario``: TaskConfig's defaults, with the scenario's own values in comments."""
     s = registry.make_scenario(scenario)
-    return (f"# BenchMARL task bearing_formation/{scenario} (bearing_env.integrations.benchmarl.TaskConfig)\n"
-            f"# {s.n_l} leaders, {s.n_f} {s.model.name} followers in {s.d}-D, control at "
-            f"{1 / s.control_dt:g} Hz, u_max {s.u_max:g}\n"
-            f"horizon: null        # episode length in s; null: the scenario's own ({s.horizon:g} s)\n"
-            f"reward: {DEFAULT_REWARD}          # {' | '.join(REWARD_KINDS)}\n"
-            "max_cycles: null     # steps per episode instead of the horizon\n"
-            "overrides: {}        # other Scenario fields, e.g. {u_max: 50.0, bearing_noise: 0.05}\n"
-            "features: all        # all | no_position (no own absolute position in the observation)\n")
+    return (
+        f"# BenchMARL task bearing_formation/{scenario} (bearing_env.integrations.benchmarl.TaskConfig)\n"
+        f"# {s.n_l} leaders, {s.n_f} {s.model.name} followers in {s.d}-D, control at "
+        f"{1 / s.control_dt:g} Hz, u_max {s.u_max:g}\n"
+        f"horizon: null        # episode length in s; null: the scenario's own ({s.horizon:g} s)\n"
+        f"reward: {DEFAULT_REWARD}          # {' | '.join(REWARD_KINDS)}\n"
+        "max_cycles: null     # steps per episode instead of the horizon\n"
+        "overrides: {}        # other Scenario fields, e.g. {u_max: 50.0, bearing_noise: 0.05}\n"
+        "features: all        # all | no_position (no own absolute position in the observation)\n"
+    )
 
 
 class BearingTaskClass(TaskClass):
@@ -136,10 +150,13 @@ class BearingTaskClass(TaskClass):
         global _WARNED
         if not _WARNED:
             _WARNED = True
-            warnings.warn("BenchMARL render: its loggers need torchvision to write videos, which is not installed; "
-                          "no video from ExperimentConfig.render. Pass callbacks=[bearing_env.integrations.benchmarl."
-                          "VideoCallback()] to Experiment for MP4s of each evaluation (imageio), or set render=False.",
-                          RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                "BenchMARL render: its loggers need torchvision to write videos, which is not installed; "
+                "no video from ExperimentConfig.render. Pass callbacks=[bearing_env.integrations.benchmarl."
+                "VideoCallback()] to Experiment for MP4s of each evaluation (imageio), or set render=False.",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         return False
 
     def max_steps(self, env) -> int:
@@ -155,8 +172,9 @@ class BearingTaskClass(TaskClass):
         return spec
 
     def info_spec(self, env) -> Composite:
-        return Composite({GROUP: Composite(info=env.full_observation_spec_unbatched[GROUP, "info"].clone(),
-                                           shape=(env.n_f,))})
+        return Composite(
+            {GROUP: Composite(info=env.full_observation_spec_unbatched[GROUP, "info"].clone(), shape=(env.n_f,))}
+        )
 
     def state_spec(self, env) -> Composite:
         return Composite({"state": env.full_observation_spec_unbatched["state"].clone()})
@@ -188,8 +206,9 @@ class VideoCallback(Callback):
         p = state[:, : s.n * s.d].reshape(-1, s.n, s.d)
         steps = np.arange(1, len(p) + 1)
         renderer = Renderer(s, "rgb_array")
-        frames = [renderer.draw(p[k], sim.p_star + sim.leader_disp[steps[k]], steps[k] * s.control_dt)
-                  for k in range(len(p))]
+        frames = [
+            renderer.draw(p[k], sim.p_star + sim.leader_disp[steps[k]], steps[k] * s.control_dt) for k in range(len(p))
+        ]
         path = Path(exp.folder_name) / "videos" / f"{exp.task.name.lower()}_iter{exp.n_iters_performed}.mp4"
         path.parent.mkdir(exist_ok=True)
         try:

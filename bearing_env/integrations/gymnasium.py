@@ -14,6 +14,7 @@ The spaces, the reward, termination and info are the batched env's for that foll
 the observation is its row (``bearing_env.vector``), the reward its per-step reward, ``info`` the
 ``INFO_KEYS`` of its row. Any SB3 algorithm trains on it as on any Gymnasium env.
 """
+
 from __future__ import annotations
 
 import gymnasium
@@ -36,8 +37,9 @@ class SingleFollowerEnv(gymnasium.Env):
     def __init__(self, scenario="paper_case1", follower: int = 0, others=None, **kwargs):
         self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
         self.follower = checks.integer(follower, "follower", minimum=0, maximum=self.vec.n_f - 1)
-        if others is not None and not (callable(getattr(others, "reset", None)) and callable(getattr(others, "act",
-                                                                                                     None))):
+        if others is not None and not (
+            callable(getattr(others, "reset", None)) and callable(getattr(others, "act", None))
+        ):
             raise ValueError(f"others must be a Policy (reset and act) or None, got {type(others).__name__}")
         self.others = others
         self.observation_space, self.action_space = self.vec.observation_space, self.vec.action_space
@@ -56,15 +58,23 @@ class SingleFollowerEnv(gymnasium.Env):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         a = check_array(action, (self.vec.d,), "action")
-        u = (np.zeros((1, self.vec.n_f, self.vec.d)) if self.others is None
-             else np.array(self.others.act(self._obs, np.array([self._start])), dtype=np.float64))
+        u = (
+            np.zeros((1, self.vec.n_f, self.vec.d))
+            if self.others is None
+            else np.array(self.others.act(self._obs, np.array([self._start])), dtype=np.float64)
+        )
         u[0, self.follower] = a
         obs, rew, terminated, truncated, info = self.vec.step(u)
         self._obs, self._start = obs, False
         if terminated[0] or truncated[0]:
             self._obs = None  # the episode has ended: reset() first
-        return obs[0, self.follower], float(rew[0, self.follower]), bool(terminated[0]), bool(truncated[0]), \
-            self._info(info)
+        return (
+            obs[0, self.follower],
+            float(rew[0, self.follower]),
+            bool(terminated[0]),
+            bool(truncated[0]),
+            self._info(info),
+        )
 
     def _info(self, info: dict) -> dict:
         f = self.follower
@@ -104,8 +114,13 @@ class FollowerVectorEnv(VectorEnv):
             obs, info = self.vec.reset_worlds(due)
             rew[due], terminated[due], truncated[due] = 0.0, False, False
         self._ended = terminated | truncated
-        return (self._rows(obs), rew.reshape(-1).astype(np.float64), np.repeat(terminated, n_f),
-                np.repeat(truncated, n_f), self._infos(info))
+        return (
+            self._rows(obs),
+            rew.reshape(-1).astype(np.float64),
+            np.repeat(terminated, n_f),
+            np.repeat(truncated, n_f),
+            self._infos(info),
+        )
 
     def _rows(self, obs: np.ndarray) -> np.ndarray:
         return obs.reshape(self.num_envs, -1)

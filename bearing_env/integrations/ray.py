@@ -1,4 +1,5 @@
 """Ray, for the executors of ``bearing leaderboard`` and ``bearing train --seeds`` (the ray extra)."""
+
 from __future__ import annotations
 
 from contextlib import contextmanager
@@ -14,8 +15,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None):
         raise ValueError("--executor ray needs the ray extra: pip install -e '.[ray]'") from e
     started = not ray.is_initialized()
     if started:
-        ray.init(address=address, num_cpus=None if address else num_cpus, include_dashboard=False,
-                 log_to_driver=False)
+        ray.init(address=address, num_cpus=None if address else num_cpus, include_dashboard=False, log_to_driver=False)
     try:
         yield ray
     finally:

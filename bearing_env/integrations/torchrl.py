@@ -21,6 +21,7 @@ for logging (BenchMARL logs the info): a policy's ``in_keys`` must not name them
 leaderboard's runner never hands them to an entry. Partial resets follow TorchRL's ``"_reset"``
 mask (B, 1). Needs the ``torchrl`` extra; ``import bearing_env`` does not import torch.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -40,8 +41,17 @@ class BearingTorchEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, scenario="paper_case1", num_worlds: int = 64, *, seed: int = 0, device="cpu",
-                 group: str = GROUP, features: str = "all", **kwargs):
+    def __init__(
+        self,
+        scenario="paper_case1",
+        num_worlds: int = 64,
+        *,
+        seed: int = 0,
+        device="cpu",
+        group: str = GROUP,
+        features: str = "all",
+        **kwargs,
+    ):
         if not isinstance(group, str) or not group or group in ("state", "done", "terminated", "truncated"):
             raise ValueError(f"group must be a non-empty name other than the root keys, got {group!r}")
         self.vec = VectorBearingEnv(scenario, num_worlds=num_worlds, **kwargs)
@@ -52,26 +62,48 @@ class BearingTorchEnv(EnvBase):
         self.agent_names = [f"follower_{i}" for i in range(self.vec.scenario.n_l, self.vec.scenario.n)]
         u_max = float(self.vec.action_space.high[0])  # 1 with normalized=True
         obs = self.vec.observation_space
-        info = Composite({k: Unbounded((B, n_f), dtype=torch.int64 if k in _INT_INFO else torch.float64,
-                                       device=device) for k in INFO_KEYS}, shape=(B, n_f))
-        low, high = (torch.as_tensor(np.broadcast_to(b[..., self._keep], (B, n_f, size)).copy())
-                     for b in (obs.low, obs.high))
+        info = Composite(
+            {
+                k: Unbounded((B, n_f), dtype=torch.int64 if k in _INT_INFO else torch.float64, device=device)
+                for k in INFO_KEYS
+            },
+            shape=(B, n_f),
+        )
+        low, high = (
+            torch.as_tensor(np.broadcast_to(b[..., self._keep], (B, n_f, size)).copy()) for b in (obs.low, obs.high)
+        )
         self.observation_spec = Composite(
-            {group: Composite(observation=Bounded(low, high, (B, n_f, size), dtype=torch.float32, device=device),
-                              info=info, shape=(B, n_f)),
-             "state": Unbounded((B, self.vec.state_space.shape[0]), dtype=torch.float32, device=device)},
-            shape=(B,))
+            {
+                group: Composite(
+                    observation=Bounded(low, high, (B, n_f, size), dtype=torch.float32, device=device),
+                    info=info,
+                    shape=(B, n_f),
+                ),
+                "state": Unbounded((B, self.vec.state_space.shape[0]), dtype=torch.float32, device=device),
+            },
+            shape=(B,),
+        )
         self.action_spec = Composite(
-            {group: Composite(action=Bounded(-u_max, u_max, (B, n_f, d), dtype=torch.float32, device=device),
-                              shape=(B, n_f))}, shape=(B,))
+            {
+                group: Composite(
+                    action=Bounded(-u_max, u_max, (B, n_f, d), dtype=torch.float32, device=device), shape=(B, n_f)
+                )
+            },
+            shape=(B,),
+        )
         self.reward_spec = Composite(
             {group: Composite(reward=Unbounded((B, n_f, 1), dtype=torch.float32, device=device), shape=(B, n_f))},
-            shape=(B,))
+            shape=(B,),
+        )
         flag = Categorical(2, (B, 1), dtype=torch.bool, device=device)
         each = Categorical(2, (B, n_f, 1), dtype=torch.bool, device=device)
-        self.done_spec = Composite(done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(),
-                                   **{group: Composite(done=each.clone(), terminated=each.clone(),
-                                                       truncated=each.clone(), shape=(B, n_f))}, shape=(B,))
+        self.done_spec = Composite(
+            done=flag.clone(),
+            terminated=flag.clone(),
+            truncated=flag.clone(),
+            **{group: Composite(done=each.clone(), terminated=each.clone(), truncated=each.clone(), shape=(B, n_f))},
+            shape=(B,),
+        )
         self._seed = int(seed)
 
     @property
@@ -89,17 +121,34 @@ class BearingTorchEnv(EnvBase):
         term = zeros if term is None else torch.as_tensor(term, device=dev).reshape(B, 1)
         trunc = zeros if trunc is None else torch.as_tensor(trunc, device=dev).reshape(B, 1)
         done = term | trunc
-        each = {k: v.unsqueeze(1).expand(B, n_f, 1).clone() for k, v in
-                (("done", done), ("terminated", term), ("truncated", trunc))}
-        per_follower = {k: torch.as_tensor(np.broadcast_to(info[k][:, None], (B, n_f)).copy() if k in PER_WORLD
-                                           else info[k], device=dev) for k in INFO_KEYS}
-        group = {"observation": torch.as_tensor(obs[..., self._keep], dtype=torch.float32, device=dev),
-                 "info": TensorDict(per_follower, batch_size=(B, n_f)), **each}
+        each = {
+            k: v.unsqueeze(1).expand(B, n_f, 1).clone()
+            for k, v in (("done", done), ("terminated", term), ("truncated", trunc))
+        }
+        per_follower = {
+            k: torch.as_tensor(
+                np.broadcast_to(info[k][:, None], (B, n_f)).copy() if k in PER_WORLD else info[k], device=dev
+            )
+            for k in INFO_KEYS
+        }
+        group = {
+            "observation": torch.as_tensor(obs[..., self._keep], dtype=torch.float32, device=dev),
+            "info": TensorDict(per_follower, batch_size=(B, n_f)),
+            **each,
+        }
         if rew is not None:
             group["reward"] = torch.as_tensor(rew, dtype=torch.float32, device=dev).unsqueeze(-1)
-        return TensorDict({self.group: TensorDict(group, batch_size=(B, n_f)),
-                           "state": torch.as_tensor(self.vec.state(), dtype=torch.float32, device=dev),
-                           "done": done, "terminated": term, "truncated": trunc}, batch_size=(B,), device=dev)
+        return TensorDict(
+            {
+                self.group: TensorDict(group, batch_size=(B, n_f)),
+                "state": torch.as_tensor(self.vec.state(), dtype=torch.float32, device=dev),
+                "done": done,
+                "terminated": term,
+                "truncated": trunc,
+            },
+            batch_size=(B,),
+            device=dev,
+        )
 
     def _reset(self, tensordict: TensorDict | None = None, **kwargs) -> TensorDict:
         mask = None if tensordict is None else tensordict.get("_reset", None)

@@ -6,6 +6,7 @@ lists them); ``--import MODULE`` (any command, repeatable) imports your module f
 scenarios and baselines it registers are known. ``--policy`` takes a registered baseline, a
 ``module:factory`` or an RL checkpoint.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,12 +23,23 @@ COMMANDS = (scenarios, certify, train, tune, leaderboard, stability, warmup, rol
 def build_parser() -> argparse.ArgumentParser:
     from bearing_env import __version__
 
-    ap = argparse.ArgumentParser(prog="bearing", formatter_class=Help, description=(
-        "Bearing-only formation control benchmark: scenarios, the paper's certificate, baselines, RL training, "
-        "tuning and the leaderboard.\n\nExample:\n  bearing leaderboard --suite default --out results/leaderboard"))
+    ap = argparse.ArgumentParser(
+        prog="bearing",
+        formatter_class=Help,
+        description=(
+            "Bearing-only formation control benchmark: scenarios, the paper's certificate, baselines, RL training, "
+            "tuning and the leaderboard.\n\nExample:\n  bearing leaderboard --suite default --out results/leaderboard"
+        ),
+    )
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    ap.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
-                    help="import MODULE first (it may register scenarios and baselines); repeatable")
+    ap.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE first (it may register scenarios and baselines); repeatable",
+    )
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for c in COMMANDS:
         c.add(sub)
@@ -39,7 +51,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = argv
     if "" not in sys.path and os.getcwd() not in sys.path:  # a module:factory from the working folder, as with
-        sys.path.append(os.getcwd())                         # `python -m`, after the installed packages
+        sys.path.append(os.getcwd())  # `python -m`, after the installed packages
     try:
         for m in args.imports:
             try:

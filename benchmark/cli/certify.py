@@ -1,4 +1,5 @@
 """``bearing certify``: Lemma 2 / Theorem 1 for a scenario's initial state."""
+
 from __future__ import annotations
 
 from bearing_env.paper import PAPER_GAINS
@@ -9,20 +10,40 @@ GAINS = ("k_p", "adaptation_gain", "beta", "gamma")
 
 
 def add(sub) -> None:
-    c = command(sub, "certify", "Lemma 2 / Theorem 1 certificate of a scenario's initial state",
-                "bearing certify --scenario paper_case1 --mu 0.93", run)
+    c = command(
+        sub,
+        "certify",
+        "Lemma 2 / Theorem 1 certificate of a scenario's initial state",
+        "bearing certify --scenario paper_case1 --mu 0.93",
+        run,
+    )
     c.add_argument("--scenario", default="paper_case1", help="a registered scenario or a .json/.toml scenario file")
     c.add_argument("--mu", type=POSITIVE, default=0.93, help="the level mu of the sublevel set Omega_c, in (0, 2]")
     c.add_argument("--seed", type=SEED, default=0, help="seed of the initial state where it is random")
-    c.add_argument("--k-p", type=NONNEGATIVE, default=None,
-                   help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})")
-    c.add_argument("--adaptation-gain", type=NONNEGATIVE, default=None,
-                   help="Lambda = this times I (default: the file's, else the paper's "
-                        f"{PAPER_GAINS.adaptation_gain:g})")
-    c.add_argument("--beta", type=NONNEGATIVE, default=None,
-                   help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})")
-    c.add_argument("--gamma", type=NONNEGATIVE, default=None,
-                   help="gamma (default: 1 if the leaders accelerate, else 0, as the paper)")
+    c.add_argument(
+        "--k-p",
+        type=NONNEGATIVE,
+        default=None,
+        help=f"bearing gain k_p (default: the file's, else the paper's {PAPER_GAINS.k_p:g})",
+    )
+    c.add_argument(
+        "--adaptation-gain",
+        type=NONNEGATIVE,
+        default=None,
+        help=f"Lambda = this times I (default: the file's, else the paper's {PAPER_GAINS.adaptation_gain:g})",
+    )
+    c.add_argument(
+        "--beta",
+        type=NONNEGATIVE,
+        default=None,
+        help=f"beta (default: the file's, else the paper's {PAPER_GAINS.beta:g})",
+    )
+    c.add_argument(
+        "--gamma",
+        type=NONNEGATIVE,
+        default=None,
+        help="gamma (default: 1 if the leaders accelerate, else 0, as the paper)",
+    )
     c.add_argument("--json", help="also write the certificate as JSON to this file")
 
 
@@ -37,12 +58,18 @@ def run(args) -> int:
     frac = certified_fraction(scenario, gains=gains)
     print(f"Certificate for {scenario.name} at mu = {args.mu} (seed {args.seed}); gains {gains}\n")
     print(c.table())
-    print(f"\nV(0) = {c.V0:.5f}  (bearing {c.V0_bearing:.5f}, velocity {c.V0_velocity:.5f}, "
-          f"eta {c.V0_eta:.5f}, parameter {c.V0_parameter:.5f});  delta_a = {c.delta_a:.5f}")
-    print(f"Theorem 1 {'holds' if c.holds else 'does NOT hold (the rows marked NO)'} at mu = {args.mu:g} for "
-          "this initial state and these gains.")
-    print(f"Certified share of the start distribution, each start at the best mu below mu_bar = {frac.mu_bar:.4f} "
-          f"({frac.starts} draws{'' if frac.distinct else '; starts are fixed'}): {frac.fraction:.1%}")
+    print(
+        f"\nV(0) = {c.V0:.5f}  (bearing {c.V0_bearing:.5f}, velocity {c.V0_velocity:.5f}, "
+        f"eta {c.V0_eta:.5f}, parameter {c.V0_parameter:.5f});  delta_a = {c.delta_a:.5f}"
+    )
+    print(
+        f"Theorem 1 {'holds' if c.holds else 'does NOT hold (the rows marked NO)'} at mu = {args.mu:g} for "
+        "this initial state and these gains."
+    )
+    print(
+        f"Certified share of the start distribution, each start at the best mu below mu_bar = {frac.mu_bar:.4f} "
+        f"({frac.starts} draws{'' if frac.distinct else '; starts are fixed'}): {frac.fraction:.1%}"
+    )
     if args.json:
         write_json(args.json, c.as_dict() | {"certified_fraction": frac.fraction, "certified_starts": frac.starts})
     return 0
