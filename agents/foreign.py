@@ -29,12 +29,14 @@ weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identit
 library's action map: TorchRL/BenchMARL ``tanh_normal``, u = u_max tanh(loc); RLlib ``unsquash``,
 u = u_max clip(mean, -1, 1); ``identity``: loc in newtons, clipped to ±u_max by the env; features: all, or
 ``no_position``, an actor trained without its own absolute position, e.g. on a ``BearingTask`` with
-``features: no_position``; ``"observation": "raw" | "normalized"``, the spaces it was trained on: the
-leaderboard feeds raw observations, so a ``normalized`` actor is refused by name, and a checkpoint with no
-JSON is assumed raw with a warning). :func:`describe` writes it, the observation always. ``training`` is
-the run's record (its ``seed`` names the training seed of the leaderboard's rows; :mod:`agents.marl`
-writes it, with the budget the leaderboard shows). A folder of ``.pt`` files, one per training seed, is
-one entry. The layout is read from the first layer's width.
+``features: no_position``; ``"observation": "raw" | "normalized"``, the spaces it was trained on: a
+``normalized`` actor (``normalized=True``: float32 observations in [-1, 1], actions in [-1, 1] times u_max)
+is fed each observation in that form, its positions scaled by the episode's observation box
+(:func:`bearing_env.vector.normalization`), and a checkpoint with no JSON is assumed raw with a
+warning). :func:`describe` writes it, the observation always. ``training`` is the run's record (its ``seed``
+names the training seed of the leaderboard's rows; :mod:`agents.marl` writes it, with the budget the
+leaderboard shows). A folder of ``.pt`` files, one per training seed, is one entry. The layout is read from
+the first layer's width.
 """
 
 from __future__ import annotations
@@ -53,10 +55,12 @@ from numba import njit
 
 from baselines.base import CompiledPolicy
 from bearing_env import checks
+from bearing_env.core.elementary import tanh
 from bearing_env.core.sensing import FEATURES
 from bearing_env.core.step import env_step, fused_rollout
 from bearing_env.io import LARGE_FILE, atomic_path, load_json, read_bounded
 from bearing_env.policy import PolicySpec
+from bearing_env.vector import normalization
 
 from .compiled import dense, pack
 
@@ -140,12 +144,6 @@ def read_config(path) -> dict:
     if not isinstance(cfg, dict):
         raise ValueError(f"{cfg_file}: not a JSON object")
     _check_config(cfg, p)
-    if cfg.get("observation", "raw") == "normalized":
-        raise ValueError(
-            f"{cfg_file}: the actor was trained on normalized observations (normalized=True), and the "
-            "leaderboard feeds foreign actors bearing_env's raw observations: it would be ranked on "
-            "inputs it never saw. Train it on the default spaces (normalized=False) to rank it"
-        )
     return {"name": default_name(p), **cfg}
 
 
@@ -393,6 +391,10 @@ class MLPNet(NamedTuple):
     activation: int  # between layers: ACTIVATIONS' index
     action: int  # after the last: ACTIONS' index
     u_max: float
+    normalized: bool  # the actor reads normalized=True's observations: each input x -> (x - centre) / scale ...
+    centre: np.ndarray  # (inputs,)
+    scale: np.ndarray  # (inputs,)
+    squash: np.ndarray  # (inputs,) ... through tanh where 1, clipped to [-1, 1], as float32 (bearing_env.vector)
     x: np.ndarray  # (rows, inputs) the rows evaluated: followers of every world
     a: np.ndarray  # (rows, width) layer buffers
     b: np.ndarray
@@ -403,7 +405,8 @@ class MLPNet(NamedTuple):
 def mlp_law(obs, u, net):
     """Each follower's force from its own row only: the dense chain (agents.compiled.dense: each sum from
     b in one fixed order, the activation between layers), then the action map (tanh_normal u = u_max
-    tanh(loc), unsquash u = u_max clip(loc, ±1), identity u = loc): the same forces on any x86-64 CPU."""
+    tanh(loc), unsquash u = u_max clip(loc, ±1), identity u = loc, or u_max loc for an actor of normalized
+    observations and actions, whose inputs are first put in that form): the same forces on any x86-64 CPU."""
     B, n_f, d = u.shape
     blocks, n_keep = net.table.shape[0] // net.layers, net.keep.shape[0]
     for k in range(blocks):  # shared: one block for every follower; per follower: block f for its rows
@@ -412,7 +415,13 @@ def mlp_law(obs, u, net):
             for f in range(n_f):
                 if blocks == 1 or f == k:
                     for i in range(n_keep):
-                        net.x[rows, i] = obs[b, f, net.keep[i]]
+                        v = obs[b, f, net.keep[i]]
+                        if net.normalized:  # the env's normalized=True form of the entry (vector.normalization)
+                            v = (v - net.centre[i]) / net.scale[i]
+                            if net.squash[i]:
+                                v = tanh(v)
+                            v = np.float64(np.float32(-1.0 if v < -1.0 else (1.0 if v > 1.0 else v)))
+                        net.x[rows, i] = v
                     rows += 1
         dense(
             net.table,
@@ -437,6 +446,8 @@ def mlp_law(obs, u, net):
                             v = net.u_max * v
                         elif net.action == 1:
                             v = net.u_max * (-1.0 if v < -1.0 else (1.0 if v > 1.0 else v))
+                        elif net.normalized:  # identity on normalized actions: loc in units of u_max
+                            v = net.u_max * v
                         u[b, f, c] = v
                     rows += 1
 
@@ -457,6 +468,7 @@ class ForeignActor(CompiledPolicy):
         self.activation = config.get("activation", "tanh")
         self.action = config.get("action", DEFAULT_ACTION[library])
         self.features = config.get("features", "all")  # no_position: the input leaves out p_i
+        self.observation = config.get("observation", "raw")  # raw | normalized: the spaces it was trained on
         self.name = str(config["name"])
         self.config = {"seed": config.get("training", {}).get("seed"), **config, "library": library}
         self.n_in = layers[0][0].shape[-1]
@@ -511,6 +523,13 @@ class ForeignActor(CompiledPolicy):
             )
         rows = checks.integer(num_worlds, "num_worlds", minimum=1) * spec.n_f
         width = int(self._table[:, :2].max())
+        if self.observation == "normalized" and spec.position_box is None:
+            raise ValueError(
+                f"actor {self.name!r} reads normalized observations, whose positions are scaled by the "
+                "observation space's box, and the spec gives none (bearing_env.policy.spec_of gives it)"
+            )
+        box = spec.position_box or ((0.0,) * spec.d, (0.0,) * spec.d)
+        centre, scale, squash = normalization(spec.layout, *box)
         self._net = MLPNet(
             keep=np.ascontiguousarray(keep, dtype=np.int64),
             table=self._table,
@@ -519,6 +538,10 @@ class ForeignActor(CompiledPolicy):
             activation=ACTIVATIONS.index(self.activation),
             action=ACTIONS.index(self.action),
             u_max=float(spec.u_max),
+            normalized=self.observation == "normalized",
+            centre=np.ascontiguousarray(centre[keep]),
+            scale=np.ascontiguousarray(scale[keep]),
+            squash=np.ascontiguousarray(squash[keep], dtype=np.int64),
             x=np.zeros((rows, self.n_in)),
             a=np.zeros((rows, width)),
             b=np.zeros((rows, width)),

@@ -84,6 +84,7 @@ def experiment(
     scale: str | None = None,
     tanh: bool | None = None,
     features: str = "all",
+    normalized: bool = False,
     checkpoint: bool = False,
     evaluation: bool = False,
     callbacks=(),
@@ -95,7 +96,8 @@ def experiment(
     end (``<folder>/<run>/checkpoints/checkpoint_<frames>.pt``); ``evaluation``: BenchMARL's evaluation once, at
     the end (its callbacks' ``on_evaluation_end``). ``model``: ``mlp`` (BenchMARL's MlpConfig for actor and
     critic) or ``set`` (the SB3 entries' set encoder, :class:`agents.marl_model.SetEncoderConfig`, for the
-    actor and IPPO's critic; MAPPO's critic on the state stays an MLP; needs ``features="no_position"``)."""
+    actor and IPPO's critic; MAPPO's critic on the state stays an MLP; needs ``features="no_position"``).
+    ``normalized``: the task's normalized=True spaces (its actors then say so: agents.foreign.describe)."""
     from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
     from benchmarl.experiment import Experiment, ExperimentConfig
     from benchmarl.models.mlp import MlpConfig
@@ -138,7 +140,7 @@ def experiment(
             raise ValueError("the set encoder reads the observation without the own position: features='no_position'")
         models = [SetEncoderConfig(), SetEncoderConfig() if algorithm == "ippo" else models[1]]
     task = getattr(BearingTask, scenario.upper()).get_task(
-        config={"horizon": horizon, "reward": reward, "features": features}
+        config={"horizon": horizon, "reward": reward, "features": features, "normalized": normalized}
     )
     return Experiment(
         task=task,

@@ -5,7 +5,8 @@ One agent per follower, named ``follower_{i}`` with ``i`` the agent's index in t
 ``env.follower_index[agent]`` is its row among the followers, from 0 (the row of the batched env's
 arrays, of ``info``'s per-follower values and of ``bearing_env.Rollout``).
 
-Observation: a flat float64 ``Box`` identical for every follower, per neighbour slot
+Observation: a flat float32 ``Box`` (``obs_dtype``; the kernels compute in float64, and
+``obs_dtype="float64"`` gives their values unrounded) identical for every follower, per neighbour slot
 ``[mask, g_ij, ġ_ij, g*_ij]`` padded to the largest degree, then own ``p_i, v_i``; named slices in
 ``env.layout`` (``env.layout.unpack(obs)``). No distances, no neighbour states, no leader velocity.
 Action: force ``u_i ∈ R^d``, ``Box(-u_max, u_max)``; larger values are clipped and counted in
@@ -26,9 +27,10 @@ alone) and the env has ``np_random`` (seeded by ``reset(seed)``) for wrappers th
 
 Arguments: ``scenario`` (a registered name or a Scenario), ``render_mode`` (``"rgb_array"`` or
 ``"human"``), ``reward`` (``"log"``, the default, ``"tracking"``, ``"bearing"`` or a RewardConfig), ``max_cycles``,
-``normalized`` (learner-friendly spaces: float32 observations in [-1, 1], ġ and v through tanh at
+``normalized`` (learner-friendly spaces: observations in [-1, 1], ġ and v through tanh at
 fixed scales, actions in [-1, 1] meaning ±u_max; :mod:`bearing_env.vector`; off by default and on
-the leaderboard), and any
+the leaderboard), ``obs_dtype`` (``"float32"``, the default, as PettingZoo's and TorchRL's own envs
+and networks; or ``"float64"``), and any
 Scenario field as an override (``control_dt=1e-4, substeps=1``). ``reset(seed, options)`` takes
 ``options={"follower_positions": (n_f, d), "follower_velocities": (n_f, d)}`` or ``{"start_scale": x}``
 (drawn starts at x ∈ [0, 1] of their offset from the targets).
@@ -40,10 +42,13 @@ import copy
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
 from .vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array
+
+OBS_DTYPES = ("float32", "float64")  # what the ParallelEnv/AEC may emit (obs_dtype)
 
 
 class BearingFormationEnv(ParallelEnv):
@@ -56,9 +61,15 @@ class BearingFormationEnv(ParallelEnv):
         "render_fps": 20,
     }
 
-    def __init__(self, scenario="paper_case1", render_mode: str | None = None, **kwargs):
+    def __init__(self, scenario="paper_case1", render_mode: str | None = None, obs_dtype="float32", **kwargs):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use one of {self.metadata['render_modes']}")
+        try:
+            self.obs_dtype = np.dtype(obs_dtype)
+        except TypeError:
+            self.obs_dtype = None
+        if obs_dtype is None or self.obs_dtype is None or self.obs_dtype.name not in OBS_DTYPES:
+            raise ValueError(f"obs_dtype must be one of {list(OBS_DTYPES)}, got {obs_dtype!r}")
         self.render_mode = render_mode
         self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
         self.scenario = s = self.vec.scenario
@@ -67,7 +78,10 @@ class BearingFormationEnv(ParallelEnv):
         self.follower_index = {a: f for f, a in enumerate(self.possible_agents)}  # follower_{n_l + f} -> f
         self.agents: list[str] = []
         self.state_space = self.vec.state_space
-        box = self.vec.observation_space, self.vec.action_space
+        o = self.vec.observation_space
+        with np.errstate(over="ignore"):  # bounds beyond float32's range are infinite in it
+            box = spaces.Box(o.low.astype(self.obs_dtype), o.high.astype(self.obs_dtype), dtype=self.obs_dtype)
+        box = box, self.vec.action_space
         self._spaces = {a: tuple(copy.deepcopy(b) for b in box) for a in self.possible_agents}  # one per agent
         self.np_random = np.random.default_rng()
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called
@@ -104,7 +118,7 @@ class BearingFormationEnv(ParallelEnv):
         self.agents = list(self.possible_agents)
         if self._renderer is not None:
             self._renderer.clear()
-        return self._per_agent(obs[0]), self._per_agent_info(info)
+        return self._per_agent_obs(obs[0]), self._per_agent_info(info)
 
     def step(self, actions: dict):
         if not self.agents:
@@ -125,7 +139,7 @@ class BearingFormationEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return (
-            self._per_agent(obs[0], agents),
+            self._per_agent_obs(obs[0], agents),
             self._per_agent(rew[0].astype(float), agents),
             {a: bool(term[0]) for a in agents},
             {a: bool(trunc[0]) for a in agents},
@@ -134,6 +148,9 @@ class BearingFormationEnv(ParallelEnv):
 
     def _per_agent(self, rows, agents=None):
         return {a: rows[self.follower_index[a]] for a in (agents or self.agents)}
+
+    def _per_agent_obs(self, rows, agents=None):
+        return self._per_agent(rows.astype(self.obs_dtype), agents)  # float64 kernels, obs_dtype out
 
     def _per_agent_info(self, info, agents=None):
         """The vector env's info of world 0, one dict per agent: the same keys, Python scalars."""

@@ -34,6 +34,9 @@ class PolicySpec:
     u_max: float
     delta_a: float
     model_name: str
+    # the observation space's bounds on p_i (low, high per axis), what normalized=True maps onto [-1, 1]:
+    # read by an actor trained on normalized observations (agents.foreign); None where not given
+    position_box: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
     @property
     def n_params(self) -> int:
@@ -78,6 +81,7 @@ def spec_of(env) -> PolicySpec:
         u_max=s.u_max,
         delta_a=s.delta_a,
         model_name=s.model.name,
+        position_box=vec.position_box,
     )
 
 

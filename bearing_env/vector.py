@@ -81,6 +81,27 @@ OBS_DTYPE = np.float64
 NORMALIZED_RATE = 1.0  # 1/s: with normalized=True, ġ_n = tanh(ġ / 1 s⁻¹) (typical rates 0.01-1 /s)
 NORMALIZED_SPEED = 2.0  # m/s: v_n = tanh(v / 2 m/s)
 NORMALIZED_POSITION = 10.0  # m: p_n = tanh(p / 10 m) where the scenario leaves p unbounded (else p's box to [-1, 1])
+
+
+def normalization(layout: ObservationLayout, position_low, position_high) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(centre, scale, squash) per entry of the normalized observation of ``layout``: x_n = (x - centre) /
+    scale, through tanh where ``squash`` (ġ, v; p where its box is infinite), clipped to [-1, 1] where not
+    (p from its box ``position_low``..``position_high``; mask, g, g* as they are). The env's
+    ``normalized=True`` and a foreign actor that declares it (agents.foreign) both use it."""
+    L, d = layout, layout.d
+    centre, scale, squash = np.zeros(L.size), np.ones(L.size), np.zeros(L.size, dtype=bool)
+    for k in range(L.max_degree):
+        g_dot = slot_offsets(k, d)[2]
+        scale[g_dot : g_dot + d], squash[g_dot : g_dot + d] = NORMALIZED_RATE, True
+    low, high = np.asarray(position_low, dtype=float), np.asarray(position_high, dtype=float)
+    finite = np.isfinite(low) & np.isfinite(high)
+    centre[L.p] = np.where(finite, (low + high) / 2, 0.0)
+    scale[L.p] = np.where(finite, (high - low) / 2, NORMALIZED_POSITION)
+    squash[L.p] = ~finite
+    scale[L.v], squash[L.v] = NORMALIZED_SPEED, True
+    return centre, scale, squash
+
+
 _OPTION_KEYS = {"follower_positions", "follower_velocities", "start_scale"}
 _NONE = np.zeros((0, 0, 0))  # reset options not given: the reset kernel draws
 REWARD_KINDS = {"tracking": TRACKING, "bearing": BEARING, "log": LOG}
@@ -424,21 +445,15 @@ class VectorBearingEnv:
         self.done = terminated | truncated
         return self._emit(obs), self._out.rew.copy(), terminated, truncated, self._info()
 
+    @property
+    def position_box(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The observation space's bounds on p_i (low, high per axis; the target paths ± the divergence
+        distance, or ±inf): what ``normalized=True`` maps onto [-1, 1]."""
+        box, p = self.raw_observation_space, self.layout.p
+        return tuple(map(float, box.low[p])), tuple(map(float, box.high[p]))
+
     def _normalization(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(centre, scale, squash) per entry of the normalized observation: x_n = (x - centre) / scale,
-        through tanh where ``squash`` (ġ, v), clipped to [-1, 1] where not (p; mask, g, g* are as they are)."""
-        L, d, box = self.layout, self.d, self.raw_observation_space
-        centre, scale, squash = np.zeros(L.size), np.ones(L.size), np.zeros(L.size, dtype=bool)
-        for k in range(L.max_degree):
-            g_dot = slot_offsets(k, d)[2]
-            scale[g_dot : g_dot + d], squash[g_dot : g_dot + d] = NORMALIZED_RATE, True
-        low, high = box.low[L.p], box.high[L.p]
-        finite = np.isfinite(low) & np.isfinite(high)
-        centre[L.p] = np.where(finite, (low + high) / 2, 0.0)
-        scale[L.p] = np.where(finite, (high - low) / 2, NORMALIZED_POSITION)
-        squash[L.p] = ~finite
-        scale[L.v], squash[L.v] = NORMALIZED_SPEED, True
-        return centre, scale, squash
+        return normalization(self.layout, *self.position_box)
 
     def _emit(self, obs: np.ndarray) -> np.ndarray:
         """What the caller gets: the observation itself, or with ``normalized`` its float32 normal form."""

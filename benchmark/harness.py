@@ -251,7 +251,7 @@ class IsolatedPolicy:
     def reset(self, spec: PolicySpec, num_worlds: int, seed=None) -> None:
         self.close()
         self.spec, self._B = spec, int(num_worlds)
-        own = dataclasses.replace(spec, n_f=1)
+        own = dataclasses.replace(spec, n_f=1, position_box=None)  # its own row; nothing of the others' targets
         seeds = seed if isinstance(seed, (list, tuple, np.ndarray)) else [seed] * self._B
         sandboxed = sandbox.unavailable() is None
         cache = ""

@@ -25,12 +25,14 @@ def experiment(
     folder: str | None = None,
     video: bool = False,
     checkpoint: bool = False,
+    normalized: bool = False,
 ):
     """BenchMARL's ``Experiment`` (agents.marl.experiment: BenchMARL's defaults, 4 minibatches of ``frames`` / 4
     per iteration, lr 3e-4). video: evaluate once at the end; VideoCallback draws world 0 into
     videos/<scenario>_iter<k>.mp4 (BenchMARL's own render needs torchvision). checkpoint: BenchMARL's own
     checkpoint at the end, <folder>/<run>/checkpoints/checkpoint_<frames>.pt, which bearing leaderboard
-    --policy ranks (agents.foreign reads its actor's weights as data)."""
+    --policy ranks (agents.foreign reads its actor's weights as data; with ``normalized``, the task's
+    normalized=True spaces, record that beside it: agents.foreign.describe(path, observation="normalized"))."""
     from agents.marl import experiment as build
     from bearing_env.integrations.benchmarl import VideoCallback
 
@@ -44,6 +46,7 @@ def experiment(
         frames_per_batch=frames,
         envs=envs,
         checkpoint=checkpoint,
+        normalized=normalized,
         evaluation=video,
         callbacks=[VideoCallback()] if video else [],
     )
@@ -68,6 +71,9 @@ def main(argv=None):
     ap.add_argument(
         "--video", action="store_true", help="evaluate at the end and write the video of world 0 (FOLDER/<run>/videos/)"
     )
+    ap.add_argument(
+        "--normalized", action="store_true", help="train on the normalized=True spaces (float32 in [-1, 1])"
+    )
     args = ap.parse_args(argv)
     exp = experiment(
         args.algorithm,
@@ -79,13 +85,17 @@ def main(argv=None):
         folder=args.folder,
         video=args.video,
         checkpoint=args.checkpoint,
+        normalized=args.normalized,
     )
     exp.run()
     print(
         f"{args.algorithm} on {args.scenario}: {exp.n_iters_performed} iterations, {exp.total_frames} frames; "
         f"BenchMARL's logs in {exp.folder_name}"
     )
+    from agents.foreign import describe
+
     for path in sorted(Path(exp.folder_name).glob("checkpoints/*.pt")):
+        describe(path, observation="normalized" if args.normalized else "raw")  # the spaces it was trained on
         print(f"checkpoint: {path} (bearing leaderboard --policy {path})")
     return exp
 

@@ -23,10 +23,12 @@ def make_env(config: dict):
 
     import bearing_env
 
-    return ParallelPettingZooEnv(bearing_env.parallel_env(config["scenario"], horizon=config["horizon"]))
+    return ParallelPettingZooEnv(
+        bearing_env.parallel_env(config["scenario"], horizon=config["horizon"], normalized=config["normalized"])
+    )
 
 
-def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed: int = 0):
+def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed: int = 0, normalized: bool = False):
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
     from ray.rllib.core.rl_module.rl_module import RLModuleSpec
@@ -35,7 +37,9 @@ def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed
     register_env("bearing_formation", make_env)
     config = (
         PPOConfig()
-        .environment("bearing_formation", env_config={"scenario": scenario, "horizon": horizon})
+        .environment(
+            "bearing_formation", env_config={"scenario": scenario, "horizon": horizon, "normalized": normalized}
+        )
         .env_runners(num_env_runners=0)
         .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *args, **kwargs: "shared")
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={"shared": RLModuleSpec()}))
@@ -52,6 +56,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--iterations", type=int, default=2)
     ap.add_argument("--batch", type=int, default=2000, help="env steps per iteration (all agents)")
     ap.add_argument("--save", default=None, help="folder for the trained RLModule (default: a temporary one)")
+    ap.add_argument(
+        "--normalized", action="store_true", help="train on the normalized=True spaces (float32 in [-1, 1])"
+    )
     args = ap.parse_args(argv)
 
     import tempfile
@@ -65,7 +72,7 @@ def main(argv=None) -> dict:
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
     try:
-        algo = build(args.scenario, args.horizon, args.batch)
+        algo = build(args.scenario, args.horizon, args.batch, normalized=args.normalized)
         for i in range(args.iterations):
             res = algo.train()
             ret = res.get("env_runners", {}).get("episode_return_mean", float("nan"))
@@ -74,7 +81,7 @@ def main(argv=None) -> dict:
         # RLlib saves to absolute paths only: a relative --save is resolved against the working folder
         save = str(Path(args.save).resolve()) if args.save else tempfile.mkdtemp(prefix="rllib_module_")
         algo.get_module("shared").save_to_path(save)
-        describe(save, name=f"rllib-ppo-{args.scenario}")
+        describe(save, name=f"rllib-ppo-{args.scenario}", observation="normalized" if args.normalized else "raw")
         env = bearing_env.VectorBearingEnv(args.scenario, num_worlds=4, horizon=args.horizon)
         r = rollout(ForeignActor.load(save), env, seed=0)
         final = float(r.position_error[-1].max(axis=1).mean())

@@ -27,7 +27,7 @@ from bearing_env.integrations.torchrl import GROUP, BearingTorchEnv
 def make_actor(env: BearingTorchEnv, width: int = 64) -> ProbabilisticActor:
     """The decentralised actor: one MLP shared by the followers, on each one's own observation."""
     n_f, d, size = env.n_f, env.d, env.vec.layout.size
-    u_max = float(env.vec.scenario.u_max)
+    u_max = float(env.vec.action_space.high[0])  # the action spec's bound: u_max, or 1 with normalized=True
     actor_net = nn.Sequential(
         MultiAgentMLP(
             n_agent_inputs=size,
@@ -52,11 +52,21 @@ def make_actor(env: BearingTorchEnv, width: int = 64) -> ProbabilisticActor:
     )
 
 
-def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per_batch=64, epochs=4, seed=0, save=None):
+def train(
+    scenario="case1_random_start",
+    iterations=10,
+    num_worlds=32,
+    steps_per_batch=64,
+    epochs=4,
+    seed=0,
+    save=None,
+    normalized=False,
+):
     """MAPPO for ``iterations``; returns the mean reward per iteration. ``save``: a ``.pt`` path for the
-    actor's weights (``bearing leaderboard --policy PATH`` ranks it: agents.foreign)."""
+    actor's weights (``bearing leaderboard --policy PATH`` ranks it: agents.foreign), its JSON beside it
+    saying which spaces it was trained on (``normalized``: float32 in [-1, 1])."""
     torch.manual_seed(seed)
-    env = BearingTorchEnv(scenario, num_worlds=num_worlds, seed=seed, max_cycles=500)
+    env = BearingTorchEnv(scenario, num_worlds=num_worlds, seed=seed, max_cycles=500, normalized=normalized)
     n_f, size = env.n_f, env.vec.layout.size
     actor = make_actor(env)
     critic = TensorDictModule(
@@ -120,7 +130,7 @@ def train(scenario="case1_random_start", iterations=10, num_worlds=32, steps_per
 
         with atomic_path(save) as tmp:  # its folder is created
             torch.save(actor.state_dict(), tmp)
-        describe(save, name=f"torchrl-mappo-{scenario}")
+        describe(save, name=f"torchrl-mappo-{scenario}", observation="normalized" if normalized else "raw")
     return history
 
 
@@ -131,5 +141,8 @@ if __name__ == "__main__":
     ap.add_argument(
         "--save", default=None, help="write the actor's weights to this .pt (then: bearing leaderboard --policy SAVE)"
     )
+    ap.add_argument(
+        "--normalized", action="store_true", help="train on the normalized=True spaces (float32 in [-1, 1])"
+    )
     args = ap.parse_args()
-    train(args.scenario, args.iterations, save=args.save)
+    train(args.scenario, args.iterations, save=args.save, normalized=args.normalized)

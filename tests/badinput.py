@@ -227,6 +227,7 @@ CASES: list[Case] = [
     C("VectorBearingEnv", "VectorBearingEnv(leader_motion=nan_leader())", "acceleration_fn returned non-finite"),
     C("VectorBearingEnv", "VectorBearingEnv(u_max=NAN)", "u_max"),
     C("parallel_env", "parallel_env(render_mode='ascii')", "render_mode"),
+    C("parallel_env", "parallel_env(obs_dtype='int8')", r"obs_dtype must be one of \['float32', 'float64'\]"),
     C("parallel_env", "parallel_env().reset(seed=1.5)", "seed must be an integer"),
     # reset / step
     C("VectorBearingEnv.reset", "VectorBearingEnv().reset(seed=1.5)", "seed must be an integer"),
@@ -599,13 +600,7 @@ CASES: list[Case] = [
         "starting with a letter, a digit or '_'",
     ),
     C("entries_from", "__import__('benchmark.entries').entries.entries_from(['m:' + 'x' * 200])", "1 to 100"),
-    # issue 48, item 1: an actor trained on normalized observations would be fed raw ones: refused, naming the file
-    C(
-        "entries_from",
-        "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'normalized'}))",
-        r"actor\.json: the actor was trained on normalized observations",
-        "torch",
-    ),
+    # issue 48, item 1: an observation convention the evaluator cannot tell is refused, naming the file's value
     C(
         "entries_from",
         "validate_policy(pt_file(TMP, dense((4, 29)), config={'observation': 'float32'}))",

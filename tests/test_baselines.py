@@ -137,7 +137,9 @@ def test_episode_start_clears_memory():
 
 
 def test_same_loop_for_parallel_and_vector_env():
-    par = rollout(AdaptiveBearingLaw("smooth"), bearing_env.parallel_env("paper_case2", horizon=3.0), seed=4)
+    par = rollout(
+        AdaptiveBearingLaw("smooth"), bearing_env.parallel_env("paper_case2", horizon=3.0, obs_dtype="float64"), seed=4
+    )  # the kernels' values unrounded (the default emits float32)
     vec = rollout(AdaptiveBearingLaw("smooth"), bearing_env.VectorBearingEnv("paper_case2", horizon=3.0), seed=4)
     np.testing.assert_array_equal(par.p, vec.p)
     np.testing.assert_array_equal(par.effort, vec.effort)

@@ -79,13 +79,62 @@ def test_torchrl_and_benchmarl_actors_train_save_and_rank(tmp_path, monkeypatch)
         assert f"| {name} |" in table or name in table
 
 
+@pytest.mark.integration  # two libraries' training loops
+def test_actors_trained_on_normalized_spaces_act_as_in_their_library_and_rank(tmp_path, monkeypatch):
+    """TorchRL and BenchMARL actors trained with normalized=True: fed the raw observations the leaderboard
+    steps on, they give their library's deterministic action on the normalized ones, times u_max."""
+    pytest.importorskip("benchmarl")
+    tr = runpy.run_path(str(EXAMPLES / "torchrl_mappo.py"))
+    save = tmp_path / "mappo_n.pt"
+    tr["train"]("case2", iterations=2, num_worlds=4, steps_per_batch=16, epochs=1, save=save, normalized=True)
+    assert json.loads(save.with_suffix(".json").read_text())["observation"] == "normalized"
+    env = BearingTorchEnv("case2", num_worlds=5, seed=3, normalized=True, max_cycles=500)
+    raw = BearingTorchEnv("case2", num_worlds=5, seed=3, max_cycles=500)
+    actor = tr["make_actor"](env)
+    actor.load_state_dict(torch.load(save, weights_only=True))
+    td, obs = env.reset(), raw.reset()[GROUP, "observation"].numpy()
+    u_max = env.vec.scenario.u_max
+
+    def ours(path, raw, obs):  # positions are normalized by the box of the episode's horizon: raw's
+        actor = ForeignActor.load(path)
+        actor.reset(spec_of(raw.vec), len(obs))
+        return actor.act(obs.astype(np.float64), np.ones(len(obs), dtype=bool))
+
+    np.testing.assert_allclose(ours(save, raw, obs), u_max * _deterministic(actor, td), atol=1e-4)
+
+    exp = runpy.run_path(str(EXAMPLES / "benchmarl_mappo.py"))["experiment"](
+        "mappo",
+        "case2",
+        iterations=1,
+        envs=8,
+        frames=800,
+        horizon=1.0,
+        folder=str(tmp_path / "bm"),
+        checkpoint=True,
+        normalized=True,
+    )
+    exp.run()
+    (ckpt,) = Path(exp.folder_name).glob("checkpoints/*.pt")
+    describe(ckpt, name="benchmarl-mappo-normalized", observation="normalized")
+    bm_env = BearingTorchEnv("case2", num_worlds=5, seed=3, normalized=True, horizon=1.0)
+    bm_raw = BearingTorchEnv("case2", num_worlds=5, seed=3, horizon=1.0)  # the box of the same horizon
+    td, obs = bm_env.reset(), bm_raw.reset()[GROUP, "observation"].numpy()
+    np.testing.assert_allclose(ours(ckpt, bm_raw, obs), u_max * _deterministic(exp.policy, td), atol=1e-4)
+    rows, table = _rank(tmp_path, monkeypatch, [save, ckpt])
+    for name in ("rl:torchrl-mappo-case2", "rl:benchmarl-mappo-normalized"):
+        mine = [r for r in rows if r["entry"] == name]
+        assert len(mine) == 2 * 3 and all(np.isfinite(r["rms_position_error"]) for r in mine), name
+
+
 @pytest.mark.slow
 @pytest.mark.alone
-def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch):
+@pytest.mark.parametrize("normalized", [False, True])
+def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch, normalized):
     pytest.importorskip("ray.rllib")
     monkeypatch.chdir(tmp_path)  # a relative --save, as a user types it (RLlib itself takes absolute paths only)
     res = runpy.run_path(str(EXAMPLES / "rllib_ppo.py"))["main"](
         ["--scenario", "case2", "--iterations", "1", "--horizon", "1", "--batch", "400", "--save", "results/m"]
+        + ["--normalized"] * normalized
     )
     assert Path(res["module"]) == tmp_path / "results" / "m"
     from ray.rllib.core.columns import Columns
@@ -94,8 +143,9 @@ def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch):
     module = RLModule.from_checkpoint(res["module"])  # RLlib's own loader (pickles: trusted here, never by us)
     env = bearing_env.VectorBearingEnv("case2", num_worlds=4)
     obs, _ = env.reset(seed=1)
+    seen = bearing_env.VectorBearingEnv("case2", num_worlds=4, normalized=True)._emit(obs) if normalized else obs
     with torch.no_grad():
-        x = torch.as_tensor(obs.reshape(-1, obs.shape[-1]), dtype=torch.float32)
+        x = torch.as_tensor(seen.reshape(-1, seen.shape[-1]), dtype=torch.float32)
         out = module.forward_inference({Columns.OBS: x})
     mean = out[Columns.ACTION_DIST_INPUTS][:, :2].double().numpy().reshape(4, 3, 2)
     want = env.scenario.u_max * np.clip(mean, -1, 1)  # RLlib's unsquash of a normalised action
@@ -177,7 +227,7 @@ def test_every_activation_and_action_map_is_the_dense_chain_on_each_followers_ow
 
 def test_an_actor_states_the_observations_it_was_trained_on(tmp_path):
     """describe() always records the observation convention; an actor without a JSON is assumed raw, and says
-    so; one trained on normalized observations is refused by name, not ranked on raw ones."""
+    so; an unknown convention is refused by name."""
     from agents.foreign import read_config
     from benchmark.entries import entries_from, validate
 
@@ -185,9 +235,37 @@ def test_an_actor_states_the_observations_it_was_trained_on(tmp_path):
     with pytest.warns(UserWarning, match="observation convention is assumed: raw"):
         read_config(path)
     assert json.loads(describe(path).read_text())["observation"] == "raw"
-    describe(path, observation="normalized")
-    with pytest.raises(ValueError, match="a.json: the actor was trained on normalized observations"):
+    assert json.loads(describe(path, observation="normalized").read_text())["observation"] == "normalized"
+    validate(entries_from([str(path)]))
+    (tmp_path / "a.json").write_text(json.dumps({"observation": "scaled"}))
+    with pytest.raises(ValueError, match="a.json: observation 'scaled' is not one of"):
         validate(entries_from([str(path)]))
+
+
+@pytest.mark.parametrize("action", ["tanh_normal", "unsquash", "identity"])
+def test_a_normalized_actor_is_fed_the_normalized_observation_and_its_actions_scaled(tmp_path, action):
+    """An actor trained on normalized=True gets, from the raw observations the leaderboard steps on, the
+    env's own normalized form (float32, positions by the episode's box), and its [-1, 1] action times u_max."""
+    path = _tiny_pt(tmp_path / "a.pt")
+    describe(path, action=action, observation="normalized")
+    sd = {k.split("params.")[1]: v.double().numpy() for k, v in torch.load(path, weights_only=True).items()}
+    raw = bearing_env.VectorBearingEnv("case2", num_worlds=4, horizon=1.0)
+    norm = bearing_env.VectorBearingEnv("case2", num_worlds=4, horizon=1.0, normalized=True)
+    obs, _ = raw.reset(seed=2)
+    for _ in range(30):  # off the start: rates and speeds away from zero
+        obs, *_ = raw.step(np.full((4, 3, 2), 5.0))
+    x = norm._emit(obs).astype(np.float64)
+    assert x.dtype == np.float64 and np.abs(x).max() <= 1 and not np.allclose(x, obs)
+    h = np.tanh(np.einsum("...i,...oi->...o", x, sd["0.weight"]) + sd["0.bias"])
+    loc = (np.einsum("...i,...oi->...o", h, sd["2.weight"]) + sd["2.bias"])[..., :2]
+    a = {"tanh_normal": np.tanh(loc), "unsquash": np.clip(loc, -1, 1), "identity": loc}[action]
+    actor = ForeignActor.load(path)
+    actor.reset(spec_of(raw), 4)
+    np.testing.assert_allclose(actor.act(obs, np.ones(4, dtype=bool)), raw.scenario.u_max * a, rtol=1e-6, atol=1e-9)
+    import dataclasses
+
+    with pytest.raises(ValueError, match="reads normalized observations.*the spec gives none"):
+        actor.reset(dataclasses.replace(spec_of(raw), position_box=None), 4)
 
 
 def test_an_actor_runs_in_the_compiled_loop_with_the_episodes_of_the_step_by_step_loop(tmp_path):

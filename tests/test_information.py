@@ -104,7 +104,7 @@ def test_every_adapter_observation_is_the_sensing_function_of_the_state():
     for _ in range(30):
         ref = sensed(par.vec)[0]
         for f, a in enumerate(par.possible_agents):
-            np.testing.assert_array_equal(obs[a], ref[f])
+            np.testing.assert_array_equal(obs[a], ref[f].astype(np.float32))  # emitted as float32 (obs_dtype)
             assert set(info[a]) == {"reason", "clipped", *bearing_env.PRIVILEGED}
             assert all(isinstance(v, (int, float)) for v in info[a].values())
         obs, _, term, trunc, info = par.step({a: rng.normal(size=2) for a in par.agents})

@@ -155,7 +155,8 @@ def test_every_observation_lies_in_the_finite_observation_space(name):
     assert np.isfinite(box.low).all() and np.isfinite(box.high).all()
     env.max_cycles = 50
     assert env.observation_space(env.possible_agents[0]) is box
-    np.testing.assert_array_equal(box.high, env.vec.observation_space.high)
+    np.testing.assert_array_equal(box.high, env.vec.observation_space.high.astype(np.float32))
+    assert box.dtype == np.float32  # the kernels' float64 values, emitted as float32 (obs_dtype)
     obs, _ = env.reset(seed=1)
     rng = np.random.default_rng(0)
     ended = None
@@ -190,5 +191,21 @@ def test_follower_index_maps_agent_names_to_the_rows_of_every_array():
     rows, errors = env.vec.observe(), env.vec.diagnostics()["position_error"][0]
     assert len(set(errors.tolist())) == env.scenario.n_f  # rows that can be told apart
     for agent, f in env.follower_index.items():
-        np.testing.assert_array_equal(obs[agent], rows[0, f])
+        np.testing.assert_array_equal(obs[agent], rows[0, f].astype(np.float32))  # obs_dtype float32
         assert info[agent]["privileged_position_error"] == errors[f]
+
+
+def test_float32_observations_limit_an_analytic_laws_steady_state_and_float64_ones_do_not():
+    """docs/integrations.md (obs_dtype): the default float32 observations round the bearings an adaptive
+    law converges on; obs_dtype="float64" gives the batched env's own episode, float32 a coarser steady state."""
+    from baselines import make_baseline
+    from bearing_env.rollout import rollout
+
+    final = {}
+    for dtype in ("float32", "float64"):
+        r = rollout(make_baseline("sampled+prior-tuned"), bearing_env.parallel_env("case2", obs_dtype=dtype), seed=5)
+        assert r.reason.tolist() == ["horizon"]
+        final[dtype] = float(r.position_error[-1].max())
+    vec = rollout(make_baseline("sampled+prior-tuned"), bearing_env.VectorBearingEnv("case2"), seed=5)
+    assert final["float64"] == float(vec.position_error[-1].max())
+    assert final["float64"] < final["float32"] / 10 and final["float32"] < 1e-5

@@ -58,6 +58,25 @@ def test_pettingzoo_wrapper_takes_the_env_as_is_with_the_batched_envs_info_keys(
     assert wrapped == ours == set(bearing_env.INFO_KEYS)
 
 
+def test_a_stock_float32_actor_acts_through_pettingzoo_wrapper_without_a_cast():
+    """The ParallelEnv's observations are float32 (obs_dtype), so TorchRL's own MultiAgentMLP actor runs on
+    PettingZooWrapper as it is (float64 ones raised 'mat1 and mat2 must have the same dtype' without
+    DoubleToFloat); obs_dtype="float64" gives float64 specs."""
+    from tensordict.nn import TensorDictModule
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+    from torchrl.modules import MultiAgentMLP
+
+    env = PettingZooWrapper(env=bearing_env.parallel_env("case2", max_cycles=4), use_mask=False)
+    assert env.observation_spec["follower", "observation"].dtype == torch.float32
+    n_f, size = env.observation_spec["follower", "observation"].shape
+    net = MultiAgentMLP(size, 2, n_agents=n_f, centralised=False, share_params=True, depth=1, num_cells=8)
+    actor = TensorDictModule(lambda x: torch.tanh(net(x)), [("follower", "observation")], [("follower", "action")])
+    td = env.rollout(4, actor)
+    assert td["follower", "action"].shape == (4, n_f, 2) and td["next", "follower", "reward"].isfinite().all()
+    wide = PettingZooWrapper(env=bearing_env.parallel_env("case2", max_cycles=4, obs_dtype="float64"), use_mask=False)
+    assert wide.observation_spec["follower", "observation"].dtype == torch.float64
+
+
 def test_info_done_and_vmas_names_per_follower():
     """The tensordict's info equals the ParallelEnv's info of the same episode, key by key; done,
     terminated and truncated are per follower as well as per world; n_agents and render as in VmasEnv."""

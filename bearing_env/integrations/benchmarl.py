@@ -63,6 +63,7 @@ class TaskConfig:
     max_cycles: int | None = None  # steps per episode, instead of horizon / control_dt
     overrides: dict[str, Any] = field(default_factory=dict)  # other Scenario fields: {"u_max": 50.0}
     features: str = "all"  # all | no_position (the observation without the own absolute position)
+    normalized: bool = False  # float32 observations and actions in [-1, 1] (bearing_env.vector, normalized=True)
 
     def env_kwargs(self) -> dict[str, Any]:
         horizon = {} if self.horizon is None else {"horizon": self.horizon}
@@ -70,6 +71,7 @@ class TaskConfig:
             "reward": self.reward,
             "max_cycles": self.max_cycles,
             "features": self.features,
+            "normalized": self.normalized,
             **horizon,
             **self.overrides,
         }
@@ -94,6 +96,8 @@ def check_config(scenario: str, config: dict[str, Any] | None) -> TaskConfig:
         or cfg.horizon <= 0
     ):
         raise ValueError(f"task {scenario}: horizon must be a positive number of seconds or None, got {cfg.horizon!r}")
+    if not isinstance(cfg.normalized, bool):
+        raise ValueError(f"task {scenario}: normalized must be true or false, got {cfg.normalized!r}")
     if cfg.features not in FEATURES:
         raise ValueError(f"task {scenario}: unknown features {cfg.features!r}; use one of {list(FEATURES)}")
     if cfg.reward not in REWARD_KINDS:
@@ -122,6 +126,7 @@ def task_yaml(scenario: str) -> str:
         "max_cycles: null     # steps per episode instead of the horizon\n"
         "overrides: {}        # other Scenario fields, e.g. {u_max: 50.0, bearing_noise: 0.05}\n"
         "features: all        # all | no_position (no own absolute position in the observation)\n"
+        "normalized: false    # true: observations and actions in [-1, 1] (record it: agents.foreign.describe)\n"
     )
 
 
