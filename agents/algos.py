@@ -5,8 +5,9 @@ carries memory (a recurrent state: no action repeat, the state reset by ``episod
 whether it is off-policy (a replay buffer; twin critics), and its default hyperparameters.
 ``bearing train --algo``, :func:`agents.train.hyperparameters`, checkpoint loading
 (:mod:`agents.checkpoint`) and the checkpoint-size bounds read it; adding an algorithm is one entry
-here (docs/architecture.md, "Adding an RL algorithm"). Importing this module imports neither torch
-nor SB3.
+here (docs/architecture.md, "How to extend it": its ``hyperparameters`` are data, no classes, since a
+checkpoint's pickled policy_kwargs are refused if they name code; the recipe's ``n_steps`` and
+``n_epochs`` apply to an algorithm that has them). Importing this module imports neither torch nor SB3.
 """
 
 from __future__ import annotations

@@ -77,7 +77,7 @@ def hyperparameters(
     ``gamma_horizon`` (s) sets γ per second: γ = exp(-decision_dt / gamma_horizon) per decision."""
     kind = get_algo(algo)
     h = {k: (dict(v) if isinstance(v, dict) else v) for k, v in kind.hyperparameters.items()}
-    pk = h["policy_kwargs"]
+    pk = h.setdefault("policy_kwargs", {})
     if policy == "deepsets":
         if not kind.deepsets:
             raise ValueError(
@@ -98,7 +98,7 @@ def hyperparameters(
             h[key] = checks.integer(value, key, minimum=1)
     if learning_rate is not None:
         h["learning_rate"] = checks.real(learning_rate, "learning_rate", positive=True)
-    if "n_steps" in h:
+    if "n_steps" in h and "batch_size" in h:  # minibatched on-policy updates (PPO): MINIBATCHES per rollout
         h["batch_size"] = max(1, rows * h["n_steps"] // MINIBATCHES)
     return h
 

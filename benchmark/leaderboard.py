@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from bearing_env.io import machine, staged_dir
+from bearing_env.registry import TRACKS
 from bearing_env.version import versions
 
 from .aggregate import aggregate, private_draw
@@ -29,7 +30,7 @@ from .report import read_page, tuning_summary, write_report
 QUICK_SEEDS = 5
 
 
-SAMPLE_TRACKS = ("nominal", "stress", "generalisation", "adaptation", "shift", "faithful")
+SAMPLE_TRACKS = TRACKS  # a submission reruns a committed job of every track (a new track included)
 
 
 def reproducibility_sample(page_jobs: list, board: dict, kinds: dict[str, str]) -> list:

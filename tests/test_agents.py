@@ -6,6 +6,8 @@ import json
 import numpy as np
 import pytest
 
+from agents.algos import ALGOS
+
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize  # noqa: E402
@@ -167,7 +169,7 @@ def test_policy_receives_only_the_observation_array(trained):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", ["recurrent_ppo", "sac"])
+@pytest.mark.parametrize("algo", [a for a in ALGOS if a != "ppo"])  # every registered algorithm but the recipe's
 def test_other_algorithms_train_and_load(tmp_path, algo):
     pytest.importorskip("sb3_contrib")
     Trainer(algo, "paper_case2", seed=1, out=tmp_path, num_worlds=2, horizon=0.5).learn(

@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from bearing_env import FollowerModel, Scenario, VectorBearingEnv
-from bearing_env.core.models import KINDS, acceleration, gravity, mass_matrix
 from bearing_env.core.models import MODELS as REGISTERED
+from bearing_env.core.models import acceleration, coriolis, gravity, mass_matrix, regressor_rows
 from bearing_env.paper import PAPER_EDGES, PAPER_TARGET
 
 # every registered model in every dimension it is defined for, at Θ away from its nominal (inside its box)
@@ -149,14 +149,25 @@ def test_a_model_the_kernels_cannot_carry_is_refused_where_it_is_declared(change
     assert ModelInfo(**fields) == MODELS["point_mass_gravity"]
 
 
+def _kernels(kind, d):
+    """Each of the five model kernels called once with ``kind`` in dimension ``d``: name -> its call."""
+    t3, z3 = (1.0, 0.5, 0.5), (0.0,) * 3
+    return {
+        "mass_matrix": lambda: mass_matrix(kind, np.ones(3), np.zeros(d), np.zeros((d, d))),
+        "coriolis": lambda: coriolis(kind, np.ones(3), np.zeros(d), np.zeros(d), np.zeros((d, d))),
+        "gravity": lambda: gravity(kind, np.ones(3), np.zeros(d), np.zeros(d)),
+        "regressor_rows": lambda: regressor_rows(kind, z3, z3, z3, z3),
+        "acceleration": lambda: acceleration(kind, t3, 0.0, 0.0, z3, z3, (1.0, 0.0, 0.0)),
+    }
+
+
 def test_every_model_has_kernel_branches_and_an_unknown_kind_is_refused():
-    """Every MODELS row is a kind the kernels branch on; a kind without branches raises in every kernel
-    (never silently the point-mass dynamics)."""
-    assert sorted(info.kind for info in REGISTERED.values()) == sorted(KINDS)
-    unknown = max(KINDS) + 1
-    with pytest.raises(ValueError, match="without kernel branches"):
-        acceleration(unknown, (1.0, 0.0, 0.0), 0.0, 0.0, (0.0,) * 3, (0.0,) * 3, (1.0, 0.0, 0.0))
-    with pytest.raises(ValueError, match="without kernel branches"):
-        mass_matrix(unknown, np.ones(3), np.zeros(2), np.zeros((2, 2)))
-    with pytest.raises(ValueError, match="without kernel branches"):
-        gravity(unknown, np.ones(3), np.zeros(3), np.zeros(3))
+    """Every kernel has a branch for every MODELS row (a row without one raises here); a kind without
+    branches raises in every kernel, which names itself (never silently the point-mass dynamics)."""
+    for info in REGISTERED.values():
+        for call in _kernels(info.kind, max(info.dims)).values():
+            call()  # raises for a kind without its branch in this kernel
+    unknown = max(info.kind for info in REGISTERED.values()) + 1
+    for kernel, call in _kernels(unknown, 3).items():
+        with pytest.raises(ValueError, match=f"{kernel}: a follower model kind without its branch"):
+            call()

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 import bearing_env
+from bearing_env.vector import REWARD_KINDS
 
 
 def _decades_left(e):
     return np.clip(1 - np.log10(np.maximum(e, 1e-3) / 1e-3) / 4, 0, 1)
 
 
-@pytest.mark.parametrize("kind", ["tracking", "bearing", "log"])
+@pytest.mark.parametrize("kind", sorted(REWARD_KINDS))
 def test_reward_formula(kind):
     cfg = bearing_env.RewardConfig(kind, w_position=0.7, w_velocity=0.2, w_effort=1e-3)
     env = bearing_env.VectorBearingEnv("paper_case2", num_worlds=3, reward=cfg)
@@ -18,15 +19,12 @@ def test_reward_formula(kind):
     u = np.random.default_rng(0).uniform(-5, 5, (3, 3, 2))
     _, rew, _, _, info = env.step(u)
     pv = {k: info[f"privileged_{k}"] for k in ("position_error", "velocity_error", "bearing_error")}
-    if kind == "tracking":
-        want = np.exp(-(0.7 * pv["position_error"] + 0.2 * pv["velocity_error"])) - 1e-3 * np.sum(u**2, -1)
-    elif kind == "bearing":
-        want = np.exp(-0.7 * pv["bearing_error"]) - 1e-3 * np.sum(u**2, -1)
-    else:
-        want = (_decades_left(pv["position_error"]) + 0.2 * _decades_left(pv["velocity_error"])) / 1.2 - 1e-3 * np.sum(
-            u**2, -1
-        )
-    np.testing.assert_allclose(rew, want, rtol=1e-12)
+    formulas = {  # every kind of REWARD_KINDS: a new one needs its formula here
+        "tracking": lambda: np.exp(-(0.7 * pv["position_error"] + 0.2 * pv["velocity_error"])),
+        "bearing": lambda: np.exp(-0.7 * pv["bearing_error"]),
+        "log": lambda: (_decades_left(pv["position_error"]) + 0.2 * _decades_left(pv["velocity_error"])) / 1.2,
+    }
+    np.testing.assert_allclose(rew, formulas[kind]() - 1e-3 * np.sum(u**2, -1), rtol=1e-12)
 
 
 def test_closer_is_better_and_failure_is_penalised():

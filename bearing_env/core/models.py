@@ -12,8 +12,8 @@ calls them in its loop, and :class:`FollowerModel` exposes the same kernels to P
 Everything else about a model (its parameter count, dimensions, default Θ, the prior box used by
 parameter projection) is one row of :data:`MODELS`; a new model is a row there plus its branches
 in the five kernels below (:func:`mass_matrix`, :func:`coriolis`, :func:`gravity`,
-:func:`regressor_rows`, :func:`acceleration`), each of which refuses a kind it has no branch for
-(:func:`check_kind`) instead of treating it as another model.
+:func:`regressor_rows`, :func:`acceleration`), each of which names every kind it handles (a zero C
+or G is a branch too) and raises on any other, naming itself, instead of treating it as another model.
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ from .elementary import cos, sin, sincos
 from .vec3 import vec
 
 TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY = 0, 1, 2
-KINDS = (TWO_LINK, DOUBLE_INTEGRATOR, POINT_MASS_GRAVITY)  # every kind the kernels have branches for
 PAPER_THETA = (1.301, 0.056, 0.296)
 
 
@@ -79,17 +78,9 @@ def model_info(name: str) -> ModelInfo:
     return MODELS[name]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def check_kind(kind):
-    """Refuse a model kind the kernels have no branch for (a MODELS row whose kernels were not written)."""
-    if kind != TWO_LINK and kind != DOUBLE_INTEGRATOR and kind != POINT_MASS_GRAVITY:
-        raise ValueError("follower model kind without kernel branches (bearing_env.core.models)")
-
-
 @njit(cache=True, error_model="numpy")
 def mass_matrix(kind, theta, p, M):
     """M(p) into M (d, d)."""
-    check_kind(kind)
     d = p.shape[0]
     M[:] = 0.0
     if kind == TWO_LINK:
@@ -98,37 +89,40 @@ def mass_matrix(kind, theta, p, M):
         M[0, 1] = theta[2] + theta[1] * c
         M[1, 0] = M[0, 1]
         M[1, 1] = theta[2]
-    else:
+    elif kind == DOUBLE_INTEGRATOR or kind == POINT_MASS_GRAVITY:
         for a in range(d):
             M[a, a] = theta[0]
+    else:
+        raise ValueError("mass_matrix: a follower model kind without its branch (bearing_env.core.models)")
 
 
 @njit(cache=True, error_model="numpy")
 def coriolis(kind, theta, p, v, C):
     """C(p, ṗ) into C (d, d)."""
-    check_kind(kind)
     C[:] = 0.0
     if kind == TWO_LINK:
         s = sin(p[1])
         C[0, 0] = -theta[1] * s * v[1]
         C[0, 1] = -theta[1] * s * (v[0] + v[1])
         C[1, 0] = theta[1] * s * v[0]
+    elif kind != DOUBLE_INTEGRATOR and kind != POINT_MASS_GRAVITY:  # point masses: C = 0
+        raise ValueError("coriolis: a follower model kind without its branch (bearing_env.core.models)")
 
 
 @njit(cache=True, error_model="numpy")
 def gravity(kind, theta, p, G):
     """G(p) into G (d,)."""
-    check_kind(kind)
     G[:] = 0.0
     if kind == POINT_MASS_GRAVITY:
         G[2] = theta[1]
+    elif kind != TWO_LINK and kind != DOUBLE_INTEGRATOR:  # no gravity term: G = 0
+        raise ValueError("gravity: a follower model kind without its branch (bearing_env.core.models)")
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def regressor_rows(kind, p, v, x, x_dot):
     """Y(p, ṗ, x, ẋ) with Y Θ = M ẋ + C x + G (eq:linear_para) for 3-tuples p, v, x, ẋ (zero past
     d, :mod:`bearing_env.core.vec3`): three rows of three, zero past d and n_params."""
-    check_kind(kind)
     if kind == TWO_LINK:
         s, c = sincos(p[1])
         return (
@@ -136,8 +130,10 @@ def regressor_rows(kind, p, v, x, x_dot):
             (0.0, c * x_dot[0] + s * v[0] * x[0], x_dot[0] + x_dot[1]),
             (0.0, 0.0, 0.0),
         )
-    gravity_column = 1.0 if kind == POINT_MASS_GRAVITY else 0.0
-    return (x_dot[0], 0.0, 0.0), (x_dot[1], 0.0, 0.0), (x_dot[2], gravity_column, 0.0)
+    if kind == DOUBLE_INTEGRATOR or kind == POINT_MASS_GRAVITY:
+        gravity_column = 1.0 if kind == POINT_MASS_GRAVITY else 0.0
+        return (x_dot[0], 0.0, 0.0), (x_dot[1], 0.0, 0.0), (x_dot[2], gravity_column, 0.0)
+    raise ValueError("regressor_rows: a follower model kind without its branch (bearing_env.core.models)")
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -158,7 +154,6 @@ def acceleration(kind, theta, payload, friction, p, v, u):
     through rows of p and a 2×2 solve in scratch memory (docs/performance.md).
     Written out per model (M, C, G as :func:`mass_matrix`, :func:`coriolis`, :func:`gravity`;
     tests/test_models.py checks they agree)."""
-    check_kind(kind)
     if kind == TWO_LINK:
         s, c = sincos(p[1])
         m00 = theta[0] + 2.0 * theta[1] * c + payload
@@ -169,11 +164,13 @@ def acceleration(kind, theta, payload, friction, p, v, u):
         r1 = u[1] - friction * v[1] - ts * v[0] * v[0]
         det = m00 * m11 - m01 * m01
         return (m11 * r0 - m01 * r1) / det, (m00 * r1 - m01 * r0) / det, 0.0
-    m = theta[0] + payload
-    a2 = (u[2] - friction * v[2]) / m
-    if kind == POINT_MASS_GRAVITY:
-        a2 -= theta[1] / m
-    return (u[0] - friction * v[0]) / m, (u[1] - friction * v[1]) / m, a2
+    if kind == DOUBLE_INTEGRATOR or kind == POINT_MASS_GRAVITY:
+        m = theta[0] + payload
+        a2 = (u[2] - friction * v[2]) / m
+        if kind == POINT_MASS_GRAVITY:
+            a2 -= theta[1] / m
+        return (u[0] - friction * v[0]) / m, (u[1] - friction * v[1]) / m, a2
+    raise ValueError("acceleration: a follower model kind without its branch (bearing_env.core.models)")
 
 
 @njit(cache=True, error_model="numpy")

@@ -39,8 +39,10 @@ def reward_world(b, u, failed, task, out):
             rew = (_decades_left(out.pos_err[b, f]) + task.w_velocity * _decades_left(out.vel_err[b, f])) / (
                 1.0 + task.w_velocity
             )
-        else:
+        elif task.reward_kind == TRACKING:
             rew = exp(-(task.w_position * out.pos_err[b, f] + task.w_velocity * out.vel_err[b, f]))
+        else:
+            raise ValueError("reward_world: a reward kind without its branch (bearing_env.core.reward)")
         rew -= task.w_effort * effort
         if failed:
             rew -= task.failure_penalty
