@@ -44,7 +44,14 @@ def test_every_scenario_has_its_yaml_generated_and_get_from_yaml_reads_it(tmp_pa
         == BearingTask.CASE2.get_from_yaml().config
     )
     task = BearingTask.GRAVITY3D_F6.get_from_yaml()
-    assert task.config == {"horizon": None, "reward": "log", "max_cycles": None, "overrides": {}, "features": "all"}
+    assert task.config == {
+        "horizon": None,
+        "reward": "log",
+        "max_cycles": None,
+        "overrides": {},
+        "features": "all",
+        "normalized": False,
+    }
 
 
 @pytest.mark.parametrize(
