@@ -47,11 +47,13 @@ class TrainConfig:
     features: str | None = None
     obs_max_degree: int = 7
     fresh: bool = False  # a new train formation every episode; the listed ones held out for selection
+    log: tuple[str, ...] | None = None  # LOG_FORMATS written to OUT/logs/; None: csv (+ tensorboard if installed)
 
     def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)
 
 
+LOG_FORMATS = ("csv", "json", "tensorboard", "stdout", "log", "wandb")  # SB3's output formats, and wandb
 RECIPE = TrainConfig()
 D2, D3 = "default+2d+sampled", "default+3d"  # the 2-D and 3-D train splits of the shipped entries
 
@@ -83,7 +85,7 @@ def fields() -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(TrainConfig))
 
 
-__all__ = ["ABLATIONS", "D2", "D3", "RECIPE", "RUNS", "TrainConfig", "fields"]
+__all__ = ["ABLATIONS", "D2", "D3", "LOG_FORMATS", "RECIPE", "RUNS", "TrainConfig", "fields"]
 
 if __name__ == "__main__":  # the run names, for the Makefile
     print(" ".join(ABLATIONS if sys.argv[1:] == ["ablations"] else RUNS))

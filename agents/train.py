@@ -8,8 +8,10 @@ training, tuning or test seed) by the leaderboard's own metric (mean log10 RMS p
 failures at 10 m: what ``bearing tune`` minimises). It writes to ``out``: ``best.zip`` (the selected
 checkpoint: best validation objective; what ``make train`` ships), ``model.zip`` (the last one),
 each with its config JSON (scenarios, overrides, observation layout, policy, action map, decision
-period, normalisation statistics, library versions), ``learning_curve.csv`` / ``.png`` and
-TensorBoard logs when tensorboard is installed.
+period, normalisation statistics, library versions), ``learning_curve.csv`` / ``.png`` and SB3's
+log (``log``: :data:`LOG_FORMATS` into ``out/logs/``, e.g. ``progress.csv`` with SB3's training
+metrics and the validation's under ``eval/``; default csv, and tensorboard when it is installed;
+``wandb`` logs to a Weights & Biases run, needs wandb and its login).
 
 ``policy="deepsets"`` uses :class:`agents.features.BearingSetExtractor` (bearing errors, fixed
 scales, any degree) with a linear action layer; ``base="pd-tuned"`` trains a residual on that
@@ -29,12 +31,14 @@ from __future__ import annotations
 import importlib.util
 import json
 import time
+from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import KVWriter, Logger, make_output_format
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
 from baselines import tuned_gains
@@ -51,6 +55,7 @@ from .algos import ALGOS
 from .algos import algo as get_algo
 from .checkpoint import RLPolicy, algo_class, config_path, obs_rms_of, policy_kwargs, policy_name
 from .memory import GATE_EPS, integral_mode
+from .recipe import LOG_FORMATS
 from .vec_env import FollowerVecEnv
 
 VALIDATION_SEEDS = tuple(range(10_000, 10_005))  # per train scenario: never a training world (seeded below
@@ -140,6 +145,46 @@ def evaluate(policy, scenarios, seeds=VALIDATION_SEEDS) -> dict:
     }
 
 
+def log_formats(log: Iterable[str] | None) -> tuple[str, ...]:
+    """The log formats asked for (None: csv, and tensorboard when it is installed); ValueError naming an
+    unknown one or one whose library is not installed."""
+    if log is None:
+        return ("csv",) + (("tensorboard",) if importlib.util.find_spec("tensorboard") else ())
+    formats = tuple(dict.fromkeys([log] if isinstance(log, str) else log))
+    unknown = [f for f in formats if f not in LOG_FORMATS]
+    if unknown:
+        raise ValueError(f"unknown log format(s) {unknown}; use any of {list(LOG_FORMATS)}")
+    for f, module in (("tensorboard", "tensorboard"), ("wandb", "wandb")):
+        if f in formats and importlib.util.find_spec(module) is None:
+            raise ValueError(f"log format {f!r} needs the {module} package (pip install {module})")
+    return formats
+
+
+class _WandbWriter(KVWriter):
+    """SB3's logged values (numbers only) into a Weights & Biases run, at SB3's step."""
+
+    def __init__(self, config: dict, folder: Path):
+        import wandb
+
+        self.run = wandb.init(project="bearing-formation", name=config.get("name"), config=config, dir=str(folder))
+
+    def write(self, key_values, key_excluded, step=0):
+        numbers = {k: float(v) for k, v in key_values.items() if isinstance(v, (int, float, np.number))}
+        self.run.log(numbers, step=step)
+
+    def close(self):
+        self.run.finish()
+
+
+def make_logger(formats: tuple[str, ...], folder: Path, config: dict) -> Logger:
+    """SB3's Logger writing ``formats`` (:func:`log_formats`) into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    writers = [make_output_format(f, str(folder)) for f in formats if f != "wandb"]
+    if "wandb" in formats:
+        writers.append(_WandbWriter(config, folder))
+    return Logger(str(folder), writers)
+
+
 class _EvalCallback(BaseCallback):
     """Evaluates every ``every`` steps; with a curriculum, grows the start scale linearly from the
     trainer's ``curriculum`` to 1 over the first half of ``total`` steps."""
@@ -191,9 +236,11 @@ class Trainer:
         curriculum: float | None = None,
         integral: bool | str = False,
         fresh: bool = False,
+        log: Iterable[str] | None = None,
         **overrides,
     ):
         kind = get_algo(algo)
+        self.log_formats = log_formats(log)
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; known: {list(POLICIES)}")
         frame_stack = checks.integer(frame_stack, "frame_stack", minimum=1, maximum=checks.MAX_FRAME_STACK)
@@ -304,12 +351,10 @@ class Trainer:
             "hyperparameters": _jsonable(hyper),
             "versions": versions(),
         }
-        tb = str(self.out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
         kwargs = dict(hyper)
         kwargs["policy_kwargs"] = policy_kwargs(self.config)
-        self.model = algo_class(algo)(
-            policy_name(algo), venv, seed=self.seed, device="cpu", verbose=0, tensorboard_log=tb, **kwargs
-        )
+        self.model = algo_class(algo)(policy_name(algo), venv, seed=self.seed, device="cpu", verbose=0, **kwargs)
+        self.model.set_logger(make_logger(self.log_formats, self.out / "logs", self.config))
         if base is not None:  # a residual starts as its base: zero mean correction
             net = self.model.policy.action_net
             torch.nn.init.zeros_(net.weight)
@@ -341,6 +386,8 @@ class Trainer:
         else:
             res = evaluate(self.policy(), self.scenarios)
         res.update(timesteps=int(timesteps), wall_time_s=round(time.perf_counter() - self.t0, 1))
+        for key, value in res.items():  # in SB3's log at its next dump
+            self.model.logger.record(f"eval/{key}", value)
         self.curve.append(res)
         if res["objective"] < self.best:
             self.best = res["objective"]
@@ -389,6 +436,7 @@ class Trainer:
         best["timesteps_run"] = int(self.model.num_timesteps)
         write_json(config_path(self.out / "best.zip"), best)
         self._write_curve()
+        self.model.logger.close()
         return {
             "final": final,
             "best": best["evaluation"],

@@ -369,3 +369,46 @@ def test_an_sb3_model_trained_with_your_own_script_is_described_and_ranked_as_tr
     np.testing.assert_allclose(forces, want, rtol=1e-5, atol=1e-5)
     with pytest.raises(ValueError, match="not a VecNormalize of observations"):
         describe(model, venv, tmp_path / "other", vec_normalize=venv)
+
+
+def test_bearing_train_logs_sb3s_metrics_and_the_validation_as_csv_and_to_wandb(tmp_path, monkeypatch):
+    """`bearing train --log csv json wandb`: SB3's logger writes its training metrics and each validation
+    (eval/...) into OUT/logs/; wandb (a stand-in module here) gets the same numbers at SB3's steps; an
+    unknown format, or one whose library is missing, is refused by name before training."""
+    import csv
+    import sys
+    import types
+
+    from benchmark.cli import build_parser
+    from benchmark.cli.train import train_options
+
+    logged, finished = [], []
+
+    class Run:
+        def log(self, values, step):
+            logged.append((step, values))
+
+        def finish(self):
+            finished.append(True)
+
+    import importlib.util as iu
+
+    args = build_parser().parse_args(["train", "--out", "x", "--log", "csv", "json", "wandb"])
+    _, options = train_options(args)
+    assert options["log"] == ("csv", "json", "wandb")
+    fake = types.ModuleType("wandb")  # a stand-in: wandb is not installed here
+    fake.init = lambda **kw: Run()
+    monkeypatch.setitem(sys.modules, "wandb", fake)
+    real = iu.find_spec
+    monkeypatch.setattr(iu, "find_spec", lambda name, *a: object() if name == "wandb" else real(name, *a))
+    trainer = Trainer("ppo", "paper_case2", seed=0, out=tmp_path, num_worlds=1, horizon=0.3, log=options["log"])
+    trainer.learn(1000, eval_every=500, progress=False)  # two rollouts: SB3 dumps before each update
+    rows = list(csv.DictReader((tmp_path / "logs" / "progress.csv").open()))
+    assert len(rows) == 2 and rows[-1]["train/value_loss"] and "eval/objective" in rows[0]
+    assert any(r["eval/objective"] for r in rows) and (tmp_path / "logs" / "progress.json").stat().st_size > 0
+    assert logged and any("eval/objective" in v for _, v in logged) and finished == [True]
+    with pytest.raises(ValueError, match=r"unknown log format\(s\) \['xml'\]"):
+        Trainer("ppo", "paper_case2", out=tmp_path / "b", log=["xml"])
+    monkeypatch.setattr(iu, "find_spec", lambda name, *a: None if name == "wandb" else real(name, *a))
+    with pytest.raises(ValueError, match="log format 'wandb' needs the wandb package"):
+        Trainer("ppo", "paper_case2", out=tmp_path / "c", log=["wandb"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from agents.algos import ALGOS
-from agents.recipe import ABLATIONS, RUNS, fields
+from agents.recipe import ABLATIONS, LOG_FORMATS, RUNS, fields
 from agents.recipe import RECIPE as R
 from bearing_env.vector import REWARD_KINDS
 
@@ -37,6 +37,7 @@ PASSED = (
     "log_std_init",
     "integral",
     "fresh",
+    "log",
 )
 
 
@@ -249,6 +250,15 @@ def add(sub) -> None:
         help="mlp: pad the observation to this many neighbour slots (to act on larger formations); "
         "deepsets reads any number",
     )
+    t.add_argument(
+        "--log",
+        nargs="+",
+        choices=LOG_FORMATS,
+        default=R.log,
+        metavar="FORMAT",
+        help=f"SB3's log of training metrics and validation into OUT/logs/ (progress.csv, ...): any of "
+        f"{', '.join(LOG_FORMATS)} (wandb needs wandb and its login); default csv, and tensorboard when installed",
+    )
     progress_arg(t)
 
 
@@ -256,7 +266,8 @@ def recipe(args):
     """The TrainConfig these arguments ask for: ``--run``'s (else the recipe) with every option given
     on the command line (a value other than the recipe's default) in its place."""
     base = {**RUNS, **ABLATIONS}[args.run] if getattr(args, "run", None) else R
-    return base.replace(**{k: getattr(args, k) for k in fields() if getattr(args, k) != getattr(R, k)})
+    given = {k: getattr(args, k) for k in fields() if getattr(args, k) != getattr(R, k)}
+    return base.replace(**{k: tuple(v) if isinstance(v, list) else v for k, v in given.items()})
 
 
 def train_options(args) -> tuple[list[str], dict]:
