@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: check test test-slow lint format leaderboard smoke leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence \
+.PHONY: check test test-slow lint format leaderboard smoke leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence time-to-competence-change \
         sampled-law \
         bad-input bench bench-cold clean
 CKPT   := agents/checkpoints
@@ -169,17 +169,22 @@ bench: $(VENV)/.dev
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 
-# time to competence: the from-scratch recipe of the checkpoints shipped before the encoder change, retrained on their train scenarios (2-D
-# and 3-D, 3 seeds, two runs at once; scenarios and worlds read from their configs there) against their curves
-# (speed/ttc_before/), beside pd-tuned's validation objective -> docs/time_to_competence.png
+# time to competence of the shipped from-scratch recipe: make train's learning curves (docs/rl/) against wall
+# minutes, beside pd-tuned's and sampled+prior-tuned's on the same validation episodes -> docs/time_to_competence.png
+time-to-competence: $(VENV)/.dev
+	$(BIN)/python speed/time_to_competence.py --shipped docs/rl --out docs/time_to_competence.png
+
+# ... and before/after a change to the training pipeline: the checkpoints shipped before the encoder change,
+# retrained on their train scenarios (2-D and 3-D, 3 seeds, two runs at once; scenarios and worlds read from their
+# configs) against their curves (speed/ttc_before/) -> results/time_to_competence_change.png
 TTC_STEPS_2D := 1500000
 TTC_STEPS_3D := 2000000
-time-to-competence: $(VENV)/.dev
+time-to-competence-change: $(VENV)/.dev
 	$(MAKE) -j2 $(OUT)/ttc/ppo-deepsets-d2/seeds.json $(OUT)/ttc/ppo-deepsets-d3/seeds.json
-	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc --out docs/time_to_competence.png
+	$(BIN)/python speed/time_to_competence.py --after $(OUT)/ttc --out $(OUT)/time_to_competence_change.png
 
 $(OUT)/ttc/ppo-deepsets-d%/seeds.json: | $(VENV)/.dev
-	$(BIN)/bearing train $(RECIPE) --action-bound 1 --name ppo-deepsets \
+	$(BIN)/bearing train --action-bound 1 --name ppo-deepsets \
 	  $(shell $(BIN)/python speed/time_to_competence.py --train-args ppo-deepsets-d$*) --timesteps $(TTC_STEPS_$*D) --seeds 0-2 --eval-every 200000 \
 	  --out $(@D)
 
