@@ -211,3 +211,29 @@ def test_sgn_padding_runs_the_same_episodes_with_both_laws_and_gives_a_ratio_per
     out = capsys.readouterr().out.splitlines()
     rows = [x for x in out if x.startswith("| ") and "entry" not in x and "---" not in x]
     assert [tuple(r.split(" | ")[:2]) for r in rows] == [("| " + c[0], c[1]) for c in mod.CASES]
+
+
+def test_the_time_to_competence_table_is_its_curves_and_the_performance_page_says_what_it_shows():
+    """docs/time_to_competence.md (make time-to-competence) against the committed curves it was drawn from,
+    and docs/performance.md's summary of it: no seed reaches pd-tuned's validation objective; every 3-D
+    seed of rl:ppo-integral and four 2-D ones reach its success, rl:ppo-deepsets' none."""
+    ttc = _module("time_to_competence")
+    docs = SPEED.parent / "docs"
+    rows = [r.split("|")[1:-1] for r in (docs / "time_to_competence.md").read_text().splitlines() if r.startswith("| ")]
+    rows = [[c.strip() for c in r] for r in rows[1:]]  # past the header
+    assert len(rows) == 2 * 2 * 5
+    for dim, entry, seed, to_obj, _, _, best, final, _ in rows:
+        curve = ttc.curves(docs / "rl" / f"{entry[3:]}-d{dim[0]}")[int(seed)]
+        assert float(best) == round(min(r["objective"] for r in curve), 3)
+        assert final == f"{curve[-1]['success_rate']:.0%}" and to_obj == "never"
+    reached: dict = {}
+    for dim, entry, *_, to_success, _, _, _ in rows:
+        reached[dim, entry] = reached.get((dim, entry), 0) + (to_success != "never")
+    assert reached == {
+        ("2-D", "rl:ppo-deepsets"): 0,
+        ("2-D", "rl:ppo-integral"): 4,
+        ("3-D", "rl:ppo-deepsets"): 0,
+        ("3-D", "rl:ppo-integral"): 5,
+    }
+    page = (docs / "performance.md").read_text()
+    assert "neither entry reaches `pd-tuned`'s\nvalidation objective" in page and "four 2-D seeds of five" in page
