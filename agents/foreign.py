@@ -128,12 +128,16 @@ def default_name(path) -> str:
     return p.stem
 
 
+_WARNED: set[str] = set()  # checkpoints whose missing JSON was warned about
+
+
 def read_config(path) -> dict:
     """The checkpoint's JSON (checked), with its name defaulting to :func:`default_name`; the weights are
     not read."""
     p = Path(path)
     cfg_file = config_file(p)
-    if not cfg_file.exists():
+    if not cfg_file.exists() and str(p) not in _WARNED:
+        _WARNED.add(str(p))  # once per checkpoint and process (the entry list and the loader both read it)
         warnings.warn(
             f"{p}: no {cfg_file.name} beside it, so its observation convention is assumed: raw "
             "(bearing_env's default spaces); agents.foreign.describe(path, observation=...) records it",
@@ -492,10 +496,16 @@ class ForeignActor(CompiledPolicy):
         """The neighbour slots this actor reads on ``scenario`` (ValueError if it cannot act there)."""
         d = scenario.d
         slots, rest = divmod(self.n_in - (d if self.features == "no_position" else 2 * d), 1 + 3 * d)
-        if rest or slots < 0 or self.n_out < d:
+        if rest or slots < 0:
+            own = d if self.features == "no_position" else 2 * d
             raise ValueError(
-                f"actor {self.name!r} reads {self.n_in} inputs and writes {self.n_out}: not a {d}-D "
-                f"bearing observation and action (scenario {scenario.name!r})"
+                f"actor {self.name!r} reads {self.n_in} inputs: not a {d}-D bearing observation "
+                f"(scenario {scenario.name!r}: 1 + 3·{d} per neighbour slot, then {own})"
+            )
+        if self.n_out < d:
+            raise ValueError(
+                f"actor {self.name!r} writes {self.n_out} outputs: fewer than a {d}-D action "
+                f"(scenario {scenario.name!r})"
             )
         if slots < scenario.max_degree:
             raise ValueError(

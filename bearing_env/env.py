@@ -42,13 +42,10 @@ import copy
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
-from .vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array
-
-OBS_DTYPES = ("float32", "float64")  # what the ParallelEnv/AEC may emit (obs_dtype)
+from .vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array, obs_dtype_of, observation_box
 
 
 class BearingFormationEnv(ParallelEnv):
@@ -64,12 +61,7 @@ class BearingFormationEnv(ParallelEnv):
     def __init__(self, scenario="paper_case1", render_mode: str | None = None, obs_dtype="float32", **kwargs):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use one of {self.metadata['render_modes']}")
-        try:
-            self.obs_dtype = np.dtype(obs_dtype)
-        except TypeError:
-            self.obs_dtype = None
-        if obs_dtype is None or self.obs_dtype is None or self.obs_dtype.name not in OBS_DTYPES:
-            raise ValueError(f"obs_dtype must be one of {list(OBS_DTYPES)}, got {obs_dtype!r}")
+        self.obs_dtype = obs_dtype_of(obs_dtype)
         self.render_mode = render_mode
         self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
         self.scenario = s = self.vec.scenario
@@ -78,10 +70,7 @@ class BearingFormationEnv(ParallelEnv):
         self.follower_index = {a: f for f, a in enumerate(self.possible_agents)}  # follower_{n_l + f} -> f
         self.agents: list[str] = []
         self.state_space = self.vec.state_space
-        o = self.vec.observation_space
-        with np.errstate(over="ignore"):  # bounds beyond float32's range are infinite in it
-            box = spaces.Box(o.low.astype(self.obs_dtype), o.high.astype(self.obs_dtype), dtype=self.obs_dtype)
-        box = box, self.vec.action_space
+        box = observation_box(self.vec.observation_space, self.obs_dtype), self.vec.action_space
         self._spaces = {a: tuple(copy.deepcopy(b) for b in box) for a in self.possible_agents}  # one per agent
         self.np_random = np.random.default_rng()
         self._renderer: Any = None  # a bearing_env.render.Renderer once render() is called

@@ -78,6 +78,29 @@ _PRIVILEGED_FIELDS = ("position_error", "velocity_error", "bearing_error", "min_
 PER_WORLD = ("reason", "privileged_min_distance", "privileged_time")  # one value per world; the rest per follower
 
 OBS_DTYPE = np.float64
+OBS_DTYPES = (
+    "float32",
+    "float64",
+)  # what the PettingZoo and Gymnasium forms may emit (their obs_dtype; float32 default)
+
+
+def obs_dtype_of(obs_dtype) -> np.dtype:
+    """``obs_dtype`` as a numpy dtype, or ValueError unless it names one of :data:`OBS_DTYPES`."""
+    try:
+        dtype = None if obs_dtype is None else np.dtype(obs_dtype)
+    except TypeError:
+        dtype = None
+    if dtype is None or dtype.name not in OBS_DTYPES:
+        raise ValueError(f"obs_dtype must be one of {list(OBS_DTYPES)}, got {obs_dtype!r}")
+    return dtype
+
+
+def observation_box(box: spaces.Box, dtype) -> spaces.Box:
+    """``box`` with its bounds in ``dtype`` (float32 rounds them; a bound beyond its range is infinite)."""
+    with np.errstate(over="ignore"):
+        return spaces.Box(box.low.astype(dtype), box.high.astype(dtype), dtype=dtype)
+
+
 NORMALIZED_RATE = 1.0  # 1/s: with normalized=True, ġ_n = tanh(ġ / 1 s⁻¹) (typical rates 0.01-1 /s)
 NORMALIZED_SPEED = 2.0  # m/s: v_n = tanh(v / 2 m/s)
 NORMALIZED_POSITION = 10.0  # m: p_n = tanh(p / 10 m) where the scenario leaves p unbounded (else p's box to [-1, 1])

@@ -48,6 +48,7 @@ ANSWER_TIMEOUT = 120.0  # s a follower process may take for its start and reset 
 #                        and the policy on a loaded machine), and at most for one act
 STEP_BUDGET = 0.005  # s per control step a job's followers get on top of ANSWER_TIMEOUT (IsolatedPolicy.budget)
 OUTPUT_CAP = 64 << 10  # bytes of a follower's stdout/stderr kept (the rest is read and dropped)
+READ_CHUNK = 64 << 10  # bytes of a follower's connection read at once
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -88,12 +89,17 @@ def _serve(conn: Connection) -> None:
         spec, num_worlds = init["spec"], init["num_worlds"]
         policy.reset(spec, num_worlds, init["seed"])
         conn.send_bytes(b"ok")
-        shape = (num_worlds, 1, spec.d)
+        shape, rows = (num_worlds, 1, spec.d), (num_worlds, 1, spec.layout.size)
+        n_obs = 8 * num_worlds * spec.layout.size
+        request = bytearray(n_obs + num_worlds)  # its rows' float64 observations, then the episode-start flags
         while True:
-            msg = conn.recv()
-            if msg is None:
+            n = conn.recv_bytes_into(request)
+            if n == 0:  # the evaluator's close
                 return
-            obs, start = msg
+            if n != len(request):
+                raise ValueError(f"a request of {n} bytes, expected {len(request)}")
+            obs = np.frombuffer(request, np.float64, rows[0] * rows[2]).reshape(rows).copy()
+            start = np.frombuffer(request, np.bool_, num_worlds, n_obs).copy()
             u = np.ascontiguousarray(policy.act(obs, start), dtype=np.float64)
             if u.shape != shape:
                 raise ValueError(f"act returned shape {u.shape}, expected {shape}")
@@ -123,8 +129,9 @@ _SLOTS = itertools.count()  # follower uids of this evaluator: a new one for eve
 class _Follower:
     """One follower process: its connection (every read and write with a deadline: a follower that
     sends half a message or stops reading cannot block the evaluator), its process and a thread
-    draining its output. Requests are framed as multiprocessing.Connection frames them (the follower
-    reads them with Connection.recv); answers are read as raw bytes, at most ``limit`` of them."""
+    draining its output. Messages are framed as multiprocessing.Connection frames them: the start is a
+    pickle (the evaluator's own data), each act request raw bytes (the rows as float64, then the
+    episode-start flags; an empty one closes), each answer raw bytes, at most ``limit`` of them."""
 
     def __init__(self, init: dict, sandboxed: bool, cache: str):
         mine, theirs = socket.socketpair()
@@ -153,31 +160,36 @@ class _Follower:
         )
         theirs.close()
         self.sock = mine
+        self._pending = b""  # bytes read past the last answer (none from a follower that keeps to the protocol)
         self.output = bytearray()
         self._drain = threading.Thread(target=self._read, daemon=True)
         self._drain.start()
         self.send(init, time.monotonic() + ANSWER_TIMEOUT)
 
     def send(self, obj, deadline: float) -> None:
-        data = pickle.dumps(obj)
+        self.send_raw(pickle.dumps(obj), deadline)
+
+    def send_raw(self, data: bytes, deadline: float) -> None:
         self._io(lambda: self.sock.sendall(struct.pack("!i", len(data)) + data), deadline)
 
     def receive(self, deadline: float, limit: int) -> bytes:
-        """One answer, read before ``deadline`` (else :class:`_Late`); longer than ``limit``: refused unread."""
-        (size,) = struct.unpack("!i", self._exactly(4, deadline))
+        """One answer, read before ``deadline`` (else :class:`_Late`); longer than ``limit``: refused unread
+        (at most one read of :data:`READ_CHUNK` bytes of it). A whole answer usually comes in one read."""
+        while len(self._pending) < 4:
+            self._pending += self._read_some(deadline)
+        (size,) = struct.unpack("!i", self._pending[:4])
         if not 0 <= size <= limit:
             return b"error:an answer of %d bytes (at most %d are read)" % (size, limit)
-        return self._exactly(size, deadline)
+        while len(self._pending) < 4 + size:
+            self._pending += self._read_some(deadline)
+        answer, self._pending = bytes(self._pending[4 : 4 + size]), self._pending[4 + size :]
+        return answer
 
-    def _exactly(self, n: int, deadline: float) -> bytes:
-        buf = bytearray(n)
-        view, got = memoryview(buf), 0
-        while got < n:
-            k = self._io(functools.partial(self.sock.recv_into, view[got:]), deadline)
-            if not k:
-                raise EOFError
-            got += k
-        return bytes(buf)
+    def _read_some(self, deadline: float) -> bytes:
+        data = self._io(functools.partial(self.sock.recv, READ_CHUNK), deadline)
+        if not data:
+            raise EOFError
+        return data
 
     def _io(self, call, deadline: float):
         left = deadline - time.monotonic()
@@ -201,7 +213,7 @@ class _Follower:
 
     def close(self) -> None:
         try:
-            self.send(None, time.monotonic() + 0.5)
+            self.send_raw(b"", time.monotonic() + 0.5)
         except (OSError, _Late):
             pass
 
@@ -305,9 +317,10 @@ class IsolatedPolicy:
         t0 = self._asked = time.monotonic()
         left = np.inf if self.job_budget is None else self.job_budget - self._spent
         deadline = t0 + min(self.timeout, left)
+        flags = start.astype(np.bool_).tobytes()
         for k, f in enumerate(self._followers):
             try:
-                f.send((np.ascontiguousarray(obs[:, k : k + 1]), start), deadline)
+                f.send_raw(np.ascontiguousarray(obs[:, k], dtype=np.float64).tobytes() + flags, deadline)
             except (_Late, OSError):
                 self._refuse(f"follower {k}'s process did not take its observation (it stopped reading)")
         u = np.empty((self._B, self.spec.n_f, self.spec.d))

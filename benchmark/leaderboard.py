@@ -122,8 +122,8 @@ def leaderboard(
     ``against``: a written page of the same suite (``docs/leaderboard``): only the entries not on it
     run (the submission), a sample of its jobs is rerun and must match its rows bit for bit
     (:func:`reproducibility_sample`, :func:`check_reproduced`), and the new entries are ranked among
-    the page's with the same aggregate; their private draw pairs them with each track's best entries
-    of the page."""
+    the page's with the same aggregate; their private draw pairs them, on the tracks they play, with
+    each such track's best entries of the page (on that track only)."""
     out = Path(out)
     t0 = time.perf_counter()
     suite, seeds, formations = ("quick", QUICK_SEEDS, QUICK_SEEDS) if quick else (suite, None, formations)
@@ -181,12 +181,16 @@ def leaderboard(
         if secret is not None:
             n = min(private_episodes, seeds or private_episodes)
             field = entries + [j.entry for j in sample if j.entry not in entries]  # with --against: the page's best
+            new, tracks = {e.name for e in entries}, {j.track for j in jobs}  # the tracks the new entries play
+            best = {(j.entry.name, j.track) for j in sample}  # a page entry, on the track it is sampled for
             todo = [
                 j
                 for j in jobs_for(
                     field, suite, seeds_per_scenario=n, formations=n, check_steps=False, offset=private_offset(secret)
                 )
                 if j.label not in fixed
+                and j.track in tracks
+                and (j.entry.name in new or (j.entry.name, j.track) in best)
             ]
             hidden = aggregate(
                 run_jobs(

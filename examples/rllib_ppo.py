@@ -81,7 +81,8 @@ def main(argv=None) -> dict:
         # RLlib saves to absolute paths only: a relative --save is resolved against the working folder
         save = str(Path(args.save).resolve()) if args.save else tempfile.mkdtemp(prefix="rllib_module_")
         algo.get_module("shared").save_to_path(save)
-        describe(save, name=f"rllib-ppo-{args.scenario}", observation="normalized" if args.normalized else "raw")
+        name = f"rllib-ppo-{args.scenario}" + ("-normalized" if args.normalized else "")  # the entry's name
+        describe(save, name=name, observation="normalized" if args.normalized else "raw")
         env = bearing_env.VectorBearingEnv(args.scenario, num_worlds=4, horizon=args.horizon)
         r = rollout(ForeignActor.load(save), env, seed=0)
         final = float(r.position_error[-1].max(axis=1).mean())

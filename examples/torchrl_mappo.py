@@ -130,7 +130,8 @@ def train(
 
         with atomic_path(save) as tmp:  # its folder is created
             torch.save(actor.state_dict(), tmp)
-        describe(save, name=f"torchrl-mappo-{scenario}", observation="normalized" if normalized else "raw")
+        name = f"torchrl-mappo-{scenario}" + ("-normalized" if normalized else "")  # the entry's name
+        describe(save, name=name, observation="normalized" if normalized else "raw")
     return history
 
 

@@ -568,7 +568,10 @@ def test_a_submission_is_ranked_against_a_page_without_rerunning_it(tmp_path, mo
     jobs, hidden, replays = ran  # the public jobs, the private draw: pid (here a plugin's) beside the page's best,
     assert all(j.replay and len(j.seeds) == 1 for j in replays)  # then each track winner's replay
     sample = [j for j in jobs if j.entry.name != "pid"]
-    assert {j.entry.name for j in hidden} == {"pid"} | {j.entry.name for j in sample}
+    assert "pid" in {j.entry.name for j in hidden} <= {"pid"} | {j.entry.name for j in sample}
+    sampled = {(j.entry.name, j.track) for j in sample}  # a page entry runs the private draw where it was sampled
+    assert all(j.entry.name == "pid" or (j.entry.name, j.track) in sampled for j in hidden)
+    assert {j.track for j in hidden} <= {j.track for j in jobs if j.entry.name == "pid"}
     private = res["aggregate"]["private_draw"]
     assert private and all("pid" in {r["entry"] for r in v["ranking"] if r["gap"]} for v in private.values()), private
     assert sample and {j.entry.name for j in sample} <= {"smooth+projection", "pd"}  # the best analytic per track

@@ -25,6 +25,21 @@ def test_certify_prints_the_paper_numbers(capsys, tmp_path):
     assert json.loads((tmp_path / "c.json").read_text())["holds"] is True
 
 
+def test_certify_above_mu_bar_says_which_mu_would_do_and_that_one_certifies(capsys):
+    """The README's scenario file at the paper's default mu = 0.93 fails Lemma 2 (its mu_bar is lower):
+    certify says so and names a mu below mu_bar, at which Theorem 1 holds."""
+    import re
+    from pathlib import Path
+
+    example = str(Path(__file__).resolve().parent.parent / "examples" / "my_formation.toml")
+    assert main(["certify", "--scenario", example]) == 0
+    out = capsys.readouterr().out
+    assert "does NOT hold" in out
+    hint = re.search(r"which Lemma 2 needs; a mu below it, e\.g\. --mu ([0-9.]+)", out).group(1)
+    assert main(["certify", "--scenario", example, "--mu", hint]) == 0
+    assert "Theorem 1 holds" in capsys.readouterr().out
+
+
 @pytest.mark.integration  # a fresh process
 def test_train_runs_are_the_recipe_with_their_changes_and_flags_override_them():
     """`bearing train --run NAME` asks for RUNS[NAME] (the Makefile's only source), `--out X` alone for
@@ -65,3 +80,20 @@ def test_train_formations_sets_the_members_of_each_train_distribution():
         assert [n for n in default if n.startswith(dist + "@")] == [f"{dist}@{k}" for k in range(16)]
         assert [n for n in more if n.startswith(dist + "@")] == [f"{dist}@{k}" for k in range(20)]
     assert [n for n in more if "@" not in n] == [n for n in default if "@" not in n]  # the fixed scenarios stay
+
+
+def test_scenarios_refuses_a_tag_no_scenario_has(capsys):
+    assert main(["scenarios", "--tags", "test+nonsense"]) == 2
+    assert "no scenario has tag(s) ['nonsense']; tags in use:" in capsys.readouterr().err
+
+
+@pytest.mark.integration  # a pipe between processes
+def test_a_reader_that_leaves_early_ends_the_listing_without_an_error():
+    """`bearing scenarios | head`: a pipe whose reader has gone (here one that reads nothing: `true` exits
+    long before the listing's first line) ends the command quietly, exit 0 and nothing on stderr."""
+    import subprocess
+    import sys
+
+    cmd = f"{sys.executable} -m benchmark.cli scenarios | true"
+    out = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True)
+    assert out.stderr == "" and out.returncode == 0

@@ -121,7 +121,7 @@ def test_actors_trained_on_normalized_spaces_act_as_in_their_library_and_rank(tm
     td, obs = bm_env.reset(), bm_raw.reset()[GROUP, "observation"].numpy()
     np.testing.assert_allclose(ours(ckpt, bm_raw, obs), u_max * _deterministic(exp.policy, td), atol=1e-4)
     rows, table = _rank(tmp_path, monkeypatch, [save, ckpt])
-    for name in ("rl:torchrl-mappo-case2", "rl:benchmarl-mappo-normalized"):
+    for name in ("rl:torchrl-mappo-case2-normalized", "rl:benchmarl-mappo-normalized"):
         mine = [r for r in rows if r["entry"] == name]
         assert len(mine) == 2 * 3 and all(np.isfinite(r["rms_position_error"]) for r in mine), name
 
@@ -151,7 +151,8 @@ def test_an_rllib_module_trains_saves_and_ranks(tmp_path, monkeypatch, normalize
     want = env.scenario.u_max * np.clip(mean, -1, 1)  # RLlib's unsquash of a normalised action
     np.testing.assert_allclose(_ours(res["module"], "case2", obs), want, atol=1e-3)
     rows, _ = _rank(tmp_path, monkeypatch, [res["module"]])
-    assert len([r for r in rows if r["entry"] == "rl:rllib-ppo-case2"]) == 2 * 3
+    name = "rl:rllib-ppo-case2" + ("-normalized" if normalized else "")
+    assert len([r for r in rows if r["entry"] == name]) == 2 * 3
 
 
 def _tiny_pt(path, n_in=32, n_out=4, agents=None):

@@ -17,8 +17,10 @@ def test_one_follower_passes_gymnasiums_checks_and_is_its_row_of_the_batched_env
     obs, info = env.reset(seed=5)
     vec = bearing_env.VectorBearingEnv("case2")
     rows, _ = vec.reset(seed=5)
-    np.testing.assert_array_equal(obs, rows[0, 1])
-    assert set(info) == set(bearing_env.INFO_KEYS)
+    np.testing.assert_array_equal(obs, rows[0, 1].astype(np.float32))  # float32 by default (obs_dtype)
+    assert obs.dtype == env.observation_space.dtype == np.float32 and set(info) == set(bearing_env.INFO_KEYS)
+    exact = SingleFollowerEnv("case2", follower=1, obs_dtype="float64")
+    np.testing.assert_array_equal(exact.reset(seed=5)[0], rows[0, 1])
 
 
 def test_the_scripted_followers_act_as_their_policy_and_the_learner_as_its_actions():
@@ -65,17 +67,17 @@ def test_the_vector_form_is_a_gymnasium_vector_env_with_next_step_autoreset():
     assert env.num_envs == 2 * n_f and env.observation_space.shape == (6, *env.single_observation_space.shape)
     ref = bearing_env.VectorBearingEnv("case2", num_worlds=2, horizon=0.05)
     obs, info = env.reset(seed=7)
-    np.testing.assert_array_equal(obs, ref.reset(seed=7)[0].reshape(6, -1))
+    np.testing.assert_array_equal(obs, ref.reset(seed=7)[0].reshape(6, -1).astype(np.float32))
     assert set(info) == set(bearing_env.INFO_KEYS) and info["reason"].shape == (6,)
     zero = np.zeros((6, 2))
     for _ in range(steps):
         obs, rew, term, trunc, info = env.step(zero)
         want = ref.step(zero.reshape(2, 3, 2))
-        np.testing.assert_array_equal(obs, want[0].reshape(6, -1))
+        np.testing.assert_array_equal(obs, want[0].reshape(6, -1).astype(np.float32))
         np.testing.assert_array_equal(rew, want[1].reshape(-1))
     assert trunc.all() and not term.any()  # the horizon: every row of both worlds
     obs, rew, term, trunc, info = env.step(np.full((6, 2), 50.0))  # ignored: the autoreset step
-    np.testing.assert_array_equal(obs, ref.reset_worlds([0, 1])[0].reshape(6, -1))
+    np.testing.assert_array_equal(obs, ref.reset_worlds([0, 1])[0].reshape(6, -1).astype(np.float32))
     assert not (term.any() or trunc.any()) and np.all(rew == 0.0)
     with pytest.raises(ValueError, match="actions"):
         env.step(np.zeros((5, 2)))

@@ -24,17 +24,19 @@ from gymnasium.vector.utils import batch_space
 
 from .. import checks
 from ..policy import spec_of
-from ..vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array
+from ..vector import INFO_KEYS, PER_WORLD, VectorBearingEnv, check_array, obs_dtype_of, observation_box
 
 
 class SingleFollowerEnv(gymnasium.Env):
     """Follower ``follower`` (0-based among the followers) of ``scenario`` as a Gymnasium env; ``others``
     acts for every follower each step (its row for the learner is replaced by the learner's action);
-    None: the others apply no force. Other keywords go to :class:`~bearing_env.VectorBearingEnv`."""
+    None: the others apply no force. Observations in ``obs_dtype`` (float32 by default, as the PettingZoo
+    form; the others act on the kernels' float64). Other keywords go to :class:`~bearing_env.VectorBearingEnv`."""
 
     metadata = {"render_modes": []}
 
-    def __init__(self, scenario="paper_case1", follower: int = 0, others=None, **kwargs):
+    def __init__(self, scenario="paper_case1", follower: int = 0, others=None, obs_dtype="float32", **kwargs):
+        self.obs_dtype = obs_dtype_of(obs_dtype)
         self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
         self.follower = checks.integer(follower, "follower", minimum=0, maximum=self.vec.n_f - 1)
         if others is not None and not (
@@ -42,7 +44,8 @@ class SingleFollowerEnv(gymnasium.Env):
         ):
             raise ValueError(f"others must be a Policy (reset and act) or None, got {type(others).__name__}")
         self.others = others
-        self.observation_space, self.action_space = self.vec.observation_space, self.vec.action_space
+        self.observation_space = observation_box(self.vec.observation_space, self.obs_dtype)
+        self.action_space = self.vec.action_space
         self._obs: np.ndarray | None = None
         self._start = True
 
@@ -52,7 +55,7 @@ class SingleFollowerEnv(gymnasium.Env):
         if self.others is not None:
             self.others.reset(spec_of(self.vec), 1, seed=seed)
         self._obs, self._start = obs, True
-        return obs[0, self.follower], self._info(info)
+        return obs[0, self.follower].astype(self.obs_dtype), self._info(info)
 
     def step(self, action):
         if self._obs is None:
@@ -69,7 +72,7 @@ class SingleFollowerEnv(gymnasium.Env):
         if terminated[0] or truncated[0]:
             self._obs = None  # the episode has ended: reset() first
         return (
-            obs[0, self.follower],
+            obs[0, self.follower].astype(self.obs_dtype),
             float(rew[0, self.follower]),
             bool(terminated[0]),
             bool(truncated[0]),
@@ -87,14 +90,17 @@ class FollowerVectorEnv(VectorEnv):
     one follower's, rewards are per row, a world's rows end together. Next-step autoreset: the step after a
     world ended resets it (its rows' actions are ignored, their reward is 0) and returns its first
     observations; the world's next episode continues its seed's stream. ``info`` holds the INFO_KEYS per
-    row. Other keywords go to :class:`~bearing_env.VectorBearingEnv`."""
+    row; observations in ``obs_dtype`` (float32 by default). Other keywords go to
+    :class:`~bearing_env.VectorBearingEnv`."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, scenario="paper_case1", num_worlds: int = 1, **kwargs):
+    def __init__(self, scenario="paper_case1", num_worlds: int = 1, obs_dtype="float32", **kwargs):
+        self.obs_dtype = obs_dtype_of(obs_dtype)
         self.vec = VectorBearingEnv(scenario, num_worlds=num_worlds, **kwargs)
         self.num_envs = self.vec.num_worlds * self.vec.n_f
-        self.single_observation_space, self.single_action_space = self.vec.observation_space, self.vec.action_space
+        self.single_observation_space = observation_box(self.vec.observation_space, self.obs_dtype)
+        self.single_action_space = self.vec.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._ended = np.zeros(self.vec.num_worlds, dtype=bool)
@@ -123,7 +129,7 @@ class FollowerVectorEnv(VectorEnv):
         )
 
     def _rows(self, obs: np.ndarray) -> np.ndarray:
-        return obs.reshape(self.num_envs, -1)
+        return obs.reshape(self.num_envs, -1).astype(self.obs_dtype)
 
     def _infos(self, info: dict) -> dict:
         n_f = self.vec.n_f

@@ -62,6 +62,9 @@ def main(argv=None) -> int:
     except ValueError as e:  # bad input: one clear line, no traceback
         print(f"bearing {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader left (`bearing scenarios | head`): what it read is what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error while Python flushes
+        return 0
     except OSError as e:  # an unwritable or missing path
         print(f"bearing {args.command}: error: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from bearing_env.paper import PAPER_GAINS
 
 from .common import NONNEGATIVE, POSITIVE, SEED, command
@@ -70,6 +72,12 @@ def run(args) -> int:
         f"Certified share of the start distribution, each start at the best mu below mu_bar = {frac.mu_bar:.4f} "
         f"({frac.starts} draws{'' if frac.distinct else '; starts are fixed'}): {frac.fraction:.1%}"
     )
+    if not c.holds and args.mu >= frac.mu_bar:
+        hint = math.floor(0.95 * frac.mu_bar * 100) / 100
+        print(
+            f"mu = {args.mu:g} is not below this formation's mu_bar = {frac.mu_bar:.4f}, which Lemma 2 needs; a mu "
+            f"below it, e.g. --mu {hint:g}, certifies what it can"
+        )
     if args.json:
         write_json(args.json, c.as_dict() | {"certified_fraction": frac.fraction, "certified_starts": frac.starts})
     return 0

@@ -18,7 +18,11 @@ def add(sub) -> None:
 
 def run(args) -> int:
     from baselines import BASELINES
-    from bearing_env.registry import describe, parse_query
+    from bearing_env.registry import SCENARIOS, describe, parse_query
+
+    unknown = sorted(set(parse_query(args.tags) if args.tags else ()) - SCENARIOS.all_tags())
+    if unknown:
+        raise ValueError(f"no scenario has tag(s) {unknown}; tags in use: {', '.join(sorted(SCENARIOS.all_tags()))}")
 
     rows = [("name", "tags", "n_f", "d", "model", "control", "λ_min(B*_ff)", "seeds")]
     dists = []
