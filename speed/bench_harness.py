@@ -98,6 +98,8 @@ def measure(repeats: int, calls: int) -> list[dict]:
 
 
 def main(argv=None) -> int:
+    from bearing_env.io import machine
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed batches per row (median)")
     ap.add_argument("--calls", type=int, default=2000, help="acts per batch")
@@ -117,8 +119,9 @@ def main(argv=None) -> int:
             f"| {r['added_per_follower_step_us']:.1f} | {r['floor_per_follower_step_us']:.1f} |"
         )
     note = (
-        f"`{LAW}` in process and as a foreign entry (isolation: {rows[0]['isolation']}); medians of {args.repeats} "
-        f"batches of {args.calls} acts, in turns. `python speed/bench_harness.py [--out docs/performance.md]`"
+        f"`{LAW}` in process and as a foreign entry (isolation: {rows[0]['isolation']}) on {machine()['cpu']}, "
+        f"{machine()['cores']} cores; medians of {args.repeats} batches of {args.calls} acts, in turns. "
+        "`python speed/bench_harness.py [--out docs/performance.md]`"
     )
     print("\n".join(lines) + "\n\n" + note)
     if args.out:
