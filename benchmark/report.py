@@ -265,8 +265,13 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
         "",
         version_line(meta),
         "",
-        f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}, {meta['formations']} formations per "
-        f"distribution), wall time {meta['wall_time_s']:.0f} s "
+        f"{meta['episodes']} episodes ({_seeds(meta['seeds'])}"
+        + (
+            f", {meta['formations']} formations per distribution"
+            if cards is None or any("distribution" in c for c in cards.values())
+            else ""
+        )
+        + f"), wall time {meta['wall_time_s']:.0f} s "
         f"on {meta['workers']} worker processes{_where(meta)}. Command: `{meta['command']}`.",
         "",
         "Ranking: by the geometric mean of the worst follower's RMS position error over the track's episodes "

@@ -53,15 +53,17 @@ def experiment(
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--algorithm", default="mappo", choices=["mappo", "ippo", "masac"])
-    ap.add_argument("--scenario", default="case2")
-    ap.add_argument("--iterations", type=int, default=2)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--algorithm", default="mappo", choices=["mappo", "ippo", "masac"], help="BenchMARL algorithm")
+    ap.add_argument("--scenario", default="case2", help="a registered scenario (bearing scenarios)")
+    ap.add_argument("--iterations", type=int, default=2, help="BenchMARL iterations (collect, then train)")
     ap.add_argument("--envs", type=int, default=16, help="batched worlds per collection")
     ap.add_argument("--frames", type=int, default=2000, help="frames (world steps) per iteration")
     ap.add_argument("--horizon", type=float, default=5.0, help="episode length (s)")
     ap.add_argument(
-        "--folder", default=None, help="BenchMARL's output folder, created if missing (default: a temporary one)"
+        "--folder", default=None, help="BenchMARL's output folder, created if missing; None: a temporary one"
     )
     ap.add_argument(
         "--checkpoint",

@@ -50,12 +50,14 @@ def build(scenario: str = "case2", horizon: float = 5.0, batch: int = 2000, seed
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenario", default="case2")
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--scenario", default="case2", help="a registered scenario (bearing scenarios)")
     ap.add_argument("--horizon", type=float, default=5.0, help="training episode length (s)")
-    ap.add_argument("--iterations", type=int, default=2)
+    ap.add_argument("--iterations", type=int, default=2, help="PPO iterations (algo.train() calls)")
     ap.add_argument("--batch", type=int, default=2000, help="env steps per iteration (all agents)")
-    ap.add_argument("--save", default=None, help="folder for the trained RLModule (default: a temporary one)")
+    ap.add_argument("--save", default=None, help="folder for the trained RLModule; None: a temporary one")
     ap.add_argument(
         "--normalized", action="store_true", help="train on the normalized=True spaces (float32 in [-1, 1])"
     )

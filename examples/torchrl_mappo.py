@@ -136,9 +136,11 @@ def train(
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--iterations", type=int, default=10)
-    ap.add_argument("--scenario", default="case1_random_start")
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--iterations", type=int, default=10, help="MAPPO iterations (collect, then update)")
+    ap.add_argument("--scenario", default="case1_random_start", help="a registered scenario (bearing scenarios)")
     ap.add_argument(
         "--save", default=None, help="write the actor's weights to this .pt (then: bearing leaderboard --policy SAVE)"
     )

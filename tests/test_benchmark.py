@@ -192,7 +192,8 @@ def test_tiny_suite_end_to_end(tmp_path, monkeypatch):
     assert len(rows) == (3 + runs_2d) * 2 * 3
     seeds = {int(c.stem.rsplit("seed", 1)[1]) for e in entries.rl_entries() for c in e.checkpoints()}
     assert {r.get("train_seed") for r in rows if r["kind"] == "rl"} == seeds  # every shipped training seed
-    assert "| rank | entry |" in (tmp_path / "leaderboard.md").read_text()
+    page = (tmp_path / "leaderboard.md").read_text()
+    assert "| rank | entry |" in page and "formations per distribution" not in page  # the smoke suite has none
     assert [p.name for p in tmp_path.glob(".*")] == [MARKER]  # no temporary files left behind, our marker
     assert res["aggregate"]["per_track"][("zero", "nominal")]["score_iqm"][0] == pytest.approx(0.0, abs=1e-9)
     meta = data["meta"]  # where the time went, and on which CPU

@@ -47,7 +47,7 @@ def test_the_scripted_followers_act_as_their_policy_and_the_learner_as_its_actio
     u = np.zeros((1, 3, 2))
     u[0, 2] = [3.0, -1.0]
     np.testing.assert_array_equal(alone.vec.observe(), ref.step(u)[0])  # the others at zero force
-    with pytest.raises(ValueError, match="follower"):
+    with pytest.raises(ValueError, match=r"follower must be 0\.\.2 \(the scenario's followers\), got 3"):
         SingleFollowerEnv("case2", follower=3)
     with pytest.raises(ValueError, match="others must be a Policy"):
         SingleFollowerEnv("case2", others="pd")

@@ -38,7 +38,9 @@ class SingleFollowerEnv(gymnasium.Env):
     def __init__(self, scenario="paper_case1", follower: int = 0, others=None, obs_dtype="float32", **kwargs):
         self.obs_dtype = obs_dtype_of(obs_dtype)
         self.vec = VectorBearingEnv(scenario, num_worlds=1, **kwargs)
-        self.follower = checks.integer(follower, "follower", minimum=0, maximum=self.vec.n_f - 1)
+        if not 0 <= checks.integer(follower, "follower") < self.vec.n_f:
+            raise ValueError(f"follower must be 0..{self.vec.n_f - 1} (the scenario's followers), got {follower!r}")
+        self.follower = int(follower)
         if others is not None and not (
             callable(getattr(others, "reset", None)) and callable(getattr(others, "act", None))
         ):
