@@ -22,7 +22,7 @@ any x86-64 CPU): an actor is decentralised by construction (the audit checks it 
 ``act`` is one call of that kernel, and the env's compiled loop runs it inside the fused rollout
 (:func:`mlp_rollout`, cached on disk), as it runs the analytic laws.
 
-An optional JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``) says what the
+The JSON beside the checkpoint (``X.json``; for a folder, ``<folder>.json``; required) says what the
 weights cannot: ``{"name": ..., "activation": "tanh" | "relu" | "elu" | "identity", "action":
 "tanh_normal" | "unsquash" | "identity", "features": "all" | "no_position",
 "training": {...}}`` (defaults: the file's stem, tanh, and the
@@ -32,8 +32,8 @@ u = u_max clip(mean, -1, 1); ``identity``: loc in newtons, clipped to ±u_max by
 ``features: no_position``; ``"observation": "raw" | "normalized"``, the spaces it was trained on: a
 ``normalized`` actor (``normalized=True``: float32 observations in [-1, 1], actions in [-1, 1] times u_max)
 is fed each observation in that form, its positions scaled by the episode's observation box
-(:func:`bearing_env.vector.normalization`), and a checkpoint with no JSON is assumed raw with a
-warning). :func:`describe` writes it, the observation always. ``training`` is the run's record (its ``seed``
+(:func:`bearing_env.vector.normalization`); a checkpoint without its JSON is refused, naming the
+fix). :func:`describe` writes it, the observation always. ``training`` is the run's record (its ``seed``
 names the training seed of the leaderboard's rows; :mod:`agents.marl` writes it, with the budget the
 leaderboard shows). A folder of ``.pt`` files, one per training seed, is one entry. The layout is read from
 the first layer's width.
@@ -46,7 +46,6 @@ import json
 import math
 import pickle
 import re
-import warnings
 from pathlib import Path
 from typing import NamedTuple
 
@@ -128,23 +127,18 @@ def default_name(path) -> str:
     return p.stem
 
 
-_WARNED: set[str] = set()  # checkpoints whose missing JSON was warned about
-
-
 def read_config(path) -> dict:
     """The checkpoint's JSON (checked), with its name defaulting to :func:`default_name`; the weights are
     not read."""
     p = Path(path)
     cfg_file = config_file(p)
-    if not cfg_file.exists() and str(p) not in _WARNED:
-        _WARNED.add(str(p))  # once per checkpoint and process (the entry list and the loader both read it)
-        warnings.warn(
-            f"{p}: no {cfg_file.name} beside it, so its observation convention is assumed: raw "
-            "(bearing_env's default spaces); agents.foreign.describe(path, observation=...) records it",
-            UserWarning,
-            stacklevel=2,
+    if not cfg_file.exists():
+        raise ValueError(
+            f"{p}: no {cfg_file.name} beside it, so the observations it was trained on (raw or normalized) and "
+            f"its name cannot be told: write it with agents.foreign.describe({str(p)!r}, observation='raw') "
+            "(or 'normalized'; the TorchRL, BenchMARL and RLlib examples and agents.marl write it)"
         )
-    cfg = load_json(cfg_file, what=f"{p}: config") if cfg_file.exists() else {}
+    cfg = load_json(cfg_file, what=f"{p}: config")
     if not isinstance(cfg, dict):
         raise ValueError(f"{cfg_file}: not a JSON object")
     _check_config(cfg, p)

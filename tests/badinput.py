@@ -588,7 +588,8 @@ CASES: list[Case] = [
     ),
     C(
         "entries_from",
-        "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), name='x<b>'))])",
+        "__import__('benchmark.entries').entries.entries_from([str(pt_file(TMP, dense((4, 29)), name='x<b>', "
+        "config={'observation': 'raw'}))])",
         "is not a safe name",
         "torch",
     ),

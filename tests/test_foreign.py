@@ -68,6 +68,7 @@ def test_torchrl_and_benchmarl_actors_train_save_and_rank(tmp_path, monkeypatch)
     (ckpt,) = Path(exp.folder_name).glob("checkpoints/*.pt")
     from agents.foreign import read_config
 
+    describe(ckpt)  # its JSON, as the example's main writes it
     assert read_config(ckpt)["name"] == Path(exp.folder_name).name  # the run's name, not checkpoint_800
     describe(ckpt, name="benchmarl-mappo")
     np.testing.assert_allclose(_ours(ckpt, "case2", obs), _deterministic(exp.policy, td), atol=1e-4)
@@ -164,6 +165,7 @@ def _tiny_pt(path, n_in=32, n_out=4, agents=None):
         for w, s in (("weight", (a, b)), ("bias", (a,)))
     }
     torch.save(sd, path)
+    describe(path)  # the observations it was trained on: raw (a checkpoint without its JSON is refused)
     return path
 
 
@@ -227,14 +229,14 @@ def test_every_activation_and_action_map_is_the_dense_chain_on_each_followers_ow
 
 
 def test_an_actor_states_the_observations_it_was_trained_on(tmp_path):
-    """describe() always records the observation convention; an actor without a JSON is assumed raw, and says
-    so; an unknown convention is refused by name."""
-    from agents.foreign import read_config
+    """describe() always records the observation convention; an actor without its JSON, whose conventions
+    cannot be told, is refused naming the describe() call that writes it; an unknown convention is refused."""
     from benchmark.entries import entries_from, validate
 
     path = _tiny_pt(tmp_path / "a.pt")
-    with pytest.warns(UserWarning, match="observation convention is assumed: raw"):
-        read_config(path)
+    path.with_suffix(".json").unlink()
+    with pytest.raises(ValueError, match=r"a\.pt: no a\.json beside it.*agents\.foreign\.describe\("):
+        validate(entries_from([str(path)]))
     assert json.loads(describe(path).read_text())["observation"] == "raw"
     assert json.loads(describe(path, observation="normalized").read_text())["observation"] == "normalized"
     validate(entries_from([str(path)]))

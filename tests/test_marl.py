@@ -34,6 +34,7 @@ def test_the_kept_actor_is_benchmarls_own_deterministic_action(tmp_path):
     )
     exp.run()
     torch.save(marl.actor_state(exp), tmp_path / "actor.pt")
+    describe(tmp_path / "actor.pt")  # raw observations (a checkpoint without its JSON is refused)
     td = BearingTorchEnv("case2", num_worlds=5, seed=3).reset()
     obs = td[GROUP, "observation"].numpy()
     np.testing.assert_allclose(_ours(tmp_path / "actor.pt", "case2", obs), _deterministic(exp.policy, td), atol=1e-4)
