@@ -527,13 +527,18 @@ class ForeignActor(CompiledPolicy):
             )
         rows = checks.integer(num_worlds, "num_worlds", minimum=1) * spec.n_f
         width = int(self._table[:, :2].max())
-        if self.observation == "normalized" and spec.position_box is None:
+        normalized = self.observation == "normalized"
+        if normalized and spec.position_box is None:
             raise ValueError(
                 f"actor {self.name!r} reads normalized observations, whose positions are scaled by the "
                 "observation space's box, and the spec gives none (bearing_env.policy.spec_of gives it)"
             )
-        box = spec.position_box or ((0.0,) * spec.d, (0.0,) * spec.d)
-        centre, scale, squash = normalization(spec.layout, *box)
+        n = spec.layout.size  # a raw actor's inputs as they are (mlp_law reads these only when normalized)
+        centre, scale, squash = (
+            normalization(spec.layout, *spec.position_box)
+            if normalized
+            else (np.zeros(n), np.ones(n), np.zeros(n, dtype=bool))
+        )
         self._net = MLPNet(
             keep=np.ascontiguousarray(keep, dtype=np.int64),
             table=self._table,
@@ -542,7 +547,7 @@ class ForeignActor(CompiledPolicy):
             activation=ACTIVATIONS.index(self.activation),
             action=ACTIONS.index(self.action),
             u_max=float(spec.u_max),
-            normalized=self.observation == "normalized",
+            normalized=normalized,
             centre=np.ascontiguousarray(centre[keep]),
             scale=np.ascontiguousarray(scale[keep]),
             squash=np.ascontiguousarray(squash[keep], dtype=np.int64),

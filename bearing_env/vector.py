@@ -280,7 +280,7 @@ class VectorBearingEnv:
         self._phys = self.sim.physics()
         self.raw_observation_space = self._observation_space()  # its p bounds follow the leaders' path
         if self.normalized:
-            self._scales = self._normalization()
+            self._scales = normalization(self.layout, *self.position_box)
             size = self.layout.size
             if getattr(self, "observation_space", None) is None:
                 self.observation_space = spaces.Box(-1.0, 1.0, (size,), np.float32)
@@ -474,9 +474,6 @@ class VectorBearingEnv:
         distance, or ±inf): what ``normalized=True`` maps onto [-1, 1]."""
         box, p = self.raw_observation_space, self.layout.p
         return tuple(map(float, box.low[p])), tuple(map(float, box.high[p]))
-
-    def _normalization(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return normalization(self.layout, *self.position_box)
 
     def _emit(self, obs: np.ndarray) -> np.ndarray:
         """What the caller gets: the observation itself, or with ``normalized`` its float32 normal form."""

@@ -98,7 +98,7 @@ def _serve(conn: Connection) -> None:
                 return
             if n != len(request):
                 raise ValueError(f"a request of {n} bytes, expected {len(request)}")
-            obs = np.frombuffer(request, np.float64, rows[0] * rows[2]).reshape(rows).copy()
+            obs = np.frombuffer(request, np.float64, n_obs // 8).reshape(rows).copy()
             start = np.frombuffer(request, np.bool_, num_worlds, n_obs).copy()
             u = np.ascontiguousarray(policy.act(obs, start), dtype=np.float64)
             if u.shape != shape:

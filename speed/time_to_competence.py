@@ -74,8 +74,8 @@ def train_args(run: str, before: Path = BEFORE) -> list[str]:
     return ["--scenario", *config["scenarios"], "--num-worlds", str(config["num_worlds"])]
 
 
-def references(names: list[str], key: str = "objective") -> dict:
-    return {name: value[key] for name, value in evaluations(names).items()}
+def references(names: list[str]) -> dict:
+    return {name: value["objective"] for name, value in evaluations(names).items()}
 
 
 def evaluations(names: list[str]) -> dict:
