@@ -139,9 +139,11 @@ conditioning: $(VENV)/.dev
 	$(BIN)/python -m studies.conditioning --out docs/conditioning
 
 # the faithful track's step: the coarsest control period at which the paper's law passes the step-halving
-# check -> docs/faithful_step/
+# check -> docs/faithful_step/; then every entry of the faithful track checked on every seed (the default
+# board checks the first jobs.STEP_CHECK_SEEDS of each scenario) -> $(OUT)/faithful_step/
 faithful-step: $(VENV)/.dev
 	$(BIN)/python -m studies.faithful_step --out docs/faithful_step
+	$(BIN)/bearing leaderboard --suite default+faithful --step-check all --out $(OUT)/faithful_step
 
 # tuned entries on fresh formations from seeds no command uses -> docs/heldout/
 heldout: $(VENV)/.dev

@@ -62,13 +62,17 @@ def private_offset(secret: int) -> int:
 FORMATIONS = 50  # formations per distribution a leaderboard runs (each one episode): 100 per track
 TRACK_KINDS = {"faithful": ("analytic", "external")}  # the continuous-time track: scripted entries (RL decides
 #                                                       every 0.05 s, sampled time by construction)
-CHECKED_TRACKS = ("faithful",)  # tracks whose every job also runs at half the step (the step-halving check)
+CHECKED_TRACKS = ("faithful",)  # tracks whose jobs also run at half the step (the step-halving check)
+STEP_CHECK_SEEDS = 3  # a board's step-halving check: each checked job's first seeds (None: every seed)
 
 
-def refined(job: Job) -> Job:
-    """The job at half its control period (physics step halved too): the step-halving check."""
+def refined(job: Job, seeds: int | None = None) -> Job:
+    """The job at half its control period (physics step halved too) on its first ``seeds`` seeds
+    (None: all): the step-halving check."""
     s = job.scenario
-    return dataclasses.replace(job, scenario=s.replace(control_dt=s.control_dt / 2), refined=True)
+    return dataclasses.replace(
+        job, scenario=s.replace(control_dt=s.control_dt / 2), seeds=job.seeds[:seeds], refined=True
+    )
 
 
 def jobs_for(
@@ -78,7 +82,7 @@ def jobs_for(
     seeds_per_scenario: int | None = None,
     draw: int = 0,
     formations: int | None = FORMATIONS,
-    check_steps: bool = True,
+    check_seeds: int | None = STEP_CHECK_SEEDS,
     offset: int = 0,
 ) -> list[Job]:
     """Entries × the suite query's scenarios of ``split``: a scenario on its first ``seeds_per_scenario``
@@ -86,8 +90,9 @@ def jobs_for(
     seed by SECOND_DRAW: as many episodes (and formations), disjoint from the registered ones; with an
     ``offset`` the seeds are ``offset``, ``offset + 1``, ... as many as asked (the private draw:
     :func:`private_offset`), however many the registration lists. A track
-    in TRACK_KINDS runs those entry kinds only; with ``check_steps`` every job of CHECKED_TRACKS runs a
-    second time at half the step (:func:`refined`), for the step-halving check, not for the ranking."""
+    in TRACK_KINDS runs those entry kinds only; every job of CHECKED_TRACKS runs its first ``check_seeds``
+    seeds (None: every seed, 0: none) a second time at half the step (:func:`refined`), for the
+    step-halving check, not for the ranking."""
     built = []
     for it in suite_items(suite, split):
         limit = formations if it.distribution is not None else seeds_per_scenario
@@ -100,7 +105,7 @@ def jobs_for(
         for it, s, seeds in built
         if e.kind in TRACK_KINDS.get(it.track or "", (e.kind,))
     ]
-    return jobs + [refined(j) for j in jobs if check_steps and j.track in CHECKED_TRACKS]
+    return jobs + [refined(j, check_seeds) for j in jobs if check_seeds != 0 and j.track in CHECKED_TRACKS]
 
 
 def scenario_cards(jobs) -> dict[str, dict]:
@@ -224,6 +229,7 @@ def job_key(job: Job) -> str:
 
 __all__ = [
     "CHECKED_TRACKS",
+    "STEP_CHECK_SEEDS",
     "FORMATIONS",
     "Job",
     "PRIVATE_BASE",

@@ -24,7 +24,16 @@ from .entries import all_entries, conditions, submissions, validate
 from .evaluate import JobResult
 from .execute import run_jobs, shards_beside
 from .html import replay_jobs
-from .jobs import FORMATIONS, PRIVATE_EPISODES, code_version, fixed_episodes, jobs_for, private_offset, scenario_cards
+from .jobs import (
+    FORMATIONS,
+    PRIVATE_EPISODES,
+    STEP_CHECK_SEEDS,
+    code_version,
+    fixed_episodes,
+    jobs_for,
+    private_offset,
+    scenario_cards,
+)
 from .report import read_page, tuning_summary, write_report
 
 QUICK_SEEDS = 5
@@ -105,6 +114,7 @@ def leaderboard(
     private_episodes: int = PRIVATE_EPISODES,
     against=None,
     show=(),
+    step_check_seeds: int | None = STEP_CHECK_SEEDS,
 ) -> dict:
     """Every registered baseline, the shipped RL checkpoints and ``policies`` (names, module:factory
     or checkpoint paths) on the suite query's test split (``formations`` per distribution; ``quick``: the
@@ -123,7 +133,10 @@ def leaderboard(
     run (the submission), a sample of its jobs is rerun and must match its rows bit for bit
     (:func:`reproducibility_sample`, :func:`check_reproduced`), and the new entries are ranked among
     the page's with the same aggregate; their private draw pairs them, on the tracks they play, with
-    each such track's best entries of the page (on that track only)."""
+    each such track's best entries of the page (on that track only).
+
+    The step-halving check reruns each faithful job's first ``step_check_seeds`` seeds at half the
+    step (None: every seed; 0: no check)."""
     out = Path(out)
     t0 = time.perf_counter()
     suite, seeds, formations = ("quick", QUICK_SEEDS, QUICK_SEEDS) if quick else (suite, None, formations)
@@ -141,7 +154,7 @@ def leaderboard(
             "them, e.g. pd-tuned, rl:ppo-integral)"
         )
     validate(entries)
-    jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations)
+    jobs = jobs_for(entries, suite, seeds_per_scenario=seeds, formations=formations, check_seeds=step_check_seeds)
     if against is not None and {j.label for j in jobs} - {r["scenario"] for r in committed}:
         raise ValueError(f"{against}: its scenarios are not the suite {suite!r}'s: give the page of that suite")
     submitted = submissions(entries, imports)
@@ -155,7 +168,9 @@ def leaderboard(
         sample, page_jobs, reproduced = [], [], None
         if against is not None:  # the page's entries as jobs (not run: their rows are the page's), a sample rerun
             page_entries = [e for e in all_entries(imports=imports) if e.name in on_page]
-            page_jobs = jobs_for(page_entries, suite, seeds_per_scenario=seeds, formations=formations)
+            page_jobs = jobs_for(
+                page_entries, suite, seeds_per_scenario=seeds, formations=formations, check_seeds=step_check_seeds
+            )
             sample = reproducibility_sample(page_jobs, board, {res["entry"]: res["kind"] for res in committed})
             kind |= {j.entry.name: j.entry.kind for j in sample}
         results = run_jobs(
@@ -186,7 +201,7 @@ def leaderboard(
             todo = [
                 j
                 for j in jobs_for(
-                    field, suite, seeds_per_scenario=n, formations=n, check_steps=False, offset=private_offset(secret)
+                    field, suite, seeds_per_scenario=n, formations=n, check_seeds=0, offset=private_offset(secret)
                 )
                 if j.label not in fixed
                 and j.track in tracks
@@ -233,6 +248,7 @@ def leaderboard(
             "episodes": len(agg["episodes"]),
             "seeds": {name: c["seeds"] for name, c in cards.items() if "distribution" not in c},
             "formations": formations,
+            "step_check_seeds": step_check_seeds,
             "wall_time_s": time.perf_counter() - t0,
             "workers": workers or "all",
             "executor": executor,

@@ -259,6 +259,11 @@ def _verdict(lines: list[dict]) -> list[str]:
     return out + [""]
 
 
+def _checked(seeds: int | None) -> str:
+    """Which episodes the step-halving check reran, as the page says it."""
+    return "every episode" if seeds is None else f"the first {seeds} seeds of each scenario"
+
+
 def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
     out = [
         f"# Leaderboard: suite `{meta['suite']}`",
@@ -365,11 +370,12 @@ def markdown(agg: dict, meta: dict, cards: dict | None = None) -> str:
         out += [
             "## Faithful track: the step-halving check",
             "",
-            f"Every entry of the faithful track ran its episodes again at half the control period (and half the "
-            f"physics step). It passes when every episode keeps its outcome (failure or not, success or not) and "
-            f"the median relative change of its RMS position error is within {STEP_TOLERANCE:.0%}. The track "
-            "runs at the coarsest step at which the paper's exact law passes this check on the faithful "
-            "scenarios (docs/faithful_step/, `make faithful-step`).",
+            f"Every entry of the faithful track ran {_checked(meta.get('step_check_seeds'))} again at half the "
+            "control period (and half the physics step). It passes when every episode keeps its outcome "
+            "(failure or not, success or not) and the median relative change of its RMS position error is "
+            f"within {STEP_TOLERANCE:.0%}. The track runs at the coarsest step at which the paper's exact law "
+            "passes this check on the faithful scenarios (docs/faithful_step/, `make faithful-step`, which "
+            "also checks every entry on every seed).",
             "",
             "| entry | episodes | outcome kept | median change | largest change | passes |",
             "|---|---:|---:|---:|---:|---|",

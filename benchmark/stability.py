@@ -79,7 +79,7 @@ def confirmation_jobs(entries, suite: str = "default") -> list:
     labels = {it.name for it in suite_items(suite, "test") if it.distribution is not None}
     if not labels:
         raise ValueError(f"suite {suite!r} has no formation distribution: the confirmation set is made of formations")
-    jobs = jobs_for(entries, suite, offset=CONFIRMATION_SEEDS[0], formations=len(CONFIRMATION_SEEDS), check_steps=False)
+    jobs = jobs_for(entries, suite, offset=CONFIRMATION_SEEDS[0], formations=len(CONFIRMATION_SEEDS), check_seeds=0)
     return [j for j in jobs if j.label in labels]
 
 
@@ -114,7 +114,7 @@ def stability(
             jobs = (
                 confirmation_jobs(entries, suite)
                 if draw and confirmation
-                else jobs_for(entries, suite, draw=draw, formations=formations, check_steps=False)
+                else jobs_for(entries, suite, draw=draw, formations=formations, check_seeds=0)
             )
             if draw == 0 and page is not None:
                 if {j.label for j in jobs} != {r["scenario"] for r in page[0]}:

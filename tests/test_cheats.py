@@ -239,8 +239,8 @@ def test_the_private_draw_has_seeds_of_its_own_and_a_bounded_secret():
     from benchmark.jobs import PRIVATE_BASE, jobs_for
 
     entries = [Entry("pd", "analytic", "pd")]
-    public = {s for j in jobs_for(entries, "smoke", check_steps=False) for s in j.seeds}
-    hidden = jobs_for(entries, "smoke", seeds_per_scenario=7, check_steps=False, offset=private_offset(99))
+    public = {s for j in jobs_for(entries, "smoke", check_seeds=0) for s in j.seeds}
+    hidden = jobs_for(entries, "smoke", seeds_per_scenario=7, check_seeds=0, offset=private_offset(99))
     assert all(j.seeds == tuple(PRIVATE_BASE + 99 + k for k in range(7)) for j in hidden)  # as many as asked
     assert not public & {s for j in hidden for s in j.seeds}
     for bad in (-1, 1 << 40):

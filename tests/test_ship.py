@@ -73,7 +73,7 @@ def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_bas
 
     (res,) = [e for e in rl_entries() if e.name == "rl:residual-prior"]
     entries = [Entry("zero", "analytic", "zero"), Entry("sampled+prior-tuned", "analytic", "sampled+prior-tuned"), res]
-    results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2, check_steps=False), workers=1, progress=False)
+    results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2, check_seeds=0), workers=1, progress=False)
     agg = aggregate(results)
     r = agg["residuals"]["rl:residual-prior"]
     assert r["base"] == "sampled+prior-tuned" and r["base_law_runs"] == []  # no 2-D run is its base's law

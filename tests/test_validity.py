@@ -1,6 +1,8 @@
 """Benchmark validity: certificates with known answers, distinct episodes, the tuner's fairness,
 the parameter prior and integral action."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -129,15 +131,20 @@ def test_the_budget_doubles_until_a_doubling_gains_less_than_the_plateau(tiny_tr
 
 def test_the_faithful_track_is_scripted_and_checked_at_half_its_step():
     from benchmark.entries import Entry
-    from benchmark.jobs import jobs_for
+    from benchmark.jobs import STEP_CHECK_SEEDS, jobs_for
 
     entries = [Entry("pd", "analytic", "pd"), Entry("rl:x", "rl", "agents/checkpoints/ppo-deepsets")]
-    jobs = jobs_for(entries, "default+faithful")
+    jobs = jobs_for(entries, "default+faithful", check_seeds=None)
     plain, fine = [j for j in jobs if not j.refined], [j for j in jobs if j.refined]
     assert {j.entry.name for j in jobs} == {"pd"}  # an RL policy decides every 0.05 s: not on this track
     assert [(j.label, j.seeds) for j in fine] == [(j.label, j.seeds) for j in plain]
+    subset = [j for j in jobs_for(entries, "default+faithful") if j.refined]  # the default: a stated subset
+    assert [(j.label, j.seeds) for j in subset] == [(j.label, j.seeds[:STEP_CHECK_SEEDS]) for j in plain]
+    assert 0 < STEP_CHECK_SEEDS < min(len(j.seeds) for j in plain)
+    readme = " ".join((Path(__file__).parent.parent / "README.md").read_text().split())
+    assert f"the board on each scenario's first {STEP_CHECK_SEEDS} seeds" in readme  # the README says which
     assert all(f.scenario.control_dt == p.scenario.control_dt / 2 == 6.25e-5 for f, p in zip(fine, plain))
-    assert not any(j.refined for j in jobs_for(entries, "default+faithful", check_steps=False))
+    assert not any(j.refined for j in jobs_for(entries, "default+faithful", check_seeds=0))
     assert {j.entry.name for j in jobs_for(entries, "quick") if j.track == "nominal"} == {"pd", "rl:x"}
 
 

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
-from ..jobs import FORMATIONS
-from .common import COUNT, WORKERS, command, command_line, progress_arg, trust_arg
+from ..jobs import FORMATIONS, STEP_CHECK_SEEDS
+from .common import COUNT, SEED, WORKERS, command, command_line, progress_arg, trust_arg
+
+
+def _step_check(text: str) -> int | None:
+    """--step-check: a count of seeds (0: none) or all (None)."""
+    return None if text == "all" else SEED(text)
 
 
 def add(sub) -> None:
@@ -80,6 +85,14 @@ def add(sub) -> None:
         "(repeatable; an entry name as the table gives it)",
     )
     lb.add_argument(
+        "--step-check",
+        type=_step_check,
+        default=STEP_CHECK_SEEDS,
+        metavar="N|all",
+        help=f"the faithful track's step-halving check: rerun each scenario's first N seeds at half the step "
+        f"(default {STEP_CHECK_SEEDS}; all: every seed, as make faithful-step does; 0: no check)",
+    )
+    lb.add_argument(
         "--no-private",
         dest="private",
         action="store_false",
@@ -109,6 +122,7 @@ def run(args) -> int:
         private_seed=args.private_seed,
         against=args.against,
         show=args.show,
+        step_check_seeds=args.step_check,
     )
     print(
         f"wrote leaderboard.md, leaderboard.html, leaderboard.json, episodes.csv/json and {len(res['files'])} plots "
