@@ -6,7 +6,7 @@ OUT    ?= results
 
 .PHONY: check test test-slow lint format leaderboard smoke leaderboard-docs stability confirm reproduce train train-marl ablations search tune conditioning heldout design rl-report faithful-step time-to-competence time-to-competence-change \
         sampled-law \
-        bad-input bench bench-cold clean
+        bad-input bench bench-full bench-cold clean
 CKPT   := agents/checkpoints
 
 $(BIN)/python:
@@ -165,9 +165,16 @@ rl-report: $(VENV)/.dev
 bad-input: $(VENV)/.dev
 	$(BIN)/python tests/badinput.py
 
-# the speed tables against VMAS, MPE2 and SuperSuit, training throughput, RL evaluation, the step's profile
-# -> docs/performance.md, each section written as it finishes (the cold and warm leaderboards: make bench-cold)
+# the quick bench: the ratios (ours against VMAS, MPE2 and SuperSuit, the faithful rollout against its
+# hand-fused limit, RL evaluation, a fresh process's first step) -> $(OUT)/bench/quick.md
 bench: $(VENV)/.dev
+	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
+	$(BIN)/python speed/bench_env.py --quick --out $(OUT)/bench/quick.md
+
+# every speed table (the quick bench's at every size, training throughput, rendering, cold starts, the
+# step's profile) -> docs/performance.md, each section written as it finishes (the cold and warm
+# leaderboards: make bench-cold)
+bench-full: $(VENV)/.dev
 	$(PIP) -e '.[dev,rl,torchrl,ray,rllib,benchmarl,bench]'
 	$(BIN)/python speed/bench_env.py --out docs/performance.md
 

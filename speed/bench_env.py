@@ -7,7 +7,13 @@ against SuperSuit's adapter, training throughput (speed/bench_train.py), and col
 (speed/bench_cold.py adds `make leaderboard`). Each number is the median of --repeats timed runs
 after a warm-up; ratios are of two medians of the same run.
 
-    python speed/bench_env.py --out docs/performance.md      (or: make bench)
+``--quick`` measures the ratios only (a few minutes): ours against VMAS at B = 1024, the faithful
+rollout against its hand-fused limit, the ParallelEnv against MPE2, the native VecEnv against
+SuperSuit's (environment steps), RL evaluation against analytic entries, and the first reset + step
+of a fresh process on the warm cache; it writes a page of its own, not docs/performance.md.
+
+    python speed/bench_env.py --out docs/performance.md             (or: make bench-full)
+    python speed/bench_env.py --quick --out results/bench/quick.md  (or: make bench)
 """
 
 from __future__ import annotations
@@ -118,10 +124,10 @@ def faithful_limit(env):
     return time.perf_counter() - t0, p
 
 
-def faithful(repeats):
+def faithful(repeats, loop: bool = True):
     """The public rollout of the paper's law on Case 1 at 1e-4 s and its hand-fused limit, timed in
     turns (interleaved: a slow minute of the machine hits both alike), the limit's final state checked
-    against the rollout's; and the step-by-step Python loop."""
+    against the rollout's; and (``loop``) the step-by-step Python loop, else None."""
     env = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1)
 
     def public():
@@ -134,6 +140,8 @@ def faithful(repeats):
     final = env.positions()[0]  # before faithful_limit, which resets env
     if not np.array_equal(faithful_limit(env)[1], final):
         raise AssertionError("the hand-fused loop did not reproduce the rollout's final state")
+    if not loop:
+        return t["fused"], t["limit"], None
     short = bearing_env.VectorBearingEnv("paper_case1", control_dt=1e-4, substeps=1, horizon=5.0)
     loop = (
         median_time(
@@ -148,7 +156,7 @@ def faithful(repeats):
 # world-steps per timed run of a batched simulator (ours and VMAS alike): 2·10^5 keeps each run at tens of
 # milliseconds or more, where 2·10^4 (20 steps at B = 1024, ~7 ms) let thread wake-ups and a busy minute decide;
 # at most 800 steps a run (5.1·10^4 world-steps at B = 64): 3 125 steps of VMAS's navigation at B = 64 took 9-41 s
-# a run, more than a third of make bench; 800 steps are tens of milliseconds of ours and seconds of VMAS's
+# a run, more than a third of make bench-full; 800 steps are tens of milliseconds of ours and seconds of VMAS's
 WORLD_STEPS, MAX_STEPS = 200_000, 800
 
 
@@ -230,7 +238,9 @@ def parallel_rate(make, steps, repeats):
     return steps / median_time(run, repeats)
 
 
-def sb3_rates(worlds, repeats, train_steps):
+def sb3_rates(worlds, repeats, train_steps: int | None):
+    """Row-steps/s of the native SB3 VecEnv and SuperSuit's adapter, and (``train_steps``) PPO's
+    training steps/s on each."""
     import supersuit as ss
     from stable_baselines3 import PPO
 
@@ -251,6 +261,8 @@ def sb3_rates(worlds, repeats, train_steps):
                 venv.step(a)
 
         out[name] = 200 * rows / median_time(run, repeats)
+        if not train_steps:
+            continue
         # no seed: SuperSuit's vector env lacks seed()
         model = PPO("MlpPolicy", venv, n_steps=256, batch_size=rows * 64, device="cpu", verbose=0)
         t0 = time.perf_counter()
@@ -259,11 +271,11 @@ def sb3_rates(worlds, repeats, train_steps):
     return rows, out
 
 
-def first_step_times(repeats):
+def first_step_times(repeats, cold: bool = True):
     """First ParallelEnv reset + step in a fresh process (import included): on an empty numba cache
     (min(repeats, 2) runs, each about 25 s of compiling), and after one `bearing warmup` (what make runs
     after installing; one run: 2-3 minutes of compiling, whose spread is small beside it) in
-    ``repeats`` fresh processes."""
+    ``repeats`` fresh processes; without ``cold``: (None, None, the median on the cache in use)."""
     code = (
         "import time; t=time.perf_counter(); import numpy as np, bearing_env; "
         "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
@@ -275,6 +287,8 @@ def first_step_times(repeats):
             subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
         )
 
+    if not cold:
+        return None, None, statistics.median(run(dict(os.environ)) for _ in range(repeats))
     cold = []
     for _ in range(min(repeats, 2)):
         with tempfile.TemporaryDirectory() as cache:
@@ -295,8 +309,9 @@ def main(argv=None):
     ap.add_argument("--skip-peers", action="store_true", help="skip VMAS / MPE2 / SuperSuit rows (not installed)")
     ap.add_argument("--skip-train", action="store_true", help="skip the training-throughput table")
     ap.add_argument("--train-steps", type=int, default=50_000, help="PPO steps per training run")
+    ap.add_argument("--quick", action="store_true", help="the ratios only, into a page of their own (module docstring)")
     args = ap.parse_args(argv)
-    for name in SECTIONS if args.out else ():  # the page holds the prose: refused before anything is timed
+    for name in SECTIONS if args.out and not args.quick else ():  # the page holds the prose: refused before timing
         check_section(args.out, name)
     import torch
 
@@ -311,6 +326,14 @@ def main(argv=None):
 
 
 SECTIONS = ("head", "batched", "ratios", "faithful", "pettingzoo", "train", "render", "cold", "rl_eval", "profile")
+QUICK = {  # --quick's sections, in its page's order
+    "ratios": "The ratios",
+    "batched": "Batched throughput (world-steps/s)",
+    "faithful": "The faithful rollout against its hand-fused limit",
+    "pettingzoo": "The ParallelEnv and the SB3 VecEnv against MPE2 and SuperSuit",
+    "rl_eval": "Learned entries against analytic ones",
+    "cold": "The first step of a fresh process",
+}
 NOT_MEASURED = "*not measured*: the run stopped before this section."
 
 
@@ -334,7 +357,11 @@ def _write(args, sections: dict, done: bool, took: dict | None = None) -> None:
         f"{platform.python_version()}, "
         f"numpy {np.__version__}, numba {numba.__version__}, torch {torch.__version__}{vmas_v}; median of "
         f"{args.repeats} timed runs after a warm-up, ratios of two medians of the same run.\nCommand: "
-        "`python speed/bench_env.py --out docs/performance.md` (`make bench`)."
+        + (
+            f"`python speed/bench_env.py --quick --out {args.out}` (`make bench`; everything: `make bench-full`)."
+            if args.quick
+            else "`python speed/bench_env.py --out docs/performance.md` (`make bench-full`)."
+        )
         + ("" if done else "\n\n**Partial page**: the run stopped before the sections marked *not measured*.")
     )
     if took:
@@ -344,6 +371,12 @@ def _write(args, sections: dict, done: bool, took: dict | None = None) -> None:
             + f"; {sum(took.values()):.0f} s in all."
         )
     texts = {"head": head} | {k: "\n".join(v) for k, v in sections.items()}
+    if args.quick:  # a page of its own
+        from bearing_env.io import write_text
+
+        parts = ["# Quick bench", head] + [f"## {title}\n\n{texts.get(k, NOT_MEASURED)}" for k, title in QUICK.items()]
+        write_text(args.out, "\n\n".join(parts) + "\n")
+        return
     for name in SECTIONS:
         begin, end = marks(name)
         text = texts.get(name, NOT_MEASURED)
@@ -364,7 +397,7 @@ def _measure(args, sections: dict) -> None:
         now = time.perf_counter()
         took[name], last = now - last, now
         print(f"[{name}: {took[name]:.0f} s]", file=sys.stderr, flush=True)
-        _write(args, sections, done=name == "train", took=took)
+        _write(args, sections, done=name == ("rl_eval" if args.quick else "train"), took=took)
 
     def table(name, header):
         sections[name] = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
@@ -373,7 +406,7 @@ def _measure(args, sections: dict) -> None:
         sections[name].append("| " + " | ".join(str(c) for c in cells) + " |")
         print(sections[name][-1], flush=True)
 
-    sizes = (64, 1024, 4096)
+    sizes = (1024,) if args.quick else (64, 1024, 4096)
     table("batched", ["simulator", "scenario", *(f"B = {B}" for B in sizes)])
     point_mass = bearing_env.make_scenario("paper_case1", **POINT_MASS)
     rows = {
@@ -391,7 +424,7 @@ def _measure(args, sections: dict) -> None:
             rate[k, B] = r
     for k, (sim, what) in rows.items():
         row("batched", sim, what, *(f"{rate[k, B]:,.0f}" for B in sizes))
-    for n_f in (10, 30):
+    for n_f in () if args.quick else (10, 30):
         s = bearing_env.random_formation(3, n_f, 2, seed=1)
         big = interleaved({"x": vector_runner(s, 1024)}, R)["x"]
         row(
@@ -414,7 +447,7 @@ def _measure(args, sections: dict) -> None:
     sections["ratios"] = [f"- {x}" for x in ratios]
     done("batched")
 
-    fused, limit, loop = faithful(R)
+    fused, limit, loop = faithful(R, loop=not args.quick)
     table("faithful", ["path", "wall time", "vs the limit"])
     row(
         "faithful",
@@ -428,12 +461,13 @@ def _measure(args, sections: dict) -> None:
         f"{limit:.2f} s",
         "1",
     )
-    row(
-        "faithful",
-        "step-by-step Python loop (`Uncompiled`, extrapolated from 5 s)",
-        f"{loop:.0f} s",
-        f"{loop / limit:.0f}×",
-    )
+    if loop is not None:
+        row(
+            "faithful",
+            "step-by-step Python loop (`Uncompiled`, extrapolated from 5 s)",
+            f"{loop:.0f} s",
+            f"{loop / limit:.0f}×",
+        )
     done("faithful")
 
     table("pettingzoo", ["what", "setting", "result", "ratio"])
@@ -454,8 +488,8 @@ def _measure(args, sections: dict) -> None:
             f"{mpe:,.0f} steps/s",
             f"ours / MPE2 = {par / mpe:.2f}",
         )
-        for worlds in (8, 64):
-            rows, r = sb3_rates(worlds, R, 20_000)
+        for worlds in (64,) if args.quick else (8, 64):
+            rows, r = sb3_rates(worlds, R, None if args.quick else 20_000)
             row(
                 "pettingzoo",
                 "native SB3 VecEnv (FollowerVecEnv), env steps",
@@ -470,6 +504,8 @@ def _measure(args, sections: dict) -> None:
                 f"{r['supersuit']:,.0f} row-steps/s",
                 "",
             )
+            if args.quick:
+                continue
             row(
                 "pettingzoo",
                 "PPO (MlpPolicy) training on the native VecEnv",
@@ -486,8 +522,13 @@ def _measure(args, sections: dict) -> None:
             )
     done("pettingzoo")
 
-    cold, warmup_s, warm = first_step_times(R)
+    cold, warmup_s, warm = first_step_times(R, cold=not args.quick)
     table("cold", ["what", "result"])
+    if args.quick:
+        row("cold", "first `parallel_env().reset(); step()` in a fresh process, the cache in use", f"{warm:.2f} s")
+        done("cold")
+        done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2)))
+        return
     row(
         "cold",
         f"first `parallel_env().reset(); step()` in a fresh process, empty numba cache (median of {min(R, 2)})",

@@ -5,7 +5,7 @@ between frames, the step excluded from the time), after a warm-up frame; then th
 writing those 60 frames as MP4 and as GIF (``bearing_env.video.save_video``, median of --repeats)
 and each file's size.
 
-    python speed/bench_render.py            (prints a markdown table; make bench puts it in docs/performance.md)
+    python speed/bench_render.py            (prints a markdown table; make bench-full puts it in docs/performance.md)
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ episode), and the RL policies evaluated as before this change for comparison (th
 called from the step-by-step Python loop).
 
 Every figure is the median of --repeats timed runs, the rows of a scenario timed in turns
-(speed/timing.py). `make bench` puts this table in docs/performance.md (speed/bench_env.py).
+(speed/timing.py). `make bench-full` puts this table in docs/performance.md (speed/bench_env.py).
 
     python speed/bench_rl_eval.py [--out docs/performance.md]
 """

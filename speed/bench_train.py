@@ -9,7 +9,7 @@ off (its cost is separate: `--eval-every` in `bearing train`). A shipped-recipe 
 update, timed twice in turns: with the encoder as it is and with its formula computed in full
 (`agents.features.plain_features`, the encoder before it skipped padded slots and shared its centring
 terms). Median of --repeats runs.
-`make bench` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
+`make bench-full` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
 
     python speed/bench_train.py
 """

@@ -4,7 +4,7 @@ against the zero law in the same fused loop (the law's share of a step).
 
 Every figure is the median of --repeats timed batches after a warm-up, the figures of a table timed
 in turns (speed/timing.py).
-`make bench` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
+`make bench-full` puts this table in docs/performance.md (speed/bench_env.py calls :func:`table`).
 
     python speed/profile_step.py
 """

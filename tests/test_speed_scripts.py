@@ -126,6 +126,25 @@ def test_bench_env_writes_what_it_has_when_interrupted(tmp_path, monkeypatch):
         bench.main(["--out", str(page), "--skip-peers"])
 
 
+def test_bench_env_quick_writes_a_page_of_its_own(tmp_path, monkeypatch):
+    """make bench (--quick) writes its sections into a page of their own, each under its heading,
+    whatever docs/performance.md holds; a section it did not reach says so."""
+    bench = _module("bench_env")
+
+    def measure(args, sections):
+        sections["faithful"] = ["| path | wall time | vs the limit |", "|---|---|---|", "| fused | 1.00 s | 1 |"]
+        bench._write(args, sections, done=False, took={"faithful": 12.6})
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "_measure", measure)
+    page = tmp_path / "bench" / "quick.md"
+    assert bench.main(["--quick", "--out", str(page), "--skip-peers"]) == 130
+    text = page.read_text()
+    assert text.startswith("# Quick bench") and "--quick --out" in text and "**Partial page**" in text
+    assert "## The faithful rollout against its hand-fused limit\n\n| path |" in text
+    assert text.count(bench.NOT_MEASURED) == len(bench.QUICK) - 1 and "Training" not in text
+
+
 def test_time_to_competence_reads_both_curve_layouts_and_refuses_another_split(tmp_path):
     """A `bearing train --seeds` folder and docs/rl's flat copies give the same curves; the minutes are
     those of the first evaluation at or below the target; runs on other train scenarios are refused."""
