@@ -280,7 +280,12 @@ def dense(table, weights, first, stop, x, rows, n, j0, net, tanh_last, activatio
             _affine(weights, row, n_out, start, n_in, src[r], dst[r])
             r += 1
         code = activation if layer < stop - 1 else (0 if tanh_last else 3)
-        if code != 3:
+        if code == 0:  # tanh's own loop: it vectorises (elementary.tanh has no branches)
+            for r in range(rows):
+                o = dst[r]
+                for i in range(n_out):
+                    o[i] = tanh(o[i])
+        elif code != 3:
             for r in range(rows):
                 o = dst[r]
                 for i in range(n_out):

@@ -74,6 +74,32 @@ def test_tanh_is_the_librarys_within_3_ulp(x):
     assert math.copysign(1.0, em.tanh(x)) == math.copysign(1.0, x)
 
 
+def test_a_loop_of_tanh_vectorises_and_gives_the_scalar_calls_numbers():
+    """tanh has no branches, so a loop of it compiles to vector instructions (the compiled RL
+    networks' activations), and each element is the scalar call's value bit for bit: NaN, ±0, the
+    saturation at |x| >= 19.5 and the denormals included."""
+    import re
+
+    from numba import njit
+
+    @njit(error_model="numpy")
+    def loop(x, out):
+        for i in range(x.shape[0]):
+            out[i] = em.tanh(x[i])
+
+    rng = np.random.default_rng(0)
+    edges = [0.0, -0.0, math.nan, math.inf, -math.inf, 19.5, -19.5, np.nextafter(19.5, 0), 5e-324, -1e-300, 1e300]
+    x = np.concatenate([rng.normal(0, 1, 50_000), rng.uniform(-30, 30, 50_000), np.linspace(-20, 20, 4001), edges])
+    out = np.empty_like(x)
+    loop(x, out)
+    scalar = np.array([em.tanh(v) for v in x])
+    assert np.array_equal(out.view(np.int64), scalar.view(np.int64))  # bit for bit, NaN payloads and signs too
+    asm = "\n".join(loop.inspect_asm().values())
+    assert re.search(r"v(mul|add|div)pd\s+%?[yz]mm", asm) or re.search(r"(mul|add|div)pd\s+%?xmm", asm), (
+        "a loop of tanh did not vectorise"
+    )
+
+
 def test_no_library_call_in_the_machine_code():
     """The compiled functions call no C library function below |x| = 1e6 (sin, cos beyond it do):
     the LLVM IR of each names no libm symbol but frexp/ldexp (exact, the same on every CPU)."""

@@ -157,12 +157,11 @@ def cos(x):
 def tanh(x):
     """tanh in additions, multiplications and one division (within 3 ulp of the C library's on
     [-25, 25]): expm1(2|x|) by Cody–Waite reduction and its Taylor series to r^13 (|r| ≤ ln2/2,
-    truncation below 1e-17), then expm1/(expm1 + 2)."""
-    if x != x:
-        return x
-    if abs(x) >= 19.5:
-        return math.copysign(1.0, x)  # 1 in double precision (the formula gives 1.0 there too)
-    y = 2.0 * abs(x)
+    truncation below 1e-17), then expm1/(expm1 + 2). Without branches (selects only), so that a loop
+    of tanh vectorises: the same operations on each element, the same numbers as a scalar call."""
+    a = abs(x)
+    a = a if a < 19.5 else 19.5  # |x| >= 19.5 (and NaN): 19.5, where the formula gives 1.0 in double precision
+    y = 2.0 * a
     k = math.floor(y * _INV_LN2 + 0.5)
     r = (y - k * _LN2_HI) - k * _LN2_LO
     p = r * (
@@ -207,7 +206,8 @@ def tanh(x):
     )
     scale = _POW2[int(k)]
     em = scale * p + (scale - 1.0)  # expm1(y) = 2^k (1 + p) - 1
-    return math.copysign(em / (em + 2.0), x)
+    t = math.copysign(em / (em + 2.0), x)
+    return t if x == x else x  # NaN passes
 
 
 _LOG10_E = 4.34294481903251827651e-01
