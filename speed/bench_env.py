@@ -527,7 +527,7 @@ def _measure(args, sections: dict) -> None:
     if args.quick:
         row("cold", "first `parallel_env().reset(); step()` in a fresh process, the cache in use", f"{warm:.2f} s")
         done("cold")
-        done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2)))
+        done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2), before=False))
         return
     row(
         "cold",

@@ -153,8 +153,9 @@ def _timed(fn, *args) -> float:
 MARK = marks("rl_eval")  # the section of docs/performance.md this script can replace
 
 
-def table(repeats: int) -> list[str]:
-    """The markdown section (between the MARK comments), printed as it goes."""
+def table(repeats: int, before: bool = True) -> list[str]:
+    """The markdown section (between the MARK comments), printed as it goes; without ``before``, the
+    current paths only (no torch column, no step-by-step MARL runs: the quick bench)."""
     from bearing_env import make_scenario
     from bearing_env.io import machine
     from benchmark.entries import rl_entries
@@ -169,12 +170,13 @@ def table(repeats: int) -> list[str]:
         "to `pd-tuned`'s job, and for an `rl:` entry that ratio per checkpoint (its job over its checkpoints: "
         "what the same number of episodes costs). `python speed/bench_rl_eval.py [--out docs/performance.md]`",
         "",
-        "| scenario | " + " | ".join(ENTRIES) + " | RL on torch step by step (before) |",
-        "|---|" + "---|" * (len(ENTRIES) + 1),
+        "| scenario | " + " | ".join(ENTRIES) + (" | RL on torch step by step (before) |" if before else " |"),
+        "|---|" + "---|" * (len(ENTRIES) + before),
     ]
     print("\n".join(lines), flush=True)
     for scenario in SCENARIOS:
-        t = job_seconds(scenario, repeats, slow=("torch", _on_torch) if scenario in TORCH_SCENARIOS else None)
+        slow = ("torch", _on_torch) if before and scenario in TORCH_SCENARIOS else None
+        t = job_seconds(scenario, repeats, slow=slow)
         base, d = t["pd-tuned"], make_scenario(scenario).d
         cells = []
         for e in ENTRIES:
@@ -185,15 +187,17 @@ def table(repeats: int) -> list[str]:
             elif e != "pd-tuned":
                 cell += f" ({t[e] / base:.1f}×)"
             cells.append(cell)
-        torch_cells = (
-            ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES if e.startswith("rl:"))
-            if scenario in TORCH_SCENARIOS
-            else "not timed"
-        )
-        lines.append(f"| {scenario} | " + " | ".join(cells) + f" | {torch_cells} |")
+        if before:
+            cells.append(
+                ", ".join(f"{e.removeprefix('rl:')} {t[e + ' (torch)']:.1f} s" for e in ENTRIES if e.startswith("rl:"))
+                if scenario in TORCH_SCENARIOS
+                else "not timed"
+            )
+        lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
-    lines += ["", marl_line(repeats)]
-    print(lines[-1], flush=True)
+    if before:
+        lines += ["", marl_line(repeats)]
+        print(lines[-1], flush=True)
     lines += ["", network_line(repeats)]
     print(lines[-1], flush=True)
     return lines + [MARK[1]]

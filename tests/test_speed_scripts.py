@@ -82,6 +82,9 @@ def test_bench_rl_eval_times_each_entry_and_the_torch_path(monkeypatch):
     marl = lines[-4]  # the multi-agent actors fused and step by step, beside pd-tuned
     assert marl.startswith("The multi-agent actors") and all(f"`{e}`" in marl for e in bench.MARL)
     assert marl.count("step by step") == len(bench.MARL)
+    quick = bench.table(1, before=False)  # the quick bench: the current paths only
+    row = next(x for x in quick if x.startswith("| case2 |"))
+    assert len(row.strip("|").split("|")) == 3 and not any(x.startswith("The multi-agent") for x in quick)
 
 
 def test_bench_rl_eval_replaces_only_its_section(tmp_path, monkeypatch):
