@@ -95,7 +95,8 @@ train: $(VENV)/.dev
 $(OUT)/train/%/seeds.json: | $(VENV)/.dev
 	$(ONE_CORE) $(BIN)/bearing train --run $* --seeds $(SEEDS) --no-progress --out $(OUT)/train/$*
 
-# the from-scratch ablations of docs/rl.md (agents.recipe.ABLATIONS), 3 seeds each, two runs at a time; each run's
+# the ablations of docs/rl.md (agents.recipe.ABLATIONS: the from-scratch protocol's, and the residual on
+# sampled+prior-tuned that the ship gate refuses), 3 seeds each, two runs at a time; each run's
 # seeds.json, curve and learning_curve.png under $(OUT)/ablations/NAME
 ABLATION_SEEDS := 0-2
 ABLATIONS = $(shell $(PYTHON) -S -m agents.recipe ablations)

@@ -61,11 +61,7 @@ RUNS: dict[str, TrainConfig] = {}
 for _d, _suite in (("d2", D2), ("d3", D3)):
     RUNS[f"ppo-deepsets-{_d}"] = RECIPE.replace(suite=_suite, name="ppo-deepsets")
     RUNS[f"ppo-integral-{_d}"] = RECIPE.replace(suite=_suite, name="ppo-integral", integral="gated")
-    for _entry, _base in (
-        ("residual-pd", "pd-tuned"),
-        ("residual-sampled", "sampled-tuned"),
-        ("residual-prior", "sampled+prior-tuned"),
-    ):
+    for _entry, _base in (("residual-pd", "pd-tuned"), ("residual-sampled", "sampled-tuned")):
         RUNS[f"{_entry}-{_d}"] = RECIPE.replace(suite=_suite, name=_entry, base=_base, timesteps=1_000_000)
 
 
@@ -79,6 +75,11 @@ for _d, _suite in (("d2", D2), ("d3", D3)):
     ABLATIONS[f"fresh-curriculum-{_d}"] = _fresh.replace(name="fresh-curriculum", curriculum=0.3)
     ABLATIONS[f"fresh-integral-{_d}"] = _fresh.replace(name="fresh-integral", integral="gated")
     ABLATIONS[f"fresh-recurrent-{_d}"] = _fresh.replace(name="fresh-recurrent", algo="recurrent_ppo")
+    # the residual on sampled+prior-tuned: not shipped, the ship gate refuses it (on the retuned base its 3-D
+    # seed 2 is selected at step 0, the base's own law: docs/rl.md)
+    ABLATIONS[f"residual-prior-{_d}"] = RUNS[f"residual-pd-{_d}"].replace(
+        name="residual-prior", base="sampled+prior-tuned"
+    )
 
 
 def fields() -> tuple[str, ...]:

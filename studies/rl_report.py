@@ -16,15 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.recipe import RUNS
 from bearing_env.io import save_figure, write_text
 from bearing_env.scoring import row_failed
 
 ROOT = Path(__file__).resolve().parent.parent
-RESIDUAL_BASES = {
-    "rl:residual-pd": "pd-tuned",
-    "rl:residual-sampled": "sampled-tuned",
-    "rl:residual-prior": "sampled+prior-tuned",
-}
+RESIDUAL_BASES = {f"rl:{c.name}": c.base for c in RUNS.values() if c.base}  # the shipped residuals' bases
 SCRATCH = ("rl:ppo-deepsets", "rl:ppo-integral")  # the from-scratch entries (no base), memoryless and with memory
 
 

@@ -153,10 +153,7 @@ def test_the_ranks_ratios_and_rates_quoted_in_docs_rl_are_the_committed_pages():
     assert (
         f"better than `pd-tuned` there ({iqm['rl:residual-pd|noise_3deg']:.3f} vs {iqm['pd-tuned|noise_3deg']:.3f} m"
     ) in doc
-    assert (
-        f"`gen3d` {iqm['rl:residual-pd|gen3d']:.2f} m against 0.65 m for the PD gains it acts on" in doc
-        and f"leave {iqm['pd-tuned|gen3d']:.3f} m" in doc
-    )
+    assert f"`gen3d` {iqm['rl:residual-pd|gen3d']:.3f} m against {iqm['pd-tuned|gen3d']:.3f} m for `pd-tuned`" in doc
 
 
 def test_the_rank_stability_quoted_in_docs_rl_is_the_committed_pages():

@@ -7,6 +7,7 @@ import shutil
 import pytest
 
 from agents.ship import CHECKPOINTS, gate, ship
+from agents.ship import DOCS as DOCS_RL
 
 
 def _run(root, name, sources, steps):
@@ -53,13 +54,10 @@ def test_the_gate_finds_what_the_reviewer_found_in_the_shipped_actors():
     sb3 = [
         (z, json.loads(z.with_suffix(".json").read_text())["timesteps"]) for z in sorted(CHECKPOINTS.glob("*/*.zip"))
     ]
-    with pytest.raises(ValueError) as e:  # docs/rl.md: three residual-prior d3 seeds are their base's law
-        gate(sb3, CHECKPOINTS, replacing=tuple({z.parent.name for z, _ in sb3}))
-    refused = sorted(
-        line.split(":")[0].rsplit("/", 2)[-2] + "/" + line.split(":")[0].rsplit("/", 1)[-1]
-        for line in str(e.value).splitlines()[1:]
-    )
-    assert refused == [f"residual-prior/d3_seed{k}.zip" for k in (1, 2, 4)]
+    gate(sb3, CHECKPOINTS, replacing=tuple({z.parent.name for z, _ in sb3}))  # every shipped SB3 run passes
+    # docs/rl.md: residual-prior, retrained on its retuned base, is not shipped: its 3-D seed 2 is selected at step 0
+    refused = json.loads((DOCS_RL / "residual-prior-d3_seeds.json").read_text())["seeds"]
+    assert [r["seed"] for r in refused if r["timesteps"] == 0] == [2] and not (CHECKPOINTS / "residual-prior").exists()
 
 
 def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_base():
@@ -71,16 +69,16 @@ def test_a_residual_is_reported_against_its_base_and_says_which_runs_are_its_bas
     from benchmark.jobs import jobs_for
     from benchmark.report import _residual_note
 
-    (res,) = [e for e in rl_entries() if e.name == "rl:residual-prior"]
-    entries = [Entry("zero", "analytic", "zero"), Entry("sampled+prior-tuned", "analytic", "sampled+prior-tuned"), res]
+    (res,) = [e for e in rl_entries() if e.name == "rl:residual-sampled"]
+    entries = [Entry("zero", "analytic", "zero"), Entry("sampled-tuned", "analytic", "sampled-tuned"), res]
     results = run_jobs(jobs_for(entries, "smoke", seeds_per_scenario=2, check_seeds=0), workers=1, progress=False)
     agg = aggregate(results)
-    r = agg["residuals"]["rl:residual-prior"]
-    assert r["base"] == "sampled+prior-tuned" and r["base_law_runs"] == []  # no 2-D run is its base's law
+    r = agg["residuals"]["rl:residual-sampled"]
+    assert r["base"] == "sampled-tuned" and r["base_law_runs"] == []  # no 2-D run is its base's law
     assert set(r["versus_base"]) == {"nominal", "stress"}
     ratio, lo, hi = r["versus_base"]["nominal"]["ratio"]
-    assert 0 < lo <= ratio <= hi and r["versus_base"]["nominal"]["next"] == "sampled+prior-tuned"
-    assert _residual_note(r | {"base_law_runs": [1, 2]}, "nominal").startswith(" (residual on sampled+prior-tuned: ×")
+    assert 0 < lo <= ratio <= hi and r["versus_base"]["nominal"]["next"] == "sampled-tuned"
+    assert _residual_note(r | {"base_law_runs": [1, 2]}, "nominal").startswith(" (residual on sampled-tuned: ×")
     assert "training runs 1, 2 are its base's law" in _residual_note(r | {"base_law_runs": [1, 2]}, "nominal")
 
 
@@ -96,4 +94,6 @@ def test_a_residual_acts_on_the_base_gains_it_was_trained_on():
     policy = RLPolicy.load(path)
     policy.reset(spec_of(VectorBearingEnv("rand2d_f10")), 1)
     base = policy._map.base
-    assert (base.gains.k_p, base.gains.k_v) == (recorded["k_p"], recorded["k_v"]) and base.k_w == 0.0
+    assert (base.gains.k_p, base.gains.k_v, base.k_w) == (recorded["k_p"], recorded["k_v"], recorded["k_w"])
+    tuned = json.loads((CHECKPOINTS.parent.parent / "baselines" / "tuned" / "pd.json").read_text())
+    assert recorded == tuned["dimensions"]["2"]["gains"]  # docs/rl.md: retrained on the gains the board ranks
