@@ -180,3 +180,13 @@ def test_the_rank_stability_quoted_in_docs_rl_is_the_committed_pages():
         f"(Spearman {cf['generalisation']['spearman_all']:.2f} on generalisation, "
         f"{cf['adaptation']['spearman_all']:.2f} on adaptation, {cf['shift']['spearman_all']:.2f} on shift)"
     ) in doc
+
+
+def test_the_leaderboards_time_in_the_readme_is_the_committed_pages():
+    """The README's "about N min" for make leaderboard bounds the committed page's own wall time."""
+    import re
+
+    readme = _doc("README.md")
+    minutes = int(re.search(r"runs the default suite \(about (\d+) min on 2 cores", readme).group(1))
+    meta = json.loads((ROOT / "docs" / "leaderboard" / "leaderboard.json").read_text())["meta"]
+    assert meta["wall_time_s"] <= 60 * minutes and meta["machine"]["cores"] == 2
