@@ -164,14 +164,9 @@ def test_the_rank_stability_quoted_in_docs_rl_is_the_committed_pages():
     cf = json.loads((ROOT / "docs" / "confirm" / "confirmation.json").read_text())["tracks"]
     top = {t: f"{st[t]['spearman_top']:.2f}" for t in st}
     assert (
-        top["shift"] == top["stress"]
-        and (
-            f"Spearman of {top['generalisation']} on generalisation, "
-            f"{top['adaptation']} on adaptation and {top['shift']} on shift "
-            f"and stress, but {top['nominal']} on nominal"
-        )
-        in doc
-    )
+        f"Spearman of {top['generalisation']} on generalisation, {top['adaptation']} on adaptation and "
+        f"{top['shift']} on shift, {top['stress']} on stress and {top['nominal']} on nominal"
+    ) in doc
     assert (
         not st["nominal"]["flips"]
         and (f"(`{st['nominal']['second'][0]}` first there, `{st['nominal']['second'][1]}` second)") in doc
