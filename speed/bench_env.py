@@ -271,34 +271,35 @@ def sb3_rates(worlds, repeats, train_steps: int | None):
     return rows, out
 
 
-def first_step_times(repeats, cold: bool = True):
-    """First ParallelEnv reset + step in a fresh process (import included): on an empty numba cache
-    (min(repeats, 2) runs, each about 25 s of compiling), and after one `bearing warmup` (what make runs
-    after installing; one run: 2-3 minutes of compiling, whose spread is small beside it) in
-    ``repeats`` fresh processes; without ``cold``: (None, None, the median on the cache in use)."""
-    code = (
-        "import time; t=time.perf_counter(); import numpy as np, bearing_env; "
-        "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
-        "print(time.perf_counter()-t)"
+FIRST_STEP = (
+    "import time; t=time.perf_counter(); import numpy as np, bearing_env; "
+    "e=bearing_env.parallel_env(); e.reset(seed=0); e.step({a: np.zeros(2) for a in e.agents}); "
+    "print(time.perf_counter()-t)"
+)
+
+
+def first_step(env: dict) -> float:
+    """Seconds of the first ParallelEnv reset + step in a fresh process with environment ``env`` (import
+    included)."""
+    return float(
+        subprocess.run([sys.executable, "-c", FIRST_STEP], env=env, capture_output=True, text=True, check=True).stdout
     )
 
-    def run(env):
-        return float(
-            subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
-        )
 
-    if not cold:
-        return None, None, statistics.median(run(dict(os.environ)) for _ in range(repeats))
+def first_step_times(repeats):
+    """:func:`first_step` on an empty numba cache (min(repeats, 2) runs, each about 25 s of compiling), and
+    after one `bearing warmup` (what make runs after installing; one run: 2-3 minutes of compiling, whose
+    spread is small beside it) in ``repeats`` fresh processes."""
     cold = []
     for _ in range(min(repeats, 2)):
         with tempfile.TemporaryDirectory() as cache:
-            cold.append(run(dict(os.environ, NUMBA_CACHE_DIR=cache)))
+            cold.append(first_step(dict(os.environ, NUMBA_CACHE_DIR=cache)))
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "benchmark.cli", "warmup"], env=env, capture_output=True, check=True)
         warmup = time.perf_counter() - t0
-        warm = [run(env) for _ in range(repeats)]
+        warm = [first_step(env) for _ in range(repeats)]
     return statistics.median(cold), warmup, statistics.median(warm)
 
 
@@ -522,13 +523,14 @@ def _measure(args, sections: dict) -> None:
             )
     done("pettingzoo")
 
-    cold, warmup_s, warm = first_step_times(R, cold=not args.quick)
     table("cold", ["what", "result"])
     if args.quick:
+        warm = statistics.median(first_step(dict(os.environ)) for _ in range(R))
         row("cold", "first `parallel_env().reset(); step()` in a fresh process, the cache in use", f"{warm:.2f} s")
         done("cold")
         done("rl_eval", __import__("bench_rl_eval").table(max(1, R // 2), before=False))
         return
+    cold, warmup_s, warm = first_step_times(R)
     row(
         "cold",
         f"first `parallel_env().reset(); step()` in a fresh process, empty numba cache (median of {min(R, 2)})",

@@ -89,8 +89,8 @@ def add(sub) -> None:
         type=_step_check,
         default=STEP_CHECK_SEEDS,
         metavar="N|all",
-        help=f"the faithful track's step-halving check: rerun each scenario's first N seeds at half the step "
-        f"(default {STEP_CHECK_SEEDS}; all: every seed, as make faithful-step does; 0: no check)",
+        help="the faithful track's step-halving check: rerun each scenario's first N seeds at half the step "
+        "(all: every seed, as make faithful-step does; 0: no check)",
     )
     lb.add_argument(
         "--no-private",
